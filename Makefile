@@ -1,0 +1,59 @@
+# pairint: `make help` lists every target.
+PY       ?= .venv/bin/python
+PAIRINT  ?= .venv/bin/pairint
+BACKBONE ?= none
+STAGE    ?= 1
+TRIALS   ?= 20
+DATA     ?= demo
+VIDEO    ?= ../shared/data/pets2009/vtest.avi
+BOXES    ?= ../shared/data/pets2009/PETS2009-S2L1.xml
+ARGS     ?=
+
+.DEFAULT_GOAL := help
+.PHONY: help setup test test-all demo train train-stage1 train-stage2 ablation sweep ui infer bench clean-cache
+
+help: ## list every target with one line each
+	@grep -hE '^[a-zA-Z0-9_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "}; {printf "  %-14s %s\n", $$1, $$2}'
+
+setup: ## create .venv and install pairint with everything it needs (torch 2.14.1 first)
+	test -x .venv/bin/python || python3 -m venv .venv
+	.venv/bin/python -m pip install -q --upgrade pip
+	.venv/bin/python -m pip install -q torch==2.14.1 torchvision==0.29.1
+	.venv/bin/python -m pip install -q -e '.[dev]'
+
+test: ## run the test suite (fast tests; slow ones are marked and deselected)
+	$(PY) -m pytest -q -m "not slow"
+
+test-all: ## run every test, slow ones included
+	$(PY) -m pytest -q
+
+demo: ## generate the synthetic demo scenes into data/demo
+	$(PAIRINT) data demo $(ARGS)
+
+train: ## train Stage 1 then Stage 2 on DATA (default demo) with BACKBONE (none, mobilenetv3, ...)
+	$(PAIRINT) train stage1 data=$(DATA) out=runs/$(DATA)/stage1 $(ARGS)
+	$(PAIRINT) train stage2 data=$(DATA) backbone=$(BACKBONE) stage1_checkpoint=runs/$(DATA)/stage1/best.ckpt out=runs/$(DATA)/stage2-$(BACKBONE) $(ARGS)
+
+train-stage1: ## train Stage 1 only on DATA
+	$(PAIRINT) train stage1 data=$(DATA) out=runs/$(DATA)/stage1 $(ARGS)
+
+train-stage2: ## train Stage 2 only on DATA with BACKBONE
+	$(PAIRINT) train stage2 data=$(DATA) backbone=$(BACKBONE) out=runs/$(DATA)/stage2-$(BACKBONE) $(ARGS)
+
+ablation: ## the paper's Table I grid (appearance x motion x geometry, seeds 42/59/108) on DATA
+	$(PAIRINT) ablation data=$(DATA) out=runs/$(DATA)/ablation $(ARGS)
+
+sweep: ## Optuna search: make sweep STAGE=1 TRIALS=20
+	$(PAIRINT) sweep stage$(STAGE) n_trials=$(TRIALS) data=$(DATA) $(ARGS)
+
+ui: ## MLflow UI on the project's store at http://127.0.0.1:5000
+	.venv/bin/mlflow ui --backend-store-uri sqlite:///mlruns/mlflow.db --host 127.0.0.1 --port 5000
+
+infer: ## run the trained models on VIDEO with BOXES (or ARGS=detector=hog) into runs/infer
+	$(PAIRINT) infer input=$(VIDEO) boxes=$(BOXES) out=runs/infer $(ARGS)
+
+bench: ## measured per-stage latency and end-to-end FPS; writes runs/bench/bench.json
+	$(PAIRINT) bench out=runs/bench $(ARGS)
+
+clean-cache: ## delete cached pair features (data/cache)
+	rm -rf data/cache

@@ -1,0 +1,76 @@
+"""Configs: small YAML files in ``conf/`` composed per stage, dataset and backbone (Hydra's compose API),
+overridden on the command line with ``key=value``."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+PACKAGE_ROOT = Path(__file__).resolve().parent
+PROJECT_ROOT = PACKAGE_ROOT.parent
+
+
+def conf_dir() -> Path:
+    """``$PAIRINT_CONF`` if set, else the project's ``conf/``."""
+    return Path(os.environ.get("PAIRINT_CONF", PROJECT_ROOT / "conf")).resolve()
+
+
+def load_config(name: str, overrides: list[str] | None = None) -> DictConfig:
+    """Compose ``conf/<name>.yaml`` with its defaults list and the given ``key=value`` overrides.
+
+    A config file saved by a run (``out/config.yaml``, a sweep's best trial) can be passed back as
+    ``config=PATH``: it becomes the base and further overrides apply on top.
+    """
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    overrides = list(overrides or [])
+    base_file = None
+    rest = []
+    for ov in overrides:
+        if ov.startswith("config="):
+            base_file = Path(ov.split("=", 1)[1])
+        else:
+            rest.append(ov)
+    if base_file is not None:
+        if not base_file.is_file():
+            raise FileNotFoundError(f"config={base_file}: no such file")
+        cfg = OmegaConf.load(base_file)
+        if rest:
+            cfg = OmegaConf.merge(cfg, _dotlist_for_saved(cfg, rest, base_file))
+        return cfg
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        cfg = compose(config_name=name, overrides=rest)
+    OmegaConf.set_struct(cfg, False)
+    return cfg
+
+
+def _dotlist_for_saved(cfg: DictConfig, overrides: list[str], where: Path) -> DictConfig:
+    """Overrides on a saved (already composed) config: group choices such as ``data=caviar`` replace the
+    whole group from ``conf/``; plain ``a.b=v`` keys must exist."""
+    out = OmegaConf.create({})
+    for ov in overrides:
+        key, _, value = ov.lstrip("+").partition("=")
+        group_file = conf_dir() / key / f"{value}.yaml"
+        if "." not in key and group_file.is_file():
+            out = OmegaConf.merge(out, {key: OmegaConf.load(group_file)})
+            cfg[key] = None  # replace, not merge, the group
+            continue
+        if OmegaConf.select(cfg, key, default="__missing__") == "__missing__" and not ov.startswith("+"):
+            raise KeyError(f"{where}: override {ov!r}: key {key!r} is not in the config")
+        out = OmegaConf.merge(out, OmegaConf.from_dotlist([f"{key}={value}"]))
+    return out
+
+
+def save_config(cfg: DictConfig, path: Path) -> None:
+    """Write the resolved config atomically."""
+    from pairint.io import atomic_write_text
+
+    atomic_write_text(Path(path), OmegaConf.to_yaml(cfg, resolve=True))
+
+
+def resolved(cfg: DictConfig) -> dict:
+    return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]

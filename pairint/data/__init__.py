@@ -1,0 +1,1 @@
+"""Scene format, dataset readers, synthetic demo scenes and splits."""

@@ -1,0 +1,66 @@
+"""Dataset readers: files on disk -> list[Scene]. One module per file format.
+
+Each reader module registers itself with :func:`register` and provides
+
+* ``read_scenes(root: Path, names: list[str] | None, cfg: DictConfig) -> list[Scene]`` (``names=None``: every
+  scene found under ``root``), and
+* ``scene_names(root: Path, cfg: DictConfig) -> list[str]``.
+
+``cfg`` is the composed ``data`` config group (``conf/data/<name>.yaml``).
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from omegaconf import DictConfig
+
+from pairint.data.schema import DataError, Scene
+
+
+@dataclass(frozen=True)
+class Reader:
+    read_scenes: Callable[[Path, list[str] | None, DictConfig], list[Scene]]
+    scene_names: Callable[[Path, DictConfig], list[str]]
+
+
+READERS: dict[str, Reader] = {}
+_MODULES = {"jrdb": "jrdb", "social_cad": "social_cad", "cvml": "cvml", "mot": "mot"}
+
+
+def register(name: str, read_scenes, scene_names) -> None:
+    READERS[name] = Reader(read_scenes, scene_names)
+
+
+def get_reader(name: str) -> Reader:
+    if name not in READERS and name in _MODULES:
+        importlib.import_module(f"pairint.data.readers.{_MODULES[name]}")
+    if name not in READERS:
+        raise KeyError(f"unknown reader {name!r}; known: {sorted(_MODULES)}")
+    return READERS[name]
+
+
+def split_scene_names(data_cfg: DictConfig, split: str) -> list[str] | None:
+    """Scene names of a split from ``data.splits`` in conf; ``all`` -> None (every scene under root)."""
+    if split == "all":
+        return None
+    splits = data_cfg.get("splits") or {}
+    if split not in splits:
+        raise KeyError(f"data={data_cfg.name}: no split {split!r} in conf (have: {sorted(splits)} and 'all')")
+    return [str(s) for s in splits[split]]
+
+
+def load_scenes(data_cfg: DictConfig, split: str) -> list[Scene]:
+    """Read the scenes of one split of the configured dataset into the common format."""
+    root = Path(data_cfg.root)
+    if data_cfg.get("generator") is not None:
+        from pairint.data.demo import ensure_demo_scenes
+
+        ensure_demo_scenes(data_cfg)
+    if not root.exists():
+        raise DataError(f"data={data_cfg.name}: data.root={root} does not exist ({data_cfg.get('obtain', '')})")
+    reader = get_reader(str(data_cfg.reader))
+    return reader.read_scenes(root, split_scene_names(data_cfg, split), data_cfg)

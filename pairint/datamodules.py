@@ -1,0 +1,68 @@
+"""LightningDataModules over cached pair tables, with class-balanced weighted sampling."""
+
+from __future__ import annotations
+
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, TensorDataset, WeightedRandomSampler
+
+from pairint.features.cache import PairTable
+
+
+def balanced_sampler(labels: np.ndarray, seed: int) -> WeightedRandomSampler:
+    """Each sample drawn with probability 1 / count(its class): classes come out balanced on average."""
+    labels = np.asarray(labels, dtype=np.int64)
+    counts = np.bincount(labels)
+    weights = 1.0 / counts[labels]
+    g = torch.Generator().manual_seed(seed)
+    return WeightedRandomSampler(torch.as_tensor(weights, dtype=torch.double), num_samples=len(labels),
+                                 replacement=True, generator=g)
+
+
+class PairTableDataModule(L.LightningDataModule):
+    """Train/val loaders over tables produced by ``table_fn(split) -> (PairTable, tensors, labels)``.
+
+    ``tensors_fn(table)`` turns a table into the tensors of one sample (features, and for Stage 2 appearance
+    features) and ``labels_fn(table)`` into class labels; the tables themselves come from the cache.
+    """
+
+    def __init__(self, table_fn, tensors_fn, labels_fn, batch_size: int = 256, weighted_sampling: bool = True,
+                 seed: int = 42, num_workers: int = 0):
+        super().__init__()
+        self.table_fn, self.tensors_fn, self.labels_fn = table_fn, tensors_fn, labels_fn
+        self.batch_size, self.weighted_sampling, self.seed, self.num_workers = batch_size, weighted_sampling, seed, num_workers
+        self.tables: dict[str, PairTable] = {}
+
+    def table(self, split: str) -> PairTable:
+        if split not in self.tables:
+            self.tables[split] = self.table_fn(split)
+        return self.tables[split]
+
+    def dataset(self, split: str) -> TensorDataset:
+        t = self.table(split)
+        return TensorDataset(*self.tensors_fn(t), torch.as_tensor(self.labels_fn(t), dtype=torch.long))
+
+    def setup(self, stage: str | None = None) -> None:
+        self.table("train")
+        self.table("val")
+
+    def train_dataloader(self):
+        ds = self.dataset("train")
+        labels = self.labels_fn(self.table("train"))
+        if self.weighted_sampling:
+            return DataLoader(ds, batch_size=self.batch_size, sampler=balanced_sampler(labels, self.seed),
+                              num_workers=self.num_workers)
+        g = torch.Generator().manual_seed(self.seed)
+        return DataLoader(ds, batch_size=self.batch_size, shuffle=True, generator=g, num_workers=self.num_workers)
+
+    def val_dataloader(self):
+        return DataLoader(self.dataset("val"), batch_size=4096, num_workers=self.num_workers)
+
+
+class Stage1DataModule(PairTableDataModule):
+    """Stage 1: all pairs, label = interacting."""
+
+    def __init__(self, table_fn, batch_size: int = 256, weighted_sampling: bool = True, seed: int = 42):
+        super().__init__(table_fn, lambda t: (torch.as_tensor(t.x),), lambda t: t.interacting,
+                         batch_size, weighted_sampling, seed)

@@ -1,0 +1,52 @@
+"""Interaction graph -> social groups, stable group ids, and the group activity vote."""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+
+def connected_groups(person_ids: Sequence[int], edges: Iterable[tuple[int, int]]) -> list[set[int]]:
+    """Connected components of the graph over ``person_ids`` with the given edges.
+
+    Every person is in exactly one group; a person with no edge is a group of one. Groups are sorted by
+    their smallest member so the output is deterministic.
+    """
+    ids = list(person_ids)
+    if not ids:
+        return []
+    pos = {pid: i for i, pid in enumerate(ids)}
+    edges = [(pos[a], pos[b]) for a, b in edges if a in pos and b in pos]
+    n = len(ids)
+    if edges:
+        r, c = np.asarray(edges, dtype=np.int64).T
+    else:
+        r = c = np.zeros(0, dtype=np.int64)
+    graph = coo_matrix((np.ones(len(r), dtype=np.int8), (r, c)), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    groups: dict[int, set[int]] = {}
+    for pid, lab in zip(ids, labels):
+        groups.setdefault(int(lab), set()).add(pid)
+    return sorted(groups.values(), key=min)
+
+
+def groups_from_pair_scores(
+    person_ids: Sequence[int], pair_a: np.ndarray, pair_b: np.ndarray, prob: np.ndarray, threshold: float
+) -> list[set[int]]:
+    """Groups = connected components of the pairs whose interaction probability is >= threshold."""
+    keep = np.asarray(prob) >= threshold
+    return connected_groups(person_ids, zip(np.asarray(pair_a)[keep].tolist(), np.asarray(pair_b)[keep].tolist()))
+
+
+def majority_type(pair_types: Sequence[int]) -> int | None:
+    """Group activity = the most frequent pair type; ties go to the lowest class index (deterministic,
+    unlike insertion order)."""
+    if len(pair_types) == 0:
+        return None
+    counts = Counter(int(t) for t in pair_types)
+    best = max(counts.values())
+    return min(t for t, c in counts.items() if c == best)

@@ -1,0 +1,139 @@
+"""Metrics torchmetrics lacks: group membership accuracy and group F1; plus pair metrics (torchmetrics),
+validation threshold selection and causal temporal smoothing of pair probabilities."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from scipy.optimize import linear_sum_assignment
+from torchmetrics.functional.classification import (
+    binary_average_precision,
+    binary_f1_score,
+    binary_precision,
+    binary_recall,
+)
+
+from pairint.groups import connected_groups
+
+
+def membership_correct(pred: Sequence[set[int]], true: Sequence[set[int]]) -> int:
+    """Persons placed correctly: predicted groups Hungarian-matched to true groups with cost |P u G| - |P n G|,
+    unmatched groups paired with empty dummies (cost = their size); correct = sum |P n G| over matches.
+
+    Since |P u G| - |P n G| = |P| + |G| - 2 |P n G|, the padded assignment maximises total overlap, which is
+    what the rectangular assignment on -|P n G| below computes.
+    """
+    if not pred or not true:
+        return 0
+    inter = np.array([[len(p & g) for g in true] for p in pred], dtype=np.int64)
+    r, c = linear_sum_assignment(-inter)
+    return int(inter[r, c].sum())
+
+
+def matched_groups(pred: Sequence[set[int]], true: Sequence[set[int]], iou: float = 0.5) -> int:
+    """Number of one-to-one matches (Hungarian on IoU) with member-set IoU >= ``iou``."""
+    if not pred or not true:
+        return 0
+    m = np.array([[len(p & g) / len(p | g) for g in true] for p in pred])
+    r, c = linear_sum_assignment(-m)
+    return int((m[r, c] >= iou).sum())
+
+
+def frame_slices(keys: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Row indices of each distinct frame key, in first-seen order."""
+    order = np.argsort(keys, kind="stable")
+    k = keys[order]
+    cuts = np.flatnonzero(np.diff(k)) + 1
+    return k[np.r_[0, cuts]], np.split(order, cuts)
+
+
+class GroupEvaluator:
+    """Scores predicted groups against true groups over many frames, for many thresholds.
+
+    Rows are person pairs (track ids a, b) of frames identified by ``frame_keys``; true groups come from the
+    rows' ``interacting`` labels. Only frames with >= 2 persons exist in a pair table, as the protocol wants.
+    """
+
+    def __init__(self, frame_keys: np.ndarray, track_a: np.ndarray, track_b: np.ndarray, interacting: np.ndarray):
+        _, self.slices = frame_slices(np.asarray(frame_keys))
+        self.ta, self.tb = np.asarray(track_a), np.asarray(track_b)
+        self.frames = []
+        for idx in self.slices:
+            persons = sorted(set(self.ta[idx].tolist()) | set(self.tb[idx].tolist()))
+            pos = idx[np.asarray(interacting)[idx] == 1]
+            true = connected_groups(persons, zip(self.ta[pos].tolist(), self.tb[pos].tolist()))
+            self.frames.append((idx, persons, true))
+        self.n_persons = sum(len(p) for _, p, _ in self.frames)
+
+    def predicted_groups(self, edges_mask: np.ndarray) -> list[list[set[int]]]:
+        out = []
+        for idx, persons, _ in self.frames:
+            e = idx[edges_mask[idx]]
+            out.append(connected_groups(persons, zip(self.ta[e].tolist(), self.tb[e].tolist())))
+        return out
+
+    def scores(self, edges_mask: np.ndarray, iou: float = 0.5) -> dict[str, float]:
+        """membership_accuracy (micro over persons) and group_f1 (groups of >= 2 members, IoU >= iou)."""
+        correct = tp = n_pred = n_true = 0
+        for (_, _, true), pred in zip(self.frames, self.predicted_groups(edges_mask)):
+            correct += membership_correct(pred, true)
+            p2 = [g for g in pred if len(g) >= 2]
+            t2 = [g for g in true if len(g) >= 2]
+            tp += matched_groups(p2, t2, iou)
+            n_pred += len(p2)
+            n_true += len(t2)
+        return {
+            "membership_accuracy": correct / max(self.n_persons, 1),
+            "group_f1": 1.0 if n_pred + n_true == 0 else 2 * tp / (n_pred + n_true),
+        }
+
+
+def pair_scores(prob: np.ndarray, target: np.ndarray, threshold: float) -> dict[str, float]:
+    """Pair precision, recall, F1 at ``threshold`` and threshold-free average precision (torchmetrics)."""
+    p = torch.as_tensor(np.asarray(prob), dtype=torch.float32)
+    t = torch.as_tensor(np.asarray(target), dtype=torch.long)
+    out = {
+        "pair_precision": float(binary_precision(p, t, threshold=threshold)),
+        "pair_recall": float(binary_recall(p, t, threshold=threshold)),
+        "pair_f1": float(binary_f1_score(p, t, threshold=threshold)),
+    }
+    out["pair_ap"] = float(binary_average_precision(p, t)) if t.any() else float("nan")
+    return out
+
+
+def best_threshold(
+    evaluator: GroupEvaluator, prob: np.ndarray, target: np.ndarray, grid: Sequence[float], objective: str
+) -> tuple[float, dict[str, float]]:
+    """The grid threshold that maximises ``objective`` (membership_accuracy or pair_f1); ties -> the lower
+    threshold (recall first, as the paper wants from Stage 1)."""
+    best_t, best_v, best_s = None, -np.inf, {}
+    for t in sorted(float(x) for x in grid):
+        s = pair_scores(prob, target, t) if objective.startswith("pair") else {}
+        s.update(evaluator.scores(prob >= t))
+        if s[objective] > best_v + 1e-12:
+            best_t, best_v, best_s = t, s[objective], s
+    return best_t, best_s
+
+
+def causal_pair_smoothing(
+    scene: np.ndarray, frame: np.ndarray, track_a: np.ndarray, track_b: np.ndarray, values: np.ndarray, window: int
+) -> np.ndarray:
+    """Mean of ``values`` over the last ``window`` frames in which the same two tracks were seen (this frame
+    included, nothing from the future): the temporal evidence of a pair."""
+    values = np.asarray(values, dtype=np.float64)
+    if window <= 1 or len(values) == 0:
+        return values.copy()
+    order = np.lexsort((frame, track_b, track_a, scene))
+    v = values[order]
+    key = np.stack([scene[order], track_a[order], track_b[order]], 1)
+    new = np.r_[True, np.any(key[1:] != key[:-1], axis=1)]
+    start = np.maximum.accumulate(np.where(new, np.arange(len(v)), 0))  # first row of each pair's run
+    csum = np.r_[0.0, np.cumsum(v)]
+    i = np.arange(len(v))
+    lo = np.maximum(start, i - window + 1)
+    smoothed = (csum[i + 1] - csum[lo]) / (i + 1 - lo)
+    out = np.empty_like(smoothed)
+    out[order] = smoothed
+    return out

@@ -1,0 +1,1 @@
+"""Networks (``components/``: pure nn.Module, no Lightning) and their LightningModules (``*_module.py``)."""

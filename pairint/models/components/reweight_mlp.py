@@ -1,0 +1,60 @@
+"""Stage 1 network: learnable feature reweighting T(g) = (g + b) * s * w followed by a small MLP."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+
+
+class FeatureReweighting(nn.Module):
+    """T(g) = (g + b) * s * w with b = 0, s = w = 1 at start (paper eq. 1). Inputs may first be standardised
+    with fixed training-set statistics (buffers, saved with the checkpoint)."""
+
+    def __init__(self, dim: int):
+        super().__init__()
+        self.b = nn.Parameter(torch.zeros(dim))
+        self.s = nn.Parameter(torch.ones(dim))
+        self.w = nn.Parameter(torch.ones(dim))
+        self.register_buffer("mean", torch.zeros(dim))
+        self.register_buffer("std", torch.ones(dim))
+
+    def set_standardisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
+        self.mean.copy_(mean)
+        self.std.copy_(std.clamp_min(1e-6))
+
+    def forward(self, g: torch.Tensor) -> torch.Tensor:
+        g = (g - self.mean) / self.std
+        return (g + self.b) * self.s * self.w
+
+    def importance(self) -> torch.Tensor:
+        """|s * w|: the scale each feature ends up with (s and w are redundant; only the product matters)."""
+        return (self.s * self.w).abs().detach()
+
+
+def mlp(in_dim: int, hidden_dims: Sequence[int], out_dim: int, dropout: float) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    d = in_dim
+    for h in hidden_dims:
+        layers += [nn.Linear(d, h), nn.ReLU(), nn.Dropout(dropout)]
+        d = h
+    layers.append(nn.Linear(d, out_dim))
+    net = nn.Sequential(*layers)
+    for m in net:
+        if isinstance(m, nn.Linear):
+            nn.init.xavier_uniform_(m.weight)
+            nn.init.zeros_(m.bias)
+    return net
+
+
+class Stage1Net(nn.Module):
+    """Pair features (B, D) -> logits (B, 2) for not-interacting / interacting. Default 7 -> 32 -> 16 -> 2."""
+
+    def __init__(self, in_dim: int = 7, hidden_dims: Sequence[int] = (32, 16), dropout: float = 0.1):
+        super().__init__()
+        self.reweight = FeatureReweighting(in_dim)
+        self.classifier = mlp(in_dim, list(hidden_dims), 2, dropout)
+
+    def forward(self, g: torch.Tensor) -> torch.Tensor:
+        return self.classifier(self.reweight(g))

@@ -1,0 +1,79 @@
+"""Stage 1 LightningModule: pair features -> P(interacting), focal loss, AdamW, torchmetrics."""
+
+from __future__ import annotations
+
+import lightning as L
+import torch
+from torchmetrics.classification import BinaryAveragePrecision, BinaryF1Score
+
+from pairint.models.components.reweight_mlp import Stage1Net
+from pairint.models.losses import FocalLoss
+
+
+class Stage1Module(L.LightningModule):
+    def __init__(
+        self,
+        in_dim: int = 7,
+        hidden_dims: tuple[int, ...] = (32, 16),
+        dropout: float = 0.1,
+        lr: float = 1e-3,
+        weight_decay: float = 1e-4,
+        gamma: float = 2.0,
+        class_weights: list[float] | None = None,
+        feature_names: list[str] | None = None,
+        scheduler: str = "none",
+        max_epochs: int = 1,
+    ):
+        super().__init__()
+        self.save_hyperparameters()
+        self.net = Stage1Net(in_dim, hidden_dims, dropout)
+        self.loss = FocalLoss(gamma, torch.tensor(class_weights, dtype=torch.float32) if class_weights else None)
+        self.val_ap = BinaryAveragePrecision()
+        self.val_f1 = BinaryF1Score()
+        # chosen on the validation split after training and stored with the checkpoint
+        self.threshold = 0.5
+        self.extra: dict = {}
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x)
+
+    @torch.inference_mode()
+    def predict_proba(self, x) -> torch.Tensor:
+        self.eval()
+        x = torch.as_tensor(x, dtype=torch.float32)
+        return torch.softmax(self.net(x), dim=-1)[:, 1]
+
+    def training_step(self, batch, _):
+        x, y = batch
+        loss = self.loss(self(x), y)
+        self.log("train/loss", loss, on_step=False, on_epoch=True, prog_bar=True)
+        return loss
+
+    def validation_step(self, batch, _):
+        x, y = batch
+        logits = self(x)
+        p = torch.softmax(logits, -1)[:, 1]
+        self.val_ap.update(p, y)
+        self.val_f1.update(p, y)
+        self.log("val/loss", self.loss(logits, y), on_step=False, on_epoch=True)
+
+    def on_validation_epoch_end(self):
+        self.log("val/ap", self.val_ap.compute(), prog_bar=True)
+        self.log("val/f1", self.val_f1.compute())
+        self.val_ap.reset()
+        self.val_f1.reset()
+
+    def configure_optimizers(self):
+        opt = torch.optim.AdamW(self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay)
+        if self.hparams.scheduler == "cosine":
+            sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, self.hparams.max_epochs), eta_min=1e-6)
+            return {"optimizer": opt, "lr_scheduler": sched}
+        return opt
+
+    def on_save_checkpoint(self, checkpoint):
+        checkpoint["pairint"] = {"threshold": self.threshold, **self.extra}
+
+    def on_load_checkpoint(self, checkpoint):
+        extra = dict(checkpoint.get("pairint", {}))
+        self.threshold = float(extra.pop("threshold", 0.5))
+        self.extra = extra

@@ -1,0 +1,289 @@
+"""Stage 1 end to end: cached 7-D pair tables -> Stage1Module training with MLflow -> threshold chosen on val
+for membership accuracy -> groups, metrics and baselines."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from pairint.config import resolved, save_config
+from pairint.data.pairs import frame_pairs
+from pairint.data.readers import load_scenes
+from pairint.data.schema import Scene
+from pairint.datamodules import Stage1DataModule
+from pairint.features.cache import PairTable, cached_pair_table
+from pairint.features.geometry import STAGE1_FEATURE_NAMES, stage1_pair_features
+from pairint.io import atomic_write, atomic_write_json
+from pairint.metrics import GroupEvaluator, best_threshold, causal_pair_smoothing, pair_scores
+from pairint.models.losses import balanced_class_weights
+from pairint.models.stage1_module import Stage1Module
+from pairint.tracking import flatten_params, log_artifacts, log_metrics, mlflow_logger
+
+log = logging.getLogger(__name__)
+DISTANCE_COLUMN = STAGE1_FEATURE_NAMES.index("center_dist_norm")
+
+
+# ----------------------------------------------------------------------------------------------- tables
+def build_stage1_table(scenes: list[Scene], feat_cfg: DictConfig) -> PairTable:
+    """Every pair of every frame with >= 2 persons: 7-D geometry (+ track motion when asked)."""
+    use_track = "track" in str(feat_cfg.set).split("+")
+    names = list(STAGE1_FEATURE_NAMES)
+    if use_track:
+        from pairint.features.motion import TRACK_FEATURE_NAMES, TrackHistory, pair_track_features
+
+        names += [f"track_{n}" for n in TRACK_FEATURE_NAMES]
+    rows = []
+    for si, scene in enumerate(scenes):
+        history = TrackHistory(window_s=float(feat_cfg.track_window_s)) if use_track else None
+        for frame in scene.frames:
+            boxes, ids = frame.boxes(), frame.track_ids()
+            if history is not None:
+                history.update(frame.time, ids, boxes)
+            if len(frame.persons) < 2 or not frame.labelled:
+                continue
+            fp = frame_pairs(frame)
+            x = stage1_pair_features(boxes, fp.ia, fp.ib, frame.width, frame.height, frame.panoramic)
+            if history is not None:
+                vel, valid = history.velocities(ids)
+                x = np.hstack([x, pair_track_features(vel, valid, boxes, fp.ia, fp.ib, feat_cfg)])
+            m = len(fp)
+            rows.append(dict(x=x, interacting=fp.interacting, type=fp.type, scene=np.full(m, si),
+                             frame=np.full(m, frame.index), track_a=fp.track_a, track_b=fp.track_b))
+    return PairTable.from_rows(rows, names, [s.name for s in scenes], len(names))
+
+
+def stage1_table(cfg: DictConfig, split: str) -> PairTable:
+    return cached_pair_table(
+        "stage1", cfg.data, split, cfg.features, cfg.cache,
+        lambda: load_scenes(cfg.data, split), lambda scenes: build_stage1_table(scenes, cfg.features),
+    )
+
+
+# -------------------------------------------------------------------------------------------- baselines
+class Baselines:
+    """Classical references scored in the same evaluation: all singletons, a normalised-distance threshold
+    (tuned on val) and a logistic regression on the same features (trained on train, threshold on val)."""
+
+    def __init__(self, state: dict):
+        self.state = state
+
+    @classmethod
+    def fit(cls, train: PairTable, val: PairTable, val_eval: GroupEvaluator, cfg: DictConfig) -> Baselines:
+        from sklearn.linear_model import LogisticRegression
+
+        d_val = val.x[:, DISTANCE_COLUMN]
+        pos = d_val[val.interacting == 1]
+        qs = np.linspace(0.02, 0.999, int(cfg.baselines.distance_candidates))
+        cand = np.unique(np.quantile(pos, qs)) if len(pos) else np.array([1.0])
+        # "probability" = -distance so that one >= threshold rule serves every predictor
+        t_dist, _ = best_threshold(val_eval, -d_val, val.interacting, -cand, cfg.threshold.objective)
+        mean, std = train.x.mean(0), train.x.std(0) + 1e-6
+        lr = LogisticRegression(max_iter=2000, class_weight="balanced")
+        lr.fit((train.x - mean) / std, train.interacting)
+        state = {"distance_threshold": float(-t_dist), "logreg": {
+            "coef": lr.coef_[0].tolist(), "intercept": float(lr.intercept_[0]),
+            "mean": mean.tolist(), "std": std.tolist()}}
+        p_val = cls(state).logreg_proba(val.x)
+        state["logreg"]["threshold"], _ = best_threshold(val_eval, p_val, val.interacting, cfg.threshold.grid,
+                                                         cfg.threshold.objective)
+        return cls(state)
+
+    def logreg_proba(self, x: np.ndarray) -> np.ndarray:
+        s = self.state["logreg"]
+        z = ((x - np.asarray(s["mean"])) / np.asarray(s["std"])) @ np.asarray(s["coef"]) + s["intercept"]
+        return 1.0 / (1.0 + np.exp(-z))
+
+    def scores(self, table: PairTable, ev: GroupEvaluator) -> dict[str, dict]:
+        y = table.interacting
+        zero = np.zeros(len(table), dtype=bool)
+        out = {"singletons": {**pair_scores(zero.astype(float), y, 0.5), **ev.scores(zero), "threshold": None}}
+        out["singletons"]["pair_ap"] = float("nan")
+        d = table.x[:, DISTANCE_COLUMN]
+        t = self.state["distance_threshold"]
+        out["distance"] = {**pair_scores((d <= t).astype(float), y, 0.5), **ev.scores(d <= t), "threshold": t}
+        out["distance"]["pair_ap"] = pair_scores(-d, y, 0.0)["pair_ap"] if y.any() else float("nan")
+        p = self.logreg_proba(table.x)
+        tl = self.state["logreg"]["threshold"]
+        out["logistic_regression"] = {**pair_scores(p, y, tl), **ev.scores(p >= tl), "threshold": tl}
+        return out
+
+
+# ---------------------------------------------------------------------------------------------- train
+def stage1_probabilities(model: Stage1Module, table: PairTable) -> np.ndarray:
+    return model.predict_proba(table.x).numpy().astype(np.float64)
+
+
+def smoothed(table: PairTable, prob: np.ndarray, window: int) -> np.ndarray:
+    return causal_pair_smoothing(table.scene, table.frame, table.track_a, table.track_b, prob, window)
+
+
+def temporal_thresholds(model_prob: np.ndarray, table: PairTable, ev: GroupEvaluator, cfg: DictConfig) -> dict:
+    """Threshold chosen on val for each temporal window."""
+    windows = sorted({int(cfg.temporal.window), *[int(w) for w in cfg.temporal.report_windows]} - {1})
+    return {w: best_threshold(ev, smoothed(table, model_prob, w), table.interacting, cfg.threshold.grid,
+                              cfg.threshold.objective)[0] for w in windows}
+
+
+def train_stage1(cfg: DictConfig) -> dict:
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    L.seed_everything(int(cfg.seed), workers=True)
+    dm = Stage1DataModule(lambda split: stage1_table(cfg, split), batch_size=int(cfg.trainer.batch_size),
+                          weighted_sampling=bool(cfg.sampler.weighted), seed=int(cfg.seed))
+    dm.setup()
+    train, val = dm.table("train"), dm.table("val")
+    if len(train) == 0 or len(val) == 0 or train.interacting.min() == train.interacting.max():
+        raise ValueError(f"data={cfg.data.name}: the train/val splits need positive and negative pairs "
+                         f"(train {len(train)} pairs, val {len(val)} pairs)")
+    weights = (balanced_class_weights(train.interacting, 2, bool(cfg.sampler.weighted)).tolist()
+               if cfg.loss.class_weights == "balanced" else None)
+    model = Stage1Module(
+        in_dim=train.x.shape[1], hidden_dims=tuple(cfg.model.hidden_dims), dropout=float(cfg.model.dropout),
+        lr=float(cfg.optim.lr), weight_decay=float(cfg.optim.weight_decay), gamma=float(cfg.loss.gamma),
+        class_weights=weights, feature_names=train.feature_names, scheduler=str(cfg.optim.scheduler),
+        max_epochs=int(cfg.trainer.max_epochs),
+    )
+    model.net.reweight.set_standardisation(torch.as_tensor(train.x.mean(0)), torch.as_tensor(train.x.std(0)))
+    logger = mlflow_logger(cfg, cfg.mlflow.run_name or f"stage1-{cfg.data.name}",
+                           tags={"stage": 1, "data": cfg.data.name, "features": cfg.features.set})
+    trainer = make_trainer(cfg, out, logger, monitor="val/ap", extra_callbacks=cfg.get("_callbacks"))
+    if logger is not None:
+        logger.log_hyperparams(flatten_params(resolved(cfg)))
+    ckpt_path = out / "checkpoints" / "last.ckpt"
+    trainer.fit(model, datamodule=dm, ckpt_path=str(ckpt_path) if cfg.resume and ckpt_path.exists() else None)
+
+    best_path = trainer.checkpoint_callback.best_model_path
+    best = Stage1Module.load_from_checkpoint(best_path) if best_path else model
+    val_ev = GroupEvaluator(val.frame_keys(), val.track_a, val.track_b, val.interacting)
+    p_val = stage1_probabilities(best, val)
+    best.threshold, _ = best_threshold(val_ev, p_val, val.interacting, cfg.threshold.grid, cfg.threshold.objective)
+    baselines = Baselines.fit(train, val, val_ev, cfg)
+    best.extra = {"baselines": baselines.state, "temporal_thresholds": temporal_thresholds(p_val, val, val_ev, cfg),
+                  "config": resolved(cfg), "feature_names": train.feature_names}
+    final = out / "best.ckpt"
+    save_lightning_checkpoint(trainer, best, final)
+    save_config(cfg, out / "config.yaml")
+    metrics = stage1_report(best, val, val_ev, cfg)
+    metrics["split"] = "val"
+    atomic_write_json(out / "metrics.json", metrics)
+    plots = stage1_plots(p_val, val.interacting, best.threshold, out)
+    if logger is not None:
+        log_metrics(logger, flat_metrics(metrics), prefix="best_val/")
+        log_artifacts(logger, [final, out / "config.yaml", out / "metrics.json", *plots])
+        metrics["mlflow_run_id"] = logger.run_id
+        atomic_write_json(out / "metrics.json", metrics)
+    return metrics
+
+
+def make_trainer(cfg: DictConfig, out: Path, logger, monitor: str, extra_callbacks=None, mode: str = "max") -> L.Trainer:
+    from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
+
+    callbacks = [
+        ModelCheckpoint(dirpath=out / "checkpoints", filename="best", monitor=monitor, mode=mode, save_top_k=1,
+                        save_last=True),
+        EarlyStopping(monitor=monitor, mode=mode, patience=int(cfg.trainer.patience)),
+        *(extra_callbacks or []),
+    ]
+    return L.Trainer(
+        max_epochs=int(cfg.trainer.max_epochs), accelerator=str(cfg.trainer.accelerator),
+        devices=cfg.trainer.devices, strategy=str(cfg.trainer.strategy), deterministic=bool(cfg.trainer.deterministic),
+        logger=logger if logger is not None else False, callbacks=callbacks,
+        enable_progress_bar=bool(cfg.trainer.enable_progress_bar), enable_model_summary=False,
+        limit_train_batches=cfg.trainer.limit_train_batches, log_every_n_steps=10, num_sanity_val_steps=0,
+    )
+
+
+def save_lightning_checkpoint(trainer: L.Trainer, model: L.LightningModule, path: Path) -> None:
+    """Write a loadable Lightning checkpoint of ``model`` (with its pairint extras) atomically."""
+    ckpt = {"state_dict": model.state_dict(), "hyper_parameters": dict(model.hparams),
+            "pytorch-lightning_version": L.__version__, "epoch": trainer.current_epoch,
+            "global_step": trainer.global_step}
+    model.on_save_checkpoint(ckpt)
+    atomic_write(path, lambda p: torch.save(ckpt, p))
+
+
+def flat_metrics(metrics: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in metrics.items():
+        if isinstance(v, dict):
+            out.update(flat_metrics(v, f"{prefix}{k}."))
+        elif isinstance(v, (int, float)) and not isinstance(v, bool):
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def stage1_plots(prob: np.ndarray, target: np.ndarray, threshold: float, out: Path) -> list[Path]:
+    """Precision-recall curve and confusion matrix at the chosen threshold, as PNGs."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from sklearn.metrics import ConfusionMatrixDisplay, PrecisionRecallDisplay
+
+    paths = []
+    fig, ax = plt.subplots(figsize=(4.5, 4))
+    PrecisionRecallDisplay.from_predictions(target, prob, ax=ax, name="Stage 1")
+    ax.set_title("Stage 1 pairs (val)")
+    p = out / "pr_curve.png"
+    fig.savefig(p, dpi=100, bbox_inches="tight")
+    plt.close(fig)
+    paths.append(p)
+    fig, ax = plt.subplots(figsize=(4, 4))
+    ConfusionMatrixDisplay.from_predictions(target, (prob >= threshold).astype(int), ax=ax,
+                                            display_labels=["apart", "together"], colorbar=False)
+    ax.set_title(f"threshold {threshold:.2f}")
+    p = out / "confusion_matrix.png"
+    fig.savefig(p, dpi=100, bbox_inches="tight")
+    plt.close(fig)
+    paths.append(p)
+    return paths
+
+
+# ------------------------------------------------------------------------------------------- evaluate
+def load_stage1(path) -> Stage1Module:
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint={path}: no such file (train one with `pairint train stage1`)")
+    model = Stage1Module.load_from_checkpoint(str(path), map_location="cpu")
+    model.eval()
+    return model
+
+
+def stage1_report(model: Stage1Module, table: PairTable, ev: GroupEvaluator, cfg: DictConfig) -> dict:
+    """Model metrics at its stored threshold, temporal variants, and the baselines, on one table."""
+    y = table.interacting
+    prob = stage1_probabilities(model, table)
+    t = model.threshold
+    report = {**pair_scores(prob, y, t), **ev.scores(prob >= t), "threshold": t,
+              "n_frames": len(ev.frames), "n_pairs": int(len(table)), "n_persons": int(ev.n_persons)}
+    temporal = {}
+    for w, tw in sorted(model.extra.get("temporal_thresholds", {}).items(), key=lambda kv: int(kv[0])):
+        ps = smoothed(table, prob, int(w))
+        temporal[f"window_{int(w)}"] = {**pair_scores(ps, y, tw), **ev.scores(ps >= tw), "threshold": tw}
+    report["temporal"] = temporal
+    report["baselines"] = Baselines(model.extra["baselines"]).scores(table, ev) if "baselines" in model.extra else {}
+    return report
+
+
+def evaluate_stage1(cfg: DictConfig) -> dict:
+    if not cfg.checkpoint:
+        raise ValueError("pairint evaluate stage1 needs checkpoint=PATH/best.ckpt")
+    model = load_stage1(cfg.checkpoint)
+    trained = OmegaConf.create(model.extra.get("config", {}))
+    # features must be computed exactly as at training time; the data (and its split) are the user's
+    if "features" in trained:
+        cfg.features = trained.features
+    split = str(cfg.data.get("split") or "test")
+    table = stage1_table(cfg, split)
+    ev = GroupEvaluator(table.frame_keys(), table.track_a, table.track_b, table.interacting)
+    metrics = stage1_report(model, table, ev, cfg)
+    metrics.update(split=split, data=str(cfg.data.name), checkpoint=str(cfg.checkpoint))
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(out / "metrics.json", metrics)
+    return metrics

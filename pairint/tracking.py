@@ -1,0 +1,71 @@
+"""MLflow set-up: one sqlite store under mlruns/ (MLflow 3 refuses a plain ./mlruns file store), artifacts
+under mlruns/artifacts, and small helpers to log files and figures."""
+
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+
+from omegaconf import DictConfig
+
+log = logging.getLogger(__name__)
+
+
+def tracking_uri(cfg: DictConfig) -> str:
+    uri = str(cfg.mlflow.tracking_uri)
+    if uri.startswith("sqlite:///") and not uri.startswith("sqlite:////"):
+        Path(uri[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
+    return uri
+
+
+def artifact_location(cfg: DictConfig) -> str:
+    path = Path(str(cfg.mlflow.artifact_location)).resolve()
+    path.mkdir(parents=True, exist_ok=True)
+    return path.as_uri()
+
+
+def mlflow_logger(cfg: DictConfig, run_name: str, tags: dict | None = None, parent_run_id: str | None = None):
+    """A Lightning MLFlowLogger on the project's store (None when ``mlflow.enabled=false``)."""
+    if not cfg.mlflow.get("enabled", True):
+        return None
+    from lightning.pytorch.loggers import MLFlowLogger
+
+    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
+    tags = dict(tags or {})
+    if parent_run_id:
+        tags["mlflow.parentRunId"] = parent_run_id
+    return MLFlowLogger(
+        experiment_name=str(cfg.mlflow.experiment),
+        run_name=run_name,
+        tracking_uri=tracking_uri(cfg),
+        artifact_location=artifact_location(cfg),
+        tags={k: str(v) for k, v in tags.items()},
+    )
+
+
+def log_artifacts(logger, paths: list[Path], artifact_path: str | None = None) -> None:
+    if logger is None:
+        return
+    for p in paths:
+        if Path(p).exists():
+            logger.experiment.log_artifact(logger.run_id, str(p), artifact_path=artifact_path)
+
+
+def log_metrics(logger, metrics: dict, prefix: str = "") -> None:
+    if logger is None:
+        return
+    flat = {f"{prefix}{k}": float(v) for k, v in metrics.items() if isinstance(v, (int, float)) and v == v}
+    for k, v in flat.items():
+        logger.experiment.log_metric(logger.run_id, k.replace("/", "_") if "//" in k else k, v)
+
+
+def flatten_params(d: dict, prefix: str = "") -> dict[str, str]:
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(flatten_params(v, key + "."))
+        else:
+            out[key] = str(v)[:500]
+    return out
