@@ -1,6 +1,7 @@
 # Stage 1: pair interaction detection + grouping.  `pairint train stage1 key=value ...`
 defaults:
   - data: demo
+  - features@motion_features: stage2   # track-motion settings shared with Stage 2 (used by geometry+track)
   - _self_
 
 stage: 1
@@ -10,8 +11,7 @@ checkpoint: null          # for `pairint evaluate stage1 checkpoint=...`
 resume: false             # continue from out/checkpoints/last.ckpt when it exists
 
 features:
-  set: geometry           # geometry (the paper's 7-D) | geometry+track (plus track-motion cues)
-  track_window_s: 1.0     # history used for track motion (seconds)
+  set: geometry           # geometry (the paper's 7-D) | geometry+track (plus track-motion cues, beyond the paper)
 
 model:
   hidden_dims: [32, 16]

@@ -88,6 +88,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
+    if args.command in ("train", "evaluate", "sweep", "ablation"):
+        import lightning.pytorch  # noqa: F401  (it sets its loggers to INFO on import: quiet them after)
     for noisy in ("lightning", "lightning.pytorch", "lightning.fabric", "alembic", "mlflow"):
         logging.getLogger(noisy).setLevel(logging.WARNING if not args.verbose else logging.INFO)
     from pairint.data.schema import DataError

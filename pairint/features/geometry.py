@@ -65,3 +65,25 @@ def normalised_center_distance(
     dx = horizontal_center_distance(a[:, 0] + a[:, 2] / 2, b[:, 0] + b[:, 2] / 2, width, panoramic)
     dy = (a[:, 1] + a[:, 3] / 2) - (b[:, 1] + b[:, 3] / 2)
     return np.sqrt(dx**2 + dy**2) / ((a[:, 3] + b[:, 3]) / 2)
+
+
+STAGE2_BOX_FEATURE_NAMES: tuple[str, ...] = (
+    "dist_over_height", "dist_over_width", "aspect_ratio", "relative_height", "relative_bottom",
+)
+
+
+def stage2_box_features(boxes: np.ndarray, ia: np.ndarray, ib: np.ndarray, image_height: float,
+                        eps: float = 1e-5, clamp: tuple[float, float] = (-10.0, 10.0)) -> np.ndarray:
+    """(M, 5) box-only terms of the Stage 2 10-D vector (its positions 0, 1, 5, 6, 7): centre distance over
+    mean height and over mean width, mean aspect h/w, mean height and mean bottom over image height. They need
+    no pixels, so they serve datasets without frames (CAVIAR) and the geometry-only ablation."""
+    boxes = np.asarray(boxes, dtype=np.float64)
+    a, b = boxes[ia], boxes[ib]
+    dist = np.hypot((a[:, 0] + a[:, 2] / 2) - (b[:, 0] + b[:, 2] / 2), (a[:, 1] + a[:, 3] / 2) - (b[:, 1] + b[:, 3] / 2))
+    mh = np.maximum((a[:, 3] + b[:, 3]) / 2, eps)
+    mw = np.maximum((a[:, 2] + b[:, 2]) / 2, eps)
+    aspect = (a[:, 3] / np.maximum(a[:, 2], eps) + b[:, 3] / np.maximum(b[:, 2], eps)) / 2
+    hi = max(float(image_height), eps)
+    bottom = ((a[:, 1] + a[:, 3]) + (b[:, 1] + b[:, 3])) / 2
+    out = np.stack([dist / mh, dist / mw, aspect, mh / hi, bottom / hi], 1)
+    return np.clip(out, *clamp).astype(np.float32)

@@ -17,7 +17,8 @@ from pairint.data.readers import load_scenes
 from pairint.data.schema import Scene
 from pairint.datamodules import Stage1DataModule
 from pairint.features.cache import PairTable, cached_pair_table
-from pairint.features.geometry import STAGE1_FEATURE_NAMES, stage1_pair_features
+from pairint.features.geometry import STAGE1_FEATURE_NAMES
+from pairint.features.pair_features import Stage1Featurizer
 from pairint.io import atomic_write, atomic_write_json
 from pairint.metrics import GroupEvaluator, best_threshold, causal_pair_smoothing, pair_scores
 from pairint.models.losses import balanced_class_weights
@@ -29,38 +30,36 @@ DISTANCE_COLUMN = STAGE1_FEATURE_NAMES.index("center_dist_norm")
 
 
 # ----------------------------------------------------------------------------------------------- tables
-def build_stage1_table(scenes: list[Scene], feat_cfg: DictConfig) -> PairTable:
-    """Every pair of every frame with >= 2 persons: 7-D geometry (+ track motion when asked)."""
-    use_track = "track" in str(feat_cfg.set).split("+")
-    names = list(STAGE1_FEATURE_NAMES)
-    if use_track:
-        from pairint.features.motion import TRACK_FEATURE_NAMES, TrackHistory, pair_track_features
-
-        names += [f"track_{n}" for n in TRACK_FEATURE_NAMES]
+def build_stage1_table(scenes: list[Scene], feat_cfg: DictConfig, motion_cfg: DictConfig | None) -> PairTable:
+    """Every pair of every labelled frame with >= 2 persons: 7-D geometry (+ track motion when asked)."""
+    featurizer = Stage1Featurizer(feat_cfg, motion_cfg)
     rows = []
     for si, scene in enumerate(scenes):
-        history = TrackHistory(window_s=float(feat_cfg.track_window_s)) if use_track else None
+        featurizer.reset()
         for frame in scene.frames:
-            boxes, ids = frame.boxes(), frame.track_ids()
-            if history is not None:
-                history.update(frame.time, ids, boxes)
+            featurizer.update(frame.time, frame.track_ids(), frame.boxes())
             if len(frame.persons) < 2 or not frame.labelled:
                 continue
             fp = frame_pairs(frame)
-            x = stage1_pair_features(boxes, fp.ia, fp.ib, frame.width, frame.height, frame.panoramic)
-            if history is not None:
-                vel, valid = history.velocities(ids)
-                x = np.hstack([x, pair_track_features(vel, valid, boxes, fp.ia, fp.ib, feat_cfg)])
+            x = featurizer.features(fp.ia, fp.ib, frame.width, frame.height, frame.panoramic)
             m = len(fp)
             rows.append(dict(x=x, interacting=fp.interacting, type=fp.type, scene=np.full(m, si),
                              frame=np.full(m, frame.index), track_a=fp.track_a, track_b=fp.track_b))
-    return PairTable.from_rows(rows, names, [s.name for s in scenes], len(names))
+    return PairTable.from_rows(rows, featurizer.names, [s.name for s in scenes], len(featurizer.names))
+
+
+def stage1_feature_key(cfg: DictConfig) -> dict:
+    key = {"features": OmegaConf.to_container(cfg.features, resolve=True)}
+    if "track" in str(cfg.features.set):
+        key["motion"] = OmegaConf.to_container(cfg.motion_features, resolve=True)
+    return key
 
 
 def stage1_table(cfg: DictConfig, split: str) -> PairTable:
     return cached_pair_table(
-        "stage1", cfg.data, split, cfg.features, cfg.cache,
-        lambda: load_scenes(cfg.data, split), lambda scenes: build_stage1_table(scenes, cfg.features),
+        "stage1", cfg.data, split, stage1_feature_key(cfg), cfg.cache,
+        lambda: load_scenes(cfg.data, split),
+        lambda scenes: build_stage1_table(scenes, cfg.features, cfg.get("motion_features")),
     )
 
 
@@ -276,8 +275,9 @@ def evaluate_stage1(cfg: DictConfig) -> dict:
     model = load_stage1(cfg.checkpoint)
     trained = OmegaConf.create(model.extra.get("config", {}))
     # features must be computed exactly as at training time; the data (and its split) are the user's
-    if "features" in trained:
-        cfg.features = trained.features
+    for key in ("features", "motion_features"):
+        if key in trained:
+            cfg[key] = trained[key]
     split = str(cfg.data.get("split") or "test")
     table = stage1_table(cfg, split)
     ev = GroupEvaluator(table.frame_keys(), table.track_a, table.track_b, table.interacting)

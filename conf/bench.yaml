@@ -1,0 +1,31 @@
+# `pairint bench out=DIR [frames=N warmup=N] [flow=farneback|dis] [flow.scale=S] [source=vtest|demo|synthetic]`
+# Measured per-stage latency and end-to-end FPS; writes out/bench.json and prints the table.
+# Builds on conf/infer.yaml: the pipeline, tracker, threads and box-file settings are the same.
+defaults:
+  - infer
+  - _self_
+  - override flow: dis      # the end-to-end row's flow (merged over the Stage 2 checkpoint's): DIS at scale 0.5
+  - override detector: hog  # the detector row (null to skip it)
+
+out: runs/bench
+source: auto                # auto: vtest when the files exist, else demo | vtest | demo | synthetic
+video: ../shared/data/pets2009/vtest.avi
+boxes: ../shared/data/pets2009/PETS2009-S2L1.xml
+start_frame: 0
+width: 648                  # frames resized to this (the paper's robot camera), boxes scaled with them
+height: 486
+persons: 10                 # persons per frame: the lowest ids kept, missing ones padded with jittered copies
+jitter: 0.3                 # a padded copy moves by up to this fraction of its box size
+seed: 0
+frames: 200                 # timed frames per row (median over these) ...
+warmup: 20                  # ... after this many untimed ones
+max_images: 120             # distinct frames held in memory (cycled when frames + warmup is larger)
+detector_frames: 30         # the detector row uses fewer frames (it is slow)
+backbone_frames: 60         # so does the appearance backbone row
+crowd_persons: 100          # Stage 1 + grouping on a crowd (100 persons = 4,950 pairs)
+flow_grid:                  # flow rows: every backend x working scale (conf/flow/<backend>.yaml otherwise)
+  backends: [farneback, dis]
+  scales: [1.0, 0.5, 0.25]
+backbone_name: mobilenetv3  # the appearance row's backbone (conf/backbone); none: skip the row
+backbone_overrides:
+  pretrained: false         # random weights are fine for timing (the table says so)

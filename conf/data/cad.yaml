@@ -1,0 +1,22 @@
+# Collective Activity Dataset frames with social-CAD group/activity annotations.
+name: cad
+reader: social_cad
+root: data/cad
+obtain: "CAD ActivityDataset (seqNN/frameNNNN.jpg) plus the social-CAD annotation files in social_CAD/; see README"
+annotations_dir: social_CAD       # <N>_annotations.txt (N the sequence number, also 0N_ / seq0N_)
+frames: "seq{seq:02d}/frame{frame:04d}.jpg"   # frame image path under root
+image_width: 720
+image_height: 480
+panoramic: false
+fps: 30.0
+frame_step: 1               # keep every n-th annotated frame
+no_group_id: null           # a social_group_id that marks a person alone (null: every id is a group)
+skip_bad_boxes: false       # true: a zero/negative-size or non-finite box is a counted, logged skip; false: an error
+# social_activity_id -> pairint type: 1 Crossing, 4 Walking -> walking; 2 Waiting, 3 Queuing, 5 Talking -> standing;
+# 0 NA -> positive without a type.
+activity_types: {0: null, 1: walking, 2: standing, 3: standing, 4: walking, 5: standing}
+splits:
+  train: [30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44]
+  val: [1, 2, 3, 4, 12, 13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 26]
+  test: [5, 6, 7, 8, 9, 10, 11, 15, 16, 25, 28, 29]
+split: test

@@ -1,0 +1,26 @@
+# CAVIAR INRIA-lobby clips: CVML ground truth (boxes, tracks, groups), 384x288 at 25 fps.
+name: caviar
+reader: cvml
+root: data/caviar
+obtain: "download the ground-truth XML (and optionally the JPEG frames) of the INRIA-lobby clips from the CAVIAR site (homepages.inf.ed.ac.uk/rbf/CAVIARDATA1/)"
+image_width: 384
+image_height: 288
+panoramic: false
+fps: 25.0
+files: "{scene}.xml"        # one CVML file per scene, under root
+frames_dir: null            # e.g. "{scene}" : folder of JPEG frames, numbered in order
+video: null                 # e.g. "{scene}.mpg"
+frame_step: 1
+skip_bad_boxes: false       # true: a zero/negative-size or non-finite box is a counted, logged skip; false: an error
+# CVML group <situation> -> pairint type; a listed situation that maps to null is a positive without type.
+situation_types: {moving: walking, interacting: standing, joining: null, "split up": null, fighting: null, "leaving object": null, "leaving victim": null}
+skip_unknown_situations: false   # true: an unknown group situation is a counted, logged skip; false: an error
+labelled: true
+# Split by clip, never by frame. val holds two clips with both walking (moving) and standing (interacting)
+# groups (ms3ggt, spgt: 319 walking / 82 standing positive pair-frames), a fight clip (fomdgt3) and two clips
+# without groups (br4gt, lbbcgt) for false positives. (spgt replaced rwgt, which has moving groups only and
+# left val with 22 standing pair-frames from a single clip.) The held-out CAVIAR clips are the test set.
+splits:
+  train: [br1gt, br2gt, bww1gt, fcgt, fomdgt1, fra1gt, lb1gt, lbgt, lbpugt, mws1gt, mwt2gt, ricgt, rwgt, wk1gt, rffgt]
+  val: [br4gt, fomdgt3, lbbcgt, ms3ggt, spgt]
+split: val

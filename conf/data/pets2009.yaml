@@ -1,0 +1,19 @@
+# PETS 2009 S2L1 View 001 (vtest.avi from OpenCV's samples) with CVML ground-truth boxes; no group labels.
+name: pets2009
+reader: cvml
+root: data/pets2009
+obtain: "vtest.avi ships in OpenCV's samples/data (Debian package opencv-doc); the CVML boxes PETS2009-S2L1.xml come from the PETS 2009 ground truth"
+image_width: 768
+image_height: 576
+panoramic: false
+fps: 7.0                    # recorded at 7 fps (the AVI header says 10)
+files: "{scene}.xml"
+frames_dir: null
+video: vtest.avi
+frame_step: 1
+skip_bad_boxes: false       # true: a zero/negative-size or non-finite box is a counted, logged skip; false: an error
+situation_types: {}
+skip_unknown_situations: false
+labelled: false             # boxes only: no pair labels
+splits: {}
+split: all

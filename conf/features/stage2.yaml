@@ -1,0 +1,34 @@
+# Stage 2 pair features (pairint.features.motion): the paper's 10-D geometric-motion vector as the paper
+# intends it, in units that transfer across cameras, plus track-motion cues (beyond the paper).
+# Motion is per SECOND (flow / dt) and per box height: "h/s" below = box heights per second.
+set: both                   # geometry [0,1,5,6,7] | motion [2,3,4,8,9] | both (all 10)
+eps: 1.0e-5                 # floor of denominators in pixels (box sizes, image height)
+clamp: [-10.0, 10.0]        # every feature is clipped to this range (as the reference)
+vertical_dominance:
+  eps: 0.02                 # h/s: floor of mean |fx| in mean|fy| / max(mean|fx|, eps), so a static box gives ~0
+  max: 10.0
+direction:                  # direction consistency R (mean resultant length) over "moving" union pixels
+  min_speed: 0.1            # h/s: a pixel is moving above this (~1 px/frame for a 150 px person at 15 fps,
+                            # the reference's 1 px threshold on JRDB)
+  min_pixels: 10            # R = 0 with fewer moving pixels than this ...
+  min_fraction: 0.02        # ... or than this fraction of the union (so the rule does not depend on scale)
+  level_ratio: 1.25         # box height / image height snaps to powers of this for the threshold (<= 12 % off);
+                            # each distinct snapped value costs 3 integral images per frame
+  stride: 2                 # R uses every stride-th pixel (image coordinates); flow is smooth over several
+                            # pixels, so 2 matches 1 (the reference: every pixel) at a quarter of the cost
+synchrony:                  # 1 - clip(|a - b| / norm, 0, 1) per cue, weighted geometric mean (reference §2.6)
+  weights: {flow_mean: 0.4, flow_std: 0.3, aspect: 0.2, vertical_dominance: 0.1}
+  # Normalisers for OUR units. A walking person's box-mean flow is ~0.5 h/s (body ~0.8 h/s at 1.4 m/s over
+  # a ~60 % filled box), a standing one ~0.05: 0.5 h/s makes "one walks, one stands" ~0 and a matched pace
+  # ~0.9. The box's speed spread is ~0.3 h/s walking: 0.3. Aspect (h/w) and vertical dominance are unit-free
+  # ratios, so the reference's 1.0 and 2.0 keep their meaning.
+  norms: {flow_mean: 0.5, flow_std: 0.3, aspect: 1.0, vertical_dominance: 2.0}
+track:                      # track motion from box-centre histories (TrackHistory, pair_track_features)
+  window_s: 1.0             # least-squares velocity over the last window_s seconds of each track
+  max_samples: 64           # per-track ring buffer; samples closer than window_s / (max_samples - 1) are skipped
+  max_tracks: 256           # more live tracks than this: the least recently seen is dropped
+  forget_s: 2.0             # a track not seen for this long is forgotten
+  min_samples: 3            # fewer samples in the window: velocity invalid
+  min_span_s: 0.2           # ... or a shorter time span than this
+  static_speed: 0.1         # h/s: slower counts as standing (heading alignment 0, speed ratio 1 when both)
+  clamp: [-10.0, 10.0]

@@ -1,0 +1,17 @@
+# Dense optical flow for Stage 2 motion features (pairint.features.flow): OpenCV's DIS flow, the fast
+# choice for the robot (see the timings in pairint.features.flow's report). Same keys as farneback.yaml.
+backend: dis
+scale: 0.5                 # working scale: frames are turned grey and resized once
+compensation: homography   # ego-motion compensation: homography | median | none (see compensation_report)
+background:                # background = pixels outside every (grown) person box and the image border
+  box_margin: 0.15         # each box grows by this fraction of its width / height on every side
+  border: 0.03             # fraction of the image width / height left out at each edge (pixels leave the view)
+  sample_points: 1500      # about this many background grid points feed the median / homography fit
+  min_points: 40           # fewer background points (or homography inliers): fall back (homography -> median -> none)
+homography:
+  ransac_threshold: 1.0    # RANSAC reprojection threshold, working pixels
+  max_iters: 500
+  confidence: 0.99
+dis:                       # cv2.DISOpticalFlow
+  preset: fast             # ultrafast | fast | medium
+  overrides: {}            # e.g. {finest_scale: 1, patch_size: 8, variational_refinement_iterations: 5}

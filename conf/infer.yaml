@@ -1,0 +1,64 @@
+# Zero-shot inference: `pairint infer input=VIDEO_OR_FRAMES_DIR [boxes=MOT_OR_CVML_FILE] [detector=hog|yolo]
+#                      out=DIR [stage1=CKPT stage2=CKPT] [fps=N] [max_frames=N] [flow=dis] [flow.scale=0.5]`
+# Outputs in out/: annotated.mp4 (mp4v), frames.jsonl (one record per frame), summary.json.
+defaults:
+  - _self_
+  - detector: null          # detector=hog (OpenCV HOG, offline) | yolo (your ONNX weights); overrides boxes=
+  - flow: null              # flow=dis | farneback: replace the checkpoint's flow backend (speed / accuracy trade-off)
+
+input: null                 # a video file or a folder of numbered images
+boxes: null                 # person boxes with track ids: CVML .xml or MOT .txt (frame,id,x,y,w,h,...)
+out: runs/infer
+stage1: runs/demo/stage1/best.ckpt
+stage2: runs/demo/stage2/best.ckpt   # null: Stage 1 and groups only, no interaction types
+fps: null                   # null: from the box file's data config (PETS 2009: 7), else the video header
+start_frame: 0              # first frame position to process (0-based)
+max_frames: null            # stop after this many frames
+track: auto                 # auto: track only boxes without ids (detector output) | always: re-track file boxes too
+write_video: true
+progress: true              # tqdm progress bar
+
+threads:                    # pinned for the run (torch.set_num_threads, cv2.setNumThreads)
+  torch: 2
+  cv2: 2
+
+# How a box file is read: by suffix, the reader and the conf/data/<data>.yaml whose settings it takes;
+# first_frame is the file's number of video frame 0 (CVML counts from 0, MOT from 1).
+box_formats:
+  xml: {reader: cvml, data: pets2009, first_frame: 0}
+  txt: {reader: mot, data: mot, first_frame: 1}
+
+# Keys merged over the Stage 2 checkpoint's flow config; null keeps the trained value.
+flow:
+  scale: null
+
+pipeline:                   # pairint.pipeline.Pipeline settings (also Pipeline.from_checkpoints(**overrides))
+  threshold: null           # Stage 1 probability for "together"; null: the checkpoint's (chosen on val)
+  smoothing_window: 1       # causal mean of a pair's probability over its last N frames (1: off); N > 1 uses
+                            # the checkpoint's threshold for that window when it has one
+  smoothing_forget_frames: 30   # a pair unseen this many frames loses its smoothing history
+  min_group_size: 2         # groups smaller than this are not reported
+  group_memory_frames: 5    # a vanished group keeps its id this many frames (for one-frame drop-outs)
+  panoramic: false          # 360-degree panorama (wrap-around distances)
+  image_width: null         # null: the frame's own size
+  image_height: null
+  fps: null                 # for step(time=None): time = frame count / fps; null: the wall clock
+  backbone: {}              # keys merged over the Stage 2 checkpoint's backbone config (e.g. weights: PATH)
+  tracker:                  # pairint.track.IouTracker, for boxes without ids
+    min_iou: 0.2            # predicted box vs detection IoU needed to continue a track
+    confirm_hits: 3         # a track is reported after this many consecutive matched frames
+    max_misses: 5           # a confirmed track is deleted after more missed frames than this
+    velocity_smoothing: 0.5 # weight of the newest velocity measurement (constant-velocity model)
+    max_tracks: 256
+
+viz:                        # pairint.viz.FrameDrawer (BGR colours)
+  colors:
+    walking: [0, 165, 255]  # orange
+    standing: [255, 160, 0] # blue
+    sitting: [80, 200, 60]  # green
+  untyped_color: [255, 0, 255]   # magenta: together, Stage 2 type not known yet
+  person_color: [255, 255, 255]
+  thickness: 2
+  font_scale: 0.45
+  group_padding: 0.08       # group outline margin around member boxes, fraction of box size
+  legend: true

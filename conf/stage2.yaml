@@ -1,0 +1,61 @@
+# Stage 2: interaction type of each interacting pair (walking / standing / sitting together).
+# `pairint train stage2 [backbone=none|mobilenetv3|...] [features=both|geometry|motion] out=DIR`
+defaults:
+  - data: demo
+  - features: both
+  - flow: farneback
+  - backbone: none
+  - _self_
+
+stage: 2
+seed: 42
+out: runs/stage2
+checkpoint: null            # for `pairint evaluate stage2 checkpoint=...`
+stage1_checkpoint: null     # Stage 1 model for end-to-end group activity (predicted groups)
+resume: false
+
+features:
+  motion: flow              # flow (dense optical flow, needs frames) | track (box tracks) | both
+
+model:
+  hidden_dims: [512, 256, 128]   # relation network widths: R = 4 * hd[0]/2 + hd[0]/4 = 1152 (paper)
+  mlp_hidden_dims: [256, 128]    # no-backbone geometric-motion MLP
+  dropout: 0.3
+
+loss:
+  gamma: 2.0
+  class_weights: balanced
+
+optim:
+  lr: 1.0e-4                # paper: AdamW, fixed lr 1e-4, weight decay 1e-5
+  weight_decay: 1.0e-5
+  scheduler: none           # none | cosine
+
+sampler:
+  weighted: true
+
+augment:
+  hflip: 0.5                # probability of mirroring a sample (crops mirrored; geometry/motion are mirror-invariant)
+
+trainer:
+  max_epochs: 60
+  batch_size: 64
+  patience: 15
+  accelerator: cpu
+  devices: 1
+  strategy: auto
+  deterministic: true
+  enable_progress_bar: false
+  limit_train_batches: 1.0
+
+cache:
+  dir: data/cache
+  shards: 1
+  shard: null
+
+mlflow:
+  enabled: true
+  tracking_uri: sqlite:///mlruns/mlflow.db
+  artifact_location: mlruns/artifacts
+  experiment: pairint-stage2
+  run_name: null

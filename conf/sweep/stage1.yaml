@@ -1,0 +1,19 @@
+# Stage 1 search space (`pairint sweep stage1`, or sweep=stage1). Each params key is a stage-1 config key:
+#   {type: float|int, low, high, log: false, step: null} or {type: categorical, choices: [...]} (choices may
+#   be lists); group: true marks a Hydra config-group choice (conf/<key>/<choice>.yaml) that is applied when
+#   the trial's config is composed.
+target: stage1
+objective: membership_accuracy   # val metrics.json key maximised; at temporal.window > 1 the smoothed window's
+direction: maximize
+monitor: val/ap                  # Lightning metric reported each validation epoch to the pruner
+params:
+  model.hidden_dims: {type: categorical, choices: [[16, 8], [32, 16], [64, 32], [64, 32, 16]]}
+  model.dropout: {type: float, low: 0.0, high: 0.5}
+  optim.lr: {type: float, low: 1.0e-4, high: 1.0e-2, log: true}
+  optim.weight_decay: {type: float, low: 1.0e-6, high: 1.0e-3, log: true}
+  loss.gamma: {type: float, low: 0.0, high: 4.0}
+  # Threshold policy. On val, `membership_accuracy` maximises this objective by construction; `pair_f1`
+  # competes with sweep.objective=pair_f1. Off for now: threshold.objective=pair_f1 fails in stage 1's
+  # distance baseline (negative thresholds handed to torchmetrics).
+  # threshold.objective: {type: categorical, choices: [membership_accuracy, pair_f1]}
+  temporal.window: {type: categorical, choices: [1, 5, 15]}   # causal frames averaged per pair

@@ -1,0 +1,217 @@
+"""CVML XML ground truth (CAVIAR, PETS 2009), parsed with defusedxml.
+
+One file per scene (``data.files`` with ``{scene}``)::
+
+    <dataset><frame number="0">
+      <objectlist><object id="1"><box xc="184" yc="204" w="55" h="30"/>...</object></objectlist>
+      <grouplist><group id="0"><members>1,2</members>
+        <hypothesislist><hypothesis evaluation="1.0"><situation>moving</situation></hypothesis></hypothesislist>
+      </group></grouplist>
+    </frame>...</dataset>
+
+Boxes are given by their centre. Two persons form a positive pair in a frame iff both are members of one group
+of that frame; the pair type is the group situation mapped through ``data.situation_types`` (a situation mapped
+to null is a positive without a type). An unknown situation is a DataError naming file, frame and group, or
+with ``data.skip_unknown_situations`` a counted, logged skip of the *type* only: the group's pairs stay
+positives, without a type (dropping them would turn true pairs into negatives). ``data.labelled: false``
+(PETS 2009 boxes) gives unlabelled frames and ignores any grouplist.
+
+Pixels: ``data.frames_dir`` (a folder of numbered images; frame number k is the k-th image in number order)
+and/or ``data.video`` (frame number k is video frame k).
+"""
+
+from __future__ import annotations
+
+import logging
+from itertools import combinations
+from pathlib import Path
+from xml.etree.ElementTree import Element, ParseError
+
+import defusedxml
+import defusedxml.ElementTree as SafeET
+from omegaconf import DictConfig
+
+from pairint.data.readers import register
+from pairint.data.readers._common import (
+    Skips,
+    configured_fps,
+    flag,
+    frame_step,
+    numbered_images,
+    person_box,
+    scene_pattern_path,
+    scenes_matching,
+    type_index,
+)
+from pairint.data.schema import NO_TYPE, DataError, Frame, Person, Scene
+
+log = logging.getLogger(__name__)
+
+
+def scene_names(root: Path, cfg: DictConfig) -> list[str]:
+    return scenes_matching(Path(root), cfg.files)
+
+
+def read_scenes(root: Path, names: list[str] | None, cfg: DictConfig) -> list[Scene]:
+    root = Path(root)
+    if names is None:
+        names = scene_names(root, cfg)
+    situations = {
+        str(k).strip().lower(): type_index(v, f"data.situation_types[{k!r}]") for k, v in cfg.situation_types.items()
+    }
+    return [read_scene(root, str(name), cfg, situations) for name in names]
+
+
+def _parsed_frames(path: Path):
+    """Yield each <frame> element once it is complete, freeing it afterwards (keeps memory flat)."""
+    try:
+        for _, elem in SafeET.iterparse(str(path), events=("end",)):
+            if elem.tag == "frame":
+                yield elem
+                elem.clear()
+    except defusedxml.DefusedXmlException as exc:
+        raise DataError(
+            f"{path}: refused to parse: the XML declares entities or external references ({exc}); CVML files "
+            "need none, and expanding them is unsafe (entity-expansion attack)"
+        ) from exc
+    except ParseError as exc:
+        raise DataError(f"{path}: malformed XML: {exc}") from exc
+
+
+def read_scene(root: Path, name: str, cfg: DictConfig, situations: dict[str, int]) -> Scene:
+    path = scene_pattern_path(root, cfg.files, name)
+    if not path.is_file():
+        raise DataError(f"cvml: scene {name}: file {path} does not exist (data.files={cfg.files})")
+    fps = configured_fps(cfg, str(path))
+    labelled = bool(cfg.labelled)
+    skip_bad = flag(cfg, "skip_bad_boxes")
+    skip_unknown = flag(cfg, "skip_unknown_situations")
+    skips = Skips(str(path))
+
+    images = None
+    if cfg.get("frames_dir"):
+        images = numbered_images(scene_pattern_path(root, cfg.frames_dir, name))
+    video = None
+    if cfg.get("video"):
+        video = scene_pattern_path(root, cfg.video, name)
+        if not video.is_file():
+            raise DataError(f"cvml: scene {name}: video {video} does not exist (data.video={cfg.video})")
+
+    frames: dict[int, Frame] = {}
+    for elem in _parsed_frames(path):
+        num = _int_attr(elem, "number", f"{path}: <frame> #{len(frames)}")
+        if num in frames:
+            raise DataError(f"{path}: frame {num} appears twice")
+        where = f"{path}: frame {num}"
+        persons = _persons(elem, where, skips, skip_bad)
+        interactions: dict[tuple[int, int], int] = {}
+        groups: dict[int, int] | None = None
+        if labelled:
+            groups = {}
+            for g in elem.iterfind("grouplist/group"):
+                _add_group(g, where, persons, situations, skip_unknown, skips, interactions, groups)
+        image_path = None
+        if images is not None:
+            if num < len(images):
+                image_path = images[num]
+            else:
+                skips.add(f"frames without an image in the frames folder ({len(images)} images)", where)
+        frames[num] = Frame(
+            index=num,
+            time=num / fps,
+            width=int(cfg.image_width),
+            height=int(cfg.image_height),
+            panoramic=bool(cfg.panoramic),
+            image_path=image_path,
+            video_frame=num if video is not None else None,
+            persons=[persons[k] for k in sorted(persons)],
+            interactions=dict(sorted(interactions.items())),
+            groups=groups,
+            labelled=labelled,
+        )
+    skips.log(log)
+    kept = [frames[n] for n in sorted(frames)][:: frame_step(cfg, str(path))]
+    return Scene(name=name, frames=kept, fps=fps, video_path=video)
+
+
+def _int_attr(elem: Element, attr: str, where: str) -> int:
+    value = elem.get(attr)
+    try:
+        return int(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise DataError(f"{where}: <{elem.tag}> attribute {attr}={value!r} is not an integer") from None
+
+
+def _persons(frame: Element, where: str, skips: Skips, skip_bad: bool) -> dict[int, Person]:
+    persons: dict[int, Person] = {}
+    for obj in frame.iterfind("objectlist/object"):
+        oid = _int_attr(obj, "id", where)
+        record = f"{where} object {oid}"
+        if oid in persons:
+            raise DataError(f"{record}: the object id appears twice in the frame")
+        box = obj.find("box")
+        if box is None:
+            raise DataError(f"{record}: object has no <box>")
+        try:
+            xc, yc, w, h = (float(box.get(k)) for k in ("xc", "yc", "w", "h"))  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            raise DataError(f"{record}: <box> needs numeric xc, yc, w, h, got {dict(box.attrib)}") from None
+        checked = person_box((xc - w / 2.0, yc - h / 2.0, w, h), record, skips, skip_bad)
+        if checked is not None:
+            persons[oid] = Person(track_id=oid, box=checked)
+    return persons
+
+
+def _situation(group: Element) -> str | None:
+    """The group situation: a direct <situation>, else that of the best-scored hypothesis."""
+    direct = group.findtext("situation")
+    if direct is not None:
+        return direct.strip()
+    best, best_score = None, float("-inf")
+    for hyp in group.iterfind("hypothesislist/hypothesis"):
+        text = hyp.findtext("situation")
+        try:
+            score = float(hyp.get("evaluation", "0"))
+        except ValueError:
+            score = 0.0
+        if text is not None and score > best_score:
+            best, best_score = text.strip(), score
+    return best
+
+
+def _add_group(group, where, persons, situations, skip_unknown, skips, interactions, groups) -> None:
+    gid = _int_attr(group, "id", where)
+    record = f"{where} group {gid}"
+    text = group.findtext("members")
+    try:
+        members = sorted({int(m) for m in (text or "").split(",") if m.strip()})
+    except ValueError:
+        raise DataError(f"{record}: <members> must be a comma list of object ids, got {text!r}") from None
+    situation = _situation(group)
+    key = (situation or "").lower()
+    if key in situations:
+        kind = situations[key]
+    elif skip_unknown:
+        reason = "group situations not in data.situation_types (pairs kept, without a type)"
+        skips.add(reason, f"{record} {situation!r}")
+        kind = NO_TYPE
+    else:
+        raise DataError(
+            f"{record}: situation {situation!r} is not in data.situation_types (known: {sorted(situations)}); "
+            "add it there or set data.skip_unknown_situations=true"
+        )
+    present = []
+    for m in members:
+        if m in persons:
+            present.append(m)
+        else:
+            skips.add("group members not in the frame's objectlist", f"{record} member {m}")
+    for m in present:
+        groups.setdefault(m, gid)
+    for a, b in combinations(present, 2):
+        # A pair in two groups keeps the first group's type unless that one had none.
+        if interactions.get((a, b), NO_TYPE) == NO_TYPE:
+            interactions[(a, b)] = kind
+
+
+register("cvml", read_scenes, scene_names)

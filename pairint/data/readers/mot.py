@@ -1,0 +1,183 @@
+"""Your own tracks in MOTChallenge format, with a video or a folder of frames. Unlabelled.
+
+Track files ``<root>/`` + ``data.files`` (``{scene}.txt``) with rows ``frame,id,x,y,w,h,conf,...`` (comma
+separated, frames 1-based, x/y the top-left corner); pixels from ``data.video`` (a pattern, or a list of patterns
+tried in order, with ``{scene}``) or else ``data.frames_dir`` (a folder of numbered images; MOT frame n is the
+n-th image in number order).
+
+``Frame.index`` is the MOT frame number as written in the file (so outputs can be matched back to it);
+``video_frame`` is the 0-based position ``n - 1`` and ``time = (n - 1) / fps``. Rows with a confidence below
+``data.min_confidence`` are dropped; a row without the conf column is kept. Image size and fps come from conf
+or, when null there, from the video (fps) / video or first image (size).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from pathlib import Path
+
+import cv2
+from omegaconf import DictConfig, ListConfig
+
+from pairint.data.readers import register
+from pairint.data.readers._common import (
+    Skips,
+    flag,
+    numbered_images,
+    person_box,
+    positive_fps,
+    scene_pattern_path,
+    scenes_matching,
+)
+from pairint.data.schema import DataError, Frame, Person, Scene
+
+log = logging.getLogger(__name__)
+
+MIN_COLUMNS = 6  # frame, id, x, y, w, h
+CONF_COLUMN = 6
+
+
+def scene_names(root: Path, cfg: DictConfig) -> list[str]:
+    return scenes_matching(Path(root), cfg.files)
+
+
+def read_scenes(root: Path, names: list[str] | None, cfg: DictConfig) -> list[Scene]:
+    root = Path(root)
+    if names is None:
+        names = scene_names(root, cfg)
+    return [read_scene(root, str(name), cfg) for name in names]
+
+
+def _video_patterns(cfg: DictConfig) -> list[str]:
+    video = cfg.get("video")
+    if not video:
+        return []
+    return [str(v) for v in video] if isinstance(video, (list, ListConfig)) else [str(video)]
+
+
+def _int(token: str, what: str, where: str) -> int:
+    try:
+        value = float(token)
+    except ValueError:
+        raise DataError(f"{where}: {what} {token.strip()!r} is not a number") from None
+    if not math.isfinite(value) or value != int(value):
+        raise DataError(f"{where}: {what} {token.strip()!r} is not an integer")
+    return int(value)
+
+
+def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
+    path = scene_pattern_path(root, cfg.files, name)
+    if not path.is_file():
+        raise DataError(f"mot: scene {name}: track file {path} does not exist")
+    min_conf = float(cfg.min_confidence)
+    skip_bad = flag(cfg, "skip_bad_boxes")
+    skips = Skips(str(path))
+
+    rows: dict[int, dict[int, Person]] = {}
+    for lineno, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        where = f"{path}:{lineno}"
+        tokens = line.split(",")
+        if len(tokens) < MIN_COLUMNS:
+            raise DataError(
+                f"{where}: expected at least {MIN_COLUMNS} comma-separated columns frame,id,x,y,w,h, "
+                f"got {line.strip()!r}"
+            )
+        frame = _int(tokens[0], "frame", where)
+        track = _int(tokens[1], "id", where)
+        if frame < 1:
+            raise DataError(f"{where}: frame {frame}: MOT frames are numbered from 1")
+        where = f"{where} (frame {frame}, id {track})"
+        if len(tokens) > CONF_COLUMN and tokens[CONF_COLUMN].strip():
+            try:
+                conf = float(tokens[CONF_COLUMN])
+            except ValueError:
+                raise DataError(f"{where}: conf {tokens[CONF_COLUMN].strip()!r} is not a number") from None
+            if not conf >= min_conf:  # NaN confidence fails too
+                continue
+        try:
+            box_values = [float(t) for t in tokens[2:6]]
+        except ValueError:
+            raise DataError(f"{where}: box x,y,w,h must be numbers, got {[t.strip() for t in tokens[2:6]]}") from None
+        box = person_box(box_values, where, skips, skip_bad)
+        if box is None:
+            continue
+        persons = rows.setdefault(frame, {})
+        if track in persons:
+            hint = " (id -1 marks untracked detections: run a tracker first)" if track < 0 else ""
+            raise DataError(f"{where}: id {track} appears twice in frame {frame}{hint}")
+        persons[track] = Person(track_id=track, box=box)
+
+    video, images = _media(root, name, cfg)
+    width, height, fps = _geometry(cfg, video, images, path)
+    frames = []
+    for n in sorted(rows):
+        image_path = None
+        if images is not None:
+            if n <= len(images):
+                image_path = images[n - 1]
+            else:
+                skips.add(f"frames without an image in the frames folder ({len(images)} images)", f"{path}: frame {n}")
+        persons = rows[n]
+        frames.append(
+            Frame(
+                index=n,
+                time=(n - 1) / fps,
+                width=width,
+                height=height,
+                panoramic=bool(cfg.panoramic),
+                image_path=image_path,
+                video_frame=n - 1 if video is not None else None,
+                persons=[persons[k] for k in sorted(persons)],
+                labelled=False,
+            )
+        )
+    skips.log(log)
+    return Scene(name=name, frames=frames, fps=fps, video_path=video)
+
+
+def _media(root: Path, name: str, cfg: DictConfig) -> tuple[Path | None, list[Path] | None]:
+    """The scene's video, else its frames folder; (None, None) when neither exists."""
+    for pattern in _video_patterns(cfg):
+        video = scene_pattern_path(root, pattern, name)
+        if video.is_file():
+            return video, None
+    if cfg.get("frames_dir"):
+        folder = scene_pattern_path(root, cfg.frames_dir, name)
+        if folder.is_dir():
+            return None, numbered_images(folder)
+    return None, None
+
+
+def _geometry(cfg: DictConfig, video: Path | None, images: list[Path] | None, path: Path) -> tuple[int, int, float]:
+    """(width, height, fps) from conf, filling nulls from the video or the first image."""
+    width, height, fps = cfg.image_width, cfg.image_height, cfg.fps
+    if video is not None and (width is None or height is None or fps is None):
+        cap = cv2.VideoCapture(str(video))
+        try:
+            if not cap.isOpened():
+                raise DataError(f"{video}: cannot open the video (for {path})")
+            width = width if width is not None else int(cap.get(cv2.CAP_PROP_FRAME_WIDTH))
+            height = height if height is not None else int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+            fps = fps if fps is not None else cap.get(cv2.CAP_PROP_FPS)
+        finally:
+            cap.release()
+    elif images and (width is None or height is None):
+        img = cv2.imread(str(images[0]), cv2.IMREAD_COLOR)
+        if img is None:
+            raise DataError(f"{images[0]}: not a readable image (first frame for {path})")
+        height = height if height is not None else img.shape[0]
+        width = width if width is not None else img.shape[1]
+    missing = [k for k, v in (("image_width", width), ("image_height", height), ("fps", fps)) if v is None or v == 0]
+    if missing:
+        tried = ", ".join(_video_patterns(cfg) + ([str(cfg.frames_dir)] if cfg.get("frames_dir") else []))
+        raise DataError(
+            f"{path}: cannot tell {', '.join(missing)}: no readable video or frames folder found (tried {tried}); "
+            f"set data.{missing[0]} or provide the video"
+        )
+    return int(width), int(height), positive_fps(fps, str(path))
+
+
+register("mot", read_scenes, scene_names)

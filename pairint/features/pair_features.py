@@ -1,0 +1,137 @@
+"""Per-frame pair featurizers shared by the cache builders (offline, scene by scene) and the streaming
+Pipeline (online, frame by frame), so training and deployment compute features the same way.
+
+Call ``update(...)`` on every frame of a sequence (it feeds the track history and keeps the previous
+image), then ``features(...)`` for the pairs wanted in that frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from omegaconf import DictConfig
+
+from pairint.features.geometry import STAGE1_FEATURE_NAMES, STAGE2_BOX_FEATURE_NAMES, stage1_pair_features, stage2_box_features
+
+
+class Stage1Featurizer:
+    """The paper's 7-D geometry, plus track-motion cues when ``features.set`` is ``geometry+track``."""
+
+    def __init__(self, features_cfg: DictConfig, motion_cfg: DictConfig | None = None):
+        parts = str(features_cfg.set).split("+")
+        if parts[0] != "geometry" or not set(parts) <= {"geometry", "track"}:
+            raise ValueError(f"stage 1 features.set={features_cfg.set!r}: expected geometry or geometry+track")
+        self.use_track = "track" in parts
+        if self.use_track:
+            from pairint.features.motion import Stage2FeatureConfig
+
+            self.motion_cfg = Stage2FeatureConfig.from_config({**_plain(motion_cfg), "set": "both"})
+        self.names = list(STAGE1_FEATURE_NAMES)
+        if self.use_track:
+            from pairint.features.motion import TRACK_FEATURE_NAMES
+
+            self.names += list(TRACK_FEATURE_NAMES)
+        self.reset()
+
+    def reset(self) -> None:
+        self.history = None
+        if self.use_track:
+            from pairint.features.motion import TrackHistory
+
+            self.history = TrackHistory.from_config(self.motion_cfg)
+
+    def update(self, time: float, ids: np.ndarray, boxes: np.ndarray) -> None:
+        self._ids, self._boxes = ids, boxes
+        if self.history is not None:
+            self.history.update(time, ids, boxes)
+
+    def features(self, ia, ib, width: float, height: float, panoramic: bool) -> np.ndarray:
+        x = stage1_pair_features(self._boxes, ia, ib, width, height, panoramic)
+        if self.history is None:
+            return x
+        from pairint.features.motion import pair_track_features
+
+        vel, valid = self.history.velocities(self._ids)
+        return np.hstack([x, pair_track_features(vel, valid, self._boxes, ia, ib, self.motion_cfg)])
+
+
+def stage2_plan(features_cfg: DictConfig) -> tuple[bool, bool, bool]:
+    """(box geometry, flow motion, track motion) wanted by ``features.set`` and ``features.motion``."""
+    fset, motion = str(features_cfg.set), str(features_cfg.motion)
+    if fset not in ("geometry", "motion", "both", "none"):
+        raise ValueError(f"features.set={fset!r}: expected geometry, motion, both or none (appearance only)")
+    if motion not in ("flow", "track", "both"):
+        raise ValueError(f"features.motion={motion!r}: expected flow, track or both")
+    want_motion = fset in ("motion", "both")
+    return (fset in ("geometry", "both"), want_motion and motion in ("flow", "both"),
+            want_motion and motion in ("track", "both"))
+
+
+class Stage2Featurizer:
+    """Stage 2 geometric-motion vector: box geometry (10-D positions 0, 1, 5, 6, 7), flow motion (2, 3, 4,
+    8, 9; flow computed once per frame and shared by all its pairs) and track motion, as configured."""
+
+    def __init__(self, features_cfg: DictConfig, flow_cfg: DictConfig | None):
+        self.features_cfg, self.flow_cfg = features_cfg, flow_cfg
+        self.use_box, self.use_flow, self.use_track = stage2_plan(features_cfg)
+        self.names: list[str] = list(STAGE2_BOX_FEATURE_NAMES) if self.use_box else []
+        if self.use_flow:
+            from pairint.features.motion import FEATURE_NAMES, FEATURE_SETS
+
+            self.flow_cols = FEATURE_SETS["motion"]
+            self.names += [FEATURE_NAMES[i] for i in self.flow_cols]
+        if self.use_flow or self.use_track:
+            from pairint.features.motion import Stage2FeatureConfig
+
+            # parsed once: the motion module validates the whole group (set is ours, so pin a valid one)
+            self._parsed = Stage2FeatureConfig.from_config({**_plain(features_cfg), "set": "both"})
+        if self.use_track:
+            from pairint.features.motion import TRACK_FEATURE_NAMES
+
+            self.names += list(TRACK_FEATURE_NAMES)
+        self.needs_pixels = self.use_flow
+        self.reset()
+
+    def reset(self) -> None:
+        self.history = None
+        if self.use_track:
+            from pairint.features.motion import TrackHistory
+
+            self.history = TrackHistory.from_config(self._parsed)
+        self._prev_image = self._prev_time = None
+        self._image = self._time = None
+
+    @property
+    def has_previous(self) -> bool:
+        return self._prev_time is not None
+
+    def update(self, time: float, ids: np.ndarray, boxes: np.ndarray, image: np.ndarray | None = None) -> None:
+        self._prev_image, self._prev_time = self._image, self._time
+        self._image, self._time, self._ids, self._boxes = image, time, ids, boxes
+        if self.history is not None:
+            self.history.update(time, ids, boxes)
+
+    def features(self, ia, ib, image_height: float) -> np.ndarray:
+        cols = []
+        if self.use_box:
+            cols.append(stage2_box_features(self._boxes, ia, ib, image_height))
+        if self.use_flow:
+            from pairint.features.flow import dense_flow
+            from pairint.features.motion import pair_motion_features
+
+            if self._prev_image is None or self._image is None:
+                raise ValueError("flow motion features need this frame's and the previous frame's image")
+            ff = dense_flow(self._prev_image, self._image, self.flow_cfg, boxes=self._boxes)
+            f10 = pair_motion_features(ff, self._boxes, ia, ib, self._time - self._prev_time, image_height, self._parsed)
+            cols.append(f10[:, self.flow_cols])
+        if self.history is not None:
+            from pairint.features.motion import pair_track_features
+
+            vel, valid = self.history.velocities(self._ids)
+            cols.append(pair_track_features(vel, valid, self._boxes, ia, ib, self._parsed))
+        return np.hstack(cols).astype(np.float32) if cols else np.zeros((len(ia), 0), np.float32)
+
+
+def _plain(cfg) -> dict:
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)

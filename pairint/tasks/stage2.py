@@ -1,0 +1,352 @@
+"""Stage 2 end to end: cached geometric-motion (+ appearance) pair tables -> Stage2Module training with
+MLflow -> accuracy, MPCA, macro F1, FLOPs, and group activity over Stage 1's predicted groups."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from pairint.config import resolved, save_config
+from pairint.data.pairs import frame_pairs
+from pairint.data.readers import load_scenes
+from pairint.data.schema import INTERACTION_TYPES, Scene
+from pairint.datamodules import PairTableDataModule
+from pairint.features.cache import PairTable, cached_pair_table
+from pairint.features.pair_features import Stage2Featurizer, stage2_plan
+from pairint.groups import connected_groups, majority_type
+from pairint.io import atomic_write_json
+from pairint.metrics import frame_slices, matched_groups
+from pairint.models.losses import balanced_class_weights
+from pairint.models.stage2_module import Stage2Module, classification_metrics
+from pairint.tasks.stage1 import flat_metrics, make_trainer, save_lightning_checkpoint
+from pairint.tracking import flatten_params, log_artifacts, log_metrics, mlflow_logger
+
+log = logging.getLogger(__name__)
+
+
+# ----------------------------------------------------------------------------------------------- tables
+def build_stage2_table(scenes: list[Scene], cfg: DictConfig, backbone=None) -> PairTable:
+    """All pairs of every labelled frame that has a previous frame (so every feature set scores the same
+    rows): geometric-motion features per pair, appearance features per person."""
+    from pairint.data.video import FrameReader
+
+    featurizer = Stage2Featurizer(cfg.features, cfg.flow)
+    need_pixels = featurizer.needs_pixels or backbone is not None
+    rows, person_feats, person_feats_flip = [], [], []
+    n_persons = 0
+    for si, scene in enumerate(scenes):
+        featurizer.reset()
+        reader = FrameReader(scene) if need_pixels else None
+        try:
+            for frame in scene.frames:
+                boxes, ids = frame.boxes(), frame.track_ids()
+                img = reader.image(frame) if reader is not None else None
+                featurizer.update(frame.time, ids, boxes, img)
+                if not (featurizer.has_previous and frame.labelled and len(frame.persons) >= 2):
+                    continue
+                fp = frame_pairs(frame)
+                m = len(fp)
+                row = dict(x=featurizer.features(fp.ia, fp.ib, frame.height), interacting=fp.interacting,
+                           type=fp.type, scene=np.full(m, si), frame=np.full(m, frame.index),
+                           track_a=fp.track_a, track_b=fp.track_b)
+                if backbone is not None:
+                    feats, flipped = person_appearance(backbone, img, boxes, cfg.backbone)
+                    person_feats.append(feats)
+                    person_feats_flip.append(flipped)
+                    row["extra__pa"] = n_persons + fp.ia
+                    row["extra__pb"] = n_persons + fp.ib
+                    n_persons += len(boxes)
+                rows.append(row)
+        finally:
+            if reader is not None:
+                reader.close()
+    persons = {}
+    if backbone is not None:
+        empty = np.zeros((0, backbone.feature_dim), np.float32)
+        persons = {"app": np.concatenate(person_feats) if person_feats else empty,
+                   "app_flip": np.concatenate(person_feats_flip) if person_feats else empty}
+    return PairTable.from_rows(rows, featurizer.names, [s.name for s in scenes], len(featurizer.names), persons)
+
+
+def person_appearance(backbone, image, boxes, bcfg) -> tuple[np.ndarray, np.ndarray]:
+    """Frozen features of each person's crop and of its mirror image, in batches."""
+    from pairint.features.appearance import person_crops
+
+    crops = person_crops(image, boxes, backbone.input_size, backbone.mean, backbone.std, float(bcfg.crop_padding))
+    bs = int(bcfg.get("batch_size", 64))
+    out, out_f = [], []
+    with torch.inference_mode():
+        for i in range(0, len(crops), bs):
+            c = crops[i:i + bs]
+            out.append(backbone(c).float().numpy())
+            out_f.append(backbone(torch.flip(c, dims=[3])).float().numpy())
+    return np.concatenate(out).astype(np.float32), np.concatenate(out_f).astype(np.float32)
+
+
+def backbone_key(cfg: DictConfig) -> dict:
+    b = OmegaConf.to_container(cfg.backbone, resolve=True)
+    return {k: b.get(k) for k in ("name", "model", "library", "pretrained", "weights", "crop_padding")}
+
+
+def stage2_table(cfg: DictConfig, split: str, backbone=None) -> PairTable:
+    use_flow = stage2_plan(cfg.features)[1]
+    key = {"features": OmegaConf.to_container(cfg.features, resolve=True),
+           "flow": OmegaConf.to_container(cfg.flow, resolve=True) if use_flow else None,
+           "backbone": backbone_key(cfg) if has_backbone(cfg) else None}
+
+    def build(scenes):
+        bb = backbone
+        if bb is None and has_backbone(cfg):
+            from pairint.features.appearance import build_backbone
+
+            bb = build_backbone(cfg.backbone)
+        return build_stage2_table(scenes, cfg, bb)
+
+    return cached_pair_table("stage2", cfg.data, split, key, cfg.cache, lambda: load_scenes(cfg.data, split), build)
+
+
+def has_backbone(cfg: DictConfig) -> bool:
+    return str(cfg.backbone.get("name", "none")) != "none"
+
+
+def typed(table: PairTable) -> PairTable:
+    """Rows Stage 2 learns from: interacting pairs with one of the three types."""
+    return table.subset(table.type >= 0)
+
+
+def table_tensors(table: PairTable) -> tuple[torch.Tensor, ...]:
+    spatial = torch.as_tensor(table.x, dtype=torch.float32)
+    if "pa" in table.extras:
+        app, flip = table.persons["app"], table.persons["app_flip"]
+        pa, pb = table.extras["pa"].astype(np.int64), table.extras["pb"].astype(np.int64)
+        return (spatial, torch.as_tensor(app[pa]), torch.as_tensor(app[pb]),
+                torch.as_tensor(flip[pa]), torch.as_tensor(flip[pb]))
+    empty = torch.zeros(len(table), 0)
+    return spatial, empty, empty, empty, empty
+
+
+# ---------------------------------------------------------------------------------------------- train
+def train_stage2(cfg: DictConfig) -> dict:
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    L.seed_everything(int(cfg.seed), workers=True)
+    backbone = None
+    if has_backbone(cfg):
+        from pairint.features.appearance import build_backbone
+
+        backbone = build_backbone(cfg.backbone)
+    dm = PairTableDataModule(lambda split: typed(stage2_table(cfg, split, backbone)), table_tensors,
+                             lambda t: t.type, batch_size=int(cfg.trainer.batch_size),
+                             weighted_sampling=bool(cfg.sampler.weighted), seed=int(cfg.seed))
+    dm.setup()
+    train, val = dm.table("train"), dm.table("val")
+    if len(train) == 0 or len(val) == 0:
+        raise ValueError(f"data={cfg.data.name}: Stage 2 needs typed interacting pairs in train and val "
+                         f"(train {len(train)}, val {len(val)})")
+    n_classes = len(INTERACTION_TYPES)
+    weights = (balanced_class_weights(train.type, n_classes, bool(cfg.sampler.weighted)).tolist()
+               if cfg.loss.class_weights == "balanced" else None)
+    person_dim = int(train.persons["app"].shape[1]) if "app" in train.persons else 0
+    model = Stage2Module(
+        spatial_dim=train.x.shape[1], person_dim=person_dim, hidden_dims=tuple(cfg.model.hidden_dims),
+        mlp_hidden_dims=tuple(cfg.model.mlp_hidden_dims), dropout=float(cfg.model.dropout), lr=float(cfg.optim.lr),
+        weight_decay=float(cfg.optim.weight_decay), gamma=float(cfg.loss.gamma), class_weights=weights,
+        hflip=float(cfg.augment.hflip), scheduler=str(cfg.optim.scheduler), max_epochs=int(cfg.trainer.max_epochs),
+        feature_names=train.feature_names,
+    )
+    if train.x.shape[1]:
+        model.set_standardisation(torch.as_tensor(train.x.mean(0)), torch.as_tensor(train.x.std(0)))
+    tags = {"stage": 2, "data": cfg.data.name, "backbone": cfg.backbone.name, "features": cfg.features.set,
+            "motion": cfg.features.motion, "seed": cfg.seed}
+    if backbone is not None:
+        tags["weights"] = backbone.weights_source
+        if backbone.weights_source == "random":
+            tags["random_weights"] = "true"  # not a pretrained result: say so wherever the run is shown
+    logger = mlflow_logger(cfg, cfg.mlflow.run_name or f"stage2-{cfg.data.name}-{cfg.backbone.name}-{cfg.features.set}",
+                           tags=tags, parent_run_id=cfg.get("_parent_run_id"))
+    if logger is not None:
+        logger.log_hyperparams(flatten_params(resolved(cfg)))
+    trainer = make_trainer(cfg, out, logger, monitor="val/macro_f1", extra_callbacks=cfg.get("_callbacks"))
+    ckpt_path = out / "checkpoints" / "last.ckpt"
+    trainer.fit(model, datamodule=dm, ckpt_path=str(ckpt_path) if cfg.resume and ckpt_path.exists() else None)
+    best_path = trainer.checkpoint_callback.best_model_path
+    best = Stage2Module.load_from_checkpoint(best_path) if best_path else model
+    best.extra = {"config": resolved(cfg), "feature_names": train.feature_names,
+                  "cost": model_cost(best, backbone), "weights_source": getattr(backbone, "weights_source", None)}
+    final = out / "best.ckpt"
+    save_lightning_checkpoint(trainer, best, final)
+    save_config(cfg, out / "config.yaml")
+    metrics = classification_report(best, val)
+    metrics.update(split="val", **best.extra["cost"])
+    if cfg.get("stage1_checkpoint"):
+        metrics["group_activity"] = group_activity(cfg, best, "val", backbone)
+    plots = [confusion_plot(np.asarray(metrics["confusion_matrix"]), out / "confusion_matrix.png")]
+    atomic_write_json(out / "metrics.json", metrics)
+    if logger is not None:
+        log_metrics(logger, flat_metrics({k: v for k, v in metrics.items() if k != "confusion_matrix"}), prefix="best_val/")
+        log_artifacts(logger, [final, out / "config.yaml", out / "metrics.json", *plots])
+        metrics["mlflow_run_id"] = logger.run_id
+        atomic_write_json(out / "metrics.json", metrics)
+    return metrics
+
+
+# ------------------------------------------------------------------------------------------- metrics
+def stage2_probabilities(model: Stage2Module, table: PairTable) -> np.ndarray:
+    spatial, a, b, _, _ = table_tensors(table)
+    out = []
+    for i in range(0, len(table), 8192):
+        s = slice(i, i + 8192)
+        out.append(model.predict_proba(spatial[s], a[s], b[s]).numpy())
+    return np.concatenate(out) if out else np.zeros((0, model.hparams.n_classes), np.float32)
+
+
+def classification_report(model: Stage2Module, table: PairTable) -> dict:
+    """accuracy, MPCA, macro F1 (torchmetrics), per-class precision / recall / F1 and the confusion matrix."""
+    from torchmetrics.functional.classification import (
+        multiclass_confusion_matrix, multiclass_f1_score, multiclass_precision, multiclass_recall)
+
+    n = model.hparams.n_classes
+    prob = stage2_probabilities(model, table)
+    pred = torch.as_tensor(prob.argmax(1) if len(prob) else np.zeros(0, np.int64))
+    y = torch.as_tensor(table.type, dtype=torch.long)
+    m = {k: float(v) for k, v in classification_metrics(n)(pred, y).items()}
+    per = {
+        "precision": multiclass_precision(pred, y, n, average=None).tolist(),
+        "recall": multiclass_recall(pred, y, n, average=None).tolist(),
+        "f1": multiclass_f1_score(pred, y, n, average=None).tolist(),
+    }
+    m["per_class"] = {name: {k: per[k][i] for k in per} | {"support": int((y == i).sum())}
+                      for i, name in enumerate(INTERACTION_TYPES)}
+    m["confusion_matrix"] = multiclass_confusion_matrix(pred, y, n).tolist()
+    m["n_pairs"] = int(len(table))
+    return m
+
+
+def model_cost(model: Stage2Module, backbone) -> dict:
+    """Trainable parameters and FLOPs per pair (torch.utils.flop_counter: a multiply-add counts 2), backbone
+    included (two crops per pair)."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    hp = model.hparams
+    model.eval()
+    spatial = torch.zeros(1, hp.spatial_dim)
+    app = torch.zeros(1, hp.person_dim)
+    with FlopCounterMode(display=False) as fc:
+        model(spatial, app, app)
+    head = int(fc.get_total_flops())
+    bb = 0
+    if backbone is not None:
+        from pairint.features.appearance import backbone_flops
+
+        bb = int(backbone_flops(backbone))
+    return {"params": int(sum(p.numel() for p in model.parameters())),
+            "backbone_params": int(sum(p.numel() for p in backbone.parameters())) if backbone is not None else 0,
+            "flops_head": head, "flops_backbone_per_crop": bb, "flops_per_pair": head + 2 * bb}
+
+
+def confusion_plot(cm: np.ndarray, path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from sklearn.metrics import ConfusionMatrixDisplay
+
+    fig, ax = plt.subplots(figsize=(4.2, 4))
+    ConfusionMatrixDisplay(cm, display_labels=list(INTERACTION_TYPES)).plot(ax=ax, colorbar=False)
+    fig.savefig(path, dpi=100, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def group_activity(cfg: DictConfig, model: Stage2Module, split: str, backbone=None) -> dict:
+    """Group activity by majority vote of Stage 2 pair types, over the groups PREDICTED by Stage 1 (end to
+    end; a true group counts as right only if a predicted group matches it at IoU >= 0.5 and gets its type)
+    and over the true groups (Stage 2 alone)."""
+    from pairint.config import load_config
+    from pairint.tasks.stage1 import load_stage1, stage1_probabilities, stage1_table
+
+    s1 = load_stage1(cfg.stage1_checkpoint)
+    s1_cfg = load_config("stage1", [])
+    s1_cfg.data, s1_cfg.cache = cfg.data, cfg.cache
+    if "features" in s1.extra.get("config", {}):
+        s1_cfg.features = OmegaConf.create(s1.extra["config"]["features"])
+    t1 = stage1_table(s1_cfg, split)
+    p1 = stage1_probabilities(s1, t1)
+    t2 = stage2_table(cfg, split, backbone)
+    pred2 = stage2_probabilities(model, t2).argmax(1) if len(t2) else np.zeros(0, np.int64)
+    key1 = {(t1.scene_names[s], f, a, b): i for i, (s, f, a, b) in
+            enumerate(zip(t1.scene.tolist(), t1.frame.tolist(), t1.track_a.tolist(), t1.track_b.tolist()))}
+    rows1 = np.array([key1.get((t2.scene_names[s], f, a, b), -1) for s, f, a, b in
+                      zip(t2.scene.tolist(), t2.frame.tolist(), t2.track_a.tolist(), t2.track_b.tolist())])
+    if (rows1 < 0).any():
+        raise ValueError("Stage 1 and Stage 2 tables disagree on the pairs of a frame; rebuild the caches")
+    edge = p1[rows1] >= s1.threshold
+    _, slices = frame_slices(t2.frame_keys())
+    e2e_right = gt_right = n_true = 0
+    for idx in slices:
+        ta, tb = t2.track_a[idx], t2.track_b[idx]
+        persons = sorted(set(ta.tolist()) | set(tb.tolist()))
+        pos = t2.interacting[idx] == 1
+        true_groups = [g for g in connected_groups(persons, zip(ta[pos].tolist(), tb[pos].tolist())) if len(g) >= 2]
+        pred_groups = [g for g in connected_groups(persons, zip(ta[edge[idx]].tolist(), tb[edge[idx]].tolist())) if len(g) >= 2]
+
+        def vote(group, mask):
+            inside = np.array([a in group and b in group for a, b in zip(ta.tolist(), tb.tolist())]) & mask
+            return majority_type(pred2[idx][inside].tolist())
+
+        pred_types = [vote(g, edge[idx]) for g in pred_groups]
+        for g in true_groups:
+            inside = np.array([a in g and b in g for a, b in zip(ta.tolist(), tb.tolist())])
+            true_type = majority_type(t2.type[idx][inside & (t2.type[idx] >= 0)].tolist())
+            if true_type is None:
+                continue
+            n_true += 1
+            gt_right += int(vote(g, pos) == true_type)
+            best = [k for k, pg in enumerate(pred_groups) if matched_groups([pg], [g]) == 1]
+            e2e_right += int(any(pred_types[k] == true_type for k in best))
+    return {"accuracy_predicted_groups": e2e_right / max(n_true, 1),
+            "accuracy_true_groups": gt_right / max(n_true, 1), "n_groups": n_true,
+            "stage1_threshold": s1.threshold}
+
+
+# ------------------------------------------------------------------------------------------- evaluate
+def load_stage2(path) -> Stage2Module:
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint={path}: no such file (train one with `pairint train stage2`)")
+    model = Stage2Module.load_from_checkpoint(str(path), map_location="cpu")
+    model.eval()
+    return model
+
+
+def evaluate_stage2(cfg: DictConfig) -> dict:
+    if not cfg.checkpoint:
+        raise ValueError("pairint evaluate stage2 needs checkpoint=PATH/best.ckpt")
+    model = load_stage2(cfg.checkpoint)
+    trained = OmegaConf.create(model.extra.get("config", {}))
+    for key in ("features", "flow", "backbone"):  # computed exactly as at training time
+        if key in trained:
+            cfg[key] = trained[key]
+    if not cfg.get("stage1_checkpoint") and trained.get("stage1_checkpoint"):
+        cfg.stage1_checkpoint = trained.stage1_checkpoint
+    backbone = None
+    if has_backbone(cfg):
+        from pairint.features.appearance import build_backbone
+
+        backbone = build_backbone(cfg.backbone)
+    split = str(cfg.data.get("split") or "test")
+    table = typed(stage2_table(cfg, split, backbone))
+    metrics = classification_report(model, table)
+    metrics.update(split=split, data=str(cfg.data.name), checkpoint=str(cfg.checkpoint), **model.extra.get("cost", {}))
+    if cfg.get("stage1_checkpoint"):
+        metrics["group_activity"] = group_activity(cfg, model, split, backbone)
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    confusion_plot(np.asarray(metrics["confusion_matrix"]), out / "confusion_matrix.png")
+    atomic_write_json(out / "metrics.json", metrics)
+    return metrics

@@ -1,0 +1,158 @@
+"""Person tracking for boxes without identities (detector output): IoU matching with the Hungarian
+algorithm (scipy's linear_sum_assignment) against constant-velocity predictions.
+
+Each track keeps its last box and a smoothed per-frame velocity of the box centre and size. Every frame
+the tracks are moved by their velocity (times the frames since they were last matched), detections are
+assigned to them maximising total IoU, and a pair is accepted at IoU >= ``min_iou``. A new track is
+*tentative* until it has been matched ``confirm_hits`` frames in a row; a tentative track that misses a
+frame is dropped, a confirmed one after more than ``max_misses`` missed frames. Only confirmed tracks
+matched in the current frame are reported, so ids are given out at confirmation (no id is wasted on a
+one-frame false detection). Memory is bounded by ``max_tracks``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+
+def _checked_boxes(boxes, what: str = "boxes") -> np.ndarray:
+    b = np.asarray(boxes, dtype=np.float64)
+    if b.size == 0:
+        return np.zeros((0, 4), dtype=np.float64)
+    if b.ndim != 2 or b.shape[1] != 4:
+        raise ValueError(f"{what} must be an (N, 4) array of x, y, w, h, got shape {b.shape}")
+    if not np.isfinite(b).all():
+        raise ValueError(f"{what} contain a non-finite value")
+    if (b[:, 2] <= 0).any() or (b[:, 3] <= 0).any():
+        raise ValueError(f"{what} contain a box with zero or negative width/height")
+    return b
+
+
+def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(len(a), len(b)) intersection over union of x, y, w, h boxes."""
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 4)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
+    ax1, ay1, ax2, ay2 = a[:, 0:1], a[:, 1:2], a[:, 0:1] + a[:, 2:3], a[:, 1:2] + a[:, 3:4]
+    bx1, by1, bx2, by2 = b[:, 0], b[:, 1], b[:, 0] + b[:, 2], b[:, 1] + b[:, 3]
+    iw = np.clip(np.minimum(ax2, bx2) - np.maximum(ax1, bx1), 0, None)
+    ih = np.clip(np.minimum(ay2, by2) - np.maximum(ay1, by1), 0, None)
+    inter = iw * ih
+    union = (a[:, 2:3] * a[:, 3:4]) + (b[:, 2] * b[:, 3]) - inter
+    return np.where(union > 0, inter / np.maximum(union, 1e-12), 0.0)
+
+
+@dataclass
+class _Track:
+    track_id: int | None  # None while tentative
+    state: np.ndarray  # cx, cy, w, h
+    velocity: np.ndarray  # per frame, same order
+    hits: int = 1
+    misses: int = 0  # frames since the last match
+
+    def predicted_box(self) -> np.ndarray:
+        cx, cy, w, h = self.state + self.velocity * (self.misses + 1)
+        w, h = max(w, 1e-3), max(h, 1e-3)
+        return np.array([cx - w / 2, cy - h / 2, w, h])
+
+
+def _state(box: np.ndarray) -> np.ndarray:
+    x, y, w, h = box
+    return np.array([x + w / 2, y + h / 2, w, h], dtype=np.float64)
+
+
+class IouTracker:
+    """Online multi-person tracker: ``update(boxes)`` once per frame returns the confirmed track ids.
+
+    Parameters come from ``conf/infer.yaml`` (``tracker:``): ``min_iou``, ``confirm_hits``, ``max_misses``,
+    ``velocity_smoothing`` (weight of the newest velocity measurement, 0..1), ``max_tracks``.
+    """
+
+    def __init__(self, min_iou: float, confirm_hits: int, max_misses: int, velocity_smoothing: float,
+                 max_tracks: int) -> None:
+        if not 0 < min_iou <= 1:
+            raise ValueError(f"tracker.min_iou must be in (0, 1], got {min_iou}")
+        if confirm_hits < 1 or max_misses < 0 or max_tracks < 1:
+            raise ValueError("tracker needs confirm_hits >= 1, max_misses >= 0 and max_tracks >= 1")
+        if not 0 <= velocity_smoothing <= 1:
+            raise ValueError(f"tracker.velocity_smoothing must be in [0, 1], got {velocity_smoothing}")
+        self.min_iou = float(min_iou)
+        self.confirm_hits = int(confirm_hits)
+        self.max_misses = int(max_misses)
+        self.alpha = float(velocity_smoothing)
+        self.max_tracks = int(max_tracks)
+        self.reset()
+
+    @classmethod
+    def from_config(cls, cfg) -> IouTracker:
+        return cls(float(cfg.min_iou), int(cfg.confirm_hits), int(cfg.max_misses), float(cfg.velocity_smoothing),
+                   int(cfg.max_tracks))
+
+    def reset(self) -> None:
+        self._tracks: list[_Track] = []
+        self._next_id = 1
+
+    def __len__(self) -> int:
+        """Tracks held (tentative and confirmed, coasting included): bounded by ``max_tracks``."""
+        return len(self._tracks)
+
+    def update(self, boxes) -> tuple[np.ndarray, np.ndarray]:
+        """Feed one frame's detections (N, 4 x, y, w, h). Returns ``(track_ids, index)``: the ids of the
+        confirmed tracks matched in this frame and, for each, the row of ``boxes`` it was matched to."""
+        det = _checked_boxes(boxes, "detections")
+        tracks = self._tracks
+        matched_det = np.full(len(det), -1, dtype=np.int64)
+        if tracks and len(det):
+            pred = np.stack([t.predicted_box() for t in tracks])
+            iou = iou_matrix(pred, det)
+            rows, cols = linear_sum_assignment(iou, maximize=True)
+            for r, c in zip(rows, cols):
+                if iou[r, c] >= self.min_iou:
+                    matched_det[c] = r
+        matched_tracks = set(int(r) for r in matched_det if r >= 0)
+        survivors: list[_Track] = []
+        for k, t in enumerate(tracks):
+            if k in matched_tracks:
+                survivors.append(t)
+                continue
+            t.misses += 1
+            # a tentative track must be seen in consecutive frames; a confirmed one may coast for a while
+            if t.track_id is not None and t.misses <= self.max_misses:
+                survivors.append(t)
+        for c, r in enumerate(matched_det):
+            if r >= 0:
+                self._correct(tracks[r], det[c])
+        det_of = {id(tracks[r]): c for c, r in enumerate(matched_det) if r >= 0}
+        new = []
+        for c in np.flatnonzero(matched_det < 0):
+            t = _Track(None, _state(det[c]), np.zeros(4))
+            det_of[id(t)] = int(c)
+            new.append(t)
+        self._tracks = survivors + new
+        for t in self._tracks:
+            if t.track_id is None and t.hits >= self.confirm_hits:
+                t.track_id = self._next_id
+                self._next_id += 1
+        self._cap()
+        seen = [(det_of[id(t)], t.track_id) for t in self._tracks if t.track_id is not None and t.misses == 0]
+        seen.sort()
+        index = np.asarray([c for c, _ in seen], dtype=np.int64)
+        ids = np.asarray([tid for _, tid in seen], dtype=np.int64)
+        return ids, index
+
+    def _correct(self, t: _Track, box: np.ndarray) -> None:
+        s = _state(box)
+        measured = (s - t.state) / (t.misses + 1)
+        t.velocity = self.alpha * measured + (1 - self.alpha) * t.velocity if t.hits > 1 else measured
+        t.state = s
+        t.hits += 1
+        t.misses = 0
+
+    def _cap(self) -> None:
+        """Keep at most ``max_tracks``: drop the tracks missed longest, then the youngest tentative ones."""
+        if len(self._tracks) <= self.max_tracks:
+            return
+        ranked = sorted(self._tracks, key=lambda t: (t.misses, t.track_id is None, -t.hits))
+        self._tracks = ranked[: self.max_tracks]

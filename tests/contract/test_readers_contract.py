@@ -1,0 +1,91 @@
+"""Every registered reader, on its fixture, honours the one scene format (pairint/data/schema.py)."""
+
+from __future__ import annotations
+
+import importlib
+import math
+from pathlib import Path
+
+import pytest
+from omegaconf import OmegaConf
+
+from pairint.data import readers
+from pairint.data.schema import INTERACTION_TYPES, NO_TYPE, Frame, Person, Scene
+
+REPO = Path(__file__).resolve().parents[2]
+FIXTURES = REPO / "tests" / "fixtures"
+
+for module in readers._MODULES.values():  # registration happens at import
+    importlib.import_module(f"pairint.data.readers.{module}")
+
+# case id -> (reader, conf/data file, fixture root, overrides)
+CASES = {
+    "jrdb": ("jrdb", "jrdb", FIXTURES / "jrdb", {}),
+    "jrdb-filtered": ("jrdb", "jrdb", FIXTURES / "jrdb", {"filters.occlusion": True, "filters.edge": True}),
+    "demo-conf-on-jrdb": ("jrdb", "demo", FIXTURES / "jrdb", {}),
+    "social_cad": ("social_cad", "cad", FIXTURES / "cad", {}),
+    "cvml-caviar": ("cvml", "caviar", FIXTURES / "cvml" / "groups", {}),
+    "cvml-pets": ("cvml", "pets2009", FIXTURES / "cvml" / "boxes", {"video": None}),
+    "mot": ("mot", "mot", FIXTURES / "mot", {"image_width": 640, "image_height": 480, "fps": 25.0}),
+}
+VALID_TYPES = {NO_TYPE, *range(len(INTERACTION_TYPES))}
+
+
+def test_every_registered_reader_has_a_fixture_case():
+    assert set(readers.READERS) <= {reader for reader, *_ in CASES.values()}
+
+
+def data_cfg(case: str):
+    reader, conf, root, overrides = CASES[case]
+    cfg = OmegaConf.create({"data": OmegaConf.load(REPO / "conf" / "data" / f"{conf}.yaml")}).data
+    cfg.root = str(root)
+    for key, value in overrides.items():
+        OmegaConf.update(cfg, key, value, merge=False)
+    assert cfg.reader == reader
+    return cfg
+
+
+def scenes_of(case: str) -> list[Scene]:
+    reader, _, root, _ = CASES[case]
+    return readers.get_reader(reader).read_scenes(root, None, data_cfg(case))
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_reader_output_follows_the_scene_format(case):
+    scenes = scenes_of(case)
+    assert isinstance(scenes, list) and scenes
+    reader, _, root, _ = CASES[case]
+    names = readers.get_reader(reader).scene_names(root, data_cfg(case))
+    assert [s.name for s in scenes] == names
+    for scene in scenes:
+        assert isinstance(scene, Scene) and scene.frames and scene.fps > 0
+        indices = [f.index for f in scene.frames]
+        times = [f.time for f in scene.frames]
+        assert indices == sorted(set(indices)), f"{scene.name}: frames not sorted by index"
+        assert all(b > a for a, b in zip(times, times[1:])), f"{scene.name}: times not increasing"
+        for frame in scene.frames:
+            assert isinstance(frame, Frame) and frame.width > 0 and frame.height > 0
+            ids = [p.track_id for p in frame.persons]
+            assert len(ids) == len(set(ids)), f"{scene.name} frame {frame.index}: duplicate track ids"
+            for p in frame.persons:
+                assert isinstance(p, Person) and isinstance(p.track_id, int)
+                assert len(p.box) == 4 and all(math.isfinite(v) for v in p.box)
+                assert p.box[2] > 0 and p.box[3] > 0
+                assert p.visibility is None or 0.0 <= p.visibility <= 1.0
+            for (a, b), kind in frame.interactions.items():
+                assert a < b and a in ids and b in ids, f"{scene.name} frame {frame.index}: bad pair {(a, b)}"
+                assert kind in VALID_TYPES
+            if not frame.labelled:
+                assert frame.interactions == {}
+            if frame.groups is not None:
+                assert set(frame.groups) <= set(ids)
+
+
+def test_fixtures_exercise_positives_and_types():
+    """The labelled fixtures together cover every type and untyped positives (so the contract is not vacuous)."""
+    kinds = set()
+    for case in ("jrdb", "social_cad", "cvml-caviar"):
+        for scene in scenes_of(case):
+            for frame in scene.frames:
+                kinds.update(frame.interactions.values())
+    assert kinds == VALID_TYPES

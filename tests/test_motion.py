@@ -1,0 +1,350 @@
+"""Stage 2 10-D pair features, per-person flow statistics and track motion (pairint.features.motion)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from pairint.features.flow import FlowField, dense_flow
+from pairint.features.motion import (
+    FEATURE_NAMES,
+    PERSON_STAT_NAMES,
+    TRACK_FEATURE_NAMES,
+    Stage2FeatureConfig,
+    TrackHistory,
+    interaction_synchrony,
+    pair_motion_features,
+    pair_track_features,
+    person_flow_stats,
+)
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+IDX = {name: i for i, name in enumerate(FEATURE_NAMES)}
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return OmegaConf.load(CONF / "features" / "stage2.yaml")
+
+
+def constant_flow_field(shape, regions, scale=1.0):
+    """FlowField that is 0 except a constant (fx, fy) inside each (x1, y1, x2, y2) region."""
+    flow = np.zeros((*shape, 2), np.float32)
+    for (x1, y1, x2, y2), v in regions:
+        flow[y1:y2, x1:x2] = v
+    return FlowField(flow, scale)
+
+
+def pairs(n):
+    return np.triu_indices(n, 1)
+
+
+# ---------------------------------------------------------------------------------------------------- 10-D
+
+
+def test_hand_computed_features_of_a_constant_flow_box(cfg):
+    # A moves 5 px/frame right at 10 fps, B is still; both 40 x 100 in a 240-high image
+    boxes = np.array([[20, 40, 40, 100], [100, 40, 40, 100]], float)
+    ff = constant_flow_field((240, 320), [((20, 40, 60, 140), (5.0, 0.0))])
+    f = pair_motion_features(ff, boxes, [0], [1], 0.1, 240, cfg)[0]
+    assert f.dtype == np.float32 and f.shape == (10,)
+    np.testing.assert_allclose(f[IDX["dist_h"]], 80 / 100, rtol=1e-6)
+    np.testing.assert_allclose(f[IDX["dist_w"]], 80 / 40, rtol=1e-6)
+    # union: half the pixels at 5 px / (100 px * 0.1 s) = 0.5 h/s, half at 0 -> mean 0.25, std 0.25
+    np.testing.assert_allclose(f[IDX["flow_mean"]], 0.25, rtol=1e-6)
+    np.testing.assert_allclose(f[IDX["flow_std"]], 0.25, rtol=1e-5)
+    assert f[IDX["vertical_dominance"]] == 0.0
+    np.testing.assert_allclose(f[IDX["aspect_ratio"]], 2.5, rtol=1e-6)
+    np.testing.assert_allclose(f[IDX["rel_height"]], 100 / 240, rtol=1e-6)
+    np.testing.assert_allclose(f[IDX["rel_bottom"]], 140 / 240, rtol=1e-6)
+    assert f[IDX["direction"]] == pytest.approx(1.0)  # every moving pixel points the same way
+    assert f[IDX["synchrony"]] == 0.0  # one walks at 0.5 h/s, one stands: flow-mean cue is 0
+
+
+def test_person_flow_stats_of_a_constant_flow_box(cfg):
+    boxes = np.array([[20, 40, 40, 100], [100, 40, 40, 100]], float)
+    ff = constant_flow_field((240, 320), [((20, 40, 60, 140), (3.0, -4.0))])
+    ps = person_flow_stats(ff, boxes, 0.1, 240, cfg)
+    np.testing.assert_allclose(ps.speed_mean, [0.5, 0.0], atol=1e-6)  # 5 px / 100 px / 0.1 s
+    np.testing.assert_allclose(ps.vx, [0.3, 0.0], atol=1e-6)
+    np.testing.assert_allclose(ps.vy, [-0.4, 0.0], atol=1e-6)
+    np.testing.assert_allclose(ps.vertical_dominance, [4 / 3, 0.0], rtol=1e-5)
+    np.testing.assert_allclose(ps.direction, [1.0, 0.0], atol=1e-5)
+    np.testing.assert_allclose(ps.speed_std, [0.0, 0.0], atol=1e-3)
+    np.testing.assert_array_equal(ps.pixels, [4000, 4000])
+    assert ps.as_array().shape == (2, len(PERSON_STAT_NAMES))
+
+
+def test_synchrony_varies_across_pairs(cfg):
+    # 0 and 1 walk alike at ~0.6 h/s, 2 walks at half their pace, 3 stands
+    boxes = np.array([[10, 40, 40, 100], [70, 40, 40, 100], [130, 40, 40, 100], [190, 40, 40, 100]], float)
+    ff = constant_flow_field(
+        (240, 320), [((10, 40, 50, 140), (6.0, 0.0)), ((70, 40, 110, 140), (6.2, 0.3)), ((130, 40, 170, 140), (3.0, 0.0))]
+    )
+    ia, ib = pairs(4)
+    sync = pair_motion_features(ff, boxes, ia, ib, 0.1, 240, cfg)[:, IDX["synchrony"]]
+    by_pair = dict(zip(zip(ia.tolist(), ib.tolist()), sync.tolist()))
+    assert by_pair[(0, 1)] > 0.9
+    assert by_pair[(0, 3)] < 0.05 and by_pair[(1, 3)] < 0.05
+    assert by_pair[(0, 1)] > by_pair[(0, 2)] > by_pair[(0, 3)]
+    assert np.ptp(sync) > 0.5  # not the reference's constant 1.0
+
+
+def test_synchrony_formula_with_hand_values(cfg):
+    c = Stage2FeatureConfig.from_config(cfg)
+    boxes = np.array([[0, 0, 40, 100], [60, 0, 50, 100]], float)  # aspect 2.5 vs 2.0
+    ps = person_flow_stats(None, boxes, 0.1, 240, cfg)  # no motion: only posture differs
+    expected = (1 - 0.5 / c.sync_norms[2]) ** c.sync_weights[2]
+    np.testing.assert_allclose(interaction_synchrony(ps, np.array([0]), np.array([1]), cfg), [expected], rtol=1e-12)
+
+
+def random_scene(seed, n=6, shape=(240, 320)):
+    rng = np.random.default_rng(seed)
+    h, w = shape
+    flow = rng.normal(0, 2, (h, w, 2)).astype(np.float32)
+    flow += np.array([1.5, 0.5], np.float32)
+    boxes = np.stack([rng.uniform(-20, w - 20, n), rng.uniform(-10, h - 60, n), rng.uniform(15, 60, n), rng.uniform(40, 150, n)], 1)
+    return FlowField(flow, 1.0), boxes
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_features_are_symmetric_bitwise(cfg, seed):
+    ff, boxes = random_scene(seed)
+    ia, ib = pairs(len(boxes))
+    f_ab = pair_motion_features(ff, boxes, ia, ib, 1 / 15, 240, cfg)
+    f_ba = pair_motion_features(ff, boxes, ib, ia, 1 / 15, 240, cfg)
+    np.testing.assert_array_equal(f_ab, f_ba)
+    assert np.isfinite(f_ab).all()
+    assert np.ptp(f_ab[:, IDX["synchrony"]]) > 0  # random flow: pairs differ
+
+
+def test_same_motion_per_second_gives_the_same_features_at_10_and_30_fps(cfg):
+    boxes = np.array([[20, 40, 40, 100], [80, 50, 35, 90], [200, 30, 50, 120]], float)
+    per_second = [((20, 40, 60, 140), (90.0, 30.0)), ((80, 50, 115, 140), (60.0, -15.0)), ((0, 0, 320, 30), (30.0, 0.0))]
+    ia, ib = pairs(3)
+    feats = []
+    for fps in (10, 30):
+        ff = constant_flow_field((240, 320), [(r, (vx / fps, vy / fps)) for r, (vx, vy) in per_second])
+        feats.append(pair_motion_features(ff, boxes, ia, ib, 1 / fps, 240, cfg))
+    np.testing.assert_allclose(feats[0], feats[1], rtol=1e-5, atol=1e-6)
+    assert (feats[0][:, IDX["flow_mean"]] > 0).all()
+
+
+def test_twice_the_image_size_gives_the_same_features(cfg):
+    boxes = np.array([[20, 40, 40, 100], [80, 50, 36, 90], [200, 30, 50, 120]], float)
+    regions = [((20, 40, 60, 140), (4.0, 1.0)), ((80, 50, 116, 140), (-3.0, 2.0)), ((150, 0, 320, 60), (1.0, 0.0))]
+    ia, ib = pairs(3)
+    small = pair_motion_features(constant_flow_field((240, 320), regions), boxes, ia, ib, 0.1, 240, cfg)
+    big_regions = [(tuple(2 * v for v in r), (2 * fx, 2 * fy)) for r, (fx, fy) in regions]
+    big = pair_motion_features(constant_flow_field((480, 640), big_regions), 2 * boxes, ia, ib, 0.1, 480, cfg)
+    np.testing.assert_allclose(small, big, rtol=1e-5, atol=1e-6)
+    # the working scale is accounted for: flow of the 2x image computed at scale 0.5 is the small flow
+    half = pair_motion_features(constant_flow_field((240, 320), regions, scale=0.5), 2 * boxes, ia, ib, 0.1, 480, cfg)
+    np.testing.assert_allclose(small, half, rtol=1e-5, atol=1e-6)
+
+
+def textured(h, w, seed):
+    rng = np.random.default_rng(seed)
+    img = np.zeros((h, w), np.float32)
+    for sigma in (1.5, 4.0):
+        n = cv2.GaussianBlur(rng.standard_normal((h, w)).astype(np.float32), (0, 0), sigma)
+        img += n / n.std()
+    return cv2.cvtColor(((img - img.min()) / np.ptp(img) * 255).astype(np.uint8), cv2.COLOR_GRAY2BGR)
+
+
+def test_real_flow_at_twice_the_size_and_half_the_working_scale_gives_the_same_features(cfg):
+    # same scene rendered at 1x and 2x; the 2x one is processed at working scale 0.5
+    bg = textured(200, 280, 0)
+    person = textured(100, 40, 1)
+    prev, curr = bg.copy(), bg.copy()
+    prev[50:150, 60:100] = person
+    curr[50:150, 64:104] = person  # moves 4 px right
+    boxes = np.array([[62, 50, 40, 100], [150, 60, 40, 90]], float)
+    flow_cfg = OmegaConf.load(CONF / "flow" / "farneback.yaml")
+    f1 = pair_motion_features(dense_flow(prev, curr, flow_cfg, boxes), boxes, [0], [1], 1 / 15, 200, cfg)
+    up = [cv2.resize(im, (560, 400), interpolation=cv2.INTER_LINEAR) for im in (prev, curr)]
+    flow_cfg.scale = 0.5
+    f2 = pair_motion_features(dense_flow(*up, flow_cfg, 2 * boxes), 2 * boxes, [0], [1], 1 / 15, 400, cfg)
+    np.testing.assert_allclose(f1[:, [0, 1, 5, 6, 7]], f2[:, [0, 1, 5, 6, 7]], rtol=1e-6)
+    np.testing.assert_allclose(f1, f2, rtol=0.1, atol=0.03)
+    assert f1[0, IDX["flow_mean"]] > 0.1  # the person's motion was seen
+
+
+def test_no_flow_zero_or_negative_dt_and_empty_boxes_give_defined_values(cfg):
+    boxes = np.array([[20, 40, 40, 100], [500, 500, 40, 100], [30, 50, 0.0, 0.0]], float)  # 2nd outside, 3rd empty
+    ia, ib = pairs(3)
+    ff = constant_flow_field((240, 320), [((20, 40, 60, 140), (5.0, 0.0))])
+    for flow, dt in ((ff, 0.0), (ff, -0.1), (ff, float("nan")), (None, 0.1), (ff, 0.1)):
+        f = pair_motion_features(flow, boxes, ia, ib, dt, 240, cfg)
+        assert f.shape == (3, 10) and np.isfinite(f).all()
+        if flow is None or not dt > 0:
+            np.testing.assert_array_equal(f[:, [2, 3, 4, 8]], 0.0)
+    f = pair_motion_features(ff, boxes, ia, ib, 0.1, 240, cfg)
+    pair_12 = f[2]  # both boxes have no pixels in the image
+    np.testing.assert_array_equal(pair_12[[2, 3, 4, 8]], 0.0)
+    assert pair_motion_features(ff, boxes, [], [], 0.1, 240, cfg).shape == (0, 10)
+
+
+def test_every_feature_is_clamped_to_the_configured_range(cfg):
+    c = Stage2FeatureConfig.from_config(cfg)
+    boxes = np.array([[0, 0, 10, 20], [3000, 0, 10, 20]], float)  # 150 heights apart
+    ff = constant_flow_field((240, 320), [((0, 0, 10, 20), (30.0, 0.0))])  # 30 h/s at dt 0.05
+    f = pair_motion_features(ff, boxes, [0], [1], 0.05, 240, cfg)[0]
+    assert f[IDX["dist_h"]] == c.clamp[1] and f[IDX["dist_w"]] == c.clamp[1]
+    assert f.max() <= c.clamp[1] and f.min() >= c.clamp[0]
+
+
+def test_direction_consistency_is_low_for_incoherent_motion_and_zero_when_little_moves(cfg):
+    rng = np.random.default_rng(3)
+    angle = rng.uniform(0, 2 * np.pi, (240, 320))
+    flow = np.stack([4 * np.cos(angle), 4 * np.sin(angle)], -1).astype(np.float32)
+    boxes = np.array([[20, 40, 40, 100], [40, 40, 40, 100]], float)
+    f = pair_motion_features(FlowField(flow, 1.0), boxes, [0], [1], 0.1, 240, cfg)[0]
+    assert f[IDX["direction"]] < 0.1 and f[IDX["flow_mean"]] > 0.3
+    few = constant_flow_field((240, 320), [((20, 40, 25, 45), (5.0, 0.0))])  # 25 of 6000 pixels move
+    assert pair_motion_features(few, boxes, [0], [1], 0.1, 240, cfg)[0, IDX["direction"]] == 0.0
+
+
+def test_bad_inputs_are_clear_errors(cfg):
+    ff, boxes = random_scene(0, n=3)
+    with pytest.raises(ValueError, match="different persons"):
+        pair_motion_features(ff, boxes, [0], [0], 0.1, 240, cfg)
+    with pytest.raises(ValueError, match="lie in"):
+        pair_motion_features(ff, boxes, [0], [3], 0.1, 240, cfg)
+    with pytest.raises(ValueError, match="length"):
+        pair_motion_features(ff, boxes, [0, 1], [2], 0.1, 240, cfg)
+    with pytest.raises(ValueError, match="non-finite"):
+        pair_motion_features(ff, np.array([[0, 0, np.nan, 1], [0, 0, 1, 1]]), [0], [1], 0.1, 240, cfg)
+    with pytest.raises(ValueError, match=r"\(N, 4\)"):
+        pair_motion_features(ff, np.zeros((2, 3)), [0], [1], 0.1, 240, cfg)
+
+
+def test_feature_config_errors_name_the_key(cfg):
+    broken = OmegaConf.to_container(cfg)
+    del broken["synchrony"]["norms"]["aspect"]
+    with pytest.raises(KeyError, match="aspect"):
+        Stage2FeatureConfig.from_config(broken)
+    with pytest.raises(ValueError, match="set"):
+        Stage2FeatureConfig.from_config({**OmegaConf.to_container(cfg), "set": "everything"})
+
+
+# ---------------------------------------------------------------------------------------------------- tracks
+
+
+def walk(history, fps, seconds, starts, velocities_px, size=(40.0, 100.0), ids=None, scale=1.0, t0=0.0):
+    """Feed constant-velocity walkers (centre starts, px/s) into ``history`` at ``fps``."""
+    starts, velocities_px = np.asarray(starts, float), np.asarray(velocities_px, float)
+    ids = np.arange(len(starts)) if ids is None else np.asarray(ids)
+    w, h = size
+    for k in range(int(round(seconds * fps)) + 1):
+        t = t0 + k / fps
+        c = starts + velocities_px * (t - t0)
+        boxes = np.stack([c[:, 0] - w / 2, c[:, 1] - h / 2, np.full(len(c), w), np.full(len(c), h)], 1) * scale
+        history.update(t, ids, boxes)
+    return boxes
+
+
+def test_side_by_side_walkers_move_alike(cfg):
+    hist = TrackHistory.from_config(cfg)
+    boxes = walk(hist, 15, 1.5, [[100, 200], [150, 200]], [[120, 0], [120, 5]])
+    v, ok = hist.velocities([0, 1])
+    assert ok.all()
+    np.testing.assert_allclose(v[0], [1.2, 0.0], atol=1e-9)  # 120 px/s / 100 px
+    f = pair_track_features(v, ok, boxes, [0], [1], cfg)[0]
+    names = dict(zip(TRACK_FEATURE_NAMES, f))
+    assert names["track_velocity_diff"] < 0.1
+    assert names["track_heading_cos"] > 0.99
+    assert names["track_speed_ratio"] > 0.95
+    assert names["track_valid"] == 1.0
+    assert abs(names["track_closing_rate"]) < 0.05
+
+
+def test_crossing_walkers_are_misaligned_and_approach(cfg):
+    hist = TrackHistory.from_config(cfg)
+    boxes = walk(hist, 15, 1.0, [[100, 200], [400, 200]], [[100, 0], [-100, 0]])
+    v, ok = hist.velocities([0, 1])
+    f = dict(zip(TRACK_FEATURE_NAMES, pair_track_features(v, ok, boxes, [0], [1], cfg)[0]))
+    assert f["track_heading_cos"] < -0.99
+    assert f["track_closing_rate"] == pytest.approx(1.0, rel=1e-6)  # each walks 1 h/s towards the other
+    hist2 = TrackHistory.from_config(cfg)
+    boxes = walk(hist2, 15, 1.0, [[100, 100], [300, 300]], [[100, 0], [0, -100]])  # perpendicular
+    v, ok = hist2.velocities([0, 1])
+    assert abs(pair_track_features(v, ok, boxes, [0], [1], cfg)[0, 3]) < 0.01
+
+
+def test_standing_people_have_no_speed_or_heading(cfg):
+    hist = TrackHistory.from_config(cfg)
+    boxes = walk(hist, 15, 1.0, [[100, 200], [150, 200]], [[0, 0], [1, 0]])
+    v, ok = hist.velocities([0, 1])
+    assert ok.all() and np.abs(v).max() < 0.02
+    f = dict(zip(TRACK_FEATURE_NAMES, pair_track_features(v, ok, boxes, [0], [1], cfg)[0]))
+    assert f["track_mean_speed"] < 0.02 and f["track_heading_cos"] == 0.0 and f["track_speed_ratio"] == 1.0
+
+
+def test_track_velocity_is_invariant_to_frame_rate_and_image_scale(cfg):
+    results = []
+    for fps, scale in ((10, 1.0), (30, 1.0), (25, 2.0)):
+        hist = TrackHistory.from_config(cfg)
+        boxes = walk(hist, fps, 2.0, [[100, 200], [300, 220]], [[80, 10], [-50, 30]], scale=scale)
+        v, ok = hist.velocities([0, 1])
+        results.append(pair_track_features(v, ok, boxes, [0], [1], cfg))
+        assert ok.all()
+    for r in results[1:]:
+        np.testing.assert_allclose(r, results[0], rtol=1e-6, atol=1e-9)
+
+
+def test_track_features_are_symmetric_bitwise(cfg):
+    rng = np.random.default_rng(0)
+    v = rng.normal(0, 1, (5, 2))
+    v[2] = 0.01  # nearly static
+    ok = np.array([True, True, True, True, False])
+    boxes = np.stack([rng.uniform(0, 500, 5), rng.uniform(0, 300, 5), rng.uniform(20, 60, 5), rng.uniform(60, 160, 5)], 1)
+    ia, ib = pairs(5)
+    f = pair_track_features(v, ok, boxes, ia, ib, cfg)
+    np.testing.assert_array_equal(f, pair_track_features(v, ok, boxes, ib, ia, cfg))
+    assert f.shape == (10, len(TRACK_FEATURE_NAMES)) and f.dtype == np.float32
+    invalid = (ia == 4) | (ib == 4)
+    np.testing.assert_array_equal(f[invalid], 0.0)
+    assert (f[~invalid, -1] == 1.0).all()
+
+
+def test_history_keeps_a_window_forgets_old_tracks_and_respects_capacity(cfg):
+    hist = TrackHistory(1.0, max_tracks=3, max_samples=11, forget_s=0.5, min_samples=3, min_span_s=0.2)
+    walk(hist, 30, 2.0, [[0, 0], [50, 0]], [[100, 0], [0, 0]])  # 61 frames, 11 samples kept per track
+    assert hist._data.shape == (3, 11, 4)  # constant memory
+    v, ok = hist.velocities([0, 1, 99])
+    assert ok.tolist() == [True, True, False]
+    np.testing.assert_allclose(v[0], [1.0, 0.0], atol=1e-9)
+    # track 0 stops being seen; 0.6 s later it is forgotten
+    walk(hist, 30, 0.6, [[50, 0]], [[0, 0]], ids=[1], t0=2.0 + 1 / 30)
+    assert 0 not in hist._slot_of and len(hist) == 1
+    # a fourth live track evicts the least recently seen one
+    hist.update(hist.now + 0.1, [1, 2, 3], np.array([[0, 0, 10, 10]] * 3, float))
+    hist.update(hist.now + 0.1, [2, 3, 4], np.array([[0, 0, 10, 10]] * 3, float))
+    assert sorted(hist._slot_of) == [2, 3, 4]
+    with pytest.raises(ValueError, match="max_tracks"):
+        hist.update(hist.now + 0.1, [5, 6, 7, 8], np.array([[0, 0, 10, 10]] * 4, float))
+
+
+def test_short_history_is_invalid(cfg):
+    hist = TrackHistory.from_config(cfg)
+    hist.update(0.0, [7], np.array([[0, 0, 10, 20]], float))
+    hist.update(0.05, [7], np.array([[1, 0, 10, 20]], float))
+    v, ok = hist.velocities([7])
+    assert not ok[0] and (v == 0).all()
+
+
+def test_history_rejects_time_going_backwards_and_duplicate_ids(cfg):
+    hist = TrackHistory.from_config(cfg)
+    hist.update(1.0, [1], np.array([[0, 0, 10, 20]], float))
+    with pytest.raises(ValueError, match="backwards"):
+        hist.update(0.5, [1], np.array([[0, 0, 10, 20]], float))
+    with pytest.raises(ValueError, match="duplicate"):
+        hist.update(2.0, [1, 1], np.array([[0, 0, 10, 20]] * 2, float))
+    hist.reset()
+    hist.update(0.0, [1], np.array([[0, 0, 10, 20]], float))  # a new scene after reset
+    assert hist.now == 0.0

@@ -1,0 +1,439 @@
+"""Per-reader behaviour on the hand-written fixtures (counts checked by hand) and on the real data in
+../shared/data (skipped when absent)."""
+
+from __future__ import annotations
+
+import logging
+import shutil
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from pairint.data.readers import get_reader, load_scenes
+from pairint.data.readers.jrdb import pair_type
+from pairint.data.readers.social_cad import sequence_number
+from pairint.data.schema import NO_TYPE, DataError
+from pairint.data.stats import dataset_stats, format_stats, scene_stats
+from pairint.data.video import FrameReader, frame_image
+
+REPO = Path(__file__).resolve().parents[1]
+FIXTURES = REPO / "tests" / "fixtures"
+SHARED = (REPO / ".." / "shared" / "data").resolve()  # same folder as conftest.shared_data; module-scoped here
+WALK, STAND, SIT = 0, 1, 2
+CAFE, HALL = "cafe-2019-01-01_0", "quiet-hall-2019-01-02_0"
+
+
+def data_cfg(name: str, root: Path, **overrides):
+    """conf/data/<name>.yaml as the ``data`` group (so ${data.*} interpolations resolve), root and keys overridden."""
+    cfg = OmegaConf.create({"data": OmegaConf.load(REPO / "conf" / "data" / f"{name}.yaml")}).data
+    cfg.root = str(root)
+    for key, value in overrides.items():
+        OmegaConf.update(cfg, key, value, merge=False)
+    return cfg
+
+
+def read(cfg, names=None):
+    return get_reader(str(cfg.reader)).read_scenes(Path(cfg.root), names, cfg)
+
+
+def by_name(scenes):
+    return {s.name: s for s in scenes}
+
+
+def persons(frame):
+    return [p.track_id for p in frame.persons]
+
+
+def write_video(path: Path, n: int, size=(64, 48), fps=12.0) -> None:
+    """Frame i is a flat grey of value 40*i, so a read frame can be told apart from its neighbours."""
+    fourcc = cv2.VideoWriter_fourcc(*("MJPG" if path.suffix == ".avi" else "mp4v"))
+    writer = cv2.VideoWriter(str(path), fourcc, fps, size)
+    assert writer.isOpened()
+    for i in range(n):
+        writer.write(np.full((size[1], size[0], 3), 40 * i, np.uint8))
+    writer.release()
+
+
+def grey_level(img: np.ndarray) -> int:
+    return int(round(float(img.mean()) / 40.0))
+
+
+# ----------------------------------------------------------------------------------------------- JRDB
+
+
+@pytest.fixture
+def jrdb_scenes():
+    return by_name(read(data_cfg("jrdb", FIXTURES / "jrdb")))
+
+
+def test_jrdb_reads_every_scene_with_hand_checked_pairs(jrdb_scenes):
+    assert sorted(jrdb_scenes) == [CAFE, HALL]
+    f0, f1, f2 = jrdb_scenes[CAFE].frames
+    # luggage:1 is not a person
+    assert persons(f0) == [1, 2, 3, 4, 5]
+    # (1,2) listed on both; (3,4) only on the higher id 4 and its first key is "conversation";
+    # (1,5) has only a non-three type.
+    assert f0.interactions == {(1, 2): WALK, (1, 5): NO_TYPE, (3, 4): STAND}
+    # standing+sitting -> sitting (priority walking, sitting, standing); "hugging" -> untyped
+    assert persons(f1) == [1, 2, 3, 4, 5, 6]
+    assert f1.interactions == {(1, 2): SIT, (3, 4): NO_TYPE, (4, 5): WALK}
+    # HHI fallback key, two labels
+    assert persons(f2) == [1, 2, 7]
+    assert f2.interactions == {(1, 2): WALK}
+    stats = scene_stats([jrdb_scenes[CAFE]])
+    assert (stats["persons"], stats["positive"], stats["pairs"]) == (14, 7, 10 + 15 + 3)
+    assert (stats["walking"], stats["standing"], stats["sitting"], stats["untyped"]) == (3, 1, 1, 2)
+
+
+def test_jrdb_box_visibility_time_and_geometry(jrdb_scenes):
+    f0, f1, f2 = jrdb_scenes[CAFE].frames
+    assert f0.persons[0].box == (1000.0, 100.0, 50.0, 150.0)
+    assert [p.visibility for p in f0.persons] == [1.0, 0.75, 0.25, 1.0, 1.0]
+    assert f1.persons[2].visibility == 0.0  # Fully_occluded
+    assert [p.visibility for p in f2.persons] == [None, None, 1.0]  # no occlusion attribute
+    assert (f1.width, f1.height, f1.panoramic, f1.labelled) == (3760, 480, True, True)
+    assert f1.time == pytest.approx(1 / 15)
+    hall = jrdb_scenes[HALL]
+    assert [f.index for f in hall.frames] == [0, 15]  # the file lists 000015 first
+    assert [f.time for f in hall.frames] == pytest.approx([0.0, 1.0])
+
+
+def test_jrdb_pair_type_rule():
+    assert pair_type({"walking together", "standing together", "sitting together"}) == WALK
+    assert pair_type({"standing together", "sitting together"}) == SIT
+    assert pair_type({"conversation", "standing together"}) == STAND
+    assert pair_type({"hugging"}) == NO_TYPE
+    assert pair_type(set()) == NO_TYPE
+
+
+def test_jrdb_missing_partner_is_a_counted_logged_skip(caplog):
+    with caplog.at_level(logging.WARNING, logger="pairint.data.readers.jrdb"):
+        read(data_cfg("jrdb", FIXTURES / "jrdb"), [CAFE])
+    msgs = [r.getMessage() for r in caplog.records]
+    assert any("skipped 1 interactions whose partner is not in the frame" in m and "pedestrian:9" in m for m in msgs)
+
+
+def test_jrdb_occlusion_filter_drops_persons_and_their_pairs():
+    cfg = data_cfg("jrdb", FIXTURES / "jrdb", **{"filters.occlusion": True})
+    f0, f1, f2 = by_name(read(cfg))[CAFE].frames
+    assert persons(f0) == [1, 2, 4, 5]
+    assert f0.interactions == {(1, 2): WALK, (1, 5): NO_TYPE}
+    assert persons(f1) == [1, 2, 4, 5, 6]
+    assert f1.interactions == {(1, 2): SIT, (4, 5): WALK}
+    assert persons(f2) == [7]  # no occlusion attribute counts as not visible
+    assert f2.interactions == {}
+
+
+def test_jrdb_edge_filter_drops_persons_near_the_panorama_border():
+    cfg = data_cfg("jrdb", FIXTURES / "jrdb", **{"filters.edge": True, "filters.edge_margin": 200})
+    f0, f1, _ = by_name(read(cfg))[CAFE].frames
+    assert persons(f0) == [1, 2, 3, 4]  # x=100 < 200
+    assert f0.interactions == {(1, 2): WALK, (3, 4): STAND}
+    assert persons(f1) == [1, 2, 3, 4, 6]  # 3600+100 > 3760-200
+    assert f1.interactions == {(1, 2): SIT, (3, 4): NO_TYPE}
+
+
+def test_jrdb_frame_step_keeps_every_nth_annotated_frame():
+    scenes = by_name(read(data_cfg("jrdb", FIXTURES / "jrdb", frame_step=2)))
+    assert [f.index for f in scenes[CAFE].frames] == [0, 2]
+    assert [f.index for f in scenes[HALL].frames] == [0]
+
+
+def test_jrdb_image_path_is_set_and_read(tmp_path):
+    root = tmp_path / "jrdb"
+    shutil.copytree(FIXTURES / "jrdb", root)
+    scene = by_name(read(data_cfg("jrdb", root)))[CAFE]
+    expected = root / "images" / "image_stitched" / CAFE / "000001.jpg"
+    assert scene.frames[1].image_path == expected and not expected.exists()
+    expected.parent.mkdir(parents=True)
+    cv2.imwrite(str(expected), np.full((48, 376, 3), 120, np.uint8))
+    img = frame_image(scene, scene.frames[1])
+    assert img.shape == (48, 376, 3) and img.dtype == np.uint8
+
+
+def test_jrdb_named_scenes_only():
+    scenes = read(data_cfg("jrdb", FIXTURES / "jrdb"), [HALL])
+    assert [s.name for s in scenes] == [HALL]
+
+
+def test_demo_config_keys_work_with_the_jrdb_reader():
+    cfg = data_cfg("demo", FIXTURES / "jrdb")
+    scene = by_name(read(cfg))[CAFE]
+    f = scene.frames[1]
+    assert (f.width, f.height, f.panoramic) == (648, 486, False)
+    assert scene.fps == 30 and f.time == pytest.approx(1 / 30)
+    assert f.interactions == {(1, 2): SIT, (3, 4): NO_TYPE, (4, 5): WALK}
+
+
+# ------------------------------------------------------------------------------------------------ CAD
+
+
+@pytest.fixture
+def cad_scenes():
+    return by_name(read(data_cfg("cad", FIXTURES / "cad")))
+
+
+def test_cad_hand_checked_groups_and_types(cad_scenes):
+    assert sorted(cad_scenes) == ["1", "2"]  # 1_annotations.txt and seq02_annotations.txt (with a header line)
+    f1, f11, f21 = cad_scenes["1"].frames
+    assert [f.index for f in (f1, f11, f21)] == [1, 11, 21]
+    assert f1.persons[0].box == (100.0, 100.0, 50.0, 150.0)  # x1y1x2y2 -> xywh
+    assert f1.interactions == {(1, 2): WALK, (3, 4): STAND}  # Walking; Talking; 5 alone
+    assert f1.groups == {1: 1, 2: 1, 3: 2, 4: 2, 5: 3}
+    # group 1 now has 3 members; group 2 has Crossing(1) and Talking(5): tie -> smallest id 1 -> walking
+    assert f11.interactions == {(1, 2): WALK, (1, 5): WALK, (2, 5): WALK, (3, 4): WALK}
+    assert f21.interactions == {(1, 2): NO_TYPE}  # NA
+    stats = scene_stats([cad_scenes["1"]])
+    counts = [stats[k] for k in ("persons", "positive", "walking", "standing", "untyped")]
+    assert counts == [13, 7, 5, 1, 1]
+    assert cad_scenes["2"].frames[0].interactions == {(1, 2): STAND}  # Queuing
+
+
+def test_cad_frame_geometry_time_and_image_path(cad_scenes):
+    f11 = cad_scenes["1"].frames[1]
+    assert (f11.width, f11.height, f11.panoramic) == (720, 480, False)
+    assert f11.time == pytest.approx(11 / 30)
+    assert f11.image_path == FIXTURES / "cad" / "seq01" / "frame0011.jpg"
+    assert cad_scenes["2"].frames[0].image_path == FIXTURES / "cad" / "seq02" / "frame0001.jpg"
+
+
+@pytest.mark.parametrize(
+    "name, seq",
+    [(30, 30), ("30", 30), ("seq30", 30), ("seq03", 3), ("03", 3), ("30_annotations.txt", 30),
+     ("seq30_annotations.txt", 30)],
+)
+def test_cad_scene_name_forms(name, seq):
+    assert sequence_number(name) == seq
+
+
+def test_cad_scene_names_map_to_the_files():
+    cfg = data_cfg("cad", FIXTURES / "cad")
+    for name in ["1", "seq1", "01", "1_annotations.txt"]:
+        assert [s.name for s in read(cfg, [name])] == ["1"]
+    assert [s.name for s in read(cfg, ["seq02"])] == ["2"]
+    with pytest.raises(DataError, match="not a sequence number"):
+        sequence_number("cafe")
+
+
+def test_cad_no_group_id_marks_persons_alone():
+    f1 = by_name(read(data_cfg("cad", FIXTURES / "cad", no_group_id=2)))["1"].frames[0]
+    assert f1.interactions == {(1, 2): WALK}
+    assert f1.groups == {1: 1, 2: 1, 5: 3}
+
+
+# ----------------------------------------------------------------------------------------------- CVML
+
+
+@pytest.fixture
+def cvml_scenes():
+    return by_name(read(data_cfg("caviar", FIXTURES / "cvml" / "groups")))
+
+
+def test_cvml_groups_give_pairs_and_types(cvml_scenes, caplog):
+    assert sorted(cvml_scenes) == ["alone", "meet"]
+    f0, f1, f2, f3 = cvml_scenes["meet"].frames
+    assert f0.persons[0].box == (40.0, 70.0, 20.0, 60.0)  # centre (50, 100), 20x60
+    assert f0.interactions == {(0, 1): WALK}  # moving
+    assert f1.interactions == {(0, 1): WALK, (2, 3): STAND}  # interacting
+    assert f2.interactions == {(1, 2): NO_TYPE, (1, 3): NO_TYPE, (2, 3): NO_TYPE}  # split up, 3 members
+    assert f2.groups == {1: 1, 2: 1, 3: 1}
+    assert f3.interactions == {}  # partner 7 is not in the frame
+    assert [f.time for f in (f0, f3)] == pytest.approx([0.0, 3 / 25])
+    alone = cvml_scenes["alone"]
+    assert [len(f.persons) for f in alone.frames] == [2, 1]
+    assert all(f.interactions == {} and f.groups == {} and f.labelled for f in alone.frames)
+
+
+def test_cvml_member_not_in_frame_is_counted(caplog):
+    with caplog.at_level(logging.WARNING, logger="pairint.data.readers.cvml"):
+        read(data_cfg("caviar", FIXTURES / "cvml" / "groups"), ["meet"])
+    assert any("skipped 1 group members not in the frame" in r.getMessage() for r in caplog.records)
+
+
+def test_cvml_unlabelled_boxes_pets_style():
+    cfg = data_cfg("pets2009", FIXTURES / "cvml" / "boxes", video=None)
+    (scene,) = read(cfg)
+    assert scene.name == "view" and scene.video_path is None
+    assert [len(f.persons) for f in scene.frames] == [2, 3, 1]
+    assert all(not f.labelled and f.interactions == {} and f.groups is None for f in scene.frames)
+    assert scene.frames[1].time == pytest.approx(1 / 7)
+    x, y, w, h = scene.frames[0].persons[0].box  # id 9: centre (514.7109, 195.2731), 31.03 x 75.17
+    assert (x + w / 2, y + h / 2, w, h) == pytest.approx((514.7109, 195.2731, 31.03, 75.17))
+
+
+def test_cvml_frames_folder_in_number_order(tmp_path):
+    root = tmp_path / "cvml"
+    shutil.copytree(FIXTURES / "cvml" / "groups", root)
+    (root / "meet").mkdir()
+    for i in range(12):  # img10 and img11 must come after img9, not after img1
+        cv2.imwrite(str(root / "meet" / f"img{i}.jpg"), np.full((24, 32, 3), 40 * (i % 6), np.uint8))
+    (scene,) = read(data_cfg("caviar", root, frames_dir="{scene}"), ["meet"])
+    assert [f.image_path.name for f in scene.frames] == ["img0.jpg", "img1.jpg", "img2.jpg", "img3.jpg"]
+    assert grey_level(frame_image(scene, scene.frames[2])) == 2
+
+
+def test_cvml_video_frames(tmp_path):
+    root = tmp_path / "cvml"
+    shutil.copytree(FIXTURES / "cvml" / "boxes", root)
+    write_video(root / "clip.avi", 3)
+    (scene,) = read(data_cfg("pets2009", root, video="clip.avi"))
+    assert scene.video_path == root / "clip.avi"
+    assert [f.video_frame for f in scene.frames] == [0, 1, 2]
+    assert grey_level(frame_image(scene, scene.frames[2])) == 2
+
+
+# ------------------------------------------------------------------------------------------------ MOT
+
+
+def test_mot_frames_confidence_and_time():
+    cfg = data_cfg("mot", FIXTURES / "mot", image_width=640, image_height=480, fps=25.0, min_confidence=0.5)
+    (scene,) = read(cfg)
+    assert scene.name == "walk"
+    assert [f.index for f in scene.frames] == [1, 2, 3, 5]
+    assert [persons(f) for f in scene.frames] == [[1, 2], [1, 2], [1, 2, 3], [2]]  # conf 0.3 dropped
+    assert [f.time for f in scene.frames] == pytest.approx([0, 1 / 25, 2 / 25, 4 / 25])
+    assert all(not f.labelled and f.image_path is None and f.video_frame is None for f in scene.frames)
+    assert scene.frames[3].persons[0].box == (58.0, 22.5, 30.5, 60.0)
+    (scene,) = read(data_cfg("mot", FIXTURES / "mot", image_width=640, image_height=480, fps=25.0))
+    assert persons(scene.frames[0]) == [1, 2, 3]  # min_confidence 0 keeps it
+
+
+def test_mot_size_and_fps_from_the_video(tmp_path):
+    shutil.copy(FIXTURES / "mot" / "walk.txt", tmp_path / "walk.txt")
+    write_video(tmp_path / "walk.avi", 5, size=(64, 48), fps=12.0)
+    (scene,) = read(data_cfg("mot", tmp_path))
+    f5 = scene.frames[-1]
+    assert (f5.width, f5.height, scene.fps) == (64, 48, 12.0)
+    assert scene.video_path == tmp_path / "walk.avi"
+    assert (f5.index, f5.video_frame, f5.time) == (5, 4, pytest.approx(4 / 12))
+    assert grey_level(frame_image(scene, f5)) == 4
+
+
+def test_mot_frames_folder(tmp_path):
+    shutil.copy(FIXTURES / "mot" / "walk.txt", tmp_path / "walk.txt")
+    (tmp_path / "walk").mkdir()
+    for n in range(1, 6):
+        cv2.imwrite(str(tmp_path / "walk" / f"{n:06d}.jpg"), np.full((30, 40, 3), 40 * n, np.uint8))
+    (scene,) = read(data_cfg("mot", tmp_path, fps=10.0))
+    assert (scene.frames[0].width, scene.frames[0].height) == (40, 30)
+    assert scene.frames[-1].image_path == tmp_path / "walk" / "000005.jpg"
+    assert grey_level(frame_image(scene, scene.frames[-1])) == 5
+
+
+def test_mot_without_media_or_sizes_is_an_error(tmp_path):
+    shutil.copy(FIXTURES / "mot" / "walk.txt", tmp_path / "walk.txt")
+    with pytest.raises(DataError, match=r"walk\.txt: cannot tell image_width, image_height, fps"):
+        read(data_cfg("mot", tmp_path))
+
+
+# ---------------------------------------------------------------------------------------------- video
+
+
+def test_frame_reader_sequential_grab_and_seek_agree(tmp_path):
+    shutil.copy(FIXTURES / "mot" / "walk.txt", tmp_path / "walk.txt")
+    write_video(tmp_path / "walk.avi", 6)
+    (scene,) = read(data_cfg("mot", tmp_path))
+    frames = {f.video_frame: f for f in scene.frames}  # video frames 0, 1, 2, 4
+    with FrameReader(scene, max_grab=1) as reader:
+        levels = [grey_level(reader.image(frames[k])) for k in (0, 1, 2, 4, 0, 2)]  # sequential, grab, seek back
+    assert levels == [0, 1, 2, 4, 0, 2]
+
+
+# ---------------------------------------------------------------------------------------------- stats
+
+
+def test_dataset_stats_and_table():
+    cfg = data_cfg("jrdb", FIXTURES / "jrdb", splits={"train": [CAFE], "val": [HALL]})
+    stats = dataset_stats(cfg, ["train", "val"])
+    assert stats["train"]["positive"] == 7 and stats["train"]["frames"] == 3
+    assert stats["val"] == {**stats["val"], "scenes": 1, "frames": 2, "persons": 3, "pairs": 1, "positive": 0}
+    table = format_stats(stats).splitlines()
+    assert len(table) == 3 and table[1].split()[:6] == ["train", "1", "3", "3", "14", "28"]
+    assert len({len(line) for line in table}) == 1  # aligned
+    mot = data_cfg("mot", FIXTURES / "mot", image_width=640, image_height=480, fps=25.0)
+    assert list(dataset_stats(mot)) == ["all"]  # no splits in conf
+
+
+# ------------------------------------------------------------------------------------------ real data
+
+CAVIAR_CLIPS = {
+    "br1gt", "br2gt", "br4gt", "bww1gt", "fcgt", "fomdgt1", "fomdgt3", "fra1gt", "lb1gt", "lbbcgt",
+    "lbgt", "lbpugt", "ms3ggt", "mws1gt", "mwt2gt", "rffgt", "ricgt", "rwgt", "spgt", "wk1gt",
+}
+# from ../shared/data/README.md
+CAVIAR_TYPED = {"lb1gt", "ms3ggt", "mws1gt", "mwt2gt", "rffgt", "rwgt", "spgt", "wk1gt"}
+CAVIAR_UNTYPED_ONLY = {"fcgt", "fomdgt1", "fomdgt3", "fra1gt", "lbgt", "lbpugt"}
+
+
+@pytest.fixture(scope="module")
+def caviar():
+    if not (SHARED / "caviar").is_dir():
+        pytest.skip(f"real CAVIAR data not present at {SHARED / 'caviar'}")
+    return data_cfg("caviar", SHARED / "caviar")
+
+
+@pytest.fixture(scope="module")
+def caviar_scenes(caviar):
+    return by_name(load_scenes(caviar, "all"))
+
+
+@pytest.mark.shared_data
+def test_caviar_all_clips_and_which_have_positives(caviar_scenes):
+    assert set(caviar_scenes) == CAVIAR_CLIPS
+    typed, untyped_only, none = set(), set(), set()
+    for name, scene in caviar_scenes.items():
+        s = scene_stats([scene])
+        assert s["sitting"] == 0
+        if s["walking"] + s["standing"]:
+            typed.add(name)
+        elif s["positive"]:
+            untyped_only.add(name)
+        else:
+            none.add(name)
+    assert typed == CAVIAR_TYPED
+    assert untyped_only == CAVIAR_UNTYPED_ONLY
+    assert none == CAVIAR_CLIPS - CAVIAR_TYPED - CAVIAR_UNTYPED_ONLY
+
+
+@pytest.mark.shared_data
+def test_caviar_first_frame_of_lb1gt(caviar_scenes):
+    f0 = caviar_scenes["lb1gt"].frames[0]
+    assert persons(f0) == [0, 1, 2]
+    assert f0.persons[0].box == (184 - 27.5, 204 - 15, 55, 30)  # xc=184 yc=204 w=55 h=30
+    assert f0.interactions == {(1, 2): WALK} and f0.groups == {1: 0, 2: 0}
+
+
+@pytest.mark.shared_data
+def test_caviar_split_by_clip(caviar, caviar_scenes):
+    train = set(map(str, caviar.splits.train))
+    val = set(map(str, caviar.splits.val))
+    assert not train & val
+    assert train | val == set(caviar_scenes)
+    s = dataset_stats(caviar, ["val"])["val"]
+    assert s["walking"] > 0 and s["standing"] > 0
+
+
+@pytest.fixture(scope="module")
+def pets():
+    if not (SHARED / "pets2009" / "PETS2009-S2L1.xml").is_file():
+        pytest.skip(f"real PETS 2009 data not present at {SHARED / 'pets2009'}")
+    return data_cfg("pets2009", SHARED / "pets2009")
+
+
+@pytest.mark.shared_data
+def test_pets2009_counts_and_video(pets):
+    (scene,) = load_scenes(pets, "all")
+    assert len(scene.frames) == 795
+    assert len({p.track_id for f in scene.frames for p in f.persons}) == 19
+    assert scene.n_persons == 4650
+    assert not any(f.labelled for f in scene.frames)
+    if not (SHARED / "pets2009" / "vtest.avi").is_file():
+        pytest.skip("vtest.avi not present")
+    img = frame_image(scene, scene.frames[0])
+    assert img.shape == (576, 768, 3) and img.dtype == np.uint8
+    with FrameReader(scene) as reader:
+        later, again = reader.image(scene.frames[100]), reader.image(scene.frames[0])
+    assert np.array_equal(again, img) and not np.array_equal(later, img)

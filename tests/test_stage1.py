@@ -1,0 +1,91 @@
+"""Stage 1 end to end on tiny demo scenes: the real configs, the real CLI, real MLflow."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from pairint.cli import main
+from pairint.config import load_config
+from pairint.tasks.stage1 import load_stage1, stage1_table, train_stage1
+from tests.conftest import fast_training
+
+
+def test_train_then_evaluate_via_cli(tiny_demo, tmp_path):
+    ov = [*tiny_demo, *fast_training(tmp_path)]
+    assert main(["train", "stage1", *ov]) == 0
+    run = tmp_path / "run"
+    for name in ("best.ckpt", "metrics.json", "config.yaml", "pr_curve.png", "confusion_matrix.png"):
+        assert (run / name).is_file(), name
+    val = json.loads((run / "metrics.json").read_text())
+    assert 0.0 <= val["membership_accuracy"] <= 1.0 and val["split"] == "val"
+    model = load_stage1(run / "best.ckpt")
+    assert model.threshold == val["threshold"]  # chosen on val, stored with the checkpoint
+    out = tmp_path / "eval"
+    assert main(["evaluate", "stage1", f"checkpoint={run / 'best.ckpt'}", *ov, f"out={out}"]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    for key in ("pair_precision", "pair_recall", "pair_f1", "pair_ap", "membership_accuracy", "group_f1",
+                "threshold", "n_frames", "n_pairs"):
+        assert key in m, key
+    assert set(m["baselines"]) == {"singletons", "distance", "logistic_regression"}
+    assert m["baselines"]["singletons"]["pair_recall"] == 0.0
+    assert m["split"] == "test" and m["threshold"] == val["threshold"]
+    # the MLflow run exists in the sqlite store with params, metrics and the checkpoint artifact
+    import mlflow
+
+    client = mlflow.MlflowClient(tracking_uri=f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}")
+    run_info = client.get_run(val["mlflow_run_id"])
+    assert "model.hidden_dims" in run_info.data.params
+    assert "best_val/membership_accuracy" in run_info.data.metrics
+    arts = {a.path for a in client.list_artifacts(val["mlflow_run_id"])}
+    assert {"best.ckpt", "config.yaml", "pr_curve.png"} <= arts
+
+
+def test_seeded_runs_repeat(tiny_demo, tmp_path):
+    a = train_stage1(load_config("stage1", [*tiny_demo, *fast_training(tmp_path / "a"), "mlflow.enabled=false"]))
+    b = train_stage1(load_config("stage1", [*tiny_demo, *fast_training(tmp_path / "b"), "mlflow.enabled=false"]))
+    assert a["pair_ap"] == b["pair_ap"] and a["threshold"] == b["threshold"]
+    wa = load_stage1(tmp_path / "a" / "run" / "best.ckpt").state_dict()
+    wb = load_stage1(tmp_path / "b" / "run" / "best.ckpt").state_dict()
+    assert all(torch.equal(wa[k], wb[k]) for k in wa)
+
+
+def test_cache_reused_and_rebuilt_on_config_change(tiny_demo, tmp_path):
+    cfg = load_config("stage1", [*tiny_demo, f"cache.dir={tmp_path / 'c'}"])
+    t1 = stage1_table(cfg, "train")
+    files = sorted((tmp_path / "c").rglob("*.npz"))
+    assert len(files) == 1
+    stamp = files[0].stat().st_mtime_ns
+    t2 = stage1_table(cfg, "train")
+    assert files[0].stat().st_mtime_ns == stamp and np.array_equal(t1.x, t2.x)
+    cfg.features.set = "geometry+track"
+    t3 = stage1_table(cfg, "train")
+    assert len(sorted((tmp_path / "c").rglob("*.npz"))) == 2 and t3.x.shape[1] > 7
+    assert t1.x.shape == (len(t1), 7) and set(np.unique(t1.interacting)) <= {0, 1}
+
+
+def test_shards_merge_to_the_same_table(tiny_demo, tmp_path):
+    cfg = load_config("stage1", [*tiny_demo, f"cache.dir={tmp_path / 'c'}", "data.splits.train=[demo_000,demo_001]"])
+    whole = stage1_table(cfg, "train")
+    for i in range(2):
+        cfg.cache.shard = f"{i}/2"
+        stage1_table(cfg, "train")
+    cfg.cache.shard, cfg.cache.shards = None, 2
+    merged = stage1_table(cfg, "train")
+    key = lambda t: sorted(zip([t.scene_names[s] for s in t.scene], t.frame.tolist(), t.track_a.tolist(), t.track_b.tolist()))  # noqa: E731
+    assert key(whole) == key(merged) and len(whole) == len(merged)
+
+
+def test_corrupt_cache_file_named_in_error(tiny_demo, tmp_path):
+    cfg = load_config("stage1", [*tiny_demo, f"cache.dir={tmp_path / 'c'}"])
+    stage1_table(cfg, "train")
+    f = next((tmp_path / "c").rglob("*.npz"))
+    f.write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match=str(f.name)):
+        stage1_table(cfg, "train")
+
+
+def test_unknown_override_is_a_clear_error(capsys):
+    assert main(["train", "stage1", "model.no_such_key=1"]) == 2
+    assert "no_such_key" in capsys.readouterr().err
