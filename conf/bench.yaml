@@ -5,7 +5,7 @@ defaults:
   - infer
   - _self_
   - override flow: dis      # the end-to-end row's flow (merged over the Stage 2 checkpoint's): DIS at scale 0.5
-  - override detector: hog  # the detector row (null to skip it)
+  - override detector: hog  # the detector row (`~detector` on the command line skips it)
 
 out: runs/bench
 source: auto                # auto: vtest when the files exist, else demo | vtest | demo | synthetic

@@ -19,8 +19,9 @@ write_video: true
 progress: true              # tqdm progress bar
 
 threads:                    # pinned for the run (torch.set_num_threads, cv2.setNumThreads)
-  torch: 2
-  cv2: 2
+  torch: 1                  # the Stage 1 / 2 networks are tiny: a second intra-op thread only adds wake-up
+                            # latency (24 ms vs 0.1 ms per call measured on a busy 2-core machine)
+  cv2: 2                    # dense flow and HOG do use both cores
 
 # How a box file is read: by suffix, the reader and the conf/data/<data>.yaml whose settings it takes;
 # first_frame is the file's number of video frame 0 (CVML counts from 0, MOT from 1).
@@ -50,6 +51,7 @@ pipeline:                   # pairint.pipeline.Pipeline settings (also Pipeline.
     max_misses: 5           # a confirmed track is deleted after more missed frames than this
     velocity_smoothing: 0.5 # weight of the newest velocity measurement (constant-velocity model)
     max_tracks: 256
+    max_center_jump: 0.5    # or a detection centre within this many box heights of the predicted centre (0: IoU only)
 
 viz:                        # pairint.viz.FrameDrawer (BGR colours)
   colors:

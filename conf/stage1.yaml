@@ -11,7 +11,11 @@ checkpoint: null          # for `pairint evaluate stage1 checkpoint=...`
 resume: false             # continue from out/checkpoints/last.ckpt when it exists
 
 features:
-  set: geometry           # geometry (the paper's 7-D) | geometry+track (plus track-motion cues, beyond the paper)
+  set: geometry+track     # geometry (the paper's 7-D alone) | geometry+track (plus track-motion cues, beyond the paper)
+  # track cues added by geometry+track (null = all of pairint.features.motion.TRACK_FEATURE_NAMES). The
+  # velocity difference alone transfers best across CAVIAR clips: mean speed / closing rate describe the
+  # clip's traffic rather than togetherness (measured on the CAVIAR val split, see README).
+  track_columns: [track_velocity_diff]
 
 model:
   hidden_dims: [32, 16]
@@ -30,9 +34,9 @@ sampler:
   weighted: true          # class-balanced WeightedRandomSampler
 
 trainer:
-  max_epochs: 20
-  batch_size: 512
-  patience: 5
+  max_epochs: 40
+  batch_size: 128
+  patience: 8
   accelerator: cpu
   devices: 1
   strategy: auto
@@ -42,11 +46,13 @@ trainer:
 
 threshold:
   objective: membership_accuracy   # chosen on val: membership_accuracy | pair_f1
-  grid: [0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95]
+  grid: [0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 0.97, 0.98, 0.99]
 
 temporal:
-  window: 1               # frames of the same two tracks averaged (causal); 1 = per frame only
-  report_windows: [5, 15] # also reported beside the per-frame model
+  # causal mean of a pair's probability over the last window_s seconds of the same two tracks (0 = per
+  # frame); its threshold is chosen on val. The per-frame model is always reported beside it.
+  window_s: 0.6
+  report_windows_s: [0.2, 1.0, 2.0]
 
 baselines:
   distance_candidates: 60   # thresholds tried on val for the distance baseline (quantiles of the distance)

@@ -12,7 +12,8 @@ study_name: null           # null: <sweep>-<data.name>, e.g. stage1-demo. Same n
 storage: sqlite:///mlruns/optuna.db   # any SQLAlchemy URL (postgresql://user@host/db ...) for workers on several machines
 heartbeat_s: 60            # running trials beat this often; a trial silent for grace_s (dead worker) is marked FAIL
 grace_s: 300
-catch_errors: false        # true: a trial that raises is marked FAIL and the sweep goes on (long unattended sweeps)
+max_failures_in_a_row: 3   # a trial that raises (e.g. diverged to NaN) is marked FAIL and the sweep goes on; this
+                           # many failures in a row stop the worker with the last error (1: at the first)
 out: null                  # trials, report and best_config.yaml; null: runs/sweeps/<study_name>
 
 search:                    # the Optuna sampler (`sampler.*` is the stage's class-balanced data sampler)

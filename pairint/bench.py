@@ -154,13 +154,15 @@ def bench_workload(cfg: DictConfig) -> Workload:
 # ------------------------------------------------------------------------------------------------- models
 def _stage1_model(cfg: DictConfig):
     from pairint.config import load_config, resolved
+    from pairint.features.pair_features import Stage1Featurizer
     from pairint.models.stage1_module import Stage1Module
     from pairint.tasks.stage1 import load_stage1
 
     if cfg.get("stage1") and Path(cfg.stage1).is_file():
         return load_stage1(cfg.stage1), f"checkpoint {cfg.stage1}"
     c = load_config("stage1", [])
-    model = Stage1Module(in_dim=7, hidden_dims=tuple(c.model.hidden_dims), dropout=float(c.model.dropout))
+    in_dim = len(Stage1Featurizer(c.features, c.get("motion_features")).names)
+    model = Stage1Module(in_dim=in_dim, hidden_dims=tuple(c.model.hidden_dims), dropout=float(c.model.dropout))
     model.extra = {"config": resolved(c)}
     model.eval()
     return model, "untrained (conf/stage1.yaml architecture; timing only)"
@@ -217,7 +219,8 @@ def machine_info() -> dict:
         usable = os.cpu_count()
     import scipy
 
-    return {"cpu_model": cpu, "cpu_cores": os.cpu_count(), "cpu_cores_usable": usable,
+    load = os.getloadavg() if hasattr(os, "getloadavg") else None
+    return {"cpu_model": cpu, "load_average_1m_5m_15m": load, "cpu_cores": os.cpu_count(), "cpu_cores_usable": usable,
             "torch_threads": torch.get_num_threads(), "cv2_threads": cv2.getNumThreads(),
             "platform": platform.platform(), "python": sys.version.split()[0], "torch": torch.__version__,
             "opencv": cv2.__version__, "numpy": np.__version__, "scipy": scipy.__version__}
@@ -237,7 +240,6 @@ def run_bench(cfg: DictConfig) -> dict:
     from pairint.features.flow import dense_flow
     from pairint.features.motion import pair_motion_features
     from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
-    from pairint.groups import connected_groups
     from pairint.pipeline import Pipeline, pipeline_config
     from pairint.track import IouTracker
 
@@ -295,12 +297,11 @@ def run_bench(cfg: DictConfig) -> dict:
                      f"flow {flow_cfg['backend']} x{flow_cfg['scale']:g}, set={f2cfg.set}, motion={f2cfg.motion}"))
 
     # Stage 1 + grouping on the 45 pairs and on a 100-person crowd (4,950 pairs)
+    f1.reset()  # replay the frames from the start (track histories need increasing times)
     x1 = {i: s1_features(i) for i in range(min(len(wl.images), frames + warmup))}
 
-    def s1_groups(x, ids, pa, pb):
-        p = stage1.predict_proba(x).numpy()
-        keep = p >= thr
-        return connected_groups(ids.tolist(), zip(ids[pa][keep].tolist(), ids[pb][keep].tolist()))
+    def s1_groups(x, ids, pa, pb):  # exactly the Pipeline's Stage 1 + grouping
+        return pipe.grouped(ids, pa, pb, pipe.stage1_probabilities(x))
 
     rows.append(_row(f"stage1 MLP + grouping ({len(ia)} pairs)", timed_ms(
         lambda i: s1_groups(x1[i % len(x1)], frame(i)[2], ia, ib), frames, warmup), s1_note))
@@ -328,7 +329,7 @@ def run_bench(cfg: DictConfig) -> dict:
     # Stage 2 on every pair of the frame (worst case: all 45 together)
     x2 = torch.from_numpy(f2.features(ia, ib, h))  # the last timed frame's features (f2 has a previous frame)
     rows.append(_row(f"stage2 MLP, no backbone ({len(ia)} pairs)",
-                     timed_ms(lambda i: stage2.predict_proba(x2), frames, warmup), s2_note))
+                     timed_ms(lambda i: pipe.stage2_probabilities(x2), frames, warmup), s2_note))
     if cfg.get("backbone_name") and str(cfg.backbone_name) != "none":
         from pairint.features.appearance import build_backbone, extract_person_features
 
@@ -340,7 +341,8 @@ def run_bench(cfg: DictConfig) -> dict:
         def with_backbone(i):
             img, b, _ = frame(i)
             feats = torch.from_numpy(extract_person_features(bb, [(img, b)], batch))
-            return s2b.predict_proba(x2, feats[ia], feats[ib])
+            with torch.inference_mode():
+                return torch.softmax(s2b(x2, feats[ia], feats[ib]), -1)
 
         weights = "random weights (backbone.pretrained=false)" if bb.weights_source == "random" else bb.weights_source
         rows.append(_row(f"stage2 with backbone {bb.name} ({n} crops {bb.input_size[1]}px + {len(ia)} pairs)",
@@ -392,7 +394,9 @@ def format_table(report: dict) -> str:
     lines = [f"pairint bench: {report['workload']['source']}, {report['workload']['persons']} persons "
              f"({report['workload']['pairs']} pairs) per frame",
              f"machine: {report['machine']['cpu_model']}, {report['machine']['cpu_cores_usable']} cores, "
-             f"torch threads {report['machine']['torch_threads']}, cv2 threads {report['machine']['cv2_threads']}",
+             f"torch threads {report['machine']['torch_threads']}, cv2 threads {report['machine']['cv2_threads']}, "
+             f"load average at start {_load(report['machine']['load_average_at_start'])}, "
+             f"at end {_load(report['machine']['load_average_1m_5m_15m'])}",
              "", f"{'stage':<62} {'median ms':>10} {'p90 ms':>8} {'fps':>8} {'frames':>6}  note", "-" * 120]
     for r in report["rows"]:
         fps = f"{r['fps']:.0f}" if r["fps"] else "-"
@@ -404,6 +408,10 @@ def format_table(report: dict) -> str:
     return "\n".join(lines)
 
 
+def _load(values) -> str:
+    return "/".join(f"{v:.1f}" for v in values) if values else "n/a"
+
+
 def bench_command(cfg: DictConfig) -> str:
     """``pairint bench``: run, write ``out/bench.json``, return the table."""
     from pairint.io import atomic_write_json
@@ -411,8 +419,10 @@ def bench_command(cfg: DictConfig) -> str:
 
     before = _set_threads(cfg.threads)
     try:
+        load_before = machine_info()["load_average_1m_5m_15m"]  # other work on the machine skews timings
         report = run_bench(cfg)
         report["machine"] = machine_info()
+        report["machine"]["load_average_at_start"] = load_before
         report["config"] = OmegaConf.to_container(cfg, resolve=True)
     finally:
         torch.set_num_threads(before[0])

@@ -22,6 +22,8 @@ def connected_groups(person_ids: Sequence[int], edges: Iterable[tuple[int, int]]
     pos = {pid: i for i, pid in enumerate(ids)}
     edges = [(pos[a], pos[b]) for a, b in edges if a in pos and b in pos]
     n = len(ids)
+    if n <= SMALL_GRAPH:
+        return _small_graph_groups(ids, edges)
     if edges:
         r, c = np.asarray(edges, dtype=np.int64).T
     else:
@@ -31,6 +33,28 @@ def connected_groups(person_ids: Sequence[int], edges: Iterable[tuple[int, int]]
     groups: dict[int, set[int]] = {}
     for pid, lab in zip(ids, labels):
         groups.setdefault(int(lab), set()).add(pid)
+    return sorted(groups.values(), key=min)
+
+
+SMALL_GRAPH = 32  # below this, a plain union-find beats building a scipy sparse graph
+
+
+def _small_graph_groups(ids: list[int], edges: list[tuple[int, int]]) -> list[set[int]]:
+    parent = list(range(len(ids)))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for a, b in edges:
+        ra, rb = root(a), root(b)
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+    groups: dict[int, set[int]] = {}
+    for i, pid in enumerate(ids):
+        groups.setdefault(root(i), set()).add(pid)
     return sorted(groups.values(), key=min)
 
 

@@ -1,5 +1,5 @@
-"""Metrics torchmetrics lacks: group membership accuracy and group F1; plus pair metrics (torchmetrics),
-validation threshold selection and causal temporal smoothing of pair probabilities."""
+"""Metrics torchmetrics lacks: group membership accuracy and group F1; plus pair metrics (torchmetrics) and
+validation threshold selection."""
 
 from __future__ import annotations
 
@@ -66,6 +66,7 @@ class GroupEvaluator:
             true = connected_groups(persons, zip(self.ta[pos].tolist(), self.tb[pos].tolist()))
             self.frames.append((idx, persons, true))
         self.n_persons = sum(len(p) for _, p, _ in self.frames)
+        self._memo: list[dict] = [{} for _ in self.frames]
 
     def predicted_groups(self, edges_mask: np.ndarray) -> list[list[set[int]]]:
         out = []
@@ -74,16 +75,31 @@ class GroupEvaluator:
             out.append(connected_groups(persons, zip(self.ta[e].tolist(), self.tb[e].tolist())))
         return out
 
+    def _frame_counts(self, k: int, edges: np.ndarray, iou: float) -> tuple[int, int, int, int]:
+        """(correct persons, matched groups, predicted groups, true groups) of frame k; memoised on the
+        frame's edge pattern, since a threshold sweep changes the edges of few frames at a time."""
+        key = (iou, edges.tobytes())
+        hit = self._memo[k].get(key)
+        if hit is not None:
+            return hit
+        idx, persons, true = self.frames[k]
+        pred = connected_groups(persons, zip(self.ta[idx][edges].tolist(), self.tb[idx][edges].tolist()))
+        p2 = [g for g in pred if len(g) >= 2]
+        t2 = [g for g in true if len(g) >= 2]
+        res = (membership_correct(pred, true), matched_groups(p2, t2, iou), len(p2), len(t2))
+        self._memo[k][key] = res
+        return res
+
     def scores(self, edges_mask: np.ndarray, iou: float = 0.5) -> dict[str, float]:
         """membership_accuracy (micro over persons) and group_f1 (groups of >= 2 members, IoU >= iou)."""
+        edges_mask = np.asarray(edges_mask, dtype=bool)
         correct = tp = n_pred = n_true = 0
-        for (_, _, true), pred in zip(self.frames, self.predicted_groups(edges_mask)):
-            correct += membership_correct(pred, true)
-            p2 = [g for g in pred if len(g) >= 2]
-            t2 = [g for g in true if len(g) >= 2]
-            tp += matched_groups(p2, t2, iou)
-            n_pred += len(p2)
-            n_true += len(t2)
+        for k, (idx, _, _) in enumerate(self.frames):
+            c, t, p, g = self._frame_counts(k, edges_mask[idx], iou)
+            correct += c
+            tp += t
+            n_pred += p
+            n_true += g
         return {
             "membership_accuracy": correct / max(self.n_persons, 1),
             "group_f1": 1.0 if n_pred + n_true == 0 else 2 * tp / (n_pred + n_true),
@@ -115,25 +131,3 @@ def best_threshold(
         if s[objective] > best_v + 1e-12:
             best_t, best_v, best_s = t, s[objective], s
     return best_t, best_s
-
-
-def causal_pair_smoothing(
-    scene: np.ndarray, frame: np.ndarray, track_a: np.ndarray, track_b: np.ndarray, values: np.ndarray, window: int
-) -> np.ndarray:
-    """Mean of ``values`` over the last ``window`` frames in which the same two tracks were seen (this frame
-    included, nothing from the future): the temporal evidence of a pair."""
-    values = np.asarray(values, dtype=np.float64)
-    if window <= 1 or len(values) == 0:
-        return values.copy()
-    order = np.lexsort((frame, track_b, track_a, scene))
-    v = values[order]
-    key = np.stack([scene[order], track_a[order], track_b[order]], 1)
-    new = np.r_[True, np.any(key[1:] != key[:-1], axis=1)]
-    start = np.maximum.accumulate(np.where(new, np.arange(len(v)), 0))  # first row of each pair's run
-    csum = np.r_[0.0, np.cumsum(v)]
-    i = np.arange(len(v))
-    lo = np.maximum(start, i - window + 1)
-    smoothed = (csum[i + 1] - csum[lo]) / (i + 1 - lo)
-    out = np.empty_like(smoothed)
-    out[order] = smoothed
-    return out

@@ -115,7 +115,8 @@ class GroupIds:
     (Hungarian matching on the number of shared members, ties broken by IoU); a matched group keeps its id,
     an unmatched one gets a new id. A group that vanishes is remembered for ``memory_frames`` frames so a
     one-frame drop-out does not change its id. When a group splits, the part sharing most members keeps the
-    id; when two merge, the merged group keeps the id of the one it shares most members with."""
+    id; when two merge, the merged group keeps the id of the one it shares most members with (the older one
+    on a tie)."""
 
     def __init__(self, memory_frames: int, prefix: str = "g") -> None:
         if memory_frames < 0:
@@ -126,6 +127,7 @@ class GroupIds:
 
     def reset(self) -> None:
         self._known: dict[str, tuple[frozenset[int], int]] = {}  # id -> (members, frames since last seen)
+        self._serial: dict[str, int] = {}  # id -> creation number (lower = older)
         self._next = 1
 
     def __len__(self) -> int:
@@ -139,19 +141,23 @@ class GroupIds:
         if groups and old:
             shared = np.array([[len(g & o) for o in old] for g in groups], dtype=np.float64)
             iou = np.array([[len(g & o) / len(g | o) for o in old] for g in groups])
-            rows, cols = linear_sum_assignment(shared + 1e-3 * iou, maximize=True)
+            # still tied: the older group keeps its id (a passer-by joining does not rename the group)
+            older = 1e-6 / (1.0 + np.array([self._serial[g] for g in old_ids], dtype=np.float64))
+            rows, cols = linear_sum_assignment(shared + 1e-3 * iou + older, maximize=True)
             for r, c in zip(rows, cols):
                 if shared[r, c] > 0:
                     ids[r] = old_ids[c]
         for k, gid in enumerate(ids):
             if gid is None:
                 ids[k] = f"{self.prefix}{self._next}"
+                self._serial[ids[k]] = self._next
                 self._next += 1
         used = set(ids)
         known = {gid: (members, age + 1) for gid, (members, age) in self._known.items()
                  if gid not in used and age + 1 <= self.memory_frames}
         known.update({gid: (frozenset(g), 0) for gid, g in zip(ids, groups)})
         self._known = known
+        self._serial = {gid: self._serial[gid] for gid in known}
         return ids  # type: ignore[return-value]
 
 
@@ -218,6 +224,9 @@ class Pipeline:
     ``smoothing_window`` (causal mean of a pair's probability over its last N frames), ``panoramic``,
     ``image_width`` / ``image_height`` (null: the frame's), ``fps`` (for ``time=None``), ``min_group_size``,
     ``group_memory_frames``, ``tracker`` and ``flow`` (keys merged over the checkpoint's flow config).
+
+    Speed: the networks are tiny, so run torch with one intra-op thread (``torch.set_num_threads(1)``, as
+    ``pairint infer`` does from ``threads.torch``); more threads only add wake-up latency.
     """
 
     def __init__(self, stage1, stage2=None, cfg: DictConfig | None = None, backbone=None) -> None:
@@ -226,12 +235,17 @@ class Pipeline:
 
         cfg = default_pipeline_config() if cfg is None else cfg
         self.cfg = cfg
-        self.stage1, self.stage2 = stage1, stage2
+        self.stage1, self.stage2 = stage1.eval(), stage2.eval() if stage2 is not None else None
         c1 = stage1.extra.get("config") or {}
         if "features" not in c1:
             raise ValueError("Stage 1 model: its checkpoint has no training config (extra['config']['features'])")
-        self.stage1_featurizer = Stage1Featurizer(OmegaConf.create(c1["features"]),
-                                                  OmegaConf.create(c1["motion_features"]) if c1.get("motion_features") else None)
+        try:
+            self.stage1_featurizer = Stage1Featurizer(
+                OmegaConf.create(c1["features"]),
+                OmegaConf.create(c1["motion_features"]) if c1.get("motion_features") else None)
+        except (KeyError, ValueError) as exc:
+            raise ValueError(f"Stage 1 model: its training feature config does not fit this version of pairint "
+                             f"({exc}); retrain it") from exc
         self.window = int(cfg.smoothing_window)
         if self.window < 1:
             raise ValueError(f"smoothing_window must be >= 1, got {self.window}")
@@ -247,9 +261,19 @@ class Pipeline:
             override = _non_null(_plain(cfg.get("flow")))
             self.flow_config = _plain(OmegaConf.merge(OmegaConf.create(trained_flow), OmegaConf.create(override)))
             if override and self.flow_config != trained_flow:
-                log.warning("flow config differs from the one Stage 2 was trained with: %s (trained: backend %s, "
-                            "scale %s)", override, trained_flow.get("backend"), trained_flow.get("scale"))
-            self.stage2_featurizer = Stage2Featurizer(OmegaConf.create(c2["features"]), OmegaConf.create(self.flow_config))
+                log.warning("flow: backend %s at scale %s, Stage 2 was trained on %s at scale %s (motion features "
+                            "may shift)", self.flow_config.get("backend"), self.flow_config.get("scale"),
+                            trained_flow.get("backend"), trained_flow.get("scale"))
+            try:
+                self.stage2_featurizer = Stage2Featurizer(OmegaConf.create(c2["features"]),
+                                                          OmegaConf.create(self.flow_config))
+                from pairint.features.flow import FlowConfig
+
+                if self.stage2_featurizer.use_flow:
+                    FlowConfig.from_config(self.flow_config)  # fail here, not on the second frame
+            except (KeyError, ValueError) as exc:
+                raise ValueError(f"Stage 2 model: its training feature / flow config (with the overrides) does not "
+                                 f"fit this version of pairint ({exc}); retrain it or fix the override") from exc
             person_dim = int(stage2.hparams.get("person_dim", 0))
             if person_dim:
                 self.backbone = backbone if backbone is not None else self._backbone(c2, cfg)
@@ -356,13 +380,11 @@ class Pipeline:
         x1 = f1.features(ia, ib, width, height, bool(self.cfg.panoramic)) if len(ia) else None
         timings["stage1_features"] = (_time.perf_counter() - t) * 1e3
         t = _time.perf_counter()
-        prob = self.stage1.predict_proba(x1).numpy().astype(np.float64) if x1 is not None else np.zeros(0)
+        prob = self.stage1_probabilities(x1) if x1 is not None else np.zeros(0)
         timings["stage1"] = (_time.perf_counter() - t) * 1e3
         t = _time.perf_counter()
         prob = self._smoothed(ids[ia], ids[ib], prob)
-        together = prob >= self.threshold
-        comps = connected_groups(ids.tolist(), zip(ids[ia][together].tolist(), ids[ib][together].tolist()))
-        comps = [g for g in comps if len(g) >= self.min_group_size]
+        together, comps = self.grouped(ids, ia, ib, prob)
         group_ids = self.group_ids.assign(comps)
         timings["grouping"] = (_time.perf_counter() - t) * 1e3
 
@@ -384,6 +406,25 @@ class Pipeline:
         result = FrameResult(self._count, now, ids, boxes, pairs, groups, timings)
         self._count += 1
         return result
+
+    def stage1_probabilities(self, x: np.ndarray) -> np.ndarray:
+        """P(together) of each row of Stage 1 features: ``Stage1Module.predict_proba`` without its per-call
+        ``eval()`` and conversions (the module is put in eval mode once, in the constructor)."""
+        with torch.inference_mode():
+            logits = self.stage1(torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32)))
+            return torch.softmax(logits, -1)[:, 1].numpy().astype(np.float64)
+
+    def stage2_probabilities(self, spatial: torch.Tensor, app_a=None, app_b=None) -> np.ndarray:
+        """(M, 3) type probabilities: ``Stage2Module.predict_proba`` without its per-call ``eval()``."""
+        with torch.inference_mode():
+            return torch.softmax(self.stage2(spatial, app_a, app_b), -1).numpy().astype(np.float64)
+
+    def grouped(self, ids: np.ndarray, ia: np.ndarray, ib: np.ndarray, prob: np.ndarray) -> tuple[np.ndarray, list[set[int]]]:
+        """(together mask, groups): pairs at or above the threshold, and the connected components they form
+        with at least ``min_group_size`` members."""
+        together = prob >= self.threshold
+        comps = connected_groups(ids.tolist(), zip(ids[ia][together].tolist(), ids[ib][together].tolist()))
+        return together, [g for g in comps if len(g) >= self.min_group_size]
 
     def _now(self, time: float | None, where: str) -> float:
         if time is None:
@@ -430,7 +471,7 @@ class Pipeline:
         f2.update(now, ids, boxes, image if f2.needs_pixels else None)
         sel = np.flatnonzero(together)
         if len(sel) == 0 or (f2.use_flow and not f2.has_previous):
-            timings["stage2_features"] = (_time.perf_counter() - t) * 1e3
+            timings["stage2_update"] = (_time.perf_counter() - t) * 1e3  # no features (and no flow) this frame
             return {}
         x2 = torch.from_numpy(f2.features(ia[sel], ib[sel], height))
         timings["stage2_features"] = (_time.perf_counter() - t) * 1e3
@@ -448,7 +489,7 @@ class Pipeline:
             app_a, app_b = torch.from_numpy(feats[row[ia[sel]]]), torch.from_numpy(feats[row[ib[sel]]])
             timings["appearance"] = (_time.perf_counter() - t) * 1e3
         t = _time.perf_counter()
-        probs = self.stage2.predict_proba(x2, app_a, app_b).numpy().astype(np.float64)
+        probs = self.stage2_probabilities(x2, app_a, app_b)
         timings["stage2"] = (_time.perf_counter() - t) * 1e3
         return {int(k): probs[i] for i, k in enumerate(sel)}
 

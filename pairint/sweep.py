@@ -39,6 +39,7 @@ PARENT_RUN_ATTR = "mlflow_parent_run_id"
 CONFIG_ATTR = "config"
 RUN_ATTR = "mlflow_run_id"
 OUT_ATTR = "out"
+ERROR_ATTR = "error"
 PARAM_FIELDS = {"type", "low", "high", "log", "step", "choices", "group"}
 _MISSING = object()
 
@@ -201,38 +202,51 @@ def public_config(cfg: DictConfig) -> dict:
     return {k: v for k, v in OmegaConf.to_container(cfg, resolve=True).items() if not str(k).startswith("_")}
 
 
-def objective_value(metrics: dict, cfg: DictConfig, objective: str) -> float:
-    """The val objective of a trained stage. With Stage 1's temporal.window > 1 the causal smoothed
-    predictions are what the robot would use, so their score is the one optimised."""
-    window = int(OmegaConf.select(cfg, "temporal.window", default=1) or 1)
-    source = metrics if window <= 1 else metrics.get("temporal", {}).get(f"window_{window}", {})
-    if objective not in source:
-        where = "metrics" if window <= 1 else f"metrics.temporal.window_{window}"
-        raise KeyError(f"objective {objective!r} is not in the trial's {where} (keys: {sorted(source)})")
-    return float(source[objective])
+def objective_value(metrics: dict, objective: str) -> float:
+    """The val objective of a trained stage (Stage 1 reports its configured temporal window's scores on top)."""
+    if objective not in metrics:
+        raise KeyError(f"objective {objective!r} is not in the trial's val metrics (keys: {sorted(metrics)})")
+    return float(metrics[objective])
 
 
 class OptunaPruning(PyTorchLightningPruningCallback):
-    """optuna_integration's Lightning pruning callback (it imports lightning.pytorch, as the stages use): reports
+    """optuna_integration's Lightning pruning callback (it imports lightning.pytorch, as the stages do): reports
     the monitored metric each validation epoch and raises optuna.TrialPruned. It also remembers the trial's
-    MLflow run, so that a pruned run can be closed and tagged."""
+    MLflow run, so that a pruned run can be closed and tagged, and takes itself out of the trial's config once
+    the Trainer holds it: the stages save that config in checkpoints and config.yaml, where a live callback
+    (with the trial's storage connection) cannot go."""
 
-    def __init__(self, trial: optuna.Trial, monitor: str) -> None:
+    def __init__(self, trial: optuna.Trial, monitor: str, cfg: DictConfig | None = None) -> None:
         super().__init__(trial, monitor)
         self.run_id: str | None = None
+        self._cfg = cfg
 
     def on_fit_start(self, trainer, pl_module) -> None:
         super().on_fit_start(trainer, pl_module)
         self.run_id = getattr(trainer.logger, "run_id", None)  # an MLFlowLogger; no logger without MLflow
+        if self._cfg is not None and "_callbacks" in self._cfg:
+            del self._cfg["_callbacks"]
 
     def __repr__(self) -> str:
         return f"OptunaPruning(trial={self._trial.number}, monitor={self.monitor!r})"
 
-    def __reduce__(self):
-        # The stages save their config (this callback included) into checkpoints: pickle a plain description
-        # (loadable with torch.load(weights_only=True)), not the trial and its storage connection.
-        return collections.OrderedDict, ([("callback", "optuna_pruning"), ("trial", self._trial.number),
-                                          ("monitor", self.monitor)],)
+
+class FailureGuard:
+    """Optuna callback that stops this worker after ``limit`` failed trials in a row: one failure may be a bad
+    corner of the space (a diverged learning rate), a run of them is a broken set-up."""
+
+    def __init__(self, limit: int):
+        self.limit, self.in_a_row = max(int(limit), 1), 0
+        self.last_error: BaseException | None = None
+
+    def __call__(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
+        self.in_a_row = self.in_a_row + 1 if trial.state == TrialState.FAIL else 0
+        if self.tripped:
+            study.stop()
+
+    @property
+    def tripped(self) -> bool:
+        return self.in_a_row >= self.limit
 
 
 def stage_trainer(target: str):
@@ -421,9 +435,8 @@ class ParentRun:
         step = sum(counts.values())
         metrics = [Metric(f"n_{k.lower()}", float(v), now, step) for k, v in counts.items()]
         tags = [RunTag("n_trials", str(step))]
-        if report.get("best_trial") is not None:
-            metrics.append(Metric("best_value", float(report["best_value"]), now, step))
-            tags += [RunTag("best_trial", str(report["best_trial"])),
+        if report.get("best_trial") is not None:  # best_value is a metric per trial number (adopt)
+            tags += [RunTag("best_trial", str(report["best_trial"])), RunTag("best_value", str(report["best_value"])),
                      RunTag("best_run_id", str(report.get("best_run_id")))]
         self.client.log_batch(parent, metrics=metrics, tags=tags)
         for f in files:
@@ -512,6 +525,9 @@ def write_report(study: optuna.Study, space: SearchSpace, target: str, out: Path
         summary.update(best_trial=best.number, best_value=best.value, best_params=space.decoded(best.params),
                        best_config=str(path), best_run_id=best.user_attrs.get(RUN_ATTR),
                        best_trial_out=best.user_attrs.get(OUT_ATTR))
+    failed = {t.number: t.user_attrs.get(ERROR_ATTR, "?") for t in trials if t.state == TrialState.FAIL}
+    if failed:
+        summary["failed"] = failed
     if notes:
         summary["notes"] = notes
     return summary, files
@@ -556,6 +572,8 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
         checked_study(study, target, space)
         parent = ParentRun.open(study, base, scfg, space, out)
 
+    guard = FailureGuard(int(scfg.max_failures_in_a_row))
+
     def objective(trial: optuna.Trial) -> float:
         values = space.suggest(trial)
         trial_dir = out / f"trial_{trial.number}"
@@ -563,14 +581,14 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
         cfg.mlflow.run_name = f"{study_name}-trial_{trial.number}"
         trial.set_user_attr(CONFIG_ATTR, public_config(cfg))
         trial.set_user_attr(OUT_ATTR, str(trial_dir))
-        pruning = OptunaPruning(trial, space.monitor)
+        pruning = OptunaPruning(trial, space.monitor, cfg)
         state, value, metrics = TrialState.FAIL, None, {}
         try:
             with flag_override(cfg, "allow_objects", True):
                 cfg._callbacks = [pruning]
                 cfg._parent_run_id = parent.current_id() if parent is not None else None
                 metrics = train(cfg)
-            value = objective_value(metrics, cfg, space.objective)
+            value = objective_value(metrics, space.objective)
             state = TrialState.COMPLETE
             return value
         except optuna.TrialPruned:
@@ -578,6 +596,10 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
             raise
         except SystemExit as exc:  # Lightning turns Ctrl-C into sys.exit(1); Optuna marks FAIL on KeyboardInterrupt
             raise KeyboardInterrupt from exc
+        except Exception as exc:
+            guard.last_error = exc
+            trial.set_user_attr(ERROR_ATTR, f"{type(exc).__name__}: {exc}"[:2000])
+            raise
         finally:
             run_id = pruning.run_id or metrics.get("mlflow_run_id")
             if run_id:
@@ -594,8 +616,11 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
     status = "FAILED"
     try:
         if n_trials:
-            study.optimize(objective, n_trials=n_trials, timeout=scfg.timeout_s,
-                           catch=(Exception,) if scfg.catch_errors else ())
+            study.optimize(objective, n_trials=n_trials, timeout=float(scfg.timeout_s) if scfg.timeout_s else None,
+                           catch=(Exception,), callbacks=[guard])
+        if guard.tripped:
+            log.error("%d trials in a row failed: stopping; the last error follows", guard.in_a_row)
+            raise guard.last_error
         status = "FINISHED"
     finally:
         summary, files = write_report(study, space, target, out)

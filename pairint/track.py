@@ -3,7 +3,8 @@ algorithm (scipy's linear_sum_assignment) against constant-velocity predictions.
 
 Each track keeps its last box and a smoothed per-frame velocity of the box centre and size. Every frame
 the tracks are moved by their velocity (times the frames since they were last matched), detections are
-assigned to them maximising total IoU, and a pair is accepted at IoU >= ``min_iou``. A new track is
+assigned to them maximising total IoU, and a pair is accepted at IoU >= ``min_iou`` (or a centre within
+``max_center_jump`` box heights of the prediction, for tracks too young to have a velocity). A new track is
 *tentative* until it has been matched ``confirm_hits`` frames in a row; a tentative track that misses a
 frame is dropped, a confirmed one after more than ``max_misses`` missed frames. Only confirmed tracks
 matched in the current frame are reported, so ids are given out at confirmation (no id is wasted on a
@@ -67,11 +68,13 @@ class IouTracker:
     """Online multi-person tracker: ``update(boxes)`` once per frame returns the confirmed track ids.
 
     Parameters come from ``conf/infer.yaml`` (``tracker:``): ``min_iou``, ``confirm_hits``, ``max_misses``,
-    ``velocity_smoothing`` (weight of the newest velocity measurement, 0..1), ``max_tracks``.
+    ``velocity_smoothing`` (weight of the newest velocity measurement, 0..1), ``max_tracks`` and
+    ``max_center_jump`` (a detection whose centre is within this many box heights of a track's predicted
+    centre may match it even below ``min_iou``; 0: IoU only).
     """
 
     def __init__(self, min_iou: float, confirm_hits: int, max_misses: int, velocity_smoothing: float,
-                 max_tracks: int) -> None:
+                 max_tracks: int, max_center_jump: float = 0.0) -> None:
         if not 0 < min_iou <= 1:
             raise ValueError(f"tracker.min_iou must be in (0, 1], got {min_iou}")
         if confirm_hits < 1 or max_misses < 0 or max_tracks < 1:
@@ -83,12 +86,15 @@ class IouTracker:
         self.max_misses = int(max_misses)
         self.alpha = float(velocity_smoothing)
         self.max_tracks = int(max_tracks)
+        if max_center_jump < 0:
+            raise ValueError(f"tracker.max_center_jump must be >= 0, got {max_center_jump}")
+        self.max_jump = float(max_center_jump)
         self.reset()
 
     @classmethod
     def from_config(cls, cfg) -> IouTracker:
         return cls(float(cfg.min_iou), int(cfg.confirm_hits), int(cfg.max_misses), float(cfg.velocity_smoothing),
-                   int(cfg.max_tracks))
+                   int(cfg.max_tracks), float(cfg.max_center_jump))
 
     def reset(self) -> None:
         self._tracks: list[_Track] = []
@@ -107,9 +113,16 @@ class IouTracker:
         if tracks and len(det):
             pred = np.stack([t.predicted_box() for t in tracks])
             iou = iou_matrix(pred, det)
-            rows, cols = linear_sum_assignment(iou, maximize=True)
+            # centre distance in predicted box heights: lets a young track (no velocity yet) catch a fast
+            # walker whose boxes barely overlap from frame to frame
+            pc = pred[:, :2] + pred[:, 2:] / 2
+            dc = det[:, :2] + det[:, 2:] / 2
+            jump = np.hypot(pc[:, None, 0] - dc[None, :, 0], pc[:, None, 1] - dc[None, :, 1]) / pred[:, 3:4]
+            gated = (iou >= self.min_iou) | (jump <= self.max_jump)
+            score = np.where(gated, iou + 1e-3 * np.clip(1 - jump, 0, 1), -1.0)
+            rows, cols = linear_sum_assignment(score, maximize=True)
             for r, c in zip(rows, cols):
-                if iou[r, c] >= self.min_iou:
+                if gated[r, c]:
                     matched_det[c] = r
         matched_tracks = set(int(r) for r in matched_det if r >= 0)
         survivors: list[_Track] = []

@@ -120,7 +120,8 @@ def test_dense_flow_recovers_a_known_shift_at_every_scale(name, scale):
     img = texture(200, 240, 1)
     shift = np.float32([[1, 0, 4], [0, 1, -2]])
     curr = cv2.warpAffine(img, shift, (240, 200), borderMode=cv2.BORDER_REFLECT)
-    ff = dense_flow(img, curr, flow_conf(name, scale=scale, compensation="none", **({"dis.preset": "medium"} if name == "dis" else {})))
+    extra = {"dis.preset": "medium"} if name == "dis" else {}
+    ff = dense_flow(img, curr, flow_conf(name, scale=scale, compensation="none", **extra))
     assert ff.flow.dtype == np.float32
     assert ff.flow.shape == (int(round(200 * scale)), int(round(240 * scale)), 2)
     assert ff.scale == scale and ff.compensation == "none"
@@ -144,6 +145,15 @@ def test_grey_at_scale_accepts_bgr_bgra_and_grey_and_rejects_the_rest():
 def test_frames_of_different_size_are_an_error():
     with pytest.raises(ValueError, match="sizes differ"):
         dense_flow(texture(40, 60, 0), texture(40, 62, 0), flow_conf())
+
+
+def test_dis_gives_the_same_flow_whatever_frame_size_it_saw_before():
+    cfg = flow_conf("dis", scale=1.0, compensation="none")
+    big, small = texture(120, 160, 7), texture(30, 40, 8)
+    fresh = FlowEstimator(cfg).flow(big, np.roll(big, 3, axis=1)).flow
+    est = FlowEstimator(cfg)
+    est.flow(small, np.roll(small, 2, axis=0))  # OpenCV's DIS would keep this size's pyramid depth
+    np.testing.assert_array_equal(est.flow(big, np.roll(big, 3, axis=1)).flow, fresh)
 
 
 def test_streaming_estimator_matches_the_pairwise_call():
@@ -255,7 +265,8 @@ def brute_union(flow, rects, a, b):
         mask[y1:y2, x1:x2] = True
     fx, fy = flow[..., 0][mask].astype(np.float64), flow[..., 1][mask].astype(np.float64)
     mag = np.hypot(fx, fy)
-    return mask.sum(), np.array([mag.sum(), (mag**2).sum(), np.abs(fx).sum(), np.abs(fy).sum(), fx.sum(), fy.sum()]), mag, fx, fy
+    sums = np.array([mag.sum(), (mag**2).sum(), np.abs(fx).sum(), np.abs(fy).sum(), fx.sum(), fy.sum()])
+    return mask.sum(), sums, mag, fx, fy
 
 
 @pytest.mark.parametrize("scale", [1.0, 0.5])

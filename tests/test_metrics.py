@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 
 from pairint.groups import connected_groups, majority_type
-from pairint.metrics import GroupEvaluator, causal_pair_smoothing, matched_groups, membership_correct, pair_scores
+from pairint.metrics import GroupEvaluator, matched_groups, membership_correct, pair_scores
+from pairint.temporal import StreamingPairSmoother, causal_pair_smoothing
 
 
 def test_connected_groups_includes_singletons():
@@ -54,16 +55,53 @@ def test_pair_scores():
 
 def test_causal_smoothing_uses_only_the_past_of_the_same_pair():
     scene = np.zeros(6, np.int64)
-    frame = np.array([0, 1, 2, 3, 0, 1])
+    time = np.array([0.0, 0.1, 0.2, 0.3, 0.0, 0.1])
     ta = np.array([1, 1, 1, 1, 5, 5])
     tb = np.array([2, 2, 2, 2, 6, 6])
     v = np.array([1.0, 0.0, 0.0, 1.0, 0.0, 1.0])
-    s = causal_pair_smoothing(scene, frame, ta, tb, v, window=2)
+    # a 0.15 s window holds this frame and the previous one (frames 0.1 s apart)
+    s = causal_pair_smoothing(scene, time, ta, tb, v, window_s=0.15)
     np.testing.assert_allclose(s, [1.0, 0.5, 0.0, 0.5, 0.0, 0.5])
-    np.testing.assert_allclose(causal_pair_smoothing(scene, frame, ta, tb, v, 1), v)
+    np.testing.assert_allclose(causal_pair_smoothing(scene, time, ta, tb, v, 0.0), v)
+    # the same motion at twice the frame rate gives the same smoothing per second
+    s2 = causal_pair_smoothing(np.zeros(3, np.int64), np.array([0.0, 0.05, 0.1]), np.ones(3), np.full(3, 2),
+                               np.array([1.0, 0.0, 0.0]), window_s=0.12)
+    np.testing.assert_allclose(s2, [1.0, 0.5, 1 / 3])
 
 
 def test_majority_type_ties_deterministic():
     assert majority_type([1, 0, 1, 0]) == 0
     assert majority_type([2, 2, 1]) == 2
     assert majority_type([]) is None
+
+
+def test_streaming_smoother_equals_offline_and_stays_bounded():
+    rng = np.random.default_rng(0)
+    rows = []  # (time, a, b, value) of a stream where pairs come and go
+    for f in range(200):
+        for a, b in [(1, 2), (2, 3), (1, 3)]:
+            if rng.random() < 0.7:
+                rows.append((f / 10.0 + 100 * (a == 2), a, b, rng.random()))
+    rows.sort()
+    t, a, b, v = (np.array(c) for c in zip(*rows))
+    offline = causal_pair_smoothing(np.zeros(len(t), np.int64), t, a, b, v, window_s=0.35)
+    sm = StreamingPairSmoother(0.35)
+    online = np.empty(len(t))
+    sizes = []
+    for time in np.unique(t):
+        m = t == time
+        online[m] = sm.update(time, a[m], b[m], v[m])
+        sizes.append(sum(len(h) for h in sm._hist.values()))
+    np.testing.assert_allclose(online, offline)
+    assert max(sizes) <= 3 * 4  # 3 pairs x (window / frame gap + 1) entries at most
+
+
+def test_small_and_large_graph_paths_agree():
+    import pairint.groups as g
+
+    rng = np.random.default_rng(1)
+    ids = list(range(100, 160))
+    edges = [(int(a), int(b)) for a, b in rng.integers(100, 160, (40, 2)) if a != b]
+    big = g.connected_groups(ids, edges)  # 60 persons: scipy path
+    small = g._small_graph_groups(ids, [(ids.index(a), ids.index(b)) for a, b in edges])
+    assert big == small

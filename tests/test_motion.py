@@ -80,10 +80,10 @@ def test_person_flow_stats_of_a_constant_flow_box(cfg):
 
 
 def test_synchrony_varies_across_pairs(cfg):
-    # 0 and 1 walk alike at ~0.6 h/s, 2 walks at half their pace, 3 stands
+    # 0 and 1 walk alike at ~0.6 h/s, 2 walks at three quarters of their pace, 3 stands
     boxes = np.array([[10, 40, 40, 100], [70, 40, 40, 100], [130, 40, 40, 100], [190, 40, 40, 100]], float)
     ff = constant_flow_field(
-        (240, 320), [((10, 40, 50, 140), (6.0, 0.0)), ((70, 40, 110, 140), (6.2, 0.3)), ((130, 40, 170, 140), (3.0, 0.0))]
+        (240, 320), [((10, 40, 50, 140), (6.0, 0.0)), ((70, 40, 110, 140), (6.2, 0.3)), ((130, 40, 170, 140), (4.5, 0.0))]
     )
     ia, ib = pairs(4)
     sync = pair_motion_features(ff, boxes, ia, ib, 0.1, 240, cfg)[:, IDX["synchrony"]]
@@ -107,7 +107,9 @@ def random_scene(seed, n=6, shape=(240, 320)):
     h, w = shape
     flow = rng.normal(0, 2, (h, w, 2)).astype(np.float32)
     flow += np.array([1.5, 0.5], np.float32)
-    boxes = np.stack([rng.uniform(-20, w - 20, n), rng.uniform(-10, h - 60, n), rng.uniform(15, 60, n), rng.uniform(40, 150, n)], 1)
+    boxes = np.stack(
+        [rng.uniform(-20, w - 20, n), rng.uniform(-10, h - 60, n), rng.uniform(15, 60, n), rng.uniform(40, 150, n)], 1
+    )
     return FlowField(flow, 1.0), boxes
 
 
@@ -172,6 +174,27 @@ def test_real_flow_at_twice_the_size_and_half_the_working_scale_gives_the_same_f
     np.testing.assert_allclose(f1[:, [0, 1, 5, 6, 7]], f2[:, [0, 1, 5, 6, 7]], rtol=1e-6)
     np.testing.assert_allclose(f1, f2, rtol=0.1, atol=0.03)
     assert f1[0, IDX["flow_mean"]] > 0.1  # the person's motion was seen
+
+
+def test_direction_on_the_stride_2_lattice_matches_every_pixel_on_real_flow(cfg):
+    bg = textured(200, 280, 2)
+    prev, curr = bg.copy(), np.roll(bg, 1, axis=1)  # a slow pan
+    for (x, y), dx in (((40, 50), 5), ((120, 60), -4), ((200, 40), 0)):
+        person = textured(100, 40, x)
+        prev[y : y + 100, x : x + 40] = person
+        curr[y : y + 100, x + dx : x + dx + 40] = person
+    boxes = np.array([[40, 50, 40, 100], [120, 60, 40, 100], [200, 40, 40, 100], [60, 40, 40, 110]], float)
+    flow_cfg = OmegaConf.load(CONF / "flow" / "farneback.yaml")
+    flow_cfg.compensation = "none"  # keep the pan: every box has moving pixels
+    ff = dense_flow(prev, curr, flow_cfg, boxes)
+    ia, ib = pairs(4)
+    feats = {}
+    for stride in (1, 2):
+        c = OmegaConf.merge(cfg, {"direction": {"stride": stride}})
+        feats[stride] = pair_motion_features(ff, boxes, ia, ib, 1 / 15, 200, c)
+    r = feats[1][:, IDX["direction"]]
+    assert r.max() > 0.9 and r.min() < 0.1  # coherent pairs and the pair walking apart (0 right, 1 left)
+    np.testing.assert_allclose(feats[2], feats[1], atol=0.01)
 
 
 def test_no_flow_zero_or_negative_dt_and_empty_boxes_give_defined_values(cfg):
@@ -348,3 +371,90 @@ def test_history_rejects_time_going_backwards_and_duplicate_ids(cfg):
     hist.reset()
     hist.update(0.0, [1], np.array([[0, 0, 10, 20]], float))  # a new scene after reset
     assert hist.now == 0.0
+
+
+# ---------------------------------------------------------------------------------------------------- real pixels
+
+PETS = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "pets2009"
+PETS_DT = 1 / 7  # S2L1 was recorded at 7 fps (the AVI header says 10)
+
+
+@pytest.fixture(scope="module")
+def pets():
+    """Ground-truth boxes of PETS2009 S2L1 and its first 211 frames (persons 11 and 12 walk side by side)."""
+    if not (PETS / "vtest.avi").is_file() or not (PETS / "PETS2009-S2L1.xml").is_file():
+        pytest.skip(f"PETS2009 S2L1 not found under {PETS.resolve()} (see shared/data/README.md)")
+    from defusedxml import ElementTree
+
+    boxes = {}
+    for frame in ElementTree.parse(PETS / "PETS2009-S2L1.xml").getroot().iter("frame"):
+        people = {}
+        for obj in frame.iter("object"):
+            b = obj.find("box")
+            xc, yc, w, h = (float(b.get(k)) for k in ("xc", "yc", "w", "h"))
+            people[int(obj.get("id"))] = (xc - w / 2, yc - h / 2, w, h)
+        boxes[int(frame.get("number"))] = people
+    cap = cv2.VideoCapture(str(PETS / "vtest.avi"))
+    frames = []
+    while len(frames) <= 210:
+        ok, img = cap.read()
+        if not ok:
+            pytest.skip("vtest.avi could not be decoded")
+        frames.append(img)
+    return boxes, frames
+
+
+def test_real_flow_speed_agrees_with_ground_truth_track_speed(cfg, pets):
+    gt, frames = pets
+    flow_cfg = OmegaConf.load(CONF / "flow" / "dis.yaml")
+    flow_speed, track_speed = [], []
+    for t in range(10, 210, 10):
+        ids = [i for i in gt[t] if i in gt[t + 1]]
+        b0 = np.array([gt[t][i] for i in ids])
+        b1 = np.array([gt[t + 1][i] for i in ids])
+        ff = dense_flow(frames[t], frames[t + 1], flow_cfg, np.vstack([b0, b1]))
+        flow_speed += person_flow_stats(ff, b0, PETS_DT, frames[t].shape[0], cfg).speed_mean.tolist()
+        moved = np.hypot(*((b1[:, :2] + b1[:, 2:] / 2) - (b0[:, :2] + b0[:, 2:] / 2)).T)
+        track_speed += (moved / b0[:, 3] / PETS_DT).tolist()
+    assert len(flow_speed) > 50
+    ranks = [np.argsort(np.argsort(x)) for x in (flow_speed, track_speed)]
+    assert np.corrcoef(*ranks)[0, 1] > 0.6  # Spearman rank correlation
+
+
+def test_real_side_by_side_walkers_are_aligned_and_in_sync(cfg, pets):
+    gt, frames = pets
+    hist = TrackHistory.from_config(cfg)
+    t = 100
+    for k in range(t + 1):
+        ids = sorted(gt[k])
+        hist.update(k * PETS_DT, ids, np.array([gt[k][i] for i in ids]))
+    ids = sorted(gt[t])
+    boxes = np.array([gt[t][i] for i in ids])
+    ia, ib = pairs(len(ids))
+    v, ok = hist.velocities(ids)
+    tf = pair_track_features(v, ok, boxes, ia, ib, cfg)
+    mf = pair_motion_features(
+        dense_flow(frames[t - 1], frames[t], OmegaConf.load(CONF / "flow" / "dis.yaml"), boxes),
+        boxes, ia, ib, PETS_DT, frames[t].shape[0], cfg,
+    )
+    together = [k for k in range(len(ia)) if {ids[ia[k]], ids[ib[k]]} == {11, 12}][0]
+    with_11 = [k for k in range(len(ia)) if 11 in (ids[ia[k]], ids[ib[k]]) and k != together]
+    names = list(TRACK_FEATURE_NAMES)
+    assert tf[together, names.index("track_heading_cos")] > 0.95
+    assert tf[together, names.index("track_velocity_diff")] < tf[with_11, names.index("track_velocity_diff")].min()
+    assert mf[together, IDX["synchrony"]] > 0.9
+    assert mf[together, IDX["direction"]] > 0.9
+
+
+def test_track_motion_needs_only_the_track_section(cfg):
+    section = OmegaConf.to_container(cfg.track)  # e.g. composed into a Stage 1 config on its own
+    hist = TrackHistory.from_config(section)
+    assert hist.window_s == cfg.track.window_s
+    boxes = walk(hist, 10, 1.0, [[0, 0], [100, 0]], [[50, 0], [50, 0]])
+    v, ok = hist.velocities([0, 1])
+    np.testing.assert_array_equal(
+        pair_track_features(v, ok, boxes, [0], [1], section), pair_track_features(v, ok, boxes, [0], [1], cfg)
+    )
+    del section["static_speed"]
+    with pytest.raises(KeyError, match="static_speed"):
+        pair_track_features(v, ok, boxes, [0], [1], section)

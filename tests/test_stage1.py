@@ -52,7 +52,7 @@ def test_seeded_runs_repeat(tiny_demo, tmp_path):
 
 
 def test_cache_reused_and_rebuilt_on_config_change(tiny_demo, tmp_path):
-    cfg = load_config("stage1", [*tiny_demo, f"cache.dir={tmp_path / 'c'}"])
+    cfg = load_config("stage1", [*tiny_demo, f"cache.dir={tmp_path / 'c'}", "features.set=geometry"])
     t1 = stage1_table(cfg, "train")
     files = sorted((tmp_path / "c").rglob("*.npz"))
     assert len(files) == 1

@@ -10,7 +10,7 @@ vertical_dominance:
 direction:                  # direction consistency R (mean resultant length) over "moving" union pixels
   min_speed: 0.1            # h/s: a pixel is moving above this (~1 px/frame for a 150 px person at 15 fps,
                             # the reference's 1 px threshold on JRDB)
-  min_pixels: 10            # R = 0 with fewer moving pixels than this ...
+  min_pixels: 10            # R = 0 with fewer moving (working-scale) pixels than this ...
   min_fraction: 0.02        # ... or than this fraction of the union (so the rule does not depend on scale)
   level_ratio: 1.25         # box height / image height snaps to powers of this for the threshold (<= 12 % off);
                             # each distinct snapped value costs 3 integral images per frame
@@ -18,11 +18,12 @@ direction:                  # direction consistency R (mean resultant length) ov
                             # pixels, so 2 matches 1 (the reference: every pixel) at a quarter of the cost
 synchrony:                  # 1 - clip(|a - b| / norm, 0, 1) per cue, weighted geometric mean (reference §2.6)
   weights: {flow_mean: 0.4, flow_std: 0.3, aspect: 0.2, vertical_dominance: 0.1}
-  # Normalisers for OUR units. A walking person's box-mean flow is ~0.5 h/s (body ~0.8 h/s at 1.4 m/s over
-  # a ~60 % filled box), a standing one ~0.05: 0.5 h/s makes "one walks, one stands" ~0 and a matched pace
-  # ~0.9. The box's speed spread is ~0.3 h/s walking: 0.3. Aspect (h/w) and vertical dominance are unit-free
-  # ratios, so the reference's 1.0 and 2.0 keep their meaning.
-  norms: {flow_mean: 0.5, flow_std: 0.3, aspect: 1.0, vertical_dominance: 2.0}
+  # Normalisers for OUR units (h/s), measured on real pixels (PETS2009 S2L1, Farneback, GT boxes, 7 fps):
+  # box-mean flow of a walking person median 0.35 h/s (p10-p90 0.25-0.57), standing 0.06; speed spread in
+  # the box 0.14 walking, 0.05 standing. flow_mean 0.3 / flow_std 0.15 give walker-vs-stander pairs a median
+  # synchrony of 0.13 and walker pairs ~0.7 (the reference's 0.5 / 0.3 in these units: 0.54 vs 0.78).
+  # Aspect (h/w) and vertical dominance are unit-free ratios, so the reference's 1.0 and 2.0 keep their meaning.
+  norms: {flow_mean: 0.3, flow_std: 0.15, aspect: 1.0, vertical_dominance: 2.0}
 track:                      # track motion from box-centre histories (TrackHistory, pair_track_features)
   window_s: 1.0             # least-squares velocity over the last window_s seconds of each track
   max_samples: 64           # per-track ring buffer; samples closer than window_s / (max_samples - 1) are skipped

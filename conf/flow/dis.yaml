@@ -1,5 +1,7 @@
 # Dense optical flow for Stage 2 motion features (pairint.features.flow): OpenCV's DIS flow, the fast
-# choice for the robot (see the timings in pairint.features.flow's report). Same keys as farneback.yaml.
+# choice for the robot. Same keys as farneback.yaml. At 648x486, one core: ultrafast @ 0.5 ~1 ms per frame
+# (Farneback @ 1.0: ~70 ms); on real pixels (PETS2009) its person-motion error is within ~0.15 px of
+# full-size Farneback; fast @ 0.5 was both slower and worse, medium @ 0.5 (~8 ms) matches Farneback.
 backend: dis
 scale: 0.5                 # working scale: frames are turned grey and resized once
 compensation: homography   # ego-motion compensation: homography | median | none (see compensation_report)
@@ -13,5 +15,5 @@ homography:
   max_iters: 500
   confidence: 0.99
 dis:                       # cv2.DISOpticalFlow
-  preset: fast             # ultrafast | fast | medium
+  preset: ultrafast        # ultrafast | fast | medium
   overrides: {}            # e.g. {finest_scale: 1, patch_size: 8, variational_refinement_iterations: 5}

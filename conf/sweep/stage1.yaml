@@ -3,7 +3,7 @@
 #   be lists); group: true marks a Hydra config-group choice (conf/<key>/<choice>.yaml) that is applied when
 #   the trial's config is composed.
 target: stage1
-objective: membership_accuracy   # val metrics.json key maximised; at temporal.window > 1 the smoothed window's
+objective: membership_accuracy   # val metrics.json key maximised (scored at the trial's temporal.window_s)
 direction: maximize
 monitor: val/ap                  # Lightning metric reported each validation epoch to the pruner
 params:
@@ -11,9 +11,9 @@ params:
   model.dropout: {type: float, low: 0.0, high: 0.5}
   optim.lr: {type: float, low: 1.0e-4, high: 1.0e-2, log: true}
   optim.weight_decay: {type: float, low: 1.0e-6, high: 1.0e-3, log: true}
-  loss.gamma: {type: float, low: 0.0, high: 4.0}
+  loss.gamma: {type: float, low: 1.0, high: 4.0}   # focal; 0 < gamma < 1 gives NaN gradients (FocalLoss)
   # Threshold policy. On val, `membership_accuracy` maximises this objective by construction; `pair_f1`
   # competes with sweep.objective=pair_f1. Off for now: threshold.objective=pair_f1 fails in stage 1's
   # distance baseline (negative thresholds handed to torchmetrics).
   # threshold.objective: {type: categorical, choices: [membership_accuracy, pair_f1]}
-  temporal.window: {type: categorical, choices: [1, 5, 15]}   # causal frames averaged per pair
+  temporal.window_s: {type: categorical, choices: [0.0, 0.3, 0.6, 1.0, 2.0]}   # causal smoothing (s); 0 = per frame

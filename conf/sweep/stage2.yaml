@@ -12,4 +12,4 @@ params:
   # model.hidden_dims: {type: categorical, choices: [[512, 256, 128], [256, 128, 64]]}      # relation net (backbone)
   model.dropout: {type: float, low: 0.0, high: 0.5}
   optim.lr: {type: float, low: 1.0e-5, high: 1.0e-3, log: true}
-  loss.gamma: {type: float, low: 0.0, high: 4.0}
+  loss.gamma: {type: float, low: 1.0, high: 4.0}   # focal; 0 < gamma < 1 gives NaN gradients (FocalLoss)

@@ -25,6 +25,7 @@ from functools import lru_cache
 
 import cv2
 import numpy as np
+from omegaconf import DictConfig, OmegaConf
 
 BACKENDS = ("farneback", "dis")
 COMPENSATIONS = ("none", "median", "homography")
@@ -51,13 +52,8 @@ _FARNEBACK_KEYS = ("pyr_scale", "levels", "winsize", "iterations", "poly_n", "po
 
 def _plain(cfg) -> dict:
     """A DictConfig or mapping as a plain dict (resolving interpolations)."""
-    try:
-        from omegaconf import DictConfig, OmegaConf
-
-        if isinstance(cfg, DictConfig):
-            return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
-    except ImportError:  # pragma: no cover - omegaconf is a dependency
-        pass
+    if isinstance(cfg, DictConfig):
+        return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
     if not isinstance(cfg, Mapping):
         raise TypeError(f"expected a config mapping, got {type(cfg).__name__}")
     return dict(cfg)
@@ -71,7 +67,8 @@ def _need(cfg: Mapping, key: str, where: str):
 
 @dataclass(frozen=True)
 class FlowConfig:
-    """Parsed ``conf/flow/*.yaml``. Build it with :meth:`from_config`; nothing here has a code default."""
+    """Parsed ``conf/flow/*.yaml``. Build it with :meth:`from_config`: every setting comes from the config
+    (the backend section that is not used stays empty)."""
 
     backend: str
     scale: float
@@ -117,7 +114,8 @@ class FlowConfig:
             dis_overrides = dict(dis.get("overrides") or {})
             unknown = set(dis_overrides) - set(_DIS_SETTERS)
             if unknown:
-                raise ValueError(f"{where}.dis.overrides: unknown keys {sorted(unknown)}; known: {sorted(_DIS_SETTERS)}")
+                known = sorted(_DIS_SETTERS)
+                raise ValueError(f"{where}.dis.overrides: unknown keys {sorted(unknown)}; known: {known}")
         return cls(
             backend=backend,
             scale=scale,
@@ -184,18 +182,24 @@ class FlowEstimator:
     def __init__(self, cfg) -> None:
         self.cfg = FlowConfig.from_config(cfg)
         self._dis = None
-        if self.cfg.backend == "dis":
+        self._dis_shape: tuple[int, int] | None = None
+        self._prev_grey: np.ndarray | None = None
+
+    def _dis_for(self, shape: tuple[int, int]):
+        # OpenCV's DIS keeps its pyramid depth from the first frame size it saw: a new size needs a new one
+        if self._dis is None or self._dis_shape != shape:
             self._dis = cv2.DISOpticalFlow_create(_DIS_PRESETS[self.cfg.dis_preset])
             for key, value in self.cfg.dis_overrides:
                 getattr(self._dis, _DIS_SETTERS[key])(value)
-        self._prev_grey: np.ndarray | None = None
+            self._dis_shape = shape
+        return self._dis
 
     def raw_flow(self, prev_grey: np.ndarray, curr_grey: np.ndarray) -> np.ndarray:
         """(h, w, 2) float32 flow between two working-scale grey images, no compensation."""
         if prev_grey.shape != curr_grey.shape:
             raise ValueError(f"frame sizes differ: previous {prev_grey.shape}, current {curr_grey.shape}")
-        if self._dis is not None:
-            flow = self._dis.calc(prev_grey, curr_grey, None)
+        if self.cfg.backend == "dis":
+            flow = self._dis_for(prev_grey.shape).calc(prev_grey, curr_grey, None)
         else:
             flow = cv2.calcOpticalFlowFarneback(prev_grey, curr_grey, None, **dict(self.cfg.farneback))
         return np.asarray(flow, dtype=np.float32)
@@ -207,7 +211,8 @@ class FlowEstimator:
         return self._field(grey_at_scale(prev_bgr, s), grey_at_scale(curr_bgr, s), boxes)
 
     def step(self, curr_bgr: np.ndarray, boxes: np.ndarray | None = None) -> FlowField | None:
-        """Streaming use: flow from the previous call's frame to this one (None on the first frame)."""
+        """Streaming use: flow from the previous call's frame to this one (None on the first frame, or
+        when the frame size changed)."""
         curr = grey_at_scale(curr_bgr, self.cfg.scale)
         prev, self._prev_grey = self._prev_grey, curr
         if prev is None or prev.shape != curr.shape:
@@ -229,7 +234,12 @@ def _estimator_for(cfg: FlowConfig) -> FlowEstimator:
 
 def dense_flow(prev_bgr: np.ndarray, curr_bgr: np.ndarray, cfg, boxes: np.ndarray | None = None) -> FlowField:
     """Flow from ``prev_bgr`` to ``curr_bgr`` at the config's working scale, ego-motion compensated as the
-    config says (``boxes``: the persons of the frame, left out of the background; None: all background)."""
+    config says. ``boxes`` (N, 4 x, y, w, h, original pixels) are left out of the background: the persons
+    of the current frame (``box_margin`` covers their motion since the previous one; pass the previous
+    frame's boxes too for fast motion). None: everything is background.
+
+    Uses one cached :class:`FlowEstimator` per config; a streaming caller should hold its own and use
+    :meth:`FlowEstimator.step`, which converts each frame once."""
     return _estimator_for(FlowConfig.from_config(cfg)).flow(prev_bgr, curr_bgr, boxes)
 
 
@@ -264,7 +274,7 @@ def background_mask(shape: tuple[int, int], boxes: np.ndarray | None, scale: flo
     if boxes is not None and len(boxes):
         b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
         m = cfg.box_margin
-        grown = np.stack([b[:, 0] - m * b[:, 2], b[:, 1] - m * b[:, 3], b[:, 2] * (1 + 2 * m), b[:, 3] * (1 + 2 * m)], 1)
+        grown = b + m * b[:, [2, 3, 2, 3]] * np.array([-1.0, -1.0, 2.0, 2.0])
         rects = box_rects(grown, scale, shape)
         rects[:, 2:] = np.minimum(rects[:, 2:] + 1, [w, h])  # round the grown box outwards
         for x1, y1, x2, y2 in rects:  # one slice per person, not per pair
@@ -359,7 +369,8 @@ def compensation_report(
     samples: Iterable[CompensationSample], cfg, methods: Sequence[str] = COMPENSATIONS
 ) -> dict[str, dict]:
     """Per compensation method: mean residual background flow magnitude and mean error of the objects'
-    own motion (both in original pixels per frame pair), and the mean compensation time in ms.
+    own motion (both in original pixels per frame pair), the mean compensation time ``ms`` and the mean
+    raw flow time ``flow_ms`` (the same for every method).
 
     The raw flow is computed once per sample with the config's backend and scale and every method is
     applied to it. Background residual is measured on the background mask the compensation uses; the
@@ -370,9 +381,11 @@ def compensation_report(
     est = FlowEstimator(cfg)
     s = cfg.scale
     rows: dict[str, dict[str, list]] = {m: {"bg": [], "obj": [], "ms": [], "applied": []} for m in methods}
+    flow_ms = []
     for sample in samples:
-        prev, curr = grey_at_scale(sample.prev, s), grey_at_scale(sample.curr, s)
-        raw = est.raw_flow(prev, curr)
+        t0 = time.perf_counter()
+        raw = est.raw_flow(grey_at_scale(sample.prev, s), grey_at_scale(sample.curr, s))
+        flow_ms.append((time.perf_counter() - t0) * 1e3)
         bg = background_mask(raw.shape[:2], sample.boxes, s, cfg)
         for m in methods:
             t0 = time.perf_counter()
@@ -394,6 +407,7 @@ def compensation_report(
             "background_residual_px": float(np.mean(r["bg"])) if r["bg"] else None,
             "object_error_px": float(np.mean(r["obj"])) if r["obj"] else None,
             "ms": float(np.mean(r["ms"])) if r["ms"] else None,
+            "flow_ms": float(np.mean(flow_ms)) if flow_ms else None,
             "applied": {a: r["applied"].count(a) for a in sorted(set(r["applied"]))},
             "samples": len(r["ms"]),
         }
@@ -505,7 +519,8 @@ class BoxFlowStats:
         if tau not in self._direction_cache:
             mag, cos, sin = self._lattice
             _, moving = cv2.threshold(mag, tau, 1.0, cv2.THRESH_BINARY)  # float32 1 where mag > tau
-            self._direction_cache[tau] = [cv2.integral(c, sdepth=cv2.CV_32F) for c in (cos * moving, sin * moving, moving)]
+            channels = (cos * moving, sin * moving, moving)
+            self._direction_cache[tau] = [cv2.integral(c, sdepth=cv2.CV_32F) for c in channels]
         return self._direction_cache[tau]
 
 

@@ -22,9 +22,9 @@ and in units that transfer across cameras and frame rates:
 
 The reference divided flow by box area (px per px^2, ~1e-4) per frame pair, so its values depended on the
 camera, the resolution and the frame rate, and it computed synchrony from two identical vectors, so it was
-always 1.0. Here flow is divided by box height (working pixels) and by dt, so features 2, 3, 8 are per
-second and per body size; synchrony compares per-person statistics (box A alone vs box B alone). Every
-feature is symmetric in A and B by construction: f(A, B) == f(B, A) bitwise.
+always 1.0. Here flow is divided by box height (working pixels) and by dt, so features 2 and 3 and the
+moving-pixel threshold of 8 are per second and per body size; synchrony compares per-person statistics
+(box A alone vs box B alone). Every feature is symmetric in A and B by construction: f(A, B) == f(B, A) bitwise.
 
 No valid flow (no previous frame, dt <= 0) gives motion statistics of 0, i.e. the pair looks static;
 empty boxes (outside the image) give 0 flow statistics. Nothing is ever NaN.
@@ -92,6 +92,42 @@ def _pair(values, where: str) -> tuple[float, float]:
 
 
 @dataclass(frozen=True)
+class TrackConfig:
+    """Parsed ``track`` section of ``conf/features/stage2.yaml``: :meth:`from_config` takes the section
+    itself or any config holding it under ``track`` (so Stage 1 can use track motion alone)."""
+
+    window_s: float
+    max_samples: int
+    max_tracks: int
+    forget_s: float
+    min_samples: int
+    min_span_s: float
+    static_speed: float
+    clamp: tuple[float, float]
+
+    @classmethod
+    def from_config(cls, cfg) -> TrackConfig:
+        if isinstance(cfg, TrackConfig):
+            return cfg
+        if isinstance(cfg, Stage2FeatureConfig):
+            return cfg.track
+        c = _plain(cfg)
+        w = "features config: track"
+        if "track" in c:
+            c = _plain(c["track"])
+        return cls(
+            window_s=float(_need(c, "window_s", w)),
+            max_samples=int(_need(c, "max_samples", w)),
+            max_tracks=int(_need(c, "max_tracks", w)),
+            forget_s=float(_need(c, "forget_s", w)),
+            min_samples=int(_need(c, "min_samples", w)),
+            min_span_s=float(_need(c, "min_span_s", w)),
+            static_speed=float(_need(c, "static_speed", w)),
+            clamp=_pair(_need(c, "clamp", w), f"{w}.clamp"),
+        )
+
+
+@dataclass(frozen=True)
 class Stage2FeatureConfig:
     """Parsed ``conf/features/stage2.yaml`` (the ``features`` group). Parse once with :meth:`from_config`
     and pass the result to the feature functions in a loop; they also accept the raw config."""
@@ -108,14 +144,7 @@ class Stage2FeatureConfig:
     dir_stride: int
     sync_weights: tuple[float, float, float, float]
     sync_norms: tuple[float, float, float, float]
-    track_window_s: float
-    track_max_samples: int
-    track_max_tracks: int
-    track_forget_s: float
-    track_min_samples: int
-    track_min_span_s: float
-    track_static_speed: float
-    track_clamp: tuple[float, float]
+    track: TrackConfig
 
     @classmethod
     def from_config(cls, cfg) -> Stage2FeatureConfig:
@@ -136,8 +165,6 @@ class Stage2FeatureConfig:
             raise ValueError(f"{w}.synchrony: norms must be > 0 and weights >= 0, got {sync_n}, {sync_w}")
         if float(_need(dr, "level_ratio", f"{w}.direction")) <= 1.0:
             raise ValueError(f"{w}.direction.level_ratio must be > 1")
-        tr = _need(c, "track", w)
-        t = f"{w}.track"
         return cls(
             feature_set=feature_set,
             eps=float(_need(c, "eps", w)),
@@ -151,14 +178,7 @@ class Stage2FeatureConfig:
             dir_stride=int(_need(dr, "stride", f"{w}.direction")),
             sync_weights=sync_w,  # type: ignore[arg-type]
             sync_norms=sync_n,  # type: ignore[arg-type]
-            track_window_s=float(_need(tr, "window_s", t)),
-            track_max_samples=int(_need(tr, "max_samples", t)),
-            track_max_tracks=int(_need(tr, "max_tracks", t)),
-            track_forget_s=float(_need(tr, "forget_s", t)),
-            track_min_samples=int(_need(tr, "min_samples", t)),
-            track_min_span_s=float(_need(tr, "min_span_s", t)),
-            track_static_speed=float(_need(tr, "static_speed", t)),
-            track_clamp=_pair(_need(tr, "clamp", t), f"{t}.clamp"),
+            track=TrackConfig.from_config(c),
         )
 
 
@@ -244,7 +264,8 @@ def _direction_thresholds(
 
 def _resultant(dsums: np.ndarray, stride: int, c: Stage2FeatureConfig) -> np.ndarray:
     """Mean resultant length from direction sums (cos, sin, moving, pixels on a lattice of ``stride``);
-    0 when too few pixels move (``min_pixels`` counts full-resolution pixels)."""
+    0 when too few pixels move (``min_pixels`` counts working-scale pixels, a floor for tiny boxes;
+    ``min_fraction`` of the union is the scale-free rule)."""
     moving = dsums[:, 2]
     enough = (moving * stride**2 >= c.dir_min_pixels) & (moving >= c.dir_min_fraction * dsums[:, 3]) & (moving > 0)
     r = np.hypot(dsums[:, 0], dsums[:, 1]) / np.maximum(moving, 1.0)
@@ -263,7 +284,8 @@ def person_flow_stats(
     """Each person's own flow statistics over its box (see :class:`PersonFlowStats`).
 
     ``flow_field`` is the frame pair's (compensated) flow, ``dt`` the time between the two frames in
-    seconds (None or dt <= 0 gives zero motion), ``image_height`` the original image height in pixels. ``box_stats`` can be passed to reuse integral images;
+    seconds (None or dt <= 0 gives zero motion), ``image_height`` the original image height in pixels.
+    ``box_stats`` can be passed to reuse integral images;
     ``with_direction=False`` skips the direction consistency (left 0), which costs integral images of its own.
     """
     c = Stage2FeatureConfig.from_config(cfg)
@@ -400,14 +422,15 @@ class TrackHistory:
 
     @classmethod
     def from_config(cls, cfg) -> TrackHistory:
-        c = Stage2FeatureConfig.from_config(cfg)
+        """From the features config (or its ``track`` section, or a :class:`TrackConfig`)."""
+        c = TrackConfig.from_config(cfg)
         return cls(
-            c.track_window_s,
-            max_tracks=c.track_max_tracks,
-            max_samples=c.track_max_samples,
-            forget_s=c.track_forget_s,
-            min_samples=c.track_min_samples,
-            min_span_s=c.track_min_span_s,
+            c.window_s,
+            max_tracks=c.max_tracks,
+            max_samples=c.max_samples,
+            forget_s=c.forget_s,
+            min_samples=c.min_samples,
+            min_span_s=c.min_span_s,
         )
 
     def __len__(self) -> int:
@@ -522,7 +545,7 @@ def pair_track_features(
     velocity-difference norm, closing rate (each person's speed towards the other, A->B and B->A averaged;
     > 0 approaching) and a 1/0 flag that both velocities are valid. Pairs without it are all 0.
     """
-    c = Stage2FeatureConfig.from_config(cfg)
+    c = TrackConfig.from_config(cfg)
     b = _checked_boxes(boxes)
     ia, ib = _checked_pairs(ia, ib, len(b))
     v = np.asarray(velocities, dtype=np.float64).reshape(-1, 2)
@@ -533,7 +556,7 @@ def pair_track_features(
     va, vb = v[ia], v[ib]
     sa, sb = np.hypot(va[:, 0], va[:, 1]), np.hypot(vb[:, 0], vb[:, 1])
     fast, slow = np.maximum(sa, sb), np.minimum(sa, sb)
-    static = c.track_static_speed
+    static = c.static_speed
     both_moving = (sa >= static) & (sb >= static)
     ratio = np.where(fast < static, 1.0, slow / np.maximum(fast, 1e-12))
     dot = va[:, 0] * vb[:, 0] + va[:, 1] * vb[:, 1]
@@ -551,6 +574,6 @@ def pair_track_features(
         axis=1,
     )
     out = np.where(both[:, None], out, 0.0)
-    lo, hi = c.track_clamp
+    lo, hi = c.clamp
     out = np.clip(np.nan_to_num(out, nan=0.0, posinf=hi, neginf=lo), lo, hi)
     return np.concatenate([out, both[:, None].astype(np.float64)], axis=1).astype(np.float32)

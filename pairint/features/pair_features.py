@@ -29,7 +29,12 @@ class Stage1Featurizer:
         if self.use_track:
             from pairint.features.motion import TRACK_FEATURE_NAMES
 
-            self.names += list(TRACK_FEATURE_NAMES)
+            wanted = list(features_cfg.get("track_columns") or TRACK_FEATURE_NAMES)
+            unknown = sorted(set(wanted) - set(TRACK_FEATURE_NAMES))
+            if unknown:
+                raise ValueError(f"features.track_columns: unknown {unknown}; known: {list(TRACK_FEATURE_NAMES)}")
+            self.track_cols = [TRACK_FEATURE_NAMES.index(n) for n in wanted]
+            self.names += wanted
         self.reset()
 
     def reset(self) -> None:
@@ -51,7 +56,8 @@ class Stage1Featurizer:
         from pairint.features.motion import pair_track_features
 
         vel, valid = self.history.velocities(self._ids)
-        return np.hstack([x, pair_track_features(vel, valid, self._boxes, ia, ib, self.motion_cfg)])
+        track = pair_track_features(vel, valid, self._boxes, ia, ib, self.motion_cfg)[:, self.track_cols]
+        return np.hstack([x, track])
 
 
 def stage2_plan(features_cfg: DictConfig) -> tuple[bool, bool, bool]:

@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-import lightning as L
 import torch
 from torchmetrics.classification import BinaryAveragePrecision, BinaryF1Score
 
+from pairint.models.base_module import PairintModule
 from pairint.models.components.reweight_mlp import Stage1Net
 from pairint.models.losses import FocalLoss
 
 
-class Stage1Module(L.LightningModule):
+class Stage1Module(PairintModule):
     def __init__(
         self,
         in_dim: int = 7,
@@ -32,7 +32,6 @@ class Stage1Module(L.LightningModule):
         self.val_f1 = BinaryF1Score()
         # chosen on the validation split after training and stored with the checkpoint
         self.threshold = 0.5
-        self.extra: dict = {}
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(x)
@@ -46,7 +45,7 @@ class Stage1Module(L.LightningModule):
     def training_step(self, batch, _):
         x, y = batch
         loss = self.loss(self(x), y)
-        self.log("train/loss", loss, on_step=False, on_epoch=True, prog_bar=True)
+        self.log("train/loss", loss, on_step=False, on_epoch=True, prog_bar=True, sync_dist=True)
         return loss
 
     def validation_step(self, batch, _):
@@ -55,20 +54,13 @@ class Stage1Module(L.LightningModule):
         p = torch.softmax(logits, -1)[:, 1]
         self.val_ap.update(p, y)
         self.val_f1.update(p, y)
-        self.log("val/loss", self.loss(logits, y), on_step=False, on_epoch=True)
+        self.log("val/loss", self.loss(logits, y), on_step=False, on_epoch=True, sync_dist=True)
 
     def on_validation_epoch_end(self):
         self.log("val/ap", self.val_ap.compute(), prog_bar=True)
         self.log("val/f1", self.val_f1.compute())
         self.val_ap.reset()
         self.val_f1.reset()
-
-    def configure_optimizers(self):
-        opt = torch.optim.AdamW(self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay)
-        if self.hparams.scheduler == "cosine":
-            sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, self.hparams.max_epochs), eta_min=1e-6)
-            return {"optimizer": opt, "lr_scheduler": sched}
-        return opt
 
     def on_save_checkpoint(self, checkpoint):
         checkpoint["pairint"] = {"threshold": self.threshold, **self.extra}

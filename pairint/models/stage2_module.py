@@ -3,12 +3,12 @@ two persons' frozen appearance features (relation network)."""
 
 from __future__ import annotations
 
-import lightning as L
 import torch
 from torchmetrics import MetricCollection
 from torchmetrics.classification import MulticlassAccuracy, MulticlassF1Score
 
 from pairint.data.schema import INTERACTION_TYPES
+from pairint.models.base_module import PairintModule
 from pairint.models.components.relation_net import GeometricMotionMLP, RelationNet
 from pairint.models.losses import FocalLoss
 
@@ -21,7 +21,7 @@ def classification_metrics(n_classes: int) -> MetricCollection:
     })
 
 
-class Stage2Module(L.LightningModule):
+class Stage2Module(PairintModule):
     """Batches are (spatial, app_a, app_b, app_a_flipped, app_b_flipped, y); the appearance tensors have width
     0 when there is no backbone."""
 
@@ -54,7 +54,6 @@ class Stage2Module(L.LightningModule):
             self.net = GeometricMotionMLP(spatial_dim, mlp_hidden_dims, n_classes, dropout)
         self.loss = FocalLoss(gamma, torch.tensor(class_weights, dtype=torch.float32) if class_weights else None)
         self.val_metrics = classification_metrics(n_classes).clone(prefix="val/")
-        self.extra: dict = {}
 
     def set_standardisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
         if isinstance(self.net, GeometricMotionMLP):
@@ -82,28 +81,15 @@ class Stage2Module(L.LightningModule):
         if a.shape[1]:
             a, b = torch.where(flip, af, a), torch.where(flip, bf, b)
         loss = self.loss(self(spatial, a, b), y)
-        self.log("train/loss", loss, on_step=False, on_epoch=True, prog_bar=True)
+        self.log("train/loss", loss, on_step=False, on_epoch=True, prog_bar=True, sync_dist=True)
         return loss
 
     def validation_step(self, batch, _):
         spatial, a, b, _, _, y = batch
         logits = self(spatial, a, b)
         self.val_metrics.update(logits.argmax(-1), y)
-        self.log("val/loss", self.loss(logits, y), on_step=False, on_epoch=True)
+        self.log("val/loss", self.loss(logits, y), on_step=False, on_epoch=True, sync_dist=True)
 
     def on_validation_epoch_end(self):
         self.log_dict(self.val_metrics.compute(), prog_bar=True)
         self.val_metrics.reset()
-
-    def configure_optimizers(self):
-        opt = torch.optim.AdamW(self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay)
-        if self.hparams.scheduler == "cosine":
-            sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, self.hparams.max_epochs), eta_min=1e-6)
-            return {"optimizer": opt, "lr_scheduler": sched}
-        return opt
-
-    def on_save_checkpoint(self, checkpoint):
-        checkpoint["pairint"] = dict(self.extra)
-
-    def on_load_checkpoint(self, checkpoint):
-        self.extra = dict(checkpoint.get("pairint", {}))

@@ -20,7 +20,8 @@ from pairint.features.cache import PairTable, cached_pair_table
 from pairint.features.geometry import STAGE1_FEATURE_NAMES
 from pairint.features.pair_features import Stage1Featurizer
 from pairint.io import atomic_write, atomic_write_json
-from pairint.metrics import GroupEvaluator, best_threshold, causal_pair_smoothing, pair_scores
+from pairint.metrics import GroupEvaluator, best_threshold, pair_scores
+from pairint.temporal import causal_pair_smoothing
 from pairint.models.losses import balanced_class_weights
 from pairint.models.stage1_module import Stage1Module
 from pairint.tracking import flatten_params, log_artifacts, log_metrics, mlflow_logger
@@ -44,7 +45,8 @@ def build_stage1_table(scenes: list[Scene], feat_cfg: DictConfig, motion_cfg: Di
             x = featurizer.features(fp.ia, fp.ib, frame.width, frame.height, frame.panoramic)
             m = len(fp)
             rows.append(dict(x=x, interacting=fp.interacting, type=fp.type, scene=np.full(m, si),
-                             frame=np.full(m, frame.index), track_a=fp.track_a, track_b=fp.track_b))
+                             frame=np.full(m, frame.index), track_a=fp.track_a, track_b=fp.track_b,
+                             extra__time=np.full(m, frame.time)))
     return PairTable.from_rows(rows, featurizer.names, [s.name for s in scenes], len(featurizer.names))
 
 
@@ -64,9 +66,13 @@ def stage1_table(cfg: DictConfig, split: str) -> PairTable:
 
 
 # -------------------------------------------------------------------------------------------- baselines
+GEOMETRY_COLUMNS = slice(0, len(STAGE1_FEATURE_NAMES))
+
+
 class Baselines:
     """Classical references scored in the same evaluation: all singletons, a normalised-distance threshold
-    (tuned on val) and a logistic regression on the same features (trained on train, threshold on val)."""
+    (tuned on val) and a logistic regression on the paper's 7 geometric features (trained on train, threshold
+    on val)."""
 
     def __init__(self, state: dict):
         self.state = state
@@ -81,9 +87,10 @@ class Baselines:
         cand = np.unique(np.quantile(pos, qs)) if len(pos) else np.array([1.0])
         # "probability" = -distance so that one >= threshold rule serves every predictor
         t_dist, _ = best_threshold(val_eval, -d_val, val.interacting, -cand, cfg.threshold.objective)
-        mean, std = train.x.mean(0), train.x.std(0) + 1e-6
+        x = train.x[:, GEOMETRY_COLUMNS]
+        mean, std = x.mean(0), x.std(0) + 1e-6
         lr = LogisticRegression(max_iter=2000, class_weight="balanced")
-        lr.fit((train.x - mean) / std, train.interacting)
+        lr.fit((x - mean) / std, train.interacting)
         state = {"distance_threshold": float(-t_dist), "logreg": {
             "coef": lr.coef_[0].tolist(), "intercept": float(lr.intercept_[0]),
             "mean": mean.tolist(), "std": std.tolist()}}
@@ -94,6 +101,7 @@ class Baselines:
 
     def logreg_proba(self, x: np.ndarray) -> np.ndarray:
         s = self.state["logreg"]
+        x = x[:, GEOMETRY_COLUMNS]
         z = ((x - np.asarray(s["mean"])) / np.asarray(s["std"])) @ np.asarray(s["coef"]) + s["intercept"]
         return 1.0 / (1.0 + np.exp(-z))
 
@@ -117,13 +125,13 @@ def stage1_probabilities(model: Stage1Module, table: PairTable) -> np.ndarray:
     return model.predict_proba(table.x).numpy().astype(np.float64)
 
 
-def smoothed(table: PairTable, prob: np.ndarray, window: int) -> np.ndarray:
-    return causal_pair_smoothing(table.scene, table.frame, table.track_a, table.track_b, prob, window)
+def smoothed(table: PairTable, prob: np.ndarray, window_s: float) -> np.ndarray:
+    return causal_pair_smoothing(table.scene, table.extras["time"], table.track_a, table.track_b, prob, window_s)
 
 
 def temporal_thresholds(model_prob: np.ndarray, table: PairTable, ev: GroupEvaluator, cfg: DictConfig) -> dict:
-    """Threshold chosen on val for each temporal window."""
-    windows = sorted({int(cfg.temporal.window), *[int(w) for w in cfg.temporal.report_windows]} - {1})
+    """Threshold chosen on val for each temporal window (seconds; 0 = per frame)."""
+    windows = sorted({0.0, float(cfg.temporal.window_s), *[float(w) for w in cfg.temporal.report_windows_s]})
     return {w: best_threshold(ev, smoothed(table, model_prob, w), table.interacting, cfg.threshold.grid,
                               cfg.threshold.objective)[0] for w in windows}
 
@@ -156,19 +164,23 @@ def train_stage1(cfg: DictConfig) -> dict:
     ckpt_path = out / "checkpoints" / "last.ckpt"
     trainer.fit(model, datamodule=dm, ckpt_path=str(ckpt_path) if cfg.resume and ckpt_path.exists() else None)
 
+    if not trainer.is_global_zero:  # DDP: rank 0 alone picks the threshold, writes files and logs
+        return {}
     best_path = trainer.checkpoint_callback.best_model_path
     best = Stage1Module.load_from_checkpoint(best_path) if best_path else model
     val_ev = GroupEvaluator(val.frame_keys(), val.track_a, val.track_b, val.interacting)
     p_val = stage1_probabilities(best, val)
-    best.threshold, _ = best_threshold(val_ev, p_val, val.interacting, cfg.threshold.grid, cfg.threshold.objective)
+    thresholds = temporal_thresholds(p_val, val, val_ev, cfg)
+    window_s = float(cfg.temporal.window_s)
+    best.threshold = thresholds[window_s]  # the threshold of the configured (smoothed) probabilities
     baselines = Baselines.fit(train, val, val_ev, cfg)
-    best.extra = {"baselines": baselines.state, "temporal_thresholds": temporal_thresholds(p_val, val, val_ev, cfg),
+    best.extra = {"baselines": baselines.state, "temporal": {"window_s": window_s, "thresholds": thresholds},
                   "config": resolved(cfg), "feature_names": train.feature_names}
     final = out / "best.ckpt"
     save_lightning_checkpoint(trainer, best, final)
     save_config(cfg, out / "config.yaml")
     metrics = stage1_report(best, val, val_ev, cfg)
-    metrics["split"] = "val"
+    metrics.update(split="val", world_size=trainer.world_size)
     atomic_write_json(out / "metrics.json", metrics)
     plots = stage1_plots(p_val, val.interacting, best.threshold, out)
     if logger is not None:
@@ -180,7 +192,15 @@ def train_stage1(cfg: DictConfig) -> dict:
 
 
 def make_trainer(cfg: DictConfig, out: Path, logger, monitor: str, extra_callbacks=None, mode: str = "max") -> L.Trainer:
+    """Trainer with best/last checkpoints under out/checkpoints (cleared unless resuming) and early stopping."""
+    import os
+    import shutil
+
     from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
+
+    first_process = os.environ.get("LOCAL_RANK", "0") == "0"  # DDP re-launches this code in every rank
+    if first_process and not cfg.get("resume") and (out / "checkpoints").is_dir():
+        shutil.rmtree(out / "checkpoints")  # a fresh run: stale best/last files must not be picked up
 
     callbacks = [
         ModelCheckpoint(dirpath=out / "checkpoints", filename="best", monitor=monitor, mode=mode, save_top_k=1,
@@ -245,26 +265,23 @@ def stage1_plots(prob: np.ndarray, target: np.ndarray, threshold: float, out: Pa
 
 # ------------------------------------------------------------------------------------------- evaluate
 def load_stage1(path) -> Stage1Module:
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint={path}: no such file (train one with `pairint train stage1`)")
-    model = Stage1Module.load_from_checkpoint(str(path), map_location="cpu")
-    model.eval()
-    return model
+    return Stage1Module.load_checkpoint_file(path, "stage1")
 
 
 def stage1_report(model: Stage1Module, table: PairTable, ev: GroupEvaluator, cfg: DictConfig) -> dict:
-    """Model metrics at its stored threshold, temporal variants, and the baselines, on one table."""
+    """Model metrics (its configured temporal window, threshold chosen on val), the per-frame model and the
+    other temporal windows beside it, and the baselines, on one table."""
     y = table.interacting
     prob = stage1_probabilities(model, table)
-    t = model.threshold
-    report = {**pair_scores(prob, y, t), **ev.scores(prob >= t), "threshold": t,
-              "n_frames": len(ev.frames), "n_pairs": int(len(table)), "n_persons": int(ev.n_persons)}
-    temporal = {}
-    for w, tw in sorted(model.extra.get("temporal_thresholds", {}).items(), key=lambda kv: int(kv[0])):
-        ps = smoothed(table, prob, int(w))
-        temporal[f"window_{int(w)}"] = {**pair_scores(ps, y, tw), **ev.scores(ps >= tw), "threshold": tw}
-    report["temporal"] = temporal
+    temporal_cfg = model.extra.get("temporal", {"window_s": 0.0, "thresholds": {0.0: model.threshold}})
+    variants = {}
+    for w, tw in sorted((float(k), float(v)) for k, v in temporal_cfg["thresholds"].items()):
+        ps = smoothed(table, prob, w)
+        variants[w] = {**pair_scores(ps, y, tw), **ev.scores(ps >= tw), "threshold": tw, "window_s": w}
+    report = dict(variants[float(temporal_cfg["window_s"])])
+    report.update(n_frames=len(ev.frames), n_pairs=int(len(table)), n_persons=int(ev.n_persons))
+    report["per_frame"] = variants[0.0]
+    report["temporal"] = {f"window_{w:g}s": v for w, v in variants.items() if w > 0}
     report["baselines"] = Baselines(model.extra["baselines"]).scores(table, ev) if "baselines" in model.extra else {}
     return report
 

@@ -74,23 +74,17 @@ def build_stage2_table(scenes: list[Scene], cfg: DictConfig, backbone=None) -> P
 
 
 def person_appearance(backbone, image, boxes, bcfg) -> tuple[np.ndarray, np.ndarray]:
-    """Frozen features of each person's crop and of its mirror image, in batches."""
-    from pairint.features.appearance import person_crops
+    """Frozen features of each person's crop and of its mirror image."""
+    from pairint.features.appearance import extract_person_features
 
-    crops = person_crops(image, boxes, backbone.input_size, backbone.mean, backbone.std, float(bcfg.crop_padding))
-    bs = int(bcfg.get("batch_size", 64))
-    out, out_f = [], []
-    with torch.inference_mode():
-        for i in range(0, len(crops), bs):
-            c = crops[i:i + bs]
-            out.append(backbone(c).float().numpy())
-            out_f.append(backbone(torch.flip(c, dims=[3])).float().numpy())
-    return np.concatenate(out).astype(np.float32), np.concatenate(out_f).astype(np.float32)
+    return extract_person_features(backbone, [(image, boxes)], int(bcfg.get("batch_size", 64)), flip=True)
 
 
 def backbone_key(cfg: DictConfig) -> dict:
+    """Everything about the backbone that changes its features (batch size does not)."""
     b = OmegaConf.to_container(cfg.backbone, resolve=True)
-    return {k: b.get(k) for k in ("name", "model", "library", "pretrained", "weights", "crop_padding")}
+    b.pop("batch_size", None)
+    return b
 
 
 def stage2_table(cfg: DictConfig, split: str, backbone=None) -> PairTable:
@@ -174,6 +168,8 @@ def train_stage2(cfg: DictConfig) -> dict:
     trainer = make_trainer(cfg, out, logger, monitor="val/macro_f1", extra_callbacks=cfg.get("_callbacks"))
     ckpt_path = out / "checkpoints" / "last.ckpt"
     trainer.fit(model, datamodule=dm, ckpt_path=str(ckpt_path) if cfg.resume and ckpt_path.exists() else None)
+    if not trainer.is_global_zero:  # DDP: rank 0 alone picks the threshold, writes files and logs
+        return {}
     best_path = trainer.checkpoint_callback.best_model_path
     best = Stage2Module.load_from_checkpoint(best_path) if best_path else model
     best.extra = {"config": resolved(cfg), "feature_names": train.feature_names,
@@ -182,7 +178,7 @@ def train_stage2(cfg: DictConfig) -> dict:
     save_lightning_checkpoint(trainer, best, final)
     save_config(cfg, out / "config.yaml")
     metrics = classification_report(best, val)
-    metrics.update(split="val", **best.extra["cost"])
+    metrics.update(split="val", world_size=trainer.world_size, **best.extra["cost"])
     if cfg.get("stage1_checkpoint"):
         metrics["group_activity"] = group_activity(cfg, best, "val", backbone)
     plots = [confusion_plot(np.asarray(metrics["confusion_matrix"]), out / "confusion_matrix.png")]
@@ -316,12 +312,7 @@ def group_activity(cfg: DictConfig, model: Stage2Module, split: str, backbone=No
 
 # ------------------------------------------------------------------------------------------- evaluate
 def load_stage2(path) -> Stage2Module:
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint={path}: no such file (train one with `pairint train stage2`)")
-    model = Stage2Module.load_from_checkpoint(str(path), map_location="cpu")
-    model.eval()
-    return model
+    return Stage2Module.load_checkpoint_file(path, "stage2")
 
 
 def evaluate_stage2(cfg: DictConfig) -> dict:

@@ -26,7 +26,8 @@ def scene(seed, shape=(120, 160), n=5):
     rng = np.random.default_rng(seed)
     h, w = shape
     flow = (rng.normal(0, 2, (h, w, 2)) + rng.normal(0, 2, 2)).astype(np.float32)
-    boxes = np.stack([rng.uniform(0, w - 30, n), rng.uniform(0, h - 60, n), rng.uniform(10, 40, n), rng.uniform(30, 80, n)], 1)
+    xy = np.stack([rng.uniform(0, w - 30, n), rng.uniform(0, h - 60, n)], 1)
+    boxes = np.hstack([xy, np.stack([rng.uniform(10, 40, n), rng.uniform(30, 80, n)], 1)])
     return FlowField(flow, 1.0), boxes
 
 

@@ -1,0 +1,42 @@
+"""What both stages' LightningModules share: AdamW (+ optional cosine schedule) and pairint's extras
+(threshold, baselines, resolved config, cost) stored inside the checkpoint."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import lightning as L
+import torch
+
+
+class PairintModule(L.LightningModule):
+    """Subclasses call ``save_hyperparameters()`` with lr, weight_decay, scheduler and max_epochs."""
+
+    def __init__(self):
+        super().__init__()
+        self.extra: dict = {}
+
+    def configure_optimizers(self):
+        opt = torch.optim.AdamW(self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay)
+        if self.hparams.scheduler == "cosine":
+            sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, self.hparams.max_epochs), eta_min=1e-6)
+            return {"optimizer": opt, "lr_scheduler": sched}
+        if self.hparams.scheduler != "none":
+            raise ValueError(f"optim.scheduler={self.hparams.scheduler!r}: expected none or cosine")
+        return opt
+
+    def on_save_checkpoint(self, checkpoint):
+        checkpoint["pairint"] = dict(self.extra)
+
+    def on_load_checkpoint(self, checkpoint):
+        self.extra = dict(checkpoint.get("pairint", {}))
+
+    @classmethod
+    def load_checkpoint_file(cls, path, command: str):
+        """Load for inference on the CPU, with an error naming the file when it is missing."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"checkpoint={path}: no such file (train one with `pairint train {command}`)")
+        model = cls.load_from_checkpoint(str(path), map_location="cpu")
+        model.eval()
+        return model

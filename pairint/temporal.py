@@ -1,0 +1,62 @@
+"""Temporal evidence of a pair: the causal mean of its interaction probability over the last seconds of the
+same two tracks. The offline function (pair tables) and the streaming class (robots, one frame at a time)
+compute the same thing; a test holds them equal."""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+
+def causal_pair_smoothing(
+    scene: np.ndarray, time: np.ndarray, track_a: np.ndarray, track_b: np.ndarray, values: np.ndarray, window_s: float
+) -> np.ndarray:
+    """Mean of ``values`` over the rows of the same two tracks in the last ``window_s`` seconds, this frame
+    included and nothing from the future: the temporal evidence of a pair. ``window_s <= 0``: unchanged."""
+    values = np.asarray(values, dtype=np.float64)
+    if window_s <= 0 or len(values) == 0:
+        return values.copy()
+    time = np.asarray(time, dtype=np.float64)
+    order = np.lexsort((time, track_b, track_a, scene))
+    v, t = values[order], time[order]
+    key = np.stack([scene[order], track_a[order], track_b[order]], 1)
+    run = np.cumsum(np.r_[True, np.any(key[1:] != key[:-1], axis=1)]) - 1  # id of each pair's run of rows
+    # one sorted axis: runs far apart, times in order inside a run
+    span = (t.max() - t.min()) + 2 * window_s + 1.0
+    axis = run * span + (t - t.min())
+    lo = np.searchsorted(axis, axis - window_s + 1e-9, side="left")
+    csum = np.r_[0.0, np.cumsum(v)]
+    i = np.arange(len(v))
+    smoothed = (csum[i + 1] - csum[lo]) / (i + 1 - lo)
+    out = np.empty_like(smoothed)
+    out[order] = smoothed
+    return out
+
+
+class StreamingPairSmoother:
+    """Frame-by-frame twin of :func:`causal_pair_smoothing`, in bounded memory: a pair's history holds only
+    its last ``window_s`` seconds and pairs not seen for that long are forgotten."""
+
+    def __init__(self, window_s: float):
+        self.window_s = float(window_s)
+        self._hist: dict[tuple[int, int], deque] = {}
+
+    def __len__(self) -> int:
+        return len(self._hist)
+
+    def update(self, time: float, track_a, track_b, values) -> np.ndarray:
+        values = np.asarray(values, dtype=np.float64)
+        if self.window_s <= 0:
+            return values.copy()
+        out = np.empty_like(values)
+        for k, (a, b, v) in enumerate(zip(np.asarray(track_a).tolist(), np.asarray(track_b).tolist(), values.tolist())):
+            h = self._hist.setdefault((a, b) if a < b else (b, a), deque())
+            h.append((time, v))
+            while h[0][0] <= time - self.window_s + 1e-9:
+                h.popleft()
+            out[k] = sum(x for _, x in h) / len(h)
+        stale = [key for key, h in self._hist.items() if h[-1][0] <= time - self.window_s + 1e-9]
+        for key in stale:
+            del self._hist[key]
+        return out

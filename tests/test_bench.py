@@ -1,0 +1,65 @@
+"""`pairint bench` on a tiny workload: the report's structure and that every number is positive (no timing
+assertions: speed depends on the machine)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from pairint.bench import bench_command, padded_persons
+from pairint.config import load_config
+
+
+def test_bench_writes_every_row_and_the_machine(tmp_path):
+    cfg = load_config("bench", [f"out={tmp_path}", "frames=5", "warmup=1", "source=synthetic", "detector_frames=2",
+                                "backbone_frames=2", "flow_grid.scales=[1.0,0.5]", "crowd_persons=20"])
+    table = bench_command(cfg)
+    report = json.loads((tmp_path / "bench.json").read_text())
+    assert {"end_to_end_fps", "end_to_end_ms_median", "end_to_end_stage_ms_median", "stage1_crowd_ms_median",
+            "rows", "machine", "workload", "models", "config"} <= set(report)
+    assert {"cpu_model", "cpu_cores", "torch_threads", "cv2_threads", "torch", "opencv", "numpy"} <= set(report["machine"])
+    assert report["machine"]["torch_threads"] == cfg.threads.torch  # pinned from conf during the run
+    names = [r["name"] for r in report["rows"]]
+    for flow in ("farneback x1", "farneback x0.5", "dis x1", "dis x0.5"):
+        assert f"flow {flow}" in names
+    assert not any("x0.25" in n for n in names)  # the grid comes from conf
+    for part in ("stage1 features", "stage2 flow-motion features", "stage1 MLP + grouping (20 persons, 190 pairs)",
+                 "stage2 MLP, no backbone", "stage2 with backbone mobilenetv3", "detector hog", "tracker",
+                 "end to end"):
+        assert any(n.startswith(part) for n in names), part
+    assert "random weights" in next(r["note"] for r in report["rows"] if "backbone mobilenetv3" in r["name"])
+    for r in report["rows"]:
+        assert r["median_ms"] > 0 and r["p90_ms"] >= r["median_ms"] and r["frames"] >= 2, r
+    assert report["end_to_end_fps"] > 0 and report["workload"]["persons"] == 10 and report["workload"]["pairs"] == 45
+    assert report["end_to_end_fps"] == 1000.0 / report["end_to_end_ms_median"]
+    assert report["end_to_end_stage_ms_median"]["total"] > 0
+    assert "end-to-end FPS" in table and "stage1 MLP + grouping" in table
+
+
+def test_bench_flow_is_overridable(tmp_path):
+    cfg = load_config("bench", [f"out={tmp_path}", "frames=3", "warmup=1", "source=synthetic", "~detector",
+                                "backbone_name=none", "flow=farneback", "flow.scale=0.25", "flow_grid.backends=[dis]",
+                                "flow_grid.scales=[0.25]", "crowd_persons=5"])
+    bench_command(cfg)
+    report = json.loads((tmp_path / "bench.json").read_text())
+    assert report["default_config"]["flow"]["backend"] == "farneback"
+    assert report["default_config"]["flow"]["scale"] == 0.25
+    names = [r["name"] for r in report["rows"]]
+    assert not any(n.startswith(("detector", "stage2 with backbone")) for n in names)  # switched off in conf
+
+
+def test_padding_keeps_the_lowest_ids_or_adds_jittered_copies():
+    rng = np.random.default_rng(0)
+    ids = np.array([7, 3, 9, 1])
+    boxes = np.array([[10, 10, 20, 50], [100, 10, 20, 50], [200, 10, 20, 50], [300, 10, 20, 50]], float)
+    kept_ids, kept = padded_persons(ids, boxes, 2, 0.3, 648, 486, rng)
+    assert kept_ids.tolist() == [1, 3] and kept.tolist() == [boxes[3].tolist(), boxes[1].tolist()]
+    more_ids, more = padded_persons(ids, boxes, 10, 0.3, 648, 486, rng)
+    assert len(more_ids) == 10 == len(set(more_ids.tolist())) and more_ids.min() == 1
+    assert more_ids[4:].min() > ids.max()
+    copies = more[4:]
+    assert np.all(copies[:, 2:] > 0) and np.all(copies[:, 0] >= 0) and np.all(copies[:, 0] + copies[:, 2] <= 648)
+    assert not any((copies == b).all(1).any() for b in boxes)  # moved, not duplicated
+    none_ids, none_boxes = padded_persons(np.zeros(0, np.int64), np.zeros((0, 4)), 3, 0.3, 648, 486, rng)
+    assert len(none_ids) == 3 and none_boxes.shape == (3, 4)

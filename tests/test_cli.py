@@ -1,0 +1,40 @@
+"""The command line as a user meets it: help, dataset statistics, clear errors."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from pairint.cli import COMMANDS, main
+
+PAIRINT = str(Path(sys.executable).with_name("pairint"))
+
+
+def test_help_lists_every_command():
+    out = subprocess.run([PAIRINT, "--help"], capture_output=True, text=True, check=True).stdout
+    for name in COMMANDS:
+        assert name in out
+
+
+def test_data_stats_on_demo(tiny_demo, capsys):
+    assert main(["data", "stats", *tiny_demo]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[0].split()[:3] == ["split", "scenes", "frames"]
+    assert {line.split()[0] for line in out.splitlines()[1:]} == {"train", "val", "test"}
+
+
+@pytest.mark.shared_data
+def test_data_stats_on_real_data(shared_data, capsys):
+    assert main(["data", "stats", "data=caviar", f"data.root={shared_data / 'caviar'}"]) == 0
+    rows = {line.split()[0]: line.split() for line in capsys.readouterr().out.splitlines()[1:]}
+    assert set(rows) == {"train", "val"} and int(rows["train"][1]) + int(rows["val"][1]) == 20
+    assert main(["data", "stats", "data=pets2009", f"data.root={shared_data / 'pets2009'}"]) == 0
+    row = capsys.readouterr().out.splitlines()[1].split()
+    assert row[:3] == ["all", "1", "795"] and row[4] == "4650"
+
+
+def test_missing_root_is_a_clear_error(capsys, tmp_path):
+    assert main(["data", "stats", "data=caviar", f"data.root={tmp_path / 'nowhere'}"]) == 2
+    err = capsys.readouterr().err
+    assert "nowhere" in err and "does not exist" in err

@@ -1,0 +1,194 @@
+"""Person detectors (HOG, YOLO ONNX decoding) and the IoU / Hungarian tracker."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from pairint.detect import (HogPersonDetector, OnnxYoloDetector, build_detector, letterbox, non_max_suppressed,
+                            yolo_person_boxes)
+from pairint.track import IouTracker, iou_matrix
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED = (REPO / ".." / "shared" / "data").resolve()
+PETS = SHARED / "pets2009"
+
+
+def tracker(**kw) -> IouTracker:
+    cfg = {**OmegaConf.to_container(OmegaConf.load(REPO / "conf" / "infer.yaml").pipeline.tracker), **kw}
+    return IouTracker.from_config(OmegaConf.create(cfg))
+
+
+def walkers(n_frames: int, speed: float = 4.0) -> list[np.ndarray]:
+    """Two persons 100 px apart walking right at ``speed`` px/frame."""
+    return [np.array([[10 + speed * t, 50, 20, 50], [110 + speed * t, 60, 20, 50]], float) for t in range(n_frames)]
+
+
+# ------------------------------------------------------------------------------------------------ tracker
+def test_iou_matrix_by_hand():
+    a = np.array([[0, 0, 10, 10], [100, 100, 5, 5]], float)
+    b = np.array([[5, 0, 10, 10], [0, 0, 10, 10]], float)
+    iou = iou_matrix(a, b)
+    assert iou[0, 0] == pytest.approx(50 / 150)  # half overlap: 50 / (100 + 100 - 50)
+    assert iou[0, 1] == pytest.approx(1.0)
+    assert iou[1].tolist() == [0.0, 0.0]
+
+
+def test_tracks_confirmed_after_k_hits_with_stable_ids_whatever_the_order():
+    tr = tracker(confirm_hits=3)
+    rng = np.random.default_rng(0)
+    seen = []
+    for t, boxes in enumerate(walkers(20)):
+        perm = rng.permutation(len(boxes))
+        ids, rows = tr.update(boxes[perm])
+        if t < 2:
+            assert len(ids) == 0  # still tentative
+            continue
+        by_person = dict(zip(perm[rows].tolist(), ids.tolist()))  # original person index -> id
+        seen.append(by_person)
+    assert seen[0] == {0: 1, 1: 2} or seen[0] == {0: 2, 1: 1}
+    assert all(s == seen[0] for s in seen)  # never swapped, never renumbered
+
+
+def test_a_fast_walker_keeps_one_id():
+    # 15 px/frame with 20 px wide boxes: consecutive boxes overlap at IoU 5/35 < min_iou 0.2; the centre-jump
+    # gate starts the track, then the velocity-predicted box overlaps fully
+    boxes = [b[:1] for b in walkers(12, speed=15.0)]
+    assert iou_matrix(boxes[0], boxes[1])[0, 0] < 0.2
+    tr = tracker(confirm_hits=1, min_iou=0.2)
+    ids = [tr.update(b)[0].tolist() for b in boxes]
+    assert ids == [[1]] * 12
+    iou_only = tracker(confirm_hits=1, min_iou=0.2, max_center_jump=0.0)
+    assert [iou_only.update(b)[0].tolist() for b in boxes[:3]] == [[1], [2], [3]]  # IoU alone loses it
+
+
+def test_missed_frames_coast_then_delete_after_m_misses():
+    tr = tracker(confirm_hits=2, max_misses=3, max_center_jump=0.0)  # IoU with the predicted box only
+    frames = walkers(30)
+    first = None
+    for t in range(5):
+        first = tr.update(frames[t][:1])[0].tolist() or first
+    assert first == [1]
+    for t in range(5, 8):  # 3 missed frames: still within max_misses
+        assert tr.update(np.zeros((0, 4)))[0].tolist() == []
+    # 16 px further on: IoU 0.11 with the last box, but the constant-velocity prediction overlaps it fully
+    assert iou_matrix(frames[4][:1], frames[8][:1])[0, 0] < 0.2
+    assert tr.update(frames[8][:1])[0].tolist() == [1]
+    for t in range(9, 13):  # 4 missed frames: deleted
+        tr.update(np.zeros((0, 4)))
+    assert len(tr) == 0
+    assert tr.update(frames[13][:1])[0].tolist() == []  # tentative again
+    assert tr.update(frames[14][:1])[0].tolist() == [2]  # a new id
+
+
+def test_one_frame_false_detection_gets_no_id_and_state_stays_bounded():
+    tr = tracker(confirm_hits=2, max_misses=2, max_tracks=16)
+    rng = np.random.default_rng(1)
+    for _ in range(300):  # clutter: random boxes that never repeat
+        xy = rng.uniform(0, 20000, (6, 2))
+        ids, _ = tr.update(np.concatenate([xy, np.full((6, 2), 10.0)], 1))
+        assert len(ids) == 0
+        assert len(tr) <= 16
+    boxes = walkers(3)
+    tr.update(boxes[0])
+    assert sorted(tr.update(boxes[1])[0].tolist()) == [1, 2]  # no id was spent on the clutter
+
+
+def test_tracker_rejects_bad_boxes():
+    tr = tracker()
+    with pytest.raises(ValueError, match=r"\(N, 4\)"):
+        tr.update(np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="width/height"):
+        tr.update(np.array([[0, 0, 0, 5]]))
+    with pytest.raises(ValueError):
+        tracker(min_iou=0.0)
+
+
+# ---------------------------------------------------------------------------------------------- detectors
+def hog_cfg(**kw):
+    cfg = OmegaConf.load(REPO / "conf" / "detector" / "hog.yaml")
+    return OmegaConf.merge(cfg, kw)
+
+
+def test_hog_finds_nobody_in_a_blank_frame_and_rejects_bad_images():
+    det = HogPersonDetector(hog_cfg(upscale=1.0))
+    boxes, scores = det.detect(np.full((200, 160, 3), 128, np.uint8))
+    assert boxes.shape == (0, 4) and scores.shape == (0,)
+    with pytest.raises(ValueError, match="uint8"):
+        det.detect(np.zeros((100, 100, 3), np.float32))
+
+
+@pytest.mark.shared_data
+def test_hog_with_upscaling_finds_pets_people():
+    if not (PETS / "vtest.avi").is_file():
+        pytest.skip(f"{PETS}/vtest.avi is absent")
+    import cv2
+
+    from pairint.data.readers import get_reader
+
+    cap = cv2.VideoCapture(str(PETS / "vtest.avi"))
+    cap.set(cv2.CAP_PROP_POS_FRAMES, 100)
+    ok, img = cap.read()
+    cap.release()
+    assert ok
+    dcfg = OmegaConf.create({"data": OmegaConf.load(REPO / "conf" / "data" / "pets2009.yaml")}).data
+    dcfg.video = None
+    frame = next(f for f in get_reader("cvml").read_scenes(PETS, ["PETS2009-S2L1"], dcfg)[0].frames if f.index == 100)
+    boxes, scores = build_detector(hog_cfg()).detect(img)
+    assert len(boxes) >= 3 and (np.diff(scores) <= 0).all()
+    hits = (iou_matrix(frame.boxes(), boxes).max(1) >= 0.3).sum()
+    assert hits >= 3, f"only {hits} of {len(frame.persons)} ground-truth persons found"
+
+
+def test_non_max_suppression_keeps_the_best_of_overlapping_boxes():
+    boxes = np.array([[0, 0, 10, 20], [1, 0, 10, 20], [50, 50, 10, 20]], float)
+    kept, scores = non_max_suppressed(boxes, np.array([0.5, 0.9, 0.7]), 0.1, 0.4)
+    assert kept.tolist() == [[1, 0, 10, 20], [50, 50, 10, 20]] and scores.tolist() == [0.9, 0.7]
+
+
+def test_letterbox_and_yolov8_decoding_map_boxes_back_to_the_frame():
+    img = np.zeros((576, 768, 3), np.uint8)
+    square, r, (px, py) = letterbox(img, 640)
+    assert square.shape == (640, 640, 3) and r == pytest.approx(640 / 768) and (px, py) == (0.0, 80.0)
+    # a person at x=100..150, y=200..300 in the frame, a car, and a faint person
+    n_classes = 80
+    out = np.zeros((1, 4 + n_classes, 3), np.float32)
+    cx, cy, w, h = (125 * r, 250 * r + py, 50 * r, 100 * r)
+    out[0, :4, 0] = [cx, cy, w, h]
+    out[0, 4 + 0, 0] = 0.9
+    out[0, :4, 1] = [300, 300, 40, 40]
+    out[0, 4 + 2, 1] = 0.95  # class 2: car
+    out[0, :4, 2] = [400, 300, 40, 80]
+    out[0, 4 + 0, 2] = 0.1
+    boxes, scores = yolo_person_boxes(out, "yolov8", 0, 0.35, r, (px, py))
+    np.testing.assert_allclose(boxes, [[100, 200, 50, 100]], atol=1e-3)
+    assert scores.tolist() == pytest.approx([0.9])
+    v5 = np.zeros((1, 2, 5 + n_classes), np.float32)
+    v5[0, 0, :5] = [cx, cy, w, h, 0.8]
+    v5[0, 0, 5] = 0.5  # score = objectness x class = 0.4
+    v5[0, 1, :5] = [cx, cy, w, h, 0.3]
+    v5[0, 1, 5] = 0.9  # 0.27: below the threshold
+    boxes5, scores5 = yolo_person_boxes(v5, "yolov5", 0, 0.35, r, (px, py))
+    np.testing.assert_allclose(boxes5, [[100, 200, 50, 100]], atol=1e-3)
+    assert scores5.tolist() == pytest.approx([0.4])
+    with pytest.raises(ValueError, match="layout"):
+        yolo_person_boxes(out, "yolov9000", 0, 0.35, r, (px, py))
+
+
+def test_onnx_detector_without_weights_says_what_to_set(tmp_path):
+    cfg = OmegaConf.load(REPO / "conf" / "detector" / "yolo.yaml")
+    with pytest.raises(FileNotFoundError, match="detector.weights"):
+        build_detector(cfg)
+    cfg.weights = str(tmp_path / "missing.onnx")
+    with pytest.raises(FileNotFoundError, match="missing.onnx"):
+        OnnxYoloDetector(cfg)
+    bad = tmp_path / "bad.onnx"
+    bad.write_bytes(b"not a model")
+    cfg.weights = str(bad)
+    with pytest.raises(ValueError, match="cannot load"):
+        OnnxYoloDetector(cfg)
+    with pytest.raises(ValueError, match="kind"):
+        build_detector(OmegaConf.create({"kind": "sonar"}))

@@ -1,0 +1,400 @@
+"""Streaming Pipeline (robots), stable group ids, drawing, and `pairint infer` on videos, frame folders, box files
+and the HOG detector (PETS 2009 when ../shared/data is there)."""
+
+from __future__ import annotations
+
+import json
+import os
+import tracemalloc
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from scipy.sparse.csgraph import connected_components
+
+from pairint.cli import main
+from pairint.config import load_config
+from pairint.data.readers import load_scenes
+from pairint.data.schema import INTERACTION_TYPES
+from pairint.data.video import FrameReader
+from pairint.pipeline import FrameResult, GroupIds, GroupResult, PairResult, Pipeline, infer_command
+from pairint.viz import FrameDrawer
+from tests.conftest import fast_training
+
+REPO = Path(__file__).resolve().parents[1]
+PETS = (REPO / ".." / "shared" / "data" / "pets2009").resolve()
+DEMO_STAGE1 = REPO / "runs" / "demo" / "stage1" / "best.ckpt"
+DEMO_STAGE2 = REPO / "runs" / "demo" / "stage2" / "best.ckpt"
+
+
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    """As `pairint infer` pins it (conf/infer.yaml threads.torch): tiny networks, no thread wake-ups."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+@pytest.fixture(scope="session")
+def models(tiny_demo, tmp_path_factory) -> tuple[Path, Path]:
+    """Stage 1 and Stage 2 (flow motion, no backbone) trained for seconds on the tiny demo set, once."""
+    tmp = tmp_path_factory.mktemp("pipeline-models")
+    cwd = os.getcwd()
+    os.chdir(tmp)
+    try:
+        assert main(["train", "stage1", *tiny_demo, *fast_training(tmp / "s1")]) == 0
+        s1 = tmp / "s1" / "run" / "best.ckpt"
+        assert main(["train", "stage2", *tiny_demo, *fast_training(tmp / "s2")]) == 0
+    finally:
+        os.chdir(cwd)
+    return s1, tmp / "s2" / "run" / "best.ckpt"
+
+
+@pytest.fixture(scope="session")
+def demo_scene(tiny_demo):
+    """The tiny demo's test scene with its frames in memory: (scene, [images])."""
+    data = load_config("stage1", tiny_demo).data
+    scene = load_scenes(data, "test")[0]
+    with FrameReader(scene) as reader:
+        images = [reader.image(f) for f in scene.frames]
+    return scene, images
+
+
+def components(ids: list[int], pairs: list[PairResult]) -> list[set[int]]:
+    """Connected components of the together-pairs, computed independently of pairint.groups."""
+    pos = {t: i for i, t in enumerate(ids)}
+    n = len(ids)
+    adj = np.zeros((n, n), bool)
+    for p in pairs:
+        if p.together:
+            adj[pos[p.track_a], pos[p.track_b]] = True
+    _, lab = connected_components(adj, directed=False)
+    comps: dict[int, set[int]] = {}
+    for t, lab_i in zip(ids, lab):
+        comps.setdefault(int(lab_i), set()).add(t)
+    return [c for c in comps.values() if len(c) >= 2]
+
+
+# ------------------------------------------------------------------------------------------- streaming
+def test_step_scores_every_pair_groups_the_together_ones_and_types_them(models, demo_scene):
+    scene, images = demo_scene
+    pipe = Pipeline.from_checkpoints(*models, threshold=0.3)
+    typed_frames = 0
+    for k, (frame, img) in enumerate(zip(scene.frames, images)):
+        res = pipe.step(img, frame.boxes(), frame.track_ids(), time=frame.time)
+        ids = sorted(frame.track_ids().tolist())
+        n = len(ids)
+        assert res.track_ids.tolist() == ids
+        assert len(res.pairs) == n * (n - 1) // 2
+        assert all(p.track_a < p.track_b for p in res.pairs)
+        assert all(0.0 <= p.probability <= 1.0 and p.together == (p.probability >= 0.3) for p in res.pairs)
+        assert sorted(map(sorted, components(ids, res.pairs))) == sorted(g.members for g in res.groups)
+        assert len({g.group_id for g in res.groups}) == len(res.groups)
+        for p in res.pairs:
+            if k == 0 or not p.together:  # flow features need a previous frame; only together-pairs get typed
+                assert p.type is None and p.type_probabilities is None
+            else:
+                assert p.type in INTERACTION_TYPES
+                assert sum(p.type_probabilities.values()) == pytest.approx(1.0, abs=1e-5)
+                assert p.type == max(p.type_probabilities, key=p.type_probabilities.get)
+        for g in res.groups:
+            inside = [p for p in res.pairs if p.type and p.track_a in g.members and p.track_b in g.members]
+            if inside:
+                votes = [p.type for p in inside]
+                best = max(votes.count(t) for t in INTERACTION_TYPES)
+                assert g.type == next(t for t in INTERACTION_TYPES if votes.count(t) == best)  # ties: lowest index
+                typed_frames += 1
+        assert res.timings["total"] > 0 and {"stage1", "stage1_features", "grouping"} <= set(res.timings)
+        record = json.loads(json.dumps(res.to_record()))
+        assert [g["members"] for g in record["groups"]] == [[str(m) for m in g.members] for g in res.groups]
+    assert typed_frames > 0
+
+
+def test_threshold_extremes_put_everyone_together_or_no_one(models, demo_scene):
+    scene, images = demo_scene
+    frame = next(f for f in scene.frames if len(f.persons) >= 3)
+    img = images[scene.frames.index(frame)]
+    everyone = Pipeline.from_checkpoints(models[0], threshold=0.0).step(img, frame.boxes(), frame.track_ids(), 0.0)
+    assert [g.members for g in everyone.groups] == [sorted(frame.track_ids().tolist())]
+    assert everyone.groups[0].type is None  # no Stage 2 model given
+    no_one = Pipeline.from_checkpoints(models[0], threshold=1.01).step(img, frame.boxes(), frame.track_ids(), 0.0)
+    assert no_one.groups == [] and not any(p.together for p in no_one.pairs)
+
+
+def test_group_keeps_its_id_across_frames_in_the_pipeline(models, demo_scene):
+    scene, images = demo_scene
+    pipe = Pipeline.from_checkpoints(models[0], threshold=0.0, group_memory_frames=0)
+    ids = set()
+    for frame, img in zip(scene.frames, images):
+        if len(frame.persons) >= 2:
+            ids.update(g.group_id for g in pipe.step(img, frame.boxes(), frame.track_ids(), frame.time).groups)
+    # everyone is one group each frame, and the members overlap from frame to frame: one id
+    assert ids == {"g1"}
+
+
+def test_streaming_state_and_memory_stay_bounded(models):
+    pipe = Pipeline.from_checkpoints(*models, smoothing_window=3, smoothing_forget_frames=5, threshold=0.2,
+                                     group_memory_frames=3)
+    rng = np.random.default_rng(0)
+    img = rng.integers(0, 255, (144, 192, 3), dtype=np.uint8)
+    sizes = []
+    mem = []
+    tracemalloc.start()
+    try:
+        for t in range(360):
+            base = (t // 7) * 4  # every 7 frames four new persons replace the old ones, so ids never repeat
+            ids = np.arange(base, base + 4)
+            boxes = np.stack([20 + 30 * np.arange(4) + (t % 7), np.full(4, 40.0), np.full(4, 15.0), np.full(4, 45.0)], 1)
+            pipe.step(img, boxes, ids, time=t / 10)
+            sizes.append(pipe.state_size())
+            if t in (120, 359):
+                mem.append(tracemalloc.get_traced_memory()[0])
+    finally:
+        tracemalloc.stop()
+    for key in sizes[0]:
+        early = max(s[key] for s in sizes[:180])
+        late = max(s[key] for s in sizes[180:])
+        assert late <= early, f"{key} grew from {early} to {late}"
+    assert max(s["smoothed_pairs"] for s in sizes) <= 6 * (5 + 7)  # 6 pairs a frame, forgotten after 5 frames
+    assert max(s["group_ids"] for s in sizes) <= 4
+    assert mem[1] - mem[0] < 1_000_000, f"memory grew by {mem[1] - mem[0]} bytes over 240 frames"
+
+
+def test_boxes_without_ids_are_tracked(models, demo_scene):
+    scene, images = demo_scene
+    pipe = Pipeline.from_checkpoints(models[0], tracker={"confirm_hits": 2})
+    frames = [f for f in scene.frames if len(f.persons) >= 2][:4]
+    out = [pipe.step(images[scene.frames.index(f)], f.boxes(), None, f.time) for f in frames]
+    assert len(out[0].track_ids) == 0  # tentative on the first frame
+    assert "tracking" in out[1].timings
+    for k in (1, 2, 3):  # confirmed from the second frame on, one track per person
+        assert len(out[k].track_ids) == len(frames[k].persons)
+        if set(frames[k].track_ids().tolist()) == set(frames[1].track_ids().tolist()):
+            assert out[k].track_ids.tolist() == out[1].track_ids.tolist()  # same people, same ids
+
+
+def test_stage2_with_an_appearance_backbone_types_the_together_pairs(models, demo_scene):
+    from pairint.config import resolved
+    from pairint.models.stage2_module import Stage2Module
+    from pairint.tasks.stage1 import load_stage1
+
+    c2 = load_config("stage2", ["backbone=mobilenetv3", "backbone.pretrained=false", "features=geometry"])
+    stage2 = Stage2Module(spatial_dim=5, person_dim=int(c2.backbone.feature_dim), hidden_dims=(64, 32, 16))
+    stage2.extra = {"config": resolved(c2)}
+    pcfg = load_config("infer").pipeline
+    pcfg.threshold = 0.0
+    pipe = Pipeline(load_stage1(models[0]), stage2, pcfg)
+    scene, images = demo_scene
+    frame = next(f for f in scene.frames if len(f.persons) >= 2)
+    res = pipe.step(images[scene.frames.index(frame)], frame.boxes(), frame.track_ids(), 0.0)
+    assert all(p.type in INTERACTION_TYPES for p in res.pairs)  # geometry needs no previous frame
+    assert res.timings["appearance"] > 0 and res.groups[0].type in INTERACTION_TYPES
+
+
+def test_frames_with_nobody_or_one_person_give_no_pairs(models):
+    pipe = Pipeline.from_checkpoints(*models)
+    img = np.zeros((60, 80, 3), np.uint8)
+    for t, (boxes, ids) in enumerate([(np.zeros((0, 4)), []), ([[5, 5, 10, 30]], [4]), (np.zeros((0, 4)), None)]):
+        res = pipe.step(img, boxes, ids, time=t * 0.1)
+        assert res.pairs == [] and res.groups == [] and len(res.track_ids) == len(ids or [])
+
+
+def test_bad_stream_input_is_refused(models):
+    pipe = Pipeline.from_checkpoints(models[0])
+    img = np.zeros((50, 60, 3), np.uint8)
+    with pytest.raises(ValueError, match=r"\(N, 4\)"):
+        pipe.step(img, np.zeros((2, 3)), [1, 2])
+    with pytest.raises(ValueError, match="2 track ids for 1 boxes"):
+        pipe.step(img, [[0, 0, 5, 10]], [1, 2])
+    with pytest.raises(ValueError, match="duplicate"):
+        pipe.step(img, [[0, 0, 5, 10], [9, 0, 5, 10]], [3, 3])
+    with pytest.raises(ValueError, match="uint8"):
+        pipe.step(img.astype(np.float32), [[0, 0, 5, 10]], [1])
+    pipe.step(img, [[0, 0, 5, 10]], [1], time=2.0)
+    with pytest.raises(ValueError, match="backwards"):
+        pipe.step(img, [[0, 0, 5, 10]], [1], time=1.0)
+    with pytest.raises(ValueError, match="unknown settings"):
+        Pipeline.from_checkpoints(models[0], thresold=0.5)
+    with pytest.raises(FileNotFoundError):
+        Pipeline.from_checkpoints("no/such.ckpt")
+
+
+# ------------------------------------------------------------------------------------------- group ids
+def test_group_ids_follow_member_overlap():
+    gids = GroupIds(memory_frames=1)
+    a, b = gids.assign([{1, 2}, {5, 6}])
+    assert (a, b) == ("g1", "g2")
+    assert gids.assign([{5, 6}, {1, 2}]) == ["g2", "g1"]  # order does not matter
+    assert gids.assign([{1, 2, 3}, {5, 6}]) == ["g1", "g2"]  # someone joins
+    assert gids.assign([{2, 3}, {6, 7}]) == ["g1", "g2"]  # members change but overlap
+    # split: the part sharing more members keeps the id, the rest is a new group
+    assert gids.assign([{2, 3, 8, 9}, {6, 7}]) == ["g1", "g2"]
+    assert gids.assign([{8}, {2, 3, 9}, {6, 7}]) == ["g3", "g1", "g2"]
+    # merge: the merged group keeps the id of the one it shares most with
+    assert gids.assign([{2, 3, 9, 6}, {7}]) == ["g1", "g2"]
+    tie = GroupIds(memory_frames=0)
+    tie.assign([{3, 4}])
+    assert tie.assign([{1, 2}, {3, 4}]) == ["g2", "g1"]
+    assert tie.assign([{1, 2, 3, 4}]) == ["g1"]  # two members from each: the older group's id
+
+
+def test_vanished_group_keeps_its_id_only_within_the_memory():
+    gids = GroupIds(memory_frames=2)
+    assert gids.assign([{1, 2}]) == ["g1"]
+    gids.assign([])
+    gids.assign([])
+    assert gids.assign([{1, 2}]) == ["g1"]  # gone 2 frames: remembered
+    for _ in range(3):
+        gids.assign([])
+    assert gids.assign([{1, 2}]) == ["g2"]  # gone 3 frames: a new group
+    assert len(gids) == 1
+    with pytest.raises(ValueError):
+        GroupIds(memory_frames=-1)
+
+
+# ------------------------------------------------------------------------------------------------ viz
+def test_drawing_uses_the_type_colours():
+    cfg = load_config("infer").viz
+    img = np.zeros((120, 160, 3), np.uint8)
+    res = FrameResult(0, 0.0, np.array([1, 2, 3]), np.array([[10, 20, 20, 50], [40, 20, 20, 50], [120, 20, 20, 50]], float),
+                      [PairResult(1, 2, 0.9, True, "walking", {"walking": 0.8, "standing": 0.1, "sitting": 0.1}),
+                       PairResult(1, 3, 0.1, False), PairResult(2, 3, 0.1, False)],
+                      [GroupResult("g1", [1, 2], "walking", {"walking": 0.8, "standing": 0.1, "sitting": 0.1})])
+    cfg.legend = False
+    canvas = FrameDrawer(cfg).draw(img, res)
+    assert canvas.shape == img.shape and not img.any()  # the input is left as it was
+    walking = np.all(canvas == np.array(cfg.colors.walking, np.uint8), axis=2)
+    white = np.all(canvas == np.array(cfg.person_color, np.uint8), axis=2)
+    assert walking[15:80, 5:70].sum() > 100  # the group's boxes, edge and outline
+    assert white[15:75, 115:145].sum() > 50 and not walking[15:75, 115:145].any()  # the loner in person colour
+    cfg.legend = True
+    with_legend = FrameDrawer(cfg).draw(np.zeros((300, 400, 3), np.uint8), res)
+    for kind in INTERACTION_TYPES:  # a swatch per type in the legend (top left)
+        assert np.all(with_legend[:150, :40] == np.array(cfg.colors[kind], np.uint8), axis=2).sum() > 20
+
+
+# ---------------------------------------------------------------------------------------------- infer
+def write_inputs(scene, images, folder: Path) -> tuple[Path, Path, Path]:
+    """The scene as an mp4 video, a folder of PNG frames and a MOT track file (frames 1-based)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    video = folder / "clip.mp4"
+    h, w = images[0].shape[:2]
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), 10.0, (w, h))
+    frames_dir = folder / "frames"
+    frames_dir.mkdir()
+    rows = []
+    for k, (frame, img) in enumerate(zip(scene.frames, images)):
+        writer.write(img)
+        cv2.imwrite(str(frames_dir / f"frame{k}.png"), img)
+        for p in frame.persons:
+            rows.append(f"{k + 1},{p.track_id},{p.box[0]:.2f},{p.box[1]:.2f},{p.box[2]:.2f},{p.box[3]:.2f},1")
+    writer.release()
+    mot = folder / "clip.txt"
+    mot.write_text("\n".join(rows) + "\n")
+    return video, frames_dir, mot
+
+
+def test_infer_writes_video_jsonl_and_summary(models, demo_scene, tmp_path):
+    scene, images = demo_scene
+    video, frames_dir, mot = write_inputs(scene, images, tmp_path / "in")
+    s1, s2 = models
+    summary = infer_command(load_config("infer", [f"input={video}", f"boxes={mot}", f"out={tmp_path / 'out'}",
+                                                  f"stage1={s1}", f"stage2={s2}", "progress=false"]))
+    n = len(scene.frames)
+    assert summary["frames"] == n and summary["fps_video"] == 10.0 and summary["fps_measured"] > 0
+    assert summary["persons"] == len({p.track_id for f in scene.frames for p in f.persons})
+    lines = (tmp_path / "out" / "frames.jsonl").read_text().splitlines()
+    assert len(lines) == n
+    recs = [json.loads(line) for line in lines]
+    for rec, frame in zip(recs, scene.frames):
+        assert sorted(p["id"] for p in rec["persons"]) == sorted(frame.track_ids().tolist())
+        assert len(rec["pairs"]) == len(frame.persons) * (len(frame.persons) - 1) // 2
+        for g in rec["groups"]:
+            assert isinstance(g["group_id"], str) and all(isinstance(m, str) for m in g["members"])
+    assert summary["groups_seen"] == len({g["group_id"] for r in recs for g in r["groups"]})
+    assert sum(summary["group_type_counts"].values()) == sum(len(r["groups"]) for r in recs)
+    saved = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert saved["frames"] == n
+    cap = cv2.VideoCapture(str(tmp_path / "out" / "annotated.mp4"))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == n
+    assert (int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))) == images[0].shape[1::-1]
+    cap.release()
+    # the frames folder gives the same pair probabilities (the video is lossy, so only close)
+    summary2 = infer_command(load_config("infer", [f"input={frames_dir}", f"boxes={mot}", f"out={tmp_path / 'out2'}",
+                                                   f"stage1={s1}", "stage2=null", "fps=10", "write_video=false",
+                                                   "progress=false", "max_frames=4"]))
+    assert summary2["frames"] == 4 and not (tmp_path / "out2" / "annotated.mp4").exists()
+    recs2 = [json.loads(line) for line in (tmp_path / "out2" / "frames.jsonl").read_text().splitlines()]
+    p1 = [p["probability"] for r in recs[:4] for p in r["pairs"]]
+    p2 = [p["probability"] for r in recs2 for p in r["pairs"]]
+    np.testing.assert_allclose(p1, p2, atol=1e-6)  # Stage 1 uses boxes only
+
+
+def test_infer_reports_bad_inputs(models, tmp_path):
+    s1 = models[0]
+    with pytest.raises(ValueError, match="input="):
+        infer_command(load_config("infer", [f"stage1={s1}"]))
+    with pytest.raises(ValueError, match="no such video"):
+        infer_command(load_config("infer", [f"input={tmp_path / 'nope.mp4'}", f"stage1={s1}", "boxes=x.txt"]))
+    (tmp_path / "frames").mkdir()
+    cv2.imwrite(str(tmp_path / "frames" / "0.png"), np.zeros((20, 20, 3), np.uint8))
+    bad = tmp_path / "boxes.csv"
+    bad.write_text("1,1,0,0,5,5\n")
+    with pytest.raises(ValueError, match="unknown box file type"):
+        infer_command(load_config("infer", [f"input={tmp_path / 'frames'}", f"boxes={bad}", f"stage1={s1}", "fps=5",
+                                            f"out={tmp_path / 'o'}"]))
+    with pytest.raises(ValueError, match="boxes=FILE"):
+        infer_command(load_config("infer", [f"input={tmp_path / 'frames'}", f"stage1={s1}", "fps=5",
+                                            f"out={tmp_path / 'o'}"]))
+    with pytest.raises(ValueError, match="frame rate"):
+        mot = tmp_path / "b.txt"
+        mot.write_text("1,1,0,0,5,5\n")
+        infer_command(load_config("infer", [f"input={tmp_path / 'frames'}", f"boxes={mot}", f"stage1={s1}",
+                                            f"out={tmp_path / 'o'}"]))
+
+
+# ------------------------------------------------------------------------------------- PETS 2009 (real)
+def pets_available() -> None:
+    if not ((PETS / "vtest.avi").is_file() and (PETS / "PETS2009-S2L1.xml").is_file()):
+        pytest.skip(f"PETS 2009 files absent under {PETS}")
+
+
+@pytest.mark.shared_data
+def test_pets_persons_11_and_12_walk_together(tmp_path):
+    """Persons 11 and 12 walk side by side through about frames 16-366: with the demo-trained models they
+    should be one group in most frames where both are present."""
+    pets_available()
+    if not (DEMO_STAGE1.is_file() and DEMO_STAGE2.is_file()):
+        pytest.skip(f"demo-trained models absent ({DEMO_STAGE1}, {DEMO_STAGE2}): `make train` first")
+    summary = infer_command(load_config("infer", [
+        f"input={PETS / 'vtest.avi'}", f"boxes={PETS / 'PETS2009-S2L1.xml'}", f"out={tmp_path}",
+        f"stage1={DEMO_STAGE1}", f"stage2={DEMO_STAGE2}", "start_frame=20", "max_frames=60", "progress=false",
+        "write_video=false"]))
+    assert summary["fps_video"] == 7.0  # from conf/data/pets2009.yaml, not the AVI header's 10
+    both = together = 0
+    for line in (tmp_path / "frames.jsonl").read_text().splitlines():
+        rec = json.loads(line)
+        ids = {p["id"] for p in rec["persons"]}
+        if {11, 12} <= ids:
+            both += 1
+            g = next((g for g in rec["groups"] if {"11", "12"} <= set(g["members"])), None)
+            together += g is not None
+    assert both >= 50
+    assert together / both > 0.5, f"11 and 12 together in {together} of {both} frames"
+
+
+@pytest.mark.shared_data
+@pytest.mark.slow
+def test_pets_with_the_hog_detector_and_tracker(models, tmp_path):
+    pets_available()
+    summary = infer_command(load_config("infer", [
+        f"input={PETS / 'vtest.avi'}", "detector=hog", f"out={tmp_path}", f"stage1={models[0]}", "stage2=null",
+        "start_frame=100", "max_frames=6", "pipeline.tracker.confirm_hits=2", "progress=false", "fps=7"]))
+    assert summary["boxes"] == "detector:hog" and summary["persons"] >= 3
+    recs = [json.loads(line) for line in (tmp_path / "frames.jsonl").read_text().splitlines()]
+    assert len(recs[0]["persons"]) == 0 and len(recs[-1]["persons"]) >= 3  # tracks confirmed after 2 hits
+    assert "detection" in recs[-1]["timings_ms"]
