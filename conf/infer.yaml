@@ -35,9 +35,9 @@ flow:
 
 pipeline:                   # pairint.pipeline.Pipeline settings (also Pipeline.from_checkpoints(**overrides))
   threshold: null           # Stage 1 probability for "together"; null: the checkpoint's (chosen on val)
-  smoothing_window: 1       # causal mean of a pair's probability over its last N frames (1: off); N > 1 uses
-                            # the checkpoint's threshold for that window when it has one
-  smoothing_forget_frames: 30   # a pair unseen this many frames loses its smoothing history
+  smoothing_s: null         # causal mean of a pair's Stage 1 probability over its last seconds (0: off); null: the
+                            # checkpoint's window (temporal.window_s), with the threshold chosen on val for it
+  type_smoothing_s: null    # the same for Stage 2 type probabilities; null: the Stage 2 checkpoint's window
   min_group_size: 2         # groups smaller than this are not reported
   group_memory_frames: 5    # a vanished group keeps its id this many frames (for one-frame drop-outs)
   panoramic: false          # 360-degree panorama (wrap-around distances)

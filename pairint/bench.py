@@ -172,11 +172,12 @@ def _stage2_model(cfg: DictConfig, backbone: str = "none"):
     from pairint.config import load_config, resolved
     from pairint.features.pair_features import Stage2Featurizer
     from pairint.models.stage2_module import Stage2Module
-    from pairint.tasks.stage2 import load_stage2
+    from pairint.tasks.stage2 import load_stage2, resolve_motion
 
     if backbone == "none" and cfg.get("stage2") and Path(cfg.stage2).is_file():
         return load_stage2(cfg.stage2), f"checkpoint {cfg.stage2}"
     c = load_config("stage2", [f"backbone={backbone}", *[f"backbone.{k}={v}" for k, v in cfg.backbone_overrides.items()]])
+    resolve_motion(c)  # as training does: flow motion where the data has frames
     spatial = len(Stage2Featurizer(c.features, c.flow).names)
     person_dim = int(c.backbone.feature_dim or 0)
     model = Stage2Module(spatial_dim=spatial, person_dim=person_dim, hidden_dims=tuple(c.model.hidden_dims),

@@ -66,11 +66,14 @@ def _dotlist_for_saved(cfg: DictConfig, overrides: list[str], where: Path) -> Di
 
 
 def save_config(cfg: DictConfig, path: Path) -> None:
-    """Write the resolved config atomically."""
+    """Write the resolved config atomically (private ``_`` keys left out)."""
     from pairint.io import atomic_write_text
 
-    atomic_write_text(Path(path), OmegaConf.to_yaml(cfg, resolve=True))
+    atomic_write_text(Path(path), OmegaConf.to_yaml(OmegaConf.create(resolved(cfg))))
 
 
 def resolved(cfg: DictConfig) -> dict:
-    return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
+    """Plain dict of the config; top-level keys starting with ``_`` (live callbacks, parent run ids set by the
+    sweep and ablation) are runtime plumbing, not configuration, and are left out."""
+    out = OmegaConf.to_container(cfg, resolve=True)
+    return {k: v for k, v in out.items() if not str(k).startswith("_")}  # type: ignore[union-attr]

@@ -22,7 +22,7 @@ import json
 import logging
 import math
 import time as _time
-from collections import Counter, deque
+from collections import Counter
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,6 +35,7 @@ from scipy.optimize import linear_sum_assignment
 
 from pairint.data.schema import INTERACTION_TYPES, DataError
 from pairint.groups import connected_groups, majority_type
+from pairint.temporal import StreamingPairSmoother
 
 log = logging.getLogger(__name__)
 
@@ -42,8 +43,10 @@ log = logging.getLogger(__name__)
 # ------------------------------------------------------------------------------------------------ results
 @dataclass
 class PairResult:
-    """One person pair of a frame (``track_a < track_b``). ``type`` / ``type_probabilities`` are set for
-    the pairs Stage 1 puts together (and only once Stage 2 has what it needs, e.g. a previous frame for flow)."""
+    """One person pair of a frame (``track_a < track_b``). ``probability`` is Stage 1's P(together), smoothed
+    over the pair's last ``smoothing_s`` seconds when that is on: the value compared with the threshold.
+    ``type`` / ``type_probabilities`` are set for the pairs Stage 1 puts together (and only once Stage 2 has
+    what it needs, e.g. a previous frame for flow)."""
 
     track_a: int
     track_b: int
@@ -82,7 +85,8 @@ class GroupResult:
 
 @dataclass
 class FrameResult:
-    """What :meth:`Pipeline.step` returns for one frame. ``timings`` are milliseconds per stage."""
+    """What :meth:`Pipeline.step` returns for one frame: ``index`` counts the steps since the last reset
+    (``pairint infer`` sets it to the frame's position in its input); ``timings`` are milliseconds per stage."""
 
     index: int
     time: float
@@ -221,7 +225,9 @@ class Pipeline:
 
     Build with :meth:`from_checkpoints` (or pass loaded modules). ``cfg`` is the pipeline settings
     (``conf/infer.yaml`` ``pipeline:`` with ``flow``): ``threshold`` (null: the checkpoint's, chosen on val),
-    ``smoothing_window`` (causal mean of a pair's probability over its last N frames), ``panoramic``,
+    ``smoothing_s`` (causal mean of a pair's Stage 1 probability over its last seconds; null: the
+    checkpoint's window, whose threshold was chosen on val), ``type_smoothing_s`` (the same for the Stage 2
+    type probabilities; null: the Stage 2 checkpoint's), ``panoramic``,
     ``image_width`` / ``image_height`` (null: the frame's), ``fps`` (for ``time=None``), ``min_group_size``,
     ``group_memory_frames``, ``tracker`` and ``flow`` (keys merged over the checkpoint's flow config).
 
@@ -246,10 +252,14 @@ class Pipeline:
         except (KeyError, ValueError) as exc:
             raise ValueError(f"Stage 1 model: its training feature config does not fit this version of pairint "
                              f"({exc}); retrain it") from exc
-        self.window = int(cfg.smoothing_window)
-        if self.window < 1:
-            raise ValueError(f"smoothing_window must be >= 1, got {self.window}")
-        self.threshold = self._threshold(cfg.get("threshold"))
+        temporal = stage1.extra.get("temporal") or {"window_s": 0.0, "thresholds": {0.0: stage1.threshold}}
+        self.window_s = float(temporal["window_s"] if cfg.get("smoothing_s") is None else cfg.smoothing_s)
+        if self.window_s < 0:
+            raise ValueError(f"smoothing_s must be >= 0 seconds, got {self.window_s}")
+        self.threshold = self._threshold(cfg.get("threshold"), temporal)
+        c2_temporal = ((stage2.extra.get("config") or {}).get("temporal") or {}) if stage2 is not None else {}
+        self.type_window_s = float(c2_temporal.get("window_s", 0.0) if cfg.get("type_smoothing_s") is None
+                                   else cfg.type_smoothing_s)
         self.stage2_featurizer = None
         self.backbone = None
         self.flow_config: dict | None = None
@@ -289,7 +299,7 @@ class Pipeline:
     def from_checkpoints(cls, stage1_path, stage2_path=None, **overrides) -> Pipeline:
         """Load the two stages from ``best.ckpt`` files; ``overrides`` replace pipeline settings of
         ``conf/infer.yaml`` (e.g. ``threshold=0.6``, ``flow={"backend": "dis", "scale": 0.5}``,
-        ``smoothing_window=5``, ``tracker={"confirm_hits": 2}``)."""
+        ``smoothing_s=1.0``, ``tracker={"confirm_hits": 2}``)."""
         from pairint.tasks.stage1 import load_stage1
         from pairint.tasks.stage2 import load_stage2
 
@@ -298,15 +308,19 @@ class Pipeline:
         stage2 = load_stage2(stage2_path) if stage2_path else None
         return cls(stage1, stage2, cfg)
 
-    def _threshold(self, value) -> float:
+    def _threshold(self, value, temporal: dict) -> float:
+        """The override, else the threshold chosen on val for this smoothing window (the checkpoint's own
+        ``threshold`` is the one of its configured window)."""
         if value is not None:
             return float(value)
-        if self.window > 1:
-            temporal = {int(k): float(v) for k, v in self.stage1.extra.get("temporal_thresholds", {}).items()}
-            if self.window in temporal:
-                return temporal[self.window]
-            log.warning("Stage 1 checkpoint has no threshold chosen for smoothing_window=%d (has %s); using its "
-                        "per-frame threshold", self.window, sorted(temporal))
+        if abs(self.window_s - float(temporal["window_s"])) < 1e-9:
+            return float(self.stage1.threshold)
+        chosen = {float(k): float(v) for k, v in (temporal.get("thresholds") or {}).items()}
+        near = [w for w in chosen if abs(w - self.window_s) < 1e-9]
+        if near:
+            return chosen[near[0]]
+        log.warning("Stage 1 checkpoint has no threshold chosen for smoothing_s=%g (has %s); using the one of its "
+                    "window %gs", self.window_s, sorted(chosen), float(temporal["window_s"]))
         return float(self.stage1.threshold)
 
     @staticmethod
@@ -327,7 +341,8 @@ class Pipeline:
             self.stage2_featurizer.reset()
         self.tracker.reset()
         self.group_ids.reset()
-        self._smooth: dict[tuple[int, int], tuple[deque, int]] = {}
+        self._smooth = StreamingPairSmoother(self.window_s)
+        self._type_smooth = [StreamingPairSmoother(self.type_window_s) for _ in INTERACTION_TYPES]
         self._count = 0
         self._last_time: float | None = None
         self._clock0: float | None = None
@@ -340,6 +355,7 @@ class Pipeline:
             "stage1_history_tracks": len(self.stage1_featurizer.history) if self.stage1_featurizer.history else 0,
             "stage2_history_tracks": len(s2.history) if s2 is not None and s2.history is not None else 0,
             "smoothed_pairs": len(self._smooth),
+            "smoothed_typed_pairs": max(len(sm) for sm in self._type_smooth),
             "group_ids": len(self.group_ids),
         }
 
@@ -383,7 +399,7 @@ class Pipeline:
         prob = self.stage1_probabilities(x1) if x1 is not None else np.zeros(0)
         timings["stage1"] = (_time.perf_counter() - t) * 1e3
         t = _time.perf_counter()
-        prob = self._smoothed(ids[ia], ids[ib], prob)
+        prob = self._smooth.update(now, ids[ia], ids[ib], prob)
         together, comps = self.grouped(ids, ia, ib, prob)
         group_ids = self.group_ids.assign(comps)
         timings["grouping"] = (_time.perf_counter() - t) * 1e3
@@ -442,25 +458,6 @@ class Pipeline:
         self._last_time = now
         return now
 
-    def _smoothed(self, ta: np.ndarray, tb: np.ndarray, prob: np.ndarray) -> np.ndarray:
-        """Causal mean of each pair's probability over the last ``smoothing_window`` frames it was seen in
-        (as the temporal thresholds were chosen); pairs unseen for ``smoothing_forget_frames`` are dropped."""
-        if self.window <= 1:
-            return prob
-        out = prob.copy()
-        frame = self._count
-        for k, key in enumerate(zip(ta.tolist(), tb.tolist())):
-            hist, _ = self._smooth.get(key, (None, 0))
-            if hist is None:
-                hist = deque(maxlen=self.window)
-            hist.append(float(prob[k]))
-            self._smooth[key] = (hist, frame)
-            out[k] = sum(hist) / len(hist)
-        forget = int(self.cfg.smoothing_forget_frames)
-        if len(self._smooth) > len(ta):
-            self._smooth = {k: v for k, v in self._smooth.items() if frame - v[1] <= forget}
-        return out
-
     def _stage2(self, image, ids, boxes, ia, ib, together, now, height, timings) -> dict[int, np.ndarray]:
         """Stage 2 type probabilities of the together-pairs, keyed by pair index (empty when Stage 2 is off
         or cannot run yet: flow features need a previous frame)."""
@@ -490,6 +487,9 @@ class Pipeline:
             timings["appearance"] = (_time.perf_counter() - t) * 1e3
         t = _time.perf_counter()
         probs = self.stage2_probabilities(x2, app_a, app_b)
+        if self.type_window_s > 0:  # as evaluated: each class averaged over the pair's last seconds as a typed pair
+            ta, tb = ids[ia[sel]], ids[ib[sel]]
+            probs = np.stack([sm.update(now, ta, tb, probs[:, c]) for c, sm in enumerate(self._type_smooth)], 1)
         timings["stage2"] = (_time.perf_counter() - t) * 1e3
         return {int(k): probs[i] for i, k in enumerate(sel)}
 
@@ -654,10 +654,10 @@ def infer_command(cfg: DictConfig) -> dict:
                     ids = None if retrack else ids
                 det_ms = (_time.perf_counter() - t_det) * 1e3
                 result = pipeline.step(image, boxes, ids, time=pos / fps)
+                result.index = pos  # the frame's position in the input (0-based), not the step count
                 if detector is not None:
                     result.timings["detection"] = det_ms
                 record = result.to_record()
-                record["video_frame"] = pos
                 fh.write(json.dumps(record) + "\n")
                 for k, v in result.timings.items():
                     stage_ms.setdefault(k, []).append(v)

@@ -18,6 +18,7 @@ import collections
 import contextlib
 import json
 import logging
+import math
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -206,7 +207,10 @@ def objective_value(metrics: dict, objective: str) -> float:
     """The val objective of a trained stage (Stage 1 reports its configured temporal window's scores on top)."""
     if objective not in metrics:
         raise KeyError(f"objective {objective!r} is not in the trial's val metrics (keys: {sorted(metrics)})")
-    return float(metrics[objective])
+    value = float(metrics[objective])
+    if not math.isfinite(value):
+        raise ValueError(f"val {objective} is {value} (training diverged?)")
+    return value
 
 
 class OptunaPruning(PyTorchLightningPruningCallback):
@@ -577,13 +581,13 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
     def objective(trial: optuna.Trial) -> float:
         values = space.suggest(trial)
         trial_dir = out / f"trial_{trial.number}"
-        cfg = trial_config(target, stage_ovs, space, values, trial_dir)
-        cfg.mlflow.run_name = f"{study_name}-trial_{trial.number}"
-        trial.set_user_attr(CONFIG_ATTR, public_config(cfg))
-        trial.set_user_attr(OUT_ATTR, str(trial_dir))
-        pruning = OptunaPruning(trial, space.monitor, cfg)
-        state, value, metrics = TrialState.FAIL, None, {}
+        state, value, metrics, pruning = TrialState.FAIL, None, {}, None
         try:
+            cfg = trial_config(target, stage_ovs, space, values, trial_dir)
+            cfg.mlflow.run_name = f"{study_name}-trial_{trial.number}"
+            trial.set_user_attr(CONFIG_ATTR, public_config(cfg))
+            trial.set_user_attr(OUT_ATTR, str(trial_dir))
+            pruning = OptunaPruning(trial, space.monitor, cfg)
             with flag_override(cfg, "allow_objects", True):
                 cfg._callbacks = [pruning]
                 cfg._parent_run_id = parent.current_id() if parent is not None else None
@@ -601,7 +605,7 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
             trial.set_user_attr(ERROR_ATTR, f"{type(exc).__name__}: {exc}"[:2000])
             raise
         finally:
-            run_id = pruning.run_id or metrics.get("mlflow_run_id")
+            run_id = (pruning.run_id if pruning is not None else None) or metrics.get("mlflow_run_id")
             if run_id:
                 trial.set_user_attr(RUN_ATTR, run_id)
             atomic_write_json(trial_dir / "trial.json", {
@@ -620,7 +624,7 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
                            catch=(Exception,), callbacks=[guard])
         if guard.tripped:
             log.error("%d trials in a row failed: stopping; the last error follows", guard.in_a_row)
-            raise guard.last_error
+            raise guard.last_error or RuntimeError(f"{guard.in_a_row} trials in a row failed")
         status = "FINISHED"
     finally:
         summary, files = write_report(study, space, target, out)

@@ -105,3 +105,17 @@ def test_small_and_large_graph_paths_agree():
     big = g.connected_groups(ids, edges)  # 60 persons: scipy path
     small = g._small_graph_groups(ids, [(ids.index(a), ids.index(b)) for a, b in edges])
     assert big == small
+
+
+def test_focal_loss_gradients_finite_for_small_gamma():
+    import torch
+
+    from pairint.models.losses import FocalLoss
+
+    logits = torch.tensor([[20.0, -20.0], [0.3, 0.1]], requires_grad=True)
+    loss = FocalLoss(gamma=0.46)(logits, torch.tensor([0, 1]))
+    loss.backward()
+    assert torch.isfinite(logits.grad).all()
+    # gamma 0 is cross-entropy
+    ce = torch.nn.functional.cross_entropy(logits, torch.tensor([0, 1]))
+    assert torch.allclose(FocalLoss(0.0)(logits, torch.tensor([0, 1])), ce)

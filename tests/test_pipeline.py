@@ -137,7 +137,7 @@ def test_group_keeps_its_id_across_frames_in_the_pipeline(models, demo_scene):
 
 
 def test_streaming_state_and_memory_stay_bounded(models):
-    pipe = Pipeline.from_checkpoints(*models, smoothing_window=3, smoothing_forget_frames=5, threshold=0.2,
+    pipe = Pipeline.from_checkpoints(*models, smoothing_s=0.5, type_smoothing_s=0.5, threshold=0.2,
                                      group_memory_frames=3)
     rng = np.random.default_rng(0)
     img = rng.integers(0, 255, (144, 192, 3), dtype=np.uint8)
@@ -159,7 +159,8 @@ def test_streaming_state_and_memory_stay_bounded(models):
         early = max(s[key] for s in sizes[:180])
         late = max(s[key] for s in sizes[180:])
         assert late <= early, f"{key} grew from {early} to {late}"
-    assert max(s["smoothed_pairs"] for s in sizes) <= 6 * (5 + 7)  # 6 pairs a frame, forgotten after 5 frames
+    # 6 pairs a frame, forgotten 0.5 s (5 frames) after they were last seen: this cohort's and the last one's
+    assert max(s["smoothed_pairs"] for s in sizes) <= 12 and max(s["smoothed_typed_pairs"] for s in sizes) <= 12
     assert max(s["group_ids"] for s in sizes) <= 4
     assert mem[1] - mem[0] < 1_000_000, f"memory grew by {mem[1] - mem[0]} bytes over 240 frames"
 
@@ -182,7 +183,10 @@ def test_stage2_with_an_appearance_backbone_types_the_together_pairs(models, dem
     from pairint.models.stage2_module import Stage2Module
     from pairint.tasks.stage1 import load_stage1
 
+    from pairint.tasks.stage2 import resolve_motion
+
     c2 = load_config("stage2", ["backbone=mobilenetv3", "backbone.pretrained=false", "features=geometry"])
+    resolve_motion(c2)
     stage2 = Stage2Module(spatial_dim=5, person_dim=int(c2.backbone.feature_dim), hidden_dims=(64, 32, 16))
     stage2.extra = {"config": resolved(c2)}
     pcfg = load_config("infer").pipeline
@@ -323,15 +327,20 @@ def test_infer_writes_video_jsonl_and_summary(models, demo_scene, tmp_path):
     assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == n
     assert (int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))) == images[0].shape[1::-1]
     cap.release()
-    # the frames folder gives the same pair probabilities (the video is lossy, so only close)
+    # the frames folder gives the same Stage 1 probabilities (boxes and times only; the video is lossy)
     summary2 = infer_command(load_config("infer", [f"input={frames_dir}", f"boxes={mot}", f"out={tmp_path / 'out2'}",
                                                    f"stage1={s1}", "stage2=null", "fps=10", "write_video=false",
                                                    "progress=false", "max_frames=4"]))
     assert summary2["frames"] == 4 and not (tmp_path / "out2" / "annotated.mp4").exists()
     recs2 = [json.loads(line) for line in (tmp_path / "out2" / "frames.jsonl").read_text().splitlines()]
-    p1 = [p["probability"] for r in recs[:4] for p in r["pairs"]]
-    p2 = [p["probability"] for r in recs2 for p in r["pairs"]]
-    np.testing.assert_allclose(p1, p2, atol=1e-6)  # Stage 1 uses boxes only
+    np.testing.assert_allclose([p["probability"] for r in recs[:4] for p in r["pairs"]],
+                               [p["probability"] for r in recs2 for p in r["pairs"]], atol=1e-6)
+    infer_command(load_config("infer", [f"input={frames_dir}", f"boxes={mot}", f"out={tmp_path / 'out3'}",
+                                        f"stage1={s1}", "stage2=null", "fps=10", "write_video=false",
+                                        "progress=false", "start_frame=2", "max_frames=2"]))
+    recs3 = [json.loads(line) for line in (tmp_path / "out3" / "frames.jsonl").read_text().splitlines()]
+    assert [r["frame"] for r in recs] == list(range(n)) and [r["frame"] for r in recs3] == [2, 3]  # input positions
+    assert [p["id"] for p in recs3[0]["persons"]] == [p["id"] for p in recs[2]["persons"]]
 
 
 def test_infer_reports_bad_inputs(models, tmp_path):

@@ -7,6 +7,7 @@ annotations_dir: social_CAD       # <N>_annotations.txt (N the sequence number, 
 frames: "seq{seq:02d}/frame{frame:04d}.jpg"   # frame image path under root
 image_width: 720
 image_height: 480
+has_frames: true   # frames (images or video) come with the boxes: optical flow is possible
 panoramic: false
 fps: 30.0
 frame_step: 1               # keep every n-th annotated frame

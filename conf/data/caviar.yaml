@@ -5,6 +5,7 @@ root: data/caviar
 obtain: "download the ground-truth XML (and optionally the JPEG frames) of the INRIA-lobby clips from the CAVIAR site (homepages.inf.ed.ac.uk/rbf/CAVIARDATA1/)"
 image_width: 384
 image_height: 288
+has_frames: false   # the ground truth comes without frames; set true (with frames_dir or video) if you have them
 panoramic: false
 fps: 25.0
 files: "{scene}.xml"        # one CVML file per scene, under root

@@ -8,6 +8,7 @@ labels_dir: labels/labels_2d_activity_social_stitched
 images_dir: images/image_stitched
 image_width: ${data.generator.width}
 image_height: ${data.generator.height}
+has_frames: true   # frames (images or video) come with the boxes: optical flow is possible
 panoramic: false
 fps: ${data.generator.base_fps}   # frame stems count ticks of this clock; slower scenes skip ticks
 frame_step: 1
@@ -58,8 +59,8 @@ generator:
   fog_m: 25                          # distance haze scale
   jpeg_quality: 90
   workers: 1                         # >1: forked processes, one scene each (output does not depend on it)
-splits:
-  train: [demo_000, demo_001, demo_002, demo_003, demo_004, demo_005, demo_006, demo_007]
-  val: [demo_008, demo_009]
-  test: [demo_010, demo_011]
+splits:   # by scene; val and test each hold all three interaction types with the default generator
+  train: [demo_000, demo_002, demo_004, demo_005, demo_006, demo_008, demo_009]
+  val: [demo_001, demo_010]
+  test: [demo_003, demo_007, demo_011]
 split: test

@@ -7,6 +7,7 @@ labels_dir: labels/labels_2d_activity_social_stitched
 images_dir: images/image_stitched
 image_width: 3760
 image_height: 480
+has_frames: true   # frames (images or video) come with the boxes: optical flow is possible
 panoramic: true
 fps: 15.0
 frame_step: 1            # keep every n-th annotated frame

@@ -6,6 +6,7 @@ root: data/mot
 obtain: "write your tracker's output in MOTChallenge format"
 image_width: null           # read from the video / first frame when null
 image_height: null
+has_frames: true   # frames (images or video) come with the boxes: optical flow is possible
 panoramic: false
 fps: null                   # read from the video when null
 files: "{scene}.txt"         # one track file per scene, under root

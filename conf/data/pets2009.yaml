@@ -5,6 +5,7 @@ root: data/pets2009
 obtain: "vtest.avi ships in OpenCV's samples/data (Debian package opencv-doc); the CVML boxes PETS2009-S2L1.xml come from the PETS 2009 ground truth"
 image_width: 768
 image_height: 576
+has_frames: true   # frames (images or video) come with the boxes: optical flow is possible
 panoramic: false
 fps: 7.0                    # recorded at 7 fps (the AVI header says 10)
 files: "{scene}.xml"

@@ -18,7 +18,7 @@ from pairint.data.schema import Scene
 from pairint.io import atomic_write
 
 log = logging.getLogger(__name__)
-CACHE_VERSION = 4  # bump when a feature definition changes
+CACHE_VERSION = 5  # bump when a feature definition changes
 
 
 @dataclass

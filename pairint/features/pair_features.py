@@ -63,6 +63,8 @@ class Stage1Featurizer:
 def stage2_plan(features_cfg: DictConfig) -> tuple[bool, bool, bool]:
     """(box geometry, flow motion, track motion) wanted by ``features.set`` and ``features.motion``."""
     fset, motion = str(features_cfg.set), str(features_cfg.motion)
+    if motion == "auto":  # frames are at hand wherever a featurizer runs without a resolved dataset config
+        motion = "flow"
     if fset not in ("geometry", "motion", "both", "none"):
         raise ValueError(f"features.set={fset!r}: expected geometry, motion, both or none (appearance only)")
     if motion not in ("flow", "track", "both"):

@@ -19,7 +19,8 @@ class FocalLoss(nn.Module):
     def forward(self, logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
         logp = F.log_softmax(logits, dim=-1)
         logp_y = logp.gather(1, target[:, None]).squeeze(1)
-        loss = -((1 - logp_y.exp()) ** self.gamma) * logp_y
+        # clamp: (1 - p)^gamma has an infinite slope at p = 1 when gamma < 1
+        loss = -((1 - logp_y.exp()).clamp_min(1e-12) ** self.gamma) * logp_y
         if self.alpha.numel():
             loss = loss * self.alpha[target]
         return loss.mean()

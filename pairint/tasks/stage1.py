@@ -69,6 +69,10 @@ def stage1_table(cfg: DictConfig, split: str) -> PairTable:
 GEOMETRY_COLUMNS = slice(0, len(STAGE1_FEATURE_NAMES))
 
 
+def closeness(distance: np.ndarray) -> np.ndarray:
+    return 1.0 / (1.0 + np.asarray(distance, dtype=np.float64))
+
+
 class Baselines:
     """Classical references scored in the same evaluation: all singletons, a normalised-distance threshold
     (tuned on val) and a logistic regression on the paper's 7 geometric features (trained on train, threshold
@@ -85,13 +89,14 @@ class Baselines:
         pos = d_val[val.interacting == 1]
         qs = np.linspace(0.02, 0.999, int(cfg.baselines.distance_candidates))
         cand = np.unique(np.quantile(pos, qs)) if len(pos) else np.array([1.0])
-        # "probability" = -distance so that one >= threshold rule serves every predictor
-        t_dist, _ = best_threshold(val_eval, -d_val, val.interacting, -cand, cfg.threshold.objective)
+        # a score in (0, 1] falling with distance, so that one ">= threshold" rule serves every predictor
+        t_score, _ = best_threshold(val_eval, closeness(d_val), val.interacting, closeness(cand), cfg.threshold.objective)
+        t_dist = 1.0 / t_score - 1.0
         x = train.x[:, GEOMETRY_COLUMNS]
         mean, std = x.mean(0), x.std(0) + 1e-6
         lr = LogisticRegression(max_iter=2000, class_weight="balanced")
         lr.fit((x - mean) / std, train.interacting)
-        state = {"distance_threshold": float(-t_dist), "logreg": {
+        state = {"distance_threshold": float(t_dist), "logreg": {
             "coef": lr.coef_[0].tolist(), "intercept": float(lr.intercept_[0]),
             "mean": mean.tolist(), "std": std.tolist()}}
         p_val = cls(state).logreg_proba(val.x)
@@ -113,7 +118,7 @@ class Baselines:
         d = table.x[:, DISTANCE_COLUMN]
         t = self.state["distance_threshold"]
         out["distance"] = {**pair_scores((d <= t).astype(float), y, 0.5), **ev.scores(d <= t), "threshold": t}
-        out["distance"]["pair_ap"] = pair_scores(-d, y, 0.0)["pair_ap"] if y.any() else float("nan")
+        out["distance"]["pair_ap"] = pair_scores(closeness(d), y, 0.5)["pair_ap"] if y.any() else float("nan")
         p = self.logreg_proba(table.x)
         tl = self.state["logreg"]["threshold"]
         out["logistic_regression"] = {**pair_scores(p, y, tl), **ev.scores(p >= tl), "threshold": tl}
@@ -157,7 +162,8 @@ def train_stage1(cfg: DictConfig) -> dict:
     )
     model.net.reweight.set_standardisation(torch.as_tensor(train.x.mean(0)), torch.as_tensor(train.x.std(0)))
     logger = mlflow_logger(cfg, cfg.mlflow.run_name or f"stage1-{cfg.data.name}",
-                           tags={"stage": 1, "data": cfg.data.name, "features": cfg.features.set})
+                           tags={"stage": 1, "data": cfg.data.name, "features": cfg.features.set},
+                           parent_run_id=cfg.get("_parent_run_id"))
     trainer = make_trainer(cfg, out, logger, monitor="val/ap", extra_callbacks=cfg.get("_callbacks"))
     if logger is not None:
         logger.log_hyperparams(flatten_params(resolved(cfg)))

@@ -53,7 +53,7 @@ def build_stage2_table(scenes: list[Scene], cfg: DictConfig, backbone=None) -> P
                 m = len(fp)
                 row = dict(x=featurizer.features(fp.ia, fp.ib, frame.height), interacting=fp.interacting,
                            type=fp.type, scene=np.full(m, si), frame=np.full(m, frame.index),
-                           track_a=fp.track_a, track_b=fp.track_b)
+                           track_a=fp.track_a, track_b=fp.track_b, extra__time=np.full(m, frame.time))
                 if backbone is not None:
                     feats, flipped = person_appearance(backbone, img, boxes, cfg.backbone)
                     person_feats.append(feats)
@@ -88,6 +88,7 @@ def backbone_key(cfg: DictConfig) -> dict:
 
 
 def stage2_table(cfg: DictConfig, split: str, backbone=None) -> PairTable:
+    resolve_motion(cfg)
     use_flow = stage2_plan(cfg.features)[1]
     key = {"features": OmegaConf.to_container(cfg.features, resolve=True),
            "flow": OmegaConf.to_container(cfg.flow, resolve=True) if use_flow else None,
@@ -125,7 +126,15 @@ def table_tensors(table: PairTable) -> tuple[torch.Tensor, ...]:
 
 
 # ---------------------------------------------------------------------------------------------- train
+def resolve_motion(cfg: DictConfig) -> None:
+    """``features.motion=auto``: optical flow where the dataset has frames (``data.has_frames``), box-track
+    motion where it has only boxes (CAVIAR's ground truth)."""
+    if str(cfg.features.motion) == "auto":
+        cfg.features.motion = "flow" if cfg.data.get("has_frames", True) else "track"
+
+
 def train_stage2(cfg: DictConfig) -> dict:
+    resolve_motion(cfg)
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     L.seed_everything(int(cfg.seed), workers=True)
@@ -201,15 +210,37 @@ def stage2_probabilities(model: Stage2Module, table: PairTable) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros((0, model.hparams.n_classes), np.float32)
 
 
-def classification_report(model: Stage2Module, table: PairTable) -> dict:
-    """accuracy, MPCA, macro F1 (torchmetrics), per-class precision / recall / F1 and the confusion matrix."""
+def smoothed_type_probabilities(table: PairTable, prob: np.ndarray, window_s: float) -> np.ndarray:
+    """Each class probability averaged over the pair's last ``window_s`` seconds (causal): walking or
+    standing is a property of a stretch of time, not of one frame."""
+    if window_s <= 0 or len(prob) == 0:
+        return prob
+    from pairint.temporal import causal_pair_smoothing
+
+    return np.stack([causal_pair_smoothing(table.scene, table.extras["time"], table.track_a, table.track_b,
+                                           prob[:, c], window_s) for c in range(prob.shape[1])], 1)
+
+
+def classification_report(model: Stage2Module, table: PairTable, window_s: float | None = None) -> dict:
+    """accuracy, MPCA, macro F1 (torchmetrics), per-class precision / recall / F1 and the confusion matrix,
+    with type probabilities smoothed over the model's temporal window; the per-frame scores beside them."""
+    if window_s is None:
+        window_s = float(model.extra.get("config", {}).get("temporal", {}).get("window_s", 0.0))
+    prob = stage2_probabilities(model, table)
+    m = type_scores(smoothed_type_probabilities(table, prob, window_s), table.type, model.hparams.n_classes)
+    m["window_s"] = window_s
+    if window_s > 0:
+        m["per_frame"] = type_scores(prob, table.type, model.hparams.n_classes)
+    return m
+
+
+def type_scores(prob: np.ndarray, target: np.ndarray, n: int) -> dict:
     from torchmetrics.functional.classification import (
         multiclass_confusion_matrix, multiclass_f1_score, multiclass_precision, multiclass_recall)
 
-    n = model.hparams.n_classes
-    prob = stage2_probabilities(model, table)
+    table_len = len(target)
     pred = torch.as_tensor(prob.argmax(1) if len(prob) else np.zeros(0, np.int64))
-    y = torch.as_tensor(table.type, dtype=torch.long)
+    y = torch.as_tensor(target, dtype=torch.long)
     m = {k: float(v) for k, v in classification_metrics(n)(pred, y).items()}
     per = {
         "precision": multiclass_precision(pred, y, n, average=None).tolist(),
@@ -219,7 +250,7 @@ def classification_report(model: Stage2Module, table: PairTable) -> dict:
     m["per_class"] = {name: {k: per[k][i] for k in per} | {"support": int((y == i).sum())}
                       for i, name in enumerate(INTERACTION_TYPES)}
     m["confusion_matrix"] = multiclass_confusion_matrix(pred, y, n).tolist()
-    m["n_pairs"] = int(len(table))
+    m["n_pairs"] = int(table_len)
     return m
 
 
