@@ -1,7 +1,8 @@
 """Results metafile (as mmaction2's): one entry per configuration with its config, params, FLOPs, measured
 FPS, metrics and MLflow run. The README's results table is rendered from it, so numbers never drift from runs.
 
-    python -m pairint.results          # re-render the README table from results/metafile.yaml
+    python -m pairint.results add NAME RUN_DIR "COMMAND"   # record a run's metrics.json
+    python -m pairint.results                               # re-render the README table
 """
 
 from __future__ import annotations
@@ -52,6 +53,10 @@ def results_table(entries: list[dict]) -> str:
     rows = []
     for e in entries:
         metrics = ", ".join(f"{k} {v}" for k, v in e["metrics"].items())
+        for b, v in (e.get("extra") or {}).get("baselines", {}).items():
+            metrics += f"; {b}: " + ", ".join(f"{k} {x}" for k, x in v.items())
+        for k, v in (e.get("extra") or {}).get("group_activity", {}).items():
+            metrics += f"; group activity {k.replace('accuracy_', '')} {v}"
         fps = f"{e['fps']:.0f}" if e.get("fps") else "–"
         rows.append(f"| {e['name']} | {e['split']} | {e['params']:,} | {e['flops']:,} | {fps} | {metrics} | "
                     f"`{e['mlflow_run']}` | `{e['command']}` |")
@@ -68,6 +73,39 @@ def render_readme(readme: Path, metafile: Path) -> None:
     atomic_write_text(Path(readme), f"{before}{START}\n{table}{END}{after}")
 
 
+STAGE1_KEYS = ("membership_accuracy", "pair_f1", "pair_precision", "pair_recall", "pair_ap", "group_f1")
+STAGE2_KEYS = ("accuracy", "mpca", "macro_f1")
+
+
+def entry_from_run(name: str, run_dir: Path, command: str, fps: float | None = None) -> Entry:
+    """An entry from a run folder's metrics.json (and config.yaml): the model's own metrics, its params and
+    FLOPs, and for Stage 1 the baselines' membership accuracy / pair F1 beside it."""
+    import json
+
+    run_dir = Path(run_dir)
+    m = json.loads((run_dir / "metrics.json").read_text())
+    cfg = yaml.safe_load((run_dir / "config.yaml").read_text()) if (run_dir / "config.yaml").exists() else {}
+    stage1 = "membership_accuracy" in m
+    keys = STAGE1_KEYS if stage1 else STAGE2_KEYS
+    metrics = {k: round(float(m[k]), 4) for k in keys if k in m}
+    extra = {}
+    if stage1:
+        extra["baselines"] = {b: {k: round(float(v[k]), 4) for k in ("membership_accuracy", "pair_f1")}
+                              for b, v in m.get("baselines", {}).items()}
+    if "group_activity" in m:
+        extra["group_activity"] = {k: round(float(v), 4) for k, v in m["group_activity"].items()
+                                   if k.startswith("accuracy")}
+    data = cfg.get("data", {}).get("name", m.get("data", "?"))
+    return Entry(name=name, config=str(run_dir / "config.yaml"), params=int(m.get("params", 0)),
+                 flops=int(m.get("flops_per_pair", 0)), metrics=metrics, split=f"{data}:{m.get('split', '?')}",
+                 mlflow_run=str(m.get("mlflow_run_id", "")), command=command, fps=fps, extra=extra)
+
+
 if __name__ == "__main__":
+    import sys
+
     root = Path(__file__).resolve().parents[1]
-    render_readme(root / "README.md", root / "results" / "metafile.yaml")
+    meta = root / "results" / "metafile.yaml"
+    if len(sys.argv) >= 5 and sys.argv[1] == "add":
+        update_metafile(meta, [entry_from_run(sys.argv[2], Path(sys.argv[3]), sys.argv[4])])
+    render_readme(root / "README.md", meta)

@@ -186,7 +186,7 @@ def train_stage1(cfg: DictConfig) -> dict:
     save_lightning_checkpoint(trainer, best, final)
     save_config(cfg, out / "config.yaml")
     metrics = stage1_report(best, val, val_ev, cfg)
-    metrics.update(split="val", world_size=trainer.world_size)
+    metrics.update(split="val", world_size=trainer.world_size, **stage1_cost(best))
     atomic_write_json(out / "metrics.json", metrics)
     plots = stage1_plots(p_val, val.interacting, best.threshold, out)
     if logger is not None:
@@ -221,6 +221,16 @@ def make_trainer(cfg: DictConfig, out: Path, logger, monitor: str, extra_callbac
         enable_progress_bar=bool(cfg.trainer.enable_progress_bar), enable_model_summary=False,
         limit_train_batches=cfg.trainer.limit_train_batches, log_every_n_steps=10, num_sanity_val_steps=0,
     )
+
+
+def stage1_cost(model: Stage1Module) -> dict:
+    """Parameters and FLOPs per pair (torch.utils.flop_counter; a multiply-add counts 2)."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    model.eval()
+    with FlopCounterMode(display=False) as fc, torch.no_grad():
+        model(torch.zeros(1, model.hparams.in_dim))
+    return {"params": int(sum(p.numel() for p in model.parameters())), "flops_per_pair": int(fc.get_total_flops())}
 
 
 def save_lightning_checkpoint(trainer: L.Trainer, model: L.LightningModule, path: Path) -> None:
