@@ -95,6 +95,12 @@ def entry_from_run(name: str, run_dir: Path, command: str, fps: float | None = N
     if "group_activity" in m:
         extra["group_activity"] = {k: round(float(v), 4) for k, v in m["group_activity"].items()
                                    if k.startswith("accuracy")}
+    if stage1 and "params" not in m and (run_dir / "best.ckpt").exists():  # runs from before cost was recorded
+        from pairint.tasks.stage1 import load_stage1, stage1_cost
+
+        m.update(stage1_cost(load_stage1(run_dir / "best.ckpt")))
+    if not m.get("mlflow_run_id") and (run_dir.parent / "metrics.json").exists():  # an eval/ folder: its training run
+        m["mlflow_run_id"] = json.loads((run_dir.parent / "metrics.json").read_text()).get("mlflow_run_id", "")
     data = cfg.get("data", {}).get("name", m.get("data", "?"))
     return Entry(name=name, config=str(run_dir / "config.yaml"), params=int(m.get("params", 0)),
                  flops=int(m.get("flops_per_pair", 0)), metrics=metrics, split=f"{data}:{m.get('split', '?')}",

@@ -1,0 +1,133 @@
+models:
+- name: stage2-none-geometry
+  config: conf/stage2.yaml backbone=none features.set=geometry data=demo
+  params: 70019
+  flops: 136960
+  metrics:
+    accuracy: 0.4826
+    mpca: 0.529
+    macro_f1: 0.5189
+  split: demo:test
+  mlflow_run: c5724747522a4a5d9bc82888688414a7
+  command: pairint ablation data=demo
+  fps: null
+  notes: ''
+  extra: {}
+- name: stage2-none-motion
+  config: conf/stage2.yaml backbone=none features.set=motion data=demo
+  params: 70019
+  flops: 136960
+  metrics:
+    accuracy: 0.5512
+    mpca: 0.5098
+    macro_f1: 0.5046
+  split: demo:test
+  mlflow_run: 6faca5f846fe4873b49444561f52bedb
+  command: pairint ablation data=demo
+  fps: null
+  notes: ''
+  extra: {}
+- name: stage2-none-both
+  config: conf/stage2.yaml backbone=none features.set=both data=demo
+  params: 72579
+  flops: 142080
+  metrics:
+    accuracy: 0.6681
+    mpca: 0.6755
+    macro_f1: 0.668
+  split: demo:test
+  mlflow_run: 1e1983dd1b9c4c28a267b969f43bb20f
+  command: pairint ablation data=demo
+  fps: null
+  notes: ''
+  extra: {}
+- name: stage1-caviar
+  config: runs/caviar/s1/config.yaml
+  params: 874
+  flops: 1600
+  metrics:
+    membership_accuracy: 0.9765
+    pair_f1: 0.9058
+    pair_precision: 0.8859
+    pair_recall: 0.9265
+    pair_ap: 0.8591
+    group_f1: 0.9058
+  split: caviar:val
+  mlflow_run: 9f296e0335714ae6b13f93ba89f936ac
+  command: pairint train stage1 data=caviar data.root=../shared/data/caviar out=runs/caviar/s1
+  fps: null
+  notes: ''
+  extra:
+    baselines:
+      distance:
+        membership_accuracy: 0.9607
+        pair_f1: 0.8381
+      logistic_regression:
+        membership_accuracy: 0.9531
+        pair_f1: 0.8183
+      singletons:
+        membership_accuracy: 0.878
+        pair_f1: 0.0
+- name: stage2-caviar-track
+  config: runs/caviar/s2/config.yaml
+  params: 71043
+  flops: 139008
+  metrics:
+    accuracy: 0.9475
+    mpca: 0.9308
+    macro_f1: 0.9212
+  split: caviar:val
+  mlflow_run: ee8173ec899d472ca057b76d392aa341
+  command: pairint train stage2 data=caviar data.root=../shared/data/caviar features=motion
+    stage1_checkpoint=runs/caviar/s1/best.ckpt out=runs/caviar/s2
+  fps: null
+  notes: ''
+  extra:
+    group_activity:
+      accuracy_predicted_groups: 0.9425
+      accuracy_true_groups: 0.9475
+- name: stage1-demo
+  config: runs/demo/stage1/config.yaml
+  params: 874
+  flops: 1600
+  metrics:
+    membership_accuracy: 0.9005
+    pair_f1: 0.8579
+    pair_precision: 0.9293
+    pair_recall: 0.7967
+    pair_ap: 0.9487
+    group_f1: 0.9143
+  split: demo:val
+  mlflow_run: 8fde10a381264c52b3a6b29a48b4e0cd
+  command: pairint train stage1 out=runs/demo/stage1
+  fps: null
+  notes: ''
+  extra:
+    baselines:
+      distance:
+        membership_accuracy: 0.5991
+        pair_f1: 0.2068
+      logistic_regression:
+        membership_accuracy: 0.9123
+        pair_f1: 0.7858
+      singletons:
+        membership_accuracy: 0.526
+        pair_f1: 0.0
+- name: stage2-demo-dis05
+  config: runs/demo/stage2-dis05/eval/config.yaml
+  params: 72579
+  flops: 142080
+  metrics:
+    accuracy: 0.6579
+    mpca: 0.6148
+    macro_f1: 0.6276
+  split: demo:test
+  mlflow_run: a18b393ccb854229b119a321064c7ce6
+  command: pairint train stage2 flow=dis flow.scale=0.5 out=runs/demo/stage2-dis05
+    stage1_checkpoint=runs/demo/stage1/best.ckpt; pairint evaluate stage2 checkpoint=runs/demo/stage2-dis05/best.ckpt
+  fps: null
+  notes: ''
+  extra:
+    group_activity:
+      accuracy_predicted_groups: 0.6625
+      accuracy_true_groups: 0.6811
