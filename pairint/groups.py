@@ -58,6 +58,22 @@ def _small_graph_groups(ids: list[int], edges: list[tuple[int, int]]) -> list[se
     return sorted(groups.values(), key=min)
 
 
+def groups_of_index_pairs(ids: np.ndarray, ia: np.ndarray, ib: np.ndarray, min_size: int = 1) -> list[set[int]]:
+    """Connected components over persons 0..N-1 joined by the index pairs (ia[k], ib[k]), as sets of
+    ``ids``; only groups of at least ``min_size``. The streaming path: no id -> index mapping, and sets are
+    built only for the (few) groups that are kept."""
+    ids = np.asarray(ids)
+    n = len(ids)
+    if n == 0:
+        return []
+    graph = coo_matrix((np.ones(len(ia), dtype=np.int8), (np.asarray(ia), np.asarray(ib))), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    counts = np.bincount(labels)
+    keep = np.flatnonzero(counts >= min_size)
+    groups = [set(ids[labels == lab].tolist()) for lab in keep]
+    return sorted(groups, key=min)
+
+
 def groups_from_pair_scores(
     person_ids: Sequence[int], pair_a: np.ndarray, pair_b: np.ndarray, prob: np.ndarray, threshold: float
 ) -> list[set[int]]:

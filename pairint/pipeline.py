@@ -34,7 +34,7 @@ from omegaconf import DictConfig, OmegaConf
 from scipy.optimize import linear_sum_assignment
 
 from pairint.data.schema import INTERACTION_TYPES, DataError
-from pairint.groups import connected_groups, majority_type
+from pairint.groups import groups_of_index_pairs, majority_type
 from pairint.temporal import StreamingPairSmoother
 
 log = logging.getLogger(__name__)
@@ -439,8 +439,7 @@ class Pipeline:
         """(together mask, groups): pairs at or above the threshold, and the connected components they form
         with at least ``min_group_size`` members."""
         together = prob >= self.threshold
-        comps = connected_groups(ids.tolist(), zip(ids[ia][together].tolist(), ids[ib][together].tolist()))
-        return together, [g for g in comps if len(g) >= self.min_group_size]
+        return together, groups_of_index_pairs(ids, ia[together], ib[together], self.min_group_size)
 
     def _now(self, time: float | None, where: str) -> float:
         if time is None:

@@ -17,22 +17,11 @@ from omegaconf import OmegaConf
 from pairint.data.readers import get_reader, load_scenes
 from pairint.data.schema import NO_TYPE, DataError, Frame, Scene
 from pairint.data.video import FrameReader, frame_image
+from tests.test_readers import data_cfg, read
 
 REPO = Path(__file__).resolve().parents[1]
 FIXTURES = REPO / "tests" / "fixtures"
 LABELS = "labels/labels_2d_activity_social_stitched"
-
-
-def data_cfg(name: str, root: Path, **overrides):
-    cfg = OmegaConf.create({"data": OmegaConf.load(REPO / "conf" / "data" / f"{name}.yaml")}).data
-    cfg.root = str(root)
-    for key, value in overrides.items():
-        OmegaConf.update(cfg, key, value, merge=False)
-    return cfg
-
-
-def read(cfg, names=None):
-    return get_reader(str(cfg.reader)).read_scenes(Path(cfg.root), names, cfg)
 
 
 def raises_naming(*parts: str):

@@ -119,3 +119,14 @@ def test_focal_loss_gradients_finite_for_small_gamma():
     # gamma 0 is cross-entropy
     ce = torch.nn.functional.cross_entropy(logits, torch.tensor([0, 1]))
     assert torch.allclose(FocalLoss(0.0)(logits, torch.tensor([0, 1])), ce)
+
+
+def test_index_pair_groups_match_id_groups():
+    import pairint.groups as g
+
+    rng = np.random.default_rng(2)
+    ids = np.arange(500, 560)
+    ia, ib = np.triu_indices(60, 1)
+    keep = rng.random(len(ia)) < 0.01
+    by_ids = [s for s in g.connected_groups(ids.tolist(), zip(ids[ia][keep].tolist(), ids[ib][keep].tolist())) if len(s) >= 2]
+    assert g.groups_of_index_pairs(ids, ia[keep], ib[keep], min_size=2) == by_ids

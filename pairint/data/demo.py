@@ -1214,8 +1214,9 @@ def generate_demo_scenes(gen_cfg, root: Path, progress: bool = False) -> list[st
             if bar is not None:
                 bar.update(1)
     else:
-        # fork: spawn would re-import the caller's __main__ (breaks unguarded scripts) and is slower to start
-        ctx = multiprocessing.get_context("fork")
+        # forkserver, not fork: a process that already runs OpenCV / torch thread pools can deadlock in a forked
+        # child (seen in the test suite). Like spawn, it needs the caller's script to guard its __main__.
+        ctx = multiprocessing.get_context("forkserver")
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init) as pool:
             for name in pool.map(_write_scene, [p] * len(indices), indices, [str(root)] * len(indices)):
                 names.append(name)
