@@ -73,19 +73,19 @@ models:
   params: 71043
   flops: 139008
   metrics:
-    accuracy: 0.9475
-    mpca: 0.9308
-    macro_f1: 0.9212
+    accuracy: 0.9625
+    mpca: 0.9628
+    macro_f1: 0.9447
   split: caviar:val
-  mlflow_run: ee8173ec899d472ca057b76d392aa341
+  mlflow_run: 4a0a9b92d3914a9db4dcbd36c1c1801b
   command: pairint train stage2 data=caviar data.root=../shared/data/caviar features=motion
     stage1_checkpoint=runs/caviar/s1/best.ckpt out=runs/caviar/s2
   fps: null
   notes: ''
   extra:
     group_activity:
-      accuracy_predicted_groups: 0.9425
-      accuracy_true_groups: 0.9475
+      accuracy_predicted_groups: 0.9575
+      accuracy_true_groups: 0.9625
 - name: stage1-demo
   config: runs/demo/stage1/config.yaml
   params: 874
@@ -131,3 +131,18 @@ models:
     group_activity:
       accuracy_predicted_groups: 0.6625
       accuracy_true_groups: 0.6811
+- name: stage2-efficientnet_lite0-appearance-only
+  config: runs/demo/ablation-lite0/efficientnet_lite0-none-seed42/eval/config.yaml
+  params: 1774979
+  flops: 1539956352
+  metrics:
+    accuracy: 0.5007
+    mpca: 0.444
+    macro_f1: 0.4595
+  split: demo:test
+  mlflow_run: b8799f9d90c8444b8a53a7253aa177ee
+  command: pairint ablation 'backbones=[efficientnet_lite0]' 'feature_sets=[both]'
+    'seeds=[42]' out=runs/demo/ablation-lite0 (row efficientnet_lite0-none, seed 42)
+  fps: null
+  notes: ''
+  extra: {}
