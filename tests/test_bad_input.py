@@ -12,9 +12,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from omegaconf import OmegaConf
 
-from pairint.data.readers import get_reader, load_scenes
+from pairint.data.readers import load_scenes
 from pairint.data.schema import NO_TYPE, DataError, Frame, Scene
 from pairint.data.video import FrameReader, frame_image
 from tests.test_readers import data_cfg, read
