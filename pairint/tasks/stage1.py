@@ -164,16 +164,9 @@ def train_stage1(cfg: DictConfig) -> dict:
     logger = mlflow_logger(cfg, cfg.mlflow.run_name or f"stage1-{cfg.data.name}",
                            tags={"stage": 1, "data": cfg.data.name, "features": cfg.features.set},
                            parent_run_id=cfg.get("_parent_run_id"))
-    trainer = make_trainer(cfg, out, logger, monitor="val/ap", extra_callbacks=cfg.get("_callbacks"))
-    if logger is not None:
-        logger.log_hyperparams(flatten_params(resolved(cfg)))
-    ckpt_path = out / "checkpoints" / "last.ckpt"
-    trainer.fit(model, datamodule=dm, ckpt_path=str(ckpt_path) if cfg.resume and ckpt_path.exists() else None)
-
-    if not trainer.is_global_zero:  # DDP: rank 0 alone picks the threshold, writes files and logs
+    trainer, best = fit_best(cfg, out, model, dm, logger, monitor="val/ap")
+    if best is None:  # DDP: rank 0 alone picks the threshold, writes files and logs
         return {}
-    best_path = trainer.checkpoint_callback.best_model_path
-    best = Stage1Module.load_from_checkpoint(best_path) if best_path else model
     val_ev = GroupEvaluator(val.frame_keys(), val.track_a, val.track_b, val.interacting)
     p_val = stage1_probabilities(best, val)
     thresholds = temporal_thresholds(p_val, val, val_ev, cfg)
@@ -195,6 +188,20 @@ def train_stage1(cfg: DictConfig) -> dict:
         metrics["mlflow_run_id"] = logger.run_id
         atomic_write_json(out / "metrics.json", metrics)
     return metrics
+
+
+def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, monitor: str):
+    """Fit (resuming from out/checkpoints/last.ckpt when ``resume=true``) and return (trainer, the best
+    checkpoint's model); the model is None on DDP ranks other than 0."""
+    trainer = make_trainer(cfg, out, logger, monitor=monitor, extra_callbacks=cfg.get("_callbacks"))
+    if logger is not None:
+        logger.log_hyperparams(flatten_params(resolved(cfg)))
+    last = out / "checkpoints" / "last.ckpt"
+    trainer.fit(model, datamodule=dm, ckpt_path=str(last) if cfg.resume and last.exists() else None)
+    if not trainer.is_global_zero:
+        return trainer, None
+    best_path = trainer.checkpoint_callback.best_model_path
+    return trainer, (type(model).load_from_checkpoint(best_path) if best_path else model)
 
 
 def make_trainer(cfg: DictConfig, out: Path, logger, monitor: str, extra_callbacks=None, mode: str = "max") -> L.Trainer:

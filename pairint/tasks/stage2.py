@@ -23,8 +23,8 @@ from pairint.io import atomic_write_json
 from pairint.metrics import frame_slices, matched_groups
 from pairint.models.losses import balanced_class_weights
 from pairint.models.stage2_module import Stage2Module, classification_metrics
-from pairint.tasks.stage1 import flat_metrics, make_trainer, save_lightning_checkpoint
-from pairint.tracking import flatten_params, log_artifacts, log_metrics, mlflow_logger
+from pairint.tasks.stage1 import fit_best, flat_metrics, save_lightning_checkpoint
+from pairint.tracking import log_artifacts, log_metrics, mlflow_logger
 
 log = logging.getLogger(__name__)
 
@@ -172,15 +172,9 @@ def train_stage2(cfg: DictConfig) -> dict:
             tags["random_weights"] = "true"  # not a pretrained result: say so wherever the run is shown
     logger = mlflow_logger(cfg, cfg.mlflow.run_name or f"stage2-{cfg.data.name}-{cfg.backbone.name}-{cfg.features.set}",
                            tags=tags, parent_run_id=cfg.get("_parent_run_id"))
-    if logger is not None:
-        logger.log_hyperparams(flatten_params(resolved(cfg)))
-    trainer = make_trainer(cfg, out, logger, monitor="val/macro_f1", extra_callbacks=cfg.get("_callbacks"))
-    ckpt_path = out / "checkpoints" / "last.ckpt"
-    trainer.fit(model, datamodule=dm, ckpt_path=str(ckpt_path) if cfg.resume and ckpt_path.exists() else None)
-    if not trainer.is_global_zero:  # DDP: rank 0 alone picks the threshold, writes files and logs
+    trainer, best = fit_best(cfg, out, model, dm, logger, monitor="val/macro_f1")
+    if best is None:  # DDP: rank 0 alone writes files and logs
         return {}
-    best_path = trainer.checkpoint_callback.best_model_path
-    best = Stage2Module.load_from_checkpoint(best_path) if best_path else model
     best.extra = {"config": resolved(cfg), "feature_names": train.feature_names,
                   "cost": model_cost(best, backbone), "weights_source": getattr(backbone, "weights_source", None)}
     final = out / "best.ckpt"
