@@ -146,3 +146,18 @@ models:
   fps: null
   notes: ''
   extra: {}
+- name: stage2-efficientnet_lite0-both
+  config: runs/demo/ablation-lite0-both/efficientnet_lite0-both-seed42/eval/config.yaml
+  params: 1907715
+  flops: 1540221056
+  metrics:
+    accuracy: 0.7181
+    mpca: 0.7217
+    macro_f1: 0.7333
+  split: demo:test
+  mlflow_run: 876808654a5f42ca929474e5a251b367
+  command: pairint ablation 'backbones=[efficientnet_lite0]' 'feature_sets=[both]'
+    'seeds=[42]' appearance_only=false out=runs/demo/ablation-lite0-both
+  fps: null
+  notes: ''
+  extra: {}
