@@ -1,4 +1,4 @@
-"""Interaction graph -> social groups, stable group ids, and the group activity vote."""
+"""Interaction graph -> social groups, and the group activity vote (stable group ids across frames: pipeline.GroupIds)."""
 
 from __future__ import annotations
 
@@ -72,14 +72,6 @@ def groups_of_index_pairs(ids: np.ndarray, ia: np.ndarray, ib: np.ndarray, min_s
     keep = np.flatnonzero(counts >= min_size)
     groups = [set(ids[labels == lab].tolist()) for lab in keep]
     return sorted(groups, key=min)
-
-
-def groups_from_pair_scores(
-    person_ids: Sequence[int], pair_a: np.ndarray, pair_b: np.ndarray, prob: np.ndarray, threshold: float
-) -> list[set[int]]:
-    """Groups = connected components of the pairs whose interaction probability is >= threshold."""
-    keep = np.asarray(prob) >= threshold
-    return connected_groups(person_ids, zip(np.asarray(pair_a)[keep].tolist(), np.asarray(pair_b)[keep].tolist()))
 
 
 def majority_type(pair_types: Sequence[int]) -> int | None:

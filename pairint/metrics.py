@@ -68,13 +68,6 @@ class GroupEvaluator:
         self.n_persons = sum(len(p) for _, p, _ in self.frames)
         self._memo: list[dict] = [{} for _ in self.frames]
 
-    def predicted_groups(self, edges_mask: np.ndarray) -> list[list[set[int]]]:
-        out = []
-        for idx, persons, _ in self.frames:
-            e = idx[edges_mask[idx]]
-            out.append(connected_groups(persons, zip(self.ta[e].tolist(), self.tb[e].tolist())))
-        return out
-
     def _frame_counts(self, k: int, edges: np.ndarray, iou: float) -> tuple[int, int, int, int]:
         """(correct persons, matched groups, predicted groups, true groups) of frame k; memoised on the
         frame's edge pattern, since a threshold sweep changes the edges of few frames at a time."""

@@ -57,7 +57,7 @@ def log_metrics(logger, metrics: dict, prefix: str = "") -> None:
         return
     flat = {f"{prefix}{k}": float(v) for k, v in metrics.items() if isinstance(v, (int, float)) and v == v}
     for k, v in flat.items():
-        logger.experiment.log_metric(logger.run_id, k.replace("/", "_") if "//" in k else k, v)
+        logger.experiment.log_metric(logger.run_id, k, v)
 
 
 def flatten_params(d: dict, prefix: str = "") -> dict[str, str]:

@@ -71,14 +71,6 @@ class Frame:
         key = (a, b) if a < b else (b, a)
         return self.interactions.get(key)
 
-    def true_groups(self) -> list[set[int]]:
-        """Ground-truth groups over this frame's persons: connected components of the positive pairs
-        (a person in no positive pair is a group of one)."""
-        from pairint.groups import connected_groups
-
-        ids = [p.track_id for p in self.persons]
-        return connected_groups(ids, list(self.interactions.keys()))
-
 
 @dataclass
 class Scene:
