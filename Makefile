@@ -10,7 +10,7 @@ BOXES    ?= ../shared/data/pets2009/PETS2009-S2L1.xml
 ARGS     ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help setup test test-all demo train train-stage1 train-stage2 ablation sweep ui infer bench clean-cache
+.PHONY: help setup test test-all demo train train-stage1 train-stage2 ablation cv sweep ui infer bench clean-cache
 
 help: ## list every target with one line each
 	@grep -hE '^[a-zA-Z0-9_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "}; {printf "  %-14s %s\n", $$1, $$2}'
@@ -42,6 +42,9 @@ train-stage2: ## train Stage 2 only on DATA with BACKBONE
 
 ablation: ## the paper's Table I grid (appearance x motion x geometry, seeds 42/59/108) on DATA
 	$(PAIRINT) ablation data=$(DATA) out=runs/$(DATA)/ablation $(ARGS)
+
+cv: ## leave-one-scene-out cross-validation of Stage 2 on DATA (dev scenes = train + val)
+	$(PAIRINT) cv stage2 data=$(DATA) out=runs/$(DATA)/cv $(ARGS)
 
 sweep: ## Optuna search: make sweep STAGE=1 TRIALS=20
 	$(PAIRINT) sweep stage$(STAGE) n_trials=$(TRIALS) data=$(DATA) $(ARGS)

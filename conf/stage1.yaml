@@ -43,14 +43,12 @@ trainer:
   deterministic: true
   enable_progress_bar: false
   limit_train_batches: 1.0
+  keep: best                # best: the checkpoint with the best val score | last: the final epoch (a refit
+                            # on train + val for a fixed number of epochs, as `pairint cv stage2 cv.refit=true`)
 
 threshold:
   objective: membership_accuracy   # chosen on val: membership_accuracy | pair_f1
   grid: [0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 0.97, 0.98, 0.99]
-
-motion_features:
-  track:
-    window_s: 1.0         # Stage 1's velocity difference was measured with a 1 s history (README results)
 
 temporal:
   # causal mean of a pair's probability over the last window_s seconds of the same two tracks (0 = per

@@ -51,6 +51,8 @@ trainer:
   deterministic: true
   enable_progress_bar: false
   limit_train_batches: 1.0
+  keep: best                # best: the checkpoint with the best val score | last: the final epoch (a refit
+                            # on train + val for a fixed number of epochs, as `pairint cv stage2 cv.refit=true`)
 
 cache:
   dir: data/cache

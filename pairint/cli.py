@@ -6,6 +6,7 @@
     pairint evaluate stage1|stage2 checkpoint=PATH [key=value ...]
     pairint sweep stage1|stage2 n_trials=N [sweep=NAME] [key=value ...]
     pairint ablation data=NAME out=DIR
+    pairint cv stage2 data=NAME [key=value ...]
     pairint infer input=VIDEO_OR_DIR [boxes=FILE] [detector=hog] out=DIR
     pairint bench out=DIR
 """
@@ -23,6 +24,7 @@ COMMANDS = {
     "evaluate": ("score a checkpoint, write metrics.json", ["stage1", "stage2"]),
     "sweep": ("Optuna hyperparameter search", ["stage1", "stage2"]),
     "ablation": ("the paper's Table I grid over feature sets, backbones and seeds", None),
+    "cv": ("leave-one-scene-out cross-validation over the dev scenes", ["stage2"]),
     "infer": ("run trained models on a video or frames folder", None),
     "bench": ("measured per-stage latency and end-to-end FPS", None),
 }
@@ -70,6 +72,10 @@ def run(command: str, target: str | None, overrides: list[str]) -> dict | str:
         from pairint.tasks.ablation import run_ablation
 
         return run_ablation(load_config("ablation", overrides))
+    if command == "cv":
+        from pairint.tasks.cv import cross_validate_stage2
+
+        return cross_validate_stage2(load_config("cv", overrides))
     if command == "infer":
         from pairint.pipeline import infer_command
 
@@ -88,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
-    if args.command in ("train", "evaluate", "sweep", "ablation"):
+    if args.command in ("train", "evaluate", "sweep", "ablation", "cv"):
         import lightning.pytorch  # noqa: F401  (it sets its loggers to INFO on import: quiet them after)
     for noisy in ("lightning", "lightning.pytorch", "lightning.fabric", "alembic", "mlflow"):
         logging.getLogger(noisy).setLevel(logging.WARNING if not args.verbose else logging.INFO)

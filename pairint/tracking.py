@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import logging
 import os
+from contextlib import contextmanager
 from pathlib import Path
 
 from omegaconf import DictConfig
@@ -42,6 +43,27 @@ def mlflow_logger(cfg: DictConfig, run_name: str, tags: dict | None = None, pare
         artifact_location=artifact_location(cfg),
         tags={k: str(v) for k, v in tags.items()},
     )
+
+
+@contextmanager
+def parent_run(cfg: DictConfig, run_name: str, tags: dict):
+    """An MLflow run that groups child runs (pass its id as ``_parent_run_id``): yields (client, run id),
+    or (None, None) when ``mlflow.enabled=false``; marked FAILED if the block raises."""
+    if not cfg.mlflow.get("enabled", True):
+        yield None, None
+        return
+    import mlflow
+
+    client = mlflow.MlflowClient(tracking_uri(cfg))
+    exp = client.get_experiment_by_name(str(cfg.mlflow.experiment))
+    exp_id = exp.experiment_id if exp else client.create_experiment(str(cfg.mlflow.experiment), artifact_location(cfg))
+    run_id = client.create_run(exp_id, run_name=run_name, tags={k: str(v) for k, v in tags.items()}).info.run_id
+    try:
+        yield client, run_id
+    except BaseException:
+        client.set_terminated(run_id, status="FAILED")
+        raise
+    client.set_terminated(run_id)
 
 
 def log_artifacts(logger, paths: list[Path], artifact_path: str | None = None) -> None:

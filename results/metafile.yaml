@@ -73,19 +73,19 @@ models:
   params: 71043
   flops: 139008
   metrics:
-    accuracy: 0.9625
-    mpca: 0.9628
-    macro_f1: 0.9447
+    accuracy: 0.95
+    mpca: 0.9324
+    macro_f1: 0.9247
   split: caviar:val
-  mlflow_run: 4a0a9b92d3914a9db4dcbd36c1c1801b
+  mlflow_run: c9d51a2dfb6a475e9a26d4284fb6ea36
   command: pairint train stage2 data=caviar data.root=../shared/data/caviar features=motion
     stage1_checkpoint=runs/caviar/s1/best.ckpt out=runs/caviar/s2
   fps: null
   notes: ''
   extra:
     group_activity:
-      accuracy_predicted_groups: 0.9575
-      accuracy_true_groups: 0.9625
+      accuracy_predicted_groups: 0.945
+      accuracy_true_groups: 0.95
 - name: stage1-demo
   config: runs/demo/stage1/config.yaml
   params: 874
@@ -131,33 +131,48 @@ models:
     group_activity:
       accuracy_predicted_groups: 0.6625
       accuracy_true_groups: 0.6811
-- name: stage2-efficientnet_lite0-appearance-only
-  config: runs/demo/ablation-lite0/efficientnet_lite0-none-seed42/eval/config.yaml
-  params: 1774979
-  flops: 1539956352
-  metrics:
-    accuracy: 0.5007
-    mpca: 0.444
-    macro_f1: 0.4595
-  split: demo:test
-  mlflow_run: b8799f9d90c8444b8a53a7253aa177ee
-  command: pairint ablation 'backbones=[efficientnet_lite0]' 'feature_sets=[both]'
-    'seeds=[42]' out=runs/demo/ablation-lite0 (row efficientnet_lite0-none, seed 42)
-  fps: null
-  notes: ''
-  extra: {}
 - name: stage2-efficientnet_lite0-both
-  config: runs/demo/ablation-lite0-both/efficientnet_lite0-both-seed42/eval/config.yaml
+  config: conf/stage2.yaml backbone=efficientnet_lite0 features.set=both data=demo
   params: 1907715
   flops: 1540221056
   metrics:
-    accuracy: 0.7181
-    mpca: 0.7217
-    macro_f1: 0.7333
+    accuracy: 0.7019
+    mpca: 0.7016
+    macro_f1: 0.7115
   split: demo:test
-  mlflow_run: 876808654a5f42ca929474e5a251b367
+  mlflow_run: ccfc37f15e014f7ca07c8c8ae552b53c
   command: pairint ablation 'backbones=[efficientnet_lite0]' 'feature_sets=[both]'
-    'seeds=[42]' appearance_only=false out=runs/demo/ablation-lite0-both
+    out=runs/demo/ablation-lite0-3seeds
+  fps: null
+  notes: mean over seeds 42/59/108; MLflow run of seed 42
+  extra: {}
+- name: stage2-caviar-motion-cv
+  config: conf/cv.yaml data=caviar features.set=motion features.motion=track backbone=none
+  params: 71043
+  flops: 139008
+  metrics:
+    accuracy: 0.8709
+    mpca: 0.8705
+    macro_f1: 0.8678
+  split: caviar:leave-one-scene-out (8 folds, 3 seeds)
+  mlflow_run: 5c68b1d893c54867ae64784b88142456
+  command: pairint cv stage2 data=caviar data.root=../shared/data/caviar features=motion
+    cv.seeds=[42,59,108] out=runs/caviar/cv
   fps: null
   notes: ''
+  extra: {}
+- name: stage2-efficientnet_lite0-none
+  config: conf/stage2.yaml backbone=efficientnet_lite0 features.set=none data=demo
+  params: 1774979
+  flops: 1539956352
+  metrics:
+    accuracy: 0.5707
+    mpca: 0.5368
+    macro_f1: 0.5528
+  split: demo:test
+  mlflow_run: 19bca638fa40418b8561f69291382f4f
+  command: pairint ablation 'backbones=[efficientnet_lite0]' 'feature_sets=[both]'
+    out=runs/demo/ablation-lite0-3seeds
+  fps: null
+  notes: mean over seeds 42/59/108; MLflow run of seed 42
   extra: {}

@@ -83,3 +83,97 @@ def test_ablation_writes_table(tiny_demo, tmp_path):
 
     entries = yaml.safe_load((tmp_path / "metafile.yaml").read_text())["models"]
     assert {e["name"] for e in entries} == {"stage2-none-geometry", "stage2-none-both"}
+
+
+def test_fold_splits_hold_the_test_scene_out():
+    from omegaconf import OmegaConf
+
+    from pairint.tasks.cv import fold_splits
+
+    data = OmegaConf.create({"name": "d", "splits": {"train": ["a", "b", "c"], "val": ["v", "w"]}})
+    for scene in ("a", "v"):
+        f = fold_splits(data, scene)
+        assert f["test"] == [scene]
+        assert scene not in f["train"] + f["val"]
+        assert sorted(f["train"] + f["val"] + f["test"]) == ["a", "b", "c", "v", "w"]
+    assert fold_splits(data, "v")["val"] == ["w"]
+    with pytest.raises(ValueError, match="leaves data.splits.val empty"):
+        fold_splits(OmegaConf.create({"name": "d", "splits": {"train": ["a"], "val": ["v"]}}), "v")
+
+
+def test_cross_validation_pools_held_out_predictions(tiny_demo, tmp_path):
+    from omegaconf import OmegaConf
+
+    from pairint.tasks.cv import cross_validate_stage2
+
+    ov = [*tiny_demo, *fast_training(tmp_path), "features.motion=track", "data.splits.train=[demo_000,demo_002]",
+          "data.splits.val=[demo_001]", "cv.scenes=[demo_000,demo_002]", "cv.seeds=[1,2]", f"out={tmp_path / 'cv'}"]
+    r = cross_validate_stage2(load_config("cv", ov))
+    assert r["folds"] == ["demo_000", "demo_002"] and set(r["runs"]) == {1, 2}
+    dev = stage2_table(load_config("stage2", [*tiny_demo, "features.motion=track", "data.splits.train=[demo_000,demo_002]",
+                                              f"cache.dir={tmp_path / 'cache'}"]), "train")
+    typed_rows = int((dev.type >= 0).sum())
+    for run in r["runs"].values():
+        assert sum(f["n_pairs"] for f in run["folds"].values()) == run["pooled"]["n_pairs"] == typed_rows
+    for scene in r["folds"]:  # each fold's model never saw its test scene
+        saved = OmegaConf.load(tmp_path / "cv" / "seed1" / scene / "config.yaml")
+        assert scene not in [*saved.data.splits.train, *saved.data.splits.val]
+        assert list(saved.data.splits.test) == [scene]
+    assert 0 <= r["summary"]["macro_f1_mean"] <= 1
+    assert "demo_000" in (tmp_path / "cv" / "cv.md").read_text()
+    final = r["final"]  # refit on every dev scene for a fixed number of epochs
+    assert 1 <= final["epochs"] <= 2 and sorted(final["scenes"]) == ["demo_000", "demo_001", "demo_002"]
+    model = load_stage2(final["checkpoint"])
+    assert model.extra["epoch"] == final["epochs"] - 1  # the last epoch, not one picked on its own training data
+    assert sorted(model.extra["config"]["data"]["splits"]["train"]) == ["demo_000", "demo_001", "demo_002"]
+    with pytest.raises(ValueError, match="not dev scenes"):
+        cross_validate_stage2(load_config("cv", [*ov, "cv.scenes=[nope]"]))
+
+
+def test_class_without_training_examples_is_never_predicted():
+    import torch
+
+    from pairint.models.stage2_module import Stage2Module
+
+    torch.manual_seed(0)
+    free = Stage2Module(spatial_dim=4)
+    masked = Stage2Module(spatial_dim=4, trained_classes=[0, 1])
+    masked.load_state_dict({**free.state_dict(), "class_mask": masked.class_mask})
+    with torch.no_grad():
+        free.net.head[-1].bias.copy_(torch.tensor([0.0, 0.0, 50.0]))  # push every prediction to class 2
+        masked.net.head[-1].bias.copy_(torch.tensor([0.0, 0.0, 50.0]))
+    x = torch.randn(32, 4)
+    assert (free.predict_proba(x).argmax(1) == 2).all()
+    p = masked.predict_proba(x)
+    assert (p[:, 2] == 0).all() and torch.allclose(p.sum(1), torch.ones(32))
+    masked.train()
+    loss = masked.loss(masked(x), torch.randint(0, 2, (32,)))
+    assert torch.isfinite(loss)
+
+
+def test_appearance_is_extracted_once_per_backbone(tiny_demo, tmp_path, monkeypatch):
+    import pairint.tasks.stage2 as s2
+
+    calls = []
+    real = s2.person_appearance
+    monkeypatch.setattr(s2, "person_appearance", lambda *a: calls.append(1) or real(*a))
+    bb = ["backbone=mobilenetv3", "backbone.pretrained=false", f"cache.dir={tmp_path / 'c'}"]
+    tables = {fs: stage2_table(load_config("stage2", [*tiny_demo, *bb, f"features={fs}"]), "train")
+              for fs in ("geometry", "motion")}
+    n_frames = len(calls)
+    assert n_frames > 0  # the backbone ran for the first feature set only
+    g, m = tables["geometry"], tables["motion"]
+    assert np.array_equal(g.persons["app"], m.persons["app"])
+    assert np.array_equal(g.extras["pa"], m.extras["pa"]) and g.x.shape[1] == m.x.shape[1] == 5
+    # every pair points at its own two persons' rows: a person's features are the same in all its pairs
+    first = {}
+    for (fr, ta, tb, pa, pb) in zip(g.frame, g.track_a, g.track_b, g.extras["pa"], g.extras["pb"]):
+        for tid, row in ((ta, pa), (tb, pb)):
+            assert first.setdefault((fr, tid), row) == row
+    stage2_table(load_config("stage2", [*tiny_demo, *bb, "backbone.crop_padding=0.3", "features=both"]), "train")
+    assert len(calls) == 2 * n_frames  # another backbone setting: extracted anew
+
+
+def test_unknown_trainer_keep_is_a_clear_error(tiny_demo, tmp_path, capsys):
+    assert main(["train", "stage2", *tiny_demo, *fast_training(tmp_path), "trainer.keep=median"]) == 2
+    assert "trainer.keep='median'" in capsys.readouterr().err

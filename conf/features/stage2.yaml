@@ -25,8 +25,9 @@ synchrony:                  # 1 - clip(|a - b| / norm, 0, 1) per cue, weighted g
   # Aspect (h/w) and vertical dominance are unit-free ratios, so the reference's 1.0 and 2.0 keep their meaning.
   norms: {flow_mean: 0.3, flow_std: 0.15, aspect: 1.0, vertical_dominance: 2.0}
 track:                      # track motion from box-centre histories (TrackHistory, pair_track_features)
-  window_s: 0.5             # least-squares velocity over the last window_s seconds of each track (CAVIAR val,
-                            # features=motion: 0.5 s macro F1 0.945 vs 1.0 s 0.921 -- a shorter window follows stops)
+  window_s: 1.0             # least-squares velocity over the last window_s seconds of each track. Chosen by
+                            # leave-one-clip-out CV on CAVIAR (`pairint cv stage2`, features=motion, 3 seeds):
+                            # pooled macro F1 0.25 s 82.5, 0.5 s 85.6, 1.0 s 86.8, 2.0 s 86.7
   max_samples: 64           # per-track ring buffer; samples closer than window_s / (max_samples - 1) are skipped
   max_tracks: 256           # more live tracks than this: the least recently seen is dropped
   forget_s: 2.0             # a track not seen for this long is forgotten

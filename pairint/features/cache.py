@@ -159,15 +159,17 @@ def cached_pair_table(
     With ``cache.shard=I/N`` only shard I is built (and returned); otherwise all ``cache.shards`` shards are
     loaded or built and merged.
     """
+    from pairint.data.readers import scene_names
+
     scenes: list[Scene] | None = None
 
-    def get_scenes() -> list[Scene]:
+    def get_scenes() -> list[Scene]:  # read only when a shard has to be built
         nonlocal scenes
         if scenes is None:
             scenes = load_scenes_fn()
         return scenes
 
-    names = [s.name for s in get_scenes()]
+    names = scene_names(data_cfg, split)
     key = cache_key(kind, data_cfg, names, feature_cfg)
     folder = Path(cache_cfg.dir) / str(data_cfg.name) / f"{kind}-{key}"
     only = parse_shard(cache_cfg.get("shard"))

@@ -41,9 +41,14 @@ class Stage2Module(PairintModule):
         max_epochs: int = 1,
         n_classes: int = len(INTERACTION_TYPES),
         feature_names: list[str] | None = None,
+        trained_classes: list[int] | None = None,
     ):
         super().__init__()
         self.save_hyperparameters()
+        if trained_classes is not None:  # a class with no training example is never predicted (CAVIAR: no sitting)
+            mask = torch.zeros(n_classes, dtype=torch.bool)
+            mask[list(trained_classes)] = True
+            self.register_buffer("class_mask", mask)
         if person_dim > 0:
             self.net = RelationNet(person_dim, spatial_dim, hidden_dims, n_classes, dropout)
             self.register_buffer("mean", torch.zeros(spatial_dim))
@@ -64,9 +69,13 @@ class Stage2Module(PairintModule):
 
     def forward(self, spatial, app_a=None, app_b=None):
         if isinstance(self.net, GeometricMotionMLP):
-            return self.net(spatial)
-        s = (spatial - self.mean) / self.std if spatial.shape[1] else None
-        return self.net(app_a, app_b, s)
+            logits = self.net(spatial)
+        else:
+            s = (spatial - self.mean) / self.std if spatial.shape[1] else None
+            logits = self.net(app_a, app_b, s)
+        if hasattr(self, "class_mask"):  # finite, so the focal loss's one-hot products stay 0, not NaN
+            logits = logits.masked_fill(~self.class_mask, -1e9)
+        return logits
 
     @torch.inference_mode()
     def predict_proba(self, spatial, app_a=None, app_b=None) -> torch.Tensor:

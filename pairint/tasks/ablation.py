@@ -39,26 +39,19 @@ def run_config(cfg: DictConfig, backbone: str, feature_set: str, seed: int, out:
 
 
 def run_ablation(cfg: DictConfig) -> str:
-    import mlflow
-
     from pairint.tasks.stage2 import evaluate_stage2, train_stage2
-    from pairint.tracking import artifact_location, tracking_uri
+    from pairint.tracking import parent_run
 
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     base = load_config("stage2", [str(o) for o in cfg.stage2_overrides])
-    mlflow.set_tracking_uri(tracking_uri(base))
-    exp = mlflow.get_experiment_by_name(str(base.mlflow.experiment))
-    exp_id = exp.experiment_id if exp else mlflow.create_experiment(str(base.mlflow.experiment), artifact_location(base))
-    client = mlflow.MlflowClient()
-    parent = client.create_run(exp_id, run_name=f"ablation-{cfg.data.name}", tags={"kind": "ablation"})
     results: dict[tuple[str, str], list[dict]] = {}
-    try:
+    with parent_run(base, f"ablation-{cfg.data.name}", {"kind": "ablation"}) as (client, parent_id):
         for backbone, fs in ablation_rows(cfg):
             for seed in cfg.seeds:
                 run_dir = out / f"{backbone}-{fs}-seed{seed}"
                 run = run_config(cfg, backbone, fs, int(seed), run_dir)
-                run._parent_run_id = parent.info.run_id
+                run._parent_run_id = parent_id
                 val = train_stage2(run)
                 run.checkpoint = str(run_dir / "best.ckpt")
                 run.out = str(run_dir / "eval")
@@ -69,17 +62,14 @@ def run_ablation(cfg: DictConfig) -> str:
         md = out / "ablation.md"
         atomic_write_text(md, table)
         atomic_write_json(out / "ablation.json", {f"{b}|{f}": r for (b, f), r in results.items()})
-        client.log_artifact(parent.info.run_id, str(md))
-        client.set_terminated(parent.info.run_id)
-    except BaseException:
-        client.set_terminated(parent.info.run_id, status="FAILED")
-        raise
+        if client is not None:
+            client.log_artifact(parent_id, str(md))
     update_metafile(Path(cfg.metafile), [
         Entry(name=f"stage2-{b}-{f}", config=f"conf/stage2.yaml backbone={b} features.set={f} data={cfg.data.name}",
               params=int(r[0]["params"]), flops=int(r[0]["flops_per_pair"]),
               metrics={m: round(float(np.mean([x[m] for x in r])), 4) for m in METRICS},
               split=f"{cfg.data.name}:{cfg.split}", mlflow_run=str(r[0].get("mlflow_run_id")),
-              command=f"pairint ablation data={cfg.data.name}")
+              command=str(cfg.get("command") or f"pairint ablation data={cfg.data.name}"))
         for (b, f), r in results.items()])
     return table
 

@@ -174,7 +174,7 @@ def train_stage1(cfg: DictConfig) -> dict:
     best.threshold = thresholds[window_s]  # the threshold of the configured (smoothed) probabilities
     baselines = Baselines.fit(train, val, val_ev, cfg)
     best.extra = {"baselines": baselines.state, "temporal": {"window_s": window_s, "thresholds": thresholds},
-                  "config": resolved(cfg), "feature_names": train.feature_names}
+                  "config": resolved(cfg), "feature_names": train.feature_names, "epoch": best.extra.get("epoch")}
     final = out / "best.ckpt"
     save_lightning_checkpoint(trainer, best, final)
     save_config(cfg, out / "config.yaml")
@@ -192,7 +192,11 @@ def train_stage1(cfg: DictConfig) -> dict:
 
 def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, monitor: str):
     """Fit (resuming from out/checkpoints/last.ckpt when ``resume=true``) and return (trainer, the best
-    checkpoint's model); the model is None on DDP ranks other than 0."""
+    checkpoint's model, or the last epoch's with ``trainer.keep=last``); the model is None on DDP ranks other
+    than 0."""
+    keep = str(cfg.trainer.get("keep", "best"))
+    if keep not in ("best", "last"):
+        raise ValueError(f"trainer.keep={keep!r}: expected best or last")
     trainer = make_trainer(cfg, out, logger, monitor=monitor, extra_callbacks=cfg.get("_callbacks"))
     if logger is not None:
         logger.log_hyperparams(flatten_params(resolved(cfg)))
@@ -200,8 +204,13 @@ def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, m
     trainer.fit(model, datamodule=dm, ckpt_path=str(last) if cfg.resume and last.exists() else None)
     if not trainer.is_global_zero:
         return trainer, None
-    best_path = trainer.checkpoint_callback.best_model_path
-    return trainer, (type(model).load_from_checkpoint(best_path) if best_path else model)
+    path = trainer.checkpoint_callback.best_model_path
+    if keep == "last" or not path:  # the model as fit() left it (last.ckpt can trail the final epoch by one)
+        model.extra["epoch"] = trainer.current_epoch - 1
+        return trainer, model
+    kept = type(model).load_from_checkpoint(path)
+    kept.extra["epoch"] = int(torch.load(path, map_location="cpu", weights_only=False)["epoch"])  # our own file
+    return trainer, kept
 
 
 def make_trainer(cfg: DictConfig, out: Path, logger, monitor: str, extra_callbacks=None, mode: str = "max") -> L.Trainer:

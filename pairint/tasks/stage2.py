@@ -20,7 +20,7 @@ from pairint.features.cache import PairTable, cached_pair_table
 from pairint.features.pair_features import Stage2Featurizer, stage2_plan
 from pairint.groups import connected_groups, majority_type
 from pairint.io import atomic_write_json
-from pairint.metrics import frame_slices, matched_groups
+from pairint.metrics import GroupEvaluator, matched_groups
 from pairint.models.losses import balanced_class_weights
 from pairint.models.stage2_module import Stage2Module, classification_metrics
 from pairint.tasks.stage1 import fit_best, flat_metrics, save_lightning_checkpoint
@@ -30,47 +30,85 @@ log = logging.getLogger(__name__)
 
 
 # ----------------------------------------------------------------------------------------------- tables
-def build_stage2_table(scenes: list[Scene], cfg: DictConfig, backbone=None) -> PairTable:
-    """All pairs of every labelled frame that has a previous frame (so every feature set scores the same
-    rows): geometric-motion features per pair, appearance features per person."""
+def stage2_frames(scene: Scene):
+    """The frames of a scene that Stage 2 scores: labelled, with a previous frame (so every feature set scores
+    the same rows) and at least two persons. Appearance caches follow this order, person by person."""
+    for k, frame in enumerate(scene.frames):
+        if k >= 1 and frame.labelled and len(frame.persons) >= 2:
+            yield frame
+
+
+def build_stage2_table(scenes: list[Scene], cfg: DictConfig, appearance: dict[str, np.ndarray] | None = None) -> PairTable:
+    """All pairs of every Stage 2 frame: geometric-motion features per pair and, given ``appearance`` (from
+    :func:`cached_appearance`), rows ``pa`` / ``pb`` into its per-person features."""
     from pairint.data.video import FrameReader
 
     featurizer = Stage2Featurizer(cfg.features, cfg.flow)
-    need_pixels = featurizer.needs_pixels or backbone is not None
-    rows, person_feats, person_feats_flip = [], [], []
+    rows = []
     n_persons = 0
     for si, scene in enumerate(scenes):
         featurizer.reset()
-        reader = FrameReader(scene) if need_pixels else None
+        scored = {id(f) for f in stage2_frames(scene)}
+        reader = FrameReader(scene) if featurizer.needs_pixels else None
         try:
             for frame in scene.frames:
-                boxes, ids = frame.boxes(), frame.track_ids()
                 img = reader.image(frame) if reader is not None else None
-                featurizer.update(frame.time, ids, boxes, img)
-                if not (featurizer.has_previous and frame.labelled and len(frame.persons) >= 2):
+                featurizer.update(frame.time, frame.track_ids(), frame.boxes(), img)
+                if id(frame) not in scored:
                     continue
                 fp = frame_pairs(frame)
                 m = len(fp)
                 row = dict(x=featurizer.features(fp.ia, fp.ib, frame.height), interacting=fp.interacting,
                            type=fp.type, scene=np.full(m, si), frame=np.full(m, frame.index),
                            track_a=fp.track_a, track_b=fp.track_b, extra__time=np.full(m, frame.time))
-                if backbone is not None:
-                    feats, flipped = person_appearance(backbone, img, boxes, cfg.backbone)
-                    person_feats.append(feats)
-                    person_feats_flip.append(flipped)
+                if appearance is not None:
                     row["extra__pa"] = n_persons + fp.ia
                     row["extra__pb"] = n_persons + fp.ib
-                    n_persons += len(boxes)
+                    n_persons += len(frame.persons)
                 rows.append(row)
         finally:
             if reader is not None:
                 reader.close()
-    persons = {}
-    if backbone is not None:
-        empty = np.zeros((0, backbone.feature_dim), np.float32)
-        persons = {"app": np.concatenate(person_feats) if person_feats else empty,
-                   "app_flip": np.concatenate(person_feats_flip) if person_feats else empty}
-    return PairTable.from_rows(rows, featurizer.names, [s.name for s in scenes], len(featurizer.names), persons)
+    if appearance is not None and n_persons != len(appearance["app"]):
+        raise ValueError(f"appearance cache holds {len(appearance['app'])} persons, the scenes {n_persons}; "
+                         "delete it to rebuild")
+    return PairTable.from_rows(rows, featurizer.names, [s.name for s in scenes], len(featurizer.names),
+                               appearance or {})
+
+
+def cached_appearance(scenes: list[Scene], cfg: DictConfig, backbone=None) -> dict[str, np.ndarray]:
+    """Frozen features of every person of every Stage 2 frame, and of its mirrored crop, cached per dataset,
+    scenes and backbone -- not per feature set, so an ablation extracts each backbone's features once."""
+    from pairint.data.video import FrameReader
+    from pairint.features.cache import cache_key
+    from pairint.io import atomic_write
+
+    key = cache_key("appearance", cfg.data, [s.name for s in scenes], backbone_key(cfg))
+    path = Path(cfg.cache.dir) / str(cfg.data.name) / f"appearance-{key}.npz"
+    if path.exists():
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                return {"app": z["app"], "app_flip": z["app_flip"]}
+        except Exception as exc:  # a truncated or foreign file: name it, never silently use it
+            raise ValueError(f"{path}: not a readable pairint appearance cache ({exc}); delete it to rebuild") from exc
+    if backbone is None:
+        from pairint.features.appearance import build_backbone
+
+        backbone = build_backbone(cfg.backbone)
+    feats, flipped = [], []
+    for scene in scenes:
+        reader = FrameReader(scene)
+        try:
+            for frame in stage2_frames(scene):
+                f, fl = person_appearance(backbone, reader.image(frame), frame.boxes(), cfg.backbone)
+                feats.append(f)
+                flipped.append(fl)
+        finally:
+            reader.close()
+    empty = np.zeros((0, backbone.feature_dim), np.float32)
+    out = {"app": np.concatenate(feats) if feats else empty, "app_flip": np.concatenate(flipped) if feats else empty}
+    atomic_write(path, lambda p: np.savez(p, **out))
+    return out
 
 
 def person_appearance(backbone, image, boxes, bcfg) -> tuple[np.ndarray, np.ndarray]:
@@ -95,12 +133,7 @@ def stage2_table(cfg: DictConfig, split: str, backbone=None) -> PairTable:
            "backbone": backbone_key(cfg) if has_backbone(cfg) else None}
 
     def build(scenes):
-        bb = backbone
-        if bb is None and has_backbone(cfg):
-            from pairint.features.appearance import build_backbone
-
-            bb = build_backbone(cfg.backbone)
-        return build_stage2_table(scenes, cfg, bb)
+        return build_stage2_table(scenes, cfg, cached_appearance(scenes, cfg, backbone) if has_backbone(cfg) else None)
 
     return cached_pair_table("stage2", cfg.data, split, key, cfg.cache, lambda: load_scenes(cfg.data, split), build)
 
@@ -133,7 +166,9 @@ def resolve_motion(cfg: DictConfig) -> None:
         cfg.features.motion = "flow" if cfg.data.get("has_frames", True) else "track"
 
 
-def train_stage2(cfg: DictConfig) -> dict:
+def train_stage2(cfg: DictConfig, tables=None) -> dict:
+    """Train, keep the best checkpoint by val macro F1, score it on val. ``tables(split) -> PairTable``
+    replaces the cached per-split tables (cross-validation passes subsets of one table)."""
     resolve_motion(cfg)
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -143,7 +178,8 @@ def train_stage2(cfg: DictConfig) -> dict:
         from pairint.features.appearance import build_backbone
 
         backbone = build_backbone(cfg.backbone)
-    dm = PairTableDataModule(lambda split: typed(stage2_table(cfg, split, backbone)), table_tensors,
+    table_fn = tables or (lambda split: stage2_table(cfg, split, backbone))
+    dm = PairTableDataModule(lambda split: typed(table_fn(split)), table_tensors,
                              lambda t: t.type, batch_size=int(cfg.trainer.batch_size),
                              weighted_sampling=bool(cfg.sampler.weighted), seed=int(cfg.seed))
     dm.setup()
@@ -160,7 +196,7 @@ def train_stage2(cfg: DictConfig) -> dict:
         mlp_hidden_dims=tuple(cfg.model.mlp_hidden_dims), dropout=float(cfg.model.dropout), lr=float(cfg.optim.lr),
         weight_decay=float(cfg.optim.weight_decay), gamma=float(cfg.loss.gamma), class_weights=weights,
         hflip=float(cfg.augment.hflip), scheduler=str(cfg.optim.scheduler), max_epochs=int(cfg.trainer.max_epochs),
-        feature_names=train.feature_names,
+        feature_names=train.feature_names, trained_classes=sorted(int(c) for c in np.unique(train.type)),
     )
     if train.x.shape[1]:
         model.set_standardisation(torch.as_tensor(train.x.mean(0)), torch.as_tensor(train.x.std(0)))
@@ -175,13 +211,13 @@ def train_stage2(cfg: DictConfig) -> dict:
     trainer, best = fit_best(cfg, out, model, dm, logger, monitor="val/macro_f1")
     if best is None:  # DDP: rank 0 alone writes files and logs
         return {}
-    best.extra = {"config": resolved(cfg), "feature_names": train.feature_names,
+    best.extra = {"config": resolved(cfg), "feature_names": train.feature_names, "epoch": best.extra.get("epoch"),
                   "cost": model_cost(best, backbone), "weights_source": getattr(backbone, "weights_source", None)}
     final = out / "best.ckpt"
     save_lightning_checkpoint(trainer, best, final)
     save_config(cfg, out / "config.yaml")
     metrics = classification_report(best, val)
-    metrics.update(split="val", world_size=trainer.world_size, **best.extra["cost"])
+    metrics.update(split="val", world_size=trainer.world_size, epoch=best.extra["epoch"], **best.extra["cost"])
     if cfg.get("stage1_checkpoint"):
         metrics["group_activity"] = group_activity(cfg, best, "val", backbone)
     plots = [confusion_plot(np.asarray(metrics["confusion_matrix"]), out / "confusion_matrix.png")]
@@ -307,13 +343,11 @@ def group_activity(cfg: DictConfig, model: Stage2Module, split: str, backbone=No
     if (rows1 < 0).any():
         raise ValueError("Stage 1 and Stage 2 tables disagree on the pairs of a frame; rebuild the caches")
     edge = p1[rows1] >= s1.threshold
-    _, slices = frame_slices(t2.frame_keys())
     e2e_right = gt_right = n_true = 0
-    for idx in slices:
+    for idx, persons, true in GroupEvaluator(t2.frame_keys(), t2.track_a, t2.track_b, t2.interacting).frames:
         ta, tb = t2.track_a[idx], t2.track_b[idx]
-        persons = sorted(set(ta.tolist()) | set(tb.tolist()))
         pos = t2.interacting[idx] == 1
-        true_groups = [g for g in connected_groups(persons, zip(ta[pos].tolist(), tb[pos].tolist())) if len(g) >= 2]
+        true_groups = [g for g in true if len(g) >= 2]
         pred_groups = [g for g in connected_groups(persons, zip(ta[edge[idx]].tolist(), tb[edge[idx]].tolist())) if len(g) >= 2]
 
         def vote(group, mask):

@@ -53,8 +53,7 @@ def split_scene_names(data_cfg: DictConfig, split: str) -> list[str] | None:
     return [str(s) for s in splits[split]]
 
 
-def load_scenes(data_cfg: DictConfig, split: str) -> list[Scene]:
-    """Read the scenes of one split of the configured dataset into the common format."""
+def _existing_root(data_cfg: DictConfig) -> Path:
     root = Path(data_cfg.root)
     if data_cfg.get("generator") is not None:
         from pairint.data.demo import ensure_demo_scenes
@@ -62,5 +61,20 @@ def load_scenes(data_cfg: DictConfig, split: str) -> list[Scene]:
         ensure_demo_scenes(data_cfg)
     if not root.exists():
         raise DataError(f"data={data_cfg.name}: data.root={root} does not exist ({data_cfg.get('obtain', '')})")
+    return root
+
+
+def scene_names(data_cfg: DictConfig, split: str) -> list[str]:
+    """Names of the scenes of one split: from conf, or for ``all`` every scene found under ``data.root``
+    (without reading them, so a cached table is found from the names alone)."""
+    names = split_scene_names(data_cfg, split)
+    if names is not None:
+        return names
+    return [str(n) for n in get_reader(str(data_cfg.reader)).scene_names(_existing_root(data_cfg), data_cfg)]
+
+
+def load_scenes(data_cfg: DictConfig, split: str) -> list[Scene]:
+    """Read the scenes of one split of the configured dataset into the common format."""
+    root = _existing_root(data_cfg)
     reader = get_reader(str(data_cfg.reader))
     return reader.read_scenes(root, split_scene_names(data_cfg, split), data_cfg)

@@ -1,0 +1,14 @@
+# `pairint cv stage2 [key=value ...]`: leave-one-scene-out cross-validation of Stage 2 over the dev scenes
+# (data.splits.train + data.splits.val). Every dev scene with typed pairs is the test fold once; the other dev
+# scenes train (early stopping on data.splits.val less the test scene); predictions are pooled, then scored.
+defaults:
+  - stage2
+  - _self_
+out: runs/cv
+cv:
+  scenes: null        # test folds; null = every dev scene with typed interacting pairs
+  seeds: [42]
+  refit: true         # then train on every dev scene for the folds' median best epoch count: out/final/best.ckpt
+  run_name: null      # MLflow name of the parent run (default cv-stage2-<data>-<features.set>)
+  metafile: results/metafile.yaml   # pooled scores go into the README's results table (null: do not record)
+  command: null       # the command line to show beside them

@@ -1,0 +1,164 @@
+"""Leave-one-scene-out cross-validation of Stage 2 over the dev scenes (``data.splits`` train + val).
+
+Small datasets make a fixed val split a poor estimate of held-out scores: CAVIAR's 20 dev clips hold 8
+typed pairs, one per clip, so 2 val clips are 2 pairs. Here every dev scene with typed pairs is the test
+fold once; the model trains on the other dev scenes (early stopping on ``data.splits.val`` less the test
+scene) and its predictions on the test scene are pooled over folds before scoring, so the pooled macro F1
+weighs every pair-frame once, as a held-out evaluation would.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+from pathlib import Path
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from pairint.io import atomic_write_json, atomic_write_text
+from pairint.results import Entry, update_metafile
+from pairint.tracking import parent_run
+
+log = logging.getLogger(__name__)
+DEV_SPLIT = "_dev"  # the union of train and val, built (and cached) once for every fold
+
+
+def dev_scene_names(data_cfg: DictConfig) -> list[str]:
+    splits = data_cfg.get("splits") or {}
+    if "train" not in splits or "val" not in splits:
+        raise KeyError(f"data={data_cfg.name}: cross-validation needs data.splits.train and data.splits.val")
+    names = [str(s) for s in [*splits.train, *splits.val]]
+    if len(set(names)) != len(names):
+        raise ValueError(f"data={data_cfg.name}: a scene is in both data.splits.train and data.splits.val")
+    return names
+
+
+def fold_splits(data_cfg: DictConfig, test_scene: str) -> dict[str, list[str]]:
+    """Train, val and test scene names of the fold that holds out ``test_scene``."""
+    val = [str(s) for s in data_cfg.splits.val if str(s) != test_scene]
+    if not val:
+        raise ValueError(f"data={data_cfg.name}: holding out {test_scene} leaves data.splits.val empty; "
+                         "cross-validation needs a second val scene for early stopping")
+    train = [s for s in dev_scene_names(data_cfg) if s != test_scene and s not in val]
+    return {"train": train, "val": val, "test": [test_scene]}
+
+
+def cross_validate_stage2(cfg: DictConfig) -> dict:
+    from pairint.models.stage2_module import Stage2Module
+    from pairint.tasks.stage2 import (
+        resolve_motion,
+        stage2_probabilities,
+        stage2_table,
+        train_stage2,
+        type_scores,
+        typed,
+    )
+
+    resolve_motion(cfg)
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    dev = dev_scene_names(cfg.data)
+    cfg.data.splits[DEV_SPLIT] = dev
+    table = typed(stage2_table(cfg, DEV_SPLIT))
+    index = {name: i for i, name in enumerate(table.scene_names)}
+    with_types = [s for s in dev if s in index and np.any(table.scene == index[s])]
+    folds = [str(s) for s in cfg.cv.scenes] if cfg.cv.scenes else with_types
+    unknown = sorted(set(folds) - set(dev))
+    if unknown:
+        raise ValueError(f"cv.scenes: {unknown} are not dev scenes of data={cfg.data.name} (train + val)")
+
+    def subset(names: list[str]):
+        keep = np.isin(table.scene, [index[n] for n in names if n in index])
+        return table.subset(keep)
+
+    seeds = [int(s) for s in cfg.cv.seeds]
+    runs, epochs = {}, []
+    tags = {"kind": "cv", "stage": 2, "data": cfg.data.name, "features": cfg.features.set,
+            "motion": cfg.features.motion, "backbone": cfg.backbone.name}
+    with parent_run(cfg, cfg.cv.run_name or f"cv-stage2-{cfg.data.name}-{cfg.features.set}", tags) as (client, parent_id):
+        for seed in seeds:
+            probs, targets, per_fold = [], [], {}
+            for scene in folds:
+                splits = fold_splits(cfg.data, scene)
+                test = subset(splits["test"])
+                if len(test) == 0:
+                    raise ValueError(f"cv.scenes: scene {scene} has no typed interacting pairs to test on")
+                fold = copy.deepcopy(cfg)
+                fold.seed, fold.out, fold.stage1_checkpoint = seed, str(out / f"seed{seed}" / scene), None
+                fold.mlflow.run_name = f"cv-{cfg.data.name}-{scene}-seed{seed}"
+                fold._parent_run_id = parent_id
+                for name, scenes in splits.items():  # so the fold's saved config says what it trained on
+                    fold.data.splits[name] = scenes
+                fold_metrics = train_stage2(fold, tables=lambda split, s=splits: subset(s[split]))
+                epochs.append(int(fold_metrics["epoch"]) + 1)
+                model = Stage2Module.load_checkpoint_file(Path(fold.out) / "best.ckpt", "stage2")
+                p = stage2_probabilities(model, test)
+                probs.append(p)
+                targets.append(test.type)
+                per_fold[scene] = {"n_pairs": int(len(test)), "accuracy": float((p.argmax(1) == test.type).mean())}
+                log.info("cv fold %s seed %d: accuracy %.3f", scene, seed, per_fold[scene]["accuracy"])
+            pooled = type_scores(np.concatenate(probs), np.concatenate(targets), model.hparams.n_classes)
+            runs[seed] = {"pooled": pooled, "folds": per_fold}
+        summary = cv_summary(runs)
+        result = {"data": str(cfg.data.name), "features": OmegaConf.to_container(cfg.features, resolve=True),
+                  "folds": folds, "seeds": seeds, "summary": summary, "runs": runs, "mlflow_run_id": parent_id}
+        if cfg.cv.refit:
+            result["final"] = refit_on_dev(cfg, dev, subset(dev), int(np.median(epochs)), out / "final", parent_id)
+        atomic_write_json(out / "cv.json", result)
+        atomic_write_text(out / "cv.md", cv_table(runs, folds))
+        if client is not None:
+            for k, v in summary.items():
+                client.log_metric(parent_id, f"cv/{k}", v)
+            for f in ("cv.json", "cv.md"):
+                client.log_artifact(parent_id, str(out / f))
+    if cfg.cv.get("metafile"):
+        update_metafile(Path(cfg.cv.metafile), [Entry(
+            name=f"stage2-{cfg.data.name}-{cfg.features.set}-cv", config=f"conf/cv.yaml data={cfg.data.name} "
+            f"features.set={cfg.features.set} features.motion={cfg.features.motion} backbone={cfg.backbone.name}",
+            params=int(fold_metrics.get("params", 0)), flops=int(fold_metrics.get("flops_per_pair", 0)),
+            metrics={k: round(summary[f"{k}_mean"], 4) for k in ("accuracy", "mpca", "macro_f1")},
+            split=f"{cfg.data.name}:leave-one-scene-out ({len(folds)} folds, {len(seeds)} seeds)",
+            mlflow_run=str(parent_id or ""), command=str(cfg.cv.get("command") or "pairint cv stage2"))])
+    return result
+
+
+def refit_on_dev(cfg: DictConfig, dev: list[str], table, n_epochs: int, out: Path, parent_id) -> dict:
+    """The model to ship: trained on every dev scene for the folds' median best epoch count, no early
+    stopping (its val scores are on its own training data, and metrics.json says so)."""
+    from pairint.tasks.stage2 import train_stage2
+
+    final = copy.deepcopy(cfg)
+    final.out, final.stage1_checkpoint, final._parent_run_id = str(out), None, parent_id
+    final.seed = int(cfg.cv.seeds[0])
+    final.data.splits.train = final.data.splits.val = dev
+    final.trainer.max_epochs = final.trainer.patience = n_epochs
+    final.trainer.keep = "last"
+    final.mlflow.run_name = f"cv-{cfg.data.name}-final"
+    metrics = train_stage2(final, tables=lambda split: table)
+    metrics["split"] = "dev scenes = training data (not an estimate; see cv.json)"
+    atomic_write_json(out / "metrics.json", metrics)
+    return {"checkpoint": str(out / "best.ckpt"), "epochs": n_epochs, "scenes": dev}
+
+
+def cv_summary(runs: dict[int, dict]) -> dict[str, float]:
+    """Mean and std over seeds of the pooled scores."""
+    out = {}
+    for key in ("accuracy", "mpca", "macro_f1"):
+        v = np.array([r["pooled"][key] for r in runs.values()], dtype=float)
+        out[f"{key}_mean"], out[f"{key}_std"] = float(v.mean()), float(v.std())
+    return out
+
+
+def cv_table(runs: dict[int, dict], folds: list[str]) -> str:
+    """Markdown: per-fold accuracy and the pooled scores, one row per seed."""
+    head = "| seed | " + " | ".join(folds) + " | pooled accuracy | pooled MPCA | pooled macro F1 |\n"
+    head += "|---|" + "---|" * (len(folds) + 3) + "\n"
+    lines = []
+    for seed, r in runs.items():
+        cells = [f"{100 * r['folds'][f]['accuracy']:.1f}" for f in folds]
+        p = r["pooled"]
+        lines.append(f"| {seed} | " + " | ".join(cells) +
+                     f" | {100 * p['accuracy']:.1f} | {100 * p['mpca']:.1f} | {100 * p['macro_f1']:.1f} |")
+    return ("Leave-one-scene-out cross-validation (per-fold accuracy and pooled scores, %):\n\n"
+            + head + "\n".join(lines) + "\n")
