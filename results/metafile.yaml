@@ -146,7 +146,7 @@ models:
   fps: null
   notes: mean over seeds 42/59/108; MLflow run of seed 42
   extra: {}
-- name: stage2-caviar-motion-cv
+- name: stage2-caviar-none-motion-track-cv
   config: conf/cv.yaml data=caviar features.set=motion features.motion=track backbone=none
   params: 71043
   flops: 139008

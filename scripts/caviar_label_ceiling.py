@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from xml.etree.ElementTree import ParseError
 
 import defusedxml.ElementTree as SafeET
 import torch
@@ -25,10 +26,14 @@ WALKING = {"walking", "running"}
 def labels_and_rule(path: Path) -> tuple[list[int], list[int]]:
     """(group type, rule's type) for every typed group of every frame of one CVML file."""
     truth, rule = [], []
-    for frame in SafeET.parse(path).getroot().iter("frame"):
-        movement = {o.get("id"): (o.findtext(".//movement") or "").strip() for o in frame.iter("object")}
+    try:
+        root = SafeET.parse(path).getroot()
+    except ParseError as exc:
+        raise ValueError(f"{path}: not a readable CVML file ({exc})") from exc
+    for frame in root.iter("frame"):
+        movement = {o.get("id"): (o.findtext(".//movement") or "").strip().lower() for o in frame.iter("object")}
         for group in frame.iter("group"):
-            kind = GROUP_TYPES.get((group.findtext(".//situation") or "").strip())
+            kind = GROUP_TYPES.get((group.findtext(".//situation") or "").strip().lower())
             if kind is None:
                 continue
             members = [m.strip() for m in (group.findtext("members") or "").split(",") if m.strip()]

@@ -41,6 +41,9 @@ def test_caviar_label_ceiling_scores_the_movement_rule(tmp_path):
     assert r["accuracy"] == pytest.approx(0.5) and r["macro_f1"] == pytest.approx(0.5)
     with pytest.raises(FileNotFoundError, match="no CVML"):
         _script("caviar_label_ceiling").ceiling(tmp_path / "empty")
+    (tmp_path / "broken.xml").write_text("<dataset><frame number='0'>")
+    with pytest.raises(ValueError, match="broken.xml: not a readable CVML file"):
+        _script("caviar_label_ceiling").ceiling(tmp_path)
 
 
 @pytest.mark.shared_data

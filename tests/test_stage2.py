@@ -128,6 +128,8 @@ def test_cross_validation_pools_held_out_predictions(tiny_demo, tmp_path):
     assert sorted(model.extra["config"]["data"]["splits"]["train"]) == ["demo_000", "demo_001", "demo_002"]
     with pytest.raises(ValueError, match="not dev scenes"):
         cross_validate_stage2(load_config("cv", [*ov, "cv.scenes=[nope]"]))
+    with pytest.raises(ValueError, match="trainer.devices=1"):
+        cross_validate_stage2(load_config("cv", [*ov, "trainer.devices=2", "trainer.strategy=ddp"]))
 
 
 def test_class_without_training_examples_is_never_predicted():
@@ -172,8 +174,28 @@ def test_appearance_is_extracted_once_per_backbone(tiny_demo, tmp_path, monkeypa
             assert first.setdefault((fr, tid), row) == row
     stage2_table(load_config("stage2", [*tiny_demo, *bb, "backbone.crop_padding=0.3", "features=both"]), "train")
     assert len(calls) == 2 * n_frames  # another backbone setting: extracted anew
+    # a cache that no longer matches the scenes (annotations edited) is an error naming the file
+    import shutil
+
+    shutil.rmtree(next((tmp_path / "c" / "demo").glob("stage2-*")))
+    for path in (tmp_path / "c" / "demo").glob("appearance-*.npz"):
+        with np.load(path) as z:
+            np.savez(path, app=z["app"][:-1], app_flip=z["app_flip"][:-1])
+    with pytest.raises(ValueError, match=r"appearance-\w+\.npz: holds"):
+        stage2_table(load_config("stage2", [*tiny_demo, *bb, "features=geometry"]), "train")
 
 
 def test_unknown_trainer_keep_is_a_clear_error(tiny_demo, tmp_path, capsys):
     assert main(["train", "stage2", *tiny_demo, *fast_training(tmp_path), "trainer.keep=median"]) == 2
     assert "trainer.keep='median'" in capsys.readouterr().err
+
+
+def test_resuming_from_a_checkpoint_without_class_mask():
+    from pairint.models.stage2_module import Stage2Module
+
+    old = Stage2Module(spatial_dim=4)  # as written before trained_classes existed
+    ckpt = {"state_dict": old.state_dict(), "pairint": {}}
+    new = Stage2Module(spatial_dim=4, trained_classes=[0, 1])
+    new.on_load_checkpoint(ckpt)  # Lightning calls this hook before load_state_dict when resuming
+    new.load_state_dict(ckpt["state_dict"])
+    assert new.class_mask.tolist() == [True, True, False]

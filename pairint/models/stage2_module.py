@@ -60,6 +60,11 @@ class Stage2Module(PairintModule):
         self.loss = FocalLoss(gamma, torch.tensor(class_weights, dtype=torch.float32) if class_weights else None)
         self.val_metrics = classification_metrics(n_classes).clone(prefix="val/")
 
+    def on_load_checkpoint(self, checkpoint):
+        super().on_load_checkpoint(checkpoint)
+        if hasattr(self, "class_mask"):  # resuming from a file written before the mask existed
+            checkpoint["state_dict"].setdefault("class_mask", self.class_mask.clone())
+
     def set_standardisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
         if isinstance(self.net, GeometricMotionMLP):
             self.net.set_standardisation(mean, std)

@@ -48,6 +48,7 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
     from pairint.models.stage2_module import Stage2Module
     from pairint.tasks.stage2 import (
         resolve_motion,
+        smoothed_type_probabilities,
         stage2_probabilities,
         stage2_table,
         train_stage2,
@@ -55,6 +56,9 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
         typed,
     )
 
+    if str(cfg.trainer.strategy).startswith("ddp") or int(cfg.trainer.devices) != 1:
+        raise ValueError("pairint cv trains its folds one after another in one process: use trainer.devices=1 "
+                         "and the default trainer.strategy (split the folds across machines with cv.scenes instead)")
     resolve_motion(cfg)
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -93,7 +97,8 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
                 fold_metrics = train_stage2(fold, tables=lambda split, s=splits: subset(s[split]))
                 epochs.append(int(fold_metrics["epoch"]) + 1)
                 model = Stage2Module.load_checkpoint_file(Path(fold.out) / "best.ckpt", "stage2")
-                p = stage2_probabilities(model, test)
+                # scored as `pairint evaluate stage2` scores: with the model's own temporal window
+                p = smoothed_type_probabilities(test, stage2_probabilities(model, test), float(cfg.temporal.window_s))
                 probs.append(p)
                 targets.append(test.type)
                 per_fold[scene] = {"n_pairs": int(len(test)), "accuracy": float((p.argmax(1) == test.type).mean())}
@@ -114,7 +119,7 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
                 client.log_artifact(parent_id, str(out / f))
     if cfg.cv.get("metafile"):
         update_metafile(Path(cfg.cv.metafile), [Entry(
-            name=f"stage2-{cfg.data.name}-{cfg.features.set}-cv", config=f"conf/cv.yaml data={cfg.data.name} "
+            name=f"stage2-{cfg.data.name}-{cfg.backbone.name}-{cfg.features.set}-{cfg.features.motion}-cv", config=f"conf/cv.yaml data={cfg.data.name} "
             f"features.set={cfg.features.set} features.motion={cfg.features.motion} backbone={cfg.backbone.name}",
             params=int(fold_metrics.get("params", 0)), flops=int(fold_metrics.get("flops_per_pair", 0)),
             metrics={k: round(summary[f"{k}_mean"], 4) for k in ("accuracy", "mpca", "macro_f1")},
@@ -138,6 +143,12 @@ def refit_on_dev(cfg: DictConfig, dev: list[str], table, n_epochs: int, out: Pat
     metrics = train_stage2(final, tables=lambda split: table)
     metrics["split"] = "dev scenes = training data (not an estimate; see cv.json)"
     atomic_write_json(out / "metrics.json", metrics)
+    if metrics.get("mlflow_run_id"):  # replace the run's copy, which still says "val"
+        import mlflow
+
+        from pairint.tracking import tracking_uri
+
+        mlflow.MlflowClient(tracking_uri(cfg)).log_artifact(metrics["mlflow_run_id"], str(out / "metrics.json"))
     return {"checkpoint": str(out / "best.ckpt"), "epochs": n_epochs, "scenes": dev}
 
 

@@ -69,9 +69,6 @@ def build_stage2_table(scenes: list[Scene], cfg: DictConfig, appearance: dict[st
         finally:
             if reader is not None:
                 reader.close()
-    if appearance is not None and n_persons != len(appearance["app"]):
-        raise ValueError(f"appearance cache holds {len(appearance['app'])} persons, the scenes {n_persons}; "
-                         "delete it to rebuild")
     return PairTable.from_rows(rows, featurizer.names, [s.name for s in scenes], len(featurizer.names),
                                appearance or {})
 
@@ -85,12 +82,17 @@ def cached_appearance(scenes: list[Scene], cfg: DictConfig, backbone=None) -> di
 
     key = cache_key("appearance", cfg.data, [s.name for s in scenes], backbone_key(cfg))
     path = Path(cfg.cache.dir) / str(cfg.data.name) / f"appearance-{key}.npz"
+    n_persons = sum(len(f.persons) for s in scenes for f in stage2_frames(s))
     if path.exists():
         try:
             with np.load(path, allow_pickle=False) as z:
-                return {"app": z["app"], "app_flip": z["app_flip"]}
+                cached = {"app": z["app"], "app_flip": z["app_flip"]}
         except Exception as exc:  # a truncated or foreign file: name it, never silently use it
             raise ValueError(f"{path}: not a readable pairint appearance cache ({exc}); delete it to rebuild") from exc
+        if len(cached["app"]) != n_persons or len(cached["app_flip"]) != n_persons:
+            raise ValueError(f"{path}: holds {len(cached['app'])} persons, the scenes' Stage 2 frames {n_persons} "
+                             "(the annotations changed?); delete it to rebuild")
+        return cached
     if backbone is None:
         from pairint.features.appearance import build_backbone
 
