@@ -177,7 +177,8 @@ def test_appearance_is_extracted_once_per_backbone(tiny_demo, tmp_path, monkeypa
     # a cache that no longer matches the scenes (annotations edited) is an error naming the file
     import shutil
 
-    shutil.rmtree(next((tmp_path / "c" / "demo").glob("stage2-*")))
+    for tables_dir in (tmp_path / "c" / "demo").glob("stage2-*"):
+        shutil.rmtree(tables_dir)
     for path in (tmp_path / "c" / "demo").glob("appearance-*.npz"):
         with np.load(path) as z:
             np.savez(path, app=z["app"][:-1], app_flip=z["app_flip"][:-1])
