@@ -4,6 +4,7 @@ overridden on the command line with ``key=value``."""
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
@@ -70,6 +71,15 @@ def save_config(cfg: DictConfig, path: Path) -> None:
     from pairint.io import atomic_write_text
 
     atomic_write_text(Path(path), OmegaConf.to_yaml(OmegaConf.create(resolved(cfg))))
+
+
+def plain(cfg) -> dict:
+    """A DictConfig or mapping as a plain dict (interpolations resolved)."""
+    if isinstance(cfg, DictConfig):
+        return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
+    if not isinstance(cfg, Mapping):
+        raise TypeError(f"expected a config mapping, got {type(cfg).__name__}")
+    return dict(cfg)
 
 
 def resolved(cfg: DictConfig) -> dict:

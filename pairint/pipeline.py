@@ -33,6 +33,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from scipy.optimize import linear_sum_assignment
 
+from pairint.config import plain
 from pairint.data.schema import INTERACTION_TYPES, DataError
 from pairint.groups import groups_of_index_pairs, majority_type
 from pairint.temporal import StreamingPairSmoother
@@ -166,12 +167,9 @@ class GroupIds:
 
 
 # ---------------------------------------------------------------------------------------------- config
-def _plain(cfg) -> dict:
-    if cfg is None:
-        return {}
-    if isinstance(cfg, DictConfig):
-        return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
-    return dict(cfg)
+def _plain_or_empty(cfg) -> dict:
+    """An optional config group as a plain dict; absent (None) is empty."""
+    return {} if cfg is None else plain(cfg)
 
 
 def _non_null(d: Mapping) -> dict:
@@ -190,8 +188,8 @@ def _non_null(d: Mapping) -> dict:
 def pipeline_config(cfg: DictConfig) -> DictConfig:
     """The Pipeline's settings from a composed ``infer`` / ``bench`` config: its ``pipeline`` section with
     the top-level ``flow`` override folded in."""
-    out = OmegaConf.create(_plain(cfg.pipeline))
-    out.flow = OmegaConf.create(_plain(cfg.get("flow")))
+    out = OmegaConf.create(_plain_or_empty(cfg.pipeline))
+    out.flow = OmegaConf.create(_plain_or_empty(cfg.get("flow")))
     return out
 
 
@@ -268,8 +266,8 @@ class Pipeline:
             if "features" not in c2:
                 raise ValueError("Stage 2 model: its checkpoint has no training config (extra['config']['features'])")
             trained_flow = c2.get("flow") or {}
-            override = _non_null(_plain(cfg.get("flow")))
-            self.flow_config = _plain(OmegaConf.merge(OmegaConf.create(trained_flow), OmegaConf.create(override)))
+            override = _non_null(_plain_or_empty(cfg.get("flow")))
+            self.flow_config = plain(OmegaConf.merge(OmegaConf.create(trained_flow), OmegaConf.create(override)))
             if override and self.flow_config != trained_flow:
                 log.warning("flow: backend %s at scale %s, Stage 2 was trained on %s at scale %s (motion features "
                             "may shift)", self.flow_config.get("backend"), self.flow_config.get("scale"),
@@ -287,7 +285,7 @@ class Pipeline:
             person_dim = int(stage2.hparams.get("person_dim", 0))
             if person_dim:
                 self.backbone = backbone if backbone is not None else self._backbone(c2, cfg)
-                self.backbone_cfg = OmegaConf.create({**c2.get("backbone", {}), **_non_null(_plain(cfg.get("backbone")))})
+                self.backbone_cfg = OmegaConf.create({**c2.get("backbone", {}), **_non_null(_plain_or_empty(cfg.get("backbone")))})
         self.tracker = IouTracker.from_config(cfg.tracker)
         self.group_ids = GroupIds(int(cfg.group_memory_frames))
         self.min_group_size = int(cfg.min_group_size)
@@ -327,7 +325,7 @@ class Pipeline:
     def _backbone(c2: dict, cfg: DictConfig):
         from pairint.features.appearance import build_backbone
 
-        bcfg = {**c2.get("backbone", {}), **_non_null(_plain(cfg.get("backbone")))}
+        bcfg = {**c2.get("backbone", {}), **_non_null(_plain_or_empty(cfg.get("backbone")))}
         if not bcfg.get("pretrained", True):
             # random weights are drawn afresh: they are not the ones Stage 2 saw in training
             log.warning("Stage 2 was trained on a backbone with random weights; the appearance features here "

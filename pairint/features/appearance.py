@@ -32,6 +32,7 @@ import torch.nn.functional as F
 from omegaconf import DictConfig, OmegaConf
 from torch import nn
 
+from pairint.config import plain
 from pairint.data.schema import DataError
 
 log = logging.getLogger(__name__)
@@ -68,12 +69,6 @@ def backbone_config(name: str, overrides: Sequence[str] = ()) -> DictConfig:
     if overrides:
         cfg = OmegaConf.merge(cfg, OmegaConf.from_dotlist(list(overrides)))
     return cfg  # type: ignore[return-value]
-
-
-def _plain(cfg) -> dict:
-    if isinstance(cfg, DictConfig):
-        return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
-    return dict(cfg)
 
 
 # --------------------------------------------------------------------------------------------------- module
@@ -160,7 +155,7 @@ def build_backbone(cfg) -> FrozenBackbone:
     Raises :class:`WeightsNotFoundError` when pretrained weights are asked for and found nowhere locally, and
     ``ValueError`` for ``name: none`` or a ``feature_dim`` in the config that differs from the model's.
     """
-    c = _plain(cfg)
+    c = plain(cfg)
     name = c.get("name")
     library = c.get("library")
     if name == "none" or not library:

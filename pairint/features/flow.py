@@ -25,7 +25,8 @@ from functools import lru_cache
 
 import cv2
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+
+from pairint.config import plain
 
 BACKENDS = ("farneback", "dis")
 COMPENSATIONS = ("none", "median", "homography")
@@ -48,15 +49,6 @@ _DIS_SETTERS = {
     "use_spatial_propagation": "setUseSpatialPropagation",
 }
 _FARNEBACK_KEYS = ("pyr_scale", "levels", "winsize", "iterations", "poly_n", "poly_sigma", "flags")
-
-
-def _plain(cfg) -> dict:
-    """A DictConfig or mapping as a plain dict (resolving interpolations)."""
-    if isinstance(cfg, DictConfig):
-        return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
-    if not isinstance(cfg, Mapping):
-        raise TypeError(f"expected a config mapping, got {type(cfg).__name__}")
-    return dict(cfg)
 
 
 def _need(cfg: Mapping, key: str, where: str):
@@ -88,7 +80,7 @@ class FlowConfig:
     def from_config(cls, cfg) -> FlowConfig:
         if isinstance(cfg, FlowConfig):
             return cfg
-        c = _plain(cfg)
+        c = plain(cfg)
         where = "flow config"
         backend = str(_need(c, "backend", where))
         if backend not in BACKENDS:

@@ -42,7 +42,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pairint.features.flow import BoxFlowStats, FlowField, _need, _plain
+from pairint.config import plain
+from pairint.features.flow import BoxFlowStats, FlowField, _need
 
 FEATURE_NAMES: tuple[str, ...] = (
     "dist_h",
@@ -111,10 +112,10 @@ class TrackConfig:
             return cfg
         if isinstance(cfg, Stage2FeatureConfig):
             return cfg.track
-        c = _plain(cfg)
+        c = plain(cfg)
         w = "features config: track"
         if "track" in c:
-            c = _plain(c["track"])
+            c = plain(c["track"])
         return cls(
             window_s=float(_need(c, "window_s", w)),
             max_samples=int(_need(c, "max_samples", w)),
@@ -150,7 +151,7 @@ class Stage2FeatureConfig:
     def from_config(cls, cfg) -> Stage2FeatureConfig:
         if isinstance(cfg, Stage2FeatureConfig):
             return cfg
-        c = _plain(cfg)
+        c = plain(cfg)
         w = "features config"
         feature_set = str(_need(c, "set", w))
         if feature_set not in FEATURE_SETS:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from omegaconf import DictConfig
 
+from pairint.config import plain
 from pairint.features.geometry import STAGE1_FEATURE_NAMES, STAGE2_BOX_FEATURE_NAMES, stage1_pair_features, stage2_box_features
 
 
@@ -24,7 +25,7 @@ class Stage1Featurizer:
         if self.use_track:
             from pairint.features.motion import Stage2FeatureConfig
 
-            self.motion_cfg = Stage2FeatureConfig.from_config({**_plain(motion_cfg), "set": "both"})
+            self.motion_cfg = Stage2FeatureConfig.from_config({**plain(motion_cfg), "set": "both"})
         self.names = list(STAGE1_FEATURE_NAMES)
         if self.use_track:
             from pairint.features.motion import TRACK_FEATURE_NAMES
@@ -91,7 +92,7 @@ class Stage2Featurizer:
             from pairint.features.motion import Stage2FeatureConfig
 
             # parsed once: the motion module validates the whole group (set is ours, so pin a valid one)
-            self._parsed = Stage2FeatureConfig.from_config({**_plain(features_cfg), "set": "both"})
+            self._parsed = Stage2FeatureConfig.from_config({**plain(features_cfg), "set": "both"})
         if self.use_track:
             from pairint.features.motion import TRACK_FEATURE_NAMES
 
@@ -137,9 +138,3 @@ class Stage2Featurizer:
             vel, valid = self.history.velocities(self._ids)
             cols.append(pair_track_features(vel, valid, self._boxes, ia, ib, self._parsed))
         return np.hstack(cols).astype(np.float32) if cols else np.zeros((len(ia), 0), np.float32)
-
-
-def _plain(cfg) -> dict:
-    from omegaconf import OmegaConf
-
-    return OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
