@@ -2,9 +2,10 @@
 
 Each reader module registers itself with :func:`register` and provides
 
-* ``read_scenes(root: Path, names: list[str] | None, cfg: DictConfig) -> list[Scene]`` (``names=None``: every
-  scene found under ``root``), and
+* ``read_scenes(root: Path, names: list[str], cfg: DictConfig) -> list[Scene]`` and
 * ``scene_names(root: Path, cfg: DictConfig) -> list[str]``.
+
+The registered ``Reader.read_scenes`` also takes ``names=None``: every scene ``scene_names`` finds under root.
 
 ``cfg`` is the composed ``data`` config group (``conf/data/<name>.yaml``).
 """
@@ -32,7 +33,10 @@ _MODULES = {"jrdb": "jrdb", "social_cad": "social_cad", "cvml": "cvml", "mot": "
 
 
 def register(name: str, read_scenes, scene_names) -> None:
-    READERS[name] = Reader(read_scenes, scene_names)
+    def read_named(root: Path, names: list[str] | None, cfg: DictConfig) -> list[Scene]:
+        return read_scenes(root, scene_names(root, cfg) if names is None else names, cfg)
+
+    READERS[name] = Reader(read_named, scene_names)
 
 
 def get_reader(name: str) -> Reader:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import re
 from collections import Counter
 from pathlib import Path
@@ -41,6 +42,17 @@ def person_box(values, where: str, skips: Skips, skip_bad: bool) -> tuple[float,
             raise
         skips.add("persons with a bad box", str(exc))
         return None
+
+
+def integer(token: str, what: str, where: str) -> int:
+    """A whole number from a text column ("3" and "3.0" alike), or a DataError naming the column."""
+    try:
+        value = float(token)
+    except ValueError:
+        raise DataError(f"{where}: {what} {token.strip()!r} is not a number") from None
+    if not math.isfinite(value) or value != int(value):
+        raise DataError(f"{where}: {what} {token.strip()!r} is not an integer")
+    return int(value)
 
 
 def type_index(name, where: str) -> int:

@@ -52,10 +52,8 @@ def scene_names(root: Path, cfg: DictConfig) -> list[str]:
     return scenes_matching(Path(root), cfg.files)
 
 
-def read_scenes(root: Path, names: list[str] | None, cfg: DictConfig) -> list[Scene]:
+def read_scenes(root: Path, names: list[str], cfg: DictConfig) -> list[Scene]:
     root = Path(root)
-    if names is None:
-        names = scene_names(root, cfg)
     situations = {
         str(k).strip().lower(): type_index(v, f"data.situation_types[{k!r}]") for k, v in cfg.situation_types.items()
     }

@@ -53,10 +53,8 @@ def scene_names(root: Path, cfg: DictConfig) -> list[str]:
     return sorted(p.stem for p in labels.glob("*.json"))
 
 
-def read_scenes(root: Path, names: list[str] | None, cfg: DictConfig) -> list[Scene]:
+def read_scenes(root: Path, names: list[str], cfg: DictConfig) -> list[Scene]:
     root = Path(root)
-    if names is None:
-        names = scene_names(root, cfg)
     return [read_scene(root, str(name), cfg) for name in names]
 
 

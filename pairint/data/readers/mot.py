@@ -14,7 +14,6 @@ or, when null there, from the video (fps) / video or first image (size).
 from __future__ import annotations
 
 import logging
-import math
 from pathlib import Path
 
 import cv2
@@ -24,6 +23,7 @@ from pairint.data.readers import register
 from pairint.data.readers._common import (
     Skips,
     flag,
+    integer,
     numbered_images,
     person_box,
     positive_fps,
@@ -42,10 +42,8 @@ def scene_names(root: Path, cfg: DictConfig) -> list[str]:
     return scenes_matching(Path(root), cfg.files)
 
 
-def read_scenes(root: Path, names: list[str] | None, cfg: DictConfig) -> list[Scene]:
+def read_scenes(root: Path, names: list[str], cfg: DictConfig) -> list[Scene]:
     root = Path(root)
-    if names is None:
-        names = scene_names(root, cfg)
     return [read_scene(root, str(name), cfg) for name in names]
 
 
@@ -54,16 +52,6 @@ def _video_patterns(cfg: DictConfig) -> list[str]:
     if not video:
         return []
     return [str(v) for v in video] if isinstance(video, (list, ListConfig)) else [str(video)]
-
-
-def _int(token: str, what: str, where: str) -> int:
-    try:
-        value = float(token)
-    except ValueError:
-        raise DataError(f"{where}: {what} {token.strip()!r} is not a number") from None
-    if not math.isfinite(value) or value != int(value):
-        raise DataError(f"{where}: {what} {token.strip()!r} is not an integer")
-    return int(value)
 
 
 def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
@@ -85,8 +73,8 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
                 f"{where}: expected at least {MIN_COLUMNS} comma-separated columns frame,id,x,y,w,h, "
                 f"got {line.strip()!r}"
             )
-        frame = _int(tokens[0], "frame", where)
-        track = _int(tokens[1], "id", where)
+        frame = integer(tokens[0], "frame", where)
+        track = integer(tokens[1], "id", where)
         if frame < 1:
             raise DataError(f"{where}: frame {frame}: MOT frames are numbered from 1")
         where = f"{where} (frame {frame}, id {track})"

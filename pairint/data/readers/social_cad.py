@@ -16,7 +16,6 @@ frame (ties: the smallest id), so all pairs of one group get the same type.
 from __future__ import annotations
 
 import logging
-import math
 import re
 from collections import Counter
 from itertools import combinations
@@ -25,7 +24,7 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from pairint.data.readers import register
-from pairint.data.readers._common import Skips, configured_fps, flag, frame_step, person_box, type_index
+from pairint.data.readers._common import Skips, configured_fps, flag, frame_step, integer, person_box, type_index
 from pairint.data.schema import DataError, Frame, Person, Scene
 
 log = logging.getLogger(__name__)
@@ -65,10 +64,10 @@ def scene_names(root: Path, cfg: DictConfig) -> list[str]:
     return [str(seq) for seq in sorted(_annotation_files(root, cfg))]
 
 
-def read_scenes(root: Path, names: list[str] | None, cfg: DictConfig) -> list[Scene]:
+def read_scenes(root: Path, names: list[str], cfg: DictConfig) -> list[Scene]:
     root = Path(root)
     files = _annotation_files(root, cfg)
-    seqs = sorted(files) if names is None else [sequence_number(n) for n in names]
+    seqs = [sequence_number(n) for n in names]
     scenes = []
     for seq in seqs:
         if seq not in files:
@@ -78,16 +77,6 @@ def read_scenes(root: Path, names: list[str] | None, cfg: DictConfig) -> list[Sc
             )
         scenes.append(read_scene(root, seq, files[seq], cfg))
     return scenes
-
-
-def _int(token: str, what: str, where: str) -> int:
-    try:
-        value = float(token)
-    except ValueError:
-        raise DataError(f"{where}: {what} {token!r} is not a number") from None
-    if not math.isfinite(value) or value != int(value):
-        raise DataError(f"{where}: {what} {token!r} is not an integer")
-    return int(value)
 
 
 def read_scene(root: Path, seq: int, path: Path, cfg: DictConfig) -> Scene:
@@ -112,10 +101,10 @@ def read_scene(root: Path, seq: int, path: Path, cfg: DictConfig) -> Scene:
                 f"{where}: expected {N_COLUMNS} columns (frame_id x1 y1 x2 y2 action activity track group), "
                 f"got {len(tokens)}: {line.strip()!r}"
             )
-        frame_id = _int(tokens[0], "frame_id", where)
-        track = _int(tokens[7], "track_id", where)
-        activity = _int(tokens[6], "social_activity_id", where)
-        group = _int(tokens[8], "social_group_id", where)
+        frame_id = integer(tokens[0], "frame_id", where)
+        track = integer(tokens[7], "track_id", where)
+        activity = integer(tokens[6], "social_activity_id", where)
+        group = integer(tokens[8], "social_group_id", where)
         if activity not in activity_types:
             raise DataError(
                 f"{where}: social_activity_id {activity} is not in data.activity_types "
