@@ -588,6 +588,19 @@ def simulate_scene(gen_cfg, index: int) -> SimScene:
                 benches[-1]["members"].append(g.members[-1])
         groups.append(g)
 
+    def crossing_time() -> tuple[float, int]:
+        """When (seconds, frame) a person walking straight through the scene reaches its crossing point."""
+        t_c = rng.uniform(0.3, 0.7) * times[-1]
+        return t_c, int(np.argmin(np.abs(times - t_c)))
+
+    def add_straight_walker(kind: str, q: np.ndarray, t_c: float, speed: float, head: float) -> None:
+        """A lone walker at ``speed`` along ``head`` through ground point ``q`` at time ``t_c``."""
+        hf, _ = _heading_axes(head)
+        pos = q + (times - t_c)[:, None] * speed * hf[[0, 2]]
+        ph = rng.uniform(0, 2 * math.pi)
+        add_agent(kind, "walking", -1, pos, np.full(T, head),
+                  lambda st, ph=ph, speed=speed: _walking_pose(rng, times, speed, st, ph))
+
     n_singles = _int_range(rng, p["singles_per_scene"])
     for _ in range(n_singles):
         kind = _choice(rng, p["single_kinds"])
@@ -600,9 +613,7 @@ def simulate_scene(gen_cfg, index: int) -> SimScene:
         if kind == "passer":
             speed = _uniform(rng, p["walking_speed_mps"])
             head = rng.uniform(0, 2 * math.pi)
-            hf, _hr = _heading_axes(head)
-            t_c = rng.uniform(0.3, 0.7) * times[-1]
-            k_c = int(np.argmin(np.abs(times - t_c)))
+            t_c, k_c = crossing_time()
             if groups and rng.random() < 0.8:  # pass close to / through a group
                 g = groups[int(rng.integers(len(groups)))]
                 ang = rng.uniform(0, 2 * math.pi)
@@ -610,10 +621,7 @@ def simulate_scene(gen_cfg, index: int) -> SimScene:
                     [math.sin(ang), math.cos(ang)])
             else:
                 q = view_point()
-            pos = q + (times - t_c)[:, None] * speed * hf[[0, 2]]
-            ph = rng.uniform(0, 2 * math.pi)
-            add_agent("passer", "walking", -1, pos, np.full(T, head),
-                      lambda st, ph=ph, speed=speed: _walking_pose(rng, times, speed, st, ph))
+            add_straight_walker("passer", q, t_c, speed, head)
         elif kind == "parallel":
             g = walking_groups[int(rng.integers(len(walking_groups)))]
             delta = rng.uniform(0.15, 0.4) * rng.choice([-1.0, 1.0])
@@ -621,16 +629,10 @@ def simulate_scene(gen_cfg, index: int) -> SimScene:
             if abs(speed - g.speed) < 0.1:
                 speed = g.speed - delta
             head = g.heading + rng.uniform(-0.08, 0.08)
-            gf, gr = _heading_axes(g.heading)
-            hf, _ = _heading_axes(head)
+            _, gr = _heading_axes(g.heading)
             lat = rng.choice([-1.0, 1.0]) * (g.radius + _uniform(rng, p["loner_offset_m"]) * 0.8)
-            t_c = rng.uniform(0.3, 0.7) * times[-1]
-            k_c = int(np.argmin(np.abs(times - t_c)))
-            q = g.centre[k_c] + lat * gr[[0, 2]]
-            pos = q + (times - t_c)[:, None] * speed * hf[[0, 2]]
-            ph = rng.uniform(0, 2 * math.pi)
-            add_agent("parallel", "walking", -1, pos, np.full(T, head),
-                      lambda st, ph=ph, speed=speed: _walking_pose(rng, times, speed, st, ph))
+            t_c, k_c = crossing_time()
+            add_straight_walker("parallel", g.centre[k_c] + lat * gr[[0, 2]], t_c, speed, head)
         elif kind == "bench_stranger":
             g = sitting_groups[int(rng.integers(len(sitting_groups)))]
             seat_pos = g.bench_free.pop()
