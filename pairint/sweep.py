@@ -376,17 +376,14 @@ class ParentRun:
             return None
         from mlflow import MlflowClient
 
-        from pairint.tracking import artifact_location, tracking_uri
+        from pairint.tracking import experiment_id, tracking_uri
 
         client = MlflowClient(tracking_uri=tracking_uri(cfg))
         run_id = study.user_attrs.get(PARENT_RUN_ATTR)
         if run_id and run_alive(client, run_id):
             client.update_run(run_id, status="RUNNING")
             return cls(client, run_id, study, created=False)
-        name = str(cfg.mlflow.experiment)
-        exp = client.get_experiment_by_name(name)
-        exp_id = exp.experiment_id if exp else client.create_experiment(name, artifact_location=artifact_location(cfg))
-        run = client.create_run(exp_id, run_name=f"sweep-{study.study_name}", tags={
+        run = client.create_run(experiment_id(client, cfg), run_name=f"sweep-{study.study_name}", tags={
             "pairint.sweep": "parent", "optuna.study": study.study_name, "stage": space.target[-1]})
         run_id = run.info.run_id
         study.set_user_attr(PARENT_RUN_ATTR, run_id)

@@ -45,6 +45,13 @@ def mlflow_logger(cfg: DictConfig, run_name: str, tags: dict | None = None, pare
     )
 
 
+def experiment_id(client, cfg: DictConfig) -> str:
+    """Id of ``mlflow.experiment``, created (with artifacts under ``mlflow.artifact_location``) on first use."""
+    name = str(cfg.mlflow.experiment)
+    exp = client.get_experiment_by_name(name)
+    return exp.experiment_id if exp else client.create_experiment(name, artifact_location=artifact_location(cfg))
+
+
 @contextmanager
 def parent_run(cfg: DictConfig, run_name: str, tags: dict):
     """An MLflow run that groups child runs (pass its id as ``_parent_run_id``): yields (client, run id),
@@ -55,9 +62,7 @@ def parent_run(cfg: DictConfig, run_name: str, tags: dict):
     import mlflow
 
     client = mlflow.MlflowClient(tracking_uri(cfg))
-    exp = client.get_experiment_by_name(str(cfg.mlflow.experiment))
-    exp_id = exp.experiment_id if exp else client.create_experiment(str(cfg.mlflow.experiment), artifact_location(cfg))
-    run_id = client.create_run(exp_id, run_name=run_name, tags={k: str(v) for k, v in tags.items()}).info.run_id
+    run_id = client.create_run(experiment_id(client, cfg), run_name=run_name, tags={k: str(v) for k, v in tags.items()}).info.run_id
     try:
         yield client, run_id
     except BaseException:

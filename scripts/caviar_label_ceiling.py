@@ -19,11 +19,20 @@ import defusedxml.ElementTree as SafeET
 import torch
 from torchmetrics.functional.classification import multiclass_f1_score
 
-GROUP_TYPES = {"moving": 0, "interacting": 1}  # walking / standing together, as conf/data/caviar.yaml maps them
 WALKING = {"walking", "running"}
 
 
-def labels_and_rule(path: Path) -> tuple[list[int], list[int]]:
+def group_types() -> dict[str, int]:
+    """CAVIAR group situation -> 0 (walking together) or 1 (standing together), as conf/data/caviar.yaml maps
+    them (``moving``, ``interacting``)."""
+    from pairint.config import load_config
+
+    index = {"walking": 0, "standing": 1}
+    mapped = load_config("dataset", ["data=caviar"]).data.situation_types
+    return {str(k).strip().lower(): index[v] for k, v in mapped.items() if v in index}
+
+
+def labels_and_rule(path: Path, types: dict[str, int]) -> tuple[list[int], list[int]]:
     """(group type, rule's type) for every typed group of every frame of one CVML file."""
     truth, rule = [], []
     try:
@@ -33,7 +42,7 @@ def labels_and_rule(path: Path) -> tuple[list[int], list[int]]:
     for frame in root.iter("frame"):
         movement = {o.get("id"): (o.findtext(".//movement") or "").strip().lower() for o in frame.iter("object")}
         for group in frame.iter("group"):
-            kind = GROUP_TYPES.get((group.findtext(".//situation") or "").strip().lower())
+            kind = types.get((group.findtext(".//situation") or "").strip().lower())
             if kind is None:
                 continue
             members = [m.strip() for m in (group.findtext("members") or "").split(",") if m.strip()]
@@ -47,8 +56,9 @@ def ceiling(root: Path) -> dict:
     if not files:
         raise FileNotFoundError(f"{root}: no CVML .xml files")
     truth, rule = [], []
+    types = group_types()
     for f in files:
-        t, r = labels_and_rule(f)
+        t, r = labels_and_rule(f, types)
         truth += t
         rule += r
     y, p = torch.tensor(truth), torch.tensor(rule)

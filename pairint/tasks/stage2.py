@@ -30,12 +30,15 @@ log = logging.getLogger(__name__)
 
 
 # ----------------------------------------------------------------------------------------------- tables
+def is_stage2_frame(k: int, frame) -> bool:
+    """Stage 2 scores frame k of a scene when it is labelled, has a previous frame (so every feature set scores
+    the same rows) and at least two persons."""
+    return k >= 1 and frame.labelled and len(frame.persons) >= 2
+
+
 def stage2_frames(scene: Scene):
-    """The frames of a scene that Stage 2 scores: labelled, with a previous frame (so every feature set scores
-    the same rows) and at least two persons. Appearance caches follow this order, person by person."""
-    for k, frame in enumerate(scene.frames):
-        if k >= 1 and frame.labelled and len(frame.persons) >= 2:
-            yield frame
+    """The frames Stage 2 scores, in order; appearance caches follow this order, person by person."""
+    return (frame for k, frame in enumerate(scene.frames) if is_stage2_frame(k, frame))
 
 
 def build_stage2_table(scenes: list[Scene], cfg: DictConfig, appearance: dict[str, np.ndarray] | None = None) -> PairTable:
@@ -48,13 +51,12 @@ def build_stage2_table(scenes: list[Scene], cfg: DictConfig, appearance: dict[st
     n_persons = 0
     for si, scene in enumerate(scenes):
         featurizer.reset()
-        scored = {id(f) for f in stage2_frames(scene)}
         reader = FrameReader(scene) if featurizer.needs_pixels else None
         try:
-            for frame in scene.frames:
+            for k, frame in enumerate(scene.frames):
                 img = reader.image(frame) if reader is not None else None
                 featurizer.update(frame.time, frame.track_ids(), frame.boxes(), img)
-                if id(frame) not in scored:
+                if not is_stage2_frame(k, frame):
                     continue
                 fp = frame_pairs(frame)
                 m = len(fp)
