@@ -200,3 +200,20 @@ def test_resuming_from_a_checkpoint_without_class_mask():
     new.on_load_checkpoint(ckpt)  # Lightning calls this hook before load_state_dict when resuming
     new.load_state_dict(ckpt["state_dict"])
     assert new.class_mask.tolist() == [True, True, False]
+
+
+def test_last_checkpoint_is_the_final_epoch_and_resume_continues_from_it(tiny_demo, tmp_path):
+    import torch
+
+    # Lightning's own save_last stays at the best epoch when later epochs do not improve; resuming must not
+    # go back to it
+    ov = [*tiny_demo, *fast_training(tmp_path), "features=geometry", "trainer.max_epochs=4", "trainer.patience=100",
+          "mlflow.enabled=false"]
+    last = tmp_path / "run" / "checkpoints" / "last.ckpt"
+    assert main(["train", "stage2", *ov]) == 0
+    first = torch.load(last, map_location="cpu", weights_only=False)
+    assert first["epoch"] == 3
+    steps_per_epoch = first["global_step"] // 4
+    assert main(["train", "stage2", *ov, "resume=true", "trainer.max_epochs=6"]) == 0
+    resumed = torch.load(last, map_location="cpu", weights_only=False)
+    assert resumed["epoch"] == 5 and resumed["global_step"] == 6 * steps_per_epoch

@@ -204,8 +204,8 @@ def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, m
     trainer.fit(model, datamodule=dm, ckpt_path=str(last) if cfg.resume and last.exists() else None)
     if not trainer.is_global_zero:
         return trainer, None
-    path = trainer.checkpoint_callback.best_model_path
-    if keep == "last" or not path:  # the model as fit() left it (last.ckpt can trail the final epoch by one)
+    path = next(c for c in trainer.checkpoint_callbacks if c.monitor).best_model_path
+    if keep == "last" or not path:  # the model as fit() left it: the final epoch's, as in last.ckpt
         model.extra["epoch"] = trainer.current_epoch - 1
         return trainer, model
     kept = type(model).load_from_checkpoint(path)
@@ -225,8 +225,11 @@ def make_trainer(cfg: DictConfig, out: Path, logger, monitor: str, extra_callbac
         shutil.rmtree(out / "checkpoints")  # a fresh run: stale best/last files must not be picked up
 
     callbacks = [
-        ModelCheckpoint(dirpath=out / "checkpoints", filename="best", monitor=monitor, mode=mode, save_top_k=1,
-                        save_last=True),
+        ModelCheckpoint(dirpath=out / "checkpoints", filename="best", monitor=monitor, mode=mode, save_top_k=1),
+        # Lightning >= 2.6 writes save_last's last.ckpt only when a top-k file is written too, so it would
+        # trail at the best epoch; a second, unmonitored checkpoint overwrites last.ckpt every epoch instead
+        ModelCheckpoint(dirpath=out / "checkpoints", filename="last", monitor=None, save_top_k=1,
+                        enable_version_counter=False),
         EarlyStopping(monitor=monitor, mode=mode, patience=int(cfg.trainer.patience)),
         *(extra_callbacks or []),
     ]
