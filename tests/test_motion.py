@@ -458,3 +458,31 @@ def test_track_motion_needs_only_the_track_section(cfg):
     del section["static_speed"]
     with pytest.raises(KeyError, match="static_speed"):
         pair_track_features(v, ok, boxes, [0], [1], section)
+
+
+def test_stage2_featurizer_converts_each_frame_once_and_shares_its_flow(cfg, monkeypatch):
+    import pairint.features.flow as flow_module
+    from pairint.features.pair_features import Stage2Featurizer
+
+    flow_cfg = OmegaConf.load(CONF / "flow" / "farneback.yaml")
+    rng = np.random.default_rng(0)
+    frames = [cv2.GaussianBlur(rng.integers(0, 255, (72, 96, 3), dtype=np.uint8), (0, 0), 2.0) for _ in range(3)]
+    boxes = np.array([[10.0, 10, 20, 40], [50, 12, 20, 40], [30, 20, 18, 36]])
+    ids = np.arange(3)
+    conversions = []
+    real_grey = flow_module.grey_at_scale
+    monkeypatch.setattr(flow_module, "grey_at_scale", lambda img, s: conversions.append(1) or real_grey(img, s))
+    feat = Stage2Featurizer(OmegaConf.merge(cfg, {"set": "motion", "motion": "flow"}), flow_cfg)
+    for i, image in enumerate(frames):
+        feat.update(i / 10.0, ids, boxes, image)
+    assert len(conversions) == 3  # not 2 per frame pair
+    calls = []
+    real_raw = feat._flow.raw_flow
+    monkeypatch.setattr(feat._flow, "raw_flow", lambda a, b: calls.append(1) or real_raw(a, b))
+    first = feat.features(np.array([0]), np.array([1]), 72.0)
+    rest = feat.features(np.array([0, 1]), np.array([2, 2]), 72.0)
+    assert len(calls) == 1  # one flow per frame, whichever pairs ask
+    expected = pair_motion_features(dense_flow(frames[1], frames[2], flow_cfg, boxes=boxes), boxes,
+                                    np.array([0, 0, 1]), np.array([1, 2, 2]), 0.1, 72.0,
+                                    Stage2FeatureConfig.from_config({**OmegaConf.to_container(cfg), "set": "both"}))
+    np.testing.assert_allclose(np.vstack([first, rest]), expected[:, feat.flow_cols], rtol=1e-6, atol=1e-6)

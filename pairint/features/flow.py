@@ -200,7 +200,7 @@ class FlowEstimator:
         """Compensated flow from ``prev_bgr`` to ``curr_bgr``; ``boxes`` (N, 4 x, y, w, h, original pixels)
         are the persons, left out of the background."""
         s = self.cfg.scale
-        return self._field(grey_at_scale(prev_bgr, s), grey_at_scale(curr_bgr, s), boxes)
+        return self.grey_flow(grey_at_scale(prev_bgr, s), grey_at_scale(curr_bgr, s), boxes)
 
     def step(self, curr_bgr: np.ndarray, boxes: np.ndarray | None = None) -> FlowField | None:
         """Streaming use: flow from the previous call's frame to this one (None on the first frame, or
@@ -209,12 +209,17 @@ class FlowEstimator:
         prev, self._prev_grey = self._prev_grey, curr
         if prev is None or prev.shape != curr.shape:
             return None
-        return self._field(prev, curr, boxes)
+        return self.grey_flow(prev, curr, boxes)
 
     def reset(self) -> None:
         self._prev_grey = None
 
-    def _field(self, prev: np.ndarray, curr: np.ndarray, boxes: np.ndarray | None) -> FlowField:
+    def grey(self, bgr: np.ndarray) -> np.ndarray:
+        """The working-scale grey image that :meth:`grey_flow` takes."""
+        return grey_at_scale(bgr, self.cfg.scale)
+
+    def grey_flow(self, prev: np.ndarray, curr: np.ndarray, boxes: np.ndarray | None) -> FlowField:
+        """Compensated flow between two working-scale grey images (from :meth:`grey`)."""
         raw = self.raw_flow(prev, curr)
         return compensated_flow(raw, self.cfg.scale, boxes, self.cfg)
 

@@ -98,6 +98,10 @@ class Stage2Featurizer:
 
             self.names += list(TRACK_FEATURE_NAMES)
         self.needs_pixels = self.use_flow
+        if self.use_flow:
+            from pairint.features.flow import FlowEstimator
+
+            self._flow = FlowEstimator(flow_cfg)
         self.reset()
 
     def reset(self) -> None:
@@ -106,16 +110,20 @@ class Stage2Featurizer:
             from pairint.features.motion import TrackHistory
 
             self.history = TrackHistory.from_config(self._parsed)
-        self._prev_image = self._prev_time = None
-        self._image = self._time = None
+        self._prev_grey = self._prev_time = None
+        self._grey = self._time = None
+        self._field = None  # this frame's flow, computed on first use and shared by every later call
 
     @property
     def has_previous(self) -> bool:
         return self._prev_time is not None
 
     def update(self, time: float, ids: np.ndarray, boxes: np.ndarray, image: np.ndarray | None = None) -> None:
-        self._prev_image, self._prev_time = self._image, self._time
-        self._image, self._time, self._ids, self._boxes = image, time, ids, boxes
+        self._prev_grey, self._prev_time = self._grey, self._time
+        # each frame is converted to working-scale grey once, not again as the next frame's previous one
+        self._grey = self._flow.grey(image) if self.use_flow and image is not None else None
+        self._time, self._ids, self._boxes = time, ids, boxes
+        self._field = None
         if self.history is not None:
             self.history.update(time, ids, boxes)
 
@@ -124,13 +132,14 @@ class Stage2Featurizer:
         if self.use_box:
             cols.append(stage2_box_features(self._boxes, ia, ib, image_height))
         if self.use_flow:
-            from pairint.features.flow import dense_flow
             from pairint.features.motion import pair_motion_features
 
-            if self._prev_image is None or self._image is None:
+            if self._prev_grey is None or self._grey is None:
                 raise ValueError("flow motion features need this frame's and the previous frame's image")
-            ff = dense_flow(self._prev_image, self._image, self.flow_cfg, boxes=self._boxes)
-            f10 = pair_motion_features(ff, self._boxes, ia, ib, self._time - self._prev_time, image_height, self._parsed)
+            if self._field is None:
+                self._field = self._flow.grey_flow(self._prev_grey, self._grey, self._boxes)
+            f10 = pair_motion_features(self._field, self._boxes, ia, ib, self._time - self._prev_time, image_height,
+                                       self._parsed)
             cols.append(f10[:, self.flow_cols])
         if self.history is not None:
             from pairint.features.motion import pair_track_features
