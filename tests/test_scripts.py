@@ -15,13 +15,13 @@ def _script(name: str):
     return mod
 
 
-def _obj(oid: str, movement: str) -> str:
-    return (f'<object id="{oid}"><box h="40" w="20" xc="50" yc="50"/><hypothesislist><hypothesis>'
+def _obj(oid: str, movement: str, xc: float = 50.0) -> str:
+    return (f'<object id="{oid}"><box h="40" w="20" xc="{xc}" yc="50"/><hypothesislist><hypothesis>'
             f"<movement>{movement}</movement></hypothesis></hypothesislist></object>")
 
 
-def _frame(n: int, movements: dict, situation: str) -> str:
-    objs = "".join(_obj(k, v) for k, v in movements.items())
+def _frame(n: int, movements: dict, situation: str, xc: dict | None = None) -> str:
+    objs = "".join(_obj(k, v, (xc or {}).get(k, 50.0)) for k, v in movements.items())
     return (f'<frame number="{n}"><objectlist>{objs}</objectlist><grouplist><group id="0"><members>'
             f"{','.join(movements)}</members><hypothesislist><hypothesis><situation>{situation}</situation>"
             "</hypothesis></hypothesislist></group></grouplist></frame>")
@@ -51,3 +51,31 @@ def test_caviar_annotations_cap_walking_vs_standing(shared_data):
     r = _script("caviar_label_ceiling").ceiling(shared_data / "caviar")
     assert r["files"] == 20 and r["group_frames"] == 2198
     assert 0.85 < r["macro_f1"] < 0.95  # the annotators' own person labels disagree with the group labels
+
+
+def test_box_speed_rule_finds_the_threshold_between_walkers_and_standers(tmp_path):
+    # 25 fps: persons 1 and 2 walk at 1 box height (40 px) per second for 2 s, then stand for 2 s
+    frames = []
+    for n in range(100):
+        walking = n < 50
+        x = 100 + 1.6 * min(n, 50)
+        frames.append(_frame(n, {"1": "walking", "2": "walking"}, "moving" if walking else "interacting",
+                             xc={"1": x, "2": x + 30}))
+    (tmp_path / "clip.xml").write_text("<dataset>" + "".join(frames) + "</dataset>")
+    mod = _script("caviar_label_ceiling")
+    r = mod.speed_rule(tmp_path, window_s=0.5)
+    assert (r["walking"], r["standing"]) == (50, 50)
+    # a causal 0.5 s window still sees the walk for a few frames after the stop, so the best rule misses
+    # those and nothing else
+    assert 0.85 < r["accuracy"] < 1.0 and 0.1 < r["threshold_h_per_s"] < 1.0
+    centred = mod.speed_rule(tmp_path, window_s=0.5, lag_s=0.25)  # sees 0.25 s ahead: fewer late frames
+    assert centred["accuracy"] > r["accuracy"]
+
+
+@pytest.mark.shared_data
+def test_box_speed_rule_on_caviar_stays_below_the_annotators(shared_data):
+    mod = _script("caviar_label_ceiling")
+    causal = mod.speed_rule(shared_data / "caviar", window_s=1.0)
+    assert causal["group_frames"] == 2198
+    # thresholds tuned on the clips they score, and still below the person-label rule (0.926)
+    assert 0.8 < causal["macro_f1"] < mod.ceiling(shared_data / "caviar")["macro_f1"]
