@@ -560,6 +560,8 @@ def read_box_file(path: Path, cfg: DictConfig, info: dict) -> tuple[dict[int, tu
     dcfg.video = None
     dcfg.frames_dir = None
     dcfg.labelled = False
+    if "untracked_ids" in dcfg:
+        dcfg.untracked_ids = "detections"  # negative ids are detections without a track: the pipeline tracks them
     # the frames come from input=, so the reader needs the size and rate from there when its conf has none
     for key, value in (("image_width", info["width"]), ("image_height", info["height"]),
                        ("fps", cfg.fps or fps or info["fps"] or 1.0)):
@@ -567,9 +569,13 @@ def read_box_file(path: Path, cfg: DictConfig, info: dict) -> tuple[dict[int, tu
             dcfg[key] = value
     scenes = get_reader(str(fmt.reader)).read_scenes(path.parent, [path.stem], dcfg)
     first = int(fmt.first_frame)
+    untracked = any((f.track_ids() < 0).any() for f in scenes[0].frames)
+    if untracked:
+        log.info("boxes=%s has untracked detections (negative ids): the tracker links them", path)
     frames = {}
     for frame in scenes[0].frames:
-        frames[frame.index - first] = (frame.track_ids(), frame.boxes())
+        # ids None: the pipeline tracks the boxes (a file mixing tracks and detections is tracked whole)
+        frames[frame.index - first] = (None if untracked else frame.track_ids(), frame.boxes())
     return frames, (float(fps) if fps else None)
 
 
@@ -621,7 +627,9 @@ def infer_command(cfg: DictConfig) -> dict:
         pcfg = pipeline_config(cfg)
         pcfg.fps = fps
         pipeline = Pipeline(load_stage1(cfg.stage1), load_stage2(cfg.stage2) if cfg.get("stage2") else None, pcfg)
-        retrack = str(cfg.track) == "always"
+        # boxes without ids (a detector's, or a MOT file of untracked detections) go through the tracker
+        retrack = str(cfg.track) == "always" or (box_frames is not None and any(
+            ids is None for ids, _ in box_frames.values()))
         if str(cfg.track) not in ("auto", "always"):
             raise ValueError(f"track={cfg.track!r}: expected auto (track detections only) or always")
 

@@ -10,8 +10,8 @@ together) and, separately, each person with a movement (walking, running, active
 - ``speed_rule`` replaces the annotators' person labels by box tracks: a person walks iff their box-centre
   speed (pairint's :class:`~pairint.features.motion.TrackHistory`, least squares over the last
   ``window_s``, in box heights per second) exceeds one threshold, chosen on the very clips it is scored on
-  (an optimistic bound). ``lag_s > 0`` takes each speed ``lag_s`` later, so the window is centred on the
-  labelled frame and sees the future, which a robot cannot.
+  (an optimistic bound). ``lag_s > 0`` takes each speed ``lag_s`` later (the nearest frame), so the window
+  sees the future, which a robot cannot; ``lag_s = window_s / 2`` centres it on the labelled frame.
 
     python scripts/caviar_label_ceiling.py ../shared/data/caviar
 """
@@ -56,6 +56,8 @@ def typed_frames(path: Path, types: dict[str, int]) -> Iterator[tuple[int, dict,
         objects = {}
         for o in frame.iter("object"):
             b = o.find("box")
+            if b is None or any(b.get(k) is None for k in ("xc", "yc", "w", "h")):
+                raise ValueError(f"{path}: frame {frame.get('number')}, object {o.get('id')}: no <box xc yc w h>")
             w, h = float(b.get("w")), float(b.get("h"))
             box = (float(b.get("xc")) - w / 2, float(b.get("yc")) - h / 2, w, h)
             objects[o.get("id")] = ((o.findtext(".//movement") or "").strip().lower(), box)
@@ -108,7 +110,7 @@ def slowest_member_speeds(path: Path, cfg, lag_s: float) -> tuple[list[int], lis
         vel, valid = history.velocities([int(i) for i in ids])
         speed.update({(n, i): float(np.hypot(*v)) if ok else 0.0 for i, v, ok in zip(ids, vel, valid)})
         labels += [(n, members, kind) for members, kind in groups]
-    lag = round(lag_s * fps)
+    lag = int(lag_s * fps + 0.5)  # the nearest frame (round() would take 12 for 12.5)
     truth, slowest = [], []
     for n, members, kind in labels:
         truth.append(kind)

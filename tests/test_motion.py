@@ -473,15 +473,18 @@ def test_stage2_featurizer_converts_each_frame_once_and_shares_its_flow(cfg, mon
     real_grey = flow_module.grey_at_scale
     monkeypatch.setattr(flow_module, "grey_at_scale", lambda img, s: conversions.append(1) or real_grey(img, s))
     feat = Stage2Featurizer(OmegaConf.merge(cfg, {"set": "motion", "motion": "flow"}), flow_cfg)
-    for i, image in enumerate(frames):
-        feat.update(i / 10.0, ids, boxes, image)
-    assert len(conversions) == 3  # not 2 per frame pair
     calls = []
     real_raw = feat._flow.raw_flow
     monkeypatch.setattr(feat._flow, "raw_flow", lambda a, b: calls.append(1) or real_raw(a, b))
+    feat.update(0.0, ids, boxes, frames[0])
+    feat.update(0.1, ids, boxes, frames[1])  # frames without features asked for are not converted
+    assert not conversions
+    feat.features(np.array([0]), np.array([1]), 72.0)
+    feat.update(0.2, ids, boxes, frames[2])
     first = feat.features(np.array([0]), np.array([1]), 72.0)
     rest = feat.features(np.array([0, 1]), np.array([2, 2]), 72.0)
-    assert len(calls) == 1  # one flow per frame, whichever pairs ask
+    assert len(conversions) == 3  # frames 0, 1, 2 once each: frame 1 is not converted again as the previous one
+    assert len(calls) == 2  # one flow per frame, whichever pairs ask
     expected = pair_motion_features(dense_flow(frames[1], frames[2], flow_cfg, boxes=boxes), boxes,
                                     np.array([0, 0, 1]), np.array([1, 2, 2]), 0.1, 72.0,
                                     Stage2FeatureConfig.from_config({**OmegaConf.to_container(cfg), "set": "both"}))

@@ -343,6 +343,27 @@ def test_infer_writes_video_jsonl_and_summary(models, demo_scene, tmp_path):
     assert [p["id"] for p in recs3[0]["persons"]] == [p["id"] for p in recs[2]["persons"]]
 
 
+def test_infer_tracks_a_mot_file_of_untracked_detections(models, demo_scene, tmp_path):
+    scene, images = demo_scene
+    _, frames_dir, mot = write_inputs(scene, images, tmp_path / "in")
+    det = tmp_path / "in" / "det.txt"  # MOTChallenge det.txt: the same boxes, every id -1
+    det.write_text("".join(f"{r.split(',', 2)[0]},-1,{r.split(',', 2)[2]}\n" for r in mot.read_text().split()))
+    s1, _ = models
+    common = [f"input={frames_dir}", f"stage1={s1}", "stage2=null", "fps=10", "write_video=false", "progress=false"]
+    infer_command(load_config("infer", [*common, f"boxes={det}", f"out={tmp_path / 'det'}"]))
+    infer_command(load_config("infer", [*common, f"boxes={mot}", f"out={tmp_path / 'tracked'}", "track=always"]))
+    recs = [[{k: v for k, v in json.loads(line).items() if k != "timings_ms"}
+             for line in (tmp_path / d / "frames.jsonl").read_text().splitlines()] for d in ("det", "tracked")]
+    # the same tracker, fed the same boxes (in another order, so other id numbers): the untracked file gives
+    # what re-tracking the tracked one gives
+    for a, b in zip(*recs):
+        assert sorted(p["box"] for p in a["persons"]) == sorted(p["box"] for p in b["persons"])
+        assert sorted(q["probability"] for q in a["pairs"]) == sorted(q["probability"] for q in b["pairs"])
+    confirmed = [r for r in recs[0] if r["persons"]]
+    assert confirmed and all(p["id"] >= 0 for r in confirmed for p in r["persons"])
+    assert 1 < len(confirmed[-1]["persons"]) <= len(scene.frames[-1].persons)  # newcomers still unconfirmed
+
+
 def test_infer_reports_bad_inputs(models, tmp_path):
     s1 = models[0]
     with pytest.raises(ValueError, match="input="):

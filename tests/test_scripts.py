@@ -65,11 +65,11 @@ def test_box_speed_rule_finds_the_threshold_between_walkers_and_standers(tmp_pat
     mod = _script("caviar_label_ceiling")
     r = mod.speed_rule(tmp_path, window_s=0.5)
     assert (r["walking"], r["standing"]) == (50, 50)
-    # a causal 0.5 s window still sees the walk for a few frames after the stop, so the best rule misses
-    # those and nothing else
-    assert 0.85 < r["accuracy"] < 1.0 and 0.1 < r["threshold_h_per_s"] < 1.0
-    centred = mod.speed_rule(tmp_path, window_s=0.5, lag_s=0.25)  # sees 0.25 s ahead: fewer late frames
-    assert centred["accuracy"] > r["accuracy"]
+    # causal: no valid velocity in the first 0.2 s (min_span_s, frames 0-4), and the first frame after the
+    # stop still sees the walk; every other frame is right
+    assert r["accuracy"] == pytest.approx(0.94) and 0.1 < r["threshold_h_per_s"] <= 1.0
+    centred = mod.speed_rule(tmp_path, window_s=0.5, lag_s=0.25)  # sees 0.25 s ahead: both kinds fixed
+    assert centred["accuracy"] == pytest.approx(1.0)
 
 
 @pytest.mark.shared_data
@@ -77,5 +77,7 @@ def test_box_speed_rule_on_caviar_stays_below_the_annotators(shared_data):
     mod = _script("caviar_label_ceiling")
     causal = mod.speed_rule(shared_data / "caviar", window_s=1.0)
     assert causal["group_frames"] == 2198
-    # thresholds tuned on the clips they score, and still below the person-label rule (0.926)
-    assert 0.8 < causal["macro_f1"] < mod.ceiling(shared_data / "caviar")["macro_f1"]
+    # the README's figures: tuned on the clips it scores, and still below the person-label rule (0.926)
+    assert causal["threshold_h_per_s"] == pytest.approx(0.21)
+    assert causal["macro_f1"] == pytest.approx(0.867, abs=0.005)
+    assert causal["macro_f1"] < mod.ceiling(shared_data / "caviar")["macro_f1"]

@@ -202,8 +202,10 @@ def test_resuming_from_a_checkpoint_without_class_mask():
     assert new.class_mask.tolist() == [True, True, False]
 
 
-def test_last_checkpoint_is_the_final_epoch_and_resume_continues_from_it(tiny_demo, tmp_path):
+def test_last_checkpoint_is_the_final_epoch_and_resume_continues_from_it(tiny_demo, tmp_path, monkeypatch):
     import torch
+
+    from pairint.models.stage2_module import Stage2Module
 
     # Lightning's own save_last stays at the best epoch when later epochs do not improve; resuming must not
     # go back to it
@@ -214,6 +216,10 @@ def test_last_checkpoint_is_the_final_epoch_and_resume_continues_from_it(tiny_de
     first = torch.load(last, map_location="cpu", weights_only=False)
     assert first["epoch"] == 3
     steps_per_epoch = first["global_step"] // 4
+    ran = []
+    monkeypatch.setattr(Stage2Module, "on_train_epoch_start", lambda self: ran.append(self.current_epoch),
+                        raising=False)
     assert main(["train", "stage2", *ov, "resume=true", "trainer.max_epochs=6"]) == 0
+    assert ran == [4, 5]  # only the two new epochs train
     resumed = torch.load(last, map_location="cpu", weights_only=False)
     assert resumed["epoch"] == 5 and resumed["global_step"] == 6 * steps_per_epoch

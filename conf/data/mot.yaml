@@ -11,6 +11,9 @@ panoramic: false
 fps: null                   # read from the video when null
 files: "{scene}.txt"         # one track file per scene, under root
 min_confidence: 0.0         # rows with conf below this are dropped (rows without conf are kept)
+untracked_ids: error         # a negative id (MOTChallenge det.txt writes -1 for untracked detections): error |
+                            # detections (each row its own box, numbered -1, -2, ... in its frame; `pairint infer
+                            # boxes=det.txt` then tracks them)
 skip_bad_boxes: false       # true: a zero/negative-size or non-finite box is a counted, logged skip; false: an error
 video: ["{scene}.mp4", "{scene}.avi"]   # tried in order; else frames_dir
 frames_dir: "{scene}"

@@ -8,7 +8,9 @@ n-th image in number order).
 ``Frame.index`` is the MOT frame number as written in the file (so outputs can be matched back to it);
 ``video_frame`` is the 0-based position ``n - 1`` and ``time = (n - 1) / fps``. Rows with a confidence below
 ``data.min_confidence`` are dropped; a row without the conf column is kept. Image size and fps come from conf
-or, when null there, from the video (fps) / video or first image (size).
+or, when null there, from the video (fps) / video or first image (size). A negative id (``det.txt``'s -1 for
+untracked detections) is an error unless ``data.untracked_ids=detections``: then each such row is its own
+person, numbered -1, -2, ... within its frame (ids that do not link frames; a tracker must).
 """
 
 from __future__ import annotations
@@ -59,6 +61,9 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
     if not path.is_file():
         raise DataError(f"mot: scene {name}: track file {path} does not exist")
     min_conf = float(cfg.min_confidence)
+    untracked = str(cfg.get("untracked_ids") or "error")
+    if untracked not in ("error", "detections"):
+        raise DataError(f"mot: data.untracked_ids={untracked!r}: expected error or detections")
     skip_bad = flag(cfg, "skip_bad_boxes")
     skips = Skips(str(path))
 
@@ -93,8 +98,11 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
         if box is None:
             continue
         persons = rows.setdefault(frame, {})
+        if track < 0 and untracked == "detections":
+            track = -1 - sum(1 for t in persons if t < 0)
         if track in persons:
-            hint = " (id -1 marks untracked detections: run a tracker first)" if track < 0 else ""
+            hint = (" (id -1 marks untracked detections: run a tracker first, or set data.untracked_ids=detections)"
+                    if track < 0 else "")
             raise DataError(f"{where}: id {track} appears twice in frame {frame}{hint}")
         persons[track] = Person(track_id=track, box=box)
 
