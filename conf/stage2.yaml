@@ -36,7 +36,8 @@ sampler:
 
 temporal:
   window_s: 0.0             # >0: type probabilities averaged over the pair's last window_s seconds (causal). 0 = per
-                            # frame: on CAVIAR val a 1 s window lowered macro F1 0.921 -> 0.843 (type changes lag)
+                            # frame: CAVIAR cross-validation (`pairint cv stage2 ... features=motion`, seed 42) pooled
+                            # macro F1 0 s 86.3, 0.5 s 86.2, 1 s 84.7 (the average lags behind type changes)
 
 augment:
   hflip: 0.5                # probability of mirroring a sample (crops mirrored; geometry/motion are mirror-invariant)
