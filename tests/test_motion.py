@@ -489,3 +489,18 @@ def test_stage2_featurizer_converts_each_frame_once_and_shares_its_flow(cfg, mon
                                     np.array([0, 0, 1]), np.array([1, 2, 2]), 0.1, 72.0,
                                     Stage2FeatureConfig.from_config({**OmegaConf.to_container(cfg), "set": "both"}))
     np.testing.assert_allclose(np.vstack([first, rest]), expected[:, feat.flow_cols], rtol=1e-6, atol=1e-6)
+
+
+def test_stage2_featurizer_track_motion_measures_walkers_in_box_heights_per_second(cfg):
+    from pairint.features.pair_features import Stage2Featurizer
+
+    feat = Stage2Featurizer(OmegaConf.merge(cfg, {"set": "motion", "motion": "track"}), None)
+    assert not feat.needs_pixels
+    ids = np.array([4, 7])
+    for k in range(30):  # 10 fps, 3 s: both walk side by side at 0.5 box heights (40 px) per second
+        x = 10.0 + 2.0 * k
+        feat.update(k / 10.0, ids, np.array([[x, 20.0, 20, 40], [x + 30, 20.0, 20, 40]]))
+    f = dict(zip(feat.names, feat.features(np.array([0]), np.array([1]), 120.0)[0]))
+    assert f["track_valid"] == 1.0
+    assert f["track_mean_speed"] == pytest.approx(0.5, rel=1e-4) and f["track_heading_cos"] == pytest.approx(1.0)
+    assert f["track_speed_diff"] == pytest.approx(0.0, abs=1e-5) and f["track_speed_ratio"] == pytest.approx(1.0)

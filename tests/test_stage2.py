@@ -54,6 +54,8 @@ def test_track_motion_needs_no_pixels(tiny_demo, tmp_path):
     t = stage2_table(cfg, "train")
     assert any(n.startswith("track_") for n in t.feature_names)
     assert np.isfinite(t.x).all()
+    valid = t.x[:, t.feature_names.index("track_valid")] == 1
+    assert valid.any() and (t.x[valid, t.feature_names.index("track_mean_speed")] > 0).any()  # the demo walkers move
 
 
 def test_backbone_run_is_tagged_random(tiny_demo, tmp_path):

@@ -124,6 +124,8 @@ class Stage2Featurizer:
         self._curr = (image if self.use_flow else None, None)
         self._time, self._ids, self._boxes = time, ids, boxes
         self._field = None
+        if self.history is not None:
+            self.history.update(time, ids, boxes)
 
     def _grey(self, which: str) -> np.ndarray:
         # converted at most once per frame: the current frame's grey is kept as the next frame's previous one
@@ -132,8 +134,6 @@ class Stage2Featurizer:
             grey = self._flow.grey(image)
             setattr(self, which, (image, grey))
         return grey
-        if self.history is not None:
-            self.history.update(time, ids, boxes)
 
     def features(self, ia, ib, image_height: float) -> np.ndarray:
         cols = []
