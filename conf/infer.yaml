@@ -8,6 +8,8 @@ defaults:
 
 input: null                 # a video file or a folder of numbered images
 boxes: null                 # person boxes with track ids: CVML .xml or MOT .txt (frame,id,x,y,w,h,...)
+boxes_min_confidence: null  # MOT rows with a lower conf are dropped (a det.txt's detector threshold); null:
+                            # conf/data/mot.yaml's min_confidence
 out: runs/infer
 stage1: runs/demo/stage1/best.ckpt
 stage2: runs/demo/stage2/best.ckpt   # null: Stage 1 and groups only, no interaction types

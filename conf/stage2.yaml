@@ -36,7 +36,7 @@ sampler:
 
 temporal:
   window_s: 0.0             # >0: type probabilities averaged over the pair's last window_s seconds (causal). 0 = per
-                            # frame: CAVIAR cross-validation (`pairint cv stage2 ... features=motion`, seed 42) pooled
+                            # frame: CAVIAR cross-validation (`pairint cv stage2 ... features=motion`, seed 42 only) pooled
                             # macro F1 0 s 86.3, 0.5 s 86.2, 1 s 84.7 (the average lags behind type changes)
 
 augment:

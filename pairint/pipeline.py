@@ -273,12 +273,9 @@ class Pipeline:
                             "may shift)", self.flow_config.get("backend"), self.flow_config.get("scale"),
                             trained_flow.get("backend"), trained_flow.get("scale"))
             try:
+                # builds its flow estimator now, so a bad flow config fails here, not on the second frame
                 self.stage2_featurizer = Stage2Featurizer(OmegaConf.create(c2["features"]),
                                                           OmegaConf.create(self.flow_config))
-                from pairint.features.flow import FlowConfig
-
-                if self.stage2_featurizer.use_flow:
-                    FlowConfig.from_config(self.flow_config)  # fail here, not on the second frame
             except (KeyError, ValueError) as exc:
                 raise ValueError(f"Stage 2 model: its training feature / flow config (with the overrides) does not "
                                  f"fit this version of pairint ({exc}); retrain it or fix the override") from exc
@@ -562,6 +559,8 @@ def read_box_file(path: Path, cfg: DictConfig, info: dict) -> tuple[dict[int, tu
     dcfg.labelled = False
     if "untracked_ids" in dcfg:
         dcfg.untracked_ids = "detections"  # negative ids are detections without a track: the pipeline tracks them
+    if cfg.get("boxes_min_confidence") is not None and "min_confidence" in dcfg:
+        dcfg.min_confidence = float(cfg.boxes_min_confidence)  # the detector threshold, for a det.txt
     # the frames come from input=, so the reader needs the size and rate from there when its conf has none
     for key, value in (("image_width", info["width"]), ("image_height", info["height"]),
                        ("fps", cfg.fps or fps or info["fps"] or 1.0)):
@@ -569,9 +568,13 @@ def read_box_file(path: Path, cfg: DictConfig, info: dict) -> tuple[dict[int, tu
             dcfg[key] = value
     scenes = get_reader(str(fmt.reader)).read_scenes(path.parent, [path.stem], dcfg)
     first = int(fmt.first_frame)
-    untracked = any((f.track_ids() < 0).any() for f in scenes[0].frames)
+    n_untracked = sum(int((f.track_ids() < 0).sum()) for f in scenes[0].frames)
+    untracked = n_untracked > 0
     if untracked:
-        log.info("boxes=%s has untracked detections (negative ids): the tracker links them", path)
+        n_rows = sum(len(f.persons) for f in scenes[0].frames)
+        (log.warning if n_untracked < n_rows else log.info)(
+            "boxes=%s: %d of %d boxes are untracked detections (negative ids): the tracker links all of them%s",
+            path, n_untracked, n_rows, ", the file's own track ids are not used" if n_untracked < n_rows else "")
     frames = {}
     for frame in scenes[0].frames:
         # ids None: the pipeline tracks the boxes (a file mixing tracks and detections is tracked whole)

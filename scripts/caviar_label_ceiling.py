@@ -11,7 +11,8 @@ together) and, separately, each person with a movement (walking, running, active
   speed (pairint's :class:`~pairint.features.motion.TrackHistory`, least squares over the last
   ``window_s``, in box heights per second) exceeds one threshold, chosen on the very clips it is scored on
   (an optimistic bound). ``lag_s > 0`` takes each speed ``lag_s`` later (the nearest frame), so the window
-  sees the future, which a robot cannot; ``lag_s = window_s / 2`` centres it on the labelled frame.
+  sees the future, which a robot cannot; ``lag_s = window_s / 2`` centres it on the labelled frame. A member
+  no longer in view ``lag_s`` later keeps the causal speed of the labelled frame.
 
     python scripts/caviar_label_ceiling.py ../shared/data/caviar
 """

@@ -318,7 +318,8 @@ def test_mot_untracked_detections_are_read_as_separate_persons_when_asked(tmp_pa
     cfg, path = mot_file(tmp_path, "1,-1,10,20,30,60,0.9\n1,-1,50,20,30,60,0.8\n2,-1,12,20,30,60,0.9\n")
     cfg.untracked_ids = "detections"
     frames = read(cfg)[0].frames
-    assert [sorted(f.track_ids().tolist()) for f in frames] == [[-2, -1], [-1]]
+    # one-frame tracks numbered through the file: no id links two detections
+    assert [sorted(f.track_ids().tolist()) for f in frames] == [[-2, -1], [-3]]
     np.testing.assert_allclose(frames[0].boxes()[frames[0].track_ids() == -2][0], [50, 20, 30, 60])
     cfg.untracked_ids = "drop"
     with raises_naming("mot", "untracked_ids='drop'"):

@@ -460,7 +460,7 @@ def test_track_motion_needs_only_the_track_section(cfg):
         pair_track_features(v, ok, boxes, [0], [1], section)
 
 
-def test_stage2_featurizer_converts_each_frame_once_and_shares_its_flow(cfg, monkeypatch):
+def test_stage2_featurizer_converts_each_frame_once_shares_its_flow_and_survives_buffer_reuse(cfg, monkeypatch):
     import pairint.features.flow as flow_module
     from pairint.features.pair_features import Stage2Featurizer
 
@@ -476,19 +476,24 @@ def test_stage2_featurizer_converts_each_frame_once_and_shares_its_flow(cfg, mon
     calls = []
     real_raw = feat._flow.raw_flow
     monkeypatch.setattr(feat._flow, "raw_flow", lambda a, b: calls.append(1) or real_raw(a, b))
-    feat.update(0.0, ids, boxes, frames[0])
-    feat.update(0.1, ids, boxes, frames[1])  # frames without features asked for are not converted
-    assert not conversions
-    feat.features(np.array([0]), np.array([1]), 72.0)
+    buffer = frames[0].copy()
+    feat.update(0.0, ids, boxes, buffer)
+    buffer[:] = frames[1]  # a camera driver reusing its buffer: the previous frame must already be kept
+    feat.update(0.1, ids, boxes, buffer)
+    from_buffer = feat.features(np.array([0]), np.array([1]), 72.0)
     feat.update(0.2, ids, boxes, frames[2])
     first = feat.features(np.array([0]), np.array([1]), 72.0)
     rest = feat.features(np.array([0, 1]), np.array([2, 2]), 72.0)
     assert len(conversions) == 3  # frames 0, 1, 2 once each: frame 1 is not converted again as the previous one
     assert len(calls) == 2  # one flow per frame, whichever pairs ask
+    motion_cfg = Stage2FeatureConfig.from_config({**OmegaConf.to_container(cfg), "set": "both"})
     expected = pair_motion_features(dense_flow(frames[1], frames[2], flow_cfg, boxes=boxes), boxes,
-                                    np.array([0, 0, 1]), np.array([1, 2, 2]), 0.1, 72.0,
-                                    Stage2FeatureConfig.from_config({**OmegaConf.to_container(cfg), "set": "both"}))
+                                    np.array([0, 0, 1]), np.array([1, 2, 2]), 0.1, 72.0, motion_cfg)
     np.testing.assert_allclose(np.vstack([first, rest]), expected[:, feat.flow_cols], rtol=1e-6, atol=1e-6)
+    expected_01 = pair_motion_features(dense_flow(frames[0], frames[1], flow_cfg, boxes=boxes), boxes,
+                                       np.array([0]), np.array([1]), 0.1, 72.0, motion_cfg)
+    np.testing.assert_allclose(from_buffer, expected_01[:, feat.flow_cols], rtol=1e-6, atol=1e-6)
+    assert np.abs(from_buffer).sum() > 0
 
 
 def test_stage2_featurizer_track_motion_measures_walkers_in_box_heights_per_second(cfg):

@@ -362,6 +362,10 @@ def test_infer_tracks_a_mot_file_of_untracked_detections(models, demo_scene, tmp
     confirmed = [r for r in recs[0] if r["persons"]]
     assert confirmed and all(p["id"] >= 0 for r in confirmed for p in r["persons"])
     assert 1 < len(confirmed[-1]["persons"]) <= len(scene.frames[-1].persons)  # newcomers still unconfirmed
+    # the det.txt's detector threshold: every row has conf 1, so 2 drops them all
+    infer_command(load_config("infer", [*common, f"boxes={det}", f"out={tmp_path / 'strict'}", "boxes_min_confidence=2"]))
+    strict = [json.loads(line) for line in (tmp_path / "strict" / "frames.jsonl").read_text().splitlines()]
+    assert len(strict) == len(scene.frames) and not any(r["persons"] for r in strict)
 
 
 def test_infer_reports_bad_inputs(models, tmp_path):
@@ -428,3 +432,35 @@ def test_pets_with_the_hog_detector_and_tracker(models, tmp_path):
     recs = [json.loads(line) for line in (tmp_path / "frames.jsonl").read_text().splitlines()]
     assert len(recs[0]["persons"]) == 0 and len(recs[-1]["persons"]) >= 3  # tracks confirmed after 2 hits
     assert "detection" in recs[-1]["timings_ms"]
+
+
+def test_pipeline_computes_the_features_training_tables_hold(models, demo_scene, tiny_demo, tmp_path):
+    from pairint.tasks.stage1 import stage1_table
+    from pairint.tasks.stage2 import stage2_table
+
+    scene, images = demo_scene
+    s1, s2 = models
+    pipe = Pipeline.from_checkpoints(s1, s2, threshold=0.0)  # every pair together: Stage 2 sees them all
+    seen = {1: {}, 2: {}}
+
+    def recording(stage, featurizer):
+        inner = featurizer.features
+
+        def features(ia, ib, *args):
+            x = inner(ia, ib, *args)
+            for a, b, row in zip(featurizer._ids[ia], featurizer._ids[ib], x):
+                seen[stage][(frame_index, *sorted((int(a), int(b))))] = row
+            return x
+        featurizer.features = features
+
+    recording(1, pipe.stage1_featurizer)
+    recording(2, pipe.stage2_featurizer)
+    for frame, image in zip(scene.frames, images):
+        frame_index = frame.index
+        pipe.step(image, frame.boxes(), frame.track_ids(), time=frame.time)
+    for stage, table in ((1, stage1_table(load_config("stage1", [*tiny_demo, f"cache.dir={tmp_path}"]), "test")),
+                         (2, stage2_table(load_config("stage2", [*tiny_demo, f"cache.dir={tmp_path}"]), "test"))):
+        rows = {(int(f), *sorted((int(a), int(b)))): x for f, a, b, x in zip(table.frame, table.track_a, table.track_b, table.x)}
+        common = sorted(set(rows) & set(seen[stage]))
+        assert len(common) == len(rows) > 0  # every training row was computed online too
+        np.testing.assert_allclose([seen[stage][k] for k in common], [rows[k] for k in common], rtol=1e-5, atol=1e-5)

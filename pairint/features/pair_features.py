@@ -110,8 +110,7 @@ class Stage2Featurizer:
             from pairint.features.motion import TrackHistory
 
             self.history = TrackHistory.from_config(self._parsed)
-        # (BGR image, its working-scale grey or None until flow needs it) of the previous and this frame
-        self._prev = self._curr = (None, None)
+        self._prev_grey = self._grey = None  # working-scale grey images of the previous and this frame
         self._prev_time = self._time = None
         self._field = None  # this frame's flow, computed on first use and shared by every later call
 
@@ -120,20 +119,14 @@ class Stage2Featurizer:
         return self._prev_time is not None
 
     def update(self, time: float, ids: np.ndarray, boxes: np.ndarray, image: np.ndarray | None = None) -> None:
-        self._prev, self._prev_time = self._curr, self._time
-        self._curr = (image if self.use_flow else None, None)
+        self._prev_grey, self._prev_time = self._grey, self._time
+        # converted now, once: the grey is kept as the next frame's previous one, and a caller may reuse its
+        # image buffer for the next frame
+        self._grey = self._flow.grey(image) if self.use_flow and image is not None else None
         self._time, self._ids, self._boxes = time, ids, boxes
         self._field = None
         if self.history is not None:
             self.history.update(time, ids, boxes)
-
-    def _grey(self, which: str) -> np.ndarray:
-        # converted at most once per frame: the current frame's grey is kept as the next frame's previous one
-        image, grey = getattr(self, which)
-        if grey is None:
-            grey = self._flow.grey(image)
-            setattr(self, which, (image, grey))
-        return grey
 
     def features(self, ia, ib, image_height: float) -> np.ndarray:
         cols = []
@@ -142,10 +135,10 @@ class Stage2Featurizer:
         if self.use_flow:
             from pairint.features.motion import pair_motion_features
 
-            if self._prev[0] is None or self._curr[0] is None:
+            if self._prev_grey is None or self._grey is None:
                 raise ValueError("flow motion features need this frame's and the previous frame's image")
             if self._field is None:
-                self._field = self._flow.grey_flow(self._grey("_prev"), self._grey("_curr"), self._boxes)
+                self._field = self._flow.grey_flow(self._prev_grey, self._grey, self._boxes)
             f10 = pair_motion_features(self._field, self._boxes, ia, ib, self._time - self._prev_time, image_height,
                                        self._parsed)
             cols.append(f10[:, self.flow_cols])

@@ -10,7 +10,8 @@ n-th image in number order).
 ``data.min_confidence`` are dropped; a row without the conf column is kept. Image size and fps come from conf
 or, when null there, from the video (fps) / video or first image (size). A negative id (``det.txt``'s -1 for
 untracked detections) is an error unless ``data.untracked_ids=detections``: then each such row is its own
-person, numbered -1, -2, ... within its frame (ids that do not link frames; a tracker must).
+one-frame track, numbered -1, -2, ... through the file (nothing links two frames; a tracker must). Rows dropped
+for their confidence are counted in one warning.
 """
 
 from __future__ import annotations
@@ -66,6 +67,7 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
         raise DataError(f"mot: data.untracked_ids={untracked!r}: expected error or detections")
     skip_bad = flag(cfg, "skip_bad_boxes")
     skips = Skips(str(path))
+    next_untracked = -1
 
     rows: dict[int, dict[int, Person]] = {}
     for lineno, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
@@ -89,6 +91,7 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
             except ValueError:
                 raise DataError(f"{where}: conf {tokens[CONF_COLUMN].strip()!r} is not a number") from None
             if not conf >= min_conf:  # NaN confidence fails too
+                skips.add(f"rows with conf below data.min_confidence={min_conf:g}", where)
                 continue
         try:
             box_values = [float(t) for t in tokens[2:6]]
@@ -99,7 +102,7 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
             continue
         persons = rows.setdefault(frame, {})
         if track < 0 and untracked == "detections":
-            track = -1 - sum(1 for t in persons if t < 0)
+            track, next_untracked = next_untracked, next_untracked - 1
         if track in persons:
             hint = (" (id -1 marks untracked detections: run a tracker first, or set data.untracked_ids=detections)"
                     if track < 0 else "")

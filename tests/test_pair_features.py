@@ -1,0 +1,94 @@
+"""The per-frame featurizers shared by training tables and the streaming pipeline (pairint.features.pair_features):
+on the last of several frames whose persons move at different, changing speeds, every column equals what
+the underlying feature functions give for that frame, so a zeroed, stale or swapped source cannot pass."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from pairint.features.geometry import stage1_pair_features, stage2_box_features
+from pairint.features.motion import TRACK_FEATURE_NAMES, TrackHistory, pair_track_features
+from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+FPS = 10.0
+
+
+@pytest.fixture(scope="module")
+def motion_cfg():
+    return OmegaConf.load(CONF / "features" / "stage2.yaml")
+
+
+def walking_frames(n: int = 8):
+    """(time, ids, boxes) per frame: three persons, each at its own speed; on the last frame person 5
+    turns back and person 9 stops, so a featurizer one frame behind gives other values."""
+    ids = np.array([2, 5, 9])
+    frames = []
+    pos = np.array([[20.0, 30.0], [80.0, 40.0], [140.0, 35.0]])
+    vel = np.array([[1.0, 0.0], [3.0, 0.5], [-2.0, 1.0]])  # px per frame
+    for k in range(n):
+        if k == n - 1:
+            vel = np.array([[1.0, 0.0], [-3.0, 0.5], [0.0, 0.0]])
+        pos = pos + vel
+        size = np.array([[20.0, 50.0], [24.0, 60.0], [18.0 + k, 45.0 + 2 * k]])  # person 9 comes closer
+        frames.append((k / FPS, ids, np.hstack([pos, size])))
+    return frames
+
+
+def independent_track(frames, motion_cfg, ia, ib):
+    history = TrackHistory.from_config(motion_cfg)
+    for t, ids, boxes in frames:
+        history.update(t, ids, boxes)
+    vel, valid = history.velocities(frames[-1][1])
+    assert valid.all()
+    return pair_track_features(vel, valid, frames[-1][2], ia, ib, motion_cfg)
+
+
+PAIRS = (np.array([0, 0, 1]), np.array([1, 2, 2]))
+
+
+@pytest.mark.parametrize("track_columns", [None, ["track_velocity_diff"]])
+def test_stage1_featurizer_matches_geometry_and_track_of_the_last_frame(motion_cfg, track_columns):
+    feat = Stage1Featurizer(OmegaConf.create({"set": "geometry+track", "track_columns": track_columns}), motion_cfg)
+    frames = walking_frames()
+    for t, ids, boxes in frames:
+        feat.update(t, ids, boxes)
+    ia, ib = PAIRS
+    got = feat.features(ia, ib, 320.0, 240.0, False)
+    geometry = stage1_pair_features(frames[-1][2], ia, ib, 320.0, 240.0, False)
+    cols = [TRACK_FEATURE_NAMES.index(c) for c in (track_columns or TRACK_FEATURE_NAMES)]
+    track = independent_track(frames, motion_cfg, ia, ib)[:, cols]
+    np.testing.assert_allclose(got, np.hstack([geometry, track]), rtol=1e-6, atol=1e-6)
+    assert np.abs(geometry).sum() > 0 and np.abs(track).sum() > 0
+    # one frame behind would differ: the turn and the stop change the track columns
+    behind = independent_track(frames[:-1], motion_cfg, ia, ib)[:, cols]
+    assert not np.allclose(track, behind, atol=1e-3)
+
+
+def test_stage2_featurizer_matches_box_geometry_and_track_of_the_last_frame(motion_cfg):
+    feat = Stage2Featurizer(OmegaConf.merge(motion_cfg, {"set": "both", "motion": "track"}), None)
+    frames = walking_frames()
+    for t, ids, boxes in frames:
+        feat.update(t, ids, boxes)
+    ia, ib = PAIRS
+    got = feat.features(ia, ib, 240.0)
+    geometry = stage2_box_features(frames[-1][2], ia, ib, 240.0)
+    track = independent_track(frames, motion_cfg, ia, ib)
+    np.testing.assert_allclose(got, np.hstack([geometry, track]), rtol=1e-6, atol=1e-6)
+    assert np.abs(geometry).sum() > 0 and len(np.unique(track[:, TRACK_FEATURE_NAMES.index("track_mean_speed")])) == 3
+    swapped = feat.features(ib, ia, 240.0)  # pair features are symmetric: (B, A) gives (A, B)
+    np.testing.assert_allclose(swapped, got, rtol=1e-6, atol=1e-6)
+
+
+def test_stage2_featurizer_reset_forgets_the_previous_scene(motion_cfg):
+    feat = Stage2Featurizer(OmegaConf.merge(motion_cfg, {"set": "motion", "motion": "track"}), None)
+    for t, ids, boxes in walking_frames():
+        feat.update(t, ids, boxes)
+    feat.reset()
+    t, ids, boxes = walking_frames()[0]
+    feat.update(t, ids, boxes)
+    assert not feat.features(*PAIRS, 240.0).any()  # one frame of history: no valid velocity yet
