@@ -65,6 +65,26 @@ def test_cache_reused_and_rebuilt_on_config_change(tiny_demo, tmp_path):
     assert t1.x.shape == (len(t1), 7) and set(np.unique(t1.interacting)) <= {0, 1}
 
 
+def test_editing_feature_code_rebuilds_the_cache(tiny_demo, tmp_path, monkeypatch):
+    import pairint.features.cache as cache
+
+    module = tmp_path / "mods" / "pairint_test_feature_code.py"  # stands in for a feature module being edited
+    module.parent.mkdir()
+    module.write_text("SCALE = 1\n")
+    monkeypatch.syspath_prepend(str(module.parent))
+    monkeypatch.setitem(cache.FEATURE_MODULES, "stage1", (*cache.FEATURE_MODULES["stage1"], module.stem))
+    cfg = load_config("stage1", [*tiny_demo, f"cache.dir={tmp_path / 'c'}", "features.set=geometry"])
+    npz = lambda: sorted((tmp_path / "c").rglob("*.npz"))  # noqa: E731
+    stage1_table(cfg, "train")
+    stage1_table(cfg, "train")
+    assert len(npz()) == 1  # same code: reused
+    appearance = cache.cache_key("appearance", cfg.data, ["demo_000"], {})
+    module.write_text("SCALE = 2\n")
+    stage1_table(cfg, "train")
+    assert len(npz()) == 2  # built again, not served from the old code's file
+    assert cache.cache_key("appearance", cfg.data, ["demo_000"], {}) == appearance  # other kinds keep theirs
+
+
 def test_shards_merge_to_the_same_table(tiny_demo, tmp_path):
     cfg = load_config("stage1", [*tiny_demo, f"cache.dir={tmp_path / 'c'}", "data.splits.train=[demo_000,demo_001]"])
     whole = stage1_table(cfg, "train")

@@ -1,5 +1,5 @@
 """Cached pair tables under ``data/cache/``: built once per (dataset, split, feature config), written
-atomically, reused on rerun, rebuilt when the config changes. Extraction can be split across workers with
+atomically, reused on rerun, rebuilt when the config or the feature code changes. Extraction can be split across workers with
 ``cache.shard=I/N`` (each worker builds every N-th scene); shards are merged on load."""
 
 from __future__ import annotations
@@ -18,7 +18,16 @@ from pairint.data.schema import Scene
 from pairint.io import atomic_write
 
 log = logging.getLogger(__name__)
-CACHE_VERSION = 5  # bump when a feature definition changes
+CACHE_VERSION = 5  # bump when a feature definition changes outside the modules below
+# The source of the modules that compute each kind of table is part of its key, so that editing feature
+# code rebuilds the cache instead of silently serving features of the old code.
+FEATURE_MODULES = {
+    "stage1": ("pairint.data.pairs", "pairint.features.geometry", "pairint.features.motion",
+               "pairint.features.pair_features"),
+    "stage2": ("pairint.data.pairs", "pairint.features.geometry", "pairint.features.motion",
+               "pairint.features.pair_features", "pairint.features.flow"),
+    "appearance": ("pairint.features.appearance",),
+}
 
 
 @dataclass
@@ -134,14 +143,27 @@ def parse_shard(spec) -> tuple[int, int] | None:
     return i, n
 
 
+def source_digest(modules: Sequence[str]) -> str:
+    """Hash of the source files of ``modules`` (importable names)."""
+    import importlib.util
+
+    h = hashlib.sha1()
+    for name in modules:
+        h.update(name.encode())
+        h.update(Path(importlib.util.find_spec(name).origin).read_bytes())
+    return h.hexdigest()[:16]
+
+
 def cache_key(kind: str, data_cfg: DictConfig, scene_names: Sequence[str], feature_cfg) -> str:
-    """Hash of everything that changes a table's content."""
+    """Hash of everything that changes a table's content: data config, scenes, feature config and the
+    source of the feature modules of ``kind`` (FEATURE_MODULES)."""
     data = OmegaConf.to_container(data_cfg, resolve=True)
     for k in ("split", "splits", "obtain"):
         data.pop(k, None)
     feats = OmegaConf.to_container(feature_cfg, resolve=True) if isinstance(feature_cfg, DictConfig) else feature_cfg
     blob = json.dumps({"v": CACHE_VERSION, "kind": kind, "data": data, "scenes": list(scene_names),
-                       "features": feats}, sort_keys=True, default=str)
+                       "features": feats, "code": source_digest(FEATURE_MODULES.get(kind, ()))},
+                      sort_keys=True, default=str)
     return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
 
