@@ -72,7 +72,7 @@ def _vtest_workload(cfg: DictConfig, n_images: int) -> Workload:
     from pairint.pipeline import input_frames, read_box_file
 
     frames, info = input_frames(Path(cfg.video))
-    box_frames, fps = read_box_file(Path(cfg.boxes), cfg, info)
+    box_frames, fps, _ = read_box_file(Path(cfg.boxes), cfg, info)  # bench times ids as given
     w, h = int(cfg.width), int(cfg.height)
     sx, sy = w / info["width"], h / info["height"]
     rng = np.random.default_rng(int(cfg.seed))

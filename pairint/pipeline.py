@@ -534,10 +534,11 @@ def input_frames(path: Path, start: int = 0) -> tuple[Iterator[tuple[int, np.nda
     return video(), info
 
 
-def read_box_file(path: Path, cfg: DictConfig, info: dict) -> tuple[dict[int, tuple[np.ndarray, np.ndarray]], float | None]:
+def read_box_file(path: Path, cfg: DictConfig, info: dict) -> tuple[dict[int, tuple[np.ndarray, np.ndarray]], float | None, bool]:
     """Person boxes of a CVML (.xml) or MOT (.txt) file, by 0-based frame position: ``{pos: (ids, boxes)}``,
-    and the fps its data config gives (None when it has none). The reader's settings come from the data
-    config named in ``box_formats`` (``conf/data/<name>.yaml``)."""
+    the fps its data config gives (None when it has none), and whether its ids are tracks (False when any box
+    is an untracked detection, a negative id, so a tracker must link them). The reader's settings come from
+    the data config named in ``box_formats`` (``conf/data/<name>.yaml``)."""
     from pairint.config import conf_dir
     from pairint.data.readers import get_reader
 
@@ -568,18 +569,15 @@ def read_box_file(path: Path, cfg: DictConfig, info: dict) -> tuple[dict[int, tu
             dcfg[key] = value
     scenes = get_reader(str(fmt.reader)).read_scenes(path.parent, [path.stem], dcfg)
     first = int(fmt.first_frame)
-    n_untracked = sum(int((f.track_ids() < 0).sum()) for f in scenes[0].frames)
-    untracked = n_untracked > 0
-    if untracked:
-        n_rows = sum(len(f.persons) for f in scenes[0].frames)
-        (log.warning if n_untracked < n_rows else log.info)(
-            "boxes=%s: %d of %d boxes are untracked detections (negative ids): the tracker links all of them%s",
-            path, n_untracked, n_rows, ", the file's own track ids are not used" if n_untracked < n_rows else "")
-    frames = {}
-    for frame in scenes[0].frames:
-        # ids None: the pipeline tracks the boxes (a file mixing tracks and detections is tracked whole)
-        frames[frame.index - first] = (None if untracked else frame.track_ids(), frame.boxes())
-    return frames, (float(fps) if fps else None)
+    frames = {frame.index - first: (frame.track_ids(), frame.boxes()) for frame in scenes[0].frames}
+    n_untracked = sum(int((ids < 0).sum()) for ids, _ in frames.values())
+    n_boxes = sum(len(ids) for ids, _ in frames.values())
+    if 0 < n_untracked < n_boxes:  # a file mixing tracks and detections is tracked whole
+        log.warning("boxes=%s: %d of %d boxes are untracked detections (negative ids): the tracker links all of "
+                    "them, the file's own track ids are not used", path, n_untracked, n_boxes)
+    elif n_untracked:
+        log.info("boxes=%s: untracked detections (negative ids): the tracker links them", path)
+    return frames, (float(fps) if fps else None), n_untracked == 0
 
 
 # ------------------------------------------------------------------------------------------------ infer
@@ -614,13 +612,14 @@ def infer_command(cfg: DictConfig) -> dict:
         detector = None
         box_frames = None
         data_fps = None
+        tracked = False  # a detector's boxes have no ids
         if cfg.get("detector"):
             if cfg.get("boxes"):
                 log.warning("detector=%s given: boxes=%s is ignored", cfg.detector.name, cfg.boxes)
             detector = build_detector(cfg.detector)
             source = f"detector:{cfg.detector.name}"
         elif cfg.get("boxes"):
-            box_frames, data_fps = read_box_file(Path(cfg.boxes), cfg, info)
+            box_frames, data_fps, tracked = read_box_file(Path(cfg.boxes), cfg, info)
             source = f"file:{cfg.boxes}"
         else:
             raise ValueError("pairint infer needs boxes=FILE (CVML .xml / MOT .txt) or detector=hog|yolo")
@@ -630,9 +629,8 @@ def infer_command(cfg: DictConfig) -> dict:
         pcfg = pipeline_config(cfg)
         pcfg.fps = fps
         pipeline = Pipeline(load_stage1(cfg.stage1), load_stage2(cfg.stage2) if cfg.get("stage2") else None, pcfg)
-        # boxes without ids (a detector's, or a MOT file of untracked detections) go through the tracker
-        retrack = str(cfg.track) == "always" or (box_frames is not None and any(
-            ids is None for ids, _ in box_frames.values()))
+        # boxes without track ids (a detector's, or a MOT file of untracked detections) go through the tracker
+        retrack = str(cfg.track) == "always" or not tracked
         if str(cfg.track) not in ("auto", "always"):
             raise ValueError(f"track={cfg.track!r}: expected auto (track detections only) or always")
 

@@ -107,8 +107,9 @@ def slowest_member_speeds(path: Path, cfg, lag_s: float) -> tuple[list[int], lis
     speed, labels = {}, []
     for n, objects, groups in typed_frames(path, group_types(cfg)):
         ids = list(objects)
-        history.update(n / fps, [int(i) for i in ids], np.array([b for _, b in objects.values()]).reshape(-1, 4))
-        vel, valid = history.velocities([int(i) for i in ids])
+        track_ids = [int(i) for i in ids]
+        history.update(n / fps, track_ids, np.array([b for _, b in objects.values()]).reshape(-1, 4))
+        vel, valid = history.velocities(track_ids)
         speed.update({(n, i): float(np.hypot(*v)) if ok else 0.0 for i, v, ok in zip(ids, vel, valid)})
         labels += [(n, members, kind) for members, kind in groups]
     lag = int(lag_s * fps + 0.5)  # the nearest frame (round() would take 12 for 12.5)

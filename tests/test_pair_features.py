@@ -6,12 +6,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
+from pairint.features.flow import dense_flow
 from pairint.features.geometry import stage1_pair_features, stage2_box_features
-from pairint.features.motion import TRACK_FEATURE_NAMES, TrackHistory, pair_track_features
+from pairint.features.motion import (
+    TRACK_FEATURE_NAMES,
+    Stage2FeatureConfig,
+    TrackHistory,
+    pair_motion_features,
+    pair_track_features,
+)
 from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
@@ -92,3 +100,51 @@ def test_stage2_featurizer_reset_forgets_the_previous_scene(motion_cfg):
     t, ids, boxes = walking_frames()[0]
     feat.update(t, ids, boxes)
     assert not feat.features(*PAIRS, 240.0).any()  # one frame of history: no valid velocity yet
+
+
+def test_stage2_featurizer_converts_each_frame_once_shares_its_flow_and_survives_buffer_reuse(motion_cfg, monkeypatch):
+    import pairint.features.flow as flow_module
+
+    flow_cfg = OmegaConf.load(CONF / "flow" / "farneback.yaml")
+    rng = np.random.default_rng(0)
+    frames = [cv2.GaussianBlur(rng.integers(0, 255, (72, 96, 3), dtype=np.uint8), (0, 0), 2.0) for _ in range(3)]
+    boxes = np.array([[10.0, 10, 20, 40], [50, 12, 20, 40], [30, 20, 18, 36]])
+    ids = np.arange(3)
+    conversions = []
+    real_grey = flow_module.grey_at_scale
+    monkeypatch.setattr(flow_module, "grey_at_scale", lambda img, s: conversions.append(1) or real_grey(img, s))
+    feat = Stage2Featurizer(OmegaConf.merge(motion_cfg, {"set": "motion", "motion": "flow"}), flow_cfg)
+    calls = []
+    real_raw = feat._flow.raw_flow
+    monkeypatch.setattr(feat._flow, "raw_flow", lambda a, b: calls.append(1) or real_raw(a, b))
+    buffer = frames[0].copy()
+    feat.update(0.0, ids, boxes, buffer)
+    buffer[:] = frames[1]  # a camera driver reusing its buffer: the previous frame must already be kept
+    feat.update(0.1, ids, boxes, buffer)
+    from_buffer = feat.features(np.array([0]), np.array([1]), 72.0)
+    feat.update(0.2, ids, boxes, frames[2])
+    first = feat.features(np.array([0]), np.array([1]), 72.0)
+    rest = feat.features(np.array([0, 1]), np.array([2, 2]), 72.0)
+    assert len(conversions) == 3  # frames 0, 1, 2 once each: frame 1 is not converted again as the previous one
+    assert len(calls) == 2  # one flow per frame, whichever pairs ask
+    motion_cfg = Stage2FeatureConfig.from_config({**OmegaConf.to_container(motion_cfg), "set": "both"})
+    expected = pair_motion_features(dense_flow(frames[1], frames[2], flow_cfg, boxes=boxes), boxes,
+                                    np.array([0, 0, 1]), np.array([1, 2, 2]), 0.1, 72.0, motion_cfg)
+    np.testing.assert_allclose(np.vstack([first, rest]), expected[:, feat.flow_cols], rtol=1e-6, atol=1e-6)
+    expected_01 = pair_motion_features(dense_flow(frames[0], frames[1], flow_cfg, boxes=boxes), boxes,
+                                       np.array([0]), np.array([1]), 0.1, 72.0, motion_cfg)
+    np.testing.assert_allclose(from_buffer, expected_01[:, feat.flow_cols], rtol=1e-6, atol=1e-6)
+    assert np.abs(from_buffer).sum() > 0
+
+
+def test_stage2_featurizer_track_motion_measures_walkers_in_box_heights_per_second(motion_cfg):
+    feat = Stage2Featurizer(OmegaConf.merge(motion_cfg, {"set": "motion", "motion": "track"}), None)
+    assert not feat.needs_pixels
+    ids = np.array([4, 7])
+    for k in range(30):  # 10 fps, 3 s: both walk side by side at 0.5 box heights (40 px) per second
+        x = 10.0 + 2.0 * k
+        feat.update(k / 10.0, ids, np.array([[x, 20.0, 20, 40], [x + 30, 20.0, 20, 40]]))
+    f = dict(zip(feat.names, feat.features(np.array([0]), np.array([1]), 120.0)[0]))
+    assert f["track_valid"] == 1.0
+    assert f["track_mean_speed"] == pytest.approx(0.5, rel=1e-4) and f["track_heading_cos"] == pytest.approx(1.0)
+    assert f["track_speed_diff"] == pytest.approx(0.0, abs=1e-5) and f["track_speed_ratio"] == pytest.approx(1.0)

@@ -1,6 +1,6 @@
 """Cached pair tables under ``data/cache/``: built once per (dataset, split, feature config), written
-atomically, reused on rerun, rebuilt when the config or the feature code changes. Extraction can be split across workers with
-``cache.shard=I/N`` (each worker builds every N-th scene); shards are merged on load."""
+atomically, reused on rerun, rebuilt when the config or the feature code changes. Extraction can be split
+across workers with ``cache.shard=I/N`` (each worker builds every N-th scene); shards are merged on load."""
 
 from __future__ import annotations
 

@@ -80,7 +80,6 @@ class Stage2Featurizer:
     8, 9; flow computed once per frame and shared by all its pairs) and track motion, as configured."""
 
     def __init__(self, features_cfg: DictConfig, flow_cfg: DictConfig | None):
-        self.features_cfg = features_cfg
         self.use_box, self.use_flow, self.use_track = stage2_plan(features_cfg)
         self.names: list[str] = list(STAGE2_BOX_FEATURE_NAMES) if self.use_box else []
         if self.use_flow:

@@ -272,7 +272,6 @@ def type_scores(prob: np.ndarray, target: np.ndarray, n: int) -> dict:
     from torchmetrics.functional.classification import (
         multiclass_confusion_matrix, multiclass_f1_score, multiclass_precision, multiclass_recall)
 
-    table_len = len(target)
     pred = torch.as_tensor(prob.argmax(1) if len(prob) else np.zeros(0, np.int64))
     y = torch.as_tensor(target, dtype=torch.long)
     m = {k: float(v) for k, v in classification_metrics(n)(pred, y).items()}
@@ -284,7 +283,7 @@ def type_scores(prob: np.ndarray, target: np.ndarray, n: int) -> dict:
     m["per_class"] = {name: {k: per[k][i] for k in per} | {"support": int((y == i).sum())}
                       for i, name in enumerate(INTERACTION_TYPES)}
     m["confusion_matrix"] = multiclass_confusion_matrix(pred, y, n).tolist()
-    m["n_pairs"] = int(table_len)
+    m["n_pairs"] = int(len(target))
     return m
 
 
