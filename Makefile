@@ -8,6 +8,9 @@ DATA     ?= demo
 VIDEO    ?= ../shared/data/pets2009/vtest.avi
 BOXES    ?= ../shared/data/pets2009/PETS2009-S2L1.xml
 ARGS     ?=
+# Stage 2 run folder: runs/demo/stage2 for BACKBONE=none (where `make infer`, `make bench` and conf/infer.yaml
+# look), runs/demo/stage2-mobilenetv3 etc. for a backbone
+STAGE2   = runs/$(DATA)/stage2$(if $(filter none,$(BACKBONE)),,-$(BACKBONE))
 
 .DEFAULT_GOAL := help
 .PHONY: help setup test test-all demo train train-stage1 train-stage2 ablation cv sweep ui infer bench clean-cache
@@ -32,13 +35,13 @@ demo: ## generate the synthetic demo scenes into data/demo
 
 train: ## train Stage 1 then Stage 2 on DATA (default demo) with BACKBONE (none, mobilenetv3, ...)
 	$(PAIRINT) train stage1 data=$(DATA) out=runs/$(DATA)/stage1 $(ARGS)
-	$(PAIRINT) train stage2 data=$(DATA) backbone=$(BACKBONE) stage1_checkpoint=runs/$(DATA)/stage1/best.ckpt out=runs/$(DATA)/stage2-$(BACKBONE) $(ARGS)
+	$(PAIRINT) train stage2 data=$(DATA) backbone=$(BACKBONE) stage1_checkpoint=runs/$(DATA)/stage1/best.ckpt out=$(STAGE2) $(ARGS)
 
 train-stage1: ## train Stage 1 only on DATA
 	$(PAIRINT) train stage1 data=$(DATA) out=runs/$(DATA)/stage1 $(ARGS)
 
 train-stage2: ## train Stage 2 only on DATA with BACKBONE
-	$(PAIRINT) train stage2 data=$(DATA) backbone=$(BACKBONE) out=runs/$(DATA)/stage2-$(BACKBONE) $(ARGS)
+	$(PAIRINT) train stage2 data=$(DATA) backbone=$(BACKBONE) out=$(STAGE2) $(ARGS)
 
 ablation: ## the paper's Table I grid (appearance x motion x geometry, seeds 42/59/108) on DATA
 	$(PAIRINT) ablation data=$(DATA) out=runs/$(DATA)/ablation $(ARGS)
@@ -52,8 +55,8 @@ sweep: ## Optuna search: make sweep STAGE=1 TRIALS=20
 ui: ## MLflow UI on the project's store at http://127.0.0.1:5000
 	.venv/bin/mlflow ui --backend-store-uri sqlite:///mlruns/mlflow.db --host 127.0.0.1 --port 5000
 
-infer: ## run the trained models on VIDEO with BOXES (or ARGS=detector=hog) into runs/infer
-	$(PAIRINT) infer input=$(VIDEO) boxes=$(BOXES) out=runs/infer $(ARGS)
+infer: ## run the trained models (of DATA and BACKBONE) on VIDEO with BOXES (or ARGS=detector=hog) into runs/infer
+	$(PAIRINT) infer input=$(VIDEO) boxes=$(BOXES) stage1=runs/$(DATA)/stage1/best.ckpt stage2=$(STAGE2)/best.ckpt out=runs/infer $(ARGS)
 
 bench: ## measured per-stage latency and end-to-end FPS; writes runs/bench/bench.json
 	$(PAIRINT) bench out=runs/bench $(ARGS)
