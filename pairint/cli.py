@@ -65,7 +65,7 @@ def run(command: str, target: str | None, overrides: list[str]) -> dict | str:
         fn = getattr(task, f"{command}_{target}")
         return fn(cfg)
     if command == "sweep":
-        from pairint.sweep import run_sweep
+        from pairint.tasks.sweep import run_sweep
 
         return run_sweep(target, overrides)
     if command == "ablation":
@@ -77,7 +77,7 @@ def run(command: str, target: str | None, overrides: list[str]) -> dict | str:
 
         return cross_validate_stage2(load_config("cv", overrides))
     if command == "infer":
-        from pairint.pipeline import infer_command
+        from pairint.inference.infer import infer_command
 
         return infer_command(load_config("infer", overrides))
     if command == "bench":

@@ -10,12 +10,13 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
-PROJECT_ROOT = PACKAGE_ROOT.parent
+# The YAML config groups ship inside the package, so a wheel install finds them without the source tree.
+PACKAGE_CONF = PACKAGE_ROOT / "conf"
 
 
 def conf_dir() -> Path:
-    """``$PAIRINT_CONF`` if set, else the project's ``conf/``."""
-    return Path(os.environ.get("PAIRINT_CONF", PROJECT_ROOT / "conf")).resolve()
+    """``$PAIRINT_CONF`` if set, else the config groups shipped in the package (``pairint/conf``)."""
+    return Path(os.environ.get("PAIRINT_CONF", PACKAGE_CONF)).resolve()
 
 
 def load_config(name: str, overrides: list[str] | None = None) -> DictConfig:

@@ -20,7 +20,7 @@ def shared_data() -> Path:
 def _isolated_cwd(tmp_path, monkeypatch):
     """Every test runs in its own folder: caches, runs and mlruns never touch the checkout."""
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setenv("PAIRINT_CONF", str(REPO / "conf"))
+    monkeypatch.setenv("PAIRINT_CONF", str(REPO / "pairint" / "conf"))
     yield
 
 
@@ -41,7 +41,7 @@ def tiny_demo(tmp_path_factory) -> list[str]:
     overrides = [f"data.root={root}", *TINY_DEMO]
     import os
 
-    os.environ["PAIRINT_CONF"] = str(REPO / "conf")
+    os.environ["PAIRINT_CONF"] = str(REPO / "pairint" / "conf")
     ensure_demo_scenes(load_config("stage1", overrides).data)
     return overrides
 

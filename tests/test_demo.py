@@ -23,7 +23,7 @@ IMAGES = demo.IMAGES_DIR
 
 def data_cfg(root: Path | None = None, **gen):
     """The data=demo config group (interpolations resolved against a ``data`` root), generator overridden."""
-    cfg = OmegaConf.create({"data": OmegaConf.load(REPO / "conf" / "data" / "demo.yaml")})
+    cfg = OmegaConf.create({"data": OmegaConf.load(REPO / "pairint" / "conf" / "data" / "demo.yaml")})
     for key, value in gen.items():
         OmegaConf.update(cfg, f"data.generator.{key}", value, merge=False)
     if root is not None:

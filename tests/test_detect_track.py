@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from pairint.detect import (HogPersonDetector, OnnxYoloDetector, build_detector, letterbox, non_max_suppressed,
+from pairint.perception.detectors import (HogPersonDetector, OnnxYoloDetector, build_detector, letterbox, non_max_suppressed,
                             yolo_person_boxes)
-from pairint.track import IouTracker, iou_matrix
+from pairint.perception.iou_tracker import IouTracker, iou_matrix
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = (REPO / ".." / "shared" / "data").resolve()
@@ -18,7 +18,7 @@ PETS = SHARED / "pets2009"
 
 
 def tracker(**kw) -> IouTracker:
-    cfg = {**OmegaConf.to_container(OmegaConf.load(REPO / "conf" / "infer.yaml").pipeline.tracker), **kw}
+    cfg = {**OmegaConf.to_container(OmegaConf.load(REPO / "pairint" / "conf" / "infer.yaml").pipeline.tracker), **kw}
     return IouTracker.from_config(OmegaConf.create(cfg))
 
 
@@ -109,7 +109,7 @@ def test_tracker_rejects_bad_boxes():
 
 # ---------------------------------------------------------------------------------------------- detectors
 def hog_cfg(**kw):
-    cfg = OmegaConf.load(REPO / "conf" / "detector" / "hog.yaml")
+    cfg = OmegaConf.load(REPO / "pairint" / "conf" / "detector" / "hog.yaml")
     return OmegaConf.merge(cfg, kw)
 
 
@@ -134,7 +134,7 @@ def test_hog_with_upscaling_finds_pets_people():
     ok, img = cap.read()
     cap.release()
     assert ok
-    dcfg = OmegaConf.create({"data": OmegaConf.load(REPO / "conf" / "data" / "pets2009.yaml")}).data
+    dcfg = OmegaConf.create({"data": OmegaConf.load(REPO / "pairint" / "conf" / "data" / "pets2009.yaml")}).data
     dcfg.video = None
     frame = next(f for f in get_reader("cvml").read_scenes(PETS, ["PETS2009-S2L1"], dcfg)[0].frames if f.index == 100)
     boxes, scores = build_detector(hog_cfg()).detect(img)
@@ -179,7 +179,7 @@ def test_letterbox_and_yolov8_decoding_map_boxes_back_to_the_frame():
 
 
 def test_onnx_detector_without_weights_says_what_to_set(tmp_path):
-    cfg = OmegaConf.load(REPO / "conf" / "detector" / "yolo.yaml")
+    cfg = OmegaConf.load(REPO / "pairint" / "conf" / "detector" / "yolo.yaml")
     with pytest.raises(FileNotFoundError, match="detector.weights"):
         build_detector(cfg)
     cfg.weights = str(tmp_path / "missing.onnx")

@@ -26,7 +26,7 @@ from pairint.features.flow import (
     homography_flow,
 )
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+CONF = Path(__file__).resolve().parents[1] / "pairint" / "conf"
 
 
 def flow_conf(name: str = "farneback", **overrides):

@@ -22,7 +22,7 @@ from pairint.features.motion import (
     person_flow_stats,
 )
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+CONF = Path(__file__).resolve().parents[1] / "pairint" / "conf"
 IDX = {name: i for i, name in enumerate(FEATURE_NAMES)}
 
 

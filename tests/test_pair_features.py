@@ -22,7 +22,7 @@ from pairint.features.motion import (
 )
 from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+CONF = Path(__file__).resolve().parents[1] / "pairint" / "conf"
 FPS = 10.0
 
 

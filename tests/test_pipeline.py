@@ -18,8 +18,10 @@ from pairint.config import load_config
 from pairint.data.readers import load_scenes
 from pairint.data.schema import INTERACTION_TYPES
 from pairint.data.video import FrameReader
-from pairint.pipeline import FrameResult, GroupIds, GroupResult, PairResult, Pipeline, infer_command
-from pairint.viz import FrameDrawer
+from pairint.inference.infer import infer_command
+from pairint.inference.pipeline import Pipeline
+from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
+from pairint.inference.viz import FrameDrawer
 from tests.conftest import fast_training
 
 REPO = Path(__file__).resolve().parents[1]
@@ -65,7 +67,7 @@ def demo_scene(tiny_demo):
 
 
 def components(ids: list[int], pairs: list[PairResult]) -> list[set[int]]:
-    """Connected components of the together-pairs, computed independently of pairint.groups."""
+    """Connected components of the together-pairs, computed independently of pairint.models.grouping."""
     pos = {t: i for i, t in enumerate(ids)}
     n = len(ids)
     adj = np.zeros((n, n), bool)
@@ -181,7 +183,7 @@ def test_boxes_without_ids_are_tracked(models, demo_scene):
 def test_stage2_with_an_appearance_backbone_types_the_together_pairs(models, demo_scene):
     from pairint.config import resolved
     from pairint.models.stage2_module import Stage2Module
-    from pairint.tasks.stage1 import load_stage1
+    from pairint.models.checkpoints import load_stage1
 
     from pairint.tasks.stage2 import resolve_motion
 

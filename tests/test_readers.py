@@ -28,7 +28,7 @@ CAFE, HALL = "cafe-2019-01-01_0", "quiet-hall-2019-01-02_0"
 
 def data_cfg(name: str, root: Path, **overrides):
     """conf/data/<name>.yaml as the ``data`` group (so ${data.*} interpolations resolve), root and keys overridden."""
-    cfg = OmegaConf.create({"data": OmegaConf.load(REPO / "conf" / "data" / f"{name}.yaml")}).data
+    cfg = OmegaConf.create({"data": OmegaConf.load(REPO / "pairint" / "conf" / "data" / f"{name}.yaml")}).data
     cfg.root = str(root)
     for key, value in overrides.items():
         OmegaConf.update(cfg, key, value, merge=False)

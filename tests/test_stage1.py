@@ -8,7 +8,9 @@ import torch
 
 from pairint.cli import main
 from pairint.config import load_config
-from pairint.tasks.stage1 import load_stage1, stage1_table, train_stage1
+from pairint.features.tables import stage1_table
+from pairint.models.checkpoints import load_stage1
+from pairint.tasks.stage1 import train_stage1
 from tests.conftest import fast_training
 
 

@@ -7,7 +7,8 @@ import pytest
 
 from pairint.cli import main
 from pairint.config import load_config
-from pairint.tasks.stage2 import load_stage2, stage2_table
+from pairint.features.tables import stage2_table
+from pairint.models.checkpoints import load_stage2
 from tests.conftest import fast_training
 
 

@@ -12,7 +12,7 @@ from omegaconf import OmegaConf
 from optuna.trial import TrialState
 
 from pairint.config import load_config
-from pairint.sweep import SearchSpace, run_sweep, split_overrides
+from pairint.tasks.sweep import SearchSpace, run_sweep, split_overrides
 from tests.conftest import REPO, fast_training
 
 STORAGE = "sqlite:///mlruns/optuna.db"  # the default, relative to the test's folder
@@ -87,7 +87,7 @@ def test_bad_sweeps_fail_before_any_trial(tiny_demo, tmp_path, monkeypatch):
     with pytest.raises(ValueError, match="target is 'stage2', not 'stage1'"):
         run_sweep("stage1", ["n_trials=1", "sweep=stage2", *ov])
     conf = tmp_path / "conf"
-    shutil.copytree(REPO / "conf", conf)
+    shutil.copytree(REPO / "pairint" / "conf", conf)
     (conf / "sweep" / "typo.yaml").write_text(
         "target: stage1\nobjective: membership_accuracy\ndirection: maximize\nmonitor: val/ap\n"
         "params:\n  model.dropuot: {type: float, low: 0.0, high: 0.5}\n")
@@ -205,7 +205,7 @@ def test_two_workers_share_one_study(tiny_demo, tmp_path):
     # Workers fork from one server that imported the project once (two fresh interpreters would spend most
     # of the test importing torch, lightning and mlflow); the server runs nothing, so forking it is safe.
     ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(["pairint.cli", "pairint.sweep", "pairint.tasks.stage1", "mlflow", "tests.test_sweep"])
+    ctx.set_forkserver_preload(["pairint.cli", "pairint.tasks.sweep", "pairint.tasks.stage1", "mlflow", "tests.test_sweep"])
     argv = ["sweep", "stage1", "n_trials=2", "pruner=none", *tiny_demo, *fast_training(tmp_path)]
     logs = [tmp_path / f"worker{i}.log" for i in range(2)]
     workers = [ctx.Process(target=_cli_worker, args=(argv, str(tmp_path), str(log))) for log in logs]
@@ -254,7 +254,7 @@ def test_stage2_sweep_composes_feature_set_choice(tiny_demo, tmp_path):
 
 def test_failed_trials_are_recorded_and_a_run_of_them_stops_the_worker(tiny_demo, tmp_path, monkeypatch):
     conf = tmp_path / "conf"
-    shutil.copytree(REPO / "conf", conf)
+    shutil.copytree(REPO / "pairint" / "conf", conf)
     head = "target: stage1\nobjective: membership_accuracy\ndirection: maximize\nmonitor: val/ap\nparams:\n"
     (conf / "sweep" / "mixed.yaml").write_text(head + "  optim.scheduler: {type: categorical, choices: [none, bogus]}\n")
     (conf / "sweep" / "broken.yaml").write_text(head + "  optim.scheduler: {type: categorical, choices: [bogus]}\n")

@@ -32,7 +32,7 @@ import torch.nn.functional as F
 from omegaconf import DictConfig, OmegaConf
 from torch import nn
 
-from pairint.config import plain
+from pairint.config import conf_dir, plain
 from pairint.data.schema import DataError
 
 log = logging.getLogger(__name__)
@@ -53,15 +53,11 @@ class WeightsMismatchError(ValueError):
 
 def backbone_names() -> list[str]:
     """Names of the backbone configs in ``conf/backbone/`` (``none`` included)."""
-    from pairint.config import conf_dir
-
     return sorted(p.stem for p in (conf_dir() / "backbone").glob("*.yaml"))
 
 
 def backbone_config(name: str, overrides: Sequence[str] = ()) -> DictConfig:
     """``conf/backbone/<name>.yaml`` on its own, with ``key=value`` overrides (keys relative to the group)."""
-    from pairint.config import conf_dir
-
     path = conf_dir() / "backbone" / f"{name}.yaml"
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no backbone config {name!r}; known: {', '.join(backbone_names())}")

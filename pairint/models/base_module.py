@@ -3,14 +3,15 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import lightning as L
 import torch
 
 
 class PairintModule(L.LightningModule):
     """Subclasses call ``save_hyperparameters()`` with lr, weight_decay, scheduler and max_epochs."""
+
+    KIND = ""  # "stage1" / "stage2": recorded in every checkpoint and checked on load
+    FORMAT = 1  # pairint's checkpoint format version
 
     def __init__(self):
         super().__init__()
@@ -26,17 +27,7 @@ class PairintModule(L.LightningModule):
         return opt
 
     def on_save_checkpoint(self, checkpoint):
-        checkpoint["pairint"] = dict(self.extra)
+        checkpoint["pairint"] = {**self.extra, "kind": self.KIND, "format": self.FORMAT}
 
     def on_load_checkpoint(self, checkpoint):
-        self.extra = dict(checkpoint.get("pairint", {}))
-
-    @classmethod
-    def load_checkpoint_file(cls, path, command: str):
-        """Load for inference on the CPU, with an error naming the file when it is missing."""
-        path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"checkpoint={path}: no such file (train one with `pairint train {command}`)")
-        model = cls.load_from_checkpoint(str(path), map_location="cpu")
-        model.eval()
-        return model
+        self.extra = {k: v for k, v in checkpoint.get("pairint", {}).items() if k not in ("kind", "format")}

@@ -11,6 +11,8 @@ from pairint.models.losses import FocalLoss
 
 
 class Stage1Module(PairintModule):
+    KIND = "stage1"
+
     def __init__(
         self,
         in_dim: int = 7,
@@ -63,9 +65,9 @@ class Stage1Module(PairintModule):
         self.val_f1.reset()
 
     def on_save_checkpoint(self, checkpoint):
-        checkpoint["pairint"] = {"threshold": self.threshold, **self.extra}
+        super().on_save_checkpoint(checkpoint)
+        checkpoint["pairint"]["threshold"] = self.threshold
 
     def on_load_checkpoint(self, checkpoint):
-        extra = dict(checkpoint.get("pairint", {}))
-        self.threshold = float(extra.pop("threshold", 0.5))
-        self.extra = extra
+        super().on_load_checkpoint(checkpoint)
+        self.threshold = float(self.extra.pop("threshold", 0.5))

@@ -25,6 +25,8 @@ class Stage2Module(PairintModule):
     """Batches are (spatial, app_a, app_b, app_a_flipped, app_b_flipped, y); the appearance tensors have width
     0 when there is no backbone."""
 
+    KIND = "stage2"
+
     def __init__(
         self,
         spatial_dim: int,

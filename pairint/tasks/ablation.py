@@ -11,7 +11,9 @@ from omegaconf import DictConfig
 
 from pairint.config import load_config
 from pairint.io import atomic_write_json, atomic_write_text
-from pairint.results import Entry, update_metafile
+from pairint.tasks.metafile import Entry, update_metafile
+from pairint.tasks.stage2 import evaluate_stage2, train_stage2
+from pairint.training.mlflow_logging import parent_run
 
 log = logging.getLogger(__name__)
 METRICS = ("accuracy", "mpca", "macro_f1")
@@ -39,9 +41,6 @@ def run_config(cfg: DictConfig, backbone: str, feature_set: str, seed: int, out:
 
 
 def run_ablation(cfg: DictConfig) -> str:
-    from pairint.tasks.stage2 import evaluate_stage2, train_stage2
-    from pairint.tracking import parent_run
-
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     base = load_config("stage2", [str(o) for o in cfg.stage2_overrides])

@@ -13,12 +13,16 @@ import copy
 import logging
 from pathlib import Path
 
+import mlflow
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from pairint.features.tables import resolve_motion, stage2_table
 from pairint.io import atomic_write_json, atomic_write_text
-from pairint.results import Entry, update_metafile
-from pairint.tracking import parent_run
+from pairint.models.checkpoints import load_stage2
+from pairint.tasks.stage2 import smoothed_type_probabilities, stage2_probabilities, train_stage2, type_scores, typed
+from pairint.tasks.metafile import Entry, update_metafile
+from pairint.training.mlflow_logging import parent_run, tracking_uri
 
 log = logging.getLogger(__name__)
 DEV_SPLIT = "_dev"  # the union of train and val, built (and cached) once for every fold
@@ -45,17 +49,6 @@ def fold_splits(data_cfg: DictConfig, test_scene: str) -> dict[str, list[str]]:
 
 
 def cross_validate_stage2(cfg: DictConfig) -> dict:
-    from pairint.models.stage2_module import Stage2Module
-    from pairint.tasks.stage2 import (
-        resolve_motion,
-        smoothed_type_probabilities,
-        stage2_probabilities,
-        stage2_table,
-        train_stage2,
-        type_scores,
-        typed,
-    )
-
     if str(cfg.trainer.strategy).startswith("ddp") or int(cfg.trainer.devices) != 1:
         raise ValueError("pairint cv trains its folds one after another in one process: use trainer.devices=1 "
                          "and the default trainer.strategy (split the folds across machines with cv.scenes instead)")
@@ -96,7 +89,7 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
                     fold.data.splits[name] = scenes
                 fold_metrics = train_stage2(fold, tables=lambda split, s=splits: subset(s[split]))
                 epochs.append(int(fold_metrics["epoch"]) + 1)
-                model = Stage2Module.load_checkpoint_file(Path(fold.out) / "best.ckpt", "stage2")
+                model = load_stage2(Path(fold.out) / "best.ckpt")
                 # scored as `pairint evaluate stage2` scores: with the model's own temporal window
                 p = smoothed_type_probabilities(test, stage2_probabilities(model, test), float(cfg.temporal.window_s))
                 probs.append(p)
@@ -131,8 +124,6 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
 def refit_on_dev(cfg: DictConfig, dev: list[str], table, n_epochs: int, out: Path, parent_id) -> dict:
     """The model to ship: trained on every dev scene for the folds' median best epoch count, no early
     stopping (its val scores are on its own training data, and metrics.json says so)."""
-    from pairint.tasks.stage2 import train_stage2
-
     final = copy.deepcopy(cfg)
     final.out, final.stage1_checkpoint, final._parent_run_id = str(out), None, parent_id
     final.seed = int(cfg.cv.seeds[0])
@@ -144,10 +135,6 @@ def refit_on_dev(cfg: DictConfig, dev: list[str], table, n_epochs: int, out: Pat
     metrics["split"] = "dev scenes = training data (not an estimate; see cv.json)"
     atomic_write_json(out / "metrics.json", metrics)
     if metrics.get("mlflow_run_id"):  # replace the run's copy, which still says "val"
-        import mlflow
-
-        from pairint.tracking import tracking_uri
-
         mlflow.MlflowClient(tracking_uri(cfg)).log_artifact(metrics["mlflow_run_id"], str(out / "metrics.json"))
     return {"checkpoint": str(out / "best.ckpt"), "epochs": n_epochs, "scenes": dev}
 

@@ -7,62 +7,33 @@ import logging
 from pathlib import Path
 
 import lightning as L
+import matplotlib
+import matplotlib.pyplot as plt
 import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
+from sklearn.linear_model import LogisticRegression
+from sklearn.metrics import ConfusionMatrixDisplay, PrecisionRecallDisplay
 
 from pairint.config import resolved, save_config
-from pairint.data.pairs import frame_pairs
-from pairint.data.readers import load_scenes
-from pairint.data.schema import Scene
-from pairint.datamodules import Stage1DataModule
-from pairint.features.cache import PairTable, cached_pair_table
+from pairint.data.pair_table import PairTable
 from pairint.features.geometry import STAGE1_FEATURE_NAMES
-from pairint.features.pair_features import Stage1Featurizer
-from pairint.io import atomic_write, atomic_write_json
-from pairint.metrics import GroupEvaluator, best_threshold, pair_scores
-from pairint.temporal import causal_pair_smoothing
+from pairint.features.tables import stage1_table
+from pairint.io import atomic_write_json
+from pairint.models.checkpoints import load_stage1, stage1_cost
 from pairint.models.losses import balanced_class_weights
 from pairint.models.stage1_module import Stage1Module
-from pairint.tracking import flatten_params, log_artifacts, log_metrics, mlflow_logger
+from pairint.models.temporal_smoothing import causal_pair_smoothing
+from pairint.tasks.metrics import GroupEvaluator, best_threshold, pair_scores
+from pairint.training.datamodules import Stage1DataModule
+from pairint.training.mlflow_logging import log_artifacts, log_metrics, mlflow_logger
+from pairint.training.trainer import fit_best, flat_metrics, save_lightning_checkpoint
+
+matplotlib.use("Agg")  # plots are written to files, never shown
+
 
 log = logging.getLogger(__name__)
 DISTANCE_COLUMN = STAGE1_FEATURE_NAMES.index("center_dist_norm")
-
-
-# ----------------------------------------------------------------------------------------------- tables
-def build_stage1_table(scenes: list[Scene], feat_cfg: DictConfig, motion_cfg: DictConfig | None) -> PairTable:
-    """Every pair of every labelled frame with >= 2 persons: 7-D geometry (+ track motion when asked)."""
-    featurizer = Stage1Featurizer(feat_cfg, motion_cfg)
-    rows = []
-    for si, scene in enumerate(scenes):
-        featurizer.reset()
-        for frame in scene.frames:
-            featurizer.update(frame.time, frame.track_ids(), frame.boxes())
-            if len(frame.persons) < 2 or not frame.labelled:
-                continue
-            fp = frame_pairs(frame)
-            x = featurizer.features(fp.ia, fp.ib, frame.width, frame.height, frame.panoramic)
-            m = len(fp)
-            rows.append(dict(x=x, interacting=fp.interacting, type=fp.type, scene=np.full(m, si),
-                             frame=np.full(m, frame.index), track_a=fp.track_a, track_b=fp.track_b,
-                             extra__time=np.full(m, frame.time)))
-    return PairTable.from_rows(rows, featurizer.names, [s.name for s in scenes], len(featurizer.names))
-
-
-def stage1_feature_key(cfg: DictConfig) -> dict:
-    key = {"features": OmegaConf.to_container(cfg.features, resolve=True)}
-    if "track" in str(cfg.features.set):
-        key["motion"] = OmegaConf.to_container(cfg.motion_features, resolve=True)
-    return key
-
-
-def stage1_table(cfg: DictConfig, split: str) -> PairTable:
-    return cached_pair_table(
-        "stage1", cfg.data, split, stage1_feature_key(cfg), cfg.cache,
-        lambda: load_scenes(cfg.data, split),
-        lambda scenes: build_stage1_table(scenes, cfg.features, cfg.get("motion_features")),
-    )
 
 
 # -------------------------------------------------------------------------------------------- baselines
@@ -83,8 +54,6 @@ class Baselines:
 
     @classmethod
     def fit(cls, train: PairTable, val: PairTable, val_eval: GroupEvaluator, cfg: DictConfig) -> Baselines:
-        from sklearn.linear_model import LogisticRegression
-
         d_val = val.x[:, DISTANCE_COLUMN]
         pos = d_val[val.interacting == 1]
         qs = np.linspace(0.02, 0.999, int(cfg.baselines.distance_candidates))
@@ -190,95 +159,13 @@ def train_stage1(cfg: DictConfig) -> dict:
     return metrics
 
 
-def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, monitor: str):
-    """Fit (resuming from out/checkpoints/last.ckpt when ``resume=true``) and return (trainer, the best
-    checkpoint's model, or the last epoch's with ``trainer.keep=last``); the model is None on DDP ranks other
-    than 0."""
-    keep = str(cfg.trainer.get("keep", "best"))
-    if keep not in ("best", "last"):
-        raise ValueError(f"trainer.keep={keep!r}: expected best or last")
-    trainer = make_trainer(cfg, out, logger, monitor=monitor, extra_callbacks=cfg.get("_callbacks"))
-    if logger is not None:
-        logger.log_hyperparams(flatten_params(resolved(cfg)))
-    last = out / "checkpoints" / "last.ckpt"
-    trainer.fit(model, datamodule=dm, ckpt_path=str(last) if cfg.resume and last.exists() else None)
-    if not trainer.is_global_zero:
-        return trainer, None
-    path = next(c for c in trainer.checkpoint_callbacks if c.monitor).best_model_path
-    if keep == "last" or not path:  # the model as fit() left it: the final epoch's, as in last.ckpt
-        model.extra["epoch"] = trainer.current_epoch - 1
-        return trainer, model
-    kept = type(model).load_from_checkpoint(path)
-    kept.extra["epoch"] = int(torch.load(path, map_location="cpu", weights_only=False)["epoch"])  # our own file
-    return trainer, kept
 
 
-def make_trainer(cfg: DictConfig, out: Path, logger, monitor: str, extra_callbacks=None, mode: str = "max") -> L.Trainer:
-    """Trainer with best/last checkpoints under out/checkpoints (cleared unless resuming) and early stopping."""
-    import os
-    import shutil
 
-    from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
-
-    first_process = os.environ.get("LOCAL_RANK", "0") == "0"  # DDP re-launches this code in every rank
-    if first_process and not cfg.get("resume") and (out / "checkpoints").is_dir():
-        shutil.rmtree(out / "checkpoints")  # a fresh run: stale best/last files must not be picked up
-
-    callbacks = [
-        ModelCheckpoint(dirpath=out / "checkpoints", filename="best", monitor=monitor, mode=mode, save_top_k=1),
-        # Lightning >= 2.6 writes save_last's last.ckpt only when a top-k file is written too, so it would
-        # trail at the best epoch; a second, unmonitored checkpoint overwrites last.ckpt every epoch instead
-        ModelCheckpoint(dirpath=out / "checkpoints", filename="last", monitor=None, save_top_k=1,
-                        enable_version_counter=False),
-        EarlyStopping(monitor=monitor, mode=mode, patience=int(cfg.trainer.patience)),
-        *(extra_callbacks or []),
-    ]
-    return L.Trainer(
-        max_epochs=int(cfg.trainer.max_epochs), accelerator=str(cfg.trainer.accelerator),
-        devices=cfg.trainer.devices, strategy=str(cfg.trainer.strategy), deterministic=bool(cfg.trainer.deterministic),
-        logger=logger if logger is not None else False, callbacks=callbacks,
-        enable_progress_bar=bool(cfg.trainer.enable_progress_bar), enable_model_summary=False,
-        limit_train_batches=cfg.trainer.limit_train_batches, log_every_n_steps=10, num_sanity_val_steps=0,
-    )
-
-
-def stage1_cost(model: Stage1Module) -> dict:
-    """Parameters and FLOPs per pair (torch.utils.flop_counter; a multiply-add counts 2)."""
-    from torch.utils.flop_counter import FlopCounterMode
-
-    model.eval()
-    with FlopCounterMode(display=False) as fc, torch.no_grad():
-        model(torch.zeros(1, model.hparams.in_dim))
-    return {"params": int(sum(p.numel() for p in model.parameters())), "flops_per_pair": int(fc.get_total_flops())}
-
-
-def save_lightning_checkpoint(trainer: L.Trainer, model: L.LightningModule, path: Path) -> None:
-    """Write a loadable Lightning checkpoint of ``model`` (with its pairint extras) atomically."""
-    ckpt = {"state_dict": model.state_dict(), "hyper_parameters": dict(model.hparams),
-            "pytorch-lightning_version": L.__version__, "epoch": trainer.current_epoch,
-            "global_step": trainer.global_step}
-    model.on_save_checkpoint(ckpt)
-    atomic_write(path, lambda p: torch.save(ckpt, p))
-
-
-def flat_metrics(metrics: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in metrics.items():
-        if isinstance(v, dict):
-            out.update(flat_metrics(v, f"{prefix}{k}."))
-        elif isinstance(v, (int, float)) and not isinstance(v, bool):
-            out[f"{prefix}{k}"] = v
-    return out
 
 
 def stage1_plots(prob: np.ndarray, target: np.ndarray, threshold: float, out: Path) -> list[Path]:
     """Precision-recall curve and confusion matrix at the chosen threshold, as PNGs."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from sklearn.metrics import ConfusionMatrixDisplay, PrecisionRecallDisplay
-
     paths = []
     fig, ax = plt.subplots(figsize=(4.5, 4))
     PrecisionRecallDisplay.from_predictions(target, prob, ax=ax, name="Stage 1")
@@ -299,10 +186,6 @@ def stage1_plots(prob: np.ndarray, target: np.ndarray, threshold: float, out: Pa
 
 
 # ------------------------------------------------------------------------------------------- evaluate
-def load_stage1(path) -> Stage1Module:
-    return Stage1Module.load_checkpoint_file(path, "stage1")
-
-
 def stage1_report(model: Stage1Module, table: PairTable, ev: GroupEvaluator, cfg: DictConfig) -> dict:
     """Model metrics (its configured temporal window, threshold chosen on val), the per-frame model and the
     other temporal windows beside it, and the baselines, on one table."""

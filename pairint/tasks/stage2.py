@@ -7,143 +7,35 @@ import logging
 from pathlib import Path
 
 import lightning as L
+import matplotlib
+import matplotlib.pyplot as plt
 import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
+from sklearn.metrics import ConfusionMatrixDisplay
+from torch.utils.flop_counter import FlopCounterMode
 
-from pairint.config import resolved, save_config
-from pairint.data.pairs import frame_pairs
-from pairint.data.readers import load_scenes
-from pairint.data.schema import INTERACTION_TYPES, Scene
-from pairint.datamodules import PairTableDataModule
-from pairint.features.cache import PairTable, cached_pair_table
-from pairint.features.pair_features import Stage2Featurizer, stage2_plan
-from pairint.groups import connected_groups, majority_type
+from pairint.config import load_config, resolved, save_config
+from pairint.data.pair_table import PairTable
+from pairint.data.schema import INTERACTION_TYPES
+from pairint.features.appearance import backbone_flops, build_backbone
+from pairint.features.tables import has_backbone, resolve_motion, stage1_table, stage2_table
 from pairint.io import atomic_write_json
-from pairint.metrics import GroupEvaluator, matched_groups
+from pairint.models.checkpoints import load_stage1, load_stage2
+from pairint.models.grouping import connected_groups, majority_type
 from pairint.models.losses import balanced_class_weights
 from pairint.models.stage2_module import Stage2Module, classification_metrics
-from pairint.tasks.stage1 import fit_best, flat_metrics, save_lightning_checkpoint
-from pairint.tracking import log_artifacts, log_metrics, mlflow_logger
+from pairint.models.temporal_smoothing import causal_pair_smoothing
+from pairint.tasks.metrics import GroupEvaluator, matched_groups
+from pairint.tasks.stage1 import stage1_probabilities
+from pairint.training.datamodules import PairTableDataModule
+from pairint.training.mlflow_logging import log_artifacts, log_metrics, mlflow_logger
+from pairint.training.trainer import fit_best, flat_metrics, save_lightning_checkpoint
+
+matplotlib.use("Agg")  # plots are written to files, never shown
+
 
 log = logging.getLogger(__name__)
-
-
-# ----------------------------------------------------------------------------------------------- tables
-def is_stage2_frame(k: int, frame) -> bool:
-    """Stage 2 scores frame k of a scene when it is labelled, has a previous frame (so every feature set scores
-    the same rows) and at least two persons."""
-    return k >= 1 and frame.labelled and len(frame.persons) >= 2
-
-
-def stage2_frames(scene: Scene):
-    """The frames Stage 2 scores, in order; appearance caches follow this order, person by person."""
-    return (frame for k, frame in enumerate(scene.frames) if is_stage2_frame(k, frame))
-
-
-def build_stage2_table(scenes: list[Scene], cfg: DictConfig, appearance: dict[str, np.ndarray] | None = None) -> PairTable:
-    """All pairs of every Stage 2 frame: geometric-motion features per pair and, given ``appearance`` (from
-    :func:`cached_appearance`), rows ``pa`` / ``pb`` into its per-person features."""
-    from pairint.data.video import FrameReader
-
-    featurizer = Stage2Featurizer(cfg.features, cfg.flow)
-    rows = []
-    n_persons = 0
-    for si, scene in enumerate(scenes):
-        featurizer.reset()
-        reader = FrameReader(scene) if featurizer.needs_pixels else None
-        try:
-            for k, frame in enumerate(scene.frames):
-                img = reader.image(frame) if reader is not None else None
-                featurizer.update(frame.time, frame.track_ids(), frame.boxes(), img)
-                if not is_stage2_frame(k, frame):
-                    continue
-                fp = frame_pairs(frame)
-                m = len(fp)
-                row = dict(x=featurizer.features(fp.ia, fp.ib, frame.height), interacting=fp.interacting,
-                           type=fp.type, scene=np.full(m, si), frame=np.full(m, frame.index),
-                           track_a=fp.track_a, track_b=fp.track_b, extra__time=np.full(m, frame.time))
-                if appearance is not None:
-                    row["extra__pa"] = n_persons + fp.ia
-                    row["extra__pb"] = n_persons + fp.ib
-                    n_persons += len(frame.persons)
-                rows.append(row)
-        finally:
-            if reader is not None:
-                reader.close()
-    return PairTable.from_rows(rows, featurizer.names, [s.name for s in scenes], len(featurizer.names),
-                               appearance or {})
-
-
-def cached_appearance(scenes: list[Scene], cfg: DictConfig, backbone=None) -> dict[str, np.ndarray]:
-    """Frozen features of every person of every Stage 2 frame, and of its mirrored crop, cached per dataset,
-    scenes and backbone -- not per feature set, so an ablation extracts each backbone's features once."""
-    from pairint.data.video import FrameReader
-    from pairint.features.cache import cache_key
-    from pairint.io import atomic_write
-
-    key = cache_key("appearance", cfg.data, [s.name for s in scenes], backbone_key(cfg))
-    path = Path(cfg.cache.dir) / str(cfg.data.name) / f"appearance-{key}.npz"
-    n_persons = sum(len(f.persons) for s in scenes for f in stage2_frames(s))
-    if path.exists():
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                cached = {"app": z["app"], "app_flip": z["app_flip"]}
-        except Exception as exc:  # a truncated or foreign file: name it, never silently use it
-            raise ValueError(f"{path}: not a readable pairint appearance cache ({exc}); delete it to rebuild") from exc
-        if len(cached["app"]) != n_persons or len(cached["app_flip"]) != n_persons:
-            raise ValueError(f"{path}: holds {len(cached['app'])} persons, the scenes' Stage 2 frames {n_persons} "
-                             "(the annotations changed?); delete it to rebuild")
-        return cached
-    if backbone is None:
-        from pairint.features.appearance import build_backbone
-
-        backbone = build_backbone(cfg.backbone)
-    feats, flipped = [], []
-    for scene in scenes:
-        reader = FrameReader(scene)
-        try:
-            for frame in stage2_frames(scene):
-                f, fl = person_appearance(backbone, reader.image(frame), frame.boxes(), cfg.backbone)
-                feats.append(f)
-                flipped.append(fl)
-        finally:
-            reader.close()
-    empty = np.zeros((0, backbone.feature_dim), np.float32)
-    out = {"app": np.concatenate(feats) if feats else empty, "app_flip": np.concatenate(flipped) if feats else empty}
-    atomic_write(path, lambda p: np.savez(p, **out))
-    return out
-
-
-def person_appearance(backbone, image, boxes, bcfg) -> tuple[np.ndarray, np.ndarray]:
-    """Frozen features of each person's crop and of its mirror image."""
-    from pairint.features.appearance import extract_person_features
-
-    return extract_person_features(backbone, [(image, boxes)], int(bcfg.get("batch_size", 64)), flip=True)
-
-
-def backbone_key(cfg: DictConfig) -> dict:
-    """Everything about the backbone that changes its features (batch size does not)."""
-    b = OmegaConf.to_container(cfg.backbone, resolve=True)
-    b.pop("batch_size", None)
-    return b
-
-
-def stage2_table(cfg: DictConfig, split: str, backbone=None) -> PairTable:
-    resolve_motion(cfg)
-    use_flow = stage2_plan(cfg.features)[1]
-    key = {"features": OmegaConf.to_container(cfg.features, resolve=True),
-           "flow": OmegaConf.to_container(cfg.flow, resolve=True) if use_flow else None,
-           "backbone": backbone_key(cfg) if has_backbone(cfg) else None}
-
-    def build(scenes):
-        return build_stage2_table(scenes, cfg, cached_appearance(scenes, cfg, backbone) if has_backbone(cfg) else None)
-
-    return cached_pair_table("stage2", cfg.data, split, key, cfg.cache, lambda: load_scenes(cfg.data, split), build)
-
-
-def has_backbone(cfg: DictConfig) -> bool:
-    return str(cfg.backbone.get("name", "none")) != "none"
 
 
 def typed(table: PairTable) -> PairTable:
@@ -163,13 +55,6 @@ def table_tensors(table: PairTable) -> tuple[torch.Tensor, ...]:
 
 
 # ---------------------------------------------------------------------------------------------- train
-def resolve_motion(cfg: DictConfig) -> None:
-    """``features.motion=auto``: optical flow where the dataset has frames (``data.has_frames``), box-track
-    motion where it has only boxes (CAVIAR's ground truth)."""
-    if str(cfg.features.motion) == "auto":
-        cfg.features.motion = "flow" if cfg.data.get("has_frames", True) else "track"
-
-
 def train_stage2(cfg: DictConfig, tables=None) -> dict:
     """Train, keep the best checkpoint by val macro F1, score it on val. ``tables(split) -> PairTable``
     replaces the cached per-split tables (cross-validation passes subsets of one table)."""
@@ -179,8 +64,6 @@ def train_stage2(cfg: DictConfig, tables=None) -> dict:
     L.seed_everything(int(cfg.seed), workers=True)
     backbone = None
     if has_backbone(cfg):
-        from pairint.features.appearance import build_backbone
-
         backbone = build_backbone(cfg.backbone)
     table_fn = tables or (lambda split: stage2_table(cfg, split, backbone))
     dm = PairTableDataModule(lambda split: typed(table_fn(split)), table_tensors,
@@ -249,8 +132,6 @@ def smoothed_type_probabilities(table: PairTable, prob: np.ndarray, window_s: fl
     standing is a property of a stretch of time, not of one frame."""
     if window_s <= 0 or len(prob) == 0:
         return prob
-    from pairint.temporal import causal_pair_smoothing
-
     return np.stack([causal_pair_smoothing(table.scene, table.extras["time"], table.track_a, table.track_b,
                                            prob[:, c], window_s) for c in range(prob.shape[1])], 1)
 
@@ -269,7 +150,7 @@ def classification_report(model: Stage2Module, table: PairTable, window_s: float
 
 
 def type_scores(prob: np.ndarray, target: np.ndarray, n: int) -> dict:
-    from torchmetrics.functional.classification import (
+    from torchmetrics.functional.classification import (  # noqa: PLC0415
         multiclass_confusion_matrix, multiclass_f1_score, multiclass_precision, multiclass_recall)
 
     pred = torch.as_tensor(prob.argmax(1) if len(prob) else np.zeros(0, np.int64))
@@ -290,8 +171,6 @@ def type_scores(prob: np.ndarray, target: np.ndarray, n: int) -> dict:
 def model_cost(model: Stage2Module, backbone) -> dict:
     """Trainable parameters and FLOPs per pair (torch.utils.flop_counter: a multiply-add counts 2), backbone
     included (two crops per pair)."""
-    from torch.utils.flop_counter import FlopCounterMode
-
     hp = model.hparams
     model.eval()
     spatial = torch.zeros(1, hp.spatial_dim)
@@ -301,8 +180,6 @@ def model_cost(model: Stage2Module, backbone) -> dict:
     head = int(fc.get_total_flops())
     bb = 0
     if backbone is not None:
-        from pairint.features.appearance import backbone_flops
-
         bb = int(backbone_flops(backbone))
     return {"params": int(sum(p.numel() for p in model.parameters())),
             "backbone_params": int(sum(p.numel() for p in backbone.parameters())) if backbone is not None else 0,
@@ -310,12 +187,6 @@ def model_cost(model: Stage2Module, backbone) -> dict:
 
 
 def confusion_plot(cm: np.ndarray, path: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from sklearn.metrics import ConfusionMatrixDisplay
-
     fig, ax = plt.subplots(figsize=(4.2, 4))
     ConfusionMatrixDisplay(cm, display_labels=list(INTERACTION_TYPES)).plot(ax=ax, colorbar=False)
     fig.savefig(path, dpi=100, bbox_inches="tight")
@@ -327,9 +198,6 @@ def group_activity(cfg: DictConfig, model: Stage2Module, split: str, backbone=No
     """Group activity by majority vote of Stage 2 pair types, over the groups PREDICTED by Stage 1 (end to
     end; a true group counts as right only if a predicted group matches it at IoU >= 0.5 and gets its type)
     and over the true groups (Stage 2 alone)."""
-    from pairint.config import load_config
-    from pairint.tasks.stage1 import load_stage1, stage1_probabilities, stage1_table
-
     s1 = load_stage1(cfg.stage1_checkpoint)
     s1_cfg = load_config("stage1", [])
     s1_cfg.data, s1_cfg.cache = cfg.data, cfg.cache
@@ -373,10 +241,6 @@ def group_activity(cfg: DictConfig, model: Stage2Module, split: str, backbone=No
 
 
 # ------------------------------------------------------------------------------------------- evaluate
-def load_stage2(path) -> Stage2Module:
-    return Stage2Module.load_checkpoint_file(path, "stage2")
-
-
 def evaluate_stage2(cfg: DictConfig) -> dict:
     if not cfg.checkpoint:
         raise ValueError("pairint evaluate stage2 needs checkpoint=PATH/best.ckpt")
@@ -389,8 +253,6 @@ def evaluate_stage2(cfg: DictConfig) -> dict:
         cfg.stage1_checkpoint = trained.stage1_checkpoint
     backbone = None
     if has_backbone(cfg):
-        from pairint.features.appearance import build_backbone
-
         backbone = build_backbone(cfg.backbone)
     split = str(cfg.data.get("split") or "test")
     table = typed(stage2_table(cfg, split, backbone))

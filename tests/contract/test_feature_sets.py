@@ -13,7 +13,7 @@ from omegaconf import OmegaConf
 from pairint.features.flow import FlowField, dense_flow
 from pairint.features.motion import FEATURE_NAMES, FEATURE_SETS, pair_motion_features, select_features
 
-CONF = Path(__file__).resolve().parents[2] / "conf"
+CONF = Path(__file__).resolve().parents[2] / "pairint" / "conf"
 FLOW_CONFS = sorted(p.stem for p in (CONF / "flow").glob("*.yaml"))
 
 

@@ -37,7 +37,7 @@ def test_every_registered_reader_has_a_fixture_case():
 
 def data_cfg(case: str):
     reader, conf, root, overrides = CASES[case]
-    cfg = OmegaConf.create({"data": OmegaConf.load(REPO / "conf" / "data" / f"{conf}.yaml")}).data
+    cfg = OmegaConf.create({"data": OmegaConf.load(REPO / "pairint" / "conf" / "data" / f"{conf}.yaml")}).data
     cfg.root = str(root)
     for key, value in overrides.items():
         OmegaConf.update(cfg, key, value, merge=False)

@@ -35,7 +35,7 @@ box_formats:
 flow:
   scale: null
 
-pipeline:                   # pairint.pipeline.Pipeline settings (also Pipeline.from_checkpoints(**overrides))
+pipeline:                   # pairint.inference.pipeline.Pipeline settings (also Pipeline.from_checkpoints(**overrides))
   threshold: null           # Stage 1 probability for "together"; null: the checkpoint's (chosen on val)
   smoothing_s: null         # causal mean of a pair's Stage 1 probability over its last seconds (0: off); null: the
                             # checkpoint's window (temporal.window_s), with the threshold chosen on val for it
@@ -47,7 +47,7 @@ pipeline:                   # pairint.pipeline.Pipeline settings (also Pipeline.
   image_height: null
   fps: null                 # for step(time=None): time = frame count / fps; null: the wall clock
   backbone: {}              # keys merged over the Stage 2 checkpoint's backbone config (e.g. weights: PATH)
-  tracker:                  # pairint.track.IouTracker, for boxes without ids
+  tracker:                  # pairint.perception.iou_tracker.IouTracker, for boxes without ids
     min_iou: 0.2            # predicted box vs detection IoU needed to continue a track
     confirm_hits: 3         # a track is reported after this many consecutive matched frames
     max_misses: 5           # a confirmed track is deleted after more missed frames than this
@@ -55,7 +55,7 @@ pipeline:                   # pairint.pipeline.Pipeline settings (also Pipeline.
     max_tracks: 256
     max_center_jump: 0.5    # or a detection centre within this many box heights of the predicted centre (0: IoU only)
 
-viz:                        # pairint.viz.FrameDrawer (BGR colours)
+viz:                        # pairint.inference.viz.FrameDrawer (BGR colours)
   colors:
     walking: [0, 165, 255]  # orange
     standing: [255, 160, 0] # blue

@@ -376,7 +376,7 @@ class ParentRun:
             return None
         from mlflow import MlflowClient
 
-        from pairint.tracking import experiment_id, tracking_uri
+        from pairint.training.mlflow_logging import experiment_id, tracking_uri
 
         client = MlflowClient(tracking_uri=tracking_uri(cfg))
         run_id = study.user_attrs.get(PARENT_RUN_ATTR)

@@ -1,18 +1,21 @@
 """Results metafile (as mmaction2's): one entry per configuration with its config, params, FLOPs, measured
 FPS, metrics and MLflow run. The README's results table is rendered from it, so numbers never drift from runs.
 
-    python -m pairint.results add NAME RUN_DIR "COMMAND"   # record a run's metrics.json
-    python -m pairint.results                               # re-render the README table
+    python -m pairint.tasks.metafile add NAME RUN_DIR "COMMAND"   # record a run's metrics.json
+    python -m pairint.tasks.metafile                               # re-render the README table
 """
 
 from __future__ import annotations
 
+import json
+import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import yaml
 
 from pairint.io import atomic_write_text
+from pairint.models.checkpoints import load_stage1, stage1_cost
 
 START, END = "<!-- results:start -->", "<!-- results:end -->"
 
@@ -80,8 +83,6 @@ STAGE2_KEYS = ("accuracy", "mpca", "macro_f1")
 def entry_from_run(name: str, run_dir: Path, command: str, fps: float | None = None) -> Entry:
     """An entry from a run folder's metrics.json (and config.yaml): the model's own metrics, its params and
     FLOPs, and for Stage 1 the baselines' membership accuracy / pair F1 beside it."""
-    import json
-
     run_dir = Path(run_dir)
     m = json.loads((run_dir / "metrics.json").read_text())
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text()) if (run_dir / "config.yaml").exists() else {}
@@ -96,8 +97,6 @@ def entry_from_run(name: str, run_dir: Path, command: str, fps: float | None = N
         extra["group_activity"] = {k: round(float(v), 4) for k, v in m["group_activity"].items()
                                    if k.startswith("accuracy")}
     if stage1 and "params" not in m and (run_dir / "best.ckpt").exists():  # runs from before cost was recorded
-        from pairint.tasks.stage1 import load_stage1, stage1_cost
-
         m.update(stage1_cost(load_stage1(run_dir / "best.ckpt")))
     if not m.get("mlflow_run_id") and (run_dir.parent / "metrics.json").exists():  # an eval/ folder: its training run
         m["mlflow_run_id"] = json.loads((run_dir.parent / "metrics.json").read_text()).get("mlflow_run_id", "")
@@ -108,9 +107,7 @@ def entry_from_run(name: str, run_dir: Path, command: str, fps: float | None = N
 
 
 if __name__ == "__main__":
-    import sys
-
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]  # the repository: pairint/tasks/metafile.py
     meta = root / "results" / "metafile.yaml"
     if len(sys.argv) >= 5 and sys.argv[1] == "add":
         update_metafile(meta, [entry_from_run(sys.argv[2], Path(sys.argv[3]), sys.argv[4])])

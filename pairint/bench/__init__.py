@@ -8,7 +8,7 @@ frames after ``warmup`` frames. Torch and OpenCV threads are pinned from conf (`
 
 Rows: dense flow for each backend x working scale (ego-motion compensation included), the Stage 1 and
 Stage 2 features, Stage 1 (+ grouping) on 45 pairs and on 100 persons (4,950 pairs), Stage 2 without and with
-an appearance backbone, the HOG detector, the tracker, and the whole :class:`pairint.pipeline.Pipeline` step
+an appearance backbone, the HOG detector, the tracker, and the whole :class:`pairint.inference.pipeline.Pipeline` step
 (boxes given) in the default configuration: ``end_to_end_fps`` = 1000 / its median milliseconds.
 Models are the configured checkpoints when they exist, else untrained modules of the configured
 architecture (timing does not depend on the weights; the output says which).
@@ -69,7 +69,7 @@ def padded_persons(ids: np.ndarray, boxes: np.ndarray, n: int, jitter: float, wi
 
 
 def _vtest_workload(cfg: DictConfig, n_images: int) -> Workload:
-    from pairint.pipeline import input_frames, read_box_file
+    from pairint.inference.sources import input_frames, read_box_file
 
     frames, info = input_frames(Path(cfg.video))
     box_frames, fps, _ = read_box_file(Path(cfg.boxes), cfg, info)  # bench times ids as given
@@ -156,7 +156,7 @@ def _stage1_model(cfg: DictConfig):
     from pairint.config import load_config, resolved
     from pairint.features.pair_features import Stage1Featurizer
     from pairint.models.stage1_module import Stage1Module
-    from pairint.tasks.stage1 import load_stage1
+    from pairint.models.checkpoints import load_stage1
 
     if cfg.get("stage1") and Path(cfg.stage1).is_file():
         return load_stage1(cfg.stage1), f"checkpoint {cfg.stage1}"
@@ -172,7 +172,8 @@ def _stage2_model(cfg: DictConfig, backbone: str = "none"):
     from pairint.config import load_config, resolved
     from pairint.features.pair_features import Stage2Featurizer
     from pairint.models.stage2_module import Stage2Module
-    from pairint.tasks.stage2 import load_stage2, resolve_motion
+    from pairint.features.tables import resolve_motion
+    from pairint.models.checkpoints import load_stage2
 
     if backbone == "none" and cfg.get("stage2") and Path(cfg.stage2).is_file():
         return load_stage2(cfg.stage2), f"checkpoint {cfg.stage2}"
@@ -237,12 +238,12 @@ def _flow_cfg(backend: str, scale: float) -> DictConfig:
 
 def run_bench(cfg: DictConfig) -> dict:
     """All rows (see the module docstring) as a dict ready for ``bench.json``."""
-    from pairint.detect import build_detector
+    from pairint.perception.detectors import build_detector
     from pairint.features.flow import dense_flow
     from pairint.features.motion import pair_motion_features
     from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
-    from pairint.pipeline import Pipeline, pipeline_config
-    from pairint.track import IouTracker
+    from pairint.inference.pipeline import Pipeline, pipeline_config
+    from pairint.perception.iou_tracker import IouTracker
 
     frames, warmup = int(cfg.frames), int(cfg.warmup)
     wl = bench_workload(cfg)
@@ -416,9 +417,9 @@ def _load(values) -> str:
 def bench_command(cfg: DictConfig) -> str:
     """``pairint bench``: run, write ``out/bench.json``, return the table."""
     from pairint.io import atomic_write_json
-    from pairint.pipeline import _set_threads
+    from pairint.inference.infer import set_threads
 
-    before = _set_threads(cfg.threads)
+    before = set_threads(cfg.threads)
     try:
         load_before = machine_info()["load_average_1m_5m_15m"]  # other work on the machine skews timings
         report = run_bench(cfg)

@@ -10,160 +10,30 @@ previous frame only, the tracker and the group-id registry forget what they have
 Features are computed by the same featurizers training used (pairint.features.pair_features), with the
 feature configuration stored in each checkpoint; only the flow backend / scale may be overridden (a
 speed / accuracy trade-off; the result is logged).
-
-:func:`infer_command` (``pairint infer``) runs the pipeline over a video file or a folder of frames, with
-person boxes from a CVML / MOT file or from a detector plus :class:`pairint.track.IouTracker`, and writes an
-annotated video, one JSON line per frame and a summary.
 """
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import time as _time
-from collections import Counter
-from collections.abc import Iterator, Mapping
-from dataclasses import dataclass, field
-from pathlib import Path
+from collections.abc import Mapping
 
-import cv2
 import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
-from scipy.optimize import linear_sum_assignment
 
-from pairint.config import plain
-from pairint.data.schema import INTERACTION_TYPES, DataError
-from pairint.groups import groups_of_index_pairs, majority_type
-from pairint.temporal import StreamingPairSmoother
+from pairint.config import load_config, plain
+from pairint.data.schema import INTERACTION_TYPES
+from pairint.features.appearance import build_backbone, extract_person_features
+from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
+from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
+from pairint.models.checkpoints import load_stage1, load_stage2
+from pairint.models.grouping import groups_of_index_pairs, majority_type
+from pairint.models.temporal_smoothing import StreamingPairSmoother
+from pairint.perception.iou_tracker import IouTracker
 
 log = logging.getLogger(__name__)
-
-
-# ------------------------------------------------------------------------------------------------ results
-@dataclass
-class PairResult:
-    """One person pair of a frame (``track_a < track_b``). ``probability`` is Stage 1's P(together), smoothed
-    over the pair's last ``smoothing_s`` seconds when that is on: the value compared with the threshold.
-    ``type`` / ``type_probabilities`` are set for the pairs Stage 1 puts together (and only once Stage 2 has
-    what it needs, e.g. a previous frame for flow)."""
-
-    track_a: int
-    track_b: int
-    probability: float
-    together: bool
-    type: str | None = None
-    type_probabilities: dict[str, float] | None = None
-
-    def to_record(self) -> dict:
-        return {"ids": [self.track_a, self.track_b], "probability": round(self.probability, 4),
-                "together": self.together, "type": self.type,
-                "type_probabilities": None if self.type_probabilities is None else
-                {k: round(v, 4) for k, v in self.type_probabilities.items()}}
-
-
-@dataclass
-class GroupResult:
-    """A group of >= 2 persons. ``group_id`` and ``members`` follow ROS4HRI's ``hri_msgs/Group`` (string id,
-    consistent over time; member person ids); ``type`` is the majority Stage 2 type of its together-pairs and
-    ``type_probabilities`` their mean Stage 2 probabilities."""
-
-    group_id: str
-    members: list[int]
-    type: str | None = None
-    type_probabilities: dict[str, float] | None = None
-
-    def to_hri(self) -> dict:
-        """The fields of ``hri_msgs/Group`` (header aside): ``group_id`` and ``members`` as strings."""
-        return {"group_id": self.group_id, "members": [str(m) for m in self.members]}
-
-    def to_record(self) -> dict:
-        return {**self.to_hri(), "type": self.type,
-                "type_probabilities": None if self.type_probabilities is None else
-                {k: round(v, 4) for k, v in self.type_probabilities.items()}}
-
-
-@dataclass
-class FrameResult:
-    """What :meth:`Pipeline.step` returns for one frame: ``index`` counts the steps since the last reset
-    (``pairint infer`` sets it to the frame's position in its input); ``timings`` are milliseconds per stage."""
-
-    index: int
-    time: float
-    track_ids: np.ndarray
-    boxes: np.ndarray
-    pairs: list[PairResult]
-    groups: list[GroupResult]
-    timings: dict[str, float] = field(default_factory=dict)
-
-    @property
-    def type_probabilities(self) -> dict[tuple[int, int], dict[str, float]]:
-        """Stage 2 type probabilities of each typed pair, keyed by (track_a, track_b)."""
-        return {(p.track_a, p.track_b): p.type_probabilities for p in self.pairs if p.type_probabilities}
-
-    def group_of(self, track_id: int) -> GroupResult | None:
-        return next((g for g in self.groups if track_id in g.members), None)
-
-    def to_record(self) -> dict:
-        return {"frame": self.index, "time": round(self.time, 4),
-                "persons": [{"id": int(t), "box": [round(float(v), 1) for v in b]}
-                            for t, b in zip(self.track_ids, self.boxes)],
-                "pairs": [p.to_record() for p in self.pairs],
-                "groups": [g.to_record() for g in self.groups],
-                "timings_ms": {k: round(v, 3) for k, v in self.timings.items()}}
-
-
-# ------------------------------------------------------------------------------------------ group ids
-class GroupIds:
-    """Stable group ids: each frame's groups are matched to the previous groups by member overlap
-    (Hungarian matching on the number of shared members, ties broken by IoU); a matched group keeps its id,
-    an unmatched one gets a new id. A group that vanishes is remembered for ``memory_frames`` frames so a
-    one-frame drop-out does not change its id. When a group splits, the part sharing most members keeps the
-    id; when two merge, the merged group keeps the id of the one it shares most members with (the older one
-    on a tie)."""
-
-    def __init__(self, memory_frames: int, prefix: str = "g") -> None:
-        if memory_frames < 0:
-            raise ValueError(f"group_memory_frames must be >= 0, got {memory_frames}")
-        self.memory_frames = int(memory_frames)
-        self.prefix = prefix
-        self.reset()
-
-    def reset(self) -> None:
-        self._known: dict[str, tuple[frozenset[int], int]] = {}  # id -> (members, frames since last seen)
-        self._serial: dict[str, int] = {}  # id -> creation number (lower = older)
-        self._next = 1
-
-    def __len__(self) -> int:
-        return len(self._known)
-
-    def assign(self, groups: list[set[int]]) -> list[str]:
-        """Ids for ``groups`` (in their order)."""
-        old_ids = list(self._known)
-        old = [self._known[g][0] for g in old_ids]
-        ids: list[str | None] = [None] * len(groups)
-        if groups and old:
-            shared = np.array([[len(g & o) for o in old] for g in groups], dtype=np.float64)
-            iou = np.array([[len(g & o) / len(g | o) for o in old] for g in groups])
-            # still tied: the older group keeps its id (a passer-by joining does not rename the group)
-            older = 1e-6 / (1.0 + np.array([self._serial[g] for g in old_ids], dtype=np.float64))
-            rows, cols = linear_sum_assignment(shared + 1e-3 * iou + older, maximize=True)
-            for r, c in zip(rows, cols):
-                if shared[r, c] > 0:
-                    ids[r] = old_ids[c]
-        for k, gid in enumerate(ids):
-            if gid is None:
-                ids[k] = f"{self.prefix}{self._next}"
-                self._serial[ids[k]] = self._next
-                self._next += 1
-        used = set(ids)
-        known = {gid: (members, age + 1) for gid, (members, age) in self._known.items()
-                 if gid not in used and age + 1 <= self.memory_frames}
-        known.update({gid: (frozenset(g), 0) for gid, g in zip(ids, groups)})
-        self._known = known
-        self._serial = {gid: self._serial[gid] for gid in known}
-        return ids  # type: ignore[return-value]
 
 
 # ---------------------------------------------------------------------------------------------- config
@@ -194,8 +64,6 @@ def pipeline_config(cfg: DictConfig) -> DictConfig:
 
 
 def default_pipeline_config() -> DictConfig:
-    from pairint.config import load_config
-
     return pipeline_config(load_config("infer", []))
 
 
@@ -234,9 +102,6 @@ class Pipeline:
     """
 
     def __init__(self, stage1, stage2=None, cfg: DictConfig | None = None, backbone=None) -> None:
-        from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
-        from pairint.track import IouTracker
-
         cfg = default_pipeline_config() if cfg is None else cfg
         self.cfg = cfg
         self.stage1, self.stage2 = stage1.eval(), stage2.eval() if stage2 is not None else None
@@ -295,9 +160,6 @@ class Pipeline:
         """Load the two stages from ``best.ckpt`` files; ``overrides`` replace pipeline settings of
         ``conf/infer.yaml`` (e.g. ``threshold=0.6``, ``flow={"backend": "dis", "scale": 0.5}``,
         ``smoothing_s=1.0``, ``tracker={"confirm_hits": 2}``)."""
-        from pairint.tasks.stage1 import load_stage1
-        from pairint.tasks.stage2 import load_stage2
-
         cfg = _merged_overrides(default_pipeline_config(), overrides)
         stage1 = load_stage1(stage1_path)
         stage2 = load_stage2(stage2_path) if stage2_path else None
@@ -320,8 +182,6 @@ class Pipeline:
 
     @staticmethod
     def _backbone(c2: dict, cfg: DictConfig):
-        from pairint.features.appearance import build_backbone
-
         bcfg = {**c2.get("backbone", {}), **_non_null(_plain_or_empty(cfg.get("backbone")))}
         if not bcfg.get("pretrained", True):
             # random weights are drawn afresh: they are not the ones Stage 2 saw in training
@@ -468,8 +328,6 @@ class Pipeline:
         timings["stage2_features"] = (_time.perf_counter() - t) * 1e3
         app_a = app_b = None
         if self.backbone is not None:
-            from pairint.features.appearance import extract_person_features
-
             t = _time.perf_counter()
             need = np.unique(np.concatenate([ia[sel], ib[sel]]))  # crops of grouped persons only, once each
             feats = extract_person_features(self.backbone, [(image, boxes[need])],
@@ -486,220 +344,3 @@ class Pipeline:
             probs = np.stack([sm.update(now, ta, tb, probs[:, c]) for c, sm in enumerate(self._type_smooth)], 1)
         timings["stage2"] = (_time.perf_counter() - t) * 1e3
         return {int(k): probs[i] for i, k in enumerate(sel)}
-
-
-# -------------------------------------------------------------------------------------- frames and boxes
-def input_frames(path: Path, start: int = 0) -> tuple[Iterator[tuple[int, np.ndarray]], dict]:
-    """Frames of a video file or a folder of numbered images, from position ``start``: an iterator of
-    (position, BGR image) and the source's properties (``n_frames``, ``fps`` (None for a folder),
-    ``width``, ``height``)."""
-    from pairint.data.readers._common import numbered_images
-    from pairint.data.video import read_image
-
-    path = Path(path)
-    if path.is_dir():
-        files = numbered_images(path)
-        if not files:
-            raise DataError(f"input={path}: the folder holds no images (.jpg, .png, .bmp)")
-        first = read_image(files[0])
-        info = {"n_frames": len(files), "fps": None, "width": first.shape[1], "height": first.shape[0]}
-
-        def folder():
-            for i in range(start, len(files)):
-                yield i, read_image(files[i])
-
-        return folder(), info
-    if not path.is_file():
-        raise DataError(f"input={path}: no such video file or frames folder")
-    cap = cv2.VideoCapture(str(path))
-    if not cap.isOpened():
-        raise DataError(f"input={path}: OpenCV cannot open this video")
-    info = {"n_frames": int(cap.get(cv2.CAP_PROP_FRAME_COUNT)), "fps": cap.get(cv2.CAP_PROP_FPS) or None,
-            "width": int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), "height": int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))}
-
-    def video():
-        try:
-            if start:
-                cap.set(cv2.CAP_PROP_POS_FRAMES, start)
-            pos = start
-            while True:
-                ok, img = cap.read()
-                if not ok or img is None:
-                    return
-                yield pos, img
-                pos += 1
-        finally:
-            cap.release()
-
-    return video(), info
-
-
-def read_box_file(path: Path, cfg: DictConfig, info: dict) -> tuple[dict[int, tuple[np.ndarray, np.ndarray]], float | None, bool]:
-    """Person boxes of a CVML (.xml) or MOT (.txt) file, by 0-based frame position: ``{pos: (ids, boxes)}``,
-    the fps its data config gives (None when it has none), and whether its ids are tracks (False when any box
-    is an untracked detection, a negative id, so a tracker must link them). The reader's settings come from
-    the data config named in ``box_formats`` (``conf/data/<name>.yaml``)."""
-    from pairint.config import conf_dir
-    from pairint.data.readers import get_reader
-
-    path = Path(path)
-    if not path.is_file():
-        raise DataError(f"boxes={path}: no such file")
-    formats = cfg.box_formats
-    fmt = formats.get(path.suffix.lower().lstrip("."))
-    if fmt is None:
-        raise DataError(f"boxes={path}: unknown box file type {path.suffix!r}; known: "
-                        f"{sorted('.' + k for k in formats)} (CVML XML or MOT text)")
-    data_file = conf_dir() / "data" / f"{fmt.data}.yaml"
-    dcfg = OmegaConf.create({"data": OmegaConf.load(data_file)}).data  # wrapped so ${data.*} resolves
-    fps = dcfg.get("fps")
-    dcfg.root = str(path.parent)
-    dcfg.files = "{scene}" + path.suffix
-    dcfg.video = None
-    dcfg.frames_dir = None
-    dcfg.labelled = False
-    if "untracked_ids" in dcfg:
-        dcfg.untracked_ids = "detections"  # negative ids are detections without a track: the pipeline tracks them
-    if cfg.get("boxes_min_confidence") is not None and "min_confidence" in dcfg:
-        dcfg.min_confidence = float(cfg.boxes_min_confidence)  # the detector threshold, for a det.txt
-    # the frames come from input=, so the reader needs the size and rate from there when its conf has none
-    for key, value in (("image_width", info["width"]), ("image_height", info["height"]),
-                       ("fps", cfg.fps or fps or info["fps"] or 1.0)):
-        if dcfg.get(key) is None:
-            dcfg[key] = value
-    scenes = get_reader(str(fmt.reader)).read_scenes(path.parent, [path.stem], dcfg)
-    first = int(fmt.first_frame)
-    frames = {frame.index - first: (frame.track_ids(), frame.boxes()) for frame in scenes[0].frames}
-    n_untracked = sum(int((ids < 0).sum()) for ids, _ in frames.values())
-    n_boxes = sum(len(ids) for ids, _ in frames.values())
-    if 0 < n_untracked < n_boxes:  # a file mixing tracks and detections is tracked whole
-        log.warning("boxes=%s: %d of %d boxes are untracked detections (negative ids): the tracker links all of "
-                    "them, the file's own track ids are not used", path, n_untracked, n_boxes)
-    elif n_untracked:
-        log.info("boxes=%s: untracked detections (negative ids): the tracker links them", path)
-    return frames, (float(fps) if fps else None), n_untracked == 0
-
-
-# ------------------------------------------------------------------------------------------------ infer
-def _set_threads(cfg) -> tuple[int, int]:
-    """Pin torch and OpenCV threads to the configured counts; returns the previous ones."""
-    before = (torch.get_num_threads(), cv2.getNumThreads())
-    if cfg.get("torch"):
-        torch.set_num_threads(int(cfg.torch))
-    if cfg.get("cv2") is not None:
-        cv2.setNumThreads(int(cfg.cv2))
-    return before
-
-
-def infer_command(cfg: DictConfig) -> dict:
-    """``pairint infer``: run the pipeline over ``input`` and write ``out/`` (annotated video, frames.jsonl,
-    summary.json). Returns the summary."""
-    from tqdm import tqdm
-
-    from pairint.detect import build_detector
-    from pairint.io import atomic_write_json
-    from pairint.tasks.stage1 import load_stage1
-    from pairint.tasks.stage2 import load_stage2
-    from pairint.viz import FrameDrawer
-
-    if not cfg.get("input"):
-        raise ValueError("pairint infer needs input=VIDEO_FILE_OR_FRAMES_DIR")
-    out = Path(cfg.out)
-    out.mkdir(parents=True, exist_ok=True)
-    before = _set_threads(cfg.threads)
-    try:
-        frames, info = input_frames(Path(cfg.input), int(cfg.start_frame))
-        detector = None
-        box_frames = None
-        data_fps = None
-        tracked = False  # a detector's boxes have no ids
-        if cfg.get("detector"):
-            if cfg.get("boxes"):
-                log.warning("detector=%s given: boxes=%s is ignored", cfg.detector.name, cfg.boxes)
-            detector = build_detector(cfg.detector)
-            source = f"detector:{cfg.detector.name}"
-        elif cfg.get("boxes"):
-            box_frames, data_fps, tracked = read_box_file(Path(cfg.boxes), cfg, info)
-            source = f"file:{cfg.boxes}"
-        else:
-            raise ValueError("pairint infer needs boxes=FILE (CVML .xml / MOT .txt) or detector=hog|yolo")
-        fps = float(cfg.fps or data_fps or info["fps"] or 0)
-        if not fps > 0:
-            raise ValueError(f"input={cfg.input}: cannot tell the frame rate; set fps=...")
-        pcfg = pipeline_config(cfg)
-        pcfg.fps = fps
-        pipeline = Pipeline(load_stage1(cfg.stage1), load_stage2(cfg.stage2) if cfg.get("stage2") else None, pcfg)
-        # boxes without track ids (a detector's, or a MOT file of untracked detections) go through the tracker
-        retrack = str(cfg.track) == "always" or not tracked
-        if str(cfg.track) not in ("auto", "always"):
-            raise ValueError(f"track={cfg.track!r}: expected auto (track detections only) or always")
-
-        total = info["n_frames"] - int(cfg.start_frame)
-        if cfg.get("max_frames"):
-            total = min(total, int(cfg.max_frames)) if total > 0 else int(cfg.max_frames)
-        drawer = FrameDrawer(cfg.viz)
-        writer = None
-        type_counts: Counter[str] = Counter()
-        groups_seen: set[str] = set()
-        persons_seen: set[int] = set()
-        stage_ms: dict[str, list[float]] = {}
-        n = 0
-        t0 = _time.perf_counter()
-        jsonl = out / "frames.jsonl"
-        with open(jsonl, "w", encoding="utf-8") as fh:
-            for pos, image in tqdm(frames, total=max(total, 0) or None, desc="pairint infer", unit="frame",
-                                   disable=not cfg.progress):
-                if cfg.get("max_frames") and n >= int(cfg.max_frames):
-                    break
-                t_det = _time.perf_counter()
-                if detector is not None:
-                    boxes, _ = detector.detect(image)
-                    ids = None
-                else:
-                    ids, boxes = box_frames.get(pos, (np.zeros(0, np.int64), np.zeros((0, 4))))
-                    ids = None if retrack else ids
-                det_ms = (_time.perf_counter() - t_det) * 1e3
-                result = pipeline.step(image, boxes, ids, time=pos / fps)
-                result.index = pos  # the frame's position in the input (0-based), not the step count
-                if detector is not None:
-                    result.timings["detection"] = det_ms
-                record = result.to_record()
-                fh.write(json.dumps(record) + "\n")
-                for k, v in result.timings.items():
-                    stage_ms.setdefault(k, []).append(v)
-                persons_seen.update(int(t) for t in result.track_ids)
-                for g in result.groups:
-                    groups_seen.add(g.group_id)
-                    type_counts[g.type or "untyped"] += 1
-                if cfg.write_video:
-                    canvas = drawer.draw(image, result)
-                    if writer is None:
-                        writer = _video_writer(out / "annotated.mp4", fps, canvas.shape)
-                    writer.write(canvas)
-                n += 1
-        elapsed = _time.perf_counter() - t0
-        if writer is not None:
-            writer.release()
-        summary = {
-            "input": str(cfg.input), "boxes": source, "frames": n, "fps_video": fps,
-            "persons": len(persons_seen), "groups_seen": len(groups_seen),
-            "group_type_counts": dict(sorted(type_counts.items())),  # group-frames per type
-            "fps_measured": n / elapsed if elapsed > 0 else None,
-            "stage_ms_median": {k: float(np.median(v)) for k, v in sorted(stage_ms.items())},
-            "stage1_threshold": pipeline.threshold, "flow": pipeline.flow_config,
-            "stage1": str(cfg.stage1), "stage2": str(cfg.stage2) if cfg.stage2 else None,
-            "outputs": {"frames": str(jsonl), "video": str(out / "annotated.mp4") if cfg.write_video else None},
-        }
-        atomic_write_json(out / "summary.json", summary)
-        return summary
-    finally:
-        torch.set_num_threads(before[0])
-        cv2.setNumThreads(before[1])
-
-
-def _video_writer(path: Path, fps: float, shape) -> cv2.VideoWriter:
-    h, w = shape[:2]
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (w, h))
-    if not writer.isOpened():
-        raise RuntimeError(f"{path}: OpenCV cannot write an mp4v video here")
-    return writer

@@ -1,4 +1,4 @@
-# A YOLO person detector exported to ONNX, run with OpenCV's DNN module (pairint.detect.OnnxYoloDetector).
+# A YOLO person detector exported to ONNX, run with OpenCV's DNN module (pairint.perception.detectors.OnnxYoloDetector).
 # The weights are yours (nothing is downloaded): `pairint infer ... detector=yolo detector.weights=yolov8n.onnx`.
 name: yolo
 kind: onnx

@@ -1,4 +1,4 @@
-# OpenCV's HOG + linear SVM people detector (pairint.detect.HogPersonDetector): offline, no weights.
+# OpenCV's HOG + linear SVM people detector (pairint.perception.detectors.HogPersonDetector): offline, no weights.
 # Its window is 64x128 px with a person ~96 px tall inside, so smaller people need the frame upscaled
 # (PETS 2009 boxes are 75-90 px tall: 2x).
 name: hog

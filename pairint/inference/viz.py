@@ -16,7 +16,7 @@ def _bgr(values) -> tuple[int, int, int]:
 
 
 class FrameDrawer:
-    """Draws a :class:`pairint.pipeline.FrameResult` onto a copy of its frame."""
+    """Draws a :class:`pairint.inference.pipeline.FrameResult` onto a copy of its frame."""
 
     def __init__(self, cfg) -> None:
         colors = cfg.colors

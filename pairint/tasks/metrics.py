@@ -15,7 +15,7 @@ from torchmetrics.functional.classification import (
     binary_recall,
 )
 
-from pairint.groups import connected_groups
+from pairint.models.grouping import connected_groups
 
 
 def membership_correct(pred: Sequence[set[int]], true: Sequence[set[int]]) -> int:

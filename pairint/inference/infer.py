@@ -1,0 +1,143 @@
+""":func:`infer_command` (``pairint infer``) runs the pipeline over a video file or a folder of frames, with
+person boxes from a CVML / MOT file or from a detector plus :class:`pairint.perception.iou_tracker.IouTracker`, and writes an
+annotated video, one JSON line per frame and a summary.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time as _time
+from collections import Counter
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+from omegaconf import DictConfig
+from tqdm import tqdm
+
+from pairint.inference.pipeline import Pipeline, pipeline_config
+from pairint.inference.sources import input_frames, read_box_file
+from pairint.inference.viz import FrameDrawer
+from pairint.io import atomic_write_json
+from pairint.models.checkpoints import load_stage1, load_stage2
+from pairint.perception.detectors import build_detector
+
+log = logging.getLogger(__name__)
+
+
+def set_threads(cfg) -> tuple[int, int]:
+    """Pin torch and OpenCV threads to the configured counts; returns the previous ones."""
+    before = (torch.get_num_threads(), cv2.getNumThreads())
+    if cfg.get("torch"):
+        torch.set_num_threads(int(cfg.torch))
+    if cfg.get("cv2") is not None:
+        cv2.setNumThreads(int(cfg.cv2))
+    return before
+
+
+def infer_command(cfg: DictConfig) -> dict:
+    """``pairint infer``: run the pipeline over ``input`` and write ``out/`` (annotated video, frames.jsonl,
+    summary.json). Returns the summary."""
+    if not cfg.get("input"):
+        raise ValueError("pairint infer needs input=VIDEO_FILE_OR_FRAMES_DIR")
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    before = set_threads(cfg.threads)
+    try:
+        frames, info = input_frames(Path(cfg.input), int(cfg.start_frame))
+        detector = None
+        box_frames = None
+        data_fps = None
+        tracked = False  # a detector's boxes have no ids
+        if cfg.get("detector"):
+            if cfg.get("boxes"):
+                log.warning("detector=%s given: boxes=%s is ignored", cfg.detector.name, cfg.boxes)
+            detector = build_detector(cfg.detector)
+            source = f"detector:{cfg.detector.name}"
+        elif cfg.get("boxes"):
+            box_frames, data_fps, tracked = read_box_file(Path(cfg.boxes), cfg, info)
+            source = f"file:{cfg.boxes}"
+        else:
+            raise ValueError("pairint infer needs boxes=FILE (CVML .xml / MOT .txt) or detector=hog|yolo")
+        fps = float(cfg.fps or data_fps or info["fps"] or 0)
+        if not fps > 0:
+            raise ValueError(f"input={cfg.input}: cannot tell the frame rate; set fps=...")
+        pcfg = pipeline_config(cfg)
+        pcfg.fps = fps
+        pipeline = Pipeline(load_stage1(cfg.stage1), load_stage2(cfg.stage2) if cfg.get("stage2") else None, pcfg)
+        # boxes without track ids (a detector's, or a MOT file of untracked detections) go through the tracker
+        retrack = str(cfg.track) == "always" or not tracked
+        if str(cfg.track) not in ("auto", "always"):
+            raise ValueError(f"track={cfg.track!r}: expected auto (track detections only) or always")
+
+        total = info["n_frames"] - int(cfg.start_frame)
+        if cfg.get("max_frames"):
+            total = min(total, int(cfg.max_frames)) if total > 0 else int(cfg.max_frames)
+        drawer = FrameDrawer(cfg.viz)
+        writer = None
+        type_counts: Counter[str] = Counter()
+        groups_seen: set[str] = set()
+        persons_seen: set[int] = set()
+        stage_ms: dict[str, list[float]] = {}
+        n = 0
+        t0 = _time.perf_counter()
+        jsonl = out / "frames.jsonl"
+        with open(jsonl, "w", encoding="utf-8") as fh:
+            for pos, image in tqdm(frames, total=max(total, 0) or None, desc="pairint infer", unit="frame",
+                                   disable=not cfg.progress):
+                if cfg.get("max_frames") and n >= int(cfg.max_frames):
+                    break
+                t_det = _time.perf_counter()
+                if detector is not None:
+                    boxes, _ = detector.detect(image)
+                    ids = None
+                else:
+                    ids, boxes = box_frames.get(pos, (np.zeros(0, np.int64), np.zeros((0, 4))))
+                    ids = None if retrack else ids
+                det_ms = (_time.perf_counter() - t_det) * 1e3
+                result = pipeline.step(image, boxes, ids, time=pos / fps)
+                result.index = pos  # the frame's position in the input (0-based), not the step count
+                if detector is not None:
+                    result.timings["detection"] = det_ms
+                record = result.to_record()
+                fh.write(json.dumps(record) + "\n")
+                for k, v in result.timings.items():
+                    stage_ms.setdefault(k, []).append(v)
+                persons_seen.update(int(t) for t in result.track_ids)
+                for g in result.groups:
+                    groups_seen.add(g.group_id)
+                    type_counts[g.type or "untyped"] += 1
+                if cfg.write_video:
+                    canvas = drawer.draw(image, result)
+                    if writer is None:
+                        writer = _video_writer(out / "annotated.mp4", fps, canvas.shape)
+                    writer.write(canvas)
+                n += 1
+        elapsed = _time.perf_counter() - t0
+        if writer is not None:
+            writer.release()
+        summary = {
+            "input": str(cfg.input), "boxes": source, "frames": n, "fps_video": fps,
+            "persons": len(persons_seen), "groups_seen": len(groups_seen),
+            "group_type_counts": dict(sorted(type_counts.items())),  # group-frames per type
+            "fps_measured": n / elapsed if elapsed > 0 else None,
+            "stage_ms_median": {k: float(np.median(v)) for k, v in sorted(stage_ms.items())},
+            "stage1_threshold": pipeline.threshold, "flow": pipeline.flow_config,
+            "stage1": str(cfg.stage1), "stage2": str(cfg.stage2) if cfg.stage2 else None,
+            "outputs": {"frames": str(jsonl), "video": str(out / "annotated.mp4") if cfg.write_video else None},
+        }
+        atomic_write_json(out / "summary.json", summary)
+        return summary
+    finally:
+        torch.set_num_threads(before[0])
+        cv2.setNumThreads(before[1])
+
+
+def _video_writer(path: Path, fps: float, shape) -> cv2.VideoWriter:
+    h, w = shape[:2]
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (w, h))
+    if not writer.isOpened():
+        raise RuntimeError(f"{path}: OpenCV cannot write an mp4v video here")
+    return writer

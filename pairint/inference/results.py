@@ -1,0 +1,133 @@
+"""What the pipeline returns per frame (pairs, groups, timings) and the registry that keeps group ids stable
+over time; ``to_record`` gives the JSON of ``frames.jsonl``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+
+@dataclass
+class PairResult:
+    """One person pair of a frame (``track_a < track_b``). ``probability`` is Stage 1's P(together), smoothed
+    over the pair's last ``smoothing_s`` seconds when that is on: the value compared with the threshold.
+    ``type`` / ``type_probabilities`` are set for the pairs Stage 1 puts together (and only once Stage 2 has
+    what it needs, e.g. a previous frame for flow)."""
+
+    track_a: int
+    track_b: int
+    probability: float
+    together: bool
+    type: str | None = None
+    type_probabilities: dict[str, float] | None = None
+
+    def to_record(self) -> dict:
+        return {"ids": [self.track_a, self.track_b], "probability": round(self.probability, 4),
+                "together": self.together, "type": self.type,
+                "type_probabilities": None if self.type_probabilities is None else
+                {k: round(v, 4) for k, v in self.type_probabilities.items()}}
+
+
+@dataclass
+class GroupResult:
+    """A group of >= 2 persons. ``group_id`` and ``members`` follow ROS4HRI's ``hri_msgs/Group`` (string id,
+    consistent over time; member person ids); ``type`` is the majority Stage 2 type of its together-pairs and
+    ``type_probabilities`` their mean Stage 2 probabilities."""
+
+    group_id: str
+    members: list[int]
+    type: str | None = None
+    type_probabilities: dict[str, float] | None = None
+
+    def to_hri(self) -> dict:
+        """The fields of ``hri_msgs/Group`` (header aside): ``group_id`` and ``members`` as strings."""
+        return {"group_id": self.group_id, "members": [str(m) for m in self.members]}
+
+    def to_record(self) -> dict:
+        return {**self.to_hri(), "type": self.type,
+                "type_probabilities": None if self.type_probabilities is None else
+                {k: round(v, 4) for k, v in self.type_probabilities.items()}}
+
+
+@dataclass
+class FrameResult:
+    """What :meth:`Pipeline.step` returns for one frame: ``index`` counts the steps since the last reset
+    (``pairint infer`` sets it to the frame's position in its input); ``timings`` are milliseconds per stage."""
+
+    index: int
+    time: float
+    track_ids: np.ndarray
+    boxes: np.ndarray
+    pairs: list[PairResult]
+    groups: list[GroupResult]
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def type_probabilities(self) -> dict[tuple[int, int], dict[str, float]]:
+        """Stage 2 type probabilities of each typed pair, keyed by (track_a, track_b)."""
+        return {(p.track_a, p.track_b): p.type_probabilities for p in self.pairs if p.type_probabilities}
+
+    def group_of(self, track_id: int) -> GroupResult | None:
+        return next((g for g in self.groups if track_id in g.members), None)
+
+    def to_record(self) -> dict:
+        return {"frame": self.index, "time": round(self.time, 4),
+                "persons": [{"id": int(t), "box": [round(float(v), 1) for v in b]}
+                            for t, b in zip(self.track_ids, self.boxes)],
+                "pairs": [p.to_record() for p in self.pairs],
+                "groups": [g.to_record() for g in self.groups],
+                "timings_ms": {k: round(v, 3) for k, v in self.timings.items()}}
+
+
+# ------------------------------------------------------------------------------------------ group ids
+class GroupIds:
+    """Stable group ids: each frame's groups are matched to the previous groups by member overlap
+    (Hungarian matching on the number of shared members, ties broken by IoU); a matched group keeps its id,
+    an unmatched one gets a new id. A group that vanishes is remembered for ``memory_frames`` frames so a
+    one-frame drop-out does not change its id. When a group splits, the part sharing most members keeps the
+    id; when two merge, the merged group keeps the id of the one it shares most members with (the older one
+    on a tie)."""
+
+    def __init__(self, memory_frames: int, prefix: str = "g") -> None:
+        if memory_frames < 0:
+            raise ValueError(f"group_memory_frames must be >= 0, got {memory_frames}")
+        self.memory_frames = int(memory_frames)
+        self.prefix = prefix
+        self.reset()
+
+    def reset(self) -> None:
+        self._known: dict[str, tuple[frozenset[int], int]] = {}  # id -> (members, frames since last seen)
+        self._serial: dict[str, int] = {}  # id -> creation number (lower = older)
+        self._next = 1
+
+    def __len__(self) -> int:
+        return len(self._known)
+
+    def assign(self, groups: list[set[int]]) -> list[str]:
+        """Ids for ``groups`` (in their order)."""
+        old_ids = list(self._known)
+        old = [self._known[g][0] for g in old_ids]
+        ids: list[str | None] = [None] * len(groups)
+        if groups and old:
+            shared = np.array([[len(g & o) for o in old] for g in groups], dtype=np.float64)
+            iou = np.array([[len(g & o) / len(g | o) for o in old] for g in groups])
+            # still tied: the older group keeps its id (a passer-by joining does not rename the group)
+            older = 1e-6 / (1.0 + np.array([self._serial[g] for g in old_ids], dtype=np.float64))
+            rows, cols = linear_sum_assignment(shared + 1e-3 * iou + older, maximize=True)
+            for r, c in zip(rows, cols):
+                if shared[r, c] > 0:
+                    ids[r] = old_ids[c]
+        for k, gid in enumerate(ids):
+            if gid is None:
+                ids[k] = f"{self.prefix}{self._next}"
+                self._serial[ids[k]] = self._next
+                self._next += 1
+        used = set(ids)
+        known = {gid: (members, age + 1) for gid, (members, age) in self._known.items()
+                 if gid not in used and age + 1 <= self.memory_frames}
+        known.update({gid: (frozenset(g), 0) for gid, g in zip(ids, groups)})
+        self._known = known
+        self._serial = {gid: self._serial[gid] for gid in known}
+        return ids  # type: ignore[return-value]

@@ -1,0 +1,97 @@
+"""Checkpoint files for inference and resuming: read with ``weights_only=True`` whatever the environment says
+(a pickled object in a ``.ckpt`` cannot run code), checked for their kind before use, and errors that name the
+file. The runtime loads models through here and nothing else."""
+
+from __future__ import annotations
+
+import pickle
+import zipfile
+from pathlib import Path
+from typing import TypeVar
+
+import torch
+from torch.utils.flop_counter import FlopCounterMode
+
+from pairint.models.base_module import PairintModule
+from pairint.models.stage1_module import Stage1Module
+from pairint.models.stage2_module import Stage2Module
+
+M = TypeVar("M", bound=PairintModule)
+MODULES: dict[str, type[PairintModule]] = {"stage1": Stage1Module, "stage2": Stage2Module}
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that is missing, unreadable, unsafe or of the wrong kind; the message names the file."""
+
+
+def read_checkpoint(path) -> dict:
+    """The checkpoint dict of ``path``, read with ``weights_only=True`` (tensors and plain containers only)."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint={path}: no such file")
+    if path.stat().st_size == 0:
+        raise CheckpointError(f"checkpoint={path}: the file is empty")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        # weights_only refuses any global outside torch's allow-list: a foreign or malicious file
+        raise CheckpointError(f"checkpoint={path}: refused, it holds objects other than tensors and plain "
+                              f"values ({str(exc).splitlines()[0][:200]})") from exc
+    except (RuntimeError, EOFError, zipfile.BadZipFile, OSError, ValueError, UnicodeDecodeError) as exc:
+        raise CheckpointError(f"checkpoint={path}: not a readable PyTorch checkpoint (truncated or another "
+                              f"format: {type(exc).__name__})") from exc
+    if not isinstance(ckpt, dict) or "state_dict" not in ckpt:
+        raise CheckpointError(f"checkpoint={path}: not a pairint / Lightning checkpoint (no state_dict)")
+    return ckpt
+
+
+def checkpoint_kind(ckpt: dict) -> str | None:
+    """``stage1`` / ``stage2`` as recorded by pairint (older files: told apart by their hyper-parameters)."""
+    kind = (ckpt.get("pairint") or {}).get("kind")
+    if kind is not None:
+        return str(kind)
+    hp = ckpt.get("hyper_parameters") or {}
+    if "spatial_dim" in hp:
+        return "stage2"
+    if "in_dim" in hp:
+        return "stage1"
+    return None
+
+
+def load_module(cls: type[M], path, strict: bool = True) -> M:
+    """Build ``cls`` from the file's hyper-parameters and load its weights and pairint extras, in eval mode."""
+    ckpt = read_checkpoint(path)
+    kind = checkpoint_kind(ckpt)
+    if kind != cls.KIND:
+        hint = {"stage1": "pairint train stage1", "stage2": "pairint train stage2"}.get(kind or "", "")
+        raise CheckpointError(f"checkpoint={path}: a {kind or 'unknown'} checkpoint where a {cls.KIND} one is "
+                              f"needed{f' (it was written by `{hint}`)' if hint else ''}")
+    version = int((ckpt.get("pairint") or {}).get("format", 1))
+    if version > PairintModule.FORMAT:
+        raise CheckpointError(f"checkpoint={path}: format {version} is newer than this pairint reads "
+                              f"({PairintModule.FORMAT}); upgrade pairint")
+    try:
+        model = cls(**dict(ckpt.get("hyper_parameters") or {}))
+        model.on_load_checkpoint(ckpt)
+        model.load_state_dict(ckpt["state_dict"], strict=strict)
+    except (TypeError, RuntimeError, KeyError, ValueError) as exc:
+        raise CheckpointError(f"checkpoint={path}: does not fit this version's {cls.KIND} model "
+                              f"({str(exc).splitlines()[0][:300]})") from exc
+    model.eval()
+    return model
+
+
+def load_stage1(path) -> Stage1Module:
+    return load_module(Stage1Module, path)
+
+
+def load_stage2(path) -> Stage2Module:
+    return load_module(Stage2Module, path)
+
+
+def stage1_cost(model: Stage1Module) -> dict:
+    """Parameters and FLOPs per pair (torch.utils.flop_counter; a multiply-add counts 2)."""
+    model.eval()
+    with FlopCounterMode(display=False) as fc, torch.no_grad():
+        model(torch.zeros(1, model.hparams.in_dim))
+    return {"params": int(sum(p.numel() for p in model.parameters())), "flops_per_pair": int(fc.get_total_flops())}

@@ -1,0 +1,85 @@
+"""Trainer set-up shared by both stages: best / last checkpoints, early stopping, resume, and the final
+checkpoint written through Lightning's own ``Trainer.save_checkpoint``."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import lightning as L
+import torch
+from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
+from omegaconf import DictConfig
+
+from pairint.config import resolved
+from pairint.io import atomic_write
+from pairint.models.checkpoints import load_module, read_checkpoint
+from pairint.training.mlflow_logging import flatten_params
+
+
+def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, monitor: str):
+    """Fit (resuming from out/checkpoints/last.ckpt when ``resume=true``) and return (trainer, the best
+    checkpoint's model, or the last epoch's with ``trainer.keep=last``); the model is None on DDP ranks other
+    than 0."""
+    keep = str(cfg.trainer.get("keep", "best"))
+    if keep not in ("best", "last"):
+        raise ValueError(f"trainer.keep={keep!r}: expected best or last")
+    trainer = make_trainer(cfg, out, logger, monitor=monitor, extra_callbacks=cfg.get("_callbacks"))
+    if logger is not None:
+        logger.log_hyperparams(flatten_params(resolved(cfg)))
+    last = out / "checkpoints" / "last.ckpt"
+    trainer.fit(model, datamodule=dm, ckpt_path=str(last) if cfg.resume and last.exists() else None,
+                weights_only=True)
+    if not trainer.is_global_zero:
+        return trainer, None
+    path = next(c for c in trainer.checkpoint_callbacks if c.monitor).best_model_path
+    if keep == "last" or not path:  # the model as fit() left it: the final epoch's, as in last.ckpt
+        model.extra["epoch"] = trainer.current_epoch - 1
+        return trainer, model
+    kept = load_module(type(model), path)
+    kept.extra["epoch"] = int(read_checkpoint(path)["epoch"])
+    return trainer, kept
+
+
+def make_trainer(cfg: DictConfig, out: Path, logger, monitor: str, extra_callbacks=None, mode: str = "max") -> L.Trainer:
+    """Trainer with best/last checkpoints under out/checkpoints (cleared unless resuming) and early stopping."""
+    first_process = os.environ.get("LOCAL_RANK", "0") == "0"  # DDP re-launches this code in every rank
+    if first_process and not cfg.get("resume") and (out / "checkpoints").is_dir():
+        shutil.rmtree(out / "checkpoints")  # a fresh run: stale best/last files must not be picked up
+
+    callbacks = [
+        ModelCheckpoint(dirpath=out / "checkpoints", filename="best", monitor=monitor, mode=mode, save_top_k=1),
+        # Lightning >= 2.6 writes save_last's last.ckpt only when a top-k file is written too, so it would
+        # trail at the best epoch; a second, unmonitored checkpoint overwrites last.ckpt every epoch instead
+        ModelCheckpoint(dirpath=out / "checkpoints", filename="last", monitor=None, save_top_k=1,
+                        enable_version_counter=False),
+        EarlyStopping(monitor=monitor, mode=mode, patience=int(cfg.trainer.patience)),
+        *(extra_callbacks or []),
+    ]
+    return L.Trainer(
+        max_epochs=int(cfg.trainer.max_epochs), accelerator=str(cfg.trainer.accelerator),
+        devices=cfg.trainer.devices, strategy=str(cfg.trainer.strategy), deterministic=bool(cfg.trainer.deterministic),
+        logger=logger if logger is not None else False, callbacks=callbacks,
+        enable_progress_bar=bool(cfg.trainer.enable_progress_bar), enable_model_summary=False,
+        limit_train_batches=cfg.trainer.limit_train_batches, log_every_n_steps=10, num_sanity_val_steps=0,
+    )
+
+
+def save_lightning_checkpoint(trainer: L.Trainer, model: L.LightningModule, path: Path) -> None:
+    """Write a loadable Lightning checkpoint of ``model`` (with its pairint extras) atomically."""
+    ckpt = {"state_dict": model.state_dict(), "hyper_parameters": dict(model.hparams),
+            "pytorch-lightning_version": L.__version__, "epoch": trainer.current_epoch,
+            "global_step": trainer.global_step}
+    model.on_save_checkpoint(ckpt)
+    atomic_write(path, lambda p: torch.save(ckpt, p))
+
+
+def flat_metrics(metrics: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in metrics.items():
+        if isinstance(v, dict):
+            out.update(flat_metrics(v, f"{prefix}{k}."))
+        elif isinstance(v, (int, float)) and not isinstance(v, bool):
+            out[f"{prefix}{k}"] = v
+    return out

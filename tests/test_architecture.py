@@ -1,0 +1,31 @@
+"""The house rules, checked: layers point one way (import-linter contracts in pyproject.toml), and the runtime
+a robot imports loads neither training code nor MLflow / Optuna."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_import_linter_contracts_hold():
+    lint = Path(sys.executable).with_name("lint-imports")
+    if not lint.exists():
+        pytest.skip("import-linter is not installed (pip install -e '.[dev]')")
+    done = subprocess.run([str(lint), "--config", str(REPO / "pyproject.toml")], cwd=REPO, capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
+    assert " 0 broken" in done.stdout
+
+
+def test_runtime_import_loads_no_training_code():
+    code = ("import sys; import pairint.inference.pipeline, pairint.inference.infer; "
+            "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('mlflow', 'optuna') "
+            "or m.startswith(('pairint.training', 'pairint.tasks'))); print(','.join(bad))")
+    done = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == "", f"the runtime imported: {done.stdout.strip()}"
