@@ -6,7 +6,7 @@
     pairint evaluate stage1|stage2 checkpoint=PATH [key=value ...]
     pairint sweep stage1|stage2 n_trials=N [sweep=NAME] [key=value ...]
     pairint ablation data=NAME out=DIR
-    pairint cv stage2 data=NAME [key=value ...]
+    pairint cv stage1|stage2 data=NAME [key=value ...]
     pairint infer input=VIDEO_OR_DIR [boxes=FILE] [detector=hog] out=DIR
     pairint bench out=DIR
 """
@@ -24,7 +24,7 @@ COMMANDS = {
     "evaluate": ("score a checkpoint, write metrics.json", ["stage1", "stage2"]),
     "sweep": ("Optuna hyperparameter search", ["stage1", "stage2"]),
     "ablation": ("the paper's Table I grid over feature sets, backbones and seeds", None),
-    "cv": ("leave-one-scene-out cross-validation over the dev scenes", ["stage2"]),
+    "cv": ("leave-one-scene-out cross-validation over the dev scenes", ["stage1", "stage2"]),
     "infer": ("run trained models on a video or frames folder", None),
     "bench": ("measured per-stage latency and end-to-end FPS", None),
 }
@@ -62,6 +62,10 @@ def run(command: str, target: str | None, overrides: list[str]) -> dict | str:
             from pairint.tasks import stage1 as task
         else:
             from pairint.tasks import stage2 as task
+        if command == "train" and target == "stage1" and str(cfg.get("selection", "val")) == "cv":
+            from pairint.tasks.cv import cross_validate_stage1
+
+            return cross_validate_stage1(cfg)
         fn = getattr(task, f"{command}_{target}")
         return fn(cfg)
     if command == "sweep":
@@ -73,9 +77,11 @@ def run(command: str, target: str | None, overrides: list[str]) -> dict | str:
 
         return run_ablation(load_config("ablation", overrides))
     if command == "cv":
-        from pairint.tasks.cv import cross_validate_stage2
+        from pairint.tasks import cv
 
-        return cross_validate_stage2(load_config("cv", overrides))
+        if target == "stage1":
+            return cv.cross_validate_stage1(load_config("stage1", ["selection=cv", *overrides]))
+        return cv.cross_validate_stage2(load_config("cv", overrides))
     if command == "infer":
         from pairint.inference.infer import infer_command
 

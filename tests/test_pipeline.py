@@ -20,6 +20,7 @@ from pairint.data.schema import INTERACTION_TYPES
 from pairint.data.video import FrameReader
 from pairint.inference.infer import infer_command
 from pairint.inference.pipeline import Pipeline
+from pairint.models.checkpoints import CheckpointError
 from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
 from pairint.inference.viz import FrameDrawer
 from tests.conftest import fast_training
@@ -225,7 +226,7 @@ def test_bad_stream_input_is_refused(models):
         pipe.step(img, [[0, 0, 5, 10]], [1], time=1.0)
     with pytest.raises(ValueError, match="unknown settings"):
         Pipeline.from_checkpoints(models[0], thresold=0.5)
-    with pytest.raises(FileNotFoundError):
+    with pytest.raises(CheckpointError, match=r"no/such.ckpt: no such file"):
         Pipeline.from_checkpoints("no/such.ckpt")
 
 

@@ -46,6 +46,12 @@ trainer:
   keep: best                # best: the checkpoint with the best val score | last: the final epoch (a refit
                             # on train + val for a fixed number of epochs, as `pairint cv stage2 cv.refit=true`)
 
+selection: val            # val: calibrate and choose the threshold on data.splits.val | cv: out of fold over
+                          # every dev scene (leave-one-scene-out), then refit on all of them (see README)
+
+calibration:
+  method: platt           # platt | temperature | isotonic | none: fitted on held-out predictions (val or out of fold)
+
 threshold:
   objective: membership_accuracy   # chosen on val: membership_accuracy | pair_f1
   grid: [0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 0.97, 0.98, 0.99]

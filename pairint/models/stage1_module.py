@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torchmetrics.classification import BinaryAveragePrecision, BinaryF1Score
 
 from pairint.models.base_module import PairintModule
+from pairint.models.calibration import Calibration
 from pairint.models.components.reweight_mlp import Stage1Net
 from pairint.models.losses import FocalLoss
 
@@ -32,17 +34,24 @@ class Stage1Module(PairintModule):
         self.loss = FocalLoss(gamma, torch.tensor(class_weights, dtype=torch.float32) if class_weights else None)
         self.val_ap = BinaryAveragePrecision()
         self.val_f1 = BinaryF1Score()
-        # chosen on the validation split after training and stored with the checkpoint
+        # chosen after training (on val, or out of fold) and stored with the checkpoint; the threshold applies
+        # to calibrated probabilities
         self.threshold = 0.5
+        self.calibration = Calibration()
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(x)
 
     @torch.inference_mode()
-    def predict_proba(self, x) -> torch.Tensor:
+    def raw_proba(self, x) -> np.ndarray:
+        """The network's own P(together), before calibration."""
         self.eval()
-        x = torch.as_tensor(x, dtype=torch.float32)
-        return torch.softmax(self.net(x), dim=-1)[:, 1]
+        x = torch.as_tensor(np.ascontiguousarray(x, dtype=np.float32))
+        return torch.softmax(self.net(x), dim=-1)[:, 1].numpy().astype(np.float64)
+
+    def predict_proba(self, x) -> np.ndarray:
+        """Calibrated P(together) of each row of pair features (the probability the threshold applies to)."""
+        return self.calibration(self.raw_proba(x))
 
     def training_step(self, batch, _):
         x, y = batch
@@ -67,7 +76,9 @@ class Stage1Module(PairintModule):
     def on_save_checkpoint(self, checkpoint):
         super().on_save_checkpoint(checkpoint)
         checkpoint["pairint"]["threshold"] = self.threshold
+        checkpoint["pairint"]["calibration"] = self.calibration.to_dict()
 
     def on_load_checkpoint(self, checkpoint):
         super().on_load_checkpoint(checkpoint)
         self.threshold = float(self.extra.pop("threshold", 0.5))
+        self.calibration = Calibration.from_dict(self.extra.pop("calibration", None))

@@ -1,4 +1,12 @@
-"""Leave-one-scene-out cross-validation of Stage 2 over the dev scenes (``data.splits`` train + val).
+"""Leave-one-scene-out cross-validation over the dev scenes (``data.splits`` train + val), for both stages.
+
+Stage 1 (:func:`cross_validate_stage1`, ``pairint cv stage1`` = ``pairint train stage1 selection=cv``): every
+dev scene is the test fold once; the calibration and the thresholds are chosen on the pooled out-of-fold
+predictions (not on a handful of val clips), the calibration error is reported before and after (the "after"
+cross-fitted: each fold calibrated by a map fitted on the other folds), and the model that ships is a refit
+on every dev scene for the folds' median best epoch count, carrying the out-of-fold calibration and threshold.
+
+Stage 2 (:func:`cross_validate_stage2`):
 
 Small datasets make a fixed val split a poor estimate of held-out scores: CAVIAR's 20 dev clips hold 8
 typed pairs, one per clip, so 2 val clips are 2 pairs. Here every dev scene with typed pairs is the test
@@ -17,9 +25,12 @@ import mlflow
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from pairint.features.tables import resolve_motion, stage2_table
+from pairint.features.tables import resolve_motion, stage1_table, stage2_table
 from pairint.io import atomic_write_json, atomic_write_text
 from pairint.models.checkpoints import load_stage2
+from pairint.tasks.calibration import cross_fitted
+from pairint.tasks.metrics import GroupEvaluator, expected_calibration_error, pair_scores
+from pairint.tasks.stage1 import finish_stage1, fit_stage1, smoothed, temporal_thresholds
 from pairint.tasks.stage2 import smoothed_type_probabilities, stage2_probabilities, train_stage2, type_scores, typed
 from pairint.tasks.metafile import Entry, update_metafile
 from pairint.training.mlflow_logging import parent_run, tracking_uri
@@ -46,6 +57,98 @@ def fold_splits(data_cfg: DictConfig, test_scene: str) -> dict[str, list[str]]:
                          "cross-validation needs a second val scene for early stopping")
     train = [s for s in dev_scene_names(data_cfg) if s != test_scene and s not in val]
     return {"train": train, "val": val, "test": [test_scene]}
+
+
+def cross_validate_stage1(cfg: DictConfig) -> dict:
+    """Leave-one-scene-out Stage 1 over every dev scene with pairs; pooled out-of-fold scores in out/cv.json,
+    the refit model in out/best.ckpt (calibrated and thresholded out of fold)."""
+    if str(cfg.trainer.strategy).startswith("ddp") or int(cfg.trainer.devices) != 1:
+        raise ValueError("cross-validation trains its folds one after another in one process: use "
+                         "trainer.devices=1 and the default trainer.strategy")
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    dev = dev_scene_names(cfg.data)
+    cfg.data.splits[DEV_SPLIT] = dev
+    table = stage1_table(cfg, DEV_SPLIT)
+    index = {name: i for i, name in enumerate(table.scene_names)}
+    folds = [s for s in dev if s in index and np.any(table.scene == index[s])]
+    if len(folds) < 3:
+        raise ValueError(f"data={cfg.data.name}: cross-validation needs >= 3 dev scenes with pairs, has {len(folds)}")
+
+    def subset(names: list[str]):
+        return table.subset(np.isin(table.scene, [index[n] for n in names if n in index]))
+
+    raw = np.full(len(table), np.nan)
+    epochs, per_fold = [], {}
+    tags = {"kind": "cv", "stage": 1, "data": cfg.data.name, "features": cfg.features.set}
+    with parent_run(cfg, f"cv-stage1-{cfg.data.name}-{cfg.features.set}", tags) as (client, parent_id):
+        for scene in folds:
+            splits = loso_splits(dev, scene, [str(s) for s in cfg.data.splits.val])
+            fold = copy.deepcopy(cfg)
+            fold.out, fold.mlflow.run_name = str(out / "folds" / scene), f"cv-stage1-{cfg.data.name}-{scene}"
+            fold._parent_run_id = parent_id
+            for name, scenes in splits.items():
+                fold.data.splits[name] = scenes
+            fitted = fit_stage1(fold, tables=lambda split, s=splits: subset(s[split]))
+            _, model, _, _, _ = fitted
+            epochs.append(int(model.extra.get("epoch") or 0) + 1)
+            rows = table.scene == index[scene]
+            raw[rows] = model.raw_proba(table.x[rows])
+            per_fold[scene] = {"n_pairs": int(rows.sum()), "n_positive": int(table.interacting[rows].sum())}
+            log.info("cv stage1 fold %s: %d pairs", scene, int(rows.sum()))
+        # the model that ships: every dev scene, the folds' median epoch count, no early stopping
+        final = copy.deepcopy(cfg)
+        final._parent_run_id = parent_id
+        final.data.splits.train = final.data.splits.val = dev
+        final.trainer.max_epochs = final.trainer.patience = int(np.median(epochs))
+        final.trainer.keep = "last"
+        final.mlflow.run_name = f"cv-stage1-{cfg.data.name}-final"
+        trainer, model, logger, train, _ = fit_stage1(final, tables=lambda split: table)
+        report = pooled_stage1_report(cfg, table, raw)
+        report.update(split=f"leave-one-scene-out over {len(folds)} dev scenes (pooled out of fold)",
+                      folds=per_fold, refit_epochs=int(np.median(epochs)), mlflow_parent_run_id=parent_id)
+        metrics = finish_stage1(final, trainer, model, logger, train, table, raw, "cv", report=report)
+        atomic_write_json(out / "cv.json", metrics)
+        if client is not None:
+            for k in ("pair_f1", "membership_accuracy", "pair_ap", "calibration_error", "calibration_error_raw"):
+                client.log_metric(parent_id, f"cv/{k}", float(metrics[k]))
+            client.log_artifact(parent_id, str(out / "cv.json"))
+    return metrics
+
+
+def loso_splits(dev: list[str], test_scene: str, val: list[str]) -> dict[str, list[str]]:
+    """Train / val / test of the fold holding out ``test_scene``: early stopping on the configured val scenes
+    other than the test scene (or, when none is left, on the first other dev scene)."""
+    rest = [s for s in dev if s != test_scene]
+    fold_val = [s for s in val if s != test_scene] or rest[:1]
+    return {"train": [s for s in rest if s not in fold_val], "val": fold_val, "test": [test_scene]}
+
+
+def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray) -> dict:
+    """Scores of the pooled out-of-fold predictions: calibrated by a map fitted on the other folds (cross-
+    fitted), thresholded by a threshold chosen on the other folds too, so no number here saw its own fold."""
+    method = str(cfg.calibration.method)
+    y = table.interacting
+    prob = cross_fitted(raw, y, table.scene, method)
+    window_s = float(cfg.temporal.window_s)
+    ev = GroupEvaluator(table.frame_keys(), table.track_a, table.track_b, table.interacting)
+    # threshold for each fold from the other folds' (cross-fitted) predictions
+    decided = np.zeros(len(table), dtype=bool)
+    smoothed_prob = smoothed(table, prob, window_s)
+    for s in np.unique(table.scene):
+        rest = table.scene != s
+        sub = table.subset(rest)
+        sub_ev = GroupEvaluator(sub.frame_keys(), sub.track_a, sub.track_b, sub.interacting)
+        t = temporal_thresholds(prob[rest], sub, sub_ev, cfg)[window_s]
+        decided[~rest] = smoothed_prob[~rest] >= t
+    report = {**pair_scores(decided.astype(np.float64), y, 0.5), **ev.scores(decided),
+              "pair_ap": pair_scores(smoothed_prob, y, 0.5)["pair_ap"]}
+    report["calibration_error"] = expected_calibration_error(prob, y)
+    report["calibration_error_raw"] = expected_calibration_error(raw, y)
+    report["calibration_method"] = method
+    report["window_s"] = window_s
+    report["n_pairs"], report["n_frames"] = int(len(table)), int(len(ev.frames))
+    return report
 
 
 def cross_validate_stage2(cfg: DictConfig) -> dict:

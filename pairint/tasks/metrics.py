@@ -10,6 +10,7 @@ import torch
 from scipy.optimize import linear_sum_assignment
 from torchmetrics.functional.classification import (
     binary_average_precision,
+    binary_calibration_error,
     binary_f1_score,
     binary_precision,
     binary_recall,
@@ -110,6 +111,15 @@ def pair_scores(prob: np.ndarray, target: np.ndarray, threshold: float) -> dict[
     }
     out["pair_ap"] = float(binary_average_precision(p, t)) if t.any() else float("nan")
     return out
+
+
+def expected_calibration_error(prob: np.ndarray, target: np.ndarray, n_bins: int = 15) -> float:
+    """ECE: the mean |observed frequency - mean probability| over equal-width probability bins, weighted by
+    the bins' share of the rows (torchmetrics' binary calibration error, L1 norm)."""
+    if len(prob) == 0:
+        return float("nan")
+    return float(binary_calibration_error(torch.as_tensor(np.asarray(prob), dtype=torch.float32).clamp(0, 1),
+                                          torch.as_tensor(np.asarray(target), dtype=torch.long), n_bins=n_bins))
 
 
 def best_threshold(

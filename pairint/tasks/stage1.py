@@ -24,7 +24,8 @@ from pairint.models.checkpoints import load_stage1, stage1_cost
 from pairint.models.losses import balanced_class_weights
 from pairint.models.stage1_module import Stage1Module
 from pairint.models.temporal_smoothing import causal_pair_smoothing
-from pairint.tasks.metrics import GroupEvaluator, best_threshold, pair_scores
+from pairint.tasks.calibration import fit_calibration
+from pairint.tasks.metrics import GroupEvaluator, best_threshold, expected_calibration_error, pair_scores
 from pairint.training.datamodules import Stage1DataModule
 from pairint.training.mlflow_logging import log_artifacts, log_metrics, mlflow_logger
 from pairint.training.trainer import fit_best, flat_metrics, save_lightning_checkpoint
@@ -96,7 +97,7 @@ class Baselines:
 
 # ---------------------------------------------------------------------------------------------- train
 def stage1_probabilities(model: Stage1Module, table: PairTable) -> np.ndarray:
-    return model.predict_proba(table.x).numpy().astype(np.float64)
+    return model.predict_proba(table.x)
 
 
 def smoothed(table: PairTable, prob: np.ndarray, window_s: float) -> np.ndarray:
@@ -110,11 +111,23 @@ def temporal_thresholds(model_prob: np.ndarray, table: PairTable, ev: GroupEvalu
                               cfg.threshold.objective)[0] for w in windows}
 
 
-def train_stage1(cfg: DictConfig) -> dict:
+def train_stage1(cfg: DictConfig, tables=None) -> dict:
+    """Train, keep the best checkpoint by val AP, then calibrate and choose the threshold on val.
+    ``tables(split) -> PairTable`` replaces the cached per-split tables (cross-validation passes subsets);
+    ``selection=cv`` (`pairint train stage1 selection=cv`) is :func:`pairint.tasks.cv.cross_validate_stage1`."""
+    fitted = fit_stage1(cfg, tables)
+    if fitted is None:  # DDP: rank 0 alone picks the threshold, writes files and logs
+        return {}
+    trainer, model, logger, train, val = fitted
+    return finish_stage1(cfg, trainer, model, logger, train, val, model.raw_proba(val.x), "val")
+
+
+def fit_stage1(cfg: DictConfig, tables=None):
+    """(trainer, best model, logger, train table, val table), or None on DDP ranks other than 0."""
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     L.seed_everything(int(cfg.seed), workers=True)
-    dm = Stage1DataModule(lambda split: stage1_table(cfg, split), batch_size=int(cfg.trainer.batch_size),
+    dm = Stage1DataModule(tables or (lambda split: stage1_table(cfg, split)), batch_size=int(cfg.trainer.batch_size),
                           weighted_sampling=bool(cfg.sampler.weighted), seed=int(cfg.seed))
     dm.setup()
     train, val = dm.table("train"), dm.table("val")
@@ -133,35 +146,43 @@ def train_stage1(cfg: DictConfig) -> dict:
     logger = mlflow_logger(cfg, cfg.mlflow.run_name or f"stage1-{cfg.data.name}",
                            tags={"stage": 1, "data": cfg.data.name, "features": cfg.features.set},
                            parent_run_id=cfg.get("_parent_run_id"))
-    trainer, best = fit_best(cfg, out, model, dm, logger, monitor="val/ap")
-    if best is None:  # DDP: rank 0 alone picks the threshold, writes files and logs
-        return {}
-    val_ev = GroupEvaluator(val.frame_keys(), val.track_a, val.track_b, val.interacting)
-    p_val = stage1_probabilities(best, val)
-    thresholds = temporal_thresholds(p_val, val, val_ev, cfg)
+    trainer, best = fit_best(cfg, Path(cfg.out), model, dm, logger, monitor="val/ap")
+    if best is None:
+        return None
+    return trainer, best, logger, train, val
+
+
+def finish_stage1(cfg: DictConfig, trainer, model: Stage1Module, logger, train: PairTable, selection: PairTable,
+                  selection_raw: np.ndarray, selection_name: str, report: dict | None = None) -> dict:
+    """Calibrate (``calibration.method``) and choose the thresholds of every temporal window on the selection
+    table's held-out raw probabilities, fit the baselines, write best.ckpt / config.yaml / metrics.json / plots
+    and log them. ``report`` replaces the metrics scored on the selection table (cross-validation passes
+    its pooled out-of-fold scores)."""
+    out = Path(cfg.out)
+    model.calibration = fit_calibration(selection_raw, selection.interacting, str(cfg.calibration.method))
+    p_sel = model.calibration(selection_raw)
+    ev = GroupEvaluator(selection.frame_keys(), selection.track_a, selection.track_b, selection.interacting)
+    thresholds = temporal_thresholds(p_sel, selection, ev, cfg)
     window_s = float(cfg.temporal.window_s)
-    best.threshold = thresholds[window_s]  # the threshold of the configured (smoothed) probabilities
-    baselines = Baselines.fit(train, val, val_ev, cfg)
-    best.extra = {"baselines": baselines.state, "temporal": {"window_s": window_s, "thresholds": thresholds},
-                  "config": resolved(cfg), "feature_names": train.feature_names, "epoch": best.extra.get("epoch")}
+    model.threshold = thresholds[window_s]  # the threshold of the configured (smoothed) probabilities
+    baselines = Baselines.fit(train, selection, ev, cfg)
+    model.extra = {"baselines": baselines.state, "temporal": {"window_s": window_s, "thresholds": thresholds},
+                   "config": resolved(cfg), "feature_names": train.feature_names, "epoch": model.extra.get("epoch"),
+                   "selection": selection_name}
     final = out / "best.ckpt"
-    save_lightning_checkpoint(trainer, best, final)
+    save_lightning_checkpoint(trainer, model, final)
     save_config(cfg, out / "config.yaml")
-    metrics = stage1_report(best, val, val_ev, cfg)
-    metrics.update(split="val", world_size=trainer.world_size, **stage1_cost(best))
+    metrics = report if report is not None else stage1_report(model, selection, ev, cfg, probabilities=p_sel)
+    metrics.update(split=metrics.get("split", selection_name), world_size=trainer.world_size,
+                   calibration=model.calibration.to_dict(), **stage1_cost(model))
     atomic_write_json(out / "metrics.json", metrics)
-    plots = stage1_plots(p_val, val.interacting, best.threshold, out)
+    plots = stage1_plots(p_sel, selection.interacting, model.threshold, out)
     if logger is not None:
-        log_metrics(logger, flat_metrics(metrics), prefix="best_val/")
+        log_metrics(logger, flat_metrics(metrics), prefix=f"best_{selection_name}/")
         log_artifacts(logger, [final, out / "config.yaml", out / "metrics.json", *plots])
         metrics["mlflow_run_id"] = logger.run_id
         atomic_write_json(out / "metrics.json", metrics)
     return metrics
-
-
-
-
-
 
 
 def stage1_plots(prob: np.ndarray, target: np.ndarray, threshold: float, out: Path) -> list[Path]:
@@ -186,11 +207,14 @@ def stage1_plots(prob: np.ndarray, target: np.ndarray, threshold: float, out: Pa
 
 
 # ------------------------------------------------------------------------------------------- evaluate
-def stage1_report(model: Stage1Module, table: PairTable, ev: GroupEvaluator, cfg: DictConfig) -> dict:
-    """Model metrics (its configured temporal window, threshold chosen on val), the per-frame model and the
-    other temporal windows beside it, and the baselines, on one table."""
+def stage1_report(model: Stage1Module, table: PairTable, ev: GroupEvaluator, cfg: DictConfig,
+                  probabilities: np.ndarray | None = None) -> dict:
+    """Model metrics (its configured temporal window, threshold chosen on val or out of fold), the per-frame
+    model and the other temporal windows beside it, calibration error before and after calibration, and the
+    baselines, on one table. ``probabilities``: the calibrated ones when already at hand."""
     y = table.interacting
-    prob = stage1_probabilities(model, table)
+    raw = model.raw_proba(table.x)
+    prob = model.calibration(raw) if probabilities is None else probabilities
     temporal_cfg = model.extra.get("temporal", {"window_s": 0.0, "thresholds": {0.0: model.threshold}})
     variants = {}
     for w, tw in sorted((float(k), float(v)) for k, v in temporal_cfg["thresholds"].items()):
@@ -199,6 +223,8 @@ def stage1_report(model: Stage1Module, table: PairTable, ev: GroupEvaluator, cfg
     report = dict(variants[float(temporal_cfg["window_s"])])
     report.update(n_frames=len(ev.frames), n_pairs=int(len(table)), n_persons=int(ev.n_persons))
     report["per_frame"] = variants[0.0]
+    report["calibration_error"] = expected_calibration_error(prob, y)
+    report["calibration_error_raw"] = expected_calibration_error(raw, y)
     report["temporal"] = {f"window_{w:g}s": v for w, v in variants.items() if w > 0}
     report["baselines"] = Baselines(model.extra["baselines"]).scores(table, ev) if "baselines" in model.extra else {}
     return report

@@ -1,0 +1,52 @@
+"""Calibration of Stage 1's P(together), so that a probability means what it says and a threshold carries
+over between cameras: a monotone map fitted on held-out (out-of-fold or val) predictions and stored in the
+checkpoint as plain numbers.
+
+- ``platt``: ``sigmoid(a * logit(p) + b)`` (two numbers; also undoes the prior shift of class-balanced
+  training, which a temperature alone cannot);
+- ``temperature``: ``sigmoid(logit(p) / T)``;
+- ``isotonic``: a non-decreasing step function through fitted breakpoints (linear between them);
+- ``none``: the model's own probability.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+METHODS = ("none", "platt", "temperature", "isotonic")
+EPS = 1e-6
+
+
+def logit(p: np.ndarray) -> np.ndarray:
+    p = np.clip(np.asarray(p, dtype=np.float64), EPS, 1 - EPS)
+    return np.log(p) - np.log1p(-p)
+
+
+@dataclass
+class Calibration:
+    method: str = "none"
+    a: float = 1.0
+    b: float = 0.0
+    knots_x: list[float] = field(default_factory=list)
+    knots_y: list[float] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"calibration.method={self.method!r}: expected one of {METHODS}")
+
+    def __call__(self, prob) -> np.ndarray:
+        p = np.asarray(prob, dtype=np.float64)
+        if self.method == "none" or p.size == 0:
+            return p
+        if self.method == "isotonic":
+            return np.interp(p, self.knots_x, self.knots_y)
+        return 1.0 / (1.0 + np.exp(-(self.a * logit(p) + self.b)))
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> Calibration:
+        return cls(**(d or {}))
