@@ -24,14 +24,24 @@ class DataError(ValueError):
 
 @dataclass(frozen=True)
 class Person:
-    """One person box in one frame. ``box`` is (x, y, w, h) in pixels, x/y the top-left corner."""
+    """One person in one frame. ``box`` is (x, y, w, h) in pixels, x/y the top-left corner.
+
+    ``ground`` is the person's position on the ground plane in metres (x, y) and ``ground_velocity`` its
+    velocity in m/s, where the source measures them (a 3D tracker, or ETH/UCY's annotations). A person
+    from a ground-position-only source (ETH/UCY: no image) has ``box=None``; everything that needs
+    pixels (:meth:`Frame.boxes`) refuses such a frame with a DataError rather than inventing a box.
+    """
 
     track_id: int
-    box: tuple[float, float, float, float]
+    box: tuple[float, float, float, float] | None
     visibility: float | None = None  # 1 fully visible .. 0 hidden; None when the source does not say
+    ground: tuple[float, float] | None = None  # metres on the ground plane
+    ground_velocity: tuple[float, float] | None = None  # m/s on the ground plane
 
     @property
     def center(self) -> tuple[float, float]:
+        if self.box is None:
+            raise DataError(f"track {self.track_id}: person has no box (ground-position-only source)")
         x, y, w, h = self.box
         return x + w / 2.0, y + h / 2.0
 
@@ -58,10 +68,21 @@ class Frame:
     labelled: bool = True
 
     def boxes(self) -> np.ndarray:
-        """(N, 4) float64 array of x, y, w, h."""
+        """(N, 4) float64 array of x, y, w, h; a DataError for a frame of box-less (ground-only) persons."""
         if not self.persons:
             return np.zeros((0, 4), dtype=np.float64)
+        if any(p.box is None for p in self.persons):
+            raise DataError(f"frame {self.index}: persons without a box (a ground-position-only source such as "
+                            "ETH/UCY): use Frame.ground_positions()")
         return np.asarray([p.box for p in self.persons], dtype=np.float64)
+
+    def ground_positions(self) -> np.ndarray:
+        """(N, 2) float64 ground positions in metres; a DataError when a person has none."""
+        if not self.persons:
+            return np.zeros((0, 2), dtype=np.float64)
+        if any(p.ground is None for p in self.persons):
+            raise DataError(f"frame {self.index}: persons without a ground position")
+        return np.asarray([p.ground for p in self.persons], dtype=np.float64)
 
     def track_ids(self) -> np.ndarray:
         return np.asarray([p.track_id for p in self.persons], dtype=np.int64)
