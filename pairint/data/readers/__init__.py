@@ -29,7 +29,7 @@ class Reader:
 
 
 READERS: dict[str, Reader] = {}
-_MODULES = {"jrdb": "jrdb", "social_cad": "social_cad", "cvml": "cvml", "mot": "mot"}
+_MODULES = {"jrdb": "jrdb", "social_cad": "social_cad", "cvml": "cvml", "mot": "mot", "eth_ucy": "eth_ucy"}
 
 
 def register(name: str, read_scenes, scene_names) -> None:
