@@ -124,3 +124,73 @@ def best_threshold(
         if s[objective] > best_v + 1e-12:
             best_t, best_v, best_s = t, s[objective], s
     return best_t, best_s
+
+
+# ------------------------------------------------------------------------------------------------------
+# Group correctness (the F-formation / DANTE / T-DANTE protocol used on ETH/UCY)
+
+
+def _check_criterion(criterion: float) -> float:
+    criterion = float(criterion)
+    if not 0.5 < criterion <= 1.0:
+        # Above 1/2 a true group can match at most one predicted group (and vice versa), so counts are
+        # well defined; at or below 1/2 two disjoint predictions could both "match" one true group.
+        raise ValueError(f"group match criterion T must be in (0.5, 1], got {criterion}")
+    return criterion
+
+
+def group_correctness(pred: Sequence[set[int]], true: Sequence[set[int]], criterion: float) -> tuple[int, int, int]:
+    """(matched, n_pred, n_true) over the groups of two or more members of one frame.
+
+    A predicted group P matches a true group G when |P n G| >= T * max(|P|, |G|): at least a fraction T
+    of the larger of the two agree (T = 2/3 is the usual criterion, T = 1 an exact match). This is the
+    definition of the DANTE / T-DANTE evaluation (github ADA-research/context-group-detection); singletons
+    are neither predicted nor true groups.
+    """
+    t = _check_criterion(criterion)
+    p2 = [set(p) for p in pred if len(p) >= 2]
+    g2 = [set(g) for g in true if len(g) >= 2]
+    matched = 0
+    for g in g2:
+        if any(len(p & g) >= t * max(len(p), len(g)) - 1e-9 for p in p2):
+            matched += 1
+    return matched, len(p2), len(g2)
+
+
+def frame_group_precision_recall(pred: Sequence[set[int]], true: Sequence[set[int]], criterion: float) -> tuple[float, float]:
+    """Group precision and recall of one frame, with the protocol's conventions for empty frames: no
+    predicted and no true group -> (1, 1); predictions but no true group -> (0, 1); true groups but no
+    prediction -> (1, 0)."""
+    matched, n_pred, n_true = group_correctness(pred, true, criterion)
+    if n_pred == 0 and n_true == 0:
+        return 1.0, 1.0
+    if n_true == 0:
+        return 0.0, 1.0
+    if n_pred == 0:
+        return 1.0, 0.0
+    return matched / n_pred, matched / n_true
+
+
+def group_correctness_scores(frames: Sequence[tuple[Sequence[set[int]], Sequence[set[int]]]],
+                             criterion: float) -> dict[str, float]:
+    """Group correctness over frames of (predicted groups, true groups), as the protocol computes it:
+    precision and recall per frame, averaged over frames, and F1 of the two averages (``group_f1``).
+    ``micro_f1`` pools the match counts over frames instead (frames without any group then count for
+    nothing) and is given for comparison."""
+    if not frames:
+        raise ValueError("group correctness needs at least one frame")
+    prec = rec = 0.0
+    matched = n_pred = n_true = 0
+    for pred, true in frames:
+        p, r = frame_group_precision_recall(pred, true, criterion)
+        prec, rec = prec + p, rec + r
+        m, np_, nt = group_correctness(pred, true, criterion)
+        matched, n_pred, n_true = matched + m, n_pred + np_, n_true + nt
+    prec, rec = prec / len(frames), rec / len(frames)
+    return {
+        "group_precision": prec,
+        "group_recall": rec,
+        "group_f1": 0.0 if prec + rec == 0 else 2 * prec * rec / (prec + rec),
+        "micro_f1": 1.0 if n_pred + n_true == 0 else 2 * matched / (n_pred + n_true),
+        "n_frames": float(len(frames)),
+    }
