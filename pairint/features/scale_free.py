@@ -1,0 +1,182 @@
+"""Stage 1 pair cues that do not change with image size, resolution or person scale.
+
+Everything in pixels is divided by a box height (the one length every person box carries at the person's
+own scale), motion is per second, and ground cues are in metres / m/s. So scaling every box and the image
+by any factor, or translating the scene, leaves every value unchanged; swapping a and b too (every cue
+is symmetric).
+
+:func:`scale_free_pair_features` is vectorised over index pairs (ia[k], ib[k]) of one frame's boxes;
+:class:`TimeClose` is the small streaming helper behind the "how long have they stayed close" cue.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable, Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+# Every cue this module can produce, in column order. Columns whose inputs are not given are left out.
+SCALE_FREE_FEATURE_NAMES: tuple[str, ...] = (
+    "gap_over_height",            # horizontal gap between the boxes (negative when they overlap) / mean height
+    "center_dist_over_height",    # centre distance / mean height
+    "foot_diff_over_height",      # |bottom edge a - bottom edge b| / mean height: a depth-difference cue
+    "abs_log_height_ratio",       # |log(h_a / h_b)|: another depth-difference cue
+    "v_overlap",                  # vertical intersection of the boxes / the smaller height
+    "velocity_diff_heights_per_s",  # |v_a - v_b| of the image velocities, in box heights per second
+    "heading_alignment",          # cosine between the two motion directions; 0 when either is still
+    "ground_distance_m",          # distance of the ground positions, metres
+    "ground_velocity_diff_mps",   # |v_a - v_b| on the ground, m/s
+    "time_close_s",               # seconds the two have stayed close (TimeClose), capped
+)
+BOX_FEATURES = SCALE_FREE_FEATURE_NAMES[:5]
+EPS = 1e-9
+
+
+class NamedFeatures(NamedTuple):
+    """(M, K) float64 values with their K column names (a subset of SCALE_FREE_FEATURE_NAMES, in order)."""
+
+    values: np.ndarray
+    names: tuple[str, ...]
+
+    def column(self, name: str) -> np.ndarray:
+        if name not in self.names:
+            raise KeyError(f"feature {name!r} not computed (have {list(self.names)})")
+        return self.values[:, self.names.index(name)]
+
+
+def heading_alignment(vel_a: np.ndarray, vel_b: np.ndarray, still_speed: float) -> np.ndarray:
+    """Cosine of the angle between the two velocity vectors (M, 2); 0 where either speed <= still_speed
+    (a standing person has no heading, and noise on a tiny velocity would give a random cosine)."""
+    vel_a, vel_b = np.asarray(vel_a, dtype=np.float64), np.asarray(vel_b, dtype=np.float64)
+    sa, sb = np.linalg.norm(vel_a, axis=1), np.linalg.norm(vel_b, axis=1)
+    moving = (sa > still_speed) & (sb > still_speed)
+    cos = np.einsum("ij,ij->i", vel_a, vel_b) / np.maximum(sa * sb, EPS)
+    return np.where(moving, np.clip(cos, -1.0, 1.0), 0.0)
+
+
+def _horizontal_center_offset(cx_a, cx_b, width: float | None, panoramic: bool) -> np.ndarray:
+    dx = np.abs(cx_a - cx_b)
+    if panoramic:
+        if width is None or width <= 0:
+            raise ValueError("a panoramic frame needs its width for the wrap-around distance")
+        dx = np.minimum(dx, width - dx)
+    return dx
+
+
+def scale_free_pair_features(
+    boxes: np.ndarray,
+    ia: np.ndarray,
+    ib: np.ndarray,
+    *,
+    width: float | None = None,
+    panoramic: bool = False,
+    velocities_hps: np.ndarray | None = None,
+    ground: np.ndarray | None = None,
+    ground_velocities: np.ndarray | None = None,
+    time_close_s: np.ndarray | None = None,
+    still_heights_per_s: float = 0.1,
+    still_mps: float = 0.2,
+) -> NamedFeatures:
+    """Scale-free cues of the pairs (ia[k], ib[k]).
+
+    ``boxes`` (N, 4) x, y, w, h in pixels (x, y top-left), or None when only ground inputs are given;
+    ``velocities_hps`` (N, 2) image velocities in box heights per second (a person's pixel velocity over
+    its own box height); ``ground`` (N, 2) metres and ``ground_velocities`` (N, 2) m/s; ``time_close_s``
+    (M,) from :class:`TimeClose`. ``width`` is needed only for a panorama (the short way round the seam).
+    The heading comes from the ground velocities when given, else from the image velocities.
+    """
+    ia, ib = np.asarray(ia, dtype=np.int64), np.asarray(ib, dtype=np.int64)
+    if ia.shape != ib.shape or ia.ndim != 1:
+        raise ValueError(f"ia and ib must be 1-D and of one length, got shapes {ia.shape} and {ib.shape}")
+    cols: dict[str, np.ndarray] = {}
+    if boxes is not None:
+        boxes = np.asarray(boxes, dtype=np.float64)
+        if boxes.ndim != 2 or boxes.shape[1] != 4:
+            raise ValueError(f"boxes must be (N, 4) x, y, w, h, got shape {boxes.shape}")
+        if len(boxes) and np.any(boxes[:, 3] <= 0):
+            raise ValueError("boxes must have positive heights")
+        a, b = boxes[ia], boxes[ib]
+        xa, ya, wa, ha = a.T
+        xb, yb, wb, hb = b.T
+        mean_h = (ha + hb) / 2
+        dx = _horizontal_center_offset(xa + wa / 2, xb + wb / 2, width, panoramic)
+        dy = (ya + ha / 2) - (yb + hb / 2)
+        v_inter = np.maximum(0.0, np.minimum(ya + ha, yb + hb) - np.maximum(ya, yb))
+        cols["gap_over_height"] = (dx - (wa + wb) / 2) / mean_h
+        cols["center_dist_over_height"] = np.hypot(dx, dy) / mean_h
+        cols["foot_diff_over_height"] = np.abs((ya + ha) - (yb + hb)) / mean_h
+        cols["abs_log_height_ratio"] = np.abs(np.log(ha / hb))
+        cols["v_overlap"] = v_inter / np.minimum(ha, hb)
+    if velocities_hps is not None:
+        vel = np.asarray(velocities_hps, dtype=np.float64)
+        cols["velocity_diff_heights_per_s"] = np.linalg.norm(vel[ia] - vel[ib], axis=1)
+    if ground_velocities is not None:
+        gvel = np.asarray(ground_velocities, dtype=np.float64)
+        cols["heading_alignment"] = heading_alignment(gvel[ia], gvel[ib], still_mps)
+    elif velocities_hps is not None:
+        cols["heading_alignment"] = heading_alignment(vel[ia], vel[ib], still_heights_per_s)
+    if ground is not None:
+        g = np.asarray(ground, dtype=np.float64)
+        cols["ground_distance_m"] = np.linalg.norm(g[ia] - g[ib], axis=1)
+    if ground_velocities is not None:
+        cols["ground_velocity_diff_mps"] = np.linalg.norm(gvel[ia] - gvel[ib], axis=1)
+    if time_close_s is not None:
+        tc = np.asarray(time_close_s, dtype=np.float64)
+        if tc.shape != ia.shape:
+            raise ValueError(f"time_close_s must have one value per pair ({ia.shape}), got {tc.shape}")
+        cols["time_close_s"] = tc
+    if not cols:
+        raise ValueError("nothing to compute: give boxes and/or ground inputs")
+    names = tuple(n for n in SCALE_FREE_FEATURE_NAMES if n in cols)
+    values = np.stack([cols[n] for n in names], axis=1) if len(ia) else np.zeros((0, len(names)))
+    return NamedFeatures(values, names)
+
+
+class TimeClose:
+    """Streaming "how long have these two stayed close": per unordered pair key, the seconds since the
+    start of its current run of close frames, capped at ``cap_s``.
+
+    ``update(time, keys, close)`` takes the pairs present in one frame with a boolean "close now" (the
+    caller decides what close means: within k metres, or within k mean box heights) and returns, per
+    pair, ``time - run start`` while close (0 on the first close frame) and 0 when not close. A pair
+    missing from a frame keeps its run if it reappears within ``max_gap_s`` (a missed detection), and
+    loses it otherwise. Times must not go backwards.
+    """
+
+    def __init__(self, cap_s: float = 10.0, max_gap_s: float = 1.0) -> None:
+        if cap_s <= 0 or max_gap_s < 0:
+            raise ValueError(f"cap_s must be > 0 and max_gap_s >= 0, got {cap_s}, {max_gap_s}")
+        self.cap_s, self.max_gap_s = float(cap_s), float(max_gap_s)
+        self._run_start: dict[Hashable, float] = {}
+        self._last_seen: dict[Hashable, float] = {}
+        self._time = -np.inf
+
+    def update(self, time: float, keys: Sequence[Hashable], close: np.ndarray) -> np.ndarray:
+        time = float(time)
+        if time < self._time:
+            raise ValueError(f"TimeClose: time went backwards ({time} after {self._time})")
+        self._time = time
+        close = np.asarray(close, dtype=bool)
+        if len(keys) != len(close):
+            raise ValueError(f"TimeClose: {len(keys)} keys but {len(close)} close flags")
+        out = np.zeros(len(keys), dtype=np.float64)
+        for k, (key, is_close) in enumerate(zip(keys, close.tolist())):
+            if not is_close:
+                self._run_start.pop(key, None)
+                self._last_seen.pop(key, None)
+                continue
+            last = self._last_seen.get(key)
+            if key not in self._run_start or last is None or time - last > self.max_gap_s + 1e-9:
+                self._run_start[key] = time
+            self._last_seen[key] = time
+            out[k] = min(time - self._run_start[key], self.cap_s)
+        self._forget(time)
+        return out
+
+    def _forget(self, time: float) -> None:
+        """Drop runs not seen for longer than max_gap_s, so memory stays bounded over a long stream."""
+        stale = [k for k, t in self._last_seen.items() if time - t > self.max_gap_s + 1e-9]
+        for k in stale:
+            del self._last_seen[k]
+            self._run_start.pop(k, None)
