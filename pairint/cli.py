@@ -7,6 +7,7 @@
     pairint sweep stage1|stage2 n_trials=N [sweep=NAME] [key=value ...]
     pairint ablation data=NAME out=DIR
     pairint cv stage1|stage2 data=NAME [key=value ...]
+    pairint transfer stage1 sources=[demo,caviar] targets=[demo,caviar,eth_ucy]
     pairint infer input=VIDEO_OR_DIR [boxes=FILE] [detector=hog] out=DIR
     pairint bench out=DIR
 """
@@ -25,6 +26,7 @@ COMMANDS = {
     "sweep": ("Optuna hyperparameter search", ["stage1", "stage2"]),
     "ablation": ("the paper's Table I grid over feature sets, backbones and seeds", None),
     "cv": ("leave-one-scene-out cross-validation over the dev scenes", ["stage1", "stage2"]),
+    "transfer": ("the cross-domain matrix: train on each source dataset, score every target", ["stage1"]),
     "infer": ("run trained models on a video or frames folder", None),
     "bench": ("measured per-stage latency and end-to-end FPS", None),
 }
@@ -82,6 +84,10 @@ def run(command: str, target: str | None, overrides: list[str]) -> dict | str:
         if target == "stage1":
             return cv.cross_validate_stage1(load_config("stage1", ["selection=cv", *overrides]))
         return cv.cross_validate_stage2(load_config("cv", overrides))
+    if command == "transfer":
+        from pairint.tasks.transfer import run_transfer
+
+        return run_transfer(load_config("transfer", overrides))
     if command == "infer":
         from pairint.inference.infer import infer_command
 
@@ -100,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
-    if args.command in ("train", "evaluate", "sweep", "ablation", "cv"):
+    if args.command in ("train", "evaluate", "sweep", "ablation", "cv", "transfer"):
         import lightning.pytorch  # noqa: F401  (it sets its loggers to INFO on import: quiet them after)
     for noisy in ("lightning", "lightning.pytorch", "lightning.fabric", "alembic", "mlflow"):
         logging.getLogger(noisy).setLevel(logging.WARNING if not args.verbose else logging.INFO)

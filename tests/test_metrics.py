@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from pairint.models.grouping import connected_groups, majority_type
+from pairint.data.grouping import connected_groups, majority_type
 from pairint.tasks.metrics import GroupEvaluator, matched_groups, membership_correct, pair_scores
 from pairint.models.temporal_smoothing import StreamingPairSmoother, causal_pair_smoothing
 
@@ -97,7 +97,7 @@ def test_streaming_smoother_equals_offline_and_stays_bounded():
 
 
 def test_small_and_large_graph_paths_agree():
-    import pairint.models.grouping as g
+    import pairint.data.grouping as g
 
     rng = np.random.default_rng(1)
     ids = list(range(100, 160))
@@ -122,7 +122,7 @@ def test_focal_loss_gradients_finite_for_small_gamma():
 
 
 def test_index_pair_groups_match_id_groups():
-    import pairint.models.grouping as g
+    import pairint.data.grouping as g
 
     rng = np.random.default_rng(2)
     ids = np.arange(500, 560)

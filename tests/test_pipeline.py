@@ -68,7 +68,7 @@ def demo_scene(tiny_demo):
 
 
 def components(ids: list[int], pairs: list[PairResult]) -> list[set[int]]:
-    """Connected components of the together-pairs, computed independently of pairint.models.grouping."""
+    """Connected components of the together-pairs, computed independently of pairint.data.grouping."""
     pos = {t: i for i, t in enumerate(ids)}
     n = len(ids)
     adj = np.zeros((n, n), bool)

@@ -275,7 +275,7 @@ def run_bench(cfg: DictConfig) -> dict:
 
     def s1_features(i):
         img, b, ids = frame(i)
-        f1.update(i / fps, ids, b)
+        f1.update(i / fps, ids, b, width=w, height=h)
         return f1.features(ia, ib, w, h, False)
 
     f1.reset()
@@ -316,13 +316,13 @@ def run_bench(cfg: DictConfig) -> dict:
     motion = stage1.extra["config"].get("motion_features")
     cf1 = Stage1Featurizer(OmegaConf.create(stage1.extra["config"]["features"]),
                            OmegaConf.create(motion) if motion else None)
-    cf1.update(0.0, cids, cboxes)
+    cf1.update(0.0, cids, cboxes, width=w, height=h)
     cx = cf1.features(ca, cb, w, h, False)
     rows.append(_row(f"stage1 MLP + grouping ({crowd} persons, {len(ca)} pairs)",
                      timed_ms(lambda i: s1_groups(cx, cids, ca, cb), frames, warmup), "target < 1 ms"))
 
     def crowd_all(i):
-        cf1.update(float(i + 1), cids, cboxes)
+        cf1.update(float(i + 1), cids, cboxes, width=w, height=h)
         return s1_groups(cf1.features(ca, cb, w, h, False), cids, ca, cb)
 
     rows.append(_row(f"stage1 features + MLP + grouping ({crowd} persons, {len(ca)} pairs)",

@@ -7,58 +7,201 @@ image), then ``features(...)`` for the pairs wanted in that frame.
 
 from __future__ import annotations
 
+from collections import deque
+from dataclasses import dataclass
+
 import numpy as np
 from omegaconf import DictConfig
 
 from pairint.config import plain
+from pairint.features.flow import FlowEstimator
 from pairint.features.geometry import STAGE1_FEATURE_NAMES, STAGE2_BOX_FEATURE_NAMES, stage1_pair_features, stage2_box_features
+from pairint.features.ground_plane import GroundPlaneEstimator
+from pairint.features.motion import (FEATURE_NAMES, FEATURE_SETS, TRACK_FEATURE_NAMES, Stage2FeatureConfig, TrackHistory,
+                                     pair_motion_features, pair_track_features)
+from pairint.features.scale_free import BOX_FEATURES, SCALE_FREE_FEATURE_NAMES, TimeClose, scale_free_pair_features
+
+
+class GroundTrackHistory:
+    """Per-track ground positions over the last ``window_s`` seconds -> velocities in m/s (least-squares
+    slope), for sources that give positions without velocities (boxes on an estimated ground plane)."""
+
+    def __init__(self, window_s: float = 1.0, forget_s: float = 3.0, min_samples: int = 2) -> None:
+        self.window_s, self.forget_s, self.min_samples = float(window_s), float(forget_s), int(min_samples)
+        self._tracks: dict[int, deque] = {}
+
+    def __len__(self) -> int:
+        return len(self._tracks)
+
+    def update(self, time: float, ids: np.ndarray, ground: np.ndarray) -> None:
+        for tid, (x, y) in zip(np.asarray(ids).tolist(), np.asarray(ground, dtype=np.float64).tolist()):
+            track = self._tracks.setdefault(int(tid), deque())
+            if track and track[-1][0] == time:
+                track.pop()
+            track.append((float(time), x, y))
+            while track and track[0][0] < time - self.window_s - 1e-9:
+                track.popleft()
+        for tid in [t for t, tr in self._tracks.items() if tr[-1][0] < time - self.forget_s]:
+            del self._tracks[tid]
+
+    def velocities(self, ids: np.ndarray) -> np.ndarray:
+        out = np.zeros((len(ids), 2))
+        for k, tid in enumerate(np.asarray(ids).tolist()):
+            track = self._tracks.get(int(tid))
+            if track is None or len(track) < self.min_samples:
+                continue
+            t, x, y = (np.asarray(v) for v in zip(*track))
+            dt = t - t.mean()
+            denom = float((dt**2).sum())
+            if denom > 0:
+                out[k] = [(dt * (x - x.mean())).sum() / denom, (dt * (y - y.mean())).sum() / denom]
+        return out
+
+
+@dataclass(frozen=True)
+class Stage1FeatureSet:
+    """A registered Stage 1 feature set: what it needs and the columns it yields."""
+
+    name: str
+    description: str
+    paper_geometry: bool = False  # the paper's 7-D vector (image-size normalised)
+    track: bool = False  # pairint's track-motion cues (box heights per second)
+    scale_free_box: bool = False  # gaps / distances / foot differences in box heights, height ratio, overlap
+    image_motion: bool = False  # velocity difference (box heights / s) and heading alignment from box tracks
+    ground: bool = False  # ground distance (m), ground velocity difference (m/s), heading alignment
+    time_close: bool = False  # seconds the two have stayed close
+
+
+STAGE1_FEATURE_SETS: dict[str, Stage1FeatureSet] = {}
+
+
+def register_stage1_feature_set(fs: Stage1FeatureSet) -> Stage1FeatureSet:
+    if fs.name in STAGE1_FEATURE_SETS:
+        raise ValueError(f"Stage 1 feature set {fs.name!r} registered twice")
+    STAGE1_FEATURE_SETS[fs.name] = fs
+    return fs
+
+
+for _fs in (
+    Stage1FeatureSet("geometry", "the paper's 7-D box geometry (divided by image width / height)", paper_geometry=True),
+    Stage1FeatureSet("geometry+track", "the paper's 7-D plus track-motion cues", paper_geometry=True, track=True),
+    Stage1FeatureSet("scale_free", "box cues in box heights, image motion in box heights per second, time close",
+                     scale_free_box=True, image_motion=True, time_close=True),
+    Stage1FeatureSet("ground", "positions on the (estimated) ground plane: distance in metres, velocity "
+                     "difference in m/s, heading alignment, time close", ground=True, time_close=True),
+    Stage1FeatureSet("scale_free+ground", "scale_free and ground together", scale_free_box=True,
+                     image_motion=True, ground=True, time_close=True),
+):
+    register_stage1_feature_set(_fs)
+
+
+def stage1_feature_set(name: str) -> Stage1FeatureSet:
+    if str(name) not in STAGE1_FEATURE_SETS:
+        raise ValueError(f"stage 1 features.set={name!r}: expected one of {sorted(STAGE1_FEATURE_SETS)}")
+    return STAGE1_FEATURE_SETS[str(name)]
 
 
 class Stage1Featurizer:
-    """The paper's 7-D geometry, plus track-motion cues when ``features.set`` is ``geometry+track``."""
+    """Stage 1 pair features of the registered ``features.set`` (STAGE1_FEATURE_SETS).
+
+    ``update(time, ids, boxes, ground=None, ground_velocity=None)`` once per frame: ``boxes`` (N, 4) pixels
+    or None for ground-position-only sources; ``ground`` (N, 2) metres from a 3D tracker or the source
+    (else, where the set needs it, estimated from the boxes by :class:`GroundPlaneEstimator` fitted online
+    on this scene's boxes); ``ground_velocity`` (N, 2) m/s (else from the ground positions' history).
+    """
 
     def __init__(self, features_cfg: DictConfig, motion_cfg: DictConfig | None = None):
-        parts = str(features_cfg.set).split("+")
-        if parts[0] != "geometry" or not set(parts) <= {"geometry", "track"}:
-            raise ValueError(f"stage 1 features.set={features_cfg.set!r}: expected geometry or geometry+track")
-        self.use_track = "track" in parts
-        if self.use_track:
-            from pairint.features.motion import Stage2FeatureConfig
-
+        self.cfg = features_cfg
+        self.spec = stage1_feature_set(features_cfg.set)
+        self.names: list[str] = []
+        if self.spec.paper_geometry:
+            self.names += list(STAGE1_FEATURE_NAMES)
+        if self.spec.track or self.spec.image_motion:
+            if motion_cfg is None:
+                raise ValueError(f"stage 1 features.set={features_cfg.set}: needs the track settings (motion_features)")
             self.motion_cfg = Stage2FeatureConfig.from_config({**plain(motion_cfg), "set": "both"})
-        self.names = list(STAGE1_FEATURE_NAMES)
-        if self.use_track:
-            from pairint.features.motion import TRACK_FEATURE_NAMES
-
+        if self.spec.track:
             wanted = list(features_cfg.get("track_columns") or TRACK_FEATURE_NAMES)
             unknown = sorted(set(wanted) - set(TRACK_FEATURE_NAMES))
             if unknown:
                 raise ValueError(f"features.track_columns: unknown {unknown}; known: {list(TRACK_FEATURE_NAMES)}")
             self.track_cols = [TRACK_FEATURE_NAMES.index(n) for n in wanted]
             self.names += wanted
+        # kept apart: the paper's 7-D has a "v_overlap" column too
+        self.scale_free_names = [n for n in SCALE_FREE_FEATURE_NAMES if self._wants(n)]
+        self.names += self.scale_free_names
         self.reset()
 
+    def _wants(self, name: str) -> bool:
+        s = self.spec
+        return ((s.scale_free_box and name in BOX_FEATURES)
+                or (s.image_motion and name == "velocity_diff_heights_per_s")
+                or ((s.image_motion or s.ground) and name == "heading_alignment")
+                or (s.ground and name in ("ground_distance_m", "ground_velocity_diff_mps"))
+                or (s.time_close and name == "time_close_s"))
+
     def reset(self) -> None:
+        c = self.cfg
         self.history = None
-        if self.use_track:
-            from pairint.features.motion import TrackHistory
-
+        if self.spec.track or self.spec.image_motion:
             self.history = TrackHistory.from_config(self.motion_cfg)
+        self.ground_plane = (GroundPlaneEstimator(body_height_m=float(c.get("body_height_m", 1.7)))
+                             if self.spec.ground else None)
+        self.ground_history = GroundTrackHistory(float(c.get("velocity_window_s", 1.0))) if self.spec.ground else None
+        self.time_close = TimeClose(cap_s=float(c.get("time_close_cap_s", 10.0))) if self.spec.time_close else None
+        self._ground = self._ground_velocity = None
 
-    def update(self, time: float, ids: np.ndarray, boxes: np.ndarray) -> None:
-        self._ids, self._boxes = ids, boxes
-        if self.history is not None:
+    def update(self, time: float, ids: np.ndarray, boxes: np.ndarray | None, ground: np.ndarray | None = None,
+               ground_velocity: np.ndarray | None = None, width: float | None = None, height: float | None = None,
+               panoramic: bool = False) -> None:
+        """One frame. ``width`` / ``height`` (the image size) are needed to estimate ground positions from
+        boxes when ``ground`` is not given."""
+        self._time, self._ids, self._boxes = float(time), ids, boxes
+        if self.history is not None and boxes is not None:
             self.history.update(time, ids, boxes)
+        if self.spec.ground:
+            if ground is None:
+                if boxes is None or width is None or height is None:
+                    raise ValueError("ground features need ground positions, or boxes and the image size")
+                self.ground_plane.update(boxes, width, height, panoramic)
+                ground = self.ground_plane.ground_positions(boxes) if len(boxes) else np.zeros((0, 2))
+            self._ground = np.asarray(ground, dtype=np.float64).reshape(-1, 2)
+            self.ground_history.update(time, ids, self._ground)
+            self._ground_velocity = (np.asarray(ground_velocity, dtype=np.float64).reshape(-1, 2)
+                                     if ground_velocity is not None else self.ground_history.velocities(ids))
 
     def features(self, ia, ib, width: float, height: float, panoramic: bool) -> np.ndarray:
-        x = stage1_pair_features(self._boxes, ia, ib, width, height, panoramic)
-        if self.history is None:
-            return x
-        from pairint.features.motion import pair_track_features
+        ia, ib = np.asarray(ia, dtype=np.int64), np.asarray(ib, dtype=np.int64)
+        cols = []
+        if self.spec.paper_geometry:
+            cols.append(stage1_pair_features(self._boxes, ia, ib, width, height, panoramic))
+        if self.spec.track:
+            vel, valid = self.history.velocities(self._ids)
+            cols.append(pair_track_features(vel, valid, self._boxes, ia, ib, self.motion_cfg)[:, self.track_cols])
+        if self.scale_free_names:
+            cols.append(self._scale_free(ia, ib, width, panoramic, self.scale_free_names))
+        return np.hstack(cols).astype(np.float32) if cols else np.zeros((len(ia), 0), np.float32)
 
-        vel, valid = self.history.velocities(self._ids)
-        track = pair_track_features(vel, valid, self._boxes, ia, ib, self.motion_cfg)[:, self.track_cols]
-        return np.hstack([x, track])
+    def _scale_free(self, ia, ib, width, panoramic, names) -> np.ndarray:
+        s, c = self.spec, self.cfg
+        vel = self.history.velocities(self._ids)[0] if s.image_motion and self.history is not None else None
+        close_s = None
+        if self.time_close is not None:
+            if s.ground:  # close on the ground, in metres
+                close = np.linalg.norm(self._ground[ia] - self._ground[ib], axis=1) < float(c.get("close_m", 2.0))
+            else:  # close in the image, in mean box heights
+                b = self._boxes
+                mean_h = (b[ia, 3] + b[ib, 3]) / 2
+                dist = np.hypot((b[ia, 0] + b[ia, 2] / 2) - (b[ib, 0] + b[ib, 2] / 2),
+                                (b[ia, 1] + b[ia, 3]) - (b[ib, 1] + b[ib, 3]))
+                close = dist / mean_h < float(c.get("close_heights", 1.5))
+            keys = list(zip(self._ids[ia].tolist(), self._ids[ib].tolist()))
+            close_s = self.time_close.update(self._time, keys, close)
+        nf = scale_free_pair_features(
+            self._boxes if s.scale_free_box or vel is not None else None, ia, ib, width=width, panoramic=panoramic,
+            velocities_hps=vel, ground=self._ground if s.ground else None,
+            ground_velocities=self._ground_velocity if s.ground else None, time_close_s=close_s)
+        return np.stack([nf.column(n) for n in names], axis=1)
 
 
 def stage2_plan(features_cfg: DictConfig) -> tuple[bool, bool, bool]:
@@ -83,31 +226,21 @@ class Stage2Featurizer:
         self.use_box, self.use_flow, self.use_track = stage2_plan(features_cfg)
         self.names: list[str] = list(STAGE2_BOX_FEATURE_NAMES) if self.use_box else []
         if self.use_flow:
-            from pairint.features.motion import FEATURE_NAMES, FEATURE_SETS
-
             self.flow_cols = FEATURE_SETS["motion"]
             self.names += [FEATURE_NAMES[i] for i in self.flow_cols]
         if self.use_flow or self.use_track:
-            from pairint.features.motion import Stage2FeatureConfig
-
             # parsed once: the motion module validates the whole group (set is ours, so pin a valid one)
             self._parsed = Stage2FeatureConfig.from_config({**plain(features_cfg), "set": "both"})
         if self.use_track:
-            from pairint.features.motion import TRACK_FEATURE_NAMES
-
             self.names += list(TRACK_FEATURE_NAMES)
         self.needs_pixels = self.use_flow
         if self.use_flow:
-            from pairint.features.flow import FlowEstimator
-
             self._flow = FlowEstimator(flow_cfg)
         self.reset()
 
     def reset(self) -> None:
         self.history = None
         if self.use_track:
-            from pairint.features.motion import TrackHistory
-
             self.history = TrackHistory.from_config(self._parsed)
         self._prev_grey = self._grey = None  # working-scale grey images of the previous and this frame
         self._prev_time = self._time = None
@@ -132,8 +265,6 @@ class Stage2Featurizer:
         if self.use_box:
             cols.append(stage2_box_features(self._boxes, ia, ib, image_height))
         if self.use_flow:
-            from pairint.features.motion import pair_motion_features
-
             if self._prev_grey is None or self._grey is None:
                 raise ValueError("flow motion features need this frame's and the previous frame's image")
             if self._field is None:
@@ -142,8 +273,6 @@ class Stage2Featurizer:
                                        self._parsed)
             cols.append(f10[:, self.flow_cols])
         if self.history is not None:
-            from pairint.features.motion import pair_track_features
-
             vel, valid = self.history.velocities(self._ids)
             cols.append(pair_track_features(vel, valid, self._boxes, ia, ib, self._parsed))
         return np.hstack(cols).astype(np.float32) if cols else np.zeros((len(ia), 0), np.float32)

@@ -16,7 +16,7 @@ from pairint.data.schema import Scene
 from pairint.data.video import FrameReader
 from pairint.features.appearance import build_backbone, extract_person_features
 from pairint.features.cache import cache_key, cached_pair_table
-from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer, stage2_plan
+from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer, stage1_feature_set, stage2_plan
 from pairint.io import atomic_write
 
 
@@ -28,7 +28,9 @@ def build_stage1_table(scenes: list[Scene], feat_cfg: DictConfig, motion_cfg: Di
     for si, scene in enumerate(scenes):
         featurizer.reset()
         for frame in scene.frames:
-            featurizer.update(frame.time, frame.track_ids(), frame.boxes())
+            boxes, ground, ground_velocity = person_inputs(frame)
+            featurizer.update(frame.time, frame.track_ids(), boxes, ground, ground_velocity, frame.width,
+                              frame.height, frame.panoramic)
             if len(frame.persons) < 2 or not frame.labelled:
                 continue
             fp = frame_pairs(frame)
@@ -40,9 +42,20 @@ def build_stage1_table(scenes: list[Scene], feat_cfg: DictConfig, motion_cfg: Di
     return PairTable.from_rows(rows, featurizer.names, [s.name for s in scenes], len(featurizer.names))
 
 
+def person_inputs(frame) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+    """A frame's boxes, ground positions and ground velocities, each None unless every person has one."""
+    persons = frame.persons
+    boxes = frame.boxes() if all(p.box is not None for p in persons) else None
+    ground = frame.ground_positions() if persons and all(p.ground is not None for p in persons) else None
+    velocity = (np.asarray([p.ground_velocity for p in persons], dtype=np.float64)
+                if persons and all(p.ground_velocity is not None for p in persons) else None)
+    return boxes, ground, velocity
+
+
 def stage1_feature_key(cfg: DictConfig) -> dict:
     key = {"features": OmegaConf.to_container(cfg.features, resolve=True)}
-    if "track" in str(cfg.features.set):
+    spec = stage1_feature_set(cfg.features.set)
+    if spec.track or spec.image_motion:
         key["motion"] = OmegaConf.to_container(cfg.motion_features, resolve=True)
     return key
 

@@ -29,7 +29,7 @@ from pairint.features.appearance import build_backbone, extract_person_features
 from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
 from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
 from pairint.models.checkpoints import load_stage1, load_stage2
-from pairint.models.grouping import groups_of_index_pairs, majority_type
+from pairint.data.grouping import groups_of_index_pairs, majority_type
 from pairint.models.temporal_smoothing import StreamingPairSmoother
 from pairint.perception.iou_tracker import IouTracker
 
@@ -247,7 +247,7 @@ class Pipeline:
 
         t = _time.perf_counter()
         f1 = self.stage1_featurizer
-        f1.update(now, ids, boxes)
+        f1.update(now, ids, boxes, width=width, height=height, panoramic=bool(self.cfg.panoramic))
         x1 = f1.features(ia, ib, width, height, bool(self.cfg.panoramic)) if len(ia) else None
         timings["stage1_features"] = (_time.perf_counter() - t) * 1e3
         t = _time.perf_counter()

@@ -25,6 +25,7 @@ import mlflow
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from pairint.data.readers import split_scene_names
 from pairint.features.tables import resolve_motion, stage1_table, stage2_table
 from pairint.io import atomic_write_json, atomic_write_text
 from pairint.models.checkpoints import load_stage2
@@ -40,10 +41,10 @@ DEV_SPLIT = "_dev"  # the union of train and val, built (and cached) once for ev
 
 
 def dev_scene_names(data_cfg: DictConfig) -> list[str]:
-    splits = data_cfg.get("splits") or {}
-    if "train" not in splits or "val" not in splits:
-        raise KeyError(f"data={data_cfg.name}: cross-validation needs data.splits.train and data.splits.val")
-    names = [str(s) for s in [*splits.train, *splits.val]]
+    try:
+        names = [*split_scene_names(data_cfg, "train"), *split_scene_names(data_cfg, "val")]
+    except KeyError as exc:
+        raise KeyError(f"data={data_cfg.name}: cross-validation needs data.splits.train and data.splits.val") from exc
     if len(set(names)) != len(names):
         raise ValueError(f"data={data_cfg.name}: a scene is in both data.splits.train and data.splits.val")
     return names
@@ -68,6 +69,9 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     dev = dev_scene_names(cfg.data)
+    val = split_scene_names(cfg.data, "val")
+    if cfg.data.get("splits") is None:
+        cfg.data.splits = {}
     cfg.data.splits[DEV_SPLIT] = dev
     table = stage1_table(cfg, DEV_SPLIT)
     index = {name: i for i, name in enumerate(table.scene_names)}
@@ -83,7 +87,7 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
     tags = {"kind": "cv", "stage": 1, "data": cfg.data.name, "features": cfg.features.set}
     with parent_run(cfg, f"cv-stage1-{cfg.data.name}-{cfg.features.set}", tags) as (client, parent_id):
         for scene in folds:
-            splits = loso_splits(dev, scene, [str(s) for s in cfg.data.splits.val])
+            splits = loso_splits(dev, scene, val)
             fold = copy.deepcopy(cfg)
             fold.out, fold.mlflow.run_name = str(out / "folds" / scene), f"cv-stage1-{cfg.data.name}-{scene}"
             fold._parent_run_id = parent_id

@@ -16,7 +16,7 @@ from torchmetrics.functional.classification import (
     binary_recall,
 )
 
-from pairint.models.grouping import connected_groups
+from pairint.data.grouping import connected_groups
 
 
 def membership_correct(pred: Sequence[set[int]], true: Sequence[set[int]]) -> int:

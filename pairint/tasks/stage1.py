@@ -127,8 +127,10 @@ def fit_stage1(cfg: DictConfig, tables=None):
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     L.seed_everything(int(cfg.seed), workers=True)
+    dataset_weights = ({str(k): float(v.get("weight", 1.0)) for k, v in cfg.data.components.items()}
+                       if cfg.data.get("components") else None)
     dm = Stage1DataModule(tables or (lambda split: stage1_table(cfg, split)), batch_size=int(cfg.trainer.batch_size),
-                          weighted_sampling=bool(cfg.sampler.weighted), seed=int(cfg.seed))
+                          weighted_sampling=bool(cfg.sampler.weighted), seed=int(cfg.seed), dataset_weights=dataset_weights)
     dm.setup()
     train, val = dm.table("train"), dm.table("val")
     if len(train) == 0 or len(val) == 0 or train.interacting.min() == train.interacting.max():

@@ -22,7 +22,7 @@ from pairint.features.appearance import backbone_flops, build_backbone
 from pairint.features.tables import has_backbone, resolve_motion, stage1_table, stage2_table
 from pairint.io import atomic_write_json
 from pairint.models.checkpoints import load_stage1, load_stage2
-from pairint.models.grouping import connected_groups, majority_type
+from pairint.data.grouping import connected_groups, majority_type
 from pairint.models.losses import balanced_class_weights
 from pairint.models.stage2_module import Stage2Module, classification_metrics
 from pairint.models.temporal_smoothing import causal_pair_smoothing

@@ -7,14 +7,28 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, TensorDataset, WeightedRandomSampler
 
-from pairint.features.cache import PairTable
+from pairint.data.pair_table import PairTable
 
 
-def balanced_sampler(labels: np.ndarray, seed: int) -> WeightedRandomSampler:
-    """Each sample drawn with probability 1 / count(its class): classes come out balanced on average."""
+def balanced_sampler(labels: np.ndarray, seed: int, groups: np.ndarray | None = None,
+                     group_weights: np.ndarray | None = None) -> WeightedRandomSampler:
+    """Each sample drawn with probability 1 / count(its class): classes come out balanced on average. With
+    ``groups`` (a dataset index per row) and ``group_weights`` (one per dataset), classes are balanced within
+    each dataset and dataset g gets the share group_weights[g] / sum of the draws."""
     labels = np.asarray(labels, dtype=np.int64)
-    counts = np.bincount(labels)
-    weights = 1.0 / counts[labels]
+    if groups is None:
+        weights = 1.0 / np.bincount(labels)[labels]
+    else:
+        groups = np.asarray(groups, dtype=np.int64)
+        gw = np.asarray(group_weights, dtype=np.float64)
+        present = np.unique(groups)
+        weights = np.zeros(len(labels))
+        for g in present:
+            rows = groups == g
+            counts = np.bincount(labels[rows])
+            n_classes = int((counts > 0).sum())
+            weights[rows] = gw[g] / (n_classes * counts[labels[rows]])
+        weights /= weights.sum()
     g = torch.Generator().manual_seed(seed)
     return WeightedRandomSampler(torch.as_tensor(weights, dtype=torch.double), num_samples=len(labels),
                                  replacement=True, generator=g)
@@ -28,8 +42,10 @@ class PairTableDataModule(L.LightningDataModule):
     """
 
     def __init__(self, table_fn, tensors_fn, labels_fn, batch_size: int = 256, weighted_sampling: bool = True,
-                 seed: int = 42, num_workers: int = 0):
+                 seed: int = 42, num_workers: int = 0, dataset_weights: dict[str, float] | None = None):
         super().__init__()
+        # data=mix: scene names are DATASET/SCENE and each dataset gets its configured share of the draws
+        self.dataset_weights = dataset_weights
         self.table_fn, self.tensors_fn, self.labels_fn = table_fn, tensors_fn, labels_fn
         self.batch_size, self.weighted_sampling, self.seed, self.num_workers = batch_size, weighted_sampling, seed, num_workers
         self.tables: dict[str, PairTable] = {}
@@ -51,10 +67,23 @@ class PairTableDataModule(L.LightningDataModule):
         ds = self.dataset("train")
         labels = self.labels_fn(self.table("train"))
         if self.weighted_sampling:
-            return DataLoader(ds, batch_size=self.batch_size, sampler=balanced_sampler(labels, self.seed),
+            groups, group_weights = self._dataset_groups(self.table("train"))
+            return DataLoader(ds, batch_size=self.batch_size,
+                              sampler=balanced_sampler(labels, self.seed, groups, group_weights),
                               num_workers=self.num_workers)
         g = torch.Generator().manual_seed(self.seed)
         return DataLoader(ds, batch_size=self.batch_size, shuffle=True, generator=g, num_workers=self.num_workers)
+
+    def _dataset_groups(self, table: PairTable) -> tuple[np.ndarray | None, np.ndarray | None]:
+        if not self.dataset_weights:
+            return None, None
+        names = list(self.dataset_weights)
+        of_scene = np.array([names.index(n.split("/", 1)[0]) if n.split("/", 1)[0] in names else -1
+                             for n in table.scene_names], dtype=np.int64)
+        if (of_scene < 0).any():
+            raise ValueError(f"dataset weights {names}: scenes {[n for n, g in zip(table.scene_names, of_scene) if g < 0][:3]} "
+                             "belong to none of them")
+        return of_scene[table.scene], np.array([self.dataset_weights[n] for n in names])
 
     def val_dataloader(self):
         return DataLoader(self.dataset("val"), batch_size=4096, num_workers=self.num_workers)
@@ -63,6 +92,7 @@ class PairTableDataModule(L.LightningDataModule):
 class Stage1DataModule(PairTableDataModule):
     """Stage 1: all pairs, label = interacting."""
 
-    def __init__(self, table_fn, batch_size: int = 256, weighted_sampling: bool = True, seed: int = 42):
+    def __init__(self, table_fn, batch_size: int = 256, weighted_sampling: bool = True, seed: int = 42,
+                 dataset_weights: dict[str, float] | None = None):
         super().__init__(table_fn, lambda t: (torch.as_tensor(t.x),), lambda t: t.interacting,
-                         batch_size, weighted_sampling, seed)
+                         batch_size, weighted_sampling, seed, dataset_weights=dataset_weights)

@@ -26,17 +26,19 @@ from pairint.data.schema import DataError, Scene
 class Reader:
     read_scenes: Callable[[Path, list[str] | None, DictConfig], list[Scene]]
     scene_names: Callable[[Path, DictConfig], list[str]]
+    # the scene names of a split, where the reader derives them (data=mix) instead of data.splits
+    split_names: Callable[[DictConfig, str], list[str] | None] | None = None
 
 
 READERS: dict[str, Reader] = {}
-_MODULES = {"jrdb": "jrdb", "social_cad": "social_cad", "cvml": "cvml", "mot": "mot", "eth_ucy": "eth_ucy"}
+_MODULES = {"jrdb": "jrdb", "social_cad": "social_cad", "cvml": "cvml", "mot": "mot", "eth_ucy": "eth_ucy", "mix": "mix"}
 
 
-def register(name: str, read_scenes, scene_names) -> None:
+def register(name: str, read_scenes, scene_names, split_names=None) -> None:
     def read_named(root: Path, names: list[str] | None, cfg: DictConfig) -> list[Scene]:
         return read_scenes(root, scene_names(root, cfg) if names is None else names, cfg)
 
-    READERS[name] = Reader(read_named, scene_names)
+    READERS[name] = Reader(read_named, scene_names, split_names)
 
 
 def get_reader(name: str) -> Reader:
@@ -49,6 +51,9 @@ def get_reader(name: str) -> Reader:
 
 def split_scene_names(data_cfg: DictConfig, split: str) -> list[str] | None:
     """Scene names of a split from ``data.splits`` in conf; ``all`` -> None (every scene under root)."""
+    reader = get_reader(str(data_cfg.reader)) if data_cfg.get("reader") else None
+    if reader is not None and reader.split_names is not None:
+        return reader.split_names(data_cfg, split)
     if split == "all":
         return None
     splits = data_cfg.get("splits") or {}
@@ -57,7 +62,7 @@ def split_scene_names(data_cfg: DictConfig, split: str) -> list[str] | None:
     return [str(s) for s in splits[split]]
 
 
-def _existing_root(data_cfg: DictConfig) -> Path:
+def existing_root(data_cfg: DictConfig) -> Path:
     root = Path(data_cfg.root)
     if data_cfg.get("generator") is not None:
         from pairint.data.demo import ensure_demo_scenes
@@ -74,11 +79,11 @@ def scene_names(data_cfg: DictConfig, split: str) -> list[str]:
     names = split_scene_names(data_cfg, split)
     if names is not None:
         return names
-    return [str(n) for n in get_reader(str(data_cfg.reader)).scene_names(_existing_root(data_cfg), data_cfg)]
+    return [str(n) for n in get_reader(str(data_cfg.reader)).scene_names(existing_root(data_cfg), data_cfg)]
 
 
 def load_scenes(data_cfg: DictConfig, split: str) -> list[Scene]:
     """Read the scenes of one split of the configured dataset into the common format."""
-    root = _existing_root(data_cfg)
+    root = existing_root(data_cfg)
     reader = get_reader(str(data_cfg.reader))
     return reader.read_scenes(root, split_scene_names(data_cfg, split), data_cfg)

@@ -32,7 +32,7 @@ from omegaconf import DictConfig
 from pairint.data.readers import register
 from pairint.data.readers._common import Skips, configured_fps, integer, type_index
 from pairint.data.schema import DataError, Frame, Person, Scene
-from pairint.groups import connected_groups
+from pairint.data.grouping import connected_groups
 
 log = logging.getLogger(__name__)
 
@@ -126,7 +126,7 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
     rows = read_obsmat(folder / OBSMAT)
     known = {t for persons in rows.values() for t in persons}
     groups = read_groups(folder / GROUPS, known, skips)
-    pair_type = type_index(cfg.get("group_type"), f"eth_ucy: data.group_type")
+    pair_type = type_index(cfg.get("group_type"), "eth_ucy: data.group_type")
     positive = {(a, b) for g in groups for a in g for b in g if a < b}
     rate = frame_numbers_per_second(cfg, name)
     frames = []

@@ -1,0 +1,17 @@
+# Several datasets trained on at once: each component is a dataset of conf/data/ with its settings laid over
+# (root, ...); scenes are named COMPONENT/SCENE and a split is the union of the components' splits.
+# `weight` is the dataset's share of the training draws (class-balanced within each dataset).
+# Add jrdb / cad / eth_ucy components when their folders are given, e.g.
+#   'data.components.jrdb={weight: 1.0, root: /data/jrdb}'
+name: mix
+reader: mix
+root: .
+obtain: "the components' own folders (see their conf/data/*.yaml)"
+has_frames: false   # the union: Stage 2 uses box-track motion, which every component has
+panoramic: false
+fps: 25.0
+labelled: true
+components:
+  demo: {weight: 1.0}
+  caviar: {weight: 1.0, root: ../shared/data/caviar}
+split: val

@@ -1,0 +1,15 @@
+# `pairint transfer stage1 sources=[demo,caviar] targets=[demo,caviar,eth_ucy]`: train Stage 1 on each source
+# dataset and score it on every target: the cross-domain matrix (what a robot meets: scenes and cameras it
+# never saw). A source is trained as `pairint train stage1 data=SOURCE` would (its own train/val splits);
+# a target other than the source is scored on all its scenes, the source itself on its held-out split.
+defaults:
+  - stage1
+  - _self_
+out: runs/transfer
+sources: [demo, caviar]
+targets: [demo, caviar, eth_ucy]
+roots: {demo: null, caviar: null, eth_ucy: null, jrdb: null, cad: null, mix: null}   # data.root per dataset where not its conf default
+in_domain_split: {demo: test, caviar: val, eth_ucy: test, mix: val}
+source_overrides: {demo: [], caviar: [], eth_ucy: [], jrdb: [], cad: [], mix: []}   # extra data overrides per source, e.g. demo: [data.generator.n_scenes=24]
+metafile: results/metafile.yaml
+command: null

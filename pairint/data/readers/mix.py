@@ -1,0 +1,81 @@
+"""Several datasets read as one (``data=mix``): each component is a dataset of ``conf/data/`` with its own
+reader, root and splits; its scenes are named ``COMPONENT/SCENE``, so a split of the mix is the union of the
+components' splits and a cached table, a val score or a fold says which dataset each scene came from.
+``data.components.NAME.weight`` is the dataset's share of the training draws (see the weighted sampler in
+pairint.training.datamodules).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from pairint.config import conf_dir
+from pairint.data.readers import existing_root, get_reader, register, split_scene_names
+from pairint.data.schema import DataError, Scene
+
+SEPARATOR = "/"
+
+
+def component_config(cfg: DictConfig, name: str) -> DictConfig:
+    """``conf/data/NAME.yaml`` with the component's settings (root, ...) from ``data.components.NAME`` laid over."""
+    path = conf_dir() / "data" / f"{name}.yaml"
+    if not path.is_file():
+        raise DataError(f"data=mix: component {name!r} has no config {path}")
+    settings = {k: v for k, v in OmegaConf.to_container(cfg.components[name], resolve=True).items() if k != "weight"}
+    wrapped = OmegaConf.merge({"data": OmegaConf.load(path)}, {"data": settings})  # so ${data.*} resolves
+    return wrapped.data
+
+
+def components(cfg: DictConfig) -> list[str]:
+    names = list((cfg.get("components") or {}).keys())
+    if not names:
+        raise DataError("data=mix: data.components lists no datasets")
+    return [str(n) for n in names]
+
+
+def split_names(cfg: DictConfig, split: str) -> list[str] | None:
+    """The mix's scenes of ``split``: those set in ``data.splits`` (cross-validation sets its folds there),
+    else each component's, prefixed (None for ``all``: every scene found)."""
+    if split in (cfg.get("splits") or {}):
+        return [str(s) for s in cfg.splits[split]]
+    if split == "all":
+        return None
+    out = []
+    for name in components(cfg):
+        out += [f"{name}{SEPARATOR}{s}" for s in split_scene_names(component_config(cfg, name), split)]
+    return out
+
+
+def scene_names(root: Path, cfg: DictConfig) -> list[str]:
+    out = []
+    for name in components(cfg):
+        comp = component_config(cfg, name)
+        out += [f"{name}{SEPARATOR}{s}" for s in get_reader(str(comp.reader)).scene_names(existing_root(comp), comp)]
+    return out
+
+
+def read_scenes(root: Path, names: list[str], cfg: DictConfig) -> list[Scene]:
+    by_component: dict[str, list[str]] = {}
+    for full in names:
+        name, sep, scene = str(full).partition(SEPARATOR)
+        if not sep or name not in components(cfg):
+            raise DataError(f"data=mix: scene {full!r} is not COMPONENT{SEPARATOR}SCENE with a component of "
+                            f"{components(cfg)}")
+        by_component.setdefault(name, []).append(scene)
+    scenes = {}
+    for name, wanted in by_component.items():
+        comp = component_config(cfg, name)
+        for scene in get_reader(str(comp.reader)).read_scenes(existing_root(comp), wanted, comp):
+            scene.name = f"{name}{SEPARATOR}{scene.name}"
+            scenes[scene.name] = scene
+    return [scenes[str(n)] for n in names]
+
+
+def dataset_weights(cfg: DictConfig) -> dict[str, float]:
+    """Component name -> its weight in the training draws."""
+    return {name: float(cfg.components[name].get("weight", 1.0)) for name in components(cfg)}
+
+
+register("mix", read_scenes, scene_names, split_names)

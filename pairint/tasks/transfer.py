@@ -1,0 +1,119 @@
+"""The cross-domain matrix (``pairint transfer stage1``): Stage 1 trained on each source dataset and scored on
+every target dataset, with pair precision / recall / F1 / AP, group membership accuracy, group F1 and the
+calibration error, as a markdown matrix, JSON, MLflow runs (one parent, a child per source) and metafile rows.
+
+A model trained on one camera is only worth shipping if it also works on the others: this is how the default
+feature set and model are chosen, never by one dataset's val split.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from pairint.config import load_config
+from pairint.features.tables import stage1_table
+from pairint.io import atomic_write_json, atomic_write_text
+from pairint.models.checkpoints import load_stage1
+from pairint.tasks.metafile import Entry, update_metafile
+from pairint.tasks.metrics import GroupEvaluator
+from pairint.tasks.stage1 import stage1_report, train_stage1
+from pairint.training.mlflow_logging import parent_run
+
+log = logging.getLogger(__name__)
+MATRIX_KEYS = ("pair_precision", "pair_recall", "pair_f1", "pair_ap", "membership_accuracy", "group_f1",
+               "calibration_error")
+
+
+def dataset_config(cfg: DictConfig, name: str) -> DictConfig:
+    """The ``data`` group of dataset ``name`` (conf/data/NAME.yaml) with the configured root."""
+    data = load_config("stage1", [f"data={name}"]).data
+    if (cfg.roots or {}).get(name):
+        data.root = str(cfg.roots[name])
+    return data
+
+
+def target_split(cfg: DictConfig, source: str, target: str) -> str:
+    return str((cfg.in_domain_split or {}).get(target, "val")) if source == target else "all"
+
+
+def score_target(cfg: DictConfig, model, target: str, split: str) -> dict:
+    """The checkpoint's metrics on one target split, features computed as at training time."""
+    trained = OmegaConf.create(model.extra.get("config", {}))
+    tcfg = copy.deepcopy(cfg)
+    tcfg.data = dataset_config(cfg, target)
+    for key in ("features", "motion_features"):
+        if key in trained:
+            tcfg[key] = trained[key]
+    table = stage1_table(tcfg, split)
+    ev = GroupEvaluator(table.frame_keys(), table.track_a, table.track_b, table.interacting)
+    report = stage1_report(model, table, ev, tcfg)
+    return {k: report[k] for k in (*MATRIX_KEYS, "calibration_error_raw", "n_pairs", "n_frames")} | {"split": split}
+
+
+def run_transfer(cfg: DictConfig) -> dict:
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    sources, targets = [str(s) for s in cfg.sources], [str(t) for t in cfg.targets]
+    matrix: dict[str, dict[str, dict]] = {}
+    entries = []
+    with parent_run(cfg, f"transfer-stage1-{cfg.features.set}", {"kind": "transfer", "stage": 1,
+                                                                 "features": cfg.features.set}) as (client, parent_id):
+        for source in sources:
+            run = copy.deepcopy(cfg)
+            run.data = dataset_config(cfg, source)
+            for ov in (cfg.source_overrides or {}).get(source) or []:
+                key, _, value = str(ov).partition("=")
+                OmegaConf.update(run, key, OmegaConf.create({"v": value}).v if value else None, merge=True)
+            run.out = str(out / source)
+            run.mlflow.run_name = f"transfer-{source}"
+            run._parent_run_id = parent_id
+            metrics = train_stage1(run)
+            model = load_stage1(out / source / "best.ckpt")
+            matrix[source] = {}
+            for target in targets:
+                split = target_split(cfg, source, target)
+                try:
+                    matrix[source][target] = score_target(cfg, model, target, split)
+                except (FileNotFoundError, ValueError) as exc:  # a target without what this feature set needs
+                    log.warning("transfer %s -> %s: not scored (%s)", source, target, exc)
+                    matrix[source][target] = {"error": str(exc).splitlines()[0][:200], "split": split}
+                    continue
+                if client is not None and metrics.get("mlflow_run_id"):
+                    for k in MATRIX_KEYS:
+                        client.log_metric(metrics["mlflow_run_id"], f"transfer/{target}/{k}",
+                                          float(matrix[source][target][k]))
+                entries.append(Entry(
+                    name=f"stage1-{cfg.features.set}-{source}-to-{target}", config=str(out / source / "config.yaml"),
+                    params=int(metrics.get("params", 0)), flops=int(metrics.get("flops_per_pair", 0)),
+                    metrics={k: round(float(matrix[source][target][k]), 4) for k in MATRIX_KEYS},
+                    split=f"{target}:{split}", mlflow_run=str(metrics.get("mlflow_run_id", "")),
+                    command=str(cfg.command or "pairint transfer stage1")))
+        result = {"features": OmegaConf.to_container(cfg.features, resolve=True), "matrix": matrix,
+                  "mlflow_run_id": parent_id}
+        atomic_write_json(out / "transfer.json", result)
+        atomic_write_text(out / "transfer.md", matrix_markdown(matrix, sources, targets, str(cfg.features.set)))
+        if client is not None:
+            for f in ("transfer.json", "transfer.md"):
+                client.log_artifact(parent_id, str(out / f))
+    if cfg.get("metafile") and entries:
+        update_metafile(Path(cfg.metafile), entries)
+    return result
+
+
+def matrix_markdown(matrix: dict, sources: list[str], targets: list[str], feature_set: str) -> str:
+    """One row per source, one column per target: pair F1 / membership accuracy / ECE (and the split)."""
+    lines = [f"Stage 1 cross-domain matrix, features.set={feature_set}: pair F1 / membership accuracy / "
+             "calibration error (ECE); the diagonal is each source's held-out split, the rest all scenes.", "",
+             "| trained on \\ scored on | " + " | ".join(targets) + " |", "|---|" + "---|" * len(targets)]
+    for s in sources:
+        cells = []
+        for t in targets:
+            m = matrix[s][t]
+            cells.append("n/a" if "error" in m else
+                         f"{m['pair_f1']:.3f} / {m['membership_accuracy']:.3f} / {m['calibration_error']:.3f} ({m['split']})")
+        lines.append(f"| {s} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"

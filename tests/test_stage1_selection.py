@@ -1,0 +1,152 @@
+"""Stage 1 selection that carries over: calibration fitted on held-out predictions, leave-one-scene-out
+cross-validation with a refit, the cross-domain matrix, several datasets at once, and the registered feature
+sets' invariances."""
+
+import json
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from pairint.cli import main
+from pairint.config import load_config
+from pairint.data.readers import load_scenes, split_scene_names
+from pairint.features.pair_features import STAGE1_FEATURE_SETS, Stage1Featurizer
+from pairint.models.calibration import Calibration
+from pairint.models.checkpoints import load_stage1
+from pairint.tasks.calibration import cross_fitted, fit_calibration
+from pairint.tasks.metrics import expected_calibration_error
+from tests.conftest import REPO, fast_training
+
+CAVIAR_FIXTURE = REPO / "tests" / "fixtures" / "cvml" / "groups"
+
+
+@pytest.mark.parametrize("method", ["platt", "temperature", "isotonic"])
+def test_calibration_repairs_overconfident_probabilities(method):
+    rng = np.random.default_rng(0)
+    truth = rng.uniform(0.02, 0.98, 20000)  # the real P(together) of each row
+    y = (rng.uniform(size=truth.size) < truth).astype(int)
+    z = np.log(truth / (1 - truth))
+    overconfident = 1 / (1 + np.exp(-3.0 * z))  # a model 3x too sure of itself
+    cal = fit_calibration(overconfident[:10000], y[:10000], method)
+    before = expected_calibration_error(overconfident[10000:], y[10000:])
+    after = expected_calibration_error(cal(overconfident[10000:]), y[10000:])
+    assert before > 0.1 and after < 0.03, (before, after)
+    p = np.linspace(0.01, 0.99, 50)
+    assert np.all(np.diff(cal(p)) >= -1e-12)  # monotone: the ranking (and AP) is kept
+    assert Calibration.from_dict(cal.to_dict())(p).tolist() == cal(p).tolist()  # survives the checkpoint
+
+
+def test_cross_fitted_calibration_never_sees_its_own_group():
+    # group 1's labels are the opposite of group 0's: a map fitted on group 0 must get group 1 wrong
+    p = np.tile(np.linspace(0.05, 0.95, 100), 2)
+    y = np.r_[(np.linspace(0.05, 0.95, 100) > 0.5), (np.linspace(0.05, 0.95, 100) < 0.5)].astype(int)
+    groups = np.r_[np.zeros(100), np.ones(100)].astype(int)
+    out = cross_fitted(p, y, groups, "platt")
+    # each group is calibrated by the other's map: group 0 by group 1's reversed one, group 1 by group 0's
+    assert out[:50].mean() > 0.9 and out[50:100].mean() < 0.1
+    assert out[100:150].mean() < 0.1 and out[150:].mean() > 0.9
+
+
+@pytest.fixture
+def tiny_three(tiny_demo):
+    """The tiny demo with three dev scenes (cross-validation needs >= 3)."""
+    return [*tiny_demo, "data.splits.train=[demo_000,demo_002]"]
+
+
+def test_cv_stage1_pools_out_of_fold_and_ships_a_calibrated_refit(tiny_three, tmp_path):
+    ov = [*tiny_three, *fast_training(tmp_path), "features.set=scale_free"]
+    assert main(["cv", "stage1", *ov]) == 0
+    run = tmp_path / "run"
+    cv = json.loads((run / "cv.json").read_text())
+    assert set(cv["folds"]) == {"demo_000", "demo_001", "demo_002"}
+    assert "pooled out of fold" in cv["split"]
+    for key in ("pair_f1", "membership_accuracy", "pair_ap", "calibration_error", "calibration_error_raw"):
+        assert 0.0 <= cv[key] <= 1.0, key
+    model = load_stage1(run / "best.ckpt")
+    assert model.extra["selection"] == "cv" and model.calibration.method == "platt"
+    assert cv["refit_epochs"] >= 1
+    # the refit carries the out-of-fold threshold and calibration: the same as metrics.json records
+    m = json.loads((run / "metrics.json").read_text())
+    assert m["calibration"] == model.calibration.to_dict()
+
+
+def test_transfer_matrix_scores_every_target(tiny_demo, tmp_path):
+    ov = [*tiny_demo, *fast_training(tmp_path), "sources=[demo]", "targets=[demo,caviar]",
+          f"roots.caviar={CAVIAR_FIXTURE}", "features.set=scale_free", "metafile=null"]
+    assert main(["transfer", "stage1", *ov]) == 0
+    result = json.loads((tmp_path / "run" / "transfer.json").read_text())
+    demo, caviar = result["matrix"]["demo"]["demo"], result["matrix"]["demo"]["caviar"]
+    assert demo["split"] == "test" and caviar["split"] == "all"
+    assert caviar["n_pairs"] > 0 and 0 <= caviar["pair_f1"] <= 1 and 0 <= caviar["calibration_error"] <= 1
+    table = (tmp_path / "run" / "transfer.md").read_text()
+    assert "| demo |" in table and "(all)" in table
+
+
+def test_mix_reads_every_component_with_prefixed_names(tiny_demo):
+    demo = load_config("stage1", tiny_demo).data
+    cfg = load_config("stage1", ["data=mix"])
+    cfg.data.components.demo = {"weight": 1.0, "root": demo.root, "generator": demo.generator,
+                                "splits": {"train": ["demo_000"], "val": ["demo_001"]}}
+    cfg.data.components.caviar = {"weight": 2.0, "root": str(CAVIAR_FIXTURE),
+                                  "splits": {"train": ["meet"], "val": ["alone"]}}
+    assert split_scene_names(cfg.data, "train") == ["demo/demo_000", "caviar/meet"]
+    scenes = load_scenes(cfg.data, "train")
+    assert [s.name for s in scenes] == ["demo/demo_000", "caviar/meet"]
+    assert scenes[1].frames[0].width == 384  # the CAVIAR component keeps its own camera
+    assert scenes[0].frames[0].width == demo.generator.width
+
+
+def test_weighted_sampler_gives_each_dataset_its_share():
+    from pairint.training.datamodules import balanced_sampler
+
+    labels = np.r_[np.zeros(900), np.ones(100), np.zeros(50), np.ones(50)].astype(int)
+    groups = np.r_[np.zeros(1000), np.ones(100)].astype(int)
+    draws = np.array(list(balanced_sampler(labels, 0, groups, np.array([3.0, 1.0]))))
+    share = np.mean(groups[draws] == 0)
+    assert abs(share - 0.75) < 0.03
+    inside = labels[draws[groups[draws] == 0]]
+    assert abs(inside.mean() - 0.5) < 0.04  # classes balanced within a dataset
+
+
+SCALE_FREE_SETS = [n for n, fs in STAGE1_FEATURE_SETS.items() if not fs.paper_geometry]
+
+
+@pytest.mark.parametrize("name", sorted(STAGE1_FEATURE_SETS))
+def test_every_feature_set_gives_its_named_finite_columns(name):
+    feats = _stream(name, scale=1.0)
+    assert feats.shape[1] == len(Stage1Featurizer(_cfg(name), _motion()).names) > 0
+    assert np.isfinite(feats).all()
+
+
+@pytest.mark.parametrize("name", SCALE_FREE_SETS)
+def test_scale_free_sets_do_not_change_with_image_size(name):
+    # the same walk seen by a 384-px and a 1536-px camera (boxes and image x4) gives the same features
+    a, b = _stream(name, scale=1.0), _stream(name, scale=4.0)
+    np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-4)
+
+
+def test_paper_geometry_changes_with_the_image_width_and_scale_free_box_cues_do_not():
+    # the same people, same pixels, in a wider image (a 768-px street camera instead of a 384-px lobby one)
+    assert not np.allclose(_stream("geometry", 1.0), _stream("geometry", 1.0, width=768))
+    np.testing.assert_allclose(_stream("scale_free", 1.0), _stream("scale_free", 1.0, width=768), rtol=1e-6)
+
+
+def _cfg(name):
+    return OmegaConf.merge(load_config("stage1", []).features, {"set": name})
+
+
+def _motion():
+    return load_config("stage1", []).motion_features
+
+
+def _stream(name, scale: float, width: float = 384) -> np.ndarray:
+    """Features of 3 persons over 30 frames at 10 fps (two walking side by side, one standing)."""
+    f = Stage1Featurizer(_cfg(name), _motion())
+    out = []
+    for k in range(30):
+        t = k / 10
+        boxes = np.array([[40 + 8 * k, 120, 20, 60], [66 + 8 * k, 122, 20, 58], [300, 100, 16, 45]]) * scale
+        f.update(t, np.array([1, 2, 3]), boxes, width=width * scale, height=288 * scale)
+        out.append(f.features(np.array([0, 0, 1]), np.array([1, 2, 2]), width * scale, 288 * scale, False))
+    return np.concatenate(out)
