@@ -49,7 +49,7 @@ def run(command: str, target: str | None, overrides: list[str]) -> dict | str:
     if command == "data":
         cfg = load_config("dataset", overrides)
         if target == "demo":
-            from pairint.data.demo import demo_command
+            from pairint.data.synthetic import demo_command
 
             return demo_command(cfg.data, force=bool(cfg.force))
         from pairint.data.stats import dataset_stats, format_stats

@@ -35,7 +35,7 @@ TINY_DEMO = [
 def tiny_demo(tmp_path_factory) -> list[str]:
     """Overrides that point data=demo at a tiny generated demo set (3 scenes x 10 frames), made once."""
     from pairint.config import load_config
-    from pairint.data.demo import ensure_demo_scenes
+    from pairint.data.synthetic import ensure_demo_scenes
 
     root = tmp_path_factory.mktemp("demo") / "demo"
     overrides = [f"data.root={root}", *TINY_DEMO]

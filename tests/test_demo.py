@@ -13,12 +13,14 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from pairint.data import demo
+from pairint.data import synthetic
+from pairint.data.synthetic.bodies import _overlap
+from pairint.data.synthetic.render import _background, _pixel_grid, _scene_assets
 from pairint.data.schema import INTERACTION_TYPES, DataError
 
 REPO = Path(__file__).resolve().parents[1]
-LABELS = demo.LABELS_DIR
-IMAGES = demo.IMAGES_DIR
+LABELS = synthetic.LABELS_DIR
+IMAGES = synthetic.IMAGES_DIR
 
 
 def data_cfg(root: Path | None = None, **gen):
@@ -59,13 +61,13 @@ def listed_pairs(doc: dict) -> dict[str, dict[tuple[int, int], set[str]]]:
 def default_sims():
     """Every scene of the default config, simulated (labels only, no pixels)."""
     g = data_cfg().generator
-    return [demo.simulate_scene(g, i) for i in range(int(g.n_scenes))]
+    return [synthetic.simulate_scene(g, i) for i in range(int(g.n_scenes))]
 
 
 @pytest.fixture(scope="module")
 def tiny_root(tmp_path_factory):
     root = tmp_path_factory.mktemp("demo_tiny") / "demo"
-    names = demo.generate_demo_scenes(tiny().generator, root)
+    names = synthetic.generate_demo_scenes(tiny().generator, root)
     assert names == ["demo_000", "demo_001"]
     return root
 
@@ -75,7 +77,7 @@ def tiny_root(tmp_path_factory):
 
 def test_same_seed_gives_identical_json_and_images(tmp_path, tiny_root):
     again = tmp_path / "again"
-    demo.generate_demo_scenes(tiny().generator, again)
+    synthetic.generate_demo_scenes(tiny().generator, again)
     for name in ("demo_000", "demo_001"):
         assert (again / LABELS / f"{name}.json").read_bytes() == (tiny_root / LABELS / f"{name}.json").read_bytes()
         imgs = sorted((tiny_root / IMAGES / name).iterdir())
@@ -86,13 +88,13 @@ def test_same_seed_gives_identical_json_and_images(tmp_path, tiny_root):
 
 def test_different_seed_changes_the_scenes(tmp_path, tiny_root):
     other = tmp_path / "other"
-    demo.generate_demo_scenes(tiny(seed=1).generator, other)
+    synthetic.generate_demo_scenes(tiny(seed=1).generator, other)
     assert (other / LABELS / "demo_000.json").read_bytes() != (tiny_root / LABELS / "demo_000.json").read_bytes()
 
 
 def test_worker_processes_do_not_change_the_output(tmp_path, tiny_root):
     par = tmp_path / "par"
-    demo.generate_demo_scenes(tiny(n_scenes=4, workers=2).generator, par)
+    synthetic.generate_demo_scenes(tiny(n_scenes=4, workers=2).generator, par)
     for name in ("demo_000", "demo_001"):
         assert (par / LABELS / f"{name}.json").read_bytes() == (tiny_root / LABELS / f"{name}.json").read_bytes()
     assert (par / LABELS / "demo_003.json").is_file()
@@ -102,7 +104,7 @@ def test_worker_processes_do_not_change_the_output(tmp_path, tiny_root):
 
 
 def test_json_has_the_exact_jrdb_structure(tiny_root):
-    occlusions = set(demo.OCCLUSION_NAMES)
+    occlusions = set(synthetic.OCCLUSION_NAMES)
     n_people = 0
     for name in ("demo_000", "demo_001"):
         doc = read_labels(tiny_root, name)
@@ -152,7 +154,7 @@ def test_images_have_the_configured_size(tiny_root):
 def test_stems_count_base_clock_ticks_and_frame_rates_vary(tiny_root, default_sims):
     g = tiny().generator
     for i, name in enumerate(("demo_000", "demo_001")):
-        sim = demo.simulate_scene(g, i)
+        sim = synthetic.simulate_scene(g, i)
         step = g.base_fps // sim.fps
         stems = sorted(int(Path(k).stem) for k in read_labels(tiny_root, name)["labels"])
         assert stems == [k * step for k in range(g.frames_per_scene)]
@@ -165,14 +167,14 @@ def test_stems_count_base_clock_ticks_and_frame_rates_vary(tiny_root, default_si
 
 def test_a_frame_rate_that_does_not_divide_the_base_clock_is_refused():
     with pytest.raises(DataError, match="fps_choices"):
-        demo.simulate_scene(tiny(fps_choices=[7]).generator, 0)
+        synthetic.simulate_scene(tiny(fps_choices=[7]).generator, 0)
 
 
 def test_a_missing_generator_key_is_named():
     g = OmegaConf.to_container(tiny().generator)
     del g["hfov_deg"]
     with pytest.raises(DataError, match="hfov_deg"):
-        demo.simulate_scene(g, 0)
+        synthetic.simulate_scene(g, 0)
 
 
 # --------------------------------------------------------------------------------------------- labels
@@ -181,7 +183,7 @@ def test_a_missing_generator_key_is_named():
 def test_labelled_pairs_are_exactly_the_visible_same_group_pairs(default_sims):
     for sim in default_sims:
         group = sim.group_of()
-        doc = demo.scene_labels(sim)
+        doc = synthetic.scene_labels(sim)
         for (key, pairs), figs in zip(listed_pairs(doc).items(), sim.figures):
             visible = sorted(f.track_id for f in figs)
             expected = {(a, b) for a, b in itertools.combinations(visible, 2) if group[a] >= 0 and group[a] == group[b]}
@@ -194,16 +196,16 @@ def test_labelled_pairs_are_exactly_the_visible_same_group_pairs(default_sims):
 def test_all_three_types_and_a_second_key_occur_in_the_default_config(default_sims):
     keys = set()
     for sim in default_sims:
-        for pairs in listed_pairs(demo.scene_labels(sim)).values():
+        for pairs in listed_pairs(synthetic.scene_labels(sim)).values():
             for ks in pairs.values():
                 keys |= ks
-    assert {"walking together", "standing together", "sitting together", demo.SECOND_KEY} <= keys
+    assert {"walking together", "standing together", "sitting together", synthetic.SECOND_KEY} <= keys
 
 
 def test_pairs_are_listed_on_one_or_both_persons(default_sims):
     counts = {"both": 0, "one": 0}
     for sim in default_sims:
-        for entries in demo.scene_labels(sim)["labels"].values():
+        for entries in synthetic.scene_labels(sim)["labels"].values():
             listed = [(int(e["label_id"][11:]), int(it["pair"][11:])) for e in entries for it in e["H-interaction"]]
             seen = {(min(a, b), max(a, b)) for a, b in listed}
             for p in seen:
@@ -234,10 +236,10 @@ def test_occluded_persons_have_a_nearer_person_over_them(default_sims):
     for sim in default_sims:
         for figs in sim.figures:
             for f in figs:
-                if f.occlusion == demo.OCCLUSION_NAMES[0]:
+                if f.occlusion == synthetic.OCCLUSION_NAMES[0]:
                     continue
                 n_occluded += 1
-                assert any(g.depth < f.depth and demo._overlap(f.box, g.box) for g in figs)
+                assert any(g.depth < f.depth and _overlap(f.box, g.box) for g in figs)
     assert n_occluded > 0
 
 
@@ -288,16 +290,16 @@ def test_ego_motion_moves_the_whole_background(tmp_path, kind):
                 pan_deg_s=[8, 8], forward_mps=[1.0, 1.0], wobble_deg=[1.5, 1.5], wobble_hz=[1.0, 1.0],
                 width=240, height=180)
     cfg = tiny(**over)
-    demo.generate_demo_scenes(cfg.generator, tmp_path)
-    sim = demo.simulate_scene(cfg.generator, 0)
+    synthetic.generate_demo_scenes(cfg.generator, tmp_path)
+    sim = synthetic.simulate_scene(cfg.generator, 0)
     assert sim.camera.kinds == (kind,)
     assert _background_flow(tmp_path, "demo_000", sim) > 1.0
 
 
 def test_a_static_camera_keeps_the_background_still(tmp_path):
     cfg = tiny(ego_motion=False, fps_choices=[10], n_scenes=1, width=240, height=180)
-    demo.generate_demo_scenes(cfg.generator, tmp_path)
-    sim = demo.simulate_scene(cfg.generator, 0)
+    synthetic.generate_demo_scenes(cfg.generator, tmp_path)
+    sim = synthetic.simulate_scene(cfg.generator, 0)
     assert sim.camera.static
     assert _background_flow(tmp_path, "demo_000", sim) < 0.1
     a, b = (cv2.imread(str(tmp_path / IMAGES / "demo_000" / f"{s}.jpg")) for s in (sim.stems[0], sim.stems[-1]))
@@ -309,10 +311,10 @@ def test_a_static_camera_keeps_the_background_still(tmp_path):
 def test_pan_shifts_the_image_by_phase_correlation(tmp_path):
     cfg = tiny(ego_motion=True, ego_motion_prob=1.0, ego_kinds=["pan"], pan_deg_s=[8, 8], fps_choices=[10],
                n_scenes=1, width=240, height=180)
-    sim = demo.simulate_scene(cfg.generator, 0)
-    assets = demo._scene_assets(sim)
-    grid = demo._pixel_grid(sim.camera)
-    a, b = (np.float32(cv2.cvtColor(demo._background(sim, assets, k, grid), cv2.COLOR_BGR2GRAY)) for k in (0, 5))
+    sim = synthetic.simulate_scene(cfg.generator, 0)
+    assets = _scene_assets(sim)
+    grid = _pixel_grid(sim.camera)
+    a, b = (np.float32(cv2.cvtColor(_background(sim, assets, k, grid), cv2.COLOR_BGR2GRAY)) for k in (0, 5))
     shift, _ = cv2.phaseCorrelate(a, b)
     # 8 deg/s for 0.5 s seen with focal length f: about f * tan(4 deg) pixels sideways
     expected = sim.camera.f * np.tan(np.radians(4.0))
@@ -324,13 +326,13 @@ def test_pan_shifts_the_image_by_phase_correlation(tmp_path):
 
 def test_ensure_generates_once_and_reuses(tmp_path):
     cfg = tiny(tmp_path / "demo")
-    root = demo.ensure_demo_scenes(cfg)
+    root = synthetic.ensure_demo_scenes(cfg)
     assert root == tmp_path / "demo"
-    marker = json.loads((root / demo.MARKER).read_text())
-    assert marker["config_hash"] == demo.config_hash(cfg.generator)
+    marker = json.loads((root / synthetic.MARKER).read_text())
+    assert marker["config_hash"] == synthetic.config_hash(cfg.generator)
     assert sorted(p.stem for p in (root / LABELS).glob("*.json")) == ["demo_000", "demo_001"]
     stamp = (root / LABELS / "demo_000.json").stat().st_mtime_ns
-    demo.ensure_demo_scenes(cfg)
+    synthetic.ensure_demo_scenes(cfg)
     assert (root / LABELS / "demo_000.json").stat().st_mtime_ns == stamp
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".demo.tmp")] == []
     assert root.stat().st_mode & 0o777 == 0o777 & ~_umask()  # a plain folder's permissions, not mkdtemp's 0700
@@ -345,9 +347,9 @@ def _umask() -> int:
 
 
 def test_ensure_regenerates_when_the_config_changes(tmp_path):
-    demo.ensure_demo_scenes(tiny(tmp_path / "demo"))
+    synthetic.ensure_demo_scenes(tiny(tmp_path / "demo"))
     before = (tmp_path / "demo" / LABELS / "demo_000.json").read_bytes()
-    demo.ensure_demo_scenes(tiny(tmp_path / "demo", seed=5, n_scenes=1))
+    synthetic.ensure_demo_scenes(tiny(tmp_path / "demo", seed=5, n_scenes=1))
     assert sorted(p.stem for p in (tmp_path / "demo" / LABELS).glob("*.json")) == ["demo_000"]
     assert (tmp_path / "demo" / LABELS / "demo_000.json").read_bytes() != before
     leftovers = [p.name for p in tmp_path.iterdir() if p.name.startswith(".demo.") and not p.name.endswith(".lock")]
@@ -359,17 +361,17 @@ def test_ensure_refuses_to_replace_a_folder_that_is_not_a_demo(tmp_path):
     root.mkdir()
     (root / "notes.txt").write_text("keep me")
     with pytest.raises(DataError, match="not a pairint demo folder"):
-        demo.ensure_demo_scenes(tiny(root))
+        synthetic.ensure_demo_scenes(tiny(root))
     assert (root / "notes.txt").read_text() == "keep me"
 
 
 def test_demo_command_summarises_and_force_regenerates(tmp_path):
     cfg = tiny(tmp_path / "demo")
-    line = demo.demo_command(cfg, force=False)
+    line = synthetic.demo_command(cfg, force=False)
     assert "\n" not in line and "2 scenes" in line and "12 frames" in line and "generated" in line
-    assert "reused" in demo.demo_command(cfg, force=False)
+    assert "reused" in synthetic.demo_command(cfg, force=False)
     stamp = (tmp_path / "demo" / LABELS / "demo_000.json").stat().st_mtime_ns
-    assert "generated" in demo.demo_command(cfg, force=True)
+    assert "generated" in synthetic.demo_command(cfg, force=True)
     assert (tmp_path / "demo" / LABELS / "demo_000.json").stat().st_mtime_ns != stamp
 
 
@@ -385,7 +387,7 @@ def test_the_jrdb_reader_loads_the_written_scenes(tmp_path):
     assert [s.name for s in scenes] == ["demo_000", "demo_001"]
     g = cfg.generator
     for i, scene in enumerate(scenes):
-        sim = demo.simulate_scene(g, i)
+        sim = synthetic.simulate_scene(g, i)
         assert len(scene.frames) == g.frames_per_scene
         group = sim.group_of()
         for frame, figs, stem in zip(scene.frames, sim.figures, sim.stems):

@@ -60,7 +60,7 @@ def split_scene_names(data_cfg: DictConfig, split: str) -> list[str] | None:
 def _existing_root(data_cfg: DictConfig) -> Path:
     root = Path(data_cfg.root)
     if data_cfg.get("generator") is not None:
-        from pairint.data.demo import ensure_demo_scenes
+        from pairint.data.synthetic import ensure_demo_scenes
 
         ensure_demo_scenes(data_cfg)
     if not root.exists():

@@ -1,0 +1,297 @@
+"""Simulation: groups (walking / standing / sitting), singles (passers, parallel walkers, loners, bench strangers),
+their trajectories on the ground plane, and the scene that holds them."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pairint.data.synthetic.bodies import (SEAT_Y, Agent, Figure, _body, _colours, _frame_figures, _heading_axes,
+                                           _sitting_pose, _standing_pose, _walking_pose)
+from pairint.data.synthetic.camera import Camera, _camera
+from pairint.data.synthetic.config import _choice, _int_range, _params, _uniform, scene_name
+
+
+@dataclass
+class Bench:
+    corners: list[np.ndarray]  # cuboids, each (8, 3) world coordinates
+    members: list[int]  # track ids seated on it
+
+
+
+@dataclass
+class SimScene:
+    name: str
+    index: int
+    fps: int
+    step: int  # base-clock ticks per frame
+    times: np.ndarray
+    camera: Camera
+    agents: list[Agent]
+    benches: list[Bench]
+    group_types: dict[int, str]
+    conversation: set[int]
+    listing: dict[tuple[int, int], str]  # pair -> both / lower / higher
+    figures: list[list[Figure]] = field(default_factory=list)  # per frame, visible persons only
+    params: dict = field(default_factory=dict)
+
+    @property
+    def stems(self) -> list[str]:
+        return [f"{k * self.step:06d}" for k in range(len(self.times))]
+
+    def group_of(self) -> dict[int, int]:
+        return {a.track_id: a.group for a in self.agents}
+
+    def pair_type(self, a: int, b: int) -> str | None:
+        """The interaction type of a pair (both in one group), None for a non-interacting pair."""
+        g = self.group_of()
+        if g[a] >= 0 and g[a] == g[b]:
+            return self.group_types[g[a]]
+        return None
+
+
+def _sway(rng, times, amp_m: float) -> np.ndarray:
+    """(T, 2) slow planar jitter: a sum of two sinusoids per axis."""
+    out = np.zeros((len(times), 2))
+    for ax in range(2):
+        for _ in range(2):
+            out[:, ax] += amp_m * rng.uniform(0.3, 1.0) * np.sin(
+                2 * math.pi * times / rng.uniform(1.5, 6.0) + rng.uniform(0, 2 * math.pi))
+    return out
+
+
+def _ground(xz: np.ndarray) -> np.ndarray:
+    """(..., 2) ground coordinates X, Z -> (..., 3) with Y = 0."""
+    return np.stack([xz[..., 0], np.zeros(xz.shape[:-1]), xz[..., 1]], -1)
+
+
+@dataclass
+class _Group:
+    gid: int
+    kind: str
+    centre: np.ndarray  # (T, 2) ground
+    radius: float
+    heading: float = 0.0
+    speed: float = 0.0
+    members: list = field(default_factory=list)  # agent indices
+    bench: int | None = None
+    bench_free: list = field(default_factory=list)  # ground-plane seat positions kept for strangers (lateral)
+
+
+def simulate_scene(gen_cfg, index: int) -> SimScene:
+    """Camera, agents, labels-relevant geometry and per-frame figures of scene ``index`` (no pixels)."""
+    p = _params(gen_cfg)
+    rng = np.random.default_rng([int(p["seed"]), int(index), 0])
+    fps = int(rng.choice(np.asarray(p["fps_choices"], dtype=np.int64)))
+    step = int(p["base_fps"]) // fps
+    T = int(p["frames_per_scene"])
+    times = np.arange(T) * step / float(p["base_fps"])
+    cam = _camera(p, rng, times)
+    t_mid = times[-1] / 2.0
+    k_mid = int(np.argmin(np.abs(times - t_mid)))
+    # placement frame: the camera's ground position and heading at mid-scene
+    cfwd = cam.R[k_mid][2].copy()
+    cfwd[1] = 0.0
+    cfwd /= np.linalg.norm(cfwd)
+    cright = np.array([cfwd[2], 0.0, -cfwd[0]])
+    c_xz = cam.C[k_mid][[0, 2]]
+    tan_half = (p["width"] / 2.0) / cam.f
+
+    def view_point(depth=None, u=None) -> np.ndarray:
+        d = _uniform(rng, p["distance_m"]) if depth is None else depth
+        u = rng.uniform(-p["lateral_frac"], p["lateral_frac"]) if u is None else u
+        return c_xz + d * cfwd[[0, 2]] + d * tan_half * u * cright[[0, 2]]
+
+    agents_spec: list[dict] = []  # filled below; joints computed at the end
+    groups: list[_Group] = []
+    benches: list[dict] = []
+
+    def add_agent(role, action, group, pos, heading, pose_fn, stature=None):
+        st = _uniform(rng, p["person_height_m"]) if stature is None else stature
+        agents_spec.append(dict(role=role, action=action, group=group, pos=pos, heading=heading,
+                                stature=st, pose=pose_fn(st), colours=_colours(rng)))
+        return len(agents_spec) - 1
+
+    n_groups = _int_range(rng, p["groups_per_scene"])
+    centres: list[np.ndarray] = []
+    for gid in range(n_groups):
+        kind = _choice(rng, p["group_types"])
+        n = _int_range(rng, p["group_size"])
+        spacing = _uniform(rng, p["group_spacing_m"])
+        for _ in range(100):  # keep groups apart at mid-scene
+            c = view_point()
+            if all(np.linalg.norm(c - o) >= p["min_group_separation_m"] for o in centres):
+                break
+        centres.append(c)
+        g = _Group(gid=gid, kind=kind, centre=np.repeat(c[None], T, 0), radius=spacing * n / 2)
+        if kind == "walking":
+            g.heading = rng.uniform(0, 2 * math.pi)
+            g.speed = _uniform(rng, p["walking_speed_mps"])
+            gf, gr = _heading_axes(g.heading)
+            g.centre = c + (times - t_mid)[:, None] * g.speed * gf[[0, 2]]
+            rows = 1 if n == 2 or rng.random() < 0.6 else 2
+            per_row = math.ceil(n / rows)
+            phase0 = rng.uniform(0, 2 * math.pi)
+            for i in range(n):
+                row, col = divmod(i, per_row)
+                in_row = min(per_row, n - row * per_row)
+                lat = (col - (in_row - 1) / 2.0) * spacing
+                lon = -row * rng.uniform(0.8, 1.2)
+                off = np.array([lat, lon]) + _sway(rng, times, 0.04)
+                pos = g.centre + off[:, :1] * gr[[0, 2]] + off[:, 1:] * gf[[0, 2]]
+                head = np.full(T, g.heading) + 0.03 * np.sin(2 * math.pi * times / rng.uniform(2, 5))
+                ph = phase0 + rng.uniform(-0.6, 0.6)  # in phase-ish
+                g.members.append(add_agent("walking", "walking", gid, pos, head,
+                                           lambda st, ph=ph: _walking_pose(rng, times, g.speed, st, ph)))
+        elif kind == "standing":
+            r = max(0.4, spacing * (0.55 + 0.18 * (n - 2)) + rng.uniform(0, 0.15))
+            g.radius = r
+            a0 = rng.uniform(0, 2 * math.pi)
+            for i in range(n):
+                ang = a0 + 2 * math.pi * i / n + rng.uniform(-0.3, 0.3)
+                off = r * np.array([math.sin(ang), math.cos(ang)])
+                pos = c + off + _sway(rng, times, 0.02)
+                face = math.atan2(-off[0], -off[1]) + rng.uniform(-0.25, 0.25)
+                head = face + math.radians(4) * np.sin(2 * math.pi * times / rng.uniform(2, 5) + rng.uniform(0, 6))
+                gest = rng.random() < 0.6
+                g.members.append(add_agent("standing", "standing", gid, pos, head,
+                                           lambda st, gest=gest: _standing_pose(rng, times, gest)))
+        else:  # sitting on a bench
+            seat = rng.uniform(0.55, 0.7)
+            to_cam = math.atan2(c_xz[0] - c[0], c_xz[1] - c[1])
+            face = to_cam + math.radians(rng.uniform(-60, 60))
+            bf, br = _heading_axes(face)
+            gap = _uniform(rng, p["bench_gap_m"])
+            stranger_side = rng.choice([-1.0, 1.0])
+            span = (n - 1) * seat
+            length = span + 0.7 + gap + 0.3  # room for a stranger at one end
+            shift = stranger_side * (gap + 0.3) / 2.0  # bench centre offset so the group sits at the other end
+            bench_c = c + shift * br[[0, 2]]
+            benches.append(dict(centre=bench_c, face=face, length=length, members=[]))
+            g.bench = len(benches) - 1
+            g.radius = span / 2 + 0.3
+            g.bench_free = [c + stranger_side * (span / 2 + gap) * br[[0, 2]]]
+            g.heading = face
+            for i in range(n):
+                lat = (i - (n - 1) / 2.0) * seat + rng.uniform(-0.05, 0.05)
+                pos = c + lat * br[[0, 2]] + _sway(rng, times, 0.01)
+                head = face + rng.uniform(-0.3, 0.3) + math.radians(3) * np.sin(2 * math.pi * times / rng.uniform(2, 5))
+                gest = rng.random() < 0.5
+                g.members.append(add_agent("sitting", "sitting", gid, pos, head,
+                                           lambda st, gest=gest: _sitting_pose(rng, times, st, gest)))
+                benches[-1]["members"].append(g.members[-1])
+        groups.append(g)
+
+    def crossing_time() -> tuple[float, int]:
+        """When (seconds, frame) a person walking straight through the scene reaches its crossing point."""
+        t_c = rng.uniform(0.3, 0.7) * times[-1]
+        return t_c, int(np.argmin(np.abs(times - t_c)))
+
+    def add_straight_walker(kind: str, q: np.ndarray, t_c: float, speed: float, head: float) -> None:
+        """A lone walker at ``speed`` along ``head`` through ground point ``q`` at time ``t_c``."""
+        hf, _ = _heading_axes(head)
+        pos = q + (times - t_c)[:, None] * speed * hf[[0, 2]]
+        ph = rng.uniform(0, 2 * math.pi)
+        add_agent(kind, "walking", -1, pos, np.full(T, head),
+                  lambda st, ph=ph, speed=speed: _walking_pose(rng, times, speed, st, ph))
+
+    n_singles = _int_range(rng, p["singles_per_scene"])
+    for _ in range(n_singles):
+        kind = _choice(rng, p["single_kinds"])
+        walking_groups = [g for g in groups if g.kind == "walking"]
+        sitting_groups = [g for g in groups if g.kind == "sitting" and g.bench_free]
+        if kind == "parallel" and not walking_groups:
+            kind = "passer"
+        if kind == "bench_stranger" and not sitting_groups:
+            kind = "loner"
+        if kind == "passer":
+            speed = _uniform(rng, p["walking_speed_mps"])
+            head = rng.uniform(0, 2 * math.pi)
+            t_c, k_c = crossing_time()
+            if groups and rng.random() < 0.8:  # pass close to / through a group
+                g = groups[int(rng.integers(len(groups)))]
+                ang = rng.uniform(0, 2 * math.pi)
+                q = g.centre[k_c] + (g.radius * rng.uniform(0, 1) + _uniform(rng, p["pass_offset_m"])) * np.array(
+                    [math.sin(ang), math.cos(ang)])
+            else:
+                q = view_point()
+            add_straight_walker("passer", q, t_c, speed, head)
+        elif kind == "parallel":
+            g = walking_groups[int(rng.integers(len(walking_groups)))]
+            delta = rng.uniform(0.15, 0.4) * rng.choice([-1.0, 1.0])
+            speed = float(np.clip(g.speed + delta, 0.8, 1.6))
+            if abs(speed - g.speed) < 0.1:
+                speed = g.speed - delta
+            head = g.heading + rng.uniform(-0.08, 0.08)
+            _, gr = _heading_axes(g.heading)
+            lat = rng.choice([-1.0, 1.0]) * (g.radius + _uniform(rng, p["loner_offset_m"]) * 0.8)
+            t_c, k_c = crossing_time()
+            add_straight_walker("parallel", g.centre[k_c] + lat * gr[[0, 2]], t_c, speed, head)
+        elif kind == "bench_stranger":
+            g = sitting_groups[int(rng.integers(len(sitting_groups)))]
+            seat_pos = g.bench_free.pop()
+            pos = seat_pos + _sway(rng, times, 0.01)
+            head = g.heading + rng.uniform(-0.4, 0.4) + np.zeros(T)
+            i = add_agent("bench_stranger", "sitting", -1, pos, head,
+                          lambda st: _sitting_pose(rng, times, st, False))
+            benches[g.bench]["members"].append(i)
+        else:  # standing loner, usually near a group
+            if groups and rng.random() < 0.8:
+                g = groups[int(rng.integers(len(groups)))]
+                ang = rng.uniform(0, 2 * math.pi)
+                q = g.centre[k_mid] + (g.radius + _uniform(rng, p["loner_offset_m"])) * np.array(
+                    [math.sin(ang), math.cos(ang)])
+            else:
+                q = view_point()
+            phone = rng.random() < 0.35
+            pos = q + _sway(rng, times, 0.02)
+            head = rng.uniform(0, 2 * math.pi) + math.radians(4) * np.sin(2 * math.pi * times / rng.uniform(2, 5))
+            add_agent("loner", "standing", -1, pos, head,
+                      lambda st, phone=phone: _standing_pose(rng, times, rng.random() < 0.3, phone))
+
+    ids = rng.choice(np.arange(1, 4 * max(1, len(agents_spec)) + 1), size=len(agents_spec), replace=False)
+    agents = []
+    for spec, tid in zip(agents_spec, ids):
+        joints = _body(spec["stature"], _ground(spec["pos"]), np.broadcast_to(spec["heading"], (T,)), spec["pose"])
+        agents.append(Agent(track_id=int(tid), group=spec["group"], role=spec["role"], action=spec["action"],
+                            stature=spec["stature"], colours=spec["colours"], joints=joints))
+    bench_objs = [Bench(corners=_bench_cuboids(b["centre"], b["face"], b["length"]),
+                        members=[int(ids[i]) for i in b["members"]]) for b in benches]
+    group_types = {g.gid: g.kind for g in groups}
+    conversation = {g.gid for g in groups if g.kind == "standing" and rng.random() < p["conversation_prob"]}
+    listing = {}
+    for g in groups:
+        tids = sorted(int(ids[i]) for i in g.members)
+        for a_i in range(len(tids)):
+            for b_i in range(a_i + 1, len(tids)):
+                listing[(tids[a_i], tids[b_i])] = _choice(rng, p["pair_listing"])
+    sim = SimScene(name=scene_name(index), index=index, fps=fps, step=step, times=times, camera=cam, agents=agents,
+                   benches=bench_objs, group_types=group_types, conversation=conversation, listing=listing,
+                   params=p)
+    projected = [cam.project_all(a.joints) for a in agents]
+    sim.figures = [_frame_figures(sim, k, projected) for k in range(T)]
+    return sim
+
+
+def _bench_cuboids(centre: np.ndarray, face: float, length: float) -> list[np.ndarray]:
+    """Seat, backrest and two end supports of a bench as (8, 3) corner arrays."""
+    f, r = _heading_axes(face)
+    c = _ground(centre)
+
+    def cuboid(lat, lon, y):
+        pts = []
+        for a in lat:
+            for b in lon:
+                for h in y:
+                    pts.append(c + a * r + b * f + np.array([0.0, h, 0.0]))
+        return np.asarray(pts)
+
+    half = length / 2
+    return [
+        cuboid((-half, half), (-0.28, 0.14), (SEAT_Y - 0.05, SEAT_Y)),
+        cuboid((-half, half), (-0.30, -0.25), (SEAT_Y, SEAT_Y + 0.42)),
+        cuboid((-half, -half + 0.07), (-0.25, 0.1), (0.0, SEAT_Y - 0.05)),
+        cuboid((half - 0.07, half), (-0.25, 0.1), (0.0, SEAT_Y - 0.05)),
+    ]

@@ -1,0 +1,188 @@
+"""Writing: every scene's images and labels under root (optionally in worker processes), the marker that lets
+``ensure_demo_scenes`` reuse a folder, and ``pairint data demo``."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import shutil
+import sys
+import tempfile
+import time
+import uuid
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import cv2
+
+from pairint.data.schema import INTERACTION_TYPES, DataError
+from pairint.data.synthetic.config import (GENERATOR_VERSION, IMAGES_DIR, LABELS_DIR, MARKER, TOGETHER, _params,
+                                           config_hash)
+from pairint.data.synthetic.labels import scene_labels
+from pairint.data.synthetic.motion import simulate_scene
+from pairint.data.synthetic.render import _background, _pixel_grid, _scene_assets, render_frame
+from pairint.io import atomic_write_text
+
+
+def _write_scene(p: dict, index: int, root: str) -> str:
+    sim = simulate_scene(p, index)
+    root_p = Path(root)
+    img_dir = root_p / IMAGES_DIR / sim.name
+    img_dir.mkdir(parents=True, exist_ok=True)
+    assets = _scene_assets(sim)
+    grid = _pixel_grid(sim.camera)
+    static_bg = _background(sim, assets, 0, grid) if sim.camera.static else None
+    quality = [cv2.IMWRITE_JPEG_QUALITY, int(p["jpeg_quality"])]
+    for k, stem in enumerate(sim.stems):
+        bg = static_bg if static_bg is not None else _background(sim, assets, k, grid)
+        img = render_frame(sim, k, background=bg)
+        ok, buf = cv2.imencode(".jpg", img, quality)
+        if not ok:
+            raise DataError(f"{img_dir / stem}.jpg: JPEG encoding failed")
+        (img_dir / f"{stem}.jpg").write_bytes(buf.tobytes())
+    # labels last and atomically: a scene's JSON exists only once its images do; key order is kept
+    # (type key first in inter_labels), hence no sort_keys
+    atomic_write_text(root_p / LABELS_DIR / f"{sim.name}.json",
+                      json.dumps(scene_labels(sim), separators=(",", ":")) + "\n")
+    return sim.name
+
+
+def _worker_init() -> None:
+    cv2.setNumThreads(1)  # one process per core already
+
+
+def generate_demo_scenes(gen_cfg, root: Path, progress: bool = False) -> list[str]:
+    """Simulate, render and write every demo scene under ``root`` (JRDB layout); return the scene names.
+
+    Deterministic in ``gen_cfg.seed``: the same config gives byte-identical JSON and the same images.
+    """
+    p = _params(gen_cfg)
+    root = Path(root)
+    (root / LABELS_DIR).mkdir(parents=True, exist_ok=True)
+    (root / IMAGES_DIR).mkdir(parents=True, exist_ok=True)
+    indices = list(range(int(p["n_scenes"])))
+    workers = max(1, min(int(p["workers"]), len(indices) // 2))  # a process per scene only pays off for many
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(indices), desc="demo scenes", unit="scene")
+    names = []
+    if workers == 1:
+        for i in indices:
+            names.append(_write_scene(p, i, str(root)))
+            if bar is not None:
+                bar.update(1)
+    else:
+        # forkserver, not fork: a process that already runs OpenCV / torch thread pools can deadlock in a forked
+        # child (seen in the test suite). Like spawn, it needs the caller's script to guard its __main__.
+        ctx = multiprocessing.get_context("forkserver")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init) as pool:
+            for name in pool.map(_write_scene, [p] * len(indices), indices, [str(root)] * len(indices)):
+                names.append(name)
+                if bar is not None:
+                    bar.update(1)
+    if bar is not None:
+        bar.close()
+    return names
+
+
+def _summary(root: Path, names: list[str]) -> dict:
+    """Counts over the written label files (frames, boxes, listed pairs per type)."""
+    frames = boxes = 0
+    pairs: dict[str, set] = {TOGETHER[t]: set() for t in INTERACTION_TYPES}
+    for name in names:
+        doc = json.loads((root / LABELS_DIR / f"{name}.json").read_text())
+        for stem, entries in doc["labels"].items():
+            frames += 1
+            boxes += len(entries)
+            for e in entries:
+                a = int(e["label_id"].split(":")[1])
+                for it in e["H-interaction"]:
+                    b = int(it["pair"].split(":")[1])
+                    for key in it["inter_labels"]:
+                        if key in pairs:
+                            pairs[key].add((name, stem, min(a, b), max(a, b)))
+    return {"scenes": len(names), "frames": frames, "boxes": boxes,
+            "pairs": {k.split()[0]: len(v) for k, v in pairs.items()}}
+
+
+def _is_replaceable(root: Path) -> bool:
+    """Only a previous demo folder (or an empty one) may be replaced: never delete someone's data."""
+    if not root.exists():
+        return True
+    if not root.is_dir():
+        return False
+    if (root / MARKER).exists():
+        return True
+    return {c.name for c in root.iterdir()} <= {"labels", "images"}
+
+
+def _read_marker(root: Path) -> dict | None:
+    try:
+        return json.loads((root / MARKER).read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def ensure_demo_scenes(data_cfg, force: bool = False, progress: bool = False) -> Path:
+    """Generate the demo scenes under ``data_cfg.root`` unless a complete folder for this config is there
+    (``force``: regenerate anyway; ``progress``: a progress bar on stderr); return root.
+
+    Generation goes to a temporary folder next to root, which is renamed into place with the marker
+    (``.complete``: config hash and counts) already inside, so a half-written root is never seen and an
+    interrupted run leaves the previous folder (or none) behind.
+    """
+    import fcntl
+
+    given = Path(data_cfg.root)
+    root = given.resolve()
+    gen = data_cfg.generator
+    want = config_hash(gen)
+    marker = _read_marker(root)
+    if not force and marker is not None and marker.get("config_hash") == want:
+        return given
+    if not _is_replaceable(root):
+        raise DataError(f"data.root={root} exists and is not a pairint demo folder (no {MARKER}, other files "
+                        f"inside); refusing to overwrite it. Point data.root elsewhere.")
+    root.parent.mkdir(parents=True, exist_ok=True)
+    with open(root.parent / f".{root.name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # a second process waits, then finds the folder ready
+        marker = _read_marker(root)
+        if not force and marker is not None and marker.get("config_hash") == want:
+            return given
+        # mkdir, not mkdtemp: the folder becomes root and must get the usual (umask) permissions, not 0700
+        tmp = root.parent / f".{root.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        tmp.mkdir()
+        try:
+            t0 = time.perf_counter()
+            names = generate_demo_scenes(gen, tmp, progress=progress)
+            info = {"config_hash": want, "generator_version": GENERATOR_VERSION, "scene_names": names,
+                    "seconds": round(time.perf_counter() - t0, 2), **_summary(tmp, names)}
+            atomic_write_text(tmp / MARKER, json.dumps(info, indent=1, sort_keys=True) + "\n")
+            old = None
+            if root.exists():
+                old = Path(tempfile.mkdtemp(prefix=f".{root.name}.old-", dir=root.parent))
+                os.replace(root, old / "prev")
+            os.replace(tmp, root)
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
+    return given
+
+
+def demo_command(data_cfg, force: bool) -> str:
+    """``pairint data demo``: (re)generate the demo scenes if needed; a one-line summary."""
+    root = Path(data_cfg.root)
+    before = None if force else _read_marker(root)
+    ensure_demo_scenes(data_cfg, force=force, progress=sys.stderr.isatty())
+    info = _read_marker(root) or {}
+    reused = before is not None and before.get("config_hash") == info.get("config_hash")
+    pairs = info.get("pairs", {})
+    how = "up to date, reused" if reused else f"generated in {info.get('seconds', float('nan')):.1f} s"
+    return (f"demo data at {root}: {info.get('scenes', 0)} scenes, {info.get('frames', 0)} frames, "
+            f"{info.get('boxes', 0)} boxes, labelled pairs walking {pairs.get('walking', 0)} / standing "
+            f"{pairs.get('standing', 0)} / sitting {pairs.get('sitting', 0)} ({how}; config {info.get('config_hash')})")
