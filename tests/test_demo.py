@@ -33,6 +33,15 @@ def data_cfg(root: Path | None = None, **gen):
     return cfg.data
 
 
+def one_camera(**over) -> dict:
+    """A single pinhole camera profile (robot height), for tests that need one kind of camera."""
+    prof = dict(weight=1.0, panoramic=False, height_m=[0.8, 1.6], tilt_deg=[0, 8], hfov_deg=[55, 90],
+                sizes=[[160, 120]], fps_choices=[10, 15, 30], ego_motion_prob=0.5, ego_kinds=["pan", "forward", "wobble"],
+                distance_m=[2.5, 14.0])
+    prof.update(over)
+    return {"test": prof}
+
+
 def tiny(root: Path | None = None, **gen):
     base = dict(n_scenes=2, frames_per_scene=6, width=160, height=120, workers=1)
     base.update(gen)
@@ -160,21 +169,33 @@ def test_stems_count_base_clock_ticks_and_frame_rates_vary(tiny_root, default_si
         assert stems == [k * step for k in range(g.frames_per_scene)]
         assert sorted(int(p.stem) for p in (tiny_root / IMAGES / name).iterdir()) == stems
     fps = {s.fps for s in default_sims}
-    assert len(fps) > 1 and fps <= set(data_cfg().generator.fps_choices)
+    profiles = data_cfg().generator.camera_profiles
+    assert len(fps) > 1 and fps <= {f for prof in profiles.values() for f in prof.fps_choices}
+    for s in default_sims:
+        assert s.fps in profiles[s.camera.profile].fps_choices
     for s in default_sims:
         assert s.stems[1] == f"{30 // s.fps:06d}"
 
 
 def test_a_frame_rate_that_does_not_divide_the_base_clock_is_refused():
     with pytest.raises(DataError, match="fps_choices"):
-        synthetic.simulate_scene(tiny(fps_choices=[7]).generator, 0)
+        synthetic.simulate_scene(tiny(camera_profiles=one_camera(fps_choices=[7])).generator, 0)
 
 
 def test_a_missing_generator_key_is_named():
     g = OmegaConf.to_container(tiny().generator)
-    del g["hfov_deg"]
-    with pytest.raises(DataError, match="hfov_deg"):
+    del g["group_size"]
+    with pytest.raises(DataError, match="group_size"):
         synthetic.simulate_scene(g, 0)
+    g = OmegaConf.to_container(tiny().generator)
+    del g["camera_profiles"]["robot_mid"]["hfov_deg"]
+    with pytest.raises(DataError, match="robot_mid: missing keys \\['hfov_deg'\\]"):
+        synthetic.simulate_scene(g, 0)
+
+
+def test_an_unknown_preset_is_named():
+    with pytest.raises(DataError, match="preset='huge'"):
+        synthetic.simulate_scene(tiny(preset="huge").generator, 0)
 
 
 # --------------------------------------------------------------------------------------------- labels
@@ -184,12 +205,14 @@ def test_labelled_pairs_are_exactly_the_visible_same_group_pairs(default_sims):
     for sim in default_sims:
         group = sim.group_of()
         doc = synthetic.scene_labels(sim)
-        for (key, pairs), figs in zip(listed_pairs(doc).items(), sim.figures):
+        for k, ((key, pairs), figs) in enumerate(zip(listed_pairs(doc).items(), sim.figures)):
             visible = sorted(f.track_id for f in figs)
             expected = {(a, b) for a, b in itertools.combinations(visible, 2) if group[a] >= 0 and group[a] == group[b]}
             assert set(pairs) == expected, f"{sim.name} {key}"
             for (a, b), keys in pairs.items():
-                assert f"{sim.group_types[group[a]]} together" in keys
+                # the group's action in this frame: a walking group that pauses stands together meanwhile
+                assert f"{sim.group_type_at(group[a], k)} together" in keys
+                assert sim.pair_type(a, b, k) == sim.group_type_at(group[a], k)
                 assert sim.pair_type(a, b) == sim.group_types[group[a]]
 
 
@@ -248,14 +271,15 @@ def test_box_geometry_and_motion_carry_the_type(default_sims):
     aspect = {t: [] for t in INTERACTION_TYPES}
     speed = {"walking": [], "standing": []}
     for sim in default_sims:
-        action = {a.track_id: a.action for a in sim.agents}
-        for figs in sim.figures:
+        agents = {a.track_id: a for a in sim.agents}
+        for k, figs in enumerate(sim.figures):
             for f in figs:
-                aspect[action[f.track_id]].append(f.box[3] / f.box[2])
+                aspect[agents[f.track_id].action_at(k)].append(f.box[3] / f.box[2])
         if not sim.camera.static:
             continue
-        for prev, cur in zip(sim.figures, sim.figures[1:]):
+        for k, (prev, cur) in enumerate(zip(sim.figures, sim.figures[1:]), start=1):
             before = {f.track_id: f.box for f in prev}
+            action = {tid: a.action_at(k) for tid, a in agents.items()}
             for f in cur:
                 if f.track_id in before and action[f.track_id] in speed and not f.truncated:
                     b = before[f.track_id]
@@ -286,8 +310,8 @@ def _background_flow(root: Path, name: str, sim) -> float:
 
 @pytest.mark.parametrize("kind", ["pan", "forward", "wobble"])
 def test_ego_motion_moves_the_whole_background(tmp_path, kind):
-    over = dict(ego_motion=True, ego_motion_prob=1.0, ego_kinds=[kind], fps_choices=[10], n_scenes=1,
-                pan_deg_s=[8, 8], forward_mps=[1.0, 1.0], wobble_deg=[1.5, 1.5], wobble_hz=[1.0, 1.0],
+    over = dict(ego_motion=True, camera_profiles=one_camera(ego_motion_prob=1.0, ego_kinds=[kind], fps_choices=[10]),
+                n_scenes=1, pan_deg_s=[8, 8], forward_mps=[1.0, 1.0], wobble_deg=[1.5, 1.5], wobble_hz=[1.0, 1.0],
                 width=240, height=180)
     cfg = tiny(**over)
     synthetic.generate_demo_scenes(cfg.generator, tmp_path)
@@ -297,7 +321,7 @@ def test_ego_motion_moves_the_whole_background(tmp_path, kind):
 
 
 def test_a_static_camera_keeps_the_background_still(tmp_path):
-    cfg = tiny(ego_motion=False, fps_choices=[10], n_scenes=1, width=240, height=180)
+    cfg = tiny(ego_motion=False, camera_profiles=one_camera(fps_choices=[10]), n_scenes=1, width=240, height=180)
     synthetic.generate_demo_scenes(cfg.generator, tmp_path)
     sim = synthetic.simulate_scene(cfg.generator, 0)
     assert sim.camera.static
@@ -309,8 +333,8 @@ def test_a_static_camera_keeps_the_background_still(tmp_path):
 
 
 def test_pan_shifts_the_image_by_phase_correlation(tmp_path):
-    cfg = tiny(ego_motion=True, ego_motion_prob=1.0, ego_kinds=["pan"], pan_deg_s=[8, 8], fps_choices=[10],
-               n_scenes=1, width=240, height=180)
+    cfg = tiny(ego_motion=True, camera_profiles=one_camera(ego_motion_prob=1.0, ego_kinds=["pan"], fps_choices=[10]),
+               pan_deg_s=[8, 8], n_scenes=1, width=240, height=180)
     sim = synthetic.simulate_scene(cfg.generator, 0)
     assets = _scene_assets(sim)
     grid = _pixel_grid(sim.camera)
@@ -390,14 +414,15 @@ def test_the_jrdb_reader_loads_the_written_scenes(tmp_path):
         sim = synthetic.simulate_scene(g, i)
         assert len(scene.frames) == g.frames_per_scene
         group = sim.group_of()
-        for frame, figs, stem in zip(scene.frames, sim.figures, sim.stems):
+        for k, (frame, figs, stem) in enumerate(zip(scene.frames, sim.figures, sim.stems)):
             assert frame.time == pytest.approx(int(stem) / g.base_fps)
-            assert (frame.width, frame.height) == (g.width, g.height) and not frame.panoramic
+            assert (frame.width, frame.height) == (g.width, g.height)  # forced size, from scene_info
+            assert frame.panoramic == sim.camera.panoramic
             assert frame.image_path is not None and frame.image_path.is_file()
             assert sorted(p.track_id for p in frame.persons) == sorted(f.track_id for f in figs)
             boxes = {f.track_id: f.box for f in figs}
             for p in frame.persons:
                 assert p.box == pytest.approx(boxes[p.track_id])
-            expected = {(a, b): INTERACTION_TYPES.index(sim.group_types[group[a]])
+            expected = {(a, b): INTERACTION_TYPES.index(sim.pair_type(a, b, k))
                         for a, b in itertools.combinations(sorted(boxes), 2) if group[a] >= 0 and group[a] == group[b]}
             assert frame.interactions == expected

@@ -80,10 +80,28 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
     keys = [numbered[n] for n in sorted(numbered)][:: frame_step(cfg, str(path))]
 
     skips = Skips(str(path))
-    image_dir = Path(root) / cfg.images_dir / name
-    frames = [_frame(path, key, labels[key], cfg, fps, skips, image_dir) for key in keys]
+    # no frames (data.has_frames false: labels without images): image_path None
+    image_dir = Path(root) / cfg.images_dir / name if cfg.get("has_frames", True) else None
+    size = _scene_size(Path(root), name, cfg)
+    frames = [_frame(path, key, labels[key], cfg, fps, skips, image_dir, size) for key in keys]
     skips.log(log)
     return Scene(name=name, frames=frames, fps=fps)
+
+
+def _scene_size(root: Path, name: str, cfg: DictConfig) -> tuple[int, int, bool]:
+    """Image width, height and panoramic flag of a scene: from ``<root>/<scene_info_dir>/<scene>.json`` where
+    data.scene_info_dir is set and the file exists (scenes of different cameras), else from data.image_width /
+    image_height / panoramic."""
+    info_dir = cfg.get("scene_info_dir")
+    path = root / str(info_dir) / f"{name}.json" if info_dir else None
+    if path is None or not path.is_file():
+        return int(cfg.image_width), int(cfg.image_height), bool(cfg.panoramic)
+    try:
+        info = json.loads(path.read_text(encoding="utf-8"))
+        return int(info["width"]), int(info["height"]), bool(info["panoramic"])
+    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise DataError(f"{path}: expected an object with integer 'width', 'height' and boolean 'panoramic' "
+                        f"({type(exc).__name__}: {exc})") from exc
 
 
 def _frame_number(key, path: Path) -> int:
@@ -122,11 +140,12 @@ def pair_type(label_names: set[str]) -> int:
     return NO_TYPE
 
 
-def _frame(path: Path, key: str, entries, cfg: DictConfig, fps: float, skips: Skips, image_dir: Path) -> Frame:
+def _frame(path: Path, key: str, entries, cfg: DictConfig, fps: float, skips: Skips, image_dir: Path | None,
+           size: tuple[int, int, bool]) -> Frame:
     where_frame = f"{path}: frame {key}"
     if not isinstance(entries, list):
         raise DataError(f"{where_frame}: expected a list of boxes, got {type(entries).__name__}")
-    width, height = int(cfg.image_width), int(cfg.image_height)
+    width, height, panoramic = size
     filters = cfg.filters
     visible = set(filters.visible) if filters.occlusion else None
     margin = float(filters.edge_margin) if filters.edge else None
@@ -190,8 +209,8 @@ def _frame(path: Path, key: str, entries, cfg: DictConfig, fps: float, skips: Sk
         time=num / fps,
         width=width,
         height=height,
-        panoramic=bool(cfg.panoramic),
-        image_path=image_dir / str(key),
+        panoramic=panoramic,
+        image_path=image_dir / str(key) if image_dir is not None else None,
         persons=[kept[k] for k in sorted(kept)],
         interactions={k: pair_type(v) for k, v in sorted(labels_of_pair.items())},
         labelled=True,

@@ -58,7 +58,12 @@ class Agent:
     colours: dict
     joints: np.ndarray  # (T, N_JOINTS, 3) world coordinates
     shape_colours: dict = field(default_factory=dict)  # far side -> primitive colours (cache)
+    actions: list[str] = field(default_factory=list)  # per frame (a stop-and-go walker stands while paused)
+    ground_xz: np.ndarray | None = None  # (T, 2) ground position (between the feet), metres
+    heading: np.ndarray | None = None  # (T,) body heading, radians: forward is (sin h, 0, cos h) in world X, Z
 
+    def action_at(self, k: int) -> str:
+        return self.actions[k] if self.actions else self.action
 
 
 @dataclass
@@ -161,14 +166,19 @@ def _full(T, v):
     return np.full(T, float(v))
 
 
-def _walking_pose(rng, times, speed: float, stature: float, phase0: float) -> dict:
+def _walking_pose(rng, times, speed: float, stature: float, phase0: float, dist=None, gait=None) -> dict:
+    """Gait at cruising ``speed``; ``dist`` (T,) metres walked and ``gait`` (T,) in [0, 1] (the fraction of
+    cruising speed) for a walker that slows down and stops: the legs and arms come to rest as it stops."""
     T = len(times)
+    speed = max(float(speed), 0.05)
+    dist = speed * times if dist is None else dist
+    gait = np.ones(T) if gait is None else np.clip(gait, 0.0, 1.0)
     stride = 0.8 * stature * (speed / 1.3) ** 0.4  # metres per gait cycle
-    phase = phase0 + 2 * math.pi * speed / stride * times
-    amp = math.radians(17 + 12 * (speed - 0.8) / 0.8)
-    knee_max = math.radians(rng.uniform(40, 60))
-    arm_amp = math.radians(rng.uniform(12, 24)) * speed / 1.2
-    pose = {"leg_ab": _full(T, math.radians(2)), "lean": _full(T, math.radians(rng.uniform(2, 6)))}
+    phase = phase0 + 2 * math.pi * dist / stride
+    amp = math.radians(max(6.0, 17 + 12 * (speed - 0.8) / 0.8)) * gait
+    knee_max = math.radians(rng.uniform(40, 60)) * gait
+    arm_amp = math.radians(rng.uniform(12, 24)) * speed / 1.2 * gait
+    pose = {"leg_ab": _full(T, math.radians(2)), "lean": _full(T, math.radians(rng.uniform(2, 6))) * (0.3 + 0.7 * gait)}
     for s, ph in (("l", phase), ("r", phase + math.pi)):
         pose[f"thigh_{s}"] = amp * np.sin(ph)
         pose[f"knee_{s}"] = math.radians(5) + knee_max * np.maximum(0.0, np.cos(ph)) ** 2
@@ -337,7 +347,10 @@ def _frame_figures(sim: SimScene, k: int, projected: list) -> list[Figure]:
     W, H = sim.camera.width, sim.camera.height
     figs = []
     for ag, (uv, z) in zip(sim.agents, projected):
-        out = _figure(ag, uv[k], z[k], sim.camera.f, float(p["near_m"]))
+        uvk = uv[k]
+        if sim.camera.panoramic:  # one piece around the pelvis; a person on the seam is cut there (truncated)
+            uvk = sim.camera.unwrap(uvk, float(uvk[PELVIS, 0]))
+        out = _figure(ag, uvk, z[k], sim.camera.f, float(p["near_m"]))
         if out is None:
             continue
         shape, depth = out

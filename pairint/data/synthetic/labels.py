@@ -14,20 +14,20 @@ def scene_labels(sim: SimScene) -> dict:
     """The scene's JRDB social label JSON: ``{"labels": {"<stem>.jpg": [person entries]}}``."""
     agents = {a.track_id: a for a in sim.agents}
     labels = {}
-    for stem, figs in zip(sim.stems, sim.figures):
+    for k, (stem, figs) in enumerate(zip(sim.stems, sim.figures)):
         by_id = {f.track_id: f for f in figs}
         entries = []
         for tid in sorted(by_id):
             fig, ag = by_id[tid], agents[tid]
             x, y, w, h = fig.box
-            action = {ag.action: 1}
+            action = {ag.action_at(k): 1}
             if ag.group in sim.conversation:
                 action["talking"] = 1
             inter = []
             for other in sorted(by_id):
                 if other == tid or ag.group < 0 or agents[other].group != ag.group:
                     continue  # only pairs inside one group interact
-                kind = sim.group_types[ag.group]
+                kind = sim.group_type_at(ag.group, k)
                 mode = sim.listing[(min(tid, other), max(tid, other))]
                 if (mode == "lower" and tid > other) or (mode == "higher" and tid < other):
                     continue

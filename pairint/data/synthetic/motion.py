@@ -1,5 +1,11 @@
-"""Simulation: groups (walking / standing / sitting), singles (passers, parallel walkers, loners, bench strangers),
-their trajectories on the ground plane, and the scene that holds them."""
+"""Simulation: groups of 2-6 (walking, possibly stop-and-go / standing / sitting), singles (passers crossing
+close to or through groups, parallel walkers, walkers toward or away from the camera, slow and stop-and-go
+walkers, standing loners who sway, gesture and turn, strangers on a group's bench), their trajectories on the
+ground plane, and the scene that holds them.
+
+Labels follow what a person does in each frame: a stop-and-go walker (or a walking group) that pauses is
+``standing`` (the group's pairs ``standing together``) in the frames where it moves slower than
+:data:`~pairint.data.synthetic.config.MOVING_MPS`, and ``walking`` again once it moves on."""
 
 from __future__ import annotations
 
@@ -10,8 +16,8 @@ import numpy as np
 
 from pairint.data.synthetic.bodies import (SEAT_Y, Agent, Figure, _body, _colours, _frame_figures, _heading_axes,
                                            _sitting_pose, _standing_pose, _walking_pose)
-from pairint.data.synthetic.camera import Camera, _camera
-from pairint.data.synthetic.config import _choice, _int_range, _params, _uniform, scene_name
+from pairint.data.synthetic.camera import Camera, _camera, visible_ground
+from pairint.data.synthetic.config import MOVING_MPS, _choice, _int_range, _params, _uniform, scene_name
 
 
 @dataclass
@@ -31,11 +37,17 @@ class SimScene:
     camera: Camera
     agents: list[Agent]
     benches: list[Bench]
-    group_types: dict[int, str]
+    group_types: dict[int, str]  # the group's own kind (a stop-and-go walking group is "walking")
     conversation: set[int]
     listing: dict[tuple[int, int], str]  # pair -> both / lower / higher
     figures: list[list[Figure]] = field(default_factory=list)  # per frame, visible persons only
     params: dict = field(default_factory=dict)
+    group_actions: dict[int, list[str]] = field(default_factory=dict)  # per frame, where it changes over time
+
+    def group_type_at(self, gid: int, k: int) -> str:
+        """A group's interaction type in frame k (a walking group that pauses stands together meanwhile)."""
+        per_frame = self.group_actions.get(gid)
+        return per_frame[k] if per_frame else self.group_types[gid]
 
     @property
     def stems(self) -> list[str]:
@@ -44,11 +56,12 @@ class SimScene:
     def group_of(self) -> dict[int, int]:
         return {a.track_id: a.group for a in self.agents}
 
-    def pair_type(self, a: int, b: int) -> str | None:
-        """The interaction type of a pair (both in one group), None for a non-interacting pair."""
+    def pair_type(self, a: int, b: int, k: int | None = None) -> str | None:
+        """The interaction type of a pair (both in one group) in frame k (None: the group's own kind), None for a
+        non-interacting pair."""
         g = self.group_of()
         if g[a] >= 0 and g[a] == g[b]:
-            return self.group_types[g[a]]
+            return self.group_types[g[a]] if k is None else self.group_type_at(g[a], k)
         return None
 
 
@@ -59,6 +72,40 @@ def _sway(rng, times, amp_m: float) -> np.ndarray:
         for _ in range(2):
             out[:, ax] += amp_m * rng.uniform(0.3, 1.0) * np.sin(
                 2 * math.pi * times / rng.uniform(1.5, 6.0) + rng.uniform(0, 2 * math.pi))
+    return out
+
+
+def _smooth_step(x: np.ndarray) -> np.ndarray:
+    """0 below 0, 1 above 1, a cosine ramp between."""
+    return 0.5 - 0.5 * np.cos(math.pi * np.clip(x, 0.0, 1.0))
+
+
+def _gait(rng, times, pause_s) -> np.ndarray:
+    """(T,) fraction of cruising speed of a stop-and-go walker: one pause (ramps of 0.5 s) inside the scene."""
+    dur = float(times[-1])
+    pause = min(_uniform(rng, pause_s), 0.5 * dur)
+    t0 = rng.uniform(0.2, 0.8) * dur - pause / 2
+    ramp = 0.5
+    return 1.0 - _smooth_step((times - (t0 - ramp)) / ramp) + _smooth_step((times - (t0 + pause)) / ramp)
+
+
+def _distance(times, speed: float, gait: np.ndarray) -> np.ndarray:
+    """(T,) metres walked from the first frame at ``speed * gait`` (integrated on a fine grid)."""
+    if len(times) < 2:
+        return np.zeros(len(times))
+    fine = np.linspace(times[0], times[-1], 20 * len(times))
+    v = speed * np.interp(fine, times, gait)
+    walked = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(fine))])
+    return np.interp(times, fine, walked)
+
+
+def _turns(rng, times, prob: float, max_deg: float) -> np.ndarray:
+    """(T,) heading offset of a standing person who turns (with ``prob``) once, smoothly, by up to max_deg."""
+    out = np.zeros(len(times))
+    if rng.random() < prob and len(times) > 1:
+        t0 = rng.uniform(0.1, 0.8) * times[-1]
+        angle = math.radians(rng.uniform(0.3, 1.0) * max_deg) * rng.choice([-1.0, 1.0])
+        out += angle * _smooth_step((times - t0) / rng.uniform(0.6, 1.5))
     return out
 
 
@@ -84,11 +131,16 @@ def simulate_scene(gen_cfg, index: int) -> SimScene:
     """Camera, agents, labels-relevant geometry and per-frame figures of scene ``index`` (no pixels)."""
     p = _params(gen_cfg)
     rng = np.random.default_rng([int(p["seed"]), int(index), 0])
-    fps = int(rng.choice(np.asarray(p["fps_choices"], dtype=np.int64)))
+    # the camera profile is drawn first (its frame rates), then the camera on the scene's clock
+    profiles = p["camera_profiles"]
+    prof_name = _choice(np.random.default_rng([int(p["seed"]), int(index), 2]),
+                        {k: v["weight"] for k, v in profiles.items()})
+    prof = profiles[prof_name]
+    fps = int(rng.choice(np.asarray(prof["fps_choices"], dtype=np.int64)))
     step = int(p["base_fps"]) // fps
     T = int(p["frames_per_scene"])
     times = np.arange(T) * step / float(p["base_fps"])
-    cam = _camera(p, rng, times)
+    cam = _camera(p, rng, times, prof_name)
     t_mid = times[-1] / 2.0
     k_mid = int(np.argmin(np.abs(times - t_mid)))
     # placement frame: the camera's ground position and heading at mid-scene
@@ -97,22 +149,34 @@ def simulate_scene(gen_cfg, index: int) -> SimScene:
     cfwd /= np.linalg.norm(cfwd)
     cright = np.array([cfwd[2], 0.0, -cfwd[0]])
     c_xz = cam.C[k_mid][[0, 2]]
-    tan_half = (p["width"] / 2.0) / cam.f
+    tan_half = (cam.width / 2.0) / cam.f
+    d_range = visible_ground(cam, k_mid, prof)
+    tilt, cam_h = float(cam.pitch[k_mid]), float(cam.C[k_mid, 1])
 
     def view_point(depth=None, u=None) -> np.ndarray:
-        d = _uniform(rng, p["distance_m"]) if depth is None else depth
+        """A ground point in view at mid-scene: ``depth`` metres ahead, ``u`` across the field of view (-1..1)."""
+        d = _uniform(rng, d_range) if depth is None else depth
         u = rng.uniform(-p["lateral_frac"], p["lateral_frac"]) if u is None else u
-        return c_xz + d * cfwd[[0, 2]] + d * tan_half * u * cright[[0, 2]]
+        if cam.panoramic:  # all around
+            a = math.pi * u / max(p["lateral_frac"], 1e-6)
+            return c_xz + d * (math.cos(a) * cfwd[[0, 2]] + math.sin(a) * cright[[0, 2]])
+        z_cam = d * math.cos(tilt) + cam_h * math.sin(tilt)  # depth along the optical axis
+        return c_xz + d * cfwd[[0, 2]] + z_cam * tan_half * u * cright[[0, 2]]
 
     agents_spec: list[dict] = []  # filled below; joints computed at the end
     groups: list[_Group] = []
     benches: list[dict] = []
 
-    def add_agent(role, action, group, pos, heading, pose_fn, stature=None):
+    group_actions: dict[int, list[str]] = {}
+
+    def add_agent(role, action, group, pos, heading, pose_fn, stature=None, actions=None):
         st = _uniform(rng, p["person_height_m"]) if stature is None else stature
         agents_spec.append(dict(role=role, action=action, group=group, pos=pos, heading=heading,
-                                stature=st, pose=pose_fn(st), colours=_colours(rng)))
+                                stature=st, pose=pose_fn(st), colours=_colours(rng), actions=actions))
         return len(agents_spec) - 1
+
+    def moving_actions(speed: float, gait: np.ndarray) -> list[str]:
+        return ["walking" if speed * gv >= MOVING_MPS else "standing" for gv in gait]
 
     n_groups = _int_range(rng, p["groups_per_scene"])
     centres: list[np.ndarray] = []
@@ -130,8 +194,13 @@ def simulate_scene(gen_cfg, index: int) -> SimScene:
             g.heading = rng.uniform(0, 2 * math.pi)
             g.speed = _uniform(rng, p["walking_speed_mps"])
             gf, gr = _heading_axes(g.heading)
-            g.centre = c + (times - t_mid)[:, None] * g.speed * gf[[0, 2]]
-            rows = 1 if n == 2 or rng.random() < 0.6 else 2
+            gait = _gait(rng, times, p["pause_s"]) if rng.random() < p["stop_go_group_prob"] else np.ones(T)
+            walked = _distance(times, g.speed, gait)
+            g.centre = c + (walked - np.interp(t_mid, times, walked))[:, None] * gf[[0, 2]]
+            acts = moving_actions(g.speed, gait)
+            if "standing" in acts:
+                group_actions[gid] = acts
+            rows = 1 if n == 2 or (n <= 4 and rng.random() < 0.5) else (2 if n <= 5 else int(rng.integers(2, 4)))
             per_row = math.ceil(n / rows)
             phase0 = rng.uniform(0, 2 * math.pi)
             for i in range(n):
@@ -143,8 +212,10 @@ def simulate_scene(gen_cfg, index: int) -> SimScene:
                 pos = g.centre + off[:, :1] * gr[[0, 2]] + off[:, 1:] * gf[[0, 2]]
                 head = np.full(T, g.heading) + 0.03 * np.sin(2 * math.pi * times / rng.uniform(2, 5))
                 ph = phase0 + rng.uniform(-0.6, 0.6)  # in phase-ish
-                g.members.append(add_agent("walking", "walking", gid, pos, head,
-                                           lambda st, ph=ph: _walking_pose(rng, times, g.speed, st, ph)))
+                g.members.append(add_agent(
+                    "walking", "walking", gid, pos, head,
+                    lambda st, ph=ph: _walking_pose(rng, times, g.speed, st, ph, walked, gait),
+                    actions=acts if gid in group_actions else None))
         elif kind == "standing":
             r = max(0.4, spacing * (0.55 + 0.18 * (n - 2)) + rng.uniform(0, 0.15))
             g.radius = r
@@ -154,7 +225,8 @@ def simulate_scene(gen_cfg, index: int) -> SimScene:
                 off = r * np.array([math.sin(ang), math.cos(ang)])
                 pos = c + off + _sway(rng, times, 0.02)
                 face = math.atan2(-off[0], -off[1]) + rng.uniform(-0.25, 0.25)
-                head = face + math.radians(4) * np.sin(2 * math.pi * times / rng.uniform(2, 5) + rng.uniform(0, 6))
+                head = (face + math.radians(4) * np.sin(2 * math.pi * times / rng.uniform(2, 5) + rng.uniform(0, 6))
+                        + _turns(rng, times, 0.5 * p["turn_prob"], 35.0))  # turning to another member
                 gest = rng.random() < 0.6
                 g.members.append(add_agent("standing", "standing", gid, pos, head,
                                            lambda st, gest=gest: _standing_pose(rng, times, gest)))
@@ -189,13 +261,28 @@ def simulate_scene(gen_cfg, index: int) -> SimScene:
         t_c = rng.uniform(0.3, 0.7) * times[-1]
         return t_c, int(np.argmin(np.abs(times - t_c)))
 
-    def add_straight_walker(kind: str, q: np.ndarray, t_c: float, speed: float, head: float) -> None:
-        """A lone walker at ``speed`` along ``head`` through ground point ``q`` at time ``t_c``."""
+    def add_straight_walker(kind: str, q: np.ndarray, t_c: float, speed: float, head: float,
+                            stop_go: bool = False) -> None:
+        """A lone walker at ``speed`` along ``head`` through ground point ``q`` at time ``t_c`` (``stop_go``:
+        pausing once on the way)."""
         hf, _ = _heading_axes(head)
-        pos = q + (times - t_c)[:, None] * speed * hf[[0, 2]]
+        gait = _gait(rng, times, p["pause_s"]) if stop_go else np.ones(T)
+        walked = _distance(times, speed, gait)
+        pos = q + (walked - np.interp(t_c, times, walked))[:, None] * hf[[0, 2]]
         ph = rng.uniform(0, 2 * math.pi)
+        acts = moving_actions(speed, gait)
         add_agent(kind, "walking", -1, pos, np.full(T, head),
-                  lambda st, ph=ph, speed=speed: _walking_pose(rng, times, speed, st, ph))
+                  lambda st, ph=ph, speed=speed: _walking_pose(rng, times, speed, st, ph, walked, gait),
+                  actions=acts if "standing" in acts else None)
+
+    def near_group_or_view(k: int, offset_m) -> np.ndarray:
+        """Usually a point close to (or inside) a random group at frame k, else anywhere in view."""
+        if groups and rng.random() < 0.8:
+            g = groups[int(rng.integers(len(groups)))]
+            ang = rng.uniform(0, 2 * math.pi)
+            return g.centre[k] + (g.radius * rng.uniform(0, 1) + _uniform(rng, offset_m)) * np.array(
+                [math.sin(ang), math.cos(ang)])
+        return view_point()
 
     n_singles = _int_range(rng, p["singles_per_scene"])
     for _ in range(n_singles):
@@ -206,18 +293,21 @@ def simulate_scene(gen_cfg, index: int) -> SimScene:
             kind = "passer"
         if kind == "bench_stranger" and not sitting_groups:
             kind = "loner"
-        if kind == "passer":
-            speed = _uniform(rng, p["walking_speed_mps"])
+        if kind in ("passer", "slow", "stop_go"):  # at any angle, close to / through a group
+            speed = _uniform(rng, p["slow_speed_mps" if kind == "slow" else "walking_speed_mps"])
             head = rng.uniform(0, 2 * math.pi)
             t_c, k_c = crossing_time()
-            if groups and rng.random() < 0.8:  # pass close to / through a group
-                g = groups[int(rng.integers(len(groups)))]
-                ang = rng.uniform(0, 2 * math.pi)
-                q = g.centre[k_c] + (g.radius * rng.uniform(0, 1) + _uniform(rng, p["pass_offset_m"])) * np.array(
-                    [math.sin(ang), math.cos(ang)])
-            else:
-                q = view_point()
-            add_straight_walker("passer", q, t_c, speed, head)
+            q = near_group_or_view(k_c, p["pass_offset_m"])
+            add_straight_walker(kind, q, t_c, speed, head, stop_go=kind == "stop_go")
+        elif kind == "radial":  # straight toward (or away from) the camera
+            speed = _uniform(rng, p["walking_speed_mps"])
+            t_c, k_c = crossing_time()
+            q = view_point()
+            to_cam = cam.C[k_c][[0, 2]] - q
+            head = math.atan2(to_cam[0], to_cam[1]) + rng.uniform(-0.15, 0.15)
+            if rng.random() < 0.5:
+                head += math.pi
+            add_straight_walker("radial", q, t_c, speed, head)
         elif kind == "parallel":
             g = walking_groups[int(rng.integers(len(walking_groups)))]
             delta = rng.uniform(0.15, 0.4) * rng.choice([-1.0, 1.0])
@@ -247,16 +337,20 @@ def simulate_scene(gen_cfg, index: int) -> SimScene:
                 q = view_point()
             phone = rng.random() < 0.35
             pos = q + _sway(rng, times, 0.02)
-            head = rng.uniform(0, 2 * math.pi) + math.radians(4) * np.sin(2 * math.pi * times / rng.uniform(2, 5))
+            head = (rng.uniform(0, 2 * math.pi) + math.radians(4) * np.sin(2 * math.pi * times / rng.uniform(2, 5))
+                    + _turns(rng, times, p["turn_prob"], 120.0))
             add_agent("loner", "standing", -1, pos, head,
                       lambda st, phone=phone: _standing_pose(rng, times, rng.random() < 0.3, phone))
 
     ids = rng.choice(np.arange(1, 4 * max(1, len(agents_spec)) + 1), size=len(agents_spec), replace=False)
     agents = []
     for spec, tid in zip(agents_spec, ids):
-        joints = _body(spec["stature"], _ground(spec["pos"]), np.broadcast_to(spec["heading"], (T,)), spec["pose"])
+        heading = np.broadcast_to(np.asarray(spec["heading"], dtype=np.float64), (T,)).copy()
+        joints = _body(spec["stature"], _ground(spec["pos"]), heading, spec["pose"])
         agents.append(Agent(track_id=int(tid), group=spec["group"], role=spec["role"], action=spec["action"],
-                            stature=spec["stature"], colours=spec["colours"], joints=joints))
+                            stature=spec["stature"], colours=spec["colours"], joints=joints,
+                            actions=list(spec["actions"] or []), ground_xz=np.asarray(spec["pos"], dtype=np.float64),
+                            heading=heading))
     bench_objs = [Bench(corners=_bench_cuboids(b["centre"], b["face"], b["length"]),
                         members=[int(ids[i]) for i in b["members"]]) for b in benches]
     group_types = {g.gid: g.kind for g in groups}
@@ -269,7 +363,7 @@ def simulate_scene(gen_cfg, index: int) -> SimScene:
                 listing[(tids[a_i], tids[b_i])] = _choice(rng, p["pair_listing"])
     sim = SimScene(name=scene_name(index), index=index, fps=fps, step=step, times=times, camera=cam, agents=agents,
                    benches=bench_objs, group_types=group_types, conversation=conversation, listing=listing,
-                   params=p)
+                   params=p, group_actions=group_actions)
     projected = [cam.project_all(a.joints) for a in agents]
     sim.figures = [_frame_figures(sim, k, projected) for k in range(T)]
     return sim

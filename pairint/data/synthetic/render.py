@@ -231,10 +231,14 @@ def _background(sim: SimScene, assets: _Assets, k: int, grid: _Grid) -> np.ndarr
 
 def _bench_shape(bench: Bench, cam: Camera, k: int, near: float) -> tuple[Shape, float] | None:
     polys, depth = [], []
+    ref_u = None
     for corners in bench.corners:
         uv, z = cam.project(corners, k)
         if float(z.min()) < near:
             return None
+        if cam.panoramic:
+            ref_u = float(uv[0, 0]) if ref_u is None else ref_u
+            uv = cam.unwrap(uv, ref_u)
         polys.append(cv2.convexHull(uv.astype(np.float32)).reshape(-1, 2).astype(np.float64))
         depth.append(float(z.mean()))
     wood = (40, 75, 115)
@@ -248,8 +252,7 @@ def render_frame(sim: SimScene, k: int, assets: _Assets | None = None, backgroun
     """The BGR image of frame k: background, then benches and people far to near."""
     if background is None:
         assets = assets or _scene_assets(sim)
-        grid = _pixel_grid(sim.camera) if grid is None else grid
-        background = _background(sim, assets, k, grid)
+        background = scene_background(sim, assets, k, grid)
     img = background.copy()
     near = float(sim.params["near_m"])
     figs = {f.track_id: f for f in sim.figures[k]}
@@ -267,7 +270,71 @@ def render_frame(sim: SimScene, k: int, assets: _Assets | None = None, backgroun
         shape, depth = out
         # sitters are drawn right after their own bench (benches face the camera)
         items.append((depth, [shape] + [f.shape for f in sitters]))
+    W = sim.camera.width
     for _, shapes in sorted(items, key=lambda it: -it[0]):
         for shape in shapes:
             _draw_shape(img, shape)
+            if sim.camera.panoramic:  # the part beyond the seam shows at the other edge
+                x0, _, x1, _ = shape.extent()
+                if x0 < 0:
+                    _draw_shape(img, shape, origin=(-W, 0.0))
+                if x1 > W:
+                    _draw_shape(img, shape, origin=(W, 0.0))
     return img
+
+
+def _panorama_background(sim: SimScene, assets: _Assets, k: int) -> np.ndarray:
+    """Ground plane and horizon as seen at frame k by the cylindrical (360-degree) camera: every pixel's ray
+    is intersected with the ground and looked up (remap) in the mip level its footprint calls for."""
+    cam = sim.camera
+    H, W, f = cam.height, cam.width, cam.f
+    R, C = cam.R[k], cam.C[k]
+    cy = max(float(C[1]), 1e-3)
+    az = ((np.arange(W) + 0.5 - W / 2.0) / f).astype(np.float32)
+    yv = ((np.arange(H) + 0.5 - H / 2.0) / f).astype(np.float32)
+    rays = np.empty((H, W, 3), np.float32)  # camera frame: x right, y down, z forward
+    rays[..., 0] = np.sin(az)[None, :]
+    rays[..., 1] = yv[:, None]
+    rays[..., 2] = np.cos(az)[None, :]
+    d = rays @ R.astype(np.float32)  # world directions (R maps world -> camera)
+    dx, dy, dz = d[..., 0], d[..., 1], d[..., 2]
+    ground = dy < -1e-5
+    far = np.float32(1e4)
+    t = np.where(ground, cy / np.maximum(-dy, 1e-5), far).astype(np.float32)
+    dist = np.minimum(t * np.linalg.norm(d, axis=-1), far)
+    ph, pw = assets.pano.shape[:2]
+    mx = ((np.arctan2(dx, dz) / (2 * math.pi)) % 1.0 * pw).astype(np.float32)
+    el = np.arctan2(dy, np.sqrt(dx * dx + dz * dz))
+    my = ((assets.el_top - el) / (assets.el_top - assets.el_bottom) * ph).astype(np.float32)
+    img = cv2.remap(assets.pano, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP).astype(np.float32)
+    rows = np.flatnonzero(ground.any(1))
+    if rows.size:
+        r0, r1 = rows[0], rows[-1] + 1
+        gx = (C[0] + t[r0:r1] * dx[r0:r1]).astype(np.float32)
+        gz = (C[2] + t[r0:r1] * dz[r0:r1]).astype(np.float32)
+        footprint = dist[r0:r1] ** 1.5 / (f * math.sqrt(cy)) * assets.px_per_m
+        level = np.clip(np.log2(np.maximum(footprint, 1e-6)), 0, len(assets.ground) - 1)
+        out = np.zeros((r1 - r0, W, 3), np.float32)
+        fog_colour = tuple(float(v) for v in assets.fog)
+        for li, (tex, j0, i0) in enumerate(assets.ground):
+            wgt = np.clip(1.0 - np.abs(level - li), 0, 1)
+            band = np.flatnonzero((wgt > 0).any(1))
+            if not band.size:
+                continue
+            a, b = band[0], band[-1] + 1
+            sc = assets.px_per_m / 2.0 ** li
+            off = 0.5 / 2.0 ** li - 0.5  # pyramid pixel centres, as in _background
+            part = cv2.remap(tex, gx[a:b] * sc + (off - j0), -gz[a:b] * sc + (off - i0), cv2.INTER_LINEAR,
+                             borderMode=cv2.BORDER_CONSTANT, borderValue=fog_colour)
+            out[a:b] += wgt[a:b, :, None] * part
+        fw = (1.0 - np.exp(-(dist[r0:r1] / assets.fog_m) ** 2))[..., None]
+        out = out * (1 - fw) + assets.fog * fw
+        img[r0:r1] = np.where(ground[r0:r1, :, None], out, img[r0:r1])
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def scene_background(sim: SimScene, assets: _Assets, k: int, grid: "_Grid | None") -> np.ndarray:
+    """The background of frame k for either projection (``grid``: from :func:`_pixel_grid`, pinhole only)."""
+    if sim.camera.panoramic:
+        return _panorama_background(sim, assets, k)
+    return _background(sim, assets, k, grid if grid is not None else _pixel_grid(sim.camera))

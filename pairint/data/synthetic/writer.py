@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import math
 import multiprocessing
 import os
 import shutil
@@ -15,32 +16,78 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import cv2
+import numpy as np
 
 from pairint.data.schema import INTERACTION_TYPES, DataError
-from pairint.data.synthetic.config import (GENERATOR_VERSION, IMAGES_DIR, LABELS_DIR, MARKER, TOGETHER, _params,
-                                           config_hash)
+from pairint.data.synthetic.config import (GENERATOR_VERSION, IMAGES_DIR, LABELS_DIR, MARKER, SCENE_INFO_DIR,
+                                           TOGETHER, TRUTH_DIR, _params, config_hash)
 from pairint.data.synthetic.labels import scene_labels
 from pairint.data.synthetic.motion import simulate_scene
-from pairint.data.synthetic.render import _background, _pixel_grid, _scene_assets, render_frame
+from pairint.data.synthetic.render import _pixel_grid, _scene_assets, render_frame, scene_background
 from pairint.io import atomic_write_text
+
+
+def scene_truth(sim) -> dict:
+    """The scene's ground truth in metres and seconds (the truth sidecar), for testing ground-plane and
+    ground-speed estimators: per frame the camera pose and, for every labelled person, the ground position
+    between the feet (world X, Z; Y is up, the ground is Y = 0), ground speed, heading and action.
+
+    Heading ``h`` (degrees) means facing world direction (sin h, 0, cos h); ground speed is the speed of the
+    ground position (central differences in time)."""
+    cam = sim.camera
+    T = len(sim.times)
+    frames = {}
+    speeds = {}
+    for a in sim.agents:
+        vel = np.gradient(a.ground_xz, sim.times, axis=0) if T > 1 else np.zeros_like(a.ground_xz)
+        speeds[a.track_id] = np.linalg.norm(vel, axis=1)
+    agents = {a.track_id: a for a in sim.agents}
+    for k, (stem, figs) in enumerate(zip(sim.stems, sim.figures)):
+        persons = {}
+        for fig in sorted(figs, key=lambda f: f.track_id):
+            a = agents[fig.track_id]
+            x, z = (round(float(v), 4) for v in a.ground_xz[k])
+            persons[str(a.track_id)] = {
+                "foot_xz": [x, z], "ground_speed_mps": round(float(speeds[a.track_id][k]), 4),
+                "heading_deg": round(math.degrees(float(a.heading[k])) % 360.0, 3), "action": a.action_at(k),
+                "group": a.group, "role": a.role, "stature_m": round(a.stature, 4),
+            }
+        frames[stem] = {
+            "time_s": round(float(sim.times[k]), 6),
+            "camera": {"x": round(float(cam.C[k, 0]), 4), "z": round(float(cam.C[k, 2]), 4),
+                       "height_m": round(float(cam.C[k, 1]), 4), "yaw_deg": round(math.degrees(cam.yaw[k]), 4),
+                       "tilt_deg": round(math.degrees(cam.pitch[k]), 4), "roll_deg": round(math.degrees(cam.roll[k]), 4)},
+            "persons": persons,
+        }
+    hfov = 360.0 if cam.panoramic else math.degrees(2 * math.atan(cam.width / 2.0 / cam.f))
+    return {"scene": sim.name, "fps": sim.fps, "base_fps": int(sim.params["base_fps"]),
+            "camera": {"profile": cam.profile, "panoramic": cam.panoramic, "width": cam.width, "height": cam.height,
+                       "f_px": round(cam.f, 4), "hfov_deg": round(hfov, 4), "ego_motion": list(cam.kinds),
+                       "projection": "cylindrical" if cam.panoramic else "pinhole"},
+            "frames": frames}
 
 
 def _write_scene(p: dict, index: int, root: str) -> str:
     sim = simulate_scene(p, index)
     root_p = Path(root)
-    img_dir = root_p / IMAGES_DIR / sim.name
-    img_dir.mkdir(parents=True, exist_ok=True)
-    assets = _scene_assets(sim)
-    grid = _pixel_grid(sim.camera)
-    static_bg = _background(sim, assets, 0, grid) if sim.camera.static else None
-    quality = [cv2.IMWRITE_JPEG_QUALITY, int(p["jpeg_quality"])]
-    for k, stem in enumerate(sim.stems):
-        bg = static_bg if static_bg is not None else _background(sim, assets, k, grid)
-        img = render_frame(sim, k, background=bg)
-        ok, buf = cv2.imencode(".jpg", img, quality)
-        if not ok:
-            raise DataError(f"{img_dir / stem}.jpg: JPEG encoding failed")
-        (img_dir / f"{stem}.jpg").write_bytes(buf.tobytes())
+    if p["render"]:
+        img_dir = root_p / IMAGES_DIR / sim.name
+        img_dir.mkdir(parents=True, exist_ok=True)
+        assets = _scene_assets(sim)
+        grid = None if sim.camera.panoramic else _pixel_grid(sim.camera)
+        static_bg = scene_background(sim, assets, 0, grid) if sim.camera.static else None
+        quality = [cv2.IMWRITE_JPEG_QUALITY, int(p["jpeg_quality"])]
+        for k, stem in enumerate(sim.stems):
+            bg = static_bg if static_bg is not None else scene_background(sim, assets, k, grid)
+            img = render_frame(sim, k, background=bg)
+            ok, buf = cv2.imencode(".jpg", img, quality)
+            if not ok:
+                raise DataError(f"{img_dir / stem}.jpg: JPEG encoding failed")
+            (img_dir / f"{stem}.jpg").write_bytes(buf.tobytes())
+    cam = sim.camera
+    info = {"width": cam.width, "height": cam.height, "panoramic": cam.panoramic, "images": bool(p["render"])}
+    atomic_write_text(root_p / SCENE_INFO_DIR / f"{sim.name}.json", json.dumps(info, sort_keys=True) + "\n")
+    atomic_write_text(root_p / TRUTH_DIR / f"{sim.name}.json", json.dumps(scene_truth(sim), separators=(",", ":")) + "\n")
     # labels last and atomically: a scene's JSON exists only once its images do; key order is kept
     # (type key first in inter_labels), hence no sort_keys
     atomic_write_text(root_p / LABELS_DIR / f"{sim.name}.json",
@@ -60,7 +107,8 @@ def generate_demo_scenes(gen_cfg, root: Path, progress: bool = False) -> list[st
     p = _params(gen_cfg)
     root = Path(root)
     (root / LABELS_DIR).mkdir(parents=True, exist_ok=True)
-    (root / IMAGES_DIR).mkdir(parents=True, exist_ok=True)
+    for sub in (IMAGES_DIR, SCENE_INFO_DIR, TRUTH_DIR) if p["render"] else (SCENE_INFO_DIR, TRUTH_DIR):
+        (root / sub).mkdir(parents=True, exist_ok=True)
     indices = list(range(int(p["n_scenes"])))
     workers = max(1, min(int(p["workers"]), len(indices) // 2))  # a process per scene only pays off for many
     bar = None
@@ -116,7 +164,7 @@ def _is_replaceable(root: Path) -> bool:
         return False
     if (root / MARKER).exists():
         return True
-    return {c.name for c in root.iterdir()} <= {"labels", "images"}
+    return {c.name for c in root.iterdir()} <= {"labels", "images", str(SCENE_INFO_DIR), str(TRUTH_DIR)}
 
 
 def _read_marker(root: Path) -> dict | None:
