@@ -131,7 +131,7 @@ generator:
   jpeg_quality: 90
   workers: 1                         # >1: forked processes, one scene each (output does not depend on it)
 splits:   # by scene; val and test each hold all three interaction types with the default generator
-  train: [demo_000, demo_002, demo_004, demo_005, demo_006, demo_008, demo_009]
-  val: [demo_001, demo_010]
-  test: [demo_003, demo_007, demo_011]
+  train: [demo_001, demo_003, demo_004, demo_005, demo_006, demo_008, demo_009]
+  val: [demo_002, demo_010]
+  test: [demo_000, demo_007, demo_011]
 split: test
