@@ -160,7 +160,7 @@ def test_jrdb_named_scenes_only():
 
 
 def test_demo_config_keys_work_with_the_jrdb_reader():
-    cfg = data_cfg("demo", FIXTURES / "jrdb")
+    cfg = data_cfg("demo", FIXTURES / "jrdb", box_margin=5.0)  # 3760-px panorama boxes in a 648-px frame
     scene = by_name(read(cfg))[CAFE]
     f = scene.frames[1]
     assert (f.width, f.height, f.panoramic) == (648, 486, False)
@@ -303,10 +303,10 @@ def test_mot_frames_confidence_and_time():
 
 def test_mot_size_and_fps_from_the_video(tmp_path):
     shutil.copy(FIXTURES / "mot" / "walk.txt", tmp_path / "walk.txt")
-    write_video(tmp_path / "walk.avi", 5, size=(64, 48), fps=12.0)
+    write_video(tmp_path / "walk.avi", 5, size=(128, 96), fps=12.0)  # walk.txt's boxes lie within 2x the frame
     (scene,) = read(data_cfg("mot", tmp_path))
     f5 = scene.frames[-1]
-    assert (f5.width, f5.height, scene.fps) == (64, 48, 12.0)
+    assert (f5.width, f5.height, scene.fps) == (128, 96, 12.0)
     assert scene.video_path == tmp_path / "walk.avi"
     assert (f5.index, f5.video_frame, f5.time) == (5, 4, pytest.approx(4 / 12))
     assert grey_level(frame_image(scene, f5)) == 4
@@ -316,9 +316,9 @@ def test_mot_frames_folder(tmp_path):
     shutil.copy(FIXTURES / "mot" / "walk.txt", tmp_path / "walk.txt")
     (tmp_path / "walk").mkdir()
     for n in range(1, 6):
-        cv2.imwrite(str(tmp_path / "walk" / f"{n:06d}.jpg"), np.full((30, 40, 3), 40 * n, np.uint8))
+        cv2.imwrite(str(tmp_path / "walk" / f"{n:06d}.jpg"), np.full((96, 120, 3), 40 * n, np.uint8))
     (scene,) = read(data_cfg("mot", tmp_path, fps=10.0))
-    assert (scene.frames[0].width, scene.frames[0].height) == (40, 30)
+    assert (scene.frames[0].width, scene.frames[0].height) == (120, 96)
     assert scene.frames[-1].image_path == tmp_path / "walk" / "000005.jpg"
     assert grey_level(frame_image(scene, scene.frames[-1])) == 5
 
@@ -334,7 +334,7 @@ def test_mot_without_media_or_sizes_is_an_error(tmp_path):
 
 def test_frame_reader_sequential_grab_and_seek_agree(tmp_path):
     shutil.copy(FIXTURES / "mot" / "walk.txt", tmp_path / "walk.txt")
-    write_video(tmp_path / "walk.avi", 6)
+    write_video(tmp_path / "walk.avi", 6, size=(128, 96))
     (scene,) = read(data_cfg("mot", tmp_path))
     frames = {f.video_frame: f for f in scene.frames}  # video frames 0, 1, 2, 4
     with FrameReader(scene, max_grab=1) as reader:

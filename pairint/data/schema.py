@@ -8,6 +8,7 @@ which dataset a scene came from: camera size, panorama flag and timing all live 
 from __future__ import annotations
 
 import math
+import reprlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -80,6 +81,7 @@ class Scene:
     frames: list[Frame]
     fps: float
     video_path: Path | None = None
+    source: Path | None = None  # the file the scene was read from (named in validation errors)
 
     def __post_init__(self) -> None:
         if not (self.fps > 0 and math.isfinite(self.fps)):
@@ -91,13 +93,16 @@ class Scene:
 
 
 def checked_box(values, where: str) -> tuple[float, float, float, float]:
-    """Return (x, y, w, h) as floats or raise DataError naming ``where`` (file and record)."""
+    """Return (x, y, w, h) as floats or raise DataError naming ``where`` (file and record). Booleans are not
+    numbers here (JSON ``[true, true, true, true]`` is not the box (1, 1, 1, 1))."""
     try:
+        if isinstance(values, (str, bytes)) or any(isinstance(v, (bool, np.bool_)) for v in values):
+            raise TypeError("not numbers")
         x, y, w, h = (float(v) for v in values)
     except (TypeError, ValueError) as exc:
-        raise DataError(f"{where}: box must be 4 numbers x, y, w, h, got {values!r}") from exc
+        raise DataError(f"{where}: box must be 4 numbers x, y, w, h, got {excerpt(values)}") from exc
     if not all(math.isfinite(v) for v in (x, y, w, h)):
-        raise DataError(f"{where}: box has a non-finite coordinate: {values!r}")
+        raise DataError(f"{where}: box has a non-finite coordinate: {excerpt(values)}")
     if w <= 0 or h <= 0:
         raise DataError(f"{where}: box has zero or negative size (w={w:g}, h={h:g})")
     return x, y, w, h
@@ -107,3 +112,168 @@ def pair_key(a: int, b: int) -> tuple[int, int]:
     if a == b:
         raise ValueError(f"a pair needs two different persons, got track id {a} twice")
     return (a, b) if a < b else (b, a)
+
+
+# ------------------------------------------------------------------------------------------ input contracts
+# Every reader's scenes pass through :func:`validate_scene` (pairint.data.readers.register does it), and the
+# per-frame part :func:`check_frame` is usable on its own (e.g. on boxes handed to the pipeline frame by
+# frame). ``invalid`` is ``data.invalid``: "error" (default) raises a DataError naming the file and record;
+# "skip" drops the bad person (or frame), counts it by reason and logs one warning per reason.
+
+EXCERPT_CHARS = 80  # at most this much of an offending record is quoted in an error message
+INVALID_POLICIES = ("error", "skip")
+BOX_MARGIN = 1.0  # default data.box_margin: boxes must lie in the frame grown by this many frame sizes per side
+
+_short = reprlib.Repr()
+_short.maxlevel, _short.maxlist, _short.maxtuple, _short.maxdict = 3, 6, 6, 6
+_short.maxstring = _short.maxother = _short.maxlong = EXCERPT_CHARS
+
+
+def excerpt(value, limit: int = EXCERPT_CHARS) -> str:
+    """A short quotable form of a record: ``repr`` cut to ``limit`` characters (with "..." when cut), so an
+    error about a 200 MB line or a huge JSON value quotes 80 characters of it, not all of it."""
+    if isinstance(value, (bytes, bytearray)):
+        text = repr(bytes(value[: limit + 1]))
+    elif isinstance(value, str):
+        text = repr(value[: limit + 1])
+    else:
+        text = _short.repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def invalid_policy(value, where: str = "data.invalid") -> str:
+    policy = "error" if value is None else str(value)
+    if policy not in INVALID_POLICIES:
+        raise DataError(f"{where}={excerpt(value)}: expected one of {list(INVALID_POLICIES)}")
+    return policy
+
+
+def _sink(invalid: str, skips):
+    if invalid == "skip" and skips is None:
+        raise ValueError("invalid='skip' needs a skips counter (an object with add(reason, record))")
+    return skips
+
+
+def check_frame(boxes, track_ids, time: float, width: float, height: float, where: str, *,
+                prev_time: float | None = None, box_margin: float = BOX_MARGIN, invalid: str = "error",
+                skips=None) -> np.ndarray | None:
+    """Check one frame's (N, 4) x, y, w, h boxes, N track ids and time (seconds).
+
+    Frame-level rules: width and height positive and finite, time finite and, when ``prev_time`` is given,
+    after it. Box rules: 4 finite numbers, w > 0 and h > 0, inside the frame grown by ``box_margin`` frame
+    sizes on every side; track ids unique in the frame (a repeated id's later boxes are the bad ones).
+
+    Returns a boolean keep-mask over the N boxes; None when the frame itself is bad under ``invalid="skip"``
+    (drop the whole frame). With ``invalid="error"`` the first problem raises a DataError naming ``where``,
+    the box row and its id; with "skip" each problem is counted in ``skips`` (``add(reason, record)``).
+    """
+    invalid = invalid_policy(invalid)
+    sink = _sink(invalid, skips)
+
+    def frame_problem(reason: str, detail: str) -> None:
+        if invalid == "error":
+            raise DataError(f"{where}: {detail}")
+        sink.add(reason, f"{where}: {detail}")
+
+    try:
+        w_img, h_img, t = float(width), float(height), float(time)
+    except (TypeError, ValueError):
+        frame_problem("frames with a bad size or time", f"size {excerpt(width)}x{excerpt(height)} or time "
+                      f"{excerpt(time)} is not a number")
+        return None
+    if not (math.isfinite(w_img) and math.isfinite(h_img) and w_img > 0 and h_img > 0):
+        frame_problem("frames with a bad size or time", f"frame size {w_img:g}x{h_img:g} is not positive and finite")
+        return None
+    if not math.isfinite(t):
+        frame_problem("frames with a bad size or time", f"frame time {t!r} is not finite")
+        return None
+    if prev_time is not None and not t > prev_time:
+        frame_problem("frames whose time does not increase",
+                      f"frame time {t:g} s is not after the previous frame's {prev_time:g} s")
+        return None
+
+    try:
+        arr = np.asarray(boxes, dtype=np.float64).reshape(-1, 4) if len(boxes) else np.zeros((0, 4))
+        ids = np.asarray(track_ids).reshape(-1)
+    except (TypeError, ValueError):
+        frame_problem("frames with malformed boxes", f"boxes must be an (N, 4) array of numbers, got {excerpt(boxes)}")
+        return None
+    if len(ids) != len(arr) or not (len(ids) == 0 or np.issubdtype(ids.dtype, np.integer)):
+        frame_problem("frames with malformed boxes",
+                      f"{len(arr)} boxes need as many integer track ids, got {excerpt(track_ids)}")
+        return None
+
+    x, y, w, h = arr.T
+    m = float(box_margin)
+    with np.errstate(invalid="ignore", over="ignore"):
+        finite = np.isfinite(arr).all(axis=1)
+        positive = finite & (w > 0) & (h > 0)
+        inside = positive & (x >= -m * w_img) & (y >= -m * h_img) & (x + w <= (1 + m) * w_img) \
+            & (y + h <= (1 + m) * h_img)
+    seen: set[int] = set()
+    keep = np.ones(len(arr), dtype=bool)
+    for i in range(len(arr)):
+        tid = int(ids[i])
+        record = f"{where} box {i} (id {tid})"
+        if not finite[i]:
+            reason, detail = "persons with a bad box", f"box has a non-finite coordinate: {excerpt(tuple(arr[i]))}"
+        elif not positive[i]:
+            reason, detail = "persons with a bad box", f"box has zero or negative size (w={w[i]:g}, h={h[i]:g})"
+        elif not inside[i]:
+            reason = "persons with a box far outside the frame"
+            detail = (f"box (x={x[i]:g}, y={y[i]:g}, w={w[i]:g}, h={h[i]:g}) is not inside the "
+                      f"{w_img:g}x{h_img:g} frame grown by data.box_margin={m:g} frame sizes per side")
+        elif tid in seen:
+            reason, detail = "persons whose track id repeats in the frame", f"track id {tid} appears twice in the frame"
+        else:
+            seen.add(tid)
+            continue
+        if invalid == "error":
+            raise DataError(f"{record}: {detail}")
+        sink.add(reason, f"{record}: {detail}")
+        keep[i] = False
+    return keep
+
+
+def validate_scene(scene: Scene, *, invalid: str = "error", box_margin: float = BOX_MARGIN, skips=None) -> Scene:
+    """Check a whole scene against the format (see :func:`check_frame`; frames sorted by index, times
+    increasing, pairs and groups naming persons of their frame) and return it; under ``invalid="skip"`` bad
+    persons (with their pairs) and bad frames are left out and counted in ``skips``.
+
+    A scene without frames, or without a single person box, is always an error naming the source file:
+    an empty result is never a success.
+    """
+    invalid = invalid_policy(invalid)
+    sink = _sink(invalid, skips)
+    where = str(scene.source) if scene.source is not None else f"scene {scene.name}"
+    kept_frames: list[Frame] = []
+    prev_index, prev_time = None, None
+    for frame in scene.frames:
+        fwhere = f"{where}: frame {frame.index}"
+        if prev_index is not None and not frame.index > prev_index:
+            if invalid == "error":
+                raise DataError(f"{fwhere}: frame indices must increase (after frame {prev_index})")
+            sink.add("frames out of order or repeated", fwhere)
+            continue
+        keep = check_frame(frame.boxes(), frame.track_ids(), frame.time, frame.width, frame.height, fwhere,
+                           prev_time=prev_time, box_margin=box_margin, invalid=invalid, skips=sink)
+        if keep is None:
+            continue
+        if not keep.all():
+            frame.persons = [p for p, k in zip(frame.persons, keep) if k]
+            ids = {p.track_id for p in frame.persons}
+            frame.interactions = {k: v for k, v in frame.interactions.items() if k[0] in ids and k[1] in ids}
+            if frame.groups is not None:
+                frame.groups = {t: g for t, g in frame.groups.items() if t in ids}
+        ids = {p.track_id for p in frame.persons}
+        for a, b in frame.interactions:
+            if not (a < b and a in ids and b in ids):
+                raise DataError(f"{fwhere}: pair ({a}, {b}) does not name two persons of the frame")
+        kept_frames.append(frame)
+        prev_index, prev_time = frame.index, frame.time
+    scene.frames = kept_frames
+    if not kept_frames:
+        raise DataError(f"{where}: no frames (scene {scene.name}): the file holds no usable frame of boxes")
+    if not any(f.persons for f in kept_frames):
+        raise DataError(f"{where}: no person boxes in {len(kept_frames)} frames (scene {scene.name})")
+    return scene

@@ -22,7 +22,8 @@ for module in readers._MODULES.values():  # registration happens at import
 CASES = {
     "jrdb": ("jrdb", "jrdb", FIXTURES / "jrdb", {}),
     "jrdb-filtered": ("jrdb", "jrdb", FIXTURES / "jrdb", {"filters.occlusion": True, "filters.edge": True}),
-    "demo-conf-on-jrdb": ("jrdb", "demo", FIXTURES / "jrdb", {}),
+    # the JRDB fixture's 3760-px panorama boxes read with demo's 648 x 486 frame: allow them 5 frame widths
+    "demo-conf-on-jrdb": ("jrdb", "demo", FIXTURES / "jrdb", {"box_margin": 5.0}),
     "social_cad": ("social_cad", "cad", FIXTURES / "cad", {}),
     "cvml-caviar": ("cvml", "caviar", FIXTURES / "cvml" / "groups", {}),
     "cvml-pets": ("cvml", "pets2009", FIXTURES / "cvml" / "boxes", {"video": None}),

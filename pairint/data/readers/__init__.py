@@ -6,6 +6,11 @@ Each reader module registers itself with :func:`register` and provides
 * ``scene_names(root: Path, cfg: DictConfig) -> list[str]``.
 
 The registered ``Reader.read_scenes`` also takes ``names=None``: every scene ``scene_names`` finds under root.
+Every scene it returns has passed :func:`pairint.data.schema.validate_scene` (boxes finite, positive and inside
+the frame grown by ``data.box_margin`` frame sizes; track ids unique per frame; times finite and increasing;
+at least one frame and one person box). ``data.invalid`` says what a violation does: ``error`` (default) raises
+a DataError naming the file and record; ``skip`` leaves the bad person or frame out, counts it by reason, logs
+one warning per reason and file and a summary line at the end.
 
 ``cfg`` is the composed ``data`` config group (``conf/data/<name>.yaml``).
 """
@@ -13,13 +18,16 @@ The registered ``Reader.read_scenes`` also takes ``names=None``: every scene ``s
 from __future__ import annotations
 
 import importlib
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
 from omegaconf import DictConfig
 
-from pairint.data.schema import DataError, Scene
+from pairint.data.schema import DataError, Scene, validate_scene
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -34,7 +42,20 @@ _MODULES = {"jrdb": "jrdb", "social_cad": "social_cad", "cvml": "cvml", "mot": "
 
 def register(name: str, read_scenes, scene_names) -> None:
     def read_named(root: Path, names: list[str] | None, cfg: DictConfig) -> list[Scene]:
-        return read_scenes(root, scene_names(root, cfg) if names is None else names, cfg)
+        from pairint.data.readers._common import Skips, validation_options
+
+        options = validation_options(cfg)
+        scenes = read_scenes(root, scene_names(root, cfg) if names is None else names, cfg)
+        total = 0
+        for scene in scenes:
+            skips = Skips(str(scene.source or f"{name}: scene {scene.name}"))
+            validate_scene(scene, skips=skips, **options)
+            skips.log(log)
+            total += sum(skips.counts.values())
+        if total:
+            log.warning("%s: data.invalid=skip left out %d invalid records in %d scenes (warnings above)",
+                        name, total, len(scenes))
+        return scenes
 
     READERS[name] = Reader(read_named, scene_names)
 

@@ -1,16 +1,25 @@
-"""Small pieces the readers share: counted skips, box checks, numbered image folders."""
+"""Small pieces the readers share: counted skips, box checks, numbered image folders, bounded line-wise
+text reading and paths kept inside data.root."""
 
 from __future__ import annotations
 
 import logging
 import math
+import os
 import re
 from collections import Counter
+from collections.abc import Iterator
 from pathlib import Path
 
 from omegaconf import DictConfig
 
-from pairint.data.schema import INTERACTION_TYPES, NO_TYPE, DataError, checked_box
+from pairint.data.schema import BOX_MARGIN, INTERACTION_TYPES, NO_TYPE, DataError, checked_box, excerpt, invalid_policy
+
+# Text formats (MOT, social-CAD) are read line by line with these bounds, so that junk is rejected after a
+# few KB instead of after reading (or quoting) all of it.
+MAX_LINE_BYTES = 1 << 16  # 64 KiB: a MOT or CAD row is under 200 bytes
+MAX_PREAMBLE_LINES = 1000  # blank, comment or header lines allowed before the first data row
+MAX_INTEGER = 2**62  # frame numbers and track ids beyond this do not fit the int64 arrays downstream
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp")
 
@@ -33,6 +42,22 @@ class Skips:
             logger.warning("%s: skipped %d %s (first: %s)", self.where, n, reason, self.first[reason])
 
 
+def skip_invalid(cfg: DictConfig) -> bool:
+    """``data.invalid=skip`` (or the older ``data.skip_bad_boxes=true``): bad records are counted, logged skips."""
+    return invalid_policy(cfg.get("invalid")) == "skip" or flag(cfg, "skip_bad_boxes")
+
+
+def validation_options(cfg: DictConfig) -> dict:
+    """Keyword arguments of :func:`pairint.data.schema.validate_scene` from the data config."""
+    try:
+        margin = float(cfg.get("box_margin", BOX_MARGIN))
+    except (TypeError, ValueError):
+        margin = float("nan")
+    if not (math.isfinite(margin) and margin >= 0):
+        raise DataError(f"data.box_margin={excerpt(cfg.get('box_margin'))}: expected a number >= 0 (frame sizes)")
+    return {"invalid": "skip" if skip_invalid(cfg) else "error", "box_margin": margin}
+
+
 def person_box(values, where: str, skips: Skips, skip_bad: bool) -> tuple[float, float, float, float] | None:
     """The checked (x, y, w, h) box; a bad box raises DataError, or with ``skip_bad`` is a counted skip (None)."""
     try:
@@ -49,9 +74,11 @@ def integer(token: str, what: str, where: str) -> int:
     try:
         value = float(token)
     except ValueError:
-        raise DataError(f"{where}: {what} {token.strip()!r} is not a number") from None
+        raise DataError(f"{where}: {what} {excerpt(token.strip())} is not a number") from None
     if not math.isfinite(value) or value != int(value):
-        raise DataError(f"{where}: {what} {token.strip()!r} is not an integer")
+        raise DataError(f"{where}: {what} {excerpt(token.strip())} is not an integer")
+    if abs(value) > MAX_INTEGER:
+        raise DataError(f"{where}: {what} {excerpt(token.strip())} is too large (at most 2**62)")
     return int(value)
 
 
@@ -64,8 +91,62 @@ def type_index(name, where: str) -> int:
     return INTERACTION_TYPES.index(name)
 
 
+def inside_root(root: Path, path: Path, what: str) -> Path:
+    """``path`` itself, or a DataError when it leaves ``root`` (a scene name with ``../`` or an absolute
+    path): data is read only from under data.root. The check is on the names (symlinks inside root work)."""
+    text = str(path)
+    if "\x00" in text:
+        raise DataError(f"{what}: {excerpt(text)} contains a NUL byte")
+    base = os.path.normpath(os.path.abspath(root))
+    full = os.path.normpath(os.path.abspath(path))
+    if os.path.commonpath([base, full]) != base:
+        raise DataError(f"{what}: {excerpt(text)} is outside data.root={root} (scene names and file patterns "
+                        "may not leave the data folder)")
+    return Path(path)
+
+
 def scene_pattern_path(root: Path, pattern: str, scene: str) -> Path:
-    return Path(root) / str(pattern).format(scene=scene)
+    path = Path(root) / str(pattern).format(scene=scene)
+    return inside_root(root, path, f"scene {excerpt(scene)}")
+
+
+def text_lines(path: Path, what: str) -> Iterator[tuple[int, str]]:
+    """(line number, text) of a UTF-8 text file, read line by line: a line over MAX_LINE_BYTES or bytes
+    that are not UTF-8 are a DataError naming the file and line (quoting at most a short excerpt)."""
+    with open(path, "rb") as f:
+        lineno = 0
+        while True:
+            raw = f.readline(MAX_LINE_BYTES + 1)
+            if not raw:
+                return
+            lineno += 1
+            if len(raw) > MAX_LINE_BYTES:
+                raise DataError(f"{path}:{lineno}: line longer than {MAX_LINE_BYTES // 1024} KiB "
+                                f"(starts {excerpt(raw)}): not a {what} file")
+            try:
+                text = raw.decode("utf-8")
+            except UnicodeDecodeError as exc:
+                raise DataError(f"{path}:{lineno}: not UTF-8 text (byte {exc.start} of the line, "
+                                f"{excerpt(raw)}): not a {what} file") from None
+            if lineno == 1:
+                text = text.lstrip("\ufeff")
+            yield lineno, text
+
+
+class Preamble:
+    """Counts the non-data lines (blank, comment, header) before a text file's first data row: more than
+    MAX_PREAMBLE_LINES means the file is not of the format (so junk is not read to its end)."""
+
+    def __init__(self, path: Path, what: str) -> None:
+        self.path, self.what, self.n, self.done = path, what, 0, False
+
+    def skip(self, lineno: int) -> None:
+        if self.done:
+            return
+        self.n += 1
+        if self.n > MAX_PREAMBLE_LINES:
+            raise DataError(f"{self.path}:{lineno}: no data row in the first {MAX_PREAMBLE_LINES} lines: "
+                            f"not a {self.what} file")
 
 
 def scenes_matching(root: Path, pattern: str) -> list[str]:

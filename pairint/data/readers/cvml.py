@@ -25,14 +25,15 @@ from __future__ import annotations
 import logging
 from itertools import combinations
 from pathlib import Path
-from xml.etree.ElementTree import Element, ParseError
+from xml.etree.ElementTree import Element, ParseError, TreeBuilder, XMLPullParser
 
 import defusedxml
-import defusedxml.ElementTree as SafeET
+from defusedxml.ElementTree import DefusedXMLParser
 from omegaconf import DictConfig
 
 from pairint.data.readers import register
 from pairint.data.readers._common import (
+    MAX_INTEGER,
     Skips,
     configured_fps,
     flag,
@@ -41,11 +42,18 @@ from pairint.data.readers._common import (
     person_box,
     scene_pattern_path,
     scenes_matching,
+    skip_invalid,
     type_index,
 )
-from pairint.data.schema import NO_TYPE, DataError, Frame, Person, Scene
+from pairint.data.schema import NO_TYPE, DataError, Frame, Person, Scene, excerpt
 
 log = logging.getLogger(__name__)
+
+ROOT_TAG = "dataset"
+CHUNK_BYTES = 1 << 16
+MAX_DEPTH = 32
+MAX_ELEMENTS_PER_FRAME = 200_000
+MAX_BYTES_WITHOUT_ELEMENT = 1 << 20
 
 
 def scene_names(root: Path, cfg: DictConfig) -> list[str]:
@@ -60,20 +68,77 @@ def read_scenes(root: Path, names: list[str], cfg: DictConfig) -> list[Scene]:
     return [read_scene(root, str(name), cfg, situations) for name in names]
 
 
+def _refused(path: Path, exc: Exception) -> DataError:
+    return DataError(
+        f"{path}: refused to parse: the XML declares entities or external references ({excerpt(str(exc), 120)}); "
+        "CVML files need none, and expanding them is unsafe (entity-expansion attack)"
+    )
+
+
 def _parsed_frames(path: Path):
-    """Yield each <frame> element once it is complete, freeing it afterwards (keeps memory flat)."""
-    try:
-        for _, elem in SafeET.iterparse(str(path), events=("end",)):
-            if elem.tag == "frame":
-                yield elem
-                elem.clear()
-    except defusedxml.DefusedXmlException as exc:
-        raise DataError(
-            f"{path}: refused to parse: the XML declares entities or external references ({exc}); CVML files "
-            "need none, and expanding them is unsafe (entity-expansion attack)"
-        ) from exc
-    except ParseError as exc:
-        raise DataError(f"{path}: malformed XML: {exc}") from exc
+    """Yield each <frame> element once it is complete, then drop it (memory stays flat).
+
+    The file is fed to a defused expat parser in CHUNK_BYTES pieces, with bounds that reject junk early and
+    keep the read time linear in the file size: the first non-blank byte must be '<', the root element must be
+    <dataset>, elements nest at most MAX_DEPTH deep, one <frame> (or other child of the root) holds at most
+    MAX_ELEMENTS_PER_FRAME elements, and at most MAX_BYTES_WITHOUT_ELEMENT bytes may pass without an element
+    starting or ending (expat 2.5 rescans an unfinished token on every feed: a token of megabytes would make
+    the parse quadratic; CVML tokens are tens of bytes).
+    """
+    parser = XMLPullParser(events=("start", "end"), _parser=DefusedXMLParser(target=TreeBuilder()))
+    stack: list[Element] = []
+    in_child = 0  # elements in the current child of the root
+    since_event = 0
+    with open(path, "rb") as f:
+        first = True
+        while True:
+            chunk = f.read(CHUNK_BYTES)
+            if first:
+                body = chunk[3:] if chunk.startswith(b"\xef\xbb\xbf") else chunk
+                if not body.lstrip().startswith(b"<"):
+                    raise DataError(f"{path}: not a CVML (XML) file: it starts {excerpt(body.lstrip())}, not '<'")
+                first = False
+            try:
+                if chunk:
+                    parser.feed(chunk)
+                else:
+                    parser.close()
+                events = list(parser.read_events())
+            except defusedxml.DefusedXmlException as exc:
+                raise _refused(path, exc) from None
+            except ParseError as exc:
+                raise DataError(f"{path}: malformed XML: {exc}") from None
+            except RecursionError:  # pragma: no cover - expat does not recurse; kept as a guard
+                raise DataError(f"{path}: malformed XML: nested too deeply") from None
+            since_event = 0 if events else since_event + len(chunk)
+            if since_event > MAX_BYTES_WITHOUT_ELEMENT:
+                raise DataError(
+                    f"{path}: over {MAX_BYTES_WITHOUT_ELEMENT >> 20} MiB without an XML element (by byte "
+                    f"{f.tell()}): a text run or tag that long is not CVML"
+                )
+            for event, elem in events:
+                if event == "start":
+                    if not stack and elem.tag != ROOT_TAG:
+                        raise DataError(f"{path}: not a CVML file: the root element is <{excerpt(elem.tag, 40)}>, "
+                                        f"expected <{ROOT_TAG}>")
+                    stack.append(elem)
+                    if len(stack) > MAX_DEPTH:
+                        raise DataError(f"{path}: elements nest deeper than {MAX_DEPTH} levels (CVML needs 6)")
+                    if len(stack) > 2:
+                        in_child += 1
+                        if in_child > MAX_ELEMENTS_PER_FRAME:
+                            raise DataError(f"{path}: one <{excerpt(stack[1].tag, 40)}> holds over "
+                                            f"{MAX_ELEMENTS_PER_FRAME} elements: not CVML")
+                    continue
+                stack.pop()
+                if elem.tag == "frame":
+                    yield elem
+                if len(stack) == 1:  # a child of the root is done: free it
+                    elem.clear()
+                    stack[0].remove(elem)
+                    in_child = 0
+            if not chunk:
+                return
 
 
 def read_scene(root: Path, name: str, cfg: DictConfig, situations: dict[str, int]) -> Scene:
@@ -82,7 +147,7 @@ def read_scene(root: Path, name: str, cfg: DictConfig, situations: dict[str, int
         raise DataError(f"cvml: scene {name}: file {path} does not exist (data.files={cfg.files})")
     fps = configured_fps(cfg, str(path))
     labelled = bool(cfg.labelled)
-    skip_bad = flag(cfg, "skip_bad_boxes")
+    skip_bad = skip_invalid(cfg)
     skip_unknown = flag(cfg, "skip_unknown_situations")
     skips = Skips(str(path))
 
@@ -98,6 +163,9 @@ def read_scene(root: Path, name: str, cfg: DictConfig, situations: dict[str, int
     frames: dict[int, Frame] = {}
     for elem in _parsed_frames(path):
         num = _int_attr(elem, "number", f"{path}: <frame> #{len(frames)}")
+        if num in frames and skip_bad:
+            skips.add("frames whose number repeats", f"{path}: frame {num}")
+            continue
         if num in frames:
             raise DataError(f"{path}: frame {num} appears twice")
         where = f"{path}: frame {num}"
@@ -129,15 +197,20 @@ def read_scene(root: Path, name: str, cfg: DictConfig, situations: dict[str, int
         )
     skips.log(log)
     kept = [frames[n] for n in sorted(frames)][:: frame_step(cfg, str(path))]
-    return Scene(name=name, frames=kept, fps=fps, video_path=video)
+    return Scene(name=name, frames=kept, fps=fps, video_path=video, source=path)
 
 
 def _int_attr(elem: Element, attr: str, where: str) -> int:
     value = elem.get(attr)
     try:
-        return int(value)  # type: ignore[arg-type]
+        if len(value) > 19:  # type: ignore[arg-type]
+            raise ValueError("too long")
+        number = int(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
-        raise DataError(f"{where}: <{elem.tag}> attribute {attr}={value!r} is not an integer") from None
+        raise DataError(f"{where}: <{elem.tag}> attribute {attr}={excerpt(value)} is not an integer") from None
+    if abs(number) > MAX_INTEGER:
+        raise DataError(f"{where}: <{elem.tag}> attribute {attr}={excerpt(value)} is too large (at most 2**62)")
+    return number
 
 
 def _persons(frame: Element, where: str, skips: Skips, skip_bad: bool) -> dict[int, Person]:
@@ -145,6 +218,9 @@ def _persons(frame: Element, where: str, skips: Skips, skip_bad: bool) -> dict[i
     for obj in frame.iterfind("objectlist/object"):
         oid = _int_attr(obj, "id", where)
         record = f"{where} object {oid}"
+        if oid in persons and skip_bad:
+            skips.add("persons whose track id repeats in the frame", f"{record}: the object id appears twice")
+            continue
         if oid in persons:
             raise DataError(f"{record}: the object id appears twice in the frame")
         box = obj.find("box")
@@ -153,7 +229,7 @@ def _persons(frame: Element, where: str, skips: Skips, skip_bad: bool) -> dict[i
         try:
             xc, yc, w, h = (float(box.get(k)) for k in ("xc", "yc", "w", "h"))  # type: ignore[arg-type]
         except (TypeError, ValueError):
-            raise DataError(f"{record}: <box> needs numeric xc, yc, w, h, got {dict(box.attrib)}") from None
+            raise DataError(f"{record}: <box> needs numeric xc, yc, w, h, got {excerpt(dict(box.attrib))}") from None
         checked = person_box((xc - w / 2.0, yc - h / 2.0, w, h), record, skips, skip_bad)
         if checked is not None:
             persons[oid] = Person(track_id=oid, box=checked)
@@ -184,18 +260,18 @@ def _add_group(group, where, persons, situations, skip_unknown, skips, interacti
     try:
         members = sorted({int(m) for m in (text or "").split(",") if m.strip()})
     except ValueError:
-        raise DataError(f"{record}: <members> must be a comma list of object ids, got {text!r}") from None
+        raise DataError(f"{record}: <members> must be a comma list of object ids, got {excerpt(text)}") from None
     situation = _situation(group)
     key = (situation or "").lower()
     if key in situations:
         kind = situations[key]
     elif skip_unknown:
         reason = "group situations not in data.situation_types (pairs kept, without a type)"
-        skips.add(reason, f"{record} {situation!r}")
+        skips.add(reason, f"{record} {excerpt(situation)}")
         kind = NO_TYPE
     else:
         raise DataError(
-            f"{record}: situation {situation!r} is not in data.situation_types (known: {sorted(situations)}); "
+            f"{record}: situation {excerpt(situation)} is not in data.situation_types (known: {sorted(situations)}); "
             "add it there or set data.skip_unknown_situations=true"
         )
     present = []

@@ -28,10 +28,12 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from pairint.data.readers import register
-from pairint.data.readers._common import Skips, configured_fps, flag, frame_step, person_box
-from pairint.data.schema import INTERACTION_TYPES, NO_TYPE, DataError, Frame, Person, Scene, pair_key
+from pairint.data.readers._common import Skips, configured_fps, frame_step, inside_root, person_box, skip_invalid
+from pairint.data.schema import INTERACTION_TYPES, NO_TYPE, DataError, Frame, Person, Scene, excerpt, pair_key
 
 log = logging.getLogger(__name__)
+
+SNIFF_BYTES = 1 << 16  # the head of a label file checked before the whole file is read
 
 PERSON_PREFIX = "pedestrian:"
 # JRDB interaction label -> pairint type name (labels are compared lower-cased and stripped).
@@ -58,14 +60,48 @@ def read_scenes(root: Path, names: list[str], cfg: DictConfig) -> list[Scene]:
     return [read_scene(root, str(name), cfg) for name in names]
 
 
+def _sniff(path: Path, head: bytes, whole: bool) -> None:
+    """Reject a file that is not a JSON object from its first SNIFF_BYTES alone (junk of any size is refused
+    in milliseconds): it must start with '{', be UTF-8, and parse up to where the head was cut."""
+    body = head[3:] if head.startswith(b"\xef\xbb\xbf") else head
+    if not body.lstrip().startswith(b"{"):
+        raise DataError(f"{path}: not a JRDB label file: expected a JSON object starting with '{{', "
+                        f"the file starts {excerpt(body.lstrip())}")
+    try:
+        text = body.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        if whole or exc.start < len(body) - 4:  # not just a character cut at the end of the head
+            raise DataError(f"{path}: not valid JSON: not UTF-8 at byte {exc.start}") from None
+        text = body[: exc.start].decode("utf-8")
+    try:
+        json.loads(text)
+    except json.JSONDecodeError as exc:
+        cut = not whole and (exc.pos >= len(text) - 32 or exc.msg.startswith("Unterminated string"))
+        if not cut:
+            raise DataError(f"{path}: not valid JSON: {exc.msg}: line {exc.lineno} column {exc.colno} "
+                            f"(char {exc.pos})") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise DataError(f"{path}: not valid JSON for pairint: {excerpt(str(exc), 200)}") from None
+    except RecursionError:
+        raise DataError(f"{path}: not valid JSON for pairint: nested too deeply") from None
+
+
 def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
-    path = Path(root) / cfg.labels_dir / f"{name}.json"
+    path = inside_root(root, Path(root) / cfg.labels_dir / f"{name}.json", f"jrdb: scene {excerpt(name)}")
     if not path.is_file():
         raise DataError(f"jrdb: scene {name}: label file {path} does not exist")
+    with open(path, "rb") as f:
+        head = f.read(SNIFF_BYTES)
+        rest = f.read(1)
+        _sniff(path, head, whole=not rest)
+        raw = head + rest + f.read() if rest else head
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise DataError(f"{path}: not valid JSON: {exc}") from exc
+        data = json.loads(raw)
+    except ValueError as exc:  # JSONDecodeError, UnicodeDecodeError, an integer of more than 4300 digits
+        raise DataError(f"{path}: not valid JSON: {excerpt(str(exc), 200)}") from None
+    except RecursionError:
+        raise DataError(f"{path}: not valid JSON for pairint: nested too deeply (JRDB labels nest 6 levels)") from None
+    del raw
     labels = data.get("labels") if isinstance(data, dict) else None
     if not isinstance(labels, dict):
         raise DataError(f"{path}: expected an object with a 'labels' mapping of frame file -> list of boxes")
@@ -80,24 +116,29 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
     keys = [numbered[n] for n in sorted(numbered)][:: frame_step(cfg, str(path))]
 
     skips = Skips(str(path))
-    image_dir = Path(root) / cfg.images_dir / name
+    image_dir = inside_root(root, Path(root) / cfg.images_dir / name, f"jrdb: scene {excerpt(name)} images")
     frames = [_frame(path, key, labels[key], cfg, fps, skips, image_dir) for key in keys]
     skips.log(log)
-    return Scene(name=name, frames=frames, fps=fps)
+    return Scene(name=name, frames=frames, fps=fps, source=path)
 
 
 def _frame_number(key, path: Path) -> int:
-    stem = Path(str(key)).stem
-    if not stem.isdigit():
-        raise DataError(f"{path}: frame key {key!r}: the file stem is not a frame number")
+    key = str(key)
+    # a frame key is a file name in the scene's image folder: no folders (so ../ cannot leave it)
+    if "/" in key or "\\" in key or "\x00" in key:
+        raise DataError(f"{path}: frame key {excerpt(key)}: must be a file name, not a path")
+    stem = Path(key).stem
+    if not (0 < len(stem) <= 18 and stem.isascii() and stem.isdigit()):
+        raise DataError(f"{path}: frame key {excerpt(key)}: the file stem is not a frame number")
     return int(stem)
 
 
 def _person_id(label_id: str, where: str) -> int:
-    try:
-        return int(label_id[len(PERSON_PREFIX) :])
-    except ValueError:
-        raise DataError(f"{where}: label id {label_id!r} is not '{PERSON_PREFIX}<integer>'") from None
+    digits = label_id[len(PERSON_PREFIX) :]
+    # ASCII digits only (int() would also take "٣", " 3", "3_0", "+3") and not absurdly many
+    if not (0 < len(digits) <= 18 and digits.isascii() and digits.isdigit()):
+        raise DataError(f"{where}: label id {excerpt(label_id)} is not '{PERSON_PREFIX}<integer>'")
+    return int(digits)
 
 
 def _label_names(inter_labels, where: str) -> set[str]:
@@ -109,7 +150,7 @@ def _label_names(inter_labels, where: str) -> set[str]:
     elif isinstance(inter_labels, list) and all(isinstance(n, str) for n in inter_labels):
         names = inter_labels
     else:
-        raise DataError(f"{where}: inter_labels must be an object of label -> value, got {inter_labels!r}")
+        raise DataError(f"{where}: inter_labels must be an object of label -> value, got {excerpt(inter_labels)}")
     return {str(n).strip().lower() for n in names}
 
 
@@ -123,14 +164,14 @@ def pair_type(label_names: set[str]) -> int:
 
 
 def _frame(path: Path, key: str, entries, cfg: DictConfig, fps: float, skips: Skips, image_dir: Path) -> Frame:
-    where_frame = f"{path}: frame {key}"
+    where_frame = f"{path}: frame {excerpt(key, 40) if len(str(key)) > 40 else key}"
     if not isinstance(entries, list):
         raise DataError(f"{where_frame}: expected a list of boxes, got {type(entries).__name__}")
     width, height = int(cfg.image_width), int(cfg.image_height)
     filters = cfg.filters
     visible = set(filters.visible) if filters.occlusion else None
     margin = float(filters.edge_margin) if filters.edge else None
-    skip_bad = flag(cfg, "skip_bad_boxes")
+    skip_bad = skip_invalid(cfg)
 
     seen: set[int] = set()  # every pedestrian id of the frame, kept or not
     kept: dict[int, Person] = {}
@@ -141,8 +182,11 @@ def _frame(path: Path, key: str, entries, cfg: DictConfig, fps: float, skips: Sk
         label_id = entry["label_id"]
         if not label_id.startswith(PERSON_PREFIX):
             continue
-        where = f"{where_frame} {label_id}"
+        where = f"{where_frame} {excerpt(label_id)}" if len(label_id) > 40 else f"{where_frame} {label_id}"
         pid = _person_id(label_id, where)
+        if pid in seen and skip_bad:
+            skips.add("persons whose track id repeats in the frame", f"{where}: listed twice")
+            continue
         if pid in seen:
             raise DataError(f"{where}: the same person is listed twice in the frame")
         seen.add(pid)
@@ -156,6 +200,8 @@ def _frame(path: Path, key: str, entries, cfg: DictConfig, fps: float, skips: Sk
             partner = item.get("pair") if isinstance(item, dict) else None
             if not isinstance(partner, str):
                 raise DataError(f"{where}: H-interaction[{j}] has no string 'pair'")
+            if len(partner) > 40:
+                partner = excerpt(partner, 40)
             if not partner.startswith(PERSON_PREFIX):
                 skips.add("interactions with a non-pedestrian partner", f"{where} pair {partner}")
                 continue
@@ -166,7 +212,10 @@ def _frame(path: Path, key: str, entries, cfg: DictConfig, fps: float, skips: Sk
         box = person_box(entry.get("box"), where, skips, skip_bad)
         if box is None:
             continue
-        occlusion = (entry.get("attributes") or {}).get("occlusion")
+        attributes = entry.get("attributes")
+        occlusion = attributes.get("occlusion") if isinstance(attributes, dict) else None
+        if not isinstance(occlusion, str):  # a list or object here is not an occlusion level (nor hashable)
+            occlusion = None
         if visible is not None and occlusion not in visible:
             continue
         if margin is not None and (box[0] < margin or box[0] + box[2] > width - margin):

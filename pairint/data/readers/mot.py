@@ -24,16 +24,18 @@ from omegaconf import DictConfig, ListConfig
 
 from pairint.data.readers import register
 from pairint.data.readers._common import (
+    Preamble,
     Skips,
-    flag,
     integer,
     numbered_images,
     person_box,
     positive_fps,
     scene_pattern_path,
     scenes_matching,
+    skip_invalid,
+    text_lines,
 )
-from pairint.data.schema import DataError, Frame, Person, Scene
+from pairint.data.schema import DataError, Frame, Person, Scene, excerpt
 
 log = logging.getLogger(__name__)
 
@@ -65,20 +67,23 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
     untracked = str(cfg.get("untracked_ids") or "error")
     if untracked not in ("error", "detections"):
         raise DataError(f"mot: data.untracked_ids={untracked!r}: expected error or detections")
-    skip_bad = flag(cfg, "skip_bad_boxes")
+    skip_bad = skip_invalid(cfg)
     skips = Skips(str(path))
     next_untracked = -1
+    preamble = Preamble(path, "MOT track")
 
     rows: dict[int, dict[int, Person]] = {}
-    for lineno, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+    for lineno, line in text_lines(path, "MOT track"):
         if not line.strip() or line.lstrip().startswith("#"):
+            preamble.skip(lineno)
             continue
+        preamble.done = True
         where = f"{path}:{lineno}"
         tokens = line.split(",")
         if len(tokens) < MIN_COLUMNS:
             raise DataError(
                 f"{where}: expected at least {MIN_COLUMNS} comma-separated columns frame,id,x,y,w,h, "
-                f"got {line.strip()!r}"
+                f"got {excerpt(line.strip())}"
             )
         frame = integer(tokens[0], "frame", where)
         track = integer(tokens[1], "id", where)
@@ -89,20 +94,23 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
             try:
                 conf = float(tokens[CONF_COLUMN])
             except ValueError:
-                raise DataError(f"{where}: conf {tokens[CONF_COLUMN].strip()!r} is not a number") from None
+                raise DataError(f"{where}: conf {excerpt(tokens[CONF_COLUMN].strip())} is not a number") from None
             if not conf >= min_conf:  # NaN confidence fails too
                 skips.add(f"rows with conf below data.min_confidence={min_conf:g}", where)
                 continue
         try:
             box_values = [float(t) for t in tokens[2:6]]
         except ValueError:
-            raise DataError(f"{where}: box x,y,w,h must be numbers, got {[t.strip() for t in tokens[2:6]]}") from None
+            raise DataError(f"{where}: box x,y,w,h must be numbers, got {excerpt([t.strip() for t in tokens[2:6]])}") from None
         box = person_box(box_values, where, skips, skip_bad)
         if box is None:
             continue
         persons = rows.setdefault(frame, {})
         if track < 0 and untracked == "detections":
             track, next_untracked = next_untracked, next_untracked - 1
+        if track in persons and skip_bad:
+            skips.add("persons whose track id repeats in the frame", f"{where}: id {track} appears twice")
+            continue
         if track in persons:
             hint = (" (id -1 marks untracked detections: run a tracker first, or set data.untracked_ids=detections)"
                     if track < 0 else "")
@@ -134,7 +142,7 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
             )
         )
     skips.log(log)
-    return Scene(name=name, frames=frames, fps=fps, video_path=video)
+    return Scene(name=name, frames=frames, fps=fps, video_path=video, source=path)
 
 
 def _media(root: Path, name: str, cfg: DictConfig) -> tuple[Path | None, list[Path] | None]:

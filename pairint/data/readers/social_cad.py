@@ -24,8 +24,18 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from pairint.data.readers import register
-from pairint.data.readers._common import Skips, configured_fps, flag, frame_step, integer, person_box, type_index
-from pairint.data.schema import DataError, Frame, Person, Scene
+from pairint.data.readers._common import (
+    Preamble,
+    Skips,
+    configured_fps,
+    frame_step,
+    integer,
+    person_box,
+    skip_invalid,
+    text_lines,
+    type_index,
+)
+from pairint.data.schema import DataError, Frame, Person, Scene, excerpt
 
 log = logging.getLogger(__name__)
 
@@ -83,23 +93,25 @@ def read_scene(root: Path, seq: int, path: Path, cfg: DictConfig) -> Scene:
     fps = configured_fps(cfg, str(path))
     activity_types = {int(k): type_index(v, f"data.activity_types[{k}]") for k, v in cfg.activity_types.items()}
     no_group = cfg.get("no_group_id")
-    skip_bad = flag(cfg, "skip_bad_boxes")
+    skip_bad = skip_invalid(cfg)
     skips = Skips(str(path))
+    preamble = Preamble(path, "social-CAD annotation")
 
     rows: dict[int, list[tuple[int, tuple, int, int, str]]] = {}  # frame -> (track, box, activity, group, where)
-    seen_data = False
-    for lineno, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+    for lineno, line in text_lines(path, "social-CAD annotation"):
         tokens = line.split()
         if not tokens or tokens[0].startswith("#"):
+            preamble.skip(lineno)
             continue
         where = f"{path}:{lineno}"
-        if not seen_data and not any(_is_number(t) for t in tokens):
+        if not preamble.done and not any(_is_number(t) for t in tokens):
+            preamble.skip(lineno)
             continue  # a column-name header line
-        seen_data = True
+        preamble.done = True
         if len(tokens) != N_COLUMNS:
             raise DataError(
                 f"{where}: expected {N_COLUMNS} columns (frame_id x1 y1 x2 y2 action activity track group), "
-                f"got {len(tokens)}: {line.strip()!r}"
+                f"got {len(tokens)}: {excerpt(line.strip())}"
             )
         frame_id = integer(tokens[0], "frame_id", where)
         track = integer(tokens[7], "track_id", where)
@@ -114,18 +126,18 @@ def read_scene(root: Path, seq: int, path: Path, cfg: DictConfig) -> Scene:
         try:
             x1, y1, x2, y2 = (float(t) for t in tokens[1:5])
         except ValueError:
-            raise DataError(f"{where}: box x1 y1 x2 y2 must be numbers, got {tokens[1:5]}") from None
+            raise DataError(f"{where}: box x1 y1 x2 y2 must be numbers, got {excerpt(tokens[1:5])}") from None
         box = person_box((x1, y1, x2 - x1, y2 - y1), where, skips, skip_bad)
         if box is None:
             continue
         rows.setdefault(frame_id, []).append((track, box, activity, group, where))
 
     frames = [
-        _frame(frame_id, rows[frame_id], seq, root, cfg, fps, activity_types, no_group)
+        _frame(frame_id, rows[frame_id], seq, root, cfg, fps, activity_types, no_group, skips if skip_bad else None)
         for frame_id in sorted(rows)[:: frame_step(cfg, str(path))]
     ]
     skips.log(log)
-    return Scene(name=str(seq), frames=frames, fps=fps)
+    return Scene(name=str(seq), frames=frames, fps=fps, source=path)
 
 
 def _is_number(token: str) -> bool:
@@ -136,11 +148,14 @@ def _is_number(token: str) -> bool:
     return True
 
 
-def _frame(frame_id, rows, seq, root, cfg, fps, activity_types, no_group) -> Frame:
+def _frame(frame_id, rows, seq, root, cfg, fps, activity_types, no_group, skips) -> Frame:
     persons: dict[int, Person] = {}
     groups: dict[int, int] = {}
     activities: dict[int, list[int]] = {}
     for track, box, activity, group, where in rows:
+        if track in persons and skips is not None:
+            skips.add("persons whose track id repeats in the frame", f"{where}: track {track} appears twice")
+            continue
         if track in persons:
             raise DataError(f"{where}: track {track} appears twice in frame {frame_id}")
         persons[track] = Person(track_id=track, box=box)
