@@ -1,20 +1,79 @@
-"""Atomic file writes: nothing already written is lost if a run is killed half-way."""
+"""Atomic file writes: nothing already written is lost if a run is killed half-way, and the temporary file
+of a killed write is removed by the next write into that folder (see :func:`remove_stale_temp_files`)."""
 
 from __future__ import annotations
 
+import glob
 import json
 import os
+import re
 import tempfile
+import time
 from collections.abc import Callable
 from pathlib import Path
+
+# ".<target name>.<pid>.<random>.tmp<suffix>": the pid of the writer tells a live write from an orphan
+_TEMP = re.compile(r"^\..+\.(?P<pid>\d+)\.[A-Za-z0-9_]{8}\.tmp[^/]*$")
+_OLD_TEMP = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp[^/]*$")  # written before the pid was in the name
+OLD_TEMP_AGE_S = 3600.0
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return pid > 0
+    return True
+
+
+def remove_stale_temp_files(folder: Path, name: str | None = None) -> list[Path]:
+    """Delete the temporary files that atomic writes into ``folder`` (of target ``name``, or of any target)
+    left behind when their process was killed between write and rename: those whose writer's pid is no
+    longer running (and, for the older name form without a pid, those over an hour old). Returns them."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    pattern = f".{glob.escape(name)}.*.tmp*" if name is not None else ".*.tmp*"
+    removed = []
+    now = time.time()
+    for p in folder.glob(pattern):
+        m = _TEMP.match(p.name)
+        try:
+            if m is not None:
+                stale = not _alive(int(m.group("pid")))
+            else:
+                stale = _OLD_TEMP.match(p.name) is not None and now - p.stat().st_mtime > OLD_TEMP_AGE_S
+            if stale and p.is_file():
+                p.unlink()
+                removed.append(p)
+        except FileNotFoundError:  # another process cleaned it first
+            continue
+    return removed
+
+
+def safe_name(name, what: str) -> str:
+    """``name`` as one path component (a folder or file name under a configured root), or a ValueError:
+    no separators, no '..', not empty, so that e.g. data.name=../../x cannot place a cache outside cache.dir."""
+    text = str(name)
+    if (not text or text in (".", "..") or "/" in text or "\\" in text or "\x00" in text
+            or os.path.isabs(text)):
+        raise ValueError(f"{what}={text[:80]!r}: must be a plain name (no '/', '\\', '..' or absolute path)")
+    return text
 
 
 def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
     """Call ``write(tmp_path)`` then rename the temporary file onto ``path`` (same directory, so the
-    rename is atomic on POSIX)."""
+    rename is atomic on POSIX). Orphaned temporary files of earlier, killed writes of ``path`` are removed
+    first."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix, dir=path.parent)
+    remove_stale_temp_files(path.parent, path.name)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp" + path.suffix,
+                               dir=path.parent)
     os.close(fd)
     tmp_path = Path(tmp)
     try:

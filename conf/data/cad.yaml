@@ -12,7 +12,10 @@ panoramic: false
 fps: 30.0
 frame_step: 1               # keep every n-th annotated frame
 no_group_id: null           # a social_group_id that marks a person alone (null: every id is a group)
-skip_bad_boxes: false       # true: a zero/negative-size or non-finite box is a counted, logged skip; false: an error
+invalid: error       # a record breaking the input contract (bad or far-off box, repeated id, time not
+                     # increasing): error (a DataError naming file and record) | skip (left out,
+                     # counted, one warning per reason); skip_bad_boxes: true is the older spelling of skip
+box_margin: 1.0      # boxes must lie inside the frame grown by this many frame sizes on every side
 # social_activity_id -> pairint type: 1 Crossing, 4 Walking -> walking; 2 Waiting, 3 Queuing, 5 Talking -> standing;
 # 0 NA -> positive without a type.
 activity_types: {0: null, 1: walking, 2: standing, 3: standing, 4: walking, 5: standing}

@@ -12,7 +12,10 @@ files: "{scene}.xml"        # one CVML file per scene, under root
 frames_dir: null            # e.g. "{scene}" : folder of JPEG frames, numbered in order
 video: null                 # e.g. "{scene}.mpg"
 frame_step: 1
-skip_bad_boxes: false       # true: a zero/negative-size or non-finite box is a counted, logged skip; false: an error
+invalid: error       # a record breaking the input contract (bad or far-off box, repeated id, time not
+                     # increasing): error (a DataError naming file and record) | skip (left out,
+                     # counted, one warning per reason); skip_bad_boxes: true is the older spelling of skip
+box_margin: 1.0      # boxes must lie inside the frame grown by this many frame sizes on every side
 # CVML group <situation> -> pairint type; a listed situation that maps to null is a positive without type.
 situation_types: {moving: walking, interacting: standing, joining: null, "split up": null, fighting: null, "leaving object": null, "leaving victim": null}
 skip_unknown_situations: false   # true: an unknown group situation is a counted, logged skip; false: an error

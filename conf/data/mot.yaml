@@ -14,7 +14,10 @@ min_confidence: 0.0         # rows with conf below this are dropped (rows withou
 untracked_ids: error         # a negative id (MOTChallenge det.txt writes -1 for untracked detections): error |
                             # detections (each row its own box, numbered -1, -2, ... in its frame; `pairint infer
                             # boxes=det.txt` then tracks them)
-skip_bad_boxes: false       # true: a zero/negative-size or non-finite box is a counted, logged skip; false: an error
+invalid: error       # a record breaking the input contract (bad or far-off box, repeated id, time not
+                     # increasing): error (a DataError naming file and record) | skip (left out,
+                     # counted, one warning per reason); skip_bad_boxes: true is the older spelling of skip
+box_margin: 1.0      # boxes must lie inside the frame grown by this many frame sizes on every side
 video: ["{scene}.mp4", "{scene}.avi"]   # tried in order; else frames_dir
 frames_dir: "{scene}"
 labelled: false

@@ -12,7 +12,10 @@ files: "{scene}.xml"
 frames_dir: null
 video: vtest.avi
 frame_step: 1
-skip_bad_boxes: false       # true: a zero/negative-size or non-finite box is a counted, logged skip; false: an error
+invalid: error       # a record breaking the input contract (bad or far-off box, repeated id, time not
+                     # increasing): error (a DataError naming file and record) | skip (left out,
+                     # counted, one warning per reason); skip_bad_boxes: true is the older spelling of skip
+box_margin: 1.0      # boxes must lie inside the frame grown by this many frame sizes on every side
 situation_types: {}
 skip_unknown_situations: false
 labelled: false             # boxes only: no pair labels

@@ -15,7 +15,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from pairint.data.schema import Scene
-from pairint.io import atomic_write
+from pairint.io import atomic_write, remove_stale_temp_files, safe_name
 
 log = logging.getLogger(__name__)
 CACHE_VERSION = 5  # bump when a feature definition changes outside the modules below
@@ -193,7 +193,11 @@ def cached_pair_table(
 
     names = scene_names(data_cfg, split)
     key = cache_key(kind, data_cfg, names, feature_cfg)
-    folder = Path(cache_cfg.dir) / str(data_cfg.name) / f"{kind}-{key}"
+    # names from config become folder and file names: each must stay one path component under cache.dir
+    folder = Path(cache_cfg.dir) / safe_name(data_cfg.name, "data.name") / f"{safe_name(kind, 'kind')}-{key}"
+    safe_name(split, "split")
+    for stale in remove_stale_temp_files(folder):  # left by a run killed between a write and its rename
+        log.info("removed orphaned temporary cache file %s", stale)
     only = parse_shard(cache_cfg.get("shard"))
     n_shards = only[1] if only else int(cache_cfg.get("shards", 1) or 1)
     wanted = [only[0]] if only else list(range(n_shards))
