@@ -94,9 +94,10 @@ class Scene:
 
 def checked_box(values, where: str) -> tuple[float, float, float, float]:
     """Return (x, y, w, h) as floats or raise DataError naming ``where`` (file and record). Booleans are not
-    numbers here (JSON ``[true, true, true, true]`` is not the box (1, 1, 1, 1))."""
+    numbers here (JSON ``[true, true, true, true]`` is not the box (1, 1, 1, 1)), nor are strings (readers of
+    text formats convert their tokens first)."""
     try:
-        if isinstance(values, (str, bytes)) or any(isinstance(v, (bool, np.bool_)) for v in values):
+        if isinstance(values, (str, bytes)) or any(isinstance(v, (bool, np.bool_, str, bytes)) for v in values):
             raise TypeError("not numbers")
         x, y, w, h = (float(v) for v in values)
     except (TypeError, ValueError) as exc:

@@ -119,7 +119,7 @@ def _parsed_frames(path: Path):
             for event, elem in events:
                 if event == "start":
                     if not stack and elem.tag != ROOT_TAG:
-                        raise DataError(f"{path}: not a CVML file: the root element is <{excerpt(elem.tag, 40)}>, "
+                        raise DataError(f"{path}: not a CVML file: the root element is <{elem.tag[:40]}>, "
                                         f"expected <{ROOT_TAG}>")
                     stack.append(elem)
                     if len(stack) > MAX_DEPTH:
@@ -127,7 +127,7 @@ def _parsed_frames(path: Path):
                     if len(stack) > 2:
                         in_child += 1
                         if in_child > MAX_ELEMENTS_PER_FRAME:
-                            raise DataError(f"{path}: one <{excerpt(stack[1].tag, 40)}> holds over "
+                            raise DataError(f"{path}: one <{stack[1].tag[:40]}> holds over "
                                             f"{MAX_ELEMENTS_PER_FRAME} elements: not CVML")
                     continue
                 stack.pop()
