@@ -13,7 +13,7 @@ ARGS     ?=
 STAGE2   = runs/$(DATA)/stage2$(if $(filter none,$(BACKBONE)),,-$(BACKBONE))
 
 .DEFAULT_GOAL := help
-.PHONY: help setup test test-all demo train train-stage1 train-stage2 ablation cv sweep ui infer bench clean-cache
+.PHONY: help setup test test-all fuzz demo train train-stage1 train-stage2 ablation cv sweep ui infer bench clean-cache
 
 help: ## list every target with one line each
 	@grep -hE '^[a-zA-Z0-9_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "}; {printf "  %-14s %s\n", $$1, $$2}'
@@ -29,6 +29,9 @@ test: ## run the test suite (fast tests; slow ones are marked and deselected)
 
 test-all: ## run every test, slow ones included
 	$(PY) -m pytest -q
+
+fuzz: ## fuzz every reader with many more Hypothesis examples (tests/fuzz; FUZZ_EXAMPLES=1500 by default)
+	HYPOTHESIS_PROFILE=fuzz $(PY) -m pytest -q tests/fuzz
 
 demo: ## generate the synthetic demo scenes into data/demo
 	$(PAIRINT) data demo $(ARGS)

@@ -79,7 +79,7 @@ def test_jrdb_bad_box_skip_is_counted(tmp_path, caplog):
         {"label_id": "pedestrian:3", "box": [90, 10, 20, -1]},
     ]}})
     cfg, path = jrdb_file(tmp_path, text)
-    cfg.skip_bad_boxes = True
+    cfg.invalid = "skip"
     with caplog.at_level(logging.WARNING, logger="pairint.data.readers.jrdb"):
         (scene,) = read(cfg)
     assert [p.track_id for p in scene.frames[0].persons] == [2]
@@ -164,7 +164,7 @@ def test_cad_track_twice_in_a_frame(tmp_path):
 
 def test_cad_bad_box_skip_is_counted(tmp_path, caplog):
     cfg, path = cad_file(tmp_path, GOOD_CAD_ROW + "1 100 100 100 250 1 4 2 1\n1 200 100 250 250 1 4 3 1\n")
-    cfg.skip_bad_boxes = True
+    cfg.invalid = "skip"
     with caplog.at_level(logging.WARNING, logger="pairint.data.readers.social_cad"):
         (scene,) = read(cfg)
     assert scene.frames[0].interactions == {(1, 3): 0}
@@ -369,3 +369,19 @@ def test_bad_fps_in_conf(tmp_path):
     shutil.copytree(FIXTURES / "cvml" / "groups", tmp_path / "c")
     with raises_naming("meet.xml", "data.fps must be a positive number"):
         read(data_cfg("caviar", tmp_path / "c", fps=0), ["meet"])
+
+
+def test_skip_bad_boxes_is_the_older_spelling_of_invalid_skip(tmp_path):
+    cfg, path = cad_file(tmp_path, GOOD_CAD_ROW + "1 100 100 100 250 1 4 2 1\n")
+    with raises_naming(f"{path}:2", "zero or negative size"):
+        read(cfg)
+    cfg.skip_bad_boxes = True
+    (scene,) = read(cfg)
+    assert [p.track_id for p in scene.frames[0].persons] == [1]
+
+
+def test_mot_error_quotes_only_an_excerpt_of_a_long_row(tmp_path):
+    cfg, path = mot_file(tmp_path, GOOD_MOT_ROW + "1," + "x" * 5000 + "\n")
+    with pytest.raises(DataError) as info:
+        read(cfg)
+    assert f"{path}:2" in str(info.value) and len(str(info.value)) < len(str(path)) + 200

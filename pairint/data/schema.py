@@ -92,14 +92,21 @@ class Scene:
         return sum(len(f.persons) for f in self.frames)
 
 
+_NOT_NUMBERS = (bool, np.bool_, str, bytes)
+
+
 def checked_box(values, where: str) -> tuple[float, float, float, float]:
     """Return (x, y, w, h) as floats or raise DataError naming ``where`` (file and record). Booleans are not
     numbers here (JSON ``[true, true, true, true]`` is not the box (1, 1, 1, 1)), nor are strings (readers of
     text formats convert their tokens first)."""
     try:
-        if isinstance(values, (str, bytes)) or any(isinstance(v, (bool, np.bool_, str, bytes)) for v in values):
+        if isinstance(values, (str, bytes)):
             raise TypeError("not numbers")
-        x, y, w, h = (float(v) for v in values)
+        x, y, w, h = values
+        for v in (x, y, w, h):
+            if isinstance(v, _NOT_NUMBERS):
+                raise TypeError("not numbers")
+        x, y, w, h = float(x), float(y), float(w), float(h)
     except (TypeError, ValueError) as exc:
         raise DataError(f"{where}: box must be 4 numbers x, y, w, h, got {excerpt(values)}") from exc
     if not all(math.isfinite(v) for v in (x, y, w, h)):

@@ -117,6 +117,9 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
             raise DataError(f"{where}: id {track} appears twice in frame {frame}{hint}")
         persons[track] = Person(track_id=track, box=box)
 
+    if not rows and skips.counts:  # say why nothing is left (the validator would only say "no frames")
+        reasons = ", ".join(f"{n} {reason}" for reason, n in sorted(skips.counts.items()))
+        raise DataError(f"{path}: no boxes left: {reasons}")
     video, images = _media(root, name, cfg)
     width, height, fps = _geometry(cfg, video, images, path)
     frames = []
