@@ -16,7 +16,7 @@ from scipy.sparse.csgraph import connected_components
 from pairint.cli import main
 from pairint.config import load_config
 from pairint.data.readers import load_scenes
-from pairint.data.schema import INTERACTION_TYPES
+from pairint.data.schema import INTERACTION_TYPES, DataError
 from pairint.data.video import FrameReader
 from pairint.inference.infer import infer_command
 from pairint.inference.pipeline import Pipeline
@@ -365,10 +365,11 @@ def test_infer_tracks_a_mot_file_of_untracked_detections(models, demo_scene, tmp
     confirmed = [r for r in recs[0] if r["persons"]]
     assert confirmed and all(p["id"] >= 0 for r in confirmed for p in r["persons"])
     assert 1 < len(confirmed[-1]["persons"]) <= len(scene.frames[-1].persons)  # newcomers still unconfirmed
-    # the det.txt's detector threshold: every row has conf 1, so 2 drops them all
-    infer_command(load_config("infer", [*common, f"boxes={det}", f"out={tmp_path / 'strict'}", "boxes_min_confidence=2"]))
-    strict = [json.loads(line) for line in (tmp_path / "strict" / "frames.jsonl").read_text().splitlines()]
-    assert len(strict) == len(scene.frames) and not any(r["persons"] for r in strict)
+    # the det.txt's detector threshold: every row has conf 1, so 2 drops them all, which is an error naming
+    # the file (never an empty success)
+    with pytest.raises(DataError, match=r"det.txt: no boxes left.*below data.min_confidence"):
+        infer_command(load_config("infer", [*common, f"boxes={det}", f"out={tmp_path / 'strict'}",
+                                            "boxes_min_confidence=2"]))
 
 
 def test_infer_reports_bad_inputs(models, tmp_path):

@@ -284,8 +284,11 @@ def validate_scene(scene: Scene, *, invalid: str = "error", box_margin: float = 
                 raise DataError(f"{fwhere}: frame indices must increase (after frame {prev_index})")
             sink.add("frames out of order or repeated", fwhere)
             continue
-        keep = check_frame(frame.boxes(), frame.track_ids(), frame.time, frame.width, frame.height, fwhere,
-                           prev_time=prev_time, box_margin=box_margin, invalid=invalid, skips=sink)
+        if any(p.box is None for p in frame.persons):
+            keep = check_ground_frame(frame, fwhere, prev_time, invalid, sink)
+        else:
+            keep = check_frame(frame.boxes(), frame.track_ids(), frame.time, frame.width, frame.height, fwhere,
+                               prev_time=prev_time, box_margin=box_margin, invalid=invalid, skips=sink)
         if keep is None:
             continue
         if not keep.all():
@@ -306,3 +309,38 @@ def validate_scene(scene: Scene, *, invalid: str = "error", box_margin: float = 
     if not any(f.persons for f in kept_frames):
         raise DataError(f"{where}: no person boxes in {len(kept_frames)} frames (scene {scene.name})")
     return scene
+
+
+MAX_GROUND_M = 1e4  # a ground position farther than 10 km from the origin is a unit or parsing error
+
+
+def check_ground_frame(frame: Frame, where: str, prev_time: float | None, invalid: str, sink) -> np.ndarray | None:
+    """:func:`check_frame` for a frame of box-less persons (ETH/UCY): every person has a finite ground
+    position (and velocity, where given) within MAX_GROUND_M, unique track ids, a finite increasing time."""
+    def problem(reason: str, detail: str) -> None:
+        if invalid == "error":
+            raise DataError(f"{where}: {detail}")
+        sink.add(reason, f"{where}: {detail}")
+
+    t = float(frame.time)
+    if not math.isfinite(t) or (prev_time is not None and not t > prev_time):
+        problem("frames whose time does not increase", f"frame time {t!r} is not finite or not after {prev_time!r}")
+        return None
+    keep = np.ones(len(frame.persons), dtype=bool)
+    seen: set[int] = set()
+    for i, p in enumerate(frame.persons):
+        values = [*(p.ground or ()), *(p.ground_velocity or ())]
+        if p.box is not None or p.ground is None:
+            reason, detail = "persons without a ground position", "a frame mixes box and box-less persons"
+        elif not all(math.isfinite(v) and abs(v) < MAX_GROUND_M for v in values):
+            reason, detail = "persons with a bad ground position", f"ground position {excerpt(values)} is not finite and sane"
+        elif p.track_id in seen:
+            reason, detail = "persons whose track id repeats in the frame", f"track id {p.track_id} appears twice"
+        else:
+            seen.add(p.track_id)
+            continue
+        if invalid == "error":
+            raise DataError(f"{where} person {i} (id {p.track_id}): {detail}")
+        sink.add(reason, f"{where} person {i}: {detail}")
+        keep[i] = False
+    return keep

@@ -16,7 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 from pairint.data.pair_table import PairTable
 from pairint.data.readers import scene_names
 from pairint.data.schema import Scene
-from pairint.io import atomic_write, remove_stale_temp_files, safe_name
+from pairint.io import remove_stale_temp_files, safe_name
 
 log = logging.getLogger(__name__)
 CACHE_VERSION = 5  # bump when a feature definition changes outside the modules below
