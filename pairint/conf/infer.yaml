@@ -11,8 +11,8 @@ boxes: null                 # person boxes with track ids: CVML .xml or MOT .txt
 boxes_min_confidence: null  # MOT rows with a lower conf are dropped (a det.txt's detector threshold); null:
                             # conf/data/mot.yaml's min_confidence
 out: runs/infer
-stage1: runs/demo/stage1/best.ckpt
-stage2: runs/demo/stage2/best.ckpt   # null: Stage 1 and groups only, no interaction types
+stage1: pretrained   # a best.ckpt, or `pretrained`: the model shipped in the package (MODEL_CARD.md)
+stage2: pretrained   # likewise; null: Stage 1 and groups only, no interaction types
 fps: null                   # null: from the box file's data config (PETS 2009: 7), else the video header
 start_frame: 0              # first frame position to process (0-based)
 max_frames: null            # stop after this many frames

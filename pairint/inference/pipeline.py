@@ -28,7 +28,7 @@ from pairint.data.schema import INTERACTION_TYPES
 from pairint.features.appearance import build_backbone, extract_person_features
 from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
 from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
-from pairint.models.checkpoints import load_stage1, load_stage2
+from pairint.models.checkpoints import PRETRAINED, load_stage1, load_stage2
 from pairint.data.grouping import groups_of_index_pairs, majority_type
 from pairint.models.temporal_smoothing import StreamingPairSmoother
 from pairint.perception.iou_tracker import IouTracker
@@ -164,6 +164,12 @@ class Pipeline:
         stage1 = load_stage1(stage1_path)
         stage2 = load_stage2(stage2_path) if stage2_path else None
         return cls(stage1, stage2, cfg)
+
+    @classmethod
+    def from_pretrained(cls, **overrides) -> Pipeline:
+        """The default models shipped inside the package (trained on the mix of datasets; see
+        pairint/models/pretrained/MODEL_CARD.md), with pipeline ``overrides`` as in :meth:`from_checkpoints`."""
+        return cls.from_checkpoints(PRETRAINED, PRETRAINED, **overrides)
 
     def _threshold(self, value, temporal: dict) -> float:
         """The override, else the threshold chosen on val for this smoothing window (the checkpoint's own

@@ -4,14 +4,18 @@ file. The runtime loads models through here and nothing else."""
 
 from __future__ import annotations
 
+import json
 import pickle
 import zipfile
 from pathlib import Path
 from typing import TypeVar
 
 import torch
+from safetensors import SafetensorError, safe_open
+from safetensors.torch import save_file
 from torch.utils.flop_counter import FlopCounterMode
 
+from pairint.io import atomic_write
 from pairint.models.base_module import PairintModule
 from pairint.models.stage1_module import Stage1Module
 from pairint.models.stage2_module import Stage2Module
@@ -25,12 +29,15 @@ class CheckpointError(ValueError):
 
 
 def read_checkpoint(path) -> dict:
-    """The checkpoint dict of ``path``, read with ``weights_only=True`` (tensors and plain containers only)."""
+    """The checkpoint dict of ``path``, read with ``weights_only=True`` (tensors and plain containers only);
+    a ``.safetensors`` file (the shipped models: tensors plus a JSON header) is read without any pickle."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"checkpoint={path}: no such file")
     if path.stat().st_size == 0:
         raise CheckpointError(f"checkpoint={path}: the file is empty")
+    if path.suffix == ".safetensors":
+        return read_safetensors(path)
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as exc:
@@ -43,6 +50,33 @@ def read_checkpoint(path) -> dict:
     if not isinstance(ckpt, dict) or "state_dict" not in ckpt:
         raise CheckpointError(f"checkpoint={path}: not a pairint / Lightning checkpoint (no state_dict)")
     return ckpt
+
+
+HEADER_KEY = "pairint"  # the safetensors metadata entry holding the JSON header
+
+
+def read_safetensors(path: Path) -> dict:
+    """A checkpoint dict from a safetensors file: its tensors, and hyper-parameters and pairint extras from
+    the JSON header."""
+    try:
+        with safe_open(str(path), framework="pt") as f:
+            header = json.loads((f.metadata() or {})[HEADER_KEY])
+            state = {k: f.get_tensor(k) for k in f.keys()}
+    except (KeyError, json.JSONDecodeError, SafetensorError, OSError, ValueError) as exc:
+        raise CheckpointError(f"checkpoint={path}: not a pairint safetensors model (needs tensors and a "
+                              f"'{HEADER_KEY}' JSON header: {type(exc).__name__})") from exc
+    if not isinstance(header, dict) or not isinstance(header.get("hyper_parameters"), dict):
+        raise CheckpointError(f"checkpoint={path}: its '{HEADER_KEY}' header has no hyper_parameters")
+    return {"state_dict": state, "hyper_parameters": header["hyper_parameters"], "pairint": header.get("pairint", {}),
+            "epoch": header.get("epoch")}
+
+
+def write_safetensors(ckpt: dict, path: Path) -> None:
+    """Tensors to ``path`` (safetensors) with the hyper-parameters and pairint extras as a JSON header."""
+    header = {"hyper_parameters": ckpt.get("hyper_parameters") or {}, "pairint": ckpt.get("pairint") or {},
+              "epoch": ckpt.get("epoch")}
+    state = {k: v.detach().contiguous() for k, v in ckpt["state_dict"].items()}
+    atomic_write(Path(path), lambda p: save_file(state, str(p), metadata={HEADER_KEY: json.dumps(header, default=list)}))
 
 
 def checkpoint_kind(ckpt: dict) -> str | None:
@@ -81,12 +115,29 @@ def load_module(cls: type[M], path, strict: bool = True) -> M:
     return model
 
 
+# The default models shipped inside the package (tensors + JSON header; see pretrained/MODEL_CARD.md and
+# `make pretrained`): `stage1=pretrained` / `stage2=pretrained` name them.
+PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
+PRETRAINED = "pretrained"
+
+
+def checkpoint_path(path, kind: str) -> Path:
+    """``path``, or for ``pretrained`` the shipped model of ``kind``."""
+    if str(path) != PRETRAINED:
+        return Path(path)
+    shipped = PRETRAINED_DIR / f"{kind}.safetensors"
+    if not shipped.is_file():
+        raise CheckpointError(f"{kind}=pretrained: this installation ships no {shipped.name} "
+                              "(rebuild it with `make pretrained`, or give a checkpoint file)")
+    return shipped
+
+
 def load_stage1(path) -> Stage1Module:
-    return load_module(Stage1Module, path)
+    return load_module(Stage1Module, checkpoint_path(path, "stage1"))
 
 
 def load_stage2(path) -> Stage2Module:
-    return load_module(Stage2Module, path)
+    return load_module(Stage2Module, checkpoint_path(path, "stage2"))
 
 
 def stage1_cost(model: Stage1Module) -> dict:

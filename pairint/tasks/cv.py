@@ -145,7 +145,7 @@ def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray) -> dict:
         sub_ev = GroupEvaluator(sub.frame_keys(), sub.track_a, sub.track_b, sub.interacting)
         t = temporal_thresholds(prob[rest], sub, sub_ev, cfg)[window_s]
         decided[~rest] = smoothed_prob[~rest] >= t
-    report = {**pair_scores(decided.astype(np.float64), y, 0.5), **ev.scores(decided),
+    report = {**pair_scores(decided.astype(np.float64), y, 0.5), **ev.scores(decided), **ev.correctness(decided),
               "pair_ap": pair_scores(smoothed_prob, y, 0.5)["pair_ap"]}
     report["calibration_error"] = expected_calibration_error(prob, y)
     report["calibration_error_raw"] = expected_calibration_error(raw, y)

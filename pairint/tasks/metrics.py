@@ -84,6 +84,17 @@ class GroupEvaluator:
         self._memo[k][key] = res
         return res
 
+    def correctness(self, edges_mask: np.ndarray) -> dict[str, float]:
+        """Group correctness F1 (DANTE / T-DANTE protocol, :func:`group_correctness_scores`) at the 2/3
+        criterion and at 1 (exact groups), over this evaluator's frames."""
+        edges_mask = np.asarray(edges_mask, dtype=bool)
+        frames = []
+        for idx, persons, true in self.frames:
+            e = edges_mask[idx]
+            frames.append((connected_groups(persons, zip(self.ta[idx][e].tolist(), self.tb[idx][e].tolist())), true))
+        return {"group_correctness_f1_2of3": group_correctness_scores(frames, 2 / 3)["group_f1"],
+                "group_correctness_f1_1": group_correctness_scores(frames, 1.0)["group_f1"]}
+
     def scores(self, edges_mask: np.ndarray, iou: float = 0.5) -> dict[str, float]:
         """membership_accuracy (micro over persons) and group_f1 (groups of >= 2 members, IoU >= iou)."""
         edges_mask = np.asarray(edges_mask, dtype=bool)

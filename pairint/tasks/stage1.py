@@ -223,6 +223,7 @@ def stage1_report(model: Stage1Module, table: PairTable, ev: GroupEvaluator, cfg
         ps = smoothed(table, prob, w)
         variants[w] = {**pair_scores(ps, y, tw), **ev.scores(ps >= tw), "threshold": tw, "window_s": w}
     report = dict(variants[float(temporal_cfg["window_s"])])
+    report.update(ev.correctness(smoothed(table, prob, report["window_s"]) >= report["threshold"]))
     report.update(n_frames=len(ev.frames), n_pairs=int(len(table)), n_persons=int(ev.n_persons))
     report["per_frame"] = variants[0.0]
     report["calibration_error"] = expected_calibration_error(prob, y)
