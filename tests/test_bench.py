@@ -6,8 +6,9 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
-from pairint.bench import bench_command, padded_persons
+from pairint.bench import CASES, bench_command, padded_persons
 from pairint.config import load_config
 
 
@@ -47,6 +48,22 @@ def test_bench_flow_is_overridable(tmp_path):
     assert report["default_config"]["flow"]["scale"] == 0.25
     names = [r["name"] for r in report["rows"]]
     assert not any(n.startswith(("detector", "stage2 with backbone")) for n in names)  # switched off in conf
+
+
+def test_bench_cases_run_a_subset_in_registry_order(tmp_path):
+    cfg = load_config("bench", [f"out={tmp_path}", "frames=3", "warmup=1", "source=synthetic",
+                                "cases=[tracker,stage1_crowd]", "crowd_persons=5"])
+    table = bench_command(cfg)
+    report = json.loads((tmp_path / "bench.json").read_text())
+    names = [r["name"] for r in report["rows"]]
+    assert list(CASES).index("stage1_crowd") < list(CASES).index("tracker")
+    assert [n.split(" (")[0] for n in names] == ["stage1 MLP + grouping", "stage1 features + MLP + grouping", "tracker"]
+    assert report["stage1_crowd_ms_median"] == report["rows"][0]["median_ms"]
+    assert report["end_to_end_fps"] is None and "end-to-end FPS" not in table  # end_to_end did not run
+    assert report["models"]["stage1"] and report["default_config"]["flow"]  # reported whichever cases ran
+    with pytest.raises(ValueError, match="unknown \\['bogus'\\]"):
+        bench_command(load_config("bench", [f"out={tmp_path / 'bad'}", "source=synthetic", "cases=[tracker,bogus]"]))
+    assert not (tmp_path / "bad").exists()
 
 
 def test_padding_keeps_the_lowest_ids_or_adds_jittered_copies():

@@ -1,4 +1,5 @@
-# `pairint bench out=DIR [frames=N warmup=N] [flow=farneback|dis] [flow.scale=S] [source=vtest|demo|synthetic]`
+# `pairint bench out=DIR [frames=N warmup=N] [flow=farneback|dis] [flow.scale=S] [source=vtest|demo|synthetic]
+#  [cases=[flow,end_to_end]]`
 # Measured per-stage latency and end-to-end FPS; writes out/bench.json and prints the table.
 # Builds on conf/infer.yaml: the pipeline, tracker, threads and box-file settings are the same.
 defaults:
@@ -8,6 +9,9 @@ defaults:
   - override detector: hog  # the detector row (`~detector` on the command line skips it)
 
 out: runs/bench
+cases: null                 # null: every row; or a subset of the registered cases (pairint.bench.cases), run in
+                            # their order: flow, stage1_features, stage2_motion_features, stage2_features,
+                            # stage1, stage1_crowd, stage2, stage2_backbone, detector, tracker, end_to_end
 source: auto                # auto: vtest when the files exist, else demo | vtest | demo | synthetic
 video: ../shared/data/pets2009/vtest.avi
 boxes: ../shared/data/pets2009/PETS2009-S2L1.xml
