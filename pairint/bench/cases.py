@@ -182,7 +182,7 @@ def flow_rows(ctx: BenchContext) -> list[dict]:
     for backend in ctx.cfg.flow_grid.backends:
         for scale in ctx.cfg.flow_grid.scales:
             fcfg = flow_config_at(str(backend), float(scale))
-            ms = ctx.timed(lambda i: dense_flow(ctx.frame(i)[0], ctx.frame(i + 1)[0], fcfg, ctx.frame(i + 1)[1]))
+            ms = ctx.timed(lambda i, fcfg=fcfg: dense_flow(ctx.frame(i)[0], ctx.frame(i + 1)[0], fcfg, ctx.frame(i + 1)[1]))
             rows.append(row(f"flow {backend} x{float(scale):g}", ms, f"compensation={fcfg.compensation}"))
     return rows
 
