@@ -7,7 +7,11 @@ import os
 from collections.abc import Mapping
 from pathlib import Path
 
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
+
+from pairint.io import atomic_write_text
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
 # The YAML config groups ship inside the package, so a wheel install finds them without the source tree.
@@ -25,9 +29,6 @@ def load_config(name: str, overrides: list[str] | None = None) -> DictConfig:
     A config file saved by a run (``out/config.yaml``, a sweep's best trial) can be passed back as
     ``config=PATH``: it becomes the base and further overrides apply on top.
     """
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-
     overrides = list(overrides or [])
     base_file = None
     rest = []
@@ -69,8 +70,6 @@ def _dotlist_for_saved(cfg: DictConfig, overrides: list[str], where: Path) -> Di
 
 def save_config(cfg: DictConfig, path: Path) -> None:
     """Write the resolved config atomically (private ``_`` keys left out)."""
-    from pairint.io import atomic_write_text
-
     atomic_write_text(Path(path), OmegaConf.to_yaml(OmegaConf.create(resolved(cfg))))
 
 

@@ -31,6 +31,7 @@ import torch
 import torch.nn.functional as F
 from omegaconf import DictConfig, OmegaConf
 from torch import nn
+from torch.utils.flop_counter import FlopCounterMode
 
 from pairint.config import conf_dir, plain
 from pairint.data.schema import DataError
@@ -521,8 +522,6 @@ def backbone_flops(backbone: FrozenBackbone) -> int:
     most papers report), and counts only the matmul/convolution-like ops it knows (not activations, pooling
     or normalisation).
     """
-    from torch.utils.flop_counter import FlopCounterMode
-
     x = torch.zeros((1, *backbone.input_size), device=backbone.device)
     counter = FlopCounterMode(display=False)
     with counter, torch.no_grad():

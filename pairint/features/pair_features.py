@@ -11,7 +11,10 @@ import numpy as np
 from omegaconf import DictConfig
 
 from pairint.config import plain
+from pairint.features.flow import FlowEstimator
 from pairint.features.geometry import STAGE1_FEATURE_NAMES, STAGE2_BOX_FEATURE_NAMES, stage1_pair_features, stage2_box_features
+from pairint.features.motion import (FEATURE_NAMES, FEATURE_SETS, TRACK_FEATURE_NAMES, Stage2FeatureConfig,
+                                    TrackHistory, pair_motion_features, pair_track_features)
 
 
 class Stage1Featurizer:
@@ -23,13 +26,9 @@ class Stage1Featurizer:
             raise ValueError(f"stage 1 features.set={features_cfg.set!r}: expected geometry or geometry+track")
         self.use_track = "track" in parts
         if self.use_track:
-            from pairint.features.motion import Stage2FeatureConfig
-
             self.motion_cfg = Stage2FeatureConfig.from_config({**plain(motion_cfg), "set": "both"})
         self.names = list(STAGE1_FEATURE_NAMES)
         if self.use_track:
-            from pairint.features.motion import TRACK_FEATURE_NAMES
-
             wanted = list(features_cfg.get("track_columns") or TRACK_FEATURE_NAMES)
             unknown = sorted(set(wanted) - set(TRACK_FEATURE_NAMES))
             if unknown:
@@ -41,8 +40,6 @@ class Stage1Featurizer:
     def reset(self) -> None:
         self.history = None
         if self.use_track:
-            from pairint.features.motion import TrackHistory
-
             self.history = TrackHistory.from_config(self.motion_cfg)
 
     def update(self, time: float, ids: np.ndarray, boxes: np.ndarray) -> None:
@@ -54,8 +51,6 @@ class Stage1Featurizer:
         x = stage1_pair_features(self._boxes, ia, ib, width, height, panoramic)
         if self.history is None:
             return x
-        from pairint.features.motion import pair_track_features
-
         vel, valid = self.history.velocities(self._ids)
         track = pair_track_features(vel, valid, self._boxes, ia, ib, self.motion_cfg)[:, self.track_cols]
         return np.hstack([x, track])
@@ -83,31 +78,21 @@ class Stage2Featurizer:
         self.use_box, self.use_flow, self.use_track = stage2_plan(features_cfg)
         self.names: list[str] = list(STAGE2_BOX_FEATURE_NAMES) if self.use_box else []
         if self.use_flow:
-            from pairint.features.motion import FEATURE_NAMES, FEATURE_SETS
-
             self.flow_cols = FEATURE_SETS["motion"]
             self.names += [FEATURE_NAMES[i] for i in self.flow_cols]
         if self.use_flow or self.use_track:
-            from pairint.features.motion import Stage2FeatureConfig
-
             # parsed once: the motion module validates the whole group (set is ours, so pin a valid one)
             self._parsed = Stage2FeatureConfig.from_config({**plain(features_cfg), "set": "both"})
         if self.use_track:
-            from pairint.features.motion import TRACK_FEATURE_NAMES
-
             self.names += list(TRACK_FEATURE_NAMES)
         self.needs_pixels = self.use_flow
         if self.use_flow:
-            from pairint.features.flow import FlowEstimator
-
             self._flow = FlowEstimator(flow_cfg)
         self.reset()
 
     def reset(self) -> None:
         self.history = None
         if self.use_track:
-            from pairint.features.motion import TrackHistory
-
             self.history = TrackHistory.from_config(self._parsed)
         self._prev_grey = self._grey = None  # working-scale grey images of the previous and this frame
         self._prev_time = self._time = None
@@ -132,8 +117,6 @@ class Stage2Featurizer:
         if self.use_box:
             cols.append(stage2_box_features(self._boxes, ia, ib, image_height))
         if self.use_flow:
-            from pairint.features.motion import pair_motion_features
-
             if self._prev_grey is None or self._grey is None:
                 raise ValueError("flow motion features need this frame's and the previous frame's image")
             if self._field is None:
@@ -142,8 +125,6 @@ class Stage2Featurizer:
                                        self._parsed)
             cols.append(f10[:, self.flow_cols])
         if self.history is not None:
-            from pairint.features.motion import pair_track_features
-
             vel, valid = self.history.velocities(self._ids)
             cols.append(pair_track_features(vel, valid, self._boxes, ia, ib, self._parsed))
         return np.hstack(cols).astype(np.float32) if cols else np.zeros((len(ia), 0), np.float32)
