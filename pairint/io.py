@@ -12,6 +12,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
 # ".<target name>.<pid>.<random>.tmp<suffix>": the pid of the writer tells a live write from an orphan
 _TEMP = re.compile(r"^\..+\.(?P<pid>\d+)\.[A-Za-z0-9_]{8}\.tmp[^/]*$")
 _OLD_TEMP = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp[^/]*$")  # written before the pid was in the name
@@ -94,8 +96,6 @@ def atomic_write_json(path: Path, obj) -> Path:
 
 
 def _json_default(o):
-    import numpy as np
-
     if isinstance(o, np.generic):
         return o.item()
     if isinstance(o, np.ndarray):
