@@ -155,6 +155,7 @@ class GroundPlaneEstimator:
         self.refine_tilt = refine_tilt
         self._samples: deque[tuple[float, float]] = deque(maxlen=int(window))
         self._size: tuple[float, float, bool] | None = None
+        self._new_samples = 0
         self.fit: GroundPlaneFit | None = None
         self.horizon_y = 0.0
         self.camera_height_m = self.prior_camera_height_m
@@ -178,11 +179,17 @@ class GroundPlaneEstimator:
         if size != self._size:
             self._samples.clear()
             self._size = size
+            self.fit = None
         boxes = np.asarray(boxes_xywh, dtype=np.float64).reshape(-1, 4)
         foot = boxes[:, 1] + boxes[:, 3]
         whole = (boxes[:, 3] > 0) & (foot < height - 1.0) & (boxes[:, 1] > 1.0)
         self._samples.extend(zip(foot[whole].tolist(), boxes[whole, 3].tolist()))
-        self._refit()
+        self._new_samples += int(whole.sum())
+        # refit when the samples have grown by a tenth since the last fit (at least min_samples new ones):
+        # a fit every frame would cost a robust least-squares solve per frame for a plane that barely moves
+        if self.fit is None or self._new_samples >= max(self.min_samples, len(self._samples) // 10):
+            self._refit()
+            self._new_samples = 0
         return self.fit
 
     def _refit(self) -> None:
