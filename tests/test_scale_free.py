@@ -1,0 +1,130 @@
+"""Scale-free pair cues: invariance to image / person scale and translation, symmetry, depth cues; TimeClose."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pairint.features.scale_free import (
+    SCALE_FREE_FEATURE_NAMES,
+    TimeClose,
+    heading_alignment,
+    scale_free_pair_features,
+)
+
+RNG = np.random.default_rng(7)
+
+
+def random_scene(n=6, width=640.0):
+    x = RNG.uniform(0, width - 60, n)
+    h = RNG.uniform(40, 200, n)
+    y = RNG.uniform(0, 300, n)
+    boxes = np.stack([x, y, 0.4 * h, h], axis=1)
+    vel = RNG.normal(0, 0.5, (n, 2))          # box heights per second
+    ground = RNG.uniform(-5, 5, (n, 2))
+    gvel = RNG.normal(0, 1, (n, 2))
+    ia, ib = np.triu_indices(n, 1)
+    return boxes, vel, ground, gvel, ia, ib
+
+
+def features(boxes, vel, ground, gvel, ia, ib, **kw):
+    return scale_free_pair_features(boxes, ia, ib, velocities_hps=vel, ground=ground, ground_velocities=gvel,
+                                    time_close_s=np.arange(len(ia), dtype=float), **kw)
+
+
+def test_all_names_present_in_order_when_every_input_is_given():
+    out = features(*random_scene())
+    assert out.names == SCALE_FREE_FEATURE_NAMES
+    assert out.values.shape == (15, len(SCALE_FREE_FEATURE_NAMES))
+
+
+@pytest.mark.parametrize("scale", [2.0, 3.0, 0.37])
+@pytest.mark.parametrize("panoramic", [False, True])
+def test_scaling_every_box_and_the_image_changes_nothing(scale, panoramic):
+    boxes, vel, ground, gvel, ia, ib = random_scene()
+    base = features(boxes, vel, ground, gvel, ia, ib, width=640.0, panoramic=panoramic).values
+    scaled = features(boxes * scale, vel, ground, gvel, ia, ib, width=640.0 * scale, panoramic=panoramic).values
+    np.testing.assert_allclose(scaled, base, rtol=1e-6, atol=1e-9)
+
+
+def test_translating_the_scene_changes_nothing():
+    boxes, vel, ground, gvel, ia, ib = random_scene()
+    base = features(boxes, vel, ground, gvel, ia, ib).values
+    moved = boxes + np.array([123.0, -45.0, 0.0, 0.0])
+    out = features(moved, vel, ground + np.array([10.0, -3.0]), gvel, ia, ib).values
+    np.testing.assert_allclose(out, base, rtol=1e-9, atol=1e-9)
+
+
+def test_swapping_a_and_b_changes_nothing():
+    boxes, vel, ground, gvel, ia, ib = random_scene()
+    ab = features(boxes, vel, ground, gvel, ia, ib).values
+    ba = features(boxes, vel, ground, gvel, ib, ia).values
+    np.testing.assert_allclose(ba, ab, rtol=1e-12, atol=1e-12)
+
+
+def test_panorama_wraps_the_short_way_round():
+    width = 1000.0
+    boxes = np.array([[5.0, 100, 40, 100], [width - 45.0, 100, 40, 100]])  # centres 25 and 975: 50 apart
+    out = scale_free_pair_features(boxes, np.array([0]), np.array([1]), width=width, panoramic=True)
+    assert out.column("center_dist_over_height")[0] == pytest.approx(0.5)
+    flat = scale_free_pair_features(boxes, np.array([0]), np.array([1]))
+    assert flat.column("center_dist_over_height")[0] == pytest.approx(9.5)
+
+
+def test_pair_at_different_depths_has_larger_foot_and_height_cues():
+    # a level camera: a nearer person is taller and stands lower in the image
+    same_depth = np.array([[100.0, 200, 40, 100], [160.0, 200, 40, 100]])
+    different = np.array([[100.0, 200, 40, 100], [160.0, 260, 64, 160]])
+    ia, ib = np.array([0]), np.array([1])
+    s = scale_free_pair_features(same_depth, ia, ib)
+    d = scale_free_pair_features(different, ia, ib)
+    assert d.column("foot_diff_over_height")[0] > s.column("foot_diff_over_height")[0] + 0.3
+    assert d.column("abs_log_height_ratio")[0] > s.column("abs_log_height_ratio")[0] + 0.3
+    assert s.column("v_overlap")[0] == pytest.approx(1.0)
+
+
+def test_heading_alignment_is_zero_for_a_still_person_and_signed_otherwise():
+    va = np.array([[1.0, 0.0], [1.0, 0.0], [1.0, 0.0], [0.05, 0.0]])
+    vb = np.array([[2.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [1.0, 0.0]])
+    np.testing.assert_allclose(heading_alignment(va, vb, 0.2), [1.0, -1.0, 0.0, 0.0], atol=1e-12)
+
+
+def test_only_given_inputs_give_columns_and_bad_input_is_an_error():
+    boxes, vel, ground, gvel, ia, ib = random_scene()
+    out = scale_free_pair_features(None, ia, ib, ground=ground)
+    assert out.names == ("ground_distance_m",)
+    with pytest.raises(KeyError, match="not computed"):
+        out.column("v_overlap")
+    with pytest.raises(ValueError, match="positive heights"):
+        scale_free_pair_features(np.array([[0.0, 0, 1, 0], [0, 0, 1, 1]]), np.array([0]), np.array([1]))
+    with pytest.raises(ValueError, match="panoramic"):
+        scale_free_pair_features(boxes, ia, ib, panoramic=True)
+    with pytest.raises(ValueError, match="nothing to compute"):
+        scale_free_pair_features(None, ia, ib)
+
+
+def test_time_close_counts_seconds_of_the_current_close_run():
+    tc = TimeClose(cap_s=3.0, max_gap_s=0.5)
+    keys = [(1, 2), (1, 3)]
+    assert list(tc.update(0.0, keys, [True, False])) == [0.0, 0.0]
+    assert list(tc.update(0.4, keys, [True, True])) == pytest.approx([0.4, 0.0])
+    assert list(tc.update(0.8, keys, [True, True])) == pytest.approx([0.8, 0.4])
+    assert list(tc.update(1.2, keys, [False, True])) == pytest.approx([0.0, 0.8])  # (1, 2) apart: run over
+    assert list(tc.update(1.6, keys, [True, True])) == pytest.approx([0.0, 1.2])
+    assert list(tc.update(9.0, keys[1:], [True])) == pytest.approx([0.0])  # gap of 7.4 s > max_gap: restart
+    assert list(tc.update(9.4, keys[1:], [True])) == pytest.approx([0.4])
+    tc2 = TimeClose(cap_s=1.0)
+    for t in np.arange(0, 5, 0.4):
+        out = tc2.update(t, keys[:1], [True])
+    assert out[0] == 1.0  # capped
+    with pytest.raises(ValueError, match="backwards"):
+        tc2.update(1.0, keys[:1], [True])
+
+
+def test_time_close_is_the_same_at_any_frame_rate():
+    def run(fps):
+        tc, out = TimeClose(cap_s=10.0, max_gap_s=0.5), 0.0
+        for k in range(round(4 * fps) + 1):
+            out = tc.update(k / fps, [(1, 2)], [True])[0]
+        return out
+    assert run(2.5) == pytest.approx(4.0) and run(30.0) == pytest.approx(4.0)
