@@ -70,6 +70,11 @@ class PairTable:
     frames: list[tuple[list[int], list[set[int]]]]  # per frame: person ids, true groups (>= 2 members)
     frame_time: np.ndarray
 
+    def pair_index(self) -> np.ndarray:
+        """A dense index per distinct (a, b) pair of the table."""
+        _, inverse = np.unique(np.stack([self.a, self.b], axis=1), axis=0, return_inverse=True)
+        return inverse.ravel()
+
     def subset_frames(self, keep: np.ndarray) -> "PairTable":
         """The table restricted to the frames whose position is in ``keep`` (renumbered)."""
         keep = np.asarray(sorted(set(int(k) for k in keep)))
@@ -195,16 +200,18 @@ def dv_edges(table: PairTable, d_max: float, v_max: float) -> np.ndarray:
     return (table.x[:, 0] < d_max) & (table.x[:, 1] < v_max)
 
 
-def tune_dv(tables: list[PairTable]) -> tuple[float, float]:
-    """D, V maximising the mean group F1 (2/3) over the training tables."""
-    rows = [frame_rows(t) for t in tables]
-    best, best_dv = -1.0, (1.0, 0.5)
-    for d in D_GRID:
-        for v in V_GRID:
-            score = np.mean([group_scores(t, dv_edges(t, d, v), r)["f1@2/3"] for t, r in zip(tables, rows)])
-            if score > best + 1e-12:
-                best, best_dv = score, (float(d), float(v))
-    return best_dv
+def dv_grid_scores(table: PairTable) -> dict[tuple[float, float], float]:
+    """Group F1 (2/3) of the D/V rule for every grid point on one table (computed once, reused by folds)."""
+    rows = frame_rows(table)
+    return {(float(d), float(v)): group_scores(table, dv_edges(table, d, v), rows)["f1@2/3"]
+            for d in D_GRID for v in V_GRID}
+
+
+def tune_dv(grids: list[dict[tuple[float, float], float]]) -> tuple[float, float]:
+    """D, V maximising the mean group F1 (2/3) over the training tables' grids (ties: first in grid order)."""
+    keys = list(grids[0])
+    means = [np.mean([g[k] for g in grids]) for k in keys]
+    return keys[int(np.argmax(means))]
 
 
 # ------------------------------------------------------------------------------------------ (b) learned
@@ -227,20 +234,23 @@ def predict(model, table: PairTable) -> np.ndarray:
 
 
 def smooth(table: PairTable, prob: np.ndarray, tau: float) -> np.ndarray:
-    """Causal EMA of each pair's probability over its past frames (a gap over 1 s restarts it)."""
+    """Causal EMA of each pair's probability over its past frames (a gap over 1 s restarts it); vectorised
+    over the pairs of a frame, looping over frames only."""
     if tau <= 0:
         return prob
+    pair = table.pair_index()
+    state = np.zeros(int(pair.max()) + 1 if len(pair) else 0)
+    last = np.full(len(state), -np.inf)
     out = np.empty_like(prob)
-    state: dict[tuple[int, int], tuple[float, float]] = {}
-    for k in range(len(prob)):  # rows are in time order
-        key, t = (int(table.a[k]), int(table.b[k])), float(table.time[k])
-        prev = state.get(key)
-        if prev is None or t - prev[0] > 1.0:
-            s = prob[k]
-        else:
-            s = prev[1] + (1.0 - math.exp(-(t - prev[0]) / tau)) * (prob[k] - prev[1])
-        state[key] = (t, s)
-        out[k] = s
+    for r in frame_rows(table):
+        if not len(r):
+            continue
+        p, t = pair[r], table.time[r]
+        dt = t - last[p]
+        w = np.where(dt > 1.0, 1.0, 1.0 - np.exp(-np.minimum(dt, 1.0) / tau))
+        state[p] = state[p] + w * (prob[r] - state[p])
+        last[p] = t
+        out[r] = state[p]
     return out
 
 
@@ -272,11 +282,12 @@ def learned_predict(train: list[PairTable], test: PairTable) -> tuple[np.ndarray
 
 
 def leave_one_scene_out(tables: dict[str, PairTable]) -> dict:
+    grids = {n: dv_grid_scores(t) for n, t in tables.items()}
     results = {}
     for name in SCENES:
         t0 = timer.time()
         train = [tables[n] for n in SCENES if n != name]
-        d, v = tune_dv(train)
+        d, v = tune_dv([grids[n] for n in SCENES if n != name])
         dv = group_scores(tables[name], dv_edges(tables[name], d, v))
         edges, chosen = learned_predict(train, tables[name])
         learned = group_scores(tables[name], edges)
@@ -299,12 +310,12 @@ def time_split(tables: dict[str, PairTable], n_folds: int = 5) -> dict:
     results = {}
     for name in SCENES:
         t0 = timer.time()
-        folds = time_folds(tables[name], n_folds)
+        blocks = [tables[name].subset_frames(f) for f in time_folds(tables[name], n_folds)]
+        grids = [dv_grid_scores(b) for b in blocks]
         per_fold = {"dv_rule": [], "learned": []}
-        for i, test_frames in enumerate(folds):
-            train = [tables[name].subset_frames(f) for j, f in enumerate(folds) if j != i]
-            test = tables[name].subset_frames(test_frames)
-            d, v = tune_dv(train)
+        for i, test in enumerate(blocks):
+            train = [b for j, b in enumerate(blocks) if j != i]
+            d, v = tune_dv([g for j, g in enumerate(grids) if j != i])
             per_fold["dv_rule"].append(group_scores(test, dv_edges(test, d, v)))
             edges, _ = learned_predict(train, test)
             per_fold["learned"].append(group_scores(test, edges))
