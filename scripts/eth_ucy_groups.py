@@ -14,7 +14,7 @@ five contiguous folds, each fold tested after training on the other four folds o
     over the training scenes, or inner folds of the training time blocks); the held-out data is never
     looked at before its single scoring.
 
-Scores: group correctness (pairint.metrics.group_correctness_scores) at T = 2/3 and T = 1, per frame
+Scores: group correctness (pairint.tasks.metrics.group_correctness_scores) at T = 2/3 and T = 1, per frame
 over groups of two or more, over every frame with at least two persons.
 
     PYTHONPATH=. python scripts/eth_ucy_groups.py [--root ../shared/data/eth_ucy] [--time-split] [--json OUT]
@@ -37,7 +37,7 @@ from sklearn.ensemble import HistGradientBoostingClassifier
 from pairint.data.readers import get_reader
 from pairint.data.schema import Scene
 from pairint.features.scale_free import TimeClose, heading_alignment
-from pairint.metrics import group_correctness_scores
+from pairint.tasks.metrics import group_correctness_scores
 
 REPO = Path(__file__).resolve().parents[1]
 SCENES = ("seq_eth", "seq_hotel", "zara01", "zara02", "students03")
@@ -338,7 +338,7 @@ def table_text(results: dict, title: str) -> str:
 
 
 def load_tables(root: Path) -> dict[str, PairTable]:
-    cfg = OmegaConf.create({"data": OmegaConf.load(REPO / "conf" / "data" / "eth_ucy.yaml")}).data
+    cfg = OmegaConf.create({"data": OmegaConf.load(REPO / "pairint" / "conf" / "data" / "eth_ucy.yaml")}).data
     cfg.root = str(root)
     scenes = get_reader("eth_ucy").read_scenes(root, list(SCENES), cfg)
     return {s.name: pair_table(s) for s in scenes}

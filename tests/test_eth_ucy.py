@@ -19,7 +19,7 @@ README_COUNTS = {"seq_eth": (360, 61), "seq_hotel": (390, 41), "students03": (42
 
 
 def cfg(root: Path, **overrides):
-    c = OmegaConf.create({"data": OmegaConf.load(REPO / "conf" / "data" / "eth_ucy.yaml")}).data
+    c = OmegaConf.create({"data": OmegaConf.load(REPO / "pairint" / "conf" / "data" / "eth_ucy.yaml")}).data
     c.root = str(root)
     for k, v in overrides.items():
         OmegaConf.update(c, k, v, merge=False)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from pairint.metrics import frame_group_precision_recall, group_correctness, group_correctness_scores
+from pairint.tasks.metrics import frame_group_precision_recall, group_correctness, group_correctness_scores
 
 TWO_THIRDS = 2 / 3
 
