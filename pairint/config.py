@@ -14,6 +14,34 @@ PACKAGE_ROOT = Path(__file__).resolve().parent
 PACKAGE_CONF = PACKAGE_ROOT / "conf"
 
 
+# Keys that moved; an override or a saved config using the old name gets an error that says the new one.
+RENAMED = {
+    "model.hidden_dims": "model.net.hidden_dims (Stage 1; Stage 2 with a backbone: model.relation_net.hidden_dims)",
+    "model.mlp_hidden_dims": "model.net.hidden_dims (the Stage 2 network without a backbone)",
+    "model.dropout": "model.net.dropout (Stage 2 with a backbone: model.relation_net.dropout)",
+}
+
+
+def check_renamed(keys, where: str) -> None:
+    """ValueError naming the first old key among ``keys`` (dotted) and its new name."""
+    for key in keys:
+        key = str(key).lstrip("+~")
+        if key in RENAMED:
+            raise ValueError(f"{where}: {key} was renamed: use {RENAMED[key]}")
+
+
+def _dotted_keys(cfg, prefix: str = "") -> list[str]:
+    out = []
+    if isinstance(cfg, DictConfig):
+        for k in cfg.keys():
+            key = f"{prefix}{k}"
+            out.append(key)
+            node = cfg._get_node(k)
+            if isinstance(node, DictConfig):
+                out += _dotted_keys(node, key + ".")
+    return out
+
+
 def conf_dir() -> Path:
     """``$PAIRINT_CONF`` if set, else the config groups shipped in the package (``pairint/conf``)."""
     return Path(os.environ.get("PAIRINT_CONF", PACKAGE_CONF)).resolve()
@@ -29,6 +57,7 @@ def load_config(name: str, overrides: list[str] | None = None) -> DictConfig:
     from hydra.core.global_hydra import GlobalHydra
 
     overrides = list(overrides or [])
+    check_renamed([ov.split("=", 1)[0] for ov in overrides], "override")
     base_file = None
     rest = []
     for ov in overrides:
@@ -40,6 +69,7 @@ def load_config(name: str, overrides: list[str] | None = None) -> DictConfig:
         if not base_file.is_file():
             raise FileNotFoundError(f"config={base_file}: no such file")
         cfg = OmegaConf.load(base_file)
+        check_renamed(_dotted_keys(cfg), f"config={base_file} (written by an older pairint)")
         if rest:
             cfg = OmegaConf.merge(cfg, _dotlist_for_saved(cfg, rest, base_file))
         return cfg

@@ -184,12 +184,14 @@ def test_stage2_with_an_appearance_backbone_types_the_together_pairs(models, dem
     from pairint.config import resolved
     from pairint.models.stage2_module import Stage2Module
     from pairint.models.checkpoints import load_stage1
-
+    from pairint.models.components import build_network
     from pairint.tasks.stage2 import resolve_motion
 
     c2 = load_config("stage2", ["backbone=mobilenetv3", "backbone.pretrained=false", "features=geometry"])
     resolve_motion(c2)
-    stage2 = Stage2Module(spatial_dim=5, person_dim=int(c2.backbone.feature_dim), hidden_dims=(64, 32, 16))
+    net = build_network(c2.model.relation_net, person_dim=int(c2.backbone.feature_dim), spatial_dim=5,
+                        hidden_dims=[64, 32, 16])
+    stage2 = Stage2Module(net=net)
     stage2.extra = {"config": resolved(c2)}
     pcfg = load_config("infer").pipeline
     pcfg.threshold = 0.0

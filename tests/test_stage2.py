@@ -61,7 +61,7 @@ def test_track_motion_needs_no_pixels(tiny_demo, tmp_path):
 
 def test_backbone_run_is_tagged_random(tiny_demo, tmp_path):
     ov = [*tiny_demo, *fast_training(tmp_path), "backbone=mobilenetv3", "backbone.pretrained=false",
-          "trainer.max_epochs=1", "model.hidden_dims=[64,32,16]"]
+          "trainer.max_epochs=1", "model.relation_net.hidden_dims=[64,32,16]"]
     assert main(["train", "stage2", *ov]) == 0
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert m["flops_backbone_per_crop"] > 0
@@ -71,7 +71,7 @@ def test_backbone_run_is_tagged_random(tiny_demo, tmp_path):
     run = mlflow.MlflowClient(f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}").get_run(m["mlflow_run_id"])
     assert run.data.tags["random_weights"] == "true" and run.data.tags["backbone"] == "mobilenetv3"
     model = load_stage2(tmp_path / "run" / "best.ckpt")
-    assert model.hparams.person_dim == 576
+    assert model.person_dim == 576
 
 
 def test_ablation_writes_table(tiny_demo, tmp_path):
@@ -157,7 +157,7 @@ def test_class_without_training_examples_is_never_predicted():
 
 
 def test_appearance_is_extracted_once_per_backbone(tiny_demo, tmp_path, monkeypatch):
-    import pairint.tasks.stage2 as s2
+    import pairint.features.tables as s2  # where the stage 2 tables call the backbone
 
     calls = []
     real = s2.person_appearance

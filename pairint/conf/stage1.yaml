@@ -18,8 +18,11 @@ features:
   track_columns: [track_velocity_diff]
 
 model:
-  hidden_dims: [32, 16]
-  dropout: 0.1
+  net:                    # any network in pairint.models.components.NETWORKS; in_dim comes from the table
+    _target_: pairint.models.components.reweight_mlp.Stage1Net
+    in_dim: ???
+    hidden_dims: [32, 16]
+    dropout: 0.1
 
 loss:
   gamma: 2.0

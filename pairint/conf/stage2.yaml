@@ -18,9 +18,20 @@ features:
   motion: auto              # auto (flow if data.has_frames else track) | flow (dense optical flow) | track (box tracks) | both
 
 model:
-  hidden_dims: [512, 256, 128]   # relation network widths: R = 4 * hd[0]/2 + hd[0]/4 = 1152 (paper)
-  mlp_hidden_dims: [256, 128]    # no-backbone geometric-motion MLP
-  dropout: 0.3
+  # Registered networks (pairint.models.components.NETWORKS); the sizes marked ??? come from the tables.
+  net:                           # backbone=none: geometric-motion features only
+    _target_: pairint.models.components.relation_net.GeometricMotionMLP
+    in_dim: ???
+    hidden_dims: [256, 128]
+    n_classes: 3
+    dropout: 0.3
+  relation_net:                  # with a backbone: both persons' appearance + geometric-motion features
+    _target_: pairint.models.components.relation_net.RelationNet
+    person_dim: ???
+    spatial_dim: ???
+    hidden_dims: [512, 256, 128] # R = 4 * hd[0]/2 + hd[0]/4 = 1152 (paper)
+    n_classes: 3
+    dropout: 0.3
 
 loss:
   gamma: 2.0

@@ -144,7 +144,7 @@ class Pipeline:
             except (KeyError, ValueError) as exc:
                 raise ValueError(f"Stage 2 model: its training feature / flow config (with the overrides) does not "
                                  f"fit this version of pairint ({exc}); retrain it or fix the override") from exc
-            person_dim = int(stage2.hparams.get("person_dim", 0))
+            person_dim = stage2.person_dim
             if person_dim:
                 self.backbone = backbone if backbone is not None else self._backbone(c2, cfg)
                 self.backbone_cfg = OmegaConf.create({**c2.get("backbone", {}), **_non_null(_plain_or_empty(cfg.get("backbone")))})

@@ -13,6 +13,7 @@ import torch
 from torch.utils.flop_counter import FlopCounterMode
 
 from pairint.models.base_module import PairintModule
+from pairint.models.components.registry import build_network
 from pairint.models.stage1_module import Stage1Module
 from pairint.models.stage2_module import Stage2Module
 
@@ -70,8 +71,16 @@ def load_module(cls: type[M], path, strict: bool = True) -> M:
     if version > PairintModule.FORMAT:
         raise CheckpointError(f"checkpoint={path}: format {version} is newer than this pairint reads "
                               f"({PairintModule.FORMAT}); upgrade pairint")
+    hparams = dict(ckpt.get("hyper_parameters") or {})
+    net_cfg = hparams.pop("net", None)
     try:
-        model = cls(**dict(ckpt.get("hyper_parameters") or {}))
+        # the net's saved config names a registered network, or the file refused; files without one
+        # (written before networks were injected) rebuild the default network from their old hparams
+        net = build_network(net_cfg, where=f"checkpoint={path}: hyper_parameters.net") if net_cfg is not None else None
+    except ValueError as exc:
+        raise CheckpointError(str(exc)) from exc
+    try:
+        model = cls(net=net, **hparams)
         model.on_load_checkpoint(ckpt)
         model.load_state_dict(ckpt["state_dict"], strict=strict)
     except (TypeError, RuntimeError, KeyError, ValueError) as exc:
@@ -93,5 +102,5 @@ def stage1_cost(model: Stage1Module) -> dict:
     """Parameters and FLOPs per pair (torch.utils.flop_counter; a multiply-add counts 2)."""
     model.eval()
     with FlopCounterMode(display=False) as fc, torch.no_grad():
-        model(torch.zeros(1, model.hparams.in_dim))
+        model(torch.zeros(1, model.net.in_dim))
     return {"params": int(sum(p.numel() for p in model.parameters())), "flops_per_pair": int(fc.get_total_flops())}

@@ -3,21 +3,34 @@
 from __future__ import annotations
 
 import torch
+from torch import nn
 from torchmetrics.classification import BinaryAveragePrecision, BinaryF1Score
 
 from pairint.models.base_module import PairintModule
+from pairint.models.components.registry import network_config
 from pairint.models.components.reweight_mlp import Stage1Net
 from pairint.models.losses import FocalLoss
 
 
+def legacy_stage1_net(in_dim: int = 7, hidden_dims=(32, 16), dropout: float = 0.1) -> nn.Module:
+    """The network of a checkpoint written before networks were injected (hparams in_dim / hidden_dims /
+    dropout, no ``net``)."""
+    return Stage1Net(int(in_dim), tuple(hidden_dims), float(dropout))
+
+
 class Stage1Module(PairintModule):
+    """Wraps an injected Stage 1 network (a registered ``nn.Module``: pair features (B, D) -> logits (B, 2),
+    with ``in_dim`` and ``set_standardisation``); its build config is saved as the ``net`` hyper-parameter so
+    that pairint.models.checkpoints can rebuild it.
+
+    ``Stage1Module(in_dim=..., hidden_dims=..., dropout=...)`` without ``net`` builds the default network from
+    those (the pre-registry signature, kept for old checkpoints and old callers)."""
+
     KIND = "stage1"
 
     def __init__(
         self,
-        in_dim: int = 7,
-        hidden_dims: tuple[int, ...] = (32, 16),
-        dropout: float = 0.1,
+        net: nn.Module | None = None,
         lr: float = 1e-3,
         weight_decay: float = 1e-4,
         gamma: float = 2.0,
@@ -25,10 +38,18 @@ class Stage1Module(PairintModule):
         feature_names: list[str] | None = None,
         scheduler: str = "none",
         max_epochs: int = 1,
+        **legacy_net_args,
     ):
         super().__init__()
-        self.save_hyperparameters()
-        self.net = Stage1Net(in_dim, hidden_dims, dropout)
+        if net is None:
+            net = legacy_stage1_net(**legacy_net_args)
+        elif legacy_net_args:
+            raise TypeError(f"Stage1Module: pass the network's arguments to the network, not {sorted(legacy_net_args)}")
+        self.save_hyperparameters(ignore=["net", "legacy_net_args"])
+        for key in legacy_net_args:
+            self.hparams.pop(key, None)
+        self.hparams["net"] = network_config(net)  # rebuilt from this on load (registered networks only)
+        self.net = net
         self.loss = FocalLoss(gamma, torch.tensor(class_weights, dtype=torch.float32) if class_weights else None)
         self.val_ap = BinaryAveragePrecision()
         self.val_f1 = BinaryF1Score()

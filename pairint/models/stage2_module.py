@@ -4,11 +4,13 @@ two persons' frozen appearance features (relation network)."""
 from __future__ import annotations
 
 import torch
+from torch import nn
 from torchmetrics import MetricCollection
 from torchmetrics.classification import MulticlassAccuracy, MulticlassF1Score
 
 from pairint.data.schema import INTERACTION_TYPES
 from pairint.models.base_module import PairintModule
+from pairint.models.components.registry import network_config
 from pairint.models.components.relation_net import GeometricMotionMLP, RelationNet
 from pairint.models.losses import FocalLoss
 
@@ -21,19 +23,32 @@ def classification_metrics(n_classes: int) -> MetricCollection:
     })
 
 
+def legacy_stage2_net(spatial_dim: int, person_dim: int = 0, hidden_dims=(512, 256, 128),
+                      mlp_hidden_dims=(256, 128), dropout: float = 0.3,
+                      n_classes: int = len(INTERACTION_TYPES)) -> nn.Module:
+    """The network of a checkpoint written before networks were injected (hparams spatial_dim / person_dim /
+    hidden_dims / mlp_hidden_dims / dropout, no ``net``): the relation network with a backbone, else the MLP."""
+    if int(person_dim) > 0:
+        return RelationNet(int(person_dim), int(spatial_dim), tuple(hidden_dims), int(n_classes), float(dropout))
+    return GeometricMotionMLP(int(spatial_dim), tuple(mlp_hidden_dims), int(n_classes), float(dropout))
+
+
+LEGACY_NET_ARGS = ("spatial_dim", "person_dim", "hidden_dims", "mlp_hidden_dims", "dropout")
+
+
 class Stage2Module(PairintModule):
-    """Batches are (spatial, app_a, app_b, app_a_flipped, app_b_flipped, y); the appearance tensors have width
-    0 when there is no backbone."""
+    """Wraps an injected Stage 2 network (registered; ``net(spatial, app_a, app_b) -> logits``, with
+    ``spatial_dim``, ``person_dim``, ``n_classes`` and ``set_standardisation``). Batches are (spatial, app_a,
+    app_b, app_a_flipped, app_b_flipped, y); the appearance tensors have width 0 when there is no backbone.
+
+    Without ``net``, the pre-registry keywords (spatial_dim, person_dim, hidden_dims, mlp_hidden_dims,
+    dropout) build the default network (old checkpoints and old callers)."""
 
     KIND = "stage2"
 
     def __init__(
         self,
-        spatial_dim: int,
-        person_dim: int = 0,
-        hidden_dims: tuple[int, ...] = (512, 256, 128),
-        mlp_hidden_dims: tuple[int, ...] = (256, 128),
-        dropout: float = 0.3,
+        net: nn.Module | None = None,
         lr: float = 1e-4,
         weight_decay: float = 1e-5,
         gamma: float = 2.0,
@@ -44,42 +59,53 @@ class Stage2Module(PairintModule):
         n_classes: int = len(INTERACTION_TYPES),
         feature_names: list[str] | None = None,
         trained_classes: list[int] | None = None,
+        **legacy_net_args,
     ):
         super().__init__()
-        self.save_hyperparameters()
+        unknown = sorted(set(legacy_net_args) - set(LEGACY_NET_ARGS))
+        if unknown or (net is not None and legacy_net_args):
+            raise TypeError(f"Stage2Module: unexpected arguments {sorted(legacy_net_args)} (network arguments "
+                            "belong to the network)")
+        if net is None:
+            net = legacy_stage2_net(n_classes=n_classes, **legacy_net_args)
+        if int(net.n_classes) != n_classes:
+            raise ValueError(f"Stage2Module: the network has {net.n_classes} classes, the module {n_classes}")
+        self.save_hyperparameters(ignore=["net", "legacy_net_args"])
+        for key in legacy_net_args:
+            self.hparams.pop(key, None)
+        self.hparams["net"] = network_config(net)  # rebuilt from this on load (registered networks only)
+        self.net = net
         if trained_classes is not None:  # a class with no training example is never predicted (CAVIAR: no sitting)
             mask = torch.zeros(n_classes, dtype=torch.bool)
             mask[list(trained_classes)] = True
             self.register_buffer("class_mask", mask)
-        if person_dim > 0:
-            self.net = RelationNet(person_dim, spatial_dim, hidden_dims, n_classes, dropout)
-            self.register_buffer("mean", torch.zeros(spatial_dim))
-            self.register_buffer("std", torch.ones(spatial_dim))
-        else:
-            if spatial_dim == 0:
-                raise ValueError("Stage 2 needs geometric-motion features, appearance features, or both")
-            self.net = GeometricMotionMLP(spatial_dim, mlp_hidden_dims, n_classes, dropout)
         self.loss = FocalLoss(gamma, torch.tensor(class_weights, dtype=torch.float32) if class_weights else None)
         self.val_metrics = classification_metrics(n_classes).clone(prefix="val/")
 
     def on_load_checkpoint(self, checkpoint):
         super().on_load_checkpoint(checkpoint)
+        state = checkpoint["state_dict"]
         if hasattr(self, "class_mask"):  # resuming from a file written before the mask existed
-            checkpoint["state_dict"].setdefault("class_mask", self.class_mask.clone())
+            state.setdefault("class_mask", self.class_mask.clone())
+        for name in ("mean", "std"):  # older relation-net files kept the standardisation in the module
+            if name in state and f"net.{name}" not in state:
+                state[f"net.{name}"] = state.pop(name)
+
+    @property
+    def spatial_dim(self) -> int:
+        return int(self.net.spatial_dim)
+
+    @property
+    def person_dim(self) -> int:
+        return int(self.net.person_dim)
 
     def set_standardisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
-        if isinstance(self.net, GeometricMotionMLP):
-            self.net.set_standardisation(mean, std)
-        else:
-            self.mean.copy_(mean)
-            self.std.copy_(std.clamp_min(1e-6))
+        self.net.set_standardisation(mean, std)
 
     def forward(self, spatial, app_a=None, app_b=None):
-        if isinstance(self.net, GeometricMotionMLP):
-            logits = self.net(spatial)
-        else:
-            s = (spatial - self.mean) / self.std if spatial.shape[1] else None
-            logits = self.net(app_a, app_b, s)
+        if app_a is None:
+            app_a = app_b = spatial.new_zeros(spatial.shape[0], 0)
+        logits = self.net(spatial, app_a, app_b)
         if hasattr(self, "class_mask"):  # finite, so the focal loss's one-hot products stay 0, not NaN
             logits = logits.masked_fill(~self.class_mask, -1e9)
         return logits

@@ -21,6 +21,7 @@ from pairint.features.geometry import STAGE1_FEATURE_NAMES
 from pairint.features.tables import stage1_table
 from pairint.io import atomic_write_json
 from pairint.models.checkpoints import load_stage1, stage1_cost
+from pairint.models.components import build_network
 from pairint.models.losses import balanced_class_weights
 from pairint.models.stage1_module import Stage1Module
 from pairint.models.temporal_smoothing import causal_pair_smoothing
@@ -123,13 +124,13 @@ def train_stage1(cfg: DictConfig) -> dict:
                          f"(train {len(train)} pairs, val {len(val)} pairs)")
     weights = (balanced_class_weights(train.interacting, 2, bool(cfg.sampler.weighted)).tolist()
                if cfg.loss.class_weights == "balanced" else None)
+    net = build_network(cfg.model.net, "model.net", in_dim=train.x.shape[1])
+    net.set_standardisation(torch.as_tensor(train.x.mean(0)), torch.as_tensor(train.x.std(0)))
     model = Stage1Module(
-        in_dim=train.x.shape[1], hidden_dims=tuple(cfg.model.hidden_dims), dropout=float(cfg.model.dropout),
-        lr=float(cfg.optim.lr), weight_decay=float(cfg.optim.weight_decay), gamma=float(cfg.loss.gamma),
+        net=net, lr=float(cfg.optim.lr), weight_decay=float(cfg.optim.weight_decay), gamma=float(cfg.loss.gamma),
         class_weights=weights, feature_names=train.feature_names, scheduler=str(cfg.optim.scheduler),
         max_epochs=int(cfg.trainer.max_epochs),
     )
-    model.net.reweight.set_standardisation(torch.as_tensor(train.x.mean(0)), torch.as_tensor(train.x.std(0)))
     logger = mlflow_logger(cfg, cfg.mlflow.run_name or f"stage1-{cfg.data.name}",
                            tags={"stage": 1, "data": cfg.data.name, "features": cfg.features.set},
                            parent_run_id=cfg.get("_parent_run_id"))

@@ -22,6 +22,7 @@ from pairint.features.appearance import backbone_flops, build_backbone
 from pairint.features.tables import has_backbone, resolve_motion, stage1_table, stage2_table
 from pairint.io import atomic_write_json
 from pairint.models.checkpoints import load_stage1, load_stage2
+from pairint.models.components import build_network
 from pairint.models.grouping import connected_groups, majority_type
 from pairint.models.losses import balanced_class_weights
 from pairint.models.stage2_module import Stage2Module, classification_metrics
@@ -78,9 +79,13 @@ def train_stage2(cfg: DictConfig, tables=None) -> dict:
     weights = (balanced_class_weights(train.type, n_classes, bool(cfg.sampler.weighted)).tolist()
                if cfg.loss.class_weights == "balanced" else None)
     person_dim = int(train.persons["app"].shape[1]) if "app" in train.persons else 0
+    if person_dim:
+        net = build_network(cfg.model.relation_net, "model.relation_net", person_dim=person_dim,
+                            spatial_dim=train.x.shape[1])
+    else:
+        net = build_network(cfg.model.net, "model.net", in_dim=train.x.shape[1])
     model = Stage2Module(
-        spatial_dim=train.x.shape[1], person_dim=person_dim, hidden_dims=tuple(cfg.model.hidden_dims),
-        mlp_hidden_dims=tuple(cfg.model.mlp_hidden_dims), dropout=float(cfg.model.dropout), lr=float(cfg.optim.lr),
+        net=net, lr=float(cfg.optim.lr),
         weight_decay=float(cfg.optim.weight_decay), gamma=float(cfg.loss.gamma), class_weights=weights,
         hflip=float(cfg.augment.hflip), scheduler=str(cfg.optim.scheduler), max_epochs=int(cfg.trainer.max_epochs),
         feature_names=train.feature_names, trained_classes=sorted(int(c) for c in np.unique(train.type)),
@@ -171,10 +176,9 @@ def type_scores(prob: np.ndarray, target: np.ndarray, n: int) -> dict:
 def model_cost(model: Stage2Module, backbone) -> dict:
     """Trainable parameters and FLOPs per pair (torch.utils.flop_counter: a multiply-add counts 2), backbone
     included (two crops per pair)."""
-    hp = model.hparams
     model.eval()
-    spatial = torch.zeros(1, hp.spatial_dim)
-    app = torch.zeros(1, hp.person_dim)
+    spatial = torch.zeros(1, model.spatial_dim)
+    app = torch.zeros(1, model.person_dim)
     with FlopCounterMode(display=False) as fc:
         model(spatial, app, app)
     head = int(fc.get_total_flops())

@@ -1,40 +1,68 @@
-"""Contract tests over every registered network: shapes, gradients reach every parameter, no NaNs, and
-pair symmetry f(A, B) == f(B, A)."""
+"""Contract tests over every registered network (pairint.models.components.NETWORKS): output shape, finite
+outputs, gradients reach every parameter, a checkpoint round trip through pairint.models.checkpoints gives
+the same outputs, and pair symmetry f(A, B) == f(B, A) for the networks that see the two persons."""
+
+from __future__ import annotations
 
 import pytest
 import torch
 
-from pairint.models.components import GeometricMotionMLP, RelationNet, Stage1Net
+from pairint.models.checkpoints import CheckpointError, load_module
+from pairint.models.components import NETWORKS, GeometricMotionMLP, RelationNet, Stage1Net, build_network
+from pairint.models.stage1_module import Stage1Module
+from pairint.models.stage2_module import Stage2Module
 
 B = 8
 
 
-def _stage1():
-    return Stage1Net(7, (32, 16), 0.1), lambda: (torch.randn(B, 7),), None
+def _stage1_case():
+    net = Stage1Net(7, (32, 16), 0.1)
+    return net, lambda g: (torch.randn(B, 7, generator=g),), Stage1Module, 2
 
 
-def _mlp():
-    return GeometricMotionMLP(10, (256, 128), 3, 0.3), lambda: (torch.randn(B, 10),), None
+def _mlp_case():
+    net = GeometricMotionMLP(10, (64, 32), 3, 0.3)
+    return net, lambda g: (torch.randn(B, 10, generator=g), torch.zeros(B, 0), torch.zeros(B, 0)), Stage2Module, 3
 
 
-def _relation(spatial):
-    def inputs():
-        return torch.randn(B, 64), torch.randn(B, 64), torch.randn(B, spatial)
-
-    return RelationNet(64, spatial, (64, 32, 16), 3, 0.3), inputs, (1, 0)
-
-
-MODELS = {"stage1_reweight_mlp": _stage1, "geometric_motion_mlp": _mlp,
-          "relation_net": lambda: _relation(10), "relation_net_appearance_only": lambda: _relation(0)}
+def _relation_case(spatial: int):
+    def make():
+        net = RelationNet(64, spatial, (64, 32, 16), 3, 0.3)
+        return net, lambda g: (torch.randn(B, spatial, generator=g), torch.randn(B, 64, generator=g),
+                               torch.randn(B, 64, generator=g)), Stage2Module, 3
+    return make
 
 
-@pytest.mark.parametrize("name", sorted(MODELS))
-def test_forward_backward_contract(name):
+# case -> (registry name, builder of (net, inputs(generator), module class, output width))
+CASES = {
+    "stage1_mlp": ("stage1_mlp", _stage1_case),
+    "geometric_motion_mlp": ("geometric_motion_mlp", _mlp_case),
+    "relation_net": ("relation_net", _relation_case(10)),
+    "relation_net_appearance_only": ("relation_net", _relation_case(0)),
+}
+# networks taking (spatial, app_a, app_b): swapping the persons must not change the output
+PERSON_ORDERED = ["relation_net", "relation_net_appearance_only"]
+
+
+def test_every_registered_network_has_a_contract_case():
+    assert set(NETWORKS) == {name for name, _ in CASES.values()}
+
+
+def _standardised(net, inputs):
+    """Non-trivial standardisation statistics, so that the round trip also checks the buffers."""
+    spatial = inputs[0]
+    if spatial.shape[1]:
+        net.set_standardisation(spatial.mean(0) + 0.5, spatial.std(0) * 2)
+    return net
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_forward_backward_contract(case):
     torch.manual_seed(0)
-    net, inputs, _ = MODELS[name]()
-    x = inputs()
+    net, inputs, _, width = CASES[case][1]()
+    x = inputs(torch.Generator().manual_seed(1))
     out = net(*x)
-    assert out.shape == (B, 2 if name.startswith("stage1") else 3)
+    assert out.shape == (B, width)
     assert torch.isfinite(out).all()
     out.sum().backward()
     for pname, p in net.named_parameters():
@@ -42,27 +70,96 @@ def test_forward_backward_contract(name):
         assert p.grad.abs().sum() > 0, f"{pname} gets no gradient"
 
 
-# networks that see the two persons separately; the others take pair features that are symmetric by
-# construction (tested in the feature tests)
-PERSON_ORDERED = sorted(name for name in MODELS if MODELS[name]()[2] is not None)
-
-
-@pytest.mark.parametrize("name", PERSON_ORDERED)
-def test_pair_symmetry(name):
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_checkpoint_round_trip_gives_the_same_outputs(case, tmp_path):
     torch.manual_seed(0)
-    net, inputs, swap = MODELS[name]()
+    net, inputs, module_cls, _ = CASES[case][1]()
+    x = inputs(torch.Generator().manual_seed(2))
+    module = module_cls(net=_standardised(net, x))
+    with torch.no_grad():  # one training step's worth of change, so the weights are not the init's
+        for p in module.parameters():
+            p.add_(0.01 * torch.randn_like(p))
+    module.eval()
+    path = tmp_path / "net.ckpt"
+    torch.save({"state_dict": module.state_dict(), "hyper_parameters": dict(module.hparams),
+                "pairint": {"kind": module.KIND, "format": 1}}, path)
+    loaded = load_module(module_cls, path)
+    assert type(loaded.net) is type(net) and loaded.hparams["net"] == net.build_config
+    with torch.no_grad():
+        assert torch.equal(module(*x), loaded(*x))
+
+
+@pytest.mark.parametrize("case", PERSON_ORDERED)
+def test_pair_symmetry(case):
+    torch.manual_seed(0)
+    net, inputs, _, _ = CASES[case][1]()
     net.eval()
-    x = list(inputs())
-    y = list(x)
-    y[swap[0]], y[swap[1]] = x[swap[1]], x[swap[0]]
-    assert torch.equal(net(*x), net(*y))
+    spatial, a, b = inputs(torch.Generator().manual_seed(3))
+    assert torch.equal(net(spatial, a, b), net(spatial, b, a))
 
 
-def test_paper_relation_width_and_small_mlp():
-    net = RelationNet(256, 10, (512, 256, 128), 3)
-    assert net.relation_dim == 1152  # 4 * 256 + 128, paper Linear(1152 -> 512)
-    mlp = GeometricMotionMLP(10)
-    assert sum(p.numel() for p in mlp.parameters()) < 100_000
-    s1 = Stage1Net()
+def test_build_network_fills_sizes_and_names_bad_keys():
+    cfg = {"_target_": "pairint.models.components.reweight_mlp.Stage1Net", "in_dim": "???",
+           "hidden_dims": [8], "dropout": 0.0}
+    net = build_network(cfg, in_dim=5)
+    assert net(torch.zeros(2, 5)).shape == (2, 2) and net.build_config["in_dim"] == 5
+    with pytest.raises(ValueError, match=r"model\.net: \['in_dim'\] must be set"):
+        build_network(cfg)
+    with pytest.raises(ValueError, match=r"model\.net: .*Stage1Net has no argument\(s\) \['widths'\]"):
+        build_network({**cfg, "widths": [3]}, in_dim=5)
+    with pytest.raises(ValueError, match=r"model\.net: _target_='os\.system' is not a registered network"):
+        build_network({"_target_": "os.system", "command": "true"})
+    with pytest.raises(ValueError, match=r"nested key '_target_' refused"):
+        build_network({**cfg, "hidden_dims": {"_target_": "os.getcwd"}}, in_dim=5)
+
+
+def test_paper_sizes():
+    assert RelationNet(256, 10, (512, 256, 128), 3).relation_dim == 1152  # 4 * 256 + 128, paper Linear(1152 -> 512)
     # 21 reweighting + 818 MLP parameters (reference notes 3.1)
-    assert sum(p.numel() for p in s1.parameters()) == 839
+    assert sum(p.numel() for p in Stage1Net().parameters()) == 839
+
+
+def _saved(tmp_path, module, **hparams_patch):
+    hp = {**dict(module.hparams), **hparams_patch}
+    path = tmp_path / "m.ckpt"
+    torch.save({"state_dict": module.state_dict(), "hyper_parameters": hp,
+                "pairint": {"kind": module.KIND, "format": 1}}, path)
+    return path
+
+
+def test_a_checkpoint_naming_an_unregistered_target_is_refused(tmp_path):
+    module = Stage1Module(net=Stage1Net(7))
+    evil = {"_target_": "os.system", "command": "touch pwned"}
+    path = _saved(tmp_path, module, net=evil)
+    with pytest.raises(CheckpointError, match=rf"checkpoint={path}: hyper_parameters\.net: _target_='os\.system'"):
+        load_module(Stage1Module, path)
+    nested = {**module.hparams["net"], "hidden_dims": {"_target_": "os.system", "command": "touch pwned"}}
+    with pytest.raises(CheckpointError, match=rf"checkpoint={path}: .*nested key '_target_' refused"):
+        load_module(Stage1Module, _saved(tmp_path, module, net=nested))
+    assert not (tmp_path / "pwned").exists()
+
+
+def test_old_checkpoints_without_a_net_config_still_load(tmp_path):
+    """Files written before networks were injected: hparams in_dim / hidden_dims / dropout (Stage 1) or
+    spatial_dim / person_dim / hidden_dims (Stage 2, standardisation buffers at the module's top level)."""
+    torch.manual_seed(0)
+    new1 = Stage1Module(net=Stage1Net(7, (8,), 0.0))
+    hp1 = {k: v for k, v in new1.hparams.items() if k != "net"} | {"in_dim": 7, "hidden_dims": [8], "dropout": 0.0}
+    p1 = tmp_path / "old1.ckpt"
+    torch.save({"state_dict": new1.state_dict(), "hyper_parameters": hp1}, p1)  # no "pairint" kind: older still
+    x = torch.randn(4, 7)
+    new1.eval()
+    assert torch.equal(load_module(Stage1Module, p1)(x), new1(x))
+
+    rel = RelationNet(16, 3, (16, 8, 4), 3, 0.0)
+    rel.set_standardisation(torch.tensor([1.0, 2.0, 3.0]), torch.tensor([2.0, 2.0, 2.0]))
+    new2 = Stage2Module(net=rel).eval()
+    state = {k: v for k, v in new2.state_dict().items() if k not in ("net.mean", "net.std")}
+    state["mean"], state["std"] = rel.mean.clone(), rel.std.clone()
+    hp2 = {k: v for k, v in new2.hparams.items() if k != "net"} | {
+        "spatial_dim": 3, "person_dim": 16, "hidden_dims": [16, 8, 4], "mlp_hidden_dims": [8], "dropout": 0.0}
+    p2 = tmp_path / "old2.ckpt"
+    torch.save({"state_dict": state, "hyper_parameters": hp2, "pairint": {"kind": "stage2", "format": 1}}, p2)
+    old2 = load_module(Stage2Module, p2)
+    s, a, b = torch.randn(5, 3), torch.randn(5, 16), torch.randn(5, 16)
+    assert isinstance(old2.net, RelationNet) and torch.equal(old2(s, a, b), new2(s, a, b))

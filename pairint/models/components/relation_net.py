@@ -8,6 +8,8 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
+from pairint.models.components.registry import register_network
+
 
 class ResidualBlock(nn.Module):
     """Dropout(SiLU(BN(Linear(x)))) + Linear(x): a residual MLP block with a projection shortcut."""
@@ -38,7 +40,26 @@ def kaiming_init(module: nn.Module) -> None:
             nn.init.zeros_(m.bias)
 
 
-class RelationNet(nn.Module):
+class SpatialStandardisation(nn.Module):
+    """Fixed training-set mean / std of the geometric-motion features (buffers saved with the checkpoint)."""
+
+    def __init__(self, dim: int):
+        super().__init__()
+        self.register_buffer("mean", torch.zeros(dim))
+        self.register_buffer("std", torch.ones(dim))
+
+    def set_standardisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
+        self.mean.copy_(mean)
+        self.std.copy_(std.clamp_min(1e-6))
+
+    def standardised(self, spatial: torch.Tensor) -> torch.Tensor:
+        return (spatial - self.mean) / self.std
+
+
+# Every Stage 2 network takes (spatial (B, S), app_a (B, P), app_b (B, P)) -> logits (B, n_classes); the
+# appearance tensors have width 0 without a backbone.
+@register_network("relation_net")
+class RelationNet(SpatialStandardisation):
     """Relation network over two persons' frozen appearance features and the pair's geometric-motion vector.
 
     PersonEnc (shared by A and B): Linear(P, pe) -> BN -> SiLU -> Dropout -> Linear(pe, pe) -> BN -> SiLU, with
@@ -51,11 +72,11 @@ class RelationNet(nn.Module):
 
     def __init__(self, person_dim: int, spatial_dim: int, hidden_dims: Sequence[int] = (512, 256, 128),
                  n_classes: int = 3, dropout: float = 0.3):
-        super().__init__()
+        super().__init__(spatial_dim)
         hd = list(hidden_dims)
         pe = hd[0] // 2
         se = max(8, hd[0] // 4)
-        self.person_dim, self.spatial_dim = person_dim, spatial_dim
+        self.person_dim, self.spatial_dim, self.n_classes = person_dim, spatial_dim, n_classes
         self.person_enc = nn.Sequential(
             nn.Linear(person_dim, pe), nn.BatchNorm1d(pe), nn.SiLU(), nn.Dropout(dropout),
             nn.Linear(pe, pe), nn.BatchNorm1d(pe), nn.SiLU(),
@@ -68,30 +89,28 @@ class RelationNet(nn.Module):
         self.head = residual_head(self.relation_dim, hd, n_classes, dropout)
         kaiming_init(self)
 
-    def forward(self, app_a: torch.Tensor, app_b: torch.Tensor, spatial: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(self, spatial: torch.Tensor, app_a: torch.Tensor, app_b: torch.Tensor) -> torch.Tensor:
         n = app_a.shape[0]
         e = self.person_enc(torch.cat([app_a, app_b], 0))  # one pass: identical BN statistics for A and B
         ea, eb = e[:n], e[n:]
         parts = [torch.maximum(ea, eb), torch.minimum(ea, eb), (ea - eb).abs(), ea * eb]
         if self.spatial_enc is not None:
-            parts.append(self.spatial_enc(spatial))
+            parts.append(self.spatial_enc(self.standardised(spatial)))
         return self.head(torch.cat(parts, 1))
 
 
-class GeometricMotionMLP(nn.Module):
+@register_network("geometric_motion_mlp")
+class GeometricMotionMLP(SpatialStandardisation):
     """No-backbone Stage 2: geometric-motion features -> residual blocks (default 256, 128) -> classes."""
 
     def __init__(self, in_dim: int, hidden_dims: Sequence[int] = (256, 128), n_classes: int = 3, dropout: float = 0.3):
-        super().__init__()
-        self.spatial_dim = in_dim
-        self.register_buffer("mean", torch.zeros(in_dim))
-        self.register_buffer("std", torch.ones(in_dim))
+        super().__init__(in_dim)
+        if in_dim <= 0:
+            raise ValueError("Stage 2 needs geometric-motion features, appearance features, or both")
+        self.spatial_dim, self.person_dim, self.n_classes = in_dim, 0, n_classes
         self.head = residual_head(in_dim, list(hidden_dims), n_classes, dropout)
         kaiming_init(self)
 
-    def set_standardisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
-        self.mean.copy_(mean)
-        self.std.copy_(std.clamp_min(1e-6))
-
-    def forward(self, spatial: torch.Tensor) -> torch.Tensor:
-        return self.head((spatial - self.mean) / self.std)
+    def forward(self, spatial: torch.Tensor, app_a: torch.Tensor | None = None,
+                app_b: torch.Tensor | None = None) -> torch.Tensor:
+        return self.head(self.standardised(spatial))

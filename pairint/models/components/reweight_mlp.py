@@ -7,6 +7,8 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
+from pairint.models.components.registry import register_network
+
 
 class FeatureReweighting(nn.Module):
     """T(g) = (g + b) * s * w with b = 0, s = w = 1 at start (paper eq. 1). Inputs may first be standardised
@@ -48,13 +50,18 @@ def mlp(in_dim: int, hidden_dims: Sequence[int], out_dim: int, dropout: float) -
     return net
 
 
+@register_network("stage1_mlp")
 class Stage1Net(nn.Module):
     """Pair features (B, D) -> logits (B, 2) for not-interacting / interacting. Default 7 -> 32 -> 16 -> 2."""
 
     def __init__(self, in_dim: int = 7, hidden_dims: Sequence[int] = (32, 16), dropout: float = 0.1):
         super().__init__()
+        self.in_dim = in_dim
         self.reweight = FeatureReweighting(in_dim)
         self.classifier = mlp(in_dim, list(hidden_dims), 2, dropout)
+
+    def set_standardisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
+        self.reweight.set_standardisation(mean, std)
 
     def forward(self, g: torch.Tensor) -> torch.Tensor:
         return self.classifier(self.reweight(g))
