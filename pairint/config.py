@@ -19,6 +19,9 @@ RENAMED = {
     "model.hidden_dims": "model.net.hidden_dims (Stage 1; Stage 2 with a backbone: model.relation_net.hidden_dims)",
     "model.mlp_hidden_dims": "model.net.hidden_dims (the Stage 2 network without a backbone)",
     "model.dropout": "model.net.dropout (Stage 2 with a backbone: model.relation_net.dropout)",
+    "trainer.patience": "callbacks.early_stopping.patience",
+    "trainer.keep": "fit.keep",
+    "trainer.batch_size": "fit.batch_size",
 }
 
 
@@ -33,7 +36,7 @@ def check_renamed(keys, where: str) -> None:
 def _dotted_keys(cfg, prefix: str = "") -> list[str]:
     out = []
     if isinstance(cfg, DictConfig):
-        for k in cfg.keys():
+        for k in cfg:
             key = f"{prefix}{k}"
             out.append(key)
             node = cfg._get_node(k)
@@ -114,7 +117,7 @@ def plain(cfg) -> dict:
 
 
 def resolved(cfg: DictConfig) -> dict:
-    """Plain dict of the config; top-level keys starting with ``_`` (live callbacks, parent run ids set by the
-    sweep and ablation) are runtime plumbing, not configuration, and are left out."""
+    """Plain dict of the config; top-level keys starting with ``_`` (runtime plumbing, not configuration) are
+    left out."""
     out = OmegaConf.to_container(cfg, resolve=True)
     return {k: v for k, v in out.items() if not str(k).startswith("_")}  # type: ignore[union-attr]

@@ -111,3 +111,17 @@ def test_corrupt_cache_file_named_in_error(tiny_demo, tmp_path):
 def test_unknown_override_is_a_clear_error(capsys):
     assert main(["train", "stage1", "model.no_such_key=1"]) == 2
     assert "no_such_key" in capsys.readouterr().err
+
+
+def test_stage1_learns(tiny_demo, tmp_path):
+    """Three epochs on the tiny demo beat the distance baseline scored in the same metrics.json (both with
+    their threshold chosen on val). The tiny train split (one scene, 10 frames) gives only a few steps per
+    epoch, hence lr 1e-2: at the default 1e-3 three epochs reach 0.71 membership accuracy against the
+    baseline's 0.73, so this assertion fails for a model that has not learnt."""
+    cfg = load_config("stage1", [*tiny_demo, *fast_training(tmp_path), "mlflow.enabled=false",
+                                 "trainer.max_epochs=3", "optim.lr=1e-2"])
+    train_stage1(cfg)
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    distance = metrics["baselines"]["distance"]
+    assert metrics["membership_accuracy"] > distance["membership_accuracy"]
+    assert metrics["pair_f1"] > distance["pair_f1"]

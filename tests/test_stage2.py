@@ -190,8 +190,10 @@ def test_appearance_is_extracted_once_per_backbone(tiny_demo, tmp_path, monkeypa
 
 
 def test_unknown_trainer_keep_is_a_clear_error(tiny_demo, tmp_path, capsys):
-    assert main(["train", "stage2", *tiny_demo, *fast_training(tmp_path), "trainer.keep=median"]) == 2
-    assert "trainer.keep='median'" in capsys.readouterr().err
+    assert main(["train", "stage2", *tiny_demo, *fast_training(tmp_path), "fit.keep=median"]) == 2
+    assert "fit.keep='median'" in capsys.readouterr().err
+    assert main(["train", "stage2", *tiny_demo, *fast_training(tmp_path), "trainer.keep=last"]) == 2
+    assert "trainer.keep was renamed: use fit.keep" in capsys.readouterr().err
 
 
 def test_resuming_from_a_checkpoint_without_class_mask():
@@ -212,7 +214,7 @@ def test_last_checkpoint_is_the_final_epoch_and_resume_continues_from_it(tiny_de
 
     # Lightning's own save_last stays at the best epoch when later epochs do not improve; resuming must not
     # go back to it
-    ov = [*tiny_demo, *fast_training(tmp_path), "features=geometry", "trainer.max_epochs=4", "trainer.patience=100",
+    ov = [*tiny_demo, *fast_training(tmp_path), "features=geometry", "trainer.max_epochs=4", "callbacks.early_stopping.patience=100",
           "mlflow.enabled=false"]
     last = tmp_path / "run" / "checkpoints" / "last.ckpt"
     assert main(["train", "stage2", *ov]) == 0

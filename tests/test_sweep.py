@@ -52,13 +52,13 @@ def test_search_space_encodes_lists_and_rejects_bad_specs():
         "target": "stage1", "objective": "membership_accuracy", "direction": "maximize", "monitor": "val/ap",
         "params": {"model.hidden_dims": {"type": "categorical", "choices": [[32, 16], [8]]},
                    "optim.lr": {"type": "float", "low": 1e-4, "high": 1e-2, "log": True},
-                   "trainer.patience": {"type": "int", "low": 1, "high": 9, "step": 4}}}), "custom", "stage1")
+                   "callbacks.early_stopping.patience": {"type": "int", "low": 1, "high": 9, "step": 4}}}), "custom", "stage1")
     study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))
     seen = set()
     for _ in range(12):
         values = space.suggest(study.ask())
         assert values["model.hidden_dims"] in ([32, 16], [8])  # decoded back to lists for the config
-        assert 1e-4 <= values["optim.lr"] <= 1e-2 and values["trainer.patience"] in (1, 5, 9)
+        assert 1e-4 <= values["optim.lr"] <= 1e-2 and values["callbacks.early_stopping.patience"] in (1, 5, 9)
         seen.add(json.dumps(values["model.hidden_dims"]))
     assert seen == {"[32, 16]", "[8]"}
     trial = study.trials[0]

@@ -2,6 +2,11 @@
 defaults:
   - data: demo
   - features@motion_features: stage2   # track-motion settings shared with Stage 2 (used by geometry+track)
+  - trainer: default
+  - callbacks: default
+  - logger: mlflow
+  - mlflow: default
+  - cache: default
   - _self_
 
 stage: 1
@@ -36,18 +41,17 @@ optim:
 sampler:
   weighted: true          # class-balanced WeightedRandomSampler
 
-trainer:
+trainer:                  # conf/trainer/default.yaml: Lightning Trainer arguments
   max_epochs: 40
+
+fit:
   batch_size: 128
-  patience: 8
-  accelerator: cpu
-  devices: 1
-  strategy: auto
-  deterministic: true
-  enable_progress_bar: false
-  limit_train_batches: 1.0
-  keep: best                # best: the checkpoint with the best val score | last: the final epoch (a refit
-                            # on train + val for a fixed number of epochs, as `pairint cv stage2 cv.refit=true`)
+  keep: best              # best: the checkpoint with the best val score | last: the final epoch (a refit
+                          # on train + val for a fixed number of epochs, as `pairint cv stage2 cv.refit=true`)
+
+callbacks:
+  early_stopping:
+    patience: 8
 
 threshold:
   objective: membership_accuracy   # chosen on val: membership_accuracy | pair_f1
@@ -62,14 +66,6 @@ temporal:
 baselines:
   distance_candidates: 60   # thresholds tried on val for the distance baseline (quantiles of the distance)
 
-cache:
-  dir: data/cache
-  shards: 1
-  shard: null             # I/N: build only shard I of N (parallel workers); shards merge on load
 
 mlflow:
-  enabled: true
-  tracking_uri: sqlite:///mlruns/mlflow.db
-  artifact_location: mlruns/artifacts
   experiment: pairint-stage1
-  run_name: null

@@ -5,6 +5,11 @@ defaults:
   - features: both
   - flow: farneback
   - backbone: none
+  - trainer: default
+  - callbacks: default
+  - logger: mlflow
+  - mlflow: default
+  - cache: default
   - _self_
 
 stage: 2
@@ -53,27 +58,18 @@ temporal:
 augment:
   hflip: 0.5                # probability of mirroring a sample (crops mirrored; geometry/motion are mirror-invariant)
 
-trainer:
+trainer:                  # conf/trainer/default.yaml: Lightning Trainer arguments
   max_epochs: 60
-  batch_size: 64
-  patience: 15
-  accelerator: cpu
-  devices: 1
-  strategy: auto
-  deterministic: true
-  enable_progress_bar: false
-  limit_train_batches: 1.0
-  keep: best                # best: the checkpoint with the best val score | last: the final epoch (a refit
-                            # on train + val for a fixed number of epochs, as `pairint cv stage2 cv.refit=true`)
 
-cache:
-  dir: data/cache
-  shards: 1
-  shard: null
+fit:
+  batch_size: 64
+  keep: best              # best: the checkpoint with the best val score | last: the final epoch (a refit
+                          # on train + val for a fixed number of epochs, as `pairint cv stage2 cv.refit=true`)
+
+callbacks:
+  early_stopping:
+    patience: 15
+
 
 mlflow:
-  enabled: true
-  tracking_uri: sqlite:///mlruns/mlflow.db
-  artifact_location: mlruns/artifacts
   experiment: pairint-stage2
-  run_name: null

@@ -50,8 +50,7 @@ def run_ablation(cfg: DictConfig) -> str:
             for seed in cfg.seeds:
                 run_dir = out / f"{backbone}-{fs}-seed{seed}"
                 run = run_config(cfg, backbone, fs, int(seed), run_dir)
-                run._parent_run_id = parent_id
-                val = train_stage2(run)
+                val = train_stage2(run, parent_run_id=parent_id)
                 run.checkpoint = str(run_dir / "best.ckpt")
                 run.out = str(run_dir / "eval")
                 test = evaluate_stage2(run)

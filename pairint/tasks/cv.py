@@ -84,10 +84,9 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
                 fold = copy.deepcopy(cfg)
                 fold.seed, fold.out, fold.stage1_checkpoint = seed, str(out / f"seed{seed}" / scene), None
                 fold.mlflow.run_name = f"cv-{cfg.data.name}-{scene}-seed{seed}"
-                fold._parent_run_id = parent_id
                 for name, scenes in splits.items():  # so the fold's saved config says what it trained on
                     fold.data.splits[name] = scenes
-                fold_metrics = train_stage2(fold, tables=lambda split, s=splits: subset(s[split]))
+                fold_metrics = train_stage2(fold, tables=lambda split, s=splits: subset(s[split]), parent_run_id=parent_id)
                 epochs.append(int(fold_metrics["epoch"]) + 1)
                 model = load_stage2(Path(fold.out) / "best.ckpt")
                 # scored as `pairint evaluate stage2` scores: with the model's own temporal window
@@ -125,13 +124,13 @@ def refit_on_dev(cfg: DictConfig, dev: list[str], table, n_epochs: int, out: Pat
     """The model to ship: trained on every dev scene for the folds' median best epoch count, no early
     stopping (its val scores are on its own training data, and metrics.json says so)."""
     final = copy.deepcopy(cfg)
-    final.out, final.stage1_checkpoint, final._parent_run_id = str(out), None, parent_id
+    final.out, final.stage1_checkpoint = str(out), None
     final.seed = int(cfg.cv.seeds[0])
     final.data.splits.train = final.data.splits.val = dev
-    final.trainer.max_epochs = final.trainer.patience = n_epochs
-    final.trainer.keep = "last"
+    final.trainer.max_epochs = final.callbacks.early_stopping.patience = n_epochs
+    final.fit.keep = "last"
     final.mlflow.run_name = f"cv-{cfg.data.name}-final"
-    metrics = train_stage2(final, tables=lambda split: table)
+    metrics = train_stage2(final, tables=lambda split: table, parent_run_id=parent_id)
     metrics["split"] = "dev scenes = training data (not an estimate; see cv.json)"
     atomic_write_json(out / "metrics.json", metrics)
     if metrics.get("mlflow_run_id"):  # replace the run's copy, which still says "val"

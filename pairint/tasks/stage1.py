@@ -111,11 +111,13 @@ def temporal_thresholds(model_prob: np.ndarray, table: PairTable, ev: GroupEvalu
                               cfg.threshold.objective)[0] for w in windows}
 
 
-def train_stage1(cfg: DictConfig) -> dict:
+def train_stage1(cfg: DictConfig, callbacks=None, parent_run_id: str | None = None) -> dict:
+    """Train, pick the threshold on val, score; ``callbacks``: live Lightning callbacks added to the configured
+    ones (a sweep's pruner); ``parent_run_id``: the MLflow run this one is a child of."""
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     L.seed_everything(int(cfg.seed), workers=True)
-    dm = Stage1DataModule(lambda split: stage1_table(cfg, split), batch_size=int(cfg.trainer.batch_size),
+    dm = Stage1DataModule(lambda split: stage1_table(cfg, split), batch_size=int(cfg.fit.batch_size),
                           weighted_sampling=bool(cfg.sampler.weighted), seed=int(cfg.seed))
     dm.setup()
     train, val = dm.table("train"), dm.table("val")
@@ -133,8 +135,8 @@ def train_stage1(cfg: DictConfig) -> dict:
     )
     logger = mlflow_logger(cfg, cfg.mlflow.run_name or f"stage1-{cfg.data.name}",
                            tags={"stage": 1, "data": cfg.data.name, "features": cfg.features.set},
-                           parent_run_id=cfg.get("_parent_run_id"))
-    trainer, best = fit_best(cfg, out, model, dm, logger, monitor="val/ap")
+                           parent_run_id=parent_run_id)
+    trainer, best = fit_best(cfg, out, model, dm, logger, monitor="val/ap", callbacks=callbacks)
     if best is None:  # DDP: rank 0 alone picks the threshold, writes files and logs
         return {}
     val_ev = GroupEvaluator(val.frame_keys(), val.track_a, val.track_b, val.interacting)

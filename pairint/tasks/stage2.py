@@ -56,9 +56,10 @@ def table_tensors(table: PairTable) -> tuple[torch.Tensor, ...]:
 
 
 # ---------------------------------------------------------------------------------------------- train
-def train_stage2(cfg: DictConfig, tables=None) -> dict:
+def train_stage2(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: str | None = None) -> dict:
     """Train, keep the best checkpoint by val macro F1, score it on val. ``tables(split) -> PairTable``
-    replaces the cached per-split tables (cross-validation passes subsets of one table)."""
+    replaces the cached per-split tables (cross-validation passes subsets of one table); ``callbacks``: live
+    Lightning callbacks added to the configured ones; ``parent_run_id``: the MLflow parent run."""
     resolve_motion(cfg)
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -68,7 +69,7 @@ def train_stage2(cfg: DictConfig, tables=None) -> dict:
         backbone = build_backbone(cfg.backbone)
     table_fn = tables or (lambda split: stage2_table(cfg, split, backbone))
     dm = PairTableDataModule(lambda split: typed(table_fn(split)), table_tensors,
-                             lambda t: t.type, batch_size=int(cfg.trainer.batch_size),
+                             lambda t: t.type, batch_size=int(cfg.fit.batch_size),
                              weighted_sampling=bool(cfg.sampler.weighted), seed=int(cfg.seed))
     dm.setup()
     train, val = dm.table("train"), dm.table("val")
@@ -99,8 +100,8 @@ def train_stage2(cfg: DictConfig, tables=None) -> dict:
         if backbone.weights_source == "random":
             tags["random_weights"] = "true"  # not a pretrained result: say so wherever the run is shown
     logger = mlflow_logger(cfg, cfg.mlflow.run_name or f"stage2-{cfg.data.name}-{cfg.backbone.name}-{cfg.features.set}",
-                           tags=tags, parent_run_id=cfg.get("_parent_run_id"))
-    trainer, best = fit_best(cfg, out, model, dm, logger, monitor="val/macro_f1")
+                           tags=tags, parent_run_id=parent_run_id)
+    trainer, best = fit_best(cfg, out, model, dm, logger, monitor="val/macro_f1", callbacks=callbacks)
     if best is None:  # DDP: rank 0 alone writes files and logs
         return {}
     best.extra = {"config": resolved(cfg), "feature_names": train.feature_names, "epoch": best.extra.get("epoch"),

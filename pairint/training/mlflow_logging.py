@@ -27,22 +27,22 @@ def artifact_location(cfg: DictConfig) -> str:
 
 
 def mlflow_logger(cfg: DictConfig, run_name: str, tags: dict | None = None, parent_run_id: str | None = None):
-    """A Lightning MLFlowLogger on the project's store (None when ``mlflow.enabled=false``)."""
-    if not cfg.mlflow.get("enabled", True):
+    """``instantiate(cfg.logger)`` (conf/logger/mlflow.yaml: Lightning's MLFlowLogger) on the project's store,
+    as a child of ``parent_run_id`` when given; None with ``logger=none`` or ``mlflow.enabled=false``."""
+    if not cfg.mlflow.get("enabled", True) or not cfg.get("logger"):
         return None
-    from lightning.pytorch.loggers import MLFlowLogger
+    from hydra.errors import InstantiationException
+    from hydra.utils import instantiate
 
     os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
     tags = dict(tags or {})
     if parent_run_id:
         tags["mlflow.parentRunId"] = parent_run_id
-    return MLFlowLogger(
-        experiment_name=str(cfg.mlflow.experiment),
-        run_name=run_name,
-        tracking_uri=tracking_uri(cfg),
-        artifact_location=artifact_location(cfg),
-        tags={k: str(v) for k, v in tags.items()},
-    )
+    try:
+        return instantiate(cfg.logger, run_name=run_name, tracking_uri=tracking_uri(cfg),
+                           artifact_location=artifact_location(cfg), tags={k: str(v) for k, v in tags.items()})
+    except InstantiationException as exc:
+        raise ValueError(f"logger: {str(exc).splitlines()[-1][:400]}") from exc
 
 
 def experiment_id(client, cfg: DictConfig) -> str:
@@ -54,7 +54,7 @@ def experiment_id(client, cfg: DictConfig) -> str:
 
 @contextmanager
 def parent_run(cfg: DictConfig, run_name: str, tags: dict):
-    """An MLflow run that groups child runs (pass its id as ``_parent_run_id``): yields (client, run id),
+    """An MLflow run that groups child runs (pass its id as ``parent_run_id=`` to train_stage1 / train_stage2): yields (client, run id),
     or (None, None) when ``mlflow.enabled=false``; marked FAILED if the block raises."""
     if not cfg.mlflow.get("enabled", True):
         yield None, None

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import lightning as L
 import torch
-from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
-from omegaconf import DictConfig
+from lightning.pytorch.callbacks import ModelCheckpoint
+from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import resolved
 from pairint.io import atomic_write
@@ -18,14 +18,14 @@ from pairint.models.checkpoints import load_module, read_checkpoint
 from pairint.training.mlflow_logging import flatten_params
 
 
-def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, monitor: str):
+def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, monitor: str, callbacks=None):
     """Fit (resuming from out/checkpoints/last.ckpt when ``resume=true``) and return (trainer, the best
-    checkpoint's model, or the last epoch's with ``trainer.keep=last``); the model is None on DDP ranks other
-    than 0."""
-    keep = str(cfg.trainer.get("keep", "best"))
+    checkpoint's model, or the last epoch's with ``fit.keep=last``); the model is None on DDP ranks other
+    than 0. ``callbacks``: live callbacks added to the configured ones (a sweep's pruner)."""
+    keep = str(cfg.fit.get("keep", "best"))
     if keep not in ("best", "last"):
-        raise ValueError(f"trainer.keep={keep!r}: expected best or last")
-    trainer = make_trainer(cfg, out, logger, monitor=monitor, extra_callbacks=cfg.get("_callbacks"))
+        raise ValueError(f"fit.keep={keep!r}: expected best or last")
+    trainer = make_trainer(cfg, out, logger, monitor=monitor, extra_callbacks=callbacks)
     if logger is not None:
         logger.log_hyperparams(flatten_params(resolved(cfg)))
     last = out / "checkpoints" / "last.ckpt"
@@ -43,7 +43,8 @@ def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, m
 
 
 def make_trainer(cfg: DictConfig, out: Path, logger, monitor: str, extra_callbacks=None, mode: str = "max") -> L.Trainer:
-    """Trainer with best/last checkpoints under out/checkpoints (cleared unless resuming) and early stopping."""
+    """``instantiate(cfg.trainer)`` with best/last checkpoints under out/checkpoints (cleared unless resuming),
+    the configured callbacks (``cfg.callbacks``: early stopping on ``monitor``) and ``extra_callbacks``."""
     first_process = os.environ.get("LOCAL_RANK", "0") == "0"  # DDP re-launches this code in every rank
     if first_process and not cfg.get("resume") and (out / "checkpoints").is_dir():
         shutil.rmtree(out / "checkpoints")  # a fresh run: stale best/last files must not be picked up
@@ -54,16 +55,35 @@ def make_trainer(cfg: DictConfig, out: Path, logger, monitor: str, extra_callbac
         # trail at the best epoch; a second, unmonitored checkpoint overwrites last.ckpt every epoch instead
         ModelCheckpoint(dirpath=out / "checkpoints", filename="last", monitor=None, save_top_k=1,
                         enable_version_counter=False),
-        EarlyStopping(monitor=monitor, mode=mode, patience=int(cfg.trainer.patience)),
+        *configured_callbacks(cfg, monitor, mode),
         *(extra_callbacks or []),
     ]
-    return L.Trainer(
-        max_epochs=int(cfg.trainer.max_epochs), accelerator=str(cfg.trainer.accelerator),
-        devices=cfg.trainer.devices, strategy=str(cfg.trainer.strategy), deterministic=bool(cfg.trainer.deterministic),
-        logger=logger if logger is not None else False, callbacks=callbacks,
-        enable_progress_bar=bool(cfg.trainer.enable_progress_bar), enable_model_summary=False,
-        limit_train_batches=cfg.trainer.limit_train_batches, log_every_n_steps=10, num_sanity_val_steps=0,
-    )
+    return instantiate_node(cfg.trainer, "trainer", callbacks=callbacks, logger=logger if logger is not None else False)
+
+
+def instantiate_node(node, where: str, **kwargs):
+    """``hydra.utils.instantiate(node, **kwargs)`` with an error naming the config key."""
+    from hydra.errors import InstantiationException
+    from hydra.utils import instantiate
+
+    if not isinstance(node, DictConfig) or "_target_" not in node:
+        raise ValueError(f"{where}: expected a config node with _target_ (see pairint/conf/{where}/)")
+    try:
+        return instantiate(node, **kwargs)
+    except InstantiationException as exc:
+        raise ValueError(f"{where}: {str(exc).splitlines()[-1][:400]}") from exc
+
+
+def configured_callbacks(cfg: DictConfig, monitor: str, mode: str) -> list:
+    """Every ``_target_`` node under ``cfg.callbacks``; a ``monitor`` left ??? is the stage's metric."""
+    out = []
+    for name, node in (cfg.get("callbacks") or {}).items():
+        if node is None:  # callbacks.early_stopping=null switches one off
+            continue
+        if "monitor" in node.keys() and OmegaConf.is_missing(node, "monitor"):  # `in` is False for ???
+            node = OmegaConf.merge(node, {"monitor": monitor, "mode": mode})  # instantiate resolves ??? first
+        out.append(instantiate_node(node, f"callbacks.{name}"))
+    return out
 
 
 def save_lightning_checkpoint(trainer: L.Trainer, model: L.LightningModule, path: Path) -> None:

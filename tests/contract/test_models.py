@@ -8,7 +8,13 @@ import pytest
 import torch
 
 from pairint.models.checkpoints import CheckpointError, load_module
-from pairint.models.components import NETWORKS, GeometricMotionMLP, RelationNet, Stage1Net, build_network
+from pairint.models.components import (
+    NETWORKS,
+    GeometricMotionMLP,
+    RelationNet,
+    Stage1Net,
+    build_network,
+)
 from pairint.models.stage1_module import Stage1Module
 from pairint.models.stage2_module import Stage2Module
 

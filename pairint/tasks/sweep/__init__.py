@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import optuna
-from omegaconf import DictConfig, OmegaConf, flag_override
+from omegaconf import DictConfig, OmegaConf
 from optuna.trial import TrialState
 from optuna_integration import PyTorchLightningPruningCallback
 
@@ -228,8 +228,6 @@ class OptunaPruning(PyTorchLightningPruningCallback):
     def on_fit_start(self, trainer, pl_module) -> None:
         super().on_fit_start(trainer, pl_module)
         self.run_id = getattr(trainer.logger, "run_id", None)  # an MLFlowLogger; no logger without MLflow
-        if self._cfg is not None and "_callbacks" in self._cfg:
-            del self._cfg["_callbacks"]
 
     def __repr__(self) -> str:
         return f"OptunaPruning(trial={self._trial.number}, monitor={self.monitor!r})"
@@ -585,10 +583,7 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
             trial.set_user_attr(CONFIG_ATTR, public_config(cfg))
             trial.set_user_attr(OUT_ATTR, str(trial_dir))
             pruning = OptunaPruning(trial, space.monitor, cfg)
-            with flag_override(cfg, "allow_objects", True):
-                cfg._callbacks = [pruning]
-                cfg._parent_run_id = parent.current_id() if parent is not None else None
-                metrics = train(cfg)
+            metrics = train(cfg, callbacks=[pruning], parent_run_id=parent.current_id() if parent is not None else None)
             value = objective_value(metrics, space.objective)
             state = TrialState.COMPLETE
             return value
