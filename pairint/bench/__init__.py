@@ -157,12 +157,13 @@ def _stage1_model(cfg: DictConfig):
     from pairint.features.pair_features import Stage1Featurizer
     from pairint.models.stage1_module import Stage1Module
     from pairint.models.checkpoints import load_stage1
+    from pairint.models.components import build_network
 
     if cfg.get("stage1") and Path(cfg.stage1).is_file():
         return load_stage1(cfg.stage1), f"checkpoint {cfg.stage1}"
     c = load_config("stage1", [])
     in_dim = len(Stage1Featurizer(c.features, c.get("motion_features")).names)
-    model = Stage1Module(in_dim=in_dim, hidden_dims=tuple(c.model.hidden_dims), dropout=float(c.model.dropout))
+    model = Stage1Module(net=build_network(c.model.net, "model.net", in_dim=in_dim))
     model.extra = {"config": resolved(c)}
     model.eval()
     return model, "untrained (conf/stage1.yaml architecture; timing only)"
@@ -172,6 +173,7 @@ def _stage2_model(cfg: DictConfig, backbone: str = "none"):
     from pairint.config import load_config, resolved
     from pairint.features.pair_features import Stage2Featurizer
     from pairint.models.stage2_module import Stage2Module
+    from pairint.models.components import build_network
     from pairint.features.tables import resolve_motion
     from pairint.models.checkpoints import load_stage2
 
@@ -181,8 +183,9 @@ def _stage2_model(cfg: DictConfig, backbone: str = "none"):
     resolve_motion(c)  # as training does: flow motion where the data has frames
     spatial = len(Stage2Featurizer(c.features, c.flow).names)
     person_dim = int(c.backbone.feature_dim or 0)
-    model = Stage2Module(spatial_dim=spatial, person_dim=person_dim, hidden_dims=tuple(c.model.hidden_dims),
-                         mlp_hidden_dims=tuple(c.model.mlp_hidden_dims), dropout=float(c.model.dropout))
+    net = (build_network(c.model.relation_net, "model.relation_net", person_dim=person_dim, spatial_dim=spatial)
+           if person_dim else build_network(c.model.net, "model.net", in_dim=spatial))
+    model = Stage2Module(net=net)
     model.extra = {"config": resolved(c)}
     model.eval()
     return model, f"untrained ({'backbone ' + backbone if person_dim else 'no backbone'}; timing only)"
