@@ -18,6 +18,37 @@ PACKAGE_ROOT = Path(__file__).resolve().parent
 PACKAGE_CONF = PACKAGE_ROOT / "conf"
 
 
+# Keys that moved; an override or a saved config using the old name gets an error that says the new one.
+RENAMED = {
+    "model.hidden_dims": "model.net.hidden_dims (Stage 1; Stage 2 with a backbone: model.relation_net.hidden_dims)",
+    "model.mlp_hidden_dims": "model.net.hidden_dims (the Stage 2 network without a backbone)",
+    "model.dropout": "model.net.dropout (Stage 2 with a backbone: model.relation_net.dropout)",
+    "trainer.patience": "callbacks.early_stopping.patience",
+    "trainer.keep": "fit.keep",
+    "trainer.batch_size": "fit.batch_size",
+}
+
+
+def check_renamed(keys, where: str) -> None:
+    """ValueError naming the first old key among ``keys`` (dotted) and its new name."""
+    for key in keys:
+        key = str(key).lstrip("+~")
+        if key in RENAMED:
+            raise ValueError(f"{where}: {key} was renamed: use {RENAMED[key]}")
+
+
+def _dotted_keys(cfg, prefix: str = "") -> list[str]:
+    out = []
+    if isinstance(cfg, DictConfig):
+        for k in cfg:
+            key = f"{prefix}{k}"
+            out.append(key)
+            node = cfg._get_node(k)
+            if isinstance(node, DictConfig):
+                out += _dotted_keys(node, key + ".")
+    return out
+
+
 def conf_dir() -> Path:
     """``$PAIRINT_CONF`` if set, else the config groups shipped in the package (``pairint/conf``)."""
     return Path(os.environ.get("PAIRINT_CONF", PACKAGE_CONF)).resolve()
@@ -30,6 +61,7 @@ def load_config(name: str, overrides: list[str] | None = None) -> DictConfig:
     ``config=PATH``: it becomes the base and further overrides apply on top.
     """
     overrides = list(overrides or [])
+    check_renamed([ov.split("=", 1)[0] for ov in overrides], "override")
     base_file = None
     rest = []
     for ov in overrides:
@@ -41,6 +73,7 @@ def load_config(name: str, overrides: list[str] | None = None) -> DictConfig:
         if not base_file.is_file():
             raise FileNotFoundError(f"config={base_file}: no such file")
         cfg = OmegaConf.load(base_file)
+        check_renamed(_dotted_keys(cfg), f"config={base_file} (written by an older pairint)")
         if rest:
             cfg = OmegaConf.merge(cfg, _dotlist_for_saved(cfg, rest, base_file))
         return cfg
@@ -83,7 +116,7 @@ def plain(cfg) -> dict:
 
 
 def resolved(cfg: DictConfig) -> dict:
-    """Plain dict of the config; top-level keys starting with ``_`` (live callbacks, parent run ids set by the
-    sweep and ablation) are runtime plumbing, not configuration, and are left out."""
+    """Plain dict of the config; top-level keys starting with ``_`` (runtime plumbing, not configuration) are
+    left out."""
     out = OmegaConf.to_container(cfg, resolve=True)
     return {k: v for k, v in out.items() if not str(k).startswith("_")}  # type: ignore[union-attr]

@@ -2,6 +2,11 @@
 defaults:
   - data: demo
   - features@motion_features: stage2   # track-motion settings shared with Stage 2 (used by geometry+track)
+  - trainer: default
+  - callbacks: default
+  - logger: mlflow
+  - mlflow: default
+  - cache: default
   - _self_
 
 stage: 1
@@ -18,8 +23,11 @@ features:
   track_columns: [track_velocity_diff]
 
 model:
-  hidden_dims: [32, 16]
-  dropout: 0.1
+  net:                    # any network in pairint.models.components.NETWORKS; in_dim comes from the table
+    _target_: pairint.models.components.reweight_mlp.Stage1Net
+    in_dim: ???
+    hidden_dims: [32, 16]
+    dropout: 0.1
 
 loss:
   gamma: 2.0
@@ -33,18 +41,17 @@ optim:
 sampler:
   weighted: true          # class-balanced WeightedRandomSampler
 
-trainer:
+trainer:                  # conf/trainer/default.yaml: Lightning Trainer arguments
   max_epochs: 40
+
+fit:
   batch_size: 128
-  patience: 8
-  accelerator: cpu
-  devices: 1
-  strategy: auto
-  deterministic: true
-  enable_progress_bar: false
-  limit_train_batches: 1.0
-  keep: best                # best: the checkpoint with the best val score | last: the final epoch (a refit
-                            # on train + val for a fixed number of epochs, as `pairint cv stage2 cv.refit=true`)
+  keep: best              # best: the checkpoint with the best val score | last: the final epoch (a refit
+                          # on train + val for a fixed number of epochs, as `pairint cv stage2 cv.refit=true`)
+
+callbacks:
+  early_stopping:
+    patience: 8
 
 selection: val            # val: calibrate and choose the threshold on data.splits.val | cv: out of fold over
                           # every dev scene (leave-one-scene-out), then refit on all of them (see README)
@@ -65,14 +72,6 @@ temporal:
 baselines:
   distance_candidates: 60   # thresholds tried on val for the distance baseline (quantiles of the distance)
 
-cache:
-  dir: data/cache
-  shards: 1
-  shard: null             # I/N: build only shard I of N (parallel workers); shards merge on load
 
 mlflow:
-  enabled: true
-  tracking_uri: sqlite:///mlruns/mlflow.db
-  artifact_location: mlruns/artifacts
   experiment: pairint-stage1
-  run_name: null

@@ -21,6 +21,7 @@ from pairint.features.geometry import STAGE1_FEATURE_NAMES
 from pairint.features.tables import stage1_table
 from pairint.io import atomic_write_json
 from pairint.models.checkpoints import load_stage1, stage1_cost
+from pairint.models.components import build_network
 from pairint.models.losses import balanced_class_weights
 from pairint.models.stage1_module import Stage1Module
 from pairint.models.temporal_smoothing import causal_pair_smoothing
@@ -111,25 +112,27 @@ def temporal_thresholds(model_prob: np.ndarray, table: PairTable, ev: GroupEvalu
                               cfg.threshold.objective)[0] for w in windows}
 
 
-def train_stage1(cfg: DictConfig, tables=None) -> dict:
+def train_stage1(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: str | None = None) -> dict:
     """Train, keep the best checkpoint by val AP, then calibrate and choose the threshold on val.
     ``tables(split) -> PairTable`` replaces the cached per-split tables (cross-validation passes subsets);
-    ``selection=cv`` (`pairint train stage1 selection=cv`) is :func:`pairint.tasks.cv.cross_validate_stage1`."""
-    fitted = fit_stage1(cfg, tables)
+    ``callbacks``: live Lightning callbacks added to the configured ones (a sweep's pruner); ``parent_run_id``:
+    the MLflow run this one is a child of. ``selection=cv`` (`pairint train stage1 selection=cv`) is
+    :func:`pairint.tasks.cv.cross_validate_stage1`."""
+    fitted = fit_stage1(cfg, tables, callbacks, parent_run_id)
     if fitted is None:  # DDP: rank 0 alone picks the threshold, writes files and logs
         return {}
     trainer, model, logger, train, val = fitted
     return finish_stage1(cfg, trainer, model, logger, train, val, model.raw_proba(val.x), "val")
 
 
-def fit_stage1(cfg: DictConfig, tables=None):
+def fit_stage1(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: str | None = None):
     """(trainer, best model, logger, train table, val table), or None on DDP ranks other than 0."""
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     L.seed_everything(int(cfg.seed), workers=True)
     dataset_weights = ({str(k): float(v.get("weight", 1.0)) for k, v in cfg.data.components.items()}
                        if cfg.data.get("components") else None)
-    dm = Stage1DataModule(tables or (lambda split: stage1_table(cfg, split)), batch_size=int(cfg.trainer.batch_size),
+    dm = Stage1DataModule(tables or (lambda split: stage1_table(cfg, split)), batch_size=int(cfg.fit.batch_size),
                           weighted_sampling=bool(cfg.sampler.weighted), seed=int(cfg.seed), dataset_weights=dataset_weights)
     dm.setup()
     train, val = dm.table("train"), dm.table("val")
@@ -138,17 +141,17 @@ def fit_stage1(cfg: DictConfig, tables=None):
                          f"(train {len(train)} pairs, val {len(val)} pairs)")
     weights = (balanced_class_weights(train.interacting, 2, bool(cfg.sampler.weighted)).tolist()
                if cfg.loss.class_weights == "balanced" else None)
+    net = build_network(cfg.model.net, "model.net", in_dim=train.x.shape[1])
+    net.set_standardisation(torch.as_tensor(train.x.mean(0)), torch.as_tensor(train.x.std(0)))
     model = Stage1Module(
-        in_dim=train.x.shape[1], hidden_dims=tuple(cfg.model.hidden_dims), dropout=float(cfg.model.dropout),
-        lr=float(cfg.optim.lr), weight_decay=float(cfg.optim.weight_decay), gamma=float(cfg.loss.gamma),
+        net=net, lr=float(cfg.optim.lr), weight_decay=float(cfg.optim.weight_decay), gamma=float(cfg.loss.gamma),
         class_weights=weights, feature_names=train.feature_names, scheduler=str(cfg.optim.scheduler),
         max_epochs=int(cfg.trainer.max_epochs),
     )
-    model.net.reweight.set_standardisation(torch.as_tensor(train.x.mean(0)), torch.as_tensor(train.x.std(0)))
     logger = mlflow_logger(cfg, cfg.mlflow.run_name or f"stage1-{cfg.data.name}",
                            tags={"stage": 1, "data": cfg.data.name, "features": cfg.features.set},
-                           parent_run_id=cfg.get("_parent_run_id"))
-    trainer, best = fit_best(cfg, Path(cfg.out), model, dm, logger, monitor="val/ap")
+                           parent_run_id=parent_run_id)
+    trainer, best = fit_best(cfg, out, model, dm, logger, monitor="val/ap", callbacks=callbacks)
     if best is None:
         return None
     return trainer, best, logger, train, val

@@ -23,6 +23,7 @@ from pairint.features.tables import has_backbone, resolve_motion, stage1_table, 
 from pairint.io import atomic_write_json
 from pairint.models.checkpoints import load_stage1, load_stage2
 from pairint.data.grouping import connected_groups, majority_type
+from pairint.models.components import build_network
 from pairint.models.losses import balanced_class_weights
 from pairint.models.stage2_module import Stage2Module, classification_metrics
 from pairint.models.temporal_smoothing import causal_pair_smoothing
@@ -55,9 +56,10 @@ def table_tensors(table: PairTable) -> tuple[torch.Tensor, ...]:
 
 
 # ---------------------------------------------------------------------------------------------- train
-def train_stage2(cfg: DictConfig, tables=None) -> dict:
+def train_stage2(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: str | None = None) -> dict:
     """Train, keep the best checkpoint by val macro F1, score it on val. ``tables(split) -> PairTable``
-    replaces the cached per-split tables (cross-validation passes subsets of one table)."""
+    replaces the cached per-split tables (cross-validation passes subsets of one table); ``callbacks``: live
+    Lightning callbacks added to the configured ones; ``parent_run_id``: the MLflow parent run."""
     resolve_motion(cfg)
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -67,7 +69,7 @@ def train_stage2(cfg: DictConfig, tables=None) -> dict:
         backbone = build_backbone(cfg.backbone)
     table_fn = tables or (lambda split: stage2_table(cfg, split, backbone))
     dm = PairTableDataModule(lambda split: typed(table_fn(split)), table_tensors,
-                             lambda t: t.type, batch_size=int(cfg.trainer.batch_size),
+                             lambda t: t.type, batch_size=int(cfg.fit.batch_size),
                              weighted_sampling=bool(cfg.sampler.weighted), seed=int(cfg.seed))
     dm.setup()
     train, val = dm.table("train"), dm.table("val")
@@ -78,9 +80,13 @@ def train_stage2(cfg: DictConfig, tables=None) -> dict:
     weights = (balanced_class_weights(train.type, n_classes, bool(cfg.sampler.weighted)).tolist()
                if cfg.loss.class_weights == "balanced" else None)
     person_dim = int(train.persons["app"].shape[1]) if "app" in train.persons else 0
+    if person_dim:
+        net = build_network(cfg.model.relation_net, "model.relation_net", person_dim=person_dim,
+                            spatial_dim=train.x.shape[1])
+    else:
+        net = build_network(cfg.model.net, "model.net", in_dim=train.x.shape[1])
     model = Stage2Module(
-        spatial_dim=train.x.shape[1], person_dim=person_dim, hidden_dims=tuple(cfg.model.hidden_dims),
-        mlp_hidden_dims=tuple(cfg.model.mlp_hidden_dims), dropout=float(cfg.model.dropout), lr=float(cfg.optim.lr),
+        net=net, lr=float(cfg.optim.lr),
         weight_decay=float(cfg.optim.weight_decay), gamma=float(cfg.loss.gamma), class_weights=weights,
         hflip=float(cfg.augment.hflip), scheduler=str(cfg.optim.scheduler), max_epochs=int(cfg.trainer.max_epochs),
         feature_names=train.feature_names, trained_classes=sorted(int(c) for c in np.unique(train.type)),
@@ -94,8 +100,8 @@ def train_stage2(cfg: DictConfig, tables=None) -> dict:
         if backbone.weights_source == "random":
             tags["random_weights"] = "true"  # not a pretrained result: say so wherever the run is shown
     logger = mlflow_logger(cfg, cfg.mlflow.run_name or f"stage2-{cfg.data.name}-{cfg.backbone.name}-{cfg.features.set}",
-                           tags=tags, parent_run_id=cfg.get("_parent_run_id"))
-    trainer, best = fit_best(cfg, out, model, dm, logger, monitor="val/macro_f1")
+                           tags=tags, parent_run_id=parent_run_id)
+    trainer, best = fit_best(cfg, out, model, dm, logger, monitor="val/macro_f1", callbacks=callbacks)
     if best is None:  # DDP: rank 0 alone writes files and logs
         return {}
     best.extra = {"config": resolved(cfg), "feature_names": train.feature_names, "epoch": best.extra.get("epoch"),
@@ -171,10 +177,9 @@ def type_scores(prob: np.ndarray, target: np.ndarray, n: int) -> dict:
 def model_cost(model: Stage2Module, backbone) -> dict:
     """Trainable parameters and FLOPs per pair (torch.utils.flop_counter: a multiply-add counts 2), backbone
     included (two crops per pair)."""
-    hp = model.hparams
     model.eval()
-    spatial = torch.zeros(1, hp.spatial_dim)
-    app = torch.zeros(1, hp.person_dim)
+    spatial = torch.zeros(1, model.spatial_dim)
+    app = torch.zeros(1, model.person_dim)
     with FlopCounterMode(display=False) as fc:
         model(spatial, app, app)
     head = int(fc.get_total_flops())

@@ -70,8 +70,7 @@ def run_transfer(cfg: DictConfig) -> dict:
                 OmegaConf.update(run, key, OmegaConf.create({"v": value}).v if value else None, merge=True)
             run.out = str(out / source)
             run.mlflow.run_name = f"transfer-{source}"
-            run._parent_run_id = parent_id
-            metrics = train_stage1(run)
+            metrics = train_stage1(run, parent_run_id=parent_id)
             model = load_stage1(out / source / "best.ckpt")
             matrix[source] = {}
             for target in targets:
