@@ -13,7 +13,7 @@ ARGS     ?=
 STAGE2   = runs/$(DATA)/stage2$(if $(filter none,$(BACKBONE)),,-$(BACKBONE))
 
 .DEFAULT_GOAL := help
-.PHONY: help setup test test-all fuzz demo train train-stage1 train-stage2 ablation cv sweep ui infer bench clean-cache
+.PHONY: pretrained transfer help setup test test-all fuzz demo train train-stage1 train-stage2 ablation cv sweep ui infer bench clean-cache
 
 help: ## list every target with one line each
 	@grep -hE '^[a-zA-Z0-9_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "}; {printf "  %-14s %s\n", $$1, $$2}'
@@ -63,6 +63,14 @@ infer: ## run the trained models (of DATA and BACKBONE) on VIDEO with BOXES (or 
 
 bench: ## measured per-stage latency and end-to-end FPS; writes runs/bench/bench.json
 	$(PAIRINT) bench out=runs/bench $(ARGS)
+
+pretrained: ## rebuild the default models shipped in pairint/models/pretrained (trained on data=mix) and their card
+	$(PAIRINT) train stage1 data=mix out=runs/pretrained/stage1 $(ARGS)
+	$(PAIRINT) train stage2 data=mix features=motion stage1_checkpoint=runs/pretrained/stage1/best.ckpt out=runs/pretrained/stage2 $(ARGS)
+	$(PY) -m pairint.tasks.pretrained runs/pretrained/stage1 runs/pretrained/stage2 runs/transfer/transfer.md "make pretrained"
+
+transfer: ## the Stage 1 cross-domain matrix: train on each of demo / caviar / mix, score every dataset
+	$(PAIRINT) transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]' roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer $(ARGS)
 
 clean-cache: ## delete cached pair features (data/cache)
 	rm -rf data/cache

@@ -193,3 +193,27 @@ def test_the_large_preset_is_labels_only_and_longer():
     p = _params(cfg.generator)
     assert p["render"] is False and p["frames_per_scene"] > gen_cfg().generator.frames_per_scene
     assert _params(gen_cfg().generator)["render"] is True and gen_cfg().has_frames is True
+
+
+def test_box_noise_perturbs_the_labels_by_the_configured_spread(tmp_path):
+    """Labelled boxes carry annotation noise (images stay exact): the height of a box changes by about
+    white * sqrt(2) of itself between a noisy and a noise-free generation of the same scene."""
+    from pairint.config import load_config
+    from pairint.data.readers import load_scenes
+    from pairint.data.synthetic import ensure_demo_scenes
+
+    def boxes(root, noise):
+        ov = [f"data.root={root}", "data.generator.n_scenes=1", "data.generator.frames_per_scene=12",
+              "data.generator.render=false", "data.splits.train=[demo_000]", "data.splits.val=[demo_000]",
+              f"data.generator.box_noise={{white: {noise}, drift: 0.0, drift_s: 1.0}}"]
+        cfg = load_config("stage1", ov)
+        ensure_demo_scenes(cfg.data)
+        scene = load_scenes(cfg.data, "train")[0]
+        return {(f.index, p.track_id): p.box for f in scene.frames for p in f.persons}
+
+    exact, noisy = boxes(tmp_path / "exact", 0.0), boxes(tmp_path / "noisy", 0.05)
+    common = sorted(set(exact) & set(noisy))
+    assert len(common) > 20
+    rel_h = np.array([noisy[k][3] / exact[k][3] - 1 for k in common])
+    assert 0.04 < rel_h.std() < 0.11, rel_h.std()
+    assert abs(rel_h.mean()) < 0.03  # unbiased

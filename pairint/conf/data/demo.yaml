@@ -123,6 +123,9 @@ generator:
   slow_speed_mps: [0.3, 0.7]         # slow walkers (moving: >= 0.2 m/s)
   lateral_frac: 0.75                 # ... within this fraction of the half field of view
   occlusion_levels: [0.15, 0.5, 0.9] # covered fraction -> Fully/Mostly visible, Severely/Fully occluded
+  # annotation noise on the labelled boxes, in box widths / heights (a detector's or annotator's jitter; images are
+  # exact): white per-frame spread, and a slow AR(1) drift with time constant drift_s seconds
+  box_noise: {white: 0.03, drift: 0.04, drift_s: 1.0}
   min_box_px: 4                      # smaller clipped boxes (persons at the image edge) are dropped
   near_m: 0.3                        # persons closer to the camera than this are dropped
   texture_px_per_m: 40               # ground texture resolution

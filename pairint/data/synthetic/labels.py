@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
+
+import numpy as np
 
 from pairint.data.synthetic.config import SECOND_KEY, TOGETHER
 
@@ -10,16 +13,54 @@ if TYPE_CHECKING:
     from pairint.data.synthetic.motion import SimScene
 
 
+def box_noise(sim: SimScene) -> dict[int, np.ndarray]:
+    """Per track, (T, 4) offsets of the labelled box edges (left, top, right, bottom) in box widths (left,
+    right) and heights (top, bottom): what
+    a detector or a human annotator adds to the exact projection. ``box_noise.white`` is the per-frame
+    spread, ``box_noise.drift`` a slow AR(1) wander with a ``box_noise.drift_s`` time constant; zeros when
+    ``box_noise`` is absent. Images are drawn from the exact figures; only the labels carry the noise."""
+    cfg = (sim.params or {}).get("box_noise") or {}
+    white, drift = float(cfg.get("white", 0.0)), float(cfg.get("drift", 0.0))
+    T = len(sim.times)
+    if white <= 0 and drift <= 0:
+        return {}
+    rng = np.random.default_rng([int(sim.params.get("seed", 0)), int(sim.index), 11])
+    dt = float(np.median(np.diff(sim.times))) if T > 1 else 1.0
+    keep = math.exp(-dt / max(float(cfg.get("drift_s", 1.0)), 1e-6))
+    out = {}
+    for a in sorted(sim.agents, key=lambda a: a.track_id):
+        slow = np.zeros((T, 4))
+        step = rng.normal(0.0, drift * math.sqrt(1 - keep**2), (T, 4))
+        slow[0] = rng.normal(0.0, drift, 4)
+        for k in range(1, T):
+            slow[k] = keep * slow[k - 1] + step[k]
+        out[a.track_id] = slow + rng.normal(0.0, white, (T, 4))
+    return out
+
+
+def noisy_box(box, offsets) -> list[float]:
+    x, y, w, h = box
+    # horizontal edges jitter with the box width, vertical ones with its height
+    left, right = float(offsets[0]) * w, float(offsets[2]) * w
+    top, bottom = float(offsets[1]) * h, float(offsets[3]) * h
+    x0, y0, x1, y1 = x + left, y + top, x + w + right, y + h + bottom
+    w1, h1 = max(x1 - x0, 0.25 * w), max(y1 - y0, 0.25 * h)  # noise never collapses a box
+    return [x0, y0, w1, h1]
+
+
 def scene_labels(sim: SimScene) -> dict:
-    """The scene's JRDB social label JSON: ``{"labels": {"<stem>.jpg": [person entries]}}``."""
+    """The scene's JRDB social label JSON: ``{"labels": {"<stem>.jpg": [person entries]}}``; boxes carry
+    the configured annotation noise (:func:`box_noise`)."""
     agents = {a.track_id: a for a in sim.agents}
+    noise = box_noise(sim)
     labels = {}
     for k, (stem, figs) in enumerate(zip(sim.stems, sim.figures)):
         by_id = {f.track_id: f for f in figs}
+        boxes = {tid: (noisy_box(f.box, noise[tid][k]) if tid in noise else list(f.box)) for tid, f in by_id.items()}
         entries = []
         for tid in sorted(by_id):
             fig, ag = by_id[tid], agents[tid]
-            x, y, w, h = fig.box
+            x, y, w, h = boxes[tid]
             action = {ag.action_at(k): 1}
             if ag.group in sim.conversation:
                 action["talking"] = 1
@@ -34,7 +75,7 @@ def scene_labels(sim: SimScene) -> dict:
                 keys = {TOGETHER[kind]: 1}
                 if ag.group in sim.conversation:
                     keys[SECOND_KEY] = 1  # second key after the type, as JRDB lists them
-                inter.append({"pair": f"pedestrian:{other}", "box_pair": list(by_id[other].box), "inter_labels": keys})
+                inter.append({"pair": f"pedestrian:{other}", "box_pair": boxes[other], "inter_labels": keys})
             entries.append({
                 "label_id": f"pedestrian:{tid}",
                 "box": [x, y, w, h],
