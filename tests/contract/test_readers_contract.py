@@ -28,6 +28,11 @@ CASES = {
     "cvml-caviar": ("cvml", "caviar", FIXTURES / "cvml" / "groups", {}),
     "cvml-pets": ("cvml", "pets2009", FIXTURES / "cvml" / "boxes", {"video": None}),
     "mot": ("mot", "mot", FIXTURES / "mot", {"image_width": 640, "image_height": 480, "fps": 25.0}),
+    "eth_ucy": ("eth_ucy", "eth_ucy", FIXTURES / "eth_ucy", {}),
+    # two components read as one, scenes named COMPONENT/SCENE
+    "mix": ("mix", "mix", FIXTURES, {"components": {
+        "caviar": {"weight": 1.0, "root": str(FIXTURES / "cvml" / "groups")},
+        "cad": {"weight": 2.0, "root": str(FIXTURES / "cad")}}}),
 }
 VALID_TYPES = {NO_TYPE, *range(len(INTERACTION_TYPES))}
 
@@ -65,13 +70,21 @@ def test_reader_output_follows_the_scene_format(case):
         assert indices == sorted(set(indices)), f"{scene.name}: frames not sorted by index"
         assert all(b > a for a, b in zip(times, times[1:])), f"{scene.name}: times not increasing"
         for frame in scene.frames:
-            assert isinstance(frame, Frame) and frame.width > 0 and frame.height > 0
+            assert isinstance(frame, Frame)
             ids = [p.track_id for p in frame.persons]
             assert len(ids) == len(set(ids)), f"{scene.name} frame {frame.index}: duplicate track ids"
+            boxless = [p.box is None for p in frame.persons]
+            # a frame is all boxes (an image of that size) or all ground positions (ETH/UCY: no image)
+            assert not any(boxless) or all(boxless), f"{scene.name} frame {frame.index}: mixes boxes and none"
+            if not any(boxless):
+                assert frame.width > 0 and frame.height > 0
             for p in frame.persons:
                 assert isinstance(p, Person) and isinstance(p.track_id, int)
-                assert len(p.box) == 4 and all(math.isfinite(v) for v in p.box)
-                assert p.box[2] > 0 and p.box[3] > 0
+                if p.box is None:
+                    assert p.ground is not None and all(math.isfinite(v) for v in p.ground)
+                else:
+                    assert len(p.box) == 4 and all(math.isfinite(v) for v in p.box)
+                    assert p.box[2] > 0 and p.box[3] > 0
                 assert p.visibility is None or 0.0 <= p.visibility <= 1.0
             for (a, b), kind in frame.interactions.items():
                 assert a < b and a in ids and b in ids, f"{scene.name} frame {frame.index}: bad pair {(a, b)}"
