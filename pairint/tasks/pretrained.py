@@ -10,10 +10,16 @@ from __future__ import annotations
 
 import json
 import sys
+import tempfile
 from pathlib import Path
 
+from omegaconf import OmegaConf
+
+from pairint.config import load_config
+from pairint.features.tables import stage1_table
 from pairint.io import atomic_write_text
 from pairint.models.checkpoints import PRETRAINED_DIR, load_stage1, load_stage2, read_checkpoint, write_safetensors
+from pairint.tasks.metrics import pair_scores
 
 CARD = "MODEL_CARD.md"
 CARD_KEYS = {"stage1": ("pair_precision", "pair_recall", "pair_f1", "pair_ap", "membership_accuracy",
@@ -35,11 +41,36 @@ def export_pretrained(stage1_run: Path, stage2_run: Path, out_dir: Path = PRETRA
         recorded[stage]["split"] = metrics.get("split")
         ckpt.setdefault("pairint", {})["recorded_metrics"] = recorded[stage]
         write_safetensors(ckpt, out_dir / f"{stage}.safetensors")
-    # the exported files must load and predict as the checkpoints did
-    load_stage1(out_dir / "stage1.safetensors")
+    # a fingerprint the shipped file must reproduce: Stage 1 on a fixed, generated fixture scene set
+    s1 = load_stage1(out_dir / "stage1.safetensors")
     load_stage2(out_dir / "stage2.safetensors")
+    recorded["stage1"]["fixture"] = fixture_scores(s1)
+    ckpt = read_checkpoint(out_dir / "stage1.safetensors")
+    ckpt["pairint"]["recorded_metrics"] = recorded["stage1"]
+    write_safetensors(ckpt, out_dir / "stage1.safetensors")
     atomic_write_text(out_dir / CARD, model_card(recorded, stage1_run, stage2_run, transfer_md, command))
     return recorded
+
+
+FIXTURE = ["data.generator.n_scenes=2", "data.generator.frames_per_scene=12", "data.generator.render=false",
+           "data.generator.preset=default", "data.splits.train=[demo_000]", "data.splits.val=[demo_001]",
+           "data.splits.test=[demo_001]", "mlflow.enabled=false"]
+
+
+def fixture_scores(model, root: Path | None = None) -> dict:
+    """Stage 1's pair AP and mean calibrated probability on a small demo set generated from a fixed seed
+    (labels only): what a test recomputes to check that the shipped file is the one the card describes."""
+    with tempfile.TemporaryDirectory() as tmp:
+        base = Path(root) if root is not None else Path(tmp)
+        cfg = load_config("stage1", [*FIXTURE, f"data.root={base / 'demo'}", f"cache.dir={base / 'cache'}"])
+        trained = model.extra.get("config", {})
+        for key in ("features", "motion_features"):
+            if key in trained:
+                cfg[key] = OmegaConf.create(trained[key])
+        table = stage1_table(cfg, "all")
+        prob = model.predict_proba(table.x)
+        return {"n_pairs": int(len(table)), "pair_ap": round(pair_scores(prob, table.interacting, 0.5)["pair_ap"], 6),
+                "mean_probability": round(float(prob.mean()), 6)}
 
 
 def model_card(recorded: dict, stage1_run: Path, stage2_run: Path, transfer_md: Path | None, command: str) -> str:
