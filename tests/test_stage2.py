@@ -85,7 +85,21 @@ def test_ablation_writes_table(tiny_demo, tmp_path):
     import yaml
 
     entries = yaml.safe_load((tmp_path / "metafile.yaml").read_text())["models"]
-    assert {e["name"] for e in entries} == {"stage2-none-geometry", "stage2-none-both"}
+    # the motion row is run with both flows (the default DIS x0.5 and the paper's Farneback x1), geometry once
+    assert {e["name"] for e in entries} == {"stage2-none-geometry", "stage2-none-both-dis05", "stage2-none-both-farneback1"}
+    assert "| dis x0.5 |" in table and "| farneback x1 |" in table
+    import omegaconf
+
+    run_cfg = omegaconf.OmegaConf.load(tmp_path / "abl" / "none-both-farnebackx1-seed42" / "config.yaml")
+    assert run_cfg.flow.backend == "farneback" and float(run_cfg.flow.scale) == 1.0
+
+
+@pytest.mark.parametrize("name", ["stage2", "infer", "bench", "cv"])
+def test_fast_flow_is_the_default_and_farneback_stays_selectable(name):
+    flow = load_config(name, []).flow
+    assert (flow.backend, float(flow.scale)) == ("dis", 0.5)
+    paper = load_config(name, ["flow=farneback", "flow.scale=1"]).flow
+    assert (paper.backend, float(paper.scale)) == ("farneback", 1.0)
 
 
 def test_fold_splits_hold_the_test_scene_out():

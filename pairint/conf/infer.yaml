@@ -1,10 +1,11 @@
 # Zero-shot inference: `pairint infer input=VIDEO_OR_FRAMES_DIR [boxes=MOT_OR_CVML_FILE] [detector=hog|yolo]
-#                      out=DIR [stage1=CKPT stage2=CKPT] [fps=N] [max_frames=N] [flow=dis] [flow.scale=0.5]`
+#                      out=DIR [stage1=CKPT stage2=CKPT] [fps=N] [max_frames=N] [flow=farneback flow.scale=1]`
 # Outputs in out/: annotated.mp4 (mp4v), frames.jsonl (one record per frame), summary.json.
 defaults:
   - _self_
   - detector: null          # detector=hog (OpenCV HOG, offline) | yolo (your ONNX weights); overrides boxes=
-  - flow: null              # flow=dis | farneback: replace the checkpoint's flow backend (speed / accuracy trade-off)
+  - flow: dis               # the fast path by default: DIS at scale 0.5 replaces the checkpoint's flow backend
+                            # (flow=farneback flow.scale=1: the paper's setting; ~flow: the checkpoint's own)
 
 input: null                 # a video file or a folder of numbered images
 boxes: null                 # person boxes with track ids: CVML .xml or MOT .txt (frame,id,x,y,w,h,...)
@@ -31,7 +32,8 @@ box_formats:
   xml: {reader: cvml, data: pets2009, first_frame: 0}
   txt: {reader: mot, data: mot, first_frame: 1}
 
-# Keys merged over the Stage 2 checkpoint's flow config; null keeps the trained value.
+# Keys merged over the Stage 2 checkpoint's flow config (conf/flow/dis.yaml by default, above); null keeps the
+# trained value.
 flow:
   scale: null
 

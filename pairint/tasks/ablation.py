@@ -19,21 +19,44 @@ log = logging.getLogger(__name__)
 METRICS = ("accuracy", "mpca", "macro_f1")
 
 
-def ablation_rows(cfg: DictConfig) -> list[tuple[str, str]]:
-    """(backbone, feature set) rows; with a backbone also the appearance-only row (feature set none)."""
+def flow_settings(cfg: DictConfig) -> list[tuple[str, float]]:
+    """(backend, scale) of every ``flows`` entry; none given: conf/stage2.yaml's default flow alone."""
+    flows = cfg.get("flows") or []
+    out = []
+    for i, f in enumerate(flows):
+        if "backend" not in f or "scale" not in f:
+            raise ValueError(f"ablation flows[{i}]: expected {{backend: dis|farneback, scale: S}}, got {f!r}")
+        out.append((str(f.backend), float(f.scale)))
+    return out or [(None, None)]
+
+
+def flow_label(backend, scale) -> str:
+    return "" if backend is None else f"{backend} x{scale:g}"
+
+
+def ablation_rows(cfg: DictConfig) -> list[tuple[str, str, str]]:
+    """(backbone, feature set, flow label) rows; with a backbone also the appearance-only row (feature set
+    none). Rows with motion run once per ``flows`` entry; rows without it once (flow does not change them)."""
     rows = []
+    flows = [flow_label(*f) for f in flow_settings(cfg)]
     for bb in cfg.backbones:
         sets = [str(s) for s in cfg.feature_sets]
         if str(bb) != "none" and cfg.appearance_only:
             sets = ["none", *sets]
-        rows += [(str(bb), fs) for fs in sets]
+        for fs in sets:
+            rows += [(str(bb), fs, fl) for fl in (flows if fs in ("motion", "both") else flows[:1])]
     return rows
 
 
-def run_config(cfg: DictConfig, backbone: str, feature_set: str, seed: int, out: Path) -> DictConfig:
+def run_config(cfg: DictConfig, backbone: str, feature_set: str, seed: int, out: Path,
+               flow: str = "") -> DictConfig:
     features = "both" if feature_set == "none" else feature_set
+    flow_ov = []
+    if flow:
+        backend, scale = flow.split(" x")
+        flow_ov = [f"flow={backend}", f"flow.scale={float(scale)}"]
     run = load_config("stage2", [f"backbone={backbone}", f"features={features}", f"seed={seed}",
-                                 f"out={out}", *[str(o) for o in cfg.stage2_overrides]])
+                                 f"out={out}", *flow_ov, *[str(o) for o in cfg.stage2_overrides]])
     run.data = cfg.data  # the ablation's dataset, as composed (root and splits included)
     run.features.set = feature_set
     run.data.split = str(cfg.split)
@@ -44,40 +67,56 @@ def run_ablation(cfg: DictConfig) -> str:
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     base = load_config("stage2", [str(o) for o in cfg.stage2_overrides])
-    results: dict[tuple[str, str], list[dict]] = {}
+    results: dict[tuple[str, str, str], list[dict]] = {}
     with parent_run(base, f"ablation-{cfg.data.name}", {"kind": "ablation"}) as (client, parent_id):
-        for backbone, fs in ablation_rows(cfg):
+        for backbone, fs, flow in ablation_rows(cfg):
             for seed in cfg.seeds:
-                run_dir = out / f"{backbone}-{fs}-seed{seed}"
-                run = run_config(cfg, backbone, fs, int(seed), run_dir)
+                tag = f"-{flow.replace(' ', '')}" if flow and fs in ("motion", "both") else ""
+                run_dir = out / f"{backbone}-{fs}{tag}-seed{seed}"
+                run = run_config(cfg, backbone, fs, int(seed), run_dir, flow)
                 run._parent_run_id = parent_id
                 val = train_stage2(run)
                 run.checkpoint = str(run_dir / "best.ckpt")
                 run.out = str(run_dir / "eval")
                 test = evaluate_stage2(run)
                 test["mlflow_run_id"] = val.get("mlflow_run_id")
-                results.setdefault((backbone, fs), []).append(test)
+                results.setdefault((backbone, fs, flow), []).append(test)
         table = ablation_table(results, str(cfg.split))
         md = out / "ablation.md"
         atomic_write_text(md, table)
-        atomic_write_json(out / "ablation.json", {f"{b}|{f}": r for (b, f), r in results.items()})
+        atomic_write_json(out / "ablation.json", {f"{b}|{f}|{fl}": r for (b, f, fl), r in results.items()})
         if client is not None:
             client.log_artifact(parent_id, str(md))
     update_metafile(Path(cfg.metafile), [
-        Entry(name=f"stage2-{b}-{f}", config=f"conf/stage2.yaml backbone={b} features.set={f} data={cfg.data.name}",
+        Entry(name=f"stage2-{b}-{f}" + _flow_suffix(f, fl, len(flow_settings(cfg))),
+              config=f"conf/stage2.yaml backbone={b} features.set={f} data={cfg.data.name}" + _flow_args(f, fl),
               params=int(r[0]["params"]), flops=int(r[0]["flops_per_pair"]),
               metrics={m: round(float(np.mean([x[m] for x in r])), 4) for m in METRICS},
               split=f"{cfg.data.name}:{cfg.split}", mlflow_run=str(r[0].get("mlflow_run_id")),
               command=str(cfg.get("command") or f"pairint ablation data={cfg.data.name}"))
-        for (b, f), r in results.items()])
+        for (b, f, fl), r in results.items()])
     return table
 
 
-def ablation_table(results: dict[tuple[str, str], list[dict]], split: str) -> str:
-    head = ("| appearance | geometry | motion | params | FLOPs/pair | " + " | ".join(METRICS) +
-            " | seeds |\n|---|---|---|---|---|" + "---|" * len(METRICS) + "---|\n")
+def _flow_suffix(feature_set: str, flow: str, n_flows: int) -> str:
+    """Metafile names say which flow a motion row used when the ablation compares several."""
+    if not flow or feature_set not in ("motion", "both") or n_flows < 2:
+        return ""
+    return "-" + flow.replace(" x", "").replace(".", "")
+
+
+def _flow_args(feature_set: str, flow: str) -> str:
+    if not flow or feature_set not in ("motion", "both"):
+        return ""
+    backend, scale = flow.split(" x")
+    return f" flow={backend} flow.scale={scale}"
+
+
+def ablation_table(results: dict[tuple[str, str, str], list[dict]], split: str) -> str:
+    head = ("| appearance | geometry | motion | flow | params | FLOPs/pair | " + " | ".join(METRICS) +
+            " | seeds |\n|---|---|---|---|---|---|" + "---|" * len(METRICS) + "---|\n")
     lines = []
-    for (bb, fs), runs in results.items():
+    for (bb, fs, flow), runs in results.items():
         geo = "✓" if fs in ("geometry", "both") else ""
         mot = "✓" if fs in ("motion", "both") else ""
         app = bb if bb != "none" else ""
@@ -85,6 +124,7 @@ def ablation_table(results: dict[tuple[str, str], list[dict]], split: str) -> st
         for m in METRICS:
             v = np.array([r[m] for r in runs], dtype=float)
             cells.append(f"{100 * v.mean():.1f} ± {100 * v.std():.1f}")
-        lines.append(f"| {app} | {geo} | {mot} | {runs[0]['params']:,} | {runs[0]['flops_per_pair']:,} | "
+        fl = flow if mot else ""
+        lines.append(f"| {app} | {geo} | {mot} | {fl} | {runs[0]['params']:,} | {runs[0]['flops_per_pair']:,} | "
                      + " | ".join(cells) + f" | {len(runs)} |")
     return f"Stage 2 on the {split} split (mean ± std over seeds, %):\n\n" + head + "\n".join(lines) + "\n"
