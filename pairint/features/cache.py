@@ -26,7 +26,8 @@ FEATURE_MODULES = {
     "stage1": ("pairint.data.pairs", "pairint.features.geometry", "pairint.features.motion",
                "pairint.features.pair_features", "pairint.features.tables"),
     "stage2": ("pairint.data.pairs", "pairint.features.geometry", "pairint.features.motion",
-               "pairint.features.pair_features", "pairint.features.flow", "pairint.features.tables"),
+               "pairint.features.pair_features", "pairint.features.flow", "pairint.features.tables",
+               "pairint.features.person_motion", "pairint.features.ground_plane"),
     "appearance": ("pairint.features.appearance",),
 }
 

@@ -19,6 +19,8 @@ from pairint.features.geometry import STAGE1_FEATURE_NAMES, STAGE2_BOX_FEATURE_N
 from pairint.features.ground_plane import GroundPlaneEstimator
 from pairint.features.motion import (FEATURE_NAMES, FEATURE_SETS, TRACK_FEATURE_NAMES, Stage2FeatureConfig, TrackHistory,
                                      pair_motion_features, pair_track_features)
+from pairint.features.person_motion import (LIMB_FEATURE_NAMES, PERSON_MOTION_FEATURE_NAMES, PersonMotionConfig,
+                                            PersonMotionTracker, limb_motion, symmetric_pair_terms)
 from pairint.features.scale_free import BOX_FEATURES, SCALE_FREE_FEATURE_NAMES, TimeClose, scale_free_pair_features
 
 
@@ -220,7 +222,9 @@ def stage2_plan(features_cfg: DictConfig) -> tuple[bool, bool, bool]:
 
 class Stage2Featurizer:
     """Stage 2 geometric-motion vector: box geometry (10-D positions 0, 1, 5, 6, 7), flow motion (2, 3, 4,
-    8, 9; flow computed once per frame and shared by all its pairs) and track motion, as configured."""
+    8, 9; flow computed once per frame and shared by all its pairs), track motion, and (``person_motion.
+    enabled``, with any motion) the per-person cues of :mod:`pairint.features.person_motion` as symmetric pair
+    terms: ground speed in m/s and looming from the box tracks, limb motion and its periodicity from flow."""
 
     def __init__(self, features_cfg: DictConfig, flow_cfg: DictConfig | None):
         self.use_box, self.use_flow, self.use_track = stage2_plan(features_cfg)
@@ -233,6 +237,14 @@ class Stage2Featurizer:
             self._parsed = Stage2FeatureConfig.from_config({**plain(features_cfg), "set": "both"})
         if self.use_track:
             self.names += list(TRACK_FEATURE_NAMES)
+        # a features config without the section (a checkpoint trained before these cues existed): off
+        section = plain(features_cfg).get("person_motion")
+        self.person_cfg = PersonMotionConfig.from_config(section or {})
+        self.use_person = section is not None and self.person_cfg.enabled and (self.use_flow or self.use_track)
+        if self.use_person:
+            self.names += list(PERSON_MOTION_FEATURE_NAMES)
+            if self.use_flow:
+                self.names += list(LIMB_FEATURE_NAMES)
         self.needs_pixels = self.use_flow
         if self.use_flow:
             self._flow = FlowEstimator(flow_cfg)
@@ -242,23 +254,37 @@ class Stage2Featurizer:
         self.history = None
         if self.use_track:
             self.history = TrackHistory.from_config(self._parsed)
+        self.person = PersonMotionTracker(self.person_cfg) if self.use_person else None
         self._prev_grey = self._grey = None  # working-scale grey images of the previous and this frame
         self._prev_time = self._time = None
         self._field = None  # this frame's flow, computed on first use and shared by every later call
+        self._limb_done = False
 
     @property
     def has_previous(self) -> bool:
         return self._prev_time is not None
 
-    def update(self, time: float, ids: np.ndarray, boxes: np.ndarray, image: np.ndarray | None = None) -> None:
+    def update(self, time: float, ids: np.ndarray, boxes: np.ndarray, image: np.ndarray | None = None,
+               width: float | None = None, height: float | None = None) -> None:
+        """One frame. ``width`` / ``height`` (the image size; default: the image's) place the boxes on the
+        ground plane for the person cues."""
         self._prev_grey, self._prev_time = self._grey, self._time
         # converted now, once: the grey is kept as the next frame's previous one, and a caller may reuse its
         # image buffer for the next frame
         self._grey = self._flow.grey(image) if self.use_flow and image is not None else None
         self._time, self._ids, self._boxes = time, ids, boxes
         self._field = None
+        self._limb_done = False
         if self.history is not None:
             self.history.update(time, ids, boxes)
+        if self.person is not None:
+            if width is None or height is None:
+                if image is None:
+                    raise ValueError("Stage 2 person-motion cues need the image size (width=, height=) or the image")
+                height, width = image.shape[:2]
+            self._prev_heights = self.person.previous_heights(ids)
+            self.person.update(time, ids, boxes, float(width), float(height),
+                               limb=np.full((len(np.asarray(ids).reshape(-1)), 2), np.nan))
 
     def features(self, ia, ib, image_height: float) -> np.ndarray:
         cols = []
@@ -275,4 +301,14 @@ class Stage2Featurizer:
         if self.history is not None:
             vel, valid = self.history.velocities(self._ids)
             cols.append(pair_track_features(vel, valid, self._boxes, ia, ib, self._parsed))
+        if self.person is not None:
+            ia, ib = np.asarray(ia, dtype=np.int64), np.asarray(ib, dtype=np.int64)
+            cols.append(symmetric_pair_terms(self.person.track_cues(self._ids), ia, ib))
+            if self.use_flow:
+                if not self._limb_done:  # this frame's limb motion joins each track's history once
+                    limb = limb_motion(self._field, self._boxes, self._prev_heights, self._time - self._prev_time,
+                                       self.person_cfg)
+                    self.person.set_limb(self._ids, limb)
+                    self._limb_done = True
+                cols.append(symmetric_pair_terms(self.person.limb_cues(self._ids), ia, ib))
         return np.hstack(cols).astype(np.float32) if cols else np.zeros((len(ia), 0), np.float32)

@@ -99,7 +99,8 @@ def build_stage2_table(scenes: list[Scene], cfg: DictConfig, appearance: dict[st
         try:
             for k, frame in enumerate(scene.frames):
                 img = reader.image(frame) if reader is not None else None
-                featurizer.update(frame.time, frame.track_ids(), frame.boxes(), img)
+                featurizer.update(frame.time, frame.track_ids(), frame.boxes(), img, width=frame.width,
+                                  height=frame.height)
                 if not is_stage2_frame(k, frame):
                     continue
                 fp = frame_pairs(frame)

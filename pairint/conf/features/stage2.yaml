@@ -35,3 +35,18 @@ track:                      # track motion from box-centre histories (TrackHisto
   min_span_s: 0.2           # ... or a shorter time span than this
   static_speed: 0.1         # h/s: slower counts as standing (heading alignment 0, speed ratio 1 when both)
   clamp: [-10.0, 10.0]
+person_motion:              # per-person cues that see walking in every direction (pairint.features.person_motion),
+                            # as symmetric pair terms (min, max, |diff|); with any motion (flow or track)
+  enabled: true             # false: the columns above only (the paper's vector + track motion)
+  window_s: 1.0             # least-squares slopes (ground speed, looming) and limb means over this window
+  body_height_m: 1.7        # assumed body height for the ground plane (metres come out in its units)
+  hfov_deg: 60.0            # focal-length prior of the ground plane (depth, hence speed toward the camera, scales with it)
+  min_samples: 3            # fewer samples in the window (or a shorter span) -> the person's cues are 0
+  min_span_s: 0.3
+  max_speed_mps: 5.0        # ground speeds are capped here (a bad fit or an id switch)
+  refit_s: 1.0              # the ground plane is refitted on the boxes about this often (scene time)
+  forget_s: 2.0             # a track not seen for this long is forgotten
+  period_s: [0.25, 0.75]    # limb periodicity: autocorrelation lags (a step takes ~0.5 s)
+  torso_rows: [0.15, 0.5]   # box rows (0 head .. 1 feet) whose median flow is the box's own translation
+  stride: 2                 # limb motion reads every stride-th working pixel
+  clamp: [-10.0, 10.0]
