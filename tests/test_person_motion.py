@@ -1,0 +1,147 @@
+"""Per-person motion cues (pairint.features.person_motion) on rendered synthetic scenes, checked against the
+generator's truth sidecar (truth/<scene>.json: ground speed in m/s, role, action per person and frame)."""
+
+import json
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from pairint.config import load_config
+from pairint.data.readers import load_scenes
+from pairint.data.synthetic import ensure_demo_scenes
+from pairint.data.video import FrameReader
+from pairint.features.flow import FlowEstimator
+from pairint.features.pair_features import Stage2Featurizer
+from pairint.features.person_motion import (LIMB_FEATURE_NAMES, PERSON_MOTION_FEATURE_NAMES, PersonMotionTracker,
+                                            limb_motion, symmetric_pair_terms)
+
+# one static camera with the ground plane's focal-length prior (60 degrees): depth, hence speed toward the
+# camera, is known only up to that prior (see ground_plane.py), which is not what these tests are about
+CAMERA = dict(fixed=dict(weight=1.0, panoramic=False, height_m=[1.4, 1.6], tilt_deg=[5, 12], hfov_deg=[60, 60],
+                         sizes=[[480, 360]], fps_choices=[10], ego_motion_prob=0.0, ego_kinds=["wobble"],
+                         distance_m=[5.0, 9.0]))
+
+
+@pytest.fixture(scope="module")
+def radial_scenes(tmp_path_factory):
+    """Two rendered scenes (40 frames at 10 fps) whose lone walkers all head straight toward or away from
+    the camera, next to standing groups; per person and frame: estimated cues beside the truth."""
+    root = tmp_path_factory.mktemp("radial") / "demo"
+    ov = [f"data.root={root}", "data.generator.n_scenes=2", "data.generator.frames_per_scene=40",
+          "data.generator.singles_per_scene=[2,2]",
+          "data.generator.groups_per_scene=[1,2]", "data.splits.train=[demo_000,demo_001]",
+          "data.splits.val=[demo_001]", "data.splits.test=[demo_001]"]
+    cfg = load_config("stage2", ov)
+    cfg.data.generator.camera_profiles = OmegaConf.create(CAMERA)  # replaced, not merged as an override would
+    cfg.data.generator.single_kinds = OmegaConf.create({"radial": 1.0})
+    ensure_demo_scenes(cfg.data)
+    flow = FlowEstimator(cfg.flow)
+    rows = []
+    for scene in load_scenes(cfg.data, "train"):
+        truth = json.loads((root / "truth" / f"{scene.name}.json").read_text())["frames"]
+        tracker = PersonMotionTracker(cfg.features.person_motion)
+        reader = FrameReader(scene)
+        prev = None
+        for k, frame in enumerate(scene.frames):
+            img, ids, boxes = reader.image(frame), frame.track_ids(), frame.boxes()
+            prev_h = tracker.previous_heights(ids)
+            tracker.update(frame.time, ids, boxes, frame.width, frame.height)
+            if prev is not None:
+                field = flow.flow(prev[0], img, boxes)
+                tracker.set_limb(ids, limb_motion(field, boxes, prev_h, frame.time - prev[1], cfg.features.person_motion))
+            prev = (img, frame.time)
+            cues, limbs = tracker.track_cues(ids), tracker.limb_cues(ids)
+            stem = next(s for s, f in truth.items() if abs(f["time_s"] - frame.time) < 1e-6)
+            for i, tid in enumerate(ids.tolist()):
+                p = truth[stem]["persons"].get(str(tid))
+                if p is not None and k >= 10:  # a full 1 s window behind it
+                    rows.append(dict(scene=scene.name, track=tid, role=p["role"], action=p["action"],
+                                     truth=p["ground_speed_mps"], speed=cues[i, 0], limb=limbs[i, 0]))
+        reader.close()
+    return rows
+
+
+def _per_person(rows, keep):
+    out = {}
+    for r in rows:
+        if keep(r):
+            out.setdefault((r["scene"], r["track"]), []).append(r)
+    return out
+
+
+def test_ground_speed_of_walkers_toward_the_camera_matches_the_truth(radial_scenes):
+    walkers = _per_person(radial_scenes, lambda r: r["role"] == "radial" and r["action"] == "walking")
+    assert len(walkers) >= 2, "the generator made no walker heading along the optical axis"
+    for key, rs in walkers.items():
+        est, true = np.median([r["speed"] for r in rs]), np.median([r["truth"] for r in rs])
+        assert true > 0.5
+        assert abs(est - true) <= 0.2 * true, (key, est, true)
+
+
+def test_standing_people_have_almost_no_ground_speed(radial_scenes):
+    standers = _per_person(radial_scenes, lambda r: r["action"] == "standing" and r["truth"] < 0.1)
+    assert len(standers) >= 2
+    for key, rs in standers.items():
+        assert np.median([r["speed"] for r in rs]) < 0.2, key
+
+
+def test_limb_motion_separates_walkers_toward_the_camera_from_standing_people(radial_scenes):
+    walkers = _per_person(radial_scenes, lambda r: r["role"] == "radial" and r["action"] == "walking")
+    standers = _per_person(radial_scenes, lambda r: r["action"] == "standing" and r["truth"] < 0.1)
+    walk = [np.median([r["limb"] for r in rs]) for rs in walkers.values()]
+    stand = [np.median([r["limb"] for r in rs]) for rs in standers.values()]
+    # ranking (AUC) of walkers above standers; not a perfect split: a stander gesturing or crossed by a walker
+    # in front of its box can read like a slow far walker
+    auc = np.mean([w > s for w in walk for s in stand])
+    assert auc >= 0.9 and np.median(walk) > 3 * np.median(stand), (walk, stand)
+
+
+def _approach(scale: float, fps: float = 10.0, n: int = 15):
+    """Boxes of a person walking straight at a level camera at 1.2 m/s from 8 m, plus two standers at other
+    depths (so the ground plane has foot rows to fit), in an image scaled by ``scale``."""
+    f, cam_h, body = 415.0 * scale, 1.5, 1.7
+    cy = 180.0 * scale
+    frames = []
+    for k in range(n):
+        people = []
+        for z, u in ((8.0 - 1.2 * k / fps, 240.0), (5.0, 100.0), (11.0, 380.0)):
+            foot = cy + f * cam_h / z
+            h = f * body / z
+            people.append([u * scale - 0.2 * h, foot - h, 0.4 * h, h])
+        frames.append((k / fps, np.array([1, 2, 3]), np.array(people)))
+    return frames, 480 * scale, 360 * scale
+
+
+def test_looming_is_positive_toward_the_camera_and_cues_do_not_depend_on_image_size():
+    results = []
+    for scale in (1.0, 2.0):
+        frames, w, h = _approach(scale)
+        tr = PersonMotionTracker({"refit_s": 0.0})
+        for t, ids, boxes in frames:
+            tr.update(t, ids, boxes, w, h)
+        results.append(tr.track_cues(np.array([1, 2, 3])))
+    cues = results[0]
+    assert cues[0, 1] > 0.1 and cues[0, 2] == pytest.approx(cues[0, 1])  # approaching: its box grows
+    assert abs(cues[1, 1]) < 1e-6 and cues[1, 0] < 0.05  # the standers
+    assert cues[0, 0] == pytest.approx(1.2, rel=0.2)
+    np.testing.assert_allclose(results[1], results[0], rtol=1e-6, atol=1e-9)
+
+
+def test_pair_terms_are_symmetric():
+    v = np.array([[0.1, 2.0], [1.5, -1.0], [0.7, 0.3]])
+    ia, ib = np.array([0, 1, 0]), np.array([1, 2, 2])
+    np.testing.assert_array_equal(symmetric_pair_terms(v, ia, ib), symmetric_pair_terms(v, ib, ia))
+    assert symmetric_pair_terms(v, ia, ib)[0].tolist() == [0.1, 1.5, 1.4, -1.0, 2.0, 3.0]
+
+
+def test_featurizer_columns_and_old_configs():
+    feats = load_config("stage2", ["features=motion", "features.motion=track"]).features
+    names = Stage2Featurizer(feats, None).names
+    assert set(PERSON_MOTION_FEATURE_NAMES) <= set(names) and not set(LIMB_FEATURE_NAMES) & set(names)
+    off = Stage2Featurizer(OmegaConf.merge(feats, {"person_motion": {"enabled": False}}), None).names
+    old = OmegaConf.create({k: v for k, v in OmegaConf.to_container(feats).items() if k != "person_motion"})
+    assert Stage2Featurizer(old, None).names == off  # a checkpoint trained before the cues keeps its columns
+    assert len(names) == len(off) + len(PERSON_MOTION_FEATURE_NAMES)
+    with pytest.raises(ValueError, match="person_motion"):
+        Stage2Featurizer(OmegaConf.merge(feats, {"person_motion": {"window_s": -1}}), None)
