@@ -145,3 +145,19 @@ def test_featurizer_columns_and_old_configs():
     assert len(names) == len(off) + len(PERSON_MOTION_FEATURE_NAMES)
     with pytest.raises(ValueError, match="person_motion"):
         Stage2Featurizer(OmegaConf.merge(feats, {"person_motion": {"window_s": -1}}), None)
+
+
+def test_centred_smoothing_uses_future_frames_and_the_causal_one_does_not():
+    from pairint.models.temporal_smoothing import causal_pair_smoothing, centered_pair_smoothing
+
+    t = np.arange(10) / 10.0  # one pair, 10 fps; its value steps from 0 to 1 at t = 0.5 s
+    v = (t >= 0.5).astype(float)
+    z = np.zeros(10, dtype=np.int64)
+    causal = causal_pair_smoothing(z, t, z, z + 1, v, 0.4)
+    centred = centered_pair_smoothing(z, t, z, z + 1, v, 0.4)
+    assert causal[4] == 0.0 and centred[4] == pytest.approx(2 / 5)  # t=0.4 sees 0.5 and 0.6 ahead
+    assert centred[9] == pytest.approx(1.0) and centred[0] == 0.0
+    other = centered_pair_smoothing(np.r_[z, z], np.r_[t, t], np.r_[z, z + 5], np.r_[z + 1, z + 6],
+                                    np.r_[v, 1 - v], 0.4)
+    np.testing.assert_allclose(other[:10], centred)  # pairs are smoothed apart
+    np.testing.assert_array_equal(centered_pair_smoothing(z, t, z, z + 1, v, 0.0), v)

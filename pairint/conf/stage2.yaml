@@ -40,6 +40,10 @@ temporal:
   window_s: 0.0             # >0: type probabilities averaged over the pair's last window_s seconds (causal). 0 = per
                             # frame: CAVIAR cross-validation (`pairint cv stage2 ... features=motion`, seed 42 only) pooled
                             # macro F1 0 s 86.3, 0.5 s 86.2, 1 s 84.7 (the average lags behind type changes)
+  centered: false           # offline only (recorded video): average over window_s / 2 on either side, future
+                            # frames included (scored with it); the streaming pipeline always stays causal
+  offline_window_s: 1.0     # evaluation and cv also report a centred window of this length beside the causal
+                            # scores ("offline_centered"); 0: not reported
 
 augment:
   hflip: 0.5                # probability of mirroring a sample (crops mirrored; geometry/motion are mirror-invariant)

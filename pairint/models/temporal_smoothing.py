@@ -34,6 +34,32 @@ def causal_pair_smoothing(
     return out
 
 
+def centered_pair_smoothing(
+    scene: np.ndarray, time: np.ndarray, track_a: np.ndarray, track_b: np.ndarray, values: np.ndarray, window_s: float
+) -> np.ndarray:
+    """Offline twin of :func:`causal_pair_smoothing` for recorded video: the mean of ``values`` over the rows
+    of the same two tracks within ``window_s / 2`` seconds before AND after each row (future frames used).
+    Never for streaming. ``window_s <= 0``: unchanged."""
+    values = np.asarray(values, dtype=np.float64)
+    if window_s <= 0 or len(values) == 0:
+        return values.copy()
+    time = np.asarray(time, dtype=np.float64)
+    order = np.lexsort((time, track_b, track_a, scene))
+    v, t = values[order], time[order]
+    key = np.stack([scene[order], track_a[order], track_b[order]], 1)
+    run = np.cumsum(np.r_[True, np.any(key[1:] != key[:-1], axis=1)]) - 1
+    span = (t.max() - t.min()) + 2 * window_s + 1.0
+    axis = run * span + (t - t.min())
+    half = window_s / 2.0
+    lo = np.searchsorted(axis, axis - half - 1e-9, side="left")
+    hi = np.searchsorted(axis, axis + half + 1e-9, side="right")
+    csum = np.r_[0.0, np.cumsum(v)]
+    smoothed = (csum[hi] - csum[lo]) / (hi - lo)
+    out = np.empty_like(smoothed)
+    out[order] = smoothed
+    return out
+
+
 class StreamingPairSmoother:
     """Frame-by-frame twin of :func:`causal_pair_smoothing`, in bounded memory: a pair's history holds only
     its last ``window_s`` seconds and pairs not seen for that long are forgotten."""

@@ -178,11 +178,14 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
 
     seeds = [int(s) for s in cfg.cv.seeds]
     runs, epochs = {}, []
+    window_s = float(cfg.temporal.window_s)
+    offline_s = float(cfg.temporal.get("offline_window_s", 0.0) or 0.0)
+    raw_by_seed: dict[int, list[np.ndarray]] = {}  # per seed, the folds' unsmoothed probabilities (ensemble)
     tags = {"kind": "cv", "stage": 2, "data": cfg.data.name, "features": cfg.features.set,
             "motion": cfg.features.motion, "backbone": cfg.backbone.name}
     with parent_run(cfg, cfg.cv.run_name or f"cv-stage2-{cfg.data.name}-{cfg.features.set}", tags) as (client, parent_id):
         for seed in seeds:
-            probs, targets, per_fold = [], [], {}
+            probs, targets, per_fold, centred = [], [], {}, []
             for scene in folds:
                 splits = fold_splits(cfg.data, scene)
                 test = subset(splits["test"])
@@ -198,16 +201,41 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
                 epochs.append(int(fold_metrics["epoch"]) + 1)
                 model = load_stage2(Path(fold.out) / "best.ckpt")
                 # scored as `pairint evaluate stage2` scores: with the model's own temporal window
-                p = smoothed_type_probabilities(test, stage2_probabilities(model, test), float(cfg.temporal.window_s))
+                raw = stage2_probabilities(model, test)
+                raw_by_seed.setdefault(seed, []).append(raw)
+                p = smoothed_type_probabilities(test, raw, window_s)
+                if offline_s > 0:  # offline (recorded video): a centred window, future frames included
+                    centred.append(smoothed_type_probabilities(test, raw, offline_s, centered=True))
                 probs.append(p)
                 targets.append(test.type)
                 per_fold[scene] = {"n_pairs": int(len(test)), "accuracy": float((p.argmax(1) == test.type).mean())}
                 log.info("cv fold %s seed %d: accuracy %.3f", scene, seed, per_fold[scene]["accuracy"])
             pooled = type_scores(np.concatenate(probs), np.concatenate(targets), model.hparams.n_classes)
             runs[seed] = {"pooled": pooled, "folds": per_fold}
+            if centred:
+                runs[seed]["pooled_centered"] = type_scores(np.concatenate(centred), np.concatenate(targets),
+                                                            model.hparams.n_classes)
         summary = cv_summary(runs)
+        if offline_s > 0:
+            summary.update(cv_summary(runs, "pooled_centered", "centered_"))
+        tests = [subset([s]) for s in folds]
+        if len(seeds) > 1:  # the seeds' models averaged (probabilities), fold by fold
+            ens = [np.mean([raw_by_seed[s][i] for s in seeds], axis=0) for i in range(len(folds))]
+            target = np.concatenate([t.type for t in tests])
+            n = ens[0].shape[1]
+            ensemble = {"pooled": type_scores(np.concatenate([smoothed_type_probabilities(t, e, window_s)
+                                                              for t, e in zip(tests, ens)]), target, n)}
+            if offline_s > 0:
+                ensemble["pooled_centered"] = type_scores(np.concatenate(
+                    [smoothed_type_probabilities(t, e, offline_s, centered=True) for t, e in zip(tests, ens)]), target, n)
+            summary.update({f"ensemble_{k}": float(v["macro_f1"]) for k, v in
+                            (("macro_f1", ensemble["pooled"]), ("centered_macro_f1", ensemble.get("pooled_centered")))
+                            if v is not None})
+        else:
+            ensemble = None
         result = {"data": str(cfg.data.name), "features": OmegaConf.to_container(cfg.features, resolve=True),
-                  "folds": folds, "seeds": seeds, "summary": summary, "runs": runs, "mlflow_run_id": parent_id}
+                  "folds": folds, "seeds": seeds, "summary": summary, "runs": runs, "ensemble": ensemble,
+                  "window_s": window_s, "offline_centered_window_s": offline_s, "mlflow_run_id": parent_id}
         if cfg.cv.refit:
             result["final"] = refit_on_dev(cfg, dev, subset(dev), int(np.median(epochs)), out / "final", parent_id)
         atomic_write_json(out / "cv.json", result)
@@ -246,12 +274,15 @@ def refit_on_dev(cfg: DictConfig, dev: list[str], table, n_epochs: int, out: Pat
     return {"checkpoint": str(out / "best.ckpt"), "epochs": n_epochs, "scenes": dev}
 
 
-def cv_summary(runs: dict[int, dict]) -> dict[str, float]:
-    """Mean and std over seeds of the pooled scores."""
+def cv_summary(runs: dict[int, dict], which: str = "pooled", prefix: str = "") -> dict[str, float]:
+    """Mean, std and spread (max - min) over seeds of the pooled scores (``which``: pooled | pooled_centered)."""
     out = {}
     for key in ("accuracy", "mpca", "macro_f1"):
-        v = np.array([r["pooled"][key] for r in runs.values()], dtype=float)
-        out[f"{key}_mean"], out[f"{key}_std"] = float(v.mean()), float(v.std())
+        v = np.array([r[which][key] for r in runs.values() if which in r], dtype=float)
+        if len(v) == 0:
+            continue
+        out[f"{prefix}{key}_mean"], out[f"{prefix}{key}_std"] = float(v.mean()), float(v.std())
+        out[f"{prefix}{key}_spread"] = float(v.max() - v.min())
     return out
 
 
@@ -265,5 +296,9 @@ def cv_table(runs: dict[int, dict], folds: list[str]) -> str:
         p = r["pooled"]
         lines.append(f"| {seed} | " + " | ".join(cells) +
                      f" | {100 * p['accuracy']:.1f} | {100 * p['mpca']:.1f} | {100 * p['macro_f1']:.1f} |")
+        if "pooled_centered" in r:
+            c = r["pooled_centered"]
+            lines.append(f"| {seed} offline (centred) | " + " | ".join("" for _ in folds) +
+                         f" | {100 * c['accuracy']:.1f} | {100 * c['mpca']:.1f} | {100 * c['macro_f1']:.1f} |")
     return ("Leave-one-scene-out cross-validation (per-fold accuracy and pooled scores, %):\n\n"
             + head + "\n".join(lines) + "\n")

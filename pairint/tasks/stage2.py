@@ -25,7 +25,7 @@ from pairint.models.checkpoints import load_stage1, load_stage2
 from pairint.data.grouping import connected_groups, majority_type
 from pairint.models.losses import balanced_class_weights
 from pairint.models.stage2_module import Stage2Module, classification_metrics
-from pairint.models.temporal_smoothing import causal_pair_smoothing
+from pairint.models.temporal_smoothing import causal_pair_smoothing, centered_pair_smoothing
 from pairint.tasks.metrics import GroupEvaluator, matched_groups
 from pairint.tasks.stage1 import stage1_probabilities
 from pairint.training.datamodules import PairTableDataModule
@@ -127,25 +127,37 @@ def stage2_probabilities(model: Stage2Module, table: PairTable) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros((0, model.hparams.n_classes), np.float32)
 
 
-def smoothed_type_probabilities(table: PairTable, prob: np.ndarray, window_s: float) -> np.ndarray:
+def smoothed_type_probabilities(table: PairTable, prob: np.ndarray, window_s: float,
+                                centered: bool = False) -> np.ndarray:
     """Each class probability averaged over the pair's last ``window_s`` seconds (causal): walking or
-    standing is a property of a stretch of time, not of one frame."""
+    standing is a property of a stretch of time, not of one frame. ``centered`` (offline, recorded video
+    only: ``temporal.centered=true``): over ``window_s / 2`` seconds on either side, future frames included."""
     if window_s <= 0 or len(prob) == 0:
         return prob
-    return np.stack([causal_pair_smoothing(table.scene, table.extras["time"], table.track_a, table.track_b,
-                                           prob[:, c], window_s) for c in range(prob.shape[1])], 1)
+    smooth = centered_pair_smoothing if centered else causal_pair_smoothing
+    return np.stack([smooth(table.scene, table.extras["time"], table.track_a, table.track_b,
+                            prob[:, c], window_s) for c in range(prob.shape[1])], 1)
 
 
-def classification_report(model: Stage2Module, table: PairTable, window_s: float | None = None) -> dict:
+def classification_report(model: Stage2Module, table: PairTable, window_s: float | None = None,
+                          centered: bool | None = None) -> dict:
     """accuracy, MPCA, macro F1 (torchmetrics), per-class precision / recall / F1 and the confusion matrix,
     with type probabilities smoothed over the model's temporal window; the per-frame scores beside them."""
+    temporal = model.extra.get("config", {}).get("temporal", {})
     if window_s is None:
-        window_s = float(model.extra.get("config", {}).get("temporal", {}).get("window_s", 0.0))
+        window_s = float(temporal.get("window_s", 0.0))
+    if centered is None:
+        centered = bool(temporal.get("centered", False))
     prob = stage2_probabilities(model, table)
-    m = type_scores(smoothed_type_probabilities(table, prob, window_s), table.type, model.hparams.n_classes)
-    m["window_s"] = window_s
+    m = type_scores(smoothed_type_probabilities(table, prob, window_s, centered), table.type, model.hparams.n_classes)
+    m["window_s"], m["centered"] = window_s, centered
     if window_s > 0:
         m["per_frame"] = type_scores(prob, table.type, model.hparams.n_classes)
+    offline_s = float(temporal.get("offline_window_s", 0.0) or 0.0)
+    if offline_s > 0:  # recorded video: a centred window (future frames), beside the causal scores
+        m["offline_centered"] = type_scores(smoothed_type_probabilities(table, prob, offline_s, centered=True),
+                                            table.type, model.hparams.n_classes)
+        m["offline_centered"]["window_s"] = offline_s
     return m
 
 
@@ -256,7 +268,7 @@ def evaluate_stage2(cfg: DictConfig) -> dict:
         backbone = build_backbone(cfg.backbone)
     split = str(cfg.data.get("split") or "test")
     table = typed(stage2_table(cfg, split, backbone))
-    metrics = classification_report(model, table)
+    metrics = classification_report(model, table, centered=bool(cfg.get("temporal", {}).get("centered", False)))
     metrics.update(split=split, data=str(cfg.data.name), checkpoint=str(cfg.checkpoint), **model.extra.get("cost", {}))
     if cfg.get("stage1_checkpoint"):
         metrics["group_activity"] = group_activity(cfg, model, split, backbone)
