@@ -137,6 +137,10 @@ def test_cross_validation_pools_held_out_predictions(tiny_demo, tmp_path):
         assert scene not in [*saved.data.splits.train, *saved.data.splits.val]
         assert list(saved.data.splits.test) == [scene]
     assert 0 <= r["summary"]["macro_f1_mean"] <= 1
+    for run in r["runs"].values():  # the offline (centred) scores beside the causal ones, same rows
+        assert run["pooled_centered"]["n_pairs"] == run["pooled"]["n_pairs"]
+    assert r["ensemble"]["pooled"]["n_pairs"] == typed_rows  # the two seeds' models averaged
+    assert {"centered_macro_f1_mean", "macro_f1_spread", "ensemble_macro_f1"} <= set(r["summary"])
     assert "demo_000" in (tmp_path / "cv" / "cv.md").read_text()
     final = r["final"]  # refit on every dev scene for a fixed number of epochs
     assert 1 <= final["epochs"] <= 2 and sorted(final["scenes"]) == ["demo_000", "demo_001", "demo_002"]
