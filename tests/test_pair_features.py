@@ -28,7 +28,8 @@ FPS = 10.0
 
 @pytest.fixture(scope="module")
 def motion_cfg():
-    return OmegaConf.load(CONF / "features" / "stage2.yaml")
+    # the person-motion cues (ground plane, needs the image size) are tested in test_person_motion.py
+    return OmegaConf.merge(OmegaConf.load(CONF / "features" / "stage2.yaml"), {"person_motion": {"enabled": False}})
 
 
 def walking_frames(n: int = 8):
