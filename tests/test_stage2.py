@@ -85,7 +85,21 @@ def test_ablation_writes_table(tiny_demo, tmp_path):
     import yaml
 
     entries = yaml.safe_load((tmp_path / "metafile.yaml").read_text())["models"]
-    assert {e["name"] for e in entries} == {"stage2-none-geometry", "stage2-none-both"}
+    # the motion row is run with both flows (the default DIS x0.5 and the paper's Farneback x1), geometry once
+    assert {e["name"] for e in entries} == {"stage2-none-geometry", "stage2-none-both-dis05", "stage2-none-both-farneback1"}
+    assert "| dis x0.5 |" in table and "| farneback x1 |" in table
+    import omegaconf
+
+    run_cfg = omegaconf.OmegaConf.load(tmp_path / "abl" / "none-both-farnebackx1-seed42" / "config.yaml")
+    assert run_cfg.flow.backend == "farneback" and float(run_cfg.flow.scale) == 1.0
+
+
+@pytest.mark.parametrize("name", ["stage2", "infer", "bench", "cv"])
+def test_fast_flow_is_the_default_and_farneback_stays_selectable(name):
+    flow = load_config(name, []).flow
+    assert (flow.backend, float(flow.scale)) == ("dis", 0.5)
+    paper = load_config(name, ["flow=farneback", "flow.scale=1"]).flow
+    assert (paper.backend, float(paper.scale)) == ("farneback", 1.0)
 
 
 def test_fold_splits_hold_the_test_scene_out():
@@ -123,6 +137,10 @@ def test_cross_validation_pools_held_out_predictions(tiny_demo, tmp_path):
         assert scene not in [*saved.data.splits.train, *saved.data.splits.val]
         assert list(saved.data.splits.test) == [scene]
     assert 0 <= r["summary"]["macro_f1_mean"] <= 1
+    for run in r["runs"].values():  # the offline (centred) scores beside the causal ones, same rows
+        assert run["pooled_centered"]["n_pairs"] == run["pooled"]["n_pairs"]
+    assert r["ensemble"]["pooled"]["n_pairs"] == typed_rows  # the two seeds' models averaged
+    assert {"centered_macro_f1_mean", "macro_f1_spread", "ensemble_macro_f1"} <= set(r["summary"])
     assert "demo_000" in (tmp_path / "cv" / "cv.md").read_text()
     final = r["final"]  # refit on every dev scene for a fixed number of epochs
     assert 1 <= final["epochs"] <= 2 and sorted(final["scenes"]) == ["demo_000", "demo_001", "demo_002"]

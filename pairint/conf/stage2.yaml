@@ -1,9 +1,11 @@
 # Stage 2: interaction type of each interacting pair (walking / standing / sitting together).
 # `pairint train stage2 [backbone=none|mobilenetv3|...] [features=both|geometry|motion] out=DIR`
+# Flow: DIS at half scale by default (the fast path the benchmark times; no accuracy cost on the demo scenes);
+# the paper's setting is `flow=farneback flow.scale=1` (full-size Farneback, ~15x slower per frame).
 defaults:
   - data: demo
   - features: both
-  - flow: farneback
+  - flow: dis
   - backbone: none
   - trainer: default
   - callbacks: default
@@ -54,6 +56,10 @@ temporal:
   window_s: 0.0             # >0: type probabilities averaged over the pair's last window_s seconds (causal). 0 = per
                             # frame: CAVIAR cross-validation (`pairint cv stage2 ... features=motion`, seed 42 only) pooled
                             # macro F1 0 s 86.3, 0.5 s 86.2, 1 s 84.7 (the average lags behind type changes)
+  centered: false           # offline only (recorded video): average over window_s / 2 on either side, future
+                            # frames included (scored with it); the streaming pipeline always stays causal
+  offline_window_s: 1.0     # evaluation and cv also report a centred window of this length beside the causal
+                            # scores ("offline_centered"); 0: not reported
 
 augment:
   hflip: 0.5                # probability of mirroring a sample (crops mirrored; geometry/motion are mirror-invariant)
