@@ -22,7 +22,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def gen_cfg(root: Path | None = None, **gen):
-    cfg = OmegaConf.create({"data": OmegaConf.load(REPO / "conf" / "data" / "demo.yaml")})
+    cfg = OmegaConf.create({"data": OmegaConf.load(REPO / "pairint" / "conf" / "data" / "demo.yaml")})
     for key, value in gen.items():
         OmegaConf.update(cfg, f"data.generator.{key}", value, merge=False)
     if root is not None:
