@@ -17,7 +17,10 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import re
+import shutil
 import sys
+from pathlib import Path
 
 COMMANDS = {
     "data": ("dataset statistics or demo scenes", ["stats", "demo"]),
@@ -30,26 +33,141 @@ COMMANDS = {
     "infer": ("run trained models on a video or frames folder", None),
     "bench": ("measured per-stage latency and end-to-end FPS", None),
 }
+# commands that train (Lightning, MLflow): stopped by SIGINT / SIGTERM they exit 130 / 143
+TRAINING = ("train", "evaluate", "sweep", "ablation", "cv", "transfer")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def config_name(command: str, target: str | None) -> str:
+    """The conf/<name>.yaml a command composes."""
+    if command == "data":
+        return "dataset"
+    if command in ("train", "evaluate"):
+        return str(target)
+    if command == "cv":
+        return "stage1" if target == "stage1" else "cv"
+    return command
+
+
+# ------------------------------------------------------------------------------------------------ help
+_TOP = re.compile(r"^(?P<key>[A-Za-z_][\w@]*):(?P<value>[^#]*?)\s*(?:#\s?(?P<comment>.*))?$")
+_CHILD = re.compile(r"^  (?P<key>[A-Za-z_]\w*):(?P<value>[^#]*?)\s*(?:#\s?(?P<comment>.*))?$")
+_GROUP = re.compile(r"^  - (?P<group>[\w@]+):\s*(?P<choice>[^#\s]+)\s*(?:#\s?(?P<comment>.*))?$")
+
+
+def keys_help(name: str) -> str:
+    """The main keys of conf/<name>.yaml, one line each (default and the file's own comment), its config
+    groups with their choices, and an example: read from the YAML text itself so that it cannot drift."""
+    from pairint.config import conf_dir  # noqa: PLC0415  (hydra: only when help is asked for)
+
+    path = conf_dir() / f"{name}.yaml"
+    if not path.is_file():
+        return ""
+    lines = path.read_text().splitlines()
+    example = next((m.group(1) for line in lines[:6] if (m := re.search(r"`(pairint [^`]+)`", line))), None)
+    rows: list[tuple[str, str]] = []
+    section = None
+    for line in lines:
+        if m := _GROUP.match(line):
+            group = m.group("group")
+            folder = conf_dir() / group.split("@")[0]
+            choices = sorted(p.stem for p in folder.glob("*.yaml")) if folder.is_dir() else []
+            rows.append((f"{group}={m.group('choice')}", f"one of {', '.join(choices)}" if choices else ""))
+            continue
+        if m := _TOP.match(line):
+            key, value = m.group("key"), m.group("value").strip()
+            section = None if value else key
+            if key != "defaults" and value:
+                rows.append((f"{key}={_short(value)}", m.group("comment") or ""))
+            continue
+        if section and (m := _CHILD.match(line)) and m.group("comment") and m.group("value").strip():
+            rows.append((f"{section}.{m.group('key')}={_short(m.group('value').strip())}", m.group("comment")))
+    width = min(44, max((len(k) for k, _ in rows), default=0))
+    body = "\n".join(f"  {k:<{width}}  {c}".rstrip() for k, c in rows)
+    text = f"main keys of conf/{name}.yaml (key=default  what it is; any nested key works as a.b.c=value):\n{body}"
+    if example:
+        text += f"\n\nexample:\n  {example}"
+    return text
+
+
+def _short(value: str) -> str:
+    return value if len(value) <= 30 else value[:27] + "..."
+
+
+def _epilog(command: str, targets) -> str:
+    names = [config_name(command, t) for t in (targets or [None])]
+    if command == "sweep":
+        names = ["sweep"]
+    return "\n\n".join(h for h in dict.fromkeys(keys_help(n) for n in names) if h)
+
+
+def build_parser(command_help: str | None = None) -> argparse.ArgumentParser:
+    """``command_help``: the subcommand whose key list goes into its --help (read from conf/ only then)."""
     p = argparse.ArgumentParser(prog="pairint", description="Who is together with whom, and how, around a robot.",
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
     p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     for name, (help_text, targets) in COMMANDS.items():
-        sp = sub.add_parser(name, help=help_text, description=help_text)
+        sp = sub.add_parser(name, help=help_text, description=help_text,
+                            formatter_class=argparse.RawDescriptionHelpFormatter,
+                            epilog=_epilog(name, targets) if name == command_help else None)
         if targets:
             sp.add_argument("target", choices=targets)
-        sp.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides (see conf/)")
+        sp.add_argument("overrides", nargs="*", metavar="key=value",
+                        help="config overrides; the main keys are listed below")
+        sp.add_argument("--check", action="store_true",
+                        help="check the config, the files it names and backbone weights, then stop")
+        sp.add_argument("--json", action="store_true", help="print the full result as JSON (default: a short summary)")
     return p
 
 
-def run(command: str, target: str | None, overrides: list[str]) -> dict | str:
+# --------------------------------------------------------------------------------------------- checks
+def _named_file(cfg, key: str, what: str, allow=("pretrained",)) -> None:
+    from omegaconf import OmegaConf  # noqa: PLC0415
+
+    value = OmegaConf.select(cfg, key, default=None)
+    if value in (None, "") or str(value) in allow:
+        return
+    if not Path(str(value)).exists():
+        raise FileNotFoundError(f"{key}={value}: no such {what}")
+
+
+def preflight(command: str, target: str | None, cfg) -> None:
+    """Everything that can be checked before any work: the files the config names and, for a backbone,
+    that its pretrained weights are found locally (so a missing weight stops before anything is trained)."""
+    if command == "infer":
+        _named_file(cfg, "input", "video file or frames folder")
+        if not cfg.get("detector"):
+            _named_file(cfg, "boxes", "box file")
+        _named_file(cfg, "stage1", "Stage 1 checkpoint")
+        _named_file(cfg, "stage2", "Stage 2 checkpoint")
+    if command in ("train", "evaluate", "cv"):
+        _named_file(cfg, "checkpoint", "checkpoint")
+        _named_file(cfg, "stage1_checkpoint", "Stage 1 checkpoint")
+    backbone = cfg.get("backbone") if command in ("train", "evaluate", "cv") else None
+    if backbone is not None and str(backbone.get("name", "none")) != "none":
+        _named_file(cfg, "backbone.weights", "backbone weights file")
+        if backbone.get("pretrained", True) and not backbone.get("weights"):
+            from pairint.features.appearance import find_backbone_weights  # noqa: PLC0415  (torch)
+
+            find_backbone_weights(backbone)
+
+
+def _quiet_libraries(verbose: bool) -> None:
+    import lightning.pytorch  # noqa: F401, PLC0415  (it sets its loggers to INFO on import: quiet them after)
+
+    for noisy in ("lightning", "lightning.pytorch", "lightning.fabric", "alembic", "mlflow"):
+        logging.getLogger(noisy).setLevel(logging.INFO if verbose else logging.WARNING)
+
+
+# ------------------------------------------------------------------------------------------------ run
+def run(command: str, target: str | None, overrides: list[str], cfg=None) -> dict | str:
+    """Run a command; ``cfg``: its config when already composed (see :func:`config_name`)."""
     from pairint.config import load_config
 
+    if cfg is None and command != "sweep":
+        cfg = load_config(config_name(command, target), (["selection=cv"] if (command, target) == ("cv", "stage1")
+                                                        else []) + list(overrides))
     if command == "data":
-        cfg = load_config("dataset", overrides)
         if target == "demo":
             from pairint.data.synthetic import demo_command
 
@@ -59,7 +177,6 @@ def run(command: str, target: str | None, overrides: list[str]) -> dict | str:
         splits = list(cfg.splits) if cfg.splits else (list(cfg.data.get("splits") or {}) or ["all"])
         return format_stats(dataset_stats(cfg.data, splits))
     if command in ("train", "evaluate"):
-        cfg = load_config(target, overrides)
         if target == "stage1":
             from pairint.tasks import stage1 as task
         else:
@@ -77,55 +194,121 @@ def run(command: str, target: str | None, overrides: list[str]) -> dict | str:
     if command == "ablation":
         from pairint.tasks.ablation import run_ablation
 
-        return run_ablation(load_config("ablation", overrides))
+        return run_ablation(cfg)
     if command == "cv":
         from pairint.tasks import cv
 
         if target == "stage1":
-            return cv.cross_validate_stage1(load_config("stage1", ["selection=cv", *overrides]))
-        return cv.cross_validate_stage2(load_config("cv", overrides))
+            return cv.cross_validate_stage1(cfg)
+        return cv.cross_validate_stage2(cfg)
     if command == "transfer":
         from pairint.tasks.transfer import run_transfer
 
-        return run_transfer(load_config("transfer", overrides))
+        return run_transfer(cfg)
     if command == "infer":
         from pairint.inference.infer import infer_command
 
-        return infer_command(load_config("infer", overrides))
+        return infer_command(cfg)
     if command == "bench":
         from pairint.bench import bench_command
 
-        return bench_command(load_config("bench", overrides))
+        return bench_command(cfg)
     raise ValueError(command)
 
 
+# the figures a person wants first; everything else is in the JSON file named below them
+SUMMARY_KEYS = ("membership_accuracy", "group_f1", "pair_f1", "pair_ap", "threshold", "macro_f1", "accuracy", "mpca",
+                "frames", "persons", "groups_seen", "fps_measured", "best_value", "n_trials", "epoch", "mlflow_run_id")
+
+
+def short_summary(command: str, result: dict, out: str | None) -> str:
+    """A few lines: the headline figures and where the full JSON is."""
+    lines = [f"{k}: {result[k]:.4g}" if isinstance(result[k], float) else f"{k}: {result[k]}"
+             for k in SUMMARY_KEYS if k in result and not isinstance(result[k], (dict, list))]
+    if not lines:
+        lines = [f"{k}: {v}" for k, v in list(result.items())[:8] if not isinstance(v, (dict, list))]
+    for extra in ("next", "command"):
+        if isinstance(result.get(extra), str):
+            lines.append(f"{extra}: {result[extra]}")
+    if out:
+        files = [f for f in ("metrics.json", "summary.json", "cv.json", "transfer.json", "bench.json", "ablation.json",
+                             "sweep.json") if (Path(out) / f).is_file()]
+        if files:
+            lines.append(f"full results: {Path(out) / files[0]}")
+    return "\n".join(lines)
+
+
+def _only_empty_dirs(path: Path) -> bool:
+    return path.is_dir() and all(p.is_dir() for p in path.rglob("*"))
+
+
+def _dispatch(args, target: str | None, where: dict) -> tuple[int, object]:
+    """(exit code, result). The config and the files it names are checked first, before any heavy import
+    (a bad key answers in well under a second); ``where["out"]`` is set to the output folder once known."""
+    try:
+        cfg = None
+        if args.command != "sweep":
+            from pairint.config import load_config
+
+            extra = ["selection=cv"] if (args.command, target) == ("cv", "stage1") else []
+            cfg = load_config(config_name(args.command, target), extra + list(args.overrides))
+            if cfg.get("out"):
+                where["out"] = Path(str(cfg.out))
+                where["existed"] = where["out"].exists()
+            preflight(args.command, target, cfg)
+        if args.check:
+            print(f"pairint {args.command}: config and files ok", file=sys.stderr)
+            return 0, None
+        if args.command in TRAINING:
+            _quiet_libraries(args.verbose)
+            from pairint.training.callbacks import stop_signals
+
+            with stop_signals():
+                return 0, run(args.command, target, args.overrides, cfg)
+        return 0, run(args.command, target, args.overrides, cfg)
+    except KeyboardInterrupt as exc:
+        code = getattr(exc, "exit_code", 130)
+        print(f"pairint {args.command}: {exc or 'interrupted'} (exit {code})", file=sys.stderr)
+        return code, None
+    except (FileNotFoundError, KeyError, ValueError) as exc:  # DataError and ConfigError are ValueErrors
+        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"pairint {args.command}: error: {msg}", file=sys.stderr)
+        return 2, None
+    except Exception as exc:  # Hydra's override / missing-key errors: show the message, not a traceback
+        if type(exc).__module__.startswith(("hydra", "omegaconf")):
+            print(f"pairint {args.command}: config error: {exc}", file=sys.stderr)
+            return 2, None
+        raise
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    wants_help = next((a for a in argv if a in COMMANDS), None) if any(a in ("-h", "--help") for a in argv) else None
+    args = build_parser(wants_help).parse_args(argv)
     if not args.command:
         build_parser().print_help()
         return 0
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
-    if args.command in ("train", "evaluate", "sweep", "ablation", "cv", "transfer"):
-        import lightning.pytorch  # noqa: F401  (it sets its loggers to INFO on import: quiet them after)
-    for noisy in ("lightning", "lightning.pytorch", "lightning.fabric", "alembic", "mlflow"):
-        logging.getLogger(noisy).setLevel(logging.WARNING if not args.verbose else logging.INFO)
-    from pairint.data.schema import DataError
-
+    target = getattr(args, "target", None)
+    where: dict = {"out": None, "existed": True}
+    code = 1
     try:
-        result = run(args.command, getattr(args, "target", None), args.overrides)
-    except (DataError, FileNotFoundError, KeyError, ValueError) as exc:
-        print(f"pairint {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except Exception as exc:  # Hydra's override / missing-key errors: show the message, not a traceback
-        if type(exc).__module__.startswith(("hydra", "omegaconf")):
-            print(f"pairint {args.command}: config error: {exc}", file=sys.stderr)
-            return 2
-        raise
+        code, result = _dispatch(args, target, where)
+    finally:
+        out_dir = where["out"]
+        # a failed command leaves no empty output folder behind (files it did write stay)
+        if code != 0 and out_dir is not None and not where["existed"] and _only_empty_dirs(out_dir):
+            shutil.rmtree(out_dir, ignore_errors=True)
+    if code != 0:
+        return code
     if isinstance(result, str):
         print(result)
     elif result is not None:
-        print(json.dumps(result, indent=2, sort_keys=True, default=str))
+        if args.json:
+            print(json.dumps(result, indent=2, sort_keys=True, default=str))
+        else:
+            print(short_summary(args.command, result, str(where["out"]) if where["out"] else None))
     return 0
 
 

@@ -3,13 +3,17 @@ overridden on the command line with ``key=value``."""
 
 from __future__ import annotations
 
+import difflib
 import os
 from collections.abc import Mapping
 from pathlib import Path
 
 from hydra import compose, initialize_config_dir
+from hydra._internal.config_loader_impl import ConfigLoaderImpl
 from hydra.core.global_hydra import GlobalHydra
-from omegaconf import DictConfig, OmegaConf
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import HydraException
+from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from pairint.io import atomic_write_text
 
@@ -44,11 +48,124 @@ def load_config(name: str, overrides: list[str] | None = None) -> DictConfig:
         if rest:
             cfg = OmegaConf.merge(cfg, _dotlist_for_saved(cfg, rest, base_file))
         return cfg
+    try:
+        parsed = OverridesParser.create().parse_overrides(rest)
+    except HydraException as exc:
+        raise ConfigError(f"{name}: {exc}") from None
+    groups = [o for o in parsed if _is_group_override(o)]
+    plain_overrides = [o for o in parsed if not _is_group_override(o)]
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
-        cfg = compose(config_name=name, overrides=rest)
+        try:
+            cfg = compose(config_name=name, overrides=[o.input_line for o in groups])
+        except HydraException as exc:
+            raise ConfigError(f"{name}: {exc}") from None
+    # key=value overrides are checked against the composed config first: an unknown key gets "did you mean"
+    # (never Hydra's "+key" hint, which would add a key nothing reads) and a value of the wrong type names
+    # the key and the expected type; then they are applied as Hydra applies them
+    for o in plain_overrides:
+        check_override(cfg, o.key_or_group, o.value(), o.input_line, adding=o.is_add() or o.is_force_add(),
+                       deleting=o.is_delete())
+    try:
+        ConfigLoaderImpl._apply_overrides_to_config(plain_overrides, cfg)
+    except HydraException as exc:
+        raise ConfigError(f"{name}: {exc}") from None
     OmegaConf.set_struct(cfg, False)
     return cfg
+
+
+class ConfigError(ValueError):
+    """A config override that names no key of the composed config, or gives a value of the wrong type."""
+
+
+def _is_group_override(o) -> bool:
+    """``data=caviar``, ``features@motion_features=stage2``: a config group choice, not a key."""
+    key = o.key_or_group
+    return o.package is not None or ("." not in key and (conf_dir() / key).is_dir())
+
+
+def config_keys(cfg, prefix: str = "") -> list[str]:
+    """Every dotted key of a config (mappings and their leaves)."""
+    out = []
+    for k, v in (cfg.items_ex(resolve=False) if isinstance(cfg, DictConfig) else cfg.items()):
+        key = f"{prefix}{k}"
+        out.append(key)
+        if isinstance(v, (DictConfig, dict)):
+            out += config_keys(v, key + ".")
+    return out
+
+
+def suggest_keys(cfg, key: str, n: int = 3) -> list[str]:
+    """Keys of ``cfg`` closest to ``key``: by the whole dotted key, its last part, or a ``_``-word of it
+    (``epohcs`` -> ``trainer.max_epochs``)."""
+    last = key.rsplit(".", 1)[-1].lower()
+
+    def score(k: str) -> float:
+        k_last = k.rsplit(".", 1)[-1].lower()
+        words = [k_last, *k_last.split("_")]
+        return max(difflib.SequenceMatcher(None, key.lower(), k.lower()).ratio(),
+                   *(difflib.SequenceMatcher(None, last, w).ratio() for w in words if w))
+
+    scored = sorted(((score(k), k) for k in config_keys(cfg)), key=lambda t: (-t[0], len(t[1])))
+    return [k for s, k in scored[:n] if s >= 0.6]
+
+
+_MISSING = object()
+
+
+def _type_name(value) -> str:
+    if isinstance(value, bool):
+        return "true or false"
+    if isinstance(value, int):
+        return "an integer"
+    if isinstance(value, float):
+        return "a number"
+    if isinstance(value, (ListConfig, list)):
+        return "a list such as [a,b]"
+    if isinstance(value, (DictConfig, dict)):
+        return "a mapping such as {k: v}"
+    return "a string"
+
+
+def _fits(default, value) -> bool:
+    if value is None or default is None or (isinstance(value, str) and value.startswith("${")):
+        return True
+    if isinstance(default, bool):
+        return isinstance(value, bool)
+    if isinstance(default, int):
+        return isinstance(value, int) and not isinstance(value, bool)
+    if isinstance(default, float):
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if isinstance(default, (ListConfig, list)):
+        return isinstance(value, list)
+    if isinstance(default, (DictConfig, dict)):
+        return isinstance(value, dict)
+    return not isinstance(value, dict)  # strings take scalars ("1" and 1 are both names) and lists of them
+
+
+def check_override(cfg: DictConfig, key: str, value, line: str, adding: bool = False, deleting: bool = False) -> None:
+    """Raise :class:`ConfigError` for an override naming no key of ``cfg`` (with the closest keys) or whose
+    value does not fit the key's current value's type. ``+key=v`` may only add a key under an empty mapping
+    (such as infer's ``pipeline.backbone: {}``, merged over a checkpoint's own config)."""
+    node = OmegaConf.select(cfg, key, default=_MISSING, throw_on_missing=False)
+    if node is _MISSING:
+        parent = OmegaConf.select(cfg, key.rsplit(".", 1)[0], default=_MISSING) if "." in key else cfg
+        if adding and isinstance(parent, DictConfig) and len(parent) == 0:
+            return
+        hint = suggest_keys(cfg, key)
+        near = f"; did you mean {' or '.join(hint)}?" if hint else ""
+        raise ConfigError(f"{line}: unknown key {key!r}{near} (`pairint COMMAND --help` lists the main keys)")
+    if deleting:
+        return
+    if not _fits(node, value):
+        raise ConfigError(f"{line}: {key} expects {_type_name(node)} (default {_show(node)}), got {value!r}")
+
+
+def _show(value) -> str:
+    if isinstance(value, (DictConfig, ListConfig)):
+        text = str(OmegaConf.to_container(value, resolve=False))
+        return text if len(text) <= 60 else text[:57] + "..."
+    return "null" if value is None else str(value).lower() if isinstance(value, bool) else str(value)
 
 
 def _dotlist_for_saved(cfg: DictConfig, overrides: list[str], where: Path) -> DictConfig:

@@ -12,12 +12,21 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
-
 # ".<target name>.<pid>.<random>.tmp<suffix>": the pid of the writer tells a live write from an orphan
 _TEMP = re.compile(r"^\..+\.(?P<pid>\d+)\.[A-Za-z0-9_]{8}\.tmp[^/]*$")
 _OLD_TEMP = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp[^/]*$")  # written before the pid was in the name
 OLD_TEMP_AGE_S = 3600.0
+
+
+def _file_mode() -> int:
+    """The mode open() gives a new file (0o666 less the umask): mkstemp's 0600 would make atomically written
+    outputs private while the others are not."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+FILE_MODE = _file_mode()
 
 
 def _alive(pid: int) -> bool:
@@ -80,6 +89,7 @@ def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
     tmp_path = Path(tmp)
     try:
         write(tmp_path)
+        os.chmod(tmp_path, FILE_MODE)
         os.replace(tmp_path, path)
     finally:
         if tmp_path.exists():
@@ -96,9 +106,9 @@ def atomic_write_json(path: Path, obj) -> Path:
 
 
 def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
+    # numpy scalars and arrays, recognised without importing numpy (the CLI answers a bad key before any
+    # heavy import, and it imports this module)
+    if type(o).__module__ == "numpy" and hasattr(o, "tolist"):
         return o.tolist()
     if isinstance(o, Path):
         return str(o)

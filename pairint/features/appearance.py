@@ -175,7 +175,8 @@ def build_backbone(cfg) -> FrozenBackbone:
     elif c.get("pretrained", True):
         found, looked = _find_cached_weights(c.get("weights_cache") or [])
         if found is None:
-            raise WeightsNotFoundError(_missing_weights_message(name, library, model_name, looked))
+            raise WeightsNotFoundError(_missing_weights_message(name, library, model_name, looked,
+                                                                c.get("weights_cache") or []))
         weights_file, source, norm = found
     else:
         source, norm = "random", None
@@ -241,6 +242,27 @@ def _feature_path(net: nn.Module, library: str, input_size) -> tuple[list[str], 
 
 
 # --------------------------------------------------------------------------------------------------- weights
+
+
+def find_backbone_weights(cfg) -> str | None:
+    """Where the weights of a ``backbone`` config come from, checked without building the network (the CLI
+    calls it before any training): the ``weights`` file, the first ``weights_cache`` hit, or None for
+    ``pretrained: false``. Raises :class:`WeightsNotFoundError` listing every place looked in."""
+    c = plain(cfg)
+    name = c.get("name")
+    if c.get("weights"):
+        path = Path(str(c["weights"])).expanduser()
+        if not path.is_file():
+            raise WeightsNotFoundError(f"backbone {name!r}: backbone.weights={path} does not exist (give a "
+                                       f".pth/.safetensors state dict, or backbone.weights=null to use the cache)")
+        return str(path)
+    if not c.get("pretrained", True) or name == "none" or not c.get("library"):
+        return None
+    found, looked = _find_cached_weights(c.get("weights_cache") or [])
+    if found is None:
+        raise WeightsNotFoundError(_missing_weights_message(name, c.get("library"), c.get("model"), looked,
+                                                            c.get("weights_cache") or []))
+    return str(found[0])
 
 
 def _torch_hub_checkpoints() -> Path:
@@ -331,13 +353,17 @@ def _find_cached_weights(sources: Sequence[str]):
     return None, looked
 
 
-def _missing_weights_message(name: str, library: str, model: str, looked: Sequence[str]) -> str:
+def _missing_weights_message(name: str, library: str, model: str, looked: Sequence[str],
+                             entries: Sequence[str] = ()) -> str:
     places = "\n  ".join(looked) if looked else "(backbone.weights_cache is empty)"
+    if not any(str(e).startswith("timm:") for e in entries):  # the README mentions the HF cache: say why not here
+        places += (f"\n  (the Hugging Face hub cache {_hf_cache_dir()} is searched only for timm: entries of "
+                   f"backbone.weights_cache; this backbone lists none)")
     return (f"backbone {name!r} ({library}:{model}): pretrained weights not found locally and hub downloads "
             f"are off. Looked in:\n  {places}\n"
             f"Provide them with backbone.weights=PATH (a .pth/.safetensors state dict), or put the file in one "
-            f"of the places above, or use backbone.pretrained=false for random weights (the run is tagged "
-            f"'random').")
+            f"of the places above, or use backbone.pretrained=false for random weights (the MLflow run is then "
+            f"tagged random_weights=true).")
 
 
 def load_state_dict_file(path) -> dict[str, torch.Tensor]:

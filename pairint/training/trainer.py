@@ -15,6 +15,7 @@ from omegaconf import DictConfig
 from pairint.config import resolved
 from pairint.io import atomic_write
 from pairint.models.checkpoints import load_module, read_checkpoint
+from pairint.training.callbacks import killed_on_stop, progress_callbacks
 from pairint.training.mlflow_logging import flatten_params
 
 
@@ -29,8 +30,9 @@ def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, m
     if logger is not None:
         logger.log_hyperparams(flatten_params(resolved(cfg)))
     last = out / "checkpoints" / "last.ckpt"
-    trainer.fit(model, datamodule=dm, ckpt_path=str(last) if cfg.resume and last.exists() else None,
-                weights_only=True)
+    with killed_on_stop(logger):  # SIGINT / SIGTERM: MLflow run KILLED, exit 130 / 143 (pairint.training.callbacks)
+        trainer.fit(model, datamodule=dm, ckpt_path=str(last) if cfg.resume and last.exists() else None,
+                    weights_only=True)
     if not trainer.is_global_zero:
         return trainer, None
     path = next(c for c in trainer.checkpoint_callbacks if c.monitor).best_model_path
@@ -56,6 +58,7 @@ def make_trainer(cfg: DictConfig, out: Path, logger, monitor: str, extra_callbac
                         enable_version_counter=False),
         EarlyStopping(monitor=monitor, mode=mode, patience=int(cfg.trainer.patience)),
         *(extra_callbacks or []),
+        *progress_callbacks(f"stage{cfg.get('stage', '')}", monitor, out, mode),  # one line per epoch; last.ckpt on stop
     ]
     return L.Trainer(
         max_epochs=int(cfg.trainer.max_epochs), accelerator=str(cfg.trainer.accelerator),
