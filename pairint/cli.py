@@ -63,7 +63,9 @@ def keys_help(name: str) -> str:
     if not path.is_file():
         return ""
     lines = path.read_text().splitlines()
-    example = next((m.group(1) for line in lines[:6] if (m := re.search(r"`(pairint [^`]+)`", line))), None)
+    head = " ".join(line.lstrip("# ").strip() for line in lines[:6] if line.startswith("#"))
+    found = re.search(r"`(pairint [^`]+)`", head)
+    example = re.sub(r"\s+", " ", found.group(1)) if found else None
     rows: list[tuple[str, str]] = []
     section = None
     for line in lines:

@@ -113,7 +113,7 @@ def test_step_scores_every_pair_groups_the_together_ones_and_types_them(models, 
                 typed_frames += 1
         assert res.timings["total"] > 0 and {"stage1", "stage1_features", "grouping"} <= set(res.timings)
         record = json.loads(json.dumps(res.to_record()))
-        assert [g["members"] for g in record["groups"]] == [[str(m) for m in g.members] for g in res.groups]
+        assert [g["members"] for g in record["groups"]] == [[int(m) for m in g.members] for g in res.groups]
     assert typed_frames > 0
 
 
@@ -321,7 +321,7 @@ def test_infer_writes_video_jsonl_and_summary(models, demo_scene, tmp_path):
         assert sorted(p["id"] for p in rec["persons"]) == sorted(frame.track_ids().tolist())
         assert len(rec["pairs"]) == len(frame.persons) * (len(frame.persons) - 1) // 2
         for g in rec["groups"]:
-            assert isinstance(g["group_id"], str) and all(isinstance(m, str) for m in g["members"])
+            assert isinstance(g["group_id"], str) and all(isinstance(m, int) for m in g["members"])
     assert summary["groups_seen"] == len({g["group_id"] for r in recs for g in r["groups"]})
     assert sum(summary["group_type_counts"].values()) == sum(len(r["groups"]) for r in recs)
     saved = json.loads((tmp_path / "out" / "summary.json").read_text())
@@ -419,7 +419,7 @@ def test_pets_persons_11_and_12_walk_together(tmp_path):
         ids = {p["id"] for p in rec["persons"]}
         if {11, 12} <= ids:
             both += 1
-            g = next((g for g in rec["groups"] if {"11", "12"} <= set(g["members"])), None)
+            g = next((g for g in rec["groups"] if {11, 12} <= set(g["members"])), None)
             together += g is not None
     assert both >= 50
     assert together / both > 0.5, f"11 and 12 together in {together} of {both} frames"

@@ -143,7 +143,7 @@ def test_installed_wheel_runs_the_pipeline_and_infer_outside_the_checkout(instal
     assert [r["frame"] for r in records] == list(range(N_FRAMES))
     for r in records:
         assert sorted(p["id"] for p in r["persons"]) == [1, 2, 3] and len(r["pairs"]) == 3
-        assert [sorted(g["members"]) for g in r["groups"]] == [["1", "2", "3"]]
+        assert [sorted(g["members"]) for g in r["groups"]] == [[1, 2, 3]]
     assert all(p["type"] in INTERACTION_TYPES for r in records[1:] for p in r["pairs"])
     summary = json.loads((result / "summary.json").read_text())
     assert summary["frames"] == N_FRAMES and summary["persons"] == 3 and summary["fps_video"] == FPS

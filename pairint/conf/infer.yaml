@@ -65,4 +65,6 @@ viz:                        # pairint.inference.viz.FrameDrawer (BGR colours)
   thickness: 2
   font_scale: 0.45
   group_padding: 0.08       # group outline margin around member boxes, fraction of box size
+  type_hold_frames: 4       # a type is shown once it has held this many frames in a row (1: every frame's own)
+  contact_sheet: 8          # frames sampled into out/contact_sheet.png for a quick look (0: none)
   legend: true

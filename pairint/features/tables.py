@@ -18,6 +18,7 @@ from pairint.features.appearance import build_backbone, extract_person_features
 from pairint.features.cache import cache_key, cached_pair_table
 from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer, stage1_feature_set, stage2_plan
 from pairint.io import atomic_write
+from pairint.progress import Progress
 
 
 # ------------------------------------------------------------------------------------------- Stage 1
@@ -25,9 +26,11 @@ def build_stage1_table(scenes: list[Scene], feat_cfg: DictConfig, motion_cfg: Di
     """Every pair of every labelled frame with >= 2 persons: 7-D geometry (+ track motion when asked)."""
     featurizer = Stage1Featurizer(feat_cfg, motion_cfg)
     rows = []
+    bar = Progress("stage1 pair features", total=sum(len(s.frames) for s in scenes), unit="frame")
     for si, scene in enumerate(scenes):
         featurizer.reset()
         for frame in scene.frames:
+            bar.update()
             boxes, ground, ground_velocity = person_inputs(frame)
             featurizer.update(frame.time, frame.track_ids(), boxes, ground, ground_velocity, frame.width,
                               frame.height, frame.panoramic)
@@ -39,6 +42,7 @@ def build_stage1_table(scenes: list[Scene], feat_cfg: DictConfig, motion_cfg: Di
             rows.append(dict(x=x, interacting=fp.interacting, type=fp.type, scene=np.full(m, si),
                              frame=np.full(m, frame.index), track_a=fp.track_a, track_b=fp.track_b,
                              extra__time=np.full(m, frame.time)))
+    bar.close()
     return PairTable.from_rows(rows, featurizer.names, [s.name for s in scenes], len(featurizer.names))
 
 
@@ -93,11 +97,13 @@ def build_stage2_table(scenes: list[Scene], cfg: DictConfig, appearance: dict[st
     featurizer = Stage2Featurizer(cfg.features, cfg.flow)
     rows = []
     n_persons = 0
+    bar = Progress("stage2 pair features", total=sum(len(s.frames) for s in scenes), unit="frame")
     for si, scene in enumerate(scenes):
         featurizer.reset()
         reader = FrameReader(scene) if featurizer.needs_pixels else None
         try:
             for k, frame in enumerate(scene.frames):
+                bar.update()
                 img = reader.image(frame) if reader is not None else None
                 featurizer.update(frame.time, frame.track_ids(), frame.boxes(), img)
                 if not is_stage2_frame(k, frame):
@@ -115,6 +121,7 @@ def build_stage2_table(scenes: list[Scene], cfg: DictConfig, appearance: dict[st
         finally:
             if reader is not None:
                 reader.close()
+    bar.close()
     return PairTable.from_rows(rows, featurizer.names, [s.name for s in scenes], len(featurizer.names),
                                appearance or {})
 
@@ -138,15 +145,18 @@ def cached_appearance(scenes: list[Scene], cfg: DictConfig, backbone=None) -> di
     if backbone is None:
         backbone = build_backbone(cfg.backbone)
     feats, flipped = [], []
+    bar = Progress(f"appearance {cfg.backbone.name}", total=n_persons, unit="crop")
     for scene in scenes:
         reader = FrameReader(scene)
         try:
             for frame in stage2_frames(scene):
+                bar.update(len(frame.persons))
                 f, fl = person_appearance(backbone, reader.image(frame), frame.boxes(), cfg.backbone)
                 feats.append(f)
                 flipped.append(fl)
         finally:
             reader.close()
+    bar.close()
     empty = np.zeros((0, backbone.feature_dim), np.float32)
     out = {"app": np.concatenate(feats) if feats else empty, "app_flip": np.concatenate(flipped) if feats else empty}
     atomic_write(path, lambda p: np.savez(p, **out))

@@ -20,11 +20,13 @@ from tqdm import tqdm
 from pairint.inference.pipeline import Pipeline, pipeline_config
 from pairint.inference.sources import input_frames, read_box_file
 from pairint.inference.viz import FrameDrawer
-from pairint.io import atomic_write_json
+from pairint.io import atomic_write, atomic_write_json
 from pairint.models.checkpoints import load_stage1, load_stage2
 from pairint.perception.detectors import build_detector
 
 log = logging.getLogger(__name__)
+# the JSON Schema of one frames.jsonl line, shipped with the package
+FRAMES_SCHEMA = Path(__file__).with_name("frames.schema.json")
 
 
 def set_threads(cfg) -> tuple[int, int]:
@@ -76,6 +78,7 @@ def infer_command(cfg: DictConfig) -> dict:
         if cfg.get("max_frames"):
             total = min(total, int(cfg.max_frames)) if total > 0 else int(cfg.max_frames)
         drawer = FrameDrawer(cfg.viz)
+        sheet = ContactSheet(int(cfg.viz.get("contact_sheet", 0) or 0))
         writer = None
         type_counts: Counter[str] = Counter()
         groups_seen: set[str] = set()
@@ -103,8 +106,8 @@ def infer_command(cfg: DictConfig) -> dict:
                     result.timings["detection"] = det_ms
                 record = result.to_record()
                 fh.write(json.dumps(record) + "\n")
-                for k, v in result.timings.items():
-                    stage_ms.setdefault(k, []).append(v)
+                for k in set(stage_ms) | set(result.timings):  # a stage not run this frame counts 0 ms
+                    stage_ms.setdefault(k, [0.0] * n).append(float(result.timings.get(k, 0.0)))
                 persons_seen.update(int(t) for t in result.track_ids)
                 for g in result.groups:
                     groups_seen.add(g.group_id)
@@ -114,25 +117,82 @@ def infer_command(cfg: DictConfig) -> dict:
                     if writer is None:
                         writer = _video_writer(out / "annotated.mp4", fps, canvas.shape)
                     writer.write(canvas)
+                    sheet.add(pos, canvas)
                 n += 1
         elapsed = _time.perf_counter() - t0
         if writer is not None:
             writer.release()
+        sheet_path = sheet.write(out / "contact_sheet.png")
         summary = {
             "input": str(cfg.input), "boxes": source, "frames": n, "fps_video": fps,
             "persons": len(persons_seen), "groups_seen": len(groups_seen),
             "group_type_counts": dict(sorted(type_counts.items())),  # group-frames per type
+            # end to end: reading, detection, the pipeline, drawing and writing the video
             "fps_measured": n / elapsed if elapsed > 0 else None,
-            "stage_ms_median": {k: float(np.median(v)) for k, v in sorted(stage_ms.items())},
+            "ms_per_frame_wall": elapsed * 1e3 / n if n else None,
+            # per stage over the same frames (a stage not run on a frame counts 0 ms there), so the medians
+            # and means of the stages and of "total" (Pipeline.step) can be compared
+            "stage_ms": stage_summary(stage_ms),
             "stage1_threshold": pipeline.threshold, "flow": pipeline.flow_config,
             "stage1": str(cfg.stage1), "stage2": str(cfg.stage2) if cfg.stage2 else None,
-            "outputs": {"frames": str(jsonl), "video": str(out / "annotated.mp4") if cfg.write_video else None},
+            "outputs": {"frames": str(jsonl), "video": str(out / "annotated.mp4") if cfg.write_video else None,
+                        "contact_sheet": str(sheet_path) if sheet_path else None,
+                        "frames_schema": str(FRAMES_SCHEMA)},
         }
         atomic_write_json(out / "summary.json", summary)
         return summary
     finally:
         torch.set_num_threads(before[0])
         cv2.setNumThreads(before[1])
+
+
+def stage_summary(stage_ms: dict[str, list[float]]) -> dict:
+    """Median and mean milliseconds of each stage over every frame (0 where it did not run) and the number of
+    frames it ran on."""
+    return {"frames": max((len(v) for v in stage_ms.values()), default=0),
+            "median": {k: round(float(np.median(v)), 4) for k, v in sorted(stage_ms.items())},
+            "mean": {k: round(float(np.mean(v)), 4) for k, v in sorted(stage_ms.items())},
+            "frames_run": {k: int(np.count_nonzero(v)) for k, v in sorted(stage_ms.items())}}
+
+
+class ContactSheet:
+    """Up to ``n`` annotated frames spread over the run, tiled into one PNG for a quick look: frames are kept
+    at a stride that doubles whenever 2n are held, so memory stays bounded without knowing the length."""
+
+    def __init__(self, n: int, thumb_width: int = 320) -> None:
+        self.n, self.thumb_width = n, thumb_width
+        self.kept: list[tuple[int, np.ndarray]] = []
+        self.stride, self.seen = 1, 0
+
+    def add(self, pos: int, canvas: np.ndarray) -> None:
+        if self.n <= 0:
+            return
+        if self.seen % self.stride == 0:
+            h, w = canvas.shape[:2]
+            scale = self.thumb_width / w
+            thumb = cv2.resize(canvas, (self.thumb_width, max(1, int(round(h * scale)))), interpolation=cv2.INTER_AREA)
+            self.kept.append((pos, thumb))
+            if len(self.kept) >= 2 * self.n:
+                self.kept = self.kept[::2]
+                self.stride *= 2
+        self.seen += 1
+
+    def write(self, path: Path) -> Path | None:
+        if not self.kept:
+            return None
+        pick = np.linspace(0, len(self.kept) - 1, min(self.n, len(self.kept))).round().astype(int)
+        thumbs = [self.kept[i][1] for i in sorted(set(pick.tolist()))]
+        cols = min(4, len(thumbs))
+        h = max(t.shape[0] for t in thumbs)
+        rows = [thumbs[i:i + cols] for i in range(0, len(thumbs), cols)]
+        blank = np.zeros((h, self.thumb_width, 3), np.uint8)
+        grid = np.vstack([np.hstack([np.pad(t, ((0, h - t.shape[0]), (0, 0), (0, 0))) for t in r]
+                                    + [blank] * (cols - len(r))) for r in rows])
+        ok, png = cv2.imencode(".png", grid)
+        if not ok:
+            raise RuntimeError(f"{path}: OpenCV cannot encode the contact sheet")
+        atomic_write(path, lambda p: p.write_bytes(png.tobytes()))
+        return path
 
 
 def _video_writer(path: Path, fps: float, shape) -> cv2.VideoWriter:

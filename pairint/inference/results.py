@@ -46,7 +46,8 @@ class GroupResult:
         return {"group_id": self.group_id, "members": [str(m) for m in self.members]}
 
     def to_record(self) -> dict:
-        return {**self.to_hri(), "type": self.type,
+        # member ids as ints, as persons[].id and pairs[].ids (and the API); to_hri() has ROS's strings
+        return {"group_id": self.group_id, "members": [int(m) for m in self.members], "type": self.type,
                 "type_probabilities": None if self.type_probabilities is None else
                 {k: round(v, 4) for k, v in self.type_probabilities.items()}}
 
@@ -88,12 +89,16 @@ class GroupIds:
     an unmatched one gets a new id. A group that vanishes is remembered for ``memory_frames`` frames so a
     one-frame drop-out does not change its id. When a group splits, the part sharing most members keeps the
     id; when two merge, the merged group keeps the id of the one it shares most members with (the older one
-    on a tie)."""
+    on a tie). A group keeps an old id only while it shares at least ``min_shared`` of the larger of the two
+    member sets: when most members change it is another group and gets a new id."""
 
-    def __init__(self, memory_frames: int, prefix: str = "g") -> None:
+    def __init__(self, memory_frames: int, prefix: str = "g", min_shared: float = 0.5) -> None:
         if memory_frames < 0:
             raise ValueError(f"group_memory_frames must be >= 0, got {memory_frames}")
+        if not 0.0 < min_shared <= 1.0:
+            raise ValueError(f"min_shared must be in (0, 1], got {min_shared}")
         self.memory_frames = int(memory_frames)
+        self.min_shared = float(min_shared)
         self.prefix = prefix
         self.reset()
 
@@ -116,8 +121,9 @@ class GroupIds:
             # still tied: the older group keeps its id (a passer-by joining does not rename the group)
             older = 1e-6 / (1.0 + np.array([self._serial[g] for g in old_ids], dtype=np.float64))
             rows, cols = linear_sum_assignment(shared + 1e-3 * iou + older, maximize=True)
+            larger = np.array([[max(len(g), len(o)) for o in old] for g in groups], dtype=np.float64)
             for r, c in zip(rows, cols):
-                if shared[r, c] > 0:
+                if shared[r, c] > 0 and shared[r, c] >= self.min_shared * larger[r, c] - 1e-9:
                     ids[r] = old_ids[c]
         for k, gid in enumerate(ids):
             if gid is None:

@@ -25,6 +25,7 @@ from pairint.data.synthetic.labels import scene_labels
 from pairint.data.synthetic.motion import simulate_scene
 from pairint.data.synthetic.render import _pixel_grid, _scene_assets, render_frame, scene_background
 from pairint.io import atomic_write_text
+from pairint.progress import Progress
 
 
 def scene_truth(sim) -> dict:
@@ -111,17 +112,12 @@ def generate_demo_scenes(gen_cfg, root: Path, progress: bool = False) -> list[st
         (root / sub).mkdir(parents=True, exist_ok=True)
     indices = list(range(int(p["n_scenes"])))
     workers = max(1, min(int(p["workers"]), len(indices) // 2))  # a process per scene only pays off for many
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(indices), desc="demo scenes", unit="scene")
+    bar = Progress(f"demo scenes -> {root.name}", total=len(indices), unit="scene", enabled=progress)
     names = []
     if workers == 1:
         for i in indices:
             names.append(_write_scene(p, i, str(root)))
-            if bar is not None:
-                bar.update(1)
+            bar.update(1)
     else:
         # forkserver, not fork: a process that already runs OpenCV / torch thread pools can deadlock in a forked
         # child (seen in the test suite). Like spawn, it needs the caller's script to guard its __main__.
@@ -129,10 +125,8 @@ def generate_demo_scenes(gen_cfg, root: Path, progress: bool = False) -> list[st
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init) as pool:
             for name in pool.map(_write_scene, [p] * len(indices), indices, [str(root)] * len(indices)):
                 names.append(name)
-                if bar is not None:
-                    bar.update(1)
-    if bar is not None:
-        bar.close()
+                bar.update(1)
+    bar.close()
     return names
 
 
@@ -174,9 +168,10 @@ def _read_marker(root: Path) -> dict | None:
         return None
 
 
-def ensure_demo_scenes(data_cfg, force: bool = False, progress: bool = False) -> Path:
+def ensure_demo_scenes(data_cfg, force: bool = False, progress: bool = True) -> Path:
     """Generate the demo scenes under ``data_cfg.root`` unless a complete folder for this config is there
-    (``force``: regenerate anyway; ``progress``: a progress bar on stderr); return root.
+    (``force``: regenerate anyway; ``progress``: say so on stderr, with a bar or lines, see
+    :class:`pairint.progress.Progress`); return root.
 
     Generation goes to a temporary folder next to root, which is renamed into place with the marker
     (``.complete``: config hash and counts) already inside, so a half-written root is never seen and an
@@ -205,6 +200,9 @@ def ensure_demo_scenes(data_cfg, force: bool = False, progress: bool = False) ->
         tmp.mkdir()
         try:
             t0 = time.perf_counter()
+            if progress:
+                print(f"generating the demo scenes into {given} (first use; once per config)", file=sys.stderr,
+                      flush=True)
             names = generate_demo_scenes(gen, tmp, progress=progress)
             info = {"config_hash": want, "generator_version": GENERATOR_VERSION, "scene_names": names,
                     "seconds": round(time.perf_counter() - t0, 2), **_summary(tmp, names)}
@@ -226,7 +224,7 @@ def demo_command(data_cfg, force: bool) -> str:
     """``pairint data demo``: (re)generate the demo scenes if needed; a one-line summary."""
     root = Path(data_cfg.root)
     before = None if force else _read_marker(root)
-    ensure_demo_scenes(data_cfg, force=force, progress=sys.stderr.isatty())
+    ensure_demo_scenes(data_cfg, force=force)
     info = _read_marker(root) or {}
     reused = before is not None and before.get("config_hash") == info.get("config_hash")
     pairs = info.get("pairs", {})

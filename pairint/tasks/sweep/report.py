@@ -79,6 +79,10 @@ def write_report(study: optuna.Study, space: SearchSpace, target: str, out: Path
         summary.update(best_trial=best.number, best_value=best.value, best_params=space.decoded(best.params),
                        best_config=str(path), best_run_id=best.user_attrs.get(RUN_ATTR),
                        best_trial_out=best.user_attrs.get(OUT_ATTR))
+        # one step from the sweep to inference: retrain the best config into out/best, then infer with it
+        stage_var = "STAGE1" if target == "stage1" else "STAGE2"
+        summary["next"] = (f"pairint train {target} config={path} && "
+                           f"make infer {stage_var}={out / 'best' / 'best.ckpt'}")
     failed = {t.number: t.user_attrs.get(ERROR_ATTR, "?") for t in trials if t.state == TrialState.FAIL}
     if failed:
         summary["failed"] = failed

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import logging
 import math
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -81,6 +82,23 @@ class OptunaPruning(PyTorchLightningPruningCallback):
 
     def __repr__(self) -> str:
         return f"OptunaPruning(trial={self._trial.number}, monitor={self.monitor!r})"
+
+
+class TrialLine:
+    """Optuna callback: one line on stderr after each trial (n of N, its state and value, the best so far)."""
+
+    def __init__(self, n_trials: int, objective: str, first: int):
+        self.n_trials, self.objective, self.first = n_trials, objective, first
+
+    def __call__(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
+        done = trial.number - self.first + 1
+        value = f"{self.objective} {trial.value:.4f}" if trial.value is not None else trial.state.name.lower()
+        try:
+            best = f"best {study.best_value:.4f} (trial {study.best_trial.number})"
+        except ValueError:  # no complete trial yet
+            best = "no complete trial yet"
+        print(f"[sweep {study.study_name}] trial {done}/{self.n_trials} (#{trial.number}): {value}; {best}",
+              file=sys.stderr, flush=True)
 
 
 class FailureGuard:
@@ -173,11 +191,14 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
     try:
         if n_trials:
             study.optimize(objective, n_trials=n_trials, timeout=float(scfg.timeout_s) if scfg.timeout_s else None,
-                           catch=(Exception,), callbacks=[guard])
+                           catch=(Exception,), callbacks=[guard, TrialLine(n_trials, space.objective, len(study.trials))])
         if guard.tripped:
             log.error("%d trials in a row failed: stopping; the last error follows", guard.in_a_row)
             raise guard.last_error or RuntimeError(f"{guard.in_a_row} trials in a row failed")
         status = "FINISHED"
+    except KeyboardInterrupt:  # SIGINT / SIGTERM (pairint.training.callbacks.stop_signals): exit 130 / 143
+        status = "KILLED"
+        raise
     finally:
         summary, files = write_report(study, space, target, out)
         summary["storage"] = redacted(scfg.storage)

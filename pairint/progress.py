@@ -1,0 +1,75 @@
+"""Progress of the steps that take more than a few seconds (scene generation, feature and appearance
+extraction): a tqdm bar on a terminal; in CI (``CI=true``) or when stderr is not a terminal, one line at
+most every ``interval_s`` seconds (count, percent, elapsed, ETA) and a last line, so no step is silent for
+long and logs stay short. Steps that finish within ``quiet_s`` print nothing in that mode."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+
+def interactive() -> bool:
+    """A person at a terminal (stderr is a TTY and not CI)."""
+    return os.environ.get("CI", "").lower() not in ("1", "true", "yes") and sys.stderr.isatty()
+
+
+class Progress:
+    """``with Progress("stage1 features", total=7, unit="scene") as p: ... p.update()``."""
+
+    def __init__(self, desc: str, total: int | None, unit: str = "item", interval_s: float = 5.0,
+                 quiet_s: float = 2.0, enabled: bool = True, stream=None) -> None:
+        self.desc, self.total, self.unit = desc, total, unit
+        self.interval_s, self.quiet_s = float(interval_s), float(quiet_s)
+        self.enabled = enabled
+        self.stream = stream
+        self.n = 0
+        self._t0 = self._last = time.perf_counter()
+        self._printed = False
+        self._bar = None
+        if enabled and stream is None and interactive():
+            from tqdm import tqdm  # noqa: PLC0415
+
+            self._bar = tqdm(total=total, desc=desc, unit=unit, leave=False)
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close(failed=exc[0] is not None)
+
+    def line(self) -> str:
+        elapsed = time.perf_counter() - self._t0
+        text = f"[{self.desc}] {self.n}"
+        if self.total:
+            text += f"/{self.total} {self.unit}s ({100 * self.n / self.total:.0f}%)"
+            if 0 < self.n < self.total:
+                text += f", ETA {elapsed / self.n * (self.total - self.n):.0f} s"
+        else:
+            text += f" {self.unit}s"
+        return f"{text}, {elapsed:.1f} s"
+
+    def update(self, n: int = 1) -> None:
+        self.n += n
+        if not self.enabled:
+            return
+        if self._bar is not None:
+            self._bar.update(n)
+            return
+        now = time.perf_counter()
+        if now - self._last >= self.interval_s or (not self._printed and now - self._t0 >= self.quiet_s):
+            self._emit(self.line())
+            self._last = now
+
+    def _emit(self, text: str) -> None:
+        print(text, file=self.stream or sys.stderr, flush=True)
+        self._printed = True
+
+    def close(self, failed: bool = False) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+            return
+        if self.enabled and not failed and (self._printed or time.perf_counter() - self._t0 >= self.quiet_s):
+            self._emit(self.line() + " done")
