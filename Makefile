@@ -10,7 +10,11 @@ BOXES    ?= ../shared/data/pets2009/PETS2009-S2L1.xml
 ARGS     ?=
 # Stage 2 run folder: runs/demo/stage2 for BACKBONE=none (where `make infer`, `make bench` and conf/infer.yaml
 # look), runs/demo/stage2-mobilenetv3 etc. for a backbone
-STAGE2   = runs/$(DATA)/stage2$(if $(filter none,$(BACKBONE)),,-$(BACKBONE))
+STAGE2_DIR = runs/$(DATA)/stage2$(if $(filter none,$(BACKBONE)),,-$(BACKBONE))
+# checkpoints `make infer` runs (a sweep's retrained best: make infer STAGE1=runs/sweeps/.../best/best.ckpt)
+STAGE1   ?= runs/$(DATA)/stage1/best.ckpt
+STAGE2   ?= $(STAGE2_DIR)/best.ckpt
+UI_WORKERS ?= 1
 
 .DEFAULT_GOAL := help
 .PHONY: help setup test test-all fuzz demo train train-stage1 train-stage2 ablation cv sweep ui infer bench clean-cache
@@ -37,14 +41,15 @@ demo: ## generate the synthetic demo scenes into data/demo
 	$(PAIRINT) data demo $(ARGS)
 
 train: ## train Stage 1 then Stage 2 on DATA (default demo) with BACKBONE (none, mobilenetv3, ...)
+	$(PAIRINT) train stage2 --check data=$(DATA) backbone=$(BACKBONE) out=$(STAGE2_DIR) $(ARGS)
 	$(PAIRINT) train stage1 data=$(DATA) out=runs/$(DATA)/stage1 $(ARGS)
-	$(PAIRINT) train stage2 data=$(DATA) backbone=$(BACKBONE) stage1_checkpoint=runs/$(DATA)/stage1/best.ckpt out=$(STAGE2) $(ARGS)
+	$(PAIRINT) train stage2 data=$(DATA) backbone=$(BACKBONE) stage1_checkpoint=runs/$(DATA)/stage1/best.ckpt out=$(STAGE2_DIR) $(ARGS)
 
 train-stage1: ## train Stage 1 only on DATA
 	$(PAIRINT) train stage1 data=$(DATA) out=runs/$(DATA)/stage1 $(ARGS)
 
 train-stage2: ## train Stage 2 only on DATA with BACKBONE
-	$(PAIRINT) train stage2 data=$(DATA) backbone=$(BACKBONE) out=$(STAGE2) $(ARGS)
+	$(PAIRINT) train stage2 data=$(DATA) backbone=$(BACKBONE) out=$(STAGE2_DIR) $(ARGS)
 
 ablation: ## the paper's Table I grid (appearance x motion x geometry, seeds 42/59/108) on DATA
 	$(PAIRINT) ablation data=$(DATA) out=runs/$(DATA)/ablation $(ARGS)
@@ -55,11 +60,11 @@ cv: ## leave-one-scene-out cross-validation of Stage 2 on DATA (dev scenes = tra
 sweep: ## Optuna search: make sweep STAGE=1 TRIALS=20
 	$(PAIRINT) sweep stage$(STAGE) n_trials=$(TRIALS) data=$(DATA) $(ARGS)
 
-ui: ## MLflow UI on the project's store at http://127.0.0.1:5000
-	.venv/bin/mlflow ui --backend-store-uri sqlite:///mlruns/mlflow.db --host 127.0.0.1 --port 5000
+ui: ## MLflow UI on the project's store at http://127.0.0.1:5000 (UI_WORKERS=1: one server worker is enough locally)
+	.venv/bin/mlflow ui --backend-store-uri sqlite:///mlruns/mlflow.db --host 127.0.0.1 --port 5000 --workers $(UI_WORKERS)
 
-infer: ## run the trained models (of DATA and BACKBONE) on VIDEO with BOXES (or ARGS=detector=hog) into runs/infer
-	$(PAIRINT) infer input=$(VIDEO) boxes=$(BOXES) stage1=runs/$(DATA)/stage1/best.ckpt stage2=$(STAGE2)/best.ckpt out=runs/infer $(ARGS)
+infer: ## run STAGE1= / STAGE2= checkpoints (default: those of DATA and BACKBONE) on VIDEO with BOXES (or ARGS=detector=hog) into runs/infer
+	$(PAIRINT) infer input=$(VIDEO) boxes=$(BOXES) stage1=$(STAGE1) stage2=$(STAGE2) out=runs/infer $(ARGS)
 
 bench: ## measured per-stage latency and end-to-end FPS; writes runs/bench/bench.json
 	$(PAIRINT) bench out=runs/bench $(ARGS)

@@ -285,6 +285,11 @@ def _dispatch(args, target: str | None, where: dict) -> tuple[int, object]:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    # argparse takes no flag between a subcommand's positionals: `train stage2 --check k=v` -> `train --check stage2 k=v`
+    cmd_at = next((i for i, a in enumerate(argv) if a in COMMANDS), None)
+    if cmd_at is not None:
+        flags = [a for a in argv[cmd_at + 1:] if a in ("--check", "--json")]
+        argv = argv[:cmd_at + 1] + flags + [a for a in argv[cmd_at + 1:] if a not in ("--check", "--json")]
     wants_help = next((a for a in argv if a in COMMANDS), None) if any(a in ("-h", "--help") for a in argv) else None
     args = build_parser(wants_help).parse_args(argv)
     if not args.command:

@@ -468,3 +468,35 @@ def test_pipeline_computes_the_features_training_tables_hold(models, demo_scene,
         common = sorted(set(rows) & set(seen[stage]))
         assert len(common) == len(rows) > 0  # every training row was computed online too
         np.testing.assert_allclose([seen[stage][k] for k in common], [rows[k] for k in common], rtol=1e-5, atol=1e-5)
+
+
+def test_frames_jsonl_matches_the_shipped_schema_and_outputs_agree(models, demo_scene, tmp_path):
+    """Every frames.jsonl line validates against the shipped JSON Schema (ids are ints everywhere), the
+    summary's per-stage medians and means cover the same frames, a contact sheet is written and every output
+    file has one mode."""
+    from pairint.inference.infer import FRAMES_SCHEMA
+    from tests.test_ux import validate
+
+    scene, images = demo_scene
+    video, _, mot = write_inputs(scene, images, tmp_path / "in")
+    s1, s2 = models
+    out = tmp_path / "out"
+    assert main(["infer", f"input={video}", f"boxes={mot}", f"out={out}", f"stage1={s1}", f"stage2={s2}",
+                 "progress=false"]) == 0
+    schema = json.loads(FRAMES_SCHEMA.read_text())
+    records = [json.loads(line) for line in (out / "frames.jsonl").read_text().splitlines()]
+    assert records and any(r["groups"] for r in records)
+    for rec in records:
+        validate(rec, schema)
+    broken = dict(records[-1], groups=[{"group_id": "g1", "members": ["1", "2"], "type": None,
+                                        "type_probabilities": None}])
+    with pytest.raises(Exception):  # the schema does catch string member ids
+        validate(broken, schema)
+    summary = json.loads((out / "summary.json").read_text())
+    stages = summary["stage_ms"]
+    assert stages["frames"] == len(records) == summary["frames"]
+    assert set(stages["median"]) == set(stages["mean"]) and "total" in stages["median"]
+    assert stages["median"]["total"] >= max(v for k, v in stages["median"].items() if k != "total") * 0.999
+    assert (out / "contact_sheet.png").is_file()
+    modes = {p.name: p.stat().st_mode & 0o777 for p in out.iterdir() if p.is_file()}
+    assert len(set(modes.values())) == 1, modes

@@ -53,10 +53,14 @@ def draw_label(canvas: np.ndarray, text: str, x: float, y: float, color, scale: 
     """``text`` on a filled ``color`` box whose bottom-left is near (x, y) (``above``: the box ends at y, else
     it starts at y), moved so that it stays inside the frame. Returns the box (x0, y0, x1, y1)."""
     font = cv2.FONT_HERSHEY_SIMPLEX
-    (tw, th), base = cv2.getTextSize(text, font, scale, thickness)
-    pad = max(1, int(round(3 * scale)))
-    w, h = tw + 2 * pad, th + base + 2 * pad
     height, width = canvas.shape[:2]
+    while True:  # shrink a label wider than the frame
+        (tw, th), base = cv2.getTextSize(text, font, scale, thickness)
+        pad = max(1, int(round(3 * scale)))
+        w, h = tw + 2 * pad, th + base + 2 * pad
+        if w <= width or scale <= 0.25:
+            break
+        scale *= 0.85
     x0 = int(round(min(max(x, 0), max(width - w, 0))))
     y0 = int(round(y - h if above else y))
     y0 = min(max(y0, 0), max(height - h, 0))
