@@ -206,7 +206,7 @@ def test_two_workers_share_one_study(tiny_demo, tmp_path):
     # of the test importing torch, lightning and mlflow); the server runs nothing, so forking it is safe.
     ctx = multiprocessing.get_context("forkserver")
     ctx.set_forkserver_preload(["pairint.cli", "pairint.tasks.sweep", "pairint.tasks.stage1", "mlflow", "tests.test_sweep"])
-    argv = ["sweep", "stage1", "n_trials=2", "pruner=none", *tiny_demo, *fast_training(tmp_path)]
+    argv = ["sweep", "stage1", "--json", "n_trials=2", "pruner=none", *tiny_demo, *fast_training(tmp_path)]
     logs = [tmp_path / f"worker{i}.log" for i in range(2)]
     workers = [ctx.Process(target=_cli_worker, args=(argv, str(tmp_path), str(log))) for log in logs]
     for w in workers:
@@ -223,7 +223,7 @@ def test_two_workers_share_one_study(tiny_demo, tmp_path):
     parents = [r for r in runs_of(client, "pairint-stage1") if r.data.tags.get("pairint.sweep") == "parent"]
     assert [r.info.run_id for r in parents] == [study.user_attrs["mlflow_parent_run_id"]]
     assert len(children(client, "pairint-stage1", parents[0].info.run_id)) == 4
-    for log in logs:  # each worker printed the study's summary, which counts the other worker's trials too
+    for log in logs:  # each worker printed (--json) the study's summary, which counts the other worker's trials too
         text = log.read_text()
         summary = json.loads(text[text.index("{\n"):])
         assert summary["study_name"] == "stage1-demo" and sum(summary["states"].values()) >= 2
