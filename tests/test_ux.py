@@ -3,13 +3,11 @@ SIGTERM, no empty output folders, stable labels in the video, and frames.jsonl t
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
