@@ -29,16 +29,16 @@ def run_cli(*args, timeout=120):
 
 # ------------------------------------------------------------------------------------------ config errors
 def test_bad_key_answers_before_any_heavy_import_with_did_you_mean():
-    code = ("import sys, time; t = time.perf_counter(); from pairint.cli import main; "
+    code = ("import sys; from pairint.cli import main; "
             "rc = main(['train', 'stage1', 'epohcs=3']); "
-            "print(rc, 'torch' in sys.modules, 'lightning' in sys.modules, time.perf_counter() - t)")
+            "print(rc, 'torch' in sys.modules, 'lightning' in sys.modules)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=60)
-    rc, torch_loaded, lightning_loaded, seconds = done.stdout.split()
+    rc, torch_loaded, lightning_loaded = done.stdout.split()
     assert (rc, torch_loaded, lightning_loaded) == ("2", "False", "False")
     assert "did you mean trainer.max_epochs" in done.stderr and "+epohcs" not in done.stderr
+    # the answer comes before torch / lightning are imported: that is what makes it fast (measured 1.0 s
+    # on the 2-core dev machine under load; speed itself is not asserted in a unit test)
     assert len(done.stderr.strip().splitlines()) == 1
-    # measured 0.5-1.0 s on the 2-core dev machine under load; the bound leaves room for a slower CI box
-    assert float(seconds) < 3.0
 
 
 def test_plus_key_is_rejected_and_wrong_types_name_key_and_type():
@@ -87,7 +87,7 @@ def test_missing_backbone_weights_stop_at_check_naming_every_place(tmp_path):
 
 # ------------------------------------------------------------------------------------------ exit codes
 def test_sigterm_during_training_exits_143_with_last_ckpt_and_killed_run(tiny_demo, tmp_path):
-    ov = [*tiny_demo, *fast_training(tmp_path), "trainer.max_epochs=500", "trainer.patience=500"]
+    ov = [*tiny_demo, *fast_training(tmp_path), "trainer.max_epochs=500", "callbacks.early_stopping.patience=500"]
     proc = subprocess.Popen([sys.executable, "-m", "pairint.cli", "train", "stage1", *ov], stderr=subprocess.PIPE,
                             stdout=subprocess.PIPE, text=True, env=ENV)
     lines = []
