@@ -103,3 +103,18 @@ def _json_default(o):
     if isinstance(o, Path):
         return str(o)
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def output_dir(path, key: str = "out") -> Path:
+    """``path`` as a writable output folder, created if needed; a ValueError naming ``key`` when it is an
+    existing file, cannot be created, or is not writable (never a traceback from deep inside a run)."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"{key}={path}: is an existing file, not a folder; give a folder for the outputs")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"{key}={path}: cannot create the output folder ({exc.strerror or exc})") from exc
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise ValueError(f"{key}={path}: the output folder is not writable")
+    return path

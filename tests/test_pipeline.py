@@ -222,7 +222,7 @@ def test_bad_stream_input_is_refused(models):
     with pytest.raises(ValueError, match="uint8"):
         pipe.step(img.astype(np.float32), [[0, 0, 5, 10]], [1])
     pipe.step(img, [[0, 0, 5, 10]], [1], time=2.0)
-    with pytest.raises(ValueError, match="backwards"):
+    with pytest.raises(ValueError, match="not after the previous frame's 2 s"):
         pipe.step(img, [[0, 0, 5, 10]], [1], time=1.0)
     with pytest.raises(ValueError, match="unknown settings"):
         Pipeline.from_checkpoints(models[0], thresold=0.5)

@@ -18,6 +18,9 @@ start_frame: 0              # first frame position to process (0-based)
 max_frames: null            # stop after this many frames
 track: auto                 # auto: track only boxes without ids (detector output) | always: re-track file boxes too
 write_video: true
+video_segment_frames: 150   # the video is written as out/annotated.segments/annotated-NNN.mp4 of this many frames,
+                            # each closed when full (a killed run keeps them, readable), joined into annotated.mp4
+                            # at the end; SIGINT / SIGTERM stop after the current frame and write summary.json
 progress: true              # tqdm progress bar
 
 threads:                    # pinned for the run (torch.set_num_threads, cv2.setNumThreads)
@@ -40,7 +43,10 @@ pipeline:                   # pairint.inference.pipeline.Pipeline settings (also
   smoothing_s: null         # causal mean of a pair's Stage 1 probability over its last seconds (0: off); null: the
                             # checkpoint's window (temporal.window_s), with the threshold chosen on val for it
   type_smoothing_s: null    # the same for Stage 2 type probabilities; null: the Stage 2 checkpoint's window
-  min_group_size: 2         # groups smaller than this are not reported
+  min_group_size: 2         # groups smaller than this are not reported (>= 2)
+  invalid: error            # a bad box or frame time given to step(): error (a DataError naming frame and box) |
+                            # skip (left out, counted by reason in summary.json "skipped", first one logged)
+  box_margin: 1.0           # boxes must lie inside the frame grown by this many frame sizes per side
   group_memory_frames: 5    # a vanished group keeps its id this many frames (for one-frame drop-outs)
   panoramic: false          # 360-degree panorama (wrap-around distances)
   image_width: null         # null: the frame's own size

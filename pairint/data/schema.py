@@ -152,6 +152,9 @@ def pair_key(a: int, b: int) -> tuple[int, int]:
 EXCERPT_CHARS = 80  # at most this much of an offending record is quoted in an error message
 INVALID_POLICIES = ("error", "skip")
 BOX_MARGIN = 1.0  # default data.box_margin: boxes must lie in the frame grown by this many frame sizes per side
+# Frame times are seconds; beyond this (about 300 years; Unix epoch seconds are 1.7e9) doubles cannot tell
+# frames a few ms apart: 1.7e18 is an epoch timestamp in nanoseconds, where 1.7e18 + 0.1 == 1.7e18.
+MAX_TIME_S = 1e10
 
 _short = reprlib.Repr()
 _short.maxlevel, _short.maxlist, _short.maxtuple, _short.maxdict = 3, 6, 6, 6
@@ -185,7 +188,7 @@ def _sink(invalid: str, skips):
 
 def check_frame(boxes, track_ids, time: float, width: float, height: float, where: str, *,
                 prev_time: float | None = None, box_margin: float = BOX_MARGIN, invalid: str = "error",
-                skips=None) -> np.ndarray | None:
+                skips=None, margin_key: str = "data.box_margin") -> np.ndarray | None:
     """Check one frame's (N, 4) x, y, w, h boxes, N track ids and time (seconds).
 
     Frame-level rules: width and height positive and finite, time finite and, when ``prev_time`` is given,
@@ -216,9 +219,15 @@ def check_frame(boxes, track_ids, time: float, width: float, height: float, wher
     if not math.isfinite(t):
         frame_problem("frames with a bad size or time", f"frame time {t!r} is not finite")
         return None
+    if abs(t) > MAX_TIME_S:
+        frame_problem("frames with a bad size or time",
+                      f"frame time {t:g} s is beyond {MAX_TIME_S:g} s: times are seconds (an epoch timestamp in "
+                      "nanoseconds? divide it by 1e9)")
+        return None
     if prev_time is not None and not t > prev_time:
         frame_problem("frames whose time does not increase",
-                      f"frame time {t:g} s is not after the previous frame's {prev_time:g} s")
+                      f"frame time {t:g} s is not after the previous frame's {prev_time:g} s (times must increase; "
+                      "a new scene starts after a reset)")
         return None
 
     try:
@@ -251,7 +260,7 @@ def check_frame(boxes, track_ids, time: float, width: float, height: float, wher
         elif not inside[i]:
             reason = "persons with a box far outside the frame"
             detail = (f"box (x={x[i]:g}, y={y[i]:g}, w={w[i]:g}, h={h[i]:g}) is not inside the "
-                      f"{w_img:g}x{h_img:g} frame grown by data.box_margin={m:g} frame sizes per side")
+                      f"{w_img:g}x{h_img:g} frame grown by {margin_key}={m:g} frame sizes per side")
         elif tid in seen:
             reason, detail = "persons whose track id repeats in the frame", f"track id {tid} appears twice in the frame"
         else:

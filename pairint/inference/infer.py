@@ -17,14 +17,34 @@ import torch
 from omegaconf import DictConfig
 from tqdm import tqdm
 
-from pairint.inference.pipeline import Pipeline, pipeline_config
+from pairint.config import OneOf, Range, check_ranges
+from pairint.data.schema import DataError
+from pairint.inference.pipeline import PIPELINE_RANGES, Pipeline, pipeline_config
+from pairint.inference.recording import Interrupted, SegmentedVideoWriter, StopSignals
 from pairint.inference.sources import input_frames, read_box_file
 from pairint.inference.viz import FrameDrawer
-from pairint.io import atomic_write_json
+from pairint.io import atomic_write_json, output_dir
 from pairint.models.checkpoints import load_stage1, load_stage2
 from pairint.perception.detectors import build_detector
 
 log = logging.getLogger(__name__)
+
+# conf/infer.yaml's numeric and enumerated keys, checked right after composing (conf/bench.yaml adds its own)
+INFER_RANGES = {
+    "start_frame": Range(0, integer=True, required=True),
+    "max_frames": Range(1, integer=True),
+    "fps": Range(0, 10_000, open_lo=True),
+    "boxes_min_confidence": Range(),
+    "track": OneOf("auto", "always"),
+    "video_segment_frames": Range(1, integer=True, required=True),
+    "threads.torch": Range(0, 1024, integer=True),
+    "threads.cv2": Range(0, 1024, integer=True),
+    "viz.thickness": Range(1, 100, integer=True),
+    "viz.font_scale": Range(0, 100, open_lo=True),
+    "viz.group_padding": Range(0, 10),
+    **{f"pipeline.{k}": v for k, v in PIPELINE_RANGES.items() if k != "flow.scale"},
+    "flow.scale": Range(0, 4, open_lo=True),
+}
 
 
 def set_threads(cfg) -> tuple[int, int]:
@@ -40,10 +60,10 @@ def set_threads(cfg) -> tuple[int, int]:
 def infer_command(cfg: DictConfig) -> dict:
     """``pairint infer``: run the pipeline over ``input`` and write ``out/`` (annotated video, frames.jsonl,
     summary.json). Returns the summary."""
+    check_ranges(cfg, INFER_RANGES, where="conf/infer.yaml")
     if not cfg.get("input"):
         raise ValueError("pairint infer needs input=VIDEO_FILE_OR_FRAMES_DIR")
-    out = Path(cfg.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(cfg.out, "out")
     before = set_threads(cfg.threads)
     try:
         frames, info = input_frames(Path(cfg.input), int(cfg.start_frame))
@@ -73,8 +93,16 @@ def infer_command(cfg: DictConfig) -> dict:
             raise ValueError(f"track={cfg.track!r}: expected auto (track detections only) or always")
 
         total = info["n_frames"] - int(cfg.start_frame)
+        if info["n_frames"] > 0 and total <= 0:
+            raise ValueError(f"start_frame={int(cfg.start_frame)}: input={cfg.input} has {info['n_frames']} frames "
+                             f"(positions 0..{info['n_frames'] - 1})")
         if cfg.get("max_frames"):
             total = min(total, int(cfg.max_frames)) if total > 0 else int(cfg.max_frames)
+        if box_frames is not None and info["n_frames"] > 0:
+            first, last = int(cfg.start_frame), int(cfg.start_frame) + total - 1
+            if not any(first <= pos <= last for pos in box_frames):
+                raise DataError(f"boxes={cfg.boxes}: its boxes are on frames {min(box_frames)}..{max(box_frames)} "
+                                f"(0-based) but the frames processed are {first}..{last} of input={cfg.input}")
         drawer = FrameDrawer(cfg.viz)
         writer = None
         type_counts: Counter[str] = Counter()
@@ -84,40 +112,49 @@ def infer_command(cfg: DictConfig) -> dict:
         n = 0
         t0 = _time.perf_counter()
         jsonl = out / "frames.jsonl"
-        with open(jsonl, "w", encoding="utf-8") as fh:
-            for pos, image in tqdm(frames, total=max(total, 0) or None, desc="pairint infer", unit="frame",
-                                   disable=not cfg.progress):
-                if cfg.get("max_frames") and n >= int(cfg.max_frames):
-                    break
-                t_det = _time.perf_counter()
-                if detector is not None:
-                    boxes, _ = detector.detect(image)
-                    ids = None
-                else:
-                    ids, boxes = box_frames.get(pos, (np.zeros(0, np.int64), np.zeros((0, 4))))
-                    ids = None if retrack else ids
-                det_ms = (_time.perf_counter() - t_det) * 1e3
-                result = pipeline.step(image, boxes, ids, time=pos / fps)
-                result.index = pos  # the frame's position in the input (0-based), not the step count
-                if detector is not None:
-                    result.timings["detection"] = det_ms
-                record = result.to_record()
-                fh.write(json.dumps(record) + "\n")
-                for k, v in result.timings.items():
-                    stage_ms.setdefault(k, []).append(v)
-                persons_seen.update(int(t) for t in result.track_ids)
-                for g in result.groups:
-                    groups_seen.add(g.group_id)
-                    type_counts[g.type or "untyped"] += 1
-                if cfg.write_video:
-                    canvas = drawer.draw(image, result)
-                    if writer is None:
-                        writer = _video_writer(out / "annotated.mp4", fps, canvas.shape)
-                    writer.write(canvas)
-                n += 1
+        with open(jsonl, "w", encoding="utf-8") as fh, StopSignals() as stop:
+            try:
+                for pos, image in tqdm(frames, total=max(total, 0) or None, desc="pairint infer", unit="frame",
+                                       disable=not cfg.progress):
+                    if stop.stopped or (cfg.get("max_frames") and n >= int(cfg.max_frames)):
+                        break
+                    t_det = _time.perf_counter()
+                    if detector is not None:
+                        boxes, _ = detector.detect(image)
+                        ids = None
+                    else:
+                        ids, boxes = box_frames.get(pos, (np.zeros(0, np.int64), np.zeros((0, 4))))
+                        ids = None if retrack else ids
+                    det_ms = (_time.perf_counter() - t_det) * 1e3
+                    result = pipeline.step(image, boxes, ids, time=pos / fps)
+                    result.index = pos  # the frame's position in the input (0-based), not the step count
+                    if detector is not None:
+                        result.timings["detection"] = det_ms
+                    record = result.to_record()
+                    fh.write(json.dumps(record) + "\n")
+                    for k, v in result.timings.items():
+                        stage_ms.setdefault(k, []).append(v)
+                    persons_seen.update(int(t) for t in result.track_ids)
+                    for g in result.groups:
+                        groups_seen.add(g.group_id)
+                        type_counts[g.type or "untyped"] += 1
+                    if cfg.write_video:
+                        canvas = drawer.draw(image, result)
+                        if writer is None:
+                            writer = SegmentedVideoWriter(out / "annotated.mp4", fps, int(cfg.video_segment_frames))
+                        writer.write(canvas)
+                    n += 1
+                    fh.flush()  # a killed run leaves its frames.jsonl lines complete
+            except Interrupted as exc:  # a second signal during a frame: stop now, still write the outputs
+                stop.signum = exc.signum
+            finally:
+                if hasattr(frames, "close"):
+                    frames.close()  # releases the video capture
+                if writer is not None:
+                    writer.close()
         elapsed = _time.perf_counter() - t0
-        if writer is not None:
-            writer.release()
+        if n == 0 and not stop.stopped:
+            raise DataError(f"input={cfg.input}: no frame could be read from position {int(cfg.start_frame)}")
         summary = {
             "input": str(cfg.input), "boxes": source, "frames": n, "fps_video": fps,
             "persons": len(persons_seen), "groups_seen": len(groups_seen),
@@ -127,17 +164,15 @@ def infer_command(cfg: DictConfig) -> dict:
             "stage1_threshold": pipeline.threshold, "flow": pipeline.flow_config,
             "stage1": str(cfg.stage1), "stage2": str(cfg.stage2) if cfg.stage2 else None,
             "outputs": {"frames": str(jsonl), "video": str(out / "annotated.mp4") if cfg.write_video else None},
+            "interrupted": stop.stopped, "signal": stop.name,
+            "skipped": pipeline.skipped_counts,  # boxes / frames left out under pipeline.invalid=skip, by reason
         }
         atomic_write_json(out / "summary.json", summary)
+        if stop.stopped:
+            log.warning("pairint infer: stopped by %s after %d frames; the outputs so far are in %s", stop.name, n, out)
+            raise Interrupted(stop.signum)
         return summary
     finally:
         torch.set_num_threads(before[0])
         cv2.setNumThreads(before[1])
 
-
-def _video_writer(path: Path, fps: float, shape) -> cv2.VideoWriter:
-    h, w = shape[:2]
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (w, h))
-    if not writer.isOpened():
-        raise RuntimeError(f"{path}: OpenCV cannot write an mp4v video here")
-    return writer

@@ -15,20 +15,20 @@ speed / accuracy trade-off; the result is logged).
 from __future__ import annotations
 
 import logging
-import math
 import time as _time
+from collections import Counter
 from collections.abc import Mapping
 
 import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from pairint.config import load_config, plain
-from pairint.data.schema import INTERACTION_TYPES
+from pairint.config import OneOf, Range, check_ranges, load_config, plain
+from pairint.data.schema import BOX_MARGIN, INTERACTION_TYPES, DataError, check_frame, invalid_policy
 from pairint.features.appearance import build_backbone, extract_person_features
 from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
 from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
-from pairint.models.checkpoints import PRETRAINED, load_stage1, load_stage2
+from pairint.models.checkpoints import PRETRAINED, CheckpointError, load_stage1, load_stage2
 from pairint.data.grouping import groups_of_index_pairs, majority_type
 from pairint.models.temporal_smoothing import StreamingPairSmoother
 from pairint.perception.iou_tracker import IouTracker
@@ -74,15 +74,62 @@ def _merged_overrides(cfg: DictConfig, overrides: Mapping) -> DictConfig:
     return OmegaConf.merge(cfg, OmegaConf.create(dict(overrides)))  # type: ignore[return-value]
 
 
-def _checked_frame_boxes(boxes, where: str) -> np.ndarray:
-    b = np.asarray(boxes, dtype=np.float64)
-    if b.size == 0:
-        return np.zeros((0, 4), dtype=np.float64)
-    if b.ndim != 2 or b.shape[1] != 4:
-        raise ValueError(f"{where}: boxes must be an (N, 4) array of x, y, w, h, got shape {b.shape}")
-    if not np.isfinite(b).all() or (b[:, 2] <= 0).any() or (b[:, 3] <= 0).any():
-        raise ValueError(f"{where}: boxes must be finite with positive width and height")
-    return b
+# The Pipeline's settings and their ranges (checked when a Pipeline is built; `pairint infer` checks the same
+# keys under ``pipeline.`` right after composing conf/infer.yaml).
+TRACKER_RANGES = {
+    "min_iou": Range(0, 1, open_lo=True, required=True),
+    "confirm_hits": Range(1, integer=True, required=True),
+    "max_misses": Range(0, integer=True, required=True),
+    "velocity_smoothing": Range(0, 1, required=True),
+    "max_tracks": Range(1, integer=True, required=True),
+    "max_center_jump": Range(0),
+}
+PIPELINE_RANGES = {
+    "threshold": Range(0, 1),
+    "smoothing_s": Range(0, 3600),
+    "type_smoothing_s": Range(0, 3600),
+    "min_group_size": Range(2, integer=True, required=True),
+    "group_memory_frames": Range(0, integer=True, required=True),
+    "image_width": Range(1, integer=True),
+    "image_height": Range(1, integer=True),
+    "fps": Range(0, 10_000, open_lo=True),
+    "invalid": OneOf("error", "skip"),
+    "box_margin": Range(0, 1000),
+    "flow.scale": Range(0, 4, open_lo=True),
+    **{f"tracker.{k}": v for k, v in TRACKER_RANGES.items()},
+}
+
+
+class StreamSkips:
+    """Bad boxes / frames the pipeline left out under ``invalid=skip``, counted by reason; the first of each
+    reason is logged (a stream has no end at which to log a summary)."""
+
+    def __init__(self) -> None:
+        self.counts: Counter[str] = Counter()
+
+    def add(self, reason: str, record: str) -> None:
+        if reason not in self.counts:
+            log.warning("Pipeline: skipping %s (pipeline.invalid=skip; Pipeline.skipped counts them). First: %s",
+                        reason, record)
+        self.counts[reason] += 1
+
+
+def _check_feature_names(kind: str, model, names: list[str], dim_key: str, features_set) -> None:
+    """The checkpoint's feature names (and input width) must be what the featurizer built from its own training
+    config computes now: a renamed or re-ordered feature would feed the network the wrong columns."""
+    source = getattr(model, "checkpoint_file", None) or f"the {kind} model"
+    stored = model.hparams.get("feature_names") or model.extra.get("feature_names")
+    if stored is not None and list(stored) != list(names):
+        missing = [n for n in stored if n not in names]
+        extra = [n for n in names if n not in stored]
+        detail = (f"missing here {missing}, new here {extra}" if missing or extra else "the same names in another order")
+        raise CheckpointError(f"checkpoint={source}: {kind} was trained on features {list(stored)}; this pairint's "
+                              f"featurizer for features.set={features_set} computes {list(names)} ({detail}); "
+                              "retrain it with this version")
+    dim = model.hparams.get(dim_key)
+    if dim is not None and int(dim) != len(names):
+        raise CheckpointError(f"checkpoint={source}: {kind} takes {int(dim)} features ({dim_key}) but its feature "
+                              f"config gives {len(names)} ({names}); retrain it with this version")
 
 
 # -------------------------------------------------------------------------------------------- pipeline
@@ -103,7 +150,11 @@ class Pipeline:
 
     def __init__(self, stage1, stage2=None, cfg: DictConfig | None = None, backbone=None) -> None:
         cfg = default_pipeline_config() if cfg is None else cfg
+        check_ranges(cfg, PIPELINE_RANGES, where="Pipeline settings (conf/infer.yaml pipeline:)")
         self.cfg = cfg
+        self.invalid = invalid_policy(cfg.get("invalid"), "pipeline.invalid")
+        self.box_margin = float(BOX_MARGIN if cfg.get("box_margin") is None else cfg.box_margin)
+        self.skipped = StreamSkips()
         self.stage1, self.stage2 = stage1.eval(), stage2.eval() if stage2 is not None else None
         c1 = stage1.extra.get("config") or {}
         if "features" not in c1:
@@ -115,6 +166,7 @@ class Pipeline:
         except (KeyError, ValueError) as exc:
             raise ValueError(f"Stage 1 model: its training feature config does not fit this version of pairint "
                              f"({exc}); retrain it") from exc
+        _check_feature_names("Stage 1", stage1, self.stage1_featurizer.names, "in_dim", c1["features"].get("set"))
         temporal = stage1.extra.get("temporal") or {"window_s": 0.0, "thresholds": {0.0: stage1.threshold}}
         self.window_s = float(temporal["window_s"] if cfg.get("smoothing_s") is None else cfg.smoothing_s)
         if self.window_s < 0:
@@ -144,11 +196,13 @@ class Pipeline:
             except (KeyError, ValueError) as exc:
                 raise ValueError(f"Stage 2 model: its training feature / flow config (with the overrides) does not "
                                  f"fit this version of pairint ({exc}); retrain it or fix the override") from exc
+            _check_feature_names("Stage 2", stage2, self.stage2_featurizer.names, "spatial_dim",
+                                 c2["features"].get("set"))
             person_dim = int(stage2.hparams.get("person_dim", 0))
             if person_dim:
                 self.backbone = backbone if backbone is not None else self._backbone(c2, cfg)
                 self.backbone_cfg = OmegaConf.create({**c2.get("backbone", {}), **_non_null(_plain_or_empty(cfg.get("backbone")))})
-        self.tracker = IouTracker.from_config(cfg.tracker)
+        self.tracker = IouTracker.from_config(cfg.tracker, invalid=self.invalid, skips=self.skipped)
         self.group_ids = GroupIds(int(cfg.group_memory_frames))
         self.min_group_size = int(cfg.min_group_size)
         self.fps = float(cfg.fps) if cfg.get("fps") else None
@@ -227,27 +281,26 @@ class Pipeline:
         ``time`` in seconds (None: frame count / ``fps``, or the wall clock when ``fps`` is not set)."""
         t_start = _time.perf_counter()
         timings: dict[str, float] = {}
-        where = f"frame {self._count}"
+        where = f"Pipeline.step frame {self._count}"
         image = np.asarray(frame_bgr)
         if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
             raise ValueError(f"{where}: frame must be an HxWx3 uint8 BGR image, got {image.shape} {image.dtype}")
-        boxes = _checked_frame_boxes(boxes, where)
+        height = float(self.cfg.get("image_height") or image.shape[0])
+        width = float(self.cfg.get("image_width") or image.shape[1])
+        checked = self._checked_input(boxes, track_ids, time, width, height, where)
+        if checked is None:  # the whole frame is bad and invalid=skip: nothing seen, no state changed
+            result = FrameResult(self._count, self._last_time or 0.0, np.zeros(0, np.int64), np.zeros((0, 4)), [], [],
+                                 {"total": (_time.perf_counter() - t_start) * 1e3})
+            self._count += 1
+            return result
+        boxes, ids, now = checked
         if track_ids is None:
             t = _time.perf_counter()
             ids, rows = self.tracker.update(boxes)
             boxes = boxes[rows]
             timings["tracking"] = (_time.perf_counter() - t) * 1e3
-        else:
-            ids = np.asarray(track_ids, dtype=np.int64).reshape(-1)
-            if len(ids) != len(boxes):
-                raise ValueError(f"{where}: {len(ids)} track ids for {len(boxes)} boxes")
-            if len(np.unique(ids)) != len(ids):
-                raise ValueError(f"{where}: duplicate track ids {sorted(ids.tolist())}")
         order = np.argsort(ids, kind="stable")  # pairs i < j in track-id order, as the training tables
         ids, boxes = ids[order], boxes[order]
-        now = self._now(time, where)
-        height = float(self.cfg.get("image_height") or image.shape[0])
-        width = float(self.cfg.get("image_width") or image.shape[1])
         n = len(ids)
         ia, ib = np.triu_indices(n, k=1)
 
@@ -302,21 +355,62 @@ class Pipeline:
         together = prob >= self.threshold
         return together, groups_of_index_pairs(ids, ia[together], ib[together], self.min_group_size)
 
-    def _now(self, time: float | None, where: str) -> float:
+    @property
+    def skipped_counts(self) -> dict[str, int]:
+        """Boxes / frames left out under ``invalid=skip`` since construction, by reason."""
+        return dict(self.skipped.counts)
+
+    def _checked_input(self, boxes, track_ids, time, width: float, height: float, where: str):
+        """(boxes, track ids or None, time) of the frame's valid persons, checked by
+        :func:`pairint.data.schema.check_frame` (finite boxes of positive size inside the frame grown by
+        ``box_margin``, unique ids, a finite time after the previous frame's); None for a frame dropped whole
+        under ``invalid=skip``. Under "error" the first problem is a DataError naming the frame and box."""
+        try:
+            arr = np.asarray(boxes, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{where}: boxes must be an (N, 4) array of x, y, w, h numbers ({exc})") from exc
+        if arr.size == 0:
+            arr = np.zeros((0, 4), dtype=np.float64)
+        if arr.ndim != 2 or arr.shape[1] != 4:
+            raise ValueError(f"{where}: boxes must be an (N, 4) array of x, y, w, h, got shape {arr.shape}")
+        if track_ids is None:
+            ids = None
+            check_ids = np.arange(len(arr))  # the tracker gives the ids: nothing to check yet
+        else:
+            try:
+                ids = np.asarray(track_ids).reshape(-1)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"{where}: track_ids must be N integers ({exc})") from exc
+            if len(ids) != len(arr):
+                raise ValueError(f"{where}: {len(ids)} track ids for {len(arr)} boxes")
+            if len(ids) and not np.issubdtype(ids.dtype, np.integer):
+                raise ValueError(f"{where}: track_ids must be integers, got {ids.dtype}")
+            ids = ids.astype(np.int64)
+            if self.invalid == "error" and len(np.unique(ids)) != len(ids):
+                raise DataError(f"{where}: duplicate track ids {sorted(ids.tolist())[:20]}")
+            check_ids = ids
+        now = self._clock(time, where)
+        keep = check_frame(arr, check_ids, now, width, height, where, prev_time=self._last_time,
+                           box_margin=self.box_margin, invalid=self.invalid, skips=self.skipped,
+                           margin_key="pipeline.box_margin")
+        if keep is None:
+            return None
+        self._last_time = now
+        return arr[keep], (ids[keep] if ids is not None else None), now
+
+    def _clock(self, time: float | None, where: str) -> float:
+        """The frame's time in seconds: the given one, else frame count / fps, else the wall clock."""
         if time is None:
             if self.fps:
-                now = self._count / self.fps
-            else:
-                self._clock0 = _time.monotonic() if self._clock0 is None else self._clock0
-                now = _time.monotonic() - self._clock0
-        else:
-            now = float(time)
-            if not math.isfinite(now):
-                raise ValueError(f"{where}: time must be finite, got {time}")
-        if self._last_time is not None and now < self._last_time:
-            raise ValueError(f"{where}: time went backwards ({now} < {self._last_time}); call reset() for a new scene")
-        self._last_time = now
-        return now
+                return self._count / self.fps
+            self._clock0 = _time.monotonic() if self._clock0 is None else self._clock0
+            return _time.monotonic() - self._clock0
+        if isinstance(time, (bool, np.bool_)):
+            raise ValueError(f"{where}: time must be a number of seconds, got {time!r}")
+        try:
+            return float(time)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{where}: time must be a number of seconds, got {time!r}") from exc
 
     def _stage2(self, image, ids, boxes, ia, ib, together, now, height, timings) -> dict[int, np.ndarray]:
         """Stage 2 type probabilities of the together-pairs, keyed by pair index (empty when Stage 2 is off

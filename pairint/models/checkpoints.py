@@ -112,6 +112,7 @@ def load_module(cls: type[M], path, strict: bool = True) -> M:
         raise CheckpointError(f"checkpoint={path}: does not fit this version's {cls.KIND} model "
                               f"({str(exc).splitlines()[0][:300]})") from exc
     model.eval()
+    model.checkpoint_file = str(path)  # named in the pipeline's feature-set check
     return model
 
 

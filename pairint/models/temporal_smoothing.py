@@ -53,7 +53,8 @@ class StreamingPairSmoother:
         for k, (a, b, v) in enumerate(zip(np.asarray(track_a).tolist(), np.asarray(track_b).tolist(), values.tolist())):
             h = self._hist.setdefault((a, b) if a < b else (b, a), deque())
             h.append((time, v))
-            while h[0][0] <= time - self.window_s + 1e-9:
+            # the newest value always stays (at huge times time - window_s can round to time itself)
+            while len(h) > 1 and h[0][0] <= time - self.window_s + 1e-9:
                 h.popleft()
             out[k] = sum(x for _, x in h) / len(h)
         stale = [key for key, h in self._hist.items() if h[-1][0] <= time - self.window_s + 1e-9]

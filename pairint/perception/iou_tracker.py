@@ -8,15 +8,22 @@ assigned to them maximising total IoU, and a pair is accepted at IoU >= ``min_io
 *tentative* until it has been matched ``confirm_hits`` frames in a row; a tentative track that misses a
 frame is dropped, a confirmed one after more than ``max_misses`` missed frames. Only confirmed tracks
 matched in the current frame are reported, so ids are given out at confirmation (no id is wasted on a
-one-frame false detection). Memory is bounded by ``max_tracks``.
+one-frame false detection). Memory is bounded by ``max_tracks``: coasting tracks are forgotten first, and a
+frame with more detections than ``max_tracks`` is an error (``invalid="error"``) or, with ``invalid="skip"``,
+its detections past the first ``max_tracks`` are left out, counted and logged, never cut without a word.
 """
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
+
+from pairint.data.schema import DataError, invalid_policy
+
+log = logging.getLogger(__name__)
 
 
 def _checked_boxes(boxes, what: str = "boxes") -> np.ndarray:
@@ -74,7 +81,7 @@ class IouTracker:
     """
 
     def __init__(self, min_iou: float, confirm_hits: int, max_misses: int, velocity_smoothing: float,
-                 max_tracks: int, max_center_jump: float = 0.0) -> None:
+                 max_tracks: int, max_center_jump: float = 0.0, invalid: str = "error", skips=None) -> None:
         if not 0 < min_iou <= 1:
             raise ValueError(f"tracker.min_iou must be in (0, 1], got {min_iou}")
         if confirm_hits < 1 or max_misses < 0 or max_tracks < 1:
@@ -89,12 +96,15 @@ class IouTracker:
         if max_center_jump < 0:
             raise ValueError(f"tracker.max_center_jump must be >= 0, got {max_center_jump}")
         self.max_jump = float(max_center_jump)
+        self.invalid = invalid_policy(invalid, "pipeline.invalid")
+        self.skips = skips  # add(reason, record), e.g. the pipeline's counter; else counted in self.dropped
+        self.dropped = 0  # detections left out because a frame held more than max_tracks (invalid="skip")
         self.reset()
 
     @classmethod
-    def from_config(cls, cfg) -> IouTracker:
+    def from_config(cls, cfg, invalid: str = "error", skips=None) -> IouTracker:
         return cls(float(cfg.min_iou), int(cfg.confirm_hits), int(cfg.max_misses), float(cfg.velocity_smoothing),
-                   int(cfg.max_tracks), float(cfg.max_center_jump))
+                   int(cfg.max_tracks), float(cfg.max_center_jump), invalid=invalid, skips=skips)
 
     def reset(self) -> None:
         self._tracks: list[_Track] = []
@@ -108,6 +118,19 @@ class IouTracker:
         """Feed one frame's detections (N, 4 x, y, w, h). Returns ``(track_ids, index)``: the ids of the
         confirmed tracks matched in this frame and, for each, the row of ``boxes`` it was matched to."""
         det = _checked_boxes(boxes, "detections")
+        if len(det) > self.max_tracks:
+            detail = (f"{len(det)} detections in one frame but tracker.max_tracks={self.max_tracks}")
+            if self.invalid == "error":
+                raise DataError(f"{detail}: raise tracker.max_tracks, or set pipeline.invalid=skip to track the "
+                                f"first {self.max_tracks} and count the rest")
+            n_left = len(det) - self.max_tracks
+            if self.dropped == 0 and self.skips is None:
+                log.warning("tracker: %s: left out the last %d (counted in IouTracker.dropped)", detail, n_left)
+            self.dropped += n_left
+            if self.skips is not None:
+                for _ in range(n_left):
+                    self.skips.add("detections past tracker.max_tracks", detail)
+            det = det[: self.max_tracks]  # rows past the cap are never matched: the returned index stays valid
         tracks = self._tracks
         matched_det = np.full(len(det), -1, dtype=np.int64)
         if tracks and len(det):
