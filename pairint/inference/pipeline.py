@@ -203,6 +203,10 @@ class Pipeline:
                 self.backbone = backbone if backbone is not None else self._backbone(c2, cfg)
                 self.backbone_cfg = OmegaConf.create({**c2.get("backbone", {}), **_non_null(_plain_or_empty(cfg.get("backbone")))})
         self.tracker = IouTracker.from_config(cfg.tracker, invalid=self.invalid, skips=self.skipped)
+        # the featurizers' track histories hold a fixed number of tracks (the checkpoints' features.track.max_tracks)
+        limits = [f.history.max_tracks for f in (self.stage1_featurizer, self.stage2_featurizer)
+                  if f is not None and getattr(f, "history", None) is not None]
+        self.max_persons = min(limits) if limits else None
         self.group_ids = GroupIds(int(cfg.group_memory_frames))
         self.min_group_size = int(cfg.min_group_size)
         self.fps = float(cfg.fps) if cfg.get("fps") else None
@@ -395,6 +399,14 @@ class Pipeline:
                            margin_key="pipeline.box_margin")
         if keep is None:
             return None
+        if self.max_persons is not None and keep.sum() > self.max_persons:
+            detail = (f"{int(keep.sum())} persons in one frame, more than the {self.max_persons} the checkpoints' "
+                      "track history holds (features.track.max_tracks)")
+            if self.invalid == "error":
+                raise DataError(f"{where}: {detail}; pipeline.invalid=skip keeps the first {self.max_persons}")
+            for i in np.flatnonzero(keep)[self.max_persons:]:
+                self.skipped.add("persons past the track history's max_tracks", f"{where} box {i}: {detail}")
+                keep[i] = False
         self._last_time = now
         return arr[keep], (ids[keep] if ids is not None else None), now
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import pickle
-import zipfile
 from pathlib import Path
 from typing import TypeVar
 
@@ -38,18 +37,39 @@ def read_checkpoint(path) -> dict:
         raise CheckpointError(f"checkpoint={path}: the file is empty")
     if path.suffix == ".safetensors":
         return read_safetensors(path)
+    with open(path, "rb") as fh:
+        head = fh.read(16)
+    if not head.startswith(TORCH_MAGIC):
+        raise CheckpointError(f"checkpoint={path}: not a readable PyTorch checkpoint (it starts with {head!r}, "
+                              "not a zip archive or a pickle: another kind of file)")
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as exc:
-        # weights_only refuses any global outside torch's allow-list: a foreign or malicious file
-        raise CheckpointError(f"checkpoint={path}: refused, it holds objects other than tensors and plain "
-                              f"values ({str(exc).splitlines()[0][:200]})") from exc
-    except (RuntimeError, EOFError, zipfile.BadZipFile, OSError, ValueError, UnicodeDecodeError) as exc:
+        reason = _unpickling_reason(str(exc))
+        if "GLOBAL" in reason:  # weights_only refuses any global outside torch's allow-list: foreign or malicious
+            raise CheckpointError(f"checkpoint={path}: refused, it holds objects other than tensors and plain "
+                                  f"values, whose loading could run code ({reason})") from exc
+        raise CheckpointError(f"checkpoint={path}: not a readable PyTorch checkpoint (truncated or another "
+                              f"format: {reason})") from exc
+    except Exception as exc:  # noqa: BLE001 (torch.load on junk raises about anything: IndexError, KeyError, ...)
         raise CheckpointError(f"checkpoint={path}: not a readable PyTorch checkpoint (truncated or another "
                               f"format: {type(exc).__name__})") from exc
     if not isinstance(ckpt, dict) or "state_dict" not in ckpt:
         raise CheckpointError(f"checkpoint={path}: not a pairint / Lightning checkpoint (no state_dict)")
     return ckpt
+
+
+# torch.save writes a zip archive (since torch 1.6); older files are a bare pickle (protocol 2+: byte 0x80)
+TORCH_MAGIC = (b"PK\x03\x04", b"\x80")
+
+
+def _unpickling_reason(message: str) -> str:
+    """The line of torch's weights-only error that says what was refused (not its advice to turn it off)."""
+    lines = [ln.strip() for ln in message.splitlines() if ln.strip()]
+    for ln in lines:
+        if "GLOBAL" in ln or "Unsupported" in ln:
+            return ln.replace("WeightsUnpickler error: ", "")[:200]
+    return (lines[-1] if lines else "unpickling failed")[:200]
 
 
 HEADER_KEY = "pairint"  # the safetensors metadata entry holding the JSON header

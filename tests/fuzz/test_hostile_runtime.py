@@ -1,0 +1,403 @@
+"""Hostile input at run time: checkpoints (pickles that would run code, the wrong stage, truncated, empty, text,
+foreign safetensors, renamed features), Pipeline.step fed anything, settings out of range, unusable out=, and
+`pairint infer` stopped by SIGTERM or killed. Each case is a message naming the file or key (CheckpointError,
+DataError or ValueError; exit code 2 from the CLI), a counted skip, or a valid result: never a traceback, code
+run from a checkpoint, or a silent wrong result."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import torch
+from hypothesis import given
+from hypothesis import strategies as st
+from safetensors.torch import save_file
+
+from pairint.cli import main
+from pairint.config import load_config
+from pairint.data.schema import DataError
+from pairint.inference.infer import infer_command
+from pairint.inference.pipeline import Pipeline
+from pairint.inference.recording import SEGMENTS_DIR, Interrupted
+from pairint.inference.results import FrameResult
+from pairint.models.checkpoints import CheckpointError, load_stage1, load_stage2
+from pairint.models.temporal_smoothing import StreamingPairSmoother
+from pairint.perception.iou_tracker import IouTracker
+from tests.fuzz.checkpoints import write_stage1, write_stage2
+
+pytestmark = pytest.mark.timeout(120)
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def ckpts(tmp_path_factory) -> dict[str, Path]:
+    d = tmp_path_factory.mktemp("ckpts")
+    return {"stage1": write_stage1(d / "s1.ckpt"), "stage2": write_stage2(d / "s2.ckpt"),
+            "stage2_geometry": write_stage2(d / "s2g.ckpt", ["features=geometry"])}
+
+
+@pytest.fixture(scope="module")
+def clip(tmp_path_factory):
+    d = tmp_path_factory.mktemp("clip")
+    return write_video(d / "clip.mp4", 30), write_mot(d / "clip.txt", 30)
+
+
+# ------------------------------------------------------------------------------------------ checkpoints
+class MakesMarker:
+    """Unpickling this calls os.system: a checkpoint that would run code on load."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return os.system, (f"touch {self.marker}",)
+
+
+@pytest.mark.parametrize("force_unsafe", [False, True])
+def test_a_pickle_that_runs_code_is_refused_and_runs_nothing(force_unsafe, clip, tmp_path, monkeypatch):
+    marker = tmp_path / "pwned"
+    path = tmp_path / "evil.ckpt"
+    torch.save({"state_dict": {}, "hyper_parameters": {"in_dim": 7}, "payload": MakesMarker(marker)}, path)
+    if force_unsafe:  # torch's switch for "load everything": pairint must not follow it
+        monkeypatch.setenv("TORCH_FORCE_NO_WEIGHTS_ONLY_LOAD", "1")
+    with pytest.raises(CheckpointError, match=f"checkpoint={path}: refused"):
+        load_stage1(path)
+    assert main(["infer", f"input={clip[0]}", f"boxes={clip[1]}", f"stage1={path}", "stage2=null"]) == 2
+    assert not marker.exists()
+
+
+def test_the_wrong_stage_is_named(ckpts, capsys):
+    with pytest.raises(CheckpointError, match=f"checkpoint={ckpts['stage2']}: a stage2 checkpoint where a stage1"):
+        load_stage1(ckpts["stage2"])
+    with pytest.raises(CheckpointError, match=f"checkpoint={ckpts['stage1']}: a stage1 checkpoint where a stage2"):
+        load_stage2(ckpts["stage1"])
+    assert main(["evaluate", "stage1", f"checkpoint={ckpts['stage2']}", "data=demo"]) == 2
+    assert main(["evaluate", "stage2", f"checkpoint={ckpts['stage1']}", "data=demo"]) == 2
+    err = capsys.readouterr().err
+    assert f"{ckpts['stage2']}: a stage2 checkpoint where a stage1 one is needed" in err
+    assert f"{ckpts['stage1']}: a stage1 checkpoint where a stage2 one is needed" in err
+
+
+def broken_checkpoints(good: Path, d: Path) -> dict[str, tuple[Path, str]]:
+    data = good.read_bytes()
+    cases = {
+        "empty": (b"", "the file is empty"),
+        "truncated": (data[: len(data) // 2], "not a readable PyTorch checkpoint"),
+        "one-byte": (data[:1], "not a readable PyTorch checkpoint"),
+        "text": (b"error: 101\n", "not a readable PyTorch checkpoint"),
+        "json": (b'{"state_dict": {}}', "not a readable PyTorch checkpoint"),
+    }
+    out = {}
+    for name, (content, reason) in cases.items():
+        path = d / f"{name}.ckpt"
+        path.write_bytes(content)
+        out[name] = (path, reason)
+    foreign = d / "foreign.safetensors"  # tensors, but no pairint header
+    save_file({"w": torch.zeros(2)}, str(foreign))
+    out["safetensors-no-header"] = (foreign, "not a pairint safetensors model")
+    junk = d / "junk.safetensors"
+    junk.write_bytes(b"\xff" * 64)
+    out["safetensors-junk"] = (junk, "not a pairint safetensors model")
+    out["missing"] = (d / "no" / "such.ckpt", "no such file")
+    out["folder"] = (d, "no such file")
+    return out
+
+
+@pytest.mark.parametrize("case", ["empty", "truncated", "one-byte", "text", "json", "safetensors-no-header",
+                                  "safetensors-junk", "missing", "folder"])
+def test_a_broken_checkpoint_is_one_sentence_naming_it(case, ckpts, clip, tmp_path, capsys):
+    path, reason = broken_checkpoints(ckpts["stage1"], tmp_path)[case]
+    for load in (load_stage1, load_stage2):
+        with pytest.raises(CheckpointError) as info:
+            load(path)
+        assert f"checkpoint={path}" in str(info.value) and reason in str(info.value)
+    given = [f"input={clip[0]}", f"boxes={clip[1]}", f"out={tmp_path / 'out'}"]
+    assert main(["infer", *given, f"stage1={path}", "stage2=null"]) == 2
+    assert main(["infer", *given, f"stage1={ckpts['stage1']}", f"stage2={path}"]) == 2
+    err = capsys.readouterr().err
+    assert err.count(f"checkpoint={path}") == 2 and "Traceback" not in err
+
+
+def test_renamed_features_in_a_checkpoint_are_named(tmp_path):
+    good = write_stage1(tmp_path / "good.ckpt")
+    names = load_stage1(good).hparams.feature_names
+    swapped = [names[1], names[0], *names[2:]]
+    renamed = ["old_feature", *names[1:]]
+    for label, feature_names, detail in (("swapped", swapped, "the same names in another order"),
+                                         ("renamed", renamed, "missing here ['old_feature']")):
+        path = write_stage1(tmp_path / f"{label}.ckpt", feature_names=feature_names)
+        with pytest.raises(CheckpointError) as info:
+            Pipeline.from_checkpoints(path)
+        message = str(info.value)
+        assert f"checkpoint={path}" in message and detail in message, message
+
+
+# ------------------------------------------------------------------------------------------ Pipeline.step
+IMG = np.zeros((120, 160, 3), np.uint8)
+TWO = [[10, 10, 20, 50], [40, 10, 20, 50]]
+
+
+def test_step_refuses_boxes_the_readers_refuse(ckpts):
+    pipe = Pipeline.from_checkpoints(ckpts["stage1"], ckpts["stage2_geometry"])
+    for t in (0.0, 0.1, 0.2):
+        pipe.step(IMG, TWO, [1, 2], time=t)
+    for boxes, reason in (([[10, 10, 1e30, 50]], "not inside the 160x120 frame grown by pipeline.box_margin=1"),
+                          ([[-5000, 10, 20, 50]], "not inside"), ([[10, 10, -20, 50]], "zero or negative size"),
+                          ([[10, np.nan, 20, 50]], "non-finite")):
+        with pytest.raises(DataError, match=reason):
+            pipe.step(IMG, boxes, [1], time=0.3)
+    # the refused frames left no trace: the next good frame scores as if they never came
+    after = pipe.step(IMG, TWO, [1, 2], time=0.3).pairs[0].probability
+    fresh = Pipeline.from_checkpoints(ckpts["stage1"], ckpts["stage2_geometry"])
+    expected = [fresh.step(IMG, TWO, [1, 2], time=t) for t in (0.0, 0.1, 0.2, 0.3)][-1].pairs[0].probability
+    assert after == pytest.approx(expected)
+
+
+def test_step_skip_policy_counts_what_it_leaves_out(ckpts, caplog):
+    pipe = Pipeline.from_checkpoints(ckpts["stage1"], invalid="skip")
+    res = pipe.step(IMG, [*TWO, [40, 10, 1e30, 50], [50, 10, 20, 50]], [1, 2, 3, 2], time=0.0)
+    assert res.track_ids.tolist() == [1, 2] and len(res.pairs) == 1
+    assert pipe.skipped_counts == {"persons with a box far outside the frame": 1,
+                                   "persons whose track id repeats in the frame": 1}
+    res = pipe.step(IMG, TWO, [1, 2], time=1.7e18)  # nanoseconds: the frame is dropped, counted
+    assert res.pairs == [] and pipe.skipped_counts["frames with a bad size or time"] == 1
+    assert "frame time 1.7e+18 s is beyond" in caplog.text
+
+
+def test_nanosecond_timestamps_are_named_not_an_index_error(ckpts):
+    pipe = Pipeline.from_checkpoints(ckpts["stage1"], smoothing_s=0.5)
+    with pytest.raises(DataError, match="1.7e\\+18 s is beyond .* nanoseconds"):
+        pipe.step(IMG, TWO, [1, 2], time=1.7e18)
+    # the smoother itself keeps the newest value even where time - window rounds to time
+    smoother = StreamingPairSmoother(0.5)
+    for k in range(3):
+        assert smoother.update(1.7e18 + k, [1], [2], [0.25 * (k + 1)]).tolist() == [0.25 * (k + 1)]
+
+
+def test_settings_out_of_range_name_the_key(ckpts):
+    for key, value, reason in (("threshold", -1, "threshold=-1 must be a number in [0, 1]"),
+                               ("min_group_size", -5, "min_group_size=-5 must be an integer >= 2"),
+                               ("smoothing_s", -1.0, "smoothing_s=-1.0 must be"),
+                               ("invalid", "maybe", "invalid='maybe' must be one of"),
+                               ("tracker", {"max_tracks": 0}, "tracker.max_tracks=0 must be an integer >= 1")):
+        with pytest.raises(ValueError, match=reason.replace("[", "\\[").replace("]", "\\]")):
+            Pipeline.from_checkpoints(ckpts["stage1"], **{key: value})
+
+
+def test_the_tracker_never_cuts_detections_silently():
+    tracker = dict(min_iou=0.2, confirm_hits=1, max_misses=2, velocity_smoothing=0.5, max_tracks=256)
+    boxes = np.array([[i % 30 * 20.0, i // 30 * 40.0, 10, 30] for i in range(500)])
+    with pytest.raises(DataError, match="500 detections in one frame but tracker.max_tracks=256"):
+        IouTracker(**tracker).update(boxes)
+
+    class Count:
+        def __init__(self):
+            self.n = 0
+
+        def add(self, reason, record):
+            self.n += 1
+
+    counted = Count()
+    tr = IouTracker(**tracker, invalid="skip", skips=counted)
+    ids, rows = tr.update(boxes)
+    assert len(ids) == 256 and rows.max() < 256 and counted.n == 244 and tr.dropped == 244
+
+
+@st.composite
+def frames(draw):
+    """1-3 frames of hostile boxes, ids and times."""
+    special = st.sampled_from([np.nan, np.inf, -np.inf, 1e30, -1e30, 0.0, -5.0, 1e-300, 5e3])
+    number = st.one_of(st.floats(-300, 300), special)
+    out = []
+    for _ in range(draw(st.integers(1, 3))):
+        n = draw(st.sampled_from([0, 1, 2, 3, 5, 300]))
+        if n == 300:  # a crowd beyond tracker.max_tracks (256): an error, or a counted skip
+            boxes = np.tile([[10.0, 10.0, 20.0, 40.0]], (n, 1)) + np.arange(n)[:, None] * 0.1
+        else:
+            boxes = np.array([[draw(number) for _ in range(4)] for _ in range(n)]).reshape(n, 4)
+        ids = draw(st.one_of(st.none(), st.lists(st.integers(-3, 6), min_size=n, max_size=n)))
+        if ids is None and n == 300 and draw(st.booleans()):
+            ids = list(range(n))
+        t = draw(st.one_of(st.none(), st.floats(-1, 5), st.sampled_from([1.7e18, np.nan, -np.inf, 1e10])))
+        out.append((boxes, ids, t))
+    return out
+
+
+@pytest.fixture(scope="module")
+def fuzz_pipelines(ckpts):
+    return {policy: Pipeline.from_checkpoints(ckpts["stage1"], ckpts["stage2_geometry"], invalid=policy, fps=10.0)
+            for policy in ("error", "skip")}
+
+
+@given(seq=frames(), policy=st.sampled_from(["error", "skip"]))
+def test_step_on_anything_is_a_valid_result_or_a_clear_error(seq, policy, fuzz_pipelines):
+    pipe = fuzz_pipelines[policy]
+    pipe.reset()
+    for boxes, ids, t in seq:
+        try:
+            res = pipe.step(IMG, boxes, ids, time=t)
+        except ValueError as exc:  # DataError is one
+            assert str(exc) and ("Pipeline.step frame" in str(exc) or "tracker.max_tracks" in str(exc)), str(exc)
+            continue
+        assert isinstance(res, FrameResult) and math.isfinite(res.time)
+        assert len(set(res.track_ids.tolist())) == len(res.track_ids) == len(res.boxes)
+        if len(res.boxes):
+            x, y, w, h = res.boxes.T
+            assert np.isfinite(res.boxes).all() and (w > 0).all() and (h > 0).all()
+            assert (x >= -160).all() and (x + w <= 320).all() and (y >= -120).all() and (y + h <= 240).all()
+        assert all(0.0 <= p.probability <= 1.0 for p in res.pairs)
+        n = len(res.track_ids)
+        assert len(res.pairs) == n * (n - 1) // 2
+        assert all(len(g.members) >= 2 for g in res.groups)
+
+
+# --------------------------------------------------------------------------------------- pairint infer
+def write_video(path: Path, n_frames: int, size=(96, 72)) -> Path:
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 10.0, size)
+    rng = np.random.default_rng(0)
+    base = rng.integers(0, 255, (size[1], size[0], 3), dtype=np.uint8)
+    for i in range(n_frames):
+        writer.write(np.roll(base, i, axis=1))
+    writer.release()
+    return path
+
+
+def write_mot(path: Path, n_frames: int, first_frame: int = 1) -> Path:
+    rows = [f"{i},{k},{5 + 30 * k + i % 50 * 0.2:.1f},10,18,40,1" for i in range(first_frame, first_frame + n_frames)
+            for k in (1, 2)]
+    path.write_text("\n".join(rows) + "\n")
+    return path
+
+
+def infer_args(ckpts, video: Path, boxes: Path, out: Path, *extra) -> list[str]:
+    return ["infer", f"input={video}", f"boxes={boxes}", f"stage1={ckpts['stage1']}", "stage2=null", f"out={out}",
+            "progress=false", *extra]
+
+
+@pytest.mark.parametrize("override, reason", [
+    ("max_frames=-1", "conf/infer.yaml: max_frames=-1 must be an integer >= 1"),
+    ("start_frame=30", "start_frame=30: input="),
+    ("pipeline.threshold=-1", "conf/infer.yaml: pipeline.threshold=-1 must be a number in [0, 1]"),
+    ("pipeline.min_group_size=-5", "pipeline.min_group_size=-5 must be an integer >= 2"),
+    ("pipeline.tracker.max_tracks=0", "pipeline.tracker.max_tracks=0 must be"),
+    ("threads.torch=-2", "threads.torch=-2 must be"),
+    ("track=sometimes", "track='sometimes' must be one of ['auto', 'always']"),
+])
+def test_infer_settings_out_of_range(override, reason, ckpts, clip, tmp_path, capsys):
+    assert main(infer_args(ckpts, *clip, tmp_path / "out", override)) == 2
+    err = capsys.readouterr().err
+    assert reason in err and "Traceback" not in err, err
+
+
+def test_infer_boxes_only_past_the_video_end(ckpts, clip, tmp_path, capsys):
+    late = write_mot(tmp_path / "late.txt", 10, first_frame=100)
+    assert main(infer_args(ckpts, clip[0], late, tmp_path / "out")) == 2
+    assert f"boxes={late}: its boxes are on frames 99..108 (0-based) but the frames processed are 0..29" \
+        in capsys.readouterr().err
+
+
+def test_infer_out_is_a_file_or_under_one(ckpts, clip, tmp_path, capsys):
+    a_file = tmp_path / "taken"
+    a_file.write_text("x")
+    assert main(infer_args(ckpts, *clip, a_file)) == 2
+    assert main(infer_args(ckpts, *clip, a_file / "out")) == 2
+    err = capsys.readouterr().err
+    assert f"out={a_file}: is an existing file" in err and "Traceback" not in err
+    assert f"out={a_file / 'out'}: cannot create the output folder (Not a directory)" in err
+    assert a_file.read_text() == "x"
+
+
+def test_infer_out_read_only(ckpts, clip, tmp_path, capsys):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        if os.access(locked, os.W_OK):
+            pytest.skip("running as root: a read-only folder is writable")
+        assert main(infer_args(ckpts, *clip, locked / "out")) == 2
+        assert main(infer_args(ckpts, *clip, locked)) == 2
+    finally:
+        locked.chmod(0o700)
+    err = capsys.readouterr().err
+    assert f"out={locked / 'out'}: cannot create the output folder" in err
+    assert f"out={locked}: the output folder is not writable" in err
+
+
+def test_trainer_epochs_out_of_range_are_named(capsys):
+    assert main(["train", "stage1", "trainer.max_epochs=-3"]) == 2
+    assert "conf/stage1.yaml: trainer.max_epochs=-3 must be an integer >= 1" in capsys.readouterr().err
+
+
+def test_infer_writes_one_video_from_its_segments(ckpts, clip, tmp_path):
+    cfg = load_config("infer", infer_args(ckpts, *clip, tmp_path / "out", "video_segment_frames=7")[1:])
+    summary = infer_command(cfg)
+    cap = cv2.VideoCapture(str(tmp_path / "out" / "annotated.mp4"))
+    n = 0
+    while cap.read()[0]:
+        n += 1
+    assert n == summary["frames"] == 30 and summary["interrupted"] is False
+    assert not (tmp_path / "out" / SEGMENTS_DIR).exists()
+
+
+def _run_until(ckpts, tmp_path, n_lines: int, sig: int) -> tuple[subprocess.Popen, Path, str]:
+    video = write_video(tmp_path / "long.mp4", 3000)
+    boxes = write_mot(tmp_path / "long.txt", 3000)
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    proc = subprocess.Popen([sys.executable, "-m", "pairint.cli",
+                             *infer_args(ckpts, video, boxes, out, "video_segment_frames=20")],
+                            stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, env=env, text=True)
+    jsonl = out / "frames.jsonl"
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and proc.poll() is None:
+        if jsonl.is_file() and jsonl.read_text().count("\n") >= n_lines:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run ended before the signal: make the clip longer"
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    return proc, out, err
+
+
+@pytest.mark.slow
+def test_sigterm_stops_infer_with_its_summary_and_video(ckpts, tmp_path):
+    proc, out, err = _run_until(ckpts, tmp_path, 50, signal.SIGTERM)
+    assert proc.returncode == 143, err
+    assert "Traceback" not in err and "stopped by SIGTERM" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["signal"] == "SIGTERM"
+    assert 50 <= summary["frames"] < 3000
+    assert (out / "frames.jsonl").read_text().count("\n") == summary["frames"]
+    cap = cv2.VideoCapture(str(out / "annotated.mp4"))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == summary["frames"]
+
+
+@pytest.mark.slow
+def test_after_sigkill_the_closed_segments_play(ckpts, tmp_path):
+    proc, out, _ = _run_until(ckpts, tmp_path, 65, signal.SIGKILL)
+    assert proc.returncode == -signal.SIGKILL
+    segments = sorted((out / SEGMENTS_DIR).glob("annotated-*.mp4"))
+    assert len(segments) >= 3  # 65 frames written in segments of 20: three closed, one open
+    for seg in segments[:-1]:  # the last one was open when the process died
+        cap = cv2.VideoCapture(str(seg))
+        n = 0
+        while cap.read()[0]:
+            n += 1
+        assert n == 20, seg
+    lines = (out / "frames.jsonl").read_text().splitlines()
+    assert all(json.loads(line)["frame"] >= 0 for line in lines)  # every line complete
+
+
+def test_interrupted_is_a_clean_exit_code():
+    exc = Interrupted(signal.SIGTERM)
+    assert isinstance(exc, SystemExit) and exc.code == 143
