@@ -29,7 +29,7 @@ LAYOUT = {
 @functools.lru_cache(maxsize=None)
 def _cfg(reader: str, overrides: tuple):
     conf, _, _, base = LAYOUT[reader]
-    cfg = OmegaConf.create({"data": OmegaConf.load(REPO / "conf" / "data" / f"{conf}.yaml")}).data
+    cfg = OmegaConf.create({"data": OmegaConf.load(REPO / "pairint" / "conf" / "data" / f"{conf}.yaml")}).data
     cfg.splits = {}  # not needed here, and the long JRDB lists make every copy slow
     for key, value in {**base, **dict(overrides)}.items():
         OmegaConf.update(cfg, key, value, merge=False)
