@@ -105,12 +105,20 @@ def _json_default(o):
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
-def output_dir(path, key: str = "out") -> Path:
-    """``path`` as a writable output folder, created if needed; a ValueError naming ``key`` when it is an
-    existing file, cannot be created, or is not writable (never a traceback from deep inside a run)."""
+def output_dir(path, key: str = "out", create: bool = True) -> Path:
+    """``path`` as a writable output folder, created if needed (``create=False``: only checked, so a run that
+    fails its other checks leaves nothing behind); a ValueError naming ``key`` when it is an existing file,
+    cannot be created, or is not writable (never a traceback from deep inside a run)."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise ValueError(f"{key}={path}: is an existing file, not a folder; give a folder for the outputs")
+    if not create:
+        parent = next((p for p in [path, *path.parents] if p.exists()), Path("."))
+        if not parent.is_dir():
+            raise ValueError(f"{key}={path}: cannot create the output folder ({parent} is a file)")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise ValueError(f"{key}={path}: the output folder is not writable ({parent})")
+        return path
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

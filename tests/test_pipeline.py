@@ -124,7 +124,7 @@ def test_threshold_extremes_put_everyone_together_or_no_one(models, demo_scene):
     everyone = Pipeline.from_checkpoints(models[0], threshold=0.0).step(img, frame.boxes(), frame.track_ids(), 0.0)
     assert [g.members for g in everyone.groups] == [sorted(frame.track_ids().tolist())]
     assert everyone.groups[0].type is None  # no Stage 2 model given
-    no_one = Pipeline.from_checkpoints(models[0], threshold=1.01).step(img, frame.boxes(), frame.track_ids(), 0.0)
+    no_one = Pipeline.from_checkpoints(models[0], threshold=1.0).step(img, frame.boxes(), frame.track_ids(), 0.0)
     assert no_one.groups == [] and not any(p.together for p in no_one.pairs)
 
 

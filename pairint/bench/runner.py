@@ -110,7 +110,7 @@ def _load(values) -> str:
 def bench_command(cfg: DictConfig) -> str:
     """``pairint bench``: run, write ``out/bench.json``, return the table."""
     check_ranges(cfg, BENCH_RANGES, where="conf/bench.yaml")
-    output_dir(cfg.out, "out")
+    output_dir(cfg.out, "out", create=False)  # checked before the timings, written after them
     before = set_threads(cfg.threads)
     try:
         load_before = machine_info()["load_average_1m_5m_15m"]  # other work on the machine skews timings
