@@ -3,6 +3,7 @@ overridden on the command line with ``key=value``."""
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -121,7 +122,7 @@ class Range:
         if self.integer and not (isinstance(value, int) or float(value).is_integer()):
             return False
         v = float(value)
-        if v != v or v in (float("inf"), float("-inf")):
+        if not math.isfinite(v):
             return False
         if self.lo is not None and (v < self.lo or (self.open_lo and v == self.lo)):
             return False

@@ -29,7 +29,7 @@ from safetensors.torch import save_file
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from tests.fuzz.checkpoints import write_stage1, write_stage2  # noqa: E402
+from tests.fuzz.checkpoints import write_stage1, write_stage2
 
 
 class MakesMarker:
@@ -99,61 +99,61 @@ def cases(f: dict[str, Path], d: Path) -> list[dict]:
     api = ("import numpy as np; from pairint.inference.pipeline import Pipeline; "
            f"p = Pipeline.from_checkpoints({str(f['s1'])!r}); img = np.zeros((120, 160, 3), np.uint8); ")
     return [
-        dict(id="evaluate-stage1-given-stage2", argv=["evaluate", "stage1", f"checkpoint={f['s2']}", "data=demo"],
-             expect=f"{f['s2']}: a stage2 checkpoint where a stage1"),
-        dict(id="evaluate-stage2-given-stage1", argv=["evaluate", "stage2", f"checkpoint={f['s1']}", "data=demo"],
-             expect=f"{f['s1']}: a stage1 checkpoint where a stage2"),
-        dict(id="infer-stage1-given-stage2", argv=ck("stage1", f["s2"]), expect=f"{f['s2']}: a stage2 checkpoint"),
-        dict(id="infer-stage2-given-stage1", argv=ck("stage2", f["s1"]), expect=f"{f['s1']}: a stage1 checkpoint"),
-        dict(id="ckpt-empty", argv=ck("stage1", f["empty"]), expect=f"{f['empty']}: the file is empty"),
-        dict(id="ckpt-truncated", argv=ck("stage1", f["truncated"]), expect=f"{f['truncated']}: not a readable"),
-        dict(id="ckpt-text-error-101", argv=ck("stage1", f["text"]), expect=f"{f['text']}: not a readable"),
-        dict(id="ckpt-json", argv=ck("stage2", f["json"]), expect=f"{f['json']}: not a readable"),
-        dict(id="ckpt-malicious-pickle", argv=ck("stage1", f["evil"]), expect=f"{f['evil']}: refused"),
-        dict(id="ckpt-malicious-pickle-force-unsafe-env", argv=ck("stage1", f["evil"]), expect=f"{f['evil']}: refused",
-             env={"TORCH_FORCE_NO_WEIGHTS_ONLY_LOAD": "1"}),
-        dict(id="ckpt-safetensors-no-header", argv=ck("stage1", f["foreign"]),
-             expect=f"{f['foreign']}: not a pairint safetensors"),
-        dict(id="ckpt-missing", argv=ck("stage1", d / "nope.ckpt"), expect="nope.ckpt: no such file"),
-        dict(id="ckpt-feature-names-differ", argv=ck("stage1", f["renamed"]), expect=f"{f['renamed']}: Stage 1 was trained"),
-        dict(id="out-is-a-file", argv=[*infer, f"stage1={f['s1']}", f"out={f['a_file']}"], expect="is an existing file"),
-        dict(id="out-under-a-file", argv=[*infer, f"stage1={f['s1']}", f"out={f['a_file'] / 'x'}"],
-             expect="cannot create the output folder"),
-        dict(id="train-max-epochs-negative", argv=["train", "stage1", "trainer.max_epochs=-3"],
-             expect="trainer.max_epochs=-3 must be"),
-        dict(id="threshold-negative", argv=inf("pipeline.threshold=-1"), expect="pipeline.threshold=-1 must be"),
-        dict(id="min-group-size-negative", argv=inf("pipeline.min_group_size=-5"), expect="pipeline.min_group_size=-5"),
-        dict(id="max-frames-negative", argv=inf("max_frames=-1"), expect="max_frames=-1 must be"),
-        dict(id="start-frame-past-end", argv=inf("start_frame=999"), expect="start_frame=999: input="),
-        dict(id="fps-negative", argv=inf("fps=-5"), expect="fps=-5 must be"),
-        dict(id="tracker-max-tracks-zero", argv=inf("pipeline.tracker.max_tracks=0"), expect="max_tracks=0 must be"),
-        dict(id="track-unknown", argv=inf("track=sometimes"), expect="track='sometimes' must be one of"),
-        dict(id="invalid-unknown", argv=inf("pipeline.invalid=maybe"), expect="pipeline.invalid='maybe' must be"),
-        dict(id="bench-frames-zero", argv=["bench", "frames=0", f"out={d / 'bench'}"], expect="frames=0 must be"),
-        dict(id="boxes-past-video-end", argv=[*inf(), f"boxes={f['late']}"], expect=f"boxes={f['late']}: its boxes"),
-        dict(id="boxes-1e30", argv=[*inf(), f"boxes={f['huge']}"], expect=f"{f['huge']}: frame 1 box 0"),
-        dict(id="boxes-far-outside", argv=[*inf(), f"boxes={f['far']}"], expect="not inside"),
-        dict(id="boxes-500-untracked", argv=[*inf(), f"boxes={f['crowd']}"], expect="500 persons in one frame"),
-        dict(id="boxes-not-utf8", argv=[*inf(), f"boxes={f['notutf8']}"], expect=f"{f['notutf8']}"),
-        dict(id="api-step-box-1e30", code=api + "p.step(img, [[10, 10, 1e30, 50]], [1], time=0.0)",
-             expect="Pipeline.step frame 0 box 0 (id 1)"),
-        dict(id="api-step-time-ns", code=api + "p.step(img, [[10, 10, 20, 50]], [1], time=1.7e18)",
-             expect="1.7e+18 s is beyond"),
-        dict(id="api-step-time-backwards",
-             code=api + "p.step(img, [[10, 10, 20, 50]], [1], time=1.0); p.step(img, [[10, 10, 20, 50]], [1], time=0.5)",
-             expect="not after the previous frame"),
-        dict(id="api-threshold-negative", code=api.replace("Pipeline.from_checkpoints(", "Pipeline.from_checkpoints(threshold=-1, stage1_path="),
-             expect="threshold=-1 must be"),
-        dict(id="infer-sigterm", argv=[*infer, f"stage1={f['s1']}", f"out={d / 'sig'}", f"input={f['long']}",
+        {"id": "evaluate-stage1-given-stage2", "argv": ["evaluate", "stage1", f"checkpoint={f['s2']}", "data=demo"],
+             "expect": f"{f['s2']}: a stage2 checkpoint where a stage1"},
+        {"id": "evaluate-stage2-given-stage1", "argv": ["evaluate", "stage2", f"checkpoint={f['s1']}", "data=demo"],
+             "expect": f"{f['s1']}: a stage1 checkpoint where a stage2"},
+        {"id": "infer-stage1-given-stage2", "argv": ck("stage1", f["s2"]), "expect": f"{f['s2']}: a stage2 checkpoint"},
+        {"id": "infer-stage2-given-stage1", "argv": ck("stage2", f["s1"]), "expect": f"{f['s1']}: a stage1 checkpoint"},
+        {"id": "ckpt-empty", "argv": ck("stage1", f["empty"]), "expect": f"{f['empty']}: the file is empty"},
+        {"id": "ckpt-truncated", "argv": ck("stage1", f["truncated"]), "expect": f"{f['truncated']}: not a readable"},
+        {"id": "ckpt-text-error-101", "argv": ck("stage1", f["text"]), "expect": f"{f['text']}: not a readable"},
+        {"id": "ckpt-json", "argv": ck("stage2", f["json"]), "expect": f"{f['json']}: not a readable"},
+        {"id": "ckpt-malicious-pickle", "argv": ck("stage1", f["evil"]), "expect": f"{f['evil']}: refused"},
+        {"id": "ckpt-malicious-pickle-force-unsafe-env", "argv": ck("stage1", f["evil"]), "expect": f"{f['evil']}: refused",
+             "env": {"TORCH_FORCE_NO_WEIGHTS_ONLY_LOAD": "1"}},
+        {"id": "ckpt-safetensors-no-header", "argv": ck("stage1", f["foreign"]),
+             "expect": f"{f['foreign']}: not a pairint safetensors"},
+        {"id": "ckpt-missing", "argv": ck("stage1", d / "nope.ckpt"), "expect": "nope.ckpt: no such file"},
+        {"id": "ckpt-feature-names-differ", "argv": ck("stage1", f["renamed"]), "expect": f"{f['renamed']}: Stage 1 was trained"},
+        {"id": "out-is-a-file", "argv": [*infer, f"stage1={f['s1']}", f"out={f['a_file']}"], "expect": "is an existing file"},
+        {"id": "out-under-a-file", "argv": [*infer, f"stage1={f['s1']}", f"out={f['a_file'] / 'x'}"],
+             "expect": "cannot create the output folder"},
+        {"id": "train-max-epochs-negative", "argv": ["train", "stage1", "trainer.max_epochs=-3"],
+             "expect": "trainer.max_epochs=-3 must be"},
+        {"id": "threshold-negative", "argv": inf("pipeline.threshold=-1"), "expect": "pipeline.threshold=-1 must be"},
+        {"id": "min-group-size-negative", "argv": inf("pipeline.min_group_size=-5"), "expect": "pipeline.min_group_size=-5"},
+        {"id": "max-frames-negative", "argv": inf("max_frames=-1"), "expect": "max_frames=-1 must be"},
+        {"id": "start-frame-past-end", "argv": inf("start_frame=999"), "expect": "start_frame=999: input="},
+        {"id": "fps-negative", "argv": inf("fps=-5"), "expect": "fps=-5 must be"},
+        {"id": "tracker-max-tracks-zero", "argv": inf("pipeline.tracker.max_tracks=0"), "expect": "max_tracks=0 must be"},
+        {"id": "track-unknown", "argv": inf("track=sometimes"), "expect": "track='sometimes' must be one of"},
+        {"id": "invalid-unknown", "argv": inf("pipeline.invalid=maybe"), "expect": "pipeline.invalid='maybe' must be"},
+        {"id": "bench-frames-zero", "argv": ["bench", "frames=0", f"out={d / 'bench'}"], "expect": "frames=0 must be"},
+        {"id": "boxes-past-video-end", "argv": [*inf(), f"boxes={f['late']}"], "expect": f"boxes={f['late']}: its boxes"},
+        {"id": "boxes-1e30", "argv": [*inf(), f"boxes={f['huge']}"], "expect": f"{f['huge']}: frame 1 box 0"},
+        {"id": "boxes-far-outside", "argv": [*inf(), f"boxes={f['far']}"], "expect": "not inside"},
+        {"id": "boxes-500-untracked", "argv": [*inf(), f"boxes={f['crowd']}"], "expect": "500 persons in one frame"},
+        {"id": "boxes-not-utf8", "argv": [*inf(), f"boxes={f['notutf8']}"], "expect": f"{f['notutf8']}"},
+        {"id": "api-step-box-1e30", "code": api + "p.step(img, [[10, 10, 1e30, 50]], [1], time=0.0)",
+             "expect": "Pipeline.step frame 0 box 0 (id 1)"},
+        {"id": "api-step-time-ns", "code": api + "p.step(img, [[10, 10, 20, 50]], [1], time=1.7e18)",
+             "expect": "1.7e+18 s is beyond"},
+        {"id": "api-step-time-backwards",
+             "code": api + "p.step(img, [[10, 10, 20, 50]], [1], time=1.0); p.step(img, [[10, 10, 20, 50]], [1], time=0.5)",
+             "expect": "not after the previous frame"},
+        {"id": "api-threshold-negative", "code": api.replace("Pipeline.from_checkpoints(", "Pipeline.from_checkpoints(threshold=-1, stage1_path="),
+             "expect": "threshold=-1 must be"},
+        {"id": "infer-sigterm", "argv": [*infer, f"stage1={f['s1']}", f"out={d / 'sig'}", f"input={f['long']}",
                                        f"boxes={f['long_boxes']}", "video_segment_frames=20"],
-             signal_after_lines=(d / "sig" / "frames.jsonl", 40), expect="stopped by SIGTERM"),
+             "signal_after_lines": (d / "sig" / "frames.jsonl", 40), "expect": "stopped by SIGTERM"},
     ]
 
 
 def run_case(case: dict, env: dict, marker: Path) -> dict:
     cmd = [sys.executable, "-m", "pairint.cli", *case["argv"]] if "argv" in case else \
-        [sys.executable, "-c", f"from pairint.data.schema import DataError\ntry:\n    {case['code']}\n"
-                               "except ValueError as exc:\n    import sys; print(f'error: {exc}', file=sys.stderr); sys.exit(2)"]
+        [sys.executable, "-c", (f"from pairint.data.schema import DataError\ntry:\n    {case['code']}\n"
+                               "except ValueError as exc:\n    import sys; print(f'error: {exc}', file=sys.stderr); sys.exit(2)")]
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             env={**env, **case.get("env", {})}, cwd=tempfile.mkdtemp(prefix="hostile-"))

@@ -24,12 +24,12 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import OneOf, Range, check_ranges, load_config, plain
+from pairint.data.grouping import groups_of_index_pairs, majority_type
 from pairint.data.schema import BOX_MARGIN, INTERACTION_TYPES, DataError, check_frame, invalid_policy
 from pairint.features.appearance import build_backbone, extract_person_features
 from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
 from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
 from pairint.models.checkpoints import PRETRAINED, CheckpointError, load_stage1, load_stage2
-from pairint.data.grouping import groups_of_index_pairs, majority_type
 from pairint.models.temporal_smoothing import StreamingPairSmoother
 from pairint.perception.iou_tracker import IouTracker
 
