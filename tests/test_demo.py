@@ -420,7 +420,9 @@ def test_the_jrdb_reader_loads_the_written_scenes(tmp_path):
             assert frame.panoramic == sim.camera.panoramic
             assert frame.image_path is not None and frame.image_path.is_file()
             assert sorted(p.track_id for p in frame.persons) == sorted(f.track_id for f in figs)
-            boxes = {f.track_id: f.box for f in figs}
+            # the labelled boxes, annotation noise included (images are drawn from the exact figures)
+            labelled = synthetic.scene_labels(sim)["labels"][f"{stem}.jpg"]
+            boxes = {int(e["label_id"].split(":")[1]): tuple(e["box"]) for e in labelled}
             for p in frame.persons:
                 assert p.box == pytest.approx(boxes[p.track_id])
             expected = {(a, b): INTERACTION_TYPES.index(sim.pair_type(a, b, k))

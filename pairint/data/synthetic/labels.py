@@ -38,14 +38,21 @@ def box_noise(sim: SimScene) -> dict[int, np.ndarray]:
     return out
 
 
-def noisy_box(box, offsets) -> list[float]:
+def noisy_box(box, offsets, width: float, height: float, min_px: float) -> list[float]:
+    """``box`` with its edges moved by ``offsets``, kept inside the image and at least ``min_px`` (or its own
+    size, if smaller) on each side, as the exact boxes are."""
     x, y, w, h = box
     # horizontal edges jitter with the box width, vertical ones with its height
     left, right = float(offsets[0]) * w, float(offsets[2]) * w
     top, bottom = float(offsets[1]) * h, float(offsets[3]) * h
-    x0, y0, x1, y1 = x + left, y + top, x + w + right, y + h + bottom
-    w1, h1 = max(x1 - x0, 0.25 * w), max(y1 - y0, 0.25 * h)  # noise never collapses a box
-    return [x0, y0, w1, h1]
+    x0, y0 = min(max(x + left, 0.0), width), min(max(y + top, 0.0), height)
+    x1, y1 = min(max(x + w + right, 0.0), width), min(max(y + h + bottom, 0.0), height)
+    min_w, min_h = min(float(min_px), w), min(float(min_px), h)
+    if x1 - x0 < min_w:  # noise never collapses a box: keep the exact one's extent along that axis
+        x0, x1 = x, x + w
+    if y1 - y0 < min_h:
+        y0, y1 = y, y + h
+    return [x0, y0, x1 - x0, y1 - y0]
 
 
 def scene_labels(sim: SimScene) -> dict:
@@ -56,7 +63,9 @@ def scene_labels(sim: SimScene) -> dict:
     labels = {}
     for k, (stem, figs) in enumerate(zip(sim.stems, sim.figures)):
         by_id = {f.track_id: f for f in figs}
-        boxes = {tid: (noisy_box(f.box, noise[tid][k]) if tid in noise else list(f.box)) for tid, f in by_id.items()}
+        size = (sim.camera.width, sim.camera.height, float(sim.params.get("min_box_px", 0)))
+        boxes = {tid: (noisy_box(f.box, noise[tid][k], *size) if tid in noise else list(f.box))
+                 for tid, f in by_id.items()}
         entries = []
         for tid in sorted(by_id):
             fig, ag = by_id[tid], agents[tid]
