@@ -96,7 +96,9 @@ def model_card(recorded: dict, stage1_run: Path, stage2_run: Path, transfer_md: 
         lines.append(f"- {stage}: " + ", ".join(f"{k} {v:.4f}" if isinstance(v, float) else f"{k} {v}"
                                                for k, v in m.items() if k != "split"))
     if transfer_md is not None and Path(transfer_md).is_file():
-        lines += ["", "## Cross-domain matrix (`pairint transfer stage1`)", "", Path(transfer_md).read_text(encoding="utf-8")]
+        lines += ["", "## Cross-domain matrix (`pairint transfer stage1`)", "",
+                  "Models trained on one dataset each, scored on the others; the shipped model trains on their union.",
+                  "", Path(transfer_md).read_text(encoding="utf-8")]
     return "\n".join(lines) + "\n"
 
 

@@ -12,7 +12,7 @@ import numpy as np
 from pairint.data.schema import INTERACTION_TYPES, DataError
 
 # Bump when the output of the same config changes, so ensure_demo_scenes regenerates old folders.
-GENERATOR_VERSION = "3"  # 3: annotation noise on the labelled boxes (box_noise)
+GENERATOR_VERSION = "4"  # 3: annotation noise on the labelled boxes (box_noise); 4: noisy boxes kept inside the image
 MARKER = ".complete"
 LABELS_DIR = Path("labels/labels_2d_activity_social_stitched")
 IMAGES_DIR = Path("images/image_stitched")
