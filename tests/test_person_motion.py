@@ -35,6 +35,9 @@ def radial_scenes(tmp_path_factory):
     cfg = load_config("stage2", ov)
     cfg.data.generator.camera_profiles = OmegaConf.create(CAMERA)  # replaced, not merged as an override would
     cfg.data.generator.single_kinds = OmegaConf.create({"radial": 1.0})
+    # exact boxes: these tests check the cues against the generator's geometry (the labelled boxes' annotation
+    # noise, on by default, is a separate property: tests/test_synthetic_randomisation.py)
+    cfg.data.generator.box_noise = OmegaConf.create({"white": 0.0, "drift": 0.0, "drift_s": 1.0})
     ensure_demo_scenes(cfg.data)
     flow = FlowEstimator(cfg.flow)
     rows = []

@@ -274,14 +274,18 @@ def test_drawing_uses_the_type_colours():
                        PairResult(1, 3, 0.1, False), PairResult(2, 3, 0.1, False)],
                       [GroupResult("g1", [1, 2], "walking", {"walking": 0.8, "standing": 0.1, "sitting": 0.1})])
     cfg.legend = False
-    canvas = FrameDrawer(cfg).draw(img, res)
+    drawer = FrameDrawer(cfg)
+    for _ in range(int(cfg.type_hold_frames)):  # a type is drawn once it has held this many frames
+        canvas = drawer.draw(img, res)
     assert canvas.shape == img.shape and not img.any()  # the input is left as it was
     walking = np.all(canvas == np.array(cfg.colors.walking, np.uint8), axis=2)
     white = np.all(canvas == np.array(cfg.person_color, np.uint8), axis=2)
     assert walking[15:80, 5:70].sum() > 100  # the group's boxes, edge and outline
     assert white[15:75, 115:145].sum() > 50 and not walking[15:75, 115:145].any()  # the loner in person colour
     cfg.legend = True
-    with_legend = FrameDrawer(cfg).draw(np.zeros((300, 400, 3), np.uint8), res)
+    legend_drawer = FrameDrawer(cfg)
+    for _ in range(int(cfg.type_hold_frames)):
+        with_legend = legend_drawer.draw(np.zeros((300, 400, 3), np.uint8), res)
     for kind in INTERACTION_TYPES:  # a swatch per type in the legend (top left)
         assert np.all(with_legend[:150, :40] == np.array(cfg.colors[kind], np.uint8), axis=2).sum() > 20
 

@@ -44,7 +44,8 @@ def test_feature_sets_score_the_same_rows(tiny_demo, tmp_path):
         cfg = load_config("stage2", [*tiny_demo, f"features={fs}", f"cache.dir={tmp_path / 'c'}"])
         tables[fs] = stage2_table(cfg, "train")
     g, mo, b = tables["geometry"], tables["motion"], tables["both"]
-    assert g.x.shape[1] == 5 and mo.x.shape[1] == 5 and b.x.shape[1] == 10
+    # both = the box geometry columns followed by the motion columns, on the same rows
+    assert g.x.shape[1] == 5 and b.x.shape[1] == g.x.shape[1] + mo.x.shape[1]
     assert np.array_equal(g.track_a, b.track_a) and np.array_equal(g.frame, mo.frame)
     np.testing.assert_allclose(b.x[:, :5], g.x)
     assert np.isfinite(b.x).all()
@@ -187,7 +188,7 @@ def test_appearance_is_extracted_once_per_backbone(tiny_demo, tmp_path, monkeypa
     assert n_frames > 0  # the backbone ran for the first feature set only
     g, m = tables["geometry"], tables["motion"]
     assert np.array_equal(g.persons["app"], m.persons["app"])
-    assert np.array_equal(g.extras["pa"], m.extras["pa"]) and g.x.shape[1] == m.x.shape[1] == 5
+    assert np.array_equal(g.extras["pa"], m.extras["pa"]) and g.x.shape[1] == 5 and m.x.shape[1] > 5
     # every pair points at its own two persons' rows: a person's features are the same in all its pairs
     first = {}
     for (fr, ta, tb, pa, pb) in zip(g.frame, g.track_a, g.track_b, g.extras["pa"], g.extras["pb"]):

@@ -125,7 +125,7 @@ def test_a_broken_checkpoint_is_one_sentence_naming_it(case, ckpts, clip, tmp_pa
     assert main(["infer", *given, f"stage1={path}", "stage2=null"]) == 2
     assert main(["infer", *given, f"stage1={ckpts['stage1']}", f"stage2={path}"]) == 2
     err = capsys.readouterr().err
-    assert err.count(f"checkpoint={path}") == 2 and "Traceback" not in err
+    assert err.count(str(path)) == 2 and "Traceback" not in err  # each message names the file
 
 
 def test_renamed_features_in_a_checkpoint_are_named(tmp_path):
