@@ -37,6 +37,7 @@ from sklearn.ensemble import HistGradientBoostingClassifier
 from pairint.data.readers import get_reader
 from pairint.data.schema import Scene
 from pairint.features.scale_free import TimeClose, heading_alignment
+from pairint.data.grouping import connected_groups
 from pairint.tasks.metrics import group_correctness_scores
 
 REPO = Path(__file__).resolve().parents[1]
@@ -143,26 +144,7 @@ def pair_table(scene: Scene) -> PairTable:
 
 
 def _true_groups(ids: list[int], interactions) -> list[set[int]]:
-    return [g for g in _components(ids, list(interactions)) if len(g) >= 2]
-
-
-def _components(ids: list[int], edges) -> list[set[int]]:
-    parent = {i: i for i in ids}
-
-    def root(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for a, b in edges:
-        ra, rb = root(a), root(b)
-        if ra != rb:
-            parent[ra] = rb
-    groups: dict[int, set[int]] = {}
-    for i in ids:
-        groups.setdefault(root(i), set()).add(i)
-    return list(groups.values())
+    return [g for g in connected_groups(ids, list(interactions)) if len(g) >= 2]
 
 
 def frame_rows(table: PairTable) -> list[np.ndarray]:
@@ -182,7 +164,7 @@ def group_scores(table: PairTable, edges: np.ndarray, rows: list[np.ndarray] | N
         if len(ids) < 2:
             continue
         r = rows[k][edges[rows[k]]]
-        pred = [g for g in _components(ids, zip(table.a[r].tolist(), table.b[r].tolist())) if len(g) >= 2]
+        pred = [g for g in connected_groups(ids, zip(table.a[r].tolist(), table.b[r].tolist())) if len(g) >= 2]
         pairs.append((pred, true))
     out = {}
     for c in CRITERIA:

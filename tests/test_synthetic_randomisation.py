@@ -7,27 +7,16 @@ from __future__ import annotations
 import json
 import math
 import time
-from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
-from omegaconf import OmegaConf
 
 from pairint.data import synthetic
 from pairint.data.readers import load_scenes
 from pairint.data.synthetic.config import MOVING_MPS, TRUTH_DIR, _params
 
-REPO = Path(__file__).resolve().parents[1]
-
-
-def gen_cfg(root: Path | None = None, **gen):
-    cfg = OmegaConf.create({"data": OmegaConf.load(REPO / "pairint" / "conf" / "data" / "demo.yaml")})
-    for key, value in gen.items():
-        OmegaConf.update(cfg, f"data.generator.{key}", value, merge=False)
-    if root is not None:
-        cfg.data.root = str(root)
-    return cfg.data
+from tests.test_demo import data_cfg as gen_cfg  # the data=demo group with generator overrides
 
 
 def profile(**over) -> dict:

@@ -9,6 +9,17 @@ from collections import deque
 import numpy as np
 
 
+def _pair_axis(scene, time, track_a, track_b, values):
+    """Rows sorted by (scene, pair, time) on one axis where each pair's run of rows lies far from every other
+    run, so one searchsorted finds a window of a pair's rows: (order, sorted values, sorted times, run ids)."""
+    time = np.asarray(time, dtype=np.float64)
+    order = np.lexsort((time, track_b, track_a, scene))
+    v, t = values[order], time[order]
+    key = np.stack([scene[order], track_a[order], track_b[order]], 1)
+    run = np.cumsum(np.r_[True, np.any(key[1:] != key[:-1], axis=1)]) - 1  # id of each pair's run of rows
+    return order, v, t, run
+
+
 def causal_pair_smoothing(
     scene: np.ndarray, time: np.ndarray, track_a: np.ndarray, track_b: np.ndarray, values: np.ndarray, window_s: float
 ) -> np.ndarray:
@@ -17,11 +28,7 @@ def causal_pair_smoothing(
     values = np.asarray(values, dtype=np.float64)
     if window_s <= 0 or len(values) == 0:
         return values.copy()
-    time = np.asarray(time, dtype=np.float64)
-    order = np.lexsort((time, track_b, track_a, scene))
-    v, t = values[order], time[order]
-    key = np.stack([scene[order], track_a[order], track_b[order]], 1)
-    run = np.cumsum(np.r_[True, np.any(key[1:] != key[:-1], axis=1)]) - 1  # id of each pair's run of rows
+    order, v, t, run = _pair_axis(scene, time, track_a, track_b, values)
     # one sorted axis: runs far apart, times in order inside a run
     span = (t.max() - t.min()) + 2 * window_s + 1.0
     axis = run * span + (t - t.min())
@@ -43,11 +50,7 @@ def centered_pair_smoothing(
     values = np.asarray(values, dtype=np.float64)
     if window_s <= 0 or len(values) == 0:
         return values.copy()
-    time = np.asarray(time, dtype=np.float64)
-    order = np.lexsort((time, track_b, track_a, scene))
-    v, t = values[order], time[order]
-    key = np.stack([scene[order], track_a[order], track_b[order]], 1)
-    run = np.cumsum(np.r_[True, np.any(key[1:] != key[:-1], axis=1)]) - 1
+    order, v, t, run = _pair_axis(scene, time, track_a, track_b, values)
     span = (t.max() - t.min()) + 2 * window_s + 1.0
     axis = run * span + (t - t.min())
     half = window_s / 2.0
