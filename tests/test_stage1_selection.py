@@ -61,8 +61,10 @@ def test_cv_stage1_pools_out_of_fold_and_ships_a_calibrated_refit(tiny_three, tm
     cv = json.loads((run / "cv.json").read_text())
     assert set(cv["folds"]) == {"demo_000", "demo_001", "demo_002"}
     assert "pooled out of fold" in cv["split"]
-    for key in ("pair_f1", "membership_accuracy", "pair_ap", "calibration_error", "calibration_error_raw"):
+    for key in ("pair_f1", "membership_accuracy", "pair_ap", "calibration_error", "calibration_error_raw",
+                "group_correctness_f1_2of3"):
         assert 0.0 <= cv[key] <= 1.0, key
+        assert 0.0 <= cv["baselines"]["logistic_regression"][key] <= 1.0, key  # scored under the same protocol
     model = load_stage1(run / "best.ckpt")
     assert model.extra["selection"] == "cv" and model.calibration.method == "platt"
     assert cv["refit_epochs"] >= 1

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import mlflow
 import numpy as np
+from sklearn.linear_model import LogisticRegression
 from omegaconf import DictConfig, OmegaConf
 
 from pairint.data.readers import split_scene_names
@@ -107,6 +108,8 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
         final.mlflow.run_name = f"cv-stage1-{cfg.data.name}-final"
         trainer, model, logger, train, _ = fit_stage1(final, tables=lambda split: table, parent_run_id=parent_id)
         report = pooled_stage1_report(cfg, table, raw)
+        # the same protocol for a logistic regression on the same features: the reference a model must beat
+        report["baselines"] = {"logistic_regression": pooled_stage1_report(cfg, table, logistic_out_of_fold(table))}
         report.update(split=f"leave-one-scene-out over {len(folds)} dev scenes (pooled out of fold)",
                       folds=per_fold, refit_epochs=int(np.median(epochs)), mlflow_parent_run_id=parent_id)
         metrics = finish_stage1(final, trainer, model, logger, train, table, raw, "cv", report=report)
@@ -116,6 +119,18 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
                 client.log_metric(parent_id, f"cv/{k}", float(metrics[k]))
             client.log_artifact(parent_id, str(out / "cv.json"))
     return metrics
+
+
+def logistic_out_of_fold(table) -> np.ndarray:
+    """P(together) of each row from a class-balanced logistic regression fitted on the other scenes."""
+    out = np.zeros(len(table))
+    for s in np.unique(table.scene):
+        rest = table.scene != s
+        mean, std = table.x[rest].mean(0), table.x[rest].std(0) + 1e-6
+        lr = LogisticRegression(max_iter=3000, class_weight="balanced").fit((table.x[rest] - mean) / std,
+                                                                           table.interacting[rest])
+        out[~rest] = lr.predict_proba((table.x[~rest] - mean) / std)[:, 1]
+    return out
 
 
 def loso_splits(dev: list[str], test_scene: str, val: list[str]) -> dict[str, list[str]]:
