@@ -114,7 +114,7 @@ def cases(f: dict[str, Path], d: Path) -> list[dict]:
              "env": {"TORCH_FORCE_NO_WEIGHTS_ONLY_LOAD": "1"}},
         {"id": "ckpt-safetensors-no-header", "argv": ck("stage1", f["foreign"]),
              "expect": f"{f['foreign']}: not a pairint safetensors"},
-        {"id": "ckpt-missing", "argv": ck("stage1", d / "nope.ckpt"), "expect": "nope.ckpt: no such file"},
+        {"id": "ckpt-missing", "argv": ck("stage1", d / "nope.ckpt"), "expect": "nope.ckpt: no such Stage 1 checkpoint"},
         {"id": "ckpt-feature-names-differ", "argv": ck("stage1", f["renamed"]), "expect": f"{f['renamed']}: Stage 1 was trained"},
         {"id": "out-is-a-file", "argv": [*infer, f"stage1={f['s1']}", f"out={f['a_file']}"], "expect": "is an existing file"},
         {"id": "out-under-a-file", "argv": [*infer, f"stage1={f['s1']}", f"out={f['a_file'] / 'x'}"],

@@ -16,7 +16,7 @@ checkpoint: null          # for `pairint evaluate stage1 checkpoint=...`
 resume: false             # continue from out/checkpoints/last.ckpt when it exists
 
 features:
-  set: geometry+track     # geometry (the paper's 7-D alone) | geometry+track (plus track-motion cues, beyond the paper)
+  set: scale_free         # registered sets (pairint.features.pair_features.STAGE1_FEATURE_SETS): geometry (the paper's 7-D), geometry+track, scale_free (box heights, per second; chosen by CAVIAR leave-one-scene-out, README), ground, scale_free+ground
   # track cues added by geometry+track (null = all of pairint.features.motion.TRACK_FEATURE_NAMES). The
   # velocity difference alone transfers best across CAVIAR clips: mean speed / closing rate describe the
   # clip's traffic rather than togetherness (measured on the CAVIAR val split, see README).
