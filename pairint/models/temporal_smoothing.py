@@ -9,15 +9,23 @@ from collections import deque
 import numpy as np
 
 
-def _pair_axis(scene, time, track_a, track_b, values):
-    """Rows sorted by (scene, pair, time) on one axis where each pair's run of rows lies far from every other
-    run, so one searchsorted finds a window of a pair's rows: (order, sorted values, sorted times, run ids)."""
+def _pair_axis(scene, time, track_a, track_b, values, window_s: float):
+    """Rows sorted by (scene, pair, time) on one axis where each pair's run of rows lies more than a window
+    from every other run, so one searchsorted finds a window of a pair's rows: (order, axis, cumulative sum of
+    the sorted values with a leading 0)."""
     time = np.asarray(time, dtype=np.float64)
     order = np.lexsort((time, track_b, track_a, scene))
     v, t = values[order], time[order]
     key = np.stack([scene[order], track_a[order], track_b[order]], 1)
     run = np.cumsum(np.r_[True, np.any(key[1:] != key[:-1], axis=1)]) - 1  # id of each pair's run of rows
-    return order, v, t, run
+    span = (t.max() - t.min()) + 2 * window_s + 1.0
+    return order, run * span + (t - t.min()), np.r_[0.0, np.cumsum(v)]
+
+
+def _unsorted(order: np.ndarray, smoothed: np.ndarray) -> np.ndarray:
+    out = np.empty_like(smoothed)
+    out[order] = smoothed
+    return out
 
 
 def causal_pair_smoothing(
@@ -28,17 +36,10 @@ def causal_pair_smoothing(
     values = np.asarray(values, dtype=np.float64)
     if window_s <= 0 or len(values) == 0:
         return values.copy()
-    order, v, t, run = _pair_axis(scene, time, track_a, track_b, values)
-    # one sorted axis: runs far apart, times in order inside a run
-    span = (t.max() - t.min()) + 2 * window_s + 1.0
-    axis = run * span + (t - t.min())
+    order, axis, csum = _pair_axis(scene, time, track_a, track_b, values, window_s)
     lo = np.searchsorted(axis, axis - window_s + 1e-9, side="left")
-    csum = np.r_[0.0, np.cumsum(v)]
-    i = np.arange(len(v))
-    smoothed = (csum[i + 1] - csum[lo]) / (i + 1 - lo)
-    out = np.empty_like(smoothed)
-    out[order] = smoothed
-    return out
+    i = np.arange(len(values))
+    return _unsorted(order, (csum[i + 1] - csum[lo]) / (i + 1 - lo))
 
 
 def centered_pair_smoothing(
@@ -50,17 +51,11 @@ def centered_pair_smoothing(
     values = np.asarray(values, dtype=np.float64)
     if window_s <= 0 or len(values) == 0:
         return values.copy()
-    order, v, t, run = _pair_axis(scene, time, track_a, track_b, values)
-    span = (t.max() - t.min()) + 2 * window_s + 1.0
-    axis = run * span + (t - t.min())
+    order, axis, csum = _pair_axis(scene, time, track_a, track_b, values, window_s)
     half = window_s / 2.0
     lo = np.searchsorted(axis, axis - half - 1e-9, side="left")
     hi = np.searchsorted(axis, axis + half + 1e-9, side="right")
-    csum = np.r_[0.0, np.cumsum(v)]
-    smoothed = (csum[hi] - csum[lo]) / (hi - lo)
-    out = np.empty_like(smoothed)
-    out[order] = smoothed
-    return out
+    return _unsorted(order, (csum[hi] - csum[lo]) / (hi - lo))
 
 
 class StreamingPairSmoother:
