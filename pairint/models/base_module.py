@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import lightning as L
 import torch
+from torch import nn
+
+from pairint.models.components.registry import network_config
 
 
 class PairintModule(L.LightningModule):
@@ -16,6 +19,14 @@ class PairintModule(L.LightningModule):
     def __init__(self):
         super().__init__()
         self.extra: dict = {}
+
+    def _adopt_network(self, net: nn.Module, legacy_net_args: dict) -> None:
+        """Hold ``net`` and record its build config as ``hparams.net`` (rebuilt from it on load, registered
+        networks only) in place of the old per-network keyword arguments. Call after save_hyperparameters."""
+        for key in legacy_net_args:
+            self.hparams.pop(key, None)
+        self.hparams["net"] = network_config(net)
+        self.net = net
 
     def configure_optimizers(self):
         opt = torch.optim.AdamW(self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay)

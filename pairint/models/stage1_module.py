@@ -9,7 +9,6 @@ from torchmetrics.classification import BinaryAveragePrecision, BinaryF1Score
 
 from pairint.models.base_module import PairintModule
 from pairint.models.calibration import Calibration
-from pairint.models.components.registry import network_config
 from pairint.models.components.reweight_mlp import Stage1Net
 from pairint.models.losses import FocalLoss
 
@@ -48,10 +47,7 @@ class Stage1Module(PairintModule):
         elif legacy_net_args:
             raise TypeError(f"Stage1Module: pass the network's arguments to the network, not {sorted(legacy_net_args)}")
         self.save_hyperparameters(ignore=["net", "legacy_net_args"])
-        for key in legacy_net_args:
-            self.hparams.pop(key, None)
-        self.hparams["net"] = network_config(net)  # rebuilt from this on load (registered networks only)
-        self.net = net
+        self._adopt_network(net, legacy_net_args)
         self.loss = FocalLoss(gamma, torch.tensor(class_weights, dtype=torch.float32) if class_weights else None)
         self.val_ap = BinaryAveragePrecision()
         self.val_f1 = BinaryF1Score()

@@ -10,7 +10,6 @@ from torchmetrics.classification import MulticlassAccuracy, MulticlassF1Score
 
 from pairint.data.schema import INTERACTION_TYPES
 from pairint.models.base_module import PairintModule
-from pairint.models.components.registry import network_config
 from pairint.models.components.relation_net import GeometricMotionMLP, RelationNet
 from pairint.models.losses import FocalLoss
 
@@ -71,10 +70,7 @@ class Stage2Module(PairintModule):
         if int(net.n_classes) != n_classes:
             raise ValueError(f"Stage2Module: the network has {net.n_classes} classes, the module {n_classes}")
         self.save_hyperparameters(ignore=["net", "legacy_net_args"])
-        for key in legacy_net_args:
-            self.hparams.pop(key, None)
-        self.hparams["net"] = network_config(net)  # rebuilt from this on load (registered networks only)
-        self.net = net
+        self._adopt_network(net, legacy_net_args)
         if trained_classes is not None:  # a class with no training example is never predicted (CAVIAR: no sitting)
             mask = torch.zeros(n_classes, dtype=torch.bool)
             mask[list(trained_classes)] = True
