@@ -203,9 +203,7 @@ def check_frame(boxes, track_ids, time: float, width: float, height: float, wher
     sink = _sink(invalid, skips)
 
     def frame_problem(reason: str, detail: str) -> None:
-        if invalid == "error":
-            raise DataError(f"{where}: {detail}")
-        sink.add(reason, f"{where}: {detail}")
+        refuse(invalid, sink, where, reason, detail)
 
     try:
         w_img, h_img, t = float(width), float(height), float(time)
@@ -266,11 +264,16 @@ def check_frame(boxes, track_ids, time: float, width: float, height: float, wher
         else:
             seen.add(tid)
             continue
-        if invalid == "error":
-            raise DataError(f"{record}: {detail}")
-        sink.add(reason, f"{record}: {detail}")
+        refuse(invalid, sink, record, reason, detail)
         keep[i] = False
     return keep
+
+
+def refuse(invalid: str, sink, record: str, reason: str, detail: str) -> None:
+    """One bad record: a DataError naming it under ``invalid="error"``, else counted in ``sink`` by reason."""
+    if invalid == "error":
+        raise DataError(f"{record}: {detail}")
+    sink.add(reason, f"{record}: {detail}")
 
 
 def validate_scene(scene: Scene, *, invalid: str = "error", box_margin: float = BOX_MARGIN, skips=None) -> Scene:
@@ -327,9 +330,7 @@ def check_ground_frame(frame: Frame, where: str, prev_time: float | None, invali
     """:func:`check_frame` for a frame of box-less persons (ETH/UCY): every person has a finite ground
     position (and velocity, where given) within MAX_GROUND_M, unique track ids, a finite increasing time."""
     def problem(reason: str, detail: str) -> None:
-        if invalid == "error":
-            raise DataError(f"{where}: {detail}")
-        sink.add(reason, f"{where}: {detail}")
+        refuse(invalid, sink, where, reason, detail)
 
     t = float(frame.time)
     if not math.isfinite(t) or (prev_time is not None and not t > prev_time):
@@ -348,8 +349,6 @@ def check_ground_frame(frame: Frame, where: str, prev_time: float | None, invali
         else:
             seen.add(p.track_id)
             continue
-        if invalid == "error":
-            raise DataError(f"{where} person {i} (id {p.track_id}): {detail}")
-        sink.add(reason, f"{where} person {i}: {detail}")
+        refuse(invalid, sink, f"{where} person {i} (id {p.track_id})", reason, detail)
         keep[i] = False
     return keep
