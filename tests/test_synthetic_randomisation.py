@@ -43,10 +43,25 @@ def test_camera_heights_span_the_profiles_and_high_cameras_look_down(many_camera
     for s in sims:
         prof = g.camera_profiles[s.camera.profile]
         assert prof.height_m[0] - 0.02 <= s.camera.C[0, 1] <= prof.height_m[1] + 0.02  # (wobble)
-        if s.camera.C[0, 1] > 6.0:
+        if s.camera.profile == "fixed_high":
             assert 20 <= math.degrees(s.camera.pitch[0]) <= 60
             assert np.mean([len(f) for f in s.figures]) >= 3  # people are placed where the camera looks
     assert len({s.camera.profile for s in sims}) >= 4
+
+
+def test_a_ceiling_camera_sees_people_wider_than_tall_and_a_level_one_taller_than_wide():
+    # the foreshortening of a camera looking nearly straight down (CAVIAR's lobby): boxes come from the
+    # projected bodies, so the same people give short, wide boxes from above
+    def aspects(**prof) -> np.ndarray:
+        g = gen_cfg(n_scenes=3, frames_per_scene=4, camera_profiles=profile(**prof)).generator
+        boxes = [f.box for i in range(3) for figs in synthetic.simulate_scene(g, i).figures for f in figs
+                 if not f.truncated]
+        assert len(boxes) >= 10
+        return np.array([b[3] / b[2] for b in boxes])
+
+    overhead = aspects(height_m=[5.0, 6.0], tilt_deg=[72, 78], distance_m=[0.5, 2.0], hfov_deg=[80, 90])
+    level = aspects()
+    assert np.median(overhead) < 1.0 < 2.0 < np.median(level)
 
 
 def test_a_walker_toward_the_camera_grows_and_one_walking_away_shrinks():

@@ -21,6 +21,10 @@ features:
   # velocity difference alone transfers best across CAVIAR clips: mean speed / closing rate describe the
   # clip's traffic rather than togetherness (measured on the CAVIAR val split, see README).
   track_columns: [track_velocity_diff]
+  # box cues of the scale_free sets (pairint.features.scale_free.BOX_FEATURES): distances in log box heights
+  # and widths (a camera looking down shortens boxes), foot and height differences, vertical overlap, and the
+  # boxes' aspect, which tells the network how the camera looks at the people
+  box_columns: [log_center_dist_over_height, log_center_dist_over_width, foot_diff_over_height, abs_log_height_ratio, v_overlap, log_aspect]
 
 model:
   net:                    # any network in pairint.models.components.NETWORKS; in_dim comes from the table

@@ -21,7 +21,13 @@ from pairint.features.motion import (FEATURE_NAMES, FEATURE_SETS, TRACK_FEATURE_
                                      pair_motion_features, pair_track_features)
 from pairint.features.person_motion import (LIMB_FEATURE_NAMES, PERSON_MOTION_FEATURE_NAMES, PersonMotionConfig,
                                             PersonMotionTracker, limb_motion, symmetric_pair_terms)
-from pairint.features.scale_free import BOX_FEATURES, SCALE_FREE_FEATURE_NAMES, TimeClose, scale_free_pair_features
+from pairint.features.scale_free import (
+    BOX_FEATURES,
+    LEGACY_BOX_FEATURES,
+    SCALE_FREE_FEATURE_NAMES,
+    TimeClose,
+    scale_free_pair_features,
+)
 
 
 class GroundTrackHistory:
@@ -129,6 +135,12 @@ class Stage1Featurizer:
                 raise ValueError(f"features.track_columns: unknown {unknown}; known: {list(TRACK_FEATURE_NAMES)}")
             self.track_cols = [TRACK_FEATURE_NAMES.index(n) for n in wanted]
             self.names += wanted
+        # which box cues (features.box_columns); unset in checkpoints older than the log / aspect cues
+        box_cols = features_cfg.get("box_columns")
+        self.box_cols = tuple(LEGACY_BOX_FEATURES if box_cols is None else box_cols)
+        unknown = sorted(set(self.box_cols) - set(BOX_FEATURES))
+        if unknown:
+            raise ValueError(f"features.box_columns: unknown {unknown}; known: {list(BOX_FEATURES)}")
         # kept apart: the paper's 7-D has a "v_overlap" column too
         self.scale_free_names = [n for n in SCALE_FREE_FEATURE_NAMES if self._wants(n)]
         self.names += self.scale_free_names
@@ -136,7 +148,7 @@ class Stage1Featurizer:
 
     def _wants(self, name: str) -> bool:
         s = self.spec
-        return ((s.scale_free_box and name in BOX_FEATURES)
+        return ((s.scale_free_box and name in self.box_cols)
                 or (s.image_motion and name == "velocity_diff_heights_per_s")
                 or ((s.image_motion or s.ground) and name == "heading_alignment")
                 or (s.ground and name in ("ground_distance_m", "ground_velocity_diff_mps"))

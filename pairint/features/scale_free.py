@@ -20,16 +20,25 @@ import numpy as np
 SCALE_FREE_FEATURE_NAMES: tuple[str, ...] = (
     "gap_over_height",            # horizontal gap between the boxes (negative when they overlap) / mean height
     "center_dist_over_height",    # centre distance / mean height
+    "log_center_dist_over_height",  # log(centre distance / mean height + LOG_FLOOR)
+    "log_center_dist_over_width",   # log(centre distance / mean width + LOG_FLOOR)
     "foot_diff_over_height",      # |bottom edge a - bottom edge b| / mean height: a depth-difference cue
     "abs_log_height_ratio",       # |log(h_a / h_b)|: another depth-difference cue
     "v_overlap",                  # vertical intersection of the boxes / the smaller height
+    "log_aspect",                 # mean of log(h / w) of the two boxes: the view (upright ~1, from overhead < 0)
     "velocity_diff_heights_per_s",  # |v_a - v_b| of the image velocities, in box heights per second
     "heading_alignment",          # cosine between the two motion directions; 0 when either is still
     "ground_distance_m",          # distance of the ground positions, metres
     "ground_velocity_diff_mps",   # |v_a - v_b| on the ground, m/s
     "time_close_s",               # seconds the two have stayed close (TimeClose), capped
 )
-BOX_FEATURES = SCALE_FREE_FEATURE_NAMES[:5]
+BOX_FEATURES = SCALE_FREE_FEATURE_NAMES[:8]
+# The box cues of checkpoints written before the log / aspect cues existed (features.box_columns unset).
+LEGACY_BOX_FEATURES = ("gap_over_height", "center_dist_over_height", "foot_diff_over_height",
+                       "abs_log_height_ratio", "v_overlap")
+# Distances in log units: a camera looking down shortens boxes and stretches every distance in box heights
+# by a factor, which the log turns into a shift a linear layer can absorb; the floor keeps touching pairs finite.
+LOG_FLOOR = 0.05
 EPS = 1e-9
 
 
@@ -94,8 +103,8 @@ def scale_free_pair_features(
         boxes = np.asarray(boxes, dtype=np.float64)
         if boxes.ndim != 2 or boxes.shape[1] != 4:
             raise ValueError(f"boxes must be (N, 4) x, y, w, h, got shape {boxes.shape}")
-        if len(boxes) and np.any(boxes[:, 3] <= 0):
-            raise ValueError("boxes must have positive heights")
+        if len(boxes) and np.any(boxes[:, 2:] <= 0):
+            raise ValueError("boxes must have positive heights and widths")
         a, b = boxes[ia], boxes[ib]
         xa, ya, wa, ha = a.T
         xb, yb, wb, hb = b.T
@@ -104,10 +113,14 @@ def scale_free_pair_features(
         dy = (ya + ha / 2) - (yb + hb / 2)
         v_inter = np.maximum(0.0, np.minimum(ya + ha, yb + hb) - np.maximum(ya, yb))
         cols["gap_over_height"] = (dx - (wa + wb) / 2) / mean_h
-        cols["center_dist_over_height"] = np.hypot(dx, dy) / mean_h
+        dist = np.hypot(dx, dy)
+        cols["center_dist_over_height"] = dist / mean_h
+        cols["log_center_dist_over_height"] = np.log(dist / mean_h + LOG_FLOOR)
+        cols["log_center_dist_over_width"] = np.log(dist / ((wa + wb) / 2) + LOG_FLOOR)
         cols["foot_diff_over_height"] = np.abs((ya + ha) - (yb + hb)) / mean_h
         cols["abs_log_height_ratio"] = np.abs(np.log(ha / hb))
         cols["v_overlap"] = v_inter / np.minimum(ha, hb)
+        cols["log_aspect"] = (np.log(ha / wa) + np.log(hb / wb)) / 2
     if velocities_hps is not None:
         vel = np.asarray(velocities_hps, dtype=np.float64)
         cols["velocity_diff_heights_per_s"] = np.linalg.norm(vel[ia] - vel[ib], axis=1)

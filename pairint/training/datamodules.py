@@ -34,6 +34,21 @@ def balanced_sampler(labels: np.ndarray, seed: int, groups: np.ndarray | None = 
                                  replacement=True, generator=g)
 
 
+class BatchedTensorDataset(TensorDataset):
+    """A TensorDataset that hands the loader a whole batch by one index per tensor (``__getitems__``): the
+    default path indexes and re-stacks every row in Python, which made small-network epochs take tens of
+    seconds on CPU. The batches and their order are the same."""
+
+    def __getitems__(self, indices) -> tuple[torch.Tensor, ...]:
+        index = torch.as_tensor(indices, dtype=torch.long)
+        return tuple(t[index] for t in self.tensors)
+
+
+def keep_batch(batch):
+    """The collate function of a BatchedTensorDataset: its batch is already stacked."""
+    return batch
+
+
 class PairTableDataModule(L.LightningDataModule):
     """Train/val loaders over tables produced by ``table_fn(split) -> (PairTable, tensors, labels)``.
 
@@ -55,9 +70,9 @@ class PairTableDataModule(L.LightningDataModule):
             self.tables[split] = self.table_fn(split)
         return self.tables[split]
 
-    def dataset(self, split: str) -> TensorDataset:
+    def dataset(self, split: str) -> BatchedTensorDataset:
         t = self.table(split)
-        return TensorDataset(*self.tensors_fn(t), torch.as_tensor(self.labels_fn(t), dtype=torch.long))
+        return BatchedTensorDataset(*self.tensors_fn(t), torch.as_tensor(self.labels_fn(t), dtype=torch.long))
 
     def setup(self, stage: str | None = None) -> None:
         self.table("train")
@@ -70,9 +85,10 @@ class PairTableDataModule(L.LightningDataModule):
             groups, group_weights = self._dataset_groups(self.table("train"))
             return DataLoader(ds, batch_size=self.batch_size,
                               sampler=balanced_sampler(labels, self.seed, groups, group_weights),
-                              num_workers=self.num_workers)
+                              num_workers=self.num_workers, collate_fn=keep_batch)
         g = torch.Generator().manual_seed(self.seed)
-        return DataLoader(ds, batch_size=self.batch_size, shuffle=True, generator=g, num_workers=self.num_workers)
+        return DataLoader(ds, batch_size=self.batch_size, shuffle=True, generator=g, num_workers=self.num_workers,
+                          collate_fn=keep_batch)
 
     def _dataset_groups(self, table: PairTable) -> tuple[np.ndarray | None, np.ndarray | None]:
         if not self.dataset_weights:
@@ -86,7 +102,7 @@ class PairTableDataModule(L.LightningDataModule):
         return of_scene[table.scene], np.array([self.dataset_weights[n] for n in names])
 
     def val_dataloader(self):
-        return DataLoader(self.dataset("val"), batch_size=4096, num_workers=self.num_workers)
+        return DataLoader(self.dataset("val"), batch_size=4096, num_workers=self.num_workers, collate_fn=keep_batch)
 
 
 class Stage1DataModule(PairTableDataModule):

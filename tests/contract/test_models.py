@@ -12,6 +12,7 @@ from pairint.models.components import (
     NETWORKS,
     GeometricMotionMLP,
     RelationNet,
+    Stage1Additive,
     Stage1Net,
     build_network,
 )
@@ -23,6 +24,11 @@ B = 8
 
 def _stage1_case():
     net = Stage1Net(7, (32, 16), 0.1)
+    return net, lambda g: (torch.randn(B, 7, generator=g),), Stage1Module, 2
+
+
+def _additive_case():
+    net = Stage1Additive(7, 9, 3.0)
     return net, lambda g: (torch.randn(B, 7, generator=g),), Stage1Module, 2
 
 
@@ -42,6 +48,7 @@ def _relation_case(spatial: int):
 # case -> (registry name, builder of (net, inputs(generator), module class, output width))
 CASES = {
     "stage1_mlp": ("stage1_mlp", _stage1_case),
+    "stage1_additive": ("stage1_additive", _additive_case),
     "geometric_motion_mlp": ("geometric_motion_mlp", _mlp_case),
     "relation_net": ("relation_net", _relation_case(10)),
     "relation_net_appearance_only": ("relation_net", _relation_case(0)),

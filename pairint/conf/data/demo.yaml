@@ -98,6 +98,17 @@ generator:
       ego_motion_prob: 0.0
       ego_kinds: [wobble]
       distance_m: [5.0, 18.0]
+    fixed_overhead:  # ceiling camera in a lobby or shop looking nearly straight down: short, wide person boxes
+      weight: 0.15
+      panoramic: false
+      height_m: [3.0, 8.0]
+      tilt_deg: [50, 78]
+      hfov_deg: [60, 100]
+      sizes: [[320, 240], [384, 288], [640, 480]]
+      fps_choices: [5, 10, 15, 30]
+      ego_motion_prob: 0.0
+      ego_kinds: [wobble]
+      distance_m: [0.5, 8.0]
   ego_motion: true                   # false: every camera is static
   pan_deg_s: [2, 8]                  # yaw rate, either direction
   forward_mps: [0.3, 1.0]

@@ -93,8 +93,9 @@ def _scene_assets(sim: SimScene) -> _Assets:
     # panorama: sky gradient, buildings and trees on the horizon
     # as fine as the image at its centre, and as high as the camera ever looks
     pw = int(math.ceil(2 * math.pi * cam.f / 64.0)) * 64
-    el_top = min(math.radians(89), float(np.arcsin(np.clip(cam.R[:, 2, 1], -1, 1)).max())
-                 + math.atan(math.hypot(cam.width / 2, cam.height / 2) / cam.f) + math.radians(3))
+    # a camera looking steeply down never sees the horizon: the strip is then kept a few degrees high (unseen)
+    el_top = min(math.radians(89), max(math.radians(5), float(np.arcsin(np.clip(cam.R[:, 2, 1], -1, 1)).max())
+                 + math.atan(math.hypot(cam.width / 2, cam.height / 2) / cam.f) + math.radians(3)))
     el_bottom = math.radians(-10)
     ph = int(pw * (el_top - el_bottom) / (2 * math.pi))
     hz = int(ph * el_top / (el_top - el_bottom))  # horizon row

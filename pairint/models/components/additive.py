@@ -1,0 +1,49 @@
+"""Stage 1 network for cameras it never saw: a generalised additive model over the pair features.
+
+Each feature gets its own learned 1-D shape function, piecewise linear in the standardised value between
+evenly spaced knots and constant beyond the outer ones, and the logit is their sum. Two properties make it
+carry over where an MLP does not: no feature interactions to fit to one camera's layout, and no extrapolation
+(a value past the knots scores as the last knot does), so a distribution shift in one feature moves the
+logit by a bounded amount. Chosen against the MLP by the cross-domain matrix (README)."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from pairint.models.components.registry import register_network
+
+
+@register_network("stage1_additive")
+class Stage1Additive(nn.Module):
+    """Pair features (B, D) -> logits (B, 2) for not-interacting / interacting; ``logit = bias + sum_i f_i(z_i)``
+    with ``z`` the features standardised by training-set statistics (buffers) and clamped to ``[-clamp, clamp]``,
+    each ``f_i`` a sum of ``knots`` hat functions (a linear interpolation of its values at the knots)."""
+
+    def __init__(self, in_dim: int = 7, knots: int = 9, clamp: float = 3.0):
+        super().__init__()
+        if knots < 2 or clamp <= 0:
+            raise ValueError(f"stage1_additive: need knots >= 2 and clamp > 0, got knots={knots}, clamp={clamp}")
+        self.in_dim = in_dim
+        self.clamp = float(clamp)
+        self.register_buffer("mean", torch.zeros(in_dim))
+        self.register_buffer("std", torch.ones(in_dim))
+        self.register_buffer("knots", torch.linspace(-self.clamp, self.clamp, knots))
+        self.spacing = 2 * self.clamp / (knots - 1)
+        # zeros: every shape function starts flat, so the untrained model says 0.5 for every pair
+        self.values = nn.Parameter(torch.zeros(in_dim, knots))
+        self.bias = nn.Parameter(torch.zeros(()))
+
+    def set_standardisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
+        self.mean.copy_(mean)
+        self.std.copy_(std.clamp_min(1e-6))
+
+    def shape_terms(self, g: torch.Tensor) -> torch.Tensor:
+        """(B, D) contribution of each feature to the logit."""
+        z = ((g - self.mean) / self.std).clamp(-self.clamp, self.clamp)
+        hats = (1 - (z[..., None] - self.knots).abs() / self.spacing).clamp_min(0)  # (B, D, K), rows sum to 1
+        return (hats * self.values).sum(-1)
+
+    def forward(self, g: torch.Tensor) -> torch.Tensor:
+        logit = self.bias + self.shape_terms(g).sum(-1)
+        return torch.stack([torch.zeros_like(logit), logit], dim=-1)  # softmax -> sigmoid(logit)
