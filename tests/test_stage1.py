@@ -125,3 +125,20 @@ def test_stage1_learns(tiny_demo, tmp_path):
     distance = metrics["baselines"]["distance"]
     assert metrics["membership_accuracy"] > distance["membership_accuracy"]
     assert metrics["pair_f1"] > distance["pair_f1"]
+
+
+def test_best_ckpt_is_written_by_lightning_and_loads_weights_only(tiny_demo, tmp_path):
+    """best.ckpt comes from Trainer.save_checkpoint (Lightning's keys, no optimizer state) and still carries
+    pairint's kind / format / feature names, so the weights_only loader takes it."""
+    from pairint.models.checkpoints import read_checkpoint
+
+    metrics = train_stage1(load_config("stage1", [*tiny_demo, *fast_training(tmp_path), "mlflow.enabled=false"]))
+    path = tmp_path / "run" / "best.ckpt"
+    ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    assert "loops" in ckpt and "pytorch-lightning_version" in ckpt  # Lightning's own dump_checkpoint
+    assert "optimizer_states" not in ckpt
+    assert ckpt["pairint"]["kind"] == "stage1" and ckpt["pairint"]["format"] == 1
+    assert ckpt["pairint"]["feature_names"] == read_checkpoint(path)["hyper_parameters"]["feature_names"]
+    model = load_stage1(path)
+    assert model.threshold == metrics["threshold"]
+    assert not list(path.parent.glob(".best.ckpt.*"))  # the temporary file was renamed away

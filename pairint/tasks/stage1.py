@@ -29,7 +29,7 @@ from pairint.tasks.calibration import fit_calibration
 from pairint.tasks.metrics import GroupEvaluator, best_threshold, expected_calibration_error, pair_scores
 from pairint.training.datamodules import Stage1DataModule
 from pairint.training.mlflow_logging import log_artifacts, log_metrics, mlflow_logger
-from pairint.training.trainer import fit_best, flat_metrics, save_lightning_checkpoint
+from pairint.training.trainer import fit_best, flat_metrics, save_final_checkpoint
 
 matplotlib.use("Agg")  # plots are written to files, never shown
 
@@ -118,15 +118,15 @@ def train_stage1(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: st
     ``callbacks``: live Lightning callbacks added to the configured ones (a sweep's pruner); ``parent_run_id``:
     the MLflow run this one is a child of. ``selection=cv`` (`pairint train stage1 selection=cv`) is
     :func:`pairint.tasks.cv.cross_validate_stage1`."""
-    fitted = fit_stage1(cfg, tables, callbacks, parent_run_id)
-    if fitted is None:  # DDP: rank 0 alone picks the threshold, writes files and logs
+    trainer, model, logger, train, val = fit_stage1(cfg, tables, callbacks, parent_run_id)
+    if model is None:  # DDP: rank 0 alone picks the threshold, writes files and logs; the others join its
+        save_final_checkpoint(trainer, None, Path(cfg.out) / "best.ckpt")  # checkpoint write (one barrier)
         return {}
-    trainer, model, logger, train, val = fitted
     return finish_stage1(cfg, trainer, model, logger, train, val, model.raw_proba(val.x), "val")
 
 
 def fit_stage1(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: str | None = None):
-    """(trainer, best model, logger, train table, val table), or None on DDP ranks other than 0."""
+    """(trainer, best model, logger, train table, val table); the model is None on DDP ranks other than 0."""
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     L.seed_everything(int(cfg.seed), workers=True)
@@ -152,8 +152,6 @@ def fit_stage1(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: str 
                            tags={"stage": 1, "data": cfg.data.name, "features": cfg.features.set},
                            parent_run_id=parent_run_id)
     trainer, best = fit_best(cfg, out, model, dm, logger, monitor="val/ap", callbacks=callbacks)
-    if best is None:
-        return None
     return trainer, best, logger, train, val
 
 
@@ -175,7 +173,7 @@ def finish_stage1(cfg: DictConfig, trainer, model: Stage1Module, logger, train: 
                    "config": resolved(cfg), "feature_names": train.feature_names, "epoch": model.extra.get("epoch"),
                    "selection": selection_name}
     final = out / "best.ckpt"
-    save_lightning_checkpoint(trainer, model, final)
+    save_final_checkpoint(trainer, model, final)
     save_config(cfg, out / "config.yaml")
     metrics = report if report is not None else stage1_report(model, selection, ev, cfg, probabilities=p_sel)
     metrics.update(split=metrics.get("split", selection_name), world_size=trainer.world_size,

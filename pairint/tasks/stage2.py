@@ -31,7 +31,7 @@ from pairint.tasks.metrics import GroupEvaluator, matched_groups
 from pairint.tasks.stage1 import stage1_probabilities
 from pairint.training.datamodules import PairTableDataModule
 from pairint.training.mlflow_logging import log_artifacts, log_metrics, mlflow_logger
-from pairint.training.trainer import fit_best, flat_metrics, save_lightning_checkpoint
+from pairint.training.trainer import fit_best, flat_metrics, save_final_checkpoint
 
 matplotlib.use("Agg")  # plots are written to files, never shown
 
@@ -102,12 +102,13 @@ def train_stage2(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: st
     logger = mlflow_logger(cfg, cfg.mlflow.run_name or f"stage2-{cfg.data.name}-{cfg.backbone.name}-{cfg.features.set}",
                            tags=tags, parent_run_id=parent_run_id)
     trainer, best = fit_best(cfg, out, model, dm, logger, monitor="val/macro_f1", callbacks=callbacks)
-    if best is None:  # DDP: rank 0 alone writes files and logs
+    final = out / "best.ckpt"
+    if best is None:  # DDP: rank 0 alone writes files and logs; the others join its checkpoint write
+        save_final_checkpoint(trainer, None, final)
         return {}
     best.extra = {"config": resolved(cfg), "feature_names": train.feature_names, "epoch": best.extra.get("epoch"),
                   "cost": model_cost(best, backbone), "weights_source": getattr(backbone, "weights_source", None)}
-    final = out / "best.ckpt"
-    save_lightning_checkpoint(trainer, best, final)
+    save_final_checkpoint(trainer, best, final)
     save_config(cfg, out / "config.yaml")
     metrics = classification_report(best, val)
     metrics.update(split="val", world_size=trainer.world_size, epoch=best.extra["epoch"], **best.extra["cost"])

@@ -8,13 +8,12 @@ import shutil
 from pathlib import Path
 
 import lightning as L
-import torch
 from lightning.pytorch.callbacks import ModelCheckpoint
 from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import resolved
 from pairint.io import atomic_write
-from pairint.models.checkpoints import load_module, read_checkpoint
+from pairint.models.checkpoints import read_checkpoint
 from pairint.training.callbacks import killed_on_stop, progress_callbacks
 from pairint.training.mlflow_logging import flatten_params
 
@@ -39,9 +38,14 @@ def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, m
     if keep == "last" or not path:  # the model as fit() left it: the final epoch's, as in last.ckpt
         model.extra["epoch"] = trainer.current_epoch - 1
         return trainer, model
-    kept = load_module(type(model), path)
-    kept.extra["epoch"] = int(read_checkpoint(path)["epoch"])
-    return trainer, kept
+    # the best weights go into the trainer's own module (not a copy), so that save_final_checkpoint can
+    # write it through Trainer.save_checkpoint
+    best = read_checkpoint(path)
+    model.on_load_checkpoint(best)
+    model.load_state_dict(best["state_dict"])
+    model.eval()
+    model.extra["epoch"] = int(best["epoch"])
+    return trainer, model
 
 
 def make_trainer(cfg: DictConfig, out: Path, logger, monitor: str, extra_callbacks=None, mode: str = "max") -> L.Trainer:
@@ -89,13 +93,19 @@ def configured_callbacks(cfg: DictConfig, monitor: str, mode: str) -> list:
     return out
 
 
-def save_lightning_checkpoint(trainer: L.Trainer, model: L.LightningModule, path: Path) -> None:
-    """Write a loadable Lightning checkpoint of ``model`` (with its pairint extras) atomically."""
-    ckpt = {"state_dict": model.state_dict(), "hyper_parameters": dict(model.hparams),
-            "pytorch-lightning_version": L.__version__, "epoch": trainer.current_epoch,
-            "global_step": trainer.global_step}
-    model.on_save_checkpoint(ckpt)
-    atomic_write(path, lambda p: torch.save(ckpt, p))
+def save_final_checkpoint(trainer: L.Trainer, model: L.LightningModule | None, path: Path) -> None:
+    """Write ``path`` (best.ckpt) through ``Trainer.save_checkpoint``: weights, hyper-parameters and the
+    module's ``on_save_checkpoint`` extras (kind, format, feature names, threshold), no optimizer state.
+
+    Call it on every rank: Lightning writes on rank 0 and waits for the others at its barrier (``model`` is
+    None on the other ranks). Rank 0 writes a temporary file and renames it, so a killed run never leaves
+    a half-written best.ckpt."""
+    if not trainer.is_global_zero:
+        trainer.save_checkpoint(path, weights_only=True)  # writes nothing here: joins rank 0's barrier
+        return
+    if model is not trainer.lightning_module:
+        raise ValueError("save_final_checkpoint: the model is not the trainer's module (Lightning saves that one)")
+    atomic_write(Path(path), lambda tmp: trainer.save_checkpoint(tmp, weights_only=True))
 
 
 def flat_metrics(metrics: dict, prefix: str = "") -> dict:
