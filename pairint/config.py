@@ -3,9 +3,12 @@ overridden on the command line with ``key=value``."""
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import math
 import os
+import types
+import typing
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -249,21 +252,22 @@ def resolved(cfg: DictConfig) -> dict:
 
 
 class Range:
-    """Numbers in [lo, hi] (None: unbounded; ``open_lo``: lo itself excluded), integers only with
-    ``integer``; ``null`` allowed unless ``required``. A list value has every element checked."""
+    """Numbers in [lo, hi] (None: unbounded; ``open_lo`` / ``open_hi``: lo / hi itself excluded), integers
+    only with ``integer``; ``null`` allowed unless ``required``. A list value has every element checked."""
 
     def __init__(self, lo: float | None = None, hi: float | None = None, *, integer: bool = False,
-                 open_lo: bool = False, required: bool = False) -> None:
+                 open_lo: bool = False, open_hi: bool = False, required: bool = False) -> None:
         self.lo, self.hi, self.integer, self.open_lo, self.required = lo, hi, integer, open_lo, required
+        self.open_hi = open_hi
 
     def describe(self) -> str:
         kind = "an integer" if self.integer else "a number"
         if self.lo is not None and self.hi is not None:
-            return f"{kind} in {'(' if self.open_lo else '['}{self.lo:g}, {self.hi:g}]"
+            return f"{kind} in {'(' if self.open_lo else '['}{self.lo:g}, {self.hi:g}{')' if self.open_hi else ']'}"
         if self.lo is not None:
             return f"{kind} {'>' if self.open_lo else '>='} {self.lo:g}"
         if self.hi is not None:
-            return f"{kind} <= {self.hi:g}"
+            return f"{kind} {'<' if self.open_hi else '<='} {self.hi:g}"
         return f"a finite {kind[kind.index(' ') + 1:]}"
 
     def ok(self, value) -> bool:
@@ -276,7 +280,7 @@ class Range:
             return False
         if self.lo is not None and (v < self.lo or (self.open_lo and v == self.lo)):
             return False
-        return self.hi is None or v <= self.hi
+        return self.hi is None or v < self.hi or (v == self.hi and not self.open_hi)
 
 
 class OneOf:
@@ -309,11 +313,19 @@ def check_ranges(cfg, table: Mapping[str, Range | OneOf | tuple], where: str) ->
             if spec.required:
                 raise ValueError(f"{where}: {key} must be {spec.describe()}, got null")
             continue
-        values = list(value) if isinstance(value, (list, tuple)) or OmegaConf.is_list(value) else [value]
-        for v in values:
-            if not spec.ok(v):
-                shown = repr(v) if len(repr(v)) <= 60 else repr(v)[:57] + "..."
-                raise ValueError(f"{where}: {key}={shown} must be {spec.describe()}")
+        problem = range_problem(key, value, spec)
+        if problem:
+            raise ValueError(f"{where}: {problem}")
+
+
+def range_problem(key: str, value, spec: Range | OneOf) -> str | None:
+    """``"key=value must be ..."`` for the first element of ``value`` (a scalar or a list) outside ``spec``."""
+    values = list(value) if isinstance(value, (list, tuple)) or OmegaConf.is_list(value) else [value]
+    for v in values:
+        if not spec.ok(v):
+            shown = repr(v) if len(repr(v)) <= 60 else repr(v)[:57] + "..."
+            return f"{key}={shown} must be {spec.describe()}"
+    return None
 
 
 def _select(cfg: Mapping, key: str):
@@ -334,3 +346,131 @@ TRAINING_RANGES: dict[str, Range | OneOf] = {
     "optim.lr": Range(0, open_lo=True),
     "optim.weight_decay": Range(0),
 }
+
+
+# ------------------------------------------------------------------------------------ structured sections
+# A parsed config section is a frozen dataclass whose fields carry the keys, types and defaults, and whose
+# ``setting(...)`` metadata carries the range. :func:`build_section` is the one parser for all of them, so
+# an unknown key, a wrong type or a value out of range reads the same in every section: one sentence naming
+# the full dotted key.
+
+
+class MissingKeyError(ConfigError, KeyError):
+    """A required key of a structured section is absent (a KeyError too, as the hand parsers raised)."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0])
+
+
+def setting(default=dataclasses.MISSING, *, check: Range | OneOf | None = None, key: str | None = None,
+            ordered: bool = False):
+    """A field of a structured section. ``check``: the Range / OneOf its value (each element of a list)
+    must meet; ``key``: the config key when it is not the attribute's name (``set`` -> ``feature_set``);
+    ``ordered``: a [low, high] pair with low < high. No default: the key is required."""
+    return dataclasses.field(default=default, metadata={"check": check, "key": key, "ordered": ordered})
+
+
+def _field_key(f: dataclasses.Field) -> str:
+    return f.metadata.get("key") or f.name
+
+
+def build_section(cls: type, section, where: str):
+    """``cls`` (a dataclass) from the mapping ``section`` found at dotted key ``where``. Raises
+    :class:`ConfigError` for an unknown key (with the closest keys), a value that does not convert to the
+    field's type, or one outside the field's ``check``; :class:`MissingKeyError` naming every required key
+    absent or null. Nested dataclass fields are built from nested mappings the same way."""
+    if isinstance(section, cls):
+        return section
+    if isinstance(section, DictConfig):
+        section = OmegaConf.to_container(section, resolve=True)
+    if section is None:
+        section = {}
+    if not isinstance(section, Mapping):
+        raise ConfigError(f"{where}: expected a mapping such as {{k: v}}, got {section!r}")
+    hints = typing.get_type_hints(cls)
+    fields = {_field_key(f): f for f in dataclasses.fields(cls) if f.init}
+    for key in section:
+        if str(key) not in fields:
+            full = f"{where}.{key}"
+            near = [f"{where}.{k}" for k in suggest_keys(dict.fromkeys(fields), str(key))]  # scored without the shared prefix
+            hint = f"; did you mean {' or '.join(near)}?" if near else f" (known: {', '.join(fields)})"
+            raise ConfigError(f"{full}: unknown key{hint}")
+    missing = [key for key, f in fields.items()
+               if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+               and (key not in section or (section[key] is None and not _allows_none(hints[f.name])))]
+    if missing:
+        raise MissingKeyError(f"{where}: missing keys {missing}")
+    kwargs = {}
+    for key, f in fields.items():
+        full = f"{where}.{key}"
+        tp = hints[f.name]
+        if key not in section:
+            continue
+        value = _convert(section[key], tp, full)
+        check = f.metadata.get("check")
+        if check is not None and value is not None:
+            problem = range_problem(full, value, check)
+            if problem:
+                raise ConfigError(problem)
+        if f.metadata.get("ordered") and value is not None and not (len(value) == 2 and value[0] < value[1]):
+            raise ConfigError(f"{full}: need [low, high] with low < high, got {list(value)}")
+        kwargs[f.name] = value
+    return cls(**kwargs)
+
+
+def _allows_none(tp) -> bool:
+    return tp is typing.Any or type(None) in typing.get_args(tp)
+
+
+_TYPE_WORDS = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
+
+
+def _convert(value, tp, where: str):
+    """``value`` as type ``tp`` (bool, int, float, str, tuple[...], a dataclass, X | None, Any)."""
+    if tp is typing.Any:
+        return value
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin in (typing.Union, types.UnionType):
+        if value is None:
+            return None
+        (inner,) = [a for a in args if a is not type(None)]
+        return _convert(value, inner, where)
+    if dataclasses.is_dataclass(tp):
+        return build_section(tp, value, where)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{where}: expected a list such as [a,b], got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise ConfigError(f"{where}: expected a list of {len(args)} values, got {list(value)!r}")
+        return tuple(_convert(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
+    if origin is dict or tp is dict:
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{where}: expected a mapping such as {{k: v}}, got {value!r}")
+        return dict(value)
+    scalar = _scalar(value, tp)
+    if scalar is _MISSING:
+        raise ConfigError(f"{where}: expected {_TYPE_WORDS[tp]}, got {value!r}")
+    return scalar
+
+
+def _scalar(value, tp):
+    """``value`` as bool / int / float / str, or _MISSING when it is not one (a bool is never a number; a
+    number given as a string, as an environment variable gives it, is read)."""
+    if tp is bool:
+        return value if isinstance(value, bool) else _MISSING
+    if isinstance(value, bool) or isinstance(value, (list, tuple, Mapping)):
+        return _MISSING
+    if tp is str:
+        return str(value)
+    if isinstance(value, str):
+        try:
+            value = float(value.strip())
+        except ValueError:
+            return _MISSING
+    if tp is float:
+        return float(value)
+    if tp is int:
+        return int(value) if float(value).is_integer() else _MISSING
+    raise TypeError(f"build_section: unsupported field type {tp!r}")
