@@ -17,16 +17,17 @@ two boxes costs O(1), vectorised over all pairs.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
 import cv2
 import numpy as np
 
-from pairint.config import plain
+from pairint.config import MissingKeyError, OneOf, Range, build_section, plain, setting
 
 BACKENDS = ("farneback", "dis")
 COMPENSATIONS = ("none", "median", "homography")
@@ -48,13 +49,67 @@ _DIS_SETTERS = {
     "use_mean_normalization": "setUseMeanNormalization",
     "use_spatial_propagation": "setUseSpatialPropagation",
 }
-_FARNEBACK_KEYS = ("pyr_scale", "levels", "winsize", "iterations", "poly_n", "poly_sigma", "flags")
 
 
-def _need(cfg: Mapping, key: str, where: str):
-    if key not in cfg or cfg[key] is None:
-        raise KeyError(f"{where}: missing key {key!r}")
-    return cfg[key]
+# The sections of conf/flow/*.yaml as build_section reads them (keys, types, ranges); FlowConfig flattens
+# them into the settings the estimators use.
+@dataclass(frozen=True)
+class _Background:
+    box_margin: float
+    border: float
+    sample_points: int
+    min_points: int
+
+
+@dataclass(frozen=True)
+class _Homography:
+    ransac_threshold: float
+    max_iters: int
+    confidence: float
+
+
+@dataclass(frozen=True)
+class _Farneback:
+    pyr_scale: float
+    levels: int
+    winsize: int
+    iterations: int
+    poly_n: int
+    poly_sigma: float
+    flags: int
+
+
+@dataclass(frozen=True)
+class _DisOverrides:
+    """DIS parameters set on top of the preset (each one a cv2 setter, see _DIS_SETTERS); null: the preset's."""
+
+    finest_scale: int | None = None
+    patch_size: int | None = None
+    patch_stride: int | None = None
+    grad_descent_iterations: int | None = None
+    variational_refinement_iterations: int | None = None
+    variational_refinement_alpha: float | None = None
+    variational_refinement_delta: float | None = None
+    variational_refinement_gamma: float | None = None
+    use_mean_normalization: bool | None = None
+    use_spatial_propagation: bool | None = None
+
+
+@dataclass(frozen=True)
+class _Dis:
+    preset: str = setting(check=OneOf(*_DIS_PRESETS))
+    overrides: _DisOverrides | None = None
+
+
+@dataclass(frozen=True)
+class _FlowSection:
+    backend: str = setting(check=OneOf(*BACKENDS))
+    scale: float = setting(check=Range(0, 4, open_lo=True))
+    compensation: str = setting(check=OneOf(*COMPENSATIONS))
+    background: _Background = setting()
+    homography: _Homography = setting()
+    farneback: _Farneback | None = None  # needed by backend=farneback only
+    dis: _Dis | None = None  # needed by backend=dis only
 
 
 @dataclass(frozen=True)
@@ -77,50 +132,33 @@ class FlowConfig:
     dis_overrides: tuple = ()
 
     @classmethod
-    def from_config(cls, cfg) -> FlowConfig:
+    def from_config(cls, cfg, where: str = "flow") -> FlowConfig:
+        """From the ``flow`` section (a mapping); unknown keys, wrong types and values out of range are a
+        ConfigError naming the dotted key (``flow.scale: expected a number, got 'abc'``)."""
         if isinstance(cfg, FlowConfig):
             return cfg
-        c = plain(cfg)
-        where = "flow config"
-        backend = str(_need(c, "backend", where))
-        if backend not in BACKENDS:
-            raise ValueError(f"{where}: backend must be one of {BACKENDS}, got {backend!r}")
-        compensation = str(_need(c, "compensation", where))
-        if compensation not in COMPENSATIONS:
-            raise ValueError(f"{where}: compensation must be one of {COMPENSATIONS}, got {compensation!r}")
-        scale = float(_need(c, "scale", where))
-        if not (0 < scale <= 4 and math.isfinite(scale)):
-            raise ValueError(f"{where}: scale must be in (0, 4], got {scale}")
-        bg = _need(c, "background", where)
-        hom = _need(c, "homography", where)
-        farneback: dict = {}
-        dis_preset, dis_overrides = "", {}
-        if backend == "farneback":
-            fb = _need(c, "farneback", where)
-            farneback = {k: _need(fb, k, f"{where}.farneback") for k in _FARNEBACK_KEYS}
-        else:
-            dis = _need(c, "dis", where)
-            dis_preset = str(_need(dis, "preset", f"{where}.dis"))
-            if dis_preset not in _DIS_PRESETS:
-                raise ValueError(f"{where}.dis: preset must be one of {tuple(_DIS_PRESETS)}, got {dis_preset!r}")
-            dis_overrides = dict(dis.get("overrides") or {})
-            unknown = set(dis_overrides) - set(_DIS_SETTERS)
-            if unknown:
-                known = sorted(_DIS_SETTERS)
-                raise ValueError(f"{where}.dis.overrides: unknown keys {sorted(unknown)}; known: {known}")
+        c = build_section(_FlowSection, plain(cfg), where)
+        used = c.farneback if c.backend == "farneback" else c.dis
+        if used is None:
+            raise MissingKeyError(f"{where}.{c.backend}: missing key {c.backend!r} (backend={c.backend} reads it)")
+        farneback = dataclasses.asdict(c.farneback) if c.backend == "farneback" else {}
+        dis_overrides = {}
+        if c.backend == "dis" and c.dis.overrides is not None:
+            dis_overrides = {k: v for k, v in dataclasses.asdict(c.dis.overrides).items() if v is not None}
+        bg, hom = c.background, c.homography
         return cls(
-            backend=backend,
-            scale=scale,
-            compensation=compensation,
-            box_margin=float(_need(bg, "box_margin", f"{where}.background")),
-            border=float(_need(bg, "border", f"{where}.background")),
-            sample_points=int(_need(bg, "sample_points", f"{where}.background")),
-            min_points=int(_need(bg, "min_points", f"{where}.background")),
-            ransac_threshold=float(_need(hom, "ransac_threshold", f"{where}.homography")),
-            ransac_max_iters=int(_need(hom, "max_iters", f"{where}.homography")),
-            ransac_confidence=float(_need(hom, "confidence", f"{where}.homography")),
+            backend=c.backend,
+            scale=c.scale,
+            compensation=c.compensation,
+            box_margin=bg.box_margin,
+            border=bg.border,
+            sample_points=bg.sample_points,
+            min_points=bg.min_points,
+            ransac_threshold=hom.ransac_threshold,
+            ransac_max_iters=hom.max_iters,
+            ransac_confidence=hom.confidence,
             farneback=tuple(farneback.items()),
-            dis_preset=dis_preset,
+            dis_preset=c.dis.preset if c.backend == "dis" else "",
             dis_overrides=tuple(sorted(dis_overrides.items())),
         )
 

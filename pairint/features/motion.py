@@ -42,8 +42,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pairint.config import plain
-from pairint.features.flow import BoxFlowStats, FlowField, _need
+from pairint.config import OneOf, Range, build_section, plain, setting
+from pairint.features.flow import BoxFlowStats, FlowField
+from pairint.features.person_motion import PersonMotionConfig
 
 FEATURE_NAMES: tuple[str, ...] = (
     "dist_h",
@@ -85,47 +86,82 @@ TRACK_FEATURE_NAMES: tuple[str, ...] = (
 _SYNC_KEYS = ("flow_mean", "flow_std", "aspect", "vertical_dominance")
 
 
-def _pair(values, where: str) -> tuple[float, float]:
-    lo, hi = (float(v) for v in values)
-    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-        raise ValueError(f"{where}: need a finite [low, high] range, got {values!r}")
-    return lo, hi
-
-
 @dataclass(frozen=True)
 class TrackConfig:
     """Parsed ``track`` section of ``conf/features/stage2.yaml``: :meth:`from_config` takes the section
     itself or any config holding it under ``track`` (so Stage 1 can use track motion alone)."""
 
-    window_s: float
-    max_samples: int
-    max_tracks: int
-    forget_s: float
-    min_samples: int
-    min_span_s: float
-    static_speed: float
-    clamp: tuple[float, float]
+    window_s: float = setting(check=Range(0, open_lo=True))
+    max_samples: int = setting(check=Range(2, integer=True))
+    max_tracks: int = setting(check=Range(1, integer=True))
+    forget_s: float = setting()
+    min_samples: int = setting(check=Range(2, integer=True))
+    min_span_s: float = setting()
+    static_speed: float = setting()
+    clamp: tuple[float, float] = setting(check=Range(), ordered=True)
 
     @classmethod
-    def from_config(cls, cfg) -> TrackConfig:
+    def from_config(cls, cfg, where: str = "features") -> TrackConfig:
+        """``where``: the dotted key of the config holding ``track`` (named in errors)."""
         if isinstance(cfg, TrackConfig):
             return cfg
         if isinstance(cfg, Stage2FeatureConfig):
             return cfg.track
         c = plain(cfg)
-        w = "features config: track"
-        if "track" in c:
-            c = plain(c["track"])
-        return cls(
-            window_s=float(_need(c, "window_s", w)),
-            max_samples=int(_need(c, "max_samples", w)),
-            max_tracks=int(_need(c, "max_tracks", w)),
-            forget_s=float(_need(c, "forget_s", w)),
-            min_samples=int(_need(c, "min_samples", w)),
-            min_span_s=float(_need(c, "min_span_s", w)),
-            static_speed=float(_need(c, "static_speed", w)),
-            clamp=_pair(_need(c, "clamp", w), f"{w}.clamp"),
-        )
+        return build_section(cls, plain(c["track"]) if "track" in c else c, f"{where}.track")
+
+
+@dataclass(frozen=True)
+class _VerticalDominance:
+    eps: float
+    max: float
+
+
+@dataclass(frozen=True)
+class _Direction:
+    min_speed: float
+    min_pixels: int
+    min_fraction: float
+    level_ratio: float = setting(check=Range(1, open_lo=True))
+    stride: int = setting()
+
+
+@dataclass(frozen=True)
+class _SyncWeights:  # one per cue of _SYNC_KEYS, in that order
+    flow_mean: float = setting(check=Range(0))
+    flow_std: float = setting(check=Range(0))
+    aspect: float = setting(check=Range(0))
+    vertical_dominance: float = setting(check=Range(0))
+
+
+@dataclass(frozen=True)
+class _SyncNorms:
+    flow_mean: float = setting(check=Range(0, open_lo=True))
+    flow_std: float = setting(check=Range(0, open_lo=True))
+    aspect: float = setting(check=Range(0, open_lo=True))
+    vertical_dominance: float = setting(check=Range(0, open_lo=True))
+
+
+@dataclass(frozen=True)
+class _Synchrony:
+    weights: _SyncWeights
+    norms: _SyncNorms
+
+
+@dataclass(frozen=True)
+class _FeaturesSection:
+    """conf/features/stage2.yaml as build_section reads it; Stage2FeatureConfig flattens it."""
+
+    feature_set: str = setting(key="set", check=OneOf(*FEATURE_SETS))
+    eps: float = setting()
+    clamp: tuple[float, float] = setting(check=Range(), ordered=True)
+    vertical_dominance: _VerticalDominance = setting()
+    direction: _Direction = setting()
+    synchrony: _Synchrony = setting()
+    track: TrackConfig = setting()
+    # read by PersonMotionConfig and the table builders; declared so that their keys are checked too
+    person_motion: PersonMotionConfig | None = None
+    motion: str | None = setting(None, check=OneOf("auto", "flow", "track", "both"))
 
 
 @dataclass(frozen=True)
@@ -148,38 +184,26 @@ class Stage2FeatureConfig:
     track: TrackConfig
 
     @classmethod
-    def from_config(cls, cfg) -> Stage2FeatureConfig:
+    def from_config(cls, cfg, where: str = "features") -> Stage2FeatureConfig:
+        """``where``: the section's dotted key (``features``; Stage 1's ``motion_features``), named in errors."""
         if isinstance(cfg, Stage2FeatureConfig):
             return cfg
-        c = plain(cfg)
-        w = "features config"
-        feature_set = str(_need(c, "set", w))
-        if feature_set not in FEATURE_SETS:
-            raise ValueError(f"{w}: set must be one of {tuple(FEATURE_SETS)}, got {feature_set!r}")
-        vd = _need(c, "vertical_dominance", w)
-        dr = _need(c, "direction", w)
-        sy = _need(c, "synchrony", w)
-        weights, norms = _need(sy, "weights", f"{w}.synchrony"), _need(sy, "norms", f"{w}.synchrony")
-        sync_w = tuple(float(_need(weights, k, f"{w}.synchrony.weights")) for k in _SYNC_KEYS)
-        sync_n = tuple(float(_need(norms, k, f"{w}.synchrony.norms")) for k in _SYNC_KEYS)
-        if min(sync_n) <= 0 or min(sync_w) < 0:
-            raise ValueError(f"{w}.synchrony: norms must be > 0 and weights >= 0, got {sync_n}, {sync_w}")
-        if float(_need(dr, "level_ratio", f"{w}.direction")) <= 1.0:
-            raise ValueError(f"{w}.direction.level_ratio must be > 1")
+        c = build_section(_FeaturesSection, plain(cfg), where)
+        vd, dr, sy = c.vertical_dominance, c.direction, c.synchrony
         return cls(
-            feature_set=feature_set,
-            eps=float(_need(c, "eps", w)),
-            clamp=_pair(_need(c, "clamp", w), f"{w}.clamp"),
-            vdom_eps=float(_need(vd, "eps", f"{w}.vertical_dominance")),
-            vdom_max=float(_need(vd, "max", f"{w}.vertical_dominance")),
-            dir_min_speed=float(_need(dr, "min_speed", f"{w}.direction")),
-            dir_min_pixels=int(_need(dr, "min_pixels", f"{w}.direction")),
-            dir_min_fraction=float(_need(dr, "min_fraction", f"{w}.direction")),
-            level_ratio=float(_need(dr, "level_ratio", f"{w}.direction")),
-            dir_stride=int(_need(dr, "stride", f"{w}.direction")),
-            sync_weights=sync_w,  # type: ignore[arg-type]
-            sync_norms=sync_n,  # type: ignore[arg-type]
-            track=TrackConfig.from_config(c),
+            feature_set=c.feature_set,
+            eps=c.eps,
+            clamp=c.clamp,
+            vdom_eps=vd.eps,
+            vdom_max=vd.max,
+            dir_min_speed=dr.min_speed,
+            dir_min_pixels=dr.min_pixels,
+            dir_min_fraction=dr.min_fraction,
+            level_ratio=dr.level_ratio,
+            dir_stride=dr.stride,
+            sync_weights=tuple(getattr(sy.weights, k) for k in _SYNC_KEYS),  # type: ignore[arg-type]
+            sync_norms=tuple(getattr(sy.norms, k) for k in _SYNC_KEYS),  # type: ignore[arg-type]
+            track=c.track,
         )
 
 

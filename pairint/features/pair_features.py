@@ -121,7 +121,7 @@ class Stage1Featurizer:
         if self.spec.track or self.spec.image_motion:
             if motion_cfg is None:
                 raise ValueError(f"stage 1 features.set={features_cfg.set}: needs the track settings (motion_features)")
-            self.motion_cfg = Stage2FeatureConfig.from_config({**plain(motion_cfg), "set": "both"})
+            self.motion_cfg = Stage2FeatureConfig.from_config({**plain(motion_cfg), "set": "both"}, "motion_features")
         if self.spec.track:
             wanted = list(features_cfg.get("track_columns") or TRACK_FEATURE_NAMES)
             unknown = sorted(set(wanted) - set(TRACK_FEATURE_NAMES))

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pairint.config import plain
+from pairint.config import Range, build_section, plain, setting
 from pairint.features.flow import FlowField, box_rects
 from pairint.features.ground_plane import GroundPlaneEstimator
 
@@ -48,57 +48,31 @@ LIMB_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(PERSON_LIMB_CUES)
 
 @dataclass(frozen=True)
 class PersonMotionConfig:
-    """Parsed ``person_motion`` section of the Stage 2 features config (conf/features/stage2.yaml)."""
+    """Parsed ``person_motion`` section of the Stage 2 features config (conf/features/stage2.yaml); every
+    key has a default, so a partial section is fine."""
 
-    enabled: bool
-    window_s: float
-    body_height_m: float
-    hfov_deg: float
-    min_samples: int
-    min_span_s: float
-    max_speed_mps: float
-    refit_s: float
-    forget_s: float
-    period_s: tuple[float, float]
-    torso_rows: tuple[float, float]
-    stride: int
-    clamp: tuple[float, float]
+    enabled: bool = True
+    window_s: float = setting(1.0, check=Range(0, open_lo=True))
+    body_height_m: float = setting(1.7, check=Range(0, open_lo=True))
+    hfov_deg: float = setting(60.0, check=Range(0, 180, open_lo=True, open_hi=True))
+    min_samples: int = setting(3, check=Range(2, integer=True))
+    min_span_s: float = 0.3
+    max_speed_mps: float = setting(5.0, check=Range(0, open_lo=True))
+    refit_s: float = 1.0
+    forget_s: float = 2.0
+    period_s: tuple[float, float] = setting((0.25, 0.75), ordered=True)
+    torso_rows: tuple[float, float] = setting((0.15, 0.5), ordered=True)
+    stride: int = setting(2, check=Range(1, integer=True))
+    clamp: tuple[float, float] = setting((-10.0, 10.0), ordered=True)
 
     @classmethod
-    def from_config(cls, cfg) -> PersonMotionConfig:
+    def from_config(cls, cfg, where: str = "features") -> PersonMotionConfig:
+        """From the section itself or a config holding it under ``person_motion`` (``where``: that config's
+        dotted key, named in errors)."""
         if isinstance(cfg, PersonMotionConfig):
             return cfg
-        c = plain(cfg) or {}
-        if "person_motion" in c:
-            c = plain(c["person_motion"]) or {}
-        where = "features config: person_motion"
-
-        def get(key, default):
-            return c.get(key, default)
-
-        try:
-            out = cls(
-                enabled=bool(get("enabled", True)), window_s=float(get("window_s", 1.0)),
-                body_height_m=float(get("body_height_m", 1.7)), hfov_deg=float(get("hfov_deg", 60.0)),
-                min_samples=int(get("min_samples", 3)), min_span_s=float(get("min_span_s", 0.3)),
-                max_speed_mps=float(get("max_speed_mps", 5.0)), refit_s=float(get("refit_s", 1.0)),
-                forget_s=float(get("forget_s", 2.0)),
-                period_s=tuple(float(v) for v in get("period_s", [0.25, 0.75])),  # type: ignore[arg-type]
-                torso_rows=tuple(float(v) for v in get("torso_rows", [0.15, 0.5])),  # type: ignore[arg-type]
-                stride=int(get("stride", 2)),
-                clamp=tuple(float(v) for v in get("clamp", [-10.0, 10.0])),  # type: ignore[arg-type]
-            )
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{where}: {exc}") from exc
-        if not (out.window_s > 0 and out.body_height_m > 0 and out.min_samples >= 2 and out.stride >= 1
-                and 0 < out.hfov_deg < 180 and out.max_speed_mps > 0):
-            raise ValueError(f"{where}: need window_s > 0, body_height_m > 0, min_samples >= 2, stride >= 1, "
-                             f"0 < hfov_deg < 180 and max_speed_mps > 0, got {c}")
-        for name in ("period_s", "torso_rows", "clamp"):
-            lo_hi = getattr(out, name)
-            if len(lo_hi) != 2 or not lo_hi[0] < lo_hi[1]:
-                raise ValueError(f"{where}.{name}: need [low, high] with low < high, got {list(lo_hi)}")
-        return out
+        c = plain(cfg) if cfg is not None else {}
+        return build_section(cls, c["person_motion"] if "person_motion" in c else c, f"{where}.person_motion")
 
 
 def symmetric_pair_terms(values: np.ndarray, ia: np.ndarray, ib: np.ndarray) -> np.ndarray:
