@@ -14,6 +14,7 @@ speed / accuracy trade-off; the result is logged).
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time as _time
 from collections import Counter
@@ -31,7 +32,7 @@ from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
 from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
 from pairint.models.checkpoints import PRETRAINED, CheckpointError, load_stage1, load_stage2
 from pairint.models.temporal_smoothing import StreamingPairSmoother
-from pairint.perception.iou_tracker import IouTracker
+from pairint.perception.iou_tracker import IouTracker, TrackerConfig
 
 log = logging.getLogger(__name__)
 
@@ -76,14 +77,7 @@ def _merged_overrides(cfg: DictConfig, overrides: Mapping) -> DictConfig:
 
 # The Pipeline's settings and their ranges (checked when a Pipeline is built; `pairint infer` checks the same
 # keys under ``pipeline.`` right after composing conf/infer.yaml).
-TRACKER_RANGES = {
-    "min_iou": Range(0, 1, open_lo=True, required=True),
-    "confirm_hits": Range(1, integer=True, required=True),
-    "max_misses": Range(0, integer=True, required=True),
-    "velocity_smoothing": Range(0, 1, required=True),
-    "max_tracks": Range(1, integer=True, required=True),
-    "max_center_jump": Range(0),
-}
+TRACKER_RANGES = {f.name: f.metadata["check"] for f in dataclasses.fields(TrackerConfig)}  # declared once, there
 PIPELINE_RANGES = {
     "threshold": Range(0, 1),
     "smoothing_s": Range(0, 3600),

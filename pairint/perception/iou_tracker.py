@@ -15,12 +15,14 @@ its detections past the first ``max_tracks`` are left out, counted and logged, n
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from pairint.config import Range, build_section, setting
 from pairint.data.schema import DataError, invalid_policy
 
 log = logging.getLogger(__name__)
@@ -71,6 +73,18 @@ def _state(box: np.ndarray) -> np.ndarray:
     return np.array([x + w / 2, y + h / 2, w, h], dtype=np.float64)
 
 
+@dataclass(frozen=True)
+class TrackerConfig:
+    """The ``pipeline.tracker`` section of conf/infer.yaml (see :class:`IouTracker`)."""
+
+    min_iou: float = setting(check=Range(0, 1, open_lo=True, required=True))
+    confirm_hits: int = setting(check=Range(1, integer=True, required=True))
+    max_misses: int = setting(check=Range(0, integer=True, required=True))
+    velocity_smoothing: float = setting(check=Range(0, 1, required=True))
+    max_tracks: int = setting(check=Range(1, integer=True, required=True))
+    max_center_jump: float = setting(0.0, check=Range(0))
+
+
 class IouTracker:
     """Online multi-person tracker: ``update(boxes)`` once per frame returns the confirmed track ids.
 
@@ -102,9 +116,10 @@ class IouTracker:
         self.reset()
 
     @classmethod
-    def from_config(cls, cfg, invalid: str = "error", skips=None) -> IouTracker:
-        return cls(float(cfg.min_iou), int(cfg.confirm_hits), int(cfg.max_misses), float(cfg.velocity_smoothing),
-                   int(cfg.max_tracks), float(cfg.max_center_jump), invalid=invalid, skips=skips)
+    def from_config(cls, cfg, invalid: str = "error", skips=None, where: str = "pipeline.tracker") -> IouTracker:
+        """From the ``tracker`` section (keys, types and ranges checked by :class:`TrackerConfig`)."""
+        c = build_section(TrackerConfig, cfg, where)
+        return cls(**dataclasses.asdict(c), invalid=invalid, skips=skips)
 
     def reset(self) -> None:
         self._tracks: list[_Track] = []
