@@ -5,10 +5,13 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from omegaconf import DictConfig, OmegaConf
 
+from pairint.config import ConfigError, Range, build_section, setting
 from pairint.data.schema import INTERACTION_TYPES, DataError
 
 # Bump when the output of the same config changes, so ensure_demo_scenes regenerates old folders.
@@ -26,29 +29,100 @@ SINGLE_KINDS = ("passer", "parallel", "loner", "bench_stranger", "radial", "slow
 EGO_KINDS = ("pan", "forward", "wobble")
 MOVING_MPS = 0.2  # a walker slower than this (a stop-and-go walker pausing) counts as standing in that frame
 
-REQUIRED_KEYS = (
-    "seed preset presets n_scenes frames_per_scene width height render base_fps camera_profiles ego_motion "
-    "pan_deg_s forward_mps wobble_deg wobble_hz groups_per_scene group_size group_types group_spacing_m "
-    "min_group_separation_m conversation_prob stop_go_group_prob pause_s turn_prob singles_per_scene single_kinds "
-    "pass_offset_m loner_offset_m bench_gap_m pair_listing person_height_m walking_speed_mps slow_speed_mps "
-    "lateral_frac occlusion_levels min_box_px near_m texture_px_per_m texture_size_px fog_m jpeg_quality workers"
-).split()
-PROFILE_KEYS = "weight panoramic height_m tilt_deg hfov_deg sizes fps_choices ego_motion_prob ego_kinds distance_m".split()
+Pair = tuple[float, float]  # a [low, high] range drawn from
+IntPair = tuple[int, int]
+
+
+@dataclass(frozen=True)
+class CameraProfile:
+    """One entry of ``data.generator.camera_profiles`` (keys and types; conf/data/demo.yaml explains them)."""
+
+    weight: float
+    panoramic: bool
+    height_m: Pair
+    tilt_deg: Pair
+    hfov_deg: Pair
+    sizes: tuple[IntPair, ...]
+    fps_choices: tuple[float, ...]
+    ego_motion_prob: float
+    ego_kinds: tuple[str, ...]
+    distance_m: Pair
+
+
+@dataclass(frozen=True)
+class BoxNoise:
+    white: float = 0.0
+    drift: float = 0.0
+    drift_s: float = 1.0
+
+
+@dataclass(frozen=True)
+class GeneratorConfig:
+    """``data.generator`` (conf/data/demo.yaml): every key, its type and range. Validation only: the
+    generator reads the plain dict (whose JSON is also the folder's hash, so it is left as written)."""
+
+    seed: int
+    preset: str
+    presets: dict
+    n_scenes: int = setting(check=Range(0, integer=True))
+    frames_per_scene: int = setting(check=Range(1, integer=True))
+    width: int | None = setting()
+    height: int | None = setting()
+    render: bool = setting()
+    base_fps: int = setting()
+    camera_profiles: dict = setting()  # name -> CameraProfile, checked one by one
+    ego_motion: bool = setting()
+    pan_deg_s: Pair = setting()
+    forward_mps: Pair = setting()
+    wobble_deg: Pair = setting()
+    wobble_hz: Pair = setting()
+    groups_per_scene: IntPair = setting()
+    group_size: IntPair = setting(check=Range(2, integer=True))  # a group has at least 2 persons
+    group_types: dict = setting()  # weights per interaction type
+    group_spacing_m: Pair = setting()
+    min_group_separation_m: float = setting()
+    conversation_prob: float = setting()
+    stop_go_group_prob: float = setting()
+    pause_s: Pair = setting()
+    turn_prob: float = setting()
+    singles_per_scene: IntPair = setting()
+    single_kinds: dict = setting()  # weights per kind of lone person
+    pass_offset_m: Pair = setting()
+    loner_offset_m: Pair = setting()
+    bench_gap_m: Pair = setting()
+    pair_listing: dict = setting()  # weights per listing mode
+    person_height_m: Pair = setting()
+    walking_speed_mps: Pair = setting()
+    slow_speed_mps: Pair = setting()
+    lateral_frac: float = setting()
+    occlusion_levels: tuple[float, ...] = setting()
+    min_box_px: float = setting()
+    near_m: float = setting()
+    texture_px_per_m: float = setting()
+    texture_size_px: int = setting()
+    fog_m: float = setting()
+    jpeg_quality: int = setting()
+    workers: int = setting()
+    box_noise: BoxNoise | None = None  # absent in configs written before generator v3: no noise
+
+
+def _checked(cls, section, where: str):
+    """build_section with the generator's own error type."""
+    try:
+        return build_section(cls, section, where)
+    except ConfigError as exc:
+        raise DataError(str(exc)) from None
 
 
 def _params(gen_cfg) -> dict:
     """The generator section as a plain dict, its preset applied (a preset's keys replace the generator's own);
-    a missing or bad key is a DataError naming it."""
-    from omegaconf import DictConfig, OmegaConf
-
+    a missing, unknown or bad key is a DataError naming it."""
     if isinstance(gen_cfg, DictConfig):
         gen_cfg = OmegaConf.to_container(gen_cfg, resolve=True)
     if not isinstance(gen_cfg, Mapping):
         raise DataError(f"data.generator must be a mapping, got {type(gen_cfg).__name__}")
     p = dict(gen_cfg)
-    missing = [k for k in REQUIRED_KEYS if k not in p]
-    if missing:
-        raise DataError(f"data.generator (conf/data/demo.yaml): missing keys {missing}")
+    _checked(GeneratorConfig, p, "data.generator")
     presets = p["presets"]  # kept: applying a preset twice changes nothing
     if p["preset"] not in (presets or {}):
         raise DataError(f"data.generator.preset={p['preset']!r}: not one of data.generator.presets "
@@ -58,8 +132,7 @@ def _params(gen_cfg) -> dict:
     if unknown:
         raise DataError(f"data.generator.presets.{p['preset']}: unknown generator keys {unknown}")
     p.update(chosen)
-    if p["n_scenes"] < 0 or p["frames_per_scene"] < 1:
-        raise DataError("data.generator: need n_scenes >= 0, frames_per_scene >= 1")
+    _checked(GeneratorConfig, p, "data.generator")  # the preset's values, typed and ranged as the generator's
     if (p["width"] is None) != (p["height"] is None) or (p["width"] is not None and min(p["width"], p["height"]) < 16):
         raise DataError(f"data.generator.width/height: both null (sizes from the camera profile) or both >= 16, "
                         f"got {p['width']}x{p['height']}")
@@ -68,9 +141,7 @@ def _params(gen_cfg) -> dict:
         raise DataError("data.generator.camera_profiles: need a non-empty mapping of name -> profile")
     for name, prof in profiles.items():
         where = f"data.generator.camera_profiles.{name}"
-        missing = [k for k in PROFILE_KEYS if k not in prof]
-        if missing:
-            raise DataError(f"{where}: missing keys {missing}")
+        _checked(CameraProfile, prof, where)
         for fps in prof["fps_choices"]:
             if fps <= 0 or p["base_fps"] % fps:
                 raise DataError(f"{where}.fps_choices: {fps} does not divide base_fps={p['base_fps']}")
@@ -96,8 +167,6 @@ def _params(gen_cfg) -> dict:
     bad = set(p["pair_listing"]) - {"both", "lower", "higher"}
     if bad:
         raise DataError(f"data.generator.pair_listing: unknown modes {sorted(bad)}")
-    if min(p["group_size"]) < 2:
-        raise DataError(f"data.generator.group_size: a group has at least 2 persons, got {p['group_size']}")
     return p
 
 
