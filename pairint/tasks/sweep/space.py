@@ -11,7 +11,7 @@ from typing import Any
 import optuna
 from omegaconf import DictConfig, OmegaConf
 
-from pairint.config import conf_dir
+from pairint.config import ConfigError, OneOf, build_section, conf_dir, setting
 
 SWEEP_CONFIG = "sweep"  # conf/sweep.yaml, and the search-space group conf/sweep/
 PARAM_FIELDS = {"type", "low", "high", "log", "step", "choices", "group"}
@@ -65,6 +65,17 @@ class Param:
         return json.loads(value) if self.encoded else value
 
 
+@dataclass(frozen=True)
+class _SpaceSection:
+    """conf/sweep/<name>.yaml as build_section reads it (each ``params`` entry is read by parse_param)."""
+
+    target: str
+    objective: str
+    direction: str = setting(check=OneOf("maximize", "minimize"))
+    monitor: str = setting()
+    params: dict = setting()
+
+
 @dataclass
 class SearchSpace:
     name: str
@@ -80,19 +91,20 @@ class SearchSpace:
         where = conf_dir() / SWEEP_CONFIG / f"{name}.yaml"
         if space_cfg is None:
             raise FileNotFoundError(f"sweep={name}: no search space {where}")
-        raw = OmegaConf.to_container(space_cfg, resolve=True)
-        if raw.get("target") != target:
-            raise ValueError(f"{where}: target is {raw.get('target')!r}, not {target!r}: "
-                             f"use `pairint sweep {raw.get('target')} sweep={name}` or a {target} space")
-        for field in ("objective", "direction", "monitor"):
-            if not raw.get(field):
-                raise ValueError(f"{where}: `{field}` is missing")
-        if raw["direction"] not in ("maximize", "minimize"):
-            raise ValueError(f"{where}: direction={raw['direction']!r}: expected maximize | minimize")
-        if not raw.get("params"):
+        try:
+            raw = build_section(_SpaceSection, space_cfg, SWEEP_CONFIG)
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+        if raw.target != target:
+            raise ValueError(f"{where}: target is {raw.target!r}, not {target!r}: "
+                             f"use `pairint sweep {raw.target} sweep={name}` or a {target} space")
+        for field in ("objective", "monitor"):
+            if not getattr(raw, field):
+                raise ValueError(f"{where}: `{field}` is empty")
+        if not raw.params:
             raise ValueError(f"{where}: `params` is empty: nothing to search")
-        params = [parse_param(key, spec, where) for key, spec in raw["params"].items()]
-        return cls(name, where, target, str(raw["objective"]), str(raw["direction"]), str(raw["monitor"]), params)
+        params = [parse_param(key, spec, where) for key, spec in raw.params.items()]
+        return cls(name, where, target, raw.objective, raw.direction, raw.monitor, params)
 
     def suggest(self, trial: optuna.Trial) -> dict[str, Any]:
         return {p.name: p.suggest(trial) for p in self.params}
