@@ -21,8 +21,8 @@ from pairint.bench.timing import row, timed_ms
 from pairint.bench.workloads import Workload
 from pairint.config import conf_dir, load_config, resolved
 from pairint.features.appearance import build_backbone, extract_person_features
-from pairint.features.flow import dense_flow
-from pairint.features.motion import pair_motion_features
+from pairint.features.flow import FlowConfig, dense_flow
+from pairint.features.motion import Stage2FeatureConfig, pair_motion_features
 from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
 from pairint.features.tables import resolve_motion
 from pairint.inference.pipeline import Pipeline, pipeline_config
@@ -183,7 +183,7 @@ def flow_rows(ctx: BenchContext) -> list[dict]:
     rows = []
     for backend in ctx.cfg.flow_grid.backends:
         for scale in ctx.cfg.flow_grid.scales:
-            fcfg = flow_config_at(str(backend), float(scale))
+            fcfg = FlowConfig.from_config(flow_config_at(str(backend), float(scale)))  # parsed once, not per call
             ms = ctx.timed(lambda i, fcfg=fcfg: dense_flow(ctx.frame(i)[0], ctx.frame(i + 1)[0], fcfg, ctx.frame(i + 1)[1]))
             rows.append(row(f"flow {backend} x{float(scale):g}", ms, f"compensation={fcfg.compensation}"))
     return rows
@@ -201,7 +201,7 @@ def stage2_motion_features_row(ctx: BenchContext) -> list[dict]:
     """Flow-motion pair features on precomputed flow fields (the flow itself is the flow rows' business)."""
     fields = {i: dense_flow(ctx.frame(i)[0], ctx.frame(i + 1)[0], ctx.flow_config, ctx.frame(i + 1)[1])
               for i in range(ctx.n_distinct)}
-    f2cfg = ctx.stage2_features_cfg
+    f2cfg = Stage2FeatureConfig.from_config(ctx.stage2_features_cfg)  # parsed once, as a caller in a loop does
     ms = ctx.timed(lambda i: pair_motion_features(fields[i % len(fields)], ctx.frame(i + 1)[1], ctx.ia, ctx.ib,
                                                   1.0 / ctx.fps, ctx.height, f2cfg))
     return [row(f"stage2 flow-motion features ({len(ctx.ia)} pairs, flow given)", ms,
