@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import math
 import os
 import types
@@ -82,6 +83,7 @@ def load_config(name: str, overrides: list[str] | None = None) -> DictConfig:
             raise FileNotFoundError(f"config={base_file}: no such file")
         cfg = OmegaConf.load(base_file)
         check_renamed(_dotted_keys(cfg), f"config={base_file} (written by an older pairint)")
+        cfg = _with_module_node(cfg)
         if rest:
             cfg = OmegaConf.merge(cfg, _dotlist_for_saved(cfg, rest, base_file))
         check_ranges(cfg, TRAINING_RANGES, where=str(base_file))
@@ -224,9 +226,33 @@ def _dotlist_for_saved(cfg: DictConfig, overrides: list[str], where: Path) -> Di
     return out
 
 
+def _with_module_node(cfg: DictConfig) -> DictConfig:
+    """A Stage 1 / 2 config saved before the LightningModules were built from ``model._target_`` gets the
+    shipped module node of conf/stageN.yaml (its settings read from the saved optim / loss keys)."""
+    stage = cfg.get("stage")
+    model = cfg.get("model")
+    if stage not in (1, 2) or not isinstance(model, DictConfig) or "_target_" in model:
+        return cfg
+    shipped = OmegaConf.to_container(OmegaConf.load(conf_dir() / f"stage{stage}.yaml").model, resolve=False)
+    module = {k: v for k, v in shipped.items() if k not in MODEL_NETWORK_NODES}
+    return OmegaConf.merge(cfg, {"model": module})  # type: ignore[return-value]
+
+
+# model.* nodes holding networks (built by pairint.models.components.build_network), not module settings
+MODEL_NETWORK_NODES = ("net", "relation_net")
+
+
 def save_config(cfg: DictConfig, path: Path) -> None:
-    """Write the resolved config atomically (private ``_`` keys left out)."""
-    atomic_write_text(Path(path), OmegaConf.to_yaml(OmegaConf.create(resolved(cfg))))
+    """Write the resolved config atomically (private ``_`` keys left out). The module settings that follow
+    other keys (``model.lr: ${optim.lr}``) stay interpolations, so that ``config=PATH optim.lr=...`` still
+    reaches the module."""
+    out = resolved(cfg)
+    model = cfg.get("model")
+    if isinstance(model, DictConfig) and isinstance(out.get("model"), dict):
+        for key in model:
+            if OmegaConf.is_interpolation(model, key):
+                out["model"][key] = model._get_node(key)._value()  # the "${...}" text itself
+    atomic_write_text(Path(path), OmegaConf.to_yaml(OmegaConf.create(out)))
 
 
 def plain(cfg) -> dict:
@@ -345,6 +371,8 @@ TRAINING_RANGES: dict[str, Range | OneOf] = {
     "callbacks.early_stopping.patience": Range(0, integer=True),
     "optim.lr": Range(0, open_lo=True),
     "optim.weight_decay": Range(0),
+    "model.lr": Range(0, open_lo=True),  # the module's own (``${optim.lr}`` unless set there)
+    "model.weight_decay": Range(0),
 }
 
 
@@ -387,8 +415,7 @@ def build_section(cls: type, section, where: str):
         section = {}
     if not isinstance(section, Mapping):
         raise ConfigError(f"{where}: expected a mapping such as {{k: v}}, got {section!r}")
-    hints = typing.get_type_hints(cls)
-    fields = {_field_key(f): f for f in dataclasses.fields(cls) if f.init}
+    fields, hints = _section_fields(cls)
     for key in section:
         if str(key) not in fields:
             full = f"{where}.{key}"
@@ -416,6 +443,14 @@ def build_section(cls: type, section, where: str):
             raise ConfigError(f"{full}: need [low, high] with low < high, got {list(value)}")
         kwargs[f.name] = value
     return cls(**kwargs)
+
+
+@functools.cache
+def _section_fields(cls: type) -> tuple[dict[str, dataclasses.Field], dict]:
+    """(config key -> field, attribute -> type) of a section class, worked out once per class: sections are
+    also parsed inside per-frame convenience calls."""
+    fields = {_field_key(f): f for f in dataclasses.fields(cls) if f.init}
+    return fields, typing.get_type_hints(cls)
 
 
 def _allows_none(tp) -> bool:

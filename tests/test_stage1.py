@@ -142,3 +142,32 @@ def test_best_ckpt_is_written_by_lightning_and_loads_weights_only(tiny_demo, tmp
     model = load_stage1(path)
     assert model.threshold == metrics["threshold"]
     assert not list(path.parent.glob(".best.ckpt.*"))  # the temporary file was renamed away
+
+
+def test_lightning_module_is_built_from_the_model_node(tmp_path):
+    """model._target_ names the module; the network and the data's arguments are injected; its settings
+    follow optim / loss, also through a saved config and in a config saved before the node existed."""
+    from omegaconf import OmegaConf
+
+    from pairint.config import save_config
+    from pairint.models.components import build_network
+    from pairint.models.stage1_module import Stage1Module
+    from pairint.training.trainer import build_module
+
+    cfg = load_config("stage1", ["optim.lr=0.005", "loss.gamma=1.5"])
+    net = build_network(cfg.model.net, "model.net", in_dim=5)
+    model = build_module(cfg.model, Stage1Module, net, class_weights=[1.0, 2.0], feature_names=list("abcde"))
+    assert isinstance(model, Stage1Module) and model.net is net
+    assert model.hparams.lr == 0.005 and model.hparams.gamma == 1.5 and model.hparams.feature_names == list("abcde")
+    save_config(cfg, tmp_path / "config.yaml")
+    again = load_config("stage1", [f"config={tmp_path / 'config.yaml'}", "optim.lr=0.002"])
+    assert again.model.lr == 0.002  # the saved module settings still follow optim.lr
+    old = OmegaConf.load(tmp_path / "config.yaml")
+    for key in ("_target_", "lr", "weight_decay", "scheduler", "max_epochs", "gamma"):
+        del old.model[key]  # as written before the module node existed
+    OmegaConf.save(old, tmp_path / "old.yaml")
+    upgraded = load_config("stage1", [f"config={tmp_path / 'old.yaml'}"])
+    assert upgraded.model._target_.endswith("Stage1Module") and upgraded.model.lr == 0.005
+    with pytest.raises(ValueError, match="expected a Stage1Module"):
+        build_module(OmegaConf.merge(cfg.model, {"_target_": "pairint.models.stage2_module.Stage2Module"}),
+                     Stage1Module, build_network(cfg.model.net, "model.net", in_dim=5))

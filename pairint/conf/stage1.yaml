@@ -23,6 +23,15 @@ features:
   track_columns: [track_velocity_diff]
 
 model:
+  # the LightningModule, built by hydra.utils.instantiate with its network (model.net, built first) and the
+  # arguments known only from the data (class weights, feature names) injected; its training settings
+  # follow the optim / loss keys unless set here
+  _target_: pairint.models.stage1_module.Stage1Module
+  lr: ${optim.lr}
+  weight_decay: ${optim.weight_decay}
+  scheduler: ${optim.scheduler}
+  max_epochs: ${trainer.max_epochs}
+  gamma: ${loss.gamma}
   net:                    # any network in pairint.models.components.NETWORKS; in_dim comes from the table
     _target_: pairint.models.components.reweight_mlp.Stage1Net
     in_dim: ???

@@ -25,6 +25,16 @@ features:
   motion: auto              # auto (flow if data.has_frames else track) | flow (dense optical flow) | track (box tracks) | both
 
 model:
+  # the LightningModule, built by hydra.utils.instantiate with its network (model.net, or model.relation_net
+  # with a backbone) and the arguments known only from the data (class weights, feature names, trained
+  # classes) injected; its training settings follow the optim / loss / augment keys unless set here
+  _target_: pairint.models.stage2_module.Stage2Module
+  lr: ${optim.lr}
+  weight_decay: ${optim.weight_decay}
+  scheduler: ${optim.scheduler}
+  max_epochs: ${trainer.max_epochs}
+  gamma: ${loss.gamma}
+  hflip: ${augment.hflip}
   # Registered networks (pairint.models.components.NETWORKS); the sizes marked ??? come from the tables.
   net:                           # backbone=none: geometric-motion features only
     _target_: pairint.models.components.relation_net.GeometricMotionMLP

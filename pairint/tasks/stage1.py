@@ -29,7 +29,7 @@ from pairint.tasks.calibration import fit_calibration
 from pairint.tasks.metrics import GroupEvaluator, best_threshold, expected_calibration_error, pair_scores
 from pairint.training.datamodules import Stage1DataModule
 from pairint.training.mlflow_logging import log_artifacts, log_metrics, mlflow_logger
-from pairint.training.trainer import fit_best, flat_metrics, save_final_checkpoint
+from pairint.training.trainer import build_module, fit_best, flat_metrics, save_final_checkpoint
 
 matplotlib.use("Agg")  # plots are written to files, never shown
 
@@ -143,11 +143,7 @@ def fit_stage1(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: str 
                if cfg.loss.class_weights == "balanced" else None)
     net = build_network(cfg.model.net, "model.net", in_dim=train.x.shape[1])
     net.set_standardisation(torch.as_tensor(train.x.mean(0)), torch.as_tensor(train.x.std(0)))
-    model = Stage1Module(
-        net=net, lr=float(cfg.optim.lr), weight_decay=float(cfg.optim.weight_decay), gamma=float(cfg.loss.gamma),
-        class_weights=weights, feature_names=train.feature_names, scheduler=str(cfg.optim.scheduler),
-        max_epochs=int(cfg.trainer.max_epochs),
-    )
+    model = build_module(cfg.model, Stage1Module, net, class_weights=weights, feature_names=train.feature_names)
     logger = mlflow_logger(cfg, cfg.mlflow.run_name or f"stage1-{cfg.data.name}",
                            tags={"stage": 1, "data": cfg.data.name, "features": cfg.features.set},
                            parent_run_id=parent_run_id)

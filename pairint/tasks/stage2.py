@@ -31,7 +31,7 @@ from pairint.tasks.metrics import GroupEvaluator, matched_groups
 from pairint.tasks.stage1 import stage1_probabilities
 from pairint.training.datamodules import PairTableDataModule
 from pairint.training.mlflow_logging import log_artifacts, log_metrics, mlflow_logger
-from pairint.training.trainer import fit_best, flat_metrics, save_final_checkpoint
+from pairint.training.trainer import build_module, fit_best, flat_metrics, save_final_checkpoint
 
 matplotlib.use("Agg")  # plots are written to files, never shown
 
@@ -85,12 +85,8 @@ def train_stage2(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: st
                             spatial_dim=train.x.shape[1])
     else:
         net = build_network(cfg.model.net, "model.net", in_dim=train.x.shape[1])
-    model = Stage2Module(
-        net=net, lr=float(cfg.optim.lr),
-        weight_decay=float(cfg.optim.weight_decay), gamma=float(cfg.loss.gamma), class_weights=weights,
-        hflip=float(cfg.augment.hflip), scheduler=str(cfg.optim.scheduler), max_epochs=int(cfg.trainer.max_epochs),
-        feature_names=train.feature_names, trained_classes=sorted(int(c) for c in np.unique(train.type)),
-    )
+    model = build_module(cfg.model, Stage2Module, net, class_weights=weights, feature_names=train.feature_names,
+                         trained_classes=sorted(int(c) for c in np.unique(train.type)))
     if train.x.shape[1]:
         model.set_standardisation(torch.as_tensor(train.x.mean(0)), torch.as_tensor(train.x.std(0)))
     tags = {"stage": 2, "data": cfg.data.name, "backbone": cfg.backbone.name, "features": cfg.features.set,

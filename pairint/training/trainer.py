@@ -8,10 +8,12 @@ import shutil
 from pathlib import Path
 
 import lightning as L
+from hydra.errors import InstantiationException
+from hydra.utils import get_class, instantiate
 from lightning.pytorch.callbacks import ModelCheckpoint
 from omegaconf import DictConfig, OmegaConf
 
-from pairint.config import resolved
+from pairint.config import MODEL_NETWORK_NODES, resolved
 from pairint.io import atomic_write
 from pairint.models.checkpoints import read_checkpoint
 from pairint.training.callbacks import killed_on_stop, progress_callbacks
@@ -70,15 +72,28 @@ def make_trainer(cfg: DictConfig, out: Path, logger, monitor: str, extra_callbac
 
 def instantiate_node(node, where: str, **kwargs):
     """``hydra.utils.instantiate(node, **kwargs)`` with an error naming the config key."""
-    from hydra.errors import InstantiationException
-    from hydra.utils import instantiate
-
     if not isinstance(node, DictConfig) or "_target_" not in node:
         raise ValueError(f"{where}: expected a config node with _target_ (see pairint/conf/{where}/)")
     try:
         return instantiate(node, **kwargs)
     except InstantiationException as exc:
         raise ValueError(f"{where}: {str(exc).splitlines()[-1][:400]}") from exc
+
+
+def build_module(model_cfg: DictConfig, expected: type[L.LightningModule], net, **from_data) -> L.LightningModule:
+    """``instantiate(model_cfg)`` (``_target_``: the stage's LightningModule, its settings beside it) with the
+    network ``net`` and the arguments known only from the data (``from_data``: class weights, feature names)
+    injected. The network nodes (model.net, model.relation_net) are built by build_network, never here."""
+    settings = {k: v for k, v in OmegaConf.to_container(model_cfg, resolve=True).items()
+                if k not in MODEL_NETWORK_NODES}
+    target = settings.get("_target_")
+    try:
+        cls = get_class(str(target))
+    except Exception as exc:  # noqa: BLE001 (hydra raises ImportError, ValueError, ... for a bad path)
+        raise ValueError(f"model._target_={target!r}: {str(exc).splitlines()[0][:300]}") from None
+    if not (isinstance(cls, type) and issubclass(cls, expected)):  # the checkpoint loader rebuilds this class
+        raise ValueError(f"model._target_={target!r}: expected a {expected.__name__} (or a subclass)")
+    return instantiate_node(OmegaConf.create(settings), "model", net=net, _convert_="all", **from_data)
 
 
 def configured_callbacks(cfg: DictConfig, monitor: str, mode: str) -> list:
