@@ -171,3 +171,5 @@ def test_lightning_module_is_built_from_the_model_node(tmp_path):
     with pytest.raises(ValueError, match="expected a Stage1Module"):
         build_module(OmegaConf.merge(cfg.model, {"_target_": "pairint.models.stage2_module.Stage2Module"}),
                      Stage1Module, build_network(cfg.model.net, "model.net", in_dim=5))
+    with pytest.raises(ValueError, match=r"model\.lrr: unknown key; did you mean model\.lr\?"):
+        build_module(OmegaConf.merge(cfg.model, {"lrr": 0.1}), Stage1Module, net)

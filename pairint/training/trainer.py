@@ -3,6 +3,7 @@ checkpoint written through Lightning's own ``Trainer.save_checkpoint``."""
 
 from __future__ import annotations
 
+import inspect
 import os
 import shutil
 from pathlib import Path
@@ -13,7 +14,7 @@ from hydra.utils import get_class, instantiate
 from lightning.pytorch.callbacks import ModelCheckpoint
 from omegaconf import DictConfig, OmegaConf
 
-from pairint.config import MODEL_NETWORK_NODES, resolved
+from pairint.config import MODEL_NETWORK_NODES, ConfigError, resolved, suggest_keys
 from pairint.io import atomic_write
 from pairint.models.checkpoints import read_checkpoint
 from pairint.training.callbacks import killed_on_stop, progress_callbacks
@@ -90,9 +91,16 @@ def build_module(model_cfg: DictConfig, expected: type[L.LightningModule], net, 
     try:
         cls = get_class(str(target))
     except Exception as exc:  # noqa: BLE001 (hydra raises ImportError, ValueError, ... for a bad path)
-        raise ValueError(f"model._target_={target!r}: {str(exc).splitlines()[0][:300]}") from None
+        raise ValueError(f"model._target_={target!r}: {' '.join(str(exc).split())[:300]}") from None
     if not (isinstance(cls, type) and issubclass(cls, expected)):  # the checkpoint loader rebuilds this class
         raise ValueError(f"model._target_={target!r}: expected a {expected.__name__} (or a subclass)")
+    # the modules take **legacy_net_args (old checkpoints), so a misspelt setting would land there: name it
+    accepted = {n for n, prm in inspect.signature(cls).parameters.items() if prm.kind is not prm.VAR_KEYWORD}
+    for key in settings:
+        if key != "_target_" and key not in accepted:
+            near = suggest_keys(dict.fromkeys(sorted(accepted - set(from_data) - {"net"})), key)
+            hint = f"; did you mean {' or '.join(f'model.{k}' for k in near)}?" if near else ""
+            raise ConfigError(f"model.{key}: unknown key{hint} ({cls.__name__} takes {sorted(accepted)})")
     return instantiate_node(OmegaConf.create(settings), "model", net=net, _convert_="all", **from_data)
 
 
