@@ -8,6 +8,7 @@ import difflib
 import functools
 import math
 import os
+import re
 import types
 import typing
 from collections.abc import Mapping
@@ -125,15 +126,20 @@ def _is_group_override(o) -> bool:
     return o.package is not None or ("." not in key and (conf_dir() / key).is_dir())
 
 
-def config_keys(cfg, prefix: str = "") -> list[str]:
-    """Every dotted key of a config (mappings and their leaves)."""
+def config_keys(cfg, prefix: str = "", aliases: bool = True) -> list[str]:
+    """Every dotted key of a config (mappings and their leaves); ``aliases=False`` leaves out the keys whose
+    value is only another key (``model.lr: ${optim.lr}``)."""
     out = []
     for k, v in (cfg.items_ex(resolve=False) if isinstance(cfg, DictConfig) else cfg.items()):
         key = f"{prefix}{k}"
-        out.append(key)
+        if aliases or not (isinstance(v, str) and _ALIAS.fullmatch(v)):
+            out.append(key)
         if isinstance(v, (DictConfig, dict)):
-            out += config_keys(v, key + ".")
+            out += config_keys(v, key + ".", aliases)
     return out
+
+
+_ALIAS = re.compile(r"\$\{[\w.]+\}")
 
 
 def suggest_keys(cfg, key: str, n: int = 3) -> list[str]:
@@ -147,7 +153,8 @@ def suggest_keys(cfg, key: str, n: int = 3) -> list[str]:
         return max(difflib.SequenceMatcher(None, key.lower(), k.lower()).ratio(),
                    *(difflib.SequenceMatcher(None, last, w).ratio() for w in words if w))
 
-    scored = sorted(((score(k), k) for k in config_keys(cfg)), key=lambda t: (-t[0], len(t[1])))
+    # an alias is never suggested: the key it follows is the one to set
+    scored = sorted(((score(k), k) for k in config_keys(cfg, aliases=False)), key=lambda t: (-t[0], len(t[1])))
     return [k for s, k in scored[:n] if s >= 0.6]
 
 
