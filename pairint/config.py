@@ -126,6 +126,9 @@ def _is_group_override(o) -> bool:
     return o.package is not None or ("." not in key and (conf_dir() / key).is_dir())
 
 
+_ALIAS = re.compile(r"\$\{[\w.]+\}")  # a value that is only another key: ${optim.lr}
+
+
 def config_keys(cfg, prefix: str = "", aliases: bool = True) -> list[str]:
     """Every dotted key of a config (mappings and their leaves); ``aliases=False`` leaves out the keys whose
     value is only another key (``model.lr: ${optim.lr}``)."""
@@ -137,9 +140,6 @@ def config_keys(cfg, prefix: str = "", aliases: bool = True) -> list[str]:
         if isinstance(v, (DictConfig, dict)):
             out += config_keys(v, key + ".", aliases)
     return out
-
-
-_ALIAS = re.compile(r"\$\{[\w.]+\}")
 
 
 def suggest_keys(cfg, key: str, n: int = 3) -> list[str]:
