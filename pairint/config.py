@@ -502,7 +502,7 @@ def _scalar(value, tp):
     number given as a string, as an environment variable gives it, is read)."""
     if tp is bool:
         return value if isinstance(value, bool) else _MISSING
-    if isinstance(value, bool) or isinstance(value, (list, tuple, Mapping)):
+    if isinstance(value, (bool, list, tuple, Mapping)):
         return _MISSING
     if tp is str:
         return str(value)

@@ -72,7 +72,7 @@ class PersonMotionConfig:
         if isinstance(cfg, PersonMotionConfig):
             return cfg
         c = plain(cfg) if cfg is not None else {}
-        return build_section(cls, c["person_motion"] if "person_motion" in c else c, f"{where}.person_motion")
+        return build_section(cls, c.get("person_motion", c), f"{where}.person_motion")
 
 
 def symmetric_pair_terms(values: np.ndarray, ia: np.ndarray, ib: np.ndarray) -> np.ndarray:
