@@ -3,9 +3,14 @@ overridden on the command line with ``key=value``."""
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
+import functools
 import math
 import os
+import re
+import types
+import typing
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -79,6 +84,7 @@ def load_config(name: str, overrides: list[str] | None = None) -> DictConfig:
             raise FileNotFoundError(f"config={base_file}: no such file")
         cfg = OmegaConf.load(base_file)
         check_renamed(_dotted_keys(cfg), f"config={base_file} (written by an older pairint)")
+        cfg = _with_module_node(cfg)
         if rest:
             cfg = OmegaConf.merge(cfg, _dotlist_for_saved(cfg, rest, base_file))
         check_ranges(cfg, TRAINING_RANGES, where=str(base_file))
@@ -120,14 +126,19 @@ def _is_group_override(o) -> bool:
     return o.package is not None or ("." not in key and (conf_dir() / key).is_dir())
 
 
-def config_keys(cfg, prefix: str = "") -> list[str]:
-    """Every dotted key of a config (mappings and their leaves)."""
+_ALIAS = re.compile(r"\$\{[\w.]+\}")  # a value that is only another key: ${optim.lr}
+
+
+def config_keys(cfg, prefix: str = "", aliases: bool = True) -> list[str]:
+    """Every dotted key of a config (mappings and their leaves); ``aliases=False`` leaves out the keys whose
+    value is only another key (``model.lr: ${optim.lr}``)."""
     out = []
     for k, v in (cfg.items_ex(resolve=False) if isinstance(cfg, DictConfig) else cfg.items()):
         key = f"{prefix}{k}"
-        out.append(key)
+        if aliases or not (isinstance(v, str) and _ALIAS.fullmatch(v)):
+            out.append(key)
         if isinstance(v, (DictConfig, dict)):
-            out += config_keys(v, key + ".")
+            out += config_keys(v, key + ".", aliases)
     return out
 
 
@@ -142,7 +153,8 @@ def suggest_keys(cfg, key: str, n: int = 3) -> list[str]:
         return max(difflib.SequenceMatcher(None, key.lower(), k.lower()).ratio(),
                    *(difflib.SequenceMatcher(None, last, w).ratio() for w in words if w))
 
-    scored = sorted(((score(k), k) for k in config_keys(cfg)), key=lambda t: (-t[0], len(t[1])))
+    # an alias is never suggested: the key it follows is the one to set
+    scored = sorted(((score(k), k) for k in config_keys(cfg, aliases=False)), key=lambda t: (-t[0], len(t[1])))
     return [k for s, k in scored[:n] if s >= 0.6]
 
 
@@ -221,9 +233,33 @@ def _dotlist_for_saved(cfg: DictConfig, overrides: list[str], where: Path) -> Di
     return out
 
 
+def _with_module_node(cfg: DictConfig) -> DictConfig:
+    """A Stage 1 / 2 config saved before the LightningModules were built from ``model._target_`` gets the
+    shipped module node of conf/stageN.yaml (its settings read from the saved optim / loss keys)."""
+    stage = cfg.get("stage")
+    model = cfg.get("model")
+    if stage not in (1, 2) or not isinstance(model, DictConfig) or "_target_" in model:
+        return cfg
+    shipped = OmegaConf.to_container(OmegaConf.load(conf_dir() / f"stage{stage}.yaml").model, resolve=False)
+    module = {k: v for k, v in shipped.items() if k not in MODEL_NETWORK_NODES}
+    return OmegaConf.merge(cfg, {"model": module})  # type: ignore[return-value]
+
+
+# model.* nodes holding networks (built by pairint.models.components.build_network), not module settings
+MODEL_NETWORK_NODES = ("net", "relation_net")
+
+
 def save_config(cfg: DictConfig, path: Path) -> None:
-    """Write the resolved config atomically (private ``_`` keys left out)."""
-    atomic_write_text(Path(path), OmegaConf.to_yaml(OmegaConf.create(resolved(cfg))))
+    """Write the resolved config atomically (private ``_`` keys left out). The module settings that follow
+    other keys (``model.lr: ${optim.lr}``) stay interpolations, so that ``config=PATH optim.lr=...`` still
+    reaches the module."""
+    out = resolved(cfg)
+    model = cfg.get("model")
+    if isinstance(model, DictConfig) and isinstance(out.get("model"), dict):
+        for key in model:
+            if OmegaConf.is_interpolation(model, key):
+                out["model"][key] = model._get_node(key)._value()  # the "${...}" text itself
+    atomic_write_text(Path(path), OmegaConf.to_yaml(OmegaConf.create(out)))
 
 
 def plain(cfg) -> dict:
@@ -249,21 +285,22 @@ def resolved(cfg: DictConfig) -> dict:
 
 
 class Range:
-    """Numbers in [lo, hi] (None: unbounded; ``open_lo``: lo itself excluded), integers only with
-    ``integer``; ``null`` allowed unless ``required``. A list value has every element checked."""
+    """Numbers in [lo, hi] (None: unbounded; ``open_lo`` / ``open_hi``: lo / hi itself excluded), integers
+    only with ``integer``; ``null`` allowed unless ``required``. A list value has every element checked."""
 
     def __init__(self, lo: float | None = None, hi: float | None = None, *, integer: bool = False,
-                 open_lo: bool = False, required: bool = False) -> None:
+                 open_lo: bool = False, open_hi: bool = False, required: bool = False) -> None:
         self.lo, self.hi, self.integer, self.open_lo, self.required = lo, hi, integer, open_lo, required
+        self.open_hi = open_hi
 
     def describe(self) -> str:
         kind = "an integer" if self.integer else "a number"
         if self.lo is not None and self.hi is not None:
-            return f"{kind} in {'(' if self.open_lo else '['}{self.lo:g}, {self.hi:g}]"
+            return f"{kind} in {'(' if self.open_lo else '['}{self.lo:g}, {self.hi:g}{')' if self.open_hi else ']'}"
         if self.lo is not None:
             return f"{kind} {'>' if self.open_lo else '>='} {self.lo:g}"
         if self.hi is not None:
-            return f"{kind} <= {self.hi:g}"
+            return f"{kind} {'<' if self.open_hi else '<='} {self.hi:g}"
         return f"a finite {kind[kind.index(' ') + 1:]}"
 
     def ok(self, value) -> bool:
@@ -276,7 +313,7 @@ class Range:
             return False
         if self.lo is not None and (v < self.lo or (self.open_lo and v == self.lo)):
             return False
-        return self.hi is None or v <= self.hi
+        return self.hi is None or v < self.hi or (v == self.hi and not self.open_hi)
 
 
 class OneOf:
@@ -309,11 +346,19 @@ def check_ranges(cfg, table: Mapping[str, Range | OneOf | tuple], where: str) ->
             if spec.required:
                 raise ValueError(f"{where}: {key} must be {spec.describe()}, got null")
             continue
-        values = list(value) if isinstance(value, (list, tuple)) or OmegaConf.is_list(value) else [value]
-        for v in values:
-            if not spec.ok(v):
-                shown = repr(v) if len(repr(v)) <= 60 else repr(v)[:57] + "..."
-                raise ValueError(f"{where}: {key}={shown} must be {spec.describe()}")
+        problem = range_problem(key, value, spec)
+        if problem:
+            raise ValueError(f"{where}: {problem}")
+
+
+def range_problem(key: str, value, spec: Range | OneOf) -> str | None:
+    """``"key=value must be ..."`` for the first element of ``value`` (a scalar or a list) outside ``spec``."""
+    values = list(value) if isinstance(value, (list, tuple)) or OmegaConf.is_list(value) else [value]
+    for v in values:
+        if not spec.ok(v):
+            shown = repr(v) if len(repr(v)) <= 60 else repr(v)[:57] + "..."
+            return f"{key}={shown} must be {spec.describe()}"
+    return None
 
 
 def _select(cfg: Mapping, key: str):
@@ -333,4 +378,141 @@ TRAINING_RANGES: dict[str, Range | OneOf] = {
     "callbacks.early_stopping.patience": Range(0, integer=True),
     "optim.lr": Range(0, open_lo=True),
     "optim.weight_decay": Range(0),
+    "model.lr": Range(0, open_lo=True),  # the module's own (``${optim.lr}`` unless set there)
+    "model.weight_decay": Range(0),
 }
+
+
+# ------------------------------------------------------------------------------------ structured sections
+# A parsed config section is a frozen dataclass whose fields carry the keys, types and defaults, and whose
+# ``setting(...)`` metadata carries the range. :func:`build_section` is the one parser for all of them, so
+# an unknown key, a wrong type or a value out of range reads the same in every section: one sentence naming
+# the full dotted key.
+
+
+class MissingKeyError(ConfigError, KeyError):
+    """A required key of a structured section is absent (a KeyError too, as the hand parsers raised)."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0])
+
+
+def setting(default=dataclasses.MISSING, *, check: Range | OneOf | None = None, key: str | None = None,
+            ordered: bool = False):
+    """A field of a structured section. ``check``: the Range / OneOf its value (each element of a list)
+    must meet; ``key``: the config key when it is not the attribute's name (``set`` -> ``feature_set``);
+    ``ordered``: a [low, high] pair with low < high. No default: the key is required."""
+    return dataclasses.field(default=default, metadata={"check": check, "key": key, "ordered": ordered})
+
+
+def _field_key(f: dataclasses.Field) -> str:
+    return f.metadata.get("key") or f.name
+
+
+def build_section(cls: type, section, where: str):
+    """``cls`` (a dataclass) from the mapping ``section`` found at dotted key ``where``. Raises
+    :class:`ConfigError` for an unknown key (with the closest keys), a value that does not convert to the
+    field's type, or one outside the field's ``check``; :class:`MissingKeyError` naming every required key
+    absent or null. Nested dataclass fields are built from nested mappings the same way."""
+    if isinstance(section, cls):
+        return section
+    if isinstance(section, DictConfig):
+        section = OmegaConf.to_container(section, resolve=True)
+    if section is None:
+        section = {}
+    if not isinstance(section, Mapping):
+        raise ConfigError(f"{where}: expected a mapping such as {{k: v}}, got {section!r}")
+    fields, hints = _section_fields(cls)
+    for key in section:
+        if str(key) not in fields:
+            full = f"{where}.{key}"
+            near = [f"{where}.{k}" for k in suggest_keys(dict.fromkeys(fields), str(key))]  # scored without the shared prefix
+            hint = f"; did you mean {' or '.join(near)}?" if near else f" (known: {', '.join(fields)})"
+            raise ConfigError(f"{full}: unknown key{hint}")
+    missing = [key for key, f in fields.items()
+               if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+               and (key not in section or (section[key] is None and not _allows_none(hints[f.name])))]
+    if missing:
+        raise MissingKeyError(f"{where}: missing keys {missing}")
+    kwargs = {}
+    for key, f in fields.items():
+        full = f"{where}.{key}"
+        tp = hints[f.name]
+        if key not in section:
+            continue
+        value = _convert(section[key], tp, full)
+        check = f.metadata.get("check")
+        if check is not None and value is not None:
+            problem = range_problem(full, value, check)
+            if problem:
+                raise ConfigError(problem)
+        if f.metadata.get("ordered") and value is not None and not (len(value) == 2 and value[0] < value[1]):
+            raise ConfigError(f"{full}: need [low, high] with low < high, got {list(value)}")
+        kwargs[f.name] = value
+    return cls(**kwargs)
+
+
+@functools.cache
+def _section_fields(cls: type) -> tuple[dict[str, dataclasses.Field], dict]:
+    """(config key -> field, attribute -> type) of a section class, worked out once per class: sections are
+    also parsed inside per-frame convenience calls."""
+    fields = {_field_key(f): f for f in dataclasses.fields(cls) if f.init}
+    return fields, typing.get_type_hints(cls)
+
+
+def _allows_none(tp) -> bool:
+    return tp is typing.Any or type(None) in typing.get_args(tp)
+
+
+_TYPE_WORDS = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
+
+
+def _convert(value, tp, where: str):
+    """``value`` as type ``tp`` (bool, int, float, str, tuple[...], a dataclass, X | None, Any)."""
+    if tp is typing.Any:
+        return value
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin in (typing.Union, types.UnionType):
+        if value is None:
+            return None
+        (inner,) = [a for a in args if a is not type(None)]
+        return _convert(value, inner, where)
+    if dataclasses.is_dataclass(tp):
+        return build_section(tp, value, where)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{where}: expected a list such as [a,b], got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise ConfigError(f"{where}: expected a list of {len(args)} values, got {list(value)!r}")
+        return tuple(_convert(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
+    if origin is dict or tp is dict:
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{where}: expected a mapping such as {{k: v}}, got {value!r}")
+        return dict(value)
+    scalar = _scalar(value, tp)
+    if scalar is _MISSING:
+        raise ConfigError(f"{where}: expected {_TYPE_WORDS[tp]}, got {value!r}")
+    return scalar
+
+
+def _scalar(value, tp):
+    """``value`` as bool / int / float / str, or _MISSING when it is not one (a bool is never a number; a
+    number given as a string, as an environment variable gives it, is read)."""
+    if tp is bool:
+        return value if isinstance(value, bool) else _MISSING
+    if isinstance(value, (bool, list, tuple, Mapping)):
+        return _MISSING
+    if tp is str:
+        return str(value)
+    if isinstance(value, str):
+        try:
+            value = float(value.strip())
+        except ValueError:
+            return _MISSING
+    if tp is float:
+        return float(value)
+    if tp is int:
+        return int(value) if float(value).is_integer() else _MISSING
+    raise TypeError(f"build_section: unsupported field type {tp!r}")

@@ -125,3 +125,51 @@ def test_stage1_learns(tiny_demo, tmp_path):
     distance = metrics["baselines"]["distance"]
     assert metrics["membership_accuracy"] > distance["membership_accuracy"]
     assert metrics["pair_f1"] > distance["pair_f1"]
+
+
+def test_best_ckpt_is_written_by_lightning_and_loads_weights_only(tiny_demo, tmp_path):
+    """best.ckpt comes from Trainer.save_checkpoint (Lightning's keys, no optimizer state) and still carries
+    pairint's kind / format / feature names, so the weights_only loader takes it."""
+    from pairint.models.checkpoints import read_checkpoint
+
+    metrics = train_stage1(load_config("stage1", [*tiny_demo, *fast_training(tmp_path), "mlflow.enabled=false"]))
+    path = tmp_path / "run" / "best.ckpt"
+    ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    assert "loops" in ckpt and "pytorch-lightning_version" in ckpt  # Lightning's own dump_checkpoint
+    assert "optimizer_states" not in ckpt
+    assert ckpt["pairint"]["kind"] == "stage1" and ckpt["pairint"]["format"] == 1
+    assert ckpt["pairint"]["feature_names"] == read_checkpoint(path)["hyper_parameters"]["feature_names"]
+    model = load_stage1(path)
+    assert model.threshold == metrics["threshold"]
+    assert not list(path.parent.glob(".best.ckpt.*"))  # the temporary file was renamed away
+
+
+def test_lightning_module_is_built_from_the_model_node(tmp_path):
+    """model._target_ names the module; the network and the data's arguments are injected; its settings
+    follow optim / loss, also through a saved config and in a config saved before the node existed."""
+    from omegaconf import OmegaConf
+
+    from pairint.config import save_config
+    from pairint.models.components import build_network
+    from pairint.models.stage1_module import Stage1Module
+    from pairint.training.trainer import build_module
+
+    cfg = load_config("stage1", ["optim.lr=0.005", "loss.gamma=1.5"])
+    net = build_network(cfg.model.net, "model.net", in_dim=5)
+    model = build_module(cfg.model, Stage1Module, net, class_weights=[1.0, 2.0], feature_names=list("abcde"))
+    assert isinstance(model, Stage1Module) and model.net is net
+    assert model.hparams.lr == 0.005 and model.hparams.gamma == 1.5 and model.hparams.feature_names == list("abcde")
+    save_config(cfg, tmp_path / "config.yaml")
+    again = load_config("stage1", [f"config={tmp_path / 'config.yaml'}", "optim.lr=0.002"])
+    assert again.model.lr == 0.002  # the saved module settings still follow optim.lr
+    old = OmegaConf.load(tmp_path / "config.yaml")
+    for key in ("_target_", "lr", "weight_decay", "scheduler", "max_epochs", "gamma"):
+        del old.model[key]  # as written before the module node existed
+    OmegaConf.save(old, tmp_path / "old.yaml")
+    upgraded = load_config("stage1", [f"config={tmp_path / 'old.yaml'}"])
+    assert upgraded.model._target_.endswith("Stage1Module") and upgraded.model.lr == 0.005
+    with pytest.raises(ValueError, match="expected a Stage1Module"):
+        build_module(OmegaConf.merge(cfg.model, {"_target_": "pairint.models.stage2_module.Stage2Module"}),
+                     Stage1Module, build_network(cfg.model.net, "model.net", in_dim=5))
+    with pytest.raises(ValueError, match=r"model\.lrr: unknown key; did you mean model\.lr\?"):
+        build_module(OmegaConf.merge(cfg.model, {"lrr": 0.1}), Stage1Module, net)

@@ -27,6 +27,15 @@ features:
   box_columns: [log_center_dist_over_height, log_center_dist_over_width, foot_diff_over_height, abs_log_height_ratio, v_overlap, log_aspect]
 
 model:
+  # the LightningModule, built by hydra.utils.instantiate with its network (model.net, built first) and the
+  # arguments known only from the data (class weights, feature names) injected; its training settings
+  # follow the optim / loss keys unless set here
+  _target_: pairint.models.stage1_module.Stage1Module
+  lr: ${optim.lr}
+  weight_decay: ${optim.weight_decay}
+  scheduler: ${optim.scheduler}
+  max_epochs: ${trainer.max_epochs}
+  gamma: ${loss.gamma}
   net:                    # any network in pairint.models.components.NETWORKS; in_dim comes from the table
     _target_: pairint.models.components.reweight_mlp.Stage1Net
     in_dim: ???

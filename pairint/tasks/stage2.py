@@ -31,7 +31,7 @@ from pairint.tasks.metrics import GroupEvaluator, matched_groups
 from pairint.tasks.stage1 import stage1_probabilities
 from pairint.training.datamodules import PairTableDataModule
 from pairint.training.mlflow_logging import log_artifacts, log_metrics, mlflow_logger
-from pairint.training.trainer import fit_best, flat_metrics, save_lightning_checkpoint
+from pairint.training.trainer import build_module, fit_best, flat_metrics, save_final_checkpoint
 
 matplotlib.use("Agg")  # plots are written to files, never shown
 
@@ -85,12 +85,8 @@ def train_stage2(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: st
                             spatial_dim=train.x.shape[1])
     else:
         net = build_network(cfg.model.net, "model.net", in_dim=train.x.shape[1])
-    model = Stage2Module(
-        net=net, lr=float(cfg.optim.lr),
-        weight_decay=float(cfg.optim.weight_decay), gamma=float(cfg.loss.gamma), class_weights=weights,
-        hflip=float(cfg.augment.hflip), scheduler=str(cfg.optim.scheduler), max_epochs=int(cfg.trainer.max_epochs),
-        feature_names=train.feature_names, trained_classes=sorted(int(c) for c in np.unique(train.type)),
-    )
+    model = build_module(cfg.model, Stage2Module, net, class_weights=weights, feature_names=train.feature_names,
+                         trained_classes=sorted(int(c) for c in np.unique(train.type)))
     if train.x.shape[1]:
         model.set_standardisation(torch.as_tensor(train.x.mean(0)), torch.as_tensor(train.x.std(0)))
     tags = {"stage": 2, "data": cfg.data.name, "backbone": cfg.backbone.name, "features": cfg.features.set,
@@ -102,12 +98,13 @@ def train_stage2(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: st
     logger = mlflow_logger(cfg, cfg.mlflow.run_name or f"stage2-{cfg.data.name}-{cfg.backbone.name}-{cfg.features.set}",
                            tags=tags, parent_run_id=parent_run_id)
     trainer, best = fit_best(cfg, out, model, dm, logger, monitor="val/macro_f1", callbacks=callbacks)
-    if best is None:  # DDP: rank 0 alone writes files and logs
+    final = out / "best.ckpt"
+    if best is None:  # DDP: rank 0 alone writes files and logs; the others join its checkpoint write
+        save_final_checkpoint(trainer, None, final)
         return {}
     best.extra = {"config": resolved(cfg), "feature_names": train.feature_names, "epoch": best.extra.get("epoch"),
                   "cost": model_cost(best, backbone), "weights_source": getattr(backbone, "weights_source", None)}
-    final = out / "best.ckpt"
-    save_lightning_checkpoint(trainer, best, final)
+    save_final_checkpoint(trainer, best, final)
     save_config(cfg, out / "config.yaml")
     metrics = classification_report(best, val)
     metrics.update(split="val", world_size=trainer.world_size, epoch=best.extra["epoch"], **best.extra["cost"])

@@ -3,18 +3,20 @@ checkpoint written through Lightning's own ``Trainer.save_checkpoint``."""
 
 from __future__ import annotations
 
+import inspect
 import os
 import shutil
 from pathlib import Path
 
 import lightning as L
-import torch
+from hydra.errors import InstantiationException
+from hydra.utils import get_class, instantiate
 from lightning.pytorch.callbacks import ModelCheckpoint
 from omegaconf import DictConfig, OmegaConf
 
-from pairint.config import resolved
+from pairint.config import MODEL_NETWORK_NODES, ConfigError, resolved, suggest_keys
 from pairint.io import atomic_write
-from pairint.models.checkpoints import load_module, read_checkpoint
+from pairint.models.checkpoints import read_checkpoint
 from pairint.training.callbacks import killed_on_stop, progress_callbacks
 from pairint.training.mlflow_logging import flatten_params
 
@@ -39,9 +41,14 @@ def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, m
     if keep == "last" or not path:  # the model as fit() left it: the final epoch's, as in last.ckpt
         model.extra["epoch"] = trainer.current_epoch - 1
         return trainer, model
-    kept = load_module(type(model), path)
-    kept.extra["epoch"] = int(read_checkpoint(path)["epoch"])
-    return trainer, kept
+    # the best weights go into the trainer's own module (not a copy), so that save_final_checkpoint can
+    # write it through Trainer.save_checkpoint
+    best = read_checkpoint(path)
+    model.on_load_checkpoint(best)
+    model.load_state_dict(best["state_dict"])
+    model.eval()
+    model.extra["epoch"] = int(best["epoch"])
+    return trainer, model
 
 
 def make_trainer(cfg: DictConfig, out: Path, logger, monitor: str, extra_callbacks=None, mode: str = "max") -> L.Trainer:
@@ -66,15 +73,35 @@ def make_trainer(cfg: DictConfig, out: Path, logger, monitor: str, extra_callbac
 
 def instantiate_node(node, where: str, **kwargs):
     """``hydra.utils.instantiate(node, **kwargs)`` with an error naming the config key."""
-    from hydra.errors import InstantiationException
-    from hydra.utils import instantiate
-
     if not isinstance(node, DictConfig) or "_target_" not in node:
         raise ValueError(f"{where}: expected a config node with _target_ (see pairint/conf/{where}/)")
     try:
         return instantiate(node, **kwargs)
     except InstantiationException as exc:
         raise ValueError(f"{where}: {str(exc).splitlines()[-1][:400]}") from exc
+
+
+def build_module(model_cfg: DictConfig, expected: type[L.LightningModule], net, **from_data) -> L.LightningModule:
+    """``instantiate(model_cfg)`` (``_target_``: the stage's LightningModule, its settings beside it) with the
+    network ``net`` and the arguments known only from the data (``from_data``: class weights, feature names)
+    injected. The network nodes (model.net, model.relation_net) are built by build_network, never here."""
+    settings = {k: v for k, v in OmegaConf.to_container(model_cfg, resolve=True).items()
+                if k not in MODEL_NETWORK_NODES}
+    target = settings.get("_target_")
+    try:
+        cls = get_class(str(target))
+    except Exception as exc:  # noqa: BLE001 (hydra raises ImportError, ValueError, ... for a bad path)
+        raise ValueError(f"model._target_={target!r}: {' '.join(str(exc).split())[:300]}") from None
+    if not (isinstance(cls, type) and issubclass(cls, expected)):  # the checkpoint loader rebuilds this class
+        raise ValueError(f"model._target_={target!r}: expected a {expected.__name__} (or a subclass)")
+    # the modules take **legacy_net_args (old checkpoints), so a misspelt setting would land there: name it
+    accepted = {n for n, prm in inspect.signature(cls).parameters.items() if prm.kind is not prm.VAR_KEYWORD}
+    for key in settings:
+        if key != "_target_" and key not in accepted:
+            near = suggest_keys(dict.fromkeys(sorted(accepted - set(from_data) - {"net"})), key)
+            hint = f"; did you mean {' or '.join(f'model.{k}' for k in near)}?" if near else ""
+            raise ConfigError(f"model.{key}: unknown key{hint} ({cls.__name__} takes {sorted(accepted)})")
+    return instantiate_node(OmegaConf.create(settings), "model", net=net, _convert_="all", **from_data)
 
 
 def configured_callbacks(cfg: DictConfig, monitor: str, mode: str) -> list:
@@ -89,13 +116,19 @@ def configured_callbacks(cfg: DictConfig, monitor: str, mode: str) -> list:
     return out
 
 
-def save_lightning_checkpoint(trainer: L.Trainer, model: L.LightningModule, path: Path) -> None:
-    """Write a loadable Lightning checkpoint of ``model`` (with its pairint extras) atomically."""
-    ckpt = {"state_dict": model.state_dict(), "hyper_parameters": dict(model.hparams),
-            "pytorch-lightning_version": L.__version__, "epoch": trainer.current_epoch,
-            "global_step": trainer.global_step}
-    model.on_save_checkpoint(ckpt)
-    atomic_write(path, lambda p: torch.save(ckpt, p))
+def save_final_checkpoint(trainer: L.Trainer, model: L.LightningModule | None, path: Path) -> None:
+    """Write ``path`` (best.ckpt) through ``Trainer.save_checkpoint``: weights, hyper-parameters and the
+    module's ``on_save_checkpoint`` extras (kind, format, feature names, threshold), no optimizer state.
+
+    Call it on every rank: Lightning writes on rank 0 and waits for the others at its barrier (``model`` is
+    None on the other ranks). Rank 0 writes a temporary file and renames it, so a killed run never leaves
+    a half-written best.ckpt."""
+    if not trainer.is_global_zero:
+        trainer.save_checkpoint(path, weights_only=True)  # writes nothing here: joins rank 0's barrier
+        return
+    if model is not trainer.lightning_module:
+        raise ValueError("save_final_checkpoint: the model is not the trainer's module (Lightning saves that one)")
+    atomic_write(Path(path), lambda tmp: trainer.save_checkpoint(tmp, weights_only=True))
 
 
 def flat_metrics(metrics: dict, prefix: str = "") -> dict:
