@@ -38,7 +38,7 @@ def test_train_then_evaluate_via_cli(tiny_demo, tmp_path):
 
     client = mlflow.MlflowClient(tracking_uri=f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}")
     run_info = client.get_run(val["mlflow_run_id"])
-    assert "model.net.hidden_dims" in run_info.data.params
+    assert "model.net.knots" in run_info.data.params  # the default network (stage1_net=additive)
     assert "best_val/membership_accuracy" in run_info.data.metrics
     arts = {a.path for a in client.list_artifacts(val["mlflow_run_id"])}
     assert {"best.ckpt", "config.yaml", "pr_curve.png"} <= arts

@@ -82,8 +82,8 @@ def test_search_space_encodes_lists_and_rejects_bad_specs():
 
 def test_bad_sweeps_fail_before_any_trial(tiny_demo, tmp_path, monkeypatch):
     ov = [*tiny_demo, *fast_training(tmp_path)]
-    with pytest.raises(ValueError, match="model.net.dropout is searched"):
-        run_sweep("stage1", ["n_trials=1", "model.net.dropout=0.2", *ov])
+    with pytest.raises(ValueError, match="model.net.clamp is searched"):
+        run_sweep("stage1", ["n_trials=1", "model.net.clamp=2.5", *ov])
     with pytest.raises(ValueError, match="target is 'stage2', not 'stage1'"):
         run_sweep("stage1", ["n_trials=1", "sweep=stage2", *ov])
     conf = tmp_path / "conf"
@@ -148,7 +148,7 @@ def test_stage1_sweep_tracks_trials_writes_best_config_and_resumes(tiny_demo, tm
     trial_cfg = OmegaConf.load(out / f"trial_{best.number}" / "config.yaml")
     for key in best.params:
         assert OmegaConf.select(loaded, key) == OmegaConf.select(trial_cfg, key), key
-    assert OmegaConf.select(loaded, "model.net.hidden_dims") == json.loads(best.params["model.net.hidden_dims"])
+    assert OmegaConf.select(loaded, "model.net.knots") == best.params["model.net.knots"]
     assert loaded.data == trial_cfg.data and loaded.trainer == trial_cfg.trainer
     assert not any(str(k).startswith("_") for k in loaded)  # no sweep plumbing in the reusable file
 

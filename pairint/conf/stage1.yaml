@@ -1,6 +1,7 @@
 # Stage 1: pair interaction detection + grouping.  `pairint train stage1 key=value ...`
 defaults:
   - data: demo
+  - stage1_net: additive       # the network, at model.net (conf/stage1_net)
   - features@motion_features: stage2   # track-motion settings shared with Stage 2 (used by geometry+track)
   - trainer: default
   - callbacks: default
@@ -36,18 +37,15 @@ model:
   scheduler: ${optim.scheduler}
   max_epochs: ${trainer.max_epochs}
   gamma: ${loss.gamma}
-  net:                    # any network in pairint.models.components.NETWORKS; in_dim comes from the table
-    _target_: pairint.models.components.reweight_mlp.Stage1Net
-    in_dim: ???
-    hidden_dims: [32, 16]
-    dropout: 0.1
+  # net: the network, from the stage1_net group (conf/stage1_net: additive, the default, or mlp); any network
+  # in pairint.models.components.NETWORKS can be named by model.net._target_
 
 loss:
   gamma: 2.0
   class_weights: balanced # balanced (N / (C N_c) over what the loss sees) | none
 
 optim:
-  lr: 1.0e-3
+  lr: 1.0e-2              # for the additive network; stage1_net=mlp trains best with 1e-3
   weight_decay: 1.0e-4
   scheduler: none         # none | cosine
 
@@ -58,7 +56,7 @@ trainer:                  # conf/trainer/default.yaml: Lightning Trainer argumen
   max_epochs: 40
 
 fit:
-  batch_size: 128
+  batch_size: 1024
   keep: best              # best: the checkpoint with the best val score | last: the final epoch (a refit
                           # on train + val for a fixed number of epochs, as `pairint cv stage2 cv.refit=true`)
 

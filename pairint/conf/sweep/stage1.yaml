@@ -7,9 +7,11 @@ objective: membership_accuracy   # val metrics.json key maximised (scored at the
 direction: maximize
 monitor: val/ap                  # Lightning metric reported each validation epoch to the pruner
 params:
-  model.net.hidden_dims: {type: categorical, choices: [[16, 8], [32, 16], [64, 32], [64, 32, 16]]}
-  model.net.dropout: {type: float, low: 0.0, high: 0.5}
-  optim.lr: {type: float, low: 1.0e-4, high: 1.0e-2, log: true}
+  # the default network (stage1_net=additive); for stage1_net=mlp search model.net.hidden_dims
+  # ({type: categorical, choices: [[16, 8], [32, 16], [64, 32]]}) and model.net.dropout instead
+  model.net.knots: {type: int, low: 5, high: 15}
+  model.net.clamp: {type: float, low: 2.0, high: 4.0}
+  optim.lr: {type: float, low: 1.0e-3, high: 3.0e-2, log: true}
   optim.weight_decay: {type: float, low: 1.0e-6, high: 1.0e-3, log: true}
   loss.gamma: {type: float, low: 1.0, high: 4.0}   # focal; 0 < gamma < 1 gives NaN gradients (FocalLoss)
   # Threshold policy. On val, `membership_accuracy` maximises this objective by construction; `pair_f1`

@@ -1,0 +1,8 @@
+# @package model.net
+# Stage 1 network (the default): a generalised additive model, one piecewise-linear shape function per feature,
+# constant beyond `clamp` standard deviations. No feature interactions and no extrapolation, so it carries
+# over to cameras it never saw (README, cross-domain matrix). `stage1_net=mlp` is the paper's network.
+_target_: pairint.models.components.additive.Stage1Additive
+in_dim: ???       # from the table
+knots: 9
+clamp: 3.0
