@@ -220,7 +220,7 @@ def run(command: str, target: str | None, overrides: list[str], cfg=None) -> dic
 
 # the figures a person wants first; everything else is in the JSON file named below them
 SUMMARY_KEYS = ("membership_accuracy", "group_f1", "pair_f1", "pair_ap", "threshold", "macro_f1", "accuracy", "mpca",
-                "frames", "persons", "groups_seen", "fps_measured", "best_value", "n_trials", "epoch", "mlflow_run_id")
+                "frames", "persons", "groups_seen", "fps_measured", "best_value", "n_trials", "best_epoch", "mlflow_run_id")
 
 
 def short_summary(command: str, result: dict, out: str | None) -> str:

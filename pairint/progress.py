@@ -15,12 +15,18 @@ def interactive() -> bool:
     return os.environ.get("CI", "").lower() not in ("1", "true", "yes") and sys.stderr.isatty()
 
 
+def plural(unit: str) -> str:
+    return unit + ("es" if unit.endswith(("s", "x", "ch", "sh")) else "s")
+
+
 class Progress:
     """``with Progress("stage1 features", total=7, unit="scene") as p: ... p.update()``."""
 
     def __init__(self, desc: str, total: int | None, unit: str = "item", interval_s: float = 5.0,
-                 quiet_s: float = 2.0, enabled: bool = True, stream=None) -> None:
+                 quiet_s: float = 2.0, enabled: bool = True, stream=None, done_line: bool = True) -> None:
         self.desc, self.total, self.unit = desc, total, unit
+        self.done_line = done_line  # False: the caller prints its own summary line when the step ends
+        self.note = ""  # appended to each line (a running loss, the best so far)
         self.interval_s, self.quiet_s = float(interval_s), float(quiet_s)
         self.enabled = enabled
         self.stream = stream
@@ -43,15 +49,21 @@ class Progress:
         elapsed = time.perf_counter() - self._t0
         text = f"[{self.desc}] {self.n}"
         if self.total:
-            text += f"/{self.total} {self.unit}s ({100 * self.n / self.total:.0f}%)"
+            text += f"/{self.total} {plural(self.unit)} ({100 * self.n / self.total:.0f}%)"
             if 0 < self.n < self.total:
                 text += f", ETA {elapsed / self.n * (self.total - self.n):.0f} s"
         else:
-            text += f" {self.unit}s"
-        return f"{text}, {elapsed:.1f} s"
+            text += f" {plural(self.unit)}"
+        text = f"{text}, {elapsed:.1f} s"
+        return f"{text}, {self.note}" if self.note else text
 
-    def update(self, n: int = 1) -> None:
+    def update(self, n: int = 1, note: str | None = None) -> None:
+        """``note``: replaces the text shown after the counts (kept for the next lines)."""
         self.n += n
+        if note is not None:
+            self.note = note
+            if self._bar is not None:
+                self._bar.set_postfix_str(note, refresh=False)
         if not self.enabled:
             return
         if self._bar is not None:
@@ -71,5 +83,11 @@ class Progress:
             self._bar.close()
             self._bar = None
             return
-        if self.enabled and not failed and (self._printed or time.perf_counter() - self._t0 >= self.quiet_s):
+        if self.enabled and self.done_line and not failed and (self._printed or time.perf_counter() - self._t0 >= self.quiet_s):
             self._emit(self.line() + " done")
+
+
+def status(text: str, stream=None) -> None:
+    """One line on stderr before a step that is slow to start (imports, a database opened), so the wait is
+    never silent."""
+    print(text, file=stream or sys.stderr, flush=True)

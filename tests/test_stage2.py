@@ -226,7 +226,9 @@ def test_resuming_from_a_checkpoint_without_class_mask():
     assert new.class_mask.tolist() == [True, True, False]
 
 
-def test_last_checkpoint_is_the_final_epoch_and_resume_continues_from_it(tiny_demo, tmp_path, monkeypatch):
+def test_last_checkpoint_is_the_final_epoch_and_resume_continues_from_it(tiny_demo, tmp_path, monkeypatch, capsys):
+    import re
+
     import torch
 
     from pairint.models.stage2_module import Stage2Module
@@ -239,6 +241,12 @@ def test_last_checkpoint_is_the_final_epoch_and_resume_continues_from_it(tiny_de
     assert main(["train", "stage2", *ov]) == 0
     first = torch.load(last, map_location="cpu", weights_only=False)
     assert first["epoch"] == 3
+    # the summary's best epoch counts from 1, as the per-epoch lines do, and is the checkpointed one
+    best_epoch = json.loads((tmp_path / "run" / "metrics.json").read_text())["best_epoch"]
+    best_saved = torch.load(tmp_path / "run" / "checkpoints" / "best.ckpt", map_location="cpu", weights_only=False)
+    assert best_epoch == best_saved["epoch"] + 1
+    epoch_lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("[stage2] epoch")]
+    assert len(epoch_lines) == 4 and re.search(r"\(epoch (\d+)\)", epoch_lines[-1]).group(1) == str(best_epoch)
     steps_per_epoch = first["global_step"] // 4
     ran = []
     monkeypatch.setattr(Stage2Module, "on_train_epoch_start", lambda self: ran.append(self.current_epoch),

@@ -179,3 +179,28 @@ def validate(record, schema):
     except ImportError:
         return _validate(record, schema)
     jsonschema.validate(record, schema)
+
+
+# ------------------------------------------------------------------------------------------ progress lines
+def test_training_epoch_has_a_heartbeat_with_batch_count_and_loss_and_one_line_per_epoch():
+    import io
+    from types import SimpleNamespace
+
+    import torch
+
+    from pairint.training.callbacks import EpochLine
+
+    log = io.StringIO()
+    # interval 0: every batch prints, so the test does not depend on time
+    line = EpochLine("stage2", "val/macro_f1", stream=log, interval_s=0, quiet_s=0)
+    trainer = SimpleNamespace(is_global_zero=True, current_epoch=2, max_epochs=20, num_training_batches=4,
+                              callback_metrics={"train/loss": torch.tensor(0.5), "val/macro_f1": torch.tensor(0.7)})
+    line.on_train_epoch_start(trainer, None)
+    for i in range(4):
+        line.on_train_batch_end(trainer, None, torch.tensor(0.25 + i), None, i)
+    line.on_train_epoch_end(trainer, None)
+    lines = log.getvalue().strip().splitlines()
+    assert lines[0].startswith("[stage2 epoch 3/20] 1/4 batches (25%)") and lines[0].endswith("loss 0.2500")
+    assert "3/4 batches" in lines[2] and "ETA" in lines[2]
+    assert len(lines) == 5 and "done" not in log.getvalue()  # no "done" line: the epoch line says it
+    assert lines[-1].startswith("[stage2] epoch 3/20") and "best val/macro_f1 0.7000 (epoch 3)" in lines[-1]

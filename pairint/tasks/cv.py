@@ -210,7 +210,7 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
                 for name, scenes in splits.items():  # so the fold's saved config says what it trained on
                     fold.data.splits[name] = scenes
                 fold_metrics = train_stage2(fold, tables=lambda split, s=splits: subset(s[split]), parent_run_id=parent_id)
-                epochs.append(int(fold_metrics["epoch"]) + 1)
+                epochs.append(int(fold_metrics["best_epoch"]))
                 model = load_stage2(Path(fold.out) / "best.ckpt")
                 # scored as `pairint evaluate stage2` scores: with the model's own temporal window
                 raw = stage2_probabilities(model, test)

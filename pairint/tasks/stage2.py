@@ -110,7 +110,9 @@ def train_stage2(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: st
     save_lightning_checkpoint(trainer, best, final)
     save_config(cfg, out / "config.yaml")
     metrics = classification_report(best, val)
-    metrics.update(split="val", world_size=trainer.world_size, epoch=best.extra["epoch"], **best.extra["cost"])
+    # best_epoch counts from 1, as the per-epoch lines do (best.extra["epoch"] is Lightning's 0-based index)
+    metrics.update(split="val", world_size=trainer.world_size, best_epoch=int(best.extra["epoch"]) + 1,
+                   **best.extra["cost"])
     if cfg.get("stage1_checkpoint"):
         metrics["group_activity"] = group_activity(cfg, best, "val", backbone)
     plots = [confusion_plot(np.asarray(metrics["confusion_matrix"]), out / "confusion_matrix.png")]

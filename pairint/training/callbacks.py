@@ -18,6 +18,8 @@ from pathlib import Path
 import lightning as L
 from lightning.pytorch.callbacks import Callback
 
+from pairint.progress import Progress
+
 # signals received by the handlers of stop_signals(), newest last
 _received: list[int] = []
 
@@ -90,19 +92,45 @@ def quiet_terminal() -> bool:
 
 class EpochLine(Callback):
     """After each epoch, one line on stderr: epoch n/N, train and val losses, the monitored val metric, the best
-    so far (and its epoch), and the epoch's seconds."""
+    so far (and its epoch), and the epoch's seconds. Within an epoch, a heartbeat through
+    :class:`pairint.progress.Progress` (a bar on a terminal; in CI or a log, a line at most every
+    ``interval_s``: batch i/n, running loss, ETA), so a long epoch is never silent."""
 
-    def __init__(self, name: str, monitor: str, mode: str = "max", stream=None) -> None:
+    def __init__(self, name: str, monitor: str, mode: str = "max", stream=None, interval_s: float = 5.0,
+                 quiet_s: float = 2.0) -> None:
         self.name, self.monitor, self.mode = name, monitor, mode
         self.stream = stream
+        self.interval_s, self.quiet_s = interval_s, quiet_s
         self.best: float | None = None
         self.best_epoch: int | None = None
         self._t0 = time.perf_counter()
+        self._batches: Progress | None = None
 
     def on_train_epoch_start(self, trainer: L.Trainer, pl_module) -> None:
         self._t0 = time.perf_counter()
+        if trainer.is_global_zero:
+            total = trainer.num_training_batches
+            self._batches = Progress(f"{self.name} epoch {trainer.current_epoch + 1}/{trainer.max_epochs}",
+                                     total=int(total) if total and total != float("inf") else None, unit="batch",
+                                     interval_s=self.interval_s, quiet_s=self.quiet_s, stream=self.stream,
+                                     done_line=False)
+
+    def on_train_batch_end(self, trainer: L.Trainer, pl_module, outputs, batch, batch_idx: int) -> None:
+        if self._batches is None:
+            return
+        loss = outputs.get("loss") if isinstance(outputs, dict) else outputs
+        self._batches.update(1, note=f"loss {float(loss):.4f}" if loss is not None else None)
+
+    def _close_batches(self) -> None:
+        if self._batches is not None:
+            self._batches.close()
+            self._batches = None
+
+    def on_exception(self, trainer: L.Trainer, pl_module, exception: BaseException) -> None:
+        self._close_batches()
 
     def on_train_epoch_end(self, trainer: L.Trainer, pl_module) -> None:
+        self._close_batches()
         if not trainer.is_global_zero:
             return
         m = {k: float(v) for k, v in trainer.callback_metrics.items() if getattr(v, "numel", lambda: 1)() == 1}
