@@ -133,18 +133,52 @@ def _named_file(cfg, key: str, what: str, allow=("pretrained",)) -> None:
         raise FileNotFoundError(f"{key}={value}: no such {what}")
 
 
+def _named_checkpoint(cfg, key: str) -> None:
+    """A checkpoint named by ``key``: its first bytes say whether it can be one (no torch import: fast)."""
+    from omegaconf import OmegaConf  # noqa: PLC0415
+
+    from pairint.io import checkpoint_file_problem  # noqa: PLC0415
+
+    value = OmegaConf.select(cfg, key, default=None)
+    if value in (None, "") or str(value) == "pretrained":
+        return
+    problem = checkpoint_file_problem(Path(str(value)))
+    if problem is not None:
+        raise FileNotFoundError(f"{key}={value}: {problem}")
+
+
+def _openable_video(path: Path) -> None:
+    """A video file OpenCV opens (a frames folder is checked when read); cv2 alone imports in a fraction of a
+    second, unlike the inference stack behind it."""
+    if not path.is_file():
+        return
+    import cv2  # noqa: PLC0415
+
+    capture = cv2.VideoCapture(str(path))
+    try:
+        if not capture.isOpened():
+            raise ValueError(f"input={path}: OpenCV cannot open this video")
+    finally:
+        capture.release()
+
+
 def preflight(command: str, target: str | None, cfg) -> None:
     """Everything that can be checked before any work: the files the config names and, for a backbone,
     that its pretrained weights are found locally (so a missing weight stops before anything is trained)."""
     if command == "infer":
+        _named_checkpoint(cfg, "stage1")
+        _named_checkpoint(cfg, "stage2")
+        if not cfg.get("input"):
+            raise ValueError("no input: give input=VIDEO_FILE_OR_FRAMES_DIR")
         _named_file(cfg, "input", "video file or frames folder")
+        _openable_video(Path(str(cfg.input)))
         if not cfg.get("detector"):
+            if not cfg.get("boxes"):
+                raise ValueError("no boxes: give boxes=FILE (CVML .xml / MOT .txt) or detector=hog|yolo")
             _named_file(cfg, "boxes", "box file")
-        _named_file(cfg, "stage1", "Stage 1 checkpoint")
-        _named_file(cfg, "stage2", "Stage 2 checkpoint")
     if command in ("train", "evaluate", "cv"):
-        _named_file(cfg, "checkpoint", "checkpoint")
-        _named_file(cfg, "stage1_checkpoint", "Stage 1 checkpoint")
+        _named_checkpoint(cfg, "checkpoint")
+        _named_checkpoint(cfg, "stage1_checkpoint")
     backbone = cfg.get("backbone") if command in ("train", "evaluate", "cv") else None
     if backbone is not None and str(backbone.get("name", "none")) != "none":
         _named_file(cfg, "backbone.weights", "backbone weights file")

@@ -136,3 +136,30 @@ def output_dir(path, key: str = "out", create: bool = True) -> Path:
     if not os.access(path, os.W_OK | os.X_OK):
         raise ValueError(f"{key}={path}: the output folder is not writable")
     return path
+
+
+# torch.save writes a zip archive (since torch 1.6); older files are a bare pickle (protocol 2+: byte 0x80)
+TORCH_MAGIC = (b"PK\x03\x04", b"\x80")
+
+
+def checkpoint_file_problem(path: Path) -> str | None:
+    """Why ``path`` cannot be a model file, from its first bytes alone (no torch import, so a wrong file is
+    named in well under a second); None when it may be one. Its contents are checked when it is loaded."""
+    path = Path(path)
+    if not path.is_file():
+        return "no such file" if not path.exists() else "a folder, not a checkpoint file"
+    size = path.stat().st_size
+    if size == 0:
+        return "the file is empty"
+    with open(path, "rb") as fh:
+        head = fh.read(16)
+    if path.suffix == ".safetensors":
+        # 8 bytes little-endian: the JSON header's length, then the header itself
+        header_len = int.from_bytes(head[:8], "little") if len(head) >= 8 else 0
+        if not (head[8:9] == b"{" and 8 + header_len <= size):
+            return "not a pairint safetensors model (no JSON header after its first 8 bytes)"
+        return None
+    if not head.startswith(TORCH_MAGIC):
+        return (f"not a readable PyTorch checkpoint (it starts with {head!r}, not a zip archive or a pickle: "
+                "another kind of file)")
+    return None

@@ -67,7 +67,7 @@ def selected_cases(cfg: DictConfig) -> list[str]:
 def stage1_model(cfg: DictConfig) -> tuple[Stage1Module, str]:
     """The configured Stage 1 checkpoint, else an untrained module of conf/stage1.yaml's architecture."""
     if cfg.get("stage1") and Path(cfg.stage1).is_file():
-        return load_stage1(cfg.stage1), f"checkpoint {cfg.stage1}"
+        return load_stage1(cfg.stage1, key="stage1"), f"checkpoint {cfg.stage1}"
     c = load_config("stage1", [])
     in_dim = len(Stage1Featurizer(c.features, c.get("motion_features")).names)
     model = Stage1Module(net=build_network(c.model.net, "model.net", in_dim=in_dim))
@@ -79,7 +79,7 @@ def stage1_model(cfg: DictConfig) -> tuple[Stage1Module, str]:
 def stage2_model(cfg: DictConfig, backbone: str = "none") -> tuple[Stage2Module, str]:
     """The configured Stage 2 checkpoint (no backbone), else an untrained module with ``backbone``."""
     if backbone == "none" and cfg.get("stage2") and Path(cfg.stage2).is_file():
-        return load_stage2(cfg.stage2), f"checkpoint {cfg.stage2}"
+        return load_stage2(cfg.stage2, key="stage2"), f"checkpoint {cfg.stage2}"
     c = load_config("stage2", [f"backbone={backbone}", *[f"backbone.{k}={v}" for k, v in cfg.backbone_overrides.items()]])
     resolve_motion(c)  # as training does: flow motion where the data has frames
     spatial = len(Stage2Featurizer(c.features, c.flow).names)

@@ -88,7 +88,7 @@ def infer_command(cfg: DictConfig) -> dict:
             raise ValueError(f"input={cfg.input}: cannot tell the frame rate; set fps=...")
         pcfg = pipeline_config(cfg)
         pcfg.fps = fps
-        pipeline = Pipeline(load_stage1(cfg.stage1), load_stage2(cfg.stage2) if cfg.get("stage2") else None, pcfg)
+        pipeline = Pipeline(load_stage1(cfg.stage1, key="stage1"), load_stage2(cfg.stage2, key="stage2") if cfg.get("stage2") else None, pcfg)
         # boxes without track ids (a detector's, or a MOT file of untracked detections) go through the tracker
         retrack = str(cfg.track) == "always" or not tracked
         if str(cfg.track) not in ("auto", "always"):

@@ -14,7 +14,7 @@ from safetensors import SafetensorError, safe_open
 from safetensors.torch import save_file
 from torch.utils.flop_counter import FlopCounterMode
 
-from pairint.io import atomic_write
+from pairint.io import atomic_write, checkpoint_file_problem
 from pairint.models.base_module import PairintModule
 from pairint.models.components.registry import build_network
 from pairint.models.stage1_module import Stage1Module
@@ -28,40 +28,31 @@ class CheckpointError(ValueError):
     """A checkpoint that is missing, unreadable, unsafe or of the wrong kind; the message names the file."""
 
 
-def read_checkpoint(path) -> dict:
+def read_checkpoint(path, key: str = "checkpoint") -> dict:
     """The checkpoint dict of ``path``, read with ``weights_only=True`` (tensors and plain containers only);
-    a ``.safetensors`` file (the shipped models: tensors plus a JSON header) is read without any pickle."""
+    a ``.safetensors`` file (the shipped models: tensors plus a JSON header) is read without any pickle.
+    ``key``: the config key that named the file, as errors show it (``stage1=...``, ``checkpoint=...``)."""
     path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(f"checkpoint={path}: no such file")
-    if path.stat().st_size == 0:
-        raise CheckpointError(f"checkpoint={path}: the file is empty")
+    problem = checkpoint_file_problem(path)
+    if problem is not None:
+        raise CheckpointError(f"{key}={path}: {problem}")
     if path.suffix == ".safetensors":
-        return read_safetensors(path)
-    with open(path, "rb") as fh:
-        head = fh.read(16)
-    if not head.startswith(TORCH_MAGIC):
-        raise CheckpointError(f"checkpoint={path}: not a readable PyTorch checkpoint (it starts with {head!r}, "
-                              "not a zip archive or a pickle: another kind of file)")
+        return read_safetensors(path, key)
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as exc:
         reason = _unpickling_reason(str(exc))
         if "GLOBAL" in reason:  # weights_only refuses any global outside torch's allow-list: foreign or malicious
-            raise CheckpointError(f"checkpoint={path}: refused, it holds objects other than tensors and plain "
+            raise CheckpointError(f"{key}={path}: refused, it holds objects other than tensors and plain "
                                   f"values, whose loading could run code ({reason})") from exc
-        raise CheckpointError(f"checkpoint={path}: not a readable PyTorch checkpoint (truncated or another "
+        raise CheckpointError(f"{key}={path}: not a readable PyTorch checkpoint (truncated or another "
                               f"format: {reason})") from exc
     except Exception as exc:  # noqa: BLE001 (torch.load on junk raises about anything: IndexError, KeyError, ...)
-        raise CheckpointError(f"checkpoint={path}: not a readable PyTorch checkpoint (truncated or another "
+        raise CheckpointError(f"{key}={path}: not a readable PyTorch checkpoint (truncated or another "
                               f"format: {type(exc).__name__})") from exc
     if not isinstance(ckpt, dict) or "state_dict" not in ckpt:
-        raise CheckpointError(f"checkpoint={path}: not a pairint / Lightning checkpoint (no state_dict)")
+        raise CheckpointError(f"{key}={path}: not a pairint / Lightning checkpoint (no state_dict)")
     return ckpt
-
-
-# torch.save writes a zip archive (since torch 1.6); older files are a bare pickle (protocol 2+: byte 0x80)
-TORCH_MAGIC = (b"PK\x03\x04", b"\x80")
 
 
 def _unpickling_reason(message: str) -> str:
@@ -76,7 +67,7 @@ def _unpickling_reason(message: str) -> str:
 HEADER_KEY = "pairint"  # the safetensors metadata entry holding the JSON header
 
 
-def read_safetensors(path: Path) -> dict:
+def read_safetensors(path: Path, key: str = "checkpoint") -> dict:
     """A checkpoint dict from a safetensors file: its tensors, and hyper-parameters and pairint extras from
     the JSON header."""
     try:
@@ -84,10 +75,10 @@ def read_safetensors(path: Path) -> dict:
             header = json.loads((f.metadata() or {})[HEADER_KEY])
             state = {k: f.get_tensor(k) for k in f.keys()}
     except (KeyError, json.JSONDecodeError, SafetensorError, OSError, ValueError) as exc:
-        raise CheckpointError(f"checkpoint={path}: not a pairint safetensors model (needs tensors and a "
+        raise CheckpointError(f"{key}={path}: not a pairint safetensors model (needs tensors and a "
                               f"'{HEADER_KEY}' JSON header: {type(exc).__name__})") from exc
     if not isinstance(header, dict) or not isinstance(header.get("hyper_parameters"), dict):
-        raise CheckpointError(f"checkpoint={path}: its '{HEADER_KEY}' header has no hyper_parameters")
+        raise CheckpointError(f"{key}={path}: its '{HEADER_KEY}' header has no hyper_parameters")
     return {"state_dict": state, "hyper_parameters": header["hyper_parameters"], "pairint": header.get("pairint", {}),
             "epoch": header.get("epoch")}
 
@@ -113,24 +104,25 @@ def checkpoint_kind(ckpt: dict) -> str | None:
     return None
 
 
-def load_module(cls: type[M], path, strict: bool = True) -> M:
-    """Build ``cls`` from the file's hyper-parameters and load its weights and pairint extras, in eval mode."""
-    ckpt = read_checkpoint(path)
+def load_module(cls: type[M], path, strict: bool = True, key: str = "checkpoint") -> M:
+    """Build ``cls`` from the file's hyper-parameters and load its weights and pairint extras, in eval mode
+    (``key``: the config key that named the file, for the errors)."""
+    ckpt = read_checkpoint(path, key)
     kind = checkpoint_kind(ckpt)
     if kind != cls.KIND:
         hint = {"stage1": "pairint train stage1", "stage2": "pairint train stage2"}.get(kind or "", "")
-        raise CheckpointError(f"checkpoint={path}: a {kind or 'unknown'} checkpoint where a {cls.KIND} one is "
+        raise CheckpointError(f"{key}={path}: a {kind or 'unknown'} checkpoint where a {cls.KIND} one is "
                               f"needed{f' (it was written by `{hint}`)' if hint else ''}")
     version = int((ckpt.get("pairint") or {}).get("format", 1))
     if version > PairintModule.FORMAT:
-        raise CheckpointError(f"checkpoint={path}: format {version} is newer than this pairint reads "
+        raise CheckpointError(f"{key}={path}: format {version} is newer than this pairint reads "
                               f"({PairintModule.FORMAT}); upgrade pairint")
     hparams = dict(ckpt.get("hyper_parameters") or {})
     net_cfg = hparams.pop("net", None)
     try:
         # the net's saved config names a registered network, or the file refused; files without one
         # (written before networks were injected) rebuild the default network from their old hparams
-        net = build_network(net_cfg, where=f"checkpoint={path}: hyper_parameters.net") if net_cfg is not None else None
+        net = build_network(net_cfg, where=f"{key}={path}: hyper_parameters.net") if net_cfg is not None else None
     except ValueError as exc:
         raise CheckpointError(str(exc)) from exc
     try:
@@ -138,7 +130,7 @@ def load_module(cls: type[M], path, strict: bool = True) -> M:
         model.on_load_checkpoint(ckpt)
         model.load_state_dict(ckpt["state_dict"], strict=strict)
     except (TypeError, RuntimeError, KeyError, ValueError) as exc:
-        raise CheckpointError(f"checkpoint={path}: does not fit this version's {cls.KIND} model "
+        raise CheckpointError(f"{key}={path}: does not fit this version's {cls.KIND} model "
                               f"({str(exc).splitlines()[0][:300]})") from exc
     model.eval()
     model.checkpoint_file = str(path)  # named in the pipeline's feature-set check
@@ -162,12 +154,12 @@ def checkpoint_path(path, kind: str) -> Path:
     return shipped
 
 
-def load_stage1(path) -> Stage1Module:
-    return load_module(Stage1Module, checkpoint_path(path, "stage1"))
+def load_stage1(path, key: str = "checkpoint") -> Stage1Module:
+    return load_module(Stage1Module, checkpoint_path(path, "stage1"), key=key)
 
 
-def load_stage2(path) -> Stage2Module:
-    return load_module(Stage2Module, checkpoint_path(path, "stage2"))
+def load_stage2(path, key: str = "checkpoint") -> Stage2Module:
+    return load_module(Stage2Module, checkpoint_path(path, "stage2"), key=key)
 
 
 def stage1_cost(model: Stage1Module) -> dict:

@@ -217,7 +217,7 @@ def group_activity(cfg: DictConfig, model: Stage2Module, split: str, backbone=No
     """Group activity by majority vote of Stage 2 pair types, over the groups PREDICTED by Stage 1 (end to
     end; a true group counts as right only if a predicted group matches it at IoU >= 0.5 and gets its type)
     and over the true groups (Stage 2 alone)."""
-    s1 = load_stage1(cfg.stage1_checkpoint)
+    s1 = load_stage1(cfg.stage1_checkpoint, key="stage1_checkpoint")
     s1_cfg = load_config("stage1", [])
     s1_cfg.data, s1_cfg.cache = cfg.data, cfg.cache
     if "features" in s1.extra.get("config", {}):

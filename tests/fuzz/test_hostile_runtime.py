@@ -109,7 +109,7 @@ def broken_checkpoints(good: Path, d: Path) -> dict[str, tuple[Path, str]]:
     junk.write_bytes(b"\xff" * 64)
     out["safetensors-junk"] = (junk, "not a pairint safetensors model")
     out["missing"] = (d / "no" / "such.ckpt", "no such file")
-    out["folder"] = (d, "no such file")
+    out["folder"] = (d, "a folder, not a checkpoint file")
     return out
 
 
@@ -126,6 +126,29 @@ def test_a_broken_checkpoint_is_one_sentence_naming_it(case, ckpts, clip, tmp_pa
     assert main(["infer", *given, f"stage1={ckpts['stage1']}", f"stage2={path}"]) == 2
     err = capsys.readouterr().err
     assert err.count(str(path)) == 2 and "Traceback" not in err  # each message names the file
+    assert f"stage1={path}: " in err and f"stage2={path}: " in err  # by the key the user typed
+
+
+def cli_without_torch(args: list[str]) -> tuple[list[str], str]:
+    """``main(args)`` in a fresh interpreter: (its exit code and whether torch got imported, its stderr)."""
+    code = f"import sys; from pairint.cli import main; rc = main({args!r}); print(rc, 'torch' in sys.modules)"
+    env = {**os.environ, "PYTHONPATH": str(REPO), "CI": "true"}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
+    return done.stdout.split(), done.stderr.strip()
+
+
+def test_infer_checks_every_named_file_before_any_heavy_import(clip, tmp_path):
+    # each answer comes before torch is imported: that is what makes it take well under a second (speed
+    # itself is not asserted in a unit test); a text file as checkpoint is named before the missing boxes
+    readme = REPO / "README.md"
+    cases = [([f"stage1={readme}"], f"stage1={readme}: not a readable PyTorch checkpoint (it starts with b'# pairint"),
+             (["stage1=pretrained"], "no boxes: give boxes=FILE (CVML .xml / MOT .txt) or detector=hog|yolo"),
+             ([f"boxes={clip[1]}", f"input={readme}"], f"input={readme}: OpenCV cannot open this video"),
+             ([f"boxes={tmp_path / 'none.txt'}"], f"boxes={tmp_path / 'none.txt'}: no such box file")]
+    for given, message in cases:
+        (rc, torch_loaded), err = cli_without_torch(["infer", f"input={clip[0]}", *given, f"out={tmp_path / 'o'}"])
+        assert (rc, torch_loaded) == ("2", "False"), err
+        assert err.startswith(f"pairint infer: error: {message}") and len(err.splitlines()) == 1, err
 
 
 def test_renamed_features_in_a_checkpoint_are_named(tmp_path):
