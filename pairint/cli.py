@@ -20,6 +20,7 @@ import logging
 import re
 import shutil
 import sys
+import textwrap
 from pathlib import Path
 
 COMMANDS = {
@@ -52,23 +53,41 @@ def config_name(command: str, target: str | None) -> str:
 _TOP = re.compile(r"^(?P<key>[A-Za-z_][\w@]*):(?P<value>[^#]*?)\s*(?:#\s?(?P<comment>.*))?$")
 _CHILD = re.compile(r"^  (?P<key>[A-Za-z_]\w*):(?P<value>[^#]*?)\s*(?:#\s?(?P<comment>.*))?$")
 _GROUP = re.compile(r"^  - (?P<group>[\w@]+):\s*(?P<choice>[^#\s]+)\s*(?:#\s?(?P<comment>.*))?$")
+_COMMENT_ONLY = re.compile(r"^(?P<indent>\s+)#\s?(?P<text>.*)$")
 
 
-def keys_help(name: str) -> str:
-    """The main keys of conf/<name>.yaml, one line each (default and the file's own comment), its config
-    groups with their choices, and an example: read from the YAML text itself so that it cannot drift."""
+def _comments_joined(lines: list[str]) -> list[str]:
+    """The YAML lines with each comment's continuation lines (a ``#`` in the same column on the lines right
+    below) joined onto it, so that a key's help is its whole sentence, not its first line."""
+    out: list[str] = []
+    column = None  # where the last key line's comment starts
+    for line in lines:
+        m = _COMMENT_ONLY.match(line)
+        if m and out and column is not None and len(m.group("indent")) == column:
+            out[-1] = f"{out[-1].rstrip()} {m.group('text').strip()}"
+            continue
+        out.append(line)
+        at = line.find("#")
+        column = at if at > 0 and line[:at].strip() else None
+    return out
+
+
+def config_help(name: str) -> tuple[str | None, str]:
+    """(the example command of conf/<name>.yaml's header comment, its main keys: one entry each with the
+    default and the file's own comment, wrapped, and its config groups with their choices). Read from the
+    YAML text itself so that it cannot drift."""
     from pairint.config import conf_dir  # noqa: PLC0415  (hydra: only when help is asked for)
 
     path = conf_dir() / f"{name}.yaml"
     if not path.is_file():
-        return ""
-    lines = path.read_text().splitlines()
-    head = " ".join(line.lstrip("# ").strip() for line in lines[:6] if line.startswith("#"))
+        return None, ""
+    raw = path.read_text().splitlines()
+    head = " ".join(line.lstrip("# ").strip() for line in raw[:6] if line.startswith("#"))
     found = re.search(r"`(pairint [^`]+)`", head)
     example = re.sub(r"\s+", " ", found.group(1)) if found else None
     rows: list[tuple[str, str]] = []
     section = None
-    for line in lines:
+    for line in _comments_joined(raw):
         if m := _GROUP.match(line):
             group = m.group("group")
             folder = conf_dir() / group.split("@")[0]
@@ -83,35 +102,53 @@ def keys_help(name: str) -> str:
             continue
         if section and (m := _CHILD.match(line)) and m.group("comment") and m.group("value").strip():
             rows.append((f"{section}.{m.group('key')}={_short(m.group('value').strip())}", m.group("comment")))
-    width = min(44, max((len(k) for k, _ in rows), default=0))
-    body = "\n".join(f"  {k:<{width}}  {c}".rstrip() for k, c in rows)
-    text = f"main keys of conf/{name}.yaml (key=default  what it is; any nested key works as a.b.c=value):\n{body}"
-    if example:
-        text += f"\n\nexample:\n  {example}"
-    return text
+    width = min(40, max((len(k) for k, _ in rows), default=0))
+    # wrapped to the terminal (COLUMNS), never cut: a comment is a sentence
+    columns = max(60, shutil.get_terminal_size((100, 24)).columns - 2)
+    body = []
+    for key, comment in rows:
+        if not comment:
+            body.append(f"  {key}")
+            continue
+        text = textwrap.wrap(comment, max(20, columns - width - 4), break_on_hyphens=False) or [""]
+        first = f"  {key:<{width}}  {text[0]}" if len(key) <= width else f"  {key}\n  {'':<{width}}  {text[0]}"
+        body.append("\n".join([first, *(f"  {'':<{width}}  {t}" for t in text[1:])]))
+    keys = (f"main keys of conf/{name}.yaml (key=default  what it is; any nested key works as a.b.c=value):\n"
+            + "\n".join(body))
+    return example, keys
 
 
 def _short(value: str) -> str:
     return value if len(value) <= 30 else value[:27] + "..."
 
 
-def _epilog(command: str, targets) -> str:
-    names = [config_name(command, t) for t in (targets or [None])]
-    if command == "sweep":
-        names = ["sweep"]
-    return "\n\n".join(h for h in dict.fromkeys(keys_help(n) for n in names) if h)
+def _command_help(command: str, targets) -> tuple[str, str]:
+    """(the examples, shown right under the usage line; the main keys of each config the command reads)."""
+    names = ["sweep"] if command == "sweep" else [config_name(command, t) for t in (targets or [None])]
+    examples, keys = [], []
+    for name in dict.fromkeys(names):
+        example, text = config_help(name)
+        if example:  # a long one wrapped like a shell line continued
+            columns = max(60, shutil.get_terminal_size((100, 24)).columns - 2)
+            examples.append(" \\\n".join(textwrap.wrap(example, columns - 6, initial_indent="  ",
+                                                          subsequent_indent="      ", break_on_hyphens=False)))
+        if text:
+            keys.append(text)
+    return ("example:\n" + "\n".join(examples) if examples else ""), "\n\n".join(keys)
 
 
-def build_parser(command_help: str | None = None) -> argparse.ArgumentParser:
-    """``command_help``: the subcommand whose key list goes into its --help (read from conf/ only then)."""
+def build_parser(command_help: str | None = None, help_target: str | None = None) -> argparse.ArgumentParser:
+    """``command_help``: the subcommand whose key list goes into its --help (read from conf/ only then);
+    ``help_target``: its target when given (`train stage2 --help` lists Stage 2's keys alone)."""
     p = argparse.ArgumentParser(prog="pairint", description="Who is together with whom, and how, around a robot.",
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
     p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     for name, (help_text, targets) in COMMANDS.items():
-        sp = sub.add_parser(name, help=help_text, description=help_text,
-                            formatter_class=argparse.RawDescriptionHelpFormatter,
-                            epilog=_epilog(name, targets) if name == command_help else None)
+        shown = [help_target] if targets and help_target in targets else targets
+        examples, keys = _command_help(name, shown) if name == command_help else ("", None)
+        sp = sub.add_parser(name, help=help_text, description=f"{help_text}\n\n{examples}".strip(),
+                            formatter_class=argparse.RawDescriptionHelpFormatter, epilog=keys)
         if targets:
             sp.add_argument("target", choices=targets)
         sp.add_argument("overrides", nargs="*", metavar="key=value",
@@ -325,7 +362,8 @@ def main(argv: list[str] | None = None) -> int:
         flags = [a for a in argv[cmd_at + 1:] if a in ("--check", "--json")]
         argv = argv[:cmd_at + 1] + flags + [a for a in argv[cmd_at + 1:] if a not in ("--check", "--json")]
     wants_help = next((a for a in argv if a in COMMANDS), None) if any(a in ("-h", "--help") for a in argv) else None
-    args = build_parser(wants_help).parse_args(argv)
+    help_target = next((a for a in argv if any(a in (t or []) for _, t in COMMANDS.values())), None)
+    args = build_parser(wants_help, help_target if wants_help else None).parse_args(argv)
     if not args.command:
         build_parser().print_help()
         return 0

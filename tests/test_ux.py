@@ -68,6 +68,22 @@ def test_help_lists_every_main_key_of_the_config_with_an_example():
     assert "example:\n  pairint infer input=" in out
 
 
+def test_help_wraps_whole_comments_and_shows_the_example_first():
+    done = subprocess.run([sys.executable, "-m", "pairint.cli", "train", "stage1", "--help"], capture_output=True,
+                          text=True, env={**ENV, "COLUMNS": "100"}, timeout=60)
+    out = done.stdout
+    assert out.index("example:\n  pairint train stage1") < out.index("main keys of conf/stage1.yaml")
+    assert "conf/stage2.yaml" not in out  # the target asked about, alone
+    assert max(len(line) for line in out.splitlines()) <= 100
+    # a comment continued on the YAML lines below its key is shown whole, wrapped, not cut at its first line
+    keep_line = next(ln for ln in (REPO / "pairint/conf/stage1.yaml").read_text().splitlines() if "keep: best" in ln)
+    continued = next(ln for ln in (REPO / "pairint/conf/stage1.yaml").read_text().splitlines()[1:]
+                     if ln.strip().startswith("# on train + val"))
+    flat = " ".join(out.split())
+    whole = " ".join(f"{keep_line.split('# ', 1)[1]} {continued.strip()[2:]}".split())
+    assert f"fit.keep=best {whole}" in flat
+
+
 def test_failed_command_leaves_no_empty_output_folder(tmp_path):
     out = tmp_path / "new" / "run"
     assert main(["train", "stage2", f"stage1_checkpoint={tmp_path / 'no.ckpt'}", f"out={out}"]) == 2

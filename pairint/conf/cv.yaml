@@ -1,4 +1,4 @@
-# `pairint cv stage2 [key=value ...]`: leave-one-scene-out cross-validation of Stage 2 over the dev scenes
+# `pairint cv stage2 [data=caviar data.root=DIR features=motion] [key=value ...]`: leave-one-scene-out cross-validation of Stage 2 over the dev scenes
 # (data.splits.train + data.splits.val). Every dev scene with typed pairs is the test fold once; the other dev
 # scenes train (early stopping on data.splits.val less the test scene); predictions are pooled, then scored.
 defaults:

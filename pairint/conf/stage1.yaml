@@ -1,4 +1,4 @@
-# Stage 1: pair interaction detection + grouping.  `pairint train stage1 key=value ...`
+# Stage 1: pair interaction detection + grouping.  `pairint train stage1 [data=caviar data.root=DIR] [features.set=geometry] out=DIR`
 defaults:
   - data: demo
   - features@motion_features: stage2   # track-motion settings shared with Stage 2 (used by geometry+track)
