@@ -15,6 +15,7 @@ STAGE2_DIR = runs/$(DATA)/stage2$(if $(filter none,$(BACKBONE)),,-$(BACKBONE))
 STAGE1   ?= runs/$(DATA)/stage1/best.ckpt
 STAGE2   ?= $(STAGE2_DIR)/best.ckpt
 UI_WORKERS ?= 1
+UI_PORT  ?= 5000
 
 .DEFAULT_GOAL := help
 .PHONY: pretrained transfer help setup test test-all fuzz demo train train-stage1 train-stage2 ablation cv sweep ui infer bench clean-cache
@@ -60,8 +61,8 @@ cv: ## leave-one-scene-out cross-validation of Stage 2 on DATA (dev scenes = tra
 sweep: ## Optuna search: make sweep STAGE=1 TRIALS=20
 	$(PAIRINT) sweep stage$(STAGE) n_trials=$(TRIALS) data=$(DATA) $(ARGS)
 
-ui: ## MLflow UI on the project's store at http://127.0.0.1:5000 (UI_WORKERS=1: one server worker is enough locally)
-	.venv/bin/mlflow ui --backend-store-uri sqlite:///mlruns/mlflow.db --host 127.0.0.1 --port 5000 --workers $(UI_WORKERS)
+ui: ## MLflow UI on the project's store at http://127.0.0.1:5000 (one process, no job executors: answers in seconds)
+	$(PY) scripts/mlflow_ui.py --store sqlite:///mlruns/mlflow.db --host 127.0.0.1 --port $(UI_PORT) --workers $(UI_WORKERS)
 
 infer: ## run STAGE1= / STAGE2= checkpoints (default: those of DATA and BACKBONE) on VIDEO with BOXES (or ARGS=detector=hog) into runs/infer
 	$(PAIRINT) infer input=$(VIDEO) boxes=$(BOXES) stage1=$(STAGE1) stage2=$(STAGE2) out=runs/infer $(ARGS)
