@@ -8,6 +8,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from pathlib import Path
 
 
 def interactive() -> bool:
@@ -91,3 +92,21 @@ def status(text: str, stream=None) -> None:
     """One line on stderr before a step that is slow to start (imports, a database opened), so the wait is
     never silent."""
     print(text, file=stream or sys.stderr, flush=True)
+
+
+def pairint_command() -> str:
+    """How to run pairint again from this shell, for the commands a run prints: ``pairint`` when that name on
+    PATH is the executable running now, else that executable's path (``.venv/bin/pairint`` after `make setup`
+    without an activated venv, as the README runs it)."""
+    import shutil  # noqa: PLC0415
+
+    argv0 = Path(sys.argv[0])
+    running = argv0 if argv0.name == "pairint" else Path(sys.executable).with_name("pairint")
+    if not running.is_file():
+        return "pairint"
+    on_path = shutil.which("pairint")
+    if on_path and Path(on_path).resolve() == running.resolve():
+        return "pairint"
+    here = Path.cwd().resolve()
+    full = running.absolute()
+    return str(full.relative_to(here)) if full.is_relative_to(here) else str(full)

@@ -220,3 +220,18 @@ def test_training_epoch_has_a_heartbeat_with_batch_count_and_loss_and_one_line_p
     assert "3/4 batches" in lines[2] and "ETA" in lines[2]
     assert len(lines) == 5 and "done" not in log.getvalue()  # no "done" line: the epoch line says it
     assert lines[-1].startswith("[stage2] epoch 3/20") and "best val/macro_f1 0.7000 (epoch 3)" in lines[-1]
+
+
+def test_printed_commands_run_pairint_as_this_shell_can(tmp_path, monkeypatch):
+    from pairint.progress import pairint_command
+
+    exe = tmp_path / ".venv" / "bin" / "pairint"
+    exe.parent.mkdir(parents=True)
+    exe.write_text("#!/bin/sh\n")
+    exe.chmod(0o755)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "argv", [str(exe), "sweep"])
+    monkeypatch.setenv("PATH", "/usr/bin:/bin")  # after `make setup`, the venv not activated
+    assert pairint_command() == ".venv/bin/pairint"
+    monkeypatch.setenv("PATH", f"{exe.parent}:/usr/bin:/bin")  # activated
+    assert pairint_command() == "pairint"

@@ -16,6 +16,7 @@ from optuna.trial import TrialState
 from optuna.visualization import matplotlib as oplt
 
 from pairint.io import atomic_write_json, atomic_write_text
+from pairint.progress import pairint_command
 from pairint.tasks.sweep.space import SearchSpace
 from pairint.tasks.sweep.study import CONFIG_ATTR, ERROR_ATTR, OUT_ATTR, RUN_ATTR
 
@@ -81,7 +82,7 @@ def write_report(study: optuna.Study, space: SearchSpace, target: str, out: Path
                        best_trial_out=best.user_attrs.get(OUT_ATTR))
         # one step from the sweep to inference: retrain the best config into out/best, then infer with it
         stage_var = "STAGE1" if target == "stage1" else "STAGE2"
-        summary["next"] = (f"pairint train {target} config={path} && "
+        summary["next"] = (f"{pairint_command()} train {target} config={path} && "
                            f"make infer {stage_var}={out / 'best' / 'best.ckpt'}")
     failed = {t.number: t.user_attrs.get(ERROR_ATTR, "?") for t in trials if t.state == TrialState.FAIL}
     if failed:
