@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -21,10 +22,14 @@ def plural(unit: str) -> str:
 
 
 class Progress:
-    """``with Progress("stage1 features", total=7, unit="scene") as p: ... p.update()``."""
+    """``with Progress("stage1 features", total=7, unit="scene") as p: ... p.update()``.
+
+    ``keepalive``: for steps whose single items can take longer than ``interval_s`` (a demo scene, a
+    cross-validation fold), a thread repeats the line every ``interval_s`` while no item finishes."""
 
     def __init__(self, desc: str, total: int | None, unit: str = "item", interval_s: float = 5.0,
-                 quiet_s: float = 2.0, enabled: bool = True, stream=None, done_line: bool = True) -> None:
+                 quiet_s: float = 2.0, enabled: bool = True, stream=None, done_line: bool = True,
+                 keepalive: bool = False) -> None:
         self.desc, self.total, self.unit = desc, total, unit
         self.done_line = done_line  # False: the caller prints its own summary line when the step ends
         self.note = ""  # appended to each line (a running loss, the best so far)
@@ -39,6 +44,18 @@ class Progress:
             from tqdm import tqdm  # noqa: PLC0415
 
             self._bar = tqdm(total=total, desc=desc, unit=unit, leave=False)
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        if enabled and keepalive and self._bar is None:
+            threading.Thread(target=self._keep_alive, daemon=True, name=f"progress {desc}").start()
+
+    def _keep_alive(self) -> None:
+        while not self._stop.wait(min(1.0, self.interval_s)):
+            with self._lock:
+                now = time.perf_counter()
+                if now - self._last >= self.interval_s and not self._stop.is_set():
+                    self._emit(self.line())
+                    self._last = now
 
     def __enter__(self) -> Progress:
         return self
@@ -70,22 +87,25 @@ class Progress:
         if self._bar is not None:
             self._bar.update(n)
             return
-        now = time.perf_counter()
-        if now - self._last >= self.interval_s or (not self._printed and now - self._t0 >= self.quiet_s):
-            self._emit(self.line())
-            self._last = now
+        with self._lock:
+            now = time.perf_counter()
+            if now - self._last >= self.interval_s or (not self._printed and now - self._t0 >= self.quiet_s):
+                self._emit(self.line())
+                self._last = now
 
     def _emit(self, text: str) -> None:
         print(text, file=self.stream or sys.stderr, flush=True)
         self._printed = True
 
     def close(self, failed: bool = False) -> None:
+        self._stop.set()
         if self._bar is not None:
             self._bar.close()
             self._bar = None
             return
-        if self.enabled and self.done_line and not failed and (self._printed or time.perf_counter() - self._t0 >= self.quiet_s):
-            self._emit(self.line() + " done")
+        with self._lock:
+            if self.enabled and self.done_line and not failed and (self._printed or time.perf_counter() - self._t0 >= self.quiet_s):
+                self._emit(self.line() + " done")
 
 
 def status(text: str, stream=None) -> None:

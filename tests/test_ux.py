@@ -235,3 +235,19 @@ def test_printed_commands_run_pairint_as_this_shell_can(tmp_path, monkeypatch):
     assert pairint_command() == ".venv/bin/pairint"
     monkeypatch.setenv("PATH", f"{exe.parent}:/usr/bin:/bin")  # activated
     assert pairint_command() == "pairint"
+
+
+def test_a_step_whose_items_are_slow_still_prints_a_line_every_interval():
+    import io
+
+    from pairint.progress import Progress
+
+    log = io.StringIO()
+    with Progress("demo scenes", total=3, unit="scene", interval_s=0.01, quiet_s=0, stream=log, keepalive=True):
+        for _ in range(500):  # no item finishes: the keepalive thread alone writes
+            if log.getvalue().count("\n") >= 2:
+                break
+            time.sleep(0.01)
+    lines = log.getvalue().splitlines()
+    assert len(lines) >= 2 and all(ln.startswith("[demo scenes] 0/3 scenes (0%)") for ln in lines[:2])
+    assert lines[-1].endswith("done")

@@ -100,8 +100,9 @@ def _worker_init() -> None:
     cv2.setNumThreads(1)  # one process per core already
 
 
-def generate_demo_scenes(gen_cfg, root: Path, progress: bool = False) -> list[str]:
-    """Simulate, render and write every demo scene under ``root`` (JRDB layout); return the scene names.
+def generate_demo_scenes(gen_cfg, root: Path, progress: bool = False, label: str | None = None) -> list[str]:
+    """Simulate, render and write every demo scene under ``root`` (JRDB layout); return the scene names
+    (``label``: the folder the progress lines name, when ``root`` is a temporary one).
 
     Deterministic in ``gen_cfg.seed``: the same config gives byte-identical JSON and the same images.
     """
@@ -112,7 +113,9 @@ def generate_demo_scenes(gen_cfg, root: Path, progress: bool = False) -> list[st
         (root / sub).mkdir(parents=True, exist_ok=True)
     indices = list(range(int(p["n_scenes"])))
     workers = max(1, min(int(p["workers"]), len(indices) // 2))  # a process per scene only pays off for many
-    bar = Progress(f"demo scenes -> {root.name}", total=len(indices), unit="scene", enabled=progress)
+    # keepalive: one scene can take longer than the line interval on a busy machine
+    bar = Progress(f"demo scenes -> {label or root.name}", total=len(indices), unit="scene", enabled=progress,
+                   keepalive=True)
     names = []
     if workers == 1:
         for i in indices:
@@ -203,7 +206,7 @@ def ensure_demo_scenes(data_cfg, force: bool = False, progress: bool = True) -> 
             if progress:
                 print(f"generating the demo scenes into {given} (first use; once per config)", file=sys.stderr,
                       flush=True)
-            names = generate_demo_scenes(gen, tmp, progress=progress)
+            names = generate_demo_scenes(gen, tmp, progress=progress, label=str(given))
             info = {"config_hash": want, "generator_version": GENERATOR_VERSION, "scene_names": names,
                     "seconds": round(time.perf_counter() - t0, 2), **_summary(tmp, names)}
             atomic_write_text(tmp / MARKER, json.dumps(info, indent=1, sort_keys=True) + "\n")
