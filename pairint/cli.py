@@ -333,6 +333,11 @@ def _dispatch(args, target: str | None, where: dict) -> tuple[int, object]:
             print(f"pairint {args.command}: config and files ok", file=sys.stderr)
             return 0, None
         if args.command in TRAINING:
+            from pairint.progress import status  # noqa: PLC0415
+
+            # the imports below take several seconds on a busy machine: say what is happening first
+            libraries = "torch, Lightning, MLflow" + (" and Optuna" if args.command == "sweep" else "")
+            status(f"pairint {args.command}{f' {target}' if target else ''}: starting (loading {libraries})")
             _quiet_libraries(args.verbose)
             from pairint.training.callbacks import stop_signals
 

@@ -17,6 +17,7 @@ from optuna_integration import PyTorchLightningPruningCallback
 
 from pairint.config import load_config
 from pairint.io import atomic_write_json
+from pairint.progress import status
 from pairint.tasks.stage1 import train_stage1
 from pairint.tasks.stage2 import train_stage2
 from pairint.tasks.sweep.parent_run import ParentRun
@@ -138,6 +139,8 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
     out.mkdir(parents=True, exist_ok=True)
 
     mlflow_on = bool(base.mlflow.get("enabled", True))
+    status(f"[sweep {study_name}] opening the study ({redacted(scfg.storage)})"
+           f"{' and its MLflow parent run' if mlflow_on else ''}; {n_trials} trials into {out}")
     with first_use_lock([str(scfg.storage), *([str(base.mlflow.tracking_uri)] if mlflow_on else [])]):
         study = optuna.create_study(storage=study_storage(scfg), study_name=study_name, direction=space.direction,
                                     sampler=study_sampler(scfg), pruner=study_pruner(scfg), load_if_exists=True)
@@ -182,7 +185,7 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
                 except Exception as exc:  # tracking trouble must not turn a finished trial into a failed one
                     log.warning("trial %d: could not link MLflow run %s to the sweep: %s", trial.number, run_id, exc)
 
-    status = "FAILED"
+    run_status = "FAILED"
     try:
         if n_trials:
             study.optimize(objective, n_trials=n_trials, timeout=float(scfg.timeout_s) if scfg.timeout_s else None,
@@ -190,14 +193,14 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
         if guard.tripped:
             log.error("%d trials in a row failed: stopping; the last error follows", guard.in_a_row)
             raise guard.last_error or RuntimeError(f"{guard.in_a_row} trials in a row failed")
-        status = "FINISHED"
+        run_status = "FINISHED"
     except KeyboardInterrupt:  # SIGINT / SIGTERM (pairint.training.callbacks.stop_signals): exit 130 / 143
-        status = "KILLED"
+        run_status = "KILLED"
         raise
     finally:
         summary, files = write_report(study, space, target, out)
         summary["storage"] = redacted(scfg.storage)
         if parent is not None:
-            parent.close(summary, files, status)
+            parent.close(summary, files, run_status)
             summary["mlflow_parent_run_id"] = parent.current_id()
     return summary
