@@ -21,15 +21,21 @@ def plural(unit: str) -> str:
     return unit + ("es" if unit.endswith(("s", "x", "ch", "sh")) else "s")
 
 
+def plural_count(n: int, unit: str) -> str:
+    """``1 epoch``, ``3 epochs``."""
+    return f"{n} {unit if n == 1 else plural(unit)}"
+
+
 class Progress:
     """``with Progress("stage1 features", total=7, unit="scene") as p: ... p.update()``.
 
+    ``lines=True, interval_s=0``: one line per item whatever the terminal (folds, ablation runs).
     ``keepalive``: for steps whose single items can take longer than ``interval_s`` (a demo scene, a
     cross-validation fold), a thread repeats the line every ``interval_s`` while no item finishes."""
 
     def __init__(self, desc: str, total: int | None, unit: str = "item", interval_s: float = 5.0,
                  quiet_s: float = 2.0, enabled: bool = True, stream=None, done_line: bool = True,
-                 keepalive: bool = False) -> None:
+                 keepalive: bool = False, lines: bool = False) -> None:
         self.desc, self.total, self.unit = desc, total, unit
         self.done_line = done_line  # False: the caller prints its own summary line when the step ends
         self.note = ""  # appended to each line (a running loss, the best so far)
@@ -40,7 +46,9 @@ class Progress:
         self._t0 = self._last = time.perf_counter()
         self._printed = False
         self._bar = None
-        if enabled and stream is None and interactive():
+        # lines: coarse steps (a fold, a run of minutes) keep one line each, on a terminal too, between the
+        # epoch lines they contain
+        if enabled and stream is None and not lines and interactive():
             from tqdm import tqdm  # noqa: PLC0415
 
             self._bar = tqdm(total=total, desc=desc, unit=unit, leave=False)

@@ -54,9 +54,12 @@ def tiny_three(tiny_demo):
     return [*tiny_demo, "data.splits.train=[demo_000,demo_002]"]
 
 
-def test_cv_stage1_pools_out_of_fold_and_ships_a_calibrated_refit(tiny_three, tmp_path):
+def test_cv_stage1_pools_out_of_fold_and_ships_a_calibrated_refit(tiny_three, tmp_path, capsys):
     ov = [*tiny_three, *fast_training(tmp_path), "features.set=scale_free"]
     assert main(["cv", "stage1", *ov]) == 0
+    err = capsys.readouterr().err  # a line as each fold starts and ends, then the refit's
+    assert "[cv stage1] fold 1/3 (demo_000)" in err and "[cv stage1] 3/3 folds (100%)" in err
+    assert "demo_000: " in err and "held-out pairs, best epoch" in err and "[cv stage1] refit on all 3" in err
     run = tmp_path / "run"
     cv = json.loads((run / "cv.json").read_text())
     assert set(cv["folds"]) == {"demo_000", "demo_001", "demo_002"}

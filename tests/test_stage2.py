@@ -75,12 +75,17 @@ def test_backbone_run_is_tagged_random(tiny_demo, tmp_path):
     assert model.person_dim == 576
 
 
-def test_ablation_writes_table(tiny_demo, tmp_path):
+def test_ablation_writes_table(tiny_demo, tmp_path, capsys):
     ov = [*tiny_demo, f"out={tmp_path / 'abl'}", "seeds=[42,59]", "feature_sets=[geometry,both]",
           f"metafile={tmp_path / 'metafile.yaml'}",
           "stage2_overrides=['trainer.max_epochs=1','cache.dir=%s','mlflow.tracking_uri=sqlite:///%s',"
           "'mlflow.artifact_location=%s']" % (tmp_path / "c", tmp_path / "ml.db", tmp_path / "art")]
     assert main(["ablation", *ov]) == 0
+    # one line per run between the runs' epoch lines: which run, then its score and the best so far
+    err = capsys.readouterr().err
+    assert "[ablation] run 1/6: none-geometry-seed42" in err
+    assert "[ablation] 1/6 runs (17%), ETA" in err and "none-geometry-seed42: test macro F1" in err
+    assert "[ablation] 6/6 runs (100%)" in err and "; best none-" in err
     table = (tmp_path / "abl" / "ablation.md").read_text()
     assert table.count("\n| ") >= 2 and "± " in table
     import yaml
@@ -119,7 +124,7 @@ def test_fold_splits_hold_the_test_scene_out():
         fold_splits(OmegaConf.create({"name": "d", "splits": {"train": ["a"], "val": ["v"]}}), "v")
 
 
-def test_cross_validation_pools_held_out_predictions(tiny_demo, tmp_path):
+def test_cross_validation_pools_held_out_predictions(tiny_demo, tmp_path, capsys):
     from omegaconf import OmegaConf
 
     from pairint.tasks.cv import cross_validate_stage2
@@ -128,6 +133,10 @@ def test_cross_validation_pools_held_out_predictions(tiny_demo, tmp_path):
           "data.splits.val=[demo_001]", "cv.scenes=[demo_000,demo_002]", "cv.seeds=[1,2]", f"out={tmp_path / 'cv'}"]
     r = cross_validate_stage2(load_config("cv", ov))
     assert r["folds"] == ["demo_000", "demo_002"] and set(r["runs"]) == {1, 2}
+    err = capsys.readouterr().err  # a line as each fold starts and ends (folds x seeds), then the refit's
+    assert "[cv stage2] fold 1/4 (demo_000, seed 1)" in err and "[cv stage2] fold 4/4 (demo_002, seed 2)" in err
+    assert "[cv stage2] 1/4 folds (25%), ETA" in err and "demo_000 seed 1: accuracy" in err and "mean so far" in err
+    assert "[cv stage2] refit on all 3 dev scenes" in err
     dev = stage2_table(load_config("stage2", [*tiny_demo, "features.motion=track", "data.splits.train=[demo_000,demo_002]",
                                               f"cache.dir={tmp_path / 'cache'}"]), "train")
     typed_rows = int((dev.type >= 0).sum())

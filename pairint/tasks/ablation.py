@@ -11,6 +11,7 @@ from omegaconf import DictConfig
 
 from pairint.config import load_config
 from pairint.io import atomic_write_json, atomic_write_text
+from pairint.progress import Progress, status
 from pairint.tasks.metafile import Entry, update_metafile
 from pairint.tasks.stage2 import evaluate_stage2, train_stage2
 from pairint.training.mlflow_logging import parent_run
@@ -68,18 +69,26 @@ def run_ablation(cfg: DictConfig) -> str:
     out.mkdir(parents=True, exist_ok=True)
     base = load_config("stage2", [str(o) for o in cfg.stage2_overrides])
     results: dict[tuple[str, str, str], list[dict]] = {}
-    with parent_run(base, f"ablation-{cfg.data.name}", {"kind": "ablation"}) as (client, parent_id):
-        for backbone, fs, flow in ablation_rows(cfg):
-            for seed in cfg.seeds:
-                tag = f"-{flow.replace(' ', '')}" if flow and fs in ("motion", "both") else ""
-                run_dir = out / f"{backbone}-{fs}{tag}-seed{seed}"
-                run = run_config(cfg, backbone, fs, int(seed), run_dir, flow)
-                val = train_stage2(run, parent_run_id=parent_id)
-                run.checkpoint = str(run_dir / "best.ckpt")
-                run.out = str(run_dir / "eval")
-                test = evaluate_stage2(run)
-                test["mlflow_run_id"] = val.get("mlflow_run_id")
-                results.setdefault((backbone, fs, flow), []).append(test)
+    cells = [(backbone, fs, flow, int(seed)) for backbone, fs, flow in ablation_rows(cfg) for seed in cfg.seeds]
+    best_name, best_f1 = None, -1.0
+    # one line per run (its score, the best so far, ETA) between the runs' epoch lines
+    done = Progress("ablation", total=len(cells), unit="run", interval_s=0, quiet_s=0, lines=True, done_line=False)
+    with parent_run(base, f"ablation-{cfg.data.name}", {"kind": "ablation"}) as (client, parent_id), done:
+        for backbone, fs, flow, seed in cells:
+            tag = f"-{flow.replace(' ', '')}" if flow and fs in ("motion", "both") else ""
+            run_dir = out / f"{backbone}-{fs}{tag}-seed{seed}"
+            status(f"[ablation] run {done.n + 1}/{len(cells)}: {run_dir.name}")
+            run = run_config(cfg, backbone, fs, seed, run_dir, flow)
+            val = train_stage2(run, parent_run_id=parent_id)
+            run.checkpoint = str(run_dir / "best.ckpt")
+            run.out = str(run_dir / "eval")
+            test = evaluate_stage2(run)
+            test["mlflow_run_id"] = val.get("mlflow_run_id")
+            results.setdefault((backbone, fs, flow), []).append(test)
+            if float(test["macro_f1"]) > best_f1:
+                best_name, best_f1 = run_dir.name, float(test["macro_f1"])
+            done.update(1, note=f"{run_dir.name}: {cfg.split} macro F1 {float(test['macro_f1']):.3f}; "
+                                f"best {best_name} {best_f1:.3f}")
         table = ablation_table(results, str(cfg.split))
         md = out / "ablation.md"
         atomic_write_text(md, table)

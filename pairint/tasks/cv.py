@@ -29,6 +29,7 @@ from omegaconf import DictConfig, OmegaConf
 from pairint.data.readers import split_scene_names
 from pairint.features.tables import resolve_motion, stage1_table, stage2_table
 from pairint.io import atomic_write_json, atomic_write_text
+from pairint.progress import Progress, plural_count, status
 from pairint.models.checkpoints import load_stage2
 from pairint.tasks.calibration import cross_fitted
 from pairint.tasks.metrics import GroupEvaluator, expected_calibration_error, pair_scores
@@ -86,8 +87,11 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
     raw = np.full(len(table), np.nan)
     epochs, per_fold = [], {}
     tags = {"kind": "cv", "stage": 1, "data": cfg.data.name, "features": cfg.features.set}
-    with parent_run(cfg, f"cv-stage1-{cfg.data.name}-{cfg.features.set}", tags) as (client, parent_id):
+    # one line per fold (its pairs, the best epoch, ETA) between the folds' epoch lines
+    done = Progress("cv stage1", total=len(folds), unit="fold", interval_s=0, quiet_s=0, lines=True, done_line=False)
+    with parent_run(cfg, f"cv-stage1-{cfg.data.name}-{cfg.features.set}", tags) as (client, parent_id), done:
         for scene in folds:
+            status(f"[cv stage1] fold {done.n + 1}/{len(folds)} ({scene}): training on the other dev scenes")
             splits = loso_splits(dev, scene, val)
             fold = copy.deepcopy(cfg)
             fold.out, fold.mlflow.run_name = str(out / "folds" / scene), f"cv-stage1-{cfg.data.name}-{scene}"
@@ -99,7 +103,8 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
             rows = table.scene == index[scene]
             raw[rows] = model.raw_proba(table.x[rows])
             per_fold[scene] = {"n_pairs": int(rows.sum()), "n_positive": int(table.interacting[rows].sum())}
-            log.info("cv stage1 fold %s: %d pairs", scene, int(rows.sum()))
+            done.update(1, note=f"{scene}: {int(rows.sum())} held-out pairs, best epoch {epochs[-1]}")
+        status(f"[cv stage1] refit on all {len(dev)} dev scenes for {plural_count(int(np.median(epochs)), 'epoch')}")
         # the model that ships: every dev scene, the folds' median epoch count, no early stopping
         final = copy.deepcopy(cfg)
         final.data.splits.train = final.data.splits.val = dev
@@ -196,10 +201,17 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
     raw_by_seed: dict[int, list[np.ndarray]] = {}  # per seed, the folds' unsmoothed probabilities (ensemble)
     tags = {"kind": "cv", "stage": 2, "data": cfg.data.name, "features": cfg.features.set,
             "motion": cfg.features.motion, "backbone": cfg.backbone.name}
-    with parent_run(cfg, cfg.cv.run_name or f"cv-stage2-{cfg.data.name}-{cfg.features.set}", tags) as (client, parent_id):
+    # one line per fold (its accuracy, the mean so far, ETA) between the folds' epoch lines
+    done = Progress("cv stage2", total=len(seeds) * len(folds), unit="fold", interval_s=0, quiet_s=0, lines=True,
+                    done_line=False)
+    accuracies: list[float] = []
+    with parent_run(cfg, cfg.cv.run_name or f"cv-stage2-{cfg.data.name}-{cfg.features.set}", tags) as (client, parent_id), \
+            done:
         for seed in seeds:
             probs, targets, per_fold, centred = [], [], {}, []
             for scene in folds:
+                status(f"[cv stage2] fold {done.n + 1}/{done.total} ({scene}, seed {seed}): training on the other "
+                       "dev scenes")
                 splits = fold_splits(cfg.data, scene)
                 test = subset(splits["test"])
                 if len(test) == 0:
@@ -221,7 +233,9 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
                 probs.append(p)
                 targets.append(test.type)
                 per_fold[scene] = {"n_pairs": int(len(test)), "accuracy": float((p.argmax(1) == test.type).mean())}
-                log.info("cv fold %s seed %d: accuracy %.3f", scene, seed, per_fold[scene]["accuracy"])
+                accuracies.append(per_fold[scene]["accuracy"])
+                done.update(1, note=f"{scene} seed {seed}: accuracy {accuracies[-1]:.3f} (best epoch {epochs[-1]}); "
+                                    f"mean so far {np.mean(accuracies):.3f}, best fold {max(accuracies):.3f}")
             pooled = type_scores(np.concatenate(probs), np.concatenate(targets), model.hparams.n_classes)
             runs[seed] = {"pooled": pooled, "folds": per_fold}
             if centred:
@@ -249,6 +263,7 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
                   "folds": folds, "seeds": seeds, "summary": summary, "runs": runs, "ensemble": ensemble,
                   "window_s": window_s, "offline_centered_window_s": offline_s, "mlflow_run_id": parent_id}
         if cfg.cv.refit:
+            status(f"[cv stage2] refit on all {len(dev)} dev scenes for {plural_count(int(np.median(epochs)), 'epoch')}")
             result["final"] = refit_on_dev(cfg, dev, subset(dev), int(np.median(epochs)), out / "final", parent_id)
         atomic_write_json(out / "cv.json", result)
         atomic_write_text(out / "cv.md", cv_table(runs, folds))
