@@ -21,6 +21,7 @@ import re
 import shutil
 import sys
 import textwrap
+import warnings
 from pathlib import Path
 
 COMMANDS = {
@@ -230,6 +231,8 @@ def _quiet_libraries(verbose: bool) -> None:
 
     for noisy in ("lightning", "lightning.pytorch", "lightning.fabric", "alembic", "mlflow"):
         logging.getLogger(noisy).setLevel(logging.INFO if verbose else logging.WARNING)
+    if not verbose:  # Lightning's own use of a torch API it deprecates: nothing a user can act on
+        warnings.filterwarnings("ignore", message=r".*isinstance\(treespec, LeafSpec\).*")
 
 
 # ------------------------------------------------------------------------------------------------ run
@@ -333,12 +336,14 @@ def _dispatch(args, target: str | None, where: dict) -> tuple[int, object]:
             print(f"pairint {args.command}: config and files ok", file=sys.stderr)
             return 0, None
         if args.command in TRAINING:
-            from pairint.progress import status  # noqa: PLC0415
+            from pairint.progress import Progress, status  # noqa: PLC0415
 
-            # the imports below take several seconds on a busy machine: say what is happening first
+            # the imports below take 5-15 s on a busy machine: say what is happening first, then every 5 s
             libraries = "torch, Lightning, MLflow" + (" and Optuna" if args.command == "sweep" else "")
-            status(f"pairint {args.command}{f' {target}' if target else ''}: starting (loading {libraries})")
-            _quiet_libraries(args.verbose)
+            name = f"pairint {args.command}{f' {target}' if target else ''}"
+            status(f"{name}: starting (loading {libraries})")
+            with Progress(f"{name}: loading {libraries}", total=None, quiet_s=5.0, keepalive=True, lines=True):
+                _quiet_libraries(args.verbose)
             from pairint.training.callbacks import stop_signals
 
             with stop_signals():

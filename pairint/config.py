@@ -17,6 +17,7 @@ from hydra.errors import HydraException
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from pairint.io import atomic_write_text
+from pairint.progress import pairint_command
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
 # The YAML config groups ship inside the package, so a wheel install finds them without the source tree.
@@ -190,7 +191,7 @@ def check_override(cfg: DictConfig, key: str, value, line: str, adding: bool = F
             return
         hint = suggest_keys(cfg, key)
         near = f"; did you mean {' or '.join(hint)}?" if hint else ""
-        raise ConfigError(f"{line}: unknown key {key!r}{near} (`pairint COMMAND --help` lists the main keys)")
+        raise ConfigError(f"{line}: unknown key {key!r}{near} (`{pairint_command()} COMMAND --help` lists the main keys)")
     if deleting:
         return
     if not _fits(node, value):

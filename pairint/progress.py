@@ -73,6 +73,8 @@ class Progress:
 
     def line(self) -> str:
         elapsed = time.perf_counter() - self._t0
+        if self.total is None and self.n == 0:  # a wait with nothing to count (imports): the time alone
+            return f"[{self.desc}] {elapsed:.1f} s" + (f", {self.note}" if self.note else "")
         text = f"[{self.desc}] {self.n}"
         if self.total:
             text += f"/{self.total} {plural(self.unit)} ({100 * self.n / self.total:.0f}%)"
