@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import logging
 import re
@@ -37,6 +38,8 @@ COMMANDS = {
 }
 # commands that train (Lightning, MLflow): stopped by SIGINT / SIGTERM they exit 130 / 143
 TRAINING = ("train", "evaluate", "sweep", "ablation", "cv", "transfer")
+# the modules behind the commands that run models without training, imported under a "loading" line
+RUNTIME_MODULES = {"infer": "pairint.inference.infer", "bench": "pairint.bench"}
 
 
 def config_name(command: str, target: str | None) -> str:
@@ -335,15 +338,21 @@ def _dispatch(args, target: str | None, where: dict) -> tuple[int, object]:
         if args.check:
             print(f"pairint {args.command}: config and files ok", file=sys.stderr)
             return 0, None
-        if args.command in TRAINING:
+        if args.command in TRAINING or args.command in RUNTIME_MODULES:
             from pairint.progress import Progress, status  # noqa: PLC0415
 
             # the imports below take 5-15 s on a busy machine: say what is happening first, then every 5 s
-            libraries = "torch, Lightning, MLflow" + (" and Optuna" if args.command == "sweep" else "")
+            training = args.command in TRAINING
+            libraries = ("torch, Lightning, MLflow" + (" and Optuna" if args.command == "sweep" else "")
+                         if training else "torch, OpenCV and the pipeline")
             name = f"pairint {args.command}{f' {target}' if target else ''}"
             status(f"{name}: starting (loading {libraries})")
             with Progress(f"{name}: loading {libraries}", total=None, quiet_s=5.0, keepalive=True, lines=True):
-                _quiet_libraries(args.verbose)
+                if training:
+                    _quiet_libraries(args.verbose)
+                else:  # the command's module: torch, OpenCV, Lightning and SciPy behind it
+                    importlib.import_module(RUNTIME_MODULES[args.command])
+        if args.command in TRAINING:
             from pairint.training.callbacks import stop_signals
 
             with stop_signals():

@@ -22,7 +22,7 @@ write_video: true
 video_segment_frames: 150   # the video is written as out/annotated.segments/annotated-NNN.mp4 of this many frames,
                             # each closed when full (a killed run keeps them, readable), joined into annotated.mp4
                             # at the end; SIGINT / SIGTERM stop after the current frame and write summary.json
-progress: true              # tqdm progress bar
+progress: true              # a progress bar on a terminal; in CI or a log, a line every 5 s
 
 threads:                    # pinned for the run (torch.set_num_threads, cv2.setNumThreads)
   torch: 1                  # the Stage 1 / 2 networks are tiny: a second intra-op thread only adds wake-up

@@ -15,7 +15,6 @@ import cv2
 import numpy as np
 import torch
 from omegaconf import DictConfig
-from tqdm import tqdm
 
 from pairint.config import OneOf, Range, check_ranges
 from pairint.data.schema import DataError
@@ -24,6 +23,7 @@ from pairint.inference.recording import Interrupted, SegmentedVideoWriter, StopS
 from pairint.inference.sources import input_frames, read_box_file
 from pairint.inference.viz import FrameDrawer
 from pairint.io import atomic_write, atomic_write_json, output_dir
+from pairint.progress import Progress
 from pairint.models.checkpoints import load_stage1, load_stage2
 from pairint.perception.detectors import build_detector
 
@@ -115,10 +115,11 @@ def infer_command(cfg: DictConfig) -> dict:
         n = 0
         t0 = _time.perf_counter()
         jsonl = out / "frames.jsonl"
-        with open(jsonl, "w", encoding="utf-8") as fh, StopSignals() as stop:
+        # a bar on a terminal, a line every 5 s in CI or a log (pairint.progress), not a bar redrawn per frame
+        bar = Progress("pairint infer", total=max(total, 0) or None, unit="frame", enabled=bool(cfg.progress))
+        with open(jsonl, "w", encoding="utf-8") as fh, StopSignals() as stop, bar:
             try:
-                for pos, image in tqdm(frames, total=max(total, 0) or None, desc="pairint infer", unit="frame",
-                                       disable=not cfg.progress):
+                for pos, image in frames:
                     if stop.stopped or (cfg.get("max_frames") and n >= int(cfg.max_frames)):
                         break
                     t_det = _time.perf_counter()
@@ -149,6 +150,7 @@ def infer_command(cfg: DictConfig) -> dict:
                         sheet.add(pos, canvas)
                     n += 1
                     fh.flush()  # a killed run leaves its frames.jsonl lines complete
+                    bar.update(1)
             except Interrupted as exc:  # a second signal during a frame: stop now, still write the outputs
                 stop.signum = exc.signum
             finally:
