@@ -17,7 +17,7 @@ from optuna_integration import PyTorchLightningPruningCallback
 
 from pairint.config import load_config
 from pairint.io import atomic_write_json
-from pairint.progress import status
+from pairint.progress import plural_count, status
 from pairint.tasks.stage1 import train_stage1
 from pairint.tasks.stage2 import train_stage2
 from pairint.tasks.sweep.parent_run import ParentRun
@@ -140,7 +140,7 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
 
     mlflow_on = bool(base.mlflow.get("enabled", True))
     status(f"[sweep {study_name}] opening the study ({redacted(scfg.storage)})"
-           f"{' and its MLflow parent run' if mlflow_on else ''}; {n_trials} trials into {out}")
+           f"{' and its MLflow parent run' if mlflow_on else ''}; {plural_count(n_trials, 'trial')} into {out}")
     with first_use_lock([str(scfg.storage), *([str(base.mlflow.tracking_uri)] if mlflow_on else [])]):
         study = optuna.create_study(storage=study_storage(scfg), study_name=study_name, direction=space.direction,
                                     sampler=study_sampler(scfg), pruner=study_pruner(scfg), load_if_exists=True)
