@@ -217,6 +217,8 @@ def preflight(command: str, target: str | None, cfg) -> None:
             if not cfg.get("boxes"):
                 raise ValueError("no boxes: give boxes=FILE (CVML .xml / MOT .txt) or detector=hog|yolo")
             _named_file(cfg, "boxes", "box file")
+    if command == "evaluate" and not cfg.get("checkpoint"):
+        raise ValueError(f"no checkpoint: give checkpoint=PATH/best.ckpt (what `pairint train {target}` wrote)")
     if command in ("train", "evaluate", "cv"):
         _named_checkpoint(cfg, "checkpoint")
         _named_checkpoint(cfg, "stage1_checkpoint")
@@ -224,6 +226,10 @@ def preflight(command: str, target: str | None, cfg) -> None:
     if backbone is not None and str(backbone.get("name", "none")) != "none":
         _named_file(cfg, "backbone.weights", "backbone weights file")
         if backbone.get("pretrained", True) and not backbone.get("weights"):
+            from pairint.progress import status  # noqa: PLC0415
+
+            status(f"pairint {command}: looking for backbone {backbone.get('name')}'s pretrained weights "
+                   "(loading torch first)")
             from pairint.features.appearance import find_backbone_weights  # noqa: PLC0415  (torch)
 
             find_backbone_weights(backbone)

@@ -251,3 +251,15 @@ def test_a_step_whose_items_are_slow_still_prints_a_line_every_interval():
     lines = log.getvalue().splitlines()
     assert len(lines) >= 2 and all(ln.startswith("[demo scenes] 0/3 scenes (0%)") for ln in lines[:2])
     assert lines[-1].endswith("done")
+
+
+def test_evaluate_without_checkpoint_says_so_before_loading_anything():
+    (rc, torch_loaded), err = _cli_in_fresh_process(["evaluate", "stage1"])
+    assert (rc, torch_loaded) == ("2", "False")
+    assert err == "pairint evaluate: error: no checkpoint: give checkpoint=PATH/best.ckpt (what `pairint train stage1` wrote)"
+
+
+def _cli_in_fresh_process(args: list[str]) -> tuple[list[str], str]:
+    code = f"import sys; from pairint.cli import main; rc = main({args!r}); print(rc, 'torch' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=60)
+    return done.stdout.split(), done.stderr.strip()
