@@ -1,9 +1,10 @@
 """`make ui`: the MLflow UI over the project's store, answering within seconds on a 2-core machine.
 
 `mlflow ui` imports MLflow twice (its CLI, then the uvicorn worker it spawns) and, by default, starts job
-executor processes for MLflow's GenAI jobs, which import it again: measured 23-37 s to the first HTTP 200
-here. This runs the same FastAPI app in one process, with the settings `mlflow ui` would hand its worker
-and job execution off (comparing runs needs none): 9.5 s under a load of 7 on 2 cores.
+executor processes for MLflow's GenAI jobs, which import it again: 36-43 s to the first HTTP 200 on this
+repository's 2-core machine (load average 6.6-8.6). This runs the same FastAPI app in one process, with
+the settings `mlflow ui` would hand its worker and job execution off (comparing runs needs none): 9.9-10.1 s
+for `make ui` under the same load, of which importing mlflow.server.fastapi_app alone is 8-9 s.
 
     .venv/bin/python scripts/mlflow_ui.py [--store sqlite:///mlruns/mlflow.db] [--host H] [--port P] [--workers N]
 """
