@@ -20,6 +20,7 @@ from pairint.data.pair_table import PairTable
 from pairint.features.geometry import STAGE1_FEATURE_NAMES
 from pairint.features.tables import stage1_table
 from pairint.io import atomic_write_json
+from pairint.progress import status
 from pairint.models.checkpoints import load_stage1, stage1_cost
 from pairint.models.components import build_network
 from pairint.models.losses import balanced_class_weights
@@ -164,6 +165,9 @@ def finish_stage1(cfg: DictConfig, trainer, model: Stage1Module, logger, train: 
     and log them. ``report`` replaces the metrics scored on the selection table (cross-validation passes
     its pooled out-of-fold scores)."""
     out = Path(cfg.out)
+    # several seconds on a busy machine after the last epoch line: say what they are for
+    status(f"[stage1] calibrating ({cfg.calibration.method}), choosing the thresholds and fitting the baselines "
+           f"on {selection_name}")
     model.calibration = fit_calibration(selection_raw, selection.interacting, str(cfg.calibration.method))
     p_sel = model.calibration(selection_raw)
     ev = GroupEvaluator(selection.frame_keys(), selection.track_a, selection.track_b, selection.interacting)
