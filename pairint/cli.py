@@ -42,6 +42,15 @@ TRAINING = ("train", "evaluate", "sweep", "ablation", "cv", "transfer")
 RUNTIME_MODULES = {"infer": "pairint.inference.infer", "bench": "pairint.bench"}
 
 
+def command_module(command: str, target: str | None) -> str | None:
+    """The module a heavy command runs from (imported under the "loading" line, 5-15 s on a busy machine)."""
+    if command in RUNTIME_MODULES:
+        return RUNTIME_MODULES[command]
+    if command in ("train", "evaluate"):
+        return f"pairint.tasks.{target}"
+    return f"pairint.tasks.{command}" if command in TRAINING else None
+
+
 def config_name(command: str, target: str | None) -> str:
     """The conf/<name>.yaml a command composes."""
     if command == "data":
@@ -356,8 +365,8 @@ def _dispatch(args, target: str | None, where: dict) -> tuple[int, object]:
             with Progress(f"{name}: loading {libraries}", total=None, quiet_s=5.0, keepalive=True, lines=True):
                 if training:
                     _quiet_libraries(args.verbose)
-                else:  # the command's module: torch, OpenCV, Lightning and SciPy behind it
-                    importlib.import_module(RUNTIME_MODULES[args.command])
+                # the command's module: torch, OpenCV, Lightning, SciPy, MLflow behind it
+                importlib.import_module(command_module(args.command, target))
         if args.command in TRAINING:
             from pairint.training.callbacks import stop_signals
 
