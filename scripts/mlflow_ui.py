@@ -27,10 +27,11 @@ def main() -> None:
           file=sys.stderr, flush=True)
     os.environ.setdefault("MLFLOW_SERVER_ENABLE_JOB_EXECUTION", "false")
     try:
-        from mlflow.server import constants  # the variables `mlflow ui` passes to its server process
+        # the variables `mlflow ui` passes to its server process
+        from mlflow.server import constants
     except ImportError:  # an MLflow without them: its own CLI, slower but the same UI
-        os.execv(sys.executable, [sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", args.store, "--host", args.host,
-                             "--port", str(args.port), "--workers", str(args.workers)])
+        os.execv(sys.executable, [sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", args.store,
+                                  "--host", args.host, "--port", str(args.port), "--workers", str(args.workers)])
     os.environ[constants.BACKEND_STORE_URI_ENV_VAR] = args.store
     os.environ[constants.REGISTRY_STORE_URI_ENV_VAR] = args.store
     # as `mlflow ui` defaults: new experiments' artifacts served by the server from ./mlartifacts

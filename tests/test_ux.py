@@ -70,7 +70,7 @@ def test_help_lists_every_main_key_of_the_config_with_an_example():
 
 def test_help_wraps_whole_comments_and_shows_the_example_first():
     done = subprocess.run([sys.executable, "-m", "pairint.cli", "train", "stage1", "--help"], capture_output=True,
-                          text=True, env={**ENV, "COLUMNS": "100"}, timeout=60)
+                          text=True, env={**ENV, "COLUMNS": "100"}, timeout=60, check=False)
     out = done.stdout
     assert out.index("example:\n  pairint train stage1") < out.index("main keys of conf/stage1.yaml")
     assert "conf/stage2.yaml" not in out  # the target asked about, alone
@@ -261,5 +261,6 @@ def test_evaluate_without_checkpoint_says_so_before_loading_anything():
 
 def _cli_in_fresh_process(args: list[str]) -> tuple[list[str], str]:
     code = f"import sys; from pairint.cli import main; rc = main({args!r}); print(rc, 'torch' in sys.modules)"
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=60)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=60,
+                          check=False)
     return done.stdout.split(), done.stderr.strip()

@@ -23,9 +23,9 @@ from pairint.inference.recording import Interrupted, SegmentedVideoWriter, StopS
 from pairint.inference.sources import input_frames, read_box_file
 from pairint.inference.viz import FrameDrawer
 from pairint.io import atomic_write, atomic_write_json, output_dir
-from pairint.progress import Progress
 from pairint.models.checkpoints import load_stage1, load_stage2
 from pairint.perception.detectors import build_detector
+from pairint.progress import Progress
 
 log = logging.getLogger(__name__)
 # the JSON Schema of one frames.jsonl line, shipped with the package

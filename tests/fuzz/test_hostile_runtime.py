@@ -133,7 +133,8 @@ def cli_without_torch(args: list[str]) -> tuple[list[str], str]:
     """``main(args)`` in a fresh interpreter: (its exit code and whether torch got imported, its stderr)."""
     code = f"import sys; from pairint.cli import main; rc = main({args!r}); print(rc, 'torch' in sys.modules)"
     env = {**os.environ, "PYTHONPATH": str(REPO), "CI": "true"}
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60,
+                          check=False)
     return done.stdout.split(), done.stderr.strip()
 
 
@@ -145,8 +146,8 @@ def test_infer_checks_every_named_file_before_any_heavy_import(clip, tmp_path):
              (["stage1=pretrained"], "no boxes: give boxes=FILE (CVML .xml / MOT .txt) or detector=hog|yolo"),
              ([f"boxes={clip[1]}", f"input={readme}"], f"input={readme}: OpenCV cannot open this video"),
              ([f"boxes={tmp_path / 'none.txt'}"], f"boxes={tmp_path / 'none.txt'}: no such box file")]
-    for given, message in cases:
-        (rc, torch_loaded), err = cli_without_torch(["infer", f"input={clip[0]}", *given, f"out={tmp_path / 'o'}"])
+    for extra, message in cases:
+        (rc, torch_loaded), err = cli_without_torch(["infer", f"input={clip[0]}", *extra, f"out={tmp_path / 'o'}"])
         assert (rc, torch_loaded) == ("2", "False"), err
         assert err.startswith(f"pairint infer: error: {message}") and len(err.splitlines()) == 1, err
 
