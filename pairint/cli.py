@@ -249,6 +249,13 @@ def _quiet_libraries(verbose: bool) -> None:
 
     for noisy in ("lightning", "lightning.pytorch", "lightning.fabric", "alembic", "mlflow"):
         logging.getLogger(noisy).setLevel(logging.INFO if verbose else logging.WARNING)
+    # the "lightning" logger brings its own stderr handler and propagates to the root's too: each of its
+    # warnings came out twice. The root's (main's basicConfig) alone prints them, as Lightning does itself
+    # for lightning.pytorch when the root has a handler.
+    lightning_logger = logging.getLogger("lightning")
+    if logging.getLogger().hasHandlers():
+        for handler in list(lightning_logger.handlers):
+            lightning_logger.removeHandler(handler)
     if not verbose:  # Lightning's own use of a torch API it deprecates: nothing a user can act on
         warnings.filterwarnings("ignore", message=r".*isinstance\(treespec, LeafSpec\).*")
 
