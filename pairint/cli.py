@@ -15,11 +15,14 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import logging
 import re
 import shutil
 import sys
+import textwrap
+import warnings
 from pathlib import Path
 
 COMMANDS = {
@@ -35,6 +38,17 @@ COMMANDS = {
 }
 # commands that train (Lightning, MLflow): stopped by SIGINT / SIGTERM they exit 130 / 143
 TRAINING = ("train", "evaluate", "sweep", "ablation", "cv", "transfer")
+# the modules behind the commands that run models without training, imported under a "loading" line
+RUNTIME_MODULES = {"infer": "pairint.inference.infer", "bench": "pairint.bench"}
+
+
+def command_module(command: str, target: str | None) -> str | None:
+    """The module a heavy command runs from (imported under the "loading" line, 5-15 s on a busy machine)."""
+    if command in RUNTIME_MODULES:
+        return RUNTIME_MODULES[command]
+    if command in ("train", "evaluate"):
+        return f"pairint.tasks.{target}"
+    return f"pairint.tasks.{command}" if command in TRAINING else None
 
 
 def config_name(command: str, target: str | None) -> str:
@@ -52,23 +66,41 @@ def config_name(command: str, target: str | None) -> str:
 _TOP = re.compile(r"^(?P<key>[A-Za-z_][\w@]*):(?P<value>[^#]*?)\s*(?:#\s?(?P<comment>.*))?$")
 _CHILD = re.compile(r"^  (?P<key>[A-Za-z_]\w*):(?P<value>[^#]*?)\s*(?:#\s?(?P<comment>.*))?$")
 _GROUP = re.compile(r"^  - (?P<group>[\w@]+):\s*(?P<choice>[^#\s]+)\s*(?:#\s?(?P<comment>.*))?$")
+_COMMENT_ONLY = re.compile(r"^(?P<indent>\s+)#\s?(?P<text>.*)$")
 
 
-def keys_help(name: str) -> str:
-    """The main keys of conf/<name>.yaml, one line each (default and the file's own comment), its config
-    groups with their choices, and an example: read from the YAML text itself so that it cannot drift."""
+def _comments_joined(lines: list[str]) -> list[str]:
+    """The YAML lines with each comment's continuation lines (a ``#`` in the same column on the lines right
+    below) joined onto it, so that a key's help is its whole sentence, not its first line."""
+    out: list[str] = []
+    column = None  # where the last key line's comment starts
+    for line in lines:
+        m = _COMMENT_ONLY.match(line)
+        if m and out and column is not None and len(m.group("indent")) == column:
+            out[-1] = f"{out[-1].rstrip()} {m.group('text').strip()}"
+            continue
+        out.append(line)
+        at = line.find("#")
+        column = at if at > 0 and line[:at].strip() else None
+    return out
+
+
+def config_help(name: str) -> tuple[str | None, str]:
+    """(the example command of conf/<name>.yaml's header comment, its main keys: one entry each with the
+    default and the file's own comment, wrapped, and its config groups with their choices). Read from the
+    YAML text itself so that it cannot drift."""
     from pairint.config import conf_dir  # noqa: PLC0415  (hydra: only when help is asked for)
 
     path = conf_dir() / f"{name}.yaml"
     if not path.is_file():
-        return ""
-    lines = path.read_text().splitlines()
-    head = " ".join(line.lstrip("# ").strip() for line in lines[:6] if line.startswith("#"))
+        return None, ""
+    raw = path.read_text().splitlines()
+    head = " ".join(line.lstrip("# ").strip() for line in raw[:6] if line.startswith("#"))
     found = re.search(r"`(pairint [^`]+)`", head)
     example = re.sub(r"\s+", " ", found.group(1)) if found else None
     rows: list[tuple[str, str]] = []
     section = None
-    for line in lines:
+    for line in _comments_joined(raw):
         if m := _GROUP.match(line):
             group = m.group("group")
             folder = conf_dir() / group.split("@")[0]
@@ -83,35 +115,53 @@ def keys_help(name: str) -> str:
             continue
         if section and (m := _CHILD.match(line)) and m.group("comment") and m.group("value").strip():
             rows.append((f"{section}.{m.group('key')}={_short(m.group('value').strip())}", m.group("comment")))
-    width = min(44, max((len(k) for k, _ in rows), default=0))
-    body = "\n".join(f"  {k:<{width}}  {c}".rstrip() for k, c in rows)
-    text = f"main keys of conf/{name}.yaml (key=default  what it is; any nested key works as a.b.c=value):\n{body}"
-    if example:
-        text += f"\n\nexample:\n  {example}"
-    return text
+    width = min(40, max((len(k) for k, _ in rows), default=0))
+    # wrapped to the terminal (COLUMNS), never cut: a comment is a sentence
+    columns = max(60, shutil.get_terminal_size((100, 24)).columns - 2)
+    body = []
+    for key, comment in rows:
+        if not comment:
+            body.append(f"  {key}")
+            continue
+        text = textwrap.wrap(comment, max(20, columns - width - 4), break_on_hyphens=False) or [""]
+        first = f"  {key:<{width}}  {text[0]}" if len(key) <= width else f"  {key}\n  {'':<{width}}  {text[0]}"
+        body.append("\n".join([first, *(f"  {'':<{width}}  {t}" for t in text[1:])]))
+    keys = (f"main keys of conf/{name}.yaml (key=default  what it is; any nested key works as a.b.c=value):\n"
+            + "\n".join(body))
+    return example, keys
 
 
 def _short(value: str) -> str:
     return value if len(value) <= 30 else value[:27] + "..."
 
 
-def _epilog(command: str, targets) -> str:
-    names = [config_name(command, t) for t in (targets or [None])]
-    if command == "sweep":
-        names = ["sweep"]
-    return "\n\n".join(h for h in dict.fromkeys(keys_help(n) for n in names) if h)
+def _command_help(command: str, targets) -> tuple[str, str]:
+    """(the examples, shown right under the usage line; the main keys of each config the command reads)."""
+    names = ["sweep"] if command == "sweep" else [config_name(command, t) for t in (targets or [None])]
+    examples, keys = [], []
+    for name in dict.fromkeys(names):
+        example, text = config_help(name)
+        if example:  # a long one wrapped like a shell line continued
+            columns = max(60, shutil.get_terminal_size((100, 24)).columns - 2)
+            examples.append(" \\\n".join(textwrap.wrap(example, columns - 6, initial_indent="  ",
+                                                          subsequent_indent="      ", break_on_hyphens=False)))
+        if text:
+            keys.append(text)
+    return ("example:\n" + "\n".join(examples) if examples else ""), "\n\n".join(keys)
 
 
-def build_parser(command_help: str | None = None) -> argparse.ArgumentParser:
-    """``command_help``: the subcommand whose key list goes into its --help (read from conf/ only then)."""
+def build_parser(command_help: str | None = None, help_target: str | None = None) -> argparse.ArgumentParser:
+    """``command_help``: the subcommand whose key list goes into its --help (read from conf/ only then);
+    ``help_target``: its target when given (`train stage2 --help` lists Stage 2's keys alone)."""
     p = argparse.ArgumentParser(prog="pairint", description="Who is together with whom, and how, around a robot.",
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
     p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     for name, (help_text, targets) in COMMANDS.items():
-        sp = sub.add_parser(name, help=help_text, description=help_text,
-                            formatter_class=argparse.RawDescriptionHelpFormatter,
-                            epilog=_epilog(name, targets) if name == command_help else None)
+        shown = [help_target] if targets and help_target in targets else targets
+        examples, keys = _command_help(name, shown) if name == command_help else ("", None)
+        sp = sub.add_parser(name, help=help_text, description=f"{help_text}\n\n{examples}".strip(),
+                            formatter_class=argparse.RawDescriptionHelpFormatter, epilog=keys)
         if targets:
             sp.add_argument("target", choices=targets)
         sp.add_argument("overrides", nargs="*", metavar="key=value",
@@ -133,22 +183,62 @@ def _named_file(cfg, key: str, what: str, allow=("pretrained",)) -> None:
         raise FileNotFoundError(f"{key}={value}: no such {what}")
 
 
+def _named_checkpoint(cfg, key: str) -> None:
+    """A checkpoint named by ``key``: its first bytes say whether it can be one (no torch import: fast)."""
+    from omegaconf import OmegaConf  # noqa: PLC0415
+
+    from pairint.io import checkpoint_file_problem  # noqa: PLC0415
+
+    value = OmegaConf.select(cfg, key, default=None)
+    if value in (None, "") or str(value) == "pretrained":
+        return
+    problem = checkpoint_file_problem(Path(str(value)))
+    if problem is not None:
+        raise FileNotFoundError(f"{key}={value}: {problem}")
+
+
+def _openable_video(path: Path) -> None:
+    """A video file OpenCV opens (a frames folder is checked when read); cv2 alone imports in a fraction of a
+    second, unlike the inference stack behind it."""
+    if not path.is_file():
+        return
+    import cv2  # noqa: PLC0415
+
+    capture = cv2.VideoCapture(str(path))
+    try:
+        if not capture.isOpened():
+            raise ValueError(f"input={path}: OpenCV cannot open this video")
+    finally:
+        capture.release()
+
+
 def preflight(command: str, target: str | None, cfg) -> None:
     """Everything that can be checked before any work: the files the config names and, for a backbone,
     that its pretrained weights are found locally (so a missing weight stops before anything is trained)."""
     if command == "infer":
+        _named_checkpoint(cfg, "stage1")
+        _named_checkpoint(cfg, "stage2")
+        if not cfg.get("input"):
+            raise ValueError("no input: give input=VIDEO_FILE_OR_FRAMES_DIR")
         _named_file(cfg, "input", "video file or frames folder")
+        _openable_video(Path(str(cfg.input)))
         if not cfg.get("detector"):
+            if not cfg.get("boxes"):
+                raise ValueError("no boxes: give boxes=FILE (CVML .xml / MOT .txt) or detector=hog|yolo")
             _named_file(cfg, "boxes", "box file")
-        _named_file(cfg, "stage1", "Stage 1 checkpoint")
-        _named_file(cfg, "stage2", "Stage 2 checkpoint")
+    if command == "evaluate" and not cfg.get("checkpoint"):
+        raise ValueError(f"no checkpoint: give checkpoint=PATH/best.ckpt (what `pairint train {target}` wrote)")
     if command in ("train", "evaluate", "cv"):
-        _named_file(cfg, "checkpoint", "checkpoint")
-        _named_file(cfg, "stage1_checkpoint", "Stage 1 checkpoint")
+        _named_checkpoint(cfg, "checkpoint")
+        _named_checkpoint(cfg, "stage1_checkpoint")
     backbone = cfg.get("backbone") if command in ("train", "evaluate", "cv") else None
     if backbone is not None and str(backbone.get("name", "none")) != "none":
         _named_file(cfg, "backbone.weights", "backbone weights file")
         if backbone.get("pretrained", True) and not backbone.get("weights"):
+            from pairint.progress import status  # noqa: PLC0415
+
+            status(f"pairint {command}: looking for backbone {backbone.get('name')}'s pretrained weights "
+                   "(loading torch first)")
             from pairint.features.appearance import find_backbone_weights  # noqa: PLC0415  (torch)
 
             find_backbone_weights(backbone)
@@ -159,6 +249,15 @@ def _quiet_libraries(verbose: bool) -> None:
 
     for noisy in ("lightning", "lightning.pytorch", "lightning.fabric", "alembic", "mlflow"):
         logging.getLogger(noisy).setLevel(logging.INFO if verbose else logging.WARNING)
+    # the "lightning" logger brings its own stderr handler and propagates to the root's too: each of its
+    # warnings came out twice. The root's (main's basicConfig) alone prints them, as Lightning does itself
+    # for lightning.pytorch when the root has a handler.
+    lightning_logger = logging.getLogger("lightning")
+    if logging.getLogger().hasHandlers():
+        for handler in list(lightning_logger.handlers):
+            lightning_logger.removeHandler(handler)
+    if not verbose:  # Lightning's own use of a torch API it deprecates: nothing a user can act on
+        warnings.filterwarnings("ignore", message=r".*isinstance\(treespec, LeafSpec\).*")
 
 
 # ------------------------------------------------------------------------------------------------ run
@@ -220,7 +319,7 @@ def run(command: str, target: str | None, overrides: list[str], cfg=None) -> dic
 
 # the figures a person wants first; everything else is in the JSON file named below them
 SUMMARY_KEYS = ("membership_accuracy", "group_f1", "pair_f1", "pair_ap", "threshold", "macro_f1", "accuracy", "mpca",
-                "frames", "persons", "groups_seen", "fps_measured", "best_value", "n_trials", "epoch", "mlflow_run_id")
+                "frames", "persons", "groups_seen", "fps_measured", "best_value", "n_trials", "best_epoch", "mlflow_run_id")
 
 
 def short_summary(command: str, result: dict, out: str | None) -> str:
@@ -261,8 +360,21 @@ def _dispatch(args, target: str | None, where: dict) -> tuple[int, object]:
         if args.check:
             print(f"pairint {args.command}: config and files ok", file=sys.stderr)
             return 0, None
+        if args.command in TRAINING or args.command in RUNTIME_MODULES:
+            from pairint.progress import Progress, status  # noqa: PLC0415
+
+            # the imports below take 5-15 s on a busy machine: say what is happening first, then every 5 s
+            training = args.command in TRAINING
+            libraries = ("torch, Lightning, MLflow" + (" and Optuna" if args.command == "sweep" else "")
+                         if training else "torch, OpenCV and the pipeline")
+            name = f"pairint {args.command}{f' {target}' if target else ''}"
+            status(f"{name}: starting (loading {libraries})")
+            with Progress(f"{name}: loading {libraries}", total=None, quiet_s=5.0, keepalive=True, lines=True):
+                if training:
+                    _quiet_libraries(args.verbose)
+                # the command's module: torch, OpenCV, Lightning, SciPy, MLflow behind it
+                importlib.import_module(command_module(args.command, target))
         if args.command in TRAINING:
-            _quiet_libraries(args.verbose)
             from pairint.training.callbacks import stop_signals
 
             with stop_signals():
@@ -291,7 +403,8 @@ def main(argv: list[str] | None = None) -> int:
         flags = [a for a in argv[cmd_at + 1:] if a in ("--check", "--json")]
         argv = argv[:cmd_at + 1] + flags + [a for a in argv[cmd_at + 1:] if a not in ("--check", "--json")]
     wants_help = next((a for a in argv if a in COMMANDS), None) if any(a in ("-h", "--help") for a in argv) else None
-    args = build_parser(wants_help).parse_args(argv)
+    help_target = next((a for a in argv if any(a in (t or []) for _, t in COMMANDS.values())), None)
+    args = build_parser(wants_help, help_target if wants_help else None).parse_args(argv)
     if not args.command:
         build_parser().print_help()
         return 0

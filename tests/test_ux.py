@@ -68,6 +68,22 @@ def test_help_lists_every_main_key_of_the_config_with_an_example():
     assert "example:\n  pairint infer input=" in out
 
 
+def test_help_wraps_whole_comments_and_shows_the_example_first():
+    done = subprocess.run([sys.executable, "-m", "pairint.cli", "train", "stage1", "--help"], capture_output=True,
+                          text=True, env={**ENV, "COLUMNS": "100"}, timeout=60, check=False)
+    out = done.stdout
+    assert out.index("example:\n  pairint train stage1") < out.index("main keys of conf/stage1.yaml")
+    assert "conf/stage2.yaml" not in out  # the target asked about, alone
+    assert max(len(line) for line in out.splitlines()) <= 100
+    # a comment continued on the YAML lines below its key is shown whole, wrapped, not cut at its first line
+    keep_line = next(ln for ln in (REPO / "pairint/conf/stage1.yaml").read_text().splitlines() if "keep: best" in ln)
+    continued = next(ln for ln in (REPO / "pairint/conf/stage1.yaml").read_text().splitlines()[1:]
+                     if ln.strip().startswith("# on train + val"))
+    flat = " ".join(out.split())
+    whole = " ".join(f"{keep_line.split('# ', 1)[1]} {continued.strip()[2:]}".split())
+    assert f"fit.keep=best {whole}" in flat
+
+
 def test_failed_command_leaves_no_empty_output_folder(tmp_path):
     out = tmp_path / "new" / "run"
     assert main(["train", "stage2", f"stage1_checkpoint={tmp_path / 'no.ckpt'}", f"out={out}"]) == 2
@@ -179,3 +195,72 @@ def validate(record, schema):
     except ImportError:
         return _validate(record, schema)
     jsonschema.validate(record, schema)
+
+
+# ------------------------------------------------------------------------------------------ progress lines
+def test_training_epoch_has_a_heartbeat_with_batch_count_and_loss_and_one_line_per_epoch():
+    import io
+    from types import SimpleNamespace
+
+    import torch
+
+    from pairint.training.callbacks import EpochLine
+
+    log = io.StringIO()
+    # interval 0: every batch prints, so the test does not depend on time
+    line = EpochLine("stage2", "val/macro_f1", stream=log, interval_s=0, quiet_s=0)
+    trainer = SimpleNamespace(is_global_zero=True, current_epoch=2, max_epochs=20, num_training_batches=4,
+                              callback_metrics={"train/loss": torch.tensor(0.5), "val/macro_f1": torch.tensor(0.7)})
+    line.on_train_epoch_start(trainer, None)
+    for i in range(4):
+        line.on_train_batch_end(trainer, None, torch.tensor(0.25 + i), None, i)
+    line.on_train_epoch_end(trainer, None)
+    lines = log.getvalue().strip().splitlines()
+    assert lines[0].startswith("[stage2 epoch 3/20] 1/4 batches (25%)") and lines[0].endswith("loss 0.2500")
+    assert "3/4 batches" in lines[2] and "ETA" in lines[2]
+    assert len(lines) == 5 and "done" not in log.getvalue()  # no "done" line: the epoch line says it
+    assert lines[-1].startswith("[stage2] epoch 3/20") and "best val/macro_f1 0.7000 (epoch 3)" in lines[-1]
+
+
+def test_printed_commands_run_pairint_as_this_shell_can(tmp_path, monkeypatch):
+    from pairint.progress import pairint_command
+
+    exe = tmp_path / ".venv" / "bin" / "pairint"
+    exe.parent.mkdir(parents=True)
+    exe.write_text("#!/bin/sh\n")
+    exe.chmod(0o755)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "argv", [str(exe), "sweep"])
+    monkeypatch.setenv("PATH", "/usr/bin:/bin")  # after `make setup`, the venv not activated
+    assert pairint_command() == ".venv/bin/pairint"
+    monkeypatch.setenv("PATH", f"{exe.parent}:/usr/bin:/bin")  # activated
+    assert pairint_command() == "pairint"
+
+
+def test_a_step_whose_items_are_slow_still_prints_a_line_every_interval():
+    import io
+
+    from pairint.progress import Progress
+
+    log = io.StringIO()
+    with Progress("demo scenes", total=3, unit="scene", interval_s=0.01, quiet_s=0, stream=log, keepalive=True):
+        for _ in range(500):  # no item finishes: the keepalive thread alone writes
+            if log.getvalue().count("\n") >= 2:
+                break
+            time.sleep(0.01)
+    lines = log.getvalue().splitlines()
+    assert len(lines) >= 2 and all(ln.startswith("[demo scenes] 0/3 scenes (0%)") for ln in lines[:2])
+    assert lines[-1].endswith("done")
+
+
+def test_evaluate_without_checkpoint_says_so_before_loading_anything():
+    (rc, torch_loaded), err = _cli_in_fresh_process(["evaluate", "stage1"])
+    assert (rc, torch_loaded) == ("2", "False")
+    assert err == "pairint evaluate: error: no checkpoint: give checkpoint=PATH/best.ckpt (what `pairint train stage1` wrote)"
+
+
+def _cli_in_fresh_process(args: list[str]) -> tuple[list[str], str]:
+    code = f"import sys; from pairint.cli import main; rc = main({args!r}); print(rc, 'torch' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=60,
+                          check=False)
+    return done.stdout.split(), done.stderr.strip()

@@ -1,4 +1,4 @@
-# Stage 1: pair interaction detection + grouping.  `pairint train stage1 key=value ...`
+# Stage 1: pair interaction detection + grouping.  `pairint train stage1 [data=caviar data.root=DIR] [features.set=geometry] out=DIR`
 defaults:
   - data: demo
   - stage1_net: additive       # the network, at model.net (conf/stage1_net)

@@ -107,7 +107,9 @@ def train_stage2(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: st
     save_final_checkpoint(trainer, best, final)
     save_config(cfg, out / "config.yaml")
     metrics = classification_report(best, val)
-    metrics.update(split="val", world_size=trainer.world_size, epoch=best.extra["epoch"], **best.extra["cost"])
+    # best_epoch counts from 1, as the per-epoch lines do (best.extra["epoch"] is Lightning's 0-based index)
+    metrics.update(split="val", world_size=trainer.world_size, best_epoch=int(best.extra["epoch"]) + 1,
+                   **best.extra["cost"])
     if cfg.get("stage1_checkpoint"):
         metrics["group_activity"] = group_activity(cfg, best, "val", backbone)
     plots = [confusion_plot(np.asarray(metrics["confusion_matrix"]), out / "confusion_matrix.png")]
@@ -212,7 +214,7 @@ def group_activity(cfg: DictConfig, model: Stage2Module, split: str, backbone=No
     """Group activity by majority vote of Stage 2 pair types, over the groups PREDICTED by Stage 1 (end to
     end; a true group counts as right only if a predicted group matches it at IoU >= 0.5 and gets its type)
     and over the true groups (Stage 2 alone)."""
-    s1 = load_stage1(cfg.stage1_checkpoint)
+    s1 = load_stage1(cfg.stage1_checkpoint, key="stage1_checkpoint")
     s1_cfg = load_config("stage1", [])
     s1_cfg.data, s1_cfg.cache = cfg.data, cfg.cache
     if "features" in s1.extra.get("config", {}):
