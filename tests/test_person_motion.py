@@ -164,3 +164,39 @@ def test_centred_smoothing_uses_future_frames_and_the_causal_one_does_not():
                                     np.r_[v, 1 - v], 0.4)
     np.testing.assert_allclose(other[:10], centred)  # pairs are smoothed apart
     np.testing.assert_array_equal(centered_pair_smoothing(z, t, z, z + 1, v, 0.0), v)
+
+
+def _panorama_frames(width=3760, height=480, cam_h=1.1, body=1.7, fps=10, n=11):
+    """A 360-degree cylindrical camera (f = width / 2 pi): standers around it at several distances and one
+    walker heading straight away from it at 1.2 m/s (id 1)."""
+    f, cy = width / (2 * np.pi), height / 2.0
+
+    def box(rho, phi):
+        hb = f * body / rho
+        return [width * phi / (2 * np.pi) - 0.2 * hb, cy + f * cam_h / rho - hb, 0.4 * hb, hb]
+
+    standers = [(r, p) for r in (2.0, 3.0, 4.5, 6.0) for p in (1.0, 2.5, 4.0)]
+    frames = []
+    for k in range(n):
+        t = k / fps
+        boxes = [box(3.0 + 1.2 * t, 5.5)] + [box(r, p) for r, p in standers]
+        frames.append((t, np.arange(1, len(boxes) + 1), np.asarray(boxes)))
+    return frames, width, height
+
+
+def test_ground_speed_on_a_panorama_uses_the_cylindrical_camera():
+    frames, w, h = _panorama_frames()
+    tr = PersonMotionTracker({"refit_s": 0.0})
+    for t, ids, boxes in frames:
+        tr.update(t, ids, boxes, w, h, panoramic=True)
+    cues = tr.track_cues(frames[-1][1])
+    assert cues[0, 0] == pytest.approx(1.2, rel=0.15)  # a pinhole prior (f 5.4x too long) read it as > 5 m/s
+    assert np.all(cues[1:, 0] < 0.05)
+    # the Stage 2 featurizer passes the flag on (the tables and the pipeline give it the frame's)
+    feats = load_config("stage2", ["features=motion", "features.motion=track"]).features
+    fz = Stage2Featurizer(feats, None)
+    for t, ids, boxes in frames:
+        fz.update(t, ids, boxes, width=w, height=h, panoramic=True)
+    col = fz.names.index("ground_speed_mps_max")
+    x = fz.features(np.array([0]), np.array([1]), h)
+    assert x[0, col] == pytest.approx(cues[0, 0], rel=1e-5)

@@ -265,9 +265,9 @@ class Stage2Featurizer:
         return self._prev_time is not None
 
     def update(self, time: float, ids: np.ndarray, boxes: np.ndarray, image: np.ndarray | None = None,
-               width: float | None = None, height: float | None = None) -> None:
-        """One frame. ``width`` / ``height`` (the image size; default: the image's) place the boxes on the
-        ground plane for the person cues."""
+               width: float | None = None, height: float | None = None, panoramic: bool = False) -> None:
+        """One frame. ``width`` / ``height`` (the image size; default: the image's) and ``panoramic`` (a
+        360-degree cylindrical image) place the boxes on the ground plane for the person cues."""
         self._prev_grey, self._prev_time = self._grey, self._time
         # converted now, once: the grey is kept as the next frame's previous one, and a caller may reuse its
         # image buffer for the next frame
@@ -284,7 +284,7 @@ class Stage2Featurizer:
                 height, width = image.shape[:2]
             self._prev_heights = self.person.previous_heights(ids)
             self.person.update(time, ids, boxes, float(width), float(height),
-                               limb=np.full((len(np.asarray(ids).reshape(-1)), 2), np.nan))
+                               limb=np.full((len(np.asarray(ids).reshape(-1)), 2), np.nan), panoramic=panoramic)
 
     def features(self, ia, ib, image_height: float) -> np.ndarray:
         cols = []

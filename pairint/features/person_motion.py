@@ -175,7 +175,7 @@ class PersonMotionTracker:
         self._tracks: dict[int, deque] = {}
         self._pending: list[np.ndarray] = []
         self._last_fit: float | None = None
-        self._size: tuple[float, float] | None = None
+        self._size: tuple[float, float, bool] | None = None
         self._now: float | None = None
         self._ids: list[int] = []
 
@@ -190,7 +190,10 @@ class PersonMotionTracker:
                     out[k] = last[3]
         return out
 
-    def update(self, time: float, ids, boxes, width: float, height: float, limb: np.ndarray | None = None) -> None:
+    def update(self, time: float, ids, boxes, width: float, height: float, limb: np.ndarray | None = None,
+               panoramic: bool = False) -> None:
+        """One frame's boxes of tracks ``ids``; ``panoramic``: a 360-degree cylindrical image (the ground plane
+        then uses f = width / 2 pi and azimuths, not a pinhole camera)."""
         time = float(time)
         if self._now is not None and time < self._now:
             raise ValueError(f"person motion: time went backwards ({time} < {self._now}); reset() for a new scene")
@@ -201,8 +204,8 @@ class PersonMotionTracker:
         if len(ids) != len(b):
             raise ValueError(f"person motion: {len(ids)} track ids for {len(b)} boxes")
         lm = np.zeros((len(b), 2)) if limb is None else np.asarray(limb, dtype=np.float64).reshape(len(b), 2)
-        if (float(width), float(height)) != self._size:
-            self._size = (float(width), float(height))
+        if (float(width), float(height), bool(panoramic)) != self._size:
+            self._size = (float(width), float(height), bool(panoramic))
             self._last_fit = None
         self._now = time
         self._ids = ids
@@ -210,7 +213,7 @@ class PersonMotionTracker:
             self._pending.append(b)
         if self._last_fit is None or time - self._last_fit >= self.cfg.refit_s:
             batch = np.concatenate(self._pending) if self._pending else np.zeros((0, 4))
-            self.ground.update(batch, width, height)
+            self.ground.update(batch, width, height, bool(panoramic))
             self._pending.clear()
             self._last_fit = time
         for tid, (x, y, w, h), (lo, up) in zip(ids, b.tolist(), lm.tolist()):

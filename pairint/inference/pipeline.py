@@ -433,7 +433,8 @@ class Pipeline:
             return {}
         t = _time.perf_counter()
         f2.update(now, ids, boxes, image if f2.needs_pixels else None,
-                  width=float(self.cfg.get("image_width") or image.shape[1]), height=height)
+                  width=float(self.cfg.get("image_width") or image.shape[1]), height=height,
+                  panoramic=bool(self.cfg.panoramic))
         sel = np.flatnonzero(together)
         if len(sel) == 0 or (f2.use_flow and not f2.has_previous):
             timings["stage2_update"] = (_time.perf_counter() - t) * 1e3  # no features (and no flow) this frame
