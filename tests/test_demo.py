@@ -428,3 +428,13 @@ def test_the_jrdb_reader_loads_the_written_scenes(tmp_path):
             expected = {(a, b): INTERACTION_TYPES.index(sim.pair_type(a, b, k))
                         for a, b in itertools.combinations(sorted(boxes), 2) if group[a] >= 0 and group[a] == group[b]}
             assert frame.interactions == expected
+
+
+def test_a_steep_narrow_camera_that_never_sees_the_horizon_renders(tmp_path):
+    """A camera pitched ~55 degrees down with a 30-degree field of view: the top of its view lies below the
+    horizon, which once gave the background panorama a negative height (a ValueError in np.linspace)."""
+    cam = one_camera(height_m=[10.0, 10.0], tilt_deg=[50, 60], hfov_deg=[30, 30], distance_m=[6.0, 7.0],
+                     ego_motion_prob=0.0, ego_kinds=["wobble"])
+    g = tiny(n_scenes=1, frames_per_scene=2, camera_profiles=cam).generator
+    assert synthetic.generate_demo_scenes(g, tmp_path / "demo") == ["demo_000"]
+    assert len(list((tmp_path / "demo" / IMAGES).rglob("*.jpg"))) == 2

@@ -96,6 +96,8 @@ def _scene_assets(sim: SimScene) -> _Assets:
     el_top = min(math.radians(89), float(np.arcsin(np.clip(cam.R[:, 2, 1], -1, 1)).max())
                  + math.atan(math.hypot(cam.width / 2, cam.height / 2) / cam.f) + math.radians(3))
     el_bottom = math.radians(-10)
+    if el_top <= el_bottom:  # a steep narrow camera never sees the horizon (was a negative panorama height)
+        el_top = math.radians(1.0)
     ph = int(pw * (el_top - el_bottom) / (2 * math.pi))
     hz = int(ph * el_top / (el_top - el_bottom))  # horizon row
     sky_top = np.array([rng.uniform(170, 230), rng.uniform(130, 180), rng.uniform(80, 130)])
