@@ -149,3 +149,21 @@ def test_stage2_featurizer_track_motion_measures_walkers_in_box_heights_per_seco
     assert f["track_valid"] == 1.0
     assert f["track_mean_speed"] == pytest.approx(0.5, rel=1e-4) and f["track_heading_cos"] == pytest.approx(1.0)
     assert f["track_speed_diff"] == pytest.approx(0.0, abs=1e-5) and f["track_speed_ratio"] == pytest.approx(1.0)
+
+
+def test_default_stage2_features_follow_the_data_frames_and_a_named_set_is_kept():
+    from pairint.config import load_config
+    from pairint.features.tables import resolve_motion
+
+    def resolved(*ov):
+        c = load_config("stage2", list(ov))
+        resolve_motion(c)
+        return str(c.features.set), str(c.features.motion)
+
+    assert resolved("data=caviar") == ("motion", "track")  # boxes only: track motion, no box geometry
+    assert resolved("data=demo") == ("both", "flow")
+    assert resolved("data=caviar", "features=both") == ("both", "track")
+    assert resolved("data=demo", "features=geometry") == ("geometry", "flow")
+    c = load_config("cv", ["data=caviar"])
+    resolve_motion(c)
+    assert c.features.set == "motion"

@@ -1,10 +1,10 @@
 # Stage 2: interaction type of each interacting pair (walking / standing / sitting together).
-# `pairint train stage2 [backbone=none|mobilenetv3|...] [features=both|geometry|motion] out=DIR`
+# `pairint train stage2 [backbone=none|mobilenetv3|...] [features=auto|both|geometry|motion] out=DIR`
 # Flow: DIS at half scale by default (the fast path the benchmark times; no accuracy cost on the demo scenes);
 # the paper's setting is `flow=farneback flow.scale=1` (full-size Farneback, ~15x slower per frame).
 defaults:
   - data: demo
-  - features: both
+  - features: auto           # both with frames, motion (track only) without (conf/features/auto.yaml)
   - flow: dis
   - backbone: none
   - trainer: default

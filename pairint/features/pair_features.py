@@ -211,6 +211,8 @@ def stage2_plan(features_cfg: DictConfig) -> tuple[bool, bool, bool]:
     fset, motion = str(features_cfg.set), str(features_cfg.motion)
     if motion == "auto":  # frames are at hand wherever a featurizer runs without a resolved dataset config
         motion = "flow"
+    if fset == "auto":  # likewise (resolve_motion resolves both from data.has_frames)
+        fset = "both"
     if fset not in ("geometry", "motion", "both", "none"):
         raise ValueError(f"features.set={fset!r}: expected geometry, motion, both or none (appearance only)")
     if motion not in ("flow", "track", "both"):

@@ -75,9 +75,13 @@ def stage1_table(cfg: DictConfig, split: str) -> PairTable:
 # ------------------------------------------------------------------------------------------- Stage 2
 def resolve_motion(cfg: DictConfig) -> None:
     """``features.motion=auto``: optical flow where the dataset has frames (``data.has_frames``), box-track
-    motion where it has only boxes (CAVIAR's ground truth)."""
+    motion where it has only boxes (CAVIAR's ground truth). ``features.set=auto`` (the default): box geometry
+    and motion with frames, motion alone without (box geometry identifies a CAVIAR clip, not its interaction)."""
+    frames = bool(cfg.data.get("has_frames", True))
+    if str(cfg.features.set) == "auto":
+        cfg.features.set = "both" if frames else "motion"
     if str(cfg.features.motion) == "auto":
-        cfg.features.motion = "flow" if cfg.data.get("has_frames", True) else "track"
+        cfg.features.motion = "flow" if frames else "track"
 
 
 def is_stage2_frame(k: int, frame) -> bool:
