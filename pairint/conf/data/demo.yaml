@@ -32,7 +32,8 @@ generator:
       render: false
       groups_per_scene: [3, 6]
       singles_per_scene: [4, 10]
-  n_scenes: 12
+  n_scenes: 36   # 12 (before) missed a camera profile (fixed_mid) and drew most pairs of a type from one or two
+                 # cameras: val's steep lobby camera was unlike anything in train (README, "The demo scenes")
   frames_per_scene: 48
   width: null                        # null: per scene from the camera profile; set both to force one size
   height: null
@@ -133,8 +134,12 @@ generator:
   fog_m: 25                          # distance haze scale
   jpeg_quality: 90
   workers: 1                         # >1: forked processes, one scene each (output does not depend on it)
-splits:   # by scene; val and test each hold all three interaction types with the default generator
-  train: [demo_001, demo_003, demo_004, demo_005, demo_006, demo_008, demo_009]
-  val: [demo_002, demo_010]
-  test: [demo_000, demo_007, demo_011]
+# by scene, stratified by camera profile: train holds every profile (24 scenes), val and test (6 each) every
+# profile and all three interaction types with the default generator
+splits:
+  train: [demo_001, demo_003, demo_004, demo_005, demo_006, demo_008, demo_009, demo_014, demo_015, demo_016, demo_017,
+          demo_020, demo_021, demo_022, demo_023, demo_024, demo_026, demo_027, demo_028, demo_030, demo_031, demo_032,
+          demo_033, demo_034]
+  val: [demo_002, demo_010, demo_013, demo_018, demo_019, demo_035]
+  test: [demo_000, demo_007, demo_011, demo_012, demo_025, demo_029]
 split: test
