@@ -223,6 +223,8 @@ def stage2_plan(features_cfg: DictConfig) -> tuple[bool, bool, bool]:
     fset, motion = str(features_cfg.set), str(features_cfg.motion)
     if motion == "auto":  # frames are at hand wherever a featurizer runs without a resolved dataset config
         motion = "flow"
+    if fset == "auto":  # likewise (resolve_motion resolves both from data.has_frames)
+        fset = "both"
     if fset not in ("geometry", "motion", "both", "none"):
         raise ValueError(f"features.set={fset!r}: expected geometry, motion, both or none (appearance only)")
     if motion not in ("flow", "track", "both"):
@@ -277,9 +279,9 @@ class Stage2Featurizer:
         return self._prev_time is not None
 
     def update(self, time: float, ids: np.ndarray, boxes: np.ndarray, image: np.ndarray | None = None,
-               width: float | None = None, height: float | None = None) -> None:
-        """One frame. ``width`` / ``height`` (the image size; default: the image's) place the boxes on the
-        ground plane for the person cues."""
+               width: float | None = None, height: float | None = None, panoramic: bool = False) -> None:
+        """One frame. ``width`` / ``height`` (the image size; default: the image's) and ``panoramic`` (a
+        360-degree cylindrical image) place the boxes on the ground plane for the person cues."""
         self._prev_grey, self._prev_time = self._grey, self._time
         # converted now, once: the grey is kept as the next frame's previous one, and a caller may reuse its
         # image buffer for the next frame
@@ -296,7 +298,7 @@ class Stage2Featurizer:
                 height, width = image.shape[:2]
             self._prev_heights = self.person.previous_heights(ids)
             self.person.update(time, ids, boxes, float(width), float(height),
-                               limb=np.full((len(np.asarray(ids).reshape(-1)), 2), np.nan))
+                               limb=np.full((len(np.asarray(ids).reshape(-1)), 2), np.nan), panoramic=panoramic)
 
     def features(self, ia, ib, image_height: float) -> np.ndarray:
         cols = []
