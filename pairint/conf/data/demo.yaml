@@ -145,12 +145,13 @@ generator:
   fog_m: 25                          # distance haze scale
   jpeg_quality: 90
   workers: 1                         # >1: forked processes, one scene each (output does not depend on it)
-# by scene, stratified by camera profile: train holds every profile (24 scenes), val and test (6 each) every
-# profile and all three interaction types with the default generator
+# by scene, stratified by camera profile (six profiles): train holds every profile (24 scenes, two of the three
+# ceiling-camera scenes), val (6) every profile, test (6) every profile but the ceiling camera; val and test hold
+# all three interaction types with the default generator
 splits:
-  train: [demo_001, demo_003, demo_004, demo_005, demo_006, demo_008, demo_009, demo_014, demo_015, demo_016, demo_017,
-          demo_020, demo_021, demo_022, demo_023, demo_024, demo_026, demo_027, demo_028, demo_030, demo_031, demo_032,
-          demo_033, demo_034]
-  val: [demo_002, demo_010, demo_013, demo_018, demo_019, demo_035]
-  test: [demo_000, demo_007, demo_011, demo_012, demo_025, demo_029]
+  train: [demo_001, demo_003, demo_004, demo_005, demo_006, demo_007, demo_009, demo_010, demo_011, demo_012,
+          demo_015, demo_016, demo_019, demo_020, demo_021, demo_022, demo_023, demo_024, demo_026,
+          demo_028, demo_030, demo_031, demo_033, demo_034]
+  val: [demo_008, demo_013, demo_014, demo_017, demo_018, demo_032]
+  test: [demo_000, demo_002, demo_025, demo_027, demo_029, demo_035]
 split: test

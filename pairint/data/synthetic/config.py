@@ -15,7 +15,8 @@ from pairint.config import ConfigError, Range, build_section, setting
 from pairint.data.schema import INTERACTION_TYPES, DataError
 
 # Bump when the output of the same config changes, so ensure_demo_scenes regenerates old folders.
-GENERATOR_VERSION = "4"  # 3: annotation noise on the labelled boxes (box_noise); 4: noisy boxes kept inside the image
+GENERATOR_VERSION = "5"  # 3: annotation noise on the labelled boxes (box_noise); 4: noisy boxes kept inside the image;
+# 5: a ceiling-camera profile (fixed_overhead), 36 scenes by default
 MARKER = ".complete"
 LABELS_DIR = Path("labels/labels_2d_activity_social_stitched")
 IMAGES_DIR = Path("images/image_stitched")
