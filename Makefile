@@ -72,7 +72,7 @@ bench: ## measured per-stage latency and end-to-end FPS; writes runs/bench/bench
 
 pretrained: ## rebuild the default models shipped in pairint/models/pretrained (trained on data=mix) and their card
 	$(PAIRINT) train stage1 data=mix out=runs/pretrained/stage1 $(ARGS)
-	$(PAIRINT) train stage2 data=mix features=motion stage1_checkpoint=runs/pretrained/stage1/best.ckpt out=runs/pretrained/stage2 $(ARGS)
+	$(PAIRINT) train stage2 data=mix features=motion features.person_motion.enabled=true stage1_checkpoint=runs/pretrained/stage1/best.ckpt out=runs/pretrained/stage2 $(ARGS)
 	$(PY) -m pairint.tasks.pretrained runs/pretrained/stage1 runs/pretrained/stage2 runs/transfer/transfer.md "make pretrained"
 
 transfer: ## the Stage 1 cross-domain matrix: train on each of demo / caviar / mix, score every dataset

@@ -176,3 +176,111 @@ models:
   fps: null
   notes: mean over seeds 42/59/108; MLflow run of seed 42
   extra: {}
+- name: stage1-scale_free-demo-to-demo
+  config: runs/transfer/demo/config.yaml
+  params: 82
+  flops: 0
+  metrics:
+    pair_precision: 0.8075
+    pair_recall: 0.7157
+    pair_f1: 0.7588
+    pair_ap: 0.8325
+    membership_accuracy: 0.8035
+    group_f1: 0.8354
+    calibration_error: 0.0111
+  split: demo:test
+  mlflow_run: e7e4349f8b6b4d098303967b1fcd9d39
+  command: pairint transfer stage1
+  fps: null
+  notes: ''
+  extra: {}
+- name: stage1-scale_free-demo-to-caviar
+  config: runs/transfer/demo/config.yaml
+  params: 82
+  flops: 0
+  metrics:
+    pair_precision: 0.8368
+    pair_recall: 0.6834
+    pair_f1: 0.7524
+    pair_ap: 0.8624
+    membership_accuracy: 0.9343
+    group_f1: 0.7524
+    calibration_error: 0.0525
+  split: caviar:all
+  mlflow_run: e7e4349f8b6b4d098303967b1fcd9d39
+  command: pairint transfer stage1
+  fps: null
+  notes: ''
+  extra: {}
+- name: stage1-scale_free-caviar-to-demo
+  config: runs/transfer/caviar/config.yaml
+  params: 82
+  flops: 0
+  metrics:
+    pair_precision: 0.4197
+    pair_recall: 0.9465
+    pair_f1: 0.5816
+    pair_ap: 0.6609
+    membership_accuracy: 0.4945
+    group_f1: 0.4813
+    calibration_error: 0.1638
+  split: demo:all
+  mlflow_run: afb1d5d252844f37ba98e42025484cef
+  command: pairint transfer stage1
+  fps: null
+  notes: ''
+  extra: {}
+- name: stage1-scale_free-caviar-to-caviar
+  config: runs/transfer/caviar/config.yaml
+  params: 82
+  flops: 0
+  metrics:
+    pair_precision: 0.861
+    pair_recall: 0.8905
+    pair_f1: 0.8755
+    pair_ap: 0.9465
+    membership_accuracy: 0.9691
+    group_f1: 0.8755
+    calibration_error: 0.0094
+  split: caviar:val
+  mlflow_run: afb1d5d252844f37ba98e42025484cef
+  command: pairint transfer stage1
+  fps: null
+  notes: ''
+  extra: {}
+- name: stage1-scale_free-mix-to-demo
+  config: runs/transfer/mix/config.yaml
+  params: 82
+  flops: 0
+  metrics:
+    pair_precision: 0.8031
+    pair_recall: 0.6676
+    pair_f1: 0.7291
+    pair_ap: 0.8142
+    membership_accuracy: 0.8119
+    group_f1: 0.8359
+    calibration_error: 0.0105
+  split: demo:all
+  mlflow_run: a698586de6b64ffe8fe65b3605a03fd0
+  command: pairint transfer stage1
+  fps: null
+  notes: ''
+  extra: {}
+- name: stage1-scale_free-mix-to-caviar
+  config: runs/transfer/mix/config.yaml
+  params: 82
+  flops: 0
+  metrics:
+    pair_precision: 0.8983
+    pair_recall: 0.7585
+    pair_f1: 0.8225
+    pair_ap: 0.9296
+    membership_accuracy: 0.9522
+    group_f1: 0.8253
+    calibration_error: 0.0209
+  split: caviar:all
+  mlflow_run: a698586de6b64ffe8fe65b3605a03fd0
+  command: pairint transfer stage1
+  fps: null
+  notes: ''
+  extra: {}

@@ -44,7 +44,7 @@ import numpy as np
 
 from pairint.config import OneOf, Range, build_section, plain, setting
 from pairint.features.flow import BoxFlowStats, FlowField
-from pairint.features.person_motion import PersonMotionConfig
+from pairint.features.person_motion import PersonMotionConfig, enabled_resolved
 
 FEATURE_NAMES: tuple[str, ...] = (
     "dist_h",
@@ -188,7 +188,10 @@ class Stage2FeatureConfig:
         """``where``: the section's dotted key (``features``; Stage 1's ``motion_features``), named in errors."""
         if isinstance(cfg, Stage2FeatureConfig):
             return cfg
-        c = build_section(_FeaturesSection, plain(cfg), where)
+        raw = plain(cfg)
+        if "person_motion" in raw:
+            raw["person_motion"] = enabled_resolved(raw["person_motion"])
+        c = build_section(_FeaturesSection, raw, where)
         vd, dr, sy = c.vertical_dominance, c.direction, c.synchrony
         return cls(
             feature_set=c.feature_set,

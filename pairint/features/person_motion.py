@@ -72,7 +72,16 @@ class PersonMotionConfig:
         if isinstance(cfg, PersonMotionConfig):
             return cfg
         c = plain(cfg) if cfg is not None else {}
-        return build_section(cls, c.get("person_motion", c), f"{where}.person_motion")
+        return build_section(cls, enabled_resolved(c.get("person_motion", c)), f"{where}.person_motion")
+
+
+def enabled_resolved(section) -> dict:
+    """The section with ``enabled: auto`` read as true: where it is still unresolved, frames are at hand (as
+    stage2_plan assumes); ``resolve_motion`` sets it from ``data.has_frames`` before a training starts."""
+    section = dict(section or {})
+    if str(section.get("enabled")) == "auto":
+        section["enabled"] = True
+    return section
 
 
 def symmetric_pair_terms(values: np.ndarray, ia: np.ndarray, ib: np.ndarray) -> np.ndarray:

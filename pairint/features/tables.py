@@ -82,6 +82,11 @@ def resolve_motion(cfg: DictConfig) -> None:
         cfg.features.set = "both" if frames else "motion"
     if str(cfg.features.motion) == "auto":
         cfg.features.motion = "flow" if frames else "track"
+    person = cfg.features.get("person_motion")
+    if person is not None and str(person.get("enabled")) == "auto":
+        # from boxes alone (CAVIAR) the person cues cost 4 points of macro F1 and tripled the seed spread under
+        # leave-one-clip-out (README, "CAVIAR walking vs standing"): with frames only
+        person.enabled = frames
 
 
 def is_stage2_frame(k: int, frame) -> bool:

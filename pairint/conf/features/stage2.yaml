@@ -37,7 +37,7 @@ track:                      # track motion from box-centre histories (TrackHisto
   clamp: [-10.0, 10.0]
 person_motion:              # per-person cues that see walking in every direction (pairint.features.person_motion),
                             # as symmetric pair terms (min, max, |diff|); with any motion (flow or track)
-  enabled: true             # false: the columns above only (the paper's vector + track motion)
+  enabled: auto             # auto: on where the data has frames, off from boxes alone (CAVIAR, README); true | false
   window_s: 1.0             # least-squares slopes (ground speed, looming) and limb means over this window
   body_height_m: 1.7        # assumed body height for the ground plane (metres come out in its units)
   hfov_deg: 60.0            # focal-length prior of the ground plane (depth, hence speed toward the camera, scales with it)
