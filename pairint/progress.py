@@ -18,6 +18,8 @@ def interactive() -> bool:
 
 
 def plural(unit: str) -> str:
+    if unit.endswith("och"):  # epoch -> epochs (a hard "ch"), batch -> batches
+        return unit + "s"
     return unit + ("es" if unit.endswith(("s", "x", "ch", "sh")) else "s")
 
 

@@ -264,3 +264,10 @@ def _cli_in_fresh_process(args: list[str]) -> tuple[list[str], str]:
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=60,
                           check=False)
     return done.stdout.split(), done.stderr.strip()
+
+
+def test_counts_in_messages_read_as_english():
+    from pairint.progress import plural_count
+
+    assert [plural_count(n, u) for n, u in [(1, "epoch"), (14, "epoch"), (3, "batch"), (2, "scene"), (5, "pass")]] == \
+        ["1 epoch", "14 epochs", "3 batches", "2 scenes", "5 passes"]
