@@ -8,6 +8,7 @@
     pairint ablation data=NAME out=DIR
     pairint cv stage1|stage2 data=NAME [key=value ...]
     pairint transfer stage1 sources=[demo,caviar] targets=[demo,caviar,eth_ucy]
+    pairint transfer stage2 sources=[demo,caviar,mix] targets=[demo,caviar]
     pairint infer input=VIDEO_OR_DIR [boxes=FILE] [detector=hog] out=DIR
     pairint bench out=DIR
 """
@@ -32,7 +33,7 @@ COMMANDS = {
     "sweep": ("Optuna hyperparameter search", ["stage1", "stage2"]),
     "ablation": ("the paper's Table I grid over feature sets, backbones and seeds", None),
     "cv": ("leave-one-scene-out cross-validation over the dev scenes", ["stage1", "stage2"]),
-    "transfer": ("the cross-domain matrix: train on each source dataset, score every target", ["stage1"]),
+    "transfer": ("the cross-domain matrix: train on each source dataset, score every target", ["stage1", "stage2"]),
     "infer": ("run trained models on a video or frames folder", None),
     "bench": ("measured per-stage latency and end-to-end FPS", None),
 }
@@ -59,6 +60,8 @@ def config_name(command: str, target: str | None) -> str:
         return str(target)
     if command == "cv":
         return "stage1" if target == "stage1" else "cv"
+    if command == "transfer":
+        return "transfer" if target == "stage1" else "transfer_stage2"
     return command
 
 
@@ -303,9 +306,9 @@ def run(command: str, target: str | None, overrides: list[str], cfg=None) -> dic
             return cv.cross_validate_stage1(cfg)
         return cv.cross_validate_stage2(cfg)
     if command == "transfer":
-        from pairint.tasks.transfer import run_transfer
+        from pairint.tasks.transfer import run_transfer, run_transfer_stage2
 
-        return run_transfer(cfg)
+        return run_transfer(cfg) if target == "stage1" else run_transfer_stage2(cfg)
     if command == "infer":
         from pairint.inference.infer import infer_command
 

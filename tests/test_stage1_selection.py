@@ -155,3 +155,16 @@ def _stream(name, scale: float, width: float = 384) -> np.ndarray:
         f.update(t, np.array([1, 2, 3]), boxes, width=width * scale, height=288 * scale)
         out.append(f.features(np.array([0, 0, 1]), np.array([1, 2, 2]), width * scale, 288 * scale, False))
     return np.concatenate(out)
+
+
+def test_stage2_transfer_matrix_types_pairs_of_every_target(tiny_demo, tmp_path):
+    ov = [*tiny_demo, *fast_training(tmp_path), "sources=[demo]", "targets=[demo,caviar]",
+          f"roots.caviar={CAVIAR_FIXTURE}", "metafile=null"]
+    assert main(["transfer", "stage2", *ov]) == 0
+    result = json.loads((tmp_path / "run" / "transfer.json").read_text())
+    demo, caviar = result["matrix"]["demo"]["demo"], result["matrix"]["demo"]["caviar"]
+    assert demo["split"] == "test" and caviar["split"] == "all"
+    # a model trained on rendered frames scores CAVIAR's boxes: the matrix's features are box-track motion
+    assert result["features"]["motion"] == "track"
+    assert caviar["n_pairs"] > 0 and 0 <= caviar["macro_f1"] <= 1 and 0 <= caviar["accuracy"] <= 1
+    assert "| demo |" in (tmp_path / "run" / "transfer.md").read_text()

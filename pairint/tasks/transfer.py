@@ -1,6 +1,8 @@
 """The cross-domain matrix (``pairint transfer stage1``): Stage 1 trained on each source dataset and scored on
 every target dataset, with pair precision / recall / F1 / AP, group membership accuracy, group F1 and the
 calibration error, as a markdown matrix, JSON, MLflow runs (one parent, a child per source) and metafile rows.
+``pairint transfer stage2`` does the same for the interaction types (accuracy, MPCA, macro F1) on box-track
+motion, the features every dataset has.
 
 A model trained on one camera is only worth shipping if it also works on the others: this is how the default
 feature set and model are chosen, never by one dataset's val split.
@@ -15,22 +17,28 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import load_config
-from pairint.features.tables import stage1_table
+from pairint.features.tables import stage1_table, stage2_table
 from pairint.io import atomic_write_json, atomic_write_text
-from pairint.models.checkpoints import load_stage1
+from pairint.models.checkpoints import load_stage1, load_stage2
 from pairint.tasks.metafile import Entry, update_metafile
 from pairint.tasks.metrics import GroupEvaluator
 from pairint.tasks.stage1 import stage1_report, train_stage1
+from pairint.tasks.stage2 import classification_report, train_stage2, typed
 from pairint.training.mlflow_logging import parent_run
 
 log = logging.getLogger(__name__)
 MATRIX_KEYS = ("pair_precision", "pair_recall", "pair_f1", "pair_ap", "membership_accuracy", "group_f1",
                "calibration_error")
+STAGE2_KEYS = ("accuracy", "mpca", "macro_f1")
 
 
 def dataset_config(cfg: DictConfig, name: str) -> DictConfig:
     """The ``data`` group of dataset ``name`` (conf/data/NAME.yaml) with the configured root."""
     data = load_config("stage1", [f"data={name}"]).data
+    if name == "mix":  # its components' roots follow the configured ones
+        for component in data.components:
+            if (cfg.roots or {}).get(component):
+                data.components[component].root = str(cfg.roots[component])
     if (cfg.roots or {}).get(name):
         data.root = str(cfg.roots[name])
     return data
@@ -54,6 +62,18 @@ def score_target(cfg: DictConfig, model, target: str, split: str) -> dict:
     return {k: report[k] for k in (*MATRIX_KEYS, "calibration_error_raw", "n_pairs", "n_frames")} | {"split": split}
 
 
+def source_config(cfg: DictConfig, source: str, out: Path) -> DictConfig:
+    """The training config of one source: its data group, its extra overrides, its own out folder."""
+    run = copy.deepcopy(cfg)
+    run.data = dataset_config(cfg, source)
+    for ov in (cfg.source_overrides or {}).get(source) or []:
+        key, _, value = str(ov).partition("=")
+        OmegaConf.update(run, key, OmegaConf.create({"v": value}).v if value else None, merge=True)
+    run.out = str(out / source)
+    run.mlflow.run_name = f"transfer-{source}"
+    return run
+
+
 def run_transfer(cfg: DictConfig) -> dict:
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -63,14 +83,7 @@ def run_transfer(cfg: DictConfig) -> dict:
     with parent_run(cfg, f"transfer-stage1-{cfg.features.set}", {"kind": "transfer", "stage": 1,
                                                                  "features": cfg.features.set}) as (client, parent_id):
         for source in sources:
-            run = copy.deepcopy(cfg)
-            run.data = dataset_config(cfg, source)
-            for ov in (cfg.source_overrides or {}).get(source) or []:
-                key, _, value = str(ov).partition("=")
-                OmegaConf.update(run, key, OmegaConf.create({"v": value}).v if value else None, merge=True)
-            run.out = str(out / source)
-            run.mlflow.run_name = f"transfer-{source}"
-            metrics = train_stage1(run, parent_run_id=parent_id)
+            metrics = train_stage1(source_config(cfg, source, out), parent_run_id=parent_id)
             model = load_stage1(out / source / "best.ckpt")
             matrix[source] = {}
             for target in targets:
@@ -114,5 +127,77 @@ def matrix_markdown(matrix: dict, sources: list[str], targets: list[str], featur
             m = matrix[s][t]
             cells.append("n/a" if "error" in m else
                          f"{m['pair_f1']:.3f} / {m['membership_accuracy']:.3f} / {m['calibration_error']:.3f} ({m['split']})")
+        lines.append(f"| {s} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def score_stage2_target(cfg: DictConfig, model, target: str, split: str) -> dict:
+    """Stage 2's type scores on one target's typed together pairs, features computed as at training time."""
+    trained = OmegaConf.create(model.extra.get("config", {}))
+    tcfg = copy.deepcopy(cfg)
+    tcfg.data = dataset_config(cfg, target)
+    for key in ("features", "flow"):
+        if key in trained:
+            tcfg[key] = trained[key]
+    table = typed(stage2_table(tcfg, split, None))
+    if len(table) == 0:
+        raise ValueError(f"data={target} split={split}: no typed together pairs")
+    report = classification_report(model, table)
+    return {k: report[k] for k in STAGE2_KEYS} | {"split": split, "n_pairs": int(len(table))}
+
+
+def run_transfer_stage2(cfg: DictConfig) -> dict:
+    """The Stage 2 cross-domain matrix: accuracy / MPCA / macro F1 per source (rows) and target (columns)."""
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    sources, targets = [str(s) for s in cfg.sources], [str(t) for t in cfg.targets]
+    matrix: dict[str, dict[str, dict]] = {}
+    entries = []
+    with parent_run(cfg, f"transfer-stage2-{cfg.features.set}", {"kind": "transfer", "stage": 2,
+                                                                 "features": cfg.features.set}) as (client, parent_id):
+        for source in sources:
+            metrics = train_stage2(source_config(cfg, source, out), parent_run_id=parent_id)
+            model = load_stage2(out / source / "best.ckpt")
+            matrix[source] = {}
+            for target in targets:
+                split = target_split(cfg, source, target)
+                try:
+                    matrix[source][target] = score_stage2_target(cfg, model, target, split)
+                except (FileNotFoundError, ValueError) as exc:
+                    log.warning("transfer stage2 %s -> %s: not scored (%s)", source, target, exc)
+                    matrix[source][target] = {"error": str(exc).splitlines()[0][:200], "split": split}
+                    continue
+                if client is not None and metrics.get("mlflow_run_id"):
+                    for k in STAGE2_KEYS:
+                        client.log_metric(metrics["mlflow_run_id"], f"transfer/{target}/{k}",
+                                          float(matrix[source][target][k]))
+                entries.append(Entry(
+                    name=f"stage2-{cfg.features.set}-{source}-to-{target}", config=str(out / source / "config.yaml"),
+                    params=int(metrics.get("params", 0)), flops=int(metrics.get("flops_per_pair", 0)),
+                    metrics={k: round(float(matrix[source][target][k]), 4) for k in STAGE2_KEYS},
+                    split=f"{target}:{split}", mlflow_run=str(metrics.get("mlflow_run_id", "")),
+                    command=str(cfg.command or "pairint transfer stage2")))
+        result = {"features": OmegaConf.to_container(cfg.features, resolve=True), "matrix": matrix,
+                  "mlflow_run_id": parent_id}
+        atomic_write_json(out / "transfer.json", result)
+        atomic_write_text(out / "transfer.md", stage2_matrix_markdown(matrix, sources, targets))
+        if client is not None:
+            for f in ("transfer.json", "transfer.md"):
+                client.log_artifact(parent_id, str(out / f))
+    if cfg.get("metafile") and entries:
+        update_metafile(Path(cfg.metafile), entries)
+    return result
+
+
+def stage2_matrix_markdown(matrix: dict, sources: list[str], targets: list[str]) -> str:
+    lines = ["Stage 2 cross-domain matrix (box-track motion): accuracy / MPCA / macro F1 over the typed together "
+             "pairs; the diagonal is each source's held-out split, the rest all scenes.", "",
+             "| trained on \\ scored on | " + " | ".join(targets) + " |", "|---|" + "---|" * len(targets)]
+    for s in sources:
+        cells = []
+        for t in targets:
+            m = matrix[s][t]
+            cells.append("n/a" if "error" in m else
+                         f"{m['accuracy']:.3f} / {m['mpca']:.3f} / {m['macro_f1']:.3f} ({m['split']})")
         lines.append(f"| {s} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
