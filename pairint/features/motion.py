@@ -189,6 +189,8 @@ class Stage2FeatureConfig:
         if isinstance(cfg, Stage2FeatureConfig):
             return cfg
         raw = plain(cfg)
+        if raw.get("set") == "auto":  # unresolved: frames are at hand (as stage2_plan assumes)
+            raw["set"] = "both"
         if "person_motion" in raw:
             raw["person_motion"] = enabled_resolved(raw["person_motion"])
         c = build_section(_FeaturesSection, raw, where)

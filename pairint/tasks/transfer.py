@@ -33,8 +33,10 @@ STAGE2_KEYS = ("accuracy", "mpca", "macro_f1")
 
 
 def dataset_config(cfg: DictConfig, name: str) -> DictConfig:
-    """The ``data`` group of dataset ``name`` (conf/data/NAME.yaml) with the configured root."""
-    data = load_config("stage1", [f"data={name}"]).data
+    """The ``data`` group of dataset ``name`` (conf/data/NAME.yaml) with the configured root; the run's own
+    ``data`` where it is that dataset, so that its overrides (``data.generator.*``, splits) hold."""
+    data = (copy.deepcopy(cfg.data) if str(cfg.data.get("name")) == name
+            else load_config("stage1", [f"data={name}"]).data)
     if name == "mix":  # its components' roots follow the configured ones
         for component in data.components:
             if (cfg.roots or {}).get(component):
