@@ -75,8 +75,9 @@ pretrained: ## rebuild the default models shipped in pairint/models/pretrained (
 	$(PAIRINT) train stage2 data=mix features=motion features.person_motion.enabled=true stage1_checkpoint=runs/pretrained/stage1/best.ckpt out=runs/pretrained/stage2 $(ARGS)
 	$(PY) -m pairint.tasks.pretrained runs/pretrained/stage1 runs/pretrained/stage2 runs/transfer/transfer.md "make pretrained"
 
-transfer: ## the Stage 1 cross-domain matrix: train on each of demo / caviar / mix, score every dataset
+transfer: ## the cross-domain matrices of Stage 1 and Stage 2: train on each of demo / caviar / mix, score every dataset
 	$(PAIRINT) transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]' roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer $(ARGS)
+	$(PAIRINT) transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]' roots.caviar=../shared/data/caviar out=runs/transfer-stage2 $(ARGS)
 
 clean-cache: ## delete cached pair features (data/cache)
 	rm -rf data/cache

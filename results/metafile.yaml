@@ -284,3 +284,87 @@ models:
   fps: null
   notes: ''
   extra: {}
+- name: stage2-motion-demo-to-demo
+  config: runs/transfer-stage2/demo/config.yaml
+  params: 75651
+  flops: 148224
+  metrics:
+    accuracy: 0.5343
+    mpca: 0.4867
+    macro_f1: 0.4848
+  split: demo:test
+  mlflow_run: 9d8f7c0ad37a4144a5a2028c09ad3445
+  command: pairint transfer stage2 fit.batch_size=1024 trainer.max_epochs=12 callbacks.early_stopping.patience=4
+  fps: null
+  notes: ''
+  extra: {}
+- name: stage2-motion-demo-to-caviar
+  config: runs/transfer-stage2/demo/config.yaml
+  params: 75651
+  flops: 148224
+  metrics:
+    accuracy: 0.7749
+    mpca: 0.5005
+    macro_f1: 0.5245
+  split: caviar:all
+  mlflow_run: 9d8f7c0ad37a4144a5a2028c09ad3445
+  command: pairint transfer stage2 fit.batch_size=1024 trainer.max_epochs=12 callbacks.early_stopping.patience=4
+  fps: null
+  notes: ''
+  extra: {}
+- name: stage2-motion-caviar-to-demo
+  config: runs/transfer-stage2/caviar/config.yaml
+  params: 75651
+  flops: 148224
+  metrics:
+    accuracy: 0.5868
+    mpca: 0.4804
+    macro_f1: 0.4299
+  split: demo:all
+  mlflow_run: 7aa91daff4f44727a165be9c4242feb7
+  command: pairint transfer stage2 fit.batch_size=1024 trainer.max_epochs=12 callbacks.early_stopping.patience=4
+  fps: null
+  notes: ''
+  extra: {}
+- name: stage2-motion-caviar-to-caviar
+  config: runs/transfer-stage2/caviar/config.yaml
+  params: 75651
+  flops: 148224
+  metrics:
+    accuracy: 0.725
+    mpca: 0.827
+    macro_f1: 0.6947
+  split: caviar:val
+  mlflow_run: 7aa91daff4f44727a165be9c4242feb7
+  command: pairint transfer stage2 fit.batch_size=1024 trainer.max_epochs=12 callbacks.early_stopping.patience=4
+  fps: null
+  notes: ''
+  extra: {}
+- name: stage2-motion-mix-to-demo
+  config: runs/transfer-stage2/mix/config.yaml
+  params: 75651
+  flops: 148224
+  metrics:
+    accuracy: 0.5756
+    mpca: 0.5842
+    macro_f1: 0.5687
+  split: demo:all
+  mlflow_run: e465ae8db2ac4050ba49353af93723ed
+  command: pairint transfer stage2 fit.batch_size=1024 trainer.max_epochs=12 callbacks.early_stopping.patience=4
+  fps: null
+  notes: ''
+  extra: {}
+- name: stage2-motion-mix-to-caviar
+  config: runs/transfer-stage2/mix/config.yaml
+  params: 75651
+  flops: 148224
+  metrics:
+    accuracy: 0.7731
+    mpca: 0.4971
+    macro_f1: 0.5196
+  split: caviar:all
+  mlflow_run: e465ae8db2ac4050ba49353af93723ed
+  command: pairint transfer stage2 fit.batch_size=1024 trainer.max_epochs=12 callbacks.early_stopping.patience=4
+  fps: null
+  notes: ''
+  extra: {}

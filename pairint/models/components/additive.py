@@ -38,12 +38,16 @@ class Stage1Additive(nn.Module):
         self.mean.copy_(mean)
         self.std.copy_(std.clamp_min(1e-6))
 
+    def _hats(self, g: torch.Tensor) -> torch.Tensor:
+        """(B, D, K) hat-function weights of each standardised, clamped feature; each (b, d) row sums to 1."""
+        z = ((g - self.mean) / self.std).clamp(-self.clamp, self.clamp)
+        return (1 - (z[..., None] - self.knots).abs() / self.spacing).clamp_min(0)
+
     def shape_terms(self, g: torch.Tensor) -> torch.Tensor:
         """(B, D) contribution of each feature to the logit."""
-        z = ((g - self.mean) / self.std).clamp(-self.clamp, self.clamp)
-        hats = (1 - (z[..., None] - self.knots).abs() / self.spacing).clamp_min(0)  # (B, D, K), rows sum to 1
-        return (hats * self.values).sum(-1)
+        return (self._hats(g) * self.values).sum(-1)
 
     def forward(self, g: torch.Tensor) -> torch.Tensor:
-        logit = self.bias + self.shape_terms(g).sum(-1)
+        # one contraction over features and knots (the multiply-adds torch's FLOP counter sees)
+        logit = self.bias + torch.einsum("bdk,dk->b", self._hats(g), self.values)
         return torch.stack([torch.zeros_like(logit), logit], dim=-1)  # softmax -> sigmoid(logit)
