@@ -93,47 +93,88 @@ def symmetric_pair_terms(values: np.ndarray, ia: np.ndarray, ib: np.ndarray) -> 
     return out.reshape(len(ia), -1)
 
 
+def _group_median(values: np.ndarray, group: np.ndarray, n_groups: int) -> np.ndarray:
+    """(n_groups,) np.median of ``values`` within each ``group`` label (NaN: an empty group or one holding a
+    NaN, as np.median gives)."""
+    out = np.full(n_groups, np.nan)
+    if len(values) == 0:
+        return out
+    order = np.lexsort((values, group))
+    v, g = values[order], group[order]
+    counts = np.bincount(g, minlength=n_groups)
+    starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
+    have = counts > 0
+    lo = starts[have] + (counts[have] - 1) // 2
+    hi = starts[have] + counts[have] // 2
+    out[have] = (v[lo] + v[hi]) / 2.0
+    nan_groups = np.bincount(g, weights=np.isnan(v), minlength=n_groups) > 0
+    out[nan_groups] = np.nan
+    return out
+
+
 def limb_motion(field: FlowField | None, boxes: np.ndarray, prev_heights: np.ndarray, dt: float,
                 cfg) -> np.ndarray:
     """(N, 2) lower- and upper-half limb motion of each box in box heights per second (see module doc).
 
     ``prev_heights`` (N,): the same track's box height in the previous frame (NaN: unknown, no scale
-    change removed). No flow or dt <= 0: zeros."""
+    change removed). No flow or dt <= 0: zeros. Vectorised over persons: every box's strided pixels are
+    gathered at once through flat index grids, the torso medians and half means taken per box label."""
     c = PersonMotionConfig.from_config(cfg)
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-    out = np.zeros((len(b), 2))
-    if field is None or not (math.isfinite(dt) and dt > 0) or len(b) == 0:
+    n = len(b)
+    out = np.zeros((n, 2))
+    if field is None or not (math.isfinite(dt) and dt > 0) or n == 0:
         return out
     flow, scale = field.flow, field.scale
     rects = box_rects(b, scale, field.shape)
     st = c.stride
-    prev_h = np.asarray(prev_heights, dtype=np.float64).reshape(-1)
-    for k, (x1, y1, x2, y2) in enumerate(rects.tolist()):
-        if y2 - y1 < 4 or x2 - x1 < 2:
-            continue
-        crop = flow[y1:y2:st, x1:x2:st].astype(np.float64)
-        rows = np.arange(y1, y2, st, dtype=np.float64)
-        cols = np.arange(x1, x2, st, dtype=np.float64)
-        h_work = b[k, 3] * scale
-        top = b[k, 1] * scale
-        rel = (rows - top) / max(h_work, 1e-9)  # 0 at the head, 1 at the feet
-        wn = len(cols)
-        torso = (rel >= c.torso_rows[0]) & (rel < c.torso_rows[1])
-        torso_flow = crop[torso][:, wn // 4: max(wn // 4 + 1, 3 * wn // 4)].reshape(-1, 2)
-        if len(torso_flow) == 0:
-            continue
-        t = np.median(torso_flow, axis=0)
-        ph = prev_h[k] if k < len(prev_h) else np.nan
-        s = math.log(b[k, 3] / ph) if (math.isfinite(ph) and ph > 0) else 0.0  # relative scale change per pair
-        cy = top + h_work / 2.0
-        cx = (b[k, 0] + b[k, 2] / 2.0) * scale
-        pred_x = t[0] + s * (cols[None, :] - cx)
-        pred_y = t[1] + s * (rows[:, None] - cy)
-        resid = np.hypot(crop[..., 0] - pred_x, crop[..., 1] - pred_y)
-        unit = max(h_work, 1e-9) * dt
-        lower, upper = rel >= 0.5, rel < 0.5
-        out[k, 0] = resid[lower].mean() / unit if lower.any() else 0.0
-        out[k, 1] = resid[upper].mean() / unit if upper.any() else 0.0
+    prev_h = np.full(n, np.nan)
+    ph_in = np.asarray(prev_heights, dtype=np.float64).reshape(-1)[:n]
+    prev_h[:len(ph_in)] = ph_in
+    x1, y1, x2, y2 = rects.T
+    ok = (y2 - y1 >= 4) & (x2 - x1 >= 2)
+    nr = np.where(ok, -((y1 - y2) // st), 0)  # len(range(y1, y2, st))
+    nc = np.where(ok, -((x1 - x2) // st), 0)
+    npix = nr * nc
+    total = int(npix.sum())
+    if total == 0:
+        return out
+    pid = np.repeat(np.arange(n), npix)
+    offsets = np.concatenate(([0], np.cumsum(npix)[:-1]))
+    j = np.arange(total) - offsets[pid]
+    ncp = nc[pid]
+    r_loc, c_loc = j // ncp, j % ncp
+    row_i = y1[pid] + st * r_loc
+    col_i = x1[pid] + st * c_loc
+    f = flow[row_i, col_i].astype(np.float64)  # (P, 2)
+    rows, cols = row_i.astype(np.float64), col_i.astype(np.float64)
+    h_work = b[:, 3] * scale
+    top = b[:, 1] * scale
+    hden = np.maximum(h_work, 1e-9)
+    rel = (rows - top[pid]) / hden[pid]  # 0 at the head, 1 at the feet
+    a = ncp // 4
+    in_torso = ((rel >= c.torso_rows[0]) & (rel < c.torso_rows[1]) & (c_loc >= a)
+                & (c_loc < np.maximum(a + 1, 3 * ncp // 4)))
+    tp = pid[in_torso]
+    tx = _group_median(f[in_torso, 0], tp, n)
+    ty = _group_median(f[in_torso, 1], tp, n)
+    has_torso = np.bincount(tp, minlength=n) > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(np.isfinite(prev_h) & (prev_h > 0), np.log(b[:, 3] / np.where(prev_h > 0, prev_h, 1.0)), 0.0)
+    cy = top + h_work / 2.0
+    cx = (b[:, 0] + b[:, 2] / 2.0) * scale
+    sp = s[pid]
+    pred_x = tx[pid] + sp * (cols - cx[pid])
+    pred_y = ty[pid] + sp * (rows - cy[pid])
+    resid = np.hypot(f[:, 0] - pred_x, f[:, 1] - pred_y)
+    unit = hden * dt
+    lower = rel >= 0.5
+    for col, half in ((0, lower), (1, ~lower)):
+        cnt = np.bincount(pid[half], minlength=n)
+        tot = np.bincount(pid[half], weights=resid[half], minlength=n)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out[:, col] = np.where(cnt > 0, tot / np.maximum(cnt, 1) / unit, 0.0)
+    out[~(ok & has_torso)] = 0.0
     lo, hi = c.clamp
     return np.clip(np.nan_to_num(out, nan=0.0, posinf=hi, neginf=lo), lo, hi)
 
@@ -218,58 +259,67 @@ class PersonMotionTracker:
             if tr and tr[-1][0] == self._now:
                 tr[-1] = (*tr[-1][:4], lo, up)
 
-    def _windows(self, ids):
+    def _stacked_windows(self, ids):
+        """The windows of ``ids`` stacked: (S, 6) samples, (S,) person index of each, (N,) sample counts (0:
+        too little history)."""
         c = self.cfg
-        for tid in np.asarray(ids).reshape(-1).tolist():
+        ids = np.asarray(ids).reshape(-1).tolist()
+        samples: list = []
+        counts = np.zeros(len(ids), dtype=np.int64)
+        for k, tid in enumerate(ids):
             tr = self._tracks.get(int(tid))
             if not tr or len(tr) < c.min_samples or tr[-1][0] - tr[0][0] < c.min_span_s:
-                yield None
-            else:
-                yield np.asarray(tr, dtype=np.float64)
+                continue
+            samples.extend(tr)
+            counts[k] = len(tr)
+        w = np.asarray(samples, dtype=np.float64).reshape(-1, 6)
+        return w, np.repeat(np.arange(len(ids)), counts), counts
 
     def track_cues(self, ids) -> np.ndarray:
-        """(N, 3) ground speed (m/s), signed and absolute looming (1/s), PERSON_TRACK_CUES order."""
+        """(N, 3) ground speed (m/s), signed and absolute looming (1/s), PERSON_TRACK_CUES order: least-squares
+        slopes over each window, batched over persons."""
         c = self.cfg
-        wins = list(self._windows(ids))
-        out = np.zeros((len(wins), len(PERSON_TRACK_CUES)))
-        have = [k for k, w in enumerate(wins) if w is not None]
-        if not have:
+        w, pid, counts = self._stacked_windows(ids)
+        n = len(counts)
+        out = np.zeros((n, len(PERSON_TRACK_CUES)))
+        if len(w) == 0:
             return out
-        stacked = np.concatenate([wins[k] for k in have])
         # boxes rebuilt from (u, foot row, height): ground_positions uses only those
-        g = self.ground.ground_positions(np.stack([stacked[:, 1], stacked[:, 2] - stacked[:, 3],
-                                                   np.zeros(len(stacked)), stacked[:, 3]], axis=1))
-        start = 0
-        for k in have:
-            w = wins[k]
-            n = len(w)
-            gk = g[start:start + n]
-            start += n
-            t = w[:, 0] - w[:, 0].mean()
-            denom = float((t**2).sum())
-            if denom <= 0:
-                continue
-            vx = float((t * (gk[:, 0] - gk[:, 0].mean())).sum() / denom)
-            vz = float((t * (gk[:, 1] - gk[:, 1].mean())).sum() / denom)
-            logh = np.log(w[:, 3])
-            loom = float((t * (logh - logh.mean())).sum() / denom)
-            out[k] = [min(math.hypot(vx, vz), c.max_speed_mps), loom, abs(loom)]
+        g = self.ground.ground_positions(np.stack([w[:, 1], w[:, 2] - w[:, 3], np.zeros(len(w)), w[:, 3]], axis=1))
+        cnt = np.maximum(counts, 1)
+
+        def centred(v):
+            return v - (np.bincount(pid, weights=v, minlength=n) / cnt)[pid]
+
+        t = centred(w[:, 0])
+        denom = np.bincount(pid, weights=t**2, minlength=n)
+        slope = [np.bincount(pid, weights=t * centred(v), minlength=n) for v in (g[:, 0], g[:, 1], np.log(w[:, 3]))]
+        have = (counts > 0) & (denom > 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            vx, vz, loom = (np.where(have, s / np.where(have, denom, 1.0), 0.0) for s in slope)
+        out[:, 0] = np.where(have, np.minimum(np.hypot(vx, vz), c.max_speed_mps), 0.0)
+        out[:, 1] = loom
+        out[:, 2] = np.abs(loom)
         lo, hi = c.clamp
         return np.clip(np.nan_to_num(out, nan=0.0, posinf=hi, neginf=lo), lo, hi)
 
     def limb_cues(self, ids) -> np.ndarray:
         """(N, 3) lower / upper limb motion (h/s, mean over the window) and the lower half's periodicity."""
         c = self.cfg
-        wins = list(self._windows(ids))
-        out = np.zeros((len(wins), len(PERSON_LIMB_CUES)))
-        for k, w in enumerate(wins):
-            if w is None:
-                continue
-            known = np.isfinite(w[:, 4])
-            if not known.any():
-                continue
-            out[k, 0], out[k, 1] = float(w[known, 4].mean()), float(w[known, 5].mean())
-            out[k, 2] = periodicity(w[known, 0], w[known, 4], c.period_s)
+        w, pid, counts = self._stacked_windows(ids)
+        n = len(counts)
+        out = np.zeros((n, len(PERSON_LIMB_CUES)))
+        if len(w) == 0:
+            return out
+        known = np.isfinite(w[:, 4])
+        kp = pid[known]
+        nk = np.bincount(kp, minlength=n)
+        have = nk > 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for col in (0, 1):
+                s = np.bincount(kp, weights=w[known, 4 + col], minlength=n)
+                out[:, col] = np.where(have, s / np.maximum(nk, 1), 0.0)
+        out[:, 2] = batched_periodicity(w[known, 0], w[known, 4], kp, n, c.period_s)
         return out
 
 
@@ -293,3 +343,50 @@ def periodicity(times: np.ndarray, values: np.ndarray, period_s: tuple[float, fl
         r = float((v[:-lag] * v[lag:]).sum()) / var * len(v) / (len(v) - lag)
         best = max(best, r)
     return float(np.clip(best, 0.0, 1.0))
+
+
+def batched_periodicity(times: np.ndarray, values: np.ndarray, group: np.ndarray, n_groups: int,
+                        period_s: tuple[float, float]) -> np.ndarray:
+    """(n_groups,) :func:`periodicity` of each group's samples (``group``: sorted labels, each group's samples
+    in time order), batched: the series padded with zeros into rows and every lag taken for all rows at once."""
+    out = np.zeros(n_groups)
+    v = np.asarray(values, dtype=np.float64)
+    g = np.asarray(group, dtype=np.int64)
+    if len(v) == 0:
+        return out
+    n = np.bincount(g, minlength=n_groups)
+    starts = np.concatenate(([0], np.cumsum(n)[:-1]))
+    pos = np.arange(len(v)) - starts[g]
+    width = int(n.max())
+    if width < 5:
+        return out
+    tm = np.full((n_groups, width), np.nan)
+    tm[g, pos] = times
+    # median sampling interval per row: the diffs sorted with +inf padding, the middle one(s) picked
+    d = np.diff(tm, axis=1)
+    d = np.sort(np.where(np.isnan(d), np.inf, d), axis=1)
+    m = np.maximum(n - 1, 1)
+    r = np.arange(n_groups)
+    dt = (d[r, np.minimum((m - 1) // 2, width - 2)] + d[r, np.minimum(m // 2, width - 2)]) / 2.0
+    vm = np.zeros((n_groups, width))
+    vm[g, pos] = v
+    mean = vm.sum(axis=1) / np.maximum(n, 1)
+    vm[g, pos] = v - mean[g]
+    var = (vm**2).sum(axis=1)
+    ok = (n >= 5) & (dt > 0) & (var > 1e-12)
+    if not ok.any():
+        return out
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        lo = np.maximum(1.0, np.round(period_s[0] / np.where(ok, dt, 1.0)))
+        hi = np.minimum(n - 2.0, np.round(period_s[1] / np.where(ok, dt, 1.0)))
+    best = np.zeros(n_groups)
+    top = int(min(width - 2, np.max(np.where(ok, hi, 0.0))))
+    for lag in range(1, top + 1):
+        use = ok & (lag >= lo) & (lag <= hi)
+        if not use.any():
+            continue
+        s = (vm[:, :-lag] * vm[:, lag:]).sum(axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rr = s / np.where(use, var, 1.0) * n / np.where(use, n - lag, 1)
+        best = np.where(use, np.maximum(best, rr), best)
+    return np.clip(np.where(ok, best, 0.0), 0.0, 1.0)

@@ -1,0 +1,298 @@
+"""FROZEN REFERENCE: pairint/features/person_motion.py as of ca10c9c (per-person loops), kept only so that
+tests/test_person_motion_equivalence.py can pin the vectorised module to its values. Do not import elsewhere.
+
+Original module doc: per-person motion cues that see walking in every direction (Stage 2).
+
+A person walking along the optical axis barely moves in the image: its box centre stays put and the flow
+inside its box is small, so box-centre velocity and mean flow read "standing". These cues do not:
+
+* ``ground_speed_mps``: speed of the foot point on the ground plane, in m/s. Ground positions come from
+  :class:`~pairint.features.ground_plane.GroundPlaneEstimator` (fitted online on the scene's own boxes,
+  people assumed ``body_height_m`` tall), so one metre toward the camera counts as much as one metre
+  across it. Least-squares slope over the last ``window_s`` seconds of the track.
+* ``looming_per_s`` and ``abs_looming_per_s``: d log(box height) / dt (1/s), > 0 approaching. Unit-free:
+  the same for any image size, person scale or focal length.
+* ``limb_lower_hps`` / ``limb_upper_hps`` (needs frames): mean flow inside the lower / upper half of the box
+  after removing the box's own motion (translation: the median flow of the torso region; scale change:
+  the box height ratio to the same track's previous box, about the box centre), in box heights per
+  second. Legs swing, torsos do not: walking shows in the lower half whatever the heading.
+* ``limb_periodicity``: the largest normalised autocorrelation of the lower-half limb motion over the last
+  ``window_s`` seconds at lags between ``period_s`` (a step takes about half a second), 0 when too short.
+
+Each cue becomes three symmetric pair columns (min, max, |difference| of the two persons' values):
+PERSON_MOTION_FEATURE_NAMES (track cues) and LIMB_FEATURE_NAMES (flow cues). Cues of a track with too little
+history are 0. Everything is per second; nothing depends on the frame rate, image size or person scale.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from pairint.config import Range, build_section, plain, setting
+from pairint.features.flow import FlowField, box_rects
+from pairint.features.ground_plane import GroundPlaneEstimator
+
+PERSON_TRACK_CUES: tuple[str, ...] = ("ground_speed_mps", "looming_per_s", "abs_looming_per_s")
+PERSON_LIMB_CUES: tuple[str, ...] = ("limb_lower_hps", "limb_upper_hps", "limb_periodicity")
+PAIR_STATS: tuple[str, ...] = ("min", "max", "absdiff")
+
+
+def pair_cue_names(cues) -> tuple[str, ...]:
+    return tuple(f"{cue}_{stat}" for cue in cues for stat in PAIR_STATS)
+
+
+PERSON_MOTION_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(PERSON_TRACK_CUES)
+LIMB_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(PERSON_LIMB_CUES)
+
+
+@dataclass(frozen=True)
+class PersonMotionConfig:
+    """Parsed ``person_motion`` section of the Stage 2 features config (conf/features/stage2.yaml); every
+    key has a default, so a partial section is fine."""
+
+    enabled: bool = True
+    window_s: float = setting(1.0, check=Range(0, open_lo=True))
+    body_height_m: float = setting(1.7, check=Range(0, open_lo=True))
+    hfov_deg: float = setting(60.0, check=Range(0, 180, open_lo=True, open_hi=True))
+    min_samples: int = setting(3, check=Range(2, integer=True))
+    min_span_s: float = 0.3
+    max_speed_mps: float = setting(5.0, check=Range(0, open_lo=True))
+    refit_s: float = 1.0
+    forget_s: float = 2.0
+    period_s: tuple[float, float] = setting((0.25, 0.75), ordered=True)
+    torso_rows: tuple[float, float] = setting((0.15, 0.5), ordered=True)
+    stride: int = setting(2, check=Range(1, integer=True))
+    clamp: tuple[float, float] = setting((-10.0, 10.0), ordered=True)
+
+    @classmethod
+    def from_config(cls, cfg, where: str = "features") -> PersonMotionConfig:
+        """From the section itself or a config holding it under ``person_motion`` (``where``: that config's
+        dotted key, named in errors)."""
+        if isinstance(cfg, PersonMotionConfig):
+            return cfg
+        c = plain(cfg) if cfg is not None else {}
+        return build_section(cls, enabled_resolved(c.get("person_motion", c)), f"{where}.person_motion")
+
+
+def enabled_resolved(section) -> dict:
+    """The section with ``enabled: auto`` read as true: where it is still unresolved, frames are at hand (as
+    stage2_plan assumes); ``resolve_motion`` sets it from ``data.has_frames`` before a training starts."""
+    section = dict(section or {})
+    if str(section.get("enabled")) == "auto":
+        section["enabled"] = True
+    return section
+
+
+def symmetric_pair_terms(values: np.ndarray, ia: np.ndarray, ib: np.ndarray) -> np.ndarray:
+    """(M, 3 K) min, max and |difference| of each of K per-person cues (N, K) over pairs (ia[k], ib[k]):
+    the same for (a, b) and (b, a)."""
+    v = np.asarray(values, dtype=np.float64)
+    va, vb = v[ia], v[ib]
+    out = np.stack([np.minimum(va, vb), np.maximum(va, vb), np.abs(va - vb)], axis=2)  # (M, K, 3)
+    return out.reshape(len(ia), -1)
+
+
+def limb_motion(field: FlowField | None, boxes: np.ndarray, prev_heights: np.ndarray, dt: float,
+                cfg) -> np.ndarray:
+    """(N, 2) lower- and upper-half limb motion of each box in box heights per second (see module doc).
+
+    ``prev_heights`` (N,): the same track's box height in the previous frame (NaN: unknown, no scale
+    change removed). No flow or dt <= 0: zeros."""
+    c = PersonMotionConfig.from_config(cfg)
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    out = np.zeros((len(b), 2))
+    if field is None or not (math.isfinite(dt) and dt > 0) or len(b) == 0:
+        return out
+    flow, scale = field.flow, field.scale
+    rects = box_rects(b, scale, field.shape)
+    st = c.stride
+    prev_h = np.asarray(prev_heights, dtype=np.float64).reshape(-1)
+    for k, (x1, y1, x2, y2) in enumerate(rects.tolist()):
+        if y2 - y1 < 4 or x2 - x1 < 2:
+            continue
+        crop = flow[y1:y2:st, x1:x2:st].astype(np.float64)
+        rows = np.arange(y1, y2, st, dtype=np.float64)
+        cols = np.arange(x1, x2, st, dtype=np.float64)
+        h_work = b[k, 3] * scale
+        top = b[k, 1] * scale
+        rel = (rows - top) / max(h_work, 1e-9)  # 0 at the head, 1 at the feet
+        wn = len(cols)
+        torso = (rel >= c.torso_rows[0]) & (rel < c.torso_rows[1])
+        torso_flow = crop[torso][:, wn // 4: max(wn // 4 + 1, 3 * wn // 4)].reshape(-1, 2)
+        if len(torso_flow) == 0:
+            continue
+        t = np.median(torso_flow, axis=0)
+        ph = prev_h[k] if k < len(prev_h) else np.nan
+        s = math.log(b[k, 3] / ph) if (math.isfinite(ph) and ph > 0) else 0.0  # relative scale change per pair
+        cy = top + h_work / 2.0
+        cx = (b[k, 0] + b[k, 2] / 2.0) * scale
+        pred_x = t[0] + s * (cols[None, :] - cx)
+        pred_y = t[1] + s * (rows[:, None] - cy)
+        resid = np.hypot(crop[..., 0] - pred_x, crop[..., 1] - pred_y)
+        unit = max(h_work, 1e-9) * dt
+        lower, upper = rel >= 0.5, rel < 0.5
+        out[k, 0] = resid[lower].mean() / unit if lower.any() else 0.0
+        out[k, 1] = resid[upper].mean() / unit if upper.any() else 0.0
+    lo, hi = c.clamp
+    return np.clip(np.nan_to_num(out, nan=0.0, posinf=hi, neginf=lo), lo, hi)
+
+
+class PersonMotionTracker:
+    """Streaming per-track history for the person cues: call :meth:`update` once per frame, then
+    :meth:`track_cues` / :meth:`limb_cues` for the persons of that frame (in the order of its ids).
+
+    Keeps each track's last ``window_s`` seconds of (time, foot centre u, foot row, box height, lower /
+    upper limb motion) and a per-scene :class:`GroundPlaneEstimator` (boxes fed every ``refit_s`` seconds
+    of scene time, so the robust fit runs about once a second, not every frame). Ground speeds are taken
+    from the window's samples mapped with the current fit, so a fit that moves does not look like motion.
+    """
+
+    def __init__(self, cfg) -> None:
+        self.cfg = PersonMotionConfig.from_config(cfg)
+        self.reset()
+
+    def reset(self) -> None:
+        c = self.cfg
+        self.ground = GroundPlaneEstimator(body_height_m=c.body_height_m, hfov_deg=c.hfov_deg)
+        self._tracks: dict[int, deque] = {}
+        self._pending: list[np.ndarray] = []
+        self._last_fit: float | None = None
+        self._size: tuple[float, float, bool] | None = None
+        self._now: float | None = None
+        self._ids: list[int] = []
+
+    def previous_heights(self, ids) -> np.ndarray:
+        """(N,) each track's box height at its last stored frame before now (NaN: none)."""
+        out = np.full(len(ids), np.nan)
+        for k, tid in enumerate(np.asarray(ids).reshape(-1).tolist()):
+            tr = self._tracks.get(int(tid))
+            if tr:
+                last = tr[-1] if tr[-1][0] != self._now else (tr[-2] if len(tr) > 1 else None)
+                if last is not None:
+                    out[k] = last[3]
+        return out
+
+    def update(self, time: float, ids, boxes, width: float, height: float, limb: np.ndarray | None = None,
+               panoramic: bool = False) -> None:
+        """One frame's boxes of tracks ``ids``; ``panoramic``: a 360-degree cylindrical image (the ground plane
+        then uses f = width / 2 pi and azimuths, not a pinhole camera)."""
+        time = float(time)
+        if self._now is not None and time < self._now:
+            raise ValueError(f"person motion: time went backwards ({time} < {self._now}); reset() for a new scene")
+        if not (width and height and width > 0 and height > 0):
+            raise ValueError(f"person motion: the image size is needed for the ground plane, got {width} x {height}")
+        b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+        ids = [int(t) for t in np.asarray(ids).reshape(-1)]
+        if len(ids) != len(b):
+            raise ValueError(f"person motion: {len(ids)} track ids for {len(b)} boxes")
+        lm = np.zeros((len(b), 2)) if limb is None else np.asarray(limb, dtype=np.float64).reshape(len(b), 2)
+        if (float(width), float(height), bool(panoramic)) != self._size:
+            self._size = (float(width), float(height), bool(panoramic))
+            self._last_fit = None
+        self._now = time
+        self._ids = ids
+        if len(b):
+            self._pending.append(b)
+        if self._last_fit is None or time - self._last_fit >= self.cfg.refit_s:
+            batch = np.concatenate(self._pending) if self._pending else np.zeros((0, 4))
+            self.ground.update(batch, width, height, bool(panoramic))
+            self._pending.clear()
+            self._last_fit = time
+        for tid, (x, y, w, h), (lo, up) in zip(ids, b.tolist(), lm.tolist()):
+            tr = self._tracks.setdefault(tid, deque())
+            if tr and tr[-1][0] == time:
+                tr.pop()
+            tr.append((time, x + w / 2.0, y + h, h, lo, up))
+            while tr and tr[0][0] < time - self.cfg.window_s - 1e-9:
+                tr.popleft()
+        for tid in [t for t, tr in self._tracks.items() if tr[-1][0] < time - self.cfg.forget_s]:
+            del self._tracks[tid]
+
+    def set_limb(self, ids, limb: np.ndarray) -> None:
+        """Store this frame's (N, 2) limb motion of ``ids`` (computed after :meth:`update`, once the frame's
+        flow exists); frames without it stay NaN and are left out of the window means."""
+        lm = np.asarray(limb, dtype=np.float64).reshape(-1, 2)
+        for tid, (lo, up) in zip(np.asarray(ids).reshape(-1).tolist(), lm.tolist()):
+            tr = self._tracks.get(int(tid))
+            if tr and tr[-1][0] == self._now:
+                tr[-1] = (*tr[-1][:4], lo, up)
+
+    def _windows(self, ids):
+        c = self.cfg
+        for tid in np.asarray(ids).reshape(-1).tolist():
+            tr = self._tracks.get(int(tid))
+            if not tr or len(tr) < c.min_samples or tr[-1][0] - tr[0][0] < c.min_span_s:
+                yield None
+            else:
+                yield np.asarray(tr, dtype=np.float64)
+
+    def track_cues(self, ids) -> np.ndarray:
+        """(N, 3) ground speed (m/s), signed and absolute looming (1/s), PERSON_TRACK_CUES order."""
+        c = self.cfg
+        wins = list(self._windows(ids))
+        out = np.zeros((len(wins), len(PERSON_TRACK_CUES)))
+        have = [k for k, w in enumerate(wins) if w is not None]
+        if not have:
+            return out
+        stacked = np.concatenate([wins[k] for k in have])
+        # boxes rebuilt from (u, foot row, height): ground_positions uses only those
+        g = self.ground.ground_positions(np.stack([stacked[:, 1], stacked[:, 2] - stacked[:, 3],
+                                                   np.zeros(len(stacked)), stacked[:, 3]], axis=1))
+        start = 0
+        for k in have:
+            w = wins[k]
+            n = len(w)
+            gk = g[start:start + n]
+            start += n
+            t = w[:, 0] - w[:, 0].mean()
+            denom = float((t**2).sum())
+            if denom <= 0:
+                continue
+            vx = float((t * (gk[:, 0] - gk[:, 0].mean())).sum() / denom)
+            vz = float((t * (gk[:, 1] - gk[:, 1].mean())).sum() / denom)
+            logh = np.log(w[:, 3])
+            loom = float((t * (logh - logh.mean())).sum() / denom)
+            out[k] = [min(math.hypot(vx, vz), c.max_speed_mps), loom, abs(loom)]
+        lo, hi = c.clamp
+        return np.clip(np.nan_to_num(out, nan=0.0, posinf=hi, neginf=lo), lo, hi)
+
+    def limb_cues(self, ids) -> np.ndarray:
+        """(N, 3) lower / upper limb motion (h/s, mean over the window) and the lower half's periodicity."""
+        c = self.cfg
+        wins = list(self._windows(ids))
+        out = np.zeros((len(wins), len(PERSON_LIMB_CUES)))
+        for k, w in enumerate(wins):
+            if w is None:
+                continue
+            known = np.isfinite(w[:, 4])
+            if not known.any():
+                continue
+            out[k, 0], out[k, 1] = float(w[known, 4].mean()), float(w[known, 5].mean())
+            out[k, 2] = periodicity(w[known, 0], w[known, 4], c.period_s)
+        return out
+
+
+def periodicity(times: np.ndarray, values: np.ndarray, period_s: tuple[float, float]) -> float:
+    """Largest normalised autocorrelation (0..1) of ``values`` at lags between period_s[0] and period_s[1]
+    seconds (in samples, from the median sampling interval); 0 with fewer than 5 samples, a flat series or
+    no lag in range."""
+    v = np.asarray(values, dtype=np.float64)
+    if len(v) < 5:
+        return 0.0
+    dt = float(np.median(np.diff(times)))
+    if not dt > 0:
+        return 0.0
+    v = v - v.mean()
+    var = float((v**2).sum())
+    if var <= 1e-12:
+        return 0.0
+    lags = range(max(1, int(round(period_s[0] / dt))), min(len(v) - 2, int(round(period_s[1] / dt))) + 1)
+    best = 0.0
+    for lag in lags:
+        r = float((v[:-lag] * v[lag:]).sum()) / var * len(v) / (len(v) - lag)
+        best = max(best, r)
+    return float(np.clip(best, 0.0, 1.0))
