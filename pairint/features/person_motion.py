@@ -381,7 +381,7 @@ def batched_periodicity(times: np.ndarray, values: np.ndarray, group: np.ndarray
         hi = np.minimum(n - 2.0, np.round(period_s[1] / np.where(ok, dt, 1.0)))
     best = np.zeros(n_groups)
     top = int(min(width - 2, np.max(np.where(ok, hi, 0.0))))
-    for lag in range(1, top + 1):
+    for lag in range(int(np.min(lo[ok])), top + 1):
         use = ok & (lag >= lo) & (lag <= hi)
         if not use.any():
             continue
