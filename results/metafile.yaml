@@ -179,7 +179,7 @@ models:
 - name: stage1-scale_free-demo-to-demo
   config: runs/transfer/demo/config.yaml
   params: 82
-  flops: 0
+  flops: 162
   metrics:
     pair_precision: 0.8075
     pair_recall: 0.7157
@@ -189,7 +189,7 @@ models:
     group_f1: 0.8354
     calibration_error: 0.0111
   split: demo:test
-  mlflow_run: e7e4349f8b6b4d098303967b1fcd9d39
+  mlflow_run: 1be6b877b9fe461487c695ac634bea64
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -197,7 +197,7 @@ models:
 - name: stage1-scale_free-demo-to-caviar
   config: runs/transfer/demo/config.yaml
   params: 82
-  flops: 0
+  flops: 162
   metrics:
     pair_precision: 0.8368
     pair_recall: 0.6834
@@ -207,7 +207,7 @@ models:
     group_f1: 0.7524
     calibration_error: 0.0525
   split: caviar:all
-  mlflow_run: e7e4349f8b6b4d098303967b1fcd9d39
+  mlflow_run: 1be6b877b9fe461487c695ac634bea64
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -215,7 +215,7 @@ models:
 - name: stage1-scale_free-caviar-to-demo
   config: runs/transfer/caviar/config.yaml
   params: 82
-  flops: 0
+  flops: 162
   metrics:
     pair_precision: 0.4197
     pair_recall: 0.9465
@@ -225,7 +225,7 @@ models:
     group_f1: 0.4813
     calibration_error: 0.1638
   split: demo:all
-  mlflow_run: afb1d5d252844f37ba98e42025484cef
+  mlflow_run: 2e26502eb5ca432da73167c67861c7f6
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -233,7 +233,7 @@ models:
 - name: stage1-scale_free-caviar-to-caviar
   config: runs/transfer/caviar/config.yaml
   params: 82
-  flops: 0
+  flops: 162
   metrics:
     pair_precision: 0.861
     pair_recall: 0.8905
@@ -243,7 +243,7 @@ models:
     group_f1: 0.8755
     calibration_error: 0.0094
   split: caviar:val
-  mlflow_run: afb1d5d252844f37ba98e42025484cef
+  mlflow_run: 2e26502eb5ca432da73167c67861c7f6
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -251,7 +251,7 @@ models:
 - name: stage1-scale_free-mix-to-demo
   config: runs/transfer/mix/config.yaml
   params: 82
-  flops: 0
+  flops: 162
   metrics:
     pair_precision: 0.8031
     pair_recall: 0.6676
@@ -261,7 +261,7 @@ models:
     group_f1: 0.8359
     calibration_error: 0.0105
   split: demo:all
-  mlflow_run: a698586de6b64ffe8fe65b3605a03fd0
+  mlflow_run: d2fad4f9127546aa8734c79acb17f51c
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -269,7 +269,7 @@ models:
 - name: stage1-scale_free-mix-to-caviar
   config: runs/transfer/mix/config.yaml
   params: 82
-  flops: 0
+  flops: 162
   metrics:
     pair_precision: 0.8983
     pair_recall: 0.7585
@@ -279,7 +279,7 @@ models:
     group_f1: 0.8253
     calibration_error: 0.0209
   split: caviar:all
-  mlflow_run: a698586de6b64ffe8fe65b3605a03fd0
+  mlflow_run: d2fad4f9127546aa8734c79acb17f51c
   command: pairint transfer stage1
   fps: null
   notes: ''
