@@ -126,3 +126,27 @@ def test_shared_eth_ucy_counts_match_the_readme():
     times = [f.time for f in scenes["seq_eth"].frames]
     steps = sorted(round(b - a, 3) for a, b in zip(times, times[1:]))
     assert steps[len(steps) // 2] == pytest.approx(0.4)
+
+
+def test_time_blocks_cut_each_scene_into_contiguous_blocks_of_frames_with_pairs():
+    # plaza's three frames all hold >= 2 persons: two blocks of 1 and 2 frames (the last takes the rest)
+    scenes = read(FIXTURE, ["plaza/block0", "plaza/block1", "plaza"], time_blocks=2)
+    assert [f.index for f in scenes["plaza/block0"].frames] == [10]
+    assert [f.index for f in scenes["plaza/block1"].frames] == [20, 50]
+    assert [f.index for f in scenes["plaza"].frames] == [10, 20, 50]  # a plain name still reads the whole scene
+    assert scenes["plaza/block1"].frames[0].interactions == {(1, 2): NO_TYPE, (3, 4): NO_TYPE}
+    c = cfg(FIXTURE, time_blocks=2)
+    assert get_reader("eth_ucy").scene_names(FIXTURE, c) == ["plaza/block0", "plaza/block1", "square/block0",
+                                                             "square/block1"]
+    assert get_reader("eth_ucy").scene_names(FIXTURE, cfg(FIXTURE)) == ["plaza", "square"]
+
+
+def test_time_blocks_refuse_bad_blocks():
+    with pytest.raises(DataError, match="no such time block"):
+        read(FIXTURE, ["plaza/block2"], time_blocks=2)
+    with pytest.raises(DataError, match="data.time_blocks is 1"):
+        read(FIXTURE, ["plaza/block0"])
+    with pytest.raises(DataError, match="fewer than data.time_blocks=4"):
+        read(FIXTURE, ["plaza/block0"], time_blocks=4)
+    with pytest.raises(DataError, match="whole number"):
+        read(FIXTURE, ["plaza/block0"], time_blocks=0)

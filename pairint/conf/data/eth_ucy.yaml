@@ -13,6 +13,9 @@ fps: 2.5                    # annotation rate: one row per person every 0.4 s
 frame_numbers_per_second: {seq_eth: 15.0, default: 25.0}
 group_type: null            # the labels mark walking together; null keeps them untyped positives for Stage 1
 labelled: true
+# T-DANTE / DANTE time split: N cuts each scene into N contiguous time blocks named SCENE/block0 .. blockN-1
+# (equal counts of frames with >= 2 persons; scripts/eth_ucy_time_split.py runs it); null: whole scenes
+time_blocks: null
 # Leave-one-scene-out: each fold holds one scene out (scripts/eth_ucy_groups.py runs all five). The named
 # splits below are the fold that holds out zara01 for test, with hotel as validation.
 scenes: [seq_eth, seq_hotel, students03, zara01, zara02]

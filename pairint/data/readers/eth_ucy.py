@@ -19,6 +19,13 @@ persons present. A one-member group gives no pair; an id repeated within one lin
 that never appears in obsmat is a counted, logged skip. ``Frame.index`` is the frame number as written;
 ``time = frame_number / data.frame_numbers_per_second`` (the frame numbers count video frames: 15 per
 second for seq_eth, 25 for the others), so gaps in the annotation stay gaps in time.
+
+Time blocks (``data.time_blocks=N``, null or 1: off): the T-DANTE / DANTE split. Each scene's frames with at
+least two persons, in time order, are cut into N contiguous blocks of equal frame counts (the last takes the
+remainder; the same cut as ``scripts/eth_ucy_groups.py``'s ``time_folds``), and each block is a scene of its
+own named ``SCENE/blockK`` (K = 0 .. N-1); frames with fewer than two persons (no pair) are left out. Split
+lists then name blocks (``data.splits.train=[seq_eth/block0,...]``); a plain scene name still reads the whole
+scene.
 """
 
 from __future__ import annotations
@@ -41,13 +48,54 @@ GROUPS = "groups.txt"
 OBSMAT_COLUMNS = 8  # frame, id, pos_x, pos_z, pos_y, v_x, v_z, v_y
 
 
+BLOCK = "/block"
+
+
+def time_blocks(cfg: DictConfig) -> int:
+    n = cfg.get("time_blocks")
+    if n is None:
+        return 1
+    try:
+        n = int(n)
+    except (TypeError, ValueError):
+        raise DataError(f"eth_ucy: data.time_blocks must be a whole number >= 1 or null, got {n!r}") from None
+    if n < 1:
+        raise DataError(f"eth_ucy: data.time_blocks must be a whole number >= 1 or null, got {n}")
+    return n
+
+
 def scene_names(root: Path, cfg: DictConfig) -> list[str]:
     root = Path(root)
-    return sorted(p.parent.name for p in root.glob(f"*/{OBSMAT}"))
+    names = sorted(p.parent.name for p in root.glob(f"*/{OBSMAT}"))
+    n = time_blocks(cfg)
+    return names if n == 1 else [f"{name}{BLOCK}{k}" for name in names for k in range(n)]
 
 
 def read_scenes(root: Path, names: list[str], cfg: DictConfig) -> list[Scene]:
-    return [read_scene(Path(root), str(name), cfg) for name in names]
+    whole: dict[str, Scene] = {}  # each scene read once however many of its blocks are asked for
+    out = []
+    for name in map(str, names):
+        base, sep, block = name.partition(BLOCK)
+        if base not in whole:
+            whole[base] = read_scene(Path(root), base, cfg)
+        out.append(split_time_blocks(whole[base], time_blocks(cfg), name, block) if sep else whole[base])
+    return out
+
+
+def split_time_blocks(scene: Scene, n: int, name: str, block: str) -> Scene:
+    """Block ``block`` of ``scene`` cut into ``n`` contiguous time blocks (see the module doc)."""
+    if n < 2:
+        raise DataError(f"eth_ucy: scene {name} names a time block but data.time_blocks is {n} (set it >= 2)")
+    if not block.isdigit() or int(block) >= n:
+        raise DataError(f"eth_ucy: scene {name}: no such time block (data.time_blocks={n}: block0 .. block{n - 1})")
+    usable = [f for f in scene.frames if len(f.persons) >= 2]
+    size = len(usable) // n
+    if size == 0:
+        raise DataError(f"eth_ucy: scene {scene.name} has {len(usable)} frames with two or more persons, "
+                        f"fewer than data.time_blocks={n}")
+    k = int(block)
+    frames = usable[k * size:(k + 1) * size] if k < n - 1 else usable[k * size:]
+    return Scene(name=name, frames=frames, fps=scene.fps)
 
 
 def frame_numbers_per_second(cfg: DictConfig, name: str) -> float:
