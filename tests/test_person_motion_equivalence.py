@@ -1,14 +1,18 @@
 """The vectorised person-motion cues (pairint.features.person_motion) give the values of the per-person loops
-they replaced (tests/reference_person_motion.py, frozen from ca10c9c) on synthetic sequences: random flow,
+they replaced, recorded from those loops (commit ca10c9c) in tests/fixtures/person_motion_reference.npz, on
+synthetic sequences: random flow,
 tracks that come and go, boxes cut by the image border or too small, frames without limb motion, a repeated
 time stamp, irregular sampling and a 30 fps stretch (more lags in the periodicity range)."""
+
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from pairint.features import person_motion as pm
 from pairint.features.flow import FlowField
-from tests import reference_person_motion as ref
+
+RECORDED = np.load(Path(__file__).parent / "fixtures" / "person_motion_reference.npz")
 
 
 def _sequence(seed: int, fps: float, n_frames: int, n_tracks: int = 24, width: float = 648, height: float = 486):
@@ -48,31 +52,27 @@ def _flow(rng, width, height, scale=0.5):
 def test_vectorised_cues_match_the_per_person_reference(seed, fps, n_frames):
     width, height = 648.0, 486.0
     cfg = {"refit_s": 0.5}
-    new, old = pm.PersonMotionTracker(cfg), ref.PersonMotionTracker(cfg)
+    new = pm.PersonMotionTracker(cfg)
     prev_time = None
     checked = 0
     for k, (t, ids, boxes, rng) in enumerate(_sequence(seed, fps, n_frames, width=width, height=height)):
-        ph_new, ph_old = new.previous_heights(ids), old.previous_heights(ids)
-        np.testing.assert_array_equal(ph_new, ph_old)
-        nan_limb = np.full((len(ids), 2), np.nan)
-        new.update(t, ids, boxes, width, height, limb=nan_limb)
-        old.update(t, ids, boxes, width, height, limb=nan_limb)
+        key = f"s{seed}_f{k}"
+        ph_new = new.previous_heights(ids)
+        np.testing.assert_array_equal(ph_new, RECORDED[key + "_ph"])
+        new.update(t, ids, boxes, width, height, limb=np.full((len(ids), 2), np.nan))
         if prev_time is not None and k % 9 != 4:  # some frames keep no limb motion (NaN, left out)
             field = _flow(rng, width, height)
             dt = t - prev_time
             lm_new = pm.limb_motion(field, boxes, ph_new, dt, cfg)
-            lm_old = ref.limb_motion(field, boxes, ph_old, dt, cfg)
-            np.testing.assert_allclose(lm_new, lm_old, rtol=1e-9, atol=1e-9)
+            np.testing.assert_allclose(lm_new, RECORDED[key + "_lm"], rtol=1e-9, atol=1e-9)
             if k % 5 == 0:  # prev_heights shorter than the boxes: the rest unknown
-                np.testing.assert_allclose(pm.limb_motion(field, boxes, ph_new[:3], dt, cfg),
-                                           ref.limb_motion(field, boxes, ph_old[:3], dt, cfg), rtol=1e-9, atol=1e-9)
+                np.testing.assert_allclose(pm.limb_motion(field, boxes, ph_new[:3], dt, cfg), RECORDED[key + "_lm3"],
+                                           rtol=1e-9, atol=1e-9)
             new.set_limb(ids, lm_new)
-            old.set_limb(ids, lm_old)
         prev_time = t
-        tc_new, tc_old = new.track_cues(ids), old.track_cues(ids)
-        lc_new, lc_old = new.limb_cues(ids), old.limb_cues(ids)
-        np.testing.assert_allclose(tc_new, tc_old, rtol=1e-7, atol=1e-9)
-        np.testing.assert_allclose(lc_new, lc_old, rtol=1e-7, atol=1e-9)
+        tc_old, lc_old = RECORDED[key + "_tc"], RECORDED[key + "_lc"]
+        np.testing.assert_allclose(new.track_cues(ids), tc_old, rtol=1e-7, atol=1e-9)
+        np.testing.assert_allclose(new.limb_cues(ids), lc_old, rtol=1e-7, atol=1e-9)
         checked += int((np.abs(tc_old).sum(1) > 0).sum() + (lc_old[:, 2] > 0).sum())
     assert checked > 100  # the cues were not all zero
 
@@ -80,9 +80,9 @@ def test_vectorised_cues_match_the_per_person_reference(seed, fps, n_frames):
 def test_edge_cases_match_the_reference():
     field = FlowField(flow=np.random.default_rng(3).normal(size=(60, 80, 2)).astype(np.float32), scale=0.5)
     boxes = np.array([[10, 10, 30, 80], [0, 0, 0, 0], [-50, -50, 20, 20], [150, 110, 40, 40], [20, 30, 8, 8]], float)
-    for ph in (np.array([70, np.nan, 0, -1, 9.0]), np.array([]), np.full(5, np.nan)):
-        for dt in (0.1, 0.0, np.nan):
-            np.testing.assert_allclose(pm.limb_motion(field, boxes, ph, dt, {}), ref.limb_motion(field, boxes, ph, dt, {}),
+    for i, ph in enumerate((np.array([70, np.nan, 0, -1, 9.0]), np.array([]), np.full(5, np.nan))):
+        for j, dt in enumerate((0.1, 0.0, np.nan)):
+            np.testing.assert_allclose(pm.limb_motion(field, boxes, ph, dt, {}), RECORDED[f"edge_{i}_{j}"],
                                        rtol=1e-9, atol=1e-9)
     assert pm.limb_motion(field, np.zeros((0, 4)), [], 0.1, {}).shape == (0, 2)
     assert pm.limb_motion(None, boxes, [], 0.1, {}).tolist() == [[0.0, 0.0]] * 5
@@ -96,8 +96,8 @@ def test_batched_periodicity_matches_the_reference():
     series += [np.ones(12), np.zeros(8)]
     times = [np.cumsum(rng.uniform(0.02, 0.15, len(s))) for s in series]
     times[3] = np.arange(11) * 0.1  # ties in the intervals
-    for period in ((0.25, 0.75), (0.1, 0.3), (0.5, 5.0)):
-        want = [ref.periodicity(t, s, period) for t, s in zip(times, series)]
+    for i, period in enumerate(((0.25, 0.75), (0.1, 0.3), (0.5, 5.0))):
+        want = RECORDED[f"period_{i}"]
         group = np.repeat(np.arange(len(series)), [len(s) for s in series])
         got = pm.batched_periodicity(np.concatenate(times), np.concatenate(series), group, len(series), period)
         np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import copy
 import logging
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
@@ -50,14 +52,20 @@ def target_split(cfg: DictConfig, source: str, target: str) -> str:
     return str((cfg.in_domain_split or {}).get(target, "val")) if source == target else "all"
 
 
-def score_target(cfg: DictConfig, model, target: str, split: str) -> dict:
-    """The checkpoint's metrics on one target split, features computed as at training time."""
+def target_config(cfg: DictConfig, model, target: str, feature_keys: tuple[str, ...]) -> DictConfig:
+    """The run's config on target's data, with the feature sections the checkpoint was trained with."""
     trained = OmegaConf.create(model.extra.get("config", {}))
     tcfg = copy.deepcopy(cfg)
     tcfg.data = dataset_config(cfg, target)
-    for key in ("features", "motion_features"):
+    for key in feature_keys:
         if key in trained:
             tcfg[key] = trained[key]
+    return tcfg
+
+
+def score_target(cfg: DictConfig, model, target: str, split: str) -> dict:
+    """The checkpoint's metrics on one target split, features computed as at training time."""
+    tcfg = target_config(cfg, model, target, ("features", "motion_features"))
     table = stage1_table(tcfg, split)
     ev = GroupEvaluator(table.frame_keys(), table.track_a, table.track_b, table.interacting)
     report = stage1_report(model, table, ev, tcfg)
@@ -76,40 +84,57 @@ def source_config(cfg: DictConfig, source: str, out: Path) -> DictConfig:
     return run
 
 
-def run_transfer(cfg: DictConfig) -> dict:
+@dataclass(frozen=True)
+class MatrixSpec:
+    """What differs between the Stage 1 and Stage 2 matrices: how a source is trained, loaded and scored,
+    which metrics the matrix holds, and how it is written out."""
+
+    stage: int
+    keys: tuple[str, ...]
+    train: Callable[..., dict]
+    load: Callable[[Path], object]
+    score: Callable[[DictConfig, object, str, str], dict]
+    title: str  # the markdown matrix's first line, ``{feature_set}`` filled in
+    cell_keys: tuple[str, ...]  # the metrics of a cell, in order
+
+
+def run_matrix(cfg: DictConfig, spec: MatrixSpec) -> dict:
+    """Train on each source, score every target (``spec``), write transfer.json / transfer.md, MLflow runs
+    (one parent, a child per source) and metafile rows."""
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     sources, targets = [str(s) for s in cfg.sources], [str(t) for t in cfg.targets]
     matrix: dict[str, dict[str, dict]] = {}
     entries = []
-    with parent_run(cfg, f"transfer-stage1-{cfg.features.set}", {"kind": "transfer", "stage": 1,
-                                                                 "features": cfg.features.set}) as (client, parent_id):
+    with parent_run(cfg, f"transfer-stage{spec.stage}-{cfg.features.set}",
+                    {"kind": "transfer", "stage": spec.stage, "features": cfg.features.set}) as (client, parent_id):
         for source in sources:
-            metrics = train_stage1(source_config(cfg, source, out), parent_run_id=parent_id)
-            model = load_stage1(out / source / "best.ckpt")
+            metrics = spec.train(source_config(cfg, source, out), parent_run_id=parent_id)
+            model = spec.load(out / source / "best.ckpt")
             matrix[source] = {}
             for target in targets:
                 split = target_split(cfg, source, target)
                 try:
-                    matrix[source][target] = score_target(cfg, model, target, split)
+                    matrix[source][target] = spec.score(cfg, model, target, split)
                 except (FileNotFoundError, ValueError) as exc:  # a target without what this feature set needs
-                    log.warning("transfer %s -> %s: not scored (%s)", source, target, exc)
+                    log.warning("transfer stage%d %s -> %s: not scored (%s)", spec.stage, source, target, exc)
                     matrix[source][target] = {"error": str(exc).splitlines()[0][:200], "split": split}
                     continue
                 if client is not None and metrics.get("mlflow_run_id"):
-                    for k in MATRIX_KEYS:
+                    for k in spec.keys:
                         client.log_metric(metrics["mlflow_run_id"], f"transfer/{target}/{k}",
                                           float(matrix[source][target][k]))
                 entries.append(Entry(
-                    name=f"stage1-{cfg.features.set}-{source}-to-{target}", config=str(out / source / "config.yaml"),
+                    name=f"stage{spec.stage}-{cfg.features.set}-{source}-to-{target}",
+                    config=str(out / source / "config.yaml"),
                     params=int(metrics.get("params", 0)), flops=int(metrics.get("flops_per_pair", 0)),
-                    metrics={k: round(float(matrix[source][target][k]), 4) for k in MATRIX_KEYS},
+                    metrics={k: round(float(matrix[source][target][k]), 4) for k in spec.keys},
                     split=f"{target}:{split}", mlflow_run=str(metrics.get("mlflow_run_id", "")),
-                    command=str(cfg.command or "pairint transfer stage1")))
+                    command=str(cfg.command or f"pairint transfer stage{spec.stage}")))
         result = {"features": OmegaConf.to_container(cfg.features, resolve=True), "matrix": matrix,
                   "mlflow_run_id": parent_id}
         atomic_write_json(out / "transfer.json", result)
-        atomic_write_text(out / "transfer.md", matrix_markdown(matrix, sources, targets, str(cfg.features.set)))
+        atomic_write_text(out / "transfer.md", matrix_markdown(matrix, sources, targets, spec, str(cfg.features.set)))
         if client is not None:
             for f in ("transfer.json", "transfer.md"):
                 client.log_artifact(parent_id, str(out / f))
@@ -118,29 +143,17 @@ def run_transfer(cfg: DictConfig) -> dict:
     return result
 
 
-def matrix_markdown(matrix: dict, sources: list[str], targets: list[str], feature_set: str) -> str:
-    """One row per source, one column per target: pair F1 / membership accuracy / ECE (and the split)."""
-    lines = [f"Stage 1 cross-domain matrix, features.set={feature_set}: pair F1 / membership accuracy / "
-             "calibration error (ECE); the diagonal is each source's held-out split, the rest all scenes.", "",
-             "| trained on \\ scored on | " + " | ".join(targets) + " |", "|---|" + "---|" * len(targets)]
-    for s in sources:
-        cells = []
-        for t in targets:
-            m = matrix[s][t]
-            cells.append("n/a" if "error" in m else
-                         f"{m['pair_f1']:.3f} / {m['membership_accuracy']:.3f} / {m['calibration_error']:.3f} ({m['split']})")
-        lines.append(f"| {s} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+def run_transfer(cfg: DictConfig) -> dict:
+    """The Stage 1 matrix: pair precision / recall / F1 / AP, membership accuracy, group F1, ECE."""
+    return run_matrix(cfg, MatrixSpec(
+        1, MATRIX_KEYS, train_stage1, load_stage1, score_target,
+        "Stage 1 cross-domain matrix, features.set={feature_set}: pair F1 / membership accuracy / calibration "
+        "error (ECE)", ("pair_f1", "membership_accuracy", "calibration_error")))
 
 
 def score_stage2_target(cfg: DictConfig, model, target: str, split: str) -> dict:
     """Stage 2's type scores on one target's typed together pairs, features computed as at training time."""
-    trained = OmegaConf.create(model.extra.get("config", {}))
-    tcfg = copy.deepcopy(cfg)
-    tcfg.data = dataset_config(cfg, target)
-    for key in ("features", "flow"):
-        if key in trained:
-            tcfg[key] = trained[key]
+    tcfg = target_config(cfg, model, target, ("features", "flow"))
     table = typed(stage2_table(tcfg, split, None))
     if len(table) == 0:
         raise ValueError(f"data={target} split={split}: no typed together pairs")
@@ -149,57 +162,23 @@ def score_stage2_target(cfg: DictConfig, model, target: str, split: str) -> dict
 
 
 def run_transfer_stage2(cfg: DictConfig) -> dict:
-    """The Stage 2 cross-domain matrix: accuracy / MPCA / macro F1 per source (rows) and target (columns)."""
-    out = Path(cfg.out)
-    out.mkdir(parents=True, exist_ok=True)
-    sources, targets = [str(s) for s in cfg.sources], [str(t) for t in cfg.targets]
-    matrix: dict[str, dict[str, dict]] = {}
-    entries = []
-    with parent_run(cfg, f"transfer-stage2-{cfg.features.set}", {"kind": "transfer", "stage": 2,
-                                                                 "features": cfg.features.set}) as (client, parent_id):
-        for source in sources:
-            metrics = train_stage2(source_config(cfg, source, out), parent_run_id=parent_id)
-            model = load_stage2(out / source / "best.ckpt")
-            matrix[source] = {}
-            for target in targets:
-                split = target_split(cfg, source, target)
-                try:
-                    matrix[source][target] = score_stage2_target(cfg, model, target, split)
-                except (FileNotFoundError, ValueError) as exc:
-                    log.warning("transfer stage2 %s -> %s: not scored (%s)", source, target, exc)
-                    matrix[source][target] = {"error": str(exc).splitlines()[0][:200], "split": split}
-                    continue
-                if client is not None and metrics.get("mlflow_run_id"):
-                    for k in STAGE2_KEYS:
-                        client.log_metric(metrics["mlflow_run_id"], f"transfer/{target}/{k}",
-                                          float(matrix[source][target][k]))
-                entries.append(Entry(
-                    name=f"stage2-{cfg.features.set}-{source}-to-{target}", config=str(out / source / "config.yaml"),
-                    params=int(metrics.get("params", 0)), flops=int(metrics.get("flops_per_pair", 0)),
-                    metrics={k: round(float(matrix[source][target][k]), 4) for k in STAGE2_KEYS},
-                    split=f"{target}:{split}", mlflow_run=str(metrics.get("mlflow_run_id", "")),
-                    command=str(cfg.command or "pairint transfer stage2")))
-        result = {"features": OmegaConf.to_container(cfg.features, resolve=True), "matrix": matrix,
-                  "mlflow_run_id": parent_id}
-        atomic_write_json(out / "transfer.json", result)
-        atomic_write_text(out / "transfer.md", stage2_matrix_markdown(matrix, sources, targets))
-        if client is not None:
-            for f in ("transfer.json", "transfer.md"):
-                client.log_artifact(parent_id, str(out / f))
-    if cfg.get("metafile") and entries:
-        update_metafile(Path(cfg.metafile), entries)
-    return result
+    """The Stage 2 matrix: accuracy / MPCA / macro F1 per source (rows) and target (columns)."""
+    return run_matrix(cfg, MatrixSpec(
+        2, STAGE2_KEYS, train_stage2, load_stage2, score_stage2_target,
+        "Stage 2 cross-domain matrix, features.set={feature_set} (box-track motion): accuracy / MPCA / macro F1 "
+        "over the typed together pairs", ("accuracy", "mpca", "macro_f1")))
 
 
-def stage2_matrix_markdown(matrix: dict, sources: list[str], targets: list[str]) -> str:
-    lines = ["Stage 2 cross-domain matrix (box-track motion): accuracy / MPCA / macro F1 over the typed together "
-             "pairs; the diagonal is each source's held-out split, the rest all scenes.", "",
+def matrix_markdown(matrix: dict, sources: list[str], targets: list[str], spec: MatrixSpec, feature_set: str) -> str:
+    """One row per source, one column per target: the spec's cell metrics (and the split)."""
+    lines = [spec.title.format(feature_set=feature_set)
+             + "; the diagonal is each source's held-out split, the rest all scenes.", "",
              "| trained on \\ scored on | " + " | ".join(targets) + " |", "|---|" + "---|" * len(targets)]
     for s in sources:
         cells = []
         for t in targets:
             m = matrix[s][t]
             cells.append("n/a" if "error" in m else
-                         f"{m['accuracy']:.3f} / {m['mpca']:.3f} / {m['macro_f1']:.3f} ({m['split']})")
+                         " / ".join(f"{m[k]:.3f}" for k in spec.cell_keys) + f" ({m['split']})")
         lines.append(f"| {s} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
