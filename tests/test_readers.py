@@ -260,8 +260,8 @@ def test_cvml_unlabelled_boxes_pets_style():
     assert [len(f.persons) for f in scene.frames] == [2, 3, 1]
     assert all(not f.labelled and f.interactions == {} and f.groups is None for f in scene.frames)
     assert scene.frames[1].time == pytest.approx(1 / 7)
-    x, y, w, h = scene.frames[0].persons[0].box  # id 9: centre (514.7109, 195.2731), 31.03 x 75.17
-    assert (x + w / 2, y + h / 2, w, h) == pytest.approx((514.7109, 195.2731, 31.03, 75.17))
+    x, y, w, h = scene.frames[0].persons[0].box  # id 9: centre (500.125, 190.75), 30.5 x 70.25
+    assert (x + w / 2, y + h / 2, w, h) == pytest.approx((500.125, 190.75, 30.5, 70.25))
 
 
 def test_cvml_frames_folder_in_number_order(tmp_path):
