@@ -44,7 +44,8 @@ import numpy as np
 
 from pairint.config import OneOf, Range, build_section, plain, setting
 from pairint.features.flow import BoxFlowStats, FlowField
-from pairint.features.person_motion import PersonMotionConfig, enabled_resolved
+from pairint.features.choices import resolved_auto
+from pairint.features.person_motion import PersonMotionConfig
 
 FEATURE_NAMES: tuple[str, ...] = (
     "dist_h",
@@ -188,12 +189,7 @@ class Stage2FeatureConfig:
         """``where``: the section's dotted key (``features``; Stage 1's ``motion_features``), named in errors."""
         if isinstance(cfg, Stage2FeatureConfig):
             return cfg
-        raw = plain(cfg)
-        if raw.get("set") == "auto":  # unresolved: frames are at hand (as stage2_plan assumes)
-            raw["set"] = "both"
-        if "person_motion" in raw:
-            raw["person_motion"] = enabled_resolved(raw["person_motion"])
-        c = build_section(_FeaturesSection, raw, where)
+        c = build_section(_FeaturesSection, resolved_auto(plain(cfg)), where)
         vd, dr, sy = c.vertical_dominance, c.direction, c.synchrony
         return cls(
             feature_set=c.feature_set,

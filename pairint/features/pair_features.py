@@ -14,6 +14,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from pairint.config import plain
+from pairint.features.choices import resolved_auto
 from pairint.features.flow import FlowEstimator
 from pairint.features.geometry import STAGE1_FEATURE_NAMES, STAGE2_BOX_FEATURE_NAMES, stage1_pair_features, stage2_box_features
 from pairint.features.ground_plane import GroundPlaneEstimator
@@ -220,11 +221,8 @@ class Stage1Featurizer:
 
 def stage2_plan(features_cfg: DictConfig) -> tuple[bool, bool, bool]:
     """(box geometry, flow motion, track motion) wanted by ``features.set`` and ``features.motion``."""
-    fset, motion = str(features_cfg.set), str(features_cfg.motion)
-    if motion == "auto":  # frames are at hand wherever a featurizer runs without a resolved dataset config
-        motion = "flow"
-    if fset == "auto":  # likewise (resolve_motion resolves both from data.has_frames)
-        fset = "both"
+    chosen = resolved_auto({"set": str(features_cfg.set), "motion": str(features_cfg.motion)})
+    fset, motion = chosen["set"], chosen["motion"]
     if fset not in ("geometry", "motion", "both", "none"):
         raise ValueError(f"features.set={fset!r}: expected geometry, motion, both or none (appearance only)")
     if motion not in ("flow", "track", "both"):

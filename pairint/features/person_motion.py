@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pairint.config import Range, build_section, plain, setting
+from pairint.features.choices import resolved_auto
 from pairint.features.flow import FlowField, box_rects
 from pairint.features.ground_plane import GroundPlaneEstimator
 
@@ -72,16 +73,8 @@ class PersonMotionConfig:
         if isinstance(cfg, PersonMotionConfig):
             return cfg
         c = plain(cfg) if cfg is not None else {}
-        return build_section(cls, enabled_resolved(c.get("person_motion", c)), f"{where}.person_motion")
-
-
-def enabled_resolved(section) -> dict:
-    """The section with ``enabled: auto`` read as true: where it is still unresolved, frames are at hand (as
-    stage2_plan assumes); ``resolve_motion`` sets it from ``data.has_frames`` before a training starts."""
-    section = dict(section or {})
-    if str(section.get("enabled")) == "auto":
-        section["enabled"] = True
-    return section
+        section = resolved_auto({"person_motion": dict(c.get("person_motion", c) or {})})["person_motion"]
+        return build_section(cls, section, f"{where}.person_motion")
 
 
 def symmetric_pair_terms(values: np.ndarray, ia: np.ndarray, ib: np.ndarray) -> np.ndarray:

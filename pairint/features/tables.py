@@ -16,6 +16,7 @@ from pairint.data.schema import Scene
 from pairint.data.video import FrameReader
 from pairint.features.appearance import build_backbone, extract_person_features
 from pairint.features.cache import cache_key, cached_pair_table
+from pairint.features.choices import resolved_auto
 from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer, stage1_feature_set, stage2_plan
 from pairint.io import atomic_write
 from pairint.progress import Progress
@@ -77,16 +78,10 @@ def resolve_motion(cfg: DictConfig) -> None:
     """``features.motion=auto``: optical flow where the dataset has frames (``data.has_frames``), box-track
     motion where it has only boxes (CAVIAR's ground truth). ``features.set=auto`` (the default): box geometry
     and motion with frames, motion alone without (box geometry identifies a CAVIAR clip, not its interaction)."""
-    frames = bool(cfg.data.get("has_frames", True))
-    if str(cfg.features.set) == "auto":
-        cfg.features.set = "both" if frames else "motion"
-    if str(cfg.features.motion) == "auto":
-        cfg.features.motion = "flow" if frames else "track"
-    person = cfg.features.get("person_motion")
-    if person is not None and str(person.get("enabled")) == "auto":
-        # from boxes alone (CAVIAR) the person cues cost 4 points of macro F1 and tripled the seed spread under
-        # leave-one-clip-out (README, "CAVIAR walking vs standing"): with frames only
-        person.enabled = frames
+    chosen = resolved_auto(OmegaConf.to_container(cfg.features, resolve=True), bool(cfg.data.get("has_frames", True)))
+    cfg.features.set, cfg.features.motion = chosen["set"], chosen["motion"]
+    if cfg.features.get("person_motion") is not None:
+        cfg.features.person_motion.enabled = chosen["person_motion"]["enabled"]
 
 
 def is_stage2_frame(k: int, frame) -> bool:

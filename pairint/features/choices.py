@@ -1,0 +1,24 @@
+"""The ``auto`` choices of the Stage 2 features section, made in one place: with frames (video) box geometry,
+optical flow and the person-motion cues; from boxes alone (CAVIAR's ground truth) track motion without
+them. ``resolve_motion`` makes them from ``data.has_frames`` before a run; a featurizer or parser that
+meets a still unresolved ``auto`` runs where frames are at hand, so the default is ``frames=True``."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+
+def resolved_auto(features: Mapping, frames: bool = True) -> dict:
+    """``features`` (a plain mapping) with ``set``, ``motion`` and ``person_motion.enabled`` chosen where
+    they say ``auto``. Box geometry identifies a CAVIAR clip rather than its interaction, and from boxes alone
+    the person cues cost 4 points of macro F1 and tripled the seed spread under leave-one-clip-out (README,
+    "CAVIAR walking vs standing")."""
+    out = dict(features)
+    if str(out.get("set")) == "auto":
+        out["set"] = "both" if frames else "motion"
+    if str(out.get("motion")) == "auto":
+        out["motion"] = "flow" if frames else "track"
+    person = out.get("person_motion")
+    if isinstance(person, Mapping) and str(person.get("enabled")) == "auto":
+        out["person_motion"] = {**person, "enabled": frames}
+    return out
