@@ -105,9 +105,11 @@ class EpochLine(Callback):
         self.best_epoch: int | None = None
         self._t0 = time.perf_counter()
         self._batches: Progress | None = None
+        self._note_t = -float("inf")  # when the running loss was last read
 
     def on_train_epoch_start(self, trainer: L.Trainer, pl_module) -> None:
         self._t0 = time.perf_counter()
+        self._note_t = -float("inf")  # the first batch's loss is shown
         if trainer.is_global_zero:
             total = trainer.num_training_batches
             self._batches = Progress(f"{self.name} epoch {trainer.current_epoch + 1}/{trainer.max_epochs}",
@@ -118,8 +120,13 @@ class EpochLine(Callback):
     def on_train_batch_end(self, trainer: L.Trainer, pl_module, outputs, batch, batch_idx: int) -> None:
         if self._batches is None:
             return
-        loss = outputs.get("loss") if isinstance(outputs, dict) else outputs
-        self._batches.update(1, note=f"loss {float(loss):.4f}" if loss is not None else None)
+        note = None
+        now = time.perf_counter()
+        if now - self._note_t >= 1.0:  # float(loss) waits for the device: at most once a second, not every step
+            loss = outputs.get("loss") if isinstance(outputs, dict) else outputs
+            note = f"loss {float(loss):.4f}" if loss is not None else None
+            self._note_t = now
+        self._batches.update(1, note=note)
 
     def _close_batches(self) -> None:
         if self._batches is not None:
