@@ -23,7 +23,6 @@ from pathlib import Path
 
 import mlflow
 import numpy as np
-from sklearn.linear_model import LogisticRegression
 from omegaconf import DictConfig, OmegaConf
 
 from pairint.data.readers import split_scene_names
@@ -33,7 +32,7 @@ from pairint.progress import Progress, plural_count, status
 from pairint.models.checkpoints import load_stage2
 from pairint.tasks.calibration import cross_fitted
 from pairint.tasks.metrics import GroupEvaluator, expected_calibration_error, pair_scores
-from pairint.tasks.stage1 import finish_stage1, fit_stage1, smoothed, temporal_thresholds
+from pairint.tasks.stage1 import finish_stage1, fit_stage1, smoothed, standardised_logistic, temporal_thresholds
 from pairint.tasks.stage2 import smoothed_type_probabilities, stage2_probabilities, train_stage2, type_scores, typed
 from pairint.tasks.metafile import Entry, update_metafile
 from pairint.training.mlflow_logging import parent_run, tracking_uri
@@ -131,9 +130,7 @@ def logistic_out_of_fold(table) -> np.ndarray:
     out = np.zeros(len(table))
     for s in np.unique(table.scene):
         rest = table.scene != s
-        mean, std = table.x[rest].mean(0), table.x[rest].std(0) + 1e-6
-        lr = LogisticRegression(max_iter=3000, class_weight="balanced").fit((table.x[rest] - mean) / std,
-                                                                           table.interacting[rest])
+        mean, std, lr = standardised_logistic(table.x[rest], table.interacting[rest], max_iter=3000)
         out[~rest] = lr.predict_proba((table.x[~rest] - mean) / std)[:, 1]
     return out
 

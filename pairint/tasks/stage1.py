@@ -47,6 +47,13 @@ def closeness(distance: np.ndarray) -> np.ndarray:
     return 1.0 / (1.0 + np.asarray(distance, dtype=np.float64))
 
 
+def standardised_logistic(x: np.ndarray, y: np.ndarray, max_iter: int) -> tuple[np.ndarray, np.ndarray, LogisticRegression]:
+    """(mean, std, model): a class-balanced logistic regression on features standardised by their training
+    statistics, the linear reference every Stage 1 model is scored beside."""
+    mean, std = x.mean(0), x.std(0) + 1e-6
+    return mean, std, LogisticRegression(max_iter=max_iter, class_weight="balanced").fit((x - mean) / std, y)
+
+
 class Baselines:
     """Classical references scored in the same evaluation: all singletons, a normalised-distance threshold
     (tuned on val) and a logistic regression on the paper's 7 geometric features (trained on train, threshold
@@ -64,10 +71,7 @@ class Baselines:
         # a score in (0, 1] falling with distance, so that one ">= threshold" rule serves every predictor
         t_score, _ = best_threshold(val_eval, closeness(d_val), val.interacting, closeness(cand), cfg.threshold.objective)
         t_dist = 1.0 / t_score - 1.0
-        x = train.x[:, GEOMETRY_COLUMNS]
-        mean, std = x.mean(0), x.std(0) + 1e-6
-        lr = LogisticRegression(max_iter=2000, class_weight="balanced")
-        lr.fit((x - mean) / std, train.interacting)
+        mean, std, lr = standardised_logistic(train.x[:, GEOMETRY_COLUMNS], train.interacting, max_iter=2000)
         state = {"distance_threshold": float(t_dist), "logreg": {
             "coef": lr.coef_[0].tolist(), "intercept": float(lr.intercept_[0]),
             "mean": mean.tolist(), "std": std.tolist()}}
