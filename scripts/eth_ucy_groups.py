@@ -35,6 +35,7 @@ from omegaconf import OmegaConf
 from sklearn.ensemble import HistGradientBoostingClassifier
 
 from pairint.data.readers import get_reader
+from pairint.data.readers.eth_ucy import time_block_slices
 from pairint.data.schema import Scene
 from pairint.features.scale_free import TimeClose, heading_alignment
 from pairint.data.grouping import connected_groups
@@ -282,8 +283,7 @@ def leave_one_scene_out(tables: dict[str, PairTable]) -> dict:
 def time_folds(table: PairTable, n_folds: int = 5) -> list[np.ndarray]:
     """Frame positions of each of n contiguous time blocks (equal numbers of frames with >= 2 persons)."""
     usable = np.asarray([k for k, (ids, _) in enumerate(table.frames) if len(ids) >= 2])
-    size = len(usable) // n_folds
-    return [usable[i * size:(i + 1) * size] if i < n_folds - 1 else usable[i * size:] for i in range(n_folds)]
+    return [usable[s] for s in time_block_slices(len(usable), n_folds)]
 
 
 def time_split(tables: dict[str, PairTable], n_folds: int = 5) -> dict:

@@ -89,13 +89,16 @@ def split_time_blocks(scene: Scene, n: int, name: str, block: str) -> Scene:
     if not block.isdigit() or int(block) >= n:
         raise DataError(f"eth_ucy: scene {name}: no such time block (data.time_blocks={n}: block0 .. block{n - 1})")
     usable = [f for f in scene.frames if len(f.persons) >= 2]
-    size = len(usable) // n
-    if size == 0:
+    if len(usable) < n:
         raise DataError(f"eth_ucy: scene {scene.name} has {len(usable)} frames with two or more persons, "
                         f"fewer than data.time_blocks={n}")
-    k = int(block)
-    frames = usable[k * size:(k + 1) * size] if k < n - 1 else usable[k * size:]
-    return Scene(name=name, frames=frames, fps=scene.fps)
+    return Scene(name=name, frames=usable[time_block_slices(len(usable), n)[int(block)]], fps=scene.fps)
+
+
+def time_block_slices(count: int, n: int) -> list[slice]:
+    """``n`` contiguous blocks of ``count`` items in order, of equal size but the last (it takes the rest)."""
+    size = count // n
+    return [slice(k * size, (k + 1) * size if k < n - 1 else count) for k in range(n)]
 
 
 def frame_numbers_per_second(cfg: DictConfig, name: str) -> float:
