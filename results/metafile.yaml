@@ -148,16 +148,15 @@ models:
   extra: {}
 - name: stage2-caviar-none-motion-track-cv
   config: conf/cv.yaml data=caviar features.set=motion features.motion=track backbone=none
-  params: 71043
-  flops: 139008
+  params: 76163
+  flops: 149248
   metrics:
-    accuracy: 0.8709
-    mpca: 0.8705
-    macro_f1: 0.8678
+    accuracy: 0.8794
+    mpca: 0.875
+    macro_f1: 0.8756
   split: caviar:leave-one-scene-out (8 folds, 3 seeds)
-  mlflow_run: 5c68b1d893c54867ae64784b88142456
-  command: pairint cv stage2 data=caviar data.root=../shared/data/caviar features=motion
-    cv.seeds=[42,59,108] out=runs/caviar/cv
+  mlflow_run: af717beb184e44d3ae3581e12cfa0dbe
+  command: pairint cv stage2 data=caviar data.root=../shared/data/caviar 'cv.seeds=[42,59,108]' cv.refit=false features.person_motion.enabled=true
   fps: null
   notes: ''
   extra: {}
@@ -181,15 +180,15 @@ models:
   params: 82
   flops: 162
   metrics:
-    pair_precision: 0.8075
-    pair_recall: 0.7157
-    pair_f1: 0.7588
-    pair_ap: 0.8325
-    membership_accuracy: 0.8035
-    group_f1: 0.8354
+    pair_precision: 0.8268
+    pair_recall: 0.6207
+    pair_f1: 0.7091
+    pair_ap: 0.8322
+    membership_accuracy: 0.7997
+    group_f1: 0.8146
     calibration_error: 0.0111
   split: demo:test
-  mlflow_run: 1be6b877b9fe461487c695ac634bea64
+  mlflow_run: acf53184f77d4f2b8266148c3f721c01
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -199,15 +198,15 @@ models:
   params: 82
   flops: 162
   metrics:
-    pair_precision: 0.8368
-    pair_recall: 0.6834
-    pair_f1: 0.7524
-    pair_ap: 0.8624
-    membership_accuracy: 0.9343
-    group_f1: 0.7524
-    calibration_error: 0.0525
+    pair_precision: 0.8824
+    pair_recall: 0.631
+    pair_f1: 0.7358
+    pair_ap: 0.8665
+    membership_accuracy: 0.9338
+    group_f1: 0.7358
+    calibration_error: 0.0466
   split: caviar:all
-  mlflow_run: 1be6b877b9fe461487c695ac634bea64
+  mlflow_run: acf53184f77d4f2b8266148c3f721c01
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -217,15 +216,15 @@ models:
   params: 82
   flops: 162
   metrics:
-    pair_precision: 0.4197
-    pair_recall: 0.9465
-    pair_f1: 0.5816
-    pair_ap: 0.6609
-    membership_accuracy: 0.4945
-    group_f1: 0.4813
-    calibration_error: 0.1638
+    pair_precision: 0.414
+    pair_recall: 0.9469
+    pair_f1: 0.5761
+    pair_ap: 0.6547
+    membership_accuracy: 0.4937
+    group_f1: 0.4783
+    calibration_error: 0.1671
   split: demo:all
-  mlflow_run: 2e26502eb5ca432da73167c67861c7f6
+  mlflow_run: 4e901cd9341442a9819b5af585c80a50
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -243,7 +242,7 @@ models:
     group_f1: 0.8755
     calibration_error: 0.0094
   split: caviar:val
-  mlflow_run: 2e26502eb5ca432da73167c67861c7f6
+  mlflow_run: 4e901cd9341442a9819b5af585c80a50
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -253,15 +252,15 @@ models:
   params: 82
   flops: 162
   metrics:
-    pair_precision: 0.8031
-    pair_recall: 0.6676
-    pair_f1: 0.7291
-    pair_ap: 0.8142
-    membership_accuracy: 0.8119
-    group_f1: 0.8359
-    calibration_error: 0.0105
+    pair_precision: 0.7994
+    pair_recall: 0.6664
+    pair_f1: 0.7269
+    pair_ap: 0.8148
+    membership_accuracy: 0.8129
+    group_f1: 0.8378
+    calibration_error: 0.0109
   split: demo:all
-  mlflow_run: d2fad4f9127546aa8734c79acb17f51c
+  mlflow_run: baa1e0292a824e26981e524282738d2d
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -271,100 +270,100 @@ models:
   params: 82
   flops: 162
   metrics:
-    pair_precision: 0.8983
-    pair_recall: 0.7585
-    pair_f1: 0.8225
-    pair_ap: 0.9296
-    membership_accuracy: 0.9522
-    group_f1: 0.8253
-    calibration_error: 0.0209
+    pair_precision: 0.9075
+    pair_recall: 0.7513
+    pair_f1: 0.822
+    pair_ap: 0.9291
+    membership_accuracy: 0.9525
+    group_f1: 0.8231
+    calibration_error: 0.0219
   split: caviar:all
-  mlflow_run: d2fad4f9127546aa8734c79acb17f51c
+  mlflow_run: baa1e0292a824e26981e524282738d2d
   command: pairint transfer stage1
   fps: null
   notes: ''
   extra: {}
 - name: stage2-motion-demo-to-demo
-  config: runs/transfer-stage2/demo/config.yaml
-  params: 75651
-  flops: 148224
+  config: /work/exp/s16/transfer2_drop_inf/demo/config.yaml
+  params: 76163
+  flops: 149248
   metrics:
-    accuracy: 0.5343
-    mpca: 0.4867
-    macro_f1: 0.4848
+    accuracy: 0.5477
+    mpca: 0.538
+    macro_f1: 0.5284
   split: demo:test
-  mlflow_run: 9d8f7c0ad37a4144a5a2028c09ad3445
-  command: pairint transfer stage2 fit.batch_size=1024 trainer.max_epochs=12 callbacks.early_stopping.patience=4
+  mlflow_run: a64b08b79d2c46889936ed228a6a68ae
+  command: pairint transfer stage2
   fps: null
   notes: ''
   extra: {}
 - name: stage2-motion-demo-to-caviar
-  config: runs/transfer-stage2/demo/config.yaml
-  params: 75651
-  flops: 148224
+  config: /work/exp/s16/transfer2_drop_inf/demo/config.yaml
+  params: 76163
+  flops: 149248
   metrics:
-    accuracy: 0.7749
-    mpca: 0.5005
-    macro_f1: 0.5245
+    accuracy: 0.8351
+    mpca: 0.5474
+    macro_f1: 0.5625
   split: caviar:all
-  mlflow_run: 9d8f7c0ad37a4144a5a2028c09ad3445
-  command: pairint transfer stage2 fit.batch_size=1024 trainer.max_epochs=12 callbacks.early_stopping.patience=4
+  mlflow_run: a64b08b79d2c46889936ed228a6a68ae
+  command: pairint transfer stage2
   fps: null
   notes: ''
   extra: {}
 - name: stage2-motion-caviar-to-demo
-  config: runs/transfer-stage2/caviar/config.yaml
-  params: 75651
-  flops: 148224
+  config: /work/exp/s16/transfer2_drop_inf/caviar/config.yaml
+  params: 76163
+  flops: 149248
   metrics:
-    accuracy: 0.5868
-    mpca: 0.4804
-    macro_f1: 0.4299
+    accuracy: 0.5927
+    mpca: 0.4897
+    macro_f1: 0.4358
   split: demo:all
-  mlflow_run: 7aa91daff4f44727a165be9c4242feb7
-  command: pairint transfer stage2 fit.batch_size=1024 trainer.max_epochs=12 callbacks.early_stopping.patience=4
+  mlflow_run: 6f715c3ebe58410aa3d7b80ac1308f1b
+  command: pairint transfer stage2
   fps: null
   notes: ''
   extra: {}
 - name: stage2-motion-caviar-to-caviar
-  config: runs/transfer-stage2/caviar/config.yaml
-  params: 75651
-  flops: 148224
+  config: /work/exp/s16/transfer2_drop_inf/caviar/config.yaml
+  params: 76163
+  flops: 149248
   metrics:
-    accuracy: 0.725
-    mpca: 0.827
-    macro_f1: 0.6947
+    accuracy: 0.9625
+    mpca: 0.9674
+    macro_f1: 0.9451
   split: caviar:val
-  mlflow_run: 7aa91daff4f44727a165be9c4242feb7
-  command: pairint transfer stage2 fit.batch_size=1024 trainer.max_epochs=12 callbacks.early_stopping.patience=4
+  mlflow_run: 6f715c3ebe58410aa3d7b80ac1308f1b
+  command: pairint transfer stage2
   fps: null
   notes: ''
   extra: {}
 - name: stage2-motion-mix-to-demo
-  config: runs/transfer-stage2/mix/config.yaml
-  params: 75651
-  flops: 148224
+  config: /work/exp/s16/transfer2_drop_inf/mix/config.yaml
+  params: 76163
+  flops: 149248
   metrics:
-    accuracy: 0.5756
-    mpca: 0.5842
-    macro_f1: 0.5687
+    accuracy: 0.6148
+    mpca: 0.6167
+    macro_f1: 0.6019
   split: demo:all
-  mlflow_run: e465ae8db2ac4050ba49353af93723ed
-  command: pairint transfer stage2 fit.batch_size=1024 trainer.max_epochs=12 callbacks.early_stopping.patience=4
+  mlflow_run: 44d1b9324c2642998570bddf55aa7ade
+  command: pairint transfer stage2
   fps: null
   notes: ''
   extra: {}
 - name: stage2-motion-mix-to-caviar
-  config: runs/transfer-stage2/mix/config.yaml
-  params: 75651
-  flops: 148224
+  config: /work/exp/s16/transfer2_drop_inf/mix/config.yaml
+  params: 76163
+  flops: 149248
   metrics:
-    accuracy: 0.7731
-    mpca: 0.4971
-    macro_f1: 0.5196
+    accuracy: 0.8866
+    mpca: 0.589
+    macro_f1: 0.5929
   split: caviar:all
-  mlflow_run: e465ae8db2ac4050ba49353af93723ed
-  command: pairint transfer stage2 fit.batch_size=1024 trainer.max_epochs=12 callbacks.early_stopping.patience=4
+  mlflow_run: 44d1b9324c2642998570bddf55aa7ade
+  command: pairint transfer stage2
   fps: null
   notes: ''
   extra: {}

@@ -144,3 +144,22 @@ def test_panorama_positions_are_polar_with_the_exact_focal_length():
     g = est.ground_positions(boxes)
     np.testing.assert_allclose(np.hypot(g[:, 0], g[:, 1]), rho, rtol=1e-6)
     np.testing.assert_allclose(np.arctan2(g[:, 1], g[:, 0]) % (2 * math.pi), phi, rtol=1e-6)
+
+
+def test_boxes_of_a_side_view_are_a_reliable_plane_and_wide_boxes_from_above_are_not():
+    rng = np.random.default_rng(7)
+    side = GroundPlaneEstimator()
+    for boxes, _, w, h in people_stream(rng, 20, 1.5, 4.0, 640, (2, 20)):
+        side.update(boxes, w, h)
+    assert side.reliable and side.relative_residual < 0.1
+    # from above: box height unrelated to the foot row, boxes wider than tall
+    above = GroundPlaneEstimator()
+    for _ in range(20):
+        hh = rng.uniform(30, 60, 8)
+        above.update(np.c_[rng.uniform(0, 300, 8), rng.uniform(0, 200, 8), 1.6 * hh, hh], 384, 288)
+    assert not above.reliable
+    # the same law with every box squeezed wider than tall: the fit holds, the view is not upright
+    squeezed = GroundPlaneEstimator()
+    for boxes, _, w, h in people_stream(rng, 20, 1.5, 4.0, 640, (2, 20)):
+        squeezed.update(np.c_[boxes[:, :2], 3.0 * boxes[:, 3], boxes[:, 3]], w, h)
+    assert squeezed.relative_residual < 0.1 and not squeezed.reliable

@@ -13,8 +13,8 @@ from pairint.data.synthetic import ensure_demo_scenes
 from pairint.data.video import FrameReader
 from pairint.features.flow import FlowEstimator
 from pairint.features.pair_features import Stage2Featurizer
-from pairint.features.person_motion import (LIMB_FEATURE_NAMES, PERSON_MOTION_FEATURE_NAMES, PersonMotionTracker,
-                                            limb_motion, symmetric_pair_terms)
+from pairint.features.person_motion import (GROUND_VALID_FEATURE, LIMB_FEATURE_NAMES, PERSON_MOTION_FEATURE_NAMES,
+                                            PersonMotionTracker, limb_motion, symmetric_pair_terms)
 
 # one static camera with the ground plane's focal-length prior (60 degrees): depth, hence speed toward the
 # camera, is known only up to that prior (see ground_plane.py), which is not what these tests are about
@@ -131,6 +131,40 @@ def test_looming_is_positive_toward_the_camera_and_cues_do_not_depend_on_image_s
     np.testing.assert_allclose(results[1], results[0], rtol=1e-6, atol=1e-9)
 
 
+@pytest.mark.parametrize("aspect", [0.6, 2.5])
+def test_boxes_that_break_the_ground_plane_law_give_no_ground_speed(aspect):
+    # box heights unrelated to the foot rows: positions from the law would be noise, so the checked tracker
+    # reports 0 m/s (and the plane unreliable). Upright boxes (h / w 2.5) keep their looming; wide ones (a
+    # camera looking straight down, h / w 0.6) lose it too, their height is not the person's
+    rng = np.random.default_rng(3)
+    checked, unchecked = PersonMotionTracker({"refit_s": 0.0, "ground_check": True}), PersonMotionTracker({"refit_s": 0.0})
+    for k in range(30):
+        t = k / 10.0
+        h = rng.uniform(20, 120, 6) * (1.0 + 0.3 * t * (np.arange(6) == 0))  # person 1 grows: it loomed
+        foot = rng.uniform(130, 286, 6)  # drawn apart from the heights
+        boxes = np.c_[rng.uniform(0, 300, 6), foot - h, h / aspect, h]
+        for tr in (checked, unchecked):
+            tr.update(t, np.arange(1, 7), boxes, 384.0, 288.0)
+    assert not checked.ground.reliable and checked.ground.upright == (aspect > 1)
+    ids = np.arange(1, 7)
+    cues, raw = checked.track_cues(ids), unchecked.track_cues(ids)
+    assert np.all(cues[:, 0] == 0.0) and raw[:, 0].max() > 0.3 and raw[0, 1] > 0.1
+    if aspect > 1:
+        np.testing.assert_allclose(cues[:, 1:], raw[:, 1:])
+    else:
+        assert np.all(cues[:, 1:] == 0.0)
+
+
+def test_an_upright_view_keeps_its_ground_speed_under_the_check():
+    frames, w, h = _approach(1.0)
+    checked, plain_tr = PersonMotionTracker({"refit_s": 0.0, "ground_check": True}), PersonMotionTracker({"refit_s": 0.0})
+    for t, ids, boxes in frames:
+        checked.update(t, ids, boxes, w, h)
+        plain_tr.update(t, ids, boxes, w, h)
+    assert checked.ground.reliable
+    np.testing.assert_allclose(checked.track_cues(np.array([1, 2, 3])), plain_tr.track_cues(np.array([1, 2, 3])))
+
+
 def test_pair_terms_are_symmetric():
     v = np.array([[0.1, 2.0], [1.5, -1.0], [0.7, 0.3]])
     ia, ib = np.array([0, 1, 0]), np.array([1, 2, 2])
@@ -145,7 +179,13 @@ def test_featurizer_columns_and_old_configs():
     off = Stage2Featurizer(OmegaConf.merge(feats, {"person_motion": {"enabled": False}}), None).names
     old = OmegaConf.create({k: v for k, v in OmegaConf.to_container(feats).items() if k != "person_motion"})
     assert Stage2Featurizer(old, None).names == off  # a checkpoint trained before the cues keeps its columns
-    assert len(names) == len(off) + len(PERSON_MOTION_FEATURE_NAMES)
+    assert len(names) == len(off) + len(PERSON_MOTION_FEATURE_NAMES) + 1 and names[-1] == GROUND_VALID_FEATURE
+    unchecked = OmegaConf.merge(feats, {"person_motion": {"ground_check": False}})
+    section = {k: v for k, v in OmegaConf.to_container(unchecked.person_motion).items() if k != "ground_check"}
+    before = OmegaConf.merge(OmegaConf.create({k: v for k, v in OmegaConf.to_container(feats).items()
+                                               if k != "person_motion"}), {"person_motion": section})
+    # a checkpoint trained before the check keeps its person columns
+    assert Stage2Featurizer(before, None).names == Stage2Featurizer(unchecked, None).names == names[:-1]
     with pytest.raises(ValueError, match="person_motion"):
         Stage2Featurizer(OmegaConf.merge(feats, {"person_motion": {"window_s": -1}}), None)
 

@@ -184,6 +184,30 @@ def test_class_without_training_examples_is_never_predicted():
     assert torch.isfinite(loss)
 
 
+@pytest.mark.parametrize("dropout", [0.0, 1.0])
+def test_ground_dropout_shows_training_samples_as_a_failed_ground_plane_check(dropout):
+    import torch
+
+    from pairint.features.person_motion import GROUND_VALID_FEATURE, PERSON_MOTION_FEATURE_NAMES
+    from pairint.models.stage2_module import Stage2Module
+
+    names = ["track_mean_speed", *PERSON_MOTION_FEATURE_NAMES, GROUND_VALID_FEATURE]
+    module = Stage2Module(spatial_dim=len(names), feature_names=names, ground_dropout=dropout)
+    seen = []
+    module.net.register_forward_pre_hook(lambda _, args: seen.append(args[0].detach().clone()))
+    x = torch.rand(64, len(names)) + 0.5
+    module.training_step((x, *(torch.zeros(64, 0),) * 4, torch.zeros(64, dtype=torch.long)), 0)
+    ground = seen[0][:, 1:]
+    if dropout:
+        assert (ground == 0).all() and torch.equal(seen[0][:, 0], x[:, 0])  # image motion kept
+    else:
+        assert torch.equal(seen[0], x)
+    module.eval()
+    seen.clear()
+    module.predict_proba(x)
+    assert torch.equal(seen[0], x)  # never at prediction
+
+
 def test_appearance_is_extracted_once_per_backbone(tiny_demo, tmp_path, monkeypatch):
     import pairint.features.tables as s2  # where the stage 2 tables call the backbone
 

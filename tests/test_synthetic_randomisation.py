@@ -149,8 +149,10 @@ def test_passers_by_come_close_to_groups():
 
 
 def test_a_stop_and_go_group_stands_together_while_it_pauses():
+    # groups at walking pace: the frame-difference speed below blurs a stroller's short ramp into its pause
     g = gen_cfg(n_scenes=4, frames_per_scene=60, camera_profiles=profile(), group_types={"walking": 1.0},
-                stop_go_group_prob=1.0, pause_s=[1.5, 2.0], width=160, height=120).generator
+                stop_go_group_prob=1.0, pause_s=[1.5, 2.0], width=160, height=120,
+                group_walking_speed_mps=[0.8, 1.6]).generator
     seen = set()
     for i in range(4):
         sim = synthetic.simulate_scene(g, i)
@@ -169,6 +171,27 @@ def test_a_stop_and_go_group_stands_together_while_it_pauses():
                         for it in e["H-interaction"]:
                             assert list(it["inter_labels"])[0] == f"{acts[k]} together"
     assert seen == {"walking", "standing"}
+
+
+@pytest.mark.parametrize("group_speed", [[0.45, 0.55], None])
+def test_walking_groups_stroll_at_their_own_speeds_and_people_alone_keep_theirs(group_speed):
+    # None: a config written before generator v6, whose groups walk at walking_speed_mps
+    g = gen_cfg(n_scenes=4, frames_per_scene=30, camera_profiles=profile(), group_types={"walking": 1.0},
+                stop_go_group_prob=0.0, walking_speed_mps=[1.3, 1.4], group_walking_speed_mps=group_speed,
+                single_kinds={"passer": 1.0}, width=160, height=120).generator
+    lo, hi = group_speed or [1.3, 1.4]
+    members = alone = 0
+    for i in range(4):
+        sim = synthetic.simulate_scene(g, i)
+        for a in sim.agents:
+            speed = float(np.median(np.linalg.norm(np.gradient(a.ground_xz, sim.times, axis=0), axis=1)))
+            if a.group >= 0:
+                assert lo - 0.1 <= speed <= hi + 0.1  # (plus the members' sway)
+                members += 1
+            elif a.role == "passer":
+                assert 1.2 <= speed <= 1.5
+                alone += 1
+    assert members >= 8 and alone >= 4
 
 
 def test_render_false_writes_no_images_is_faster_and_reads_without_frames(tmp_path):

@@ -35,6 +35,7 @@ model:
   max_epochs: ${trainer.max_epochs}
   gamma: ${loss.gamma}
   hflip: ${augment.hflip}
+  ground_dropout: ${augment.ground_dropout}
   # Registered networks (pairint.models.components.NETWORKS); the sizes marked ??? come from the tables.
   net:                           # backbone=none: geometric-motion features only
     _target_: pairint.models.components.relation_net.GeometricMotionMLP
@@ -73,6 +74,9 @@ temporal:
 
 augment:
   hflip: 0.5                # probability of mirroring a sample (crops mirrored; geometry/motion are mirror-invariant)
+  ground_dropout: 0.25      # probability of showing a sample as a camera whose boxes fail the ground-plane check
+                            # (person_motion.ground_check: ground speed, looming and ground_plane_valid 0), so a
+                            # model trained where the check passes still types pairs where it fails (CAVIAR)
 
 trainer:                  # conf/trainer/default.yaml: Lightning Trainer arguments
   max_epochs: 60

@@ -8,7 +8,9 @@ import hashlib
 import importlib.util
 import json
 import logging
+import sys
 from collections.abc import Callable, Sequence
+from functools import cache
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
@@ -45,12 +47,22 @@ def parse_shard(spec) -> tuple[int, int] | None:
     return i, n
 
 
+def _file_digest(name: str) -> str:
+    return hashlib.sha1(Path(importlib.util.find_spec(name).origin).read_bytes()).hexdigest()
+
+
+@cache
+def _imported_digest(name: str) -> str:
+    return _file_digest(name)
+
+
 def source_digest(modules: Sequence[str]) -> str:
-    """Hash of the source files of ``modules`` (importable names)."""
+    """Hash of the source files of ``modules`` (importable names). A module this process has imported is
+    read once, so a run keys its tables by the code it runs, not by a file edited while it runs."""
     h = hashlib.sha1()
     for name in modules:
         h.update(name.encode())
-        h.update(Path(importlib.util.find_spec(name).origin).read_bytes())
+        h.update((_imported_digest(name) if name in sys.modules else _file_digest(name)).encode())
     return h.hexdigest()[:16]
 
 

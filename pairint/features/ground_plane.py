@@ -46,6 +46,13 @@ DEFAULT_HFOV_DEG = 60.0
 PRIOR_CAMERA_HEIGHT_M = 1.2   # the fallback when the boxes do not determine the fit (a robot's camera)
 HEIGHT_SPREAD = 0.07          # relative spread of real body heights (and box height noise)
 FOOT_JITTER = 0.04            # foot row noise, as a fraction of the box height
+# When the law h ~ foot row - horizon does not describe the boxes, positions from it are noise. Measured on
+# the scenes at hand (scripts/ground_plane_check.py): median relative residual 0.037 on PETS 2009 and
+# 0.035-0.166 on the demo cameras; on CAVIAR's lobby camera, looking nearly straight down, no fit in 12 of 20
+# clips and 0.11-0.47 in the others, with boxes wider than tall (median h / w 0.52-0.93) in every clip. A
+# camera that sees people upright sees their boxes taller than wide, which is what separates the two.
+RELIABLE_RESIDUAL = 0.2
+UPRIGHT_ASPECT = 1.0          # median box height / width at or above which people are seen upright
 
 
 @dataclass(frozen=True)
@@ -154,6 +161,8 @@ class GroundPlaneEstimator:
         self.prior_camera_height_m = float(prior_camera_height_m)
         self.refine_tilt = refine_tilt
         self._samples: deque[tuple[float, float]] = deque(maxlen=int(window))
+        self._aspects: deque[float] = deque(maxlen=int(window))
+        self.relative_residual = math.inf  # median |h - law| / h over the samples, at the last fit
         self._size: tuple[float, float, bool] | None = None
         self._new_samples = 0
         self.fit: GroundPlaneFit | None = None
@@ -178,12 +187,14 @@ class GroundPlaneEstimator:
             raise ValueError(f"image size must be positive, got {width} x {height}")
         if size != self._size:
             self._samples.clear()
+            self._aspects.clear()
             self._size = size
             self.fit = None
         boxes = np.asarray(boxes_xywh, dtype=np.float64).reshape(-1, 4)
         foot = boxes[:, 1] + boxes[:, 3]
         whole = (boxes[:, 3] > 0) & (foot < height - 1.0) & (boxes[:, 1] > 1.0)
         self._samples.extend(zip(foot[whole].tolist(), boxes[whole, 3].tolist()))
+        self._aspects.extend((boxes[whole, 3] / np.maximum(boxes[whole, 2], 1e-9)).tolist())
         self._new_samples += int(whole.sum())
         # refit when the samples have grown by a tenth since the last fit (at least min_samples new ones):
         # a fit every frame would cost a robust least-squares solve per frame for a plane that barely moves
@@ -202,6 +213,8 @@ class GroundPlaneEstimator:
         else:
             y = h = np.zeros(0)
         self.fit = fit_ground_plane(y, h, prior_horizon_y=cy, prior_slope=prior_slope, min_samples=self.min_samples)
+        self.relative_residual = (float(np.median(np.abs(h - self.fit.slope * (y - self.fit.horizon_y)) / h))
+                                  if len(h) else math.inf)
         self.horizon_y = self.fit.horizon_y
         self.camera_height_m = self.body_height_m / self.fit.slope
         tilted = abs(self.horizon_y - cy) > 0.02 * f
@@ -223,6 +236,20 @@ class GroundPlaneEstimator:
                             f_scale=0.05, x_scale=[1.0, max(self.camera_height_m, 0.1)])
         if res.success and np.all(np.isfinite(res.x)):
             self.horizon_y, self.camera_height_m = float(res.x[0] * scale), float(res.x[1])
+
+    @property
+    def upright(self) -> bool:
+        """Whether the boxes show people upright (median box aspect h / w at least UPRIGHT_ASPECT): the view
+        of a camera that is not looking straight down, where box height is the person's height."""
+        return len(self._aspects) > 0 and float(np.median(self._aspects)) >= UPRIGHT_ASPECT
+
+    @property
+    def reliable(self) -> bool:
+        """Whether the boxes follow the ground-plane law: a fit from the boxes (not the prior) with a median
+        relative residual of at most RELIABLE_RESIDUAL, of people seen upright. Positions of an unreliable
+        fit are not metres of anything."""
+        return (self.fit is not None and not self.fit.from_prior and self.relative_residual <= RELIABLE_RESIDUAL
+                and self.upright)
 
     def ground_positions(self, boxes_xywh) -> np.ndarray:
         """(N, 2) ground coordinates in metres: (lateral X, depth Z) in the camera's ground frame, or for a

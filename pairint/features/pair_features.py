@@ -20,8 +20,9 @@ from pairint.features.geometry import STAGE1_FEATURE_NAMES, STAGE2_BOX_FEATURE_N
 from pairint.features.ground_plane import GroundPlaneEstimator
 from pairint.features.motion import (FEATURE_NAMES, FEATURE_SETS, TRACK_FEATURE_NAMES, Stage2FeatureConfig, TrackHistory,
                                      pair_motion_features, pair_track_features)
-from pairint.features.person_motion import (LIMB_FEATURE_NAMES, PERSON_MOTION_FEATURE_NAMES, PersonMotionConfig,
-                                            PersonMotionTracker, limb_motion, symmetric_pair_terms)
+from pairint.features.person_motion import (GROUND_VALID_FEATURE, LIMB_FEATURE_NAMES, PERSON_MOTION_FEATURE_NAMES,
+                                            PersonMotionConfig, PersonMotionTracker, limb_motion,
+                                            symmetric_pair_terms)
 from pairint.features.scale_free import (
     BOX_FEATURES,
     LEGACY_BOX_FEATURES,
@@ -255,6 +256,8 @@ class Stage2Featurizer:
         self.use_person = section is not None and self.person_cfg.enabled and (self.use_flow or self.use_track)
         if self.use_person:
             self.names += list(PERSON_MOTION_FEATURE_NAMES)
+            if self.person_cfg.ground_check:
+                self.names.append(GROUND_VALID_FEATURE)
             if self.use_flow:
                 self.names += list(LIMB_FEATURE_NAMES)
         self.needs_pixels = self.use_flow
@@ -316,6 +319,8 @@ class Stage2Featurizer:
         if self.person is not None:
             ia, ib = np.asarray(ia, dtype=np.int64), np.asarray(ib, dtype=np.int64)
             cols.append(symmetric_pair_terms(self.person.track_cues(self._ids), ia, ib))
+            if self.person_cfg.ground_check:
+                cols.append(np.full((len(ia), 1), float(self.person.ground.reliable)))
             if self.use_flow:
                 if not self._limb_done:  # this frame's limb motion joins each track's history once
                     limb = limb_motion(self._field, self._boxes, self._prev_heights, self._time - self._prev_time,

@@ -18,7 +18,10 @@ inside its box is small, so box-centre velocity and mean flow read "standing". T
 
 Each cue becomes three symmetric pair columns (min, max, |difference| of the two persons' values):
 PERSON_MOTION_FEATURE_NAMES (track cues) and LIMB_FEATURE_NAMES (flow cues). Cues of a track with too little
-history are 0. Everything is per second; nothing depends on the frame rate, image size or person scale.
+history are 0. With ``ground_check`` one more column, ``ground_plane_valid``, says whether the scene's boxes
+follow the ground-plane law at all (a camera looking straight down gives boxes that do not), ground speed is
+0 where they do not, and looming 0 where people are not seen upright (boxes wider than tall): a model then
+never reads noise as speed. Everything is per second; nothing depends on the frame rate, image size or person scale.
 """
 
 from __future__ import annotations
@@ -45,6 +48,7 @@ def pair_cue_names(cues) -> tuple[str, ...]:
 
 PERSON_MOTION_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(PERSON_TRACK_CUES)
 LIMB_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(PERSON_LIMB_CUES)
+GROUND_VALID_FEATURE = "ground_plane_valid"  # 1: the scene's boxes follow the ground-plane law (ground_check)
 
 
 @dataclass(frozen=True)
@@ -65,6 +69,10 @@ class PersonMotionConfig:
     torso_rows: tuple[float, float] = setting((0.15, 0.5), ordered=True)
     stride: int = setting(2, check=Range(1, integer=True))
     clamp: tuple[float, float] = setting((-10.0, 10.0), ordered=True)
+    # the ground plane's reliability as a pair column (ground_plane_valid), ground speed 0 where it is
+    # unreliable and looming 0 where people are not seen upright (GroundPlaneEstimator.reliable / upright);
+    # off in checkpoints written before it existed
+    ground_check: bool = False
 
     @classmethod
     def from_config(cls, cfg, where: str = "features") -> PersonMotionConfig:
@@ -293,6 +301,10 @@ class PersonMotionTracker:
         out[:, 0] = np.where(have, np.minimum(np.hypot(vx, vz), c.max_speed_mps), 0.0)
         out[:, 1] = loom
         out[:, 2] = np.abs(loom)
+        if c.ground_check and not self.ground.reliable:
+            out[:, 0] = 0.0  # metres of a law the boxes do not follow (see ground_plane_valid)
+        if c.ground_check and not self.ground.upright:
+            out[:, 1:] = 0.0  # seen from above, box height is not the person's: its change is not looming
         lo, hi = c.clamp
         return np.clip(np.nan_to_num(out, nan=0.0, posinf=hi, neginf=lo), lo, hi)
 

@@ -9,6 +9,7 @@ from torchmetrics import MetricCollection
 from torchmetrics.classification import MulticlassAccuracy, MulticlassF1Score
 
 from pairint.data.schema import INTERACTION_TYPES
+from pairint.features.person_motion import GROUND_VALID_FEATURE, PERSON_MOTION_FEATURE_NAMES
 from pairint.models.base_module import PairintModule
 from pairint.models.components.relation_net import GeometricMotionMLP, RelationNet
 from pairint.models.losses import FocalLoss
@@ -53,6 +54,7 @@ class Stage2Module(PairintModule):
         gamma: float = 2.0,
         class_weights: list[float] | None = None,
         hflip: float = 0.5,
+        ground_dropout: float = 0.0,
         scheduler: str = "none",
         max_epochs: int = 1,
         n_classes: int = len(INTERACTION_TYPES),
@@ -77,6 +79,11 @@ class Stage2Module(PairintModule):
             self.register_buffer("class_mask", mask)
         self.loss = FocalLoss(gamma, torch.tensor(class_weights, dtype=torch.float32) if class_weights else None)
         self.val_metrics = classification_metrics(n_classes).clone(prefix="val/")
+        # the columns a failed ground-plane check zeroes (pairint.features.person_motion), present with ground_check
+        names = list(feature_names or [])
+        cols = [names.index(n) for n in (*PERSON_MOTION_FEATURE_NAMES, GROUND_VALID_FEATURE) if n in names]
+        self.register_buffer("ground_columns", torch.tensor(cols if GROUND_VALID_FEATURE in names else [],
+                                                            dtype=torch.long), persistent=False)
 
     def on_load_checkpoint(self, checkpoint):
         super().on_load_checkpoint(checkpoint)
@@ -118,6 +125,13 @@ class Stage2Module(PairintModule):
         flip = torch.rand(a.shape[0], 1, device=a.device) < self.hparams.hflip
         if a.shape[1]:
             a, b = torch.where(flip, af, a), torch.where(flip, bf, b)
+        if self.hparams.ground_dropout > 0 and len(self.ground_columns):
+            # a camera whose boxes fail the ground-plane check (CAVIAR's, looking straight down) gives these
+            # columns as 0; seeing that in training teaches the network to fall back on the image motion
+            drop = torch.rand(spatial.shape[0], 1, device=spatial.device) < self.hparams.ground_dropout
+            cols = self.ground_columns
+            spatial = spatial.clone()
+            spatial[:, cols] = torch.where(drop, torch.zeros_like(spatial[:, cols]), spatial[:, cols])
         loss = self.loss(self(spatial, a, b), y)
         self.log("train/loss", loss, on_step=False, on_epoch=True, prog_bar=True, sync_dist=True)
         return loss

@@ -102,6 +102,31 @@ def test_checkpoint_round_trip_gives_the_same_outputs(case, tmp_path):
         assert torch.equal(module(*x), loaded(*x))
 
 
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_a_column_constant_in_training_does_not_move_the_output(case):
+    # (a camera whose every box failed the ground-plane check gives its ground columns as 0): a new dataset's
+    # values there must not reach the network through the untrained weights, scaled by 1 / a tiny spread
+    torch.manual_seed(0)
+    net, inputs, _, _ = CASES[case][1]()
+    x = inputs(torch.Generator().manual_seed(4))
+    if x[0].shape[1] == 0:
+        pytest.skip("no standardised inputs (appearance only)")
+    with torch.no_grad():  # away from the init (the additive network starts at 0 everywhere)
+        for p in net.parameters():
+            p.add_(0.1 * torch.randn_like(p))
+    spatial = x[0].clone()
+    spatial[:, 0] = 0.0
+    std = spatial.std(0)
+    assert std[0] == 0
+    net.set_standardisation(spatial.mean(0), std)
+    net.eval()
+    moved = spatial.clone()
+    moved[:, 0] = 3.0
+    with torch.no_grad():
+        assert torch.equal(net(spatial, *x[1:]), net(moved, *x[1:]))
+        assert not torch.equal(net(spatial, *x[1:]), net(spatial + 3.0, *x[1:]))  # the other columns count
+
+
 @pytest.mark.parametrize("case", PERSON_ORDERED)
 def test_pair_symmetry(case):
     torch.manual_seed(0)

@@ -131,7 +131,11 @@ generator:
   bench_gap_m: [0.9, 1.3]            # a stranger's gap to the nearest member on a group's bench
   pair_listing: {both: 0.5, lower: 0.3, higher: 0.2}   # which person's entry lists a pair (weights)
   person_height_m: [1.55, 1.92]
-  walking_speed_mps: [0.8, 1.6]
+  walking_speed_mps: [0.8, 1.6]       # people walking alone
+  # walking groups: slower than people alone, down to a strolling couple (Moussaid et al. 2010, PLoS ONE
+  # 5(4) e10047: speed falls with group size); at 0.8-1.6 m/s (v5) the demo taught Stage 2 that a pair
+  # strolling at 0.6 m/s stands
+  group_walking_speed_mps: [0.45, 1.5]
   slow_speed_mps: [0.3, 0.7]         # slow walkers (moving: >= 0.2 m/s)
   lateral_frac: 0.75                 # ... within this fraction of the half field of view
   occlusion_levels: [0.15, 0.5, 0.9] # covered fraction -> Fully/Mostly visible, Severely/Fully occluded

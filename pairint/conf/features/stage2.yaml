@@ -50,3 +50,5 @@ person_motion:              # per-person cues that see walking in every directio
   torso_rows: [0.15, 0.5]   # box rows (0 head .. 1 feet) whose median flow is the box's own translation
   stride: 2                 # limb motion reads every stride-th working pixel
   clamp: [-10.0, 10.0]
+  ground_check: true        # a column saying whether the boxes follow the ground-plane law (not from a camera
+                            # looking straight down), and ground speed 0 where they do not

@@ -15,8 +15,9 @@ from pairint.config import ConfigError, Range, build_section, setting
 from pairint.data.schema import INTERACTION_TYPES, DataError
 
 # Bump when the output of the same config changes, so ensure_demo_scenes regenerates old folders.
-GENERATOR_VERSION = "5"  # 3: annotation noise on the labelled boxes (box_noise); 4: noisy boxes kept inside the image;
-# 5: a ceiling-camera profile (fixed_overhead), 36 scenes by default
+GENERATOR_VERSION = "6"  # 3: annotation noise on the labelled boxes (box_noise); 4: noisy boxes kept inside the image;
+# 5: a ceiling-camera profile (fixed_overhead), 36 scenes by default; 6: walking groups from a stroll
+# (group_walking_speed_mps)
 MARKER = ".complete"
 LABELS_DIR = Path("labels/labels_2d_activity_social_stitched")
 IMAGES_DIR = Path("images/image_stitched")
@@ -105,6 +106,8 @@ class GeneratorConfig:
     jpeg_quality: int = setting()
     workers: int = setting()
     box_noise: BoxNoise | None = None  # absent in configs written before generator v3: no noise
+    # walking groups draw their speed here; None (configs written before generator v6): walking_speed_mps
+    group_walking_speed_mps: Pair | None = None
 
 
 def _checked(cls, section, where: str):

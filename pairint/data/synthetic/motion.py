@@ -192,7 +192,7 @@ def simulate_scene(gen_cfg, index: int) -> SimScene:
         g = _Group(gid=gid, kind=kind, centre=np.repeat(c[None], T, 0), radius=spacing * n / 2)
         if kind == "walking":
             g.heading = rng.uniform(0, 2 * math.pi)
-            g.speed = _uniform(rng, p["walking_speed_mps"])
+            g.speed = _uniform(rng, p.get("group_walking_speed_mps") or p["walking_speed_mps"])
             gf, gr = _heading_axes(g.heading)
             gait = _gait(rng, times, p["pause_s"]) if rng.random() < p["stop_go_group_prob"] else np.ones(T)
             walked = _distance(times, g.speed, gait)

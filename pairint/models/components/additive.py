@@ -12,6 +12,7 @@ import torch
 from torch import nn
 
 from pairint.models.components.registry import register_network
+from pairint.models.components.standardise import standardisation_scale
 
 
 @register_network("stage1_additive")
@@ -36,7 +37,7 @@ class Stage1Additive(nn.Module):
 
     def set_standardisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
         self.mean.copy_(mean)
-        self.std.copy_(std.clamp_min(1e-6))
+        self.std.copy_(standardisation_scale(std))
 
     def _hats(self, g: torch.Tensor) -> torch.Tensor:
         """(B, D, K) hat-function weights of each standardised, clamped feature; each (b, d) row sums to 1."""

@@ -9,6 +9,7 @@ import torch
 from torch import nn
 
 from pairint.models.components.registry import register_network
+from pairint.models.components.standardise import standardisation_scale
 
 
 class ResidualBlock(nn.Module):
@@ -50,7 +51,7 @@ class SpatialStandardisation(nn.Module):
 
     def set_standardisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
         self.mean.copy_(mean)
-        self.std.copy_(std.clamp_min(1e-6))
+        self.std.copy_(standardisation_scale(std))
 
     def standardised(self, spatial: torch.Tensor) -> torch.Tensor:
         return (spatial - self.mean) / self.std

@@ -8,6 +8,7 @@ import torch
 from torch import nn
 
 from pairint.models.components.registry import register_network
+from pairint.models.components.standardise import standardisation_scale
 
 
 class FeatureReweighting(nn.Module):
@@ -24,7 +25,7 @@ class FeatureReweighting(nn.Module):
 
     def set_standardisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
         self.mean.copy_(mean)
-        self.std.copy_(std.clamp_min(1e-6))
+        self.std.copy_(standardisation_scale(std))
 
     def forward(self, g: torch.Tensor) -> torch.Tensor:
         g = (g - self.mean) / self.std
