@@ -81,3 +81,16 @@ def test_box_speed_rule_on_caviar_stays_below_the_annotators(shared_data):
     assert causal["threshold_h_per_s"] == pytest.approx(0.21)
     assert causal["macro_f1"] == pytest.approx(0.867, abs=0.005)
     assert causal["macro_f1"] < mod.ceiling(shared_data / "caviar")["macro_f1"]
+
+
+def test_ground_plane_check_passes_the_street_camera_and_fails_the_ceiling_camera(shared_data, tmp_path, capsys):
+    mod = _script("ground_plane_check")
+    mod.main([f"caviar={shared_data / 'caviar'}", f"pets2009={shared_data / 'pets2009'}",
+              f"demo={tmp_path / 'absent'}"])
+    out, err = capsys.readouterr()
+    rows = [line.strip("|").split("|") for line in out.splitlines()[2:]]
+    reliable = {(r[0].strip(), r[1].strip()): r[5].strip() == "True" for r in rows}
+    assert reliable[("pets2009", "PETS2009-S2L1")]
+    caviar = [ok for (name, _), ok in reliable.items() if name == "caviar"]
+    assert len(caviar) == 20 and not any(caviar)  # boxes wider than tall: people seen from above
+    assert "demo" in err and "skipped" in err
