@@ -36,19 +36,6 @@ _DIS_PRESETS = {
     "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
     "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM,
 }
-# DIS parameters that may be overridden on top of the preset (conf key -> cv2 setter).
-_DIS_SETTERS = {
-    "finest_scale": "setFinestScale",
-    "patch_size": "setPatchSize",
-    "patch_stride": "setPatchStride",
-    "grad_descent_iterations": "setGradientDescentIterations",
-    "variational_refinement_iterations": "setVariationalRefinementIterations",
-    "variational_refinement_alpha": "setVariationalRefinementAlpha",
-    "variational_refinement_delta": "setVariationalRefinementDelta",
-    "variational_refinement_gamma": "setVariationalRefinementGamma",
-    "use_mean_normalization": "setUseMeanNormalization",
-    "use_spatial_propagation": "setUseSpatialPropagation",
-}
 
 
 # The sections of conf/flow/*.yaml as build_section reads them (keys, types, ranges); FlowConfig flattens
@@ -79,20 +66,29 @@ class _Farneback:
     flags: int
 
 
+def _dis_setting(setter: str):
+    """An optional DIS override, with the cv2.DISOpticalFlow setter that applies it."""
+    return dataclasses.field(default=None, metadata={"setter": setter})
+
+
 @dataclass(frozen=True)
 class _DisOverrides:
-    """DIS parameters set on top of the preset (each one a cv2 setter, see _DIS_SETTERS); null: the preset's."""
+    """DIS parameters set on top of the preset (each one a cv2 setter); null: the preset's."""
 
-    finest_scale: int | None = None
-    patch_size: int | None = None
-    patch_stride: int | None = None
-    grad_descent_iterations: int | None = None
-    variational_refinement_iterations: int | None = None
-    variational_refinement_alpha: float | None = None
-    variational_refinement_delta: float | None = None
-    variational_refinement_gamma: float | None = None
-    use_mean_normalization: bool | None = None
-    use_spatial_propagation: bool | None = None
+    finest_scale: int | None = _dis_setting("setFinestScale")
+    patch_size: int | None = _dis_setting("setPatchSize")
+    patch_stride: int | None = _dis_setting("setPatchStride")
+    grad_descent_iterations: int | None = _dis_setting("setGradientDescentIterations")
+    variational_refinement_iterations: int | None = _dis_setting("setVariationalRefinementIterations")
+    variational_refinement_alpha: float | None = _dis_setting("setVariationalRefinementAlpha")
+    variational_refinement_delta: float | None = _dis_setting("setVariationalRefinementDelta")
+    variational_refinement_gamma: float | None = _dis_setting("setVariationalRefinementGamma")
+    use_mean_normalization: bool | None = _dis_setting("setUseMeanNormalization")
+    use_spatial_propagation: bool | None = _dis_setting("setUseSpatialPropagation")
+
+
+# DIS parameters that may be overridden on top of the preset (conf key -> cv2 setter)
+_DIS_SETTERS = {f.name: f.metadata["setter"] for f in dataclasses.fields(_DisOverrides)}
 
 
 @dataclass(frozen=True)

@@ -162,6 +162,7 @@ class GroundPlaneEstimator:
         self.refine_tilt = refine_tilt
         self._samples: deque[tuple[float, float]] = deque(maxlen=int(window))
         self._aspects: deque[float] = deque(maxlen=int(window))
+        self.median_aspect = math.nan  # median box h / w of the whole boxes in the window
         self.relative_residual = math.inf  # median |h - law| / h over the samples, at the last fit
         self._size: tuple[float, float, bool] | None = None
         self._new_samples = 0
@@ -195,6 +196,8 @@ class GroundPlaneEstimator:
         whole = (boxes[:, 3] > 0) & (foot < height - 1.0) & (boxes[:, 1] > 1.0)
         self._samples.extend(zip(foot[whole].tolist(), boxes[whole, 3].tolist()))
         self._aspects.extend((boxes[whole, 3] / np.maximum(boxes[whole, 2], 1e-9)).tolist())
+        # kept up to date here, where the window changes, not recomputed by every reader of `upright`
+        self.median_aspect = float(np.median(self._aspects)) if self._aspects else math.nan
         self._new_samples += int(whole.sum())
         # refit when the samples have grown by a tenth since the last fit (at least min_samples new ones):
         # a fit every frame would cost a robust least-squares solve per frame for a plane that barely moves
@@ -241,7 +244,7 @@ class GroundPlaneEstimator:
     def upright(self) -> bool:
         """Whether the boxes show people upright (median box aspect h / w at least UPRIGHT_ASPECT): the view
         of a camera that is not looking straight down, where box height is the person's height."""
-        return len(self._aspects) > 0 and float(np.median(self._aspects)) >= UPRIGHT_ASPECT
+        return self.median_aspect >= UPRIGHT_ASPECT  # False while no box was seen (NaN)
 
     @property
     def reliable(self) -> bool:

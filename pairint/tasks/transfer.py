@@ -166,7 +166,7 @@ def run_transfer_stage2(cfg: DictConfig) -> dict:
     return run_matrix(cfg, MatrixSpec(
         2, STAGE2_KEYS, train_stage2, load_stage2, score_stage2_target,
         "Stage 2 cross-domain matrix, features.set={feature_set} (box-track motion): accuracy / MPCA / macro F1 "
-        "over the typed together pairs", ("accuracy", "mpca", "macro_f1")))
+        "over the typed together pairs", STAGE2_KEYS))
 
 
 def matrix_markdown(matrix: dict, sources: list[str], targets: list[str], spec: MatrixSpec, feature_set: str) -> str:

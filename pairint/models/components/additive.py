@@ -12,36 +12,30 @@ import torch
 from torch import nn
 
 from pairint.models.components.registry import register_network
-from pairint.models.components.standardise import standardisation_scale
+from pairint.models.components.standardise import InputStandardisation
 
 
 @register_network("stage1_additive")
-class Stage1Additive(nn.Module):
+class Stage1Additive(InputStandardisation):
     """Pair features (B, D) -> logits (B, 2) for not-interacting / interacting; ``logit = bias + sum_i f_i(z_i)``
     with ``z`` the features standardised by training-set statistics (buffers) and clamped to ``[-clamp, clamp]``,
     each ``f_i`` a sum of ``knots`` hat functions (a linear interpolation of its values at the knots)."""
 
     def __init__(self, in_dim: int = 7, knots: int = 9, clamp: float = 3.0):
-        super().__init__()
         if knots < 2 or clamp <= 0:
             raise ValueError(f"stage1_additive: need knots >= 2 and clamp > 0, got knots={knots}, clamp={clamp}")
+        super().__init__(in_dim)
         self.in_dim = in_dim
         self.clamp = float(clamp)
-        self.register_buffer("mean", torch.zeros(in_dim))
-        self.register_buffer("std", torch.ones(in_dim))
         self.register_buffer("knots", torch.linspace(-self.clamp, self.clamp, knots))
         self.spacing = 2 * self.clamp / (knots - 1)
         # zeros: every shape function starts flat, so the untrained model says 0.5 for every pair
         self.values = nn.Parameter(torch.zeros(in_dim, knots))
         self.bias = nn.Parameter(torch.zeros(()))
 
-    def set_standardisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
-        self.mean.copy_(mean)
-        self.std.copy_(standardisation_scale(std))
-
     def _hats(self, g: torch.Tensor) -> torch.Tensor:
         """(B, D, K) hat-function weights of each standardised, clamped feature; each (b, d) row sums to 1."""
-        z = ((g - self.mean) / self.std).clamp(-self.clamp, self.clamp)
+        z = self.standardised(g).clamp(-self.clamp, self.clamp)
         return (1 - (z[..., None] - self.knots).abs() / self.spacing).clamp_min(0)
 
     def shape_terms(self, g: torch.Tensor) -> torch.Tensor:

@@ -9,7 +9,7 @@ import torch
 from torch import nn
 
 from pairint.models.components.registry import register_network
-from pairint.models.components.standardise import standardisation_scale
+from pairint.models.components.standardise import InputStandardisation
 
 
 class ResidualBlock(nn.Module):
@@ -41,26 +41,10 @@ def kaiming_init(module: nn.Module) -> None:
             nn.init.zeros_(m.bias)
 
 
-class SpatialStandardisation(nn.Module):
-    """Fixed training-set mean / std of the geometric-motion features (buffers saved with the checkpoint)."""
-
-    def __init__(self, dim: int):
-        super().__init__()
-        self.register_buffer("mean", torch.zeros(dim))
-        self.register_buffer("std", torch.ones(dim))
-
-    def set_standardisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
-        self.mean.copy_(mean)
-        self.std.copy_(standardisation_scale(std))
-
-    def standardised(self, spatial: torch.Tensor) -> torch.Tensor:
-        return (spatial - self.mean) / self.std
-
-
 # Every Stage 2 network takes (spatial (B, S), app_a (B, P), app_b (B, P)) -> logits (B, n_classes); the
 # appearance tensors have width 0 without a backbone.
 @register_network("relation_net")
-class RelationNet(SpatialStandardisation):
+class RelationNet(InputStandardisation):
     """Relation network over two persons' frozen appearance features and the pair's geometric-motion vector.
 
     PersonEnc (shared by A and B): Linear(P, pe) -> BN -> SiLU -> Dropout -> Linear(pe, pe) -> BN -> SiLU, with
@@ -101,7 +85,7 @@ class RelationNet(SpatialStandardisation):
 
 
 @register_network("geometric_motion_mlp")
-class GeometricMotionMLP(SpatialStandardisation):
+class GeometricMotionMLP(InputStandardisation):
     """No-backbone Stage 2: geometric-motion features -> residual blocks (default 256, 128) -> classes."""
 
     def __init__(self, in_dim: int, hidden_dims: Sequence[int] = (256, 128), n_classes: int = 3, dropout: float = 0.3):

@@ -8,28 +8,21 @@ import torch
 from torch import nn
 
 from pairint.models.components.registry import register_network
-from pairint.models.components.standardise import standardisation_scale
+from pairint.models.components.standardise import InputStandardisation
 
 
-class FeatureReweighting(nn.Module):
+class FeatureReweighting(InputStandardisation):
     """T(g) = (g + b) * s * w with b = 0, s = w = 1 at start (paper eq. 1). Inputs may first be standardised
     with fixed training-set statistics (buffers, saved with the checkpoint)."""
 
     def __init__(self, dim: int):
-        super().__init__()
+        super().__init__(dim)
         self.b = nn.Parameter(torch.zeros(dim))
         self.s = nn.Parameter(torch.ones(dim))
         self.w = nn.Parameter(torch.ones(dim))
-        self.register_buffer("mean", torch.zeros(dim))
-        self.register_buffer("std", torch.ones(dim))
-
-    def set_standardisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
-        self.mean.copy_(mean)
-        self.std.copy_(standardisation_scale(std))
 
     def forward(self, g: torch.Tensor) -> torch.Tensor:
-        g = (g - self.mean) / self.std
-        return (g + self.b) * self.s * self.w
+        return (self.standardised(g) + self.b) * self.s * self.w
 
     def importance(self) -> torch.Tensor:
         """|s * w|: the scale each feature ends up with (s and w are redundant; only the product matters)."""

@@ -1,8 +1,9 @@
-"""The scale of a network's fixed input standardisation."""
+"""A network's fixed input standardisation: training-set mean / std buffers, saved with the checkpoint."""
 
 from __future__ import annotations
 
 import torch
+from torch import nn
 
 MIN_SPREAD = 1e-6
 
@@ -15,3 +16,19 @@ def standardisation_scale(std: torch.Tensor) -> torch.Tensor:
     dataset's values by a tiny spread would blow them up to 1e6 and feed that through untrained weights.
     An infinite scale maps every finite value to 0, which is what training saw."""
     return torch.where(std > MIN_SPREAD, std, torch.full_like(std, float("inf")))
+
+
+class InputStandardisation(nn.Module):
+    """Base of every network that standardises its (B, dim) input by fixed training-set statistics."""
+
+    def __init__(self, dim: int):
+        super().__init__()
+        self.register_buffer("mean", torch.zeros(dim))
+        self.register_buffer("std", torch.ones(dim))
+
+    def set_standardisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
+        self.mean.copy_(mean)
+        self.std.copy_(standardisation_scale(std))
+
+    def standardised(self, x: torch.Tensor) -> torch.Tensor:
+        return (x - self.mean) / self.std
