@@ -156,7 +156,8 @@ models:
     macro_f1: 0.8756
   split: caviar:leave-one-scene-out (8 folds, 3 seeds)
   mlflow_run: af717beb184e44d3ae3581e12cfa0dbe
-  command: pairint cv stage2 data=caviar data.root=../shared/data/caviar 'cv.seeds=[42,59,108]' cv.refit=false features.person_motion.enabled=true
+  command: pairint cv stage2 data=caviar data.root=../shared/data/caviar 'cv.seeds=[42,59,108]'
+    cv.refit=false features.person_motion.enabled=true
   fps: null
   notes: ''
   extra: {}
@@ -177,108 +178,108 @@ models:
   extra: {}
 - name: stage1-scale_free-demo-to-demo
   config: runs/transfer/demo/config.yaml
-  params: 82
-  flops: 162
+  params: 46
+  flops: 90
   metrics:
-    pair_precision: 0.8268
-    pair_recall: 0.6207
-    pair_f1: 0.7091
-    pair_ap: 0.8322
-    membership_accuracy: 0.7997
-    group_f1: 0.8146
-    calibration_error: 0.0111
+    pair_precision: 0.8127
+    pair_recall: 0.7402
+    pair_f1: 0.7747
+    pair_ap: 0.8481
+    membership_accuracy: 0.8067
+    group_f1: 0.8471
+    calibration_error: 0.0113
   split: demo:test
-  mlflow_run: acf53184f77d4f2b8266148c3f721c01
+  mlflow_run: 3c69833e433742e3bb5cc6d5e859c190
   command: pairint transfer stage1
   fps: null
   notes: ''
   extra: {}
 - name: stage1-scale_free-demo-to-caviar
   config: runs/transfer/demo/config.yaml
-  params: 82
-  flops: 162
+  params: 46
+  flops: 90
   metrics:
-    pair_precision: 0.8824
-    pair_recall: 0.631
-    pair_f1: 0.7358
-    pair_ap: 0.8665
-    membership_accuracy: 0.9338
-    group_f1: 0.7358
-    calibration_error: 0.0466
+    pair_precision: 0.8269
+    pair_recall: 0.726
+    pair_f1: 0.7732
+    pair_ap: 0.8735
+    membership_accuracy: 0.9378
+    group_f1: 0.7747
+    calibration_error: 0.0527
   split: caviar:all
-  mlflow_run: acf53184f77d4f2b8266148c3f721c01
+  mlflow_run: 3c69833e433742e3bb5cc6d5e859c190
   command: pairint transfer stage1
   fps: null
   notes: ''
   extra: {}
 - name: stage1-scale_free-caviar-to-demo
   config: runs/transfer/caviar/config.yaml
-  params: 82
-  flops: 162
+  params: 46
+  flops: 90
   metrics:
-    pair_precision: 0.414
-    pair_recall: 0.9469
-    pair_f1: 0.5761
-    pair_ap: 0.6547
-    membership_accuracy: 0.4937
-    group_f1: 0.4783
-    calibration_error: 0.1671
+    pair_precision: 0.5237
+    pair_recall: 0.8382
+    pair_f1: 0.6446
+    pair_ap: 0.6608
+    membership_accuracy: 0.6262
+    group_f1: 0.6587
+    calibration_error: 0.1379
   split: demo:all
-  mlflow_run: 4e901cd9341442a9819b5af585c80a50
+  mlflow_run: 0b0cf4fec7174eea85b4a2c7afbe3009
   command: pairint transfer stage1
   fps: null
   notes: ''
   extra: {}
 - name: stage1-scale_free-caviar-to-caviar
   config: runs/transfer/caviar/config.yaml
-  params: 82
-  flops: 162
+  params: 46
+  flops: 90
   metrics:
-    pair_precision: 0.861
-    pair_recall: 0.8905
-    pair_f1: 0.8755
-    pair_ap: 0.9465
-    membership_accuracy: 0.9691
-    group_f1: 0.8755
-    calibration_error: 0.0094
+    pair_precision: 0.9319
+    pair_recall: 0.8268
+    pair_f1: 0.8762
+    pair_ap: 0.9531
+    membership_accuracy: 0.9715
+    group_f1: 0.8762
+    calibration_error: 0.0133
   split: caviar:val
-  mlflow_run: 4e901cd9341442a9819b5af585c80a50
+  mlflow_run: 0b0cf4fec7174eea85b4a2c7afbe3009
   command: pairint transfer stage1
   fps: null
   notes: ''
   extra: {}
 - name: stage1-scale_free-mix-to-demo
   config: runs/transfer/mix/config.yaml
-  params: 82
-  flops: 162
+  params: 46
+  flops: 90
   metrics:
-    pair_precision: 0.7994
-    pair_recall: 0.6664
-    pair_f1: 0.7269
-    pair_ap: 0.8148
-    membership_accuracy: 0.8129
-    group_f1: 0.8378
-    calibration_error: 0.0109
+    pair_precision: 0.7931
+    pair_recall: 0.7012
+    pair_f1: 0.7443
+    pair_ap: 0.8132
+    membership_accuracy: 0.8133
+    group_f1: 0.8392
+    calibration_error: 0.0137
   split: demo:all
-  mlflow_run: baa1e0292a824e26981e524282738d2d
+  mlflow_run: d1471a57dd514cc6937f4be02ebed60d
   command: pairint transfer stage1
   fps: null
   notes: ''
   extra: {}
 - name: stage1-scale_free-mix-to-caviar
   config: runs/transfer/mix/config.yaml
-  params: 82
-  flops: 162
+  params: 46
+  flops: 90
   metrics:
-    pair_precision: 0.9075
-    pair_recall: 0.7513
-    pair_f1: 0.822
-    pair_ap: 0.9291
-    membership_accuracy: 0.9525
-    group_f1: 0.8231
-    calibration_error: 0.0219
+    pair_precision: 0.9088
+    pair_recall: 0.7844
+    pair_f1: 0.8421
+    pair_ap: 0.9223
+    membership_accuracy: 0.957
+    group_f1: 0.8436
+    calibration_error: 0.0217
   split: caviar:all
-  mlflow_run: baa1e0292a824e26981e524282738d2d
+  mlflow_run: d1471a57dd514cc6937f4be02ebed60d
   command: pairint transfer stage1
   fps: null
   notes: ''

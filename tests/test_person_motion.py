@@ -13,8 +13,9 @@ from pairint.data.synthetic import ensure_demo_scenes
 from pairint.data.video import FrameReader
 from pairint.features.flow import FlowEstimator
 from pairint.features.pair_features import Stage2Featurizer
-from pairint.features.person_motion import (GROUND_VALID_FEATURE, LIMB_FEATURE_NAMES, PERSON_MOTION_FEATURE_NAMES,
-                                            PersonMotionTracker, limb_motion, symmetric_pair_terms)
+from pairint.features.person_motion import (CAMERA_STILL_FEATURE, GROUND_VALID_FEATURE, LIMB_FEATURE_NAMES,
+                                            PERSON_MOTION_FEATURE_NAMES, PersonMotionTracker, limb_motion,
+                                            symmetric_pair_terms)
 
 # one static camera with the ground plane's focal-length prior (60 degrees): depth, hence speed toward the
 # camera, is known only up to that prior (see ground_plane.py), which is not what these tests are about
@@ -165,6 +166,34 @@ def test_an_upright_view_keeps_its_ground_speed_under_the_check():
     np.testing.assert_allclose(checked.track_cues(np.array([1, 2, 3])), plain_tr.track_cues(np.array([1, 2, 3])))
 
 
+def test_the_camera_check_flags_a_moving_camera_and_leaves_the_speeds_alone():
+    # the same boxes seen from a camera that reports background motion: positions relative to a moving camera
+    # are not speeds on the ground, which camera_still says (the model learns when to trust them); a still
+    # camera, an unknown one (NaN) and a tracker without the check say still. The speeds themselves are the same
+    frames, w, h = _approach(1.0)
+    ids = np.array([1, 2, 3])
+    speeds, still = {}, {}
+    for tag, motion, check in (("moving", 0.15, True), ("still", 0.004, True), ("unknown", np.nan, True),
+                               ("unchecked", 0.15, False)):
+        tr = PersonMotionTracker({"refit_s": 0.0, "ground_check": True, "camera_check": check})
+        for t, frame_ids, boxes in frames:
+            tr.update(t, frame_ids, boxes, w, h)
+            tr.set_camera_motion(motion)
+        speeds[tag], still[tag] = tr.track_cues(ids)[:, 0], tr.camera_still
+    assert speeds["still"][0] == pytest.approx(1.2, rel=0.2)
+    assert still == {"moving": False, "still": True, "unknown": True, "unchecked": True}
+    for tag in ("moving", "unknown", "unchecked"):
+        np.testing.assert_allclose(speeds[tag], speeds["still"])
+    # the median over the window decides: one jolt of a still camera does not flag it
+    tr = PersonMotionTracker({"refit_s": 0.0, "ground_check": True, "camera_check": True})
+    for k, (t, frame_ids, boxes) in enumerate(frames):
+        tr.update(t, frame_ids, boxes, w, h)
+        tr.set_camera_motion(0.3 if k == len(frames) - 1 else 0.004)
+    assert tr.camera_still
+    with pytest.raises(ValueError, match="before the first update"):
+        PersonMotionTracker({"camera_check": True}).set_camera_motion(0.1)
+
+
 def test_pair_terms_are_symmetric():
     v = np.array([[0.1, 2.0], [1.5, -1.0], [0.7, 0.3]])
     ia, ib = np.array([0, 1, 0]), np.array([1, 2, 2])
@@ -180,12 +209,17 @@ def test_featurizer_columns_and_old_configs():
     old = OmegaConf.create({k: v for k, v in OmegaConf.to_container(feats).items() if k != "person_motion"})
     assert Stage2Featurizer(old, None).names == off  # a checkpoint trained before the cues keeps its columns
     assert len(names) == len(off) + len(PERSON_MOTION_FEATURE_NAMES) + 1 and names[-1] == GROUND_VALID_FEATURE
+    # the camera check (opt-in) adds its column last; without it (and in older checkpoints) the columns stay
+    camera = OmegaConf.merge(feats, {"person_motion": {"camera_check": True}})
+    assert Stage2Featurizer(camera, None).names == [*names, CAMERA_STILL_FEATURE]
     unchecked = OmegaConf.merge(feats, {"person_motion": {"ground_check": False}})
     section = {k: v for k, v in OmegaConf.to_container(unchecked.person_motion).items() if k != "ground_check"}
     before = OmegaConf.merge(OmegaConf.create({k: v for k, v in OmegaConf.to_container(feats).items()
                                                if k != "person_motion"}), {"person_motion": section})
     # a checkpoint trained before the check keeps its person columns
     assert Stage2Featurizer(before, None).names == Stage2Featurizer(unchecked, None).names == names[:-1]
+    unchecked_camera = OmegaConf.merge(unchecked, {"person_motion": {"camera_check": True}})
+    assert Stage2Featurizer(unchecked_camera, None).names == names[:-1]  # the camera column needs the ground check
     with pytest.raises(ValueError, match="person_motion"):
         Stage2Featurizer(OmegaConf.merge(feats, {"person_motion": {"window_s": -1}}), None)
 
@@ -240,3 +274,40 @@ def test_ground_speed_on_a_panorama_uses_the_cylindrical_camera():
     col = fz.names.index("ground_speed_mps_max")
     x = fz.features(np.array([0]), np.array([1]), h)
     assert x[0, col] == pytest.approx(cues[0, 0], rel=1e-5)
+
+
+@pytest.mark.parametrize("ego", [False, True])
+def test_the_featurizer_checks_the_camera_on_the_frames(tmp_path, ego):
+    # a rendered robot camera driving forward (or standing): with its frames, a box-track model's person cues
+    # read the camera's motion from the flow and say camera_still 0 while it drives; from the boxes alone
+    # nothing says the camera moves. The ground plane's own check does not depend on it
+    cam = dict(CAMERA, fixed=dict(CAMERA["fixed"], ego_motion_prob=1.0 if ego else 0.0, ego_kinds=["forward"],
+                                  sizes=[[320, 240]]))
+    cfg = load_config("stage2", [f"data.root={tmp_path / 'demo'}", "data.generator.n_scenes=1",
+                                 "data.generator.frames_per_scene=16", "data.generator.groups_per_scene=[1,1]",
+                                 "data.splits.train=[demo_000]", "data.splits.val=[demo_000]",
+                                 "data.splits.test=[demo_000]", "features=motion", "features.motion=track",
+                                 "features.person_motion.enabled=true", "features.person_motion.camera_check=true"])
+    cfg.data.generator.camera_profiles = OmegaConf.create(cam)
+    ensure_demo_scenes(cfg.data)
+    scene = load_scenes(cfg.data, "train")[0]
+    valid = {}
+    for with_frames in (True, False):
+        featurizer = Stage2Featurizer(cfg.features, cfg.flow)
+        assert featurizer.wants_pixels and not featurizer.needs_pixels
+        col, plane = featurizer.names.index(CAMERA_STILL_FEATURE), featurizer.names.index(GROUND_VALID_FEATURE)
+        reader = FrameReader(scene)
+        rows, planes = [], []
+        for frame in scene.frames:
+            featurizer.update(frame.time, frame.track_ids(), frame.boxes(), reader.image(frame) if with_frames else None,
+                              width=frame.width, height=frame.height)
+            if len(frame.persons) >= 2:
+                x = featurizer.features(np.array([0]), np.array([1]), frame.height)[0]
+                rows.append(x[col])
+                planes.append(x[plane])
+        reader.close()
+        valid[with_frames] = np.asarray(rows[-5:])  # a full window of camera motion behind them
+        valid[with_frames, "plane"] = planes
+    assert np.all(valid[False] == 1.0)
+    assert np.all(valid[True] == (0.0 if ego else 1.0))
+    assert valid[True, "plane"] == valid[False, "plane"]

@@ -379,6 +379,27 @@ def compensated_flow(
     return FlowField(shifted, scale, "median", median)
 
 
+def camera_motion(field: FlowField, dt: float, image_height: float, grid: int = 9) -> float:
+    """How fast the camera's own motion sweeps the background, in image heights per second: the median
+    displacement, over a ``grid`` x ``grid`` lattice of the image, of the background model that compensation
+    fitted (the homography, or the median shift). NaN where the field holds none (compensation off, or too
+    few background points): the camera's motion is then unknown. Scale-free: the same for any image size,
+    working scale or frame rate."""
+    if field.background is None or field.compensation == "none" or not (dt > 0 and image_height > 0):
+        return float("nan")
+    if field.compensation == "median":
+        shift = float(np.hypot(*np.asarray(field.background, dtype=np.float64)))
+    else:
+        h, w = field.shape
+        xs, ys = np.meshgrid(np.linspace(0, w - 1, grid), np.linspace(0, h - 1, grid))
+        pts = np.stack([xs.ravel(), ys.ravel(), np.ones(xs.size)])
+        mapped = np.asarray(field.background, dtype=np.float64) @ pts
+        with np.errstate(divide="ignore", invalid="ignore"):
+            moved = mapped[:2] / mapped[2] - pts[:2]
+        shift = float(np.median(np.hypot(*moved)))
+    return shift / field.scale / dt / image_height if np.isfinite(shift) else float("nan")
+
+
 @dataclass
 class CompensationSample:
     """One frame pair for :func:`compensation_report`.

@@ -15,14 +15,14 @@ from omegaconf import DictConfig
 
 from pairint.config import plain
 from pairint.features.choices import resolved_auto
-from pairint.features.flow import FlowEstimator
+from pairint.features.flow import FlowEstimator, FlowField, camera_motion
 from pairint.features.geometry import STAGE1_FEATURE_NAMES, STAGE2_BOX_FEATURE_NAMES, stage1_pair_features, stage2_box_features
 from pairint.features.ground_plane import GroundPlaneEstimator
 from pairint.features.motion import (FEATURE_NAMES, FEATURE_SETS, TRACK_FEATURE_NAMES, Stage2FeatureConfig, TrackHistory,
                                      pair_motion_features, pair_track_features)
-from pairint.features.person_motion import (GROUND_VALID_FEATURE, LIMB_FEATURE_NAMES, PERSON_MOTION_FEATURE_NAMES,
-                                            PersonMotionConfig, PersonMotionTracker, limb_motion,
-                                            symmetric_pair_terms)
+from pairint.features.person_motion import (CAMERA_STILL_FEATURE, GROUND_VALID_FEATURE, LIMB_FEATURE_NAMES,
+                                            PERSON_MOTION_FEATURE_NAMES, PersonMotionConfig, PersonMotionTracker,
+                                            limb_motion, symmetric_pair_terms)
 from pairint.features.scale_free import (
     BOX_FEATURES,
     LEGACY_BOX_FEATURES,
@@ -258,10 +258,16 @@ class Stage2Featurizer:
             self.names += list(PERSON_MOTION_FEATURE_NAMES)
             if self.person_cfg.ground_check:
                 self.names.append(GROUND_VALID_FEATURE)
+                if self.person_cfg.camera_check:
+                    self.names.append(CAMERA_STILL_FEATURE)
             if self.use_flow:
                 self.names += list(LIMB_FEATURE_NAMES)
+        # camera_still is measured on the frames' flow, also for a model without flow features (frames are then
+        # optional: without them, or without a flow config, nothing says the camera moves and the column is 1)
+        self.camera_check = CAMERA_STILL_FEATURE in self.names and flow_cfg is not None
         self.needs_pixels = self.use_flow
-        if self.use_flow:
+        self.wants_pixels = self.use_flow or self.camera_check
+        if self.wants_pixels:
             self._flow = FlowEstimator(flow_cfg)
         self.reset()
 
@@ -274,6 +280,7 @@ class Stage2Featurizer:
         self._prev_time = self._time = None
         self._field = None  # this frame's flow, computed on first use and shared by every later call
         self._limb_done = False
+        self._camera_done = False
 
     @property
     def has_previous(self) -> bool:
@@ -286,10 +293,11 @@ class Stage2Featurizer:
         self._prev_grey, self._prev_time = self._grey, self._time
         # converted now, once: the grey is kept as the next frame's previous one, and a caller may reuse its
         # image buffer for the next frame
-        self._grey = self._flow.grey(image) if self.use_flow and image is not None else None
+        self._grey = self._flow.grey(image) if self.wants_pixels and image is not None else None
         self._time, self._ids, self._boxes = time, ids, boxes
         self._field = None
         self._limb_done = False
+        self._camera_done = False
         if self.history is not None:
             self.history.update(time, ids, boxes)
         if self.person is not None:
@@ -301,6 +309,13 @@ class Stage2Featurizer:
             self.person.update(time, ids, boxes, float(width), float(height),
                                limb=np.full((len(np.asarray(ids).reshape(-1)), 2), np.nan), panoramic=panoramic)
 
+    def _frame_flow(self) -> FlowField | None:
+        """This frame's flow (computed once, shared by every cue that reads it); None without this frame's and
+        the previous frame's image."""
+        if self._field is None and self._prev_grey is not None and self._grey is not None:
+            self._field = self._flow.grey_flow(self._prev_grey, self._grey, self._boxes)
+        return self._field
+
     def features(self, ia, ib, image_height: float) -> np.ndarray:
         cols = []
         if self.use_box:
@@ -308,9 +323,7 @@ class Stage2Featurizer:
         if self.use_flow:
             if self._prev_grey is None or self._grey is None:
                 raise ValueError("flow motion features need this frame's and the previous frame's image")
-            if self._field is None:
-                self._field = self._flow.grey_flow(self._prev_grey, self._grey, self._boxes)
-            f10 = pair_motion_features(self._field, self._boxes, ia, ib, self._time - self._prev_time, image_height,
+            f10 = pair_motion_features(self._frame_flow(), self._boxes, ia, ib, self._time - self._prev_time, image_height,
                                        self._parsed)
             cols.append(f10[:, self.flow_cols])
         if self.history is not None:
@@ -318,12 +331,19 @@ class Stage2Featurizer:
             cols.append(pair_track_features(vel, valid, self._boxes, ia, ib, self._parsed))
         if self.person is not None:
             ia, ib = np.asarray(ia, dtype=np.int64), np.asarray(ib, dtype=np.int64)
+            if self.camera_check and not self._camera_done:  # once per frame, before the cues that read it
+                field = self._frame_flow()
+                if field is not None:
+                    self.person.set_camera_motion(camera_motion(field, self._time - self._prev_time, image_height))
+                self._camera_done = True
             cols.append(symmetric_pair_terms(self.person.track_cues(self._ids), ia, ib))
             if self.person_cfg.ground_check:
                 cols.append(np.full((len(ia), 1), float(self.person.ground.reliable)))
+                if self.person_cfg.camera_check:
+                    cols.append(np.full((len(ia), 1), float(self.person.camera_still)))
             if self.use_flow:
                 if not self._limb_done:  # this frame's limb motion joins each track's history once
-                    limb = limb_motion(self._field, self._boxes, self._prev_heights, self._time - self._prev_time,
+                    limb = limb_motion(self._frame_flow(), self._boxes, self._prev_heights, self._time - self._prev_time,
                                        self.person_cfg)
                     self.person.set_limb(self._ids, limb)
                     self._limb_done = True

@@ -21,7 +21,10 @@ PERSON_MOTION_FEATURE_NAMES (track cues) and LIMB_FEATURE_NAMES (flow cues). Cue
 history are 0. With ``ground_check`` one more column, ``ground_plane_valid``, says whether the scene's boxes
 follow the ground-plane law at all (a camera looking straight down gives boxes that do not), ground speed is
 0 where they do not, and looming 0 where people are not seen upright (boxes wider than tall): a model then
-never reads noise as speed. Everything is per second; nothing depends on the frame rate, image size or person scale.
+never reads noise as speed. With ``camera_check`` a further column, ``camera_still``, says whether the camera
+stands still (the background's motion in the flow, :func:`~pairint.features.flow.camera_motion`): ground
+speeds measured from a driving robot are relative to it, so standing people seem to walk at its speed.
+Everything is per second; nothing depends on the frame rate, image size or person scale.
 """
 
 from __future__ import annotations
@@ -49,6 +52,7 @@ def pair_cue_names(cues) -> tuple[str, ...]:
 PERSON_MOTION_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(PERSON_TRACK_CUES)
 LIMB_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(PERSON_LIMB_CUES)
 GROUND_VALID_FEATURE = "ground_plane_valid"  # 1: the scene's boxes follow the ground-plane law (ground_check)
+CAMERA_STILL_FEATURE = "camera_still"  # 1: the camera is not seen to move (camera_check)
 
 
 @dataclass(frozen=True)
@@ -73,6 +77,13 @@ class PersonMotionConfig:
     # unreliable and looming 0 where people are not seen upright (GroundPlaneEstimator.reliable / upright);
     # off in checkpoints written before it existed
     ground_check: bool = False
+    # with ground_check, one more pair column, camera_still: 0 while the camera moves, i.e. while the median
+    # over the last window_s of the background's image motion (flow.camera_motion, image heights per second,
+    # measured on the frames) is above still_camera_hps. Positions from a moving camera are relative to it,
+    # so a robot driving past standing people sees them walk; the column tells a model when to trust ground
+    # speed. 1 without frames (nothing says the camera moves). Off in older checkpoints.
+    camera_check: bool = False
+    still_camera_hps: float = setting(0.02, check=Range(0, open_lo=True))
 
     @classmethod
     def from_config(cls, cfg, where: str = "features") -> PersonMotionConfig:
@@ -203,6 +214,7 @@ class PersonMotionTracker:
         self._size: tuple[float, float, bool] | None = None
         self._now: float | None = None
         self._ids: list[int] = []
+        self._camera: deque = deque()  # (time, camera motion in image heights / s) over the last window_s
 
     def previous_heights(self, ids) -> np.ndarray:
         """(N,) each track's box height at its last stored frame before now (NaN: none)."""
@@ -250,6 +262,24 @@ class PersonMotionTracker:
                 tr.popleft()
         for tid in [t for t, tr in self._tracks.items() if tr[-1][0] < time - self.cfg.forget_s]:
             del self._tracks[tid]
+
+    def set_camera_motion(self, value: float) -> None:
+        """This frame's camera motion (:func:`pairint.features.flow.camera_motion`, image heights per second;
+        NaN: unknown, left out)."""
+        if self._now is None:
+            raise ValueError("person motion: set_camera_motion() before the first update()")
+        if np.isfinite(value):
+            self._camera.append((self._now, float(value)))
+        while self._camera and self._camera[0][0] < self._now - self.cfg.window_s - 1e-9:
+            self._camera.popleft()
+
+    @property
+    def camera_still(self) -> bool:
+        """False while the camera is seen to move (camera_check); True without a measurement (boxes alone:
+        nothing says it moves)."""
+        if not (self.cfg.camera_check and self._camera):
+            return True
+        return float(np.median([v for _, v in self._camera])) <= self.cfg.still_camera_hps
 
     def set_limb(self, ids, limb: np.ndarray) -> None:
         """Store this frame's (N, 2) limb motion of ``ids`` (computed after :meth:`update`, once the frame's

@@ -95,6 +95,11 @@ def stage2_frames(scene: Scene):
     return (frame for k, frame in enumerate(scene.frames) if is_stage2_frame(k, frame))
 
 
+def has_pixels(scene: Scene) -> bool:
+    """Whether the scene's frames can be read (a video, or an image file per frame)."""
+    return scene.video_path is not None or any(f.image_path is not None for f in scene.frames)
+
+
 def build_stage2_table(scenes: list[Scene], cfg: DictConfig, appearance: dict[str, np.ndarray] | None = None) -> PairTable:
     """All pairs of every Stage 2 frame: geometric-motion features per pair and, given ``appearance`` (from
     :func:`cached_appearance`), rows ``pa`` / ``pb`` into its per-person features."""
@@ -104,7 +109,8 @@ def build_stage2_table(scenes: list[Scene], cfg: DictConfig, appearance: dict[st
     bar = Progress("stage2 pair features", total=sum(len(s.frames) for s in scenes), unit="frame")
     for si, scene in enumerate(scenes):
         featurizer.reset()
-        reader = FrameReader(scene) if featurizer.needs_pixels else None
+        # frames where the features need them, or where the scene has them and a cue can use them (the camera check)
+        reader = FrameReader(scene) if featurizer.needs_pixels or (featurizer.wants_pixels and has_pixels(scene)) else None
         try:
             for k, frame in enumerate(scene.frames):
                 bar.update()

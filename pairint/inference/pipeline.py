@@ -426,7 +426,7 @@ class Pipeline:
         if f2 is None:
             return {}
         t = _time.perf_counter()
-        f2.update(now, ids, boxes, image if f2.needs_pixels else None,
+        f2.update(now, ids, boxes, image if f2.wants_pixels else None,
                   width=float(self.cfg.get("image_width") or image.shape[1]), height=height,
                   panoramic=bool(self.cfg.panoramic))
         sel = np.flatnonzero(together)

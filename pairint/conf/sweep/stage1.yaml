@@ -9,7 +9,7 @@ monitor: val/ap                  # Lightning metric reported each validation epo
 params:
   # the default network (stage1_net=additive); for stage1_net=mlp search model.net.hidden_dims
   # ({type: categorical, choices: [[16, 8], [32, 16], [64, 32]]}) and model.net.dropout instead
-  model.net.knots: {type: int, low: 5, high: 15}
+  model.net.knots: {type: int, low: 3, high: 9}
   model.net.clamp: {type: float, low: 2.0, high: 4.0}
   optim.lr: {type: float, low: 1.0e-3, high: 3.0e-2, log: true}
   optim.weight_decay: {type: float, low: 1.0e-6, high: 1.0e-3, log: true}

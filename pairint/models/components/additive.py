@@ -21,7 +21,7 @@ class Stage1Additive(InputStandardisation):
     with ``z`` the features standardised by training-set statistics (buffers) and clamped to ``[-clamp, clamp]``,
     each ``f_i`` a sum of ``knots`` hat functions (a linear interpolation of its values at the knots)."""
 
-    def __init__(self, in_dim: int = 7, knots: int = 9, clamp: float = 3.0):
+    def __init__(self, in_dim: int = 7, knots: int = 5, clamp: float = 3.0):
         if knots < 2 or clamp <= 0:
             raise ValueError(f"stage1_additive: need knots >= 2 and clamp > 0, got knots={knots}, clamp={clamp}")
         super().__init__(in_dim)
