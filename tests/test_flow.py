@@ -205,26 +205,28 @@ def test_homography_compensation_removes_camera_motion_and_keeps_the_blob(kind):
 @pytest.mark.parametrize("compensation", ["homography", "median"])
 @pytest.mark.parametrize("scale", [1.0, 0.5])
 def test_camera_motion_reads_a_pan_in_image_heights_per_second(compensation, scale):
-    # the background slides 6 px right, 3 px down between frames 0.1 s apart on a 240 px tall image: the
-    # camera sweeps hypot(6, 3) / 240 image heights in 0.1 s, whatever the working scale; a blob moving on its
-    # own (a person, boxed) does not count, and a still camera reads ~0
+    # the camera pans the background 3 px right, 1 px down between frames 0.1 s apart on a 240 px tall image,
+    # while a boxed blob (a person) moves 10 px further on its own: the camera sweeps hypot(3, 1) / 240 image
+    # heights in 0.1 s, whatever the working scale; a still camera reads ~0
     sample = ego_motion_pair("pan", own=(10, 0))
-    pan = cv2.warpAffine(sample.prev, np.float32([[1, 0, 6], [0, 1, 3]]), (320, 240), borderMode=cv2.BORDER_REFLECT)
     cfg = flow_conf("dis", scale=scale, compensation=compensation, **{"dis.preset": "medium"})
-    moving = dense_flow(sample.prev, pan, cfg, sample.boxes)
+    moving = dense_flow(sample.prev, sample.curr, cfg, sample.boxes)
     still = dense_flow(sample.prev, sample.prev, cfg, sample.boxes)
     assert moving.compensation == still.compensation == compensation
-    assert camera_motion(moving, 0.1, 240.0) == pytest.approx(math.hypot(6, 3) / 240 / 0.1, rel=0.1)
-    assert camera_motion(still, 0.1, 240.0) < 0.01
-    assert camera_motion(moving, 0.2, 480.0) == pytest.approx(camera_motion(moving, 0.1, 240.0) / 4)
+    assert camera_motion(moving, 0.1) == pytest.approx(math.hypot(3, 1) / 240 / 0.1, rel=0.1)
+    assert camera_motion(still, 0.1) < 0.01
+    assert camera_motion(moving, 0.2) == pytest.approx(camera_motion(moving, 0.1) / 2)
 
 
 def test_camera_motion_is_unknown_without_a_background_model():
     sample = ego_motion_pair("pan")
     field = dense_flow(sample.prev, sample.curr, flow_conf("dis", compensation="none"), sample.boxes)
-    assert math.isnan(camera_motion(field, 0.1, 240.0))
+    assert math.isnan(camera_motion(field, 0.1))
     fitted = dense_flow(sample.prev, sample.curr, flow_conf("dis"), sample.boxes)
-    assert math.isnan(camera_motion(fitted, 0.0, 240.0))  # no time between the frames: no speed
+    assert math.isnan(camera_motion(fitted, 0.0))  # no time between the frames: no speed
+    # every person box covering the image: too few background points, no model, unknown
+    covered = dense_flow(sample.prev, sample.curr, flow_conf("dis"), np.array([[0.0, 0.0, 320.0, 240.0]]))
+    assert covered.compensation == "none" and math.isnan(camera_motion(covered, 0.1))
 
 
 def test_median_compensation_handles_a_pan_but_not_zoom_or_rotation():

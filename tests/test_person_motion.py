@@ -190,6 +190,15 @@ def test_the_camera_check_flags_a_moving_camera_and_leaves_the_speeds_alone():
         tr.update(t, frame_ids, boxes, w, h)
         tr.set_camera_motion(0.3 if k == len(frames) - 1 else 0.004)
     assert tr.camera_still
+    # a camera that drove and then stopped: its readings age out of the window, also on frames without one
+    tr = PersonMotionTracker({"refit_s": 0.0, "ground_check": True, "camera_check": True, "window_s": 0.5})
+    for k, (t, frame_ids, boxes) in enumerate(frames):
+        tr.update(t, frame_ids, boxes, w, h)
+        if k < 5:
+            tr.set_camera_motion(0.3)
+        if k == 4:
+            assert not tr.camera_still
+    assert tr.camera_still
     with pytest.raises(ValueError, match="before the first update"):
         PersonMotionTracker({"camera_check": True}).set_camera_motion(0.1)
 
@@ -306,8 +315,26 @@ def test_the_featurizer_checks_the_camera_on_the_frames(tmp_path, ego):
                 rows.append(x[col])
                 planes.append(x[plane])
         reader.close()
+        assert len(rows) >= 10
         valid[with_frames] = np.asarray(rows[-5:])  # a full window of camera motion behind them
         valid[with_frames, "plane"] = planes
     assert np.all(valid[False] == 1.0)
     assert np.all(valid[True] == (0.0 if ego else 1.0))
     assert valid[True, "plane"] == valid[False, "plane"]
+
+
+def test_a_scene_has_pixels_only_when_every_frame_can_be_read(tmp_path):
+    # the camera check reads frames where a scene has all of them, and runs from the boxes alone elsewhere:
+    # CAVIAR-like scenes (no images), a missing video file or images for only some frames
+    from pairint.data.schema import Frame, Scene
+    from pairint.features.tables import has_pixels
+
+    image = tmp_path / "f0.png"
+    image.write_bytes(b"")
+    frames = [Frame(index=k, time=k / 10, width=64, height=48) for k in range(3)]
+    assert not has_pixels(Scene("boxes", frames, 10.0))
+    assert not has_pixels(Scene("gone", frames, 10.0, video_path=tmp_path / "missing.avi"))
+    some = [Frame(index=0, time=0.0, width=64, height=48, image_path=image), *frames[1:]]
+    assert not has_pixels(Scene("some", some, 10.0))
+    every = [Frame(index=k, time=k / 10, width=64, height=48, image_path=image) for k in range(3)]
+    assert has_pixels(Scene("every", every, 10.0))

@@ -379,13 +379,13 @@ def compensated_flow(
     return FlowField(shifted, scale, "median", median)
 
 
-def camera_motion(field: FlowField, dt: float, image_height: float, grid: int = 9) -> float:
+def camera_motion(field: FlowField, dt: float, grid: int = 9) -> float:
     """How fast the camera's own motion sweeps the background, in image heights per second: the median
     displacement, over a ``grid`` x ``grid`` lattice of the image, of the background model that compensation
     fitted (the homography, or the median shift). NaN where the field holds none (compensation off, or too
-    few background points): the camera's motion is then unknown. Scale-free: the same for any image size,
-    working scale or frame rate."""
-    if field.background is None or field.compensation == "none" or not (dt > 0 and image_height > 0):
+    few background points) or ``dt`` is not positive: the camera's motion is then unknown. Scale-free: the
+    same for any image size, working scale or frame rate."""
+    if field.background is None or field.compensation == "none" or not dt > 0:
         return float("nan")
     if field.compensation == "median":
         shift = float(np.hypot(*np.asarray(field.background, dtype=np.float64)))
@@ -394,10 +394,13 @@ def camera_motion(field: FlowField, dt: float, image_height: float, grid: int = 
         xs, ys = np.meshgrid(np.linspace(0, w - 1, grid), np.linspace(0, h - 1, grid))
         pts = np.stack([xs.ravel(), ys.ravel(), np.ones(xs.size)])
         mapped = np.asarray(field.background, dtype=np.float64) @ pts
-        with np.errstate(divide="ignore", invalid="ignore"):
-            moved = mapped[:2] / mapped[2] - pts[:2]
+        finite = np.abs(mapped[2]) > 1e-9  # a point the homography sends to infinity says nothing
+        if not finite.any():
+            return float("nan")
+        moved = mapped[:2, finite] / mapped[2, finite] - pts[:2, finite]
         shift = float(np.median(np.hypot(*moved)))
-    return shift / field.scale / dt / image_height if np.isfinite(shift) else float("nan")
+    # working pixels per frame pair -> image heights per second (the field's own height, in working pixels)
+    return shift / field.shape[0] / dt if np.isfinite(shift) else float("nan")
 
 
 @dataclass

@@ -280,7 +280,6 @@ class Stage2Featurizer:
         self._prev_time = self._time = None
         self._field = None  # this frame's flow, computed on first use and shared by every later call
         self._limb_done = False
-        self._camera_done = False
 
     @property
     def has_previous(self) -> bool:
@@ -297,7 +296,6 @@ class Stage2Featurizer:
         self._time, self._ids, self._boxes = time, ids, boxes
         self._field = None
         self._limb_done = False
-        self._camera_done = False
         if self.history is not None:
             self.history.update(time, ids, boxes)
         if self.person is not None:
@@ -308,6 +306,10 @@ class Stage2Featurizer:
             self._prev_heights = self.person.previous_heights(ids)
             self.person.update(time, ids, boxes, float(width), float(height),
                                limb=np.full((len(np.asarray(ids).reshape(-1)), 2), np.nan), panoramic=panoramic)
+            if self.camera_check:  # every frame with images, so training and streaming see the same window
+                field = self._frame_flow()
+                if field is not None:
+                    self.person.set_camera_motion(camera_motion(field, self._time - self._prev_time))
 
     def _frame_flow(self) -> FlowField | None:
         """This frame's flow (computed once, shared by every cue that reads it); None without this frame's and
@@ -331,11 +333,6 @@ class Stage2Featurizer:
             cols.append(pair_track_features(vel, valid, self._boxes, ia, ib, self._parsed))
         if self.person is not None:
             ia, ib = np.asarray(ia, dtype=np.int64), np.asarray(ib, dtype=np.int64)
-            if self.camera_check and not self._camera_done:  # once per frame, before the cues that read it
-                field = self._frame_flow()
-                if field is not None:
-                    self.person.set_camera_motion(camera_motion(field, self._time - self._prev_time, image_height))
-                self._camera_done = True
             cols.append(symmetric_pair_terms(self.person.track_cues(self._ids), ia, ib))
             if self.person_cfg.ground_check:
                 cols.append(np.full((len(ia), 1), float(self.person.ground.reliable)))

@@ -270,13 +270,13 @@ class PersonMotionTracker:
             raise ValueError("person motion: set_camera_motion() before the first update()")
         if np.isfinite(value):
             self._camera.append((self._now, float(value)))
-        while self._camera and self._camera[0][0] < self._now - self.cfg.window_s - 1e-9:
-            self._camera.popleft()
 
     @property
     def camera_still(self) -> bool:
-        """False while the camera is seen to move (camera_check); True without a measurement (boxes alone:
-        nothing says it moves)."""
+        """False while the camera is seen to move (camera_check): the median of its readings over the last
+        window_s is above still_camera_hps. True without a reading there (boxes alone: nothing says it moves)."""
+        while self._camera and self._camera[0][0] < self._now - self.cfg.window_s - 1e-9:
+            self._camera.popleft()  # readings age out even on frames without one
         if not (self.cfg.camera_check and self._camera):
             return True
         return float(np.median([v for _, v in self._camera])) <= self.cfg.still_camera_hps

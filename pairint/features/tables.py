@@ -96,8 +96,10 @@ def stage2_frames(scene: Scene):
 
 
 def has_pixels(scene: Scene) -> bool:
-    """Whether the scene's frames can be read (a video, or an image file per frame)."""
-    return scene.video_path is not None or any(f.image_path is not None for f in scene.frames)
+    """Whether every frame of the scene can be read: its video file exists, or each frame has an image file."""
+    if scene.video_path is not None:
+        return Path(scene.video_path).is_file()
+    return bool(scene.frames) and all(f.image_path is not None for f in scene.frames)
 
 
 def build_stage2_table(scenes: list[Scene], cfg: DictConfig, appearance: dict[str, np.ndarray] | None = None) -> PairTable:
@@ -188,9 +190,10 @@ def backbone_key(cfg: DictConfig) -> dict:
 
 def stage2_table(cfg: DictConfig, split: str, backbone=None) -> PairTable:
     resolve_motion(cfg)
-    use_flow = stage2_plan(cfg.features)[1]
+    # the flow config changes the table where flow features or the camera check read the frames' flow
+    reads_flow = Stage2Featurizer(cfg.features, cfg.flow).wants_pixels
     key = {"features": OmegaConf.to_container(cfg.features, resolve=True),
-           "flow": OmegaConf.to_container(cfg.flow, resolve=True) if use_flow else None,
+           "flow": OmegaConf.to_container(cfg.flow, resolve=True) if reads_flow else None,
            "backbone": backbone_key(cfg) if has_backbone(cfg) else None}
 
     def build(scenes):

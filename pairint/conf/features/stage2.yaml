@@ -53,6 +53,7 @@ person_motion:              # per-person cues that see walking in every directio
   ground_check: true        # a column saying whether the boxes follow the ground-plane law (not from a camera
                             # looking straight down), and ground speed 0 where they do not
   camera_check: false       # with ground_check, a column camera_still: 0 while the camera moves (the background's
-                            # image motion, flow.camera_motion, has a median over window_s above still_camera_hps),
-                            # 1 otherwise and without frames; ground speed from a moving camera is relative to it
+                            # image motion, flow.camera_motion, read on every frame with images, has a median over
+                            # window_s above still_camera_hps), else 1 (also without frames or a background model);
+                            # ground speed from a moving camera is relative to it. Off: it cost 2-3 points (README)
   still_camera_hps: 0.02    # image heights per second; on the demo scenes still cameras read <= 0.015, moving ones >= 0.04
