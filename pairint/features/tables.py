@@ -17,7 +17,7 @@ from pairint.data.video import FrameReader
 from pairint.features.appearance import build_backbone, extract_person_features
 from pairint.features.cache import cache_key, cached_pair_table
 from pairint.features.choices import resolved_auto
-from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer, stage1_feature_set, stage2_plan
+from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer, stage1_feature_set
 from pairint.io import atomic_write
 from pairint.progress import Progress
 
