@@ -265,6 +265,8 @@ class Stage2Featurizer:
         # camera_still is measured on the frames' flow, also for a model without flow features (frames are then
         # optional: without them, or without a flow config, nothing says the camera moves and the column is 1)
         self.camera_check = CAMERA_STILL_FEATURE in self.names and flow_cfg is not None
+        # the scene-wide flag columns named above, in their order (features() fills them from the tracker)
+        self._flags = [n for n in (GROUND_VALID_FEATURE, CAMERA_STILL_FEATURE) if n in self.names]
         self.needs_pixels = self.use_flow
         self.wants_pixels = self.use_flow or self.camera_check
         if self.wants_pixels:
@@ -334,10 +336,9 @@ class Stage2Featurizer:
         if self.person is not None:
             ia, ib = np.asarray(ia, dtype=np.int64), np.asarray(ib, dtype=np.int64)
             cols.append(symmetric_pair_terms(self.person.track_cues(self._ids), ia, ib))
-            if self.person_cfg.ground_check:
-                cols.append(np.full((len(ia), 1), float(self.person.ground.reliable)))
-                if self.person_cfg.camera_check:
-                    cols.append(np.full((len(ia), 1), float(self.person.camera_still)))
+            if self._flags:
+                value = {GROUND_VALID_FEATURE: self.person.ground.reliable, CAMERA_STILL_FEATURE: self.person.camera_still}
+                cols.append(np.tile([float(value[n]) for n in self._flags], (len(ia), 1)))
             if self.use_flow:
                 if not self._limb_done:  # this frame's limb motion joins each track's history once
                     limb = limb_motion(self._frame_flow(), self._boxes, self._prev_heights, self._time - self._prev_time,

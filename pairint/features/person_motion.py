@@ -262,6 +262,8 @@ class PersonMotionTracker:
                 tr.popleft()
         for tid in [t for t, tr in self._tracks.items() if tr[-1][0] < time - self.cfg.forget_s]:
             del self._tracks[tid]
+        while self._camera and self._camera[0][0] < time - self.cfg.window_s - 1e-9:
+            self._camera.popleft()  # camera readings leave the window with the track samples, read or not
 
     def set_camera_motion(self, value: float) -> None:
         """This frame's camera motion (:func:`pairint.features.flow.camera_motion`, image heights per second;
@@ -275,8 +277,6 @@ class PersonMotionTracker:
     def camera_still(self) -> bool:
         """False while the camera is seen to move (camera_check): the median of its readings over the last
         window_s is above still_camera_hps. True without a reading there (boxes alone: nothing says it moves)."""
-        while self._camera and self._camera[0][0] < self._now - self.cfg.window_s - 1e-9:
-            self._camera.popleft()  # readings age out even on frames without one
         if not (self.cfg.camera_check and self._camera):
             return True
         return float(np.median([v for _, v in self._camera])) <= self.cfg.still_camera_hps
