@@ -481,6 +481,8 @@ def _convert(value, tp, where: str):
     if dataclasses.is_dataclass(tp):
         return build_section(tp, value, where)
     if origin is tuple:
+        if isinstance(value, ListConfig):  # a config list inside a plain mapping
+            value = OmegaConf.to_container(value, resolve=True)
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{where}: expected a list such as [a,b], got {value!r}")
         if len(args) == 2 and args[1] is Ellipsis:

@@ -285,35 +285,35 @@ models:
   notes: ''
   extra: {}
 - name: stage2-motion-demo-to-demo
-  config: /work/exp/s16/transfer2_drop_inf/demo/config.yaml
+  config: runs/transfer-stage2/demo/config.yaml
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.5477
-    mpca: 0.538
-    macro_f1: 0.5284
+    accuracy: 0.5593
+    mpca: 0.5423
+    macro_f1: 0.5366
   split: demo:test
-  mlflow_run: a64b08b79d2c46889936ed228a6a68ae
+  mlflow_run: d7cfc12aac71464ab3e5e56bb0f491c6
   command: pairint transfer stage2
   fps: null
   notes: ''
   extra: {}
 - name: stage2-motion-demo-to-caviar
-  config: /work/exp/s16/transfer2_drop_inf/demo/config.yaml
+  config: runs/transfer-stage2/demo/config.yaml
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.8351
-    mpca: 0.5474
-    macro_f1: 0.5625
+    accuracy: 0.8433
+    mpca: 0.5533
+    macro_f1: 0.565
   split: caviar:all
-  mlflow_run: a64b08b79d2c46889936ed228a6a68ae
+  mlflow_run: d7cfc12aac71464ab3e5e56bb0f491c6
   command: pairint transfer stage2
   fps: null
   notes: ''
   extra: {}
 - name: stage2-motion-caviar-to-demo
-  config: /work/exp/s16/transfer2_drop_inf/caviar/config.yaml
+  config: runs/transfer-stage2/caviar/config.yaml
   params: 76163
   flops: 149248
   metrics:
@@ -321,13 +321,13 @@ models:
     mpca: 0.4897
     macro_f1: 0.4358
   split: demo:all
-  mlflow_run: 6f715c3ebe58410aa3d7b80ac1308f1b
+  mlflow_run: 9ea9ed4fa2934a07bac1ca357858c8e2
   command: pairint transfer stage2
   fps: null
   notes: ''
   extra: {}
 - name: stage2-motion-caviar-to-caviar
-  config: /work/exp/s16/transfer2_drop_inf/caviar/config.yaml
+  config: runs/transfer-stage2/caviar/config.yaml
   params: 76163
   flops: 149248
   metrics:
@@ -335,35 +335,35 @@ models:
     mpca: 0.9674
     macro_f1: 0.9451
   split: caviar:val
-  mlflow_run: 6f715c3ebe58410aa3d7b80ac1308f1b
+  mlflow_run: 9ea9ed4fa2934a07bac1ca357858c8e2
   command: pairint transfer stage2
   fps: null
   notes: ''
   extra: {}
 - name: stage2-motion-mix-to-demo
-  config: /work/exp/s16/transfer2_drop_inf/mix/config.yaml
+  config: runs/transfer-stage2/mix/config.yaml
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.6148
-    mpca: 0.6167
-    macro_f1: 0.6019
+    accuracy: 0.6495
+    mpca: 0.6347
+    macro_f1: 0.6298
   split: demo:all
-  mlflow_run: 44d1b9324c2642998570bddf55aa7ade
+  mlflow_run: c0a381e2b340403d8c884a8df998eb77
   command: pairint transfer stage2
   fps: null
   notes: ''
   extra: {}
 - name: stage2-motion-mix-to-caviar
-  config: /work/exp/s16/transfer2_drop_inf/mix/config.yaml
+  config: runs/transfer-stage2/mix/config.yaml
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.8866
-    mpca: 0.589
-    macro_f1: 0.5929
+    accuracy: 0.774
+    mpca: 0.4951
+    macro_f1: 0.5295
   split: caviar:all
-  mlflow_run: 44d1b9324c2642998570bddf55aa7ade
+  mlflow_run: c0a381e2b340403d8c884a8df998eb77
   command: pairint transfer stage2
   fps: null
   notes: ''

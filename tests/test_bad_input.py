@@ -71,6 +71,39 @@ def test_jrdb_nan_coordinates(tmp_path):
         read(cfg)
 
 
+@pytest.mark.parametrize(
+    "odometry, reason",
+    [('{"frames": {"000003": [1.0, 2.0]}}', "ego pose must be"),
+     ('{"frames": {"000003": [1.0, NaN, 0.0]}}', "not finite"),
+     ('{"frames": {"000003": [1.0, "2", 0.0]}}', "ego pose must be"),
+     ('{"frames": {"000004": [1.0, 2.0, 0.0]}}', "no pose for frame 000003"),
+     ('{"frames": [[1.0, 2.0, 0.0]]}', "'frames'"),
+     ('{"poses": {}}', "'frames'"),
+     ('not json', "'frames'"),
+     ('{"frames": {"000003": [1' + '0' * 400 + ', 0, 0]}}', "ego pose must be"),  # beyond a float
+     ('{"frames": ' + '[' * 100000 + ']' * 100000 + '}', "'frames'")],  # nested past the parser's recursion
+)
+def test_jrdb_bad_odometry_names_the_file_and_frame(tmp_path, odometry, reason):
+    # the camera's pose per frame (a robot's odometry, odometry_dir): a bad record is an error naming the file
+    cfg, _ = jrdb_file(tmp_path, one_person([10, 10, 20, 50]))
+    cfg.odometry_dir = "odometry"
+    odo = tmp_path / "odometry" / "s.json"
+    odo.parent.mkdir()
+    odo.write_text(odometry)
+    with raises_naming(str(odo), reason):
+        read(cfg)
+
+
+def test_jrdb_odometry_is_read_per_frame_and_optional(tmp_path):
+    cfg, _ = jrdb_file(tmp_path, one_person([10, 10, 20, 50]))
+    assert read(cfg)[0].frames[0].ego_pose is None  # no odometry_dir
+    cfg.odometry_dir = "odometry"
+    assert read(cfg)[0].frames[0].ego_pose is None  # no file for the scene: a still camera
+    (tmp_path / "odometry").mkdir()
+    (tmp_path / "odometry" / "s.json").write_text('{"frames": {"000003": [1.5, -2, 0.25]}}')
+    assert read(cfg)[0].frames[0].ego_pose == (1.5, -2.0, 0.25)
+
+
 def test_jrdb_bad_box_skip_is_counted(tmp_path, caplog):
     text = json.dumps({"labels": {"000003.jpg": [
         {"label_id": "pedestrian:1", "box": [10, 10, 0, 50],

@@ -233,6 +233,29 @@ def test_featurizer_columns_and_old_configs():
         Stage2Featurizer(OmegaConf.merge(feats, {"person_motion": {"window_s": -1}}), None)
 
 
+def test_excluded_columns_leave_the_vector_and_the_rest_unchanged():
+    from pairint.config import ConfigError
+
+    frames, w, h = _panorama_frames()
+    feats = load_config("stage2", ["features=motion", "features.motion=track"]).features
+    full = Stage2Featurizer(feats, None)
+    cut = Stage2Featurizer(OmegaConf.merge(feats, {"exclude": ["ground_speed_mps_min", "track_valid"]}), None)
+    assert cut.names == [n for n in full.names if n not in ("ground_speed_mps_min", "track_valid")]
+    for t, ids, boxes in frames:
+        for fz in (full, cut):
+            fz.update(t, ids, boxes, width=w, height=h, panoramic=True)
+    ia, ib = np.array([0, 1]), np.array([1, 2])
+    x_full, x_cut = full.features(ia, ib, h), cut.features(ia, ib, h)
+    keep = [full.names.index(n) for n in cut.names]
+    assert x_cut.shape == (2, len(cut.names)) and np.array_equal(x_cut, x_full[:, keep])
+    with pytest.raises(ConfigError, match=r"features.exclude: \['no_such_column'\]"):
+        Stage2Featurizer(OmegaConf.merge(feats, {"exclude": ["no_such_column"]}), None)
+    with pytest.raises(ConfigError, match="ground_check"):
+        Stage2Featurizer(OmegaConf.merge(feats, {"exclude": [GROUND_VALID_FEATURE]}), None)
+    # a flow column left out of a box-track vector, which has none: nothing to drop, not an error
+    assert Stage2Featurizer(OmegaConf.merge(feats, {"exclude": ["vertical_dominance"]}), None).names == full.names
+
+
 def test_centred_smoothing_uses_future_frames_and_the_causal_one_does_not():
     from pairint.models.temporal_smoothing import causal_pair_smoothing, centered_pair_smoothing
 
@@ -338,3 +361,91 @@ def test_a_scene_has_pixels_only_when_every_frame_can_be_read(tmp_path):
     assert not has_pixels(Scene("some", some, 10.0))
     every = [Frame(index=k, time=k / 10, width=64, height=48, image_path=image) for k in range(3)]
     assert has_pixels(Scene("every", every, 10.0))
+
+
+def _moving_panorama_frames(width=3760, height=480, cam_h=1.1, body=1.7, fps=10, n=11, v=0.8, w=0.3):
+    """Standers at fixed ground points around a 360-degree camera that drives forward at ``v`` m/s while turning
+    at ``w`` rad/s, and the camera's odometry pose per frame (REP 103: x forward, y left, yaw counter-clockwise)."""
+    f, cy = width / (2 * np.pi), height / 2.0
+    standers = [(3.0 * np.cos(a), 3.0 * np.sin(a)) for a in np.linspace(0.3, 5.9, 8)] + [(6.0, 2.0), (-4.0, -3.0)]
+    frames = []
+    for k in range(n):
+        t = k / fps
+        pose = (v * t, 0.0, w * t)
+        boxes = []
+        for px, py in standers:
+            dx, dy = px - pose[0], py - pose[1]
+            fwd = dx * np.cos(pose[2]) + dy * np.sin(pose[2])
+            right = dx * np.sin(pose[2]) - dy * np.cos(pose[2])
+            rho, phi = np.hypot(dx, dy), np.arctan2(right, fwd) + np.pi  # image column u = width * phi / 2 pi
+            hb = f * body / rho
+            boxes.append([width * phi / (2 * np.pi) - 0.2 * hb, cy + f * cam_h / rho - hb, 0.4 * hb, hb])
+        frames.append((t, np.arange(1, len(boxes) + 1), np.asarray(boxes), pose))
+    return frames, width, height
+
+
+@pytest.mark.parametrize("odometry", [False, True])
+def test_odometry_makes_ground_speed_one_over_the_ground(odometry):
+    # a robot driving at 0.8 m/s and turning: people standing around it seem to move unless the camera's pose
+    # from odometry puts their positions back on the ground
+    frames, w, h = _moving_panorama_frames()
+    tr = PersonMotionTracker({"refit_s": 0.0, "odometry": odometry})
+    for t, ids, boxes, pose in frames:
+        tr.update(t, ids, boxes, w, h, panoramic=True, ego_pose=pose)
+    speed = tr.track_cues(frames[-1][1])[:, 0]
+    if odometry:
+        assert np.all(speed < 0.1), speed
+    else:
+        assert np.median(speed) > 0.6, speed
+
+
+# people 3-8 m away: nearer, a person's feet leave the image and the box no longer gives their distance
+PANORAMA = dict(pano=dict(weight=1.0, panoramic=True, height_m=[1.0, 1.2], tilt_deg=[0, 0], hfov_deg=[360, 360],
+                          sizes=[[1880, 480]], fps_choices=[10], ego_motion_prob=1.0, ego_kinds=["forward", "pan"],
+                          distance_m=[3.0, 8.0]))
+
+
+@pytest.mark.parametrize("panoramic", [False, True])
+def test_odometry_from_the_generator_puts_a_driving_robots_view_back_on_the_ground(tmp_path, panoramic):
+    # end to end through the demo's odometry files and the JRDB reader: a robot camera (pinhole or 360-degree)
+    # driving forward and panning; standing people keep almost no ground speed with odometry and read about
+    # the robot's speed without, walkers keep theirs
+    cam = PANORAMA if panoramic else dict(CAMERA, fixed=dict(CAMERA["fixed"], ego_motion_prob=1.0,
+                                                               ego_kinds=["forward", "pan"]))
+    cfg = load_config("stage2", [f"data.root={tmp_path / 'demo'}", "data.generator.n_scenes=2",
+                                 "data.generator.frames_per_scene=40", "data.generator.render=false",
+                                 "data.generator.forward_mps=[0.8,1.0]", "data.generator.singles_per_scene=[2,2]",
+                                 "data.splits.train=[demo_000,demo_001]", "data.splits.val=[demo_001]",
+                                 "data.splits.test=[demo_001]"])
+    cfg.data.generator.camera_profiles = OmegaConf.create(cam)
+    cfg.data.generator.single_kinds = OmegaConf.create({"radial": 1.0})
+    cfg.data.generator.box_noise = OmegaConf.create({"white": 0.0, "drift": 0.0, "drift_s": 1.0})
+    ensure_demo_scenes(cfg.data)
+    rows = []
+    for scene in load_scenes(cfg.data, "train"):
+        assert all(f.ego_pose is not None and f.panoramic == panoramic for f in scene.frames)
+        truth = json.loads((tmp_path / "demo" / "truth" / f"{scene.name}.json").read_text())["frames"]
+        trackers = {o: PersonMotionTracker({**cfg.features.person_motion, "odometry": o}) for o in (False, True)}
+        for k, frame in enumerate(scene.frames):
+            ids = frame.track_ids()
+            speeds = {}
+            for o, tr in trackers.items():
+                tr.update(frame.time, ids, frame.boxes(), frame.width, frame.height, panoramic=frame.panoramic,
+                          ego_pose=frame.ego_pose)
+                speeds[o] = tr.track_cues(ids)[:, 0]
+            stem = next(s for s, f in truth.items() if abs(f["time_s"] - frame.time) < 1e-6)
+            for i, tid in enumerate(ids.tolist()):
+                p = truth[stem]["persons"].get(str(tid))
+                if p is not None and k >= 10:
+                    rows.append(dict(scene=scene.name, track=tid, role=p["role"], action=p["action"],
+                                     truth=p["ground_speed_mps"], raw=speeds[False][i], speed=speeds[True][i]))
+    standers = _per_person(rows, lambda r: r["action"] == "standing" and r["truth"] < 0.1)
+    # lone walkers heading toward or away from the camera walk steadily (group walkers may stop and go)
+    walkers = _per_person(rows, lambda r: r["role"] == "radial" and r["action"] == "walking")
+    assert len(standers) >= 2 and len(walkers) >= 1
+    for key, rs in standers.items():
+        assert np.median([r["speed"] for r in rs]) < 0.2, key
+        assert np.median([r["raw"] for r in rs]) > 0.4, key
+    for key, rs in walkers.items():
+        est, true = np.median([r["speed"] for r in rs]), np.median([r["truth"] for r in rs])
+        assert abs(est - true) <= 0.25 * true, (key, est, true)

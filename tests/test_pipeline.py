@@ -226,6 +226,10 @@ def test_bad_stream_input_is_refused(models):
     pipe.step(img, [[0, 0, 5, 10]], [1], time=2.0)
     with pytest.raises(ValueError, match="not after the previous frame's 2 s"):
         pipe.step(img, [[0, 0, 5, 10]], [1], time=1.0)
+    with pytest.raises(ValueError, match=r"frame \d+: ego pose must be \(x, y, yaw\)"):
+        pipe.step(img, [[0, 0, 5, 10]], [1], time=3.0, ego_pose=(1.0, 2.0))
+    with pytest.raises(ValueError, match="ego pose .* not finite"):
+        pipe.step(img, [[0, 0, 5, 10]], [1], time=3.0, ego_pose=(1.0, float("nan"), 0.0))
     with pytest.raises(ValueError, match="unknown settings"):
         Pipeline.from_checkpoints(models[0], thresold=0.5)
     with pytest.raises(CheckpointError, match=r"no/such.ckpt: no such file"):
@@ -444,11 +448,17 @@ def test_pets_with_the_hog_detector_and_tracker(models, tmp_path):
     assert "detection" in recs[-1]["timings_ms"]
 
 
-def test_pipeline_computes_the_features_training_tables_hold(models, demo_scene, tiny_demo, tmp_path):
+@pytest.mark.parametrize("split", ["test", "val"])
+def test_pipeline_computes_the_features_training_tables_hold(models, tiny_demo, tmp_path, split):
+    # test: a still camera; val: a robot camera that drives, whose odometry the tables and the stream both use
     from pairint.tasks.stage1 import stage1_table
     from pairint.tasks.stage2 import stage2_table
 
-    scene, images = demo_scene
+    scene = load_scenes(load_config("stage1", tiny_demo).data, split)[0]
+    with FrameReader(scene) as reader:
+        images = [reader.image(f) for f in scene.frames]
+    poses = np.asarray([f.ego_pose for f in scene.frames])
+    assert (np.ptp(poses[:, :2], axis=0).max() > 0.1) == (split == "val")
     s1, s2 = models
     pipe = Pipeline.from_checkpoints(s1, s2, threshold=0.0)  # every pair together: Stage 2 sees them all
     seen = {1: {}, 2: {}}
@@ -467,9 +477,9 @@ def test_pipeline_computes_the_features_training_tables_hold(models, demo_scene,
     recording(2, pipe.stage2_featurizer)
     for frame, image in zip(scene.frames, images):
         frame_index = frame.index
-        pipe.step(image, frame.boxes(), frame.track_ids(), time=frame.time)
-    for stage, table in ((1, stage1_table(load_config("stage1", [*tiny_demo, f"cache.dir={tmp_path}"]), "test")),
-                         (2, stage2_table(load_config("stage2", [*tiny_demo, f"cache.dir={tmp_path}"]), "test"))):
+        pipe.step(image, frame.boxes(), frame.track_ids(), time=frame.time, ego_pose=frame.ego_pose)
+    for stage, table in ((1, stage1_table(load_config("stage1", [*tiny_demo, f"cache.dir={tmp_path}"]), split)),
+                         (2, stage2_table(load_config("stage2", [*tiny_demo, f"cache.dir={tmp_path}"]), split))):
         rows = {(int(f), *sorted((int(a), int(b)))): x for f, a, b, x in zip(table.frame, table.track_a, table.track_b, table.x)}
         common = sorted(set(rows) & set(seen[stage]))
         assert len(common) == len(rows) > 0  # every training row was computed online too

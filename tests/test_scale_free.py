@@ -71,6 +71,22 @@ def test_panorama_wraps_the_short_way_round():
     assert flat.column("center_dist_over_height")[0] == pytest.approx(9.5)
 
 
+def test_nearest_neighbour_ratio_is_zero_for_neighbours_and_grows_past_them():
+    # a couple (0, 1), a third person 2 heights from 1, and a loner far off; at the seam of a panorama, two
+    # people at both image edges are each other's nearest neighbours
+    h = 100.0
+    boxes = np.array([[0, 0, 40, h], [60, 0, 40, h], [260, 0, 40, h], [2000, 0, 40, h]])
+    ia, ib = np.triu_indices(4, 1)
+    nn = dict(zip(zip(ia.tolist(), ib.tolist()), scale_free_pair_features(boxes, ia, ib).column("log_nn_ratio")))
+    assert nn[0, 1] == pytest.approx(0.0) and nn[1, 2] == pytest.approx(0.0)  # 2 is 1's nearest: no one closer
+    assert nn[0, 2] > 0.1  # 0 and 2 both have someone nearer (1)
+    assert np.all(np.asarray(list(nn.values())) >= 0)  # nobody is nearer than their nearest neighbour
+    seam = np.array([[5, 0, 40, h], [3700, 0, 40, h], [1800, 0, 40, h], [1850, 0, 40, h]])
+    sa, sb = np.array([0, 0]), np.array([1, 2])
+    wrapped = scale_free_pair_features(seam, sa, sb, width=3760.0, panoramic=True).column("log_nn_ratio")
+    assert wrapped[0] == pytest.approx(0.0) and wrapped[1] > 2.0
+
+
 def test_pair_at_different_depths_has_larger_foot_and_height_cues():
     # a level camera: a nearer person is taller and stands lower in the image
     same_depth = np.array([[100.0, 200, 40, 100], [160.0, 200, 40, 100]])

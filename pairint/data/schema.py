@@ -67,6 +67,8 @@ class Frame:
     interactions: dict[tuple[int, int], int] = field(default_factory=dict)
     groups: dict[int, int] | None = None  # track id -> group id, where the source has groups
     labelled: bool = True
+    # the camera's pose on the ground from a robot's odometry, where the source has it (see EGO_POSE_DOC)
+    ego_pose: tuple[float, float, float] | None = None
 
     def boxes(self) -> np.ndarray:
         """(N, 4) float64 array of x, y, w, h; a DataError for a frame of box-less (ground-only) persons."""
@@ -115,6 +117,27 @@ class Scene:
 
 _NOT_NUMBERS = (bool, np.bool_, str, bytes)
 
+EGO_POSE_DOC = ("(x, y, yaw): the camera's position in metres and heading in radians in a fixed odometry frame "
+                "(REP 103: x forward, y left, yaw counter-clockwise seen from above; the camera looks along "
+                "(cos yaw, sin yaw))")
+
+
+def checked_ego_pose(values, where: str) -> tuple[float, float, float]:
+    """Return an ego pose (x, y, yaw) as floats or raise DataError naming ``where``: three finite numbers,
+    the position within MAX_GROUND_M."""
+    try:
+        if isinstance(values, (str, bytes, dict)) or len(values) != 3:
+            raise TypeError("not three numbers")
+        if any(isinstance(v, _NOT_NUMBERS) for v in values):
+            raise TypeError("not numbers")
+        x, y, yaw = (float(v) for v in values)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise DataError(f"{where}: ego pose must be {EGO_POSE_DOC}, got {excerpt(values)}") from exc
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)) or max(abs(x), abs(y)) >= MAX_GROUND_M:
+        raise DataError(f"{where}: ego pose {excerpt(values)} is not finite and sane "
+                        f"(position within {MAX_GROUND_M:g} m)")
+    return x, y, yaw
+
 
 def checked_box(values, where: str) -> tuple[float, float, float, float]:
     """Return (x, y, w, h) as floats or raise DataError naming ``where`` (file and record). Booleans are not
@@ -128,7 +151,7 @@ def checked_box(values, where: str) -> tuple[float, float, float, float]:
             if isinstance(v, _NOT_NUMBERS):
                 raise TypeError("not numbers")
         x, y, w, h = float(x), float(y), float(w), float(h)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:  # OverflowError: a JSON integer beyond a float
         raise DataError(f"{where}: box must be 4 numbers x, y, w, h, got {excerpt(values)}") from exc
     if not all(math.isfinite(v) for v in (x, y, w, h)):
         raise DataError(f"{where}: box has a non-finite coordinate: {excerpt(values)}")

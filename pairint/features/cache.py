@@ -26,7 +26,8 @@ CACHE_VERSION = 5  # bump when a feature definition changes outside the modules 
 # code rebuilds the cache instead of silently serving features of the old code.
 FEATURE_MODULES = {
     "stage1": ("pairint.data.pairs", "pairint.features.geometry", "pairint.features.motion",
-               "pairint.features.pair_features", "pairint.features.tables"),
+               "pairint.features.pair_features", "pairint.features.tables", "pairint.features.scale_free",
+               "pairint.features.ground_plane"),
     "stage2": ("pairint.data.pairs", "pairint.features.geometry", "pairint.features.motion",
                "pairint.features.pair_features", "pairint.features.flow", "pairint.features.tables",
                "pairint.features.person_motion", "pairint.features.ground_plane"),

@@ -163,6 +163,8 @@ class _FeaturesSection:
     # read by PersonMotionConfig and the table builders; declared so that their keys are checked too
     person_motion: PersonMotionConfig | None = None
     motion: str | None = setting(None, check=OneOf("auto", "flow", "track", "both"))
+    # Stage 2 columns left out of the vector by name (an ablation; Stage2Featurizer checks the names)
+    exclude: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)

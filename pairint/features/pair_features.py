@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from omegaconf import DictConfig
 
-from pairint.config import plain
+from pairint.config import ConfigError, plain
 from pairint.features.choices import resolved_auto
 from pairint.features.flow import FlowEstimator, FlowField, camera_motion
 from pairint.features.geometry import STAGE1_FEATURE_NAMES, STAGE2_BOX_FEATURE_NAMES, stage1_pair_features, stage2_box_features
@@ -233,6 +233,12 @@ def stage2_plan(features_cfg: DictConfig) -> tuple[bool, bool, bool]:
             want_motion and motion in ("track", "both"))
 
 
+# every column a Stage 2 vector can hold, whatever the feature set (features.exclude names some of them)
+STAGE2_COLUMN_NAMES: tuple[str, ...] = tuple(dict.fromkeys(
+    (*STAGE2_BOX_FEATURE_NAMES, *FEATURE_NAMES, *TRACK_FEATURE_NAMES, *PERSON_MOTION_FEATURE_NAMES,
+     GROUND_VALID_FEATURE, CAMERA_STILL_FEATURE, *LIMB_FEATURE_NAMES)))
+
+
 class Stage2Featurizer:
     """Stage 2 geometric-motion vector: box geometry (10-D positions 0, 1, 5, 6, 7), flow motion (2, 3, 4,
     8, 9; flow computed once per frame and shared by all its pairs), track motion, and (``person_motion.
@@ -262,11 +268,26 @@ class Stage2Featurizer:
                     self.names.append(CAMERA_STILL_FEATURE)
             if self.use_flow:
                 self.names += list(LIMB_FEATURE_NAMES)
+        # columns left out by name (features.exclude): computed as usual, dropped from what features() returns.
+        # A Stage 2 column this feature set does not compute is fine (no flow columns from box tracks alone)
+        exclude = list(plain(features_cfg).get("exclude") or ())
+        unknown = sorted(set(exclude) - set(STAGE2_COLUMN_NAMES))
+        if unknown:
+            raise ConfigError(f"features.exclude: {unknown} are not Stage 2 columns; they are: "
+                              f"{list(STAGE2_COLUMN_NAMES)}")
+        flags = sorted({GROUND_VALID_FEATURE, CAMERA_STILL_FEATURE} & set(exclude))
+        if flags:  # augment.ground_dropout finds the ground columns by this flag
+            raise ConfigError(f"features.exclude: {flags} are switched by features.person_motion.ground_check / "
+                              "camera_check, not excluded")
+        self._kept = (None if not exclude else
+                      np.asarray([i for i, n in enumerate(self.names) if n not in exclude], dtype=np.intp))
+        self.all_names = list(self.names)
+        self.names = [n for n in self.names if n not in exclude]
         # camera_still is measured on the frames' flow, also for a model without flow features (frames are then
         # optional: without them, or without a flow config, nothing says the camera moves and the column is 1)
-        self.camera_check = CAMERA_STILL_FEATURE in self.names and flow_cfg is not None
+        self.camera_check = CAMERA_STILL_FEATURE in self.all_names and flow_cfg is not None
         # the scene-wide flag columns named above, in their order (features() fills them from the tracker)
-        self._flags = [n for n in (GROUND_VALID_FEATURE, CAMERA_STILL_FEATURE) if n in self.names]
+        self._flags = [n for n in (GROUND_VALID_FEATURE, CAMERA_STILL_FEATURE) if n in self.all_names]
         self.needs_pixels = self.use_flow
         self.wants_pixels = self.use_flow or self.camera_check
         if self.wants_pixels:
@@ -288,9 +309,12 @@ class Stage2Featurizer:
         return self._prev_time is not None
 
     def update(self, time: float, ids: np.ndarray, boxes: np.ndarray, image: np.ndarray | None = None,
-               width: float | None = None, height: float | None = None, panoramic: bool = False) -> None:
+               width: float | None = None, height: float | None = None, panoramic: bool = False,
+               ego_pose=None) -> None:
         """One frame. ``width`` / ``height`` (the image size; default: the image's) and ``panoramic`` (a
-        360-degree cylindrical image) place the boxes on the ground plane for the person cues."""
+        360-degree cylindrical image) place the boxes on the ground plane for the person cues; ``ego_pose`` (the
+        camera's odometry pose, :data:`pairint.data.schema.EGO_POSE_DOC`; None: unknown) makes their ground
+        speed one over the ground where ``person_motion.odometry`` is on."""
         self._prev_grey, self._prev_time = self._grey, self._time
         # converted now, once: the grey is kept as the next frame's previous one, and a caller may reuse its
         # image buffer for the next frame
@@ -307,7 +331,8 @@ class Stage2Featurizer:
                 height, width = image.shape[:2]
             self._prev_heights = self.person.previous_heights(ids)
             self.person.update(time, ids, boxes, float(width), float(height),
-                               limb=np.full((len(np.asarray(ids).reshape(-1)), 2), np.nan), panoramic=panoramic)
+                               limb=np.full((len(np.asarray(ids).reshape(-1)), 2), np.nan), panoramic=panoramic,
+                               ego_pose=ego_pose)
             if self.camera_check:  # every frame with images, so training and streaming see the same window
                 field = self._frame_flow()
                 if field is not None:
@@ -346,4 +371,5 @@ class Stage2Featurizer:
                     self.person.set_limb(self._ids, limb)
                     self._limb_done = True
                 cols.append(symmetric_pair_terms(self.person.limb_cues(self._ids), ia, ib))
-        return np.hstack(cols).astype(np.float32) if cols else np.zeros((len(ia), 0), np.float32)
+        x = np.hstack(cols).astype(np.float32) if cols else np.zeros((len(ia), 0), np.float32)
+        return x if self._kept is None else x[:, self._kept]

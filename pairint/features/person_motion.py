@@ -6,7 +6,9 @@ inside its box is small, so box-centre velocity and mean flow read "standing". T
 * ``ground_speed_mps``: speed of the foot point on the ground plane, in m/s. Ground positions come from
   :class:`~pairint.features.ground_plane.GroundPlaneEstimator` (fitted online on the scene's own boxes,
   people assumed ``body_height_m`` tall), so one metre toward the camera counts as much as one metre
-  across it. Least-squares slope over the last ``window_s`` seconds of the track.
+  across it. Least-squares slope over the last ``window_s`` seconds of the track. With ``odometry`` and the
+  camera's pose per frame (``ego_pose``: a robot's odometry), positions are moved into the odometry frame
+  first, so a robot driving or turning past standing people does not see them walk.
 * ``looming_per_s`` and ``abs_looming_per_s``: d log(box height) / dt (1/s), > 0 approaching. Unit-free:
   the same for any image size, person scale or focal length.
 * ``limb_lower_hps`` / ``limb_upper_hps`` (needs frames): mean flow inside the lower / upper half of the box
@@ -84,6 +86,9 @@ class PersonMotionConfig:
     # speed. 1 without frames (nothing says the camera moves). Off in older checkpoints.
     camera_check: bool = False
     still_camera_hps: float = setting(0.02, check=Range(0, open_lo=True))
+    # ground positions moved into the odometry frame where frames carry the camera's pose (Frame.ego_pose):
+    # ground speed is then over the ground, not relative to a driving or turning robot. Off in older checkpoints
+    odometry: bool = False
 
     @classmethod
     def from_config(cls, cfg, where: str = "features") -> PersonMotionConfig:
@@ -196,8 +201,9 @@ class PersonMotionTracker:
     :meth:`track_cues` / :meth:`limb_cues` for the persons of that frame (in the order of its ids).
 
     Keeps each track's last ``window_s`` seconds of (time, foot centre u, foot row, box height, lower /
-    upper limb motion) and a per-scene :class:`GroundPlaneEstimator` (boxes fed every ``refit_s`` seconds
-    of scene time, so the robust fit runs about once a second, not every frame). Ground speeds are taken
+    upper limb motion, the camera's ego pose x, y, yaw or NaN) and a per-scene :class:`GroundPlaneEstimator`
+    (boxes fed every ``refit_s`` seconds of scene time, so the robust fit runs about once a second, not every
+    frame). Ground speeds are taken
     from the window's samples mapped with the current fit, so a fit that moves does not look like motion.
     """
 
@@ -228,9 +234,10 @@ class PersonMotionTracker:
         return out
 
     def update(self, time: float, ids, boxes, width: float, height: float, limb: np.ndarray | None = None,
-               panoramic: bool = False) -> None:
+               panoramic: bool = False, ego_pose=None) -> None:
         """One frame's boxes of tracks ``ids``; ``panoramic``: a 360-degree cylindrical image (the ground plane
-        then uses f = width / 2 pi and azimuths, not a pinhole camera)."""
+        then uses f = width / 2 pi and azimuths, not a pinhole camera); ``ego_pose``: the camera's (x, y, yaw)
+        on the ground from odometry (:data:`pairint.data.schema.EGO_POSE_DOC`), None where unknown."""
         time = float(time)
         if self._now is not None and time < self._now:
             raise ValueError(f"person motion: time went backwards ({time} < {self._now}); reset() for a new scene")
@@ -241,6 +248,12 @@ class PersonMotionTracker:
         if len(ids) != len(b):
             raise ValueError(f"person motion: {len(ids)} track ids for {len(b)} boxes")
         lm = np.zeros((len(b), 2)) if limb is None else np.asarray(limb, dtype=np.float64).reshape(len(b), 2)
+        try:
+            pose = (math.nan,) * 3 if ego_pose is None or not self.cfg.odometry else tuple(float(v) for v in ego_pose)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"person motion: ego_pose must be (x, y, yaw), got {ego_pose!r}") from exc
+        if len(pose) != 3:
+            raise ValueError(f"person motion: ego_pose must be (x, y, yaw), got {ego_pose!r}")
         if (float(width), float(height), bool(panoramic)) != self._size:
             self._size = (float(width), float(height), bool(panoramic))
             self._last_fit = None
@@ -257,7 +270,7 @@ class PersonMotionTracker:
             tr = self._tracks.setdefault(tid, deque())
             if tr and tr[-1][0] == time:
                 tr.pop()
-            tr.append((time, x + w / 2.0, y + h, h, lo, up))
+            tr.append((time, x + w / 2.0, y + h, h, lo, up, *pose))
             while tr and tr[0][0] < time - self.cfg.window_s - 1e-9:
                 tr.popleft()
         for tid in [t for t, tr in self._tracks.items() if tr[-1][0] < time - self.cfg.forget_s]:
@@ -288,10 +301,10 @@ class PersonMotionTracker:
         for tid, (lo, up) in zip(np.asarray(ids).reshape(-1).tolist(), lm.tolist()):
             tr = self._tracks.get(int(tid))
             if tr and tr[-1][0] == self._now:
-                tr[-1] = (*tr[-1][:4], lo, up)
+                tr[-1] = (*tr[-1][:4], lo, up, *tr[-1][6:])
 
     def _stacked_windows(self, ids):
-        """The windows of ``ids`` stacked: (S, 6) samples, (S,) person index of each, (N,) sample counts (0:
+        """The windows of ``ids`` stacked: (S, 9) samples, (S,) person index of each, (N,) sample counts (0:
         too little history)."""
         c = self.cfg
         ids = np.asarray(ids).reshape(-1).tolist()
@@ -303,7 +316,7 @@ class PersonMotionTracker:
                 continue
             samples.extend(tr)
             counts[k] = len(tr)
-        w = np.asarray(samples, dtype=np.float64).reshape(-1, 6)
+        w = np.asarray(samples, dtype=np.float64).reshape(-1, 9)
         return w, np.repeat(np.arange(len(ids)), counts), counts
 
     def track_cues(self, ids) -> np.ndarray:
@@ -318,6 +331,8 @@ class PersonMotionTracker:
         # boxes rebuilt from (u, foot row, height): ground_positions uses only those
         g = self.ground.ground_positions(np.stack([w[:, 1], w[:, 2] - w[:, 3], np.zeros(len(w)), w[:, 3]], axis=1))
         cnt = np.maximum(counts, 1)
+        if self.cfg.odometry:
+            g = self._over_the_ground(g, w[:, 6:9], pid, n)
 
         def centred(v):
             return v - (np.bincount(pid, weights=v, minlength=n) / cnt)[pid]
@@ -337,6 +352,24 @@ class PersonMotionTracker:
             out[:, 1:] = 0.0  # seen from above, box height is not the person's: its change is not looming
         lo, hi = c.clamp
         return np.clip(np.nan_to_num(out, nan=0.0, posinf=hi, neginf=lo), lo, hi)
+
+    def _over_the_ground(self, g: np.ndarray, pose: np.ndarray, pid: np.ndarray, n: int) -> np.ndarray:
+        """Ground positions (S, 2) in the camera's ground frame moved into the odometry frame with each sample's
+        camera pose (S, 3), for the persons all of whose window samples have one (the others keep the camera
+        frame: a window half in each would read a jump as speed)."""
+        known = np.isfinite(pose).all(axis=1)
+        whole = np.bincount(pid, weights=(~known).astype(np.float64), minlength=n) == 0
+        use = known & whole[pid]
+        if not use.any():
+            return g
+        if self._size is not None and self._size[2]:  # panorama: ground_positions gives (-forward, -right)
+            right, fwd = -g[:, 1], -g[:, 0]
+        else:
+            right, fwd = g[:, 0], g[:, 1]
+        c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        # REP 103: forward is (cos yaw, sin yaw), right is (sin yaw, -cos yaw)
+        world = np.stack([pose[:, 0] + fwd * c + right * s, pose[:, 1] + fwd * s - right * c], axis=1)
+        return np.where(use[:, None], world, g)
 
     def limb_cues(self, ids) -> np.ndarray:
         """(N, 3) lower / upper limb motion (h/s, mean over the window) and the lower half's periodicity."""

@@ -26,13 +26,18 @@ SCALE_FREE_FEATURE_NAMES: tuple[str, ...] = (
     "abs_log_height_ratio",       # |log(h_a / h_b)|: another depth-difference cue
     "v_overlap",                  # vertical intersection of the boxes / the smaller height
     "log_aspect",                 # mean of log(h / w) of the two boxes: the view (upright ~1, from overhead < 0)
+    "log_nn_ratio",               # log of the pair's distance over the larger of its two persons' nearest-neighbour
+                                  # distances (in mean box heights): 0 when one is the other's nearest neighbour,
+                                  # > 0 when both have someone closer; relative, so it adapts to the crowd's density.
+                                  # It reads every box of the frame: detections a tracker has not confirmed yet
+                                  # are not in the stream's frames but are in the labelled ones
     "velocity_diff_heights_per_s",  # |v_a - v_b| of the image velocities, in box heights per second
     "heading_alignment",          # cosine between the two motion directions; 0 when either is still
     "ground_distance_m",          # distance of the ground positions, metres
     "ground_velocity_diff_mps",   # |v_a - v_b| on the ground, m/s
     "time_close_s",               # seconds the two have stayed close (TimeClose), capped
 )
-BOX_FEATURES = SCALE_FREE_FEATURE_NAMES[:8]
+BOX_FEATURES = SCALE_FREE_FEATURE_NAMES[:9]
 # The box cues of checkpoints written before the log / aspect cues existed (features.box_columns unset).
 LEGACY_BOX_FEATURES = ("gap_over_height", "center_dist_over_height", "foot_diff_over_height",
                        "abs_log_height_ratio", "v_overlap")
@@ -71,6 +76,21 @@ def _horizontal_center_offset(cx_a, cx_b, width: float | None, panoramic: bool) 
             raise ValueError("a panoramic frame needs its width for the wrap-around distance")
         dx = np.minimum(dx, width - dx)
     return dx
+
+
+def _log_nn_ratio(boxes: np.ndarray, ia: np.ndarray, ib: np.ndarray, pair_dist: np.ndarray, width: float | None,
+                  panoramic: bool) -> np.ndarray:
+    """log((d_ab + f) / (max(nn_a, nn_b) + f)) with d in mean box heights and nn_x the distance from x to the
+    nearest other person of the frame (all N boxes, not only the pairs asked for); f = LOG_FLOOR."""
+    n = len(boxes)
+    if n < 2 or len(ia) == 0:
+        return np.zeros(len(ia))
+    cx, cy, h = boxes[:, 0] + boxes[:, 2] / 2, boxes[:, 1] + boxes[:, 3] / 2, boxes[:, 3]
+    dx = _horizontal_center_offset(cx[:, None], cx[None, :], width, panoramic)
+    d = np.hypot(dx, cy[:, None] - cy[None, :]) / ((h[:, None] + h[None, :]) / 2)
+    np.fill_diagonal(d, np.inf)
+    nn = d.min(axis=1)
+    return np.log(pair_dist + LOG_FLOOR) - np.log(np.maximum(nn[ia], nn[ib]) + LOG_FLOOR)
 
 
 def scale_free_pair_features(
@@ -121,6 +141,7 @@ def scale_free_pair_features(
         cols["abs_log_height_ratio"] = np.abs(np.log(ha / hb))
         cols["v_overlap"] = v_inter / np.minimum(ha, hb)
         cols["log_aspect"] = (np.log(ha / wa) + np.log(hb / wb)) / 2
+        cols["log_nn_ratio"] = _log_nn_ratio(boxes, ia, ib, dist / mean_h, width, panoramic)
     if velocities_hps is not None:
         vel = np.asarray(velocities_hps, dtype=np.float64)
         cols["velocity_diff_heights_per_s"] = np.linalg.norm(vel[ia] - vel[ib], axis=1)

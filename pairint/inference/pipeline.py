@@ -1,8 +1,8 @@
 """Zero-shot inference: trained Stage 1 / Stage 2 models on a live stream (robots) or a video file.
 
 :class:`Pipeline` is the streaming API. ``Pipeline.from_checkpoints(stage1, stage2)`` then, once per camera
-frame, ``pipeline.step(frame_bgr, boxes, track_ids=None, time=None)`` returns a :class:`FrameResult`: every
-pair's interaction probability, the groups (connected components of the pairs at or above the Stage 1
+frame, ``pipeline.step(frame_bgr, boxes, track_ids=None, time=None, ego_pose=None)`` returns a
+:class:`FrameResult`: every pair's interaction probability, the groups (connected components of the pairs at or above the Stage 1
 threshold) with ids that stay the same while their members stay together, and each grouped pair's
 interaction type from Stage 2. State is bounded: the featurizers keep a fixed-size track history and the
 previous frame only, the tracker and the group-id registry forget what they have not seen for a while.
@@ -26,7 +26,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import OneOf, Range, check_ranges, load_config, plain
 from pairint.data.grouping import groups_of_index_pairs, majority_type
-from pairint.data.schema import BOX_MARGIN, INTERACTION_TYPES, DataError, check_frame, invalid_policy
+from pairint.data.schema import BOX_MARGIN, INTERACTION_TYPES, DataError, check_frame, checked_ego_pose, invalid_policy
 from pairint.features.appearance import build_backbone, extract_person_features
 from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
 from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
@@ -274,13 +274,19 @@ class Pipeline:
         }
 
     # ------------------------------------------------------------------------------------------- step
-    def step(self, frame_bgr: np.ndarray, boxes, track_ids=None, time: float | None = None) -> FrameResult:
+    def step(self, frame_bgr: np.ndarray, boxes, track_ids=None, time: float | None = None,
+             ego_pose=None) -> FrameResult:
         """Process one frame: ``boxes`` (N, 4 x, y, w, h pixels) of the persons in ``frame_bgr``, with their
-        ``track_ids`` (None: track them here with the IoU tracker; only confirmed tracks are reported) and
-        ``time`` in seconds (None: frame count / ``fps``, or the wall clock when ``fps`` is not set)."""
+        ``track_ids`` (None: track them here with the IoU tracker; only confirmed tracks are reported),
+        ``time`` in seconds (None: frame count / ``fps``, or the wall clock when ``fps`` is not set) and, on a
+        robot, ``ego_pose``: the camera's pose from odometry (:data:`pairint.data.schema.EGO_POSE_DOC`), which
+        makes Stage 2's ground speeds speeds over the ground rather than relative to the moving robot (models
+        trained with ``features.person_motion.odometry``; None: the camera is taken to stand still)."""
         t_start = _time.perf_counter()
         timings: dict[str, float] = {}
         where = f"Pipeline.step frame {self._count}"
+        if ego_pose is not None:
+            ego_pose = checked_ego_pose(ego_pose, where)
         image = np.asarray(frame_bgr)
         if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
             raise ValueError(f"{where}: frame must be an HxWx3 uint8 BGR image, got {image.shape} {image.dtype}")
@@ -317,7 +323,7 @@ class Pipeline:
         group_ids = self.group_ids.assign(comps)
         timings["grouping"] = (_time.perf_counter() - t) * 1e3
 
-        type_prob = self._stage2(image, ids, boxes, ia, ib, together, now, height, timings)
+        type_prob = self._stage2(image, ids, boxes, ia, ib, together, now, height, timings, ego_pose)
         pairs = []
         for k in range(len(ia)):
             tp = type_prob.get(k)
@@ -419,7 +425,7 @@ class Pipeline:
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{where}: time must be a number of seconds, got {time!r}") from exc
 
-    def _stage2(self, image, ids, boxes, ia, ib, together, now, height, timings) -> dict[int, np.ndarray]:
+    def _stage2(self, image, ids, boxes, ia, ib, together, now, height, timings, ego_pose=None) -> dict[int, np.ndarray]:
         """Stage 2 type probabilities of the together-pairs, keyed by pair index (empty when Stage 2 is off
         or cannot run yet: flow features need a previous frame)."""
         f2 = self.stage2_featurizer
@@ -428,7 +434,7 @@ class Pipeline:
         t = _time.perf_counter()
         f2.update(now, ids, boxes, image if f2.wants_pixels else None,
                   width=float(self.cfg.get("image_width") or image.shape[1]), height=height,
-                  panoramic=bool(self.cfg.panoramic))
+                  panoramic=bool(self.cfg.panoramic), ego_pose=ego_pose)
         sel = np.flatnonzero(together)
         if len(sel) == 0 or (f2.use_flow and not f2.has_previous):
             timings["stage2_update"] = (_time.perf_counter() - t) * 1e3  # no features (and no flow) this frame

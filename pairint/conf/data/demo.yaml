@@ -9,6 +9,7 @@ images_dir: images/image_stitched
 image_width: 648    # fallback only: every generated scene's size and projection are in scene_info/<scene>.json
 image_height: 486
 scene_info_dir: scene_info
+odometry_dir: odometry   # the camera's pose per frame, as a robot's odometry gives it (the generator writes it)
 # frames (images) come with the boxes unless the (preset's) generator has render: false
 has_frames: ${oc.select:data.generator.presets.${data.generator.preset}.render,${data.generator.render}}
 panoramic: false    # fallback, see image_width

@@ -9,6 +9,8 @@ image_width: 3760
 image_height: 480
 has_frames: true   # frames (images or video) come with the boxes: optical flow is possible
 panoramic: true
+odometry_dir: null       # a folder of <scene>.json camera poses per frame ({"frames": {stem: [x, y, yaw]}},
+                         # REP 103), if you export the robot's odometry
 fps: 15.0
 frame_step: 1            # keep every n-th annotated frame
 filters:

@@ -4,6 +4,11 @@
 set: both                   # geometry [0,1,5,6,7] | motion [2,3,4,8,9] | both (all 10)
 eps: 1.0e-5                 # floor of denominators in pixels (box sizes, image height)
 clamp: [-10.0, 10.0]        # every feature is clipped to this range (as the reference)
+# Stage 2 columns left out by name (pairint.features.pair_features.STAGE2_COLUMN_NAMES; [] = all, the paper's
+# 10-D). vertical_dominance (mean |fy| / mean |fx|) says which way a person moves in the image, not whether:
+# a walker heading at a steep camera reads like noise on a standing person. Left out, walkers heading toward
+# or away from the camera are typed walking more often (demo val, 3 seeds; README, "The demo scenes")
+exclude: [vertical_dominance]
 vertical_dominance:
   eps: 0.02                 # h/s: floor of mean |fx| in mean|fy| / max(mean|fx|, eps), so a static box gives ~0
   max: 10.0
@@ -57,3 +62,5 @@ person_motion:              # per-person cues that see walking in every directio
                             # window_s above still_camera_hps), else 1 (also without frames or a background model);
                             # ground speed from a moving camera is relative to it. Off: it cost 2-3 points (README)
   still_camera_hps: 0.02    # image heights per second; on the demo scenes still cameras read <= 0.015, moving ones >= 0.04
+  odometry: true            # where frames carry the camera's pose (Frame.ego_pose: a robot's odometry, the demo's
+                            # odometry/<scene>.json), ground speed is over the ground, not relative to the moving camera

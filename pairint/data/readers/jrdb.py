@@ -29,7 +29,8 @@ from omegaconf import DictConfig
 
 from pairint.data.readers import register
 from pairint.data.readers._common import Skips, configured_fps, frame_step, inside_root, person_box, skip_invalid
-from pairint.data.schema import INTERACTION_TYPES, NO_TYPE, DataError, Frame, Person, Scene, excerpt, pair_key
+from pairint.data.schema import (INTERACTION_TYPES, NO_TYPE, DataError, Frame, Person, Scene, checked_ego_pose, excerpt,
+                                 pair_key)
 
 log = logging.getLogger(__name__)
 
@@ -121,6 +122,13 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
                  if cfg.get("has_frames", True) else None)
     size = _scene_size(Path(root), name, cfg)
     frames = [_frame(path, key, labels[key], cfg, fps, skips, image_dir, size) for key in keys]
+    poses = _scene_odometry(Path(root), name, cfg)
+    if poses is not None:
+        for key, frame in zip(keys, frames):
+            stem = Path(str(key)).stem
+            if stem not in poses["frames"]:
+                raise DataError(f"{poses['path']}: no pose for frame {stem} (label file {path})")
+            frame.ego_pose = poses["frames"][stem]
     skips.log(log)
     return Scene(name=name, frames=frames, fps=fps, source=path)
 
@@ -139,6 +147,30 @@ def _scene_size(root: Path, name: str, cfg: DictConfig) -> tuple[int, int, bool]
     except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as exc:
         raise DataError(f"{path}: expected an object with integer 'width', 'height' and boolean 'panoramic' "
                         f"({type(exc).__name__}: {exc})") from exc
+
+
+def _scene_odometry(root: Path, name: str, cfg: DictConfig) -> dict | None:
+    """The camera's pose per frame stem from ``<root>/<odometry_dir>/<scene>.json`` (``{"frames": {stem: [x, y,
+    yaw]}}``, :data:`~pairint.data.schema.EGO_POSE_DOC`; a pairint sidecar the demo generator writes, not part of
+    the JRDB labels) where data.odometry_dir is set and the file exists; None otherwise (no odometry: the
+    camera is taken to stand still)."""
+    odo_dir = cfg.get("odometry_dir")
+    if not odo_dir:
+        return None
+    path = inside_root(root, root / str(odo_dir) / f"{name}.json", f"jrdb: scene {excerpt(name)} odometry")
+    if not path.is_file():
+        log.warning("jrdb: scene %s: no odometry file %s: its camera is taken to stand still", name, path)
+        return None
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        raw = doc["frames"]
+        if not isinstance(raw, dict):
+            raise TypeError(f"'frames' is {type(raw).__name__}")
+    except (OSError, RecursionError, json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise DataError(f"{path}: expected an object with 'frames': {{frame stem: [x, y, yaw]}} "
+                        f"({type(exc).__name__}: {excerpt(str(exc), 200)})") from exc
+    poses = {str(k): checked_ego_pose(v, f"{path}: frame {excerpt(k, 40)}") for k, v in raw.items()}
+    return {"path": path, "frames": poses}
 
 
 def _frame_number(key, path: Path) -> int:

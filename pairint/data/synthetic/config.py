@@ -15,9 +15,9 @@ from pairint.config import ConfigError, Range, build_section, setting
 from pairint.data.schema import INTERACTION_TYPES, DataError
 
 # Bump when the output of the same config changes, so ensure_demo_scenes regenerates old folders.
-GENERATOR_VERSION = "6"  # 3: annotation noise on the labelled boxes (box_noise); 4: noisy boxes kept inside the image;
+GENERATOR_VERSION = "7"  # 3: annotation noise on the labelled boxes (box_noise); 4: noisy boxes kept inside the image;
 # 5: a ceiling-camera profile (fixed_overhead), 36 scenes by default; 6: walking groups from a stroll
-# (group_walking_speed_mps)
+# (group_walking_speed_mps); 7: the camera's odometry per frame (odometry/<scene>.json; same scenes and images)
 MARKER = ".complete"
 LABELS_DIR = Path("labels/labels_2d_activity_social_stitched")
 IMAGES_DIR = Path("images/image_stitched")
@@ -27,6 +27,7 @@ OCCLUSION_NAMES = ("Fully_visible", "Mostly_visible", "Severely_occluded", "Full
 
 TRUTH_DIR = Path("truth")  # per-scene ground truth sidecars (metres, seconds): not part of the JRDB format
 SCENE_INFO_DIR = Path("scene_info")  # per-scene image size and projection, read by the JRDB reader
+ODOMETRY_DIR = Path("odometry")  # per-scene camera pose per frame (a robot's odometry), read by the JRDB reader
 SINGLE_KINDS = ("passer", "parallel", "loner", "bench_stranger", "radial", "slow", "stop_go")
 EGO_KINDS = ("pan", "forward", "wobble")
 MOVING_MPS = 0.2  # a walker slower than this (a stop-and-go walker pausing) counts as standing in that frame

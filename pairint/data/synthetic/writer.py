@@ -19,8 +19,8 @@ import cv2
 import numpy as np
 
 from pairint.data.schema import INTERACTION_TYPES, DataError
-from pairint.data.synthetic.config import (GENERATOR_VERSION, IMAGES_DIR, LABELS_DIR, MARKER, SCENE_INFO_DIR,
-                                           TOGETHER, TRUTH_DIR, _params, config_hash)
+from pairint.data.synthetic.config import (GENERATOR_VERSION, IMAGES_DIR, LABELS_DIR, MARKER, ODOMETRY_DIR,
+                                           SCENE_INFO_DIR, TOGETHER, TRUTH_DIR, _params, config_hash)
 from pairint.data.synthetic.labels import scene_labels
 from pairint.data.synthetic.motion import simulate_scene
 from pairint.data.synthetic.render import _pixel_grid, _scene_assets, render_frame, scene_background
@@ -68,6 +68,17 @@ def scene_truth(sim) -> dict:
             "frames": frames}
 
 
+def scene_odometry(sim) -> dict:
+    """What a robot's odometry says per frame: the camera's ground pose (x, y, yaw) in the REP 103 convention of
+    :data:`pairint.data.schema.EGO_POSE_DOC` (x forward, y left, yaw counter-clockwise), from the generator's
+    world (X right, Z forward at the start, yaw turning toward +X): x = Z, y = -X, yaw = -yaw. A still camera
+    keeps one pose; wobble's small yaw swing is in it, its pitch and roll are not (odometry is planar)."""
+    cam = sim.camera
+    return {"convention": "x forward, y left (metres), yaw counter-clockwise (radians), REP 103",
+            "frames": {stem: [round(float(cam.C[k, 2]), 5), round(-float(cam.C[k, 0]), 5), round(-float(cam.yaw[k]), 6)]
+                       for k, stem in enumerate(sim.stems)}}
+
+
 def _write_scene(p: dict, index: int, root: str) -> str:
     sim = simulate_scene(p, index)
     root_p = Path(root)
@@ -89,6 +100,8 @@ def _write_scene(p: dict, index: int, root: str) -> str:
     info = {"width": cam.width, "height": cam.height, "panoramic": cam.panoramic, "images": bool(p["render"])}
     atomic_write_text(root_p / SCENE_INFO_DIR / f"{sim.name}.json", json.dumps(info, sort_keys=True) + "\n")
     atomic_write_text(root_p / TRUTH_DIR / f"{sim.name}.json", json.dumps(scene_truth(sim), separators=(",", ":")) + "\n")
+    atomic_write_text(root_p / ODOMETRY_DIR / f"{sim.name}.json",
+                      json.dumps(scene_odometry(sim), separators=(",", ":")) + "\n")
     # labels last and atomically: a scene's JSON exists only once its images do; key order is kept
     # (type key first in inter_labels), hence no sort_keys
     atomic_write_text(root_p / LABELS_DIR / f"{sim.name}.json",
@@ -109,7 +122,7 @@ def generate_demo_scenes(gen_cfg, root: Path, progress: bool = False, label: str
     p = _params(gen_cfg)
     root = Path(root)
     (root / LABELS_DIR).mkdir(parents=True, exist_ok=True)
-    for sub in (IMAGES_DIR, SCENE_INFO_DIR, TRUTH_DIR) if p["render"] else (SCENE_INFO_DIR, TRUTH_DIR):
+    for sub in (IMAGES_DIR, SCENE_INFO_DIR, TRUTH_DIR, ODOMETRY_DIR)[0 if p["render"] else 1:]:
         (root / sub).mkdir(parents=True, exist_ok=True)
     indices = list(range(int(p["n_scenes"])))
     workers = max(1, min(int(p["workers"]), len(indices) // 2))  # a process per scene only pays off for many
@@ -161,7 +174,8 @@ def _is_replaceable(root: Path) -> bool:
         return False
     if (root / MARKER).exists():
         return True
-    return {c.name for c in root.iterdir()} <= {"labels", "images", str(SCENE_INFO_DIR), str(TRUTH_DIR)}
+    ours = {"labels", "images", str(SCENE_INFO_DIR), str(TRUTH_DIR), str(ODOMETRY_DIR)}
+    return {c.name for c in root.iterdir()} <= ours
 
 
 def _read_marker(root: Path) -> dict | None:
