@@ -94,6 +94,20 @@ def test_jrdb_bad_odometry_names_the_file_and_frame(tmp_path, odometry, reason):
         read(cfg)
 
 
+def test_every_readers_ego_pose_is_checked():
+    # validate_scene (every registered reader's scenes pass it) refuses a bad pose whatever the reader
+    from pairint.data.schema import Person, validate_scene
+
+    def scene(pose):
+        frame = Frame(index=3, time=0.0, width=100, height=80, persons=[Person(1, (10.0, 10.0, 20.0, 40.0))],
+                      ego_pose=pose)
+        return Scene(name="s", frames=[frame], fps=10.0, source=Path("my/odometry.csv"))
+
+    assert validate_scene(scene([1, 2, 0.5])).frames[0].ego_pose == (1.0, 2.0, 0.5)
+    with raises_naming("my/odometry.csv: frame 3", "ego pose", "not finite"):
+        validate_scene(scene((0.0, float("inf"), 0.0)))
+
+
 def test_jrdb_odometry_is_read_per_frame_and_optional(tmp_path):
     cfg, _ = jrdb_file(tmp_path, one_person([10, 10, 20, 50]))
     assert read(cfg)[0].frames[0].ego_pose is None  # no odometry_dir

@@ -14,6 +14,7 @@ from omegaconf import OmegaConf
 from pairint.features.flow import dense_flow
 from pairint.features.geometry import stage1_pair_features, stage2_box_features
 from pairint.features.motion import (
+    FEATURE_NAMES,
     TRACK_FEATURE_NAMES,
     Stage2FeatureConfig,
     TrackHistory,
@@ -129,12 +130,14 @@ def test_stage2_featurizer_converts_each_frame_once_shares_its_flow_and_survives
     assert len(conversions) == 3  # frames 0, 1, 2 once each: frame 1 is not converted again as the previous one
     assert len(calls) == 2  # one flow per frame, whichever pairs ask
     motion_cfg = Stage2FeatureConfig.from_config({**OmegaConf.to_container(motion_cfg), "set": "both"})
+    kept = [i for i in feat.flow_cols if FEATURE_NAMES[i] in feat.names]  # the flow columns features.exclude keeps
+    assert feat.names == [FEATURE_NAMES[i] for i in kept]
     expected = pair_motion_features(dense_flow(frames[1], frames[2], flow_cfg, boxes=boxes), boxes,
                                     np.array([0, 0, 1]), np.array([1, 2, 2]), 0.1, 72.0, motion_cfg)
-    np.testing.assert_allclose(np.vstack([first, rest]), expected[:, feat.flow_cols], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(np.vstack([first, rest]), expected[:, kept], rtol=1e-6, atol=1e-6)
     expected_01 = pair_motion_features(dense_flow(frames[0], frames[1], flow_cfg, boxes=boxes), boxes,
                                        np.array([0]), np.array([1]), 0.1, 72.0, motion_cfg)
-    np.testing.assert_allclose(from_buffer, expected_01[:, feat.flow_cols], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(from_buffer, expected_01[:, kept], rtol=1e-6, atol=1e-6)
     assert np.abs(from_buffer).sum() > 0
 
 

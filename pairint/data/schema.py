@@ -326,6 +326,8 @@ def validate_scene(scene: Scene, *, invalid: str = "error", box_margin: float = 
                                prev_time=prev_time, box_margin=box_margin, invalid=invalid, skips=sink)
         if keep is None:
             continue
+        if frame.ego_pose is not None:  # a reader's odometry, whatever its source format
+            frame.ego_pose = checked_ego_pose(frame.ego_pose, fwhere)
         if not keep.all():
             frame.persons = [p for p, k in zip(frame.persons, keep) if k]
             ids = {p.track_id for p in frame.persons}
