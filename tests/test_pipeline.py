@@ -4,6 +4,7 @@ and the HOG detector (PETS 2009 when ../shared/data is there)."""
 from __future__ import annotations
 
 import json
+import re
 import os
 import tracemalloc
 from pathlib import Path
@@ -403,6 +404,26 @@ def test_infer_reports_bad_inputs(models, tmp_path):
         mot.write_text("1,1,0,0,5,5\n")
         infer_command(load_config("infer", [f"input={tmp_path / 'frames'}", f"boxes={mot}", f"stage1={s1}",
                                             f"out={tmp_path / 'o'}"]))
+
+
+def test_infer_passes_each_frames_odometry_and_names_a_missing_one(models, tmp_path, monkeypatch):
+    (tmp_path / "frames").mkdir()
+    for k in range(3):
+        cv2.imwrite(str(tmp_path / "frames" / f"{k}.png"), np.zeros((60, 80, 3), np.uint8))
+    mot = tmp_path / "b.txt"
+    mot.write_text("".join(f"{k + 1},{t},{10 + 30 * t},10,12,30,1\n" for k in range(3) for t in (0, 1)))
+    odo = tmp_path / "odo.json"
+    odo.write_text(json.dumps({"frames": {str(k): [0.5 * k, 0.0, 0.1 * k] for k in range(3)}}))
+    seen = []
+    step = Pipeline.step
+    monkeypatch.setattr(Pipeline, "step", lambda self, *a, **kw: seen.append(kw.get("ego_pose")) or step(self, *a, **kw))
+    common = [f"input={tmp_path / 'frames'}", f"boxes={mot}", f"stage1={models[0]}", f"stage2={models[1]}", "fps=5",
+              "write_video=false", "progress=false"]
+    infer_command(load_config("infer", [*common, f"odometry={odo}", f"out={tmp_path / 'o'}"]))
+    assert seen == [(0.0, 0.0, 0.0), (0.5, 0.0, 0.1), (1.0, 0.0, 0.2)]
+    odo.write_text(json.dumps({"frames": {"0": [0, 0, 0], "2": [1, 0, 0]}}))
+    with pytest.raises(DataError, match=rf"odometry={re.escape(str(odo))}: no pose for frame 1"):
+        infer_command(load_config("infer", [*common, f"odometry={odo}", f"out={tmp_path / 'o2'}"]))
 
 
 # ------------------------------------------------------------------------------------- PETS 2009 (real)

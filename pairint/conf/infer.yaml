@@ -9,6 +9,9 @@ defaults:
 
 input: null                 # a video file or a folder of numbered images
 boxes: null                 # person boxes with track ids: CVML .xml or MOT .txt (frame,id,x,y,w,h,...)
+odometry: null              # a robot's camera poses: {"frames": {"<0-based frame position>": [x, y, yaw]}} (REP 103:
+                            # metres, x forward, y left, yaw counter-clockwise); every processed frame needs one.
+                            # null: the camera is taken to stand still
 boxes_min_confidence: null  # MOT rows with a lower conf are dropped (a det.txt's detector threshold); null:
                             # conf/data/mot.yaml's min_confidence
 out: runs/infer

@@ -7,6 +7,7 @@ which dataset a scene came from: camera size, panorama flag and timing all live 
 
 from __future__ import annotations
 
+import json
 import math
 import reprlib
 from dataclasses import dataclass, field
@@ -137,6 +138,20 @@ def checked_ego_pose(values, where: str) -> tuple[float, float, float]:
         raise DataError(f"{where}: ego pose {excerpt(values)} is not finite and sane "
                         f"(position within {MAX_GROUND_M:g} m)")
     return x, y, yaw
+
+
+def read_ego_poses(path: Path) -> dict[str, tuple[float, float, float]]:
+    """Camera poses per frame key from a pairint odometry file, ``{"frames": {key: [x, y, yaw]}}``
+    (:data:`EGO_POSE_DOC`): the demo's ``odometry/<scene>.json`` (keys: frame stems) or ``pairint infer
+    odometry=FILE`` (keys: 0-based frame positions). A DataError naming the file and the record otherwise."""
+    try:
+        raw = json.loads(Path(path).read_text(encoding="utf-8"))["frames"]
+        if not isinstance(raw, dict):
+            raise TypeError(f"'frames' is {type(raw).__name__}")
+    except (OSError, RecursionError, json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise DataError(f"{path}: expected an object with 'frames': {{frame: [x, y, yaw]}} "
+                        f"({type(exc).__name__}: {excerpt(str(exc), 200)})") from exc
+    return {str(k): checked_ego_pose(v, f"{path}: frame {excerpt(k, 40)}") for k, v in raw.items()}
 
 
 def checked_box(values, where: str) -> tuple[float, float, float, float]:

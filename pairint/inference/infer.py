@@ -17,7 +17,7 @@ import torch
 from omegaconf import DictConfig
 
 from pairint.config import OneOf, Range, check_ranges
-from pairint.data.schema import DataError
+from pairint.data.schema import DataError, read_ego_poses
 from pairint.inference.pipeline import PIPELINE_RANGES, Pipeline, pipeline_config
 from pairint.inference.recording import Interrupted, SegmentedVideoWriter, StopSignals
 from pairint.inference.sources import input_frames, read_box_file
@@ -83,6 +83,7 @@ def infer_command(cfg: DictConfig) -> dict:
             source = f"file:{cfg.boxes}"
         else:
             raise ValueError("pairint infer needs boxes=FILE (CVML .xml / MOT .txt) or detector=hog|yolo")
+        poses = read_ego_poses(Path(cfg.odometry)) if cfg.get("odometry") else None
         fps = float(cfg.fps or data_fps or info["fps"] or 0)
         if not fps > 0:
             raise ValueError(f"input={cfg.input}: cannot tell the frame rate; set fps=...")
@@ -130,7 +131,13 @@ def infer_command(cfg: DictConfig) -> dict:
                         ids, boxes = box_frames.get(pos, (np.zeros(0, np.int64), np.zeros((0, 4))))
                         ids = None if retrack else ids
                     det_ms = (_time.perf_counter() - t_det) * 1e3
-                    result = pipeline.step(image, boxes, ids, time=pos / fps)
+                    pose = None
+                    if poses is not None:
+                        pose = poses.get(str(pos))
+                        if pose is None:
+                            raise DataError(f"odometry={cfg.odometry}: no pose for frame {pos} (0-based position in "
+                                            f"input={cfg.input})")
+                    result = pipeline.step(image, boxes, ids, time=pos / fps, ego_pose=pose)
                     result.index = pos  # the frame's position in the input (0-based), not the step count
                     if detector is not None:
                         result.timings["detection"] = det_ms

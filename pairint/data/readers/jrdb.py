@@ -29,8 +29,8 @@ from omegaconf import DictConfig
 
 from pairint.data.readers import register
 from pairint.data.readers._common import Skips, configured_fps, frame_step, inside_root, person_box, skip_invalid
-from pairint.data.schema import (INTERACTION_TYPES, NO_TYPE, DataError, Frame, Person, Scene, checked_ego_pose, excerpt,
-                                 pair_key)
+from pairint.data.schema import (INTERACTION_TYPES, NO_TYPE, DataError, Frame, Person, Scene, excerpt, pair_key,
+                                 read_ego_poses)
 
 log = logging.getLogger(__name__)
 
@@ -161,16 +161,7 @@ def _scene_odometry(root: Path, name: str, cfg: DictConfig) -> dict | None:
     if not path.is_file():
         log.warning("jrdb: scene %s: no odometry file %s: its camera is taken to stand still", name, path)
         return None
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-        raw = doc["frames"]
-        if not isinstance(raw, dict):
-            raise TypeError(f"'frames' is {type(raw).__name__}")
-    except (OSError, RecursionError, json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as exc:
-        raise DataError(f"{path}: expected an object with 'frames': {{frame stem: [x, y, yaw]}} "
-                        f"({type(exc).__name__}: {excerpt(str(exc), 200)})") from exc
-    poses = {str(k): checked_ego_pose(v, f"{path}: frame {excerpt(k, 40)}") for k, v in raw.items()}
-    return {"path": path, "frames": poses}
+    return {"path": path, "frames": read_ego_poses(path)}
 
 
 def _frame_number(key, path: Path) -> int:
