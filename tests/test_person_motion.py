@@ -272,14 +272,19 @@ def test_centred_smoothing_uses_future_frames_and_the_causal_one_does_not():
     np.testing.assert_array_equal(centered_pair_smoothing(z, t, z, z + 1, v, 0.0), v)
 
 
-def _panorama_frames(width=3760, height=480, cam_h=1.1, body=1.7, fps=10, n=11):
-    """A 360-degree cylindrical camera (f = width / 2 pi): standers around it at several distances and one
-    walker heading straight away from it at 1.2 m/s (id 1)."""
-    f, cy = width / (2 * np.pi), height / 2.0
+def _panorama_box(rho, phi, width, height, cam_h, body):
+    """The box of a person ``rho`` metres from a 360-degree cylindrical camera (f = width / 2 pi) ``cam_h`` up,
+    at image azimuth ``phi`` (column u = width * phi / 2 pi)."""
+    f = width / (2 * np.pi)
+    hb = f * body / rho
+    return [width * phi / (2 * np.pi) - 0.2 * hb, height / 2.0 + f * cam_h / rho - hb, 0.4 * hb, hb]
 
+
+def _panorama_frames(width=3760, height=480, cam_h=1.1, body=1.7, fps=10, n=11):
+    """A 360-degree cylindrical camera: standers around it at several distances and one walker heading
+    straight away from it at 1.2 m/s (id 1)."""
     def box(rho, phi):
-        hb = f * body / rho
-        return [width * phi / (2 * np.pi) - 0.2 * hb, cy + f * cam_h / rho - hb, 0.4 * hb, hb]
+        return _panorama_box(rho, phi, width, height, cam_h, body)
 
     standers = [(r, p) for r in (2.0, 3.0, 4.5, 6.0) for p in (1.0, 2.5, 4.0)]
     frames = []
@@ -366,7 +371,6 @@ def test_a_scene_has_pixels_only_when_every_frame_can_be_read(tmp_path):
 def _moving_panorama_frames(width=3760, height=480, cam_h=1.1, body=1.7, fps=10, n=11, v=0.8, w=0.3):
     """Standers at fixed ground points around a 360-degree camera that drives forward at ``v`` m/s while turning
     at ``w`` rad/s, and the camera's odometry pose per frame (REP 103: x forward, y left, yaw counter-clockwise)."""
-    f, cy = width / (2 * np.pi), height / 2.0
     standers = [(3.0 * np.cos(a), 3.0 * np.sin(a)) for a in np.linspace(0.3, 5.9, 8)] + [(6.0, 2.0), (-4.0, -3.0)]
     frames = []
     for k in range(n):
@@ -377,9 +381,7 @@ def _moving_panorama_frames(width=3760, height=480, cam_h=1.1, body=1.7, fps=10,
             dx, dy = px - pose[0], py - pose[1]
             fwd = dx * np.cos(pose[2]) + dy * np.sin(pose[2])
             right = dx * np.sin(pose[2]) - dy * np.cos(pose[2])
-            rho, phi = np.hypot(dx, dy), np.arctan2(right, fwd) + np.pi  # image column u = width * phi / 2 pi
-            hb = f * body / rho
-            boxes.append([width * phi / (2 * np.pi) - 0.2 * hb, cy + f * cam_h / rho - hb, 0.4 * hb, hb])
+            boxes.append(_panorama_box(np.hypot(dx, dy), np.arctan2(right, fwd) + np.pi, width, height, cam_h, body))
         frames.append((t, np.arange(1, len(boxes) + 1), np.asarray(boxes), pose))
     return frames, width, height
 
