@@ -189,7 +189,7 @@ models:
     group_f1: 0.8471
     calibration_error: 0.0113
   split: demo:test
-  mlflow_run: 3c69833e433742e3bb5cc6d5e859c190
+  mlflow_run: cda7cd292bec48aca1cfc9989dcbfe76
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -207,7 +207,7 @@ models:
     group_f1: 0.7747
     calibration_error: 0.0527
   split: caviar:all
-  mlflow_run: 3c69833e433742e3bb5cc6d5e859c190
+  mlflow_run: cda7cd292bec48aca1cfc9989dcbfe76
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -217,15 +217,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.5237
-    pair_recall: 0.8382
-    pair_f1: 0.6446
-    pair_ap: 0.6608
-    membership_accuracy: 0.6262
-    group_f1: 0.6587
-    calibration_error: 0.1379
+    pair_precision: 0.5508
+    pair_recall: 0.8281
+    pair_f1: 0.6616
+    pair_ap: 0.6884
+    membership_accuracy: 0.622
+    group_f1: 0.6483
+    calibration_error: 0.1265
   split: demo:all
-  mlflow_run: 0b0cf4fec7174eea85b4a2c7afbe3009
+  mlflow_run: 84068a76682b4c7bacdb5bf625e26249
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -243,7 +243,7 @@ models:
     group_f1: 0.8762
     calibration_error: 0.0133
   split: caviar:val
-  mlflow_run: 0b0cf4fec7174eea85b4a2c7afbe3009
+  mlflow_run: 84068a76682b4c7bacdb5bf625e26249
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -253,15 +253,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.7931
-    pair_recall: 0.7012
-    pair_f1: 0.7443
-    pair_ap: 0.8132
-    membership_accuracy: 0.8133
-    group_f1: 0.8392
-    calibration_error: 0.0137
+    pair_precision: 0.7885
+    pair_recall: 0.7113
+    pair_f1: 0.7479
+    pair_ap: 0.8183
+    membership_accuracy: 0.8162
+    group_f1: 0.8645
+    calibration_error: 0.0107
   split: demo:all
-  mlflow_run: d1471a57dd514cc6937f4be02ebed60d
+  mlflow_run: 6d7cb6b107814eb0a1dcc26d8d832bac
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -279,7 +279,7 @@ models:
     group_f1: 0.8436
     calibration_error: 0.0217
   split: caviar:all
-  mlflow_run: d1471a57dd514cc6937f4be02ebed60d
+  mlflow_run: 6d7cb6b107814eb0a1dcc26d8d832bac
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -289,11 +289,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.5593
-    mpca: 0.5423
-    macro_f1: 0.5366
+    accuracy: 0.5919
+    mpca: 0.5456
+    macro_f1: 0.5365
   split: demo:test
-  mlflow_run: d7cfc12aac71464ab3e5e56bb0f491c6
+  mlflow_run: f06997dadbea48afa42a25898120f92a
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -303,11 +303,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.8433
-    mpca: 0.5533
-    macro_f1: 0.565
+    accuracy: 0.8314
+    mpca: 0.5412
+    macro_f1: 0.5519
   split: caviar:all
-  mlflow_run: d7cfc12aac71464ab3e5e56bb0f491c6
+  mlflow_run: f06997dadbea48afa42a25898120f92a
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -317,11 +317,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.5927
-    mpca: 0.4897
-    macro_f1: 0.4358
+    accuracy: 0.5516
+    mpca: 0.4788
+    macro_f1: 0.4159
   split: demo:all
-  mlflow_run: 9ea9ed4fa2934a07bac1ca357858c8e2
+  mlflow_run: 171c451859cd4ebf94debde53b0a6406
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -335,7 +335,7 @@ models:
     mpca: 0.9674
     macro_f1: 0.9451
   split: caviar:val
-  mlflow_run: 9ea9ed4fa2934a07bac1ca357858c8e2
+  mlflow_run: 171c451859cd4ebf94debde53b0a6406
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -345,11 +345,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.6495
-    mpca: 0.6347
-    macro_f1: 0.6298
+    accuracy: 0.6097
+    mpca: 0.6016
+    macro_f1: 0.5862
   split: demo:all
-  mlflow_run: c0a381e2b340403d8c884a8df998eb77
+  mlflow_run: ad1c9bd5e5a64c85a4f2fa70f3e4722d
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -359,11 +359,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.774
-    mpca: 0.4951
-    macro_f1: 0.5295
+    accuracy: 0.8656
+    mpca: 0.5676
+    macro_f1: 0.5722
   split: caviar:all
-  mlflow_run: c0a381e2b340403d8c884a8df998eb77
+  mlflow_run: ad1c9bd5e5a64c85a4f2fa70f3e4722d
   command: pairint transfer stage2
   fps: null
   notes: ''

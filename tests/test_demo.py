@@ -68,9 +68,10 @@ def listed_pairs(doc: dict) -> dict[str, dict[tuple[int, int], set[str]]]:
 
 @pytest.fixture(scope="module")
 def default_sims():
-    """Every scene of the default config, simulated (labels only, no pixels)."""
+    """The first 36 scenes of the default config (val, test and Stage 1's training scenes among them; all 108
+    would triple these tests' time for the same per-scene checks), simulated (labels only, no pixels)."""
     g = data_cfg().generator
-    return [synthetic.simulate_scene(g, i) for i in range(int(g.n_scenes))]
+    return [synthetic.simulate_scene(g, i) for i in range(min(36, int(g.n_scenes)))]
 
 
 @pytest.fixture(scope="module")

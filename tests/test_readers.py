@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from pairint.data.readers import get_reader, load_scenes
+from pairint.data.readers import get_reader, load_scenes, split_scene_names
 from pairint.data.readers.jrdb import pair_type
 from pairint.data.readers.social_cad import sequence_number
 from pairint.data.schema import NO_TYPE, DataError
@@ -157,6 +157,24 @@ def test_jrdb_image_path_is_set_and_read(tmp_path):
 def test_jrdb_named_scenes_only():
     scenes = read(data_cfg("jrdb", FIXTURES / "jrdb"), [HALL])
     assert [s.name for s in scenes] == [HALL]
+
+
+def test_a_rest_split_holds_the_scenes_no_other_split_lists():
+    cfg = data_cfg("jrdb", FIXTURES / "jrdb", splits={"train": "rest", "val": [HALL]})
+    assert split_scene_names(cfg, "val") == [HALL]
+    assert split_scene_names(cfg, "train") == [CAFE]
+    assert [s.name for s in load_scenes(cfg, "train")] == [CAFE]
+
+
+@pytest.mark.parametrize("splits, message", [
+    ({"train": "rest", "val": "rest"}, "only one split can be 'rest'"),
+    ({"train": "the others", "val": [HALL]}, "data.splits.train must list scene names or be 'rest'"),
+    ({"train": "rest", "val": [HALL, CAFE]}, "data.splits.train=rest is empty"),
+])
+def test_a_bad_rest_split_is_a_data_error_naming_the_key(splits, message):
+    cfg = data_cfg("jrdb", FIXTURES / "jrdb", splits=splits)
+    with pytest.raises(DataError, match=message):
+        split_scene_names(cfg, "train")
 
 
 def test_demo_config_keys_work_with_the_jrdb_reader():

@@ -11,6 +11,7 @@ from omegaconf import OmegaConf
 from pairint.cli import main
 from pairint.config import load_config
 from pairint.data.readers import load_scenes, split_scene_names
+from pairint.data.schema import DataError
 from pairint.features.pair_features import STAGE1_FEATURE_SETS, Stage1Featurizer
 from pairint.models.calibration import Calibration
 from pairint.models.checkpoints import load_stage1
@@ -100,6 +101,34 @@ def test_mix_reads_every_component_with_prefixed_names(tiny_demo):
     assert [s.name for s in scenes] == ["demo/demo_000", "caviar/meet"]
     assert scenes[1].frames[0].width == 384  # the CAVIAR component keeps its own camera
     assert scenes[0].frames[0].width == demo.generator.width
+
+
+def test_stage1_takes_the_first_stage1_train_scenes_of_each_dataset(tiny_demo):
+    demo = load_config("stage1", tiny_demo).data
+    assert demo.stage1_train_scenes == 24 and split_scene_names(demo, "stage1_train") == ["demo_000"]
+    cfg = load_config("stage1", ["data=mix"])
+    cfg.data.components.demo = {"weight": 1.0, "root": demo.root, "generator": demo.generator, "stage1_train_scenes": 1,
+                                "splits": {"train": ["demo_000", "demo_002"], "val": ["demo_001"]}}
+    cfg.data.components.caviar = {"weight": 1.0, "root": str(CAVIAR_FIXTURE),
+                                  "splits": {"train": ["meet"], "val": ["alone"]}}
+    assert split_scene_names(cfg.data, "train") == ["demo/demo_000", "demo/demo_002", "caviar/meet"]
+    assert split_scene_names(cfg.data, "stage1_train") == ["demo/demo_000", "caviar/meet"]
+    cfg.data.splits = {"train": ["demo/demo_002"], "val": ["demo/demo_001"]}  # set on the mix itself, as a fold
+    assert split_scene_names(cfg.data, "stage1_train") == ["demo/demo_002"]
+    cfg.data.components.demo.stage1_train_scenes = 0
+    cfg.data.splits = {}
+    with pytest.raises(DataError, match="data.stage1_train_scenes must be a positive integer"):
+        split_scene_names(cfg.data, "stage1_train")
+
+
+def test_stage1_training_reads_its_own_training_split(tiny_demo, tmp_path, monkeypatch):
+    import pairint.tasks.stage1 as task
+
+    asked = []
+    real = task.stage1_table
+    monkeypatch.setattr(task, "stage1_table", lambda cfg, split: asked.append(split) or real(cfg, split))
+    task.train_stage1(load_config("stage1", [*tiny_demo, *fast_training(tmp_path), "mlflow.enabled=false"]))
+    assert asked[:2] == ["stage1_train", "val"]
 
 
 def test_weighted_sampler_gives_each_dataset_its_share():

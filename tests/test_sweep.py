@@ -118,7 +118,7 @@ def test_stage1_sweep_tracks_trials_writes_best_config_and_resumes(tiny_demo, tm
             assert OmegaConf.select(cfg, key) == value, key
     # one feature cache for all trials: built during trial 0, only read after
     tables = sorted((tmp_path / "cache").rglob("*.npz"))
-    assert {p.name for p in tables} == {"train.0of1.npz", "val.0of1.npz"}
+    assert {p.name for p in tables} == {"stage1_train.0of1.npz", "val.0of1.npz"}  # Stage 1 reads its own training split
     first_done = (out / "trial_0" / "metrics.json").stat().st_mtime_ns
     assert all(p.stat().st_mtime_ns <= first_done for p in tables)
 

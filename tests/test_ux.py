@@ -48,8 +48,8 @@ def test_plus_key_is_rejected_and_wrong_types_name_key_and_type():
         load_config("stage1", ["trainer.max_epochs=abc"])
     with pytest.raises(ConfigError, match="sampler.weighted expects true or false"):
         load_config("stage1", ["sampler.weighted=3"])
-    with pytest.raises(ConfigError, match="data.splits.train expects a list"):
-        load_config("stage1", ["data.splits.train=demo_000"])
+    with pytest.raises(ConfigError, match="data.splits.val expects a list"):
+        load_config("stage1", ["data.splits.val=demo_000"])
     # an open mapping takes new keys (merged over a checkpoint's config); group choices and nested keys work
     cfg = load_config("infer", ["+pipeline.backbone.weights=/w.pth", "detector=hog", "optim.lr=1"]
                       [:2])

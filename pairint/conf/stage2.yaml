@@ -82,7 +82,10 @@ trainer:                  # conf/trainer/default.yaml: Lightning Trainer argumen
   max_epochs: 60
 
 fit:
-  batch_size: 64
+  # a dataset may set its own (data.stage2_batch_size, as a DataModule's batch size): the demo's 96 training
+  # scenes take 256, so an epoch is as many steps as 24 scenes took at 64; CAVIAR's few pairs keep 64, which
+  # scored 1-2 points above 256 in its leave-one-scene-out (README)
+  batch_size: ${oc.select:data.stage2_batch_size,64}
   keep: best              # best: the checkpoint with the best val score | last: the final epoch (a refit
                           # on train + val for a fixed number of epochs, as `pairint cv stage2 cv.refit=true`)
 

@@ -71,7 +71,7 @@ def cache_key(kind: str, data_cfg: DictConfig, scene_names: Sequence[str], featu
     """Hash of everything that changes a table's content: data config, scenes, feature config and the
     source of the feature modules of ``kind`` (FEATURE_MODULES)."""
     data = OmegaConf.to_container(data_cfg, resolve=True)
-    for k in ("split", "splits", "obtain"):
+    for k in ("split", "splits", "obtain", "stage2_batch_size", "stage1_train_scenes"):  # never change a table's rows
         data.pop(k, None)
     feats = OmegaConf.to_container(feature_cfg, resolve=True) if isinstance(feature_cfg, DictConfig) else feature_cfg
     blob = json.dumps({"v": CACHE_VERSION, "kind": kind, "data": data, "scenes": list(scene_names),

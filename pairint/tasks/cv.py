@@ -25,7 +25,7 @@ import mlflow
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from pairint.data.readers import split_scene_names
+from pairint.data.readers import STAGE1_TRAIN_SPLIT, split_scene_names
 from pairint.features.tables import resolve_motion, stage1_table, stage2_table
 from pairint.io import atomic_write_json, atomic_write_text
 from pairint.progress import Progress, plural_count, status
@@ -41,9 +41,10 @@ log = logging.getLogger(__name__)
 DEV_SPLIT = "_dev"  # the union of train and val, built (and cached) once for every fold
 
 
-def dev_scene_names(data_cfg: DictConfig) -> list[str]:
+def dev_scene_names(data_cfg: DictConfig, train_split: str = "train") -> list[str]:
+    """The dev scenes: ``train_split`` (Stage 1: its own, STAGE1_TRAIN_SPLIT) then val."""
     try:
-        names = [*split_scene_names(data_cfg, "train"), *split_scene_names(data_cfg, "val")]
+        names = [*split_scene_names(data_cfg, train_split), *split_scene_names(data_cfg, "val")]
     except KeyError as exc:
         raise KeyError(f"data={data_cfg.name}: cross-validation needs data.splits.train and data.splits.val") from exc
     if len(set(names)) != len(names):
@@ -69,7 +70,7 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
                          "trainer.devices=1 and the default trainer.strategy")
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
-    dev = dev_scene_names(cfg.data)
+    dev = dev_scene_names(cfg.data, STAGE1_TRAIN_SPLIT)
     val = split_scene_names(cfg.data, "val")
     if cfg.data.get("splits") is None:
         cfg.data.splits = {}

@@ -17,6 +17,7 @@ from sklearn.metrics import ConfusionMatrixDisplay, PrecisionRecallDisplay
 
 from pairint.config import resolved, save_config
 from pairint.data.pair_table import PairTable
+from pairint.data.readers import STAGE1_TRAIN_SPLIT
 from pairint.features.geometry import STAGE1_FEATURE_NAMES
 from pairint.features.tables import stage1_table
 from pairint.io import atomic_write_json
@@ -137,7 +138,9 @@ def fit_stage1(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: str 
     L.seed_everything(int(cfg.seed), workers=True)
     dataset_weights = ({str(k): float(v.get("weight", 1.0)) for k, v in cfg.data.components.items()}
                        if cfg.data.get("components") else None)
-    dm = Stage1DataModule(tables or (lambda split: stage1_table(cfg, split)), batch_size=int(cfg.fit.batch_size),
+    # Stage 1 trains on its own training split (the train split, or the first data.stage1_train_scenes of it)
+    dm = Stage1DataModule(tables or (lambda split: stage1_table(cfg, STAGE1_TRAIN_SPLIT if split == "train" else split)),
+                          batch_size=int(cfg.fit.batch_size),
                           weighted_sampling=bool(cfg.sampler.weighted), seed=int(cfg.seed), dataset_weights=dataset_weights)
     dm.setup()
     train, val = dm.table("train"), dm.table("val")

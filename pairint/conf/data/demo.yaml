@@ -33,8 +33,9 @@ generator:
       render: false
       groups_per_scene: [3, 6]
       singles_per_scene: [4, 10]
-  n_scenes: 36   # 12 (before) missed a camera profile (fixed_mid) and drew most pairs of a type from one or two
-                 # cameras: val's steep lobby camera was unlike anything in train (README, "The demo scenes")
+  n_scenes: 108  # val and test are 6 fixed scenes each (below), training takes the other 96. 12 scenes (before
+                 # the 36) missed a camera profile and drew most pairs of a type from one or two cameras; 36 (24
+                 # to train on) left Stage 2 typing walkers toward the camera as standing (README, "The demo scenes")
   frames_per_scene: 48
   width: null                        # null: per scene from the camera profile; set both to force one size
   height: null
@@ -150,13 +151,16 @@ generator:
   fog_m: 25                          # distance haze scale
   jpeg_quality: 90
   workers: 1                         # >1: forked processes, one scene each (output does not depend on it)
-# by scene, stratified by camera profile (six profiles): train holds every profile (24 scenes, two of the three
-# ceiling-camera scenes), val (6) every profile, test (6) every profile but the ceiling camera; val and test hold
-# all three interaction types with the default generator
+# by scene, stratified by camera profile (six profiles) over the first 36 scenes: val (6) holds every profile, test
+# (6) every profile but the ceiling camera, both all three interaction types with the default generator. train:
+# rest is every other scene (96 of the default 108; each scene is drawn from its own index, so demo_000 ..
+# demo_035 are the same with any n_scenes, and 24 of them were the whole training set before)
 splits:
-  train: [demo_001, demo_003, demo_004, demo_005, demo_006, demo_007, demo_009, demo_010, demo_011, demo_012,
-          demo_015, demo_016, demo_019, demo_020, demo_021, demo_022, demo_023, demo_024, demo_026,
-          demo_028, demo_030, demo_031, demo_033, demo_034]
+  train: rest
   val: [demo_008, demo_013, demo_014, demo_017, demo_018, demo_032]
   test: [demo_000, demo_002, demo_025, demo_027, demo_029, demo_035]
 split: test
+stage2_batch_size: 256   # Stage 2's fit.batch_size on these scenes (conf/stage2.yaml: 64 elsewhere)
+# Stage 1 trains on the first 24 training scenes (demo_001 .. demo_034, the whole training set of 36 scenes):
+# on all 96, demo -> CAVIAR fell from pair F1 0.773 to 0.730 on the cross-domain matrix (README); null: all
+stage1_train_scenes: 24

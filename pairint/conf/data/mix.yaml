@@ -15,3 +15,4 @@ components:
   demo: {weight: 1.0}
   caviar: {weight: 1.0, root: ../shared/data/caviar}
 split: val
+stage2_batch_size: 256   # Stage 2's fit.batch_size: the demo's 96 training scenes are most of the mix

@@ -39,6 +39,22 @@ class Reader:
 
 
 READERS: dict[str, Reader] = {}
+REST_SPLIT = "rest"  # data.splits.NAME: rest -> every scene under root that the other splits do not list
+# the split Stage 1 trains on: the train split, or its first data.stage1_train_scenes scenes where that is set
+STAGE1_TRAIN_SPLIT = "stage1_train"
+
+
+def stage1_training_scenes(data_cfg: DictConfig, train: list[str]) -> list[str]:
+    """The first ``data.stage1_train_scenes`` of ``train`` (all of them where the key is absent or null). The
+    demo sets 24: Stage 2 trains on its 96 training scenes, but Stage 1 trained on all 96 transferred worse
+    to CAVIAR than on the first 24 (the cross-domain matrix, README)."""
+    cap = data_cfg.get("stage1_train_scenes")
+    if cap is None:
+        return train
+    if isinstance(cap, bool) or not isinstance(cap, int) or cap < 1:
+        raise DataError(f"data={data_cfg.name}: data.stage1_train_scenes must be a positive integer or null, "
+                        f"got {cap!r}")
+    return train[:cap]
 _MODULES = {"jrdb": "jrdb", "social_cad": "social_cad", "cvml": "cvml", "mot": "mot", "eth_ucy": "eth_ucy", "mix": "mix"}
 
 
@@ -71,16 +87,40 @@ def get_reader(name: str) -> Reader:
 
 
 def split_scene_names(data_cfg: DictConfig, split: str) -> list[str] | None:
-    """Scene names of a split from ``data.splits`` in conf; ``all`` -> None (every scene under root)."""
+    """Scene names of a split from ``data.splits`` in conf; ``all`` -> None (every scene under root); a split
+    set to ``rest``: the scenes under root that no other split lists."""
     reader = get_reader(str(data_cfg.reader)) if data_cfg.get("reader") else None
     if reader is not None and reader.split_names is not None:
         return reader.split_names(data_cfg, split)
     if split == "all":
         return None
     splits = data_cfg.get("splits") or {}
+    if split == STAGE1_TRAIN_SPLIT and split not in splits:
+        return stage1_training_scenes(data_cfg, split_scene_names(data_cfg, "train"))
     if split not in splits:
         raise KeyError(f"data={data_cfg.name}: no split {split!r} in conf (have: {sorted(splits)} and 'all')")
-    return [str(s) for s in splits[split]]
+    value = splits[split]
+    if isinstance(value, str):
+        return _rest_of_root(data_cfg, split, value, splits)
+    return [str(s) for s in value]
+
+
+def _rest_of_root(data_cfg: DictConfig, split: str, value: str, splits) -> list[str]:
+    """``data.splits.NAME: rest``: every scene under root that no listed split names (a generated set's
+    training scenes, however many it has, beside fixed val and test lists)."""
+    if value != REST_SPLIT:
+        raise DataError(f"data={data_cfg.name}: data.splits.{split} must list scene names or be {REST_SPLIT!r}, "
+                        f"got {value!r}")
+    rest = [k for k, v in splits.items() if isinstance(v, str)]
+    if len(rest) > 1:
+        raise DataError(f"data={data_cfg.name}: only one split can be {REST_SPLIT!r}, got {sorted(rest)}")
+    listed = {str(s) for k, v in splits.items() if k != split for s in v}
+    every = get_reader(str(data_cfg.reader)).scene_names(existing_root(data_cfg), data_cfg)
+    names = [str(n) for n in every if str(n) not in listed]
+    if not names:
+        raise DataError(f"data={data_cfg.name}: data.splits.{split}={REST_SPLIT} is empty: every scene under "
+                        f"{data_cfg.root} is in another split")
+    return names
 
 
 def existing_root(data_cfg: DictConfig) -> Path:

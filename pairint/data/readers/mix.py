@@ -12,7 +12,13 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import conf_dir
-from pairint.data.readers import existing_root, get_reader, register, split_scene_names
+from pairint.data.readers import (
+    STAGE1_TRAIN_SPLIT,
+    existing_root,
+    get_reader,
+    register,
+    split_scene_names,
+)
 from pairint.data.schema import DataError, Scene
 
 SEPARATOR = "/"
@@ -38,7 +44,10 @@ def components(cfg: DictConfig) -> list[str]:
 def split_names(cfg: DictConfig, split: str) -> list[str] | None:
     """The mix's scenes of ``split``: those set in ``data.splits`` (cross-validation sets its folds there),
     else each component's, prefixed (None for ``all``: every scene found)."""
-    if split in (cfg.get("splits") or {}):
+    splits = cfg.get("splits") or {}
+    if split == STAGE1_TRAIN_SPLIT and split not in splits and "train" in splits:
+        split = "train"  # splits set on the mix itself (a fold) are taken as they are
+    if split in splits:
         return [str(s) for s in cfg.splits[split]]
     if split == "all":
         return None
