@@ -164,6 +164,9 @@ def test_a_rest_split_holds_the_scenes_no_other_split_lists():
     assert split_scene_names(cfg, "val") == [HALL]
     assert split_scene_names(cfg, "train") == [CAFE]
     assert [s.name for s in load_scenes(cfg, "train")] == [CAFE]
+    cfg.splits.test = None  # a split set to null lists nothing
+    cfg.splits._dev = [CAFE, HALL]  # a union a task builds (cross-validation's _dev) is not a hold-out
+    assert split_scene_names(cfg, "train") == [CAFE]
 
 
 @pytest.mark.parametrize("splits, message", [

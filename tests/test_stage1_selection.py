@@ -115,6 +115,9 @@ def test_stage1_takes_the_first_stage1_train_scenes_of_each_dataset(tiny_demo):
     assert split_scene_names(cfg.data, "stage1_train") == ["demo/demo_000", "caviar/meet"]
     cfg.data.splits = {"train": ["demo/demo_002"], "val": ["demo/demo_001"]}  # set on the mix itself, as a fold
     assert split_scene_names(cfg.data, "stage1_train") == ["demo/demo_002"]
+    cfg.data.splits = {"train": "rest"}
+    with pytest.raises(DataError, match="data=mix: data.splits.train must list COMPONENT/SCENE names"):
+        split_scene_names(cfg.data, "train")
     cfg.data.components.demo.stage1_train_scenes = 0
     cfg.data.splits = {}
     with pytest.raises(DataError, match="data.stage1_train_scenes must be a positive integer"):

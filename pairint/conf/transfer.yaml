@@ -10,6 +10,6 @@ sources: [demo, caviar]
 targets: [demo, caviar, eth_ucy]
 roots: {demo: null, caviar: null, eth_ucy: null, jrdb: null, cad: null, mix: null}   # data.root per dataset where not its conf default
 in_domain_split: {demo: test, caviar: val, eth_ucy: test, mix: val}
-source_overrides: {demo: [], caviar: [], eth_ucy: [], jrdb: [], cad: [], mix: []}   # extra data overrides per source, e.g. demo: [data.generator.n_scenes=24]
+source_overrides: {demo: [], caviar: [], eth_ucy: [], jrdb: [], cad: [], mix: []}   # extra data overrides per source, e.g. demo: [data.stage1_train_scenes=null]
 metafile: results/metafile.yaml
 command: null

@@ -1,4 +1,5 @@
-"""Leave-one-scene-out cross-validation over the dev scenes (``data.splits`` train + val), for both stages.
+"""Leave-one-scene-out cross-validation over the dev scenes (``data.splits`` train + val; Stage 1: its own
+training split, ``stage1_train``, + val), for both stages.
 
 Stage 1 (:func:`cross_validate_stage1`, ``pairint cv stage1`` = ``pairint train stage1 selection=cv``): every
 dev scene is the test fold once; the calibration and the thresholds are chosen on the pooled out-of-fold
@@ -46,7 +47,8 @@ def dev_scene_names(data_cfg: DictConfig, train_split: str = "train") -> list[st
     try:
         names = [*split_scene_names(data_cfg, train_split), *split_scene_names(data_cfg, "val")]
     except KeyError as exc:
-        raise KeyError(f"data={data_cfg.name}: cross-validation needs data.splits.train and data.splits.val") from exc
+        raise KeyError(f"data={data_cfg.name}: cross-validation needs data.splits.train and data.splits.val "
+                       f"({exc})") from exc
     if len(set(names)) != len(names):
         raise ValueError(f"data={data_cfg.name}: a scene is in both data.splits.train and data.splits.val")
     return names

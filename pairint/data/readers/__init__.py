@@ -54,6 +54,9 @@ def stage1_training_scenes(data_cfg: DictConfig, train: list[str]) -> list[str]:
     if isinstance(cap, bool) or not isinstance(cap, int) or cap < 1:
         raise DataError(f"data={data_cfg.name}: data.stage1_train_scenes must be a positive integer or null, "
                         f"got {cap!r}")
+    if len(train) > cap:
+        log.info("data=%s: Stage 1 trains on the first %d of the %d train scenes (data.stage1_train_scenes; "
+                 "null: all)", data_cfg.name, cap, len(train))
     return train[:cap]
 _MODULES = {"jrdb": "jrdb", "social_cad": "social_cad", "cvml": "cvml", "mot": "mot", "eth_ucy": "eth_ucy", "mix": "mix"}
 
@@ -114,7 +117,9 @@ def _rest_of_root(data_cfg: DictConfig, split: str, value: str, splits) -> list[
     rest = [k for k, v in splits.items() if isinstance(v, str)]
     if len(rest) > 1:
         raise DataError(f"data={data_cfg.name}: only one split can be {REST_SPLIT!r}, got {sorted(rest)}")
-    listed = {str(s) for k, v in splits.items() if k != split for s in v}
+    # a split named _NAME is a union a task builds from the others (cross-validation's _dev), not a hold-out
+    listed = {str(s) for k, v in splits.items() if k != split and v is not None and not str(k).startswith("_")
+              for s in v}
     every = get_reader(str(data_cfg.reader)).scene_names(existing_root(data_cfg), data_cfg)
     names = [str(n) for n in every if str(n) not in listed]
     if not names:

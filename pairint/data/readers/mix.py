@@ -48,6 +48,9 @@ def split_names(cfg: DictConfig, split: str) -> list[str] | None:
     if split == STAGE1_TRAIN_SPLIT and split not in splits and "train" in splits:
         split = "train"  # splits set on the mix itself (a fold) are taken as they are
     if split in splits:
+        if isinstance(cfg.splits[split], str):
+            raise DataError(f"data=mix: data.splits.{split} must list COMPONENT{SEPARATOR}SCENE names (a component's "
+                            f"own splits may be 'rest'), got {cfg.splits[split]!r}")
         return [str(s) for s in cfg.splits[split]]
     if split == "all":
         return None
