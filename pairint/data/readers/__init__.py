@@ -42,22 +42,6 @@ READERS: dict[str, Reader] = {}
 REST_SPLIT = "rest"  # data.splits.NAME: rest -> every scene under root that the other splits do not list
 # the split Stage 1 trains on: the train split, or its first data.stage1_train_scenes scenes where that is set
 STAGE1_TRAIN_SPLIT = "stage1_train"
-
-
-def stage1_training_scenes(data_cfg: DictConfig, train: list[str]) -> list[str]:
-    """The first ``data.stage1_train_scenes`` of ``train`` (all of them where the key is absent or null). The
-    demo sets 24: Stage 2 trains on its 96 training scenes, but Stage 1 trained on all 96 transferred worse
-    to CAVIAR than on the first 24 (the cross-domain matrix, README)."""
-    cap = data_cfg.get("stage1_train_scenes")
-    if cap is None:
-        return train
-    if isinstance(cap, bool) or not isinstance(cap, int) or cap < 1:
-        raise DataError(f"data={data_cfg.name}: data.stage1_train_scenes must be a positive integer or null, "
-                        f"got {cap!r}")
-    if len(train) > cap:
-        log.info("data=%s: Stage 1 trains on the first %d of the %d train scenes (data.stage1_train_scenes; "
-                 "null: all)", data_cfg.name, cap, len(train))
-    return train[:cap]
 _MODULES = {"jrdb": "jrdb", "social_cad": "social_cad", "cvml": "cvml", "mot": "mot", "eth_ucy": "eth_ucy", "mix": "mix"}
 
 
@@ -120,12 +104,27 @@ def _rest_of_root(data_cfg: DictConfig, split: str, value: str, splits) -> list[
     # a split named _NAME is a union a task builds from the others (cross-validation's _dev), not a hold-out
     listed = {str(s) for k, v in splits.items() if k != split and v is not None and not str(k).startswith("_")
               for s in v}
-    every = get_reader(str(data_cfg.reader)).scene_names(existing_root(data_cfg), data_cfg)
-    names = [str(n) for n in every if str(n) not in listed]
+    names = [n for n in scene_names(data_cfg, "all") if n not in listed]
     if not names:
         raise DataError(f"data={data_cfg.name}: data.splits.{split}={REST_SPLIT} is empty: every scene under "
                         f"{data_cfg.root} is in another split")
     return names
+
+
+def stage1_training_scenes(data_cfg: DictConfig, train: list[str]) -> list[str]:
+    """The first ``data.stage1_train_scenes`` of ``train`` (all of them where the key is absent or null). The
+    demo sets 24: Stage 2 trains on its 96 training scenes, but Stage 1 trained on all 96 transferred worse
+    to CAVIAR than on the first 24 (the cross-domain matrix, README)."""
+    cap = data_cfg.get("stage1_train_scenes")
+    if cap is None:
+        return train
+    if isinstance(cap, bool) or not isinstance(cap, int) or cap < 1:
+        raise DataError(f"data={data_cfg.name}: data.stage1_train_scenes must be a positive integer or null, "
+                        f"got {cap!r}")
+    if len(train) > cap:
+        log.info("data=%s: Stage 1 trains on the first %d of the %d train scenes (data.stage1_train_scenes; "
+                 "null: all)", data_cfg.name, cap, len(train))
+    return train[:cap]
 
 
 def existing_root(data_cfg: DictConfig) -> Path:
