@@ -55,7 +55,7 @@ train-stage2: ## train Stage 2 only on DATA with BACKBONE
 ablation: ## the paper's Table I grid (appearance x motion x geometry, seeds 42/59/108) on DATA
 	$(PAIRINT) ablation data=$(DATA) out=runs/$(DATA)/ablation $(ARGS)
 
-cv: ## leave-one-scene-out cross-validation of Stage 2 on DATA (dev scenes = train + val: 102 folds on the demo, hours; DATA=caviar: minutes)
+cv: ## leave-one-scene-out cross-validation of Stage 2 on DATA (dev scenes = train + val; DATA=caviar: minutes; the demo's 102 scenes: ARGS=cv.folds=6)
 	$(PAIRINT) cv stage2 data=$(DATA) out=runs/$(DATA)/cv $(ARGS)
 
 sweep: ## Optuna search: make sweep STAGE=1 TRIALS=20

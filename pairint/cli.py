@@ -32,7 +32,7 @@ COMMANDS = {
     "evaluate": ("score a checkpoint, write metrics.json", ["stage1", "stage2"]),
     "sweep": ("Optuna hyperparameter search", ["stage1", "stage2"]),
     "ablation": ("the paper's Table I grid over feature sets, backbones and seeds", None),
-    "cv": ("leave-one-scene-out cross-validation over the dev scenes", ["stage1", "stage2"]),
+    "cv": ("leave-one-scene-out (or cv.folds=K) cross-validation over the dev scenes", ["stage1", "stage2"]),
     "transfer": ("the cross-domain matrix: train on each source dataset, score every target", ["stage1", "stage2"]),
     "infer": ("run trained models on a video or frames folder", None),
     "bench": ("measured per-stage latency and end-to-end FPS", None),

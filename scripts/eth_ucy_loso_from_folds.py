@@ -2,20 +2,23 @@
 run (its refit's threshold sweep over 500k pairs is slow; this scores the folds directly): each scene
 scored by the model that did not see it, probabilities Platt-calibrated on the other scenes' out-of-fold
 predictions, smoothed over 1.2 s, thresholded at 0.5 (a calibrated probability's own threshold)."""
-import glob
 import json
 import sys
 
 import numpy as np
-from pairint.data.pair_table import PairTable
+from pairint.config import load_config
+from pairint.data.readers import STAGE1_TRAIN_SPLIT
+from pairint.features.tables import stage1_table
 from pairint.models.checkpoints import load_stage1
 from pairint.models.temporal_smoothing import causal_pair_smoothing
 from pairint.tasks.calibration import cross_fitted
+from pairint.tasks.cv import dev_table
 from pairint.tasks.metrics import GroupEvaluator, pair_scores
 
-# usage: python scripts/eth_ucy_loso_from_folds.py CACHE_DIR CV_OUT (the cv run's cache.dir and out=)
-cache, cv_out = sys.argv[1], sys.argv[2]
-t = PairTable.load(glob.glob(f'{cache}/eth_ucy/stage1-*/_dev.0of1.npz')[0])
+# usage: python scripts/eth_ucy_loso_from_folds.py CV_OUT KEY=VALUE ... (the cv run's out= and its overrides:
+# the dev table is read from the cache that run wrote)
+cv_out = sys.argv[1]
+t = dev_table(load_config("stage1", ["selection=cv", *sys.argv[2:]]), stage1_table, STAGE1_TRAIN_SPLIT)
 raw = np.zeros(len(t))
 for si, name in enumerate(t.scene_names):
     m = load_stage1(f'{cv_out}/folds/{name}/checkpoints/best.ckpt')

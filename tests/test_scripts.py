@@ -94,3 +94,40 @@ def test_ground_plane_check_passes_the_street_camera_and_fails_the_ceiling_camer
     caviar = [ok for (name, _), ok in reliable.items() if name == "caviar"]
     assert len(caviar) == 20 and not any(caviar)  # boxes wider than tall: people seen from above
     assert "demo" in err and "skipped" in err
+
+
+def test_demo_walking_by_heading_scores_cross_validation_predictions(tmp_path):
+    """Walkers heading at the camera (radial) and across it (lateral) told apart from the truth sidecar, and the
+    out-of-fold predictions of `pairint cv stage2` scored per seed and averaged."""
+    import json
+
+    import numpy as np
+
+    mod = _script("demo_walking_by_heading")
+    frames = {}
+    for k in range(10):  # camera at the origin; pair 1-2 walks straight at it, 3-4 across, 5-6 stands
+        persons = {"1": {"heading_deg": 180.0, "foot_xz": [0.0, 10.0 - 0.1 * k]},
+                   "2": {"heading_deg": 185.0, "foot_xz": [0.5, 10.0 - 0.1 * k]},
+                   "3": {"heading_deg": 90.0, "foot_xz": [0.1 * k, 8.0]},
+                   "4": {"heading_deg": 95.0, "foot_xz": [0.1 * k, 8.5]}}
+        frames[f"{k:06d}"] = {"camera": {"x": 0.0, "z": 0.0}, "persons": persons}
+    (tmp_path / "truth").mkdir()
+    (tmp_path / "truth" / "s.json").write_text(json.dumps(
+        {"base_fps": 10.0, "camera": {"profile": "fixed_mid"}, "frames": frames}))
+    t = np.arange(10) / 10.0
+    time, ta, tb, kind = np.tile(t, 3), np.repeat([1, 3, 5], 10), np.repeat([2, 4, 6], 10), np.repeat([0, 0, 1], 10)
+    first = np.zeros((30, 3))
+    first[np.arange(30), np.where(kind == 0, 0, 1)] = 1.0  # every pair typed right ...
+    first[4:10] = [0.0, 1.0, 0.0]  # ... but the radial walkers called standing in 6 of their 10 frames
+    second = np.zeros((30, 3))
+    second[np.arange(30), np.where(kind == 0, 0, 1)] = 1.0  # a seed that gets them all
+    np.savez(tmp_path / "out_of_fold.npz", scene=np.array(["s"] * 30), time=time, track_a=ta, track_b=tb,
+             type=kind, seeds=np.array([1, 2]), probabilities=np.stack([first, second]))
+    rows, probs, seeds = mod.out_of_fold_rows(str(tmp_path / "out_of_fold.npz"))
+    radial, lateral = mod.heading_classes(rows, str(tmp_path))
+    assert radial.tolist() == [True] * 10 + [False] * 20 and lateral.tolist() == [False] * 10 + [True] * 10 + [False] * 10
+    r = mod.main([str(tmp_path / "out_of_fold.npz"), "data=demo", f"data.root={tmp_path}"])
+    assert r["seed1"]["causal"]["radial"] == {"n_walking_pairs": 10, "walking_recall": 0.4, "walking_f1": round(0.8 / 1.4, 4)}
+    assert r["seed2"]["causal"]["radial"]["walking_f1"] == 1.0 and r["seed1"]["causal"]["lateral"]["walking_recall"] == 1.0
+    assert r["mean"]["causal"]["radial"]["walking_f1"] == round((round(0.8 / 1.4, 4) + 1.0) / 2, 4)
+    assert r["seed1"]["causal"]["radial_by_profile"]["fixed_mid"]["walking_recall"] == 0.4

@@ -17,7 +17,7 @@ from pairint.models.calibration import Calibration
 from pairint.models.checkpoints import load_stage1
 from pairint.tasks.calibration import cross_fitted, fit_calibration
 from pairint.tasks.metrics import expected_calibration_error
-from tests.conftest import REPO, fast_training
+from tests.conftest import REPO, TINY_DEMO, fast_training
 
 CAVIAR_FIXTURE = REPO / "tests" / "fixtures" / "cvml" / "groups"
 
@@ -77,6 +77,27 @@ def test_cv_stage1_pools_out_of_fold_and_ships_a_calibrated_refit(tiny_three, tm
     assert m["calibration"] == model.calibration.to_dict()
 
 
+def test_cv_stage1_in_k_folds_reuses_the_training_caches(tmp_path):
+    from pairint.data.synthetic import ensure_demo_scenes
+
+    four = [f"data.root={tmp_path / 'demo'}", *TINY_DEMO, "data.generator.n_scenes=4",
+            "data.splits.train=[demo_000,demo_002,demo_003]", "data.splits.test=[]"]
+    ensure_demo_scenes(load_config("stage1", four).data)
+    ov = [*four, *fast_training(tmp_path), "features.set=scale_free"]
+    assert main(["train", "stage1", *ov]) == 0
+    cache = tmp_path / "cache"
+    written = sorted(p.relative_to(cache) for p in cache.rglob("*.npz"))
+    assert main(["cv", "stage1", *ov, "cv.folds=2", f"out={tmp_path / 'cv'}"]) == 0
+    # the dev table is the training run's train and val tables: no feature computed again
+    assert sorted(p.relative_to(cache) for p in cache.rglob("*.npz")) == written
+    cv = json.loads((tmp_path / "cv" / "cv.json").read_text())
+    assert list(cv["folds"]) == ["fold1of2", "fold2of2"] and cv["split"].startswith("2 folds of whole scenes")
+    held = [s for f in cv["folds"].values() for s in f["scenes"]]  # two folds of two scenes
+    assert sorted(held) == ["demo_000", "demo_001", "demo_002", "demo_003"]
+    assert 0.0 <= cv["pair_f1"] <= 1.0
+    assert sum(f["n_pairs"] for f in cv["folds"].values()) == cv["n_pairs"]  # every dev pair scored once
+
+
 def test_transfer_matrix_scores_every_target(tiny_demo, tmp_path):
     ov = [*tiny_demo, *fast_training(tmp_path), "sources=[demo]", "targets=[demo,caviar]",
           f"roots.caviar={CAVIAR_FIXTURE}", "features.set=scale_free", "metafile=null"]
@@ -122,6 +143,19 @@ def test_stage1_takes_the_first_stage1_train_scenes_of_each_dataset(tiny_demo):
     cfg.data.splits = {}
     with pytest.raises(DataError, match="data.stage1_train_scenes must be a positive integer"):
         split_scene_names(cfg.data, "stage1_train")
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in (REPO / "pairint" / "conf" / "data").glob("*.yaml")
+                                         if p.stem != "mix"))
+def test_every_dataset_takes_a_stage1_train_scenes_override(name):
+    # declared in every dataset's yaml, so `data.stage1_train_scenes=N` needs no `+` on any of them
+    assert load_config("stage1", [f"data={name}", "data.stage1_train_scenes=2"]).data.stage1_train_scenes == 2
+
+
+def test_stage1_train_scenes_caps_a_real_reader_s_train_split():
+    data = load_config("stage1", ["data=caviar", f"data.root={CAVIAR_FIXTURE}", "data.splits.train=[meet,alone]",
+                                  "data.splits.val=[]", "data.stage1_train_scenes=1"]).data
+    assert split_scene_names(data, "train") == ["meet", "alone"] and split_scene_names(data, "stage1_train") == ["meet"]
 
 
 def test_stage1_training_reads_its_own_training_split(tiny_demo, tmp_path, monkeypatch):

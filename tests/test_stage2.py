@@ -124,6 +124,24 @@ def test_fold_splits_hold_the_test_scene_out():
         fold_splits(OmegaConf.create({"name": "d", "splits": {"train": ["a"], "val": ["v"]}}), "v")
 
 
+def test_test_folds_deal_whole_scenes_into_k_folds():
+    from pairint.tasks.cv import holdout_folds
+
+    scenes = [f"s{i:02d}" for i in range(20)]
+    assert holdout_folds(scenes, None) == {s: [s] for s in scenes}  # leave one scene out
+    folds = holdout_folds(scenes, 6, seed=0)
+    assert len(folds) == 6 and sorted(sum(folds.values(), [])) == scenes  # each scene in exactly one fold
+    assert {len(v) for v in folds.values()} == {3, 4}
+    for held in folds.values():
+        assert held == sorted(held)  # the given order kept within a fold
+    assert holdout_folds(scenes, 6, seed=0) == folds and holdout_folds(scenes, 6, seed=1) != folds
+    # scenes of one camera profile (every 6th, as the demo draws them) do not all land in one fold
+    assert all(len({int(s[1:]) % 6 for s in held}) > 1 for held in folds.values())
+    for bad in (1, 21, "six"):
+        with pytest.raises(ValueError, match="cv.folds"):
+            holdout_folds(scenes, bad)
+
+
 def test_cross_validation_pools_held_out_predictions(tiny_demo, tmp_path, capsys):
     from omegaconf import OmegaConf
 
@@ -153,6 +171,12 @@ def test_cross_validation_pools_held_out_predictions(tiny_demo, tmp_path, capsys
     assert r["ensemble"]["pooled"]["n_pairs"] == typed_rows  # the two seeds' models averaged
     assert {"centered_macro_f1_mean", "macro_f1_spread", "ensemble_macro_f1"} <= set(r["summary"])
     assert "demo_000" in (tmp_path / "cv" / "cv.md").read_text()
+    oof = np.load(tmp_path / "cv" / "out_of_fold.npz")  # the pooled predictions, row by row, for error analysis
+    assert oof["probabilities"].shape == (2, typed_rows, 3) and oof["seeds"].tolist() == [1, 2]
+    assert set(oof["scene"].tolist()) == {"demo_000", "demo_002"} and len(oof["type"]) == typed_rows
+    assert np.allclose(oof["probabilities"].sum(axis=2), 1.0)
+    # the dev table is the train and val tables joined, each from its split's cache: no union built and cached
+    assert not list((tmp_path / "cache").rglob("_dev*"))
     final = r["final"]  # refit on every dev scene for a fixed number of epochs
     assert 1 <= final["epochs"] <= 2 and sorted(final["scenes"]) == ["demo_000", "demo_001", "demo_002"]
     model = load_stage2(final["checkpoint"])

@@ -66,6 +66,9 @@ callbacks:
 
 selection: val            # val: calibrate and choose the threshold on data.splits.val | cv: out of fold over
                           # every dev scene (leave-one-scene-out), then refit on all of them (see README)
+cv:                       # with selection=cv (`pairint cv stage1`)
+  folds: null             # null: leave one scene out | K: K folds of whole scenes (for datasets with many scenes)
+  fold_seed: 0            # the random order the scenes are dealt into the K folds
 
 calibration:
   method: platt           # platt | temperature | isotonic | none: fitted on held-out predictions (val or out of fold)

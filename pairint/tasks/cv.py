@@ -1,5 +1,9 @@
 """Leave-one-scene-out cross-validation over the dev scenes (``data.splits`` train + val; Stage 1: its own
-training split, ``stage1_train``, + val), for both stages.
+training split, ``stage1_train``, + val), for both stages; with ``cv.folds=K``, K folds of whole scenes instead
+(:func:`holdout_folds`), for datasets with many scenes (the demo's 102 dev scenes).
+
+The dev table is the union of the train and val tables, each read from the cache a training run wrote for
+that split, so cross-validation after ``pairint train`` computes no features again.
 
 Stage 1 (:func:`cross_validate_stage1`, ``pairint cv stage1`` = ``pairint train stage1 selection=cv``): every
 dev scene is the test fold once; the calibration and the thresholds are chosen on the pooled out-of-fold
@@ -26,9 +30,10 @@ import mlflow
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from pairint.data.pair_table import PairTable
 from pairint.data.readers import STAGE1_TRAIN_SPLIT, split_scene_names
 from pairint.features.tables import resolve_motion, stage1_table, stage2_table
-from pairint.io import atomic_write_json, atomic_write_text
+from pairint.io import atomic_write, atomic_write_json, atomic_write_text
 from pairint.progress import Progress, plural_count, status
 from pairint.models.checkpoints import load_stage2
 from pairint.tasks.calibration import cross_fitted
@@ -39,7 +44,6 @@ from pairint.tasks.metafile import Entry, update_metafile
 from pairint.training.mlflow_logging import parent_run, tracking_uri
 
 log = logging.getLogger(__name__)
-DEV_SPLIT = "_dev"  # the union of train and val, built (and cached) once for every fold
 
 
 def dev_scene_names(data_cfg: DictConfig, train_split: str = "train") -> list[str]:
@@ -54,14 +58,56 @@ def dev_scene_names(data_cfg: DictConfig, train_split: str = "train") -> list[st
     return names
 
 
-def fold_splits(data_cfg: DictConfig, test_scene: str) -> dict[str, list[str]]:
-    """Train, val and test scene names of the fold that holds out ``test_scene``."""
-    val = [str(s) for s in data_cfg.splits.val if str(s) != test_scene]
+def fold_splits(data_cfg: DictConfig, test_scenes) -> dict[str, list[str]]:
+    """Train, val and test scene names of the fold that holds out ``test_scenes`` (a name or a list)."""
+    test = [test_scenes] if isinstance(test_scenes, str) else [str(s) for s in test_scenes]
+    val = [str(s) for s in data_cfg.splits.val if str(s) not in test]
     if not val:
-        raise ValueError(f"data={data_cfg.name}: holding out {test_scene} leaves data.splits.val empty; "
-                         "cross-validation needs a second val scene for early stopping")
-    train = [s for s in dev_scene_names(data_cfg) if s != test_scene and s not in val]
-    return {"train": train, "val": val, "test": [test_scene]}
+        raise ValueError(f"data={data_cfg.name}: holding out {', '.join(test)} leaves data.splits.val empty; "
+                         "cross-validation needs a val scene outside every test fold for early stopping")
+    train = [s for s in dev_scene_names(data_cfg) if s not in test and s not in val]
+    return {"train": train, "val": val, "test": test}
+
+
+def holdout_folds(scenes: list[str], n_folds, seed: int = 0) -> dict[str, list[str]]:
+    """The test folds over ``scenes``, by name: one per scene (leave-one-scene-out) when ``n_folds`` is None,
+    else ``n_folds`` folds of whole scenes, dealt in a random order drawn from ``seed`` (so camera profiles
+    that follow the scene index spread over the folds), sizes differing by at most one, each fold's scenes in
+    their given order."""
+    if n_folds is None:
+        return {s: [s] for s in scenes}
+    try:
+        k = int(n_folds)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"cv.folds must be null (leave one scene out) or a number of folds, got {n_folds!r}") from exc
+    if not 2 <= k <= len(scenes):
+        raise ValueError(f"cv.folds={k}: needs 2 <= K <= {len(scenes)} (the dev scenes that can be held out)")
+    order = np.random.default_rng(int(seed)).permutation(len(scenes))
+    chunks = [sorted(c.tolist()) for c in np.array_split(order, k)]
+    return {f"fold{i + 1}of{k}": [scenes[j] for j in chunk] for i, chunk in enumerate(chunks)}
+
+
+def dev_table(cfg: DictConfig, table_fn, train_split: str = "train") -> PairTable:
+    """The dev scenes' table: ``train_split``'s and val's tables (each from the cache of that split) joined."""
+    return PairTable.concat([table_fn(cfg, train_split), table_fn(cfg, "val")])
+
+
+def cv_config(cfg: DictConfig) -> tuple[int | None, int]:
+    """(cv.folds, cv.fold_seed) of a run's config; (None, 0) where it has no cv section."""
+    section = cfg.get("cv") or {}
+    folds = section.get("folds")
+    return (None if folds in (None, "null") else folds), int(section.get("fold_seed", 0) or 0)
+
+
+def fold_groups(table, folds: dict[str, list[str]]) -> np.ndarray:
+    """(N,) the index of the test fold each row's scene is in (-1: in none)."""
+    index = {name: i for i, name in enumerate(table.scene_names)}
+    by_scene = np.full(len(table.scene_names), -1)
+    for k, scenes in enumerate(folds.values()):
+        for s in scenes:
+            if s in index:
+                by_scene[index[s]] = k
+    return by_scene[table.scene]
 
 
 def cross_validate_stage1(cfg: DictConfig) -> dict:
@@ -74,14 +120,14 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     dev = dev_scene_names(cfg.data, STAGE1_TRAIN_SPLIT)
     val = split_scene_names(cfg.data, "val")
-    if cfg.data.get("splits") is None:
+    if cfg.data.get("splits") is None:  # the folds write their splits there
         cfg.data.splits = {}
-    cfg.data.splits[DEV_SPLIT] = dev
-    table = stage1_table(cfg, DEV_SPLIT)
+    table = dev_table(cfg, stage1_table, STAGE1_TRAIN_SPLIT)
     index = {name: i for i, name in enumerate(table.scene_names)}
-    folds = [s for s in dev if s in index and np.any(table.scene == index[s])]
-    if len(folds) < 3:
-        raise ValueError(f"data={cfg.data.name}: cross-validation needs >= 3 dev scenes with pairs, has {len(folds)}")
+    with_pairs = [s for s in dev if s in index and np.any(table.scene == index[s])]
+    if len(with_pairs) < 3:
+        raise ValueError(f"data={cfg.data.name}: cross-validation needs >= 3 dev scenes with pairs, has {len(with_pairs)}")
+    folds = holdout_folds(with_pairs, *cv_config(cfg))
 
     def subset(names: list[str]):
         return table.subset(np.isin(table.scene, [index[n] for n in names if n in index]))
@@ -92,20 +138,22 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
     # one line per fold (its pairs, the best epoch, ETA) between the folds' epoch lines
     done = Progress("cv stage1", total=len(folds), unit="fold", interval_s=0, quiet_s=0, lines=True, done_line=False)
     with parent_run(cfg, f"cv-stage1-{cfg.data.name}-{cfg.features.set}", tags) as (client, parent_id), done:
-        for scene in folds:
-            status(f"[cv stage1] fold {done.n + 1}/{len(folds)} ({scene}): training on the other dev scenes")
-            splits = loso_splits(dev, scene, val)
+        for fold_name, held_out in folds.items():
+            status(f"[cv stage1] fold {done.n + 1}/{len(folds)} ({fold_name}): training on the other dev scenes")
+            splits = holdout_splits(dev, held_out, val)
             fold = copy.deepcopy(cfg)
-            fold.out, fold.mlflow.run_name = str(out / "folds" / scene), f"cv-stage1-{cfg.data.name}-{scene}"
+            fold.out, fold.mlflow.run_name = str(out / "folds" / fold_name), f"cv-stage1-{cfg.data.name}-{fold_name}"
             for name, scenes in splits.items():
                 fold.data.splits[name] = scenes
             fitted = fit_stage1(fold, tables=lambda split, s=splits: subset(s[split]), parent_run_id=parent_id)
             _, model, _, _, _ = fitted
             epochs.append(int(model.extra.get("epoch") or 0) + 1)
-            rows = table.scene == index[scene]
+            rows = np.isin(table.scene, [index[s] for s in held_out])
             raw[rows] = model.raw_proba(table.x[rows])
-            per_fold[scene] = {"n_pairs": int(rows.sum()), "n_positive": int(table.interacting[rows].sum())}
-            done.update(1, note=f"{scene}: {int(rows.sum())} held-out pairs, best epoch {epochs[-1]}")
+            per_fold[fold_name] = {"n_pairs": int(rows.sum()), "n_positive": int(table.interacting[rows].sum())}
+            if len(held_out) > 1:
+                per_fold[fold_name]["scenes"] = held_out
+            done.update(1, note=f"{fold_name}: {int(rows.sum())} held-out pairs, best epoch {epochs[-1]}")
         status(f"[cv stage1] refit on all {len(dev)} dev scenes for {plural_count(int(np.median(epochs)), 'epoch')}")
         # the model that ships: every dev scene, the folds' median epoch count, no early stopping
         final = copy.deepcopy(cfg)
@@ -114,10 +162,12 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
         final.fit.keep = "last"
         final.mlflow.run_name = f"cv-stage1-{cfg.data.name}-final"
         trainer, model, logger, train, _ = fit_stage1(final, tables=lambda split: table, parent_run_id=parent_id)
-        report = pooled_stage1_report(cfg, table, raw)
+        groups = fold_groups(table, folds)
+        report = pooled_stage1_report(cfg, table, raw, groups)
         # the same protocol for a logistic regression on the same features: the reference a model must beat
-        report["baselines"] = {"logistic_regression": pooled_stage1_report(cfg, table, logistic_out_of_fold(table))}
-        report.update(split=f"leave-one-scene-out over {len(folds)} dev scenes (pooled out of fold)",
+        report["baselines"] = {"logistic_regression": pooled_stage1_report(
+            cfg, table, logistic_out_of_fold(table, groups), groups)}
+        report.update(split=f"{protocol(folds)} (pooled out of fold)",
                       folds=per_fold, refit_epochs=int(np.median(epochs)), mlflow_parent_run_id=parent_id)
         metrics = finish_stage1(final, trainer, model, logger, train, table, raw, "cv", report=report)
         atomic_write_json(out / "cv.json", metrics)
@@ -128,37 +178,49 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
     return metrics
 
 
-def logistic_out_of_fold(table) -> np.ndarray:
-    """P(together) of each row from a class-balanced logistic regression fitted on the other scenes."""
+def protocol(folds: dict[str, list[str]]) -> str:
+    """How the folds hold scenes out, in words (for reports and the metafile)."""
+    n = sum(len(v) for v in folds.values())
+    if all(len(v) == 1 for v in folds.values()):
+        return f"leave-one-scene-out over {n} dev scenes"
+    return f"{len(folds)} folds of whole scenes over {n} dev scenes"
+
+
+def logistic_out_of_fold(table, groups: np.ndarray | None = None) -> np.ndarray:
+    """P(together) of each row from a class-balanced logistic regression fitted on the other folds
+    (``groups``: each row's fold; default: its scene)."""
+    groups = table.scene if groups is None else groups
     out = np.zeros(len(table))
-    for s in np.unique(table.scene):
-        rest = table.scene != s
+    for s in np.unique(groups):
+        rest = groups != s
         mean, std, lr = standardised_logistic(table.x[rest], table.interacting[rest], max_iter=3000)
         out[~rest] = lr.predict_proba((table.x[~rest] - mean) / std)[:, 1]
     return out
 
 
-def loso_splits(dev: list[str], test_scene: str, val: list[str]) -> dict[str, list[str]]:
-    """Train / val / test of the fold holding out ``test_scene``: early stopping on the configured val scenes
-    other than the test scene (or, when none is left, on the first other dev scene)."""
-    rest = [s for s in dev if s != test_scene]
-    fold_val = [s for s in val if s != test_scene] or rest[:1]
-    return {"train": [s for s in rest if s not in fold_val], "val": fold_val, "test": [test_scene]}
+def holdout_splits(dev: list[str], test_scenes: list[str], val: list[str]) -> dict[str, list[str]]:
+    """Train / val / test of the fold holding out ``test_scenes``: early stopping on the configured val scenes
+    outside the fold (or, when none is left, on the first other dev scene)."""
+    rest = [s for s in dev if s not in test_scenes]
+    fold_val = [s for s in val if s not in test_scenes] or rest[:1]
+    return {"train": [s for s in rest if s not in fold_val], "val": fold_val, "test": list(test_scenes)}
 
 
-def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray) -> dict:
+def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray, groups: np.ndarray | None = None) -> dict:
     """Scores of the pooled out-of-fold predictions: calibrated by a map fitted on the other folds (cross-
-    fitted), thresholded by a threshold chosen on the other folds too, so no number here saw its own fold."""
+    fitted), thresholded by a threshold chosen on the other folds too, so no number here saw its own fold.
+    ``groups``: each row's fold (default: its scene, as leave-one-scene-out)."""
     method = str(cfg.calibration.method)
     y = table.interacting
-    prob = cross_fitted(raw, y, table.scene, method)
+    groups = table.scene if groups is None else groups
+    prob = cross_fitted(raw, y, groups, method)
     window_s = float(cfg.temporal.window_s)
     ev = GroupEvaluator(table.frame_keys(), table.track_a, table.track_b, table.interacting)
     # threshold for each fold from the other folds' (cross-fitted) predictions
     decided = np.zeros(len(table), dtype=bool)
     smoothed_prob = smoothed(table, prob, window_s)
-    for s in np.unique(table.scene):
-        rest = table.scene != s
+    for s in np.unique(groups):
+        rest = groups != s
         sub = table.subset(rest)
         sub_ev = GroupEvaluator(sub.frame_keys(), sub.track_a, sub.track_b, sub.interacting)
         t = temporal_thresholds(prob[rest], sub, sub_ev, cfg)[window_s]
@@ -181,14 +243,14 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     dev = dev_scene_names(cfg.data)
-    cfg.data.splits[DEV_SPLIT] = dev
-    table = typed(stage2_table(cfg, DEV_SPLIT))
+    table = typed(dev_table(cfg, stage2_table))
     index = {name: i for i, name in enumerate(table.scene_names)}
     with_types = [s for s in dev if s in index and np.any(table.scene == index[s])]
-    folds = [str(s) for s in cfg.cv.scenes] if cfg.cv.scenes else with_types
-    unknown = sorted(set(folds) - set(dev))
+    held_out = [str(s) for s in cfg.cv.scenes] if cfg.cv.scenes else with_types
+    unknown = sorted(set(held_out) - set(dev))
     if unknown:
         raise ValueError(f"cv.scenes: {unknown} are not dev scenes of data={cfg.data.name} (train + val)")
+    folds = holdout_folds(held_out, *cv_config(cfg))
 
     def subset(names: list[str]):
         keep = np.isin(table.scene, [index[n] for n in names if n in index])
@@ -209,10 +271,10 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
             done:
         for seed in seeds:
             probs, targets, per_fold, centred = [], [], {}, []
-            for scene in folds:
+            for scene, fold_scenes in folds.items():
                 status(f"[cv stage2] fold {done.n + 1}/{done.total} ({scene}, seed {seed}): training on the other "
                        "dev scenes")
-                splits = fold_splits(cfg.data, scene)
+                splits = fold_splits(cfg.data, fold_scenes)
                 test = subset(splits["test"])
                 if len(test) == 0:
                     raise ValueError(f"cv.scenes: scene {scene} has no typed interacting pairs to test on")
@@ -233,6 +295,8 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
                 probs.append(p)
                 targets.append(test.type)
                 per_fold[scene] = {"n_pairs": int(len(test)), "accuracy": float((p.argmax(1) == test.type).mean())}
+                if len(fold_scenes) > 1:
+                    per_fold[scene]["scenes"] = fold_scenes
                 accuracies.append(per_fold[scene]["accuracy"])
                 done.update(1, note=f"{scene} seed {seed}: accuracy {accuracies[-1]:.3f} (best epoch {epochs[-1]}); "
                                     f"mean so far {np.mean(accuracies):.3f}, best fold {max(accuracies):.3f}")
@@ -244,7 +308,7 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
         summary = cv_summary(runs)
         if offline_s > 0:
             summary.update(cv_summary(runs, "pooled_centered", "centered_"))
-        tests = [subset([s]) for s in folds]
+        tests = [subset(v) for v in folds.values()]
         if len(seeds) > 1:  # the seeds' models averaged (probabilities), fold by fold
             ens = [np.mean([raw_by_seed[s][i] for s in seeds], axis=0) for i in range(len(folds))]
             target = np.concatenate([t.type for t in tests])
@@ -259,14 +323,16 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
                             if v is not None})
         else:
             ensemble = None
+        write_out_of_fold(out / "out_of_fold.npz", tests, raw_by_seed)
         result = {"data": str(cfg.data.name), "features": OmegaConf.to_container(cfg.features, resolve=True),
-                  "folds": folds, "seeds": seeds, "summary": summary, "runs": runs, "ensemble": ensemble,
-                  "window_s": window_s, "offline_centered_window_s": offline_s, "mlflow_run_id": parent_id}
+                  "folds": list(folds), "fold_scenes": folds, "protocol": protocol(folds), "seeds": seeds,
+                  "summary": summary, "runs": runs, "ensemble": ensemble, "window_s": window_s,
+                  "offline_centered_window_s": offline_s, "mlflow_run_id": parent_id}
         if cfg.cv.refit:
             status(f"[cv stage2] refit on all {len(dev)} dev scenes for {plural_count(int(np.median(epochs)), 'epoch')}")
             result["final"] = refit_on_dev(cfg, dev, subset(dev), int(np.median(epochs)), out / "final", parent_id)
         atomic_write_json(out / "cv.json", result)
-        atomic_write_text(out / "cv.md", cv_table(runs, folds))
+        atomic_write_text(out / "cv.md", cv_table(runs, list(folds), protocol(folds)))
         if client is not None:
             for k, v in summary.items():
                 client.log_metric(parent_id, f"cv/{k}", v)
@@ -278,7 +344,7 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
             f"features.set={cfg.features.set} features.motion={cfg.features.motion} backbone={cfg.backbone.name}",
             params=int(fold_metrics.get("params", 0)), flops=int(fold_metrics.get("flops_per_pair", 0)),
             metrics={k: round(summary[f"{k}_mean"], 4) for k in ("accuracy", "mpca", "macro_f1")},
-            split=f"{cfg.data.name}:leave-one-scene-out ({len(folds)} folds, {len(seeds)} seeds)",
+            split=f"{cfg.data.name}:{protocol(folds)} ({len(folds)} folds, {len(seeds)} seeds)",
             mlflow_run=str(parent_id or ""), command=str(cfg.cv.get("command") or "pairint cv stage2"))])
     return result
 
@@ -313,7 +379,23 @@ def cv_summary(runs: dict[int, dict], which: str = "pooled", prefix: str = "") -
     return out
 
 
-def cv_table(runs: dict[int, dict], folds: list[str]) -> str:
+def write_out_of_fold(path: Path, tests: list, raw_by_seed: dict[int, list[np.ndarray]]) -> None:
+    """The pooled out-of-fold predictions, for error analysis: per row (fold by fold) its scene name, time,
+    track ids and true type, and each seed's unsmoothed type probabilities (``probabilities``: seeds x rows x
+    classes, ``seeds`` in the same order)."""
+    seeds = sorted(raw_by_seed)
+    arrays = {
+        "scene": np.concatenate([np.asarray(t.scene_names, dtype=str)[t.scene] for t in tests]),
+        "time": np.concatenate([t.extras["time"] for t in tests]),
+        "track_a": np.concatenate([t.track_a for t in tests]), "track_b": np.concatenate([t.track_b for t in tests]),
+        "type": np.concatenate([t.type for t in tests]),
+        "seeds": np.asarray(seeds),
+        "probabilities": np.stack([np.concatenate(raw_by_seed[s]) for s in seeds]),
+    }
+    atomic_write(path, lambda p: np.savez(p, **arrays))
+
+
+def cv_table(runs: dict[int, dict], folds: list[str], how: str = "leave-one-scene-out") -> str:
     """Markdown: per-fold accuracy and the pooled scores, one row per seed."""
     head = "| seed | " + " | ".join(folds) + " | pooled accuracy | pooled MPCA | pooled macro F1 |\n"
     head += "|---|" + "---|" * (len(folds) + 3) + "\n"
@@ -327,5 +409,5 @@ def cv_table(runs: dict[int, dict], folds: list[str]) -> str:
             c = r["pooled_centered"]
             lines.append(f"| {seed} offline (centred) | " + " | ".join("" for _ in folds) +
                          f" | {100 * c['accuracy']:.1f} | {100 * c['mpca']:.1f} | {100 * c['macro_f1']:.1f} |")
-    return ("Leave-one-scene-out cross-validation (per-fold accuracy and pooled scores, %):\n\n"
+    return (f"Cross-validation, {how} (per-fold accuracy and pooled scores, %):\n\n"
             + head + "\n".join(lines) + "\n")

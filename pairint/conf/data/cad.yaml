@@ -24,3 +24,4 @@ splits:
   val: [1, 2, 3, 4, 12, 13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 26]
   test: [5, 6, 7, 8, 9, 10, 11, 15, 16, 25, 28, 29]
 split: test
+stage1_train_scenes: null   # Stage 1 trains on the first N train scenes (null: all of them; see conf/data/demo.yaml)

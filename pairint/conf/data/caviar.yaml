@@ -28,3 +28,4 @@ splits:
   train: [br1gt, br2gt, bww1gt, fcgt, fomdgt1, fra1gt, lb1gt, lbgt, lbpugt, mws1gt, mwt2gt, ricgt, rwgt, wk1gt, rffgt]
   val: [br4gt, fomdgt3, lbbcgt, ms3ggt, spgt]
 split: val
+stage1_train_scenes: null   # Stage 1 trains on the first N train scenes (null: all of them; see conf/data/demo.yaml)

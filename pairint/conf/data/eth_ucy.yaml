@@ -24,3 +24,4 @@ splits:
   val: [seq_hotel]
   test: [zara01]
 split: test
+stage1_train_scenes: null   # Stage 1 trains on the first N train scenes (null: all of them; see conf/data/demo.yaml)

@@ -27,3 +27,4 @@ splits:
   val: [clark-center-2019-02-28_0, discovery-walk-2019-02-28_0, gates-ai-lab-2019-02-08_0, gates-foyer-2019-01-17_0, hewlett-class-2019-01-23_1, jordan-hall-2019-04-22_0, nvidia-aud-2019-04-18_1, packard-poster-session-2019-03-20_1, stlc-111-2019-04-19_1, svl-meeting-gates-2-2019-04-08_0, tressider-2019-03-16_1, tressider-2019-04-26_3]
   test: [clark-center-intersection-2019-02-28_0, cubberly-auditorium-2019-04-22_1, gates-basement-elevators-2019-01-17_0, gates-to-clark-2019-02-28_0, meyer-green-2019-03-16_0, nvidia-aud-2019-04-18_2, packard-poster-session-2019-03-20_0, stlc-111-2019-04-19_2, tressider-2019-03-16_0, tressider-2019-04-26_0]
 split: test              # the split `pairint evaluate` scores
+stage1_train_scenes: null   # Stage 1 trains on the first N train scenes (null: all of them; see conf/data/demo.yaml)

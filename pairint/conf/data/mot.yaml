@@ -23,3 +23,4 @@ frames_dir: "{scene}"
 labelled: false
 splits: {}
 split: all
+stage1_train_scenes: null   # Stage 1 trains on the first N train scenes (null: all of them; see conf/data/demo.yaml)

@@ -21,3 +21,4 @@ skip_unknown_situations: false
 labelled: false             # boxes only: no pair labels
 splits: {}
 split: all
+stage1_train_scenes: null   # Stage 1 trains on the first N train scenes (null: all of them; see conf/data/demo.yaml)
