@@ -80,3 +80,24 @@ def test_padding_keeps_the_lowest_ids_or_adds_jittered_copies():
     assert not any((copies == b).all(1).any() for b in boxes)  # moved, not duplicated
     none_ids, none_boxes = padded_persons(np.zeros(0, np.int64), np.zeros((0, 4)), 3, 0.3, 648, 486, rng)
     assert len(none_ids) == 3 and none_boxes.shape == (3, 4)
+
+
+def test_demo_workload_reads_only_the_scenes_it_needs(tiny_demo, monkeypatch):
+    import pairint.bench.workloads as workloads
+    from pairint.data.readers import get_reader
+
+    root = next(o.split("=", 1)[1] for o in tiny_demo if o.startswith("data.root="))
+    real = get_reader("jrdb").read_scenes
+    read = []
+
+    class Counting:  # the registered reader, recording which scenes the workload asks for
+        def read_scenes(self, r, names, cfg):
+            read.append(list(names))
+            return real(r, names, cfg)
+
+    monkeypatch.setattr(workloads, "get_reader", lambda name: Counting())
+    cfg = load_config("bench", ["source=demo", f"demo_root={root}"])
+    wl = workloads.demo_workload(cfg, 12)  # 10 frames a scene: two of the three scenes
+    assert read == [["demo_000"], ["demo_001"]]
+    assert len(wl.images) == 12 and wl.images[0].shape[:2] == (int(cfg.height), int(cfg.width))
+    assert all(b.shape == (int(cfg.persons), 4) for b in wl.boxes) and wl.fps > 0

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import load_config
-from pairint.data.readers import load_scenes
+from pairint.data.readers import existing_root, get_reader, scene_names
 from pairint.data.video import FrameReader
 from pairint.inference.sources import input_frames, read_box_file
 
@@ -98,11 +98,20 @@ def vtest_workload(cfg: DictConfig, n_images: int) -> Workload:
 @workload("demo")
 def demo_workload(cfg: DictConfig, n_images: int) -> Workload:
     data = load_config("dataset", ["data=demo"]).data
-    scenes = load_scenes(data, "all")
+    if cfg.get("demo_root"):  # a folder read as it is: without its generator config it is never regenerated
+        data = OmegaConf.create({k: v for k, v in OmegaConf.to_container(data, resolve=True).items() if k != "generator"}
+                                | {"root": str(cfg.demo_root)})
     w, h = int(cfg.width), int(cfg.height)
     rng = np.random.default_rng(int(cfg.seed))
     images, boxes, ids = [], [], []
-    for scene in scenes:
+    reader_of, root = get_reader(str(data.reader)), existing_root(data)
+    fps = None
+    for name in scene_names(data, "all"):
+        if len(images) >= n_images:
+            break
+        # one scene at a time: the bench holds a few hundred frames, the demo has 108 scenes of labels
+        scene, = reader_of.read_scenes(root, [name], data)
+        fps = fps or scene.fps
         with FrameReader(scene) as reader:
             for frame in scene.frames:
                 if len(images) >= n_images:
@@ -114,7 +123,7 @@ def demo_workload(cfg: DictConfig, n_images: int) -> Workload:
                 images.append(cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA))
                 boxes.append(pb)
                 ids.append(pid)
-    return Workload(images, boxes, ids, f"demo scenes ({data.root}, resized to {w}x{h})", scenes[0].fps)
+    return Workload(images, boxes, ids, f"demo scenes ({data.root}, resized to {w}x{h})", fps)
 
 
 @workload("synthetic")

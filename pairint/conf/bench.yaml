@@ -15,6 +15,8 @@ cases: null                 # null: every row; or a subset of the registered cas
 source: auto                # auto: vtest when the files exist, else demo | vtest | demo | synthetic
 video: ../shared/data/pets2009/vtest.avi
 boxes: ../shared/data/pets2009/PETS2009-S2L1.xml
+demo_root: null             # source=demo: a folder of demo scenes, read as it is (null: conf/data/demo.yaml's root,
+                            # generated there on first use)
 start_frame: 0
 width: 648                  # frames resized to this (the paper's robot camera), boxes scaled with them
 height: 486
