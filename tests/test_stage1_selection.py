@@ -158,6 +158,24 @@ def test_stage1_train_scenes_caps_a_real_reader_s_train_split():
     assert split_scene_names(data, "train") == ["meet", "alone"] and split_scene_names(data, "stage1_train") == ["meet"]
 
 
+def test_a_mix_is_cross_validated_over_its_components_splits(tiny_demo):
+    from pairint.tasks.cv import fold_splits, give_splits
+
+    demo = load_config("stage1", tiny_demo).data
+    cfg = load_config("cv", ["data=mix"])
+    cfg.data.components.demo = {"weight": 1.0, "root": demo.root, "generator": demo.generator,
+                                "splits": {"train": ["demo_000", "demo_002"], "val": ["demo_001"]}}
+    cfg.data.components.caviar = {"weight": 1.0, "root": str(CAVIAR_FIXTURE),
+                                  "splits": {"train": ["meet"], "val": ["alone"]}}
+    assert "splits" not in cfg.data  # a mix's splits live in its components
+    f = fold_splits(cfg.data, ["demo/demo_000", "caviar/alone"])
+    assert f == {"train": ["demo/demo_002", "caviar/meet"], "val": ["demo/demo_001"],
+                 "test": ["demo/demo_000", "caviar/alone"]}
+    give_splits(cfg.data)  # where each fold writes its own
+    cfg.data.splits.train = f["train"]
+    assert split_scene_names(cfg.data, "train") == ["demo/demo_002", "caviar/meet"]
+
+
 def test_stage1_training_reads_its_own_training_split(tiny_demo, tmp_path, monkeypatch):
     import pairint.tasks.stage1 as task
 

@@ -68,7 +68,8 @@ temporal:
                             # frame. Chosen on pooled out-of-fold predictions, seeds 42 / 59 / 108 (README, "The demo
                             # scenes"): the demo's 6-fold cv over 102 scenes, macro F1 0 s 0.753, 0.5 s 0.767, 1 s 0.769
                             # (toward / away walking F1 0.559, 0.581, 0.586); CAVIAR leave-one-scene-out 0 s 0.867,
-                            # 0.5 s 0.865, 1 s 0.865 (longer averages lag behind type changes: 2 s 0.841)
+                            # 0.5 s 0.865, 1 s 0.865 (longer averages lag behind type changes: 2 s 0.841). The
+                            # shipped box-track model stays per frame (`make pretrained`: its mix cv, 0.554 vs 0.552)
   centered: false           # offline only (recorded video): average over window_s / 2 on either side, future
                             # frames included (scored with it); the streaming pipeline always stays causal
   offline_window_s: 1.0     # evaluation and cv also report a centred window of this length beside the causal

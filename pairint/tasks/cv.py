@@ -28,7 +28,7 @@ from pathlib import Path
 
 import mlflow
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 from pairint.data.pair_table import PairTable
 from pairint.data.readers import STAGE1_TRAIN_SPLIT, split_scene_names
@@ -61,12 +61,20 @@ def dev_scene_names(data_cfg: DictConfig, train_split: str = "train") -> list[st
 def fold_splits(data_cfg: DictConfig, test_scenes) -> dict[str, list[str]]:
     """Train, val and test scene names of the fold that holds out ``test_scenes`` (a name or a list)."""
     test = [test_scenes] if isinstance(test_scenes, str) else [str(s) for s in test_scenes]
-    val = [str(s) for s in data_cfg.splits.val if str(s) not in test]
+    val = [s for s in split_scene_names(data_cfg, "val") if s not in test]  # a mix: its components' val
     if not val:
         raise ValueError(f"data={data_cfg.name}: holding out {', '.join(test)} leaves data.splits.val empty; "
                          "cross-validation needs a val scene outside every test fold for early stopping")
     train = [s for s in dev_scene_names(data_cfg) if s not in test and s not in val]
     return {"train": train, "val": val, "test": test}
+
+
+def give_splits(data_cfg: DictConfig) -> None:
+    """An empty ``data.splits`` where the dataset has none (a mix: its components hold them), for the folds
+    to write their splits into."""
+    if data_cfg.get("splits") is None:
+        with open_dict(data_cfg):
+            data_cfg.splits = {}
 
 
 def holdout_folds(scenes: list[str], n_folds, seed: int = 0) -> dict[str, list[str]]:
@@ -120,8 +128,7 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     dev = dev_scene_names(cfg.data, STAGE1_TRAIN_SPLIT)
     val = split_scene_names(cfg.data, "val")
-    if cfg.data.get("splits") is None:  # the folds write their splits there
-        cfg.data.splits = {}
+    give_splits(cfg.data)
     table = dev_table(cfg, stage1_table, STAGE1_TRAIN_SPLIT)
     index = {name: i for i, name in enumerate(table.scene_names)}
     with_pairs = [s for s in dev if s in index and np.any(table.scene == index[s])]
@@ -243,6 +250,7 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     dev = dev_scene_names(cfg.data)
+    give_splits(cfg.data)
     table = typed(dev_table(cfg, stage2_table))
     index = {name: i for i, name in enumerate(table.scene_names)}
     with_types = [s for s in dev if s in index and np.any(table.scene == index[s])]
