@@ -4,7 +4,8 @@
 test``) scores a Stage 2 checkpoint on the demo split, features computed as at training time;
 ``python scripts/demo_walking_by_heading.py CV_OUT/out_of_fold.npz [key=value ...]`` scores the pooled
 out-of-fold predictions of ``pairint cv stage2 data=demo`` instead (each seed, and the seeds' mean), with the
-cross-validation's causal window (``temporal.window_s`` among the overrides, default 0). Either splits the
+cross-validation's causal window (``temporal.window_s`` among the overrides, else Stage 2's default; add
+``temporal.window_s=0`` for per-frame scores). Either splits the
 walking pairs by heading from the generator's truth sidecar (truth/<scene>.json: per frame and person
 ``heading_deg`` (forward = (sin h, cos h) in ground X, Z) and ``foot_xz``, and the camera's ``x``, ``z``):
 

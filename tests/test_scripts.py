@@ -126,7 +126,7 @@ def test_demo_walking_by_heading_scores_cross_validation_predictions(tmp_path):
     rows, probs, seeds = mod.out_of_fold_rows(str(tmp_path / "out_of_fold.npz"))
     radial, lateral = mod.heading_classes(rows, str(tmp_path))
     assert radial.tolist() == [True] * 10 + [False] * 20 and lateral.tolist() == [False] * 10 + [True] * 10 + [False] * 10
-    r = mod.main([str(tmp_path / "out_of_fold.npz"), "data=demo", f"data.root={tmp_path}"])
+    r = mod.main([str(tmp_path / "out_of_fold.npz"), "data=demo", f"data.root={tmp_path}", "temporal.window_s=0"])
     assert r["seed1"]["causal"]["radial"] == {"n_walking_pairs": 10, "walking_recall": 0.4, "walking_f1": round(0.8 / 1.4, 4)}
     assert r["seed2"]["causal"]["radial"]["walking_f1"] == 1.0 and r["seed1"]["causal"]["lateral"]["walking_recall"] == 1.0
     assert r["mean"]["causal"]["radial"]["walking_f1"] == round((round(0.8 / 1.4, 4) + 1.0) / 2, 4)
