@@ -147,7 +147,7 @@ def test_cross_validation_pools_held_out_predictions(tiny_demo, tmp_path, capsys
 
     from pairint.tasks.cv import cross_validate_stage2
 
-    # train: rest (the demo's default): demo_000 and demo_002, resolved again by every fold beside the _dev union
+    # train: rest (the demo's default): demo_000 and demo_002, resolved again by every fold
     ov = [*tiny_demo, *fast_training(tmp_path), "features.motion=track", "data.splits.train=rest", "data.splits.test=[]",
           "data.splits.val=[demo_001]", "cv.scenes=[demo_000,demo_002]", "cv.seeds=[1,2]", f"out={tmp_path / 'cv'}"]
     r = cross_validate_stage2(load_config("cv", ov))

@@ -59,14 +59,15 @@ def dev_scene_names(data_cfg: DictConfig, train_split: str = "train") -> list[st
 
 
 def fold_splits(data_cfg: DictConfig, test_scenes) -> dict[str, list[str]]:
-    """Train, val and test scene names of the fold that holds out ``test_scenes`` (a name or a list)."""
+    """Train, val and test scene names of the Stage 2 fold that holds out ``test_scenes`` (a name or a list):
+    :func:`holdout_splits` over the dataset's dev scenes, refusing a fold that leaves no configured val scene
+    for early stopping (Stage 1's folds take the first other dev scene instead)."""
     test = [test_scenes] if isinstance(test_scenes, str) else [str(s) for s in test_scenes]
-    val = [s for s in split_scene_names(data_cfg, "val") if s not in test]  # a mix: its components' val
-    if not val:
+    val = split_scene_names(data_cfg, "val")  # a mix: its components' val
+    if not [s for s in val if s not in test]:
         raise ValueError(f"data={data_cfg.name}: holding out {', '.join(test)} leaves data.splits.val empty; "
                          "cross-validation needs a val scene outside every test fold for early stopping")
-    train = [s for s in dev_scene_names(data_cfg) if s not in test and s not in val]
-    return {"train": train, "val": val, "test": test}
+    return holdout_splits(dev_scene_names(data_cfg), test, val)
 
 
 def give_splits(data_cfg: DictConfig) -> None:

@@ -101,7 +101,7 @@ def _rest_of_root(data_cfg: DictConfig, split: str, value: str, splits) -> list[
     rest = [k for k, v in splits.items() if isinstance(v, str)]
     if len(rest) > 1:
         raise DataError(f"data={data_cfg.name}: only one split can be {REST_SPLIT!r}, got {sorted(rest)}")
-    # a split named _NAME is a union a task builds from the others (cross-validation's _dev), not a hold-out
+    # a split named _NAME is a union a task builds from the others (scripts/eth_ucy_time_split.py's _dev), not a hold-out
     listed = {str(s) for k, v in splits.items() if k != split and v is not None and not str(k).startswith("_")
               for s in v}
     names = [n for n in scene_names(data_cfg, "all") if n not in listed]
