@@ -18,7 +18,7 @@ UI_WORKERS ?= 1
 UI_PORT  ?= 5000
 
 .DEFAULT_GOAL := help
-.PHONY: pretrained transfer help setup test test-all fuzz demo train train-stage1 train-stage2 ablation cv sweep ui infer bench clean-cache
+.PHONY: pretrained transfer help setup test lint test-all fuzz demo train train-stage1 train-stage2 ablation cv sweep ui infer bench clean-cache
 
 help: ## list every target with one line each
 	@grep -hE '^[a-zA-Z0-9_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "}; {printf "  %-14s %s\n", $$1, $$2}'
@@ -31,6 +31,9 @@ setup: ## create .venv and install pairint with everything it needs (torch 2.14.
 
 test: ## run the test suite (fast tests; slow ones are marked and deselected)
 	$(PY) -m pytest -q -m "not slow"
+
+lint: ## ruff's bug rules (pyproject.toml; make test checks them too)
+	.venv/bin/ruff check pairint tests scripts
 
 test-all: ## run every test, slow ones included
 	$(PY) -m pytest -q

@@ -1,5 +1,6 @@
-"""The house rules, checked: layers point one way (import-linter contracts in pyproject.toml), and the runtime
-a robot imports loads neither training code nor MLflow / Optuna."""
+"""The house rules, checked: layers point one way (import-linter contracts in pyproject.toml), the runtime
+a robot imports loads neither training code nor MLflow / Optuna, and ruff's bug rules (pyproject.toml) find
+nothing."""
 
 from __future__ import annotations
 
@@ -20,6 +21,15 @@ def test_import_linter_contracts_hold():
                           text=True, timeout=120)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
     assert " 0 broken" in done.stdout
+
+
+def test_ruff_bug_rules_find_nothing():
+    ruff = Path(sys.executable).with_name("ruff")
+    if not ruff.exists():
+        pytest.skip("ruff is not installed (pip install -e '.[dev]')")
+    done = subprocess.run([str(ruff), "check", "--no-cache", "--output-format", "concise", "pairint", "tests",
+                           "scripts"], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
 
 
 def test_runtime_import_loads_no_training_code():

@@ -72,12 +72,12 @@ def test_missed_frames_coast_then_delete_after_m_misses():
     for t in range(5):
         first = tr.update(frames[t][:1])[0].tolist() or first
     assert first == [1]
-    for t in range(5, 8):  # 3 missed frames: still within max_misses
+    for _ in range(3):  # 3 missed frames: still within max_misses
         assert tr.update(np.zeros((0, 4)))[0].tolist() == []
     # 16 px further on: IoU 0.11 with the last box, but the constant-velocity prediction overlaps it fully
     assert iou_matrix(frames[4][:1], frames[8][:1])[0, 0] < 0.2
     assert tr.update(frames[8][:1])[0].tolist() == [1]
-    for t in range(9, 13):  # 4 missed frames: deleted
+    for _ in range(4):  # 4 missed frames: deleted
         tr.update(np.zeros((0, 4)))
     assert len(tr) == 0
     assert tr.update(frames[13][:1])[0].tolist() == []  # tentative again

@@ -527,7 +527,7 @@ def test_frames_jsonl_matches_the_shipped_schema_and_outputs_agree(models, demo_
         validate(rec, schema)
     broken = dict(records[-1], groups=[{"group_id": "g1", "members": ["1", "2"], "type": None,
                                         "type_probabilities": None}])
-    with pytest.raises(Exception):  # the schema does catch string member ids
+    with pytest.raises(AssertionError, match="members"):  # the schema does catch string member ids
         validate(broken, schema)
     summary = json.loads((out / "summary.json").read_text())
     stages = summary["stage_ms"]

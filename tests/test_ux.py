@@ -190,11 +190,16 @@ def _validate(instance, schema, path="$"):
 
 
 def validate(record, schema):
+    """Raises AssertionError, naming the failing path, when ``record`` breaks ``schema`` (jsonschema or the
+    small check above)."""
     try:
         import jsonschema
     except ImportError:
         return _validate(record, schema)
-    jsonschema.validate(record, schema)
+    try:
+        jsonschema.validate(record, schema)
+    except jsonschema.ValidationError as exc:
+        raise AssertionError(str(exc)) from exc
 
 
 # ------------------------------------------------------------------------------------------ progress lines

@@ -237,7 +237,7 @@ def group_activity(cfg: DictConfig, model: Stage2Module, split: str, backbone=No
         true_groups = [g for g in true if len(g) >= 2]
         pred_groups = [g for g in connected_groups(persons, zip(ta[edge[idx]].tolist(), tb[edge[idx]].tolist())) if len(g) >= 2]
 
-        def vote(group, mask):
+        def vote(group, mask, ta=ta, tb=tb, idx=idx):
             inside = np.array([a in group and b in group for a, b in zip(ta.tolist(), tb.tolist())]) & mask
             return majority_type(pred2[idx][inside].tolist())
 

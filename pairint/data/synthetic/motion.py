@@ -214,7 +214,7 @@ def simulate_scene(gen_cfg, index: int) -> SimScene:
                 ph = phase0 + rng.uniform(-0.6, 0.6)  # in phase-ish
                 g.members.append(add_agent(
                     "walking", "walking", gid, pos, head,
-                    lambda st, ph=ph: _walking_pose(rng, times, g.speed, st, ph, walked, gait),
+                    lambda st, ph=ph, v=g.speed, walked=walked, gait=gait: _walking_pose(rng, times, v, st, ph, walked, gait),
                     actions=acts if gid in group_actions else None))
         elif kind == "standing":
             r = max(0.4, spacing * (0.55 + 0.18 * (n - 2)) + rng.uniform(0, 0.15))
