@@ -289,11 +289,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.5919
-    mpca: 0.5456
-    macro_f1: 0.5365
+    accuracy: 0.5955
+    mpca: 0.5455
+    macro_f1: 0.5373
   split: demo:test
-  mlflow_run: f06997dadbea48afa42a25898120f92a
+  mlflow_run: 4323b1c8aa224546b4f3a9925eaf29b3
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -303,11 +303,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.8314
-    mpca: 0.5412
-    macro_f1: 0.5519
+    accuracy: 0.8378
+    mpca: 0.5461
+    macro_f1: 0.5548
   split: caviar:all
-  mlflow_run: f06997dadbea48afa42a25898120f92a
+  mlflow_run: 4323b1c8aa224546b4f3a9925eaf29b3
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -317,11 +317,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.5516
-    mpca: 0.4788
-    macro_f1: 0.4159
+    accuracy: 0.5426
+    mpca: 0.4749
+    macro_f1: 0.4102
   split: demo:all
-  mlflow_run: 171c451859cd4ebf94debde53b0a6406
+  mlflow_run: 0b48a865accc4976882e1b3c5d49349b
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -331,11 +331,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.9625
-    mpca: 0.9674
-    macro_f1: 0.9451
+    accuracy: 0.9375
+    mpca: 0.9154
+    macro_f1: 0.9062
   split: caviar:val
-  mlflow_run: 171c451859cd4ebf94debde53b0a6406
+  mlflow_run: 0b48a865accc4976882e1b3c5d49349b
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -345,11 +345,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.6097
-    mpca: 0.6016
-    macro_f1: 0.5862
+    accuracy: 0.6135
+    mpca: 0.6001
+    macro_f1: 0.5793
   split: demo:all
-  mlflow_run: ad1c9bd5e5a64c85a4f2fa70f3e4722d
+  mlflow_run: 9df3d212c1e843aca9ac9f75cc571fb7
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -359,11 +359,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.8656
-    mpca: 0.5676
-    macro_f1: 0.5722
+    accuracy: 0.8606
+    mpca: 0.8465
+    macro_f1: 0.853
   split: caviar:all
-  mlflow_run: ad1c9bd5e5a64c85a4f2fa70f3e4722d
+  mlflow_run: 9df3d212c1e843aca9ac9f75cc571fb7
   command: pairint transfer stage2
   fps: null
   notes: ''
