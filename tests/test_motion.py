@@ -459,3 +459,71 @@ def test_track_motion_needs_only_the_track_section(cfg):
     with pytest.raises(KeyError, match="static_speed"):
         pair_track_features(v, ok, boxes, [0], [1], section)
 
+
+
+def test_a_track_crossing_a_panoramas_seam_keeps_its_velocity(cfg):
+    # a walker at 2 box heights per second to the right, 100 px boxes, across the seam of a 3760 px panorama
+    width, fps = 3760.0, 10.0
+    wrapped, flat = TrackHistory.from_config(cfg), TrackHistory.from_config(cfg)
+    for k in range(12):
+        cx = (width - 60.0 + 20.0 * k) % width
+        box = np.array([[cx - 20.0, 100.0, 40.0, 100.0]])
+        wrapped.update(k / fps, [3], box, period=width)
+        flat.update(k / fps, [3], box)
+    v, ok = wrapped.velocities([3])
+    assert ok[0] and v[0, 0] == pytest.approx(2.0, abs=1e-6) and abs(v[0, 1]) < 1e-9
+    assert flat.velocities([3])[0][0, 0] < -5  # read as a jump of a whole image width
+
+
+def test_pairs_straddling_a_panoramas_seam_are_as_close_as_they_are(cfg):
+    # two people side by side at both ends of the panorama, walking together to the right
+    width = 3760.0
+    boxes = np.array([[5.0, 100.0, 40.0, 100.0], [width - 45.0, 100.0, 40.0, 100.0]])  # centres 50 px apart
+    v, ok = np.array([[1.0, 0.0], [1.0, 0.0]]), np.array([True, True])
+    names = list(TRACK_FEATURE_NAMES)
+    closing = names.index("track_closing_rate")
+    approaching = np.array([[0.0, 0.0], [1.0, 0.0]])  # B (left of the seam) walks toward A across it
+    assert pair_track_features(approaching, ok, boxes, [0], [1], cfg, period=width)[0, closing] == pytest.approx(0.5)
+    assert pair_track_features(approaching, ok, boxes, [0], [1], cfg)[0, closing] == pytest.approx(-0.5)
+    assert pair_track_features(v, ok, boxes, [0], [1], cfg, period=width)[0, closing] == pytest.approx(0.0)
+    from pairint.features.geometry import stage2_box_features
+
+    assert stage2_box_features(boxes, [0], [1], 480.0, period=width)[0, 0] == pytest.approx(0.5)
+    assert pair_motion_features(None, boxes, [0], [1], 0.1, 480.0, cfg, period=width)[0, IDX["dist_h"]] == \
+        pytest.approx(0.5)
+
+
+def test_stage1_time_close_counts_a_pair_across_the_seam():
+    from pairint.config import load_config
+    from pairint.features.pair_features import Stage1Featurizer
+
+    c = load_config("stage1", [])
+    width = 3760.0
+    boxes = np.array([[5.0, 100.0, 40.0, 100.0], [width - 45.0, 100.0, 40.0, 100.0]])
+    fz = Stage1Featurizer(c.features, c.motion_features)
+    col = fz.names.index("time_close_s")
+    for k in range(11):
+        fz.update(k / 10.0, np.array([1, 2]), boxes, width=width, height=480.0, panoramic=True)
+        x = fz.features([0], [1], width, 480.0, True)
+    assert x[0, col] == pytest.approx(1.0)
+
+
+def test_stage1_ground_speeds_of_people_standing_still_stay_zero_when_the_plane_refits():
+    # boxes that follow a ground plane (height grows with the foot's distance below the horizon at y=100):
+    # the online fit replaces its prior after a few frames, which must not read as the people moving
+    from pairint.config import load_config
+    from pairint.features.pair_features import Stage1Featurizer
+
+    c = load_config("stage1", ["features.set=scale_free+ground"])
+    feet = np.array([250.0, 300.0, 400.0, 330.0, 280.0])
+    h = 0.5 * (feet - 100.0)
+    boxes = np.stack([np.array([50.0, 200.0, 350.0, 500.0, 600.0]), feet - h, h / 2.5, h], axis=1)
+    ids = np.arange(1, 6)
+    fz = Stage1Featurizer(c.features, c.motion_features)
+    col = fz.names.index("ground_velocity_diff_mps")
+    ia, ib = np.triu_indices(5, 1)
+    worst = 0.0
+    for k in range(20):
+        fz.update(k / 10.0, ids, boxes, width=640.0, height=480.0)
+        worst = max(worst, float(np.abs(fz.features(ia, ib, 640.0, 480.0, False)[:, col]).max()))
+    assert worst < 1e-6

@@ -49,7 +49,7 @@ def radial_scenes(tmp_path_factory):
         prev = None
         for k, frame in enumerate(scene.frames):
             img, ids, boxes = reader.image(frame), frame.track_ids(), frame.boxes()
-            prev_h = tracker.previous_heights(ids)
+            prev_h = tracker.previous_heights(ids, frame.time)
             tracker.update(frame.time, ids, boxes, frame.width, frame.height)
             if prev is not None:
                 field = flow.flow(prev[0], img, boxes)
@@ -451,3 +451,44 @@ def test_odometry_from_the_generator_puts_a_driving_robots_view_back_on_the_grou
     for key, rs in walkers.items():
         est, true = np.median([r["speed"] for r in rs]), np.median([r["truth"] for r in rs])
         assert abs(est - true) <= 0.25 * true, (key, est, true)
+
+
+def test_previous_heights_are_those_of_the_frame_before():
+    # limb motion removes the box's scale change since the previous frame: that frame's height, asked for
+    # before or after this frame's update (a repeated time stamp replaces the frame, so it is not "before")
+    tracker = PersonMotionTracker({})
+    for t, h in ((0.0, 100.0), (0.1, 110.0)):
+        tracker.update(t, [7], [[10.0, 20.0, 40.0, h]], 480, 360)
+    assert tracker.previous_heights([7, 8], 0.2)[0] == 110.0 and np.isnan(tracker.previous_heights([7, 8], 0.2)[1])
+    tracker.update(0.2, [7], [[10.0, 20.0, 40.0, 120.0]], 480, 360)
+    assert tracker.previous_heights([7], 0.2)[0] == 110.0
+    assert np.isnan(PersonMotionTracker({}).previous_heights([7], 0.0)[0])
+
+
+def test_limb_cues_do_not_depend_on_which_frames_get_features(tmp_path):
+    # a pipeline asks for Stage 2 features only on frames where Stage 1 found pairs; the training tables ask
+    # on every labelled frame. Each frame's limb motion still joins the windows, so both read the same cues
+    cfg = load_config("stage2", [f"data.root={tmp_path / 'demo'}", "data.generator.n_scenes=1",
+                                 "data.generator.frames_per_scene=16", "data.generator.groups_per_scene=[1,1]",
+                                 "data.splits.train=[demo_000]", "data.splits.val=[demo_000]",
+                                 "data.splits.test=[demo_000]", "features=motion", "features.motion=flow",
+                                 "features.person_motion.enabled=true"])
+    cfg.data.generator.camera_profiles = OmegaConf.create(CAMERA)
+    ensure_demo_scenes(cfg.data)
+    scene = load_scenes(cfg.data, "train")[0]
+    every, sparse = Stage2Featurizer(cfg.features, cfg.flow), Stage2Featurizer(cfg.features, cfg.flow)
+    cols = [every.names.index(n) for n in LIMB_FEATURE_NAMES]
+    compared = 0
+    with FrameReader(scene) as reader:
+        for k, frame in enumerate(scene.frames):
+            img = reader.image(frame)
+            for fz in (every, sparse):
+                fz.update(frame.time, frame.track_ids(), frame.boxes(), img, width=frame.width, height=frame.height)
+            if k == 0 or len(frame.persons) < 2:
+                continue
+            ia, ib = np.array([0]), np.array([1])
+            x_every = every.features(ia, ib, frame.height)
+            if k % 4 == 0:  # the sparse caller skips three frames in four
+                np.testing.assert_array_equal(sparse.features(ia, ib, frame.height)[:, cols], x_every[:, cols])
+                compared += int(np.abs(x_every[:, cols]).sum() > 0)
+    assert compared >= 2

@@ -57,8 +57,9 @@ def test_vectorised_cues_match_the_per_person_reference(seed, fps, n_frames):
     checked = 0
     for k, (t, ids, boxes, rng) in enumerate(_sequence(seed, fps, n_frames, width=width, height=height)):
         key = f"s{seed}_f{k}"
-        ph_new = new.previous_heights(ids)
-        np.testing.assert_array_equal(ph_new, RECORDED[key + "_ph"])
+        # the loops' previous heights as recorded (they read two frames back, a bug fixed since:
+        # tests/test_person_motion.py), so the limb motion and the cues below stay comparable
+        ph_new = RECORDED[key + "_ph"]
         new.update(t, ids, boxes, width, height, limb=np.full((len(ids), 2), np.nan))
         if prev_time is not None and k % 9 != 4:  # some frames keep no limb motion (NaN, left out)
             field = _flow(rng, width, height)

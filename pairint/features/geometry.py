@@ -21,10 +21,25 @@ STAGE1_FEATURE_NAMES: tuple[str, ...] = (
 EPS = 1e-6
 
 
+def seam_period(width: float | None, panoramic: bool) -> float | None:
+    """The horizontal period of a 360-degree panorama (its width), None for an ordinary camera."""
+    if not panoramic:
+        return None
+    if width is None or not width > 0:
+        raise ValueError("a panoramic frame needs its width for the wrap-around distance")
+    return float(width)
+
+
+def wrapped_offset(x_to, x_from, period: float | None) -> np.ndarray:
+    """``x_to - x_from``, the short way round the seam of a panorama ``period`` pixels wide (None: the plain
+    difference). Every horizontal offset of two boxes, or of one track between frames, goes through here."""
+    d = np.asarray(x_to, dtype=np.float64) - np.asarray(x_from, dtype=np.float64)
+    return d if period is None else d - period * np.round(d / period)
+
+
 def horizontal_center_distance(cx_a: np.ndarray, cx_b: np.ndarray, width: float, panoramic: bool) -> np.ndarray:
     """|cxA - cxB|, the short way round the seam for a panorama."""
-    dx = np.abs(cx_a - cx_b)
-    return np.minimum(dx, width - dx) if panoramic else dx
+    return np.abs(wrapped_offset(cx_a, cx_b, seam_period(width, panoramic)))
 
 
 def stage1_pair_features(
@@ -73,13 +88,16 @@ STAGE2_BOX_FEATURE_NAMES: tuple[str, ...] = (
 
 
 def stage2_box_features(boxes: np.ndarray, ia: np.ndarray, ib: np.ndarray, image_height: float,
-                        eps: float = 1e-5, clamp: tuple[float, float] = (-10.0, 10.0)) -> np.ndarray:
+                        eps: float = 1e-5, clamp: tuple[float, float] = (-10.0, 10.0),
+                        period: float | None = None) -> np.ndarray:
     """(M, 5) box-only terms of the Stage 2 10-D vector (its positions 0, 1, 5, 6, 7): centre distance over
     mean height and over mean width, mean aspect h/w, mean height and mean bottom over image height. They need
-    no pixels, so they serve datasets without frames (CAVIAR) and the geometry-only ablation."""
+    no pixels, so they serve datasets without frames (CAVIAR) and the geometry-only ablation. ``period``: a
+    panorama's width (distances the short way round the seam)."""
     boxes = np.asarray(boxes, dtype=np.float64)
     a, b = boxes[ia], boxes[ib]
-    dist = np.hypot((a[:, 0] + a[:, 2] / 2) - (b[:, 0] + b[:, 2] / 2), (a[:, 1] + a[:, 3] / 2) - (b[:, 1] + b[:, 3] / 2))
+    dist = np.hypot(wrapped_offset(a[:, 0] + a[:, 2] / 2, b[:, 0] + b[:, 2] / 2, period),
+                    (a[:, 1] + a[:, 3] / 2) - (b[:, 1] + b[:, 3] / 2))
     mh = np.maximum((a[:, 3] + b[:, 3]) / 2, eps)
     mw = np.maximum((a[:, 2] + b[:, 2]) / 2, eps)
     aspect = (a[:, 3] / np.maximum(a[:, 2], eps) + b[:, 3] / np.maximum(b[:, 2], eps)) / 2

@@ -44,6 +44,7 @@ import numpy as np
 
 from pairint.config import OneOf, Range, build_section, plain, setting
 from pairint.features.flow import BoxFlowStats, FlowField
+from pairint.features.geometry import STAGE2_BOX_FEATURE_NAMES, stage2_box_features, wrapped_offset
 from pairint.features.choices import resolved_auto
 from pairint.features.person_motion import PersonMotionConfig
 
@@ -59,6 +60,9 @@ FEATURE_NAMES: tuple[str, ...] = (
     "direction",
     "synchrony",
 )
+# positions of the box-only terms (geometry.STAGE2_BOX_FEATURE_NAMES, same order) in the 10-D vector
+BOX_COLUMNS: tuple[int, ...] = (0, 1, 5, 6, 7)
+assert len(BOX_COLUMNS) == len(STAGE2_BOX_FEATURE_NAMES)
 FEATURE_SETS: dict[str, list[int]] = {
     "geometry": [0, 1, 5, 6, 7],
     "motion": [2, 3, 4, 8, 9],
@@ -361,13 +365,15 @@ def pair_motion_features(
     cfg,
     box_stats: BoxFlowStats | None = None,
     person_stats: PersonFlowStats | None = None,
+    period: float | None = None,
 ) -> np.ndarray:
     """(M, 10) float32 Stage 2 features of the pairs (ia[k], ib[k]) of ``boxes`` (N, 4 x, y, w, h in
     original pixels), in FEATURE_NAMES order.
 
     ``flow_field``: the frame pair's compensated flow (None: no motion); ``dt``: seconds between the two
     frames (``curr.time - prev.time``); ``image_height``: original image height in pixels. ``box_stats`` /
-    ``person_stats`` may be passed in to share work with other callers.
+    ``person_stats`` may be passed in to share work with other callers; ``period``: a panorama's width (its
+    distances go the short way round the seam).
     """
     c = Stage2FeatureConfig.from_config(cfg)
     b = _checked_boxes(boxes)
@@ -376,18 +382,10 @@ def pair_motion_features(
     out = np.zeros((m, len(FEATURE_NAMES)), dtype=np.float64)
     if m == 0:
         return out.astype(np.float32)
-    x, y, w, h = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
-    cx, cy = x + w / 2.0, y + h / 2.0
-    dist = np.hypot(cx[ia] - cx[ib], cy[ia] - cy[ib])
-    mean_h = (h[ia] + h[ib]) / 2.0
-    mean_w = (w[ia] + w[ib]) / 2.0
+    # the five box-only terms are the ones Stage 2 computes without pixels: one function for both
+    out[:, list(BOX_COLUMNS)] = stage2_box_features(b, ia, ib, image_height, eps=c.eps, clamp=c.clamp, period=period)
+    mean_h = (b[ia, 3] + b[ib, 3]) / 2.0
     img_h = max(float(image_height), c.eps)
-    out[:, 0] = dist / np.maximum(mean_h, c.eps)
-    out[:, 1] = dist / np.maximum(mean_w, c.eps)
-    aspect = h / np.maximum(w, c.eps)
-    out[:, 5] = (aspect[ia] + aspect[ib]) / 2.0
-    out[:, 6] = mean_h / img_h
-    out[:, 7] = ((y[ia] + h[ia]) + (y[ib] + h[ib])) / 2.0 / img_h
     if _motion_valid(flow_field, dt):
         assert flow_field is not None
         stats = box_stats if box_stats is not None else BoxFlowStats(flow_field, b, c.dir_stride)
@@ -475,8 +473,10 @@ class TrackHistory:
         self._slot_of.clear()
         self._now = None
 
-    def update(self, time: float, track_ids, boxes) -> None:
-        """Add one frame: ``track_ids`` (N,) and their ``boxes`` (N, 4 x, y, w, h) at ``time`` seconds."""
+    def update(self, time: float, track_ids, boxes, period: float | None = None) -> None:
+        """Add one frame: ``track_ids`` (N,) and their ``boxes`` (N, 4 x, y, w, h) at ``time`` seconds.
+        ``period``: a panorama's width (:func:`~pairint.features.geometry.seam_period`): a track crossing the
+        seam keeps moving the short way round instead of jumping a whole image width."""
         time = float(time)
         if not math.isfinite(time):
             raise ValueError(f"time must be finite, got {time}")
@@ -499,8 +499,11 @@ class TrackHistory:
                 slot = self._new_slot(current)
                 self._slot_of[tid] = slot
             head = self._head[slot]
-            last = self._data[slot, (head - 1) % self.max_samples, 0]
-            sample = (time, x + w / 2.0, y + h / 2.0, h)
+            last, last_cx = self._data[slot, (head - 1) % self.max_samples, :2]
+            cx = x + w / 2.0
+            if period is not None and math.isfinite(last_cx):  # unwrapped: centres stay continuous over the seam
+                cx = float(last_cx + wrapped_offset(cx, last_cx, period))
+            sample = (time, cx, y + h / 2.0, h)
             if last == time:  # same frame again: replace
                 self._data[slot, (head - 1) % self.max_samples] = sample
             elif not (time - last < self._min_interval):  # also true when there is no sample yet (NaN)
@@ -563,7 +566,8 @@ class TrackHistory:
 
 
 def pair_track_features(
-    velocities: np.ndarray, valid: np.ndarray, boxes: np.ndarray, ia: np.ndarray, ib: np.ndarray, cfg
+    velocities: np.ndarray, valid: np.ndarray, boxes: np.ndarray, ia: np.ndarray, ib: np.ndarray, cfg,
+    period: float | None = None,
 ) -> np.ndarray:
     """(M, 7) float32 symmetric track-motion features of pairs (ia[k], ib[k]), in TRACK_FEATURE_NAMES order.
 
@@ -591,7 +595,7 @@ def pair_track_features(
     heading = np.where(both_moving, dot / np.maximum(sa * sb, 1e-12), 0.0)
     vdiff = np.hypot(va[:, 0] - vb[:, 0], va[:, 1] - vb[:, 1])
     cx, cy = b[:, 0] + b[:, 2] / 2.0, b[:, 1] + b[:, 3] / 2.0
-    dx, dy = cx[ib] - cx[ia], cy[ib] - cy[ia]  # A -> B; B -> A is its exact negation
+    dx, dy = wrapped_offset(cx[ib], cx[ia], period), cy[ib] - cy[ia]  # A -> B; B -> A is its exact negation
     dist = np.hypot(dx, dy)
     inv = np.where(dist > 0, 1.0 / np.maximum(dist, 1e-12), 0.0)
     close_a = (va[:, 0] * dx + va[:, 1] * dy) * inv

@@ -16,7 +16,8 @@ from omegaconf import DictConfig
 from pairint.config import ConfigError, plain
 from pairint.features.choices import resolved_auto
 from pairint.features.flow import FlowEstimator, FlowField, camera_motion
-from pairint.features.geometry import STAGE1_FEATURE_NAMES, STAGE2_BOX_FEATURE_NAMES, stage1_pair_features, stage2_box_features
+from pairint.features.geometry import (STAGE1_FEATURE_NAMES, STAGE2_BOX_FEATURE_NAMES, horizontal_center_distance,
+                                       seam_period, stage1_pair_features, stage2_box_features)
 from pairint.features.ground_plane import GroundPlaneEstimator
 from pairint.features.motion import (FEATURE_NAMES, FEATURE_SETS, TRACK_FEATURE_NAMES, Stage2FeatureConfig, TrackHistory,
                                      pair_motion_features, pair_track_features)
@@ -34,7 +35,11 @@ from pairint.features.scale_free import (
 
 class GroundTrackHistory:
     """Per-track ground positions over the last ``window_s`` seconds -> velocities in m/s (least-squares
-    slope), for sources that give positions without velocities (boxes on an estimated ground plane)."""
+    slope), for sources that give positions without velocities (boxes on an estimated ground plane).
+
+    Positions estimated from boxes are kept as the boxes and placed with the plane's current fit when the
+    velocities are read: positions placed by successive fits would read every refit as motion (a standing
+    crowd "walking" at 10+ m/s when the fit replaces the prior)."""
 
     def __init__(self, window_s: float = 1.0, forget_s: float = 3.0, min_samples: int = 2) -> None:
         self.window_s, self.forget_s, self.min_samples = float(window_s), float(forget_s), int(min_samples)
@@ -43,24 +48,33 @@ class GroundTrackHistory:
     def __len__(self) -> int:
         return len(self._tracks)
 
-    def update(self, time: float, ids: np.ndarray, ground: np.ndarray) -> None:
-        for tid, (x, y) in zip(np.asarray(ids).tolist(), np.asarray(ground, dtype=np.float64).tolist()):
+    def update(self, time: float, ids: np.ndarray, ground: np.ndarray, boxes: np.ndarray | None = None) -> None:
+        """One frame's ground positions (N, 2) metres of tracks ``ids``, and the (N, 4) boxes they were
+        estimated from (None: positions given by the source, e.g. a 3D tracker)."""
+        ground = np.asarray(ground, dtype=np.float64).reshape(-1, 2)
+        b = np.full((len(ground), 4), np.nan) if boxes is None else np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+        for tid, (x, y), box in zip(np.asarray(ids).tolist(), ground.tolist(), b.tolist()):
             track = self._tracks.setdefault(int(tid), deque())
             if track and track[-1][0] == time:
                 track.pop()
-            track.append((float(time), x, y))
+            track.append((float(time), x, y, *box))
             while track and track[0][0] < time - self.window_s - 1e-9:
                 track.popleft()
         for tid in [t for t, tr in self._tracks.items() if tr[-1][0] < time - self.forget_s]:
             del self._tracks[tid]
 
-    def velocities(self, ids: np.ndarray) -> np.ndarray:
+    def velocities(self, ids: np.ndarray, to_ground=None) -> np.ndarray:
+        """(N, 2) m/s; ``to_ground`` (boxes (K, 4) -> (K, 2) metres: the plane's current fit) places the
+        samples kept as boxes."""
         out = np.zeros((len(ids), 2))
         for k, tid in enumerate(np.asarray(ids).tolist()):
             track = self._tracks.get(int(tid))
             if track is None or len(track) < self.min_samples:
                 continue
-            t, x, y = (np.asarray(v) for v in zip(*track))
+            samples = np.asarray(track, dtype=np.float64)
+            t, x, y = samples[:, 0], samples[:, 1], samples[:, 2]
+            if to_ground is not None and np.isfinite(samples[:, 3:]).all():
+                x, y = np.asarray(to_ground(samples[:, 3:]), dtype=np.float64).T
             dt = t - t.mean()
             denom = float((dt**2).sum())
             if denom > 0:
@@ -174,17 +188,21 @@ class Stage1Featurizer:
         boxes when ``ground`` is not given."""
         self._time, self._ids, self._boxes = float(time), ids, boxes
         if self.history is not None and boxes is not None:
-            self.history.update(time, ids, boxes)
+            self.history.update(time, ids, boxes, period=seam_period(width, panoramic))
         if self.spec.ground:
             if ground is None:
                 if boxes is None or width is None or height is None:
                     raise ValueError("ground features need ground positions, or boxes and the image size")
                 self.ground_plane.update(boxes, width, height, panoramic)
                 ground = self.ground_plane.ground_positions(boxes) if len(boxes) else np.zeros((0, 2))
+                estimated = boxes
+            else:
+                estimated = None
             self._ground = np.asarray(ground, dtype=np.float64).reshape(-1, 2)
-            self.ground_history.update(time, ids, self._ground)
+            self.ground_history.update(time, ids, self._ground, boxes=estimated)
+            to_ground = self.ground_plane.ground_positions if estimated is not None else None
             self._ground_velocity = (np.asarray(ground_velocity, dtype=np.float64).reshape(-1, 2)
-                                     if ground_velocity is not None else self.ground_history.velocities(ids))
+                                     if ground_velocity is not None else self.ground_history.velocities(ids, to_ground))
 
     def features(self, ia, ib, width: float, height: float, panoramic: bool) -> np.ndarray:
         ia, ib = np.asarray(ia, dtype=np.int64), np.asarray(ib, dtype=np.int64)
@@ -193,7 +211,8 @@ class Stage1Featurizer:
             cols.append(stage1_pair_features(self._boxes, ia, ib, width, height, panoramic))
         if self.spec.track:
             vel, valid = self.history.velocities(self._ids)
-            cols.append(pair_track_features(vel, valid, self._boxes, ia, ib, self.motion_cfg)[:, self.track_cols])
+            cols.append(pair_track_features(vel, valid, self._boxes, ia, ib, self.motion_cfg,
+                                            period=seam_period(width, panoramic))[:, self.track_cols])
         if self.scale_free_names:
             cols.append(self._scale_free(ia, ib, width, panoramic, self.scale_free_names))
         return np.hstack(cols).astype(np.float32) if cols else np.zeros((len(ia), 0), np.float32)
@@ -208,7 +227,8 @@ class Stage1Featurizer:
             else:  # close in the image, in mean box heights
                 b = self._boxes
                 mean_h = (b[ia, 3] + b[ib, 3]) / 2
-                dist = np.hypot((b[ia, 0] + b[ia, 2] / 2) - (b[ib, 0] + b[ib, 2] / 2),
+                dist = np.hypot(horizontal_center_distance(b[ia, 0] + b[ia, 2] / 2, b[ib, 0] + b[ib, 2] / 2, width,
+                                                           panoramic),
                                 (b[ia, 1] + b[ia, 3]) - (b[ib, 1] + b[ib, 3]))
                 close = dist / mean_h < float(c.get("close_heights", 1.5))
             keys = list(zip(self._ids[ia].tolist(), self._ids[ib].tolist()))
@@ -254,6 +274,10 @@ class Stage2Featurizer:
         if self.use_flow or self.use_track:
             # parsed once: the motion module validates the whole group (set is ours, so pin a valid one)
             self._parsed = Stage2FeatureConfig.from_config({**plain(features_cfg), "set": "both"})
+        # the box terms' floor and clip: the motion config's where it is parsed, else the keys themselves
+        self._box_eps = float(self._parsed.eps if self.use_flow or self.use_track else features_cfg.get("eps", 1e-5))
+        self._box_clamp = (tuple(self._parsed.clamp) if self.use_flow or self.use_track
+                           else tuple(float(v) for v in features_cfg.get("clamp", (-10.0, 10.0))))
         if self.use_track:
             self.names += list(TRACK_FEATURE_NAMES)
         # a features config without the section (a checkpoint trained before these cues existed): off
@@ -301,8 +325,8 @@ class Stage2Featurizer:
         self.person = PersonMotionTracker(self.person_cfg) if self.use_person else None
         self._prev_grey = self._grey = None  # working-scale grey images of the previous and this frame
         self._prev_time = self._time = None
+        self._period = None  # the panorama's width while a 360-degree scene runs (seam_period)
         self._field = None  # this frame's flow, computed on first use and shared by every later call
-        self._limb_done = False
 
     @property
     def has_previous(self) -> bool:
@@ -321,22 +345,28 @@ class Stage2Featurizer:
         self._grey = self._flow.grey(image) if self.wants_pixels and image is not None else None
         self._time, self._ids, self._boxes = time, ids, boxes
         self._field = None
-        self._limb_done = False
+        self._period = seam_period(width if width is not None else (image.shape[1] if image is not None else None),
+                                   panoramic)
         if self.history is not None:
-            self.history.update(time, ids, boxes)
+            self.history.update(time, ids, boxes, period=self._period)
         if self.person is not None:
             if width is None or height is None:
                 if image is None:
                     raise ValueError("Stage 2 person-motion cues need the image size (width=, height=) or the image")
                 height, width = image.shape[:2]
-            self._prev_heights = self.person.previous_heights(ids)
+            prev_heights = self.person.previous_heights(ids, time)
             self.person.update(time, ids, boxes, float(width), float(height),
                                limb=np.full((len(np.asarray(ids).reshape(-1)), 2), np.nan), panoramic=panoramic,
                                ego_pose=ego_pose)
-            if self.camera_check:  # every frame with images, so training and streaming see the same window
-                field = self._frame_flow()
-                if field is not None:
-                    self.person.set_camera_motion(camera_motion(field, self._time - self._prev_time))
+            # every frame with images, not only those whose pairs get features: the training tables and a
+            # pipeline that runs Stage 2 only where Stage 1 found pairs then keep the same windows
+            field = self._frame_flow() if self.camera_check or self.use_flow else None
+            if field is not None:
+                dt = self._time - self._prev_time
+                if self.camera_check:
+                    self.person.set_camera_motion(camera_motion(field, dt))
+                if self.use_flow:
+                    self.person.set_limb(ids, limb_motion(field, boxes, prev_heights, dt, self.person_cfg))
 
     def _frame_flow(self) -> FlowField | None:
         """This frame's flow (computed once, shared by every cue that reads it); None without this frame's and
@@ -348,16 +378,17 @@ class Stage2Featurizer:
     def features(self, ia, ib, image_height: float) -> np.ndarray:
         cols = []
         if self.use_box:
-            cols.append(stage2_box_features(self._boxes, ia, ib, image_height))
+            cols.append(stage2_box_features(self._boxes, ia, ib, image_height, eps=self._box_eps,
+                                            clamp=self._box_clamp, period=self._period))
         if self.use_flow:
             if self._prev_grey is None or self._grey is None:
                 raise ValueError("flow motion features need this frame's and the previous frame's image")
             f10 = pair_motion_features(self._frame_flow(), self._boxes, ia, ib, self._time - self._prev_time, image_height,
-                                       self._parsed)
+                                       self._parsed, period=self._period)
             cols.append(f10[:, self.flow_cols])
         if self.history is not None:
             vel, valid = self.history.velocities(self._ids)
-            cols.append(pair_track_features(vel, valid, self._boxes, ia, ib, self._parsed))
+            cols.append(pair_track_features(vel, valid, self._boxes, ia, ib, self._parsed, period=self._period))
         if self.person is not None:
             ia, ib = np.asarray(ia, dtype=np.int64), np.asarray(ib, dtype=np.int64)
             cols.append(symmetric_pair_terms(self.person.track_cues(self._ids), ia, ib))
@@ -365,11 +396,6 @@ class Stage2Featurizer:
                 value = {GROUND_VALID_FEATURE: self.person.ground.reliable, CAMERA_STILL_FEATURE: self.person.camera_still}
                 cols.append(np.tile([float(value[n]) for n in self._flags], (len(ia), 1)))
             if self.use_flow:
-                if not self._limb_done:  # this frame's limb motion joins each track's history once
-                    limb = limb_motion(self._frame_flow(), self._boxes, self._prev_heights, self._time - self._prev_time,
-                                       self.person_cfg)
-                    self.person.set_limb(self._ids, limb)
-                    self._limb_done = True
                 cols.append(symmetric_pair_terms(self.person.limb_cues(self._ids), ia, ib))
         x = np.hstack(cols).astype(np.float32) if cols else np.zeros((len(ia), 0), np.float32)
         return x if self._kept is None else x[:, self._kept]

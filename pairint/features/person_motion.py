@@ -222,15 +222,16 @@ class PersonMotionTracker:
         self._ids: list[int] = []
         self._camera: deque = deque()  # (time, camera motion in image heights / s) over the last window_s
 
-    def previous_heights(self, ids) -> np.ndarray:
-        """(N,) each track's box height at its last stored frame before now (NaN: none)."""
+    def previous_heights(self, ids, before: float) -> np.ndarray:
+        """(N,) each track's box height at its last stored frame earlier than ``before`` (the time of the frame
+        whose limb motion is measured: called before or after that frame's :meth:`update`; NaN: none)."""
+        ids = np.asarray(ids).reshape(-1).tolist()
         out = np.full(len(ids), np.nan)
-        for k, tid in enumerate(np.asarray(ids).reshape(-1).tolist()):
-            tr = self._tracks.get(int(tid))
-            if tr:
-                last = tr[-1] if tr[-1][0] != self._now else (tr[-2] if len(tr) > 1 else None)
-                if last is not None:
-                    out[k] = last[3]
+        for k, tid in enumerate(ids):
+            for sample in reversed(self._tracks.get(int(tid)) or ()):
+                if sample[0] < before:
+                    out[k] = sample[3]
+                    break
         return out
 
     def update(self, time: float, ids, boxes, width: float, height: float, limb: np.ndarray | None = None,

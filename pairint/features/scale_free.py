@@ -16,6 +16,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from pairint.features.geometry import horizontal_center_distance
+
 # Every cue this module can produce, in column order. Columns whose inputs are not given are left out.
 SCALE_FREE_FEATURE_NAMES: tuple[str, ...] = (
     "gap_over_height",            # horizontal gap between the boxes (negative when they overlap) / mean height
@@ -69,15 +71,6 @@ def heading_alignment(vel_a: np.ndarray, vel_b: np.ndarray, still_speed: float) 
     return np.where(moving, np.clip(cos, -1.0, 1.0), 0.0)
 
 
-def _horizontal_center_offset(cx_a, cx_b, width: float | None, panoramic: bool) -> np.ndarray:
-    dx = np.abs(cx_a - cx_b)
-    if panoramic:
-        if width is None or width <= 0:
-            raise ValueError("a panoramic frame needs its width for the wrap-around distance")
-        dx = np.minimum(dx, width - dx)
-    return dx
-
-
 def _log_nn_ratio(boxes: np.ndarray, ia: np.ndarray, ib: np.ndarray, pair_dist: np.ndarray, width: float | None,
                   panoramic: bool) -> np.ndarray:
     """log((d_ab + f) / (max(nn_a, nn_b) + f)) with d in mean box heights and nn_x the distance from x to the
@@ -86,7 +79,7 @@ def _log_nn_ratio(boxes: np.ndarray, ia: np.ndarray, ib: np.ndarray, pair_dist: 
     if n < 2 or len(ia) == 0:
         return np.zeros(len(ia))
     cx, cy, h = boxes[:, 0] + boxes[:, 2] / 2, boxes[:, 1] + boxes[:, 3] / 2, boxes[:, 3]
-    dx = _horizontal_center_offset(cx[:, None], cx[None, :], width, panoramic)
+    dx = horizontal_center_distance(cx[:, None], cx[None, :], width, panoramic)
     d = np.hypot(dx, cy[:, None] - cy[None, :]) / ((h[:, None] + h[None, :]) / 2)
     np.fill_diagonal(d, np.inf)
     nn = d.min(axis=1)
@@ -129,7 +122,7 @@ def scale_free_pair_features(
         xa, ya, wa, ha = a.T
         xb, yb, wb, hb = b.T
         mean_h = (ha + hb) / 2
-        dx = _horizontal_center_offset(xa + wa / 2, xb + wb / 2, width, panoramic)
+        dx = horizontal_center_distance(xa + wa / 2, xb + wb / 2, width, panoramic)
         dy = (ya + ha / 2) - (yb + hb / 2)
         v_inter = np.maximum(0.0, np.minimum(ya + ha, yb + hb) - np.maximum(ya, yb))
         cols["gap_over_height"] = (dx - (wa + wb) / 2) / mean_h
