@@ -537,3 +537,60 @@ def test_frames_jsonl_matches_the_shipped_schema_and_outputs_agree(models, demo_
     assert (out / "contact_sheet.png").is_file()
     modes = {p.name: p.stat().st_mode & 0o777 for p in out.iterdir() if p.is_file()}
     assert len(set(modes.values())) == 1, modes
+
+
+def test_a_box_file_from_another_camera_is_flagged(tmp_path, caplog):
+    # every .xml takes PETS 2009's settings (7 fps, 768x576); a CVML file of a 384x288 camera (CAVIAR's, 25
+    # fps) would silently run at 7 fps. The image size tells the cameras apart (PETS' own AVI header says 10 fps)
+    import logging
+
+    from pairint.inference.sources import read_box_file
+
+    xml = Path(__file__).parent / "fixtures" / "cvml" / "groups" / "meet.xml"
+    cfg = load_config("infer", [f"input={tmp_path / 'clip.avi'}", f"boxes={xml}"])
+    with caplog.at_level(logging.WARNING, logger="pairint.inference.sources"):
+        frames, fps, _ = read_box_file(xml, cfg, {"width": 768, "height": 576, "fps": 10.0, "n_frames": 5})
+        assert frames and fps == 7.0 and not caplog.records  # PETS' own camera: nothing to say
+        read_box_file(xml, cfg, {"width": 384, "height": 288, "fps": 25.0, "n_frames": 5})
+    assert len(caplog.records) == 1
+    message = caplog.records[0].getMessage()
+    assert "meet.xml" in message and "768x576" in message and "7 fps" in message and "box_formats.xml.data" in message
+    caplog.clear()
+    other = load_config("infer", [f"input={tmp_path / 'clip.avi'}", f"boxes={xml}", "box_formats.xml.data=caviar"])
+    with caplog.at_level(logging.WARNING, logger="pairint.inference.sources"):
+        assert read_box_file(xml, other, {"width": 384, "height": 288, "fps": 25.0, "n_frames": 5})[1] == 25.0
+    assert not caplog.records
+
+
+def test_an_image_size_override_is_refused_where_stage2_reads_the_pixels(models, demo_scene):
+    scene, images = demo_scene
+    frame, img = scene.frames[0], images[0]
+    h, w = img.shape[:2]
+    flow_model = Pipeline.from_checkpoints(*models, image_width=2 * w, image_height=2 * h)
+    with pytest.raises(ValueError, match=rf"image_width x image_height is {2 * w}x{2 * h} but the frame is {w}x{h}"):
+        flow_model.step(img, frame.boxes(), frame.track_ids(), 0.0)
+    # the shipped box-track models read no pixels: a robot may pass a placeholder frame with the true size
+    boxes_only = Pipeline.from_pretrained(image_width=w, image_height=h)
+    assert not boxes_only.reads_pixels and flow_model.reads_pixels
+    result = boxes_only.step(np.zeros((8, 8, 3), np.uint8), frame.boxes(), frame.track_ids(), 0.0)
+    assert list(result.track_ids) == frame.track_ids().tolist()
+
+
+def test_a_frames_folder_with_gaps_is_flagged(tmp_path, caplog):
+    # every fifth frame extracted: frames are taken by position, so boxes keyed by frame number would slip
+    import logging
+
+    from pairint.inference.sources import input_frames
+
+    for number in (0, 5, 10):
+        cv2.imwrite(str(tmp_path / f"frame{number:04d}.png"), np.zeros((12, 16, 3), np.uint8))
+    with caplog.at_level(logging.WARNING, logger="pairint.inference.sources"):
+        frames, info = input_frames(tmp_path)
+    assert [pos for pos, _ in frames] == [0, 1, 2] and info["n_frames"] == 3
+    assert "numbered with 2 gap(s) (first: 0 -> 5)" in caplog.text
+    caplog.clear()
+    (tmp_path / "frame0005.png").rename(tmp_path / "frame0001.png")
+    (tmp_path / "frame0010.png").rename(tmp_path / "frame0002.png")
+    with caplog.at_level(logging.WARNING, logger="pairint.inference.sources"):
+        input_frames(tmp_path)
+    assert not caplog.records

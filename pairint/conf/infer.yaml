@@ -52,6 +52,9 @@ pipeline:                   # pairint.inference.pipeline.Pipeline settings (also
   invalid: error            # a bad box or frame time given to step(): error (a DataError naming frame and box) |
                             # skip (left out, counted by reason in summary.json "skipped", first one logged)
   box_margin: 1.0           # boxes must lie inside the frame grown by this many frame sizes per side
+  restart_after_s: 1.0      # with invalid=skip: a frame time this far or more before the previous frame's (a replayed
+                            # log, a clock reset) starts a new sequence (reset, warned) instead of every later frame
+                            # being skipped as not after the previous one; null: never
   group_memory_frames: 5    # a vanished group keeps its id this many frames (for one-frame drop-outs)
   panoramic: false          # 360-degree panorama (wrap-around distances)
   image_width: null         # null: the frame's own size

@@ -66,6 +66,10 @@ def infer_command(cfg: DictConfig) -> dict:
     if not cfg.get("input"):
         raise ValueError("pairint infer needs input=VIDEO_FILE_OR_FRAMES_DIR")
     out = output_dir(cfg.out, "out")
+    stale = [name for name in ("annotated.mp4", "contact_sheet.png") if (out / name).exists()]
+    if stale and not cfg.write_video:  # kept (nothing written is deleted), but they are not this run's
+        log.warning("out=%s: %s from an earlier run stay beside this run's frames.jsonl (write_video=false "
+                    "writes neither)", out, " and ".join(stale))
     before = set_threads(cfg.threads)
     try:
         frames, info = input_frames(Path(cfg.input), int(cfg.start_frame))

@@ -90,6 +90,7 @@ PIPELINE_RANGES = {
     "fps": Range(0, 10_000, open_lo=True),
     "invalid": OneOf("error", "skip"),
     "box_margin": Range(0, 1000),
+    "restart_after_s": Range(0, open_lo=True),
     "flow.scale": Range(0, 4, open_lo=True),
     **{f"tracker.{k}": v for k, v in TRACKER_RANGES.items()},
 }
@@ -137,7 +138,8 @@ class Pipeline:
     ``smoothing_s`` (causal mean of a pair's Stage 1 probability over its last seconds; null: the
     checkpoint's window, whose threshold was chosen on val), ``type_smoothing_s`` (the same for the Stage 2
     type probabilities; null: the Stage 2 checkpoint's), ``panoramic``,
-    ``image_width`` / ``image_height`` (null: the frame's), ``fps`` (for ``time=None``), ``min_group_size``,
+    ``image_width`` / ``image_height`` (null: the frame's; another size only for a model that reads no pixels,
+    e.g. a robot passing a placeholder frame with its boxes), ``fps`` (for ``time=None``), ``min_group_size``,
     ``group_memory_frames``, ``tracker`` and ``flow`` (keys merged over the checkpoint's flow config).
 
     Speed: the networks are tiny, so run torch with one intra-op thread (``torch.set_num_threads(1)``, as
@@ -150,6 +152,7 @@ class Pipeline:
         self.cfg = cfg
         self.invalid = invalid_policy(cfg.get("invalid"), "pipeline.invalid")
         self.box_margin = float(BOX_MARGIN if cfg.get("box_margin") is None else cfg.box_margin)
+        self.restart_after_s = None if cfg.get("restart_after_s") is None else float(cfg.restart_after_s)
         self.skipped = StreamSkips()
         self.stage1, self.stage2 = stage1.eval(), stage2.eval() if stage2 is not None else None
         c1 = stage1.extra.get("config") or {}
@@ -293,6 +296,11 @@ class Pipeline:
             raise ValueError(f"{where}: frame must be an HxWx3 uint8 BGR image, got {image.shape} {image.dtype}")
         height = float(self.cfg.get("image_height") or image.shape[0])
         width = float(self.cfg.get("image_width") or image.shape[1])
+        if (width, height) != (image.shape[1], image.shape[0]) and self.reads_pixels:
+            # flow and crops are read at the boxes' coordinates: boxes of another size would miss the persons
+            raise ValueError(f"{where}: pipeline.image_width x image_height is {width:g}x{height:g} but the frame "
+                             f"is {image.shape[1]}x{image.shape[0]}, and the Stage 2 model reads the frame's pixels "
+                             "(flow / crops) at the boxes; give frames of that size or leave both null")
         checked = self._checked_input(boxes, track_ids, time, width, height, where)
         if checked is None:  # the whole frame is bad and invalid=skip: nothing seen, no state changed
             result = FrameResult(self._count, self._last_time or 0.0, np.zeros(0, np.int64), np.zeros((0, 4)), [], [],
@@ -362,6 +370,12 @@ class Pipeline:
         return together, groups_of_index_pairs(ids, ia[together], ib[together], self.min_group_size)
 
     @property
+    def reads_pixels(self) -> bool:
+        """Whether Stage 2 reads the frame's pixels (flow, the camera check, appearance crops)."""
+        f2 = self.stage2_featurizer
+        return self.backbone is not None or (f2 is not None and f2.wants_pixels)
+
+    @property
     def skipped_counts(self) -> dict[str, int]:
         """Boxes / frames left out under ``invalid=skip`` since construction, by reason."""
         return dict(self.skipped.counts)
@@ -396,6 +410,15 @@ class Pipeline:
                 raise DataError(f"{where}: duplicate track ids {sorted(ids.tolist())[:20]}")
             check_ids = ids
         now = self._clock(time, where)
+        if (self.invalid == "skip" and self.restart_after_s is not None and self._last_time is not None
+                and now <= self._last_time - self.restart_after_s):
+            # a replayed log or a clock reset: skipping every later frame as "not after the previous one"
+            # would blank the stream for good, so it starts afresh (under "error" check_frame raises)
+            log.warning("%s: time %.3f s is %.3f s before the previous frame's: a new sequence (pipeline.restart_"
+                        "after_s=%g); the pipeline starts afresh", where, now, self._last_time - now, self.restart_after_s)
+            self.skipped.add("restarts after the time jumped back", f"{where}: {now:g} s after {self._last_time:g} s")
+            self.reset()
+            now = self._clock(time, where)
         keep = check_frame(arr, check_ids, now, width, height, where, prev_time=self._last_time,
                            box_margin=self.box_margin, invalid=self.invalid, skips=self.skipped,
                            margin_key="pipeline.box_margin")

@@ -13,7 +13,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import conf_dir
 from pairint.data.readers import get_reader
-from pairint.data.readers._common import numbered_images
+from pairint.data.readers._common import number_in_stem, numbered_images
 from pairint.data.schema import DataError
 from pairint.data.video import read_image
 
@@ -31,6 +31,13 @@ def input_frames(path: Path, start: int = 0) -> tuple[Iterator[tuple[int, np.nda
             raise DataError(f"input={path}: the folder holds no images (.jpg, .png, .bmp)")
         first = read_image(files[0])
         info = {"n_frames": len(files), "fps": None, "width": first.shape[1], "height": first.shape[0]}
+        numbers = [n for n, _ in map(number_in_stem, files)]
+        gaps = [(a, b) for a, b in zip(numbers, numbers[1:]) if b != a + 1]
+        if gaps:  # frames are taken by position: a box file keyed by frame number, and time = position / fps, slip
+            log.warning("input=%s: its images are numbered with %d gap(s) (first: %d -> %d); frames are taken in "
+                        "order as positions 0, 1, 2, ... at fps, so boxes and odometry keyed by frame number and "
+                        "every per-second cue are off wherever frames are missing. Give every frame, or a video",
+                        path, len(gaps), *gaps[0])
 
         def folder():
             for i in range(start, len(files)):
@@ -53,6 +60,9 @@ def input_frames(path: Path, start: int = 0) -> tuple[Iterator[tuple[int, np.nda
             while True:
                 ok, img = cap.read()
                 if not ok or img is None:
+                    if 0 < info["n_frames"] and pos < info["n_frames"] - 1:  # headers may overcount by one
+                        log.warning("input=%s: no frame could be decoded at position %d of the %d the header "
+                                    "gives; the run ends there", path, pos, info["n_frames"])
                     return
                 yield pos, img
                 pos += 1
@@ -60,6 +70,21 @@ def input_frames(path: Path, start: int = 0) -> tuple[Iterator[tuple[int, np.nda
             cap.release()
 
     return video(), info
+
+
+def _warn_if_another_camera(path: Path, fmt: DictConfig, dcfg: DictConfig, info: dict, cfg: DictConfig) -> None:
+    """Every file of a suffix takes one data config's settings (``box_formats``): a CAVIAR .xml read with
+    PETS 2009's would run at PETS' 7 fps. Say so where that config's image size is not the input's, the sign
+    of another camera (not its frame rate: a header can be wrong, as PETS' AVI says 10 fps for 7)."""
+    size = (dcfg.get("image_width"), dcfg.get("image_height"))
+    if not (all(size) and info.get("width")) or (int(size[0]), int(size[1])) == (int(info["width"]), int(info["height"])):
+        return
+    suffix = path.suffix.lower().lstrip(".")
+    rate = f" and {float(dcfg.fps):g} fps" if dcfg.get("fps") and not cfg.get("fps") else ""
+    log.warning("boxes=%s: read as data=%s (box_formats.%s), whose config says %dx%d images%s, but input=%s is "
+                "%sx%s: another camera's file? Its frame rate is used unless fps=... is given; "
+                "box_formats.%s.data=NAME reads it with conf/data/NAME.yaml", path, fmt.data, suffix, int(size[0]),
+                int(size[1]), rate, cfg.input, info["width"], info["height"], suffix)
 
 
 def read_box_file(path: Path, cfg: DictConfig, info: dict) -> tuple[dict[int, tuple[np.ndarray, np.ndarray]], float | None, bool]:
@@ -78,6 +103,7 @@ def read_box_file(path: Path, cfg: DictConfig, info: dict) -> tuple[dict[int, tu
     data_file = conf_dir() / "data" / f"{fmt.data}.yaml"
     dcfg = OmegaConf.create({"data": OmegaConf.load(data_file)}).data  # wrapped so ${data.*} resolves
     fps = dcfg.get("fps")
+    _warn_if_another_camera(path, fmt, dcfg, info, cfg)
     dcfg.root = str(path.parent)
     dcfg.files = "{scene}" + path.suffix
     dcfg.video = None

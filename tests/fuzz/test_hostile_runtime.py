@@ -198,6 +198,25 @@ def test_step_skip_policy_counts_what_it_leaves_out(ckpts, caplog):
     assert "frame time 1.7e+18 s is beyond" in caplog.text
 
 
+def test_a_clock_that_jumps_back_restarts_the_stream_under_skip(ckpts, caplog):
+    # a replayed log or a clock reset: small steps back are skipped frames, a jump of restart_after_s or more
+    # starts afresh instead of blanking every later frame
+    pipe = Pipeline.from_checkpoints(ckpts["stage1"], invalid="skip", threshold=0.0)
+    for t in (100.0, 100.1, 100.2):
+        assert pipe.step(IMG, TWO, [1, 2], time=t).pairs
+    assert pipe.step(IMG, TWO, [1, 2], time=100.15).pairs == []  # jitter: this frame is dropped
+    restarted = [pipe.step(IMG, TWO, [1, 2], time=t) for t in (0.0, 0.1)]
+    assert all(r.pairs for r in restarted) and "a new sequence" in caplog.text
+    assert pipe.skipped_counts["restarts after the time jumped back"] == 1
+    fresh = Pipeline.from_checkpoints(ckpts["stage1"], threshold=0.0)
+    expected = [fresh.step(IMG, TWO, [1, 2], time=t) for t in (0.0, 0.1)][-1].pairs[0].probability
+    assert restarted[-1].pairs[0].probability == pytest.approx(expected)  # nothing of the old run carried over
+    never = Pipeline.from_checkpoints(ckpts["stage1"], invalid="skip", threshold=0.0, restart_after_s=None)
+    for t in (100.0, 100.1):
+        never.step(IMG, TWO, [1, 2], time=t)
+    assert never.step(IMG, TWO, [1, 2], time=0.0).pairs == []
+
+
 def test_nanosecond_timestamps_are_named_not_an_index_error(ckpts):
     pipe = Pipeline.from_checkpoints(ckpts["stage1"], smoothing_s=0.5)
     with pytest.raises(DataError, match="1.7e\\+18 s is beyond .* nanoseconds"):

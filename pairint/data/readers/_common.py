@@ -165,7 +165,8 @@ def scenes_matching(root: Path, pattern: str) -> list[str]:
     return sorted(names)
 
 
-def _number_in_stem(p: Path) -> tuple[int, str]:
+def number_in_stem(p: Path) -> tuple[int, str]:
+    """(the last number in the file name, or -1; the name): a numbered image's sort key."""
     nums = re.findall(r"\d+", p.stem)
     return (int(nums[-1]) if nums else -1, p.name)
 
@@ -176,7 +177,7 @@ def numbered_images(folder: Path) -> list[Path]:
     if not folder.is_dir():
         raise DataError(f"{folder}: frames folder does not exist")
     files = [p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file()]
-    return sorted(files, key=_number_in_stem)
+    return sorted(files, key=number_in_stem)
 
 
 def flag(cfg: DictConfig, key: str) -> bool:
