@@ -7,8 +7,8 @@
     pairint sweep stage1|stage2 n_trials=N [sweep=NAME] [key=value ...]
     pairint ablation data=NAME out=DIR
     pairint cv stage1|stage2 data=NAME [key=value ...]
-    pairint transfer stage1 sources=[demo,caviar] targets=[demo,caviar,eth_ucy]
-    pairint transfer stage2 sources=[demo,caviar,mix] targets=[demo,caviar]
+    pairint transfer stage1 'sources=[demo,caviar]' 'targets=[demo,caviar,eth_ucy]'
+    pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     pairint infer input=VIDEO_OR_DIR [boxes=FILE] [detector=hog] out=DIR
     pairint bench out=DIR
 """
@@ -88,10 +88,11 @@ def _comments_joined(lines: list[str]) -> list[str]:
     return out
 
 
-def config_help(name: str) -> tuple[str | None, str]:
-    """(the example command of conf/<name>.yaml's header comment, its main keys: one entry each with the
-    default and the file's own comment, wrapped, and its config groups with their choices). Read from the
-    YAML text itself so that it cannot drift."""
+def config_help(name: str, command: str | None = None) -> tuple[str | None, str]:
+    """(the example command of conf/<name>.yaml's header comment -- the first for ``command`` where given,
+    as `train` and `evaluate` share a file --, its main keys: one entry each with the default and the file's
+    own comment, wrapped, and its config groups with their choices). Read from the YAML text itself so that
+    it cannot drift."""
     from pairint.config import conf_dir  # noqa: PLC0415  (hydra: only when help is asked for)
 
     path = conf_dir() / f"{name}.yaml"
@@ -99,8 +100,8 @@ def config_help(name: str) -> tuple[str | None, str]:
         return None, ""
     raw = path.read_text().splitlines()
     head = " ".join(line.lstrip("# ").strip() for line in raw[:6] if line.startswith("#"))
-    found = re.search(r"`(pairint [^`]+)`", head)
-    example = re.sub(r"\s+", " ", found.group(1)) if found else None
+    found = [m for m in re.findall(r"`(pairint [^`]+)`", head) if command is None or m.startswith(f"pairint {command} ")]
+    example = re.sub(r"\s+", " ", found[0]) if found else None
     rows: list[tuple[str, str]] = []
     section = None
     for line in _comments_joined(raw):
@@ -143,7 +144,7 @@ def _command_help(command: str, targets) -> tuple[str, str]:
     names = ["sweep"] if command == "sweep" else [config_name(command, t) for t in (targets or [None])]
     examples, keys = [], []
     for name in dict.fromkeys(names):
-        example, text = config_help(name)
+        example, text = config_help(name, command)
         if example:  # a long one wrapped like a shell line continued
             columns = max(60, shutil.get_terminal_size((100, 24)).columns - 2)
             examples.append(" \\\n".join(textwrap.wrap(example, columns - 6, initial_indent="  ",
@@ -229,6 +230,11 @@ def preflight(command: str, target: str | None, cfg) -> None:
             if not cfg.get("boxes"):
                 raise ValueError("no boxes: give boxes=FILE (CVML .xml / MOT .txt) or detector=hog|yolo")
             _named_file(cfg, "boxes", "box file")
+            suffix = Path(str(cfg.boxes)).suffix.lower().lstrip(".")
+            if suffix not in (cfg.get("box_formats") or {}):  # said now, not after the inference stack loads
+                known = sorted("." + k for k in (cfg.get("box_formats") or {}))
+                raise ValueError(f"boxes={cfg.boxes}: unknown box file type {Path(str(cfg.boxes)).suffix!r}; known: "
+                                 f"{known} (CVML XML or MOT text)")
     if command == "evaluate" and not cfg.get("checkpoint"):
         raise ValueError(f"no checkpoint: give checkpoint=PATH/best.ckpt (what `pairint train {target}` wrote)")
     if command in ("train", "evaluate", "cv"):

@@ -101,7 +101,7 @@ def load_config(name: str, overrides: list[str] | None = None) -> DictConfig:
         try:
             cfg = compose(config_name=name, overrides=[o.input_line for o in groups])
         except HydraException as exc:
-            raise ConfigError(f"{name}: {exc}") from None
+            raise ConfigError(group_error(name, groups, exc)) from None
     # key=value overrides are checked against the composed config first: an unknown key gets "did you mean"
     # (never Hydra's "+key" hint, which would add a key nothing reads) and a value of the wrong type names
     # the key and the expected type; then they are applied as Hydra applies them
@@ -119,6 +119,25 @@ def load_config(name: str, overrides: list[str] | None = None) -> DictConfig:
 
 class ConfigError(ValueError):
     """A config override that names no key of the composed config, or gives a value of the wrong type."""
+
+
+def group_error(name: str, groups, exc: Exception) -> str:
+    """Hydra's refusal of a group choice, said in pairint's terms: the unknown choice with the known ones, or
+    the group that ``conf/<name>.yaml`` does not use with the configs that do (not Hydra's search path, nor its
+    "+group=" hint, which would add a group nothing in this command reads)."""
+    text = str(exc)
+    for o in groups:
+        group, choice = o.key_or_group.split("@")[0], o.value()
+        folder = conf_dir() / group
+        if f"Could not find '{group}/{choice}'" in text:
+            known = sorted(p.stem for p in folder.glob("*.yaml"))
+            return f"{name}: {group}={choice}: no such choice (conf/{group}/{choice}.yaml); one of {', '.join(known)}"
+        if f"Could not override '{o.key_or_group}'" in text:
+            users = sorted(p.stem for p in conf_dir().glob("*.yaml")
+                           if re.search(rf"^\s*-\s*{re.escape(group)}(@\w+)?\s*:", p.read_text(), re.M))
+            where = f"; it is a choice of {', '.join(f'conf/{u}.yaml' for u in users)}" if users else ""
+            return f"{name}: {o.input_line}: conf/{name}.yaml has no {group} group{where}"
+    return f"{name}: {text.splitlines()[0]}"
 
 
 def _is_group_override(o) -> bool:

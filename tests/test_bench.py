@@ -25,7 +25,7 @@ def test_bench_writes_every_row_and_the_machine(tmp_path):
     for flow in ("farneback x1", "farneback x0.5", "dis x1", "dis x0.5"):
         assert f"flow {flow}" in names
     assert not any("x0.25" in n for n in names)  # the grid comes from conf
-    for part in ("stage1 features", "stage2 flow-motion features", "stage1 MLP + grouping (20 persons, 190 pairs)",
+    for part in ("stage1 features", "stage2 flow-motion features", "stage1 network + grouping (20 persons, 190 pairs)",
                  "stage2 MLP, no backbone", "stage2 with backbone mobilenetv3", "detector hog", "tracker",
                  "end to end"):
         assert any(n.startswith(part) for n in names), part
@@ -35,7 +35,7 @@ def test_bench_writes_every_row_and_the_machine(tmp_path):
     assert report["end_to_end_fps"] > 0 and report["workload"]["persons"] == 10 and report["workload"]["pairs"] == 45
     assert report["end_to_end_fps"] == 1000.0 / report["end_to_end_ms_median"]
     assert report["end_to_end_stage_ms_median"]["total"] > 0
-    assert "end-to-end FPS" in table and "stage1 MLP + grouping" in table
+    assert "end-to-end FPS" in table and "stage1 network + grouping" in table
 
 
 def test_bench_flow_is_overridable(tmp_path):
@@ -57,7 +57,7 @@ def test_bench_cases_run_a_subset_in_registry_order(tmp_path):
     report = json.loads((tmp_path / "bench.json").read_text())
     names = [r["name"] for r in report["rows"]]
     assert list(CASES).index("stage1_crowd") < list(CASES).index("tracker")
-    assert [n.split(" (")[0] for n in names] == ["stage1 MLP + grouping", "stage1 features + MLP + grouping", "tracker"]
+    assert [n.split(" (")[0] for n in names] == ["stage1 network + grouping", "stage1 features + network + grouping", "tracker"]
     assert report["stage1_crowd_ms_median"] == report["rows"][0]["median_ms"]
     assert report["end_to_end_fps"] is None and "end-to-end FPS" not in table  # end_to_end did not run
     assert report["models"]["stage1"] and report["default_config"]["flow"]  # reported whichever cases ran

@@ -34,6 +34,17 @@ def test_unknown_key_is_refused_with_the_closest_dotted_key(tmp_path, capsys):
         IouTracker.from_config({**section, "max_trakcs": 5})
 
 
+def test_a_bad_group_choice_names_the_choices_or_the_configs_that_have_the_group(capsys):
+    assert main(["train", "stage1", "data=foo", "--check"]) == 2
+    err = capsys.readouterr().err
+    assert "data=foo: no such choice (conf/data/foo.yaml); one of cad, caviar, demo" in err
+    assert "Config search path" not in err and "provider=" not in err
+    # Stage 1 has no backbone: say whose choice it is, not Hydra's "+backbone=" (which nothing would read)
+    with pytest.raises(ConfigError, match=r"backbone=mobilenetv3: conf/stage1.yaml has no backbone group; it is a "
+                                          r"choice of conf/stage2.yaml"):
+        load_config("stage1", ["backbone=mobilenetv3"])
+
+
 def test_wrong_type_names_the_key_and_the_expected_type(tmp_path, capsys):
     saved = _saved_demo_config(tmp_path, n_scenes="many")
     assert main(["data", "demo", f"config={saved}"]) == 2

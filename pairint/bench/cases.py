@@ -223,11 +223,12 @@ def stage2_features_row(ctx: BenchContext) -> list[dict]:
 
 @bench_case("stage1")
 def stage1_row(ctx: BenchContext) -> list[dict]:
-    """Stage 1 MLP + grouping on the frame's pairs (features precomputed)."""
+    """Stage 1's network + grouping on the frame's pairs (features precomputed)."""
     ctx.pipeline.stage1_featurizer.reset()  # replay the frames from the start (track histories need increasing times)
     x1 = {i: ctx.stage1_features(i) for i in range(ctx.n_distinct)}
     ms = ctx.timed(lambda i: ctx.stage1_groups(x1[i % len(x1)], ctx.frame(i)[2], ctx.ia, ctx.ib))
-    return [row(f"stage1 MLP + grouping ({len(ctx.ia)} pairs)", ms, ctx.stage1[1])]
+    return [row(f"stage1 network + grouping ({len(ctx.ia)} pairs)", ms,
+                f"{type(ctx.stage1[0].net).__name__}; {ctx.stage1[1]}")]
 
 
 @bench_case("stage1_crowd")
@@ -244,15 +245,17 @@ def stage1_crowd_rows(ctx: BenchContext) -> list[dict]:
     cf1 = Stage1Featurizer(OmegaConf.create(s1cfg["features"]), OmegaConf.create(motion) if motion else None)
     cf1.update(0.0, cids, cboxes, width=w, height=h)
     cx = cf1.features(ca, cb, w, h, False)
-    mlp = row(f"stage1 MLP + grouping ({crowd} persons, {len(ca)} pairs)",
-              ctx.timed(lambda i: ctx.stage1_groups(cx, cids, ca, cb)), "target < 1 ms")
+    ms = ctx.timed(lambda i: ctx.stage1_groups(cx, cids, ca, cb))
+    met = "met" if float(np.median(ms)) < 1.0 else "MISSED"
+    net = row(f"stage1 network + grouping ({crowd} persons, {len(ca)} pairs)", ms,
+              f"target < 1 ms: {met} ({type(ctx.stage1[0].net).__name__})")
 
     def with_features(i):
         cf1.update(float(i + 1), cids, cboxes, width=w, height=h)
         return ctx.stage1_groups(cf1.features(ca, cb, w, h, False), cids, ca, cb)
 
-    ctx.summary["stage1_crowd_ms_median"] = mlp["median_ms"]
-    return [mlp, row(f"stage1 features + MLP + grouping ({crowd} persons, {len(ca)} pairs)",
+    ctx.summary["stage1_crowd_ms_median"] = net["median_ms"]
+    return [net, row(f"stage1 features + network + grouping ({crowd} persons, {len(ca)} pairs)",
                      ctx.timed(with_features), "")]
 
 

@@ -1,4 +1,6 @@
 # Stage 1: pair interaction detection + grouping.  `pairint train stage1 [data=caviar data.root=DIR] [features.set=geometry] out=DIR`
+# `pairint evaluate stage1 checkpoint=DIR/best.ckpt [data=caviar data.root=DIR data.split=all] out=DIR`
+# `pairint cv stage1 data=caviar data.root=DIR [cv.folds=K] out=DIR` (= train stage1 selection=cv)
 defaults:
   - data: demo
   - stage1_net: additive       # the network, at model.net (conf/stage1_net)

@@ -1,5 +1,6 @@
 # Stage 2: interaction type of each interacting pair (walking / standing / sitting together).
 # `pairint train stage2 [backbone=none|mobilenetv3|...] [features=auto|both|geometry|motion] out=DIR`
+# `pairint evaluate stage2 checkpoint=DIR/best.ckpt [data=caviar data.root=DIR data.split=all] out=DIR`
 # Flow: DIS at half scale by default (the fast path the benchmark times; no accuracy cost on the demo scenes);
 # the paper's setting is `flow=farneback flow.scale=1` (full-size Farneback, ~15x slower per frame).
 defaults:

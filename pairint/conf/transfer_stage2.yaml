@@ -1,4 +1,4 @@
-# `pairint transfer stage2 sources=[demo,caviar,mix] targets=[demo,caviar]`: train Stage 2 on each source
+# `pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'`: train Stage 2 on each source
 # dataset and score it on every target's typed together pairs (accuracy, MPCA, macro F1). The features are
 # box-track motion (features=motion features.motion=track), the one kind every dataset has, so a model
 # trained on video frames can be scored on CAVIAR's boxes and back. A source is trained as `pairint train

@@ -61,7 +61,8 @@ def results_table(entries: list[dict]) -> str:
         for k, v in (e.get("extra") or {}).get("group_activity", {}).items():
             metrics += f"; group activity {k.replace('accuracy_', '')} {v}"
         fps = f"{e['fps']:.0f}" if e.get("fps") else "–"
-        rows.append(f"| {e['name']} | {e['split']} | {e['params']:,} | {e['flops']:,} | {fps} | {metrics} | "
+        name = f"{e['name']} ({e['notes']})" if e.get("notes") else e["name"]
+        rows.append(f"| {name} | {e['split']} | {e['params']:,} | {e['flops']:,} | {fps} | {metrics} | "
                     f"`{e['mlflow_run']}` | `{e['command']}` |")
     return head + "\n".join(rows) + "\n"
 

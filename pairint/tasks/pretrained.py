@@ -79,7 +79,7 @@ def model_card(recorded: dict, stage1_run: Path, stage2_run: Path, transfer_md: 
     c1, c2 = s1.extra.get("config", {}), s2.extra.get("config", {})
     lines = [
         "# pairint default models", "",
-        "Shipped inside the package: `pairint infer input=VIDEO` and `Pipeline.from_pretrained()` use them when",
+        "Shipped inside the package: `pairint infer input=VIDEO boxes=FILE` (or `detector=hog`) and `Pipeline.from_pretrained()` use them when",
         "no checkpoint is given. Tensors plus a JSON header (safetensors): loading runs no code.", "",
         f"Rebuilt with `{command}` (reproducible: seeds in the configs below).", "",
         "| | Stage 1 (together / apart) | Stage 2 (walking / standing / sitting) |", "|---|---|---|",
