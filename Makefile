@@ -71,7 +71,7 @@ infer: ## run STAGE1= / STAGE2= checkpoints (default: those of DATA and BACKBONE
 	@test -f $(STAGE1) || { echo "make infer: $(STAGE1) does not exist: run make train first, or run the shipped models with .venv/bin/pairint infer input=$(VIDEO) boxes=$(BOXES) out=runs/infer (no stage1= / stage2=)"; exit 2; }
 	$(PAIRINT) infer input=$(VIDEO) boxes=$(BOXES) stage1=$(STAGE1) stage2=$(STAGE2) out=runs/infer $(ARGS)
 
-bench: ## measured per-stage latency and end-to-end FPS; writes runs/bench/bench.json
+bench: ## measured per-stage latency and end-to-end FPS (about a minute); writes runs/bench/bench.json
 	$(PAIRINT) bench out=runs/bench $(ARGS)
 
 # the shipped Stage 2 scores per frame (temporal.window_s=0): its 6-fold cv on the mix measured the 0.5 s average worse (README)

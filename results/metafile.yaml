@@ -11,7 +11,8 @@ models:
   mlflow_run: c5724747522a4a5d9bc82888688414a7
   command: pairint ablation data=demo
   fps: null
-  notes: ''
+  notes: an earlier demo generator and code; not re-run, the ablation takes hours
+    here
   extra: {}
 - name: stage2-none-motion
   config: conf/stage2.yaml backbone=none features.set=motion data=demo
@@ -25,7 +26,8 @@ models:
   mlflow_run: 6faca5f846fe4873b49444561f52bedb
   command: pairint ablation data=demo
   fps: null
-  notes: ''
+  notes: an earlier demo generator and code; not re-run, the ablation takes hours
+    here
   extra: {}
 - name: stage2-none-both
   config: conf/stage2.yaml backbone=none features.set=both data=demo
@@ -39,32 +41,33 @@ models:
   mlflow_run: 1e1983dd1b9c4c28a267b969f43bb20f
   command: pairint ablation data=demo
   fps: null
-  notes: ''
+  notes: an earlier demo generator and code; not re-run, the ablation takes hours
+    here
   extra: {}
 - name: stage1-caviar
   config: runs/caviar/s1/config.yaml
-  params: 874
-  flops: 1600
+  params: 46
+  flops: 90
   metrics:
-    membership_accuracy: 0.9765
-    pair_f1: 0.9058
-    pair_precision: 0.8859
-    pair_recall: 0.9265
-    pair_ap: 0.8591
-    group_f1: 0.9058
+    membership_accuracy: 0.9715
+    pair_f1: 0.8762
+    pair_precision: 0.9319
+    pair_recall: 0.8268
+    pair_ap: 0.9531
+    group_f1: 0.8762
   split: caviar:val
-  mlflow_run: 9f296e0335714ae6b13f93ba89f936ac
+  mlflow_run: bee6d5d0c2d745c69e8ae7ee10a5e9cc
   command: pairint train stage1 data=caviar data.root=../shared/data/caviar out=runs/caviar/s1
   fps: null
   notes: ''
   extra:
     baselines:
       distance:
-        membership_accuracy: 0.9607
-        pair_f1: 0.8381
+        membership_accuracy: 0.868
+        pair_f1: 0.0668
       logistic_regression:
-        membership_accuracy: 0.9531
-        pair_f1: 0.8183
+        membership_accuracy: 0.9591
+        pair_f1: 0.8475
       singletons:
         membership_accuracy: 0.878
         pair_f1: 0.0
@@ -73,64 +76,46 @@ models:
   params: 71043
   flops: 139008
   metrics:
-    accuracy: 0.95
-    mpca: 0.9324
-    macro_f1: 0.9247
+    accuracy: 0.93
+    mpca: 0.8926
+    macro_f1: 0.8926
   split: caviar:val
-  mlflow_run: c9d51a2dfb6a475e9a26d4284fb6ea36
+  mlflow_run: 1bb161589dfd47ca9c666d82c06e3c7e
   command: pairint train stage2 data=caviar data.root=../shared/data/caviar features=motion
     stage1_checkpoint=runs/caviar/s1/best.ckpt out=runs/caviar/s2
   fps: null
   notes: ''
   extra:
     group_activity:
-      accuracy_predicted_groups: 0.945
+      accuracy_predicted_groups: 0.875
       accuracy_true_groups: 0.95
 - name: stage1-demo
   config: runs/demo/stage1/config.yaml
-  params: 874
-  flops: 1600
+  params: 46
+  flops: 90
   metrics:
-    membership_accuracy: 0.9005
-    pair_f1: 0.8579
-    pair_precision: 0.9293
-    pair_recall: 0.7967
-    pair_ap: 0.9487
-    group_f1: 0.9143
+    membership_accuracy: 0.8178
+    pair_f1: 0.7587
+    pair_precision: 0.7945
+    pair_recall: 0.726
+    pair_ap: 0.8338
+    group_f1: 0.8147
   split: demo:val
-  mlflow_run: 8fde10a381264c52b3a6b29a48b4e0cd
-  command: pairint train stage1 out=runs/demo/stage1
+  mlflow_run: bc6e12b4558d4235917cda0ef5e7f884
+  command: make train (pairint train stage1 data=demo out=runs/demo/stage1)
   fps: null
   notes: ''
   extra:
     baselines:
       distance:
-        membership_accuracy: 0.5991
-        pair_f1: 0.2068
+        membership_accuracy: 0.4268
+        pair_f1: 0.0948
       logistic_regression:
-        membership_accuracy: 0.9123
-        pair_f1: 0.7858
+        membership_accuracy: 0.7594
+        pair_f1: 0.6171
       singletons:
-        membership_accuracy: 0.526
+        membership_accuracy: 0.4112
         pair_f1: 0.0
-- name: stage2-demo-dis05
-  config: runs/demo/stage2-dis05/eval/config.yaml
-  params: 72579
-  flops: 142080
-  metrics:
-    accuracy: 0.6579
-    mpca: 0.6148
-    macro_f1: 0.6276
-  split: demo:test
-  mlflow_run: a18b393ccb854229b119a321064c7ce6
-  command: pairint train stage2 flow=dis flow.scale=0.5 out=runs/demo/stage2-dis05
-    stage1_checkpoint=runs/demo/stage1/best.ckpt; pairint evaluate stage2 checkpoint=runs/demo/stage2-dis05/best.ckpt
-  fps: null
-  notes: ''
-  extra:
-    group_activity:
-      accuracy_predicted_groups: 0.6625
-      accuracy_true_groups: 0.6811
 - name: stage2-efficientnet_lite0-both
   config: conf/stage2.yaml backbone=efficientnet_lite0 features.set=both data=demo
   params: 1907715
@@ -144,7 +129,8 @@ models:
   command: pairint ablation 'backbones=[efficientnet_lite0]' 'feature_sets=[both]'
     out=runs/demo/ablation-lite0-3seeds
   fps: null
-  notes: mean over seeds 42/59/108; MLflow run of seed 42
+  notes: mean over seeds 42/59/108; MLflow run of seed 42; an earlier demo generator
+    and code; not re-run, the ablation takes hours here
   extra: {}
 - name: stage2-caviar-none-motion-track-cv
   config: conf/cv.yaml data=caviar features.set=motion features.motion=track backbone=none
@@ -174,22 +160,23 @@ models:
   command: pairint ablation 'backbones=[efficientnet_lite0]' 'feature_sets=[both]'
     out=runs/demo/ablation-lite0-3seeds
   fps: null
-  notes: mean over seeds 42/59/108; MLflow run of seed 42
+  notes: mean over seeds 42/59/108; MLflow run of seed 42; an earlier demo generator
+    and code; not re-run, the ablation takes hours here
   extra: {}
 - name: stage1-scale_free-demo-to-demo
   config: runs/transfer/demo/config.yaml
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.8127
-    pair_recall: 0.7402
-    pair_f1: 0.7747
-    pair_ap: 0.8481
-    membership_accuracy: 0.8067
-    group_f1: 0.8471
-    calibration_error: 0.0113
+    pair_precision: 0.8143
+    pair_recall: 0.7498
+    pair_f1: 0.7807
+    pair_ap: 0.8526
+    membership_accuracy: 0.8111
+    group_f1: 0.8485
+    calibration_error: 0.0114
   split: demo:test
-  mlflow_run: cda7cd292bec48aca1cfc9989dcbfe76
+  mlflow_run: 1913524ddd36476ca793260c94f04e4d
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -199,15 +186,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.8269
-    pair_recall: 0.726
-    pair_f1: 0.7732
-    pair_ap: 0.8735
-    membership_accuracy: 0.9378
-    group_f1: 0.7747
-    calibration_error: 0.0527
+    pair_precision: 0.8267
+    pair_recall: 0.7232
+    pair_f1: 0.7715
+    pair_ap: 0.8758
+    membership_accuracy: 0.9375
+    group_f1: 0.7731
+    calibration_error: 0.0521
   split: caviar:all
-  mlflow_run: cda7cd292bec48aca1cfc9989dcbfe76
+  mlflow_run: 1913524ddd36476ca793260c94f04e4d
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -218,14 +205,14 @@ models:
   flops: 90
   metrics:
     pair_precision: 0.5508
-    pair_recall: 0.8281
-    pair_f1: 0.6616
-    pair_ap: 0.6884
-    membership_accuracy: 0.622
-    group_f1: 0.6483
-    calibration_error: 0.1265
+    pair_recall: 0.8286
+    pair_f1: 0.6618
+    pair_ap: 0.6888
+    membership_accuracy: 0.6219
+    group_f1: 0.6488
+    calibration_error: 0.1267
   split: demo:all
-  mlflow_run: 84068a76682b4c7bacdb5bf625e26249
+  mlflow_run: c89dda3f4d4e40fc81a64e0886b309d8
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -243,7 +230,7 @@ models:
     group_f1: 0.8762
     calibration_error: 0.0133
   split: caviar:val
-  mlflow_run: 84068a76682b4c7bacdb5bf625e26249
+  mlflow_run: c89dda3f4d4e40fc81a64e0886b309d8
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -253,15 +240,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.7885
-    pair_recall: 0.7113
-    pair_f1: 0.7479
-    pair_ap: 0.8183
-    membership_accuracy: 0.8162
-    group_f1: 0.8645
-    calibration_error: 0.0107
+    pair_precision: 0.787
+    pair_recall: 0.7
+    pair_f1: 0.741
+    pair_ap: 0.8158
+    membership_accuracy: 0.8154
+    group_f1: 0.8613
+    calibration_error: 0.0121
   split: demo:all
-  mlflow_run: 6d7cb6b107814eb0a1dcc26d8d832bac
+  mlflow_run: d6da53ee41e34a6abdfd2336ffa01cab
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -271,15 +258,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.9088
-    pair_recall: 0.7844
-    pair_f1: 0.8421
-    pair_ap: 0.9223
-    membership_accuracy: 0.957
-    group_f1: 0.8436
-    calibration_error: 0.0217
+    pair_precision: 0.8859
+    pair_recall: 0.7841
+    pair_f1: 0.8319
+    pair_ap: 0.9185
+    membership_accuracy: 0.9537
+    group_f1: 0.8333
+    calibration_error: 0.02
   split: caviar:all
-  mlflow_run: 6d7cb6b107814eb0a1dcc26d8d832bac
+  mlflow_run: d6da53ee41e34a6abdfd2336ffa01cab
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -289,11 +276,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.5955
-    mpca: 0.5455
-    macro_f1: 0.5373
+    accuracy: 0.5757
+    mpca: 0.5296
+    macro_f1: 0.5282
   split: demo:test
-  mlflow_run: 4323b1c8aa224546b4f3a9925eaf29b3
+  mlflow_run: 62f5c7e541d74c94bf9f41c24e55c0fe
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -303,11 +290,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.8378
-    mpca: 0.5461
-    macro_f1: 0.5548
+    accuracy: 0.8273
+    mpca: 0.5357
+    macro_f1: 0.5487
   split: caviar:all
-  mlflow_run: 4323b1c8aa224546b4f3a9925eaf29b3
+  mlflow_run: 62f5c7e541d74c94bf9f41c24e55c0fe
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -317,11 +304,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.5426
-    mpca: 0.4749
-    macro_f1: 0.4102
+    accuracy: 0.5429
+    mpca: 0.4751
+    macro_f1: 0.4104
   split: demo:all
-  mlflow_run: 0b48a865accc4976882e1b3c5d49349b
+  mlflow_run: cb5e6ad7c347459fa5765693d0e669b4
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -335,7 +322,7 @@ models:
     mpca: 0.9154
     macro_f1: 0.9062
   split: caviar:val
-  mlflow_run: 0b48a865accc4976882e1b3c5d49349b
+  mlflow_run: cb5e6ad7c347459fa5765693d0e669b4
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -345,11 +332,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.6135
-    mpca: 0.6001
-    macro_f1: 0.5793
+    accuracy: 0.633
+    mpca: 0.6116
+    macro_f1: 0.6034
   split: demo:all
-  mlflow_run: 9df3d212c1e843aca9ac9f75cc571fb7
+  mlflow_run: acb1c564fe7747e1acd6fcb65d28fbf7
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -359,12 +346,30 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.8606
-    mpca: 0.8465
-    macro_f1: 0.853
+    accuracy: 0.744
+    mpca: 0.4672
+    macro_f1: 0.4938
   split: caviar:all
-  mlflow_run: 9df3d212c1e843aca9ac9f75cc571fb7
+  mlflow_run: acb1c564fe7747e1acd6fcb65d28fbf7
   command: pairint transfer stage2
   fps: null
   notes: ''
   extra: {}
+- name: stage2-demo
+  config: runs/demo/stage2/eval/config.yaml
+  params: 81795
+  flops: 160512
+  metrics:
+    accuracy: 0.7317
+    mpca: 0.7466
+    macro_f1: 0.7295
+  split: demo:test
+  mlflow_run: 3166f0fe273e43c8abf94a82e3b87fe5
+  command: make train; pairint evaluate stage2 checkpoint=runs/demo/stage2/best.ckpt
+    data.split=test out=runs/demo/stage2/eval
+  fps: null
+  notes: ''
+  extra:
+    group_activity:
+      accuracy_predicted_groups: 0.6195
+      accuracy_true_groups: 0.766
