@@ -230,11 +230,9 @@ def preflight(command: str, target: str | None, cfg) -> None:
             if not cfg.get("boxes"):
                 raise ValueError("no boxes: give boxes=FILE (CVML .xml / MOT .txt) or detector=hog|yolo")
             _named_file(cfg, "boxes", "box file")
-            suffix = Path(str(cfg.boxes)).suffix.lower().lstrip(".")
-            if suffix not in (cfg.get("box_formats") or {}):  # said now, not after the inference stack loads
-                known = sorted("." + k for k in (cfg.get("box_formats") or {}))
-                raise ValueError(f"boxes={cfg.boxes}: unknown box file type {Path(str(cfg.boxes)).suffix!r}; known: "
-                                 f"{known} (CVML XML or MOT text)")
+            from pairint.inference.sources import box_format  # noqa: PLC0415  (no torch: said before it loads)
+
+            box_format(Path(str(cfg.boxes)), cfg.get("box_formats"))
     if command == "evaluate" and not cfg.get("checkpoint"):
         raise ValueError(f"no checkpoint: give checkpoint=PATH/best.ckpt (what `pairint train {target}` wrote)")
     if command in ("train", "evaluate", "cv"):

@@ -44,7 +44,7 @@ import numpy as np
 
 from pairint.config import OneOf, Range, build_section, plain, setting
 from pairint.features.flow import BoxFlowStats, FlowField
-from pairint.features.geometry import STAGE2_BOX_FEATURE_NAMES, stage2_box_features, wrapped_offset
+from pairint.features.geometry import stage2_box_features, wrapped_offset
 from pairint.features.choices import resolved_auto
 from pairint.features.person_motion import PersonMotionConfig
 
@@ -60,9 +60,6 @@ FEATURE_NAMES: tuple[str, ...] = (
     "direction",
     "synchrony",
 )
-# positions of the box-only terms (geometry.STAGE2_BOX_FEATURE_NAMES, same order) in the 10-D vector
-BOX_COLUMNS: tuple[int, ...] = (0, 1, 5, 6, 7)
-assert len(BOX_COLUMNS) == len(STAGE2_BOX_FEATURE_NAMES)
 FEATURE_SETS: dict[str, list[int]] = {
     "geometry": [0, 1, 5, 6, 7],
     "motion": [2, 3, 4, 8, 9],
@@ -382,8 +379,9 @@ def pair_motion_features(
     out = np.zeros((m, len(FEATURE_NAMES)), dtype=np.float64)
     if m == 0:
         return out.astype(np.float32)
-    # the five box-only terms are the ones Stage 2 computes without pixels: one function for both
-    out[:, list(BOX_COLUMNS)] = stage2_box_features(b, ia, ib, image_height, eps=c.eps, clamp=c.clamp, period=period)
+    # the box-only terms (geometry.STAGE2_BOX_FEATURE_NAMES, in the order of FEATURE_SETS["geometry"]) are the
+    # ones Stage 2 computes without pixels: one function for both
+    out[:, FEATURE_SETS["geometry"]] = stage2_box_features(b, ia, ib, image_height, eps=c.eps, clamp=c.clamp, period=period)
     mean_h = (b[ia, 3] + b[ib, 3]) / 2.0
     img_h = max(float(image_height), c.eps)
     if _motion_valid(flow_field, dt):

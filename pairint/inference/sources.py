@@ -72,6 +72,16 @@ def input_frames(path: Path, start: int = 0) -> tuple[Iterator[tuple[int, np.nda
     return video(), info
 
 
+def box_format(path: Path, formats) -> DictConfig:
+    """The ``box_formats`` entry that reads a box file, by its suffix; a DataError naming the file and the known
+    suffixes for any other."""
+    fmt = (formats or {}).get(Path(path).suffix.lower().lstrip("."))
+    if fmt is None:
+        raise DataError(f"boxes={path}: unknown box file type {Path(path).suffix!r}; known: "
+                        f"{sorted('.' + k for k in (formats or {}))} (CVML XML or MOT text)")
+    return fmt
+
+
 def _warn_if_another_camera(path: Path, fmt: DictConfig, dcfg: DictConfig, info: dict, cfg: DictConfig) -> None:
     """Every file of a suffix takes one data config's settings (``box_formats``): a CAVIAR .xml read with
     PETS 2009's would run at PETS' 7 fps. Say so where that config's image size is not the input's, the sign
@@ -95,11 +105,7 @@ def read_box_file(path: Path, cfg: DictConfig, info: dict) -> tuple[dict[int, tu
     path = Path(path)
     if not path.is_file():
         raise DataError(f"boxes={path}: no such file")
-    formats = cfg.box_formats
-    fmt = formats.get(path.suffix.lower().lstrip("."))
-    if fmt is None:
-        raise DataError(f"boxes={path}: unknown box file type {path.suffix!r}; known: "
-                        f"{sorted('.' + k for k in formats)} (CVML XML or MOT text)")
+    fmt = box_format(path, cfg.box_formats)
     data_file = conf_dir() / "data" / f"{fmt.data}.yaml"
     dcfg = OmegaConf.create({"data": OmegaConf.load(data_file)}).data  # wrapped so ${data.*} resolves
     fps = dcfg.get("fps")
