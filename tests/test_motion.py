@@ -527,3 +527,24 @@ def test_stage1_ground_speeds_of_people_standing_still_stay_zero_when_the_plane_
         fz.update(k / 10.0, ids, boxes, width=640.0, height=480.0)
         worst = max(worst, float(np.abs(fz.features(ia, ib, 640.0, 480.0, False)[:, col]).max()))
     assert worst < 1e-6
+
+
+def test_ground_history_places_every_tracks_kept_boxes_with_the_fit_it_is_given():
+    # tracks of different lengths, placed in one call: with the fit that placed them, the kept boxes give the
+    # stored positions back, track by track; another fit moves each track's velocity its own way
+    from pairint.features.pair_features import GroundTrackHistory
+
+    def fit(scale):
+        return lambda b: np.stack([scale * b[:, 0], scale * 2.0 * b[:, 1]], axis=1)
+
+    history = GroundTrackHistory(window_s=1.0)
+    for k in range(8):
+        ids = np.array([1, 2, 3]) if k >= 5 else np.array([1, 2])  # track 3 joins late
+        boxes = np.array([[10.0 + k, 5.0, 4.0, 9.0], [30.0, 5.0 + 2 * k, 4.0, 9.0], [50.0 - 3 * k, 7.0, 4.0, 9.0]])[:len(ids)]
+        history.update(k / 10.0, ids, fit(0.1)(boxes), boxes=boxes)
+    ids = np.array([3, 1, 2, 9])
+    stored = history.velocities(ids)
+    np.testing.assert_allclose(history.velocities(ids, fit(0.1)), stored, atol=1e-12)
+    np.testing.assert_allclose(stored[:3], [[-3.0, 0.0], [1.0, 0.0], [0.0, 4.0]], atol=1e-9)
+    np.testing.assert_allclose(history.velocities(ids, fit(0.2)), 2 * stored, atol=1e-12)
+    assert not stored[3].any()  # no such track

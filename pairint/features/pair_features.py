@@ -67,14 +67,18 @@ class GroundTrackHistory:
         """(N, 2) m/s; ``to_ground`` (boxes (K, 4) -> (K, 2) metres: the plane's current fit) places the
         samples kept as boxes."""
         out = np.zeros((len(ids), 2))
-        for k, tid in enumerate(np.asarray(ids).tolist()):
-            track = self._tracks.get(int(tid))
-            if track is None or len(track) < self.min_samples:
-                continue
-            samples = np.asarray(track, dtype=np.float64)
+        chosen = [(k, np.asarray(track, dtype=np.float64)) for k, tid in enumerate(np.asarray(ids).tolist())
+                  if (track := self._tracks.get(int(tid))) is not None and len(track) >= self.min_samples]
+        placed: dict[int, np.ndarray] = {}
+        boxed = [(k, s) for k, s in chosen if to_ground is not None and np.isfinite(s[:, 3:]).all()]
+        if boxed:  # every track's kept boxes placed by one call of the current fit (this runs every frame)
+            ground = np.asarray(to_ground(np.concatenate([s[:, 3:] for _, s in boxed])), dtype=np.float64)
+            ends = np.cumsum([len(s) for _, s in boxed])
+            placed = {k: g for (k, _), g in zip(boxed, np.split(ground, ends[:-1]))}
+        for k, samples in chosen:
             t, x, y = samples[:, 0], samples[:, 1], samples[:, 2]
-            if to_ground is not None and np.isfinite(samples[:, 3:]).all():
-                x, y = np.asarray(to_ground(samples[:, 3:]), dtype=np.float64).T
+            if k in placed:
+                x, y = placed[k].T
             dt = t - t.mean()
             denom = float((dt**2).sum())
             if denom > 0:
@@ -275,9 +279,11 @@ class Stage2Featurizer:
             # parsed once: the motion module validates the whole group (set is ours, so pin a valid one)
             self._parsed = Stage2FeatureConfig.from_config({**plain(features_cfg), "set": "both"})
         # the box terms' floor and clip: the motion config's where it is parsed, else the keys themselves
-        self._box_eps = float(self._parsed.eps if self.use_flow or self.use_track else features_cfg.get("eps", 1e-5))
-        self._box_clamp = (tuple(self._parsed.clamp) if self.use_flow or self.use_track
-                           else tuple(float(v) for v in features_cfg.get("clamp", (-10.0, 10.0))))
+        if self.use_flow or self.use_track:
+            self._box_eps, self._box_clamp = float(self._parsed.eps), tuple(self._parsed.clamp)
+        else:
+            self._box_eps = float(features_cfg.get("eps", 1e-5))
+            self._box_clamp = tuple(float(v) for v in features_cfg.get("clamp", (-10.0, 10.0)))
         if self.use_track:
             self.names += list(TRACK_FEATURE_NAMES)
         # a features config without the section (a checkpoint trained before these cues existed): off
