@@ -37,6 +37,9 @@ RENAMED = {
     "trainer.patience": "callbacks.early_stopping.patience",
     "trainer.keep": "fit.keep",
     "trainer.batch_size": "fit.batch_size",
+    # runtime memories count seconds, not frames (the same setting at 7 fps and at 30)
+    "pipeline.group_memory_frames": "pipeline.group_memory_s (seconds)",
+    "pipeline.tracker.max_misses": "pipeline.tracker.max_coast_s (seconds)",
 }
 
 

@@ -17,9 +17,24 @@ SHARED = (REPO / ".." / "shared" / "data").resolve()
 PETS = SHARED / "pets2009"
 
 
-def tracker(**kw) -> IouTracker:
+class Clocked:
+    """An IouTracker fed one frame every 1 / fps seconds (the frame clock the pipeline gives it)."""
+
+    def __init__(self, tracker: IouTracker, fps: float) -> None:
+        self.tracker, self.fps, self.frame = tracker, fps, 0
+
+    def update(self, boxes):
+        out = self.tracker.update(boxes, self.frame / self.fps)
+        self.frame += 1
+        return out
+
+    def __len__(self) -> int:
+        return len(self.tracker)
+
+
+def tracker(fps: float = 10.0, **kw) -> Clocked:
     cfg = {**OmegaConf.to_container(OmegaConf.load(REPO / "pairint" / "conf" / "infer.yaml").pipeline.tracker), **kw}
-    return IouTracker.from_config(OmegaConf.create(cfg))
+    return Clocked(IouTracker.from_config(OmegaConf.create(cfg)), fps)
 
 
 def walkers(n_frames: int, speed: float = 4.0) -> list[np.ndarray]:
@@ -65,19 +80,19 @@ def test_a_fast_walker_keeps_one_id():
     assert [iou_only.update(b)[0].tolist() for b in boxes[:3]] == [[1], [2], [3]]  # IoU alone loses it
 
 
-def test_missed_frames_coast_then_delete_after_m_misses():
-    tr = tracker(confirm_hits=2, max_misses=3, max_center_jump=0.0)  # IoU with the predicted box only
+def test_missed_frames_coast_then_delete_after_max_coast_s():
+    tr = tracker(confirm_hits=2, max_coast_s=0.3, max_center_jump=0.0)  # IoU with the predicted box only; 10 fps
     frames = walkers(30)
     first = None
     for t in range(5):
         first = tr.update(frames[t][:1])[0].tolist() or first
     assert first == [1]
-    for _ in range(3):  # 3 missed frames: still within max_misses
+    for _ in range(3):  # 3 missed frames (0.3 s): still within max_coast_s
         assert tr.update(np.zeros((0, 4)))[0].tolist() == []
     # 16 px further on: IoU 0.11 with the last box, but the constant-velocity prediction overlaps it fully
     assert iou_matrix(frames[4][:1], frames[8][:1])[0, 0] < 0.2
     assert tr.update(frames[8][:1])[0].tolist() == [1]
-    for _ in range(4):  # 4 missed frames: deleted
+    for _ in range(4):  # 4 missed frames (0.4 s): deleted
         tr.update(np.zeros((0, 4)))
     assert len(tr) == 0
     assert tr.update(frames[13][:1])[0].tolist() == []  # tentative again
@@ -85,7 +100,7 @@ def test_missed_frames_coast_then_delete_after_m_misses():
 
 
 def test_one_frame_false_detection_gets_no_id_and_state_stays_bounded():
-    tr = tracker(confirm_hits=2, max_misses=2, max_tracks=16)
+    tr = tracker(confirm_hits=2, max_coast_s=0.2, max_tracks=16)
     rng = np.random.default_rng(1)
     for _ in range(300):  # clutter: random boxes that never repeat
         xy = rng.uniform(0, 20000, (6, 2))
@@ -95,6 +110,37 @@ def test_one_frame_false_detection_gets_no_id_and_state_stays_bounded():
     boxes = walkers(3)
     tr.update(boxes[0])
     assert sorted(tr.update(boxes[1])[0].tolist()) == [1, 2]  # no id was spent on the clutter
+
+
+@pytest.mark.parametrize("fps", [7.0, 30.0])
+def test_coasting_and_prediction_count_seconds_not_frames(fps):
+    # one walker at 40 px/s, seen for 0.6 s, unseen for 0.4 s (within max_coast_s 0.5), seen again where the
+    # constant-velocity prediction puts it, then unseen for 0.6 s: the same outcome at 7 fps and at 30
+    tr = tracker(fps=fps, confirm_hits=2, max_coast_s=0.5, max_center_jump=0.0)
+
+    def box(t):
+        return np.array([[10 + 40.0 * t, 50, 20, 50]])
+
+    ids = []
+    for k in range(round(1.6 * fps) + 1):
+        t = k / fps
+        seen = t <= 0.6 + 1e-9 or t >= 1.0 - 1e-9
+        ids.append(tr.update(box(t) if seen else np.zeros((0, 4)))[0].tolist())
+    assert ids[-1] == [1]  # the same track: it coasted 0.4 s and its prediction overlapped the walker
+    assert iou_matrix(box(0.6), box(1.0))[0, 0] < tracker().tracker.min_iou  # not from the old box alone
+    for _ in range(round(0.6 * fps)):
+        tr.update(np.zeros((0, 4)))
+    assert len(tr) == 0  # gone for 0.6 s > max_coast_s
+
+
+def test_tracker_needs_frame_times_that_increase():
+    tr = tracker().tracker
+    tr.update(walkers(1)[0], 1.0)
+    for bad in (1.0, 0.5, float("nan")):
+        with pytest.raises(ValueError, match="not after the previous frame"):
+            tr.update(walkers(1)[0], bad)
+    tr.reset()
+    assert tr.update(walkers(1)[0], 0.0)[0].tolist() == []  # a new sequence may start again at 0
 
 
 def test_tracker_rejects_bad_boxes():

@@ -131,7 +131,7 @@ def test_threshold_extremes_put_everyone_together_or_no_one(models, demo_scene):
 
 def test_group_keeps_its_id_across_frames_in_the_pipeline(models, demo_scene):
     scene, images = demo_scene
-    pipe = Pipeline.from_checkpoints(models[0], threshold=0.0, group_memory_frames=0)
+    pipe = Pipeline.from_checkpoints(models[0], threshold=0.0, group_memory_s=0.0)
     ids = set()
     for frame, img in zip(scene.frames, images):
         if len(frame.persons) >= 2:
@@ -142,7 +142,7 @@ def test_group_keeps_its_id_across_frames_in_the_pipeline(models, demo_scene):
 
 def test_streaming_state_and_memory_stay_bounded(models):
     pipe = Pipeline.from_checkpoints(*models, smoothing_s=0.5, type_smoothing_s=0.5, threshold=0.2,
-                                     group_memory_frames=3)
+                                     group_memory_s=0.3)
     rng = np.random.default_rng(0)
     img = rng.integers(0, 255, (144, 192, 3), dtype=np.uint8)
     sizes = []
@@ -239,35 +239,41 @@ def test_bad_stream_input_is_refused(models):
 
 # ------------------------------------------------------------------------------------------- group ids
 def test_group_ids_follow_member_overlap():
-    gids = GroupIds(memory_frames=1)
-    a, b = gids.assign([{1, 2}, {5, 6}])
+    gids = GroupIds(memory_s=0.1)
+    a, b = gids.assign([{1, 2}, {5, 6}], 0.0)
     assert (a, b) == ("g1", "g2")
-    assert gids.assign([{5, 6}, {1, 2}]) == ["g2", "g1"]  # order does not matter
-    assert gids.assign([{1, 2, 3}, {5, 6}]) == ["g1", "g2"]  # someone joins
-    assert gids.assign([{2, 3}, {6, 7}]) == ["g1", "g2"]  # members change but overlap
+    assert gids.assign([{5, 6}, {1, 2}], 0.1) == ["g2", "g1"]  # order does not matter
+    assert gids.assign([{1, 2, 3}, {5, 6}], 0.2) == ["g1", "g2"]  # someone joins
+    assert gids.assign([{2, 3}, {6, 7}], 0.3) == ["g1", "g2"]  # members change but overlap
     # split: the part sharing more members keeps the id, the rest is a new group
-    assert gids.assign([{2, 3, 8, 9}, {6, 7}]) == ["g1", "g2"]
-    assert gids.assign([{8}, {2, 3, 9}, {6, 7}]) == ["g3", "g1", "g2"]
+    assert gids.assign([{2, 3, 8, 9}, {6, 7}], 0.4) == ["g1", "g2"]
+    assert gids.assign([{8}, {2, 3, 9}, {6, 7}], 0.5) == ["g3", "g1", "g2"]
     # merge: the merged group keeps the id of the one it shares most with
-    assert gids.assign([{2, 3, 9, 6}, {7}]) == ["g1", "g2"]
-    tie = GroupIds(memory_frames=0)
-    tie.assign([{3, 4}])
-    assert tie.assign([{1, 2}, {3, 4}]) == ["g2", "g1"]
-    assert tie.assign([{1, 2, 3, 4}]) == ["g1"]  # two members from each: the older group's id
+    assert gids.assign([{2, 3, 9, 6}, {7}], 0.6) == ["g1", "g2"]
+    tie = GroupIds(memory_s=0.0)
+    tie.assign([{3, 4}], 0.0)
+    assert tie.assign([{1, 2}, {3, 4}], 0.1) == ["g2", "g1"]
+    assert tie.assign([{1, 2, 3, 4}], 0.2) == ["g1"]  # two members from each: the older group's id
 
 
-def test_vanished_group_keeps_its_id_only_within_the_memory():
-    gids = GroupIds(memory_frames=2)
-    assert gids.assign([{1, 2}]) == ["g1"]
-    gids.assign([])
-    gids.assign([])
-    assert gids.assign([{1, 2}]) == ["g1"]  # gone 2 frames: remembered
-    for _ in range(3):
-        gids.assign([])
-    assert gids.assign([{1, 2}]) == ["g2"]  # gone 3 frames: a new group
+@pytest.mark.parametrize("fps", [5.0, 30.0])
+def test_vanished_group_keeps_its_id_only_within_the_memory_in_seconds(fps):
+    gids = GroupIds(memory_s=0.4)
+    frame = iter(range(10_000))
+
+    def at(groups):
+        return gids.assign(groups, next(frame) / fps)
+
+    assert at([{1, 2}]) == ["g1"]
+    for _ in range(round(0.4 * fps) - 1):
+        at([])
+    assert at([{1, 2}]) == ["g1"]  # gone 0.4 s (2 frames at 5 fps, 12 at 30): remembered
+    for _ in range(round(0.6 * fps)):
+        at([])
+    assert at([{1, 2}]) == ["g2"]  # gone 0.6 s: a new group
     assert len(gids) == 1
     with pytest.raises(ValueError):
-        GroupIds(memory_frames=-1)
+        GroupIds(memory_s=-1)
 
 
 # ------------------------------------------------------------------------------------------------ viz

@@ -142,10 +142,10 @@ def test_flickering_type_is_shown_only_once_stable():
 
 
 def test_group_gets_a_new_id_when_most_members_change():
-    gids = GroupIds(memory_frames=0)
-    assert gids.assign([{1, 2, 3, 4}]) == ["g1"]
-    assert gids.assign([{1, 2, 3, 9}]) == ["g1"]   # one of four changed
-    assert gids.assign([{1, 6, 7, 8}]) == ["g2"]   # three of four changed: another group
+    gids = GroupIds(memory_s=0.0)
+    assert gids.assign([{1, 2, 3, 4}], 0.0) == ["g1"]
+    assert gids.assign([{1, 2, 3, 9}], 0.1) == ["g1"]   # one of four changed
+    assert gids.assign([{1, 6, 7, 8}], 0.2) == ["g2"]   # three of four changed: another group
 
 
 def test_labels_stay_inside_the_frame_on_a_filled_background():

@@ -55,7 +55,8 @@ pipeline:                   # pairint.inference.pipeline.Pipeline settings (also
   restart_after_s: 1.0      # with invalid=skip: a frame time this far or more before the previous frame's (a replayed
                             # log, a clock reset) starts a new sequence (reset, warned) instead of every later frame
                             # being skipped as not after the previous one; null: never
-  group_memory_frames: 5    # a vanished group keeps its id this many frames (for one-frame drop-outs)
+  group_memory_s: 0.5       # a vanished group keeps its id this many seconds (for short drop-outs; seconds, not
+                            # frames, so the setting holds at any frame rate)
   panoramic: false          # 360-degree panorama (wrap-around distances)
   image_width: null         # null: the frame's own size
   image_height: null
@@ -64,7 +65,7 @@ pipeline:                   # pairint.inference.pipeline.Pipeline settings (also
   tracker:                  # pairint.perception.iou_tracker.IouTracker, for boxes without ids
     min_iou: 0.2            # predicted box vs detection IoU needed to continue a track
     confirm_hits: 3         # a track is reported after this many consecutive matched frames
-    max_misses: 5           # a confirmed track is deleted after more missed frames than this
+    max_coast_s: 0.5        # a confirmed track unmatched for longer than this many seconds is deleted
     velocity_smoothing: 0.5 # weight of the newest velocity measurement (constant-velocity model)
     max_tracks: 256
     max_center_jump: 0.5    # or a detection centre within this many box heights of the predicted centre (0: IoU only)

@@ -84,7 +84,7 @@ PIPELINE_RANGES = {
     "smoothing_s": Range(0, 3600),
     "type_smoothing_s": Range(0, 3600),
     "min_group_size": Range(2, integer=True, required=True),
-    "group_memory_frames": Range(0, integer=True, required=True),
+    "group_memory_s": Range(0, required=True),
     "image_width": Range(1, integer=True),
     "image_height": Range(1, integer=True),
     "fps": Range(0, 10_000, open_lo=True),
@@ -140,7 +140,7 @@ class Pipeline:
     type probabilities; null: the Stage 2 checkpoint's), ``panoramic``,
     ``image_width`` / ``image_height`` (null: the frame's; another size only for a model that reads no pixels,
     e.g. a robot passing a placeholder frame with its boxes), ``fps`` (for ``time=None``), ``min_group_size``,
-    ``group_memory_frames``, ``tracker`` and ``flow`` (keys merged over the checkpoint's flow config).
+    ``group_memory_s``, ``tracker`` and ``flow`` (keys merged over the checkpoint's flow config).
 
     Speed: the networks are tiny, so run torch with one intra-op thread (``torch.set_num_threads(1)``, as
     ``pairint infer`` does from ``threads.torch``); more threads only add wake-up latency.
@@ -206,7 +206,7 @@ class Pipeline:
         limits = [f.history.max_tracks for f in (self.stage1_featurizer, self.stage2_featurizer)
                   if f is not None and getattr(f, "history", None) is not None]
         self.max_persons = min(limits) if limits else None
-        self.group_ids = GroupIds(int(cfg.group_memory_frames))
+        self.group_ids = GroupIds(float(cfg.group_memory_s))
         self.min_group_size = int(cfg.min_group_size)
         self.fps = float(cfg.fps) if cfg.get("fps") else None
         self.reset()
@@ -310,7 +310,7 @@ class Pipeline:
         boxes, ids, now = checked
         if track_ids is None:
             t = _time.perf_counter()
-            ids, rows = self.tracker.update(boxes)
+            ids, rows = self.tracker.update(boxes, now)
             boxes = boxes[rows]
             timings["tracking"] = (_time.perf_counter() - t) * 1e3
         order = np.argsort(ids, kind="stable")  # pairs i < j in track-id order, as the training tables
@@ -329,7 +329,7 @@ class Pipeline:
         t = _time.perf_counter()
         prob = self._smooth.update(now, ids[ia], ids[ib], prob)
         together, comps = self.grouped(ids, ia, ib, prob)
-        group_ids = self.group_ids.assign(comps)
+        group_ids = self.group_ids.assign(comps, now)
         timings["grouping"] = (_time.perf_counter() - t) * 1e3
 
         type_prob = self._stage2(image, ids, boxes, ia, ib, together, now, height, timings, ego_pose)

@@ -86,32 +86,32 @@ class FrameResult:
 class GroupIds:
     """Stable group ids: each frame's groups are matched to the previous groups by member overlap
     (Hungarian matching on the number of shared members, ties broken by IoU); a matched group keeps its id,
-    an unmatched one gets a new id. A group that vanishes is remembered for ``memory_frames`` frames so a
-    one-frame drop-out does not change its id. When a group splits, the part sharing most members keeps the
+    an unmatched one gets a new id. A group that vanishes is remembered for ``memory_s`` seconds so a
+    short drop-out does not change its id (seconds, not frames: the same at any frame rate). When a group splits, the part sharing most members keeps the
     id; when two merge, the merged group keeps the id of the one it shares most members with (the older one
     on a tie). A group keeps an old id only while it shares at least ``min_shared`` of the larger of the two
     member sets: when most members change it is another group and gets a new id."""
 
-    def __init__(self, memory_frames: int, prefix: str = "g", min_shared: float = 0.5) -> None:
-        if memory_frames < 0:
-            raise ValueError(f"group_memory_frames must be >= 0, got {memory_frames}")
+    def __init__(self, memory_s: float, prefix: str = "g", min_shared: float = 0.5) -> None:
+        if not memory_s >= 0:
+            raise ValueError(f"group_memory_s must be >= 0, got {memory_s}")
         if not 0.0 < min_shared <= 1.0:
             raise ValueError(f"min_shared must be in (0, 1], got {min_shared}")
-        self.memory_frames = int(memory_frames)
+        self.memory_s = float(memory_s)
         self.min_shared = float(min_shared)
         self.prefix = prefix
         self.reset()
 
     def reset(self) -> None:
-        self._known: dict[str, tuple[frozenset[int], int]] = {}  # id -> (members, frames since last seen)
+        self._known: dict[str, tuple[frozenset[int], float]] = {}  # id -> (members, time last seen)
         self._serial: dict[str, int] = {}  # id -> creation number (lower = older)
         self._next = 1
 
     def __len__(self) -> int:
         return len(self._known)
 
-    def assign(self, groups: list[set[int]]) -> list[str]:
-        """Ids for ``groups`` (in their order)."""
+    def assign(self, groups: list[set[int]], time: float) -> list[str]:
+        """Ids for ``groups`` (in their order) seen at ``time`` (seconds)."""
         old_ids = list(self._known)
         old = [self._known[g][0] for g in old_ids]
         ids: list[str | None] = [None] * len(groups)
@@ -131,9 +131,9 @@ class GroupIds:
                 self._serial[ids[k]] = self._next
                 self._next += 1
         used = set(ids)
-        known = {gid: (members, age + 1) for gid, (members, age) in self._known.items()
-                 if gid not in used and age + 1 <= self.memory_frames}
-        known.update({gid: (frozenset(g), 0) for gid, g in zip(ids, groups)})
+        known = {gid: (members, seen) for gid, (members, seen) in self._known.items()
+                 if gid not in used and time - seen <= self.memory_s + 1e-9}
+        known.update({gid: (frozenset(g), float(time)) for gid, g in zip(ids, groups)})
         self._known = known
         self._serial = {gid: self._serial[gid] for gid in known}
         return ids  # type: ignore[return-value]

@@ -1,12 +1,13 @@
 """Person tracking for boxes without identities (detector output): IoU matching with the Hungarian
 algorithm (scipy's linear_sum_assignment) against constant-velocity predictions.
 
-Each track keeps its last box and a smoothed per-frame velocity of the box centre and size. Every frame
-the tracks are moved by their velocity (times the frames since they were last matched), detections are
+Each track keeps its last box and a smoothed velocity of the box centre and size, per second. Every frame
+the tracks are moved by their velocity (times the seconds since they were last matched), detections are
 assigned to them maximising total IoU, and a pair is accepted at IoU >= ``min_iou`` (or a centre within
 ``max_center_jump`` box heights of the prediction, for tracks too young to have a velocity). A new track is
 *tentative* until it has been matched ``confirm_hits`` frames in a row; a tentative track that misses a
-frame is dropped, a confirmed one after more than ``max_misses`` missed frames. Only confirmed tracks
+frame is dropped, a confirmed one once it has gone unmatched for more than ``max_coast_s`` seconds (time,
+not frames: the same setting holds at 7 fps and at 30). Only confirmed tracks
 matched in the current frame are reported, so ids are given out at confirmation (no id is wasted on a
 one-frame false detection). Memory is bounded by ``max_tracks``: coasting tracks are forgotten first, and a
 frame with more detections than ``max_tracks`` is an error (``invalid="error"``) or, with ``invalid="skip"``,
@@ -58,12 +59,13 @@ def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 class _Track:
     track_id: int | None  # None while tentative
     state: np.ndarray  # cx, cy, w, h
-    velocity: np.ndarray  # per frame, same order
+    velocity: np.ndarray  # per second, same order
+    seen_at: float  # time of the last match, seconds
     hits: int = 1
     misses: int = 0  # frames since the last match
 
-    def predicted_box(self) -> np.ndarray:
-        cx, cy, w, h = self.state + self.velocity * (self.misses + 1)
+    def predicted_box(self, time: float) -> np.ndarray:
+        cx, cy, w, h = self.state + self.velocity * (time - self.seen_at)
         w, h = max(w, 1e-3), max(h, 1e-3)
         return np.array([cx - w / 2, cy - h / 2, w, h])
 
@@ -79,7 +81,7 @@ class TrackerConfig:
 
     min_iou: float = setting(check=Range(0, 1, open_lo=True, required=True))
     confirm_hits: int = setting(check=Range(1, integer=True, required=True))
-    max_misses: int = setting(check=Range(0, integer=True, required=True))
+    max_coast_s: float = setting(check=Range(0, required=True))
     velocity_smoothing: float = setting(check=Range(0, 1, required=True))
     max_tracks: int = setting(check=Range(1, integer=True, required=True))
     max_center_jump: float = setting(0.0, check=Range(0))
@@ -88,23 +90,23 @@ class TrackerConfig:
 class IouTracker:
     """Online multi-person tracker: ``update(boxes)`` once per frame returns the confirmed track ids.
 
-    Parameters come from ``conf/infer.yaml`` (``tracker:``): ``min_iou``, ``confirm_hits``, ``max_misses``,
+    Parameters come from ``conf/infer.yaml`` (``tracker:``): ``min_iou``, ``confirm_hits``, ``max_coast_s``,
     ``velocity_smoothing`` (weight of the newest velocity measurement, 0..1), ``max_tracks`` and
     ``max_center_jump`` (a detection whose centre is within this many box heights of a track's predicted
     centre may match it even below ``min_iou``; 0: IoU only).
     """
 
-    def __init__(self, min_iou: float, confirm_hits: int, max_misses: int, velocity_smoothing: float,
+    def __init__(self, min_iou: float, confirm_hits: int, max_coast_s: float, velocity_smoothing: float,
                  max_tracks: int, max_center_jump: float = 0.0, invalid: str = "error", skips=None) -> None:
         if not 0 < min_iou <= 1:
             raise ValueError(f"tracker.min_iou must be in (0, 1], got {min_iou}")
-        if confirm_hits < 1 or max_misses < 0 or max_tracks < 1:
-            raise ValueError("tracker needs confirm_hits >= 1, max_misses >= 0 and max_tracks >= 1")
+        if confirm_hits < 1 or not max_coast_s >= 0 or max_tracks < 1:
+            raise ValueError("tracker needs confirm_hits >= 1, max_coast_s >= 0 and max_tracks >= 1")
         if not 0 <= velocity_smoothing <= 1:
             raise ValueError(f"tracker.velocity_smoothing must be in [0, 1], got {velocity_smoothing}")
         self.min_iou = float(min_iou)
         self.confirm_hits = int(confirm_hits)
-        self.max_misses = int(max_misses)
+        self.max_coast_s = float(max_coast_s)
         self.alpha = float(velocity_smoothing)
         self.max_tracks = int(max_tracks)
         if max_center_jump < 0:
@@ -124,14 +126,20 @@ class IouTracker:
     def reset(self) -> None:
         self._tracks: list[_Track] = []
         self._next_id = 1
+        self._time: float | None = None
 
     def __len__(self) -> int:
         """Tracks held (tentative and confirmed, coasting included): bounded by ``max_tracks``."""
         return len(self._tracks)
 
-    def update(self, boxes) -> tuple[np.ndarray, np.ndarray]:
-        """Feed one frame's detections (N, 4 x, y, w, h). Returns ``(track_ids, index)``: the ids of the
-        confirmed tracks matched in this frame and, for each, the row of ``boxes`` it was matched to."""
+    def update(self, boxes, time: float) -> tuple[np.ndarray, np.ndarray]:
+        """Feed one frame's detections (N, 4 x, y, w, h) seen at ``time`` (seconds, after the previous frame's;
+        reset() for a new sequence). Returns ``(track_ids, index)``: the ids of the confirmed tracks matched in
+        this frame and, for each, the row of ``boxes`` it was matched to."""
+        time = float(time)
+        if not np.isfinite(time) or (self._time is not None and time <= self._time):
+            raise ValueError(f"tracker: frame time {time!r} is not after the previous frame's ({self._time}); "
+                             "reset() for a new sequence")
         det = _checked_boxes(boxes, "detections")
         if len(det) > self.max_tracks:
             detail = (f"{len(det)} detections in one frame but tracker.max_tracks={self.max_tracks}")
@@ -149,7 +157,7 @@ class IouTracker:
         tracks = self._tracks
         matched_det = np.full(len(det), -1, dtype=np.int64)
         if tracks and len(det):
-            pred = np.stack([t.predicted_box() for t in tracks])
+            pred = np.stack([t.predicted_box(time) for t in tracks])
             iou = iou_matrix(pred, det)
             # centre distance in predicted box heights: lets a young track (no velocity yet) catch a fast
             # walker whose boxes barely overlap from frame to frame
@@ -170,15 +178,15 @@ class IouTracker:
                 continue
             t.misses += 1
             # a tentative track must be seen in consecutive frames; a confirmed one may coast for a while
-            if t.track_id is not None and t.misses <= self.max_misses:
+            if t.track_id is not None and time - t.seen_at <= self.max_coast_s + 1e-9:
                 survivors.append(t)
         for c, r in enumerate(matched_det):
             if r >= 0:
-                self._correct(tracks[r], det[c])
+                self._correct(tracks[r], det[c], time)
         det_of = {id(tracks[r]): c for c, r in enumerate(matched_det) if r >= 0}
         new = []
         for c in np.flatnonzero(matched_det < 0):
-            t = _Track(None, _state(det[c]), np.zeros(4))
+            t = _Track(None, _state(det[c]), np.zeros(4), time)
             det_of[id(t)] = int(c)
             new.append(t)
         self._tracks = survivors + new
@@ -187,17 +195,19 @@ class IouTracker:
                 t.track_id = self._next_id
                 self._next_id += 1
         self._cap()
+        self._time = time
         seen = [(det_of[id(t)], t.track_id) for t in self._tracks if t.track_id is not None and t.misses == 0]
         seen.sort()
         index = np.asarray([c for c, _ in seen], dtype=np.int64)
         ids = np.asarray([tid for _, tid in seen], dtype=np.int64)
         return ids, index
 
-    def _correct(self, t: _Track, box: np.ndarray) -> None:
+    def _correct(self, t: _Track, box: np.ndarray, time: float) -> None:
         s = _state(box)
-        measured = (s - t.state) / (t.misses + 1)
+        measured = (s - t.state) / (time - t.seen_at)
         t.velocity = self.alpha * measured + (1 - self.alpha) * t.velocity if t.hits > 1 else measured
         t.state = s
+        t.seen_at = time
         t.hits += 1
         t.misses = 0
 
