@@ -529,6 +529,31 @@ def test_stage1_ground_speeds_of_people_standing_still_stay_zero_when_the_plane_
     assert worst < 1e-6
 
 
+def test_stage1_ground_distances_follow_the_configured_field_of_view():
+    # the focal length is the ground plane's prior (boxes alone do not fix it): a person behind another is
+    # farther behind under a narrow lens than under a wide one; the key was ignored before (always 60 degrees)
+    from pairint.config import load_config
+    from pairint.features.pair_features import Stage1Featurizer
+
+    feet = np.array([250.0, 400.0])  # one far, one near, on a plane with its horizon at y=100
+    h = 0.5 * (feet - 100.0)
+    boxes = np.stack([np.array([300.0, 320.0]), feet - h, h / 2.5, h], axis=1)
+    depth_gap = {}
+    for hfov in (40.0, 90.0):
+        c = load_config("stage1", ["features.set=scale_free+ground", f"features.hfov_deg={hfov}"])
+        fz = Stage1Featurizer(c.features, c.motion_features)
+        col = fz.names.index("ground_distance_m")
+        for k in range(12):
+            fz.update(k / 10.0, np.array([1, 2]), boxes, width=640.0, height=480.0)
+        depth_gap[hfov] = float(fz.features([0], [1], 640.0, 480.0, False)[0, col])
+    # a 40-degree lens has 2.7 times the focal length of a 90-degree one; depth grows with it (the tilt, also
+    # refitted, takes some of it up)
+    assert depth_gap[40.0] > 1.8 * depth_gap[90.0]
+    with pytest.raises(ValueError, match="hfov_deg"):
+        Stage1Featurizer(load_config("stage1", ["features.set=ground", "features.hfov_deg=180"]).features,
+                         c.motion_features)
+
+
 def test_ground_history_places_every_tracks_kept_boxes_with_the_fit_it_is_given():
     # tracks of different lengths, placed in one call: with the fit that placed them, the kept boxes give the
     # stored positions back, track by track; another fit moves each track's velocity its own way

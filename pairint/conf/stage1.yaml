@@ -28,6 +28,16 @@ features:
   # and widths (a camera looking down shortens boxes), foot and height differences, vertical overlap, and the
   # boxes' aspect, which tells the network how the camera looks at the people
   box_columns: [log_center_dist_over_height, log_center_dist_over_width, foot_diff_over_height, abs_log_height_ratio, v_overlap, log_aspect]
+  # the ground sets (ground, scale_free+ground) place each foot point on a ground plane fitted online to the
+  # scene's boxes (pairint.features.ground_plane), as Stage 2's person cues do (features.person_motion there)
+  body_height_m: 1.7        # assumed body height (metres come out in its units)
+  hfov_deg: 60.0            # focal-length prior where the boxes do not fix it (depth scales with it)
+  velocity_window_s: 1.0    # ground velocities: least-squares slope over this window
+  # time_close_s: seconds the two have stayed closer than close_m (ground sets) or close_heights mean box
+  # heights (box sets), capped at time_close_cap_s
+  close_m: 2.0
+  close_heights: 1.5
+  time_close_cap_s: 10.0
 
 model:
   # the LightningModule, built by hydra.utils.instantiate with its network (model.net, built first) and the

@@ -154,6 +154,8 @@ class GroundPlaneEstimator:
                  prior_camera_height_m: float = PRIOR_CAMERA_HEIGHT_M, refine_tilt: bool = True) -> None:
         if body_height_m <= 0 or prior_camera_height_m <= 0 or window < min_samples:
             raise ValueError("body height and prior camera height must be positive and window >= min_samples")
+        if not 0.0 < hfov_deg < 180.0:
+            raise ValueError(f"ground plane: hfov_deg must be in (0, 180) degrees, got {hfov_deg}")
         self.body_height_m = float(body_height_m)
         self.hfov_deg = float(hfov_deg)
         self.focal_override = focal_px

@@ -18,7 +18,7 @@ from pairint.features.choices import resolved_auto
 from pairint.features.flow import FlowEstimator, FlowField, camera_motion
 from pairint.features.geometry import (STAGE1_FEATURE_NAMES, STAGE2_BOX_FEATURE_NAMES, horizontal_center_distance,
                                        seam_period, stage1_pair_features, stage2_box_features)
-from pairint.features.ground_plane import GroundPlaneEstimator
+from pairint.features.ground_plane import DEFAULT_HFOV_DEG, GroundPlaneEstimator
 from pairint.features.motion import (FEATURE_NAMES, FEATURE_SETS, TRACK_FEATURE_NAMES, Stage2FeatureConfig, TrackHistory,
                                      pair_motion_features, pair_track_features)
 from pairint.features.person_motion import (CAMERA_STILL_FEATURE, GROUND_VALID_FEATURE, LIMB_FEATURE_NAMES,
@@ -179,7 +179,9 @@ class Stage1Featurizer:
         self.history = None
         if self.spec.track or self.spec.image_motion:
             self.history = TrackHistory.from_config(self.motion_cfg)
-        self.ground_plane = (GroundPlaneEstimator(body_height_m=float(c.get("body_height_m", 1.7)))
+        # .get defaults: checkpoints written before these keys were declared in conf/stage1.yaml
+        self.ground_plane = (GroundPlaneEstimator(body_height_m=float(c.get("body_height_m", 1.7)),
+                                                  hfov_deg=float(c.get("hfov_deg", DEFAULT_HFOV_DEG)))
                              if self.spec.ground else None)
         self.ground_history = GroundTrackHistory(float(c.get("velocity_window_s", 1.0))) if self.spec.ground else None
         self.time_close = TimeClose(cap_s=float(c.get("time_close_cap_s", 10.0))) if self.spec.time_close else None
