@@ -130,3 +130,9 @@ def test_index_pair_groups_match_id_groups():
     keep = rng.random(len(ia)) < 0.01
     by_ids = [s for s in g.connected_groups(ids.tolist(), zip(ids[ia][keep].tolist(), ids[ib][keep].tolist())) if len(s) >= 2]
     assert g.groups_of_index_pairs(ids, ia[keep], ib[keep], min_size=2) == by_ids
+    # pairs in any order (not the row order the direct CSR build relies on) give the same groups
+    perm = rng.permutation(int(keep.sum()))
+    assert g.groups_of_index_pairs(ids, ia[keep][perm], ib[keep][perm], min_size=2) == by_ids
+    assert g.groups_of_index_pairs(ids, ib[keep], ia[keep], min_size=2) == by_ids
+    with pytest.raises(ValueError, match="pair indices must lie in 0..59"):
+        g.groups_of_index_pairs(ids, np.array([0, 1]), np.array([5, 60]))

@@ -36,6 +36,24 @@ def test_calibration_repairs_overconfident_probabilities(method):
     p = np.linspace(0.01, 0.99, 50)
     assert np.all(np.diff(cal(p)) >= -1e-12)  # monotone: the ranking (and AP) is kept
     assert Calibration.from_dict(cal.to_dict())(p).tolist() == cal(p).tolist()  # survives the checkpoint
+    # the hot path maps the network's log-odds: the same probabilities as mapping sigmoid(log-odds), saturated
+    # logits included (logit() clips the probability there)
+    logits = np.concatenate([np.linspace(-40.0, 40.0, 801), [-1e4, 1e4]])
+    with np.errstate(over="ignore"):
+        reference = cal(1 / (1 + np.exp(-logits)))
+    with np.errstate(all="raise"):  # and no overflow on the hot path
+        np.testing.assert_allclose(cal.from_logits(logits), reference, rtol=0, atol=1e-9)
+
+
+def test_stage1_probabilities_of_the_module_and_of_the_pipeline_agree():
+    from pairint.inference.pipeline import Pipeline
+
+    pipe = Pipeline.from_pretrained()
+    x = np.random.default_rng(3).normal(size=(64, pipe.stage1.net.in_dim)) * 2.0
+    through_proba = pipe.stage1.calibration(pipe.stage1.raw_proba(x))  # the map the calibration was fitted on
+    np.testing.assert_allclose(pipe.stage1.predict_proba(x), through_proba, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(pipe.stage1_probabilities(x), through_proba, rtol=0, atol=1e-6)
+    assert through_proba.std() > 0.05  # not a flat model: the comparison means something
 
 
 def test_cross_fitted_calibration_never_sees_its_own_group():

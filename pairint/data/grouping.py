@@ -6,7 +6,7 @@ from collections import Counter
 from collections.abc import Iterable, Sequence
 
 import numpy as np
-from scipy.sparse import coo_matrix
+from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 
@@ -66,7 +66,16 @@ def groups_of_index_pairs(ids: np.ndarray, ia: np.ndarray, ib: np.ndarray, min_s
     n = len(ids)
     if n == 0:
         return []
-    graph = coo_matrix((np.ones(len(ia), dtype=np.int8), (np.asarray(ia), np.asarray(ib))), shape=(n, n))
+    ia, ib = np.asarray(ia, dtype=np.int64), np.asarray(ib, dtype=np.int64)
+    if len(ia) and (ia.min() < 0 or ia.max() >= n or ib.min() < 0 or ib.max() >= n):
+        raise ValueError(f"pair indices must lie in 0..{n - 1}")
+    if len(ia) < 2 or np.all(ia[1:] >= ia[:-1]):
+        # rows already in order (the pipeline's pairs come from triu_indices): the CSR graph is built directly,
+        # skipping the COO -> CSR sort that connected_components would do
+        indptr = np.concatenate(([0], np.cumsum(np.bincount(ia, minlength=n))))
+        graph = csr_matrix((np.ones(len(ia), dtype=np.int8), ib, indptr), shape=(n, n))
+    else:
+        graph = coo_matrix((np.ones(len(ia), dtype=np.int8), (ia, ib)), shape=(n, n))
     _, labels = connected_components(graph, directed=False)
     counts = np.bincount(labels)
     keep = np.flatnonzero(counts >= min_size)

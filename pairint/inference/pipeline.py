@@ -354,9 +354,7 @@ class Pipeline:
     def stage1_probabilities(self, x: np.ndarray) -> np.ndarray:
         """Calibrated P(together) of each row of Stage 1 features: ``Stage1Module.predict_proba`` without its
         per-call ``eval()`` (the module is put in eval mode once, in the constructor)."""
-        with torch.inference_mode():
-            logits = self.stage1(torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32)))
-            return self.stage1.calibration(torch.softmax(logits, -1)[:, 1].numpy().astype(np.float64))
+        return self.stage1.calibration.from_logits(self.stage1.together_logits(x))
 
     def stage2_probabilities(self, spatial: torch.Tensor, app_a=None, app_b=None) -> np.ndarray:
         """(M, 3) type probabilities: ``Stage2Module.predict_proba`` without its per-call ``eval()``."""

@@ -24,6 +24,9 @@ def logit(p: np.ndarray) -> np.ndarray:
     return np.log(p) - np.log1p(-p)
 
 
+LOGIT_LO, LOGIT_HI = float(logit(EPS)), float(logit(1 - EPS))
+
+
 @dataclass
 class Calibration:
     method: str = "none"
@@ -43,6 +46,17 @@ class Calibration:
         if self.method == "isotonic":
             return np.interp(p, self.knots_x, self.knots_y)
         return 1.0 / (1.0 + np.exp(-(self.a * logit(p) + self.b)))
+
+    def from_logits(self, logits) -> np.ndarray:
+        """The same map applied to the network's log-odds of P(together) instead of the probability: equal to
+        ``self(sigmoid(logits))`` up to float rounding, without the probability's round trip (the hot path of
+        a crowd: Pipeline.stage1_probabilities)."""
+        z = np.asarray(logits, dtype=np.float64)
+        if self.method in ("none", "isotonic"):
+            p = 1.0 / (1.0 + np.exp(-np.clip(z, -500.0, 500.0)))  # exact in float64, and no overflow
+            return p if self.method == "none" or p.size == 0 else np.interp(p, self.knots_x, self.knots_y)
+        z = np.clip(z, LOGIT_LO, LOGIT_HI)  # where logit() clips the probability
+        return 1.0 / (1.0 + np.exp(-(self.a * z + self.b)))
 
     def to_dict(self) -> dict:
         return asdict(self)

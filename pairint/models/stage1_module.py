@@ -66,9 +66,17 @@ class Stage1Module(PairintModule):
         x = torch.as_tensor(np.ascontiguousarray(x, dtype=np.float32))
         return torch.softmax(self.net(x), dim=-1)[:, 1].numpy().astype(np.float64)
 
+    def together_logits(self, x) -> np.ndarray:
+        """(B,) float64 log-odds of P(together) (the two logits' difference: softmax of two is its sigmoid),
+        before calibration. The module must be in eval mode (predict_proba puts it there)."""
+        with torch.inference_mode():
+            logits = self.net(torch.as_tensor(np.ascontiguousarray(x, dtype=np.float32))).numpy()
+        return logits[:, 1].astype(np.float64) - logits[:, 0]
+
     def predict_proba(self, x) -> np.ndarray:
         """Calibrated P(together) of each row of pair features (the probability the threshold applies to)."""
-        return self.calibration(self.raw_proba(x))
+        self.eval()
+        return self.calibration.from_logits(self.together_logits(x))
 
     def training_step(self, batch, _):
         x, y = batch
