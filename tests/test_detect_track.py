@@ -133,6 +133,18 @@ def test_coasting_and_prediction_count_seconds_not_frames(fps):
     assert len(tr) == 0  # gone for 0.6 s > max_coast_s
 
 
+def test_a_walker_crossing_a_panoramas_seam_keeps_one_id():
+    # a 1000-px 360-degree image: the walker's box leaves at the right edge and comes back at the left
+    width, fps = 1000.0, 10.0
+    boxes = [np.array([[(950.0 + 12.0 * k) % width, 50, 30, 80]]) for k in range(12)]
+    for period, expected in ((width, {1}), (None, {1, 2})):
+        tr = tracker().tracker
+        ids = set()
+        for k, b in enumerate(boxes):
+            ids.update(tr.update(b, k / fps, period)[0].tolist())
+        assert ids == expected  # an ordinary camera of that width sees two people, the panorama one
+
+
 def test_tracker_needs_frame_times_that_increase():
     tr = tracker().tracker
     tr.update(walkers(1)[0], 1.0)

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pairint.data.panorama import seam_period, wrapped_offset
+
 STAGE1_FEATURE_NAMES: tuple[str, ...] = (
     "horizontal_gap_norm",
     "height_ratio",
@@ -19,22 +21,6 @@ STAGE1_FEATURE_NAMES: tuple[str, ...] = (
     "vertical_gap",
 )
 EPS = 1e-6
-
-
-def seam_period(width: float | None, panoramic: bool) -> float | None:
-    """The horizontal period of a 360-degree panorama (its width), None for an ordinary camera."""
-    if not panoramic:
-        return None
-    if width is None or not width > 0:
-        raise ValueError("a panoramic frame needs its width for the wrap-around distance")
-    return float(width)
-
-
-def wrapped_offset(x_to, x_from, period: float | None) -> np.ndarray:
-    """``x_to - x_from``, the short way round the seam of a panorama ``period`` pixels wide (None: the plain
-    difference). Every horizontal offset of two boxes, or of one track between frames, goes through here."""
-    d = np.asarray(x_to, dtype=np.float64) - np.asarray(x_from, dtype=np.float64)
-    return d if period is None else d - period * np.round(d / period)
 
 
 def horizontal_center_distance(cx_a: np.ndarray, cx_b: np.ndarray, width: float, panoramic: bool) -> np.ndarray:

@@ -44,7 +44,8 @@ import numpy as np
 
 from pairint.config import OneOf, Range, build_section, plain, setting
 from pairint.features.flow import BoxFlowStats, FlowField
-from pairint.features.geometry import stage2_box_features, wrapped_offset
+from pairint.data.panorama import wrapped_offset
+from pairint.features.geometry import stage2_box_features
 from pairint.features.choices import resolved_auto
 from pairint.features.person_motion import PersonMotionConfig
 
@@ -473,7 +474,7 @@ class TrackHistory:
 
     def update(self, time: float, track_ids, boxes, period: float | None = None) -> None:
         """Add one frame: ``track_ids`` (N,) and their ``boxes`` (N, 4 x, y, w, h) at ``time`` seconds.
-        ``period``: a panorama's width (:func:`~pairint.features.geometry.seam_period`): a track crossing the
+        ``period``: a panorama's width (:func:`~pairint.data.panorama.seam_period`): a track crossing the
         seam keeps moving the short way round instead of jumping a whole image width."""
         time = float(time)
         if not math.isfinite(time):

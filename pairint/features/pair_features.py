@@ -16,8 +16,9 @@ from omegaconf import DictConfig
 from pairint.config import ConfigError, plain
 from pairint.features.choices import resolved_auto
 from pairint.features.flow import FlowEstimator, FlowField, camera_motion
+from pairint.data.panorama import seam_period
 from pairint.features.geometry import (STAGE1_FEATURE_NAMES, STAGE2_BOX_FEATURE_NAMES, horizontal_center_distance,
-                                       seam_period, stage1_pair_features, stage2_box_features)
+                                       stage1_pair_features, stage2_box_features)
 from pairint.features.ground_plane import DEFAULT_HFOV_DEG, GroundPlaneEstimator
 from pairint.features.motion import (FEATURE_NAMES, FEATURE_SETS, TRACK_FEATURE_NAMES, Stage2FeatureConfig, TrackHistory,
                                      pair_motion_features, pair_track_features)

@@ -27,6 +27,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import OneOf, Range, check_ranges, load_config, plain
 from pairint.data.grouping import groups_of_index_pairs, majority_type
+from pairint.data.panorama import seam_period
 from pairint.data.schema import BOX_MARGIN, INTERACTION_TYPES, DataError, check_frame, checked_ego_pose, invalid_policy
 from pairint.features.appearance import build_backbone, extract_person_features
 from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
@@ -310,7 +311,7 @@ class Pipeline:
         boxes, ids, now = checked
         if track_ids is None:
             t = _time.perf_counter()
-            ids, rows = self.tracker.update(boxes, now)
+            ids, rows = self.tracker.update(boxes, now, seam_period(width, bool(self.cfg.panoramic)))
             boxes = boxes[rows]
             timings["tracking"] = (_time.perf_counter() - t) * 1e3
         order = np.argsort(ids, kind="stable")  # pairs i < j in track-id order, as the training tables

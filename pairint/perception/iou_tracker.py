@@ -12,6 +12,8 @@ matched in the current frame are reported, so ids are given out at confirmation 
 one-frame false detection). Memory is bounded by ``max_tracks``: coasting tracks are forgotten first, and a
 frame with more detections than ``max_tracks`` is an error (``invalid="error"``) or, with ``invalid="skip"``,
 its detections past the first ``max_tracks`` are left out, counted and logged, never cut without a word.
+On a 360-degree panorama (``period``: its width) a person walking across the seam keeps its track: overlaps,
+centre jumps and velocities are taken the short way round.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from pairint.config import Range, build_section, setting
+from pairint.data.panorama import wrapped_offset
 from pairint.data.schema import DataError, invalid_policy
 
 log = logging.getLogger(__name__)
@@ -132,9 +135,10 @@ class IouTracker:
         """Tracks held (tentative and confirmed, coasting included): bounded by ``max_tracks``."""
         return len(self._tracks)
 
-    def update(self, boxes, time: float) -> tuple[np.ndarray, np.ndarray]:
+    def update(self, boxes, time: float, period: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Feed one frame's detections (N, 4 x, y, w, h) seen at ``time`` (seconds, after the previous frame's;
-        reset() for a new sequence). Returns ``(track_ids, index)``: the ids of the confirmed tracks matched in
+        reset() for a new sequence); ``period``: a 360-degree panorama's width (pairint.data.panorama.seam_period),
+        None for an ordinary camera. Returns ``(track_ids, index)``: the ids of the confirmed tracks matched in
         this frame and, for each, the row of ``boxes`` it was matched to."""
         time = float(time)
         if not np.isfinite(time) or (self._time is not None and time <= self._time):
@@ -159,11 +163,15 @@ class IouTracker:
         if tracks and len(det):
             pred = np.stack([t.predicted_box(time) for t in tracks])
             iou = iou_matrix(pred, det)
+            if period is not None:  # the same box one turn round either way: a walker crossing the seam
+                for turn in (-period, period):
+                    iou = np.maximum(iou, iou_matrix(pred + np.array([turn, 0.0, 0.0, 0.0]), det))
             # centre distance in predicted box heights: lets a young track (no velocity yet) catch a fast
             # walker whose boxes barely overlap from frame to frame
             pc = pred[:, :2] + pred[:, 2:] / 2
             dc = det[:, :2] + det[:, 2:] / 2
-            jump = np.hypot(pc[:, None, 0] - dc[None, :, 0], pc[:, None, 1] - dc[None, :, 1]) / pred[:, 3:4]
+            jump = np.hypot(wrapped_offset(pc[:, None, 0], dc[None, :, 0], period),
+                            pc[:, None, 1] - dc[None, :, 1]) / pred[:, 3:4]
             gated = (iou >= self.min_iou) | (jump <= self.max_jump)
             score = np.where(gated, iou + 1e-3 * np.clip(1 - jump, 0, 1), -1.0)
             rows, cols = linear_sum_assignment(score, maximize=True)
@@ -182,7 +190,7 @@ class IouTracker:
                 survivors.append(t)
         for c, r in enumerate(matched_det):
             if r >= 0:
-                self._correct(tracks[r], det[c], time)
+                self._correct(tracks[r], det[c], time, period)
         det_of = {id(tracks[r]): c for c, r in enumerate(matched_det) if r >= 0}
         new = []
         for c in np.flatnonzero(matched_det < 0):
@@ -202,9 +210,11 @@ class IouTracker:
         ids = np.asarray([tid for _, tid in seen], dtype=np.int64)
         return ids, index
 
-    def _correct(self, t: _Track, box: np.ndarray, time: float) -> None:
+    def _correct(self, t: _Track, box: np.ndarray, time: float, period: float | None) -> None:
         s = _state(box)
-        measured = (s - t.state) / (time - t.seen_at)
+        moved = s - t.state
+        moved[0] = wrapped_offset(s[0], t.state[0], period)
+        measured = moved / (time - t.seen_at)
         t.velocity = self.alpha * measured + (1 - self.alpha) * t.velocity if t.hits > 1 else measured
         t.state = s
         t.seen_at = time
