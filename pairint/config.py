@@ -403,6 +403,13 @@ TRAINING_RANGES: dict[str, Range | OneOf] = {
     "optim.weight_decay": Range(0),
     "model.lr": Range(0, open_lo=True),  # the module's own (``${optim.lr}`` unless set there)
     "model.weight_decay": Range(0),
+    # Stage 1's ground-plane and time-close settings (conf/stage1.yaml features), checked whatever the set
+    "features.body_height_m": Range(0, open_lo=True),
+    "features.hfov_deg": Range(0, 180, open_lo=True, open_hi=True),
+    "features.velocity_window_s": Range(0, open_lo=True),
+    "features.close_m": Range(0, open_lo=True),
+    "features.close_heights": Range(0, open_lo=True),
+    "features.time_close_cap_s": Range(0, open_lo=True),
 }
 
 

@@ -81,22 +81,24 @@ def test_a_fast_walker_keeps_one_id():
 
 
 def test_missed_frames_coast_then_delete_after_max_coast_s():
-    tr = tracker(confirm_hits=2, max_coast_s=0.3, max_center_jump=0.0)  # IoU with the predicted box only; 10 fps
+    tr = tracker(confirm_hits=2, max_coast_s=0.4, max_center_jump=0.0)  # IoU with the predicted box only; 10 fps
     frames = walkers(30)
     first = None
     for t in range(5):
         first = tr.update(frames[t][:1])[0].tolist() or first
     assert first == [1]
-    for _ in range(3):  # 3 missed frames (0.3 s): still within max_coast_s
+    for _ in range(3):  # 3 missed frames: seen again 0.4 s after, within max_coast_s
         assert tr.update(np.zeros((0, 4)))[0].tolist() == []
     # 16 px further on: IoU 0.11 with the last box, but the constant-velocity prediction overlaps it fully
     assert iou_matrix(frames[4][:1], frames[8][:1])[0, 0] < 0.2
     assert tr.update(frames[8][:1])[0].tolist() == [1]
-    for _ in range(4):  # 4 missed frames (0.4 s): deleted
+    for _ in range(4):  # 4 missed frames: unseen for 0.4 s, still held
         tr.update(np.zeros((0, 4)))
+    assert len(tr) == 1
+    tr.update(np.zeros((0, 4)))  # one frame more: 0.5 s, deleted
     assert len(tr) == 0
-    assert tr.update(frames[13][:1])[0].tolist() == []  # tentative again
-    assert tr.update(frames[14][:1])[0].tolist() == [2]  # a new id
+    assert tr.update(frames[14][:1])[0].tolist() == []  # tentative again
+    assert tr.update(frames[15][:1])[0].tolist() == [2]  # a new id
 
 
 def test_one_frame_false_detection_gets_no_id_and_state_stays_bounded():
@@ -128,9 +130,29 @@ def test_coasting_and_prediction_count_seconds_not_frames(fps):
         ids.append(tr.update(box(t) if seen else np.zeros((0, 4)))[0].tolist())
     assert ids[-1] == [1]  # the same track: it coasted 0.4 s and its prediction overlapped the walker
     assert iou_matrix(box(0.6), box(1.0))[0, 0] < tracker().tracker.min_iou  # not from the old box alone
-    for _ in range(round(0.6 * fps)):
+    held = int(0.5 * fps + 1e-9)  # missed frames that stay within max_coast_s
+    for _ in range(held):
         tr.update(np.zeros((0, 4)))
-    assert len(tr) == 0  # gone for 0.6 s > max_coast_s
+    assert len(tr) == 1
+    tr.update(np.zeros((0, 4)))  # one frame past max_coast_s
+    assert len(tr) == 0
+
+
+def test_a_coasting_track_is_no_candidate_once_its_time_is_up():
+    # a walker missed for longer than max_coast_s comes back exactly where its prediction says: a new track,
+    # not the old one's id (its velocity stretched over a gap it was not allowed to coast through)
+    tr = tracker(fps=10.0, confirm_hits=1, max_coast_s=0.2, max_center_jump=0.0)
+    frames = walkers(10)
+    assert tr.update(frames[0][:1])[0].tolist() == [1]
+    assert tr.update(frames[1][:1])[0].tolist() == [1]
+    for _ in range(2):
+        tr.update(np.zeros((0, 4)))  # unseen 0.2 s: held
+    assert len(tr) == 1
+    assert tr.update(frames[4][:1])[0].tolist() == [2]  # 0.3 s after its last match: gone, a new id
+    # a frame after a stall still matches the tracks of the previous frame (nobody coasted)
+    still = tracker(fps=10.0, confirm_hits=1, max_coast_s=0.2).tracker
+    assert still.update(frames[0][:1], 0.0)[0].tolist() == [1]
+    assert still.update(frames[0][:1], 10.0)[0].tolist() == [1]
 
 
 def test_a_walker_crossing_a_panoramas_seam_keeps_one_id():

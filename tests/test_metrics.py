@@ -134,5 +134,14 @@ def test_index_pair_groups_match_id_groups():
     perm = rng.permutation(int(keep.sum()))
     assert g.groups_of_index_pairs(ids, ia[keep][perm], ib[keep][perm], min_size=2) == by_ids
     assert g.groups_of_index_pairs(ids, ib[keep], ia[keep], min_size=2) == by_ids
+    # rows in order (the direct CSR build) with a later index first, repeated pairs and self-loops
+    ia2 = np.array([0, 0, 3, 3, 3, 7, 9, 9])
+    ib2 = np.array([4, 4, 1, 3, 8, 7, 2, 0])
+    expected = [s for s in g.connected_groups(ids.tolist(), zip(ids[ia2].tolist(), ids[ib2].tolist())) if len(s) >= 2]
+    assert g.groups_of_index_pairs(ids, ia2, ib2, min_size=2) == expected == [{500, 502, 504, 509}, {501, 503, 508}]
     with pytest.raises(ValueError, match="pair indices must lie in 0..59"):
         g.groups_of_index_pairs(ids, np.array([0, 1]), np.array([5, 60]))
+    with pytest.raises(ValueError, match="must be integers"):
+        g.groups_of_index_pairs(ids, np.array([0.0, 1.5]), np.array([5, 6]))
+    with pytest.raises(ValueError, match="of one length"):
+        g.groups_of_index_pairs(ids, np.array([0, 1]), np.array([5]))

@@ -213,6 +213,21 @@ def test_frames_with_nobody_or_one_person_give_no_pairs(models):
         assert res.pairs == [] and res.groups == [] and len(res.track_ids) == len(ids or [])
 
 
+def test_frame_counted_settings_get_their_seconds_names(models):
+    from pairint.config import load_config
+
+    for old, new in (("pipeline.group_memory_frames=5", "pipeline.group_memory_s"),
+                     ("pipeline.tracker.max_misses=5", "pipeline.tracker.max_coast_s")):
+        with pytest.raises(ValueError, match=f"was renamed: use {new} \\(seconds\\)"):
+            load_config("infer", [old])
+    with pytest.raises(ValueError, match="pipeline.group_memory_frames was renamed: use pipeline.group_memory_s"):
+        Pipeline.from_checkpoints(models[0], group_memory_frames=5)
+    with pytest.raises(ValueError, match="pipeline.tracker.max_misses was renamed: use pipeline.tracker.max_coast_s"):
+        Pipeline.from_checkpoints(models[0], tracker={"max_misses": 5})
+    with pytest.raises(ValueError, match=r"features.hfov_deg=180.0 must be"):
+        load_config("stage1", ["features.hfov_deg=180.0"])
+
+
 def test_bad_stream_input_is_refused(models):
     pipe = Pipeline.from_checkpoints(models[0])
     img = np.zeros((50, 60, 3), np.uint8)
@@ -267,11 +282,12 @@ def test_vanished_group_keeps_its_id_only_within_the_memory_in_seconds(fps):
     assert at([{1, 2}]) == ["g1"]
     for _ in range(round(0.4 * fps) - 1):
         at([])
-    assert at([{1, 2}]) == ["g1"]  # gone 0.4 s (2 frames at 5 fps, 12 at 30): remembered
-    for _ in range(round(0.6 * fps)):
+    assert at([{1, 2}]) == ["g1"]  # back 0.4 s after it was last seen (2 frames at 5 fps, 12 at 30): remembered
+    for _ in range(round(0.4 * fps)):
         at([])
-    assert at([{1, 2}]) == ["g2"]  # gone 0.6 s: a new group
+    assert at([{1, 2}]) == ["g2"]  # back one frame later than that: a new group
     assert len(gids) == 1
+    assert gids.assign([{1, 2}], 100.0) == ["g2"]  # the previous frame's group, however long the gap
     with pytest.raises(ValueError):
         GroupIds(memory_s=-1)
 

@@ -306,8 +306,7 @@ def detector_row(ctx: BenchContext) -> list[dict]:
 @bench_case("tracker")
 def tracker_row(ctx: BenchContext) -> list[dict]:
     tracker = IouTracker.from_config(ctx.pipeline_cfg.tracker)
-    fps = ctx.workload.fps  # the frame clock: timed call i is frame i
-    return [row(f"tracker ({ctx.persons} boxes)", ctx.timed(lambda i: tracker.update(ctx.frame(i)[1], i / fps)), "")]
+    return [row(f"tracker ({ctx.persons} boxes)", ctx.timed(lambda i: tracker.update(ctx.frame(i)[1], i / ctx.fps)), "")]
 
 
 @bench_case("end_to_end")

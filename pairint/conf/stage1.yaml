@@ -31,7 +31,8 @@ features:
   # the ground sets (ground, scale_free+ground) place each foot point on a ground plane fitted online to the
   # scene's boxes (pairint.features.ground_plane), as Stage 2's person cues do (features.person_motion there)
   body_height_m: 1.7        # assumed body height (metres come out in its units)
-  hfov_deg: 60.0            # focal-length prior where the boxes do not fix it (depth scales with it)
+  hfov_deg: 60.0            # focal-length prior where the boxes do not fix it (depth scales with it); a
+                            # panorama's focal length is its width / 2 pi, whatever this says
   velocity_window_s: 1.0    # ground velocities: least-squares slope over this window
   # time_close_s: seconds the two have stayed closer than close_m (ground sets) or close_heights mean box
   # heights (box sets), capped at time_close_cap_s

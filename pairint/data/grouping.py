@@ -66,7 +66,12 @@ def groups_of_index_pairs(ids: np.ndarray, ia: np.ndarray, ib: np.ndarray, min_s
     n = len(ids)
     if n == 0:
         return []
-    ia, ib = np.asarray(ia, dtype=np.int64), np.asarray(ib, dtype=np.int64)
+    ia, ib = np.asarray(ia), np.asarray(ib)
+    if ia.shape != ib.shape or ia.ndim != 1:
+        raise ValueError(f"pair indices ia and ib must be 1-D and of one length, got shapes {ia.shape} and {ib.shape}")
+    if len(ia) and not (np.issubdtype(ia.dtype, np.integer) and np.issubdtype(ib.dtype, np.integer)):
+        raise ValueError(f"pair indices must be integers, got {ia.dtype} and {ib.dtype}")
+    ia, ib = ia.astype(np.int64, copy=False), ib.astype(np.int64, copy=False)
     if len(ia) and (ia.min() < 0 or ia.max() >= n or ib.min() < 0 or ib.max() >= n):
         raise ValueError(f"pair indices must lie in 0..{n - 1}")
     if len(ia) < 2 or np.all(ia[1:] >= ia[:-1]):

@@ -25,7 +25,7 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from pairint.config import OneOf, Range, check_ranges, load_config, plain
+from pairint.config import OneOf, Range, check_ranges, check_renamed, load_config, plain
 from pairint.data.grouping import groups_of_index_pairs, majority_type
 from pairint.data.panorama import seam_period
 from pairint.data.schema import BOX_MARGIN, INTERACTION_TYPES, DataError, check_frame, checked_ego_pose, invalid_policy
@@ -71,6 +71,9 @@ def default_pipeline_config() -> DictConfig:
 
 
 def _merged_overrides(cfg: DictConfig, overrides: Mapping) -> DictConfig:
+    tracker = overrides.get("tracker")
+    check_renamed([f"pipeline.{k}" for k in overrides]
+                  + [f"pipeline.tracker.{k}" for k in (tracker if isinstance(tracker, Mapping) else ())], "Pipeline")
     unknown = sorted(set(overrides) - set(cfg.keys()))
     if unknown:
         raise ValueError(f"Pipeline: unknown settings {unknown}; known: {sorted(cfg.keys())}")

@@ -106,13 +106,16 @@ class GroupIds:
         self._known: dict[str, tuple[frozenset[int], float]] = {}  # id -> (members, time last seen)
         self._serial: dict[str, int] = {}  # id -> creation number (lower = older)
         self._next = 1
+        self._last: float | None = None  # the time of the previous assign()
 
     def __len__(self) -> int:
         return len(self._known)
 
     def assign(self, groups: list[set[int]], time: float) -> list[str]:
         """Ids for ``groups`` (in their order) seen at ``time`` (seconds)."""
-        old_ids = list(self._known)
+        # candidates: the groups of the previous frame, and vanished ones gone for at most memory_s by now
+        old_ids = [gid for gid, (_, seen) in self._known.items()
+                   if seen == self._last or time - seen <= self.memory_s + 1e-9]
         old = [self._known[g][0] for g in old_ids]
         ids: list[str | None] = [None] * len(groups)
         if groups and old:
@@ -136,4 +139,5 @@ class GroupIds:
         known.update({gid: (frozenset(g), float(time)) for gid, g in zip(ids, groups)})
         self._known = known
         self._serial = {gid: self._serial[gid] for gid in known}
+        self._last = float(time)
         return ids  # type: ignore[return-value]

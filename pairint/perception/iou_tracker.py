@@ -58,6 +58,9 @@ def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.where(union > 0, inter / np.maximum(union, 1e-12), 0.0)
 
 
+MIN_VELOCITY_DT = 0.005  # seconds: frames closer than this update a track's box, not its velocity
+
+
 @dataclass
 class _Track:
     track_id: int | None  # None while tentative
@@ -91,7 +94,7 @@ class TrackerConfig:
 
 
 class IouTracker:
-    """Online multi-person tracker: ``update(boxes)`` once per frame returns the confirmed track ids.
+    """Online multi-person tracker: ``update(boxes, time, period)`` once per frame returns the confirmed track ids.
 
     Parameters come from ``conf/infer.yaml`` (``tracker:``): ``min_iou``, ``confirm_hits``, ``max_coast_s``,
     ``velocity_smoothing`` (weight of the newest velocity measurement, 0..1), ``max_tracks`` and
@@ -158,7 +161,9 @@ class IouTracker:
                 for _ in range(n_left):
                     self.skips.add("detections past tracker.max_tracks", detail)
             det = det[: self.max_tracks]  # rows past the cap are never matched: the returned index stays valid
-        tracks = self._tracks
+        # candidates: the tracks seen in the previous frame, and those coasting for at most max_coast_s by now
+        # (a coasting track's prediction, stretched over a longer gap, must not claim someone else)
+        tracks = [t for t in self._tracks if t.seen_at == self._time or time - t.seen_at <= self.max_coast_s + 1e-9]
         matched_det = np.full(len(det), -1, dtype=np.int64)
         if tracks and len(det):
             pred = np.stack([t.predicted_box(time) for t in tracks])
@@ -185,7 +190,7 @@ class IouTracker:
                 survivors.append(t)
                 continue
             t.misses += 1
-            # a tentative track must be seen in consecutive frames; a confirmed one may coast for a while
+            # a tentative track must be seen in consecutive frames; a confirmed one may coast for max_coast_s
             if t.track_id is not None and time - t.seen_at <= self.max_coast_s + 1e-9:
                 survivors.append(t)
         for c, r in enumerate(matched_det):
@@ -212,10 +217,12 @@ class IouTracker:
 
     def _correct(self, t: _Track, box: np.ndarray, time: float, period: float | None) -> None:
         s = _state(box)
-        moved = s - t.state
-        moved[0] = wrapped_offset(s[0], t.state[0], period)
-        measured = moved / (time - t.seen_at)
-        t.velocity = self.alpha * measured + (1 - self.alpha) * t.velocity if t.hits > 1 else measured
+        dt = time - t.seen_at
+        if dt >= MIN_VELOCITY_DT:  # two frames a millisecond apart would turn a pixel of jitter into 1000 px/s
+            moved = s - t.state
+            moved[0] = wrapped_offset(s[0], t.state[0], period)
+            measured = moved / dt
+            t.velocity = self.alpha * measured + (1 - self.alpha) * t.velocity if t.hits > 1 else measured
         t.state = s
         t.seen_at = time
         t.hits += 1
