@@ -167,6 +167,20 @@ def test_a_walker_crossing_a_panoramas_seam_keeps_one_id():
         assert ids == expected  # an ordinary camera of that width sees two people, the panorama one
 
 
+def test_a_frame_a_millisecond_after_the_last_does_not_fling_the_track():
+    # a repeated frame 1 ms later with 2 px of jitter: as a velocity that is 2,000 px/s, which would throw the
+    # next prediction 30 px off a 20 px wide box; frames that close update the box only
+    tr = tracker().tracker
+    ids = set()
+    for k in range(12):
+        t = k / 30.0
+        box = np.array([[100.0 + 30.0 * t, 50, 20, 50]])
+        ids.update(tr.update(box, t)[0].tolist())
+        if k == 5:
+            ids.update(tr.update(box + np.array([2.0, 0, 0, 0]), t + 0.001)[0].tolist())
+    assert ids == {1}
+
+
 def test_tracker_needs_frame_times_that_increase():
     tr = tracker().tracker
     tr.update(walkers(1)[0], 1.0)
