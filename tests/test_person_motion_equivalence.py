@@ -72,7 +72,10 @@ def test_vectorised_cues_match_the_per_person_reference(seed, fps, n_frames):
             new.set_limb(ids, lm_new)
         prev_time = t
         tc_old, lc_old = RECORDED[key + "_tc"], RECORDED[key + "_lc"]
-        np.testing.assert_allclose(new.track_cues(ids), tc_old, rtol=1e-7, atol=1e-9)
+        # ground speeds go through the ground plane's robust fit (scipy's least_squares), whose optimum moves in
+        # the 7th digit between scipy / numpy releases (1.0e-7 relative with scipy 1.17.1, numpy 2.4.6); a
+        # vectorisation error would be orders of magnitude larger
+        np.testing.assert_allclose(new.track_cues(ids), tc_old, rtol=1e-5, atol=1e-7)
         np.testing.assert_allclose(new.limb_cues(ids), lc_old, rtol=1e-7, atol=1e-9)
         checked += int((np.abs(tc_old).sum(1) > 0).sum() + (lc_old[:, 2] > 0).sum())
     assert checked > 100  # the cues were not all zero
