@@ -201,3 +201,18 @@ def test_old_checkpoints_without_a_net_config_still_load(tmp_path):
     old2 = load_module(Stage2Module, p2)
     s, a, b = torch.randn(5, 3), torch.randn(5, 16), torch.randn(5, 16)
     assert isinstance(old2.net, RelationNet) and torch.equal(old2(s, a, b), new2(s, a, b))
+
+
+def test_additive_shape_functions_interpolate_their_knot_values():
+    # each feature's term is its knot value at a knot, the straight line between two knots, and the outer
+    # knot's value past the ends; the logit is their sum plus the bias
+    net = Stage1Additive(2, 3, 2.0)  # knots at -2, 0, 2 (identity standardisation)
+    with torch.no_grad():
+        net.values.copy_(torch.tensor([[1.0, -1.0, 3.0], [0.0, 2.0, 2.0]]))
+        net.bias.fill_(0.5)
+        x = torch.tensor([[-2.0, 0.0], [-1.0, 1.0], [1.5, -5.0], [9.0, 2.0]])
+        terms = net.shape_terms(x)
+        logits = net(x)
+    expected = torch.tensor([[1.0, 2.0], [0.0, 2.0], [2.0, 0.0], [3.0, 2.0]])
+    torch.testing.assert_close(terms, expected)
+    torch.testing.assert_close(logits[:, 1] - logits[:, 0], expected.sum(1) + 0.5)
