@@ -191,6 +191,13 @@ def test_tracker_needs_frame_times_that_increase():
     assert tr.update(walkers(1)[0], 0.0)[0].tolist() == []  # a new sequence may start again at 0
 
 
+def test_ids_are_never_given_out_twice_across_resets():
+    tr = tracker(confirm_hits=1).tracker
+    assert sorted(tr.update(walkers(1)[0], 0.0)[0].tolist()) == [1, 2]
+    tr.reset()
+    assert sorted(tr.update(walkers(1)[0], 0.0)[0].tolist()) == [3, 4]  # other people, as far as anyone knows
+
+
 def test_tracker_rejects_bad_boxes():
     tr = tracker()
     with pytest.raises(ValueError, match=r"\(N, 4\)"):

@@ -288,6 +288,8 @@ def test_vanished_group_keeps_its_id_only_within_the_memory_in_seconds(fps):
     assert at([{1, 2}]) == ["g2"]  # back one frame later than that: a new group
     assert len(gids) == 1
     assert gids.assign([{1, 2}], 100.0) == ["g2"]  # the previous frame's group, however long the gap
+    gids.reset()
+    assert gids.assign([{1, 2}], 0.0) == ["g3"]  # a new sequence: a new group, and no id given out twice
     with pytest.raises(ValueError):
         GroupIds(memory_s=-1)
 

@@ -257,7 +257,7 @@ class Pipeline:
         return build_backbone(bcfg)
 
     def reset(self) -> None:
-        """Forget everything (a new scene or camera)."""
+        """Forget everything (a new scene or camera); track and group ids go on counting, never given out twice."""
         self.stage1_featurizer.reset()
         if self.stage2_featurizer is not None:
             self.stage2_featurizer.reset()

@@ -100,12 +100,12 @@ class GroupIds:
         self.memory_s = float(memory_s)
         self.min_shared = float(min_shared)
         self.prefix = prefix
+        self._next = 1  # group ids go on counting across resets: never given out twice
         self.reset()
 
     def reset(self) -> None:
         self._known: dict[str, tuple[frozenset[int], float]] = {}  # id -> (members, time last seen)
         self._serial: dict[str, int] = {}  # id -> creation number (lower = older)
-        self._next = 1
         self._last: float | None = None  # the time of the previous assign()
 
     def __len__(self) -> int:

@@ -121,6 +121,7 @@ class IouTracker:
         self.invalid = invalid_policy(invalid, "pipeline.invalid")
         self.skips = skips  # add(reason, record), e.g. the pipeline's counter; else counted in self.dropped
         self.dropped = 0  # detections left out because a frame held more than max_tracks (invalid="skip")
+        self._next_id = 1  # not reset: see reset()
         self.reset()
 
     @classmethod
@@ -130,8 +131,9 @@ class IouTracker:
         return cls(**dataclasses.asdict(c), invalid=invalid, skips=skips)
 
     def reset(self) -> None:
+        """Forget every track (a new sequence). Ids go on counting: one tracker never gives an id out twice,
+        so whatever keys on ids (a planner, a log) cannot merge a person before the reset with one after."""
         self._tracks: list[_Track] = []
-        self._next_id = 1
         self._time: float | None = None
 
     def __len__(self) -> int:
