@@ -600,21 +600,25 @@ def test_an_image_size_override_is_refused_where_stage2_reads_the_pixels(models,
     assert list(result.track_ids) == frame.track_ids().tolist()
 
 
-def test_a_frames_folder_with_gaps_is_flagged(tmp_path, caplog):
-    # every fifth frame extracted: frames are taken by position, so boxes keyed by frame number would slip
+def test_a_frames_folder_with_gaps_places_each_image_at_its_number(tmp_path, caplog):
+    # every fifth frame extracted: each image sits at its own frame number (counted from the first), so boxes
+    # and odometry keyed by frame number, and time = position / fps, stay on the right images
     import logging
 
+    from pairint.data.schema import DataError
     from pairint.inference.sources import input_frames
 
-    for number in (0, 5, 10):
-        cv2.imwrite(str(tmp_path / f"frame{number:04d}.png"), np.zeros((12, 16, 3), np.uint8))
+    for number in (3, 8, 13):
+        cv2.imwrite(str(tmp_path / f"frame{number:04d}.png"), np.full((12, 16, 3), number, np.uint8))
+    frames, info = input_frames(tmp_path)
+    got = [(pos, int(img[0, 0, 0])) for pos, img in frames]
+    assert got == [(0, 3), (5, 8), (10, 13)] and info["n_frames"] == 11 and info["n_images"] == 3
+    frames, info = input_frames(tmp_path, start=4)
+    assert [pos for pos, _ in frames] == [5, 10] and info["n_images"] == 2
+    cv2.imwrite(str(tmp_path / "frame8.jpg"), np.zeros((12, 16, 3), np.uint8))
+    with pytest.raises(DataError, match=r"carry the same frame number 8"):
+        input_frames(tmp_path)
+    (tmp_path / "frame8.jpg").rename(tmp_path / "cover.jpg")  # no number: the folder is taken in name order
     with caplog.at_level(logging.WARNING, logger="pairint.inference.sources"):
         frames, info = input_frames(tmp_path)
-    assert [pos for pos, _ in frames] == [0, 1, 2] and info["n_frames"] == 3
-    assert "numbered with 2 gap(s) (first: 0 -> 5)" in caplog.text
-    caplog.clear()
-    (tmp_path / "frame0005.png").rename(tmp_path / "frame0001.png")
-    (tmp_path / "frame0010.png").rename(tmp_path / "frame0002.png")
-    with caplog.at_level(logging.WARNING, logger="pairint.inference.sources"):
-        input_frames(tmp_path)
-    assert not caplog.records
+    assert [pos for pos, _ in frames] == [0, 1, 2, 3] and "cover.jpg has no frame number" in caplog.text

@@ -99,14 +99,17 @@ def infer_command(cfg: DictConfig) -> dict:
         if str(cfg.track) not in ("auto", "always"):
             raise ValueError(f"track={cfg.track!r}: expected auto (track detections only) or always")
 
-        total = info["n_frames"] - int(cfg.start_frame)
-        if info["n_frames"] > 0 and total <= 0:
+        span = info["n_frames"] - int(cfg.start_frame)  # positions from start_frame on
+        if info["n_frames"] > 0 and span <= 0:
             raise ValueError(f"start_frame={int(cfg.start_frame)}: input={cfg.input} has {info['n_frames']} frames "
                              f"(positions 0..{info['n_frames'] - 1})")
+        # the frames it will give: a frames folder may miss positions (n_images), a video gives every one
+        total = span if info.get("n_images") is None else info["n_images"]
         if cfg.get("max_frames"):
             total = min(total, int(cfg.max_frames)) if total > 0 else int(cfg.max_frames)
         if box_frames is not None and info["n_frames"] > 0:
-            first, last = int(cfg.start_frame), int(cfg.start_frame) + total - 1
+            first = int(cfg.start_frame)
+            last = first + (total if info.get("n_images") is None else span) - 1
             if not any(first <= pos <= last for pos in box_frames):
                 raise DataError(f"boxes={cfg.boxes}: its boxes are on frames {min(box_frames)}..{max(box_frames)} "
                                 f"(0-based) but the frames processed are {first}..{last} of input={cfg.input}")

@@ -22,26 +22,41 @@ log = logging.getLogger(__name__)
 
 def input_frames(path: Path, start: int = 0) -> tuple[Iterator[tuple[int, np.ndarray]], dict]:
     """Frames of a video file or a folder of numbered images, from position ``start``: an iterator of
-    (position, BGR image) and the source's properties (``n_frames``, ``fps`` (None for a folder),
-    ``width``, ``height``)."""
+    (position, BGR image) and the source's properties (``n_frames``: positions 0 .. n_frames - 1, ``n_images``:
+    the frames it will give (a folder may miss some positions; a video's: None), ``fps`` (None for a folder),
+    ``width``, ``height``). A folder's image sits at the position its number gives, counted from the first
+    image's."""
     path = Path(path)
     if path.is_dir():
         files = numbered_images(path)
         if not files:
             raise DataError(f"input={path}: the folder holds no images (.jpg, .png, .bmp)")
         first = read_image(files[0])
-        info = {"n_frames": len(files), "fps": None, "width": first.shape[1], "height": first.shape[0]}
         numbers = [n for n, _ in map(number_in_stem, files)]
-        gaps = [(a, b) for a, b in zip(numbers, numbers[1:]) if b != a + 1]
-        if gaps:  # frames are taken by position: a box file keyed by frame number, and time = position / fps, slip
-            log.warning("input=%s: its images are numbered with %d gap(s) (first: %d -> %d); frames are taken in "
-                        "order as positions 0, 1, 2, ... at fps, so boxes and odometry keyed by frame number and "
-                        "every per-second cue are off wherever frames are missing. Give every frame, or a video",
-                        path, len(gaps), *gaps[0])
+        repeated = sorted({n for n in numbers if n >= 0 and numbers.count(n) > 1})
+        if repeated:
+            names = [f.name for f, n in zip(files, numbers) if n == repeated[0]]
+            raise DataError(f"input={path}: images {names} carry the same frame number {repeated[0]}; keep one")
+        if min(numbers) < 0:  # a name without a number: frames are taken in name order
+            positions = list(range(len(files)))
+            log.warning("input=%s: %s has no frame number; the images are taken in name order as positions 0, 1, "
+                        "2, ... at fps", path, files[numbers.index(-1)].name)
+        else:
+            # a frame's position is its number counted from the first image's, so a folder with missing frames
+            # (every fifth extracted, drops) keeps its boxes, odometry and times on the right images
+            positions = [n - numbers[0] for n in numbers]
+            gaps = [(a, b) for a, b in zip(numbers, numbers[1:]) if b != a + 1]
+            if gaps:
+                log.info("input=%s: its images are numbered with %d gap(s) (first: %d -> %d); each is placed at its "
+                         "own number (position = number - %d, time = position / fps)", path, len(gaps), *gaps[0],
+                         numbers[0])
+        info = {"n_frames": positions[-1] + 1, "n_images": sum(p >= start for p in positions), "fps": None,
+                "width": first.shape[1], "height": first.shape[0]}
 
         def folder():
-            for i in range(start, len(files)):
-                yield i, read_image(files[i])
+            for pos, f in zip(positions, files):
+                if pos >= start:
+                    yield pos, read_image(f)
 
         return folder(), info
     if not path.is_file():
@@ -49,7 +64,7 @@ def input_frames(path: Path, start: int = 0) -> tuple[Iterator[tuple[int, np.nda
     cap = cv2.VideoCapture(str(path))
     if not cap.isOpened():
         raise DataError(f"input={path}: OpenCV cannot open this video")
-    info = {"n_frames": int(cap.get(cv2.CAP_PROP_FRAME_COUNT)), "fps": cap.get(cv2.CAP_PROP_FPS) or None,
+    info = {"n_frames": int(cap.get(cv2.CAP_PROP_FRAME_COUNT)), "n_images": None, "fps": cap.get(cv2.CAP_PROP_FPS) or None,
             "width": int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), "height": int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))}
 
     def video():
