@@ -605,20 +605,32 @@ def test_a_frames_folder_with_gaps_places_each_image_at_its_number(tmp_path, cap
     # and odometry keyed by frame number, and time = position / fps, stay on the right images
     import logging
 
-    from pairint.data.schema import DataError
     from pairint.inference.sources import input_frames
 
     for number in (3, 8, 13):
         cv2.imwrite(str(tmp_path / f"frame{number:04d}.png"), np.full((12, 16, 3), number, np.uint8))
-    frames, info = input_frames(tmp_path)
+    with caplog.at_level(logging.WARNING, logger="pairint.inference.sources"):
+        frames, info = input_frames(tmp_path)
     got = [(pos, int(img[0, 0, 0])) for pos, img in frames]
     assert got == [(0, 3), (5, 8), (10, 13)] and info["n_frames"] == 11 and info["n_images"] == 3
     frames, info = input_frames(tmp_path, start=4)
     assert [pos for pos, _ in frames] == [5, 10] and info["n_images"] == 2
-    cv2.imwrite(str(tmp_path / "frame8.jpg"), np.zeros((12, 16, 3), np.uint8))
-    with pytest.raises(DataError, match=r"carry the same frame number 8"):
-        input_frames(tmp_path)
-    (tmp_path / "frame8.jpg").rename(tmp_path / "cover.jpg")  # no number: the folder is taken in name order
+    assert "numbered with 2 gap(s) (first: 3 -> 8)" in caplog.text  # said, in case they are time stamps
+    caplog.clear()
+    cv2.imwrite(str(tmp_path / "cover.jpg"), np.zeros((12, 16, 3), np.uint8))  # no number: left out, said
     with caplog.at_level(logging.WARNING, logger="pairint.inference.sources"):
         frames, info = input_frames(tmp_path)
-    assert [pos for pos, _ in frames] == [0, 1, 2, 3] and "cover.jpg has no frame number" in caplog.text
+    assert [pos for pos, _ in frames] == [0, 5, 10] and "without a frame number left out (first: cover.jpg)" in caplog.text
+
+
+def test_a_frames_folder_whose_names_end_in_one_number_is_taken_in_name_order(tmp_path, caplog):
+    import logging
+
+    from pairint.inference.sources import input_frames
+
+    for k in (2, 0, 1):
+        cv2.imwrite(str(tmp_path / f"shot_{k:03d}_1080p.png"), np.full((12, 16, 3), k, np.uint8))
+    with caplog.at_level(logging.WARNING, logger="pairint.inference.sources"):
+        frames, info = input_frames(tmp_path)
+    assert [(pos, int(img[0, 0, 0])) for pos, img in frames] == [(0, 0), (1, 1), (2, 2)]
+    assert "3 image names end in the same number 1080" in caplog.text

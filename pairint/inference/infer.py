@@ -109,7 +109,10 @@ def infer_command(cfg: DictConfig) -> dict:
             total = min(total, int(cfg.max_frames)) if total > 0 else int(cfg.max_frames)
         if box_frames is not None and info["n_frames"] > 0:
             first = int(cfg.start_frame)
-            last = first + (total if info.get("n_images") is None else span) - 1
+            if info.get("positions") is None:
+                last = first + total - 1
+            else:  # a frames folder: the position of the last image it will give
+                last = [p for p in info["positions"] if p >= first][:total][-1]
             if not any(first <= pos <= last for pos in box_frames):
                 raise DataError(f"boxes={cfg.boxes}: its boxes are on frames {min(box_frames)}..{max(box_frames)} "
                                 f"(0-based) but the frames processed are {first}..{last} of input={cfg.input}")

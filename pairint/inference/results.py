@@ -122,7 +122,9 @@ class GroupIds:
             shared = np.array([[len(g & o) for o in old] for g in groups], dtype=np.float64)
             iou = np.array([[len(g & o) / len(g | o) for o in old] for g in groups])
             # still tied: the older group keeps its id (a passer-by joining does not rename the group)
-            older = 1e-6 / (1.0 + np.array([self._serial[g] for g in old_ids], dtype=np.float64))
+            # by rank among the candidates, not the serial itself: serials grow for as long as the stream runs
+            rank = np.argsort(np.argsort([self._serial[g] for g in old_ids]))
+            older = 1e-6 / (1.0 + rank.astype(np.float64))
             rows, cols = linear_sum_assignment(shared + 1e-3 * iou + older, maximize=True)
             larger = np.array([[max(len(g), len(o)) for o in old] for g in groups], dtype=np.float64)
             for r, c in zip(rows, cols):

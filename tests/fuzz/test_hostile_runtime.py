@@ -349,6 +349,18 @@ def test_infer_boxes_only_past_the_video_end(ckpts, clip, tmp_path, capsys):
         in capsys.readouterr().err
 
 
+def test_infer_boxes_past_max_frames_of_a_frames_folder_with_gaps(ckpts, tmp_path, capsys):
+    # every tenth frame of 0..990 as images: the first 5 images are positions 0..40, the boxes start at 99
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for number in range(0, 1000, 10):
+        cv2.imwrite(str(folder / f"{number:06d}.jpg"), np.zeros((48, 64, 3), np.uint8))
+    late = write_mot(tmp_path / "late.txt", 10, first_frame=100)
+    assert main(infer_args(ckpts, folder, late, tmp_path / "out", "max_frames=5", "fps=10")) == 2
+    assert f"boxes={late}: its boxes are on frames 99..108 (0-based) but the frames processed are 0..40" \
+        in capsys.readouterr().err
+
+
 def test_infer_out_is_a_file_or_under_one(ckpts, clip, tmp_path, capsys):
     a_file = tmp_path / "taken"
     a_file.write_text("x")
