@@ -296,6 +296,21 @@ def test_cvml_frames_folder_in_number_order(tmp_path):
     assert grey_level(frame_image(scene, scene.frames[2])) == 2
 
 
+def test_cvml_frames_folder_with_a_missing_image_keeps_the_others_at_their_numbers(tmp_path):
+    # img1 was never written: frame 2's boxes go with img2, not with the second image on disk (the old list
+    # position); frame 1 has no image and is said to have none
+    root = tmp_path / "cvml"
+    shutil.copytree(FIXTURES / "cvml" / "groups", root)
+    (root / "meet").mkdir()
+    for i in (0, 2, 3):
+        cv2.imwrite(str(root / "meet" / f"img{i}.jpg"), np.full((24, 32, 3), 40 * i, np.uint8))
+    cfg = data_cfg("caviar", root, frames_dir="{scene}", skip_invalid=True)
+    (scene,) = read(cfg, ["meet"])
+    by_index = {f.index: f.image_path.name if f.image_path else None for f in scene.frames}
+    assert by_index[0] == "img0.jpg" and by_index[2] == "img2.jpg" and by_index[3] == "img3.jpg"
+    assert by_index.get(1) is None
+
+
 def test_cvml_video_frames(tmp_path):
     root = tmp_path / "cvml"
     shutil.copytree(FIXTURES / "cvml" / "boxes", root)

@@ -4,7 +4,6 @@ and person boxes from a CVML / MOT file read by pairint's own readers."""
 from __future__ import annotations
 
 import logging
-from collections import Counter
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -14,7 +13,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import conf_dir
 from pairint.data.readers import get_reader
-from pairint.data.readers._common import number_in_stem, numbered_images
+from pairint.data.readers._common import frame_positions, numbered_images
 from pairint.data.schema import DataError
 from pairint.data.video import read_image
 
@@ -32,7 +31,7 @@ def input_frames(path: Path, start: int = 0) -> tuple[Iterator[tuple[int, np.nda
         files = numbered_images(path)
         if not files:
             raise DataError(f"input={path}: the folder holds no images (.jpg, .png, .bmp)")
-        files, positions = folder_positions(path, files)
+        files, positions = frame_positions(files, f"input={path}")
         first = read_image(files[0])
         info = {"n_frames": positions[-1] + 1, "n_images": sum(p >= start for p in positions), "fps": None,
                 "width": first.shape[1], "height": first.shape[0], "positions": positions}
@@ -69,37 +68,6 @@ def input_frames(path: Path, start: int = 0) -> tuple[Iterator[tuple[int, np.nda
             cap.release()
 
     return video(), info
-
-
-def folder_positions(path: Path, files: list[Path]) -> tuple[list[Path], list[int]]:
-    """The images of a frames folder (in frame order) and each one's position: its number counted from the first
-    image's, so a folder with missing frames (every fifth extracted, dropped frames) keeps boxes, odometry and
-    times (position / fps) on the right images. Images without a number are left out (warned) where others
-    have one; a folder whose numbers repeat (a constant number in every name, or none at all) is taken in name
-    order, warned."""
-    numbers = [n for n, _ in map(number_in_stem, files)]
-    numbered = [(f, n) for f, n in zip(files, numbers) if n >= 0]
-    if numbered and len(numbered) < len(files):
-        skipped = [f.name for f, n in zip(files, numbers) if n < 0]
-        log.warning("input=%s: %d image(s) without a frame number left out (first: %s)", path, len(skipped),
-                    skipped[0])
-        files, numbers = [f for f, _ in numbered], [n for _, n in numbered]
-    counts = Counter(numbers)
-    repeated = [n for n, c in counts.items() if c > 1]
-    if not numbered or repeated:
-        log.warning("input=%s: %s; the images are taken in name order as positions 0, 1, 2, ... at fps", path,
-                    "no image name carries a frame number" if not numbered else
-                    f"{counts[repeated[0]]} image names end in the same number {repeated[0]}")
-        files = sorted(files, key=lambda f: f.name)
-        return files, list(range(len(files)))
-    positions = [n - numbers[0] for n in numbers]
-    gaps = [(a, b) for a, b in zip(numbers, numbers[1:]) if b != a + 1]
-    if gaps:
-        log.warning("input=%s: its images are numbered with %d gap(s) (first: %d -> %d); each is placed at its own "
-                    "number (position = number - %d, time = position / fps). If the numbers are not frame numbers "
-                    "(time stamps), rename the images 0, 1, 2, ... or give a video", path, len(gaps), *gaps[0],
-                    numbers[0])
-    return files, positions
 
 
 def box_format(path: Path, formats) -> DictConfig:

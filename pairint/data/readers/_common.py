@@ -15,6 +15,8 @@ from omegaconf import DictConfig
 
 from pairint.data.schema import BOX_MARGIN, INTERACTION_TYPES, NO_TYPE, DataError, checked_box, excerpt, invalid_policy
 
+log = logging.getLogger(__name__)
+
 # Text formats (MOT, social-CAD) are read line by line with these bounds, so that junk is rejected after a
 # few KB instead of after reading (or quoting) all of it.
 MAX_LINE_BYTES = 1 << 16  # 64 KiB: a MOT or CAD row is under 200 bytes
@@ -178,6 +180,38 @@ def numbered_images(folder: Path) -> list[Path]:
         raise DataError(f"{folder}: frames folder does not exist")
     files = [p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file()]
     return sorted(files, key=number_in_stem)
+
+
+def frame_positions(files: list[Path], where: str) -> tuple[list[Path], list[int]]:
+    """The images of a frames folder (``files`` in frame order, :func:`numbered_images`) and each one's position:
+    its number counted from the first
+    image's, so a folder with missing frames (every fifth extracted, dropped frames) keeps boxes, odometry and
+    times (position / fps) on the right images. Images without a number are left out (warned) where others
+    have one; a folder whose numbers repeat (a constant number in every name, or none at all) is taken in name
+    order, warned."""
+    numbers = [n for n, _ in map(number_in_stem, files)]
+    numbered = [(f, n) for f, n in zip(files, numbers) if n >= 0]
+    if numbered and len(numbered) < len(files):
+        skipped = [f.name for f, n in zip(files, numbers) if n < 0]
+        log.warning("%s: %d image(s) without a frame number left out (first: %s)", where, len(skipped),
+                    skipped[0])
+        files, numbers = [f for f, _ in numbered], [n for _, n in numbered]
+    counts = Counter(numbers)
+    repeated = [n for n, c in counts.items() if c > 1]
+    if not numbered or repeated:
+        log.warning("%s: %s; the images are taken in name order as positions 0, 1, 2, ... at fps", where,
+                    "no image name carries a frame number" if not numbered else
+                    f"{counts[repeated[0]]} image names end in the same number {repeated[0]}")
+        files = sorted(files, key=lambda f: f.name)
+        return files, list(range(len(files)))
+    positions = [n - numbers[0] for n in numbers]
+    gaps = [(a, b) for a, b in zip(numbers, numbers[1:]) if b != a + 1]
+    if gaps:
+        log.warning("%s: its images are numbered with %d gap(s) (first: %d -> %d); each is placed at its own "
+                    "number (position = number - %d, time = position / fps). If the numbers are not frame numbers "
+                    "(time stamps), rename the images 0, 1, 2, ... or give a video", where, len(gaps), *gaps[0],
+                    numbers[0])
+    return files, positions
 
 
 def flag(cfg: DictConfig, key: str) -> bool:

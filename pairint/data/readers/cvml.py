@@ -38,6 +38,7 @@ from pairint.data.readers._common import (
     configured_fps,
     flag,
     frame_step,
+    frame_positions,
     numbered_images,
     person_box,
     scene_pattern_path,
@@ -154,6 +155,8 @@ def read_scene(root: Path, name: str, cfg: DictConfig, situations: dict[str, int
     images = None
     if cfg.get("frames_dir"):
         images = numbered_images(scene_pattern_path(root, cfg.frames_dir, name))
+    # frame num (0-based) is the image at that position: its number counted from the first image's (gaps kept)
+    image_at = dict(zip(*reversed(frame_positions(images, f"{path}: its frames folder")))) if images else {}
     video = None
     if cfg.get("video"):
         video = scene_pattern_path(root, cfg.video, name)
@@ -178,9 +181,8 @@ def read_scene(root: Path, name: str, cfg: DictConfig, situations: dict[str, int
                 _add_group(g, where, persons, situations, skip_unknown, skips, interactions, groups)
         image_path = None
         if images is not None:
-            if num < len(images):
-                image_path = images[num]
-            else:
+            image_path = image_at.get(num)
+            if image_path is None:
                 skips.add(f"frames without an image in the frames folder ({len(images)} images)", where)
         frames[num] = Frame(
             index=num,

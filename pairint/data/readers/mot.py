@@ -27,6 +27,7 @@ from pairint.data.readers._common import (
     Preamble,
     Skips,
     integer,
+    frame_positions,
     numbered_images,
     person_box,
     positive_fps,
@@ -122,13 +123,14 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
         raise DataError(f"{path}: no boxes left: {reasons}")
     video, images = _media(root, name, cfg)
     width, height, fps = _geometry(cfg, video, images, path)
+    # frame n (1-based) is the image at position n - 1: its number counted from the first image's (gaps kept)
+    image_at = dict(zip(*reversed(frame_positions(images, f"{path}: its frames folder")))) if images else {}
     frames = []
     for n in sorted(rows):
         image_path = None
         if images is not None:
-            if n <= len(images):
-                image_path = images[n - 1]
-            else:
+            image_path = image_at.get(n - 1)
+            if image_path is None:
                 skips.add(f"frames without an image in the frames folder ({len(images)} images)", f"{path}: frame {n}")
         persons = rows[n]
         frames.append(
