@@ -40,6 +40,7 @@ RENAMED = {
     # runtime memories count seconds, not frames (the same setting at 7 fps and at 30)
     "pipeline.group_memory_frames": "pipeline.group_memory_s (seconds)",
     "pipeline.tracker.max_misses": "pipeline.tracker.max_coast_s (seconds)",
+    "pipeline.tracker.velocity_smoothing": "pipeline.tracker.velocity_smoothing_s (a time constant, seconds)",
 }
 
 

@@ -155,6 +155,23 @@ def test_a_coasting_track_is_no_candidate_once_its_time_is_up():
     assert still.update(frames[0][:1], 10.0)[0].tolist() == [1]
 
 
+def test_the_velocity_average_forgets_in_seconds_not_frames():
+    # a person standing for 1 s, then walking at 60 px/s: 0.3 s into the walk the running average holds the
+    # same share of the new speed at 10 fps and at 30; a per-frame weight of 0.5 gave 0.875 at 10 fps and
+    # 0.998 at 30
+    share = {}
+    for fps in (10.0, 30.0):
+        tr = tracker(velocity_smoothing_s=0.15, confirm_hits=1).tracker
+        for k in range(round(1.3 * fps) + 1):
+            t = k / fps
+            x = 100.0 + 60.0 * max(0.0, t - 1.0)
+            tr.update(np.array([[x, 50.0, 20.0, 50.0]]), t)
+        (track,) = tr._tracks  # the one track's velocity estimate (cx, cy, w, h per second)
+        share[fps] = track.velocity[0] / 60.0
+    assert 0.6 < share[10.0] < 0.97  # most of the way to the new speed after two time constants, not all
+    assert share[30.0] == pytest.approx(share[10.0], abs=0.02)
+
+
 def test_a_walker_crossing_a_panoramas_seam_keeps_one_id():
     # a 1000-px 360-degree image: the walker's box leaves at the right edge and comes back at the left
     width, fps = 1000.0, 10.0

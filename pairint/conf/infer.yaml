@@ -66,7 +66,9 @@ pipeline:                   # pairint.inference.pipeline.Pipeline settings (also
     min_iou: 0.2            # predicted box vs detection IoU needed to continue a track
     confirm_hits: 3         # a track is reported after this many consecutive matched frames
     max_coast_s: 0.5        # a confirmed track unmatched for longer than this many seconds is deleted
-    velocity_smoothing: 0.5 # weight of the newest velocity measurement (constant-velocity model)
+    velocity_smoothing_s: 0.15  # time constant of the velocity's running average (constant-velocity model): a
+                            # measurement dt s after the last weighs 1 - exp(-dt / this); 0.15 s gives the newest
+                            # half the weight at 10 fps, a fifth at 30
     max_tracks: 256
     max_center_jump: 0.5    # or a detection centre within this many box heights of the predicted centre (0: IoU only)
 

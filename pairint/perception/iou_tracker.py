@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,7 +89,7 @@ class TrackerConfig:
     min_iou: float = setting(check=Range(0, 1, open_lo=True, required=True))
     confirm_hits: int = setting(check=Range(1, integer=True, required=True))
     max_coast_s: float = setting(check=Range(0, required=True))
-    velocity_smoothing: float = setting(check=Range(0, 1, required=True))
+    velocity_smoothing_s: float = setting(check=Range(0, required=True))
     max_tracks: int = setting(check=Range(1, integer=True, required=True))
     max_center_jump: float = setting(0.0, check=Range(0))
 
@@ -97,23 +98,25 @@ class IouTracker:
     """Online multi-person tracker: ``update(boxes, time, period)`` once per frame returns the confirmed track ids.
 
     Parameters come from ``conf/infer.yaml`` (``tracker:``): ``min_iou``, ``confirm_hits``, ``max_coast_s``,
-    ``velocity_smoothing`` (weight of the newest velocity measurement, 0..1), ``max_tracks`` and
+    ``velocity_smoothing_s`` (the time constant of the velocity's running average, seconds: a measurement
+    dt seconds after the last weighs 1 - exp(-dt / velocity_smoothing_s), so the average forgets at the same
+    rate at any frame rate; 0: the newest measurement alone), ``max_tracks`` and
     ``max_center_jump`` (a detection whose centre is within this many box heights of a track's predicted
     centre may match it even below ``min_iou``; 0: IoU only).
     """
 
-    def __init__(self, min_iou: float, confirm_hits: int, max_coast_s: float, velocity_smoothing: float,
+    def __init__(self, min_iou: float, confirm_hits: int, max_coast_s: float, velocity_smoothing_s: float,
                  max_tracks: int, max_center_jump: float = 0.0, invalid: str = "error", skips=None) -> None:
         if not 0 < min_iou <= 1:
             raise ValueError(f"tracker.min_iou must be in (0, 1], got {min_iou}")
         if confirm_hits < 1 or not max_coast_s >= 0 or max_tracks < 1:
             raise ValueError("tracker needs confirm_hits >= 1, max_coast_s >= 0 and max_tracks >= 1")
-        if not 0 <= velocity_smoothing <= 1:
-            raise ValueError(f"tracker.velocity_smoothing must be in [0, 1], got {velocity_smoothing}")
+        if not velocity_smoothing_s >= 0:
+            raise ValueError(f"tracker.velocity_smoothing_s must be >= 0, got {velocity_smoothing_s}")
         self.min_iou = float(min_iou)
         self.confirm_hits = int(confirm_hits)
         self.max_coast_s = float(max_coast_s)
-        self.alpha = float(velocity_smoothing)
+        self.smoothing_s = float(velocity_smoothing_s)
         self.max_tracks = int(max_tracks)
         if max_center_jump < 0:
             raise ValueError(f"tracker.max_center_jump must be >= 0, got {max_center_jump}")
@@ -224,7 +227,8 @@ class IouTracker:
             moved = s - t.state
             moved[0] = wrapped_offset(s[0], t.state[0], period)
             measured = moved / dt
-            t.velocity = self.alpha * measured + (1 - self.alpha) * t.velocity if t.hits > 1 else measured
+            weight = 1.0 if self.smoothing_s == 0 or t.hits <= 1 else -math.expm1(-dt / self.smoothing_s)
+            t.velocity = weight * measured + (1 - weight) * t.velocity
         t.state = s
         t.seen_at = time
         t.hits += 1

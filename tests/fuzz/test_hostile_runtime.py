@@ -238,7 +238,7 @@ def test_settings_out_of_range_name_the_key(ckpts):
 
 
 def test_the_tracker_never_cuts_detections_silently():
-    tracker = {"min_iou": 0.2, "confirm_hits": 1, "max_coast_s": 0.2, "velocity_smoothing": 0.5, "max_tracks": 256}
+    tracker = {"min_iou": 0.2, "confirm_hits": 1, "max_coast_s": 0.2, "velocity_smoothing_s": 0.15, "max_tracks": 256}
     boxes = np.array([[i % 30 * 20.0, i // 30 * 40.0, 10, 30] for i in range(500)])
     with pytest.raises(DataError, match="500 detections in one frame but tracker.max_tracks=256"):
         IouTracker(**tracker).update(boxes, 0.0)
