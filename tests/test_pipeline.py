@@ -612,9 +612,9 @@ def test_a_frames_folder_with_gaps_places_each_image_at_its_number(tmp_path, cap
     with caplog.at_level(logging.WARNING, logger="pairint.inference.sources"):
         frames, info = input_frames(tmp_path)
     got = [(pos, int(img[0, 0, 0])) for pos, img in frames]
-    assert got == [(0, 3), (5, 8), (10, 13)] and info["n_frames"] == 11 and info["n_images"] == 3
+    assert got == [(0, 3), (5, 8), (10, 13)] and info["n_frames"] == 11 and info["positions"] == [0, 5, 10]
     frames, info = input_frames(tmp_path, start=4)
-    assert [pos for pos, _ in frames] == [5, 10] and info["n_images"] == 2
+    assert [pos for pos, _ in frames] == [5, 10] and info["positions"] == [0, 5, 10]
     assert "numbered with 2 gap(s) (first: 3 -> 8)" in caplog.text  # said, in case they are time stamps
     caplog.clear()
     cv2.imwrite(str(tmp_path / "cover.jpg"), np.zeros((12, 16, 3), np.uint8))  # no number: left out, said

@@ -103,16 +103,14 @@ def infer_command(cfg: DictConfig) -> dict:
         if info["n_frames"] > 0 and span <= 0:
             raise ValueError(f"start_frame={int(cfg.start_frame)}: input={cfg.input} has {info['n_frames']} frames "
                              f"(positions 0..{info['n_frames'] - 1})")
-        # the frames it will give: a frames folder may miss positions (n_images), a video gives every one
-        total = span if info.get("n_images") is None else info["n_images"]
+        # the positions it will give: a frames folder's may miss some, a video gives every one (None)
+        given = None if info["positions"] is None else [p for p in info["positions"] if p >= int(cfg.start_frame)]
+        total = span if given is None else len(given)
         if cfg.get("max_frames"):
             total = min(total, int(cfg.max_frames)) if total > 0 else int(cfg.max_frames)
         if box_frames is not None and info["n_frames"] > 0:
             first = int(cfg.start_frame)
-            if info.get("positions") is None:
-                last = first + total - 1
-            else:  # a frames folder: the position of the last image it will give
-                last = [p for p in info["positions"] if p >= first][:total][-1]
+            last = first + total - 1 if given is None else given[:total][-1]
             if not any(first <= pos <= last for pos in box_frames):
                 raise DataError(f"boxes={cfg.boxes}: its boxes are on frames {min(box_frames)}..{max(box_frames)} "
                                 f"(0-based) but the frames processed are {first}..{last} of input={cfg.input}")

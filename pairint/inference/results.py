@@ -87,8 +87,8 @@ class GroupIds:
     """Stable group ids: each frame's groups are matched to the previous groups by member overlap
     (Hungarian matching on the number of shared members, ties broken by IoU); a matched group keeps its id,
     an unmatched one gets a new id. A group that vanishes is remembered for ``memory_s`` seconds so a
-    short drop-out does not change its id (seconds, not frames: the same at any frame rate). When a group splits, the part sharing most members keeps the
-    id; when two merge, the merged group keeps the id of the one it shares most members with (the older one
+    short drop-out does not change its id (seconds, not frames: the same at any frame rate). When a group
+    splits, the part sharing most members keeps the id; when two merge, the merged group keeps the id of the one it shares most members with (the older one
     on a tie). A group keeps an old id only while it shares at least ``min_shared`` of the larger of the two
     member sets: when most members change it is another group and gets a new id."""
 

@@ -22,10 +22,10 @@ log = logging.getLogger(__name__)
 
 def input_frames(path: Path, start: int = 0) -> tuple[Iterator[tuple[int, np.ndarray]], dict]:
     """Frames of a video file or a folder of numbered images, from position ``start``: an iterator of
-    (position, BGR image) and the source's properties (``n_frames``: positions 0 .. n_frames - 1, ``n_images``:
-    the frames it will give (a folder may miss some positions; a video's: None), ``fps`` (None for a folder),
-    ``width``, ``height``). A folder's image sits at the position its number gives, counted from the first
-    image's."""
+    (position, BGR image) and the source's properties (``n_frames``: positions 0 .. n_frames - 1,
+    ``positions``: a folder's image positions, which may miss some (None for a video: every one), ``fps`` (None
+    for a folder), ``width``, ``height``). A folder's image sits at the position its number gives, counted from
+    the first image's."""
     path = Path(path)
     if path.is_dir():
         files = numbered_images(path)
@@ -33,8 +33,8 @@ def input_frames(path: Path, start: int = 0) -> tuple[Iterator[tuple[int, np.nda
             raise DataError(f"input={path}: the folder holds no images (.jpg, .png, .bmp)")
         files, positions = frame_positions(files, f"input={path}")
         first = read_image(files[0])
-        info = {"n_frames": positions[-1] + 1, "n_images": sum(p >= start for p in positions), "fps": None,
-                "width": first.shape[1], "height": first.shape[0], "positions": positions}
+        info = {"n_frames": positions[-1] + 1, "positions": positions, "fps": None, "width": first.shape[1],
+                "height": first.shape[0]}
 
         def folder():
             for pos, f in zip(positions, files):
@@ -47,7 +47,7 @@ def input_frames(path: Path, start: int = 0) -> tuple[Iterator[tuple[int, np.nda
     cap = cv2.VideoCapture(str(path))
     if not cap.isOpened():
         raise DataError(f"input={path}: OpenCV cannot open this video")
-    info = {"n_frames": int(cap.get(cv2.CAP_PROP_FRAME_COUNT)), "n_images": None, "fps": cap.get(cv2.CAP_PROP_FPS) or None,
+    info = {"n_frames": int(cap.get(cv2.CAP_PROP_FRAME_COUNT)), "positions": None, "fps": cap.get(cv2.CAP_PROP_FPS) or None,
             "width": int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), "height": int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))}
 
     def video():

@@ -214,6 +214,12 @@ def frame_positions(files: list[Path], where: str) -> tuple[list[Path], list[int
     return files, positions
 
 
+def images_by_position(files: list[Path], where: str) -> dict[int, Path]:
+    """:func:`frame_positions` as a lookup, position -> image: how the readers find a labelled frame's image."""
+    files, positions = frame_positions(files, where)
+    return dict(zip(positions, files))
+
+
 def flag(cfg: DictConfig, key: str) -> bool:
     """A boolean option; absent means off (the strict behaviour)."""
     return bool(cfg.get(key, False))

@@ -38,7 +38,7 @@ from pairint.data.readers._common import (
     configured_fps,
     flag,
     frame_step,
-    frame_positions,
+    images_by_position,
     numbered_images,
     person_box,
     scene_pattern_path,
@@ -156,7 +156,7 @@ def read_scene(root: Path, name: str, cfg: DictConfig, situations: dict[str, int
     if cfg.get("frames_dir"):
         images = numbered_images(scene_pattern_path(root, cfg.frames_dir, name))
     # frame num (0-based) is the image at that position: its number counted from the first image's (gaps kept)
-    image_at = dict(zip(*reversed(frame_positions(images, f"{path}: its frames folder")))) if images else {}
+    image_at = images_by_position(images, f"{path}: its frames folder") if images else {}
     video = None
     if cfg.get("video"):
         video = scene_pattern_path(root, cfg.video, name)

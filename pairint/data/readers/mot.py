@@ -26,8 +26,8 @@ from pairint.data.readers import register
 from pairint.data.readers._common import (
     Preamble,
     Skips,
+    images_by_position,
     integer,
-    frame_positions,
     numbered_images,
     person_box,
     positive_fps,
@@ -124,7 +124,7 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
     video, images = _media(root, name, cfg)
     width, height, fps = _geometry(cfg, video, images, path)
     # frame n (1-based) is the image at position n - 1: its number counted from the first image's (gaps kept)
-    image_at = dict(zip(*reversed(frame_positions(images, f"{path}: its frames folder")))) if images else {}
+    image_at = images_by_position(images, f"{path}: its frames folder") if images else {}
     frames = []
     for n in sorted(rows):
         image_path = None
