@@ -87,6 +87,31 @@ def test_editing_feature_code_rebuilds_the_cache(tiny_demo, tmp_path, monkeypatc
     assert cache.cache_key("appearance", cfg.data, ["demo_000"], {}) == appearance  # other kinds keep theirs
 
 
+def test_the_cache_key_follows_the_generated_scenes_and_a_mixs_component_configs(tmp_path, monkeypatch):
+    # a mix names its components only: a regenerated demo must not be served from the old demo's tables
+    import shutil
+
+    import pairint.data.synthetic.config as generator
+    import pairint.features.cache as cache
+    from pairint.config import PACKAGE_CONF
+
+    demo, mix = (load_config("stage1", [f"data={d}"]).data for d in ("demo", "mix"))
+    keys = lambda: (cache.cache_key("stage1", demo, ["demo_000"], {}),  # noqa: E731
+                    cache.cache_key("stage1", mix, ["demo/demo_000"], {}))
+    before = keys()
+    assert keys() == before
+    monkeypatch.setattr(generator, "GENERATOR_VERSION", "another")  # the same config makes other scenes
+    bumped = keys()
+    assert bumped[0] != before[0] and bumped[1] != before[1]
+    monkeypatch.undo()
+    conf = tmp_path / "conf"  # the demo's own config file edited: its generator draws other scenes
+    shutil.copytree(PACKAGE_CONF, conf)
+    yaml = conf / "data" / "demo.yaml"
+    yaml.write_text(yaml.read_text().replace("\n  seed: 0\n", "\n  seed: 1\n", 1))
+    monkeypatch.setenv("PAIRINT_CONF", str(conf))
+    assert keys()[1] != before[1]
+
+
 def test_shards_merge_to_the_same_table(tiny_demo, tmp_path):
     cfg = load_config("stage1", [*tiny_demo, f"cache.dir={tmp_path / 'c'}", "data.splits.train=[demo_000,demo_001]"])
     whole = stage1_table(cfg, "train")

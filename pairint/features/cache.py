@@ -17,7 +17,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from pairint.data.pair_table import PairTable
 from pairint.data.readers import scene_names
+from pairint.data.readers.mix import component_config, components
 from pairint.data.schema import Scene
+from pairint.data.synthetic.config import config_hash
 from pairint.io import remove_stale_temp_files, safe_name
 
 log = logging.getLogger(__name__)
@@ -67,12 +69,24 @@ def source_digest(modules: Sequence[str]) -> str:
     return h.hexdigest()[:16]
 
 
-def cache_key(kind: str, data_cfg: DictConfig, scene_names: Sequence[str], feature_cfg) -> str:
-    """Hash of everything that changes a table's content: data config, scenes, feature config and the
-    source of the feature modules of ``kind`` (FEATURE_MODULES)."""
+def data_identity(data_cfg: DictConfig) -> dict:
+    """What a dataset's config says about its tables' rows: the config less the keys that never change them;
+    a generated dataset's generator hash (its version included: a generator change with the same config makes
+    other scenes); a mix's components as their own configs (``data.components`` names them only)."""
     data = OmegaConf.to_container(data_cfg, resolve=True)
     for k in ("split", "splits", "obtain", "stage2_batch_size", "stage1_train_scenes"):  # never change a table's rows
         data.pop(k, None)
+    if data_cfg.get("generator") is not None:
+        data["generator_hash"] = config_hash(data_cfg.generator)
+    if data_cfg.get("reader") == "mix":
+        data["component_data"] = {n: data_identity(component_config(data_cfg, n)) for n in components(data_cfg)}
+    return data
+
+
+def cache_key(kind: str, data_cfg: DictConfig, scene_names: Sequence[str], feature_cfg) -> str:
+    """Hash of everything that changes a table's content: the dataset (:func:`data_identity`), scenes, feature
+    config and the source of the feature modules of ``kind`` (FEATURE_MODULES)."""
+    data = data_identity(data_cfg)
     feats = OmegaConf.to_container(feature_cfg, resolve=True) if isinstance(feature_cfg, DictConfig) else feature_cfg
     blob = json.dumps({"v": CACHE_VERSION, "kind": kind, "data": data, "scenes": list(scene_names),
                        "features": feats, "code": source_digest(FEATURE_MODULES.get(kind, ()))},
