@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -150,3 +151,19 @@ def test_time_blocks_refuse_bad_blocks():
         read(FIXTURE, ["plaza/block0"], time_blocks=4)
     with pytest.raises(DataError, match="whole number"):
         read(FIXTURE, ["plaza/block0"], time_blocks=0)
+
+
+@pytest.mark.parametrize("feature_set", ["scale_free", "geometry", "scale_free+ground"])
+def test_a_box_feature_set_on_positions_only_names_the_scene_and_the_set_that_fits(feature_set):
+    # a transfer matrix scores every target: one without boxes must say so (its cell is left out), not crash
+    from pairint.config import load_config
+    from pairint.features.tables import build_stage1_table
+
+    scenes = list(read(FIXTURE).values())
+    c = load_config("stage1", [f"features.set={feature_set}"])
+    with pytest.raises(DataError, match=rf"scene plaza frame 10: stage 1 features.set={re.escape(feature_set)} "
+                                        r"reads person boxes.*use features.set=ground"):
+        build_stage1_table(scenes, c.features, c.motion_features)
+    c.features.set = "ground"
+    table = build_stage1_table(scenes, c.features, c.motion_features)
+    assert len(table) > 0 and "ground_distance_m" in table.feature_names

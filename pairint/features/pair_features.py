@@ -100,6 +100,11 @@ class Stage1FeatureSet:
     ground: bool = False  # ground distance (m), ground velocity difference (m/s), heading alignment
     time_close: bool = False  # seconds the two have stayed close
 
+    @property
+    def needs_boxes(self) -> bool:
+        """Whether its columns are read off person boxes (else ground positions are enough)."""
+        return self.paper_geometry or self.track or self.scale_free_box or self.image_motion
+
 
 STAGE1_FEATURE_SETS: dict[str, Stage1FeatureSet] = {}
 
@@ -193,6 +198,9 @@ class Stage1Featurizer:
                panoramic: bool = False) -> None:
         """One frame. ``width`` / ``height`` (the image size) are needed to estimate ground positions from
         boxes when ``ground`` is not given."""
+        if boxes is None and self.spec.needs_boxes:
+            raise ValueError(f"stage 1 features.set={self.spec.name} reads person boxes, and this source has none "
+                             "(ground positions only, as eth_ucy): use features.set=ground")
         self._time, self._ids, self._boxes = float(time), ids, boxes
         if self.history is not None and boxes is not None:
             self.history.update(time, ids, boxes, period=seam_period(width, panoramic))

@@ -12,7 +12,7 @@ from omegaconf import DictConfig, OmegaConf
 from pairint.data.pair_table import PairTable
 from pairint.data.pairs import frame_pairs
 from pairint.data.readers import load_scenes
-from pairint.data.schema import Scene
+from pairint.data.schema import DataError, Scene
 from pairint.data.video import FrameReader
 from pairint.features.appearance import build_backbone, extract_person_features
 from pairint.features.cache import cache_key, cached_pair_table
@@ -33,8 +33,11 @@ def build_stage1_table(scenes: list[Scene], feat_cfg: DictConfig, motion_cfg: Di
         for frame in scene.frames:
             bar.update()
             boxes, ground, ground_velocity = person_inputs(frame)
-            featurizer.update(frame.time, frame.track_ids(), boxes, ground, ground_velocity, frame.width,
-                              frame.height, frame.panoramic)
+            try:
+                featurizer.update(frame.time, frame.track_ids(), boxes, ground, ground_velocity, frame.width,
+                                  frame.height, frame.panoramic)
+            except ValueError as exc:  # e.g. a box-based feature set on a ground-position-only source
+                raise DataError(f"scene {scene.name} frame {frame.index}: {exc}") from None
             if len(frame.persons) < 2 or not frame.labelled:
                 continue
             fp = frame_pairs(frame)
