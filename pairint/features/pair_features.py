@@ -14,6 +14,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from pairint.config import ConfigError, plain
+from pairint.data.schema import DataError
 from pairint.features.choices import resolved_auto
 from pairint.features.flow import FlowEstimator, FlowField, camera_motion
 from pairint.data.panorama import seam_period
@@ -199,7 +200,7 @@ class Stage1Featurizer:
         """One frame. ``width`` / ``height`` (the image size) are needed to estimate ground positions from
         boxes when ``ground`` is not given."""
         if boxes is None and self.spec.needs_boxes:
-            raise ValueError(f"stage 1 features.set={self.spec.name} reads person boxes, and this source has none "
+            raise DataError(f"stage 1 features.set={self.spec.name} reads person boxes, and this source has none "
                              "(ground positions only, as eth_ucy): use features.set=ground")
         self._time, self._ids, self._boxes = float(time), ids, boxes
         if self.history is not None and boxes is not None:

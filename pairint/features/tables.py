@@ -36,7 +36,7 @@ def build_stage1_table(scenes: list[Scene], feat_cfg: DictConfig, motion_cfg: Di
             try:
                 featurizer.update(frame.time, frame.track_ids(), boxes, ground, ground_velocity, frame.width,
                                   frame.height, frame.panoramic)
-            except ValueError as exc:  # e.g. a box-based feature set on a ground-position-only source
+            except DataError as exc:  # e.g. a box-based feature set on a ground-position-only source
                 raise DataError(f"scene {scene.name} frame {frame.index}: {exc}") from None
             if len(frame.persons) < 2 or not frame.labelled:
                 continue
