@@ -168,15 +168,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.8143
-    pair_recall: 0.7498
-    pair_f1: 0.7807
-    pair_ap: 0.8526
-    membership_accuracy: 0.8111
-    group_f1: 0.8485
-    calibration_error: 0.0114
+    pair_precision: 0.8603
+    pair_recall: 0.483
+    pair_f1: 0.6186
+    pair_ap: 0.8211
+    membership_accuracy: 0.8031
+    group_f1: 0.8016
+    calibration_error: 0.023
   split: demo:test
-  mlflow_run: 1913524ddd36476ca793260c94f04e4d
+  mlflow_run: fd1157cd4411419697a906820b766987
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -186,15 +186,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.8267
-    pair_recall: 0.7232
-    pair_f1: 0.7715
-    pair_ap: 0.8758
-    membership_accuracy: 0.9375
-    group_f1: 0.7731
-    calibration_error: 0.0521
+    pair_precision: 0.808
+    pair_recall: 0.7549
+    pair_f1: 0.7805
+    pair_ap: 0.869
+    membership_accuracy: 0.938
+    group_f1: 0.7851
+    calibration_error: 0.0429
   split: caviar:all
-  mlflow_run: 1913524ddd36476ca793260c94f04e4d
+  mlflow_run: fd1157cd4411419697a906820b766987
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -204,15 +204,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.5508
-    pair_recall: 0.8286
-    pair_f1: 0.6618
-    pair_ap: 0.6888
-    membership_accuracy: 0.6219
-    group_f1: 0.6488
-    calibration_error: 0.1267
+    pair_precision: 0.5334
+    pair_recall: 0.8188
+    pair_f1: 0.646
+    pair_ap: 0.6794
+    membership_accuracy: 0.6047
+    group_f1: 0.6002
+    calibration_error: 0.126
   split: demo:all
-  mlflow_run: c89dda3f4d4e40fc81a64e0886b309d8
+  mlflow_run: 02579de571754b5c82cb0109c7262058
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -230,7 +230,7 @@ models:
     group_f1: 0.8762
     calibration_error: 0.0133
   split: caviar:val
-  mlflow_run: c89dda3f4d4e40fc81a64e0886b309d8
+  mlflow_run: 02579de571754b5c82cb0109c7262058
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -240,15 +240,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.787
-    pair_recall: 0.7
-    pair_f1: 0.741
-    pair_ap: 0.8158
-    membership_accuracy: 0.8154
-    group_f1: 0.8613
-    calibration_error: 0.0121
+    pair_precision: 0.7975
+    pair_recall: 0.6063
+    pair_f1: 0.6889
+    pair_ap: 0.792
+    membership_accuracy: 0.7885
+    group_f1: 0.8082
+    calibration_error: 0.0192
   split: demo:all
-  mlflow_run: d6da53ee41e34a6abdfd2336ffa01cab
+  mlflow_run: 426c0728cfdb4f6e9d02b3f0d0da56a8
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -258,15 +258,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.8859
-    pair_recall: 0.7841
-    pair_f1: 0.8319
-    pair_ap: 0.9185
+    pair_precision: 0.9165
+    pair_recall: 0.7516
+    pair_f1: 0.8259
+    pair_ap: 0.9208
     membership_accuracy: 0.9537
-    group_f1: 0.8333
-    calibration_error: 0.02
+    group_f1: 0.8259
+    calibration_error: 0.0318
   split: caviar:all
-  mlflow_run: d6da53ee41e34a6abdfd2336ffa01cab
+  mlflow_run: 426c0728cfdb4f6e9d02b3f0d0da56a8
   command: pairint transfer stage1
   fps: null
   notes: ''
@@ -276,11 +276,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.5757
-    mpca: 0.5296
-    macro_f1: 0.5282
+    accuracy: 0.7294
+    mpca: 0.6023
+    macro_f1: 0.597
   split: demo:test
-  mlflow_run: 62f5c7e541d74c94bf9f41c24e55c0fe
+  mlflow_run: c9f64a9ab0b04d79a5c47333c051966f
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -290,11 +290,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.8273
-    mpca: 0.5357
-    macro_f1: 0.5487
+    accuracy: 0.6802
+    mpca: 0.4168
+    macro_f1: 0.4453
   split: caviar:all
-  mlflow_run: 62f5c7e541d74c94bf9f41c24e55c0fe
+  mlflow_run: c9f64a9ab0b04d79a5c47333c051966f
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -304,11 +304,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.5429
-    mpca: 0.4751
-    macro_f1: 0.4104
+    accuracy: 0.5093
+    mpca: 0.4693
+    macro_f1: 0.3976
   split: demo:all
-  mlflow_run: cb5e6ad7c347459fa5765693d0e669b4
+  mlflow_run: 7448e73ebe0449c1882219ea71f3ce5e
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -322,7 +322,7 @@ models:
     mpca: 0.9154
     macro_f1: 0.9062
   split: caviar:val
-  mlflow_run: cb5e6ad7c347459fa5765693d0e669b4
+  mlflow_run: 7448e73ebe0449c1882219ea71f3ce5e
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -332,11 +332,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.633
-    mpca: 0.6116
-    macro_f1: 0.6034
+    accuracy: 0.6304
+    mpca: 0.6238
+    macro_f1: 0.6196
   split: demo:all
-  mlflow_run: acb1c564fe7747e1acd6fcb65d28fbf7
+  mlflow_run: 8bd52320051647b2b3d2f71621dcfa11
   command: pairint transfer stage2
   fps: null
   notes: ''
@@ -346,11 +346,11 @@ models:
   params: 76163
   flops: 149248
   metrics:
-    accuracy: 0.744
-    mpca: 0.4672
-    macro_f1: 0.4938
+    accuracy: 0.8656
+    mpca: 0.569
+    macro_f1: 0.5766
   split: caviar:all
-  mlflow_run: acb1c564fe7747e1acd6fcb65d28fbf7
+  mlflow_run: 8bd52320051647b2b3d2f71621dcfa11
   command: pairint transfer stage2
   fps: null
   notes: ''

@@ -16,7 +16,7 @@ from omegaconf import OmegaConf
 from pairint.data import synthetic
 from pairint.data.synthetic.bodies import _overlap
 from pairint.data.synthetic.render import _background, _pixel_grid, _scene_assets
-from pairint.data.schema import INTERACTION_TYPES, DataError
+from pairint.data.schema import INTERACTION_TYPES, NO_TYPE, DataError
 
 REPO = Path(__file__).resolve().parents[1]
 LABELS = synthetic.LABELS_DIR
@@ -141,7 +141,9 @@ def test_json_has_the_exact_jrdb_structure(tiny_root):
                     partner = next(p for p in entries if p["label_id"] == it["pair"])
                     assert it["box_pair"] == partner["box"]
                     keys = list(it["inter_labels"])
-                    assert keys[0] in {f"{t} together" for t in INTERACTION_TYPES}  # the type key comes first
+                    # the type key comes first; a forming or breaking-up group's label stands alone
+                    assert keys[0] in {f"{t} together" for t in INTERACTION_TYPES} or keys == [keys[0]] and (
+                        keys[0] in synthetic.EVENT_LABELS.values())
                     assert all(v == 1 for v in it["inter_labels"].values())
     assert n_people > 0
 
@@ -192,6 +194,13 @@ def test_a_missing_generator_key_is_named():
     del g["camera_profiles"]["robot_mid"]["hfov_deg"]
     with pytest.raises(DataError, match="robot_mid: missing keys \\['hfov_deg'\\]"):
         synthetic.simulate_scene(g, 0)
+    g = OmegaConf.to_container(tiny(group_types={"standing": 1.0}, join_split_prob=1.0).generator)
+    assert any(a.role in ("joining", "splitting") for a in synthetic.simulate_scene(g, 0).agents)
+    del g["join_split_s"]  # optional (configs before generator v8 have neither), but needed with join_split_prob
+    with pytest.raises(DataError, match="join_split_s: needed when join_split_prob > 0"):
+        synthetic.simulate_scene(g, 0)
+    del g["join_split_prob"]  # such a config: no group forms or breaks up
+    assert not any(a.role in ("joining", "splitting") for a in synthetic.simulate_scene(g, 0).agents)
 
 
 def test_an_unknown_preset_is_named():
@@ -208,11 +217,14 @@ def test_labelled_pairs_are_exactly_the_visible_same_group_pairs(default_sims):
         doc = synthetic.scene_labels(sim)
         for k, ((key, pairs), figs) in enumerate(zip(listed_pairs(doc).items(), sim.figures)):
             visible = sorted(f.track_id for f in figs)
-            expected = {(a, b) for a, b in itertools.combinations(visible, 2) if group[a] >= 0 and group[a] == group[b]}
+            expected = {(a, b) for a, b in itertools.combinations(visible, 2)
+                        if group[a] >= 0 and group[a] == group[b] and sim.group_type_at(group[a], k) is not None}
             assert set(pairs) == expected, f"{sim.name} {key}"
             for (a, b), keys in pairs.items():
-                # the group's action in this frame: a walking group that pauses stands together meanwhile
-                assert f"{sim.group_type_at(group[a], k)} together" in keys
+                # the group's action in this frame: a walking group that pauses stands together meanwhile, a
+                # forming or breaking-up group carries its event's label
+                kind = sim.group_type_at(group[a], k)
+                assert (synthetic.EVENT_LABELS.get(kind) or f"{kind} together") in keys
                 assert sim.pair_type(a, b, k) == sim.group_type_at(group[a], k)
                 assert sim.pair_type(a, b) == sim.group_types[group[a]]
 
@@ -313,7 +325,7 @@ def _background_flow(root: Path, name: str, sim) -> float:
 def test_ego_motion_moves_the_whole_background(tmp_path, kind):
     over = dict(ego_motion=True, camera_profiles=one_camera(ego_motion_prob=1.0, ego_kinds=[kind], fps_choices=[10]),
                 n_scenes=1, pan_deg_s=[8, 8], forward_mps=[1.0, 1.0], wobble_deg=[1.5, 1.5], wobble_hz=[1.0, 1.0],
-                width=240, height=180)
+                width=240, height=180, groups_per_scene=[1, 1], singles_per_scene=[1, 1])  # (the background shows)
     cfg = tiny(**over)
     synthetic.generate_demo_scenes(cfg.generator, tmp_path)
     sim = synthetic.simulate_scene(cfg.generator, 0)
@@ -426,8 +438,11 @@ def test_the_jrdb_reader_loads_the_written_scenes(tmp_path):
             boxes = {int(e["label_id"].split(":")[1]): tuple(e["box"]) for e in labelled}
             for p in frame.persons:
                 assert p.box == pytest.approx(boxes[p.track_id])
-            expected = {(a, b): INTERACTION_TYPES.index(sim.pair_type(a, b, k))
-                        for a, b in itertools.combinations(sorted(boxes), 2) if group[a] >= 0 and group[a] == group[b]}
+            kinds = {(a, b): sim.pair_type(a, b, k) for a, b in itertools.combinations(sorted(boxes), 2)
+                     if group[a] >= 0 and group[a] == group[b]}
+            # a forming or breaking-up group's pairs are positives without a type; before (after) it, none
+            expected = {pair: INTERACTION_TYPES.index(t) if t in INTERACTION_TYPES else NO_TYPE
+                        for pair, t in kinds.items() if t is not None}
             assert frame.interactions == expected
 
 

@@ -411,12 +411,13 @@ PANORAMA = dict(pano=dict(weight=1.0, panoramic=True, height_m=[1.0, 1.2], tilt_
 def test_odometry_from_the_generator_puts_a_driving_robots_view_back_on_the_ground(tmp_path, panoramic):
     # end to end through the demo's odometry files and the JRDB reader: a robot camera (pinhole or 360-degree)
     # driving forward and panning; standing people keep almost no ground speed with odometry and read about
-    # the robot's speed without, walkers keep theirs
+    # the robot's speed without, walkers keep theirs (a brisk pan: a scene may draw panning without driving)
     cam = PANORAMA if panoramic else dict(CAMERA, fixed=dict(CAMERA["fixed"], ego_motion_prob=1.0,
                                                                ego_kinds=["forward", "pan"]))
     cfg = load_config("stage2", [f"data.root={tmp_path / 'demo'}", "data.generator.n_scenes=2",
                                  "data.generator.frames_per_scene=40", "data.generator.render=false",
-                                 "data.generator.forward_mps=[0.8,1.0]", "data.generator.singles_per_scene=[2,2]",
+                                 "data.generator.forward_mps=[0.8,1.0]", "data.generator.pan_deg_s=[6,8]",
+                                 "data.generator.singles_per_scene=[2,2]",
                                  "data.splits.train=[demo_000,demo_001]", "data.splits.val=[demo_001]",
                                  "data.splits.test=[demo_001]"])
     cfg.data.generator.camera_profiles = OmegaConf.create(cam)
@@ -441,7 +442,9 @@ def test_odometry_from_the_generator_puts_a_driving_robots_view_back_on_the_grou
                 if p is not None and k >= 10:
                     rows.append(dict(scene=scene.name, track=tid, role=p["role"], action=p["action"],
                                      truth=p["ground_speed_mps"], raw=speeds[False][i], speed=speeds[True][i]))
-    standers = _per_person(rows, lambda r: r["action"] == "standing" and r["truth"] < 0.1)
+    # people who stand throughout (not a walker who has just stopped: its 1 s estimate still remembers walking)
+    moved = {(r["scene"], r["track"]) for r in rows if r["action"] != "standing" or r["truth"] >= 0.1}
+    standers = _per_person(rows, lambda r: (r["scene"], r["track"]) not in moved)
     # lone walkers heading toward or away from the camera walk steadily (group walkers may stop and go)
     walkers = _per_person(rows, lambda r: r["role"] == "radial" and r["action"] == "walking")
     assert len(standers) >= 2 and len(walkers) >= 1

@@ -14,7 +14,9 @@ import pytest
 
 from pairint.data import synthetic
 from pairint.data.readers import load_scenes
-from pairint.data.synthetic.config import MOVING_MPS, TRUTH_DIR, _params
+from pairint.data.schema import INTERACTION_TYPES, NO_TYPE, pair_key
+from pairint.data.synthetic.config import EVENT_LABELS, MOVING_MPS, SECOND_KEY, TRUTH_DIR, _params
+from pairint.data.synthetic.motion import WALK_RAMP_S
 
 from tests.test_demo import data_cfg as gen_cfg  # the data=demo group with generator overrides
 
@@ -171,6 +173,70 @@ def test_a_stop_and_go_group_stands_together_while_it_pauses():
                         for it in e["H-interaction"]:
                             assert list(it["inter_labels"])[0] == f"{acts[k]} together"
     assert seen == {"walking", "standing"}
+
+
+@pytest.mark.parametrize("fps, frames", [(10, 60), (30, 48)])  # 6 s scenes, and the demo's shortest (1.6 s)
+def test_a_forming_group_is_together_only_as_its_members_walk_up_and_a_breaking_one_only_as_they_walk_off(
+        tmp_path, fps, frames):
+    # CAVIAR labels people walking up to meet (joining) and walking apart (split up) as groups: the demo has both
+    cfg = gen_cfg(tmp_path / "demo", n_scenes=6, frames_per_scene=frames, render=False, group_types={"standing": 1.0},
+                  camera_profiles=profile(fps_choices=[fps]), join_split_prob=1.0, join_split_s=[1.5, 2.0],
+                  width=160, height=120)
+    synthetic.ensure_demo_scenes(cfg)
+    read = {s.name: s for s in load_scenes(cfg, "all")}
+    seen = set()
+    for i in range(6):
+        sim = synthetic.simulate_scene(cfg.generator, i)
+        frames = list(synthetic.scene_labels(sim)["labels"].values())
+        for gid, acts in sim.group_actions.items():
+            members = {a.track_id: a for a in sim.agents if a.group == gid}
+            movers = [a for a in members.values() if a.role != "standing"]
+            event = movers[0].role
+            seen.add(event)
+            assert {a.role for a in movers} == {event} and len(movers) >= len(members) - 1
+            for k, entries in enumerate(frames):
+                keys = {n for e in entries if int(e["label_id"][11:]) in members
+                        for it in e["H-interaction"] for n in it["inter_labels"]}
+                if acts[k] is None:  # not yet (or no longer) together: no pair listed
+                    assert not keys
+                elif keys:
+                    assert keys <= ({EVENT_LABELS[event]} if acts[k] == event else {"standing together", SECOND_KEY})
+                types = {t for pair, t in read[sim.name].frames[k].interactions.items() if set(pair) <= set(members)}
+                standing = {INTERACTION_TYPES.index("standing")}
+                assert types <= ({NO_TYPE} if acts[k] == event else standing if acts[k] else set())
+                talking = {n for e in entries if int(e["label_id"][11:]) in members for n in e["action_label"]}
+                assert "talking" not in talking or acts[k] == "standing"  # a conversation needs the group together
+            during = [k for k, a in enumerate(acts) if a == event]
+            span = sim.times[during[-1]] - sim.times[during[0]]
+            assert span <= 2.0 and (span >= 1.5 - 0.1 or 0 in during or len(acts) - 1 in during)
+            # every mover is seen walking and standing; the event ends where the last arrival stops (starts where
+            # the first departure sets off), within the slowing-down ramp and a frame
+            for m in movers:
+                assert {m.action_at(k) for k in range(len(acts))} == {"walking", "standing"}
+            edge = during[-1] + 1 if event == "joining" else during[0]
+            still = range(edge, len(acts)) if event == "joining" else range(edge)
+            assert all(m.action_at(k) == "standing" for m in movers for k in still)
+            near = [k for k in range(len(acts)) if abs(sim.times[k] - sim.times[edge]) <= WALK_RAMP_S + 1.0 / fps]
+            assert any(m.action_at(k) == "walking" for m in movers for k in near)
+            # the gap to the group's centre shrinks as they walk up (grows as they walk off), and a walker faces
+            # the way it walks
+            centre = np.mean([a.ground_xz[-1 if event == "joining" else 0] for a in members.values()], 0)
+            for m in movers:
+                walking = [k for k in range(len(acts)) if m.action_at(k) == "walking"]
+                gap = np.linalg.norm(m.ground_xz - centre, axis=1)
+                assert (gap[walking[0]] > gap[-1] + 0.05) if event == "joining" else (gap[walking[-1]] > gap[0] + 0.05)
+                velocity = np.gradient(m.ground_xz, sim.times, axis=0)
+                fast = np.linalg.norm(velocity, axis=1) > 0.5
+                facing = np.stack([np.sin(m.heading), np.cos(m.heading)], 1)
+                cosine = (facing * velocity)[fast].sum(1) / np.linalg.norm(velocity[fast], axis=1)
+                assert fast.any() and cosine.min() > math.cos(math.radians(15))
+            # before it forms (after it breaks up) its pairs are negatives, not missing
+            for k, a in enumerate(acts):
+                if a is None:
+                    frame = read[sim.name].frames[k]
+                    ids = sorted(p.track_id for p in frame.persons if p.track_id in members)
+                    assert all(pair_key(x, y) not in frame.interactions for x in ids for y in ids if x < y)
+    assert seen == {"joining", "splitting"}
 
 
 @pytest.mark.parametrize("group_speed", [[0.45, 0.55], None])

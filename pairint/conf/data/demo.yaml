@@ -125,6 +125,11 @@ generator:
   conversation_prob: 0.5             # standing groups whose pairs also carry "conversation" (second key)
   stop_go_group_prob: 0.25           # walking groups that pause once (standing together while paused)
   pause_s: [1.0, 3.0]                # a stop-and-go pause (at most half the scene)
+  # standing groups that form (members walk up from outside the circle, one may wait) or break up (they walk off)
+  # in the scene; the pairs count as together (labels "joining" / "split up", no type, as CAVIAR's situations)
+  # for join_split_s seconds before the last arrival or after the first departure, and not beyond
+  join_split_prob: 0.4
+  join_split_s: [1.5, 4.0]
   turn_prob: 0.5                     # standing loners who turn once (group members: half as often, less far)
   singles_per_scene: [3, 7]          # lone people, many close to groups (hard negatives)
   single_kinds: {passer: 0.25, parallel: 0.12, loner: 0.2, bench_stranger: 0.1, radial: 0.13, slow: 0.1, stop_go: 0.1}

@@ -17,15 +17,15 @@ Frame stems count ticks of ``generator.base_fps``; a scene shown at a lower rate
 
 from pairint.data.synthetic.bodies import Agent, Figure, Shape
 from pairint.data.synthetic.camera import Camera
-from pairint.data.synthetic.config import (GENERATOR_VERSION, IMAGES_DIR, LABELS_DIR, MARKER, OCCLUSION_NAMES,
-                                           SECOND_KEY, TOGETHER, config_hash, scene_name)
+from pairint.data.synthetic.config import (EVENT_LABELS, GENERATOR_VERSION, IMAGES_DIR, LABELS_DIR, MARKER,
+                                           OCCLUSION_NAMES, SECOND_KEY, TOGETHER, config_hash, scene_name)
 from pairint.data.synthetic.labels import scene_labels
 from pairint.data.synthetic.motion import Bench, SimScene, simulate_scene
 from pairint.data.synthetic.render import render_frame
 from pairint.data.synthetic.writer import demo_command, ensure_demo_scenes, generate_demo_scenes
 
 __all__ = [
-    "GENERATOR_VERSION", "IMAGES_DIR", "LABELS_DIR", "MARKER", "OCCLUSION_NAMES", "SECOND_KEY", "TOGETHER", "Agent",
-    "Bench", "Camera", "Figure", "SimScene", "Shape", "config_hash", "demo_command", "ensure_demo_scenes",
-    "generate_demo_scenes", "render_frame", "scene_labels", "scene_name", "simulate_scene",
+    "EVENT_LABELS", "GENERATOR_VERSION", "IMAGES_DIR", "LABELS_DIR", "MARKER", "OCCLUSION_NAMES", "SECOND_KEY",
+    "TOGETHER", "Agent", "Bench", "Camera", "Figure", "SimScene", "Shape", "config_hash", "demo_command",
+    "ensure_demo_scenes", "generate_demo_scenes", "render_frame", "scene_labels", "scene_name", "simulate_scene",
 ]

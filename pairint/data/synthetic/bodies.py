@@ -52,7 +52,8 @@ LIMBS = (
 class Agent:
     track_id: int
     group: int  # -1 for a single
-    role: str  # walking / standing / sitting member, or passer / parallel / loner / bench_stranger
+    role: str  # walking / standing / sitting member (joining / splitting: walking up or off), or passer / parallel /
+    # loner / bench_stranger
     action: str  # walking / standing / sitting
     stature: float
     colours: dict

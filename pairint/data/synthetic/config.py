@@ -15,13 +15,16 @@ from pairint.config import ConfigError, Range, build_section, setting
 from pairint.data.schema import INTERACTION_TYPES, DataError
 
 # Bump when the output of the same config changes, so ensure_demo_scenes regenerates old folders.
-GENERATOR_VERSION = "7"  # 3: annotation noise on the labelled boxes (box_noise); 4: noisy boxes kept inside the image;
+GENERATOR_VERSION = "8"  # 3: annotation noise on the labelled boxes (box_noise); 4: noisy boxes kept inside the image;
 # 5: a ceiling-camera profile (fixed_overhead), 36 scenes by default; 6: walking groups from a stroll
-# (group_walking_speed_mps); 7: the camera's odometry per frame (odometry/<scene>.json; same scenes and images)
+# (group_walking_speed_mps); 7: the camera's odometry per frame (odometry/<scene>.json; same scenes and images);
+# 8: standing groups that form or break up in the scene (join_split_prob)
 MARKER = ".complete"
 LABELS_DIR = Path("labels/labels_2d_activity_social_stitched")
 IMAGES_DIR = Path("images/image_stitched")
 TOGETHER = {t: f"{t} together" for t in INTERACTION_TYPES}
+# a forming / breaking-up group's label: a positive the JRDB reader gives no type (CAVIAR's situation names)
+EVENT_LABELS = {"joining": "joining", "splitting": "split up"}
 SECOND_KEY = "conversation"
 OCCLUSION_NAMES = ("Fully_visible", "Mostly_visible", "Severely_occluded", "Fully_occluded")
 
@@ -109,6 +112,10 @@ class GeneratorConfig:
     box_noise: BoxNoise | None = None  # absent in configs written before generator v3: no noise
     # walking groups draw their speed here; None (configs written before generator v6): walking_speed_mps
     group_walking_speed_mps: Pair | None = None
+    # standing groups that form or break up in the scene, and for how long around it they count as together;
+    # None (configs written before generator v8): none do
+    join_split_prob: float | None = setting(default=None, check=Range(0, 1))
+    join_split_s: Pair | None = setting(default=None, check=Range(0, open_lo=True), ordered=True)
 
 
 def _checked(cls, section, where: str):
@@ -169,6 +176,9 @@ def _params(gen_cfg) -> dict:
     bad = set(p["single_kinds"]) - set(SINGLE_KINDS)
     if bad:
         raise DataError(f"data.generator.single_kinds: unknown kinds {sorted(bad)}; known {list(SINGLE_KINDS)}")
+    if p.get("join_split_prob") and p.get("join_split_s") is None:
+        raise DataError("data.generator.join_split_s: needed when join_split_prob > 0 (seconds a forming or "
+                        "breaking-up group counts as together), e.g. [1.5, 4.0]")
     bad = set(p["pair_listing"]) - {"both", "lower", "higher"}
     if bad:
         raise DataError(f"data.generator.pair_listing: unknown modes {sorted(bad)}")

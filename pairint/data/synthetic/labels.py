@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pairint.data.synthetic.config import SECOND_KEY, TOGETHER
+from pairint.data.synthetic.config import EVENT_LABELS, SECOND_KEY, TOGETHER
 
 if TYPE_CHECKING:
     from pairint.data.synthetic.motion import SimScene
@@ -71,19 +71,22 @@ def scene_labels(sim: SimScene) -> dict:
             fig, ag = by_id[tid], agents[tid]
             x, y, w, h = boxes[tid]
             action = {ag.action_at(k): 1}
-            if ag.group in sim.conversation:
-                action["talking"] = 1
+            if ag.group in sim.conversation and sim.group_type_at(ag.group, k) in TOGETHER:
+                action["talking"] = 1  # not while its group forms, breaks up or is apart
             inter = []
             for other in sorted(by_id):
                 if other == tid or ag.group < 0 or agents[other].group != ag.group:
                     continue  # only pairs inside one group interact
                 kind = sim.group_type_at(ag.group, k)
                 mode = sim.listing[(min(tid, other), max(tid, other))]
-                if (mode == "lower" and tid > other) or (mode == "higher" and tid < other):
-                    continue
-                keys = {TOGETHER[kind]: 1}
-                if ag.group in sim.conversation:
-                    keys[SECOND_KEY] = 1  # second key after the type, as JRDB lists them
+                if kind is None or (mode == "lower" and tid > other) or (mode == "higher" and tid < other):
+                    continue  # not (yet, or any more) together, or listed on the partner's entry only
+                if kind in EVENT_LABELS:  # forming or breaking up: together, without a type
+                    keys = {EVENT_LABELS[kind]: 1}
+                else:
+                    keys = {TOGETHER[kind]: 1}
+                    if ag.group in sim.conversation:
+                        keys[SECOND_KEY] = 1  # second key after the type, as JRDB lists them
                 inter.append({"pair": f"pedestrian:{other}", "box_pair": boxes[other], "inter_labels": keys})
             entries.append({
                 "label_id": f"pedestrian:{tid}",

@@ -1,11 +1,13 @@
 """Simulation: groups of 2-6 (walking, possibly stop-and-go / standing / sitting), singles (passers crossing
 close to or through groups, parallel walkers, walkers toward or away from the camera, slow and stop-and-go
-walkers, standing loners who sway, gesture and turn, strangers on a group's bench), their trajectories on the
-ground plane, and the scene that holds them.
+walkers, standing loners who sway, gesture and turn, strangers on a group's bench), standing groups that form or
+break up during the scene, their trajectories on the ground plane, and the scene that holds them.
 
 Labels follow what a person does in each frame: a stop-and-go walker (or a walking group) that pauses is
 ``standing`` (the group's pairs ``standing together``) in the frames where it moves slower than
-:data:`~pairint.data.synthetic.config.MOVING_MPS`, and ``walking`` again once it moves on."""
+:data:`~pairint.data.synthetic.config.MOVING_MPS`, and ``walking`` again once it moves on. A group that forms
+is together (``joining``, no type) for a few seconds before its last member arrives and not before; one that
+breaks up is together (``splitting``) for a few seconds after its first member leaves and not after."""
 
 from __future__ import annotations
 
@@ -18,6 +20,8 @@ from pairint.data.synthetic.bodies import (SEAT_Y, Agent, Figure, _body, _colour
                                            _sitting_pose, _standing_pose, _walking_pose)
 from pairint.data.synthetic.camera import Camera, _camera, visible_ground
 from pairint.data.synthetic.config import MOVING_MPS, _choice, _int_range, _params, _uniform, scene_name
+
+WALK_RAMP_S = 0.5  # how long a member who walks up to (off from) its group takes to stop (to get going)
 
 
 @dataclass
@@ -42,10 +46,12 @@ class SimScene:
     listing: dict[tuple[int, int], str]  # pair -> both / lower / higher
     figures: list[list[Figure]] = field(default_factory=list)  # per frame, visible persons only
     params: dict = field(default_factory=dict)
-    group_actions: dict[int, list[str]] = field(default_factory=dict)  # per frame, where it changes over time
+    group_actions: dict[int, list[str | None]] = field(default_factory=dict)  # per frame, where it changes
 
-    def group_type_at(self, gid: int, k: int) -> str:
-        """A group's interaction type in frame k (a walking group that pauses stands together meanwhile)."""
+    def group_type_at(self, gid: int, k: int) -> str | None:
+        """A group's interaction type in frame k (a walking group that pauses stands together meanwhile), an
+        event without a type (``joining`` / ``splitting``) while a standing group forms or breaks up, or None
+        where its members are not (yet, or any more) together."""
         per_frame = self.group_actions.get(gid)
         return per_frame[k] if per_frame else self.group_types[gid]
 
@@ -57,8 +63,8 @@ class SimScene:
         return {a.track_id: a.group for a in self.agents}
 
     def pair_type(self, a: int, b: int, k: int | None = None) -> str | None:
-        """The interaction type of a pair (both in one group) in frame k (None: the group's own kind), None for a
-        non-interacting pair."""
+        """The interaction type of a pair (both in one group) in frame k (None: the group's own kind; see
+        :meth:`group_type_at`), None for a non-interacting pair."""
         g = self.group_of()
         if g[a] >= 0 and g[a] == g[b]:
             return self.group_types[g[a]] if k is None else self.group_type_at(g[a], k)
@@ -107,6 +113,36 @@ def _turns(rng, times, prob: float, max_deg: float) -> np.ndarray:
         angle = math.radians(rng.uniform(0.3, 1.0) * max_deg) * rng.choice([-1.0, 1.0])
         out += angle * _smooth_step((times - t0) / rng.uniform(0.6, 1.5))
     return out
+
+
+def _event_actions(times, event: str, t_event: float, labelled_s: float) -> list[str | None]:
+    """(T,) a forming or breaking-up standing group's label per frame: ``joining`` for ``labelled_s`` before its
+    last member arrives at ``t_event`` (None before: not yet together), then ``standing``; or ``standing`` until
+    its first member leaves at ``t_event``, then ``splitting`` for ``labelled_s`` (None after: apart). Both are
+    positives without a type, as CAVIAR's joining and split up situations are."""
+    if event == "joining":
+        return [None if t < t_event - labelled_s else ("joining" if t < t_event else "standing") for t in times]
+    return ["standing" if t < t_event else ("splitting" if t < t_event + labelled_s else None) for t in times]
+
+
+def _walk_up_or_off(times, event: str, spot: np.ndarray, out_angle: float, stand_heading: np.ndarray,
+                    speed: float, t_move: float, ramp: float = WALK_RAMP_S):
+    """A member who walks straight up to its ``spot`` (T, 2) from the direction ``out_angle``, stopping at
+    ``t_move`` (joining: slowing down over the ``ramp`` before), or stands there and walks off along it from
+    ``t_move`` (splitting: up to speed over the ``ramp`` after), at ``speed`` m/s. Returns the (T, 2) position,
+    (T,) heading (the way it walks; it turns to ``stand_heading`` once nearly still), gait (fraction of
+    ``speed``) and metres walked."""
+    if event == "joining":
+        gait = 1.0 - _smooth_step((times - (t_move - ramp)) / ramp)
+    else:
+        gait = _smooth_step((times - t_move) / ramp)
+    walked = _distance(times, speed, gait)
+    out = np.array([math.sin(out_angle), math.cos(out_angle)])
+    away = (walked[-1] - walked) if event == "joining" else walked  # metres from the spot
+    walk_heading = out_angle + math.pi if event == "joining" else out_angle
+    turn = (walk_heading - stand_heading + math.pi) % (2 * math.pi) - math.pi
+    facing_walk = np.clip(gait / 0.25, 0.0, 1.0)  # people face where they walk until they have all but stopped
+    return spot + away[:, None] * out, stand_heading + facing_walk * turn, gait, walked
 
 
 def _ground(xz: np.ndarray) -> np.ndarray:
@@ -167,7 +203,7 @@ def simulate_scene(gen_cfg, index: int) -> SimScene:
     groups: list[_Group] = []
     benches: list[dict] = []
 
-    group_actions: dict[int, list[str]] = {}
+    group_actions: dict[int, list[str | None]] = {}
 
     def add_agent(role, action, group, pos, heading, pose_fn, stature=None, actions=None):
         st = _uniform(rng, p["person_height_m"]) if stature is None else stature
@@ -220,16 +256,40 @@ def simulate_scene(gen_cfg, index: int) -> SimScene:
             r = max(0.4, spacing * (0.55 + 0.18 * (n - 2)) + rng.uniform(0, 0.15))
             g.radius = r
             a0 = rng.uniform(0, 2 * math.pi)
+            event = None  # a group that forms (members walk up) or breaks up (members walk off) in the scene
+            if p.get("join_split_prob") and rng.random() < p["join_split_prob"]:
+                event = "joining" if rng.random() < 0.5 else "splitting"
+                t_event = rng.uniform(0.3, 0.7) * times[-1]  # about when the members arrive, or leave
+                anchor = int(rng.integers(n)) if rng.random() < 0.5 else -1  # one member may wait (or stay)
+                labelled_s = _uniform(rng, p["join_split_s"])
+                moves = []  # each mover's arrival (departure) time
             for i in range(n):
                 ang = a0 + 2 * math.pi * i / n + rng.uniform(-0.3, 0.3)
                 off = r * np.array([math.sin(ang), math.cos(ang)])
-                pos = c + off + _sway(rng, times, 0.02)
+                spot = c + off + _sway(rng, times, 0.02)
                 face = math.atan2(-off[0], -off[1]) + rng.uniform(-0.25, 0.25)
                 head = (face + math.radians(4) * np.sin(2 * math.pi * times / rng.uniform(2, 5) + rng.uniform(0, 6))
                         + _turns(rng, times, 0.5 * p["turn_prob"], 35.0))  # turning to another member
+                if event is not None and i != anchor:
+                    speed = _uniform(rng, p["walking_speed_mps"])
+                    out = ang + rng.uniform(-1.0, 1.0)  # walks up from (or off toward) outside the circle
+                    t_move = t_event + (-1.0 if event == "joining" else 1.0) * rng.uniform(0.0, 0.8)
+                    # in the scene, a ramp from its ends: every mover is seen walking and standing
+                    t_move = float(np.clip(t_move, WALK_RAMP_S, max(times[-1] - WALK_RAMP_S, WALK_RAMP_S)))
+                    moves.append(t_move)
+                    pos, head, gait, walked = _walk_up_or_off(times, event, spot, out, head, speed, t_move)
+                    ph = rng.uniform(0, 2 * math.pi)
+                    pose = lambda st, ph=ph, v=speed, walked=walked, gait=gait: _walking_pose(  # noqa: E731
+                        rng, times, v, st, ph, walked, gait)
+                    g.members.append(add_agent(event, "standing", gid, pos, head, pose,
+                                               actions=moving_actions(speed, gait)))
+                    continue
                 gest = rng.random() < 0.6
-                g.members.append(add_agent("standing", "standing", gid, pos, head,
+                g.members.append(add_agent("standing", "standing", gid, spot, head,
                                            lambda st, gest=gest: _standing_pose(rng, times, gest)))
+            if event is not None:  # together from labelled_s before the last arrival, or after the first departure
+                group_actions[gid] = _event_actions(times, event, max(moves) if event == "joining" else min(moves),
+                                                    labelled_s)
         else:  # sitting on a bench
             seat = rng.uniform(0.55, 0.7)
             to_cam = math.atan2(c_xz[0] - c[0], c_xz[1] - c[1])

@@ -19,8 +19,8 @@ import cv2
 import numpy as np
 
 from pairint.data.schema import INTERACTION_TYPES, DataError
-from pairint.data.synthetic.config import (GENERATOR_VERSION, IMAGES_DIR, LABELS_DIR, MARKER, ODOMETRY_DIR,
-                                           SCENE_INFO_DIR, TOGETHER, TRUTH_DIR, _params, config_hash)
+from pairint.data.synthetic.config import (EVENT_LABELS, GENERATOR_VERSION, IMAGES_DIR, LABELS_DIR, MARKER,
+                                           ODOMETRY_DIR, SCENE_INFO_DIR, TOGETHER, TRUTH_DIR, _params, config_hash)
 from pairint.data.synthetic.labels import scene_labels
 from pairint.data.synthetic.motion import simulate_scene
 from pairint.data.synthetic.render import _pixel_grid, _scene_assets, render_frame, scene_background
@@ -149,7 +149,7 @@ def generate_demo_scenes(gen_cfg, root: Path, progress: bool = False, label: str
 def _summary(root: Path, names: list[str]) -> dict:
     """Counts over the written label files (frames, boxes, listed pairs per type)."""
     frames = boxes = 0
-    pairs: dict[str, set] = {TOGETHER[t]: set() for t in INTERACTION_TYPES}
+    pairs: dict[str, set] = {key: set() for key in (*(TOGETHER[t] for t in INTERACTION_TYPES), *EVENT_LABELS.values())}
     for name in names:
         doc = json.loads((root / LABELS_DIR / f"{name}.json").read_text())
         for stem, entries in doc["labels"].items():
@@ -163,7 +163,7 @@ def _summary(root: Path, names: list[str]) -> dict:
                         if key in pairs:
                             pairs[key].add((name, stem, min(a, b), max(a, b)))
     return {"scenes": len(names), "frames": frames, "boxes": boxes,
-            "pairs": {k.split()[0]: len(v) for k, v in pairs.items()}}
+            "pairs": {k.removesuffix(" together"): len(v) for k, v in pairs.items()}}
 
 
 def _is_replaceable(root: Path) -> bool:
@@ -248,4 +248,5 @@ def demo_command(data_cfg, force: bool) -> str:
     how = "up to date, reused" if reused else f"generated in {info.get('seconds', float('nan')):.1f} s"
     return (f"demo data at {root}: {info.get('scenes', 0)} scenes, {info.get('frames', 0)} frames, "
             f"{info.get('boxes', 0)} boxes, labelled pairs walking {pairs.get('walking', 0)} / standing "
-            f"{pairs.get('standing', 0)} / sitting {pairs.get('sitting', 0)} ({how}; config {info.get('config_hash')})")
+            f"{pairs.get('standing', 0)} / sitting {pairs.get('sitting', 0)}, forming / breaking up "
+            f"{pairs.get('joining', 0)} / {pairs.get('split up', 0)} ({how}; config {info.get('config_hash')})")
