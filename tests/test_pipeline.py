@@ -620,7 +620,8 @@ def test_a_frames_folder_with_gaps_places_each_image_at_its_number(tmp_path, cap
     cv2.imwrite(str(tmp_path / "cover.jpg"), np.zeros((12, 16, 3), np.uint8))  # no number: left out, said
     with caplog.at_level(logging.WARNING, logger="pairint.inference.sources"):
         frames, info = input_frames(tmp_path)
-    assert [pos for pos, _ in frames] == [0, 5, 10] and "without a frame number left out (first: cover.jpg)" in caplog.text
+    assert [pos for pos, _ in frames] == [0, 5, 10]
+    assert "without a frame number left out (first: cover.jpg)" in caplog.text
 
 
 def test_a_frames_folder_whose_names_end_in_one_number_is_taken_in_name_order(tmp_path, caplog):

@@ -88,9 +88,10 @@ class GroupIds:
     (Hungarian matching on the number of shared members, ties broken by IoU); a matched group keeps its id,
     an unmatched one gets a new id. A group that vanishes is remembered for ``memory_s`` seconds so a
     short drop-out does not change its id (seconds, not frames: the same at any frame rate). When a group
-    splits, the part sharing most members keeps the id; when two merge, the merged group keeps the id of the one it shares most members with (the older one
-    on a tie). A group keeps an old id only while it shares at least ``min_shared`` of the larger of the two
-    member sets: when most members change it is another group and gets a new id."""
+    splits, the part sharing most members keeps the id; when two merge, the merged group keeps the id of the
+    one it shares most members with (the older one on a tie). A group keeps an old id only while it shares
+    at least ``min_shared`` of the larger of the two member sets: when most members change it is another
+    group and gets a new id."""
 
     def __init__(self, memory_s: float, prefix: str = "g", min_shared: float = 0.5) -> None:
         if not memory_s >= 0:

@@ -47,8 +47,9 @@ def input_frames(path: Path, start: int = 0) -> tuple[Iterator[tuple[int, np.nda
     cap = cv2.VideoCapture(str(path))
     if not cap.isOpened():
         raise DataError(f"input={path}: OpenCV cannot open this video")
-    info = {"n_frames": int(cap.get(cv2.CAP_PROP_FRAME_COUNT)), "positions": None, "fps": cap.get(cv2.CAP_PROP_FPS) or None,
-            "width": int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), "height": int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))}
+    info = {"n_frames": int(cap.get(cv2.CAP_PROP_FRAME_COUNT)), "positions": None,
+            "fps": cap.get(cv2.CAP_PROP_FPS) or None, "width": int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)),
+            "height": int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))}
 
     def video():
         try:

@@ -184,11 +184,10 @@ def numbered_images(folder: Path) -> list[Path]:
 
 def frame_positions(files: list[Path], where: str) -> tuple[list[Path], list[int]]:
     """The images of a frames folder (``files`` in frame order, :func:`numbered_images`) and each one's position:
-    its number counted from the first
-    image's, so a folder with missing frames (every fifth extracted, dropped frames) keeps boxes, odometry and
-    times (position / fps) on the right images. Images without a number are left out (warned) where others
-    have one; a folder whose numbers repeat (a constant number in every name, or none at all) is taken in name
-    order, warned."""
+    its number counted from the first image's, so a folder with missing frames (every fifth extracted, dropped
+    frames) keeps boxes, odometry and times (position / fps) on the right images. Images without a number are
+    left out (warned) where others have one; a folder whose numbers repeat (a constant number in every name,
+    or none at all) is taken in name order, warned."""
     numbers = [n for n, _ in map(number_in_stem, files)]
     numbered = [(f, n) for f, n in zip(files, numbers) if n >= 0]
     if numbered and len(numbered) < len(files):
