@@ -2,6 +2,7 @@
 generator's truth sidecar (truth/<scene>.json: ground speed in m/s, role, action per person and frame)."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -12,10 +13,11 @@ from pairint.data.readers import load_scenes
 from pairint.data.synthetic import ensure_demo_scenes
 from pairint.data.video import FrameReader
 from pairint.features.flow import FlowEstimator
+from pairint.features.ground_plane import prior_focal_px
 from pairint.features.pair_features import Stage2Featurizer
 from pairint.features.person_motion import (CAMERA_STILL_FEATURE, GROUND_VALID_FEATURE, LIMB_FEATURE_NAMES,
-                                            PERSON_MOTION_FEATURE_NAMES, PersonMotionTracker, limb_motion,
-                                            symmetric_pair_terms)
+                                            LONG_SPEED_FEATURE_NAMES, PERSON_MOTION_FEATURE_NAMES, PersonMotionTracker,
+                                            limb_motion, symmetric_pair_terms)
 
 # one static camera with the ground plane's focal-length prior (60 degrees): depth, hence speed toward the
 # camera, is known only up to that prior (see ground_plane.py), which is not what these tests are about
@@ -138,7 +140,8 @@ def test_boxes_that_break_the_ground_plane_law_give_no_ground_speed(aspect):
     # reports 0 m/s (and the plane unreliable). Upright boxes (h / w 2.5) keep their looming; wide ones (a
     # camera looking straight down, h / w 0.6) lose it too, their height is not the person's
     rng = np.random.default_rng(3)
-    checked, unchecked = PersonMotionTracker({"refit_s": 0.0, "ground_check": True}), PersonMotionTracker({"refit_s": 0.0})
+    checked = PersonMotionTracker({"refit_s": 0.0, "ground_check": True, "long_window_s": 2.0})
+    unchecked = PersonMotionTracker({"refit_s": 0.0, "long_window_s": 2.0})
     for k in range(30):
         t = k / 10.0
         h = rng.uniform(20, 120, 6) * (1.0 + 0.3 * t * (np.arange(6) == 0))  # person 1 grows: it loomed
@@ -150,6 +153,7 @@ def test_boxes_that_break_the_ground_plane_law_give_no_ground_speed(aspect):
     ids = np.arange(1, 7)
     cues, raw = checked.track_cues(ids), unchecked.track_cues(ids)
     assert np.all(cues[:, 0] == 0.0) and raw[:, 0].max() > 0.3 and raw[0, 1] > 0.1
+    assert not checked.long_speed(ids).any() and unchecked.long_speed(ids).max() > 0.3  # the 2 s speed too
     if aspect > 1:
         np.testing.assert_allclose(cues[:, 1:], raw[:, 1:])
     else:
@@ -203,6 +207,56 @@ def test_the_camera_check_flags_a_moving_camera_and_leaves_the_speeds_alone():
         PersonMotionTracker({"camera_check": True}).set_camera_motion(0.1)
 
 
+def _wandering_boxes(seed: int, fps: float = 30.0, seconds: float = 4.0, width: int = 640, height: int = 480,
+                     camera_h: float = 0.5):
+    """A lawnmower's level camera (0.5 m, the ground plane's focal prior): three people standing 4-10 m away
+    and one walking straight at the camera at 1.2 m/s from 12 m, each box's edges wandering as a detector's
+    do (AR(1), 4 % of the box, 1 s time constant: the demo generator's box_noise drift)."""
+    rng = np.random.default_rng(seed)
+    f, cx, cy = prior_focal_px(width), width / 2.0, height / 2.0
+    people = [(-1.0, 4.0, 0.0), (0.8, 7.0, 0.0), (1.6, 10.0, 0.0), (-0.5, 12.0, -1.2)]  # x, z (m), dz/dt (m/s)
+    keep = math.exp(-1.0 / fps)
+    drift = rng.normal(0.0, 0.04, (len(people), 4))
+    frames = []
+    for k in range(int(seconds * fps)):
+        t = k / fps
+        drift = keep * drift + rng.normal(0.0, 0.04 * math.sqrt(1 - keep**2), drift.shape)
+        boxes = []
+        for (x, z0, vz), (dl, dt, dr, db) in zip(people, drift):
+            z = z0 + vz * t
+            h = f * 1.7 / z
+            w, u, foot = h / 3.0, cx + f * x / z, cy + f * camera_h / z
+            left, right, top, bottom = u - w / 2 + dl * w, u + w / 2 + dr * w, foot - h + dt * h, foot + db * h
+            boxes.append([left, top, right - left, bottom - top])
+        frames.append((t, np.arange(len(people)), np.asarray(boxes)))
+    return frames, width, height
+
+
+def test_long_window_speed_averages_out_wandering_boxes():
+    # Far from a low camera, a box that wanders by a few percent over a second moves the depth estimate like a
+    # slow walk; the 2 s speed reads standing people slower than the 1 s one and still measures the walker
+    short, long, walker = [], [], []
+    for seed in range(5):
+        frames, w, h = _wandering_boxes(seed)
+        tracker = PersonMotionTracker({"long_window_s": 2.0, "ground_check": True})
+        for t, ids, boxes in frames:
+            tracker.update(t, ids, boxes, w, h)
+            if t >= 2.0:  # both windows full
+                s, lg = tracker.track_cues(ids)[:, 0], tracker.long_speed(ids)[:, 0]
+                short.extend(s[:3]); long.extend(lg[:3]); walker.append(lg[3])
+    assert np.mean(long) < 0.8 * np.mean(short), (np.mean(long), np.mean(short))
+    assert abs(np.median(walker) - 1.2) < 0.25, np.median(walker)
+    # off (0, as in older checkpoints): zeros, and the 1 s cues do not change with the longer history kept
+    off = PersonMotionTracker({"ground_check": True})
+    on = PersonMotionTracker({"long_window_s": 2.0, "ground_check": True})
+    for t, ids, boxes in frames:
+        off.update(t, ids, boxes, w, h)
+        on.update(t, ids, boxes, w, h)
+    assert not off.long_speed(ids).any()
+    np.testing.assert_allclose(on.track_cues(ids), off.track_cues(ids))
+    np.testing.assert_allclose(on.limb_cues(ids), off.limb_cues(ids))
+
+
 def test_pair_terms_are_symmetric():
     v = np.array([[0.1, 2.0], [1.5, -1.0], [0.7, 0.3]])
     ia, ib = np.array([0, 1, 0]), np.array([1, 2, 2])
@@ -217,7 +271,18 @@ def test_featurizer_columns_and_old_configs():
     off = Stage2Featurizer(OmegaConf.merge(feats, {"person_motion": {"enabled": False}}), None).names
     old = OmegaConf.create({k: v for k, v in OmegaConf.to_container(feats).items() if k != "person_motion"})
     assert Stage2Featurizer(old, None).names == off  # a checkpoint trained before the cues keeps its columns
-    assert len(names) == len(off) + len(PERSON_MOTION_FEATURE_NAMES) + 1 and names[-1] == GROUND_VALID_FEATURE
+    assert len(names) == len(off) + len(PERSON_MOTION_FEATURE_NAMES) + len(LONG_SPEED_FEATURE_NAMES) + 1
+    assert names[-1] == GROUND_VALID_FEATURE
+    # the long-window speed (on by default) follows the track cues; a section without it (an older checkpoint)
+    # or long_window_s 0 keeps the columns it was trained with
+    at = names.index(PERSON_MOTION_FEATURE_NAMES[-1]) + 1
+    assert names[at:at + len(LONG_SPEED_FEATURE_NAMES)] == list(LONG_SPEED_FEATURE_NAMES)
+    short = [n for n in names if n not in LONG_SPEED_FEATURE_NAMES]
+    assert Stage2Featurizer(OmegaConf.merge(feats, {"person_motion": {"long_window_s": 0}}), None).names == short
+    no_key = {k: v for k, v in OmegaConf.to_container(feats.person_motion).items() if k != "long_window_s"}
+    older = OmegaConf.merge(OmegaConf.create({k: v for k, v in OmegaConf.to_container(feats).items()
+                                              if k != "person_motion"}), {"person_motion": no_key})
+    assert Stage2Featurizer(older, None).names == short
     # the camera check (opt-in) adds its column last; without it (and in older checkpoints) the columns stay
     camera = OmegaConf.merge(feats, {"person_motion": {"camera_check": True}})
     assert Stage2Featurizer(camera, None).names == [*names, CAMERA_STILL_FEATURE]

@@ -12,6 +12,7 @@ features:
   motion: track
   person_motion:
     enabled: true   # as the shipped model (make pretrained), the same columns for every source
+    long_window_s: 0   # as the shipped model: its 1 s cues only (the 2 s speed was measured with frames)
 out: runs/transfer-stage2
 sources: [demo, caviar, mix]
 targets: [demo, caviar]

@@ -17,15 +17,19 @@ inside its box is small, so box-centre velocity and mean flow read "standing". T
   second. Legs swing, torsos do not: walking shows in the lower half whatever the heading.
 * ``limb_periodicity``: the largest normalised autocorrelation of the lower-half limb motion over the last
   ``window_s`` seconds at lags between ``period_s`` (a step takes about half a second), 0 when too short.
+* ``ground_speed_long_mps`` (``long_window_s`` > 0): the ground speed over a longer window. Box noise that
+  wanders over about a second moves a far person's depth estimate like a slow walk over 1 s, and averages out
+  over 2 s; the 1 s speed stays for stop-and-go.
 
 Each cue becomes three symmetric pair columns (min, max, |difference| of the two persons' values):
-PERSON_MOTION_FEATURE_NAMES (track cues) and LIMB_FEATURE_NAMES (flow cues). Cues of a track with too little
-history are 0. With ``ground_check`` one more column, ``ground_plane_valid``, says whether the scene's boxes
-follow the ground-plane law at all (a camera looking straight down gives boxes that do not), ground speed is
-0 where they do not, and looming 0 where people are not seen upright (boxes wider than tall): a model then
-never reads noise as speed. With ``camera_check`` a further column, ``camera_still``, says whether the camera
-stands still (the background's motion in the flow, :func:`~pairint.features.flow.camera_motion`): ground
-speeds measured from a driving robot are relative to it, so standing people seem to walk at its speed.
+PERSON_MOTION_FEATURE_NAMES (track cues), LONG_SPEED_FEATURE_NAMES and LIMB_FEATURE_NAMES (flow cues).
+Cues of a track with too little history are 0. With ``ground_check`` one more column, ``ground_plane_valid``,
+says whether the scene's boxes follow the ground-plane law at all (a camera looking straight down gives boxes
+that do not), ground speed is 0 where they do not, and looming 0 where people are not seen upright (boxes
+wider than tall): a model then never reads noise as speed. With ``camera_check`` a further column,
+``camera_still``, says whether the camera stands still (the background's motion in the flow,
+:func:`~pairint.features.flow.camera_motion`): ground speeds measured from a driving robot are relative to it,
+so standing people seem to walk at its speed.
 Everything is per second; nothing depends on the frame rate, image size or person scale.
 """
 
@@ -52,6 +56,9 @@ def pair_cue_names(cues) -> tuple[str, ...]:
 
 
 PERSON_MOTION_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(PERSON_TRACK_CUES)
+# ground speed over the longer window (long_window_s): box noise that wanders over about a second reads as
+# walking at a low camera's depths over 1 s, and averages out over 2 s; the 1 s speed stays for stop-and-go
+LONG_SPEED_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(("ground_speed_long_mps",))
 LIMB_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(PERSON_LIMB_CUES)
 GROUND_VALID_FEATURE = "ground_plane_valid"  # 1: the scene's boxes follow the ground-plane law (ground_check)
 CAMERA_STILL_FEATURE = "camera_still"  # 1: the camera is not seen to move (camera_check)
@@ -64,6 +71,9 @@ class PersonMotionConfig:
 
     enabled: bool = True
     window_s: float = setting(1.0, check=Range(0, open_lo=True))
+    # > 0: one more cue, ground speed over this longer window (LONG_SPEED_FEATURE_NAMES); 0: off, as in
+    # checkpoints written before it existed
+    long_window_s: float = setting(0.0, check=Range(0))
     body_height_m: float = setting(1.7, check=Range(0, open_lo=True))
     hfov_deg: float = setting(60.0, check=Range(0, 180, open_lo=True, open_hi=True))
     min_samples: int = setting(3, check=Range(2, integer=True))
@@ -200,15 +210,16 @@ class PersonMotionTracker:
     """Streaming per-track history for the person cues: call :meth:`update` once per frame, then
     :meth:`track_cues` / :meth:`limb_cues` for the persons of that frame (in the order of its ids).
 
-    Keeps each track's last ``window_s`` seconds of (time, foot centre u, foot row, box height, lower /
-    upper limb motion, the camera's ego pose x, y, yaw or NaN) and a per-scene :class:`GroundPlaneEstimator`
-    (boxes fed every ``refit_s`` seconds of scene time, so the robust fit runs about once a second, not every
-    frame). Ground speeds are taken
-    from the window's samples mapped with the current fit, so a fit that moves does not look like motion.
+    Keeps each track's last ``window_s`` seconds (``long_window_s`` where longer) of (time, foot centre u,
+    foot row, box height, lower / upper limb motion, the camera's ego pose x, y, yaw or NaN) and a per-scene
+    :class:`GroundPlaneEstimator` (boxes fed every ``refit_s`` seconds of scene time, so the robust fit runs
+    about once a second, not every frame). Ground speeds are taken from the window's samples mapped with the
+    current fit, so a fit that moves does not look like motion.
     """
 
     def __init__(self, cfg) -> None:
         self.cfg = PersonMotionConfig.from_config(cfg)
+        self._keep_s = max(self.cfg.window_s, self.cfg.long_window_s)  # how long track samples are kept
         self.reset()
 
     def reset(self) -> None:
@@ -220,6 +231,8 @@ class PersonMotionTracker:
         self._size: tuple[float, float, bool] | None = None
         self._now: float | None = None
         self._ids: list[int] = []
+        self._stacked = None  # (now, ids) -> _stacked_tracks' arrays for this frame
+        self._ground_cache = None  # their ground positions, once asked for
         self._camera: deque = deque()  # (time, camera motion in image heights / s) over the last window_s
 
     def previous_heights(self, ids, before: float) -> np.ndarray:
@@ -260,6 +273,7 @@ class PersonMotionTracker:
             self._last_fit = None
         self._now = time
         self._ids = ids
+        self._stacked = None
         if len(b):
             self._pending.append(b)
         if self._last_fit is None or time - self._last_fit >= self.cfg.refit_s:
@@ -272,7 +286,7 @@ class PersonMotionTracker:
             if tr and tr[-1][0] == time:
                 tr.pop()
             tr.append((time, x + w / 2.0, y + h, h, lo, up, *pose))
-            while tr and tr[0][0] < time - self.cfg.window_s - 1e-9:
+            while tr and tr[0][0] < time - self._keep_s - 1e-9:
                 tr.popleft()
         for tid in [t for t, tr in self._tracks.items() if tr[-1][0] < time - self.cfg.forget_s]:
             del self._tracks[tid]
@@ -298,41 +312,107 @@ class PersonMotionTracker:
     def set_limb(self, ids, limb: np.ndarray) -> None:
         """Store this frame's (N, 2) limb motion of ``ids`` (computed after :meth:`update`, once the frame's
         flow exists); frames without it stay NaN and are left out of the window means."""
+        self._stacked = None  # the limb values of this frame's samples change
         lm = np.asarray(limb, dtype=np.float64).reshape(-1, 2)
         for tid, (lo, up) in zip(np.asarray(ids).reshape(-1).tolist(), lm.tolist()):
             tr = self._tracks.get(int(tid))
             if tr and tr[-1][0] == self._now:
                 tr[-1] = (*tr[-1][:4], lo, up, *tr[-1][6:])
 
-    def _stacked_windows(self, ids):
-        """The windows of ``ids`` stacked: (S, 9) samples, (S,) person index of each, (N,) sample counts (0:
-        too little history)."""
-        c = self.cfg
-        ids = np.asarray(ids).reshape(-1).tolist()
+    def _stacked_tracks(self, ids):
+        """Every kept sample of the tracks ``ids`` stacked: (S, 9) samples, (S,) person index of each (in
+        order, each person's samples in time order), (N,) sample counts. Stacked once per frame and ids: the
+        track cues, the long-window speed and the limb cues of a frame all read it."""
+        ids = [int(t) for t in np.asarray(ids).reshape(-1).tolist()]
+        key = (self._now, tuple(ids))
+        if self._stacked is not None and self._stacked[0] == key:
+            return self._stacked[1]
         samples: list = []
         counts = np.zeros(len(ids), dtype=np.int64)
         for k, tid in enumerate(ids):
-            tr = self._tracks.get(int(tid))
-            if not tr or len(tr) < c.min_samples or tr[-1][0] - tr[0][0] < c.min_span_s:
-                continue
-            samples.extend(tr)
-            counts[k] = len(tr)
+            tr = self._tracks.get(tid)
+            if tr:
+                samples.extend(tr)
+                counts[k] = len(tr)
         w = np.asarray(samples, dtype=np.float64).reshape(-1, 9)
-        return w, np.repeat(np.arange(len(ids)), counts), counts
+        stacked = (w, np.repeat(np.arange(len(ids)), counts), counts)
+        self._stacked = (key, stacked)
+        self._ground_cache = None
+        return stacked
+
+    def _stacked_ground(self, ids) -> np.ndarray:
+        """(S, 2) ground positions (the camera's ground frame, current fit) of :meth:`_stacked_tracks`' samples,
+        mapped once per frame and shared by the 1 s and the long window."""
+        w = self._stacked_tracks(ids)[0]
+        if self._ground_cache is None:
+            # boxes rebuilt from (u, foot row, height): ground_positions uses only those
+            boxes = np.stack([w[:, 1], w[:, 2] - w[:, 3], np.zeros(len(w)), w[:, 3]], axis=1)
+            self._ground_cache = self.ground.ground_positions(boxes)
+        return self._ground_cache
+
+    def _stacked_windows(self, ids, window_s: float | None = None):
+        """The last ``window_s`` seconds (default: the config's window_s; each window ends at its track's last
+        sample, as update() trims) of the tracks ``ids`` stacked: (S, 9) samples, (S,) person index of each,
+        (N,) sample counts (0: too little history, min_samples / min_span_s), and the (S_all,) mask that picked
+        them out of :meth:`_stacked_tracks`."""
+        c = self.cfg
+        span = c.window_s if window_s is None else window_s
+        w, pid, counts = self._stacked_tracks(ids)
+        n = len(counts)
+        if len(w) == 0:
+            return w, pid, np.zeros(n, dtype=np.int64), np.zeros(0, dtype=bool)
+        have = counts > 0
+        last = np.zeros(n)
+        last[have] = w[np.cumsum(counts)[have] - 1, 0]
+        keep = w[:, 0] >= last[pid] - span - 1e-9
+        kept = np.bincount(pid[keep], minlength=n)
+        first = np.full(n, np.inf)
+        np.minimum.at(first, pid[keep], w[keep, 0])
+        ok = (kept >= c.min_samples) & (last - first >= c.min_span_s)
+        sel = keep & ok[pid]
+        return w[sel], pid[sel], np.where(ok, kept, 0), sel
 
     def track_cues(self, ids) -> np.ndarray:
         """(N, 3) ground speed (m/s), signed and absolute looming (1/s), PERSON_TRACK_CUES order: least-squares
         slopes over each window, batched over persons."""
         c = self.cfg
-        w, pid, counts = self._stacked_windows(ids)
+        w, pid, counts, sel = self._stacked_windows(ids)
         n = len(counts)
         out = np.zeros((n, len(PERSON_TRACK_CUES)))
         if len(w) == 0:
             return out
-        # boxes rebuilt from (u, foot row, height): ground_positions uses only those
-        g = self.ground.ground_positions(np.stack([w[:, 1], w[:, 2] - w[:, 3], np.zeros(len(w)), w[:, 3]], axis=1))
+        speed, loom = self._slopes(w, pid, counts, self._stacked_ground(ids)[sel])
+        out[:, 0] = speed
+        out[:, 1] = loom
+        out[:, 2] = np.abs(loom)
+        if c.ground_check and not self.ground.upright:
+            out[:, 1:] = 0.0  # seen from above, box height is not the person's: its change is not looming
+        lo, hi = c.clamp
+        return np.clip(np.nan_to_num(out, nan=0.0, posinf=hi, neginf=lo), lo, hi)
+
+    def long_speed(self, ids) -> np.ndarray:
+        """(N, 1) ground speed (m/s) over the last ``long_window_s`` seconds (LONG_SPEED_FEATURE_NAMES' cue);
+        zeros while it is off (0)."""
+        c = self.cfg
+        n = len(np.asarray(ids).reshape(-1))
+        if not c.long_window_s > 0:
+            return np.zeros((n, 1))
+        w, pid, counts, sel = self._stacked_windows(ids, c.long_window_s)
+        if len(w) == 0:
+            return np.zeros((n, 1))
+        lo, hi = c.clamp
+        speed = self._slopes(w, pid, counts, self._stacked_ground(ids)[sel])[0]
+        return np.clip(np.nan_to_num(speed, nan=0.0), lo, hi)[:, None]
+
+    def _slopes(self, w: np.ndarray, pid: np.ndarray, counts: np.ndarray,
+                g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per person of stacked windows (samples ``w``, their ground positions ``g`` in the camera's frame):
+        ground speed (m/s, capped; 0 where the ground check fails) and looming (1/s), least-squares slopes
+        batched over persons."""
+        c = self.cfg
+        n = len(counts)
         cnt = np.maximum(counts, 1)
-        if self.cfg.odometry:
+        if c.odometry:
             g = self._over_the_ground(g, w[:, 6:9], pid, n)
 
         def centred(v):
@@ -344,15 +424,10 @@ class PersonMotionTracker:
         have = (counts > 0) & (denom > 0)
         with np.errstate(divide="ignore", invalid="ignore"):
             vx, vz, loom = (np.where(have, s / np.where(have, denom, 1.0), 0.0) for s in slope)
-        out[:, 0] = np.where(have, np.minimum(np.hypot(vx, vz), c.max_speed_mps), 0.0)
-        out[:, 1] = loom
-        out[:, 2] = np.abs(loom)
+        speed = np.where(have, np.minimum(np.hypot(vx, vz), c.max_speed_mps), 0.0)
         if c.ground_check and not self.ground.reliable:
-            out[:, 0] = 0.0  # metres of a law the boxes do not follow (see ground_plane_valid)
-        if c.ground_check and not self.ground.upright:
-            out[:, 1:] = 0.0  # seen from above, box height is not the person's: its change is not looming
-        lo, hi = c.clamp
-        return np.clip(np.nan_to_num(out, nan=0.0, posinf=hi, neginf=lo), lo, hi)
+            speed = np.zeros(n)  # metres of a law the boxes do not follow (see ground_plane_valid)
+        return speed, loom
 
     def _over_the_ground(self, g: np.ndarray, pose: np.ndarray, pid: np.ndarray, n: int) -> np.ndarray:
         """Ground positions (S, 2) in the camera's ground frame moved into the odometry frame with each sample's
@@ -375,7 +450,7 @@ class PersonMotionTracker:
     def limb_cues(self, ids) -> np.ndarray:
         """(N, 3) lower / upper limb motion (h/s, mean over the window) and the lower half's periodicity."""
         c = self.cfg
-        w, pid, counts = self._stacked_windows(ids)
+        w, pid, counts, _ = self._stacked_windows(ids)
         n = len(counts)
         out = np.zeros((n, len(PERSON_LIMB_CUES)))
         if len(w) == 0:

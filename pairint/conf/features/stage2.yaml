@@ -44,6 +44,10 @@ person_motion:              # per-person cues that see walking in every directio
                             # as symmetric pair terms (min, max, |diff|); with any motion (flow or track)
   enabled: auto             # auto: on where the data has frames, off from boxes alone (CAVIAR, README); true | false
   window_s: 1.0             # least-squares slopes (ground speed, looming) and limb means over this window
+  long_window_s: 2.0        # > 0: ground speed also over this longer window (box noise that wanders over ~1 s reads
+                            # as a slow walk at a low camera's depths); 0: off. The demo's 6-fold cv, seeds 42 / 59,
+                            # 0 -> 2: macro F1 78.5 / 77.6 -> 78.9 / 79.5, toward / away walking F1 0.621 / 0.627 ->
+                            # 0.642 / 0.657 (README, "The demo scenes"). The shipped box-track model keeps 0
   body_height_m: 1.7        # assumed body height for the ground plane (metres come out in its units)
   hfov_deg: 60.0            # focal-length prior of the ground plane (depth, hence speed toward the camera, scales with it)
   min_samples: 3            # fewer samples in the window (or a shorter span) -> the person's cues are 0
