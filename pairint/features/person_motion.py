@@ -361,13 +361,16 @@ class PersonMotionTracker:
         n = len(counts)
         if len(w) == 0:
             return w, pid, np.zeros(n, dtype=np.int64), np.zeros(0, dtype=bool)
+        ends = np.cumsum(counts)
         have = counts > 0
         last = np.zeros(n)
-        last[have] = w[np.cumsum(counts)[have] - 1, 0]
+        last[have] = w[ends[have] - 1, 0]
         keep = w[:, 0] >= last[pid] - span - 1e-9
         kept = np.bincount(pid[keep], minlength=n)
+        # a track's samples are in time order, so the kept ones are its last `kept`: the first starts there
         first = np.full(n, np.inf)
-        np.minimum.at(first, pid[keep], w[keep, 0])
+        some = kept > 0
+        first[some] = w[ends[some] - kept[some], 0]
         ok = (kept >= c.min_samples) & (last - first >= c.min_span_s)
         sel = keep & ok[pid]
         return w[sel], pid[sel], np.where(ok, kept, 0), sel
