@@ -16,7 +16,9 @@ from pairint.features.flow import FlowEstimator
 from pairint.features.ground_plane import prior_focal_px
 from pairint.features.pair_features import Stage2Featurizer
 from pairint.features.person_motion import (CAMERA_STILL_FEATURE, GROUND_VALID_FEATURE, LIMB_FEATURE_NAMES,
-                                            LONG_SPEED_FEATURE_NAMES, PERSON_MOTION_FEATURE_NAMES, PersonMotionTracker,
+                                            LONG_SPEED_FEATURE_NAMES, LONG_SPEED_SE_FEATURE_NAMES,
+                                            LONG_SPEED_SNR_FEATURE_NAMES, PERSON_MOTION_FEATURE_NAMES,
+                                            SPEED_SE_FEATURE_NAMES, SPEED_SNR_FEATURE_NAMES, PersonMotionTracker,
                                             limb_motion, symmetric_pair_terms)
 
 # one static camera with the ground plane's focal-length prior (60 degrees): depth, hence speed toward the
@@ -154,6 +156,7 @@ def test_boxes_that_break_the_ground_plane_law_give_no_ground_speed(aspect):
     cues, raw = checked.track_cues(ids), unchecked.track_cues(ids)
     assert np.all(cues[:, 0] == 0.0) and raw[:, 0].max() > 0.3 and raw[0, 1] > 0.1
     assert not checked.long_speed(ids).any() and unchecked.long_speed(ids).max() > 0.3  # the 2 s speed too
+    assert not checked.speed_errors(ids).any() and unchecked.speed_errors(ids).min() > 0.1  # and their errors
     if aspect > 1:
         np.testing.assert_allclose(cues[:, 1:], raw[:, 1:])
     else:
@@ -208,21 +211,23 @@ def test_the_camera_check_flags_a_moving_camera_and_leaves_the_speeds_alone():
 
 
 def _wandering_boxes(seed: int, fps: float = 30.0, seconds: float = 4.0, width: int = 640, height: int = 480,
-                     camera_h: float = 0.5):
+                     camera_h: float = 0.5, drift_frac: float = 0.04, white_frac: float = 0.0):
     """A lawnmower's level camera (0.5 m, the ground plane's focal prior): three people standing 4-10 m away
     and one walking straight at the camera at 1.2 m/s from 12 m, each box's edges wandering as a detector's
-    do (AR(1), 4 % of the box, 1 s time constant: the demo generator's box_noise drift)."""
+    do (AR(1), ``drift_frac`` of the box, 1 s time constant: the demo generator's box_noise drift) and
+    jittering by ``white_frac`` each frame."""
     rng = np.random.default_rng(seed)
     f, cx, cy = prior_focal_px(width), width / 2.0, height / 2.0
     people = [(-1.0, 4.0, 0.0), (0.8, 7.0, 0.0), (1.6, 10.0, 0.0), (-0.5, 12.0, -1.2)]  # x, z (m), dz/dt (m/s)
     keep = math.exp(-1.0 / fps)
-    drift = rng.normal(0.0, 0.04, (len(people), 4))
+    drift = rng.normal(0.0, drift_frac, (len(people), 4))
     frames = []
     for k in range(int(seconds * fps)):
         t = k / fps
-        drift = keep * drift + rng.normal(0.0, 0.04 * math.sqrt(1 - keep**2), drift.shape)
+        drift = keep * drift + rng.normal(0.0, drift_frac * math.sqrt(1 - keep**2), drift.shape)
+        noise = drift + rng.normal(0.0, white_frac, drift.shape)
         boxes = []
-        for (x, z0, vz), (dl, dt, dr, db) in zip(people, drift):
+        for (x, z0, vz), (dl, dt, dr, db) in zip(people, noise):
             z = z0 + vz * t
             h = f * 1.7 / z
             w, u, foot = h / 3.0, cx + f * x / z, cy + f * camera_h / z
@@ -257,6 +262,44 @@ def test_long_window_speed_averages_out_wandering_boxes():
     np.testing.assert_allclose(on.limb_cues(ids), off.limb_cues(ids))
 
 
+def test_speed_errors_measure_how_far_box_noise_moves_the_speed():
+    # Standing people under per-frame box jitter: across noise draws, the mean square of their measured ground
+    # speed is what the reported errors say (both axes' variances, the error being their mean per axis), and
+    # the error grows with the distance, where jitter moves the depth estimate most. Exact boxes: 0 for all.
+    speed2, se2, by_depth = [], [], []
+    for seed in range(40):
+        frames, w, h = _wandering_boxes(seed, seconds=2.0, drift_frac=0.0, white_frac=0.03)
+        tracker = PersonMotionTracker({"long_window_s": 2.0, "speed_error": "se"})
+        for t, ids, boxes in frames:
+            tracker.update(t, ids, boxes, w, h)
+        speed, se = tracker.track_cues(ids)[:3, 0], tracker.speed_errors(ids)[:3]
+        assert se.shape == (3, 2)
+        speed2.extend(speed**2)
+        se2.extend(se[:, 0] ** 2)
+        by_depth.append(se[:, 0])
+    ratio = math.sqrt(np.mean(speed2) / np.mean(se2))
+    assert 1.1 < ratio < 1.8, ratio  # sqrt(2) for a calibrated error
+    near, mid, far = np.median(by_depth, axis=0)  # standing 4, 7 and 10 m away
+    assert near < mid < far and far > 2 * near, (near, mid, far)
+    frames, w, h = _wandering_boxes(0, seconds=2.0, drift_frac=0.0)
+    exact = PersonMotionTracker({"speed_error": "se"})
+    for t, ids, boxes in frames:
+        exact.update(t, ids, boxes, w, h)
+    assert exact.speed_errors(ids).max() < 0.02 and exact.speed_errors(ids).shape == (4, 1)
+    assert exact.track_cues(ids)[3, 0] > 1.0  # the walker's speed, while its error is ~0
+    snr = exact.speed_snr(ids)[:, 0]
+    assert snr[3] > 10 and snr[3] <= 20.0  # capped: an exact track has no error
+    snr = []
+    for seed in range(10):
+        noisy = PersonMotionTracker({"speed_error": "snr"})
+        frames, w, h = _wandering_boxes(seed, seconds=2.0, drift_frac=0.0, white_frac=0.03)
+        for t, ids, boxes in frames:
+            noisy.update(t, ids, boxes, w, h)
+        snr.append(noisy.speed_snr(ids)[:, 0])
+    standing, walker = np.median(np.array(snr)[:, :3]), np.median(np.array(snr)[:, 3])
+    assert walker > 2.5 * standing and standing < 2.5, (walker, standing)  # the walker stands out of the jitter
+
+
 def test_pair_terms_are_symmetric():
     v = np.array([[0.1, 2.0], [1.5, -1.0], [0.7, 0.3]])
     ia, ib = np.array([0, 1, 0]), np.array([1, 2, 2])
@@ -271,18 +314,27 @@ def test_featurizer_columns_and_old_configs():
     off = Stage2Featurizer(OmegaConf.merge(feats, {"person_motion": {"enabled": False}}), None).names
     old = OmegaConf.create({k: v for k, v in OmegaConf.to_container(feats).items() if k != "person_motion"})
     assert Stage2Featurizer(old, None).names == off  # a checkpoint trained before the cues keeps its columns
-    assert len(names) == len(off) + len(PERSON_MOTION_FEATURE_NAMES) + len(LONG_SPEED_FEATURE_NAMES) + 1
+    assert len(names) == len(off) + len(PERSON_MOTION_FEATURE_NAMES) + len(LONG_SPEED_FEATURE_NAMES) + len(
+        SPEED_SNR_FEATURE_NAMES) + len(LONG_SPEED_SNR_FEATURE_NAMES) + 1
     assert names[-1] == GROUND_VALID_FEATURE
-    # the long-window speed (on by default) follows the track cues; a section without it (an older checkpoint)
-    # or long_window_s 0 keeps the columns it was trained with
+    # the long-window speed and the speeds' errors (on by default) follow the track cues; a section without
+    # their keys (an older checkpoint), long_window_s 0 or speed_error none keeps the columns it was trained with
     at = names.index(PERSON_MOTION_FEATURE_NAMES[-1]) + 1
-    assert names[at:at + len(LONG_SPEED_FEATURE_NAMES)] == list(LONG_SPEED_FEATURE_NAMES)
-    short = [n for n in names if n not in LONG_SPEED_FEATURE_NAMES]
+    assert names[at:at + 9] == [*LONG_SPEED_FEATURE_NAMES, *SPEED_SNR_FEATURE_NAMES, *LONG_SPEED_SNR_FEATURE_NAMES]
+    se = Stage2Featurizer(OmegaConf.merge(feats, {"person_motion": {"speed_error": "se"}}), None).names
+    assert se[at + 3:at + 9] == [*SPEED_SE_FEATURE_NAMES, *LONG_SPEED_SE_FEATURE_NAMES] and len(se) == len(names)
+
+    def without_key(key):
+        section = {k: v for k, v in OmegaConf.to_container(feats.person_motion).items() if k != key}
+        return OmegaConf.merge(OmegaConf.create({k: v for k, v in OmegaConf.to_container(feats).items()
+                                                 if k != "person_motion"}), {"person_motion": section})
+
+    short = [n for n in names if n not in (*LONG_SPEED_FEATURE_NAMES, *LONG_SPEED_SNR_FEATURE_NAMES)]
     assert Stage2Featurizer(OmegaConf.merge(feats, {"person_motion": {"long_window_s": 0}}), None).names == short
-    no_key = {k: v for k, v in OmegaConf.to_container(feats.person_motion).items() if k != "long_window_s"}
-    older = OmegaConf.merge(OmegaConf.create({k: v for k, v in OmegaConf.to_container(feats).items()
-                                              if k != "person_motion"}), {"person_motion": no_key})
-    assert Stage2Featurizer(older, None).names == short
+    assert Stage2Featurizer(without_key("long_window_s"), None).names == short
+    no_error = [n for n in names if n not in (*SPEED_SNR_FEATURE_NAMES, *LONG_SPEED_SNR_FEATURE_NAMES)]
+    assert Stage2Featurizer(OmegaConf.merge(feats, {"person_motion": {"speed_error": "none"}}), None).names == no_error
+    assert Stage2Featurizer(without_key("speed_error"), None).names == no_error
     # the camera check (opt-in) adds its column last; without it (and in older checkpoints) the columns stay
     camera = OmegaConf.merge(feats, {"person_motion": {"camera_check": True}})
     assert Stage2Featurizer(camera, None).names == [*names, CAMERA_STILL_FEATURE]

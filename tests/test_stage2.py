@@ -214,10 +214,12 @@ def test_ground_dropout_shows_training_samples_as_a_failed_ground_plane_check(dr
     import torch
 
     from pairint.features.person_motion import (GROUND_VALID_FEATURE, LONG_SPEED_FEATURE_NAMES,
-                                                PERSON_MOTION_FEATURE_NAMES)
+                                                LONG_SPEED_SNR_FEATURE_NAMES, PERSON_MOTION_FEATURE_NAMES,
+                                                SPEED_SNR_FEATURE_NAMES)
     from pairint.models.stage2_module import Stage2Module
 
-    names = ["track_mean_speed", *PERSON_MOTION_FEATURE_NAMES, *LONG_SPEED_FEATURE_NAMES, GROUND_VALID_FEATURE]
+    names = ["track_mean_speed", *PERSON_MOTION_FEATURE_NAMES, *LONG_SPEED_FEATURE_NAMES, *SPEED_SNR_FEATURE_NAMES,
+             *LONG_SPEED_SNR_FEATURE_NAMES, GROUND_VALID_FEATURE]
     module = Stage2Module(spatial_dim=len(names), feature_names=names, ground_dropout=dropout)
     seen = []
     module.net.register_forward_pre_hook(lambda _, args: seen.append(args[0].detach().clone()))

@@ -13,6 +13,7 @@ features:
   person_motion:
     enabled: true   # as the shipped model (make pretrained), the same columns for every source
     long_window_s: 0   # as the shipped model: its 1 s cues only (the 2 s speed was measured with frames)
+    speed_error: none  # as the shipped model (the speeds' errors were measured with frames)
 out: runs/transfer-stage2
 sources: [demo, caviar, mix]
 targets: [demo, caviar]

@@ -24,7 +24,9 @@ from pairint.features.ground_plane import DEFAULT_HFOV_DEG, GroundPlaneEstimator
 from pairint.features.motion import (FEATURE_NAMES, FEATURE_SETS, TRACK_FEATURE_NAMES, Stage2FeatureConfig, TrackHistory,
                                      pair_motion_features, pair_track_features)
 from pairint.features.person_motion import (CAMERA_STILL_FEATURE, GROUND_VALID_FEATURE, LIMB_FEATURE_NAMES,
-                                            LONG_SPEED_FEATURE_NAMES, PERSON_MOTION_FEATURE_NAMES,
+                                            LONG_SPEED_FEATURE_NAMES, LONG_SPEED_SE_FEATURE_NAMES,
+                                            LONG_SPEED_SNR_FEATURE_NAMES, PERSON_MOTION_FEATURE_NAMES,
+                                            SPEED_SE_FEATURE_NAMES, SPEED_SNR_FEATURE_NAMES,
                                             PersonMotionConfig, PersonMotionTracker, limb_motion,
                                             symmetric_pair_terms)
 from pairint.features.scale_free import (
@@ -273,7 +275,8 @@ def stage2_plan(features_cfg: DictConfig) -> tuple[bool, bool, bool]:
 # every column a Stage 2 vector can hold, whatever the feature set (features.exclude names some of them)
 STAGE2_COLUMN_NAMES: tuple[str, ...] = tuple(dict.fromkeys(
     (*STAGE2_BOX_FEATURE_NAMES, *FEATURE_NAMES, *TRACK_FEATURE_NAMES, *PERSON_MOTION_FEATURE_NAMES,
-     *LONG_SPEED_FEATURE_NAMES, GROUND_VALID_FEATURE, CAMERA_STILL_FEATURE, *LIMB_FEATURE_NAMES)))
+     *LONG_SPEED_FEATURE_NAMES, *SPEED_SE_FEATURE_NAMES, *LONG_SPEED_SE_FEATURE_NAMES, *SPEED_SNR_FEATURE_NAMES,
+     *LONG_SPEED_SNR_FEATURE_NAMES, GROUND_VALID_FEATURE, CAMERA_STILL_FEATURE, *LIMB_FEATURE_NAMES)))
 
 
 class Stage2Featurizer:
@@ -307,6 +310,11 @@ class Stage2Featurizer:
             self.names += list(PERSON_MOTION_FEATURE_NAMES)
             if self.person_cfg.long_window_s > 0:
                 self.names += list(LONG_SPEED_FEATURE_NAMES)
+            if self.person_cfg.speed_error != "none":
+                se = self.person_cfg.speed_error == "se"
+                self.names += list(SPEED_SE_FEATURE_NAMES if se else SPEED_SNR_FEATURE_NAMES)
+                if self.person_cfg.long_window_s > 0:
+                    self.names += list(LONG_SPEED_SE_FEATURE_NAMES if se else LONG_SPEED_SNR_FEATURE_NAMES)
             if self.person_cfg.ground_check:
                 self.names.append(GROUND_VALID_FEATURE)
                 if self.person_cfg.camera_check:
@@ -415,6 +423,9 @@ class Stage2Featurizer:
             cols.append(symmetric_pair_terms(self.person.track_cues(self._ids), ia, ib))
             if self.person_cfg.long_window_s > 0:
                 cols.append(symmetric_pair_terms(self.person.long_speed(self._ids), ia, ib))
+            if self.person_cfg.speed_error != "none":
+                errors = (self.person.speed_errors if self.person_cfg.speed_error == "se" else self.person.speed_snr)
+                cols.append(symmetric_pair_terms(errors(self._ids), ia, ib))
             if self._flags:
                 value = {GROUND_VALID_FEATURE: self.person.ground.reliable, CAMERA_STILL_FEATURE: self.person.camera_still}
                 cols.append(np.tile([float(value[n]) for n in self._flags], (len(ia), 1)))

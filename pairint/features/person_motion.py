@@ -20,9 +20,14 @@ inside its box is small, so box-centre velocity and mean flow read "standing". T
 * ``ground_speed_long_mps`` (``long_window_s`` > 0): the ground speed over a longer window. Box noise that
   wanders over about a second moves a far person's depth estimate like a slow walk over 1 s, and averages out
   over 2 s; the 1 s speed stays for stop-and-go.
+* ``ground_speed_se_mps`` and ``ground_speed_long_se_mps`` (``speed_error: se``): each ground speed's
+  standard error from its least-squares residuals; ``ground_speed_snr`` and ``ground_speed_long_snr``
+  (``snr``): the speed over it. Far from a low camera, box noise moves the depth estimate by metres and its
+  slope reads as a walk; the error says how far a model can trust the speed.
 
 Each cue becomes three symmetric pair columns (min, max, |difference| of the two persons' values):
-PERSON_MOTION_FEATURE_NAMES (track cues), LONG_SPEED_FEATURE_NAMES and LIMB_FEATURE_NAMES (flow cues).
+PERSON_MOTION_FEATURE_NAMES (track cues), LONG_SPEED_FEATURE_NAMES, the speed errors' (SPEED_SE_FEATURE_NAMES,
+LONG_SPEED_SE_FEATURE_NAMES or the SNR ones) and LIMB_FEATURE_NAMES (flow cues).
 Cues of a track with too little history are 0. With ``ground_check`` one more column, ``ground_plane_valid``,
 says whether the scene's boxes follow the ground-plane law at all (a camera looking straight down gives boxes
 that do not), ground speed is 0 where they do not, and looming 0 where people are not seen upright (boxes
@@ -41,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pairint.config import Range, build_section, plain, setting
+from pairint.config import OneOf, Range, build_section, plain, setting
 from pairint.features.choices import resolved_auto
 from pairint.features.flow import FlowField, box_rects
 from pairint.features.ground_plane import GroundPlaneEstimator
@@ -59,6 +64,14 @@ PERSON_MOTION_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(PERSON_TRACK_CUES)
 # ground speed over the longer window (long_window_s): box noise that wanders over about a second reads as
 # walking at a low camera's depths over 1 s, and averages out over 2 s; the 1 s speed stays for stop-and-go
 LONG_SPEED_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(("ground_speed_long_mps",))
+# the standard error of each ground speed (speed_se): far from a low camera a box's noise moves the depth estimate
+# by metres, and a slope of noise reads as a walk; its error tells a model how far the speed can be trusted
+SPEED_SE_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(("ground_speed_se_mps",))
+LONG_SPEED_SE_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(("ground_speed_long_se_mps",))
+# ... or each speed over its error (speed_error snr): a unit-free significance a network reads without dividing
+SPEED_SNR_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(("ground_speed_snr",))
+LONG_SPEED_SNR_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(("ground_speed_long_snr",))
+SNR_FLOOR_MPS, SNR_CAP = 1e-3, 20.0  # an exact box track has no error: its ratio is capped, not infinite
 LIMB_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(PERSON_LIMB_CUES)
 GROUND_VALID_FEATURE = "ground_plane_valid"  # 1: the scene's boxes follow the ground-plane law (ground_check)
 CAMERA_STILL_FEATURE = "camera_still"  # 1: the camera is not seen to move (camera_check)
@@ -74,6 +87,10 @@ class PersonMotionConfig:
     # > 0: one more cue, ground speed over this longer window (LONG_SPEED_FEATURE_NAMES); 0: off, as in
     # checkpoints written before it existed
     long_window_s: float = setting(0.0, check=Range(0))
+    # columns of the ground speeds' errors (over window_s, and long_window_s where on), from the least-squares
+    # residuals: "se" the standard error in m/s (SPEED_SE_FEATURE_NAMES, LONG_SPEED_SE_FEATURE_NAMES), "snr"
+    # the speed over it (SPEED_SNR_FEATURE_NAMES, LONG_SPEED_SNR_FEATURE_NAMES), "none" (older checkpoints)
+    speed_error: str = setting("none", check=OneOf("none", "se", "snr"))
     body_height_m: float = setting(1.7, check=Range(0, open_lo=True))
     hfov_deg: float = setting(60.0, check=Range(0, 180, open_lo=True, open_hi=True))
     min_samples: int = setting(3, check=Range(2, integer=True))
@@ -233,6 +250,7 @@ class PersonMotionTracker:
         self._ids: list[int] = []
         self._stacked = None  # (now, ids) -> _stacked_tracks' arrays for this frame
         self._ground_cache = None  # their ground positions, once asked for
+        self._fits: dict = {}  # window span -> _slopes' (speed, looming, speed error) of those stacked tracks
         self._camera: deque = deque()  # (time, camera motion in image heights / s) over the last window_s
 
     def previous_heights(self, ids, before: float) -> np.ndarray:
@@ -338,6 +356,7 @@ class PersonMotionTracker:
         stacked = (w, np.repeat(np.arange(len(ids)), counts), counts)
         self._stacked = (key, stacked)
         self._ground_cache = None
+        self._fits = {}
         return stacked
 
     def _stacked_ground(self, ids) -> np.ndarray:
@@ -379,12 +398,8 @@ class PersonMotionTracker:
         """(N, 3) ground speed (m/s), signed and absolute looming (1/s), PERSON_TRACK_CUES order: least-squares
         slopes over each window, batched over persons."""
         c = self.cfg
-        w, pid, counts, sel = self._stacked_windows(ids)
-        n = len(counts)
-        out = np.zeros((n, len(PERSON_TRACK_CUES)))
-        if len(w) == 0:
-            return out
-        speed, loom = self._slopes(w, pid, counts, self._stacked_ground(ids)[sel])
+        speed, loom, _ = self._fit(ids, c.window_s)
+        out = np.zeros((len(speed), len(PERSON_TRACK_CUES)))
         out[:, 0] = speed
         out[:, 1] = loom
         out[:, 2] = np.abs(loom)
@@ -400,18 +415,45 @@ class PersonMotionTracker:
         n = len(np.asarray(ids).reshape(-1))
         if not c.long_window_s > 0:
             return np.zeros((n, 1))
-        w, pid, counts, sel = self._stacked_windows(ids, c.long_window_s)
-        if len(w) == 0:
-            return np.zeros((n, 1))
         lo, hi = c.clamp
-        speed = self._slopes(w, pid, counts, self._stacked_ground(ids)[sel])[0]
-        return np.clip(np.nan_to_num(speed, nan=0.0), lo, hi)[:, None]
+        return np.clip(np.nan_to_num(self._fit(ids, c.long_window_s)[0], nan=0.0), lo, hi)[:, None]
+
+    def speed_errors(self, ids) -> np.ndarray:
+        """(N, 1) the standard error (m/s) of the ground speed over window_s, (N, 2) with the one over
+        long_window_s beside it where that is on (SPEED_SE_FEATURE_NAMES, LONG_SPEED_SE_FEATURE_NAMES); 0 where
+        a track is too short or the ground check fails."""
+        c = self.cfg
+        spans = (c.window_s, c.long_window_s) if c.long_window_s > 0 else (c.window_s,)
+        out = np.stack([self._fit(ids, span)[2] for span in spans], axis=1)
+        return np.clip(np.nan_to_num(out, nan=0.0, posinf=c.max_speed_mps), 0.0, c.max_speed_mps)
+
+    def speed_snr(self, ids) -> np.ndarray:
+        """(N, 1) or (N, 2) as :meth:`speed_errors`: each ground speed over its standard error (floored at
+        SNR_FLOOR_MPS), capped at SNR_CAP; 0 where a track is too short or the ground check fails."""
+        c = self.cfg
+        spans = (c.window_s, c.long_window_s) if c.long_window_s > 0 else (c.window_s,)
+        ratio = [self._fit(ids, span)[0] / np.maximum(self._fit(ids, span)[2], SNR_FLOOR_MPS) for span in spans]
+        return np.clip(np.nan_to_num(np.stack(ratio, axis=1), nan=0.0, posinf=SNR_CAP), 0.0, SNR_CAP)
+
+    def _fit(self, ids, span: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_slopes` over the last ``span`` seconds of the tracks ``ids``, once per frame and span (the
+        track cues, the long speed and the speed errors read the same fits); zeros for an empty window."""
+        self._stacked_tracks(ids)  # drops the fits of another frame or other ids
+        if span not in self._fits:
+            w, pid, counts, sel = self._stacked_windows(ids, span)
+            if len(w) == 0:
+                self._fits[span] = (np.zeros(len(counts)),) * 3
+            else:
+                self._fits[span] = self._slopes(w, pid, counts, self._stacked_ground(ids)[sel])
+        return self._fits[span]
 
     def _slopes(self, w: np.ndarray, pid: np.ndarray, counts: np.ndarray,
-                g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                g: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per person of stacked windows (samples ``w``, their ground positions ``g`` in the camera's frame):
-        ground speed (m/s, capped; 0 where the ground check fails) and looming (1/s), least-squares slopes
-        batched over persons."""
+        ground speed (m/s, capped; 0 where the ground check fails), looming (1/s), least-squares slopes
+        batched over persons, and the speed's standard error (m/s: the residual spread about both ground axes'
+        lines, per axis, over the spread of the times; 0 with fewer than 3 samples or where the ground check
+        fails)."""
         c = self.cfg
         n = len(counts)
         cnt = np.maximum(counts, 1)
@@ -423,14 +465,19 @@ class PersonMotionTracker:
 
         t = centred(w[:, 0])
         denom = np.bincount(pid, weights=t**2, minlength=n)
-        slope = [np.bincount(pid, weights=t * centred(v), minlength=n) for v in (g[:, 0], g[:, 1], np.log(w[:, 3]))]
+        gx, gz = centred(g[:, 0]), centred(g[:, 1])
+        slope = [np.bincount(pid, weights=t * v, minlength=n) for v in (gx, gz, centred(np.log(w[:, 3])))]
         have = (counts > 0) & (denom > 0)
         with np.errstate(divide="ignore", invalid="ignore"):
             vx, vz, loom = (np.where(have, s / np.where(have, denom, 1.0), 0.0) for s in slope)
         speed = np.where(have, np.minimum(np.hypot(vx, vz), c.max_speed_mps), 0.0)
+        rss = np.bincount(pid, weights=(gx - vx[pid] * t) ** 2 + (gz - vz[pid] * t) ** 2, minlength=n)
+        fit = have & (counts >= 3)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            se = np.where(fit, np.sqrt(rss / (2.0 * np.maximum(counts - 2, 1)) / np.where(fit, denom, 1.0)), 0.0)
         if c.ground_check and not self.ground.reliable:
-            speed = np.zeros(n)  # metres of a law the boxes do not follow (see ground_plane_valid)
-        return speed, loom
+            speed = se = np.zeros(n)  # metres of a law the boxes do not follow (see ground_plane_valid)
+        return speed, loom, se
 
     def _over_the_ground(self, g: np.ndarray, pose: np.ndarray, pid: np.ndarray, n: int) -> np.ndarray:
         """Ground positions (S, 2) in the camera's ground frame moved into the odometry frame with each sample's

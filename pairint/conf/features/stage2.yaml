@@ -48,6 +48,11 @@ person_motion:              # per-person cues that see walking in every directio
                             # as a slow walk at a low camera's depths); 0: off. The demo's 6-fold cv, seeds 42 / 59,
                             # 0 -> 2: macro F1 78.5 / 77.6 -> 78.9 / 79.5, toward / away walking F1 0.621 / 0.627 ->
                             # 0.642 / 0.657 (README, "The demo scenes"). The shipped box-track model keeps 0
+  speed_error: snr          # columns of each ground speed's error, from the fit's residuals: far from a low camera,
+                            # box noise moves the depth by metres, and its error says how far to trust the speed.
+                            # snr (speed over its standard error) | se (the error, m/s) | none (older checkpoints).
+                            # Demo 6-fold cv, seeds 42 / 59, none -> snr: toward / away walking F1 0.642 / 0.657 ->
+                            # 0.681 / 0.702 (se: 0.657 / 0.650; README, "The demo scenes"). The shipped model keeps none
   body_height_m: 1.7        # assumed body height for the ground plane (metres come out in its units)
   hfov_deg: 60.0            # focal-length prior of the ground plane (depth, hence speed toward the camera, scales with it)
   min_samples: 3            # fewer samples in the window (or a shorter span) -> the person's cues are 0
