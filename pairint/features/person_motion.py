@@ -64,8 +64,8 @@ PERSON_MOTION_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(PERSON_TRACK_CUES)
 # ground speed over the longer window (long_window_s): box noise that wanders over about a second reads as
 # walking at a low camera's depths over 1 s, and averages out over 2 s; the 1 s speed stays for stop-and-go
 LONG_SPEED_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(("ground_speed_long_mps",))
-# the standard error of each ground speed (speed_se): far from a low camera a box's noise moves the depth estimate
-# by metres, and a slope of noise reads as a walk; its error tells a model how far the speed can be trusted
+# the standard error of each ground speed (speed_error se): far from a low camera a box's noise moves the depth
+# estimate by metres, and a slope of noise reads as a walk; its error tells a model how far the speed can be trusted
 SPEED_SE_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(("ground_speed_se_mps",))
 LONG_SPEED_SE_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(("ground_speed_long_se_mps",))
 # ... or each speed over its error (speed_error snr): a unit-free significance a network reads without dividing
@@ -422,18 +422,20 @@ class PersonMotionTracker:
         """(N, 1) the standard error (m/s) of the ground speed over window_s, (N, 2) with the one over
         long_window_s beside it where that is on (SPEED_SE_FEATURE_NAMES, LONG_SPEED_SE_FEATURE_NAMES); 0 where
         a track is too short or the ground check fails."""
-        c = self.cfg
-        spans = (c.window_s, c.long_window_s) if c.long_window_s > 0 else (c.window_s,)
-        out = np.stack([self._fit(ids, span)[2] for span in spans], axis=1)
-        return np.clip(np.nan_to_num(out, nan=0.0, posinf=c.max_speed_mps), 0.0, c.max_speed_mps)
+        cap = self.cfg.max_speed_mps
+        out = np.stack([self._fit(ids, span)[2] for span in self._speed_spans()], axis=1)
+        return np.clip(np.nan_to_num(out, nan=0.0, posinf=cap), 0.0, cap)
 
     def speed_snr(self, ids) -> np.ndarray:
         """(N, 1) or (N, 2) as :meth:`speed_errors`: each ground speed over its standard error (floored at
         SNR_FLOOR_MPS), capped at SNR_CAP; 0 where a track is too short or the ground check fails."""
+        fits = [self._fit(ids, span) for span in self._speed_spans()]
+        ratio = np.stack([speed / np.maximum(se, SNR_FLOOR_MPS) for speed, _, se in fits], axis=1)
+        return np.clip(np.nan_to_num(ratio, nan=0.0, posinf=SNR_CAP), 0.0, SNR_CAP)
+
+    def _speed_spans(self) -> tuple[float, ...]:
         c = self.cfg
-        spans = (c.window_s, c.long_window_s) if c.long_window_s > 0 else (c.window_s,)
-        ratio = [self._fit(ids, span)[0] / np.maximum(self._fit(ids, span)[2], SNR_FLOOR_MPS) for span in spans]
-        return np.clip(np.nan_to_num(np.stack(ratio, axis=1), nan=0.0, posinf=SNR_CAP), 0.0, SNR_CAP)
+        return (c.window_s, c.long_window_s) if c.long_window_s > 0 else (c.window_s,)
 
     def _fit(self, ids, span: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`_slopes` over the last ``span`` seconds of the tracks ``ids``, once per frame and span (the
@@ -472,9 +474,9 @@ class PersonMotionTracker:
             vx, vz, loom = (np.where(have, s / np.where(have, denom, 1.0), 0.0) for s in slope)
         speed = np.where(have, np.minimum(np.hypot(vx, vz), c.max_speed_mps), 0.0)
         rss = np.bincount(pid, weights=(gx - vx[pid] * t) ** 2 + (gz - vz[pid] * t) ** 2, minlength=n)
-        fit = have & (counts >= 3)
+        fitted = have & (counts >= 3)  # a line through 2 samples leaves no residual to measure the noise by
         with np.errstate(divide="ignore", invalid="ignore"):
-            se = np.where(fit, np.sqrt(rss / (2.0 * np.maximum(counts - 2, 1)) / np.where(fit, denom, 1.0)), 0.0)
+            se = np.where(fitted, np.sqrt(rss / (2.0 * np.maximum(counts - 2, 1)) / np.where(fitted, denom, 1.0)), 0.0)
         if c.ground_check and not self.ground.reliable:
             speed = se = np.zeros(n)  # metres of a law the boxes do not follow (see ground_plane_valid)
         return speed, loom, se
