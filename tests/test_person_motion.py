@@ -300,6 +300,31 @@ def test_speed_errors_measure_how_far_box_noise_moves_the_speed():
     assert walker > 2.5 * standing and standing < 2.5, (walker, standing)  # the walker stands out of the jitter
 
 
+@pytest.mark.parametrize("long_window_s", [0.0, 2.0])
+@pytest.mark.parametrize("speed_error", ["none", "se", "snr"])
+def test_track_values_follow_their_names(long_window_s, speed_error):
+    # the featurizer names its columns from track_cue_names and fills them from track_values: each named cue
+    # must hold that cue's own values (a walker among jittered standing people, so the cues differ)
+    tracker = PersonMotionTracker({"long_window_s": long_window_s, "speed_error": speed_error})
+    frames, w, h = _wandering_boxes(3, seconds=2.0, drift_frac=0.0, white_frac=0.03)
+    for t, ids, boxes in frames:
+        tracker.update(t, ids, boxes, w, h)
+    names, values = list(tracker.cfg.track_cue_names), tracker.track_values(ids)
+    assert values.shape == (len(ids), len(names)) and len(set(names)) == len(names)
+    want = {"ground_speed_mps": tracker.track_cues(ids)[:, 0], "looming_per_s": tracker.track_cues(ids)[:, 1]}
+    if long_window_s:
+        want["ground_speed_long_mps"] = tracker.long_speed(ids)[:, 0]
+    errors = {"se": tracker.speed_errors, "snr": tracker.speed_snr}.get(speed_error)
+    if errors is not None:
+        want[f"ground_speed_{speed_error}" + ("_mps" if speed_error == "se" else "")] = errors(ids)[:, 0]
+        if long_window_s:
+            want[f"ground_speed_long_{speed_error}" + ("_mps" if speed_error == "se" else "")] = errors(ids)[:, 1]
+    assert len(names) == 3 + len(want) - 2
+    for cue, column in want.items():
+        np.testing.assert_array_equal(values[:, names.index(cue)], column, err_msg=cue)
+    assert np.ptp(values, axis=0)[[names.index(c) for c in want]].min() > 0  # no cue is constant here
+
+
 def test_pair_terms_are_symmetric():
     v = np.array([[0.1, 2.0], [1.5, -1.0], [0.7, 0.3]])
     ia, ib = np.array([0, 1, 0]), np.array([1, 2, 2])

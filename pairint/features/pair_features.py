@@ -23,12 +23,9 @@ from pairint.features.geometry import (STAGE1_FEATURE_NAMES, STAGE2_BOX_FEATURE_
 from pairint.features.ground_plane import DEFAULT_HFOV_DEG, GroundPlaneEstimator
 from pairint.features.motion import (FEATURE_NAMES, FEATURE_SETS, TRACK_FEATURE_NAMES, Stage2FeatureConfig, TrackHistory,
                                      pair_motion_features, pair_track_features)
-from pairint.features.person_motion import (CAMERA_STILL_FEATURE, GROUND_VALID_FEATURE, LIMB_FEATURE_NAMES,
-                                            LONG_SPEED_FEATURE_NAMES, LONG_SPEED_SE_FEATURE_NAMES,
-                                            LONG_SPEED_SNR_FEATURE_NAMES, PERSON_MOTION_FEATURE_NAMES,
-                                            SPEED_SE_FEATURE_NAMES, SPEED_SNR_FEATURE_NAMES,
-                                            PersonMotionConfig, PersonMotionTracker, limb_motion,
-                                            symmetric_pair_terms)
+from pairint.features.person_motion import (CAMERA_STILL_FEATURE, GROUND_CHECKED_FEATURE_NAMES, GROUND_VALID_FEATURE,
+                                            LIMB_FEATURE_NAMES, PersonMotionConfig, PersonMotionTracker, limb_motion,
+                                            pair_cue_names, symmetric_pair_terms)
 from pairint.features.scale_free import (
     BOX_FEATURES,
     LEGACY_BOX_FEATURES,
@@ -274,9 +271,8 @@ def stage2_plan(features_cfg: DictConfig) -> tuple[bool, bool, bool]:
 
 # every column a Stage 2 vector can hold, whatever the feature set (features.exclude names some of them)
 STAGE2_COLUMN_NAMES: tuple[str, ...] = tuple(dict.fromkeys(
-    (*STAGE2_BOX_FEATURE_NAMES, *FEATURE_NAMES, *TRACK_FEATURE_NAMES, *PERSON_MOTION_FEATURE_NAMES,
-     *LONG_SPEED_FEATURE_NAMES, *SPEED_SE_FEATURE_NAMES, *LONG_SPEED_SE_FEATURE_NAMES, *SPEED_SNR_FEATURE_NAMES,
-     *LONG_SPEED_SNR_FEATURE_NAMES, GROUND_VALID_FEATURE, CAMERA_STILL_FEATURE, *LIMB_FEATURE_NAMES)))
+    (*STAGE2_BOX_FEATURE_NAMES, *FEATURE_NAMES, *TRACK_FEATURE_NAMES, *GROUND_CHECKED_FEATURE_NAMES,
+     GROUND_VALID_FEATURE, CAMERA_STILL_FEATURE, *LIMB_FEATURE_NAMES)))
 
 
 class Stage2Featurizer:
@@ -307,14 +303,7 @@ class Stage2Featurizer:
         self.person_cfg = PersonMotionConfig.from_config(section or {})
         self.use_person = section is not None and self.person_cfg.enabled and (self.use_flow or self.use_track)
         if self.use_person:
-            self.names += list(PERSON_MOTION_FEATURE_NAMES)
-            if self.person_cfg.long_window_s > 0:
-                self.names += list(LONG_SPEED_FEATURE_NAMES)
-            if self.person_cfg.speed_error != "none":
-                se = self.person_cfg.speed_error == "se"
-                self.names += list(SPEED_SE_FEATURE_NAMES if se else SPEED_SNR_FEATURE_NAMES)
-                if self.person_cfg.long_window_s > 0:
-                    self.names += list(LONG_SPEED_SE_FEATURE_NAMES if se else LONG_SPEED_SNR_FEATURE_NAMES)
+            self.names += list(pair_cue_names(self.person_cfg.track_cue_names))
             if self.person_cfg.ground_check:
                 self.names.append(GROUND_VALID_FEATURE)
                 if self.person_cfg.camera_check:
@@ -420,12 +409,7 @@ class Stage2Featurizer:
             cols.append(pair_track_features(vel, valid, self._boxes, ia, ib, self._parsed, period=self._period))
         if self.person is not None:
             ia, ib = np.asarray(ia, dtype=np.int64), np.asarray(ib, dtype=np.int64)
-            cols.append(symmetric_pair_terms(self.person.track_cues(self._ids), ia, ib))
-            if self.person_cfg.long_window_s > 0:
-                cols.append(symmetric_pair_terms(self.person.long_speed(self._ids), ia, ib))
-            if self.person_cfg.speed_error != "none":
-                errors = (self.person.speed_errors if self.person_cfg.speed_error == "se" else self.person.speed_snr)
-                cols.append(symmetric_pair_terms(errors(self._ids), ia, ib))
+            cols.append(symmetric_pair_terms(self.person.track_values(self._ids), ia, ib))
             if self._flags:
                 value = {GROUND_VALID_FEATURE: self.person.ground.reliable, CAMERA_STILL_FEATURE: self.person.camera_still}
                 cols.append(np.tile([float(value[n]) for n in self._flags], (len(ia), 1)))

@@ -27,7 +27,8 @@ inside its box is small, so box-centre velocity and mean flow read "standing". T
 
 Each cue becomes three symmetric pair columns (min, max, |difference| of the two persons' values):
 PERSON_MOTION_FEATURE_NAMES (track cues), LONG_SPEED_FEATURE_NAMES, the speed errors' (SPEED_SE_FEATURE_NAMES,
-LONG_SPEED_SE_FEATURE_NAMES or the SNR ones) and LIMB_FEATURE_NAMES (flow cues).
+LONG_SPEED_SE_FEATURE_NAMES or the SNR ones) and LIMB_FEATURE_NAMES (flow cues). The track cues a config
+computes are ``PersonMotionConfig.track_cue_names``, given by ``PersonMotionTracker.track_values``.
 Cues of a track with too little history are 0. With ``ground_check`` one more column, ``ground_plane_valid``,
 says whether the scene's boxes follow the ground-plane law at all (a camera looking straight down gives boxes
 that do not), ground speed is 0 where they do not, and looming 0 where people are not seen upright (boxes
@@ -63,15 +64,22 @@ def pair_cue_names(cues) -> tuple[str, ...]:
 PERSON_MOTION_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(PERSON_TRACK_CUES)
 # ground speed over the longer window (long_window_s): box noise that wanders over about a second reads as
 # walking at a low camera's depths over 1 s, and averages out over 2 s; the 1 s speed stays for stop-and-go
-LONG_SPEED_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(("ground_speed_long_mps",))
-# the standard error of each ground speed (speed_error se): far from a low camera a box's noise moves the depth
-# estimate by metres, and a slope of noise reads as a walk; its error tells a model how far the speed can be trusted
-SPEED_SE_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(("ground_speed_se_mps",))
-LONG_SPEED_SE_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(("ground_speed_long_se_mps",))
-# ... or each speed over its error (speed_error snr): a unit-free significance a network reads without dividing
-SPEED_SNR_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(("ground_speed_snr",))
-LONG_SPEED_SNR_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(("ground_speed_long_snr",))
+LONG_SPEED_CUE = "ground_speed_long_mps"
+LONG_SPEED_FEATURE_NAMES: tuple[str, ...] = pair_cue_names((LONG_SPEED_CUE,))
+# speed_error -> the cues of the ground speeds' errors (over window_s, long_window_s) and the tracker method
+# giving them. se: the standard error in m/s (far from a low camera a box's noise moves the depth estimate by
+# metres, and a slope of noise reads as a walk: its error tells a model how far to trust the speed); snr: each
+# speed over its error, a unit-free significance a network reads without dividing
+SPEED_ERROR_CUES: dict[str, tuple[tuple[str, str], str]] = {
+    "se": (("ground_speed_se_mps", "ground_speed_long_se_mps"), "speed_errors"),
+    "snr": (("ground_speed_snr", "ground_speed_long_snr"), "speed_snr")}
+SPEED_SE_FEATURE_NAMES, LONG_SPEED_SE_FEATURE_NAMES = (pair_cue_names((cue,)) for cue in SPEED_ERROR_CUES["se"][0])
+SPEED_SNR_FEATURE_NAMES, LONG_SPEED_SNR_FEATURE_NAMES = (pair_cue_names((cue,)) for cue in SPEED_ERROR_CUES["snr"][0])
 SNR_FLOOR_MPS, SNR_CAP = 1e-3, 20.0  # an exact box track has no error: its ratio is capped, not infinite
+# every track-cue column the ground-plane check governs (zeroed where it fails; augment.ground_dropout drops them)
+GROUND_CHECKED_FEATURE_NAMES: tuple[str, ...] = (*PERSON_MOTION_FEATURE_NAMES, *LONG_SPEED_FEATURE_NAMES,
+                                                 *SPEED_SE_FEATURE_NAMES, *LONG_SPEED_SE_FEATURE_NAMES,
+                                                 *SPEED_SNR_FEATURE_NAMES, *LONG_SPEED_SNR_FEATURE_NAMES)
 LIMB_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(PERSON_LIMB_CUES)
 GROUND_VALID_FEATURE = "ground_plane_valid"  # 1: the scene's boxes follow the ground-plane law (ground_check)
 CAMERA_STILL_FEATURE = "camera_still"  # 1: the camera is not seen to move (camera_check)
@@ -116,6 +124,15 @@ class PersonMotionConfig:
     # ground positions moved into the odometry frame where frames carry the camera's pose (Frame.ego_pose):
     # ground speed is then over the ground, not relative to a driving or turning robot. Off in older checkpoints
     odometry: bool = False
+
+    @property
+    def track_cue_names(self) -> tuple[str, ...]:
+        """The per-person cues :meth:`PersonMotionTracker.track_values` gives, in its column order: the track
+        cues, the long-window speed where long_window_s is on, the speed errors where speed_error is."""
+        cues = [*PERSON_TRACK_CUES, *((LONG_SPEED_CUE,) if self.long_window_s > 0 else ())]
+        if self.speed_error != "none":
+            cues += SPEED_ERROR_CUES[self.speed_error][0][:2 if self.long_window_s > 0 else 1]
+        return tuple(cues)
 
     @classmethod
     def from_config(cls, cfg, where: str = "features") -> PersonMotionConfig:
@@ -407,6 +424,16 @@ class PersonMotionTracker:
             out[:, 1:] = 0.0  # seen from above, box height is not the person's: its change is not looming
         lo, hi = c.clamp
         return np.clip(np.nan_to_num(out, nan=0.0, posinf=hi, neginf=lo), lo, hi)
+
+    def track_values(self, ids) -> np.ndarray:
+        """(N, K) every track cue the config computes, ``cfg.track_cue_names`` in order (the Stage 2 pair
+        columns are their symmetric terms)."""
+        blocks = [self.track_cues(ids)]
+        if self.cfg.long_window_s > 0:
+            blocks.append(self.long_speed(ids))
+        if self.cfg.speed_error != "none":
+            blocks.append(getattr(self, SPEED_ERROR_CUES[self.cfg.speed_error][1])(ids))
+        return np.hstack(blocks)
 
     def long_speed(self, ids) -> np.ndarray:
         """(N, 1) ground speed (m/s) over the last ``long_window_s`` seconds (LONG_SPEED_FEATURE_NAMES' cue);

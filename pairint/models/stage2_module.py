@@ -9,10 +9,7 @@ from torchmetrics import MetricCollection
 from torchmetrics.classification import MulticlassAccuracy, MulticlassF1Score
 
 from pairint.data.schema import INTERACTION_TYPES
-from pairint.features.person_motion import (GROUND_VALID_FEATURE, LONG_SPEED_FEATURE_NAMES,
-                                            LONG_SPEED_SE_FEATURE_NAMES, LONG_SPEED_SNR_FEATURE_NAMES,
-                                            PERSON_MOTION_FEATURE_NAMES, SPEED_SE_FEATURE_NAMES,
-                                            SPEED_SNR_FEATURE_NAMES)
+from pairint.features.person_motion import GROUND_CHECKED_FEATURE_NAMES, GROUND_VALID_FEATURE
 from pairint.models.base_module import PairintModule
 from pairint.models.components.relation_net import GeometricMotionMLP, RelationNet
 from pairint.models.losses import FocalLoss
@@ -84,10 +81,7 @@ class Stage2Module(PairintModule):
         self.val_metrics = classification_metrics(n_classes).clone(prefix="val/")
         # the columns a failed ground-plane check zeroes (pairint.features.person_motion), present with ground_check
         names = list(feature_names or [])
-        cols = [names.index(n) for n in (*PERSON_MOTION_FEATURE_NAMES, *LONG_SPEED_FEATURE_NAMES,
-                                         *SPEED_SE_FEATURE_NAMES, *LONG_SPEED_SE_FEATURE_NAMES, *SPEED_SNR_FEATURE_NAMES,
-                                         *LONG_SPEED_SNR_FEATURE_NAMES, GROUND_VALID_FEATURE)
-                if n in names]
+        cols = [names.index(n) for n in (*GROUND_CHECKED_FEATURE_NAMES, GROUND_VALID_FEATURE) if n in names]
         self.register_buffer("ground_columns", torch.tensor(cols if GROUND_VALID_FEATURE in names else [],
                                                             dtype=torch.long), persistent=False)
 
