@@ -77,7 +77,7 @@ bench: ## measured per-stage latency and end-to-end FPS (about a minute); writes
 # the shipped Stage 2 scores per frame (temporal.window_s=0): its 6-fold cv on the mix measured the 0.5 s average worse (README)
 pretrained: ## rebuild the default models shipped in pairint/models/pretrained (trained on data=mix) and their card
 	$(PAIRINT) train stage1 data=mix out=runs/pretrained/stage1 $(ARGS)
-	$(PAIRINT) train stage2 data=mix features=motion features.person_motion.enabled=true features.person_motion.long_window_s=0 features.person_motion.speed_error=none temporal.window_s=0 stage1_checkpoint=runs/pretrained/stage1/best.ckpt out=runs/pretrained/stage2 $(ARGS)
+	$(PAIRINT) train stage2 data=mix features=motion features.person_motion.enabled=true temporal.window_s=0 stage1_checkpoint=runs/pretrained/stage1/best.ckpt out=runs/pretrained/stage2 $(ARGS)
 	$(PY) -m pairint.tasks.pretrained runs/pretrained/stage1 runs/pretrained/stage2 runs/transfer/transfer.md "make pretrained"
 
 transfer: ## the cross-domain matrices of Stage 1 and Stage 2: train on each of demo / caviar / mix, score every dataset

@@ -211,14 +211,15 @@ def test_the_camera_check_flags_a_moving_camera_and_leaves_the_speeds_alone():
 
 
 def _wandering_boxes(seed: int, fps: float = 30.0, seconds: float = 4.0, width: int = 640, height: int = 480,
-                     camera_h: float = 0.5, drift_frac: float = 0.04, white_frac: float = 0.0):
+                     camera_h: float = 0.5, drift_frac: float = 0.04, white_frac: float = 0.0, sway_mps: float = 0.0):
     """A lawnmower's level camera (0.5 m, the ground plane's focal prior): three people standing 4-10 m away
-    and one walking straight at the camera at 1.2 m/s from 12 m, each box's edges wandering as a detector's
-    do (AR(1), ``drift_frac`` of the box, 1 s time constant: the demo generator's box_noise drift) and
-    jittering by ``white_frac`` each frame."""
+    (shuffling toward or away at ``sway_mps``) and one walking straight at the camera at 1.2 m/s from 12 m,
+    each box's edges wandering as a detector's do (AR(1), ``drift_frac`` of the box, 1 s time constant: the
+    demo generator's box_noise drift) and jittering by ``white_frac`` each frame."""
     rng = np.random.default_rng(seed)
     f, cx, cy = prior_focal_px(width), width / 2.0, height / 2.0
-    people = [(-1.0, 4.0, 0.0), (0.8, 7.0, 0.0), (1.6, 10.0, 0.0), (-0.5, 12.0, -1.2)]  # x, z (m), dz/dt (m/s)
+    people = [(-1.0, 4.0, sway_mps), (0.8, 7.0, -sway_mps), (1.6, 10.0, sway_mps),
+              (-0.5, 12.0, -1.2)]  # x, z (m), dz/dt (m/s)
     keep = math.exp(-1.0 / fps)
     drift = rng.normal(0.0, drift_frac, (len(people), 4))
     frames = []
@@ -298,6 +299,30 @@ def test_speed_errors_measure_how_far_box_noise_moves_the_speed():
         snr.append(noisy.speed_snr(ids)[:, 0])
     standing, walker = np.median(np.array(snr)[:, :3]), np.median(np.array(snr)[:, 3])
     assert walker > 2.5 * standing and standing < 2.5, (walker, standing)  # the walker stands out of the jitter
+
+
+def test_speed_ratio_of_smooth_boxes_stays_a_speed():
+    # Smooth boxes (ground truth interpolated between key frames, a filtering tracker) fit their lines almost
+    # exactly, so the error is ~0 and the ratio is the speed over the floor: people shuffling at 0.05 m/s must
+    # not read like the walker. With the 1 mm/s floor of checkpoints written before the key they read the cap
+    frames, w, h = _wandering_boxes(0, seconds=2.0, drift_frac=0.0, sway_mps=0.05)
+    floored = PersonMotionTracker({"speed_error": "snr", "snr_floor_mps": 0.1})
+    unfloored = PersonMotionTracker({"speed_error": "snr"})
+    for t, ids, boxes in frames:
+        floored.update(t, ids, boxes, w, h)
+        unfloored.update(t, ids, boxes, w, h)
+    ratio, before = floored.speed_snr(ids)[:, 0], unfloored.speed_snr(ids)[:, 0]
+    assert ratio[:3].max() < 1.0 and ratio[3] > 8.0, ratio  # 1.2 m/s over 0.1
+    assert before[:3].min() > 10.0, before
+    # where box noise is larger than the floor, the floor changes nothing
+    frames, w, h = _wandering_boxes(1, seconds=2.0, drift_frac=0.0, white_frac=0.03)
+    noisy = [PersonMotionTracker({"speed_error": "snr", "snr_floor_mps": f}) for f in (0.1, 1e-3)]
+    for t, ids, boxes in frames:
+        for tracker in noisy:
+            tracker.update(t, ids, boxes, w, h)
+    far = noisy[0].speed_errors(ids)[:, 0] > 0.1
+    assert far.sum() >= 2
+    np.testing.assert_allclose(noisy[0].speed_snr(ids)[far], noisy[1].speed_snr(ids)[far])
 
 
 @pytest.mark.parametrize("long_window_s", [0.0, 2.0])

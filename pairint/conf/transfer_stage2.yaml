@@ -12,8 +12,8 @@ features:
   motion: track
   person_motion:
     enabled: true   # as the shipped model (make pretrained), the same columns for every source
-    long_window_s: 0   # as the shipped model: its 1 s cues only (the 2 s speed was measured with frames)
-    speed_error: none  # as the shipped model (the speeds' errors were measured with frames)
+    long_window_s: 0   # the 1 s cues only, as the matrix in the README was measured (the shipped model has the 2 s
+    speed_error: none  # speed and the ratio since; README, "The shipped models on the street video")
 out: runs/transfer-stage2
 sources: [demo, caviar, mix]
 targets: [demo, caviar]

@@ -22,7 +22,7 @@ inside its box is small, so box-centre velocity and mean flow read "standing". T
   over 2 s; the 1 s speed stays for stop-and-go.
 * ``ground_speed_se_mps`` and ``ground_speed_long_se_mps`` (``speed_error: se``): each ground speed's
   standard error from its least-squares residuals; ``ground_speed_snr`` and ``ground_speed_long_snr``
-  (``snr``): the speed over it. Far from a low camera, box noise moves the depth estimate by metres and its
+  (``snr``): the speed over it, the error floored at ``snr_floor_mps``. Far from a low camera, box noise moves the depth estimate by metres and its
   slope reads as a walk; the error says how far a model can trust the speed.
 
 Each cue becomes three symmetric pair columns (min, max, |difference| of the two persons' values):
@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pairint.config import OneOf, Range, build_section, plain, setting
+from pairint.data.schema import checked_ego_pose
 from pairint.features.choices import resolved_auto
 from pairint.features.flow import FlowField, box_rects
 from pairint.features.ground_plane import GroundPlaneEstimator
@@ -75,7 +76,7 @@ SPEED_ERROR_CUES: dict[str, tuple[tuple[str, str], str]] = {
     "snr": (("ground_speed_snr", "ground_speed_long_snr"), "speed_snr")}
 SPEED_SE_FEATURE_NAMES, LONG_SPEED_SE_FEATURE_NAMES = (pair_cue_names((cue,)) for cue in SPEED_ERROR_CUES["se"][0])
 SPEED_SNR_FEATURE_NAMES, LONG_SPEED_SNR_FEATURE_NAMES = (pair_cue_names((cue,)) for cue in SPEED_ERROR_CUES["snr"][0])
-SNR_FLOOR_MPS, SNR_CAP = 1e-3, 20.0  # an exact box track has no error: its ratio is capped, not infinite
+SNR_CAP = 20.0  # the largest speed-over-error ratio
 # every track-cue column the ground-plane check governs (zeroed where it fails; augment.ground_dropout drops them)
 GROUND_CHECKED_FEATURE_NAMES: tuple[str, ...] = (*PERSON_MOTION_FEATURE_NAMES, *LONG_SPEED_FEATURE_NAMES,
                                                  *SPEED_SE_FEATURE_NAMES, *LONG_SPEED_SE_FEATURE_NAMES,
@@ -99,6 +100,10 @@ class PersonMotionConfig:
     # residuals: "se" the standard error in m/s (SPEED_SE_FEATURE_NAMES, LONG_SPEED_SE_FEATURE_NAMES), "snr"
     # the speed over it (SPEED_SNR_FEATURE_NAMES, LONG_SPEED_SNR_FEATURE_NAMES), "none" (older checkpoints)
     speed_error: str = setting("none", check=OneOf("none", "se", "snr"))
+    # snr's error floor (m/s): a speed is divided by at least this. Smooth boxes (ground truth interpolated
+    # between key frames, a tracker's filter) have ~0 residuals, and with a 1 mm/s floor (checkpoints written
+    # before the key) a person standing still at 0.05 m/s then reads 20, like a confident walk
+    snr_floor_mps: float = setting(1e-3, check=Range(0, open_lo=True))
     body_height_m: float = setting(1.7, check=Range(0, open_lo=True))
     hfov_deg: float = setting(60.0, check=Range(0, 180, open_lo=True, open_hi=True))
     min_samples: int = setting(3, check=Range(2, integer=True))
@@ -297,12 +302,8 @@ class PersonMotionTracker:
         if len(ids) != len(b):
             raise ValueError(f"person motion: {len(ids)} track ids for {len(b)} boxes")
         lm = np.zeros((len(b), 2)) if limb is None else np.asarray(limb, dtype=np.float64).reshape(len(b), 2)
-        try:
-            pose = (math.nan,) * 3 if ego_pose is None or not self.cfg.odometry else tuple(float(v) for v in ego_pose)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"person motion: ego_pose must be (x, y, yaw), got {ego_pose!r}") from exc
-        if len(pose) != 3:
-            raise ValueError(f"person motion: ego_pose must be (x, y, yaw), got {ego_pose!r}")
+        pose = ((math.nan,) * 3 if ego_pose is None or not self.cfg.odometry else
+                checked_ego_pose(ego_pose, "person motion: ego_pose"))
         if (float(width), float(height), bool(panoramic)) != self._size:
             self._size = (float(width), float(height), bool(panoramic))
             self._last_fit = None
@@ -455,9 +456,9 @@ class PersonMotionTracker:
 
     def speed_snr(self, ids) -> np.ndarray:
         """(N, 1) or (N, 2) as :meth:`speed_errors`: each ground speed over its standard error (floored at
-        SNR_FLOOR_MPS), capped at SNR_CAP; 0 where a track is too short or the ground check fails."""
+        snr_floor_mps), capped at SNR_CAP; 0 where a track is too short or the ground check fails."""
         fits = [self._fit(ids, span) for span in self._speed_spans()]
-        ratio = np.stack([speed / np.maximum(se, SNR_FLOOR_MPS) for speed, _, se in fits], axis=1)
+        ratio = np.stack([speed / np.maximum(se, self.cfg.snr_floor_mps) for speed, _, se in fits], axis=1)
         return np.clip(np.nan_to_num(ratio, nan=0.0, posinf=SNR_CAP), 0.0, SNR_CAP)
 
     def _speed_spans(self) -> tuple[float, ...]:

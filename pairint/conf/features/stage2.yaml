@@ -47,12 +47,16 @@ person_motion:              # per-person cues that see walking in every directio
   long_window_s: 2.0        # > 0: ground speed also over this longer window (box noise that wanders over ~1 s reads
                             # as a slow walk at a low camera's depths); 0: off. The demo's 6-fold cv, seeds 42 / 59,
                             # 0 -> 2: macro F1 78.5 / 77.6 -> 78.9 / 79.5, toward / away walking F1 0.621 / 0.627 ->
-                            # 0.642 / 0.657 (README, "The demo scenes"). The shipped box-track model keeps 0
+                            # 0.642 / 0.657 (README, "The demo scenes"). The shipped box-track model has it too
   speed_error: snr          # columns of each ground speed's error, from the fit's residuals: far from a low camera,
                             # box noise moves the depth by metres, and its error says how far to trust the speed.
                             # snr (speed over its standard error) | se (the error, m/s) | none (older checkpoints).
                             # Demo 6-fold cv, seeds 42 / 59, none -> snr: toward / away walking F1 0.642 / 0.657 ->
-                            # 0.681 / 0.702 (se: 0.657 / 0.650; README, "The demo scenes"). The shipped model keeps none
+                            # 0.681 / 0.702 (se: 0.657 / 0.650; README, "The demo scenes"). The shipped model has snr
+  snr_floor_mps: 0.1        # snr divides by at least this error: smooth boxes (interpolated ground truth, a filtering
+                            # tracker) have ~0 error, and a still person's 0.05 m/s must not read as a walk there
+                            # (with a 1 mm/s floor PETS 2009's ground-truth boxes read a median 8.8 for people slower
+                            # than 0.2 m/s). Demo 6-fold cv, seed 42: toward / away 0.681 -> 0.677, within noise
   body_height_m: 1.7        # assumed body height for the ground plane (metres come out in its units)
   hfov_deg: 60.0            # focal-length prior of the ground plane (depth, hence speed toward the camera, scales with it)
   min_samples: 3            # fewer samples in the window (or a shorter span) -> the person's cues are 0
