@@ -10,6 +10,7 @@ from pairint.features.scale_free import (
     TimeClose,
     heading_alignment,
     scale_free_pair_features,
+    still_count,
 )
 
 RNG = np.random.default_rng(7)
@@ -103,6 +104,34 @@ def test_heading_alignment_is_zero_for_a_still_person_and_signed_otherwise():
     va = np.array([[1.0, 0.0], [1.0, 0.0], [1.0, 0.0], [0.05, 0.0]])
     vb = np.array([[2.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [1.0, 0.0]])
     np.testing.assert_allclose(heading_alignment(va, vb, 0.2), [1.0, -1.0, 0.0, 0.0], atol=1e-12)
+
+
+def test_still_count_tells_a_still_pair_from_walkers_crossing_at_right_angles():
+    """Both read heading alignment 0; only the count of still persons tells them apart."""
+    va = np.array([[0.0, 0.05], [1.0, 0.0], [1.2, 0.0]])
+    vb = np.array([[0.1, 0.0], [0.0, 1.0], [0.0, 0.0]])
+    np.testing.assert_allclose(heading_alignment(va, vb, 0.2), [0.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_array_equal(still_count(va, vb, 0.2), [2, 0, 1])
+
+
+@pytest.mark.parametrize("feature_set", ["scale_free", "ground", "scale_free+ground"])
+def test_the_still_count_column_follows_its_key(feature_set):
+    from pairint.config import load_config
+    from pairint.features.pair_features import Stage1Featurizer
+
+    c = load_config("stage1", [f"features.set={feature_set}"])
+    assert "still_count" not in Stage1Featurizer(c.features, c.motion_features).names
+    c = load_config("stage1", [f"features.set={feature_set}", "features.still_count=true"])
+    names = Stage1Featurizer(c.features, c.motion_features).names
+    assert names[names.index("heading_alignment") + 1] == "still_count"
+    boxes, vel, ground, gvel, ia, ib = random_scene()
+    gvel[:3] = 0.0  # three still persons: pairs among them count 2
+    f = Stage1Featurizer(c.features, c.motion_features)
+    ids = np.arange(len(boxes))
+    f.update(0.0, ids, None if feature_set == "ground" else boxes, ground, gvel, width=640.0, height=480.0)
+    x = f.features(ia, ib, 640.0, 480.0, False)
+    if feature_set != "scale_free":  # the ground velocities given: still where zero
+        np.testing.assert_array_equal(x[:, names.index("still_count")], (ia < 3).astype(float) + (ib < 3))
 
 
 def test_only_given_inputs_give_columns_and_bad_input_is_an_error():

@@ -198,3 +198,38 @@ def test_lightning_module_is_built_from_the_model_node(tmp_path):
                      Stage1Module, build_network(cfg.model.net, "model.net", in_dim=5))
     with pytest.raises(ValueError, match=r"model\.lrr: unknown key; did you mean model\.lr\?"):
         build_module(OmegaConf.merge(cfg.model, {"lrr": 0.1}), Stage1Module, net)
+
+
+@pytest.mark.parametrize("feature_set", ["geometry", "scale_free", "ground", "scale_free+ground"])
+def test_distance_baseline_thresholds_the_feature_sets_distance(feature_set):
+    """The distance baseline reads the set's own distance column, by name: on a table where that column
+    alone tells the pairs apart (together closer than 1, apart further than 2; every other column noise) it
+    recovers them, on every feature set, and the logistic regression takes all the set's columns."""
+    from pairint.data.pair_table import PairTable
+    from pairint.features.pair_features import Stage1Featurizer
+    from pairint.tasks.metrics import GroupEvaluator
+    from pairint.tasks.stage1 import Baselines
+
+    c = load_config("stage1", [f"features.set={feature_set}"])
+    names = Stage1Featurizer(c.features, c.motion_features).names
+    distance = {"geometry": "center_dist_norm", "ground": "ground_distance_m"}.get(
+        feature_set, "log_center_dist_over_height")
+    rng = np.random.default_rng(0)
+    n_frames, per_frame = 40, 6  # 4 persons a frame: pairs (0,1) together, the rest apart
+    ta = np.tile([0, 0, 0, 1, 1, 2], n_frames)
+    tb = np.tile([1, 2, 3, 2, 3, 3], n_frames)
+    y = ((ta == 0) & (tb == 1)).astype(np.int64)
+    x = rng.normal(size=(len(y), len(names)))
+    x[:, names.index(distance)] = np.where(y == 1, rng.uniform(0.1, 1.0, len(y)), rng.uniform(2.0, 5.0, len(y)))
+    frame = np.repeat(np.arange(n_frames), per_frame)
+    table = PairTable(x, y, np.zeros_like(y), np.zeros_like(y), frame, ta, tb, list(names), ["s"],
+                      {"time": frame / 10.0})
+    ev = GroupEvaluator(table.frame_keys(), ta, tb, y)
+    baselines = Baselines.fit(table, table, ev, c)
+    scores = baselines.scores(table, ev)
+    assert scores["distance"]["feature"] == distance
+    # its candidates are quantiles 0.02-0.999 of the together pairs' distances: the closest pair may miss
+    assert scores["distance"]["pair_f1"] > 0.95 and scores["distance"]["membership_accuracy"] > 0.95
+    assert 0.9 < scores["distance"]["threshold"] < 2.0
+    assert len(baselines.state["logreg"]["coef"]) == len(names)
+    assert scores["logistic_regression"]["pair_f1"] > 0.9

@@ -37,6 +37,7 @@ features:
   # time_close_s: seconds the two have stayed closer than close_m (ground sets) or close_heights mean box
   # heights (box sets), capped at time_close_cap_s
   close_m: 2.0
+  still_count: false        # a column counting the pair's still persons (0, 1, 2) beside heading_alignment
   close_heights: 1.5
   time_close_cap_s: 10.0
 

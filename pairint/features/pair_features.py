@@ -178,6 +178,8 @@ class Stage1Featurizer:
         return ((s.scale_free_box and name in self.box_cols)
                 or (s.image_motion and name == "velocity_diff_heights_per_s")
                 or ((s.image_motion or s.ground) and name == "heading_alignment")
+                # .get: checkpoints written before the key had no such column
+                or ((s.image_motion or s.ground) and name == "still_count" and bool(self.cfg.get("still_count")))
                 or (s.ground and name in ("ground_distance_m", "ground_velocity_diff_mps"))
                 or (s.time_close and name == "time_close_s"))
 

@@ -35,6 +35,8 @@ SCALE_FREE_FEATURE_NAMES: tuple[str, ...] = (
                                   # are not in the stream's frames but are in the labelled ones
     "velocity_diff_heights_per_s",  # |v_a - v_b| of the image velocities, in box heights per second
     "heading_alignment",          # cosine between the two motion directions; 0 when either is still
+    "still_count",                # how many of the two are still (0, 1, 2): tells a still pair's 0 alignment
+                                  # from two walkers crossing at right angles, which an additive network cannot
     "ground_distance_m",          # distance of the ground positions, metres
     "ground_velocity_diff_mps",   # |v_a - v_b| on the ground, m/s
     "time_close_s",               # seconds the two have stayed close (TimeClose), capped
@@ -69,6 +71,13 @@ def heading_alignment(vel_a: np.ndarray, vel_b: np.ndarray, still_speed: float) 
     moving = (sa > still_speed) & (sb > still_speed)
     cos = np.einsum("ij,ij->i", vel_a, vel_b) / np.maximum(sa * sb, EPS)
     return np.where(moving, np.clip(cos, -1.0, 1.0), 0.0)
+
+
+def still_count(vel_a: np.ndarray, vel_b: np.ndarray, still_speed: float) -> np.ndarray:
+    """How many of the two persons of each pair move at or below ``still_speed`` (0, 1 or 2)."""
+    slow_a = np.linalg.norm(np.asarray(vel_a, dtype=np.float64), axis=1) <= still_speed
+    slow_b = np.linalg.norm(np.asarray(vel_b, dtype=np.float64), axis=1) <= still_speed
+    return slow_a.astype(np.float64) + slow_b
 
 
 def _log_nn_ratio(boxes: np.ndarray, ia: np.ndarray, ib: np.ndarray, pair_dist: np.ndarray, width: float | None,
@@ -141,8 +150,10 @@ def scale_free_pair_features(
     if ground_velocities is not None:
         gvel = np.asarray(ground_velocities, dtype=np.float64)
         cols["heading_alignment"] = heading_alignment(gvel[ia], gvel[ib], still_mps)
+        cols["still_count"] = still_count(gvel[ia], gvel[ib], still_mps)
     elif velocities_hps is not None:
         cols["heading_alignment"] = heading_alignment(vel[ia], vel[ib], still_heights_per_s)
+        cols["still_count"] = still_count(vel[ia], vel[ib], still_heights_per_s)
     if ground is not None:
         g = np.asarray(ground, dtype=np.float64)
         cols["ground_distance_m"] = np.linalg.norm(g[ia] - g[ib], axis=1)

@@ -37,15 +37,26 @@ matplotlib.use("Agg")  # plots are written to files, never shown
 
 
 log = logging.getLogger(__name__)
-DISTANCE_COLUMN = STAGE1_FEATURE_NAMES.index("center_dist_norm")
 
 
 # -------------------------------------------------------------------------------------------- baselines
-GEOMETRY_COLUMNS = slice(0, len(STAGE1_FEATURE_NAMES))
+# the column the distance baseline thresholds: the first of these a table has (a box cue before metres, which
+# are constant where a camera's boxes fail the ground-plane check)
+DISTANCE_FEATURES = ("center_dist_norm", "log_center_dist_over_height", "ground_distance_m")
+# baselines fitted before the columns were named read the paper's layout (its distance column, its 7 columns)
+LEGACY_DISTANCE_COLUMN = STAGE1_FEATURE_NAMES.index("center_dist_norm")
+LEGACY_LOGREG_COLUMNS = len(STAGE1_FEATURE_NAMES)
 
 
 def closeness(distance: np.ndarray) -> np.ndarray:
-    return 1.0 / (1.0 + np.asarray(distance, dtype=np.float64))
+    """A score in (0, 1) falling with the distance, so that one ">= threshold" rule serves every predictor;
+    a logistic of minus the distance, since a log-distance cue is negative for people closer than a box."""
+    return 1.0 / (1.0 + np.exp(np.clip(np.asarray(distance, dtype=np.float64), -50.0, 50.0)))
+
+
+def distance_column(feature_names: list[str]) -> int | None:
+    """Index of the column the distance baseline thresholds, or None where the feature set has no distance."""
+    return next((feature_names.index(n) for n in DISTANCE_FEATURES if n in feature_names), None)
 
 
 def standardised_logistic(x: np.ndarray, y: np.ndarray, max_iter: int) -> tuple[np.ndarray, np.ndarray, LogisticRegression]:
@@ -56,26 +67,29 @@ def standardised_logistic(x: np.ndarray, y: np.ndarray, max_iter: int) -> tuple[
 
 
 class Baselines:
-    """Classical references scored in the same evaluation: all singletons, a normalised-distance threshold
-    (tuned on val) and a logistic regression on the paper's 7 geometric features (trained on train, threshold
-    on val)."""
+    """Classical references scored in the same evaluation: all singletons, a distance threshold (the feature
+    set's distance column, tuned on val) and a logistic regression on the model's own columns (trained on
+    train, threshold on val)."""
 
     def __init__(self, state: dict):
         self.state = state
 
     @classmethod
     def fit(cls, train: PairTable, val: PairTable, val_eval: GroupEvaluator, cfg: DictConfig) -> Baselines:
-        d_val = val.x[:, DISTANCE_COLUMN]
-        pos = d_val[val.interacting == 1]
-        qs = np.linspace(0.02, 0.999, int(cfg.baselines.distance_candidates))
-        cand = np.unique(np.quantile(pos, qs)) if len(pos) else np.array([1.0])
-        # a score in (0, 1] falling with distance, so that one ">= threshold" rule serves every predictor
-        t_score, _ = best_threshold(val_eval, closeness(d_val), val.interacting, closeness(cand), cfg.threshold.objective)
-        t_dist = 1.0 / t_score - 1.0
-        mean, std, lr = standardised_logistic(train.x[:, GEOMETRY_COLUMNS], train.interacting, max_iter=2000)
-        state = {"distance_threshold": float(t_dist), "logreg": {
-            "coef": lr.coef_[0].tolist(), "intercept": float(lr.intercept_[0]),
-            "mean": mean.tolist(), "std": std.tolist()}}
+        column = distance_column(list(train.feature_names))
+        state: dict = {"distance_column": column, "distance_threshold": None}
+        if column is not None:
+            d_val = val.x[:, column]
+            pos = d_val[val.interacting == 1]
+            qs = np.linspace(0.02, 0.999, int(cfg.baselines.distance_candidates))
+            cand = np.unique(np.quantile(pos, qs)) if len(pos) else np.array([np.median(d_val)])
+            cand_scores = closeness(cand)
+            t_score, _ = best_threshold(val_eval, closeness(d_val), val.interacting, cand_scores,
+                                        cfg.threshold.objective)
+            state["distance_threshold"] = float(cand[np.argmin(np.abs(cand_scores - t_score))])
+        mean, std, lr = standardised_logistic(train.x, train.interacting, max_iter=2000)
+        state["logreg"] = {"coef": lr.coef_[0].tolist(), "intercept": float(lr.intercept_[0]),
+                           "mean": mean.tolist(), "std": std.tolist()}
         p_val = cls(state).logreg_proba(val.x)
         state["logreg"]["threshold"], _ = best_threshold(val_eval, p_val, val.interacting, cfg.threshold.grid,
                                                          cfg.threshold.objective)
@@ -83,7 +97,7 @@ class Baselines:
 
     def logreg_proba(self, x: np.ndarray) -> np.ndarray:
         s = self.state["logreg"]
-        x = x[:, GEOMETRY_COLUMNS]
+        x = x[:, :len(s["coef"])] if "distance_column" in self.state else x[:, :LEGACY_LOGREG_COLUMNS]
         z = ((x - np.asarray(s["mean"])) / np.asarray(s["std"])) @ np.asarray(s["coef"]) + s["intercept"]
         return 1.0 / (1.0 + np.exp(-z))
 
@@ -92,10 +106,13 @@ class Baselines:
         zero = np.zeros(len(table), dtype=bool)
         out = {"singletons": {**pair_scores(zero.astype(float), y, 0.5), **ev.scores(zero), "threshold": None}}
         out["singletons"]["pair_ap"] = float("nan")
-        d = table.x[:, DISTANCE_COLUMN]
-        t = self.state["distance_threshold"]
-        out["distance"] = {**pair_scores((d <= t).astype(float), y, 0.5), **ev.scores(d <= t), "threshold": t}
-        out["distance"]["pair_ap"] = pair_scores(closeness(d), y, 0.5)["pair_ap"] if y.any() else float("nan")
+        column = self.state.get("distance_column", LEGACY_DISTANCE_COLUMN)
+        if column is not None:
+            d = table.x[:, column]
+            t = self.state["distance_threshold"]
+            out["distance"] = {**pair_scores((d <= t).astype(float), y, 0.5), **ev.scores(d <= t), "threshold": t,
+                               "feature": table.feature_names[column]}
+            out["distance"]["pair_ap"] = pair_scores(closeness(d), y, 0.5)["pair_ap"] if y.any() else float("nan")
         p = self.logreg_proba(table.x)
         tl = self.state["logreg"]["threshold"]
         out["logistic_regression"] = {**pair_scores(p, y, tl), **ev.scores(p >= tl), "threshold": tl}
