@@ -56,18 +56,18 @@ models:
     pair_ap: 0.9531
     group_f1: 0.8762
   split: caviar:val
-  mlflow_run: bee6d5d0c2d745c69e8ae7ee10a5e9cc
+  mlflow_run: 3d0fdae95c834e6b9b3815288184173e
   command: pairint train stage1 data=caviar data.root=../shared/data/caviar out=runs/caviar/s1
   fps: null
   notes: ''
   extra:
     baselines:
       distance:
-        membership_accuracy: 0.868
-        pair_f1: 0.0668
+        membership_accuracy: 0.9651
+        pair_f1: 0.8608
       logistic_regression:
-        membership_accuracy: 0.9591
-        pair_f1: 0.8475
+        membership_accuracy: 0.9575
+        pair_f1: 0.8235
       singletons:
         membership_accuracy: 0.878
         pair_f1: 0.0
@@ -94,27 +94,27 @@ models:
   params: 46
   flops: 90
   metrics:
-    membership_accuracy: 0.8178
-    pair_f1: 0.7587
-    pair_precision: 0.7945
-    pair_recall: 0.726
-    pair_ap: 0.8338
-    group_f1: 0.8147
+    membership_accuracy: 0.7777
+    pair_f1: 0.6613
+    pair_precision: 0.8055
+    pair_recall: 0.5609
+    pair_ap: 0.7994
+    group_f1: 0.7974
   split: demo:val
-  mlflow_run: bc6e12b4558d4235917cda0ef5e7f884
+  mlflow_run: d4a3e677a271421abae3caebbf75dbd2
   command: make train (pairint train stage1 data=demo out=runs/demo/stage1)
   fps: null
   notes: ''
   extra:
     baselines:
       distance:
-        membership_accuracy: 0.4268
-        pair_f1: 0.0948
+        membership_accuracy: 0.5766
+        pair_f1: 0.429
       logistic_regression:
-        membership_accuracy: 0.7594
-        pair_f1: 0.6171
+        membership_accuracy: 0.6985
+        pair_f1: 0.622
       singletons:
-        membership_accuracy: 0.4112
+        membership_accuracy: 0.4563
         pair_f1: 0.0
 - name: stage2-efficientnet_lite0-both
   config: conf/stage2.yaml backbone=efficientnet_lite0 features.set=both data=demo
