@@ -20,6 +20,7 @@ import importlib
 import json
 import logging
 import re
+import shlex
 import shutil
 import sys
 import textwrap
@@ -268,6 +269,15 @@ def _quiet_libraries(verbose: bool) -> None:
 
 
 # ------------------------------------------------------------------------------------------------ run
+def record_command(cfg, command: str, target: str | None, overrides: list[str]) -> None:
+    """Fill the config's ``command`` (``cv.command`` for cv), the line the results table shows beside a
+    run's row, with this invocation where it is unset, so a row keeps the overrides that made it."""
+    node = cfg.cv if command == "cv" else cfg
+    if node is None or "command" not in node or node.command:
+        return
+    node.command = " ".join(["pairint", command, *([target] if target else []), *map(shlex.quote, overrides)])
+
+
 def run(command: str, target: str | None, overrides: list[str], cfg=None) -> dict | str:
     """Run a command; ``cfg``: its config when already composed (see :func:`config_name`)."""
     from pairint.config import load_config
@@ -275,6 +285,8 @@ def run(command: str, target: str | None, overrides: list[str], cfg=None) -> dic
     if cfg is None and command != "sweep":
         cfg = load_config(config_name(command, target), (["selection=cv"] if (command, target) == ("cv", "stage1")
                                                         else []) + list(overrides))
+    if command in ("cv", "transfer", "ablation"):
+        record_command(cfg, command, target, overrides)
     if command == "data":
         if target == "demo":
             from pairint.data.synthetic import demo_command

@@ -139,7 +139,15 @@ def speed_rule(root: Path, window_s: float | None = None, lag_s: float = 0.0) ->
 
 
 if __name__ == "__main__":
+    if any(a in ("-h", "--help") for a in sys.argv[1:]):
+        print("usage: python scripts/caviar_label_ceiling.py [CAVIAR_DIR]  (default ../shared/data/caviar)\n\n"
+              + __doc__)
+        sys.exit(0)
     data = Path(sys.argv[1] if len(sys.argv) > 1 else "../shared/data/caviar")
+    try:
+        _files(data)
+    except FileNotFoundError as exc:
+        sys.exit(f"caviar_label_ceiling: {exc}")
     print("annotators' person labels:", ceiling(data))
     for window, lag in ((1.0, 0.0), (2.0, 0.0), (1.0, 0.5), (2.0, 1.0)):
         print(f"box-speed rule, window {window} s, lag {lag} s:", speed_rule(data, window, lag))

@@ -122,7 +122,18 @@ def mean_over(results: list[dict]) -> dict:
     return out
 
 
+USAGE = ("usage: python scripts/demo_walking_by_heading.py CHECKPOINT SPLIT [key=value ...]\n"
+         "       python scripts/demo_walking_by_heading.py CV_OUT/out_of_fold.npz [key=value ...]")
+
+
 def main(argv: list[str]) -> dict:
+    if any(a in ("-h", "--help") for a in argv):
+        print(f"{USAGE}\n\n{__doc__}")
+        sys.exit(0)
+    if not argv or (not argv[0].endswith(".npz") and len(argv) < 2):
+        sys.exit(f"demo_walking_by_heading: a checkpoint and a split, or an out_of_fold.npz, are needed\n{USAGE}")
+    if not Path(argv[0]).is_file():
+        sys.exit(f"demo_walking_by_heading: {argv[0]}: no such file")
     if argv[0].endswith(".npz"):
         rows, probs, seeds = out_of_fold_rows(argv[0])
         cfg = load_config("cv", argv[1:])

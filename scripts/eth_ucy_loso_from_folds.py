@@ -1,37 +1,63 @@
 """ETH/UCY leave-one-scene-out from the fold checkpoints of a `pairint cv stage1 data=eth_ucy features.set=ground`
-run (its refit's threshold sweep over 500k pairs is slow; this scores the folds directly): each scene
+run, each scene scored on its own (the cv run's pooled cv.json thresholds the five scenes together): each scene
 scored by the model that did not see it, probabilities Platt-calibrated on the other scenes' out-of-fold
-predictions, smoothed over 1.2 s, thresholded at 0.5 (a calibrated probability's own threshold)."""
-import json
+predictions, smoothed over ``temporal.window_s`` (1.2 s), thresholded at 0.5 (a calibrated probability's own
+threshold).
+
+usage: python scripts/eth_ucy_loso_from_folds.py CV_OUT [KEY=VALUE ...]
+
+CV_OUT is the cv run's out=; KEY=VALUE its overrides, which select the dev table it cached (defaults: the
+README's command, data=eth_ucy data.root=../shared/data/eth_ucy features.set=ground temporal.window_s=1.2 and
+its splits). Writes CV_OUT/loso_from_folds.json.
+"""
 import sys
+from pathlib import Path
 
 import numpy as np
 from pairint.config import load_config
 from pairint.data.readers import STAGE1_TRAIN_SPLIT
 from pairint.features.tables import stage1_table
+from pairint.io import atomic_write_json
 from pairint.models.checkpoints import load_stage1
 from pairint.models.temporal_smoothing import causal_pair_smoothing
 from pairint.tasks.calibration import cross_fitted
 from pairint.tasks.cv import dev_table
 from pairint.tasks.metrics import GroupEvaluator, pair_scores
 
-# usage: python scripts/eth_ucy_loso_from_folds.py CV_OUT KEY=VALUE ... (the cv run's out= and its overrides:
-# the dev table is read from the cache that run wrote)
-cv_out = sys.argv[1]
-t = dev_table(load_config("stage1", ["selection=cv", *sys.argv[2:]]), stage1_table, STAGE1_TRAIN_SPLIT)
-raw = np.zeros(len(t))
-for si, name in enumerate(t.scene_names):
-    m = load_stage1(f'{cv_out}/folds/{name}/checkpoints/best.ckpt')
-    rows = t.scene == si
-    raw[rows] = m.raw_proba(t.x[rows])
-prob = cross_fitted(raw, t.interacting, t.scene, 'platt')
-prob = causal_pair_smoothing(t.scene, t.extras['time'], t.track_a, t.track_b, prob, 1.2)
-out = {}
-for si, name in enumerate(t.scene_names):
-    s = t.subset(t.scene == si)
-    p = prob[t.scene == si]
-    ev = GroupEvaluator(s.frame_keys(), s.track_a, s.track_b, s.interacting)
-    out[name] = {**{k: round(v, 3) for k, v in ev.correctness(p >= 0.5).items()},
-                 'pair_f1': round(pair_scores(p, s.interacting, 0.5)['pair_f1'], 3), 'frames': len(ev.frames)}
-    print(name, out[name], flush=True)
-json.dump(out, open(f'{cv_out}/loso_from_folds.json', 'w'), indent=1)
+README_OVERRIDES = ["data=eth_ucy", "data.root=../shared/data/eth_ucy",
+                    "data.splits.train=[seq_eth,students03,zara02,zara01]", "data.splits.val=[seq_hotel]",
+                    "features.set=ground", "temporal.window_s=1.2"]
+
+
+def main(argv: list[str]) -> dict:
+    if not argv or any(a in ("-h", "--help") for a in argv):
+        print(__doc__)
+        sys.exit(0 if argv else 2)
+    cv_out = Path(argv[0])
+    if not (cv_out / "folds").is_dir():
+        sys.exit(f"eth_ucy_loso_from_folds: {cv_out / 'folds'}: no such folder (CV_OUT is a `pairint cv stage1` run's out=)")
+    cfg = load_config("stage1", ["selection=cv", *README_OVERRIDES, *argv[1:]])
+    t = dev_table(cfg, stage1_table, STAGE1_TRAIN_SPLIT)
+    raw = np.zeros(len(t))
+    for si, name in enumerate(t.scene_names):
+        ckpt = cv_out / "folds" / name / "checkpoints" / "best.ckpt"
+        if not ckpt.is_file():
+            sys.exit(f"eth_ucy_loso_from_folds: {ckpt}: no such checkpoint (was the cv run made with these overrides?)")
+        rows = t.scene == si
+        raw[rows] = load_stage1(ckpt).raw_proba(t.x[rows])
+    prob = cross_fitted(raw, t.interacting, t.scene, "platt")
+    prob = causal_pair_smoothing(t.scene, t.extras["time"], t.track_a, t.track_b, prob, float(cfg.temporal.window_s))
+    out = {}
+    for si, name in enumerate(t.scene_names):
+        s = t.subset(t.scene == si)
+        p = prob[t.scene == si]
+        ev = GroupEvaluator(s.frame_keys(), s.track_a, s.track_b, s.interacting)
+        out[name] = {**{k: round(v, 3) for k, v in ev.correctness(p >= 0.5).items()},
+                     "pair_f1": round(pair_scores(p, s.interacting, 0.5)["pair_f1"], 3), "frames": len(ev.frames)}
+        print(name, out[name], flush=True)
+    atomic_write_json(cv_out / "loso_from_folds.json", out)
+    return out
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

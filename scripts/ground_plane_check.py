@@ -1,6 +1,6 @@
 """Does each scene's boxes follow the ground-plane law (box height ~ foot row - horizon)?
 
-``python scripts/ground_plane_check.py [caviar=DIR] [pets=DIR] [demo=DIR]`` fits
+usage: ``python scripts/ground_plane_check.py [caviar=DIR] [pets2009=DIR] [demo=DIR]`` fits
 :class:`~pairint.features.ground_plane.GroundPlaneEstimator` on every box of each scene (as the person-motion
 cues do online, but on the whole scene) and prints, per scene: whether the fit fell back to the prior, the
 median relative residual |h - law| / h, the median box aspect h / w and whether the estimator calls the plane
@@ -32,6 +32,9 @@ def scene_fit(scene) -> dict:
 
 
 def main(argv: list[str]) -> None:
+    if any(a in ("-h", "--help") for a in argv):
+        print(__doc__)
+        sys.exit(0)
     roots = dict(DEFAULT_ROOTS)
     for arg in argv:
         key, _, value = arg.partition("=")

@@ -13,4 +13,4 @@ flows:                                  # flow settings of the rows with motion 
 split: test                             # the split every run is scored on
 stage2_overrides: []                    # key=value applied to every Stage 2 run, e.g. ["trainer.max_epochs=40"]
 metafile: results/metafile.yaml         # entries for the README's results table
-command: null                           # the command line to record beside them (default: pairint ablation data=NAME)
+command: null                           # the command line to record beside them (null: the invocation itself)

@@ -15,4 +15,4 @@ cv:
   refit: true         # then train on every dev scene for the folds' median best epoch count: out/final/best.ckpt
   run_name: null      # MLflow name of the parent run (default cv-stage2-<data>-<features.set>)
   metafile: results/metafile.yaml   # pooled scores go into the README's results table (null: do not record)
-  command: null       # the command line to show beside them
+  command: null       # the command line to show beside them (null: the invocation itself)

@@ -12,4 +12,4 @@ roots: {demo: null, caviar: null, eth_ucy: null, jrdb: null, cad: null, mix: nul
 in_domain_split: {demo: test, caviar: val, eth_ucy: test, mix: val}
 source_overrides: {demo: [], caviar: [], eth_ucy: [], jrdb: [], cad: [], mix: []}   # extra data overrides per source, e.g. demo: [data.stage1_train_scenes=null]
 metafile: results/metafile.yaml
-command: null
+command: null                # the command line to record beside the rows (null: the invocation itself)

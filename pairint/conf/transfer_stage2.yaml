@@ -21,4 +21,4 @@ roots: {demo: null, caviar: null, jrdb: null, cad: null, mix: null}   # data.roo
 in_domain_split: {demo: test, caviar: val, mix: val}
 source_overrides: {demo: [], caviar: [], jrdb: [], cad: [], mix: []}   # extra data overrides per source
 metafile: results/metafile.yaml
-command: null
+command: null                # the command line to record beside the rows (null: the invocation itself)
