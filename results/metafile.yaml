@@ -134,14 +134,14 @@ models:
   extra: {}
 - name: stage2-caviar-none-motion-track-cv
   config: conf/cv.yaml data=caviar features.set=motion features.motion=track backbone=none
-  params: 76163
-  flops: 149248
+  params: 80771
+  flops: 158464
   metrics:
-    accuracy: 0.8794
-    mpca: 0.875
-    macro_f1: 0.8756
-  split: caviar:leave-one-scene-out (8 folds, 3 seeds)
-  mlflow_run: af717beb184e44d3ae3581e12cfa0dbe
+    accuracy: 0.8667
+    mpca: 0.8613
+    macro_f1: 0.8623
+  split: caviar:leave-one-scene-out over 8 dev scenes (8 folds, 3 seeds)
+  mlflow_run: 54b62a0ee2ee4d3887181858fde22eff
   command: pairint cv stage2 data=caviar data.root=../shared/data/caviar 'cv.seeds=[42,59,108]'
     cv.refit=false features.person_motion.enabled=true
   fps: null
