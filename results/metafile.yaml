@@ -273,85 +273,91 @@ models:
   extra: {}
 - name: stage2-motion-demo-to-demo
   config: runs/transfer-stage2/demo/config.yaml
-  params: 76163
-  flops: 149248
+  params: 80771
+  flops: 158464
   metrics:
-    accuracy: 0.7294
-    mpca: 0.6023
-    macro_f1: 0.597
+    accuracy: 0.6739
+    mpca: 0.6087
+    macro_f1: 0.573
   split: demo:test
-  mlflow_run: c9f64a9ab0b04d79a5c47333c051966f
-  command: pairint transfer stage2
+  mlflow_run: e62235af06244268b6364f5895811983
+  command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
+    roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
   notes: ''
   extra: {}
 - name: stage2-motion-demo-to-caviar
   config: runs/transfer-stage2/demo/config.yaml
-  params: 76163
-  flops: 149248
+  params: 80771
+  flops: 158464
   metrics:
-    accuracy: 0.6802
-    mpca: 0.4168
-    macro_f1: 0.4453
+    accuracy: 0.7599
+    mpca: 0.4797
+    macro_f1: 0.5034
   split: caviar:all
-  mlflow_run: c9f64a9ab0b04d79a5c47333c051966f
-  command: pairint transfer stage2
+  mlflow_run: e62235af06244268b6364f5895811983
+  command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
+    roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
   notes: ''
   extra: {}
 - name: stage2-motion-caviar-to-demo
   config: runs/transfer-stage2/caviar/config.yaml
-  params: 76163
-  flops: 149248
+  params: 80771
+  flops: 158464
   metrics:
-    accuracy: 0.5093
-    mpca: 0.4693
-    macro_f1: 0.3976
+    accuracy: 0.5039
+    mpca: 0.4643
+    macro_f1: 0.3931
   split: demo:all
-  mlflow_run: 7448e73ebe0449c1882219ea71f3ce5e
-  command: pairint transfer stage2
+  mlflow_run: 21c10cd0d8054a449c34f7b849b9fdc5
+  command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
+    roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
   notes: ''
   extra: {}
 - name: stage2-motion-caviar-to-caviar
   config: runs/transfer-stage2/caviar/config.yaml
-  params: 76163
-  flops: 149248
+  params: 80771
+  flops: 158464
   metrics:
     accuracy: 0.9375
-    mpca: 0.9154
-    macro_f1: 0.9062
+    mpca: 0.9245
+    macro_f1: 0.9078
   split: caviar:val
-  mlflow_run: 7448e73ebe0449c1882219ea71f3ce5e
-  command: pairint transfer stage2
+  mlflow_run: 21c10cd0d8054a449c34f7b849b9fdc5
+  command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
+    roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
   notes: ''
   extra: {}
 - name: stage2-motion-mix-to-demo
   config: runs/transfer-stage2/mix/config.yaml
-  params: 76163
-  flops: 149248
+  params: 80771
+  flops: 158464
   metrics:
-    accuracy: 0.6304
-    mpca: 0.6238
-    macro_f1: 0.6196
+    accuracy: 0.6461
+    mpca: 0.6395
+    macro_f1: 0.6389
   split: demo:all
-  mlflow_run: 8bd52320051647b2b3d2f71621dcfa11
-  command: pairint transfer stage2
+  mlflow_run: d8073914453c4aa595bd77234aaf04b8
+  command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
+    roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
   notes: ''
   extra: {}
 - name: stage2-motion-mix-to-caviar
   config: runs/transfer-stage2/mix/config.yaml
-  params: 76163
-  flops: 149248
+  params: 80771
+  flops: 158464
   metrics:
-    accuracy: 0.8656
-    mpca: 0.569
-    macro_f1: 0.5766
+    accuracy: 0.7731
+    mpca: 0.4938
+    macro_f1: 0.5212
   split: caviar:all
-  mlflow_run: 8bd52320051647b2b3d2f71621dcfa11
-  command: pairint transfer stage2
+  mlflow_run: d8073914453c4aa595bd77234aaf04b8
+  command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
+    roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
   notes: ''
   extra: {}

@@ -11,9 +11,8 @@ defaults:
 features:
   motion: track
   person_motion:
-    enabled: true   # as the shipped model (make pretrained), the same columns for every source
-    long_window_s: 0   # the 1 s cues only, as the matrix in the README was measured (the shipped model has the 2 s
-    speed_error: none  # speed and the ratio since; README, "The shipped models on the street video")
+    enabled: true   # as the shipped model (make pretrained, with its 2 s speed and the ratio), the same
+                    # columns for every source
 out: runs/transfer-stage2
 sources: [demo, caviar, mix]
 targets: [demo, caviar]

@@ -3,6 +3,7 @@ repeats, so a busy machine does not decide it). Valid files (read to the end) an
 
 from __future__ import annotations
 
+import gc
 import json
 import time
 from pathlib import Path
@@ -72,12 +73,19 @@ def best_time(reader: str, root: Path, content: bytes, repeats: int) -> float:
     cfg = data_cfg(reader, root)
     best = float("inf")
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        # the cyclic collector's full passes grow with everything alive, so a 10x input can take 20x with it
+        # on: timed without it, the ratio is the reader's own
+        gc.collect()
+        gc.disable()
         try:
-            get_reader(reader).read_scenes(root, [LAYOUT[reader][2]], cfg)
-        except DataError:
-            pass
-        best = min(best, time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            try:
+                get_reader(reader).read_scenes(root, [LAYOUT[reader][2]], cfg)
+            except DataError:
+                pass
+            best = min(best, time.perf_counter() - t0)
+        finally:
+            gc.enable()
     return best
 
 
