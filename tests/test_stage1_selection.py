@@ -67,6 +67,44 @@ def test_cross_fitted_calibration_never_sees_its_own_group():
     assert out[100:150].mean() < 0.1 and out[150:].mean() > 0.9
 
 
+def test_out_of_fold_decisions_never_depend_on_their_own_folds_labels():
+    """Flipping one fold's labels changes no decision of that fold: its calibration map and its threshold
+    both come from the other folds, and so do those folds' own calibrations when the threshold is chosen
+    (with the pooled cross-fitted probabilities, the flipped labels reached every other fold's map)."""
+    from pairint.data.pair_table import PairTable
+    from pairint.tasks.cv import out_of_fold_decisions
+
+    rng = np.random.default_rng(3)
+    n_folds, frames, per_frame = 5, 30, 6
+    ta = np.tile([0, 0, 0, 1, 1, 2], n_folds * frames)
+    tb = np.tile([1, 2, 3, 2, 3, 3], n_folds * frames)
+    y = ((ta == 0) & (tb == 1)).astype(np.int64)
+    raw = np.clip(np.where(y == 1, 0.6, 0.3) + rng.normal(0, 0.15, len(y)), 0.01, 0.99)
+    fold = np.repeat(np.arange(n_folds), frames * per_frame)
+    frame = np.tile(np.repeat(np.arange(frames), per_frame), n_folds)
+
+    def table(labels):
+        return PairTable(raw[:, None], labels, np.zeros_like(labels), fold, frame, ta, tb, ["p"],
+                         [f"s{i}" for i in range(n_folds)], {"time": frame / 10.0})
+
+    cfg = load_config("stage1", ["temporal.window_s=0", "temporal.report_windows_s=[]"])
+    flipped = y.copy()
+    flipped[fold == 2] = 1 - flipped[fold == 2]
+    _, _, decided = out_of_fold_decisions(cfg, table(y), raw, fold)
+    _, _, decided_flipped = out_of_fold_decisions(cfg, table(flipped), raw, fold)
+    np.testing.assert_array_equal(decided[fold == 2], decided_flipped[fold == 2])
+    assert (decided[fold != 2] != decided_flipped[fold != 2]).any()  # the flip does reach the other folds
+
+
+def test_a_mix_source_scores_its_own_components_on_their_held_out_split():
+    from pairint.tasks.transfer import target_split
+
+    cfg = load_config("transfer", [])
+    assert target_split(cfg, "mix", "demo") == "test" and target_split(cfg, "mix", "caviar") == "val"
+    assert target_split(cfg, "mix", "eth_ucy") == "all" and target_split(cfg, "demo", "caviar") == "all"
+    assert target_split(cfg, "caviar", "caviar") == "val"
+
+
 @pytest.fixture
 def tiny_three(tiny_demo):
     """The tiny demo with three dev scenes (cross-validation needs >= 3)."""

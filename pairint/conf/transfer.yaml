@@ -1,7 +1,8 @@
 # `pairint transfer stage1 'sources=[demo,caviar]' 'targets=[demo,caviar,eth_ucy]'`: train Stage 1 on each source
 # dataset and score it on every target: the cross-domain matrix (what a robot meets: scenes and cameras it
 # never saw). A source is trained as `pairint train stage1 data=SOURCE` would (its own train/val splits);
-# a target other than the source is scored on all its scenes, the source itself on its held-out split.
+# a dataset the source trained on (itself, a mix's components) is scored on its held-out split (in_domain_split),
+# any other target on all its scenes.
 defaults:
   - stage1
   - _self_

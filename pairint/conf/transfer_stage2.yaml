@@ -2,8 +2,8 @@
 # dataset and score it on every target's typed together pairs (accuracy, MPCA, macro F1). The features are
 # box-track motion (features=motion features.motion=track), the one kind every dataset has, so a model
 # trained on video frames can be scored on CAVIAR's boxes and back. A source is trained as `pairint train
-# stage2 data=SOURCE` would; a target other than the source is scored on all its scenes, the source itself
-# on its held-out split.
+# stage2 data=SOURCE` would; a dataset the source trained on (itself, a mix's components) is scored on its
+# held-out split (in_domain_split), any other target on all its scenes.
 defaults:
   - stage2
   - override features: motion

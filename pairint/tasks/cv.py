@@ -36,7 +36,7 @@ from pairint.features.tables import resolve_motion, stage1_table, stage2_table
 from pairint.io import atomic_write, atomic_write_json, atomic_write_text
 from pairint.progress import Progress, plural_count, status
 from pairint.models.checkpoints import load_stage2
-from pairint.tasks.calibration import cross_fitted
+from pairint.tasks.calibration import cross_fitted, fit_calibration
 from pairint.tasks.metrics import GroupEvaluator, expected_calibration_error, pair_scores
 from pairint.tasks.stage1 import finish_stage1, fit_stage1, smoothed, standardised_logistic, temporal_thresholds
 from pairint.tasks.stage2 import smoothed_type_probabilities, stage2_probabilities, train_stage2, type_scores, typed
@@ -214,25 +214,39 @@ def holdout_splits(dev: list[str], test_scenes: list[str], val: list[str]) -> di
     return {"train": [s for s in rest if s not in fold_val], "val": fold_val, "test": list(test_scenes)}
 
 
-def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray, groups: np.ndarray | None = None) -> dict:
-    """Scores of the pooled out-of-fold predictions: calibrated by a map fitted on the other folds (cross-
-    fitted), thresholded by a threshold chosen on the other folds too, so no number here saw its own fold.
-    ``groups``: each row's fold (default: its scene, as leave-one-scene-out)."""
+def out_of_fold_decisions(cfg: DictConfig, table, raw: np.ndarray, groups: np.ndarray
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(calibrated, smoothed, together) of each row: calibrated by a map fitted on the other folds, smoothed
+    over ``temporal.window_s`` and thresholded by a threshold chosen on the other folds, whose own
+    probabilities are calibrated among those folds only (nested): no row's decision depends on its own
+    fold's labels."""
     method = str(cfg.calibration.method)
     y = table.interacting
-    groups = table.scene if groups is None else groups
     prob = cross_fitted(raw, y, groups, method)
     window_s = float(cfg.temporal.window_s)
-    ev = GroupEvaluator(table.frame_keys(), table.track_a, table.track_b, table.interacting)
-    # threshold for each fold from the other folds' (cross-fitted) predictions
     decided = np.zeros(len(table), dtype=bool)
     smoothed_prob = smoothed(table, prob, window_s)
     for s in np.unique(groups):
         rest = groups != s
         sub = table.subset(rest)
         sub_ev = GroupEvaluator(sub.frame_keys(), sub.track_a, sub.track_b, sub.interacting)
-        t = temporal_thresholds(prob[rest], sub, sub_ev, cfg)[window_s]
+        # the pooled cross-fitted probabilities would carry this fold's labels into every other fold's map
+        nested = (cross_fitted(raw[rest], y[rest], groups[rest], method) if len(np.unique(groups[rest])) > 1
+                  else fit_calibration(raw[rest], y[rest], method)(raw[rest]))  # one other fold: nothing to hold out
+        t = temporal_thresholds(nested, sub, sub_ev, cfg)[window_s]
         decided[~rest] = smoothed_prob[~rest] >= t
+    return prob, smoothed_prob, decided
+
+
+def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray, groups: np.ndarray | None = None) -> dict:
+    """Scores of the pooled out-of-fold decisions (:func:`out_of_fold_decisions`): no number here saw its
+    own fold's labels. ``groups``: each row's fold (default: its scene, as leave-one-scene-out)."""
+    method = str(cfg.calibration.method)
+    y = table.interacting
+    groups = table.scene if groups is None else groups
+    window_s = float(cfg.temporal.window_s)
+    ev = GroupEvaluator(table.frame_keys(), table.track_a, table.track_b, table.interacting)
+    prob, smoothed_prob, decided = out_of_fold_decisions(cfg, table, raw, groups)
     report = {**pair_scores(decided.astype(np.float64), y, 0.5), **ev.scores(decided), **ev.correctness(decided),
               "pair_ap": pair_scores(smoothed_prob, y, 0.5)["pair_ap"]}
     report["calibration_error"] = expected_calibration_error(prob, y)

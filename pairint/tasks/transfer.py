@@ -48,8 +48,18 @@ def dataset_config(cfg: DictConfig, name: str) -> DictConfig:
     return data
 
 
+def trained_datasets(cfg: DictConfig, source: str) -> set[str]:
+    """The datasets a source trains on: itself, or a mix's components."""
+    data = dataset_config(cfg, source)
+    return {source, *(str(c) for c in (data.get("components") or {}))}
+
+
 def target_split(cfg: DictConfig, source: str, target: str) -> str:
-    return str((cfg.in_domain_split or {}).get(target, "val")) if source == target else "all"
+    """A dataset the source trained on (itself, or a component of a mix) is scored on its held-out split, so
+    no cell scores scenes the model was fitted on; any other target on all its scenes."""
+    if target in trained_datasets(cfg, source):
+        return str((cfg.in_domain_split or {}).get(target, "val"))
+    return "all"
 
 
 def target_config(cfg: DictConfig, model, target: str, feature_keys: tuple[str, ...]) -> DictConfig:
@@ -172,7 +182,9 @@ def run_transfer_stage2(cfg: DictConfig) -> dict:
 def matrix_markdown(matrix: dict, sources: list[str], targets: list[str], spec: MatrixSpec, feature_set: str) -> str:
     """One row per source, one column per target: the spec's cell metrics (and the split)."""
     lines = [spec.title.format(feature_set=feature_set)
-             + "; the diagonal is each source's held-out split, the rest all scenes.", "",
+             + "; a dataset the source trained on (the diagonal, a mix's components) is scored on its held-out "
+             "split (test; val where the dataset has no test split, which is also the split the model was "
+             "selected and calibrated on), every other one on all its scenes.", "",
              "| trained on \\ scored on | " + " | ".join(targets) + " |", "|---|" + "---|" * len(targets)]
     for s in sources:
         cells = []
