@@ -176,8 +176,9 @@ models:
     group_f1: 0.8016
     calibration_error: 0.023
   split: demo:test
-  mlflow_run: fd1157cd4411419697a906820b766987
-  command: pairint transfer stage1
+  mlflow_run: 4436e3a5688449cabc1c45ae47a10c4d
+  command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
+    roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
   notes: ''
   extra: {}
@@ -194,8 +195,9 @@ models:
     group_f1: 0.7851
     calibration_error: 0.0429
   split: caviar:all
-  mlflow_run: fd1157cd4411419697a906820b766987
-  command: pairint transfer stage1
+  mlflow_run: 4436e3a5688449cabc1c45ae47a10c4d
+  command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
+    roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
   notes: ''
   extra: {}
@@ -212,8 +214,9 @@ models:
     group_f1: 0.6002
     calibration_error: 0.126
   split: demo:all
-  mlflow_run: 02579de571754b5c82cb0109c7262058
-  command: pairint transfer stage1
+  mlflow_run: ee3be82300d2403296cfb39a06517042
+  command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
+    roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
   notes: ''
   extra: {}
@@ -230,8 +233,9 @@ models:
     group_f1: 0.8762
     calibration_error: 0.0133
   split: caviar:val
-  mlflow_run: 02579de571754b5c82cb0109c7262058
-  command: pairint transfer stage1
+  mlflow_run: ee3be82300d2403296cfb39a06517042
+  command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
+    roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
   notes: ''
   extra: {}
@@ -240,16 +244,17 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.7975
-    pair_recall: 0.6063
-    pair_f1: 0.6889
-    pair_ap: 0.792
-    membership_accuracy: 0.7885
-    group_f1: 0.8082
-    calibration_error: 0.0192
-  split: demo:all
-  mlflow_run: 426c0728cfdb4f6e9d02b3f0d0da56a8
-  command: pairint transfer stage1
+    pair_precision: 0.8661
+    pair_recall: 0.5567
+    pair_f1: 0.6778
+    pair_ap: 0.8407
+    membership_accuracy: 0.8145
+    group_f1: 0.7966
+    calibration_error: 0.0349
+  split: demo:test
+  mlflow_run: 00a30807de454fe89046dfc8eba66a8f
+  command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
+    roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
   notes: ''
   extra: {}
@@ -258,16 +263,17 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.9165
-    pair_recall: 0.7516
-    pair_f1: 0.8259
-    pair_ap: 0.9208
-    membership_accuracy: 0.9537
-    group_f1: 0.8259
-    calibration_error: 0.0318
-  split: caviar:all
-  mlflow_run: 426c0728cfdb4f6e9d02b3f0d0da56a8
-  command: pairint transfer stage1
+    pair_precision: 0.8325
+    pair_recall: 0.8611
+    pair_f1: 0.8466
+    pair_ap: 0.9254
+    membership_accuracy: 0.9619
+    group_f1: 0.8466
+    calibration_error: 0.0241
+  split: caviar:val
+  mlflow_run: 00a30807de454fe89046dfc8eba66a8f
+  command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
+    roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
   notes: ''
   extra: {}
@@ -280,7 +286,7 @@ models:
     mpca: 0.6087
     macro_f1: 0.573
   split: demo:test
-  mlflow_run: e62235af06244268b6364f5895811983
+  mlflow_run: 16999b6e7cce4886adbab11c1883bb96
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
@@ -295,7 +301,7 @@ models:
     mpca: 0.4797
     macro_f1: 0.5034
   split: caviar:all
-  mlflow_run: e62235af06244268b6364f5895811983
+  mlflow_run: 16999b6e7cce4886adbab11c1883bb96
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
@@ -310,7 +316,7 @@ models:
     mpca: 0.4643
     macro_f1: 0.3931
   split: demo:all
-  mlflow_run: 21c10cd0d8054a449c34f7b849b9fdc5
+  mlflow_run: 8ad011b1cd85412f9ac1714ff1883803
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
@@ -325,7 +331,7 @@ models:
     mpca: 0.9245
     macro_f1: 0.9078
   split: caviar:val
-  mlflow_run: 21c10cd0d8054a449c34f7b849b9fdc5
+  mlflow_run: 8ad011b1cd85412f9ac1714ff1883803
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
@@ -336,11 +342,11 @@ models:
   params: 80771
   flops: 158464
   metrics:
-    accuracy: 0.6461
-    mpca: 0.6395
-    macro_f1: 0.6389
-  split: demo:all
-  mlflow_run: d8073914453c4aa595bd77234aaf04b8
+    accuracy: 0.6383
+    mpca: 0.5534
+    macro_f1: 0.5353
+  split: demo:test
+  mlflow_run: 3ad947cb96664ef2a1300c14d844e791
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
@@ -351,11 +357,11 @@ models:
   params: 80771
   flops: 158464
   metrics:
-    accuracy: 0.7731
-    mpca: 0.4938
-    macro_f1: 0.5212
-  split: caviar:all
-  mlflow_run: d8073914453c4aa595bd77234aaf04b8
+    accuracy: 0.8275
+    mpca: 0.4646
+    macro_f1: 0.4868
+  split: caviar:val
+  mlflow_run: 3ad947cb96664ef2a1300c14d844e791
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null

@@ -90,8 +90,8 @@ def model_card(recorded: dict, stage1_run: Path, stage2_run: Path, transfer_md: 
         f"| calibration | `{s1.calibration.method}` | - |",
         f"| selection split | {recorded['stage1'].get('split')} | {recorded['stage2'].get('split')} |",
         "", "Scores recorded at export (on the selection split of the training data; see the cross-domain",
-        "matrix below for datasets a model did not train on; its mix row's \"all\" cells include the scenes",
-        "the mix trained on):", "",
+        "matrix below for datasets a model did not train on; its mix row scores the mix's own datasets on",
+        "their held-out splits):", "",
     ]
     for stage, m in recorded.items():
         lines.append(f"- {stage}: " + ", ".join(f"{k} {v:.4f}" if isinstance(v, float) else f"{k} {v}"
