@@ -130,6 +130,23 @@ def test_dense_flow_recovers_a_known_shift_at_every_scale(name, scale):
     np.testing.assert_allclose(np.median(inner, axis=0) / scale, [4, -2], atol=0.15)
 
 
+@pytest.mark.parametrize("direction, low, high", [("forward", 0.80, 0.93), ("backward", 0.95, 1.05)])
+def test_backward_flow_reads_the_motion_inside_the_current_box(direction, low, high):
+    """A textured patch moves 12 px a frame (30 % of its width: a brisk walker at 5 fps). Read inside the
+    patch's current box, forward flow has the strip it just moved into at the background's 0 and falls short
+    of the motion; backward flow is laid out on the current frame and reads it."""
+    bg, patch = texture(200, 320, 1), texture(80, 40, 2)
+
+    def frame(x):
+        img = bg.copy()
+        img[60:140, x:x + 40] = patch
+        return img
+
+    ff = dense_flow(frame(100), frame(112), flow_conf("dis", scale=1.0, compensation="none", direction=direction,
+                                                      **{"dis.preset": "medium"}))
+    assert low < float(ff.flow[60:140, 112:152, 0].mean()) / 12.0 < high
+
+
 def test_grey_at_scale_accepts_bgr_bgra_and_grey_and_rejects_the_rest():
     bgr = texture(40, 60, 2)
     grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)

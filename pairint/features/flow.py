@@ -106,6 +106,13 @@ class _FlowSection:
     homography: _Homography = setting()
     farneback: _Farneback | None = None  # needed by backend=farneback only
     dis: _Dis | None = None  # needed by backend=dis only
+    # forward: flow[y, x] is where the previous frame's pixel went, the paper's; read inside the current
+    # frame's boxes, the part of a box a walker has just moved into holds background flow, so the mean
+    # motion falls with the displacement per frame (DIS on a textured patch moving 12 px a frame, 30 % of
+    # its width: 0.89 of its motion forward, 0.98 backward; tests/test_flow.py).
+    # backward: minus the flow from the current frame to the previous, laid out on the current frame's
+    # pixels, where the boxes are. Unset in older configs: forward
+    direction: str = setting("forward", check=OneOf("forward", "backward"))
 
 
 @dataclass(frozen=True)
@@ -124,6 +131,7 @@ class FlowConfig:
     ransac_max_iters: int
     ransac_confidence: float
     farneback: tuple = ()  # (name, value) items, hashable so that estimators can be cached per config
+    direction: str = "forward"
     dis_preset: str = ""
     dis_overrides: tuple = ()
 
@@ -144,6 +152,7 @@ class FlowConfig:
         bg, hom = c.background, c.homography
         return cls(
             backend=c.backend,
+            direction=c.direction,
             scale=c.scale,
             compensation=c.compensation,
             box_margin=bg.box_margin,
@@ -224,11 +233,13 @@ class FlowEstimator:
         """(h, w, 2) float32 flow between two working-scale grey images, no compensation."""
         if prev_grey.shape != curr_grey.shape:
             raise ValueError(f"frame sizes differ: previous {prev_grey.shape}, current {curr_grey.shape}")
+        first, second = (curr_grey, prev_grey) if self.cfg.direction == "backward" else (prev_grey, curr_grey)
         if self.cfg.backend == "dis":
-            flow = self._dis_for(prev_grey.shape).calc(prev_grey, curr_grey, None)
+            flow = self._dis_for(prev_grey.shape).calc(first, second, None)
         else:
-            flow = cv2.calcOpticalFlowFarneback(prev_grey, curr_grey, None, **dict(self.cfg.farneback))
-        return np.asarray(flow, dtype=np.float32)
+            flow = cv2.calcOpticalFlowFarneback(first, second, None, **dict(self.cfg.farneback))
+        flow = np.asarray(flow, dtype=np.float32)
+        return -flow if self.cfg.direction == "backward" else flow
 
     def flow(self, prev_bgr: np.ndarray, curr_bgr: np.ndarray, boxes: np.ndarray | None = None) -> FlowField:
         """Compensated flow from ``prev_bgr`` to ``curr_bgr``; ``boxes`` (N, 4 x, y, w, h, original pixels)
