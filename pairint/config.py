@@ -408,6 +408,7 @@ TRAINING_RANGES: dict[str, Range | OneOf] = {
     "features.body_height_m": Range(0, open_lo=True),
     "features.hfov_deg": Range(0, 180, open_lo=True, open_hi=True),
     "features.velocity_window_s": Range(0, open_lo=True),
+    "features.velocity_min_span_s": Range(0),
     "features.close_m": Range(0, open_lo=True),
     "features.close_heights": Range(0, open_lo=True),
     "features.time_close_cap_s": Range(0, open_lo=True),

@@ -573,3 +573,28 @@ def test_ground_history_places_every_tracks_kept_boxes_with_the_fit_it_is_given(
     np.testing.assert_allclose(stored[:3], [[-3.0, 0.0], [1.0, 0.0], [0.0, 4.0]], atol=1e-9)
     np.testing.assert_allclose(history.velocities(ids, fit(0.2)), 2 * stored, atol=1e-12)
     assert not stored[3].any()  # no such track
+
+
+@pytest.mark.parametrize("fps", [5.0, 30.0])
+def test_ground_velocity_waits_for_its_minimum_span_at_any_frame_rate(fps):
+    """A standing person whose second position jitters by 5 cm reads no speed before the samples span
+    velocity_min_span_s (without it: the jitter over one frame interval, 0.25 m/s at 5 fps, 1.5 m/s at
+    30); a walker at 1 m/s reads 1 m/s once they do, whatever the frame rate."""
+    from pairint.config import load_config
+    from pairint.features.pair_features import GroundTrackHistory
+
+    c = load_config("stage1", [])
+    history = GroundTrackHistory(float(c.features.velocity_window_s),
+                                 min_span_s=float(c.features.velocity_min_span_s))
+    loose = GroundTrackHistory(float(c.features.velocity_window_s))
+    dt, ids = 1.0 / fps, np.array([1, 2])
+    for k in range(int(round(0.6 * fps)) + 1):
+        t = k * dt
+        ground = np.array([[0.0, 0.05 if k == 1 else 0.0], [t * 1.0, 2.0]])
+        history.update(t, ids, ground)
+        loose.update(t, ids, ground)
+        if k == 1:
+            assert np.linalg.norm(loose.velocities(ids)[0]) == pytest.approx(0.05 * fps)
+            assert not history.velocities(ids).any()
+    v = history.velocities(ids)
+    assert np.linalg.norm(v[0]) < 0.1 and v[1] == pytest.approx([1.0, 0.0], abs=1e-9)

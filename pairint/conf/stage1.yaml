@@ -34,6 +34,7 @@ features:
   hfov_deg: 60.0            # focal-length prior where the boxes do not fix it (depth scales with it); a
                             # panorama's focal length is its width / 2 pi, whatever this says
   velocity_window_s: 1.0    # ground velocities: least-squares slope over this window
+  velocity_min_span_s: 0.3  # and 0 until a track's samples span this long (one frame's box jitter is no speed)
   # time_close_s: seconds the two have stayed closer than close_m (ground sets) or close_heights mean box
   # heights (box sets), capped at time_close_cap_s
   close_m: 2.0

@@ -43,8 +43,11 @@ class GroundTrackHistory:
     velocities are read: positions placed by successive fits would read every refit as motion (a standing
     crowd "walking" at 10+ m/s when the fit replaces the prior)."""
 
-    def __init__(self, window_s: float = 1.0, forget_s: float = 3.0, min_samples: int = 2) -> None:
+    def __init__(self, window_s: float = 1.0, forget_s: float = 3.0, min_samples: int = 2,
+                 min_span_s: float = 0.0) -> None:
         self.window_s, self.forget_s, self.min_samples = float(window_s), float(forget_s), int(min_samples)
+        # a slope over less time is box jitter over a frame interval: velocity 0 until the samples span this
+        self.min_span_s = float(min_span_s)
         self._tracks: dict[int, deque] = {}
 
     def __len__(self) -> int:
@@ -70,7 +73,8 @@ class GroundTrackHistory:
         samples kept as boxes."""
         out = np.zeros((len(ids), 2))
         chosen = [(k, np.asarray(track, dtype=np.float64)) for k, tid in enumerate(np.asarray(ids).tolist())
-                  if (track := self._tracks.get(int(tid))) is not None and len(track) >= self.min_samples]
+                  if (track := self._tracks.get(int(tid))) is not None and len(track) >= self.min_samples
+                  and track[-1][0] - track[0][0] >= self.min_span_s - 1e-9]
         placed: dict[int, np.ndarray] = {}
         boxed = [(k, s) for k, s in chosen if to_ground is not None and np.isfinite(s[:, 3:]).all()]
         if boxed:  # every track's kept boxes placed by one call of the current fit (this runs every frame)
@@ -192,7 +196,10 @@ class Stage1Featurizer:
         self.ground_plane = (GroundPlaneEstimator(body_height_m=float(c.get("body_height_m", 1.7)),
                                                   hfov_deg=float(c.get("hfov_deg", DEFAULT_HFOV_DEG)))
                              if self.spec.ground else None)
-        self.ground_history = GroundTrackHistory(float(c.get("velocity_window_s", 1.0))) if self.spec.ground else None
+        # .get: checkpoints written before velocity_min_span_s read a slope from any two samples
+        self.ground_history = (GroundTrackHistory(float(c.get("velocity_window_s", 1.0)),
+                                                  min_span_s=float(c.get("velocity_min_span_s", 0.0)))
+                               if self.spec.ground else None)
         self.time_close = TimeClose(cap_s=float(c.get("time_close_cap_s", 10.0))) if self.spec.time_close else None
         self._ground = self._ground_velocity = None
 
