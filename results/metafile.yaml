@@ -369,19 +369,19 @@ models:
   extra: {}
 - name: stage2-demo
   config: runs/demo/stage2/eval/config.yaml
-  params: 81795
-  flops: 160512
+  params: 86403
+  flops: 169728
   metrics:
-    accuracy: 0.7317
-    mpca: 0.7466
-    macro_f1: 0.7295
+    accuracy: 0.8766
+    mpca: 0.9086
+    macro_f1: 0.8529
   split: demo:test
-  mlflow_run: 3166f0fe273e43c8abf94a82e3b87fe5
+  mlflow_run: aad04896080b4c58a1eb4b6dc5a5490c
   command: make train; pairint evaluate stage2 checkpoint=runs/demo/stage2/best.ckpt
     data.split=test out=runs/demo/stage2/eval
   fps: null
   notes: ''
   extra:
     group_activity:
-      accuracy_predicted_groups: 0.6195
-      accuracy_true_groups: 0.766
+      accuracy_predicted_groups: 0.6815
+      accuracy_true_groups: 0.8705
