@@ -133,25 +133,25 @@ def test_demo_walking_by_heading_scores_cross_validation_predictions(tmp_path):
     assert r["seed1"]["causal"]["radial_by_profile"]["fixed_mid"]["walking_recall"] == 0.4
 
 
+def _run_script(name: str, *args: str, cwd: Path | None = None):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, str(REPO / "scripts" / name), *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=60, env={"PYTHONPATH": str(REPO), "PATH": ""})
+
+
 @pytest.mark.parametrize("script", sorted(p.name for p in (REPO / "scripts").glob("*.py")))
 def test_every_script_answers_help_with_its_usage_and_starts_no_work(script, tmp_path):
     """``--help`` prints how to call the script and exits 0 at once: no scene generated, no data read, no
     traceback (a script taking its first argument as a path or a dataset name would do one of those)."""
-    import subprocess
-    import sys
-
-    done = subprocess.run([sys.executable, str(REPO / "scripts" / script), "--help"], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=60, env={"PYTHONPATH": str(REPO), "PATH": ""})
+    done = _run_script(script, "--help", cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-2000:]
     assert "usage" in done.stdout.lower() and "Traceback" not in done.stderr
     assert not list(tmp_path.iterdir())  # nothing written where it ran
 
 
 def test_demo_walking_by_heading_without_arguments_says_what_it_needs():
-    import subprocess
-    import sys
-
-    done = subprocess.run([sys.executable, str(REPO / "scripts" / "demo_walking_by_heading.py")],
-                          capture_output=True, text=True, timeout=60, env={"PYTHONPATH": str(REPO), "PATH": ""})
+    done = _run_script("demo_walking_by_heading.py")
     assert done.returncode != 0 and "Traceback" not in done.stderr
     assert "a checkpoint and a split" in done.stderr

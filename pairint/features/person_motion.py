@@ -22,8 +22,9 @@ inside its box is small, so box-centre velocity and mean flow read "standing". T
   over 2 s; the 1 s speed stays for stop-and-go.
 * ``ground_speed_se_mps`` and ``ground_speed_long_se_mps`` (``speed_error: se``): each ground speed's
   standard error from its least-squares residuals; ``ground_speed_snr`` and ``ground_speed_long_snr``
-  (``snr``): the speed over it, the error floored at ``snr_floor_mps``. Far from a low camera, box noise moves the depth estimate by metres and its
-  slope reads as a walk; the error says how far a model can trust the speed.
+  (``snr``): the speed over it, the error floored at ``snr_floor_mps``. Far from a low camera, box noise
+  moves the depth estimate by metres and its slope reads as a walk; the error says how far a model can
+  trust the speed.
 
 Each cue becomes three symmetric pair columns (min, max, |difference| of the two persons' values):
 PERSON_MOTION_FEATURE_NAMES (track cues), LONG_SPEED_FEATURE_NAMES, the speed errors' (SPEED_SE_FEATURE_NAMES,

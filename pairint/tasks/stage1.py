@@ -43,9 +43,9 @@ log = logging.getLogger(__name__)
 # the column the distance baseline thresholds: the first of these a table has (a box cue before metres, which
 # are constant where a camera's boxes fail the ground-plane check)
 DISTANCE_FEATURES = ("center_dist_norm", "log_center_dist_over_height", "ground_distance_m")
-# baselines fitted before the columns were named read the paper's layout (its distance column, its 7 columns)
+# baselines fitted before the columns were named read the paper's distance column (and its 7 columns, the
+# first of every table then: the logistic regression takes as many columns as it has coefficients)
 LEGACY_DISTANCE_COLUMN = STAGE1_FEATURE_NAMES.index("center_dist_norm")
-LEGACY_LOGREG_COLUMNS = len(STAGE1_FEATURE_NAMES)
 
 
 def closeness(distance: np.ndarray) -> np.ndarray:
@@ -97,7 +97,7 @@ class Baselines:
 
     def logreg_proba(self, x: np.ndarray) -> np.ndarray:
         s = self.state["logreg"]
-        x = x[:, :len(s["coef"])] if "distance_column" in self.state else x[:, :LEGACY_LOGREG_COLUMNS]
+        x = x[:, :len(s["coef"])]
         z = ((x - np.asarray(s["mean"])) / np.asarray(s["std"])) @ np.asarray(s["coef"]) + s["intercept"]
         return 1.0 / (1.0 + np.exp(-z))
 

@@ -19,6 +19,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import load_config
+from pairint.data.readers.mix import components
 from pairint.features.tables import stage1_table, stage2_table
 from pairint.io import atomic_write_json, atomic_write_text
 from pairint.models.checkpoints import load_stage1, load_stage2
@@ -51,7 +52,7 @@ def dataset_config(cfg: DictConfig, name: str) -> DictConfig:
 def trained_datasets(cfg: DictConfig, source: str) -> set[str]:
     """The datasets a source trains on: itself, or a mix's components."""
     data = dataset_config(cfg, source)
-    return {source, *(str(c) for c in (data.get("components") or {}))}
+    return {source, *(components(data) if data.get("reader") == "mix" else ())}
 
 
 def target_split(cfg: DictConfig, source: str, target: str) -> str:
