@@ -132,7 +132,7 @@ models:
   notes: mean over seeds 42/59/108; MLflow run of seed 42; an earlier demo generator
     and code; not re-run, the ablation takes hours here
   extra: {}
-- name: stage2-caviar-none-motion-track-cv
+- name: stage2-caviar-none-motion-track-person-cv
   config: conf/cv.yaml data=caviar features.set=motion features.motion=track backbone=none
   params: 80771
   flops: 158464
@@ -277,7 +277,7 @@ models:
   fps: null
   notes: ''
   extra: {}
-- name: stage2-motion-demo-to-demo
+- name: stage2-motion-person-demo-to-demo
   config: runs/transfer-stage2/demo/config.yaml
   params: 80771
   flops: 158464
@@ -292,7 +292,7 @@ models:
   fps: null
   notes: ''
   extra: {}
-- name: stage2-motion-demo-to-caviar
+- name: stage2-motion-person-demo-to-caviar
   config: runs/transfer-stage2/demo/config.yaml
   params: 80771
   flops: 158464
@@ -307,7 +307,7 @@ models:
   fps: null
   notes: ''
   extra: {}
-- name: stage2-motion-caviar-to-demo
+- name: stage2-motion-person-caviar-to-demo
   config: runs/transfer-stage2/caviar/config.yaml
   params: 80771
   flops: 158464
@@ -322,7 +322,7 @@ models:
   fps: null
   notes: ''
   extra: {}
-- name: stage2-motion-caviar-to-caviar
+- name: stage2-motion-person-caviar-to-caviar
   config: runs/transfer-stage2/caviar/config.yaml
   params: 80771
   flops: 158464
@@ -337,7 +337,7 @@ models:
   fps: null
   notes: ''
   extra: {}
-- name: stage2-motion-mix-to-demo
+- name: stage2-motion-person-mix-to-demo
   config: runs/transfer-stage2/mix/config.yaml
   params: 80771
   flops: 158464
@@ -352,7 +352,7 @@ models:
   fps: null
   notes: ''
   extra: {}
-- name: stage2-motion-mix-to-caviar
+- name: stage2-motion-person-mix-to-caviar
   config: runs/transfer-stage2/mix/config.yaml
   params: 80771
   flops: 158464

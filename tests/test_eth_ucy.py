@@ -48,6 +48,14 @@ def test_fixture_frames_persons_and_ground():
         f20.boxes()
 
 
+def test_frame_step_keeps_every_nth_annotated_frame():
+    plaza = read(FIXTURE, frame_step=2)["plaza"]
+    assert [f.index for f in plaza.frames] == [10, 50]
+    assert [f.time for f in plaza.frames] == pytest.approx([0.4, 2.0])
+    with pytest.raises(DataError, match="frame_step must be a positive integer"):
+        read(FIXTURE, frame_step=0)
+
+
 def test_fixture_groups_are_positive_pairs_where_both_are_present(caplog):
     plaza = read(FIXTURE)["plaza"]
     f10, f20, f50 = plaza.frames

@@ -12,7 +12,7 @@ from pairint.config import load_config
 from pairint.data.readers import load_scenes
 from pairint.data.synthetic import ensure_demo_scenes
 from pairint.data.video import FrameReader
-from pairint.features.flow import FlowEstimator
+from pairint.features.flow import FlowEstimator, FlowField
 from pairint.features.ground_plane import prior_focal_px
 from pairint.features.pair_features import Stage2Featurizer
 from pairint.features.person_motion import (CAMERA_STILL_FEATURE, GROUND_VALID_FEATURE, LIMB_FEATURE_NAMES,
@@ -28,11 +28,11 @@ CAMERA = dict(fixed=dict(weight=1.0, panoramic=False, height_m=[1.4, 1.6], tilt_
                          distance_m=[5.0, 9.0]))
 
 
-@pytest.fixture(scope="module")
-def radial_scenes(tmp_path_factory):
+def _radial_rows(root, box_noise: dict | None, limb_scales=None):
     """Two rendered scenes (40 frames at 10 fps) whose lone walkers all head straight toward or away from
-    the camera, next to standing groups; per person and frame: estimated cues beside the truth."""
-    root = tmp_path_factory.mktemp("radial") / "demo"
+    the camera, next to standing groups, boxes with ``box_noise`` (None: the generator's default annotation
+    noise); per person and frame: estimated cues beside
+    the truth, limb motion (``limb_<scale>``) with each of ``limb_scales`` (None: the config's)."""
     ov = [f"data.root={root}", "data.generator.n_scenes=2", "data.generator.frames_per_scene=40",
           "data.generator.singles_per_scene=[2,2]",
           "data.generator.groups_per_scene=[1,2]", "data.splits.train=[demo_000,demo_001]",
@@ -40,34 +40,45 @@ def radial_scenes(tmp_path_factory):
     cfg = load_config("stage2", ov)
     cfg.data.generator.camera_profiles = OmegaConf.create(CAMERA)  # replaced, not merged as an override would
     cfg.data.generator.single_kinds = OmegaConf.create({"radial": 1.0})
-    # exact boxes: these tests check the cues against the generator's geometry (the labelled boxes' annotation
-    # noise, on by default, is a separate property: tests/test_synthetic_randomisation.py)
-    cfg.data.generator.box_noise = OmegaConf.create({"white": 0.0, "drift": 0.0, "drift_s": 1.0})
+    if box_noise is not None:
+        cfg.data.generator.box_noise = OmegaConf.create(box_noise)
     ensure_demo_scenes(cfg.data)
     flow = FlowEstimator(cfg.flow)
+    limb_scales = limb_scales or (cfg.features.person_motion.limb_scale,)
     rows = []
     for scene in load_scenes(cfg.data, "train"):
         truth = json.loads((root / "truth" / f"{scene.name}.json").read_text())["frames"]
-        tracker = PersonMotionTracker(cfg.features.person_motion)
+        trackers = {ls: PersonMotionTracker({**cfg.features.person_motion, "limb_scale": ls}) for ls in limb_scales}
         reader = FrameReader(scene)
         prev = None
         for k, frame in enumerate(scene.frames):
             img, ids, boxes = reader.image(frame), frame.track_ids(), frame.boxes()
-            prev_h = tracker.previous_heights(ids, frame.time)
-            tracker.update(frame.time, ids, boxes, frame.width, frame.height)
-            if prev is not None:
-                field = flow.flow(prev[0], img, boxes)
-                tracker.set_limb(ids, limb_motion(field, boxes, prev_h, frame.time - prev[1], cfg.features.person_motion))
+            field = flow.flow(prev[0], img, boxes) if prev is not None else None
+            limbs = {}
+            for ls, tracker in trackers.items():
+                prev_h = tracker.previous_heights(ids, frame.time)
+                tracker.update(frame.time, ids, boxes, frame.width, frame.height)
+                if field is not None:
+                    tracker.set_limb(ids, limb_motion(field, boxes, prev_h, frame.time - prev[1], tracker.cfg))
+                limbs[ls] = tracker.limb_cues(ids)
             prev = (img, frame.time)
-            cues, limbs = tracker.track_cues(ids), tracker.limb_cues(ids)
+            cues = next(iter(trackers.values())).track_cues(ids)
             stem = next(s for s, f in truth.items() if abs(f["time_s"] - frame.time) < 1e-6)
             for i, tid in enumerate(ids.tolist()):
                 p = truth[stem]["persons"].get(str(tid))
                 if p is not None and k >= 10:  # a full 1 s window behind it
                     rows.append(dict(scene=scene.name, track=tid, role=p["role"], action=p["action"],
-                                     truth=p["ground_speed_mps"], speed=cues[i, 0], limb=limbs[i, 0]))
+                                     truth=p["ground_speed_mps"], speed=cues[i, 0], limb=limbs[limb_scales[0]][i, 0],
+                                     **{f"limb_{ls}": limbs[ls][i, 0] for ls in limb_scales}))
         reader.close()
     return rows
+
+
+@pytest.fixture(scope="module")
+def radial_scenes(tmp_path_factory):
+    # exact boxes: these tests check the cues against the generator's geometry (the labelled boxes' annotation
+    # noise, on by default, is a separate property: tests/test_synthetic_randomisation.py)
+    return _radial_rows(tmp_path_factory.mktemp("radial") / "demo", {"white": 0.0, "drift": 0.0, "drift_s": 1.0})
 
 
 def _per_person(rows, keep):
@@ -103,6 +114,51 @@ def test_limb_motion_separates_walkers_toward_the_camera_from_standing_people(ra
     # in front of its box can read like a slow far walker
     auc = np.mean([w > s for w in walk for s in stand])
     assert auc >= 0.9 and np.median(walk) > 3 * np.median(stand), (walk, stand)
+
+
+def _auc_of_medians(rows, key):
+    """Walkers toward or away from the camera ranked above people standing still, by each person's median."""
+    walkers = _per_person(rows, lambda r: r["role"] == "radial" and r["action"] == "walking")
+    standers = _per_person(rows, lambda r: r["action"] == "standing" and r["truth"] < 0.1)
+    walk = [np.median([r[key] for r in rs]) for rs in walkers.values()]
+    stand = [np.median([r[key] for r in rs]) for rs in standers.values()]
+    assert len(walk) >= 2 and len(stand) >= 2
+    return np.mean([w > s for w in walk for s in stand])
+
+
+def test_with_jittering_boxes_limb_motion_still_separates_walkers_from_standing_people(tmp_path):
+    # the generator's annotation noise (a few per cent of the box a frame): read from the box heights, the box's
+    # scale change is mostly that jitter, and removing it fills every box with limb "motion"
+    rows = _radial_rows(tmp_path / "demo", None, ("flow", "box"))
+    by_flow, by_box = _auc_of_medians(rows, "limb_flow"), _auc_of_medians(rows, "limb_box")
+    assert by_flow >= 0.85 and by_flow >= by_box + 0.1, (by_flow, by_box)
+
+
+def _similarity_flow(shape, box, scale_change, shift):
+    """(h, w, 2) flow of everything growing by ``scale_change`` a frame about the centre of ``box`` (x, y, w,
+    h) and moving by ``shift`` (x, y) pixels."""
+    yy, xx = np.mgrid[0:shape[0], 0:shape[1]].astype(np.float64)
+    cx, cy = box[0] + box[2] / 2.0, box[1] + box[3] / 2.0
+    return np.stack([shift[0] + scale_change * (xx - cx), shift[1] + scale_change * (yy - cy)], -1).astype(np.float32)
+
+
+def test_limb_motion_reads_the_boxs_scale_change_from_the_flow():
+    # a person growing in the image by 4 % a frame (walking at the camera) whose labelled box keeps its height
+    # (annotation jitter): read from the flow, the scale change leaves no limb motion; read from the box
+    # heights, the whole box seems to move. Legs swinging sideways show in the lower half only
+    box = np.array([[80.0, 60.0, 40.0, 160.0]])
+    dt = 0.1
+    flow = _similarity_flow((300, 200), box[0], 0.04, (2.0, -1.0))
+    same_height = np.array([160.0])
+    by_flow = limb_motion(FlowField(flow, 1.0), box, same_height, dt, {"limb_scale": "flow", "stride": 1})[0]
+    by_box = limb_motion(FlowField(flow, 1.0), box, same_height, dt, {"limb_scale": "box", "stride": 1})[0]
+    assert np.all(by_flow < 0.01), by_flow
+    assert np.all(by_box > 0.05), by_box
+    legs = flow.copy()
+    legs[60 + int(0.6 * 160):220, :, 0] += 3.0  # the lowest 40 % of the box
+    swing = limb_motion(FlowField(legs, 1.0), box, same_height, dt, {"limb_scale": "flow", "stride": 1})[0]
+    # 3 px over 0.4 / 0.5 of the lower half, in box heights per second
+    assert swing[0] == pytest.approx(3.0 * 0.8 / (160 * dt), rel=0.1) and swing[1] < 0.01, swing
 
 
 def _approach(scale: float, fps: float = 10.0, n: int = 15):

@@ -142,6 +142,16 @@ def test_jrdb_frame_step_keeps_every_nth_annotated_frame():
     assert [f.index for f in scenes[HALL].frames] == [0]
 
 
+def test_a_scenes_frame_rate_is_that_of_the_frames_kept():
+    # the jrdb fixture's frame numbers count a 15 fps clock (conf/data/jrdb.yaml); every other frame is 7.5 fps
+    cfg = data_cfg("jrdb", FIXTURES / "jrdb")
+    full, half = by_name(read(cfg)), by_name(read(data_cfg("jrdb", FIXTURES / "jrdb", frame_step=2)))
+    assert full[CAFE].fps == half[CAFE].fps == float(cfg.fps)
+    assert full[CAFE].frame_rate == pytest.approx(float(cfg.fps))
+    assert half[CAFE].frame_rate == pytest.approx(float(cfg.fps) / 2)
+    assert len(half[HALL].frames) == 1 and half[HALL].frame_rate == float(cfg.fps)  # no spacing to read
+
+
 def test_jrdb_image_path_is_set_and_read(tmp_path):
     root = tmp_path / "jrdb"
     shutil.copytree(FIXTURES / "jrdb", root)
@@ -335,6 +345,14 @@ def test_mot_frames_confidence_and_time():
     assert scene.frames[3].persons[0].box == (58.0, 22.5, 30.5, 60.0)
     (scene,) = read(data_cfg("mot", FIXTURES / "mot", image_width=640, image_height=480, fps=25.0))
     assert persons(scene.frames[0]) == [1, 2, 3]  # min_confidence 0 keeps it
+
+
+def test_mot_frame_step_keeps_every_nth_frame():
+    cfg = data_cfg("mot", FIXTURES / "mot", image_width=640, image_height=480, fps=25.0, frame_step=2)
+    (scene,) = read(cfg)
+    assert [f.index for f in scene.frames] == [1, 3]
+    assert [f.time for f in scene.frames] == pytest.approx([0, 2 / 25])
+    assert scene.frame_rate == pytest.approx(12.5)
 
 
 def test_mot_size_and_fps_from_the_video(tmp_path):

@@ -111,7 +111,7 @@ def demo_workload(cfg: DictConfig, n_images: int) -> Workload:
             break
         # one scene at a time: the bench holds a few hundred frames, the demo has 108 scenes of labels
         scene, = reader_of.read_scenes(root, [name], data)
-        fps = fps or scene.fps
+        fps = fps or scene.frame_rate  # the frames' own rate: the demo's frame numbers count a 30 fps clock
         with FrameReader(scene) as reader:
             for frame in scene.frames:
                 if len(images) >= n_images:

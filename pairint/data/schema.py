@@ -99,7 +99,9 @@ class Frame:
 
 @dataclass
 class Scene:
-    """A sequence of frames from one camera. ``video_path`` is set when frames come from a video file."""
+    """A sequence of frames from one camera. ``video_path`` is set when frames come from a video file.
+    ``fps`` is the clock the reader's frame numbers count (frame time = number / fps); the rate of the frames
+    kept is :attr:`frame_rate` (lower after ``data.frame_step``, or where a scene skips clock ticks)."""
 
     name: str
     frames: list[Frame]
@@ -114,6 +116,14 @@ class Scene:
     @property
     def n_persons(self) -> int:
         return sum(len(f.persons) for f in self.frames)
+
+    @property
+    def frame_rate(self) -> float:
+        """Frames per second of the frames kept: one over the median spacing of their times (``fps`` for a
+        scene of fewer than two frames)."""
+        gaps = np.diff([f.time for f in self.frames])
+        gaps = gaps[gaps > 0]
+        return float(1.0 / np.median(gaps)) if len(gaps) else float(self.fps)
 
 
 _NOT_NUMBERS = (bool, np.bool_, str, bytes)

@@ -40,7 +40,7 @@ from pairint.tasks.calibration import cross_fitted, fit_calibration
 from pairint.tasks.metrics import GroupEvaluator, expected_calibration_error, pair_scores
 from pairint.tasks.stage1 import finish_stage1, fit_stage1, smoothed, standardised_logistic, temporal_thresholds
 from pairint.tasks.stage2 import smoothed_type_probabilities, stage2_probabilities, train_stage2, type_scores, typed
-from pairint.tasks.metafile import Entry, update_metafile
+from pairint.tasks.metafile import Entry, person_cues_tag, update_metafile
 from pairint.training.mlflow_logging import parent_run, tracking_uri
 
 log = logging.getLogger(__name__)
@@ -363,7 +363,8 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
                 client.log_artifact(parent_id, str(out / f))
     if cfg.cv.get("metafile"):
         update_metafile(Path(cfg.cv.metafile), [Entry(
-            name=f"stage2-{cfg.data.name}-{cfg.backbone.name}-{cfg.features.set}-{cfg.features.motion}-cv", config=f"conf/cv.yaml data={cfg.data.name} "
+            name=(f"stage2-{cfg.data.name}-{cfg.backbone.name}-{cfg.features.set}-{cfg.features.motion}"
+                  f"{person_cues_tag(cfg.features, cfg.data.get('has_frames', True))}-cv"), config=f"conf/cv.yaml data={cfg.data.name} "
             f"features.set={cfg.features.set} features.motion={cfg.features.motion} backbone={cfg.backbone.name}",
             params=int(fold_metrics.get("params", 0)), flops=int(fold_metrics.get("flops_per_pair", 0)),
             metrics={k: round(summary[f"{k}_mean"], 4) for k in ("accuracy", "mpca", "macro_f1")},

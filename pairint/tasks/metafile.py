@@ -13,7 +13,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import yaml
+from omegaconf import OmegaConf
 
+from pairint.features.choices import resolved_auto
 from pairint.io import atomic_write_text
 from pairint.models.checkpoints import load_stage1, stage1_cost
 
@@ -33,6 +35,15 @@ class Entry:
     fps: float | None = None
     notes: str = ""
     extra: dict = field(default_factory=dict)
+
+
+def person_cues_tag(features, has_frames: bool) -> str:
+    """"-person" where a Stage 2 features config (a mapping; ``auto`` resolved for data with or without
+    frames) has the per-person motion cues on, "" where not: two runs that differ only in them must not
+    share a results row."""
+    plain_features = features if isinstance(features, dict) else OmegaConf.to_container(features, resolve=True)
+    person = resolved_auto(plain_features, bool(has_frames)).get("person_motion") or {}
+    return "-person" if person.get("enabled") is True else ""
 
 
 def read_metafile(path: Path) -> list[dict]:

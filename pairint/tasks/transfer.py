@@ -23,7 +23,7 @@ from pairint.data.readers.mix import components
 from pairint.features.tables import stage1_table, stage2_table
 from pairint.io import atomic_write_json, atomic_write_text
 from pairint.models.checkpoints import load_stage1, load_stage2
-from pairint.tasks.metafile import Entry, update_metafile
+from pairint.tasks.metafile import Entry, person_cues_tag, update_metafile
 from pairint.tasks.metrics import GroupEvaluator
 from pairint.tasks.stage1 import stage1_report, train_stage1
 from pairint.tasks.stage2 import classification_report, train_stage2, typed
@@ -120,7 +120,9 @@ def run_matrix(cfg: DictConfig, spec: MatrixSpec) -> dict:
     with parent_run(cfg, f"transfer-stage{spec.stage}-{cfg.features.set}",
                     {"kind": "transfer", "stage": spec.stage, "features": cfg.features.set}) as (client, parent_id):
         for source in sources:
-            metrics = spec.train(source_config(cfg, source, out), parent_run_id=parent_id)
+            run_cfg = source_config(cfg, source, out)
+            tag = person_cues_tag(run_cfg.features, run_cfg.data.get("has_frames", True)) if spec.stage == 2 else ""
+            metrics = spec.train(run_cfg, parent_run_id=parent_id)
             model = spec.load(out / source / "best.ckpt")
             matrix[source] = {}
             for target in targets:
@@ -136,7 +138,7 @@ def run_matrix(cfg: DictConfig, spec: MatrixSpec) -> dict:
                         client.log_metric(metrics["mlflow_run_id"], f"transfer/{target}/{k}",
                                           float(matrix[source][target][k]))
                 entries.append(Entry(
-                    name=f"stage{spec.stage}-{cfg.features.set}-{source}-to-{target}",
+                    name=f"stage{spec.stage}-{cfg.features.set}{tag}-{source}-to-{target}",
                     config=str(out / source / "config.yaml"),
                     params=int(metrics.get("params", 0)), flops=int(metrics.get("flops_per_pair", 0)),
                     metrics={k: round(float(matrix[source][target][k]), 4) for k in spec.keys},

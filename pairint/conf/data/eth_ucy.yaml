@@ -11,6 +11,7 @@ panoramic: false
 fps: 2.5                    # annotation rate: one row per person every 0.4 s
 # obsmat frame numbers count video frames: seq_eth steps by 6 per 0.4 s (15 per second), the others by 10 (25)
 frame_numbers_per_second: {seq_eth: 15.0, default: 25.0}
+frame_step: 1               # keep every n-th annotated frame (rows 0.4 s apart)
 group_type: null            # the labels mark walking together; null keeps them untyped positives for Stage 1
 labelled: true
 # T-DANTE / DANTE time split: N cuts each scene into N contiguous time blocks named SCENE/block0 .. blockN-1

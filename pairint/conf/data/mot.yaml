@@ -9,6 +9,7 @@ image_height: null
 has_frames: true   # frames (images or video) come with the boxes: optical flow is possible
 panoramic: false
 fps: null                   # read from the video when null
+frame_step: 1               # keep every n-th frame of the track file
 files: "{scene}.txt"         # one track file per scene, under root
 min_confidence: 0.0         # rows with conf below this are dropped (rows without conf are kept)
 untracked_ids: error         # a negative id (MOTChallenge det.txt writes -1 for untracked detections): error |

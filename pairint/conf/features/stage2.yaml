@@ -66,6 +66,12 @@ person_motion:              # per-person cues that see walking in every directio
   forget_s: 2.0             # a track not seen for this long is forgotten
   period_s: [0.25, 0.75]    # limb periodicity: autocorrelation lags (a step takes ~0.5 s)
   torso_rows: [0.15, 0.5]   # box rows (0 head .. 1 feet) whose median flow is the box's own translation
+  limb_scale: box           # the box's own scale change, removed from limb motion: box (box height / the track's
+                            # previous one) | flow (the slope of the per-row median vertical flow over the box) | none.
+                            # Box heights jitter ~3 % a frame: with box a standing person's lower-half limb motion on
+                            # robot_mid reads a median 0.25 h/s, a walker's 0.27; flow separates them far better one
+                            # cue at a time, yet the demo's 6-fold cv, seeds 42 / 59, gave toward / away walking F1
+                            # 0.677 / 0.657 with box and 0.658 / 0.649 with flow (README, "The demo scenes")
   stride: 2                 # limb motion reads every stride-th working pixel
   clamp: [-10.0, 10.0]
   ground_check: true        # a column saying whether the boxes follow the ground-plane law (not from a camera

@@ -37,7 +37,7 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from pairint.data.readers import register
-from pairint.data.readers._common import Skips, configured_fps, integer, type_index
+from pairint.data.readers._common import Skips, configured_fps, frame_step, integer, type_index
 from pairint.data.schema import DataError, Frame, Person, Scene
 from pairint.data.grouping import connected_groups
 
@@ -181,7 +181,7 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
     positive = {(a, b) for g in groups for a in g for b in g if a < b}
     rate = frame_numbers_per_second(cfg, name)
     frames = []
-    for n in sorted(rows):
+    for n in sorted(rows)[:: frame_step(cfg, f"eth_ucy: scene {name}")]:
         persons = [rows[n][t] for t in sorted(rows[n])]
         ids = [p.track_id for p in persons]
         present = set(ids)

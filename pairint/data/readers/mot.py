@@ -26,6 +26,7 @@ from pairint.data.readers import register
 from pairint.data.readers._common import (
     Preamble,
     Skips,
+    frame_step,
     images_by_position,
     integer,
     numbered_images,
@@ -126,7 +127,7 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
     # frame n (1-based) is the image at position n - 1: its number counted from the first image's (gaps kept)
     image_at = images_by_position(images, f"{path}: its frames folder") if images else {}
     frames = []
-    for n in sorted(rows):
+    for n in sorted(rows)[:: frame_step(cfg, str(path))]:
         image_path = None
         if images is not None:
             image_path = image_at.get(n - 1)
