@@ -41,6 +41,8 @@ features:
   still_count: false        # a column counting the pair's still persons (0, 1, 2) beside heading_alignment
   close_heights: 1.5
   time_close_cap_s: 10.0
+  time_close_gap_s: 1.0     # a close pair missing from the frames keeps its run if seen close again within this long;
+                            # longer than the frame interval (every run restarts each frame otherwise, with a warning)
 
 model:
   # the LightningModule, built by hydra.utils.instantiate with its network (model.net, built first) and the

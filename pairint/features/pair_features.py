@@ -200,7 +200,8 @@ class Stage1Featurizer:
         self.ground_history = (GroundTrackHistory(float(c.get("velocity_window_s", 1.0)),
                                                   min_span_s=float(c.get("velocity_min_span_s", 0.0)))
                                if self.spec.ground else None)
-        self.time_close = TimeClose(cap_s=float(c.get("time_close_cap_s", 10.0))) if self.spec.time_close else None
+        self.time_close = (TimeClose(cap_s=float(c.get("time_close_cap_s", 10.0)),
+                                     max_gap_s=float(c.get("time_close_gap_s", 1.0))) if self.spec.time_close else None)
         self._ground = self._ground_velocity = None
 
     def update(self, time: float, ids: np.ndarray, boxes: np.ndarray | None, ground: np.ndarray | None = None,

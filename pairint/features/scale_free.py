@@ -11,12 +11,15 @@ is symmetric).
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Hashable, Sequence
 from typing import NamedTuple
 
 import numpy as np
 
 from pairint.features.geometry import horizontal_center_distance
+
+log = logging.getLogger(__name__)
 
 # Every cue this module can produce, in column order. Columns whose inputs are not given are left out.
 SCALE_FREE_FEATURE_NAMES: tuple[str, ...] = (
@@ -179,7 +182,8 @@ class TimeClose:
     caller decides what close means: within k metres, or within k mean box heights) and returns, per
     pair, ``time - run start`` while close (0 on the first close frame) and 0 when not close. A pair
     missing from a frame keeps its run if it reappears within ``max_gap_s`` (a missed detection), and
-    loses it otherwise. Times must not go backwards.
+    loses it otherwise. Times must not go backwards. Frames further apart than ``max_gap_s`` restart every
+    run, so the cue stays 0: the first such step is warned about once.
     """
 
     def __init__(self, cap_s: float = 10.0, max_gap_s: float = 1.0) -> None:
@@ -189,11 +193,16 @@ class TimeClose:
         self._run_start: dict[Hashable, float] = {}
         self._last_seen: dict[Hashable, float] = {}
         self._time = -np.inf
+        self._warned = False
 
     def update(self, time: float, keys: Sequence[Hashable], close: np.ndarray) -> np.ndarray:
         time = float(time)
         if time < self._time:
             raise ValueError(f"TimeClose: time went backwards ({time} after {self._time})")
+        if not self._warned and self._last_seen and time - self._time > self.max_gap_s + 1e-9:
+            self._warned = True
+            log.warning("time close: frames %.3g s apart, more than its gap of %.3g s (features.time_close_gap_s): "
+                        "close runs restart at such steps", time - self._time, self.max_gap_s)
         self._time = time
         close = np.asarray(close, dtype=bool)
         if len(keys) != len(close):
