@@ -412,6 +412,7 @@ TRAINING_RANGES: dict[str, Range | OneOf] = {
     "features.close_m": Range(0, open_lo=True),
     "features.close_heights": Range(0, open_lo=True),
     "features.time_close_cap_s": Range(0, open_lo=True),
+    "features.time_close_gap_s": Range(0),
 }
 
 

@@ -44,3 +44,6 @@ def test_rows_with_and_without_the_person_cues_get_different_names():
     on = load_config("stage2", ["features.person_motion.enabled=true"]).features
     off = load_config("stage2", ["features.person_motion.enabled=false"]).features
     assert person_cues_tag(on, has_frames=False) == "-person" and person_cues_tag(off, has_frames=True) == ""
+    # box geometry alone computes no motion, so no person cues either
+    geometry = load_config("stage2", ["features=geometry", "features.person_motion.enabled=true"]).features
+    assert person_cues_tag(geometry, has_frames=True) == ""

@@ -508,23 +508,30 @@ def test_stage1_time_close_counts_a_pair_across_the_seam():
     assert x[0, col] == pytest.approx(1.0)
 
 
-def test_stage1_time_close_at_sparse_frames_follows_its_configured_gap(caplog):
-    # frames 1.5 s apart (sparse annotations, a large data.frame_step): with the default 1 s gap every frame
-    # restarts the run, so the cue stays 0 and says so once; a gap longer than the frame interval counts it
+def test_stage1_time_close_at_sparse_frames_follows_its_configured_gap(caplog, monkeypatch):
+    # frames 1.5 s apart (sparse annotations, a large data.frame_step): with a 1 s gap every frame restarts
+    # the run, so the cue stays 0 and says so once (not once per scene); a gap longer than the interval counts it
     from pairint.config import load_config
+    from pairint.features import scale_free
     from pairint.features.pair_features import Stage1Featurizer
 
+    monkeypatch.setattr(scale_free, "_WARNED_GAPS", set())
     boxes = np.array([[100.0, 100.0, 40.0, 100.0], [150.0, 100.0, 40.0, 100.0]])
     seconds = {}
-    for gap in (None, 2.0):
-        c = load_config("stage1", [] if gap is None else [f"features.time_close_gap_s={gap}"])
+    for gap in (1.0, 2.0):
+        c = load_config("stage1", [f"features.time_close_gap_s={gap}"])
         fz = Stage1Featurizer(c.features, c.motion_features)
         col = fz.names.index("time_close_s")
-        for k in range(4):
-            fz.update(1.5 * k, np.array([1, 2]), boxes, width=640.0, height=480.0)
-            seconds[gap] = float(fz.features([0], [1], 640.0, 480.0, False)[0, col])
-    assert seconds == {None: 0.0, 2.0: pytest.approx(4.5)}
+        for scene in range(3):
+            fz.reset()
+            for k in range(4):
+                fz.update(1.5 * k, np.array([1, 2]), boxes, width=640.0, height=480.0)
+                seconds[gap] = float(fz.features([0], [1], 640.0, 480.0, False)[0, col])
+    assert seconds == {1.0: 0.0, 2.0: pytest.approx(4.5)}
     assert sum("time_close_gap_s" in r.getMessage() for r in caplog.records) == 1
+    for bad in ("-1", "nan"):
+        with pytest.raises(ValueError, match="conf/stage1.yaml: features.time_close_gap_s"):
+            load_config("stage1", [f"features.time_close_gap_s={bad}"])
 
 
 def test_stage1_ground_speeds_of_people_standing_still_stay_zero_when_the_plane_refits():

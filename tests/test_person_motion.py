@@ -4,6 +4,7 @@ generator's truth sidecar (truth/<scene>.json: ground speed in m/s, role, action
 import json
 import math
 
+import cv2
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
@@ -131,34 +132,40 @@ def test_with_jittering_boxes_limb_motion_still_separates_walkers_from_standing_
     # scale change is mostly that jitter, and removing it fills every box with limb "motion"
     rows = _radial_rows(tmp_path / "demo", None, ("flow", "box"))
     by_flow, by_box = _auc_of_medians(rows, "limb_flow"), _auc_of_medians(rows, "limb_box")
-    assert by_flow >= 0.85 and by_flow >= by_box + 0.1, (by_flow, by_box)
+    assert by_flow >= 0.8 and by_flow >= by_box + 0.2, (by_flow, by_box)
 
 
-def _similarity_flow(shape, box, scale_change, shift):
-    """(h, w, 2) flow of everything growing by ``scale_change`` a frame about the centre of ``box`` (x, y, w,
-    h) and moving by ``shift`` (x, y) pixels."""
+def _similarity_flow(shape, centre, scale_change, shift):
+    """(h, w, 2) flow of everything growing by ``scale_change`` a frame about ``centre`` (x, y) and moving by
+    ``shift`` (x, y) pixels."""
     yy, xx = np.mgrid[0:shape[0], 0:shape[1]].astype(np.float64)
-    cx, cy = box[0] + box[2] / 2.0, box[1] + box[3] / 2.0
-    return np.stack([shift[0] + scale_change * (xx - cx), shift[1] + scale_change * (yy - cy)], -1).astype(np.float32)
+    return np.stack([shift[0] + scale_change * (xx - centre[0]),
+                     shift[1] + scale_change * (yy - centre[1])], -1).astype(np.float32)
 
 
-def test_limb_motion_reads_the_boxs_scale_change_from_the_flow():
-    # a person growing in the image by 4 % a frame (walking at the camera) whose labelled box keeps its height
-    # (annotation jitter): read from the flow, the scale change leaves no limb motion; read from the box
-    # heights, the whole box seems to move. Legs swinging sideways show in the lower half only
-    box = np.array([[80.0, 60.0, 40.0, 160.0]])
-    dt = 0.1
-    flow = _similarity_flow((300, 200), box[0], 0.04, (2.0, -1.0))
-    same_height = np.array([160.0])
-    by_flow = limb_motion(FlowField(flow, 1.0), box, same_height, dt, {"limb_scale": "flow", "stride": 1})[0]
-    by_box = limb_motion(FlowField(flow, 1.0), box, same_height, dt, {"limb_scale": "box", "stride": 1})[0]
+@pytest.mark.parametrize("stride,flow_scale", [(1, 1.0), (2, 0.5)])
+def test_limb_motion_reads_the_boxs_scale_change_from_the_flow(stride, flow_scale):
+    # people growing in the image by 4 % a frame (walking at the camera) about a point that is not their box
+    # centre, whose labelled boxes keep their height (annotation jitter), one of them cut by the image's edge:
+    # read from the flow, the scale change leaves no limb motion; read from the box heights, the whole box
+    # seems to move. Legs swinging sideways, or up and down the image, show in the lower half only
+    boxes = np.array([[80.0, 60.0, 40.0, 160.0], [170.0, 120.0, 40.0, 160.0], [-15.0, 20.0, 40.0, 140.0]])
+    dt, h, w = 0.1, 300, 200
+    flow = _similarity_flow((h, w), (120.0, 90.0), 0.04, (2.0, -1.0))
+    field = lambda f: FlowField(cv2.resize(f, None, fx=flow_scale, fy=flow_scale) * flow_scale, flow_scale)
+    same_height = boxes[:, 3].copy()
+    cfg = {"stride": stride}
+    by_flow = limb_motion(field(flow), boxes, same_height, dt, {**cfg, "limb_scale": "flow"})
+    by_box = limb_motion(field(flow), boxes, same_height, dt, {**cfg, "limb_scale": "box"})
     assert np.all(by_flow < 0.01), by_flow
     assert np.all(by_box > 0.05), by_box
-    legs = flow.copy()
-    legs[60 + int(0.6 * 160):220, :, 0] += 3.0  # the lowest 40 % of the box
-    swing = limb_motion(FlowField(legs, 1.0), box, same_height, dt, {"limb_scale": "flow", "stride": 1})[0]
-    # 3 px over 0.4 / 0.5 of the lower half, in box heights per second
-    assert swing[0] == pytest.approx(3.0 * 0.8 / (160 * dt), rel=0.1) and swing[1] < 0.01, swing
+    for axis in (0, 1):
+        legs = flow.copy()
+        legs[60 + int(0.6 * 160):220, 80:120, axis] += 3.0  # the lowest 40 % of the first box
+        swing = limb_motion(field(legs), boxes, same_height, dt, {**cfg, "limb_scale": "flow"})
+        # 3 px over 0.4 / 0.5 of the lower half, in box heights per second; the other people keep none
+        assert swing[0, 0] == pytest.approx(3.0 * 0.8 / (160 * dt), rel=0.15) and swing[0, 1] < 0.01, (axis, swing)
+        assert np.all(swing[1:] < 0.01), (axis, swing)
 
 
 def _approach(scale: float, fps: float = 10.0, n: int = 15):

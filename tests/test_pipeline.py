@@ -21,7 +21,7 @@ from pairint.data.schema import INTERACTION_TYPES, DataError
 from pairint.data.video import FrameReader
 from pairint.inference.infer import infer_command
 from pairint.inference.pipeline import Pipeline
-from pairint.models.checkpoints import CheckpointError
+from pairint.models.checkpoints import CheckpointError, load_stage2
 from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
 from pairint.inference.viz import FrameDrawer
 from tests.conftest import fast_training
@@ -584,6 +584,16 @@ def test_a_box_file_from_another_camera_is_flagged(tmp_path, caplog):
     with caplog.at_level(logging.WARNING, logger="pairint.inference.sources"):
         assert read_box_file(xml, other, {"width": 384, "height": 288, "fps": 25.0, "n_frames": 5})[1] == 25.0
     assert not caplog.records
+
+
+def test_the_flow_direction_is_always_the_checkpoints(models):
+    # backend and scale are speed settings a user may swap; the direction the flow is laid out in is part of
+    # what Stage 2 learned, so neither conf/flow's default nor an override replaces the checkpoint's
+    trained = load_stage2(models[1]).extra["config"]["flow"]["direction"]
+    other = {"forward": "backward", "backward": "forward"}[trained]
+    pipe = Pipeline.from_checkpoints(*models, flow={"scale": 0.25, "direction": other})
+    assert pipe.flow_config["scale"] == 0.25
+    assert pipe.flow_config["direction"] == trained == pipe.stage2_featurizer._flow.cfg.direction
 
 
 def test_an_image_size_override_is_refused_where_stage2_reads_the_pixels(models, demo_scene):

@@ -93,7 +93,9 @@ def test_ablation_writes_table(tiny_demo, tmp_path, capsys):
 
     entries = yaml.safe_load((tmp_path / "metafile.yaml").read_text())["models"]
     # the motion row is run with both flows (the default DIS x0.5 and the paper's Farneback x1), geometry once
-    assert {e["name"] for e in entries} == {"stage2-none-geometry", "stage2-none-both-dis05", "stage2-none-both-farneback1"}
+    # (the demo has frames, so the rows with motion have the person cues: -person)
+    assert {e["name"] for e in entries} == {"stage2-none-geometry", "stage2-none-both-person-dis05",
+                                            "stage2-none-both-person-farneback1"}
     # each row keeps the command line that made it, overrides included
     assert {e["command"] for e in entries} == {"pairint ablation " + " ".join(shlex.quote(o) for o in ov)}
     assert "| dis x0.5 |" in table and "| farneback x1 |" in table

@@ -14,9 +14,10 @@ inside its box is small, so box-centre velocity and mean flow read "standing". T
 * ``limb_lower_hps`` / ``limb_upper_hps`` (needs frames): mean flow inside the lower / upper half of the box
   after removing the box's own motion (translation: the median flow of the torso region; scale change:
   the box height ratio to the same track's previous box, about the box centre, or with ``limb_scale: flow``
-  read from the flow inside the box, about the torso's centre), in box heights per second. Box heights
-  jitter a few per cent a frame, so their ratio fills the box with scale "motion" about as large as a
-  walker's legs; the flow's does not (README, "The demo scenes", for why ``box`` stays the default). Legs swing, torsos do not: walking shows in the lower half whatever the heading.
+  read from the flow of the head and torso, about the torso's centre), in box heights per second. Box
+  heights jitter a few per cent a frame, so their ratio fills the box with scale "motion" about as large
+  as a walker's legs; the flow's does not (README, "The demo scenes", for why ``box`` stays the default).
+  Legs swing, torsos do not: walking shows in the lower half whatever the heading.
 * ``limb_periodicity``: the largest normalised autocorrelation of the lower-half limb motion over the last
   ``window_s`` seconds at lags between ``period_s`` (a step takes about half a second), 0 when too short.
 * ``ground_speed_long_mps`` (``long_window_s`` > 0): the ground speed over a longer window. Box noise that
@@ -191,8 +192,9 @@ def limb_motion(field: FlowField | None, boxes: np.ndarray, prev_heights: np.nda
     """(N, 2) lower- and upper-half limb motion of each box in box heights per second (see module doc).
 
     ``prev_heights`` (N,): the same track's box height in the previous frame, read with ``limb_scale: box``
-    only (NaN: unknown, no scale change removed). No flow or dt <= 0: zeros. Vectorised over persons: every box's strided pixels are
-    gathered at once through flat index grids, the torso medians and half means taken per box label."""
+    only (NaN: unknown, no scale change removed). No flow or dt <= 0: zeros. Vectorised over persons: every
+    box's strided pixels are gathered at once through flat index grids, the torso medians and half means taken
+    per box label."""
     c = PersonMotionConfig.from_config(cfg)
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     n = len(b)
@@ -227,24 +229,26 @@ def limb_motion(field: FlowField | None, boxes: np.ndarray, prev_heights: np.nda
     hden = np.maximum(h_work, 1e-9)
     rel = (rows - top[pid]) / hden[pid]  # 0 at the head, 1 at the feet
     a = ncp // 4
-    in_torso = ((rel >= c.torso_rows[0]) & (rel < c.torso_rows[1]) & (c_loc >= a)
-                & (c_loc < np.maximum(a + 1, 3 * ncp // 4)))
+    central = (c_loc >= a) & (c_loc < np.maximum(a + 1, 3 * ncp // 4))
+    in_torso = (rel >= c.torso_rows[0]) & (rel < c.torso_rows[1]) & central
     tp = pid[in_torso]
     tx = _group_median(f[in_torso, 0], tp, n)
     ty = _group_median(f[in_torso, 1], tp, n)
     has_torso = np.bincount(tp, minlength=n) > 0
     if c.limb_scale == "flow":
-        central = (c_loc >= a) & (c_loc < np.maximum(a + 1, 3 * ncp // 4))
-        s = _flow_scale(f[:, 1], pid, r_loc, nr, central, y1, st)
+        # head to hips: legs heading toward or away from the camera swing up and down the image
+        s = _flow_scale(f[:, 1], pid, r_loc, nr, central & (rel < 0.5), y1, st)
     elif c.limb_scale == "box":
         with np.errstate(divide="ignore", invalid="ignore"):
             s = np.where(np.isfinite(prev_h) & (prev_h > 0), np.log(b[:, 3] / np.where(prev_h > 0, prev_h, 1.0)), 0.0)
     else:
         s = np.zeros(n)
-    # the torso's median flow is the flow at the torso's centre row, so the scale change is taken about it ("box"
-    # keeps the box centre of older checkpoints, off by the scale change times 0.175 box heights)
-    cy = top + h_work * (0.5 if c.limb_scale == "box" else sum(c.torso_rows) / 2.0)
-    cx = (b[:, 0] + b[:, 2] / 2.0) * scale
+    if c.limb_scale == "box":  # the box centre, as in older checkpoints
+        cy = top + h_work / 2.0
+        cx = (b[:, 0] + b[:, 2] / 2.0) * scale
+    else:  # the torso's median flow is the flow at its median pixel (of the part in the image), so scale about it
+        cy = _group_median(rows[in_torso], tp, n)
+        cx = _group_median(cols[in_torso], tp, n)
     sp = s[pid]
     pred_x = tx[pid] + sp * (cols - cx[pid])
     pred_y = ty[pid] + sp * (rows - cy[pid])
@@ -261,18 +265,18 @@ def limb_motion(field: FlowField | None, boxes: np.ndarray, prev_heights: np.nda
     return np.clip(np.nan_to_num(out, nan=0.0, posinf=hi, neginf=lo), lo, hi)
 
 
-def _flow_scale(fy: np.ndarray, pid: np.ndarray, r_loc: np.ndarray, nr: np.ndarray, central: np.ndarray,
+def _flow_scale(fy: np.ndarray, pid: np.ndarray, r_loc: np.ndarray, nr: np.ndarray, use: np.ndarray,
                 y1: np.ndarray, stride: int, min_rows: int = 4) -> np.ndarray:
     """(N,) each box's scale change over the frame pair, read from the flow: the least-squares slope of the
-    median vertical flow of each of its rows (over the pixels ``central`` picks) against the row. A box that
-    grows by a factor 1 + s about any point has vertical flow s * row + const, whatever the box's own jitter;
-    legs and arms move in whole rows less than the body does. 0 for a box with fewer than ``min_rows`` rows.
-    ``fy``, ``pid``, ``r_loc``, ``central`` are per gathered pixel, ``nr`` and ``y1`` per box (as in
-    :func:`limb_motion`)."""
+    median vertical flow of each of its rows (over the pixels ``use`` picks) against the row. A body that
+    grows by a factor 1 + s about any point has vertical flow s * row + const, whatever its box's jitter.
+    0 for a box with fewer than ``min_rows`` rows of picked pixels (a person a few working pixels tall: no
+    scale change removed). ``fy``, ``pid``, ``r_loc``, ``use`` are per gathered pixel, ``nr`` and ``y1`` per
+    box (as in :func:`limb_motion`)."""
     n = len(nr)
     row_start = np.concatenate(([0], np.cumsum(nr)[:-1]))
     n_rows = int(nr.sum())
-    med = _group_median(fy[central], (row_start[pid] + r_loc)[central], n_rows)
+    med = _group_median(fy[use], (row_start[pid] + r_loc)[use], n_rows)
     box_of_row = np.repeat(np.arange(n), nr)
     y = (y1[box_of_row] + stride * (np.arange(n_rows) - row_start[box_of_row])).astype(np.float64)
     use = np.isfinite(med)

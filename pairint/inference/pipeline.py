@@ -10,7 +10,7 @@ a while.
 
 Features are computed by the same featurizers training used (pairint.features.pair_features), with the
 feature configuration stored in each checkpoint; only the flow backend / scale may be overridden (a
-speed / accuracy trade-off; the result is logged).
+speed / accuracy trade-off; the result is logged), and the flow's direction is always the checkpoint's.
 """
 
 from __future__ import annotations
@@ -188,6 +188,9 @@ class Pipeline:
             trained_flow = c2.get("flow") or {}
             override = _non_null(_plain_or_empty(cfg.get("flow")))
             self.flow_config = plain(OmegaConf.merge(OmegaConf.create(trained_flow), OmegaConf.create(override)))
+            # which frame the flow is laid out on is part of what the model learned (its statistics read the flow
+            # inside the boxes), not a speed setting: always the checkpoint's (forward before the key existed)
+            self.flow_config["direction"] = trained_flow.get("direction", "forward")
             if override and self.flow_config != trained_flow:
                 log.warning("flow: backend %s at scale %s, Stage 2 was trained on %s at scale %s (motion features "
                             "may shift)", self.flow_config.get("backend"), self.flow_config.get("scale"),

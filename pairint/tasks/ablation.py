@@ -7,12 +7,12 @@ import logging
 from pathlib import Path
 
 import numpy as np
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import load_config
 from pairint.io import atomic_write_json, atomic_write_text
 from pairint.progress import Progress, status
-from pairint.tasks.metafile import Entry, update_metafile
+from pairint.tasks.metafile import Entry, person_cues_tag, update_metafile
 from pairint.tasks.stage2 import evaluate_stage2, train_stage2
 from pairint.training.mlflow_logging import parent_run
 
@@ -68,6 +68,7 @@ def run_ablation(cfg: DictConfig) -> str:
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     base = load_config("stage2", [str(o) for o in cfg.stage2_overrides])
+    base_features = OmegaConf.to_container(base.features, resolve=True)  # as run_config's, less the set
     results: dict[tuple[str, str, str], list[dict]] = {}
     cells = [(backbone, fs, flow, int(seed)) for backbone, fs, flow in ablation_rows(cfg) for seed in cfg.seeds]
     best_name, best_f1 = None, -1.0
@@ -95,8 +96,10 @@ def run_ablation(cfg: DictConfig) -> str:
         atomic_write_json(out / "ablation.json", {f"{b}|{f}|{fl}": r for (b, f, fl), r in results.items()})
         if client is not None:
             client.log_artifact(parent_id, str(md))
+    has_frames = bool(cfg.data.get("has_frames", True))
     update_metafile(Path(cfg.metafile), [
-        Entry(name=f"stage2-{b}-{f}" + _flow_suffix(f, fl, len(flow_settings(cfg))),
+        Entry(name=(f"stage2-{b}-{f}" + person_cues_tag({**base_features, "set": f}, has_frames)
+                    + _flow_suffix(f, fl, len(flow_settings(cfg)))),
               config=f"conf/stage2.yaml backbone={b} features.set={f} data={cfg.data.name}" + _flow_args(f, fl),
               params=int(r[0]["params"]), flops=int(r[0]["flops_per_pair"]),
               metrics={m: round(float(np.mean([x[m] for x in r])), 4) for m in METRICS},

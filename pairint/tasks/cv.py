@@ -364,8 +364,9 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
     if cfg.cv.get("metafile"):
         update_metafile(Path(cfg.cv.metafile), [Entry(
             name=(f"stage2-{cfg.data.name}-{cfg.backbone.name}-{cfg.features.set}-{cfg.features.motion}"
-                  f"{person_cues_tag(cfg.features, cfg.data.get('has_frames', True))}-cv"), config=f"conf/cv.yaml data={cfg.data.name} "
-            f"features.set={cfg.features.set} features.motion={cfg.features.motion} backbone={cfg.backbone.name}",
+                  f"{person_cues_tag(cfg.features, cfg.data.get('has_frames', True))}-cv"),
+            config=f"conf/cv.yaml data={cfg.data.name} features.set={cfg.features.set} "
+                   f"features.motion={cfg.features.motion} backbone={cfg.backbone.name}",
             params=int(fold_metrics.get("params", 0)), flops=int(fold_metrics.get("flops_per_pair", 0)),
             metrics={k: round(summary[f"{k}_mean"], 4) for k in ("accuracy", "mpca", "macro_f1")},
             split=f"{cfg.data.name}:{protocol(folds)} ({len(folds)} folds, {len(seeds)} seeds)",

@@ -39,11 +39,12 @@ class Entry:
 
 def person_cues_tag(features, has_frames: bool) -> str:
     """"-person" where a Stage 2 features config (a mapping; ``auto`` resolved for data with or without
-    frames) has the per-person motion cues on, "" where not: two runs that differ only in them must not
-    share a results row."""
+    frames) computes the per-person motion cues (on, beside some motion: features.set motion or both), ""
+    where not: two runs that differ only in them must not share a results row."""
     plain_features = features if isinstance(features, dict) else OmegaConf.to_container(features, resolve=True)
-    person = resolved_auto(plain_features, bool(has_frames)).get("person_motion") or {}
-    return "-person" if person.get("enabled") is True else ""
+    chosen = resolved_auto(plain_features, bool(has_frames))
+    person = chosen.get("person_motion") or {}
+    return "-person" if person.get("enabled") is True and chosen.get("set") in ("motion", "both") else ""
 
 
 def read_metafile(path: Path) -> list[dict]:
