@@ -100,8 +100,9 @@ class Frame:
 @dataclass
 class Scene:
     """A sequence of frames from one camera. ``video_path`` is set when frames come from a video file.
-    ``fps`` is the clock the reader's frame numbers count (frame time = number / fps); the rate of the frames
-    kept is :attr:`frame_rate` (lower after ``data.frame_step``, or where a scene skips clock ticks)."""
+    ``fps`` is the reader's configured rate (``data.fps``: the clock its frame numbers count, or ETH/UCY's
+    annotation rate); the rate of the frames kept is :attr:`frame_rate`, from their times (lower after
+    ``data.frame_step``, or where a scene skips clock ticks, as the demo's slower cameras do)."""
 
     name: str
     frames: list[Frame]
