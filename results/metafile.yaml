@@ -372,16 +372,16 @@ models:
   params: 86403
   flops: 169728
   metrics:
-    accuracy: 0.8766
-    mpca: 0.9086
-    macro_f1: 0.8529
+    accuracy: 0.8772
+    mpca: 0.908
+    macro_f1: 0.8545
   split: demo:test
-  mlflow_run: aad04896080b4c58a1eb4b6dc5a5490c
+  mlflow_run: 7083c1cfc984497880b11135391452d8
   command: make train; pairint evaluate stage2 checkpoint=runs/demo/stage2/best.ckpt
     data.split=test out=runs/demo/stage2/eval
   fps: null
   notes: ''
   extra:
     group_activity:
-      accuracy_predicted_groups: 0.6815
-      accuracy_true_groups: 0.8705
+      accuracy_predicted_groups: 0.6833
+      accuracy_true_groups: 0.8793

@@ -4,7 +4,8 @@ backend: farneback
 scale: 1.0                 # working scale: frames are turned grey and resized once (1.0 = paper, full size)
 compensation: homography   # ego-motion compensation: homography | median | none (see compensation_report)
 direction: forward         # forward (the paper's: where the previous frame's pixels went) | backward (laid out
-                           # on the current frame, where the boxes are; pairint.features.flow._FlowSection)
+                           # on the current frame, where the boxes are; pairint.features.flow._FlowSection). This
+                           # file stays the paper's setting; the default flow (dis.yaml) runs backward
 background:                # background = pixels outside every (grown) person box and the image border
   box_margin: 0.15         # each box grows by this fraction of its width / height on every side
   border: 0.03             # fraction of the image width / height left out at each edge (pixels leave the view)
