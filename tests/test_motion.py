@@ -522,7 +522,7 @@ def test_stage1_time_close_at_sparse_frames_follows_its_configured_gap(caplog, m
         c = load_config("stage1", [f"features.time_close_gap_s={gap}"])
         fz = Stage1Featurizer(c.features, c.motion_features)
         col = fz.names.index("time_close_s")
-        for scene in range(3):
+        for _scene in range(3):
             fz.reset()
             for k in range(4):
                 fz.update(1.5 * k, np.array([1, 2]), boxes, width=640.0, height=480.0)
