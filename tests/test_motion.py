@@ -529,6 +529,14 @@ def test_stage1_time_close_at_sparse_frames_follows_its_configured_gap(caplog, m
                 seconds[gap] = float(fz.features([0], [1], 640.0, 480.0, False)[0, col])
     assert seconds == {1.0: 0.0, 2.0: pytest.approx(4.5)}
     assert sum("time_close_gap_s" in r.getMessage() for r in caplog.records) == 1
+    # one long pause between frames 0.1 s apart (nobody in view for a while) is no reason to warn
+    caplog.clear()
+    monkeypatch.setattr(scale_free, "_WARNED_GAPS", set())
+    fz = Stage1Featurizer(load_config("stage1", []).features, c.motion_features)
+    for t in (0.0, 0.1, 0.2, 17.0, 17.1, 17.2):
+        fz.update(t, np.array([1, 2]), boxes, width=640.0, height=480.0)
+        fz.features([0], [1], 640.0, 480.0, False)
+    assert not any("time_close_gap_s" in r.getMessage() for r in caplog.records)
     for bad in ("-1", "nan"):
         with pytest.raises(ValueError, match="conf/stage1.yaml: features.time_close_gap_s"):
             load_config("stage1", [f"features.time_close_gap_s={bad}"])

@@ -166,6 +166,24 @@ def test_transfer_matrix_scores_every_target(tiny_demo, tmp_path):
     assert "| demo |" in table and "(all)" in table
 
 
+def test_a_transfer_source_selects_out_of_fold_when_asked(tmp_path):
+    # selection=cv for a source trains it as `pairint train stage1 selection=cv` would (it was ignored before:
+    # the source was thresholded on its val split whatever the override said)
+    from pairint.data.synthetic import ensure_demo_scenes
+
+    four = [f"data.root={tmp_path / 'demo'}", *TINY_DEMO, "data.generator.n_scenes=4",
+            "data.splits.train=[demo_000,demo_002,demo_003]", "data.splits.test=[]"]
+    ensure_demo_scenes(load_config("stage1", four).data)
+    ov = [*four, *fast_training(tmp_path), "sources=[demo]", "targets=[caviar]", f"roots.caviar={CAVIAR_FIXTURE}",
+          "features.set=scale_free", "metafile=null", 'source_overrides.demo=["selection=cv","cv.folds=2"]']
+    assert main(["transfer", "stage1", *ov]) == 0
+    source = tmp_path / "run" / "demo"
+    assert json.loads((source / "metrics.json").read_text())["split"].startswith("2 folds of whole scenes")
+    assert load_stage1(source / "best.ckpt").extra["selection"] == "cv"
+    caviar = json.loads((tmp_path / "run" / "transfer.json").read_text())["matrix"]["demo"]["caviar"]
+    assert caviar["split"] == "all" and caviar["n_pairs"] > 0
+
+
 def test_mix_reads_every_component_with_prefixed_names(tiny_demo):
     demo = load_config("stage1", tiny_demo).data
     cfg = load_config("stage1", ["data=mix"])

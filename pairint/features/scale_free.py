@@ -21,6 +21,7 @@ from pairint.features.geometry import horizontal_center_distance
 
 log = logging.getLogger(__name__)
 _WARNED_GAPS: set[float] = set()  # TimeClose gaps already warned about: once per process, not once per scene
+SPARSE_STEPS = 3  # TimeClose warns after this many frame steps in a row longer than its gap
 
 # Every cue this module can produce, in column order. Columns whose inputs are not given are left out.
 SCALE_FREE_FEATURE_NAMES: tuple[str, ...] = (
@@ -184,7 +185,8 @@ class TimeClose:
     pair, ``time - run start`` while close (0 on the first close frame) and 0 when not close. A pair
     missing from a frame keeps its run if it reappears within ``max_gap_s`` (a missed detection), and
     loses it otherwise. Times must not go backwards. Frames further apart than ``max_gap_s`` restart every
-    run, so the cue stays 0: the first such step is warned about, once per process and gap.
+    run, so the cue stays 0: SPARSE_STEPS such steps in a row are warned about, once per process and gap (a
+    single long step is a stretch without pairs, not sparse frames).
     """
 
     def __init__(self, cap_s: float = 10.0, max_gap_s: float = 1.0) -> None:
@@ -194,15 +196,18 @@ class TimeClose:
         self._run_start: dict[Hashable, float] = {}
         self._last_seen: dict[Hashable, float] = {}
         self._time = -np.inf
+        self._long_steps = 0  # updates in a row further apart than max_gap_s
 
     def update(self, time: float, keys: Sequence[Hashable], close: np.ndarray) -> np.ndarray:
         time = float(time)
         if time < self._time:
             raise ValueError(f"TimeClose: time went backwards ({time} after {self._time})")
-        if self._last_seen and time - self._time > self.max_gap_s + 1e-9 and self.max_gap_s not in _WARNED_GAPS:
+        # one long step is a stretch without pairs; several in a row are frames sparser than the gap
+        self._long_steps = self._long_steps + 1 if time - self._time > self.max_gap_s + 1e-9 else 0
+        if self._long_steps >= SPARSE_STEPS and self.max_gap_s not in _WARNED_GAPS:
             _WARNED_GAPS.add(self.max_gap_s)
             log.warning("time close: frames %.3g s apart, more than its gap of %.3g s (features.time_close_gap_s): "
-                        "close runs restart at such steps", time - self._time, self.max_gap_s)
+                        "close runs restart at every frame", time - self._time, self.max_gap_s)
         self._time = time
         close = np.asarray(close, dtype=bool)
         if len(keys) != len(close):
