@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+import yaml
 from omegaconf import OmegaConf
 
 from pairint.cli import main
@@ -175,8 +176,12 @@ def test_a_transfer_source_selects_out_of_fold_when_asked(tmp_path):
             "data.splits.train=[demo_000,demo_002,demo_003]", "data.splits.test=[]"]
     ensure_demo_scenes(load_config("stage1", four).data)
     ov = [*four, *fast_training(tmp_path), "sources=[demo]", "targets=[caviar]", f"roots.caviar={CAVIAR_FIXTURE}",
-          "features.set=scale_free", "metafile=null", 'source_overrides.demo=["selection=cv","cv.folds=2"]']
+          "features.set=scale_free", f"metafile={tmp_path / 'metafile.yaml'}",
+          'source_overrides.demo=["selection=cv","cv.folds=2"]']
     assert main(["transfer", "stage1", *ov]) == 0
+    # its row does not replace the default (val-selected) one
+    names = [e["name"] for e in yaml.safe_load((tmp_path / "metafile.yaml").read_text())["models"]]
+    assert names == ["stage1-scale_free-cv-selected-demo-to-caviar"]
     source = tmp_path / "run" / "demo"
     assert json.loads((source / "metrics.json").read_text())["split"].startswith("2 folds of whole scenes")
     assert load_stage1(source / "best.ckpt").extra["selection"] == "cv"

@@ -122,7 +122,9 @@ def run_matrix(cfg: DictConfig, spec: MatrixSpec) -> dict:
                     {"kind": "transfer", "stage": spec.stage, "features": cfg.features.set}) as (client, parent_id):
         for source in sources:
             run_cfg = source_config(cfg, source, out)
-            tag = person_cues_tag(run_cfg.features, run_cfg.data.get("has_frames", True)) if spec.stage == 2 else ""
+            # rows of sources trained otherwise must not replace the default rows
+            tag = (person_cues_tag(run_cfg.features, run_cfg.data.get("has_frames", True)) if spec.stage == 2
+                   else "-cv-selected" if str(run_cfg.get("selection", "val")) == "cv" else "")
             metrics = spec.train(run_cfg, parent_run_id=parent_id)
             model = spec.load(out / source / "best.ckpt")
             matrix[source] = {}
