@@ -301,10 +301,10 @@ def run(command: str, target: str | None, overrides: list[str], cfg=None) -> dic
             from pairint.tasks import stage1 as task
         else:
             from pairint.tasks import stage2 as task
-        if command == "train" and target == "stage1" and str(cfg.get("selection", "val")) == "cv":
-            from pairint.tasks.cv import cross_validate_stage1
+        if command == "train" and target == "stage1":  # selection=cv or val
+            from pairint.tasks.cv import train_stage1_as_selected
 
-            return cross_validate_stage1(cfg)
+            return train_stage1_as_selected(cfg)
         fn = getattr(task, f"{command}_{target}")
         return fn(cfg)
     if command == "sweep":

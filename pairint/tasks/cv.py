@@ -38,7 +38,8 @@ from pairint.progress import Progress, plural_count, status
 from pairint.models.checkpoints import load_stage2
 from pairint.tasks.calibration import cross_fitted, fit_calibration
 from pairint.tasks.metrics import GroupEvaluator, expected_calibration_error, pair_scores
-from pairint.tasks.stage1 import finish_stage1, fit_stage1, smoothed, standardised_logistic, temporal_thresholds
+from pairint.tasks.stage1 import (finish_stage1, fit_stage1, smoothed, standardised_logistic, temporal_thresholds,
+                                  train_stage1)
 from pairint.tasks.stage2 import smoothed_type_probabilities, stage2_probabilities, train_stage2, type_scores, typed
 from pairint.tasks.metafile import Entry, person_cues_tag, update_metafile
 from pairint.training.mlflow_logging import parent_run, tracking_uri
@@ -117,6 +118,14 @@ def fold_groups(table, folds: dict[str, list[str]]) -> np.ndarray:
             if s in index:
                 by_scene[index[s]] = k
     return by_scene[table.scene]
+
+
+def train_stage1_as_selected(cfg: DictConfig, parent_run_id: str | None = None) -> dict:
+    """Stage 1 as `pairint train stage1` trains it: ``selection=cv`` calibrates and thresholds out of fold over
+    the dev scenes, then refits on all of them (under its own MLflow parent run); ``val`` on the val split."""
+    if str(cfg.get("selection", "val")) == "cv":
+        return cross_validate_stage1(cfg)
+    return train_stage1(cfg, parent_run_id=parent_run_id)
 
 
 def cross_validate_stage1(cfg: DictConfig) -> dict:

@@ -139,8 +139,8 @@ def train_stage1(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: st
     """Train, keep the best checkpoint by val AP, then calibrate and choose the threshold on val.
     ``tables(split) -> PairTable`` replaces the cached per-split tables (cross-validation passes subsets);
     ``callbacks``: live Lightning callbacks added to the configured ones (a sweep's pruner); ``parent_run_id``:
-    the MLflow run this one is a child of. ``selection=cv`` (`pairint train stage1 selection=cv`) is
-    :func:`pairint.tasks.cv.cross_validate_stage1`."""
+    the MLflow run this one is a child of. This ignores ``selection``: :func:`pairint.tasks.cv.train_stage1_as_selected`
+    (what `pairint train stage1` and the transfer matrix call) reads it."""
     trainer, model, logger, train, val = fit_stage1(cfg, tables, callbacks, parent_run_id)
     if model is None:  # DDP: rank 0 alone picks the threshold, writes files and logs; the others join its
         save_final_checkpoint(trainer, None, Path(cfg.out) / "best.ckpt")  # checkpoint write (one barrier)

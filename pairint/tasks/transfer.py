@@ -23,10 +23,10 @@ from pairint.data.readers.mix import components
 from pairint.features.tables import stage1_table, stage2_table
 from pairint.io import atomic_write_json, atomic_write_text
 from pairint.models.checkpoints import load_stage1, load_stage2
-from pairint.tasks.cv import cross_validate_stage1
+from pairint.tasks.cv import train_stage1_as_selected
 from pairint.tasks.metafile import Entry, person_cues_tag, update_metafile
 from pairint.tasks.metrics import GroupEvaluator
-from pairint.tasks.stage1 import stage1_report, train_stage1
+from pairint.tasks.stage1 import stage1_report
 from pairint.tasks.stage2 import classification_report, train_stage2, typed
 from pairint.training.mlflow_logging import parent_run
 
@@ -165,15 +165,6 @@ def run_transfer(cfg: DictConfig) -> dict:
         1, MATRIX_KEYS, train_stage1_as_selected, load_stage1, score_target,
         "Stage 1 cross-domain matrix, features.set={feature_set}: pair F1 / membership accuracy / calibration "
         "error (ECE)", ("pair_f1", "membership_accuracy", "calibration_error")))
-
-
-def train_stage1_as_selected(cfg: DictConfig, parent_run_id: str | None = None) -> dict:
-    """A source's Stage 1 as `pairint train stage1` trains it: ``selection=cv`` calibrates and thresholds out of
-    fold over its dev scenes, then refits on all of them (under its own MLflow parent run); ``val`` on its val
-    split."""
-    if str(cfg.get("selection", "val")) == "cv":
-        return cross_validate_stage1(cfg)
-    return train_stage1(cfg, parent_run_id=parent_run_id)
 
 
 def score_stage2_target(cfg: DictConfig, model, target: str, split: str) -> dict:
