@@ -134,12 +134,19 @@ def test_cv_stage1_pools_out_of_fold_and_ships_a_calibrated_refit(tiny_three, tm
     assert m["calibration"] == model.calibration.to_dict()
 
 
-def test_cv_stage1_in_k_folds_reuses_the_training_caches(tmp_path):
+def _four_scene_demo(tmp_path) -> list[str]:
+    """Overrides of a generated 4-scene tiny demo (three training scenes, one val, no test): enough dev scenes
+    with pairs for 2-fold cross-validation."""
     from pairint.data.synthetic import ensure_demo_scenes
 
     four = [f"data.root={tmp_path / 'demo'}", *TINY_DEMO, "data.generator.n_scenes=4",
             "data.splits.train=[demo_000,demo_002,demo_003]", "data.splits.test=[]"]
     ensure_demo_scenes(load_config("stage1", four).data)
+    return four
+
+
+def test_cv_stage1_in_k_folds_reuses_the_training_caches(tmp_path):
+    four = _four_scene_demo(tmp_path)
     ov = [*four, *fast_training(tmp_path), "features.set=scale_free"]
     assert main(["train", "stage1", *ov]) == 0
     cache = tmp_path / "cache"
@@ -170,12 +177,7 @@ def test_transfer_matrix_scores_every_target(tiny_demo, tmp_path):
 def test_a_transfer_source_selects_out_of_fold_when_asked(tmp_path):
     # selection=cv for a source trains it as `pairint train stage1 selection=cv` would (it was ignored before:
     # the source was thresholded on its val split whatever the override said)
-    from pairint.data.synthetic import ensure_demo_scenes
-
-    four = [f"data.root={tmp_path / 'demo'}", *TINY_DEMO, "data.generator.n_scenes=4",
-            "data.splits.train=[demo_000,demo_002,demo_003]", "data.splits.test=[]"]
-    ensure_demo_scenes(load_config("stage1", four).data)
-    ov = [*four, *fast_training(tmp_path), "sources=[demo]", "targets=[caviar]", f"roots.caviar={CAVIAR_FIXTURE}",
+    ov = [*_four_scene_demo(tmp_path), *fast_training(tmp_path), "sources=[demo]", "targets=[caviar]", f"roots.caviar={CAVIAR_FIXTURE}",
           "features.set=scale_free", f"metafile={tmp_path / 'metafile.yaml'}",
           'source_overrides.demo=["selection=cv","cv.folds=2"]']
     assert main(["transfer", "stage1", *ov]) == 0
