@@ -12,6 +12,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from omegaconf import OmegaConf
 from scipy.sparse.csgraph import connected_components
 
 from pairint.cli import main
@@ -20,8 +21,8 @@ from pairint.data.readers import load_scenes
 from pairint.data.schema import INTERACTION_TYPES, DataError
 from pairint.data.video import FrameReader
 from pairint.inference.infer import infer_command
-from pairint.inference.pipeline import Pipeline
-from pairint.models.checkpoints import CheckpointError, load_stage2
+from pairint.inference.pipeline import Pipeline, default_pipeline_config
+from pairint.models.checkpoints import CheckpointError, load_stage1, load_stage2
 from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
 from pairint.inference.viz import FrameDrawer
 from tests.conftest import fast_training
@@ -594,6 +595,23 @@ def test_the_flow_direction_is_always_the_checkpoints(models):
     pipe = Pipeline.from_checkpoints(*models, flow={"scale": 0.25, "direction": other})
     assert pipe.flow_config["scale"] == 0.25
     assert pipe.flow_config["direction"] == trained == pipe.stage2_featurizer._flow.cfg.direction
+
+
+def test_only_a_flow_override_that_changes_a_trained_setting_warns(models, caplog):
+    # a checkpoint written before the direction key: the direction filled in for it is no change a user made
+    import logging
+
+    stage1, stage2 = load_stage1(models[0]), load_stage2(models[1])
+    trained = stage2.extra["config"]["flow"]
+    trained.pop("direction")
+    same = {"backend": trained["backend"], "scale": trained["scale"]}
+    with caplog.at_level(logging.WARNING, logger="pairint.inference.pipeline"):
+        cfg = OmegaConf.merge(default_pipeline_config(), {"flow": same})
+        assert Pipeline(stage1, stage2, cfg).flow_config["direction"] == "forward"
+        assert "Stage 2 was trained on" not in caplog.text
+        cfg = OmegaConf.merge(default_pipeline_config(), {"flow": {**same, "scale": trained["scale"] / 2}})
+        Pipeline(stage1, stage2, cfg)
+    assert "Stage 2 was trained on" in caplog.text
 
 
 def test_an_image_size_override_is_refused_where_stage2_reads_the_pixels(models, demo_scene):

@@ -191,7 +191,8 @@ class Pipeline:
             # which frame the flow is laid out on is part of what the model learned (its statistics read the flow
             # inside the boxes), not a speed setting: always the checkpoint's (forward before the key existed)
             self.flow_config["direction"] = trained_flow.get("direction", "forward")
-            if override and self.flow_config != trained_flow:
+            # the direction is the checkpoint's whatever it says (an older one has no key): no reason to warn
+            if override and self.flow_config != {**trained_flow, "direction": self.flow_config["direction"]}:
                 log.warning("flow: backend %s at scale %s, Stage 2 was trained on %s at scale %s (motion features "
                             "may shift)", self.flow_config.get("backend"), self.flow_config.get("scale"),
                             trained_flow.get("backend"), trained_flow.get("scale"))
