@@ -8,6 +8,7 @@ import pytest
 from pairint.features.scale_free import (
     SCALE_FREE_FEATURE_NAMES,
     TimeClose,
+    approach_cues,
     heading_alignment,
     scale_free_pair_features,
     still_count,
@@ -112,6 +113,43 @@ def test_still_count_tells_a_still_pair_from_walkers_crossing_at_right_angles():
     vb = np.array([[0.1, 0.0], [0.0, 1.0], [0.0, 0.0]])
     np.testing.assert_allclose(heading_alignment(va, vb, 0.2), [0.0, 0.0, 0.0], atol=1e-12)
     np.testing.assert_array_equal(still_count(va, vb, 0.2), [2, 0, 1])
+
+
+def test_approach_tells_two_walking_up_to_each_other_from_side_by_side_walkers_and_a_passer_by():
+    a = np.array([[0.0, 0.0]] * 4)
+    b = np.array([[4.0, 0.0]] * 4)
+    va = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0], [-1.0, 0.0]])  # to b; beside b; still; away from b
+    vb = np.array([[-0.5, 0.0], [0.0, 1.0], [-1.5, 0.0], [1.0, 0.0]])  # to a; beside a; at a, still one; away
+    closing, facing = approach_cues(a, b, va, vb, still_speed=0.1)
+    np.testing.assert_allclose(closing, [1.5, 0.0, 1.5, -2.0], atol=1e-12)
+    np.testing.assert_allclose(facing, [1.0, 0.0, 0.0, -1.0], atol=1e-12)
+    swapped = approach_cues(b, a, vb, va, still_speed=0.1)
+    np.testing.assert_allclose(np.stack(swapped), np.stack([closing, facing]), atol=1e-12)
+
+
+def test_two_walking_at_each_other_across_a_panoramas_seam_close_in():
+    """The short way round: 40 px apart across the seam of a 1000 px panorama, not 960 px the long way."""
+    boxes = np.array([[970.0, 100.0, 20.0, 50.0], [10.0, 100.0, 20.0, 50.0]])
+    vel = np.array([[1.0, 0.0], [-1.0, 0.0]])  # each heads right / left, over the seam towards the other
+    f = scale_free_pair_features(boxes, np.array([0]), np.array([1]), width=1000.0, panoramic=True,
+                                 velocities_hps=vel)
+    assert f.column("closing_heights_per_s")[0] == pytest.approx(2.0)
+    assert f.column("facing_min")[0] == pytest.approx(1.0)
+    flat = scale_free_pair_features(boxes, np.array([0]), np.array([1]), velocities_hps=vel)  # not a panorama
+    assert flat.column("closing_heights_per_s")[0] == pytest.approx(-2.0)
+
+
+def test_the_approach_columns_follow_their_key():
+    from pairint.config import load_config
+    from pairint.features.pair_features import Stage1Featurizer
+
+    c = load_config("stage1", [])
+    assert not {"closing_heights_per_s", "facing_min"} & set(Stage1Featurizer(c.features, c.motion_features).names)
+    c = load_config("stage1", ["features.approach=true"])
+    assert Stage1Featurizer(c.features, c.motion_features).names[-3:] == [
+        "closing_heights_per_s", "facing_min", "time_close_s"]
+    c = load_config("stage1", ["features.set=ground", "features.approach=true"])  # image motion only
+    assert "closing_heights_per_s" not in Stage1Featurizer(c.features, c.motion_features).names
 
 
 @pytest.mark.parametrize("feature_set", ["scale_free", "ground", "scale_free+ground"])

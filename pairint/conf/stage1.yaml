@@ -39,6 +39,8 @@ features:
   # heights (box sets), capped at time_close_cap_s
   close_m: 2.0
   still_count: false        # a column counting the pair's still persons (0, 1, 2) beside heading_alignment
+  approach: false           # the image-motion sets: how fast the pair closes in (box heights / s) and how squarely both
+                            # head at each other (facing_min). Opt-in: the shipped mix loses the demo with it (README)
   close_heights: 1.5
   time_close_cap_s: 10.0
   time_close_gap_s: 1.0     # a close pair missing from the frames keeps its run if seen close again within this long;

@@ -184,6 +184,7 @@ class Stage1Featurizer:
                 or ((s.image_motion or s.ground) and name == "heading_alignment")
                 # .get: checkpoints written before the key had no such column
                 or ((s.image_motion or s.ground) and name == "still_count" and bool(self.cfg.get("still_count")))
+                or (s.image_motion and name in ("closing_heights_per_s", "facing_min") and bool(self.cfg.get("approach")))
                 or (s.ground and name in ("ground_distance_m", "ground_velocity_diff_mps"))
                 or (s.time_close and name == "time_close_s"))
 

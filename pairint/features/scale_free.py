@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from pairint.data.panorama import seam_period, wrapped_offset
 from pairint.features.geometry import horizontal_center_distance
 
 log = logging.getLogger(__name__)
@@ -42,6 +43,11 @@ SCALE_FREE_FEATURE_NAMES: tuple[str, ...] = (
     "heading_alignment",          # cosine between the two motion directions; 0 when either is still
     "still_count",                # how many of the two are still (0, 1, 2): tells a still pair's 0 alignment
                                   # from two walkers crossing at right angles, which an additive network cannot
+    "closing_heights_per_s",      # how fast the two approach each other (their distance's rate of fall), mean box
+                                  # heights per second; < 0 when they part
+    "facing_min",                 # the smaller of the two cosines between a person's motion and the direction to the
+                                  # other (0 for a still person): two walking up to each other read ~1, a passer-by
+                                  # heading at someone who walks on reads ~0
     "ground_distance_m",          # distance of the ground positions, metres
     "ground_velocity_diff_mps",   # |v_a - v_b| on the ground, m/s
     "time_close_s",               # seconds the two have stayed close (TimeClose), capped
@@ -83,6 +89,25 @@ def still_count(vel_a: np.ndarray, vel_b: np.ndarray, still_speed: float) -> np.
     slow_a = np.linalg.norm(np.asarray(vel_a, dtype=np.float64), axis=1) <= still_speed
     slow_b = np.linalg.norm(np.asarray(vel_b, dtype=np.float64), axis=1) <= still_speed
     return slow_a.astype(np.float64) + slow_b
+
+
+def approach_cues(pos_a: np.ndarray, pos_b: np.ndarray, vel_a: np.ndarray, vel_b: np.ndarray,
+                  still_speed: float) -> tuple[np.ndarray, np.ndarray]:
+    """(closing rate, facing min) of pairs from positions (M, 2) and velocities (M, 2) in one unit (box heights
+    and box heights per second, or metres and m/s): the rate at which their distance falls, and
+    min(cos(v_a, b - a), cos(v_b, a - b)) with a still person's cosine 0 (no heading)."""
+    rel = np.asarray(pos_b, dtype=np.float64) - np.asarray(pos_a, dtype=np.float64)
+    dist = np.linalg.norm(rel, axis=1)
+    unit = rel / np.maximum(dist, EPS)[:, None]
+    vel_a, vel_b = np.asarray(vel_a, dtype=np.float64), np.asarray(vel_b, dtype=np.float64)
+    closing = np.einsum("ij,ij->i", vel_a - vel_b, unit)
+
+    def facing(vel, toward):
+        speed = np.linalg.norm(vel, axis=1)
+        cos = np.einsum("ij,ij->i", vel, toward) / np.maximum(speed, EPS)
+        return np.where(speed > still_speed, np.clip(cos, -1.0, 1.0), 0.0)
+
+    return closing, np.minimum(facing(vel_a, unit), facing(vel_b, -unit))
 
 
 def _log_nn_ratio(boxes: np.ndarray, ia: np.ndarray, ib: np.ndarray, pair_dist: np.ndarray, width: float | None,
@@ -159,6 +184,15 @@ def scale_free_pair_features(
     elif velocities_hps is not None:
         cols["heading_alignment"] = heading_alignment(vel[ia], vel[ib], still_heights_per_s)
         cols["still_count"] = still_count(vel[ia], vel[ib], still_heights_per_s)
+    if velocities_hps is not None and boxes is not None and len(ia):
+        # a's offset from b in mean box heights (signed, the short way round a panorama's seam); image
+        # velocities from each person's heights per second to that unit
+        sdx = wrapped_offset(xa + wa / 2, xb + wb / 2, seam_period(width, panoramic))
+        centre = np.stack([sdx, dy], axis=1) / mean_h[:, None]
+        vel_a_px, vel_b_px = vel[ia] * ha[:, None], vel[ib] * hb[:, None]
+        cols["closing_heights_per_s"], cols["facing_min"] = approach_cues(
+            centre, np.zeros_like(centre), vel_a_px / mean_h[:, None], vel_b_px / mean_h[:, None],
+            still_heights_per_s)
     if ground is not None:
         g = np.asarray(ground, dtype=np.float64)
         cols["ground_distance_m"] = np.linalg.norm(g[ia] - g[ib], axis=1)
