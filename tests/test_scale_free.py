@@ -120,11 +120,26 @@ def test_approach_tells_two_walking_up_to_each_other_from_side_by_side_walkers_a
     b = np.array([[4.0, 0.0]] * 4)
     va = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0], [-1.0, 0.0]])  # to b; beside b; still; away from b
     vb = np.array([[-0.5, 0.0], [0.0, 1.0], [-1.5, 0.0], [1.0, 0.0]])  # to a; beside a; at a, still one; away
-    closing, facing = approach_cues(a, b, va, vb, still_speed=0.1)
+    closing, facing = approach_cues(a, b, va, vb, va, vb, still_speed=0.1)
     np.testing.assert_allclose(closing, [1.5, 0.0, 1.5, -2.0], atol=1e-12)
     np.testing.assert_allclose(facing, [1.0, 0.0, 0.0, -1.0], atol=1e-12)
-    swapped = approach_cues(b, a, vb, va, still_speed=0.1)
+    swapped = approach_cues(b, a, vb, va, vb, va, still_speed=0.1)
     np.testing.assert_allclose(np.stack(swapped), np.stack([closing, facing]), atol=1e-12)
+
+
+def test_approach_reads_each_persons_velocity_at_its_own_scale():
+    """A near walker (100 px tall) and a far one (50 px) 300 px apart, both heading at the other at 1 of their
+    own heights per second: 100 + 50 px/s over a mean height of 75 px closes at 2 mean heights per second."""
+    boxes = np.array([[0.0, 0.0, 40.0, 100.0], [300.0, 50.0, 20.0, 50.0]])
+    vel = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    f = scale_free_pair_features(boxes, np.array([0]), np.array([1]), velocities_hps=vel)
+    assert f.column("closing_heights_per_s")[0] == pytest.approx((100 + 50) / 75 * np.cos(np.arctan2(25, 290)))
+    # stillness is judged in each person's own heights per second, as heading_alignment and still_count do
+    slow = np.array([[0.08, 0.0], [-1.0, 0.0]])
+    f = scale_free_pair_features(boxes, np.array([0]), np.array([1]), velocities_hps=slow)
+    assert f.column("still_count")[0] == 1 and f.column("facing_min")[0] == 0.0
+    empty = scale_free_pair_features(boxes, np.zeros(0, np.int64), np.zeros(0, np.int64), velocities_hps=vel)
+    assert empty.values.shape == (0, len(empty.names)) and "facing_min" in empty.names
 
 
 def test_two_walking_at_each_other_across_a_panoramas_seam_close_in():

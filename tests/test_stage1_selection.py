@@ -282,17 +282,23 @@ def test_weighted_sampler_gives_each_dataset_its_share():
 SCALE_FREE_SETS = [n for n, fs in STAGE1_FEATURE_SETS.items() if not fs.paper_geometry]
 
 
+# the opt-in columns on too: every set must still give finite, named, scale-free columns with them
+OPT_IN_COLUMNS = [{}, {"approach": True, "still_count": True}]
+
+
+@pytest.mark.parametrize("extra", OPT_IN_COLUMNS, ids=["default", "opt-in"])
 @pytest.mark.parametrize("name", sorted(STAGE1_FEATURE_SETS))
-def test_every_feature_set_gives_its_named_finite_columns(name):
-    feats = _stream(name, scale=1.0)
-    assert feats.shape[1] == len(Stage1Featurizer(_cfg(name), _motion()).names) > 0
+def test_every_feature_set_gives_its_named_finite_columns(name, extra):
+    feats = _stream(name, scale=1.0, **extra)
+    assert feats.shape[1] == len(Stage1Featurizer(_cfg(name, **extra), _motion()).names) > 0
     assert np.isfinite(feats).all()
 
 
+@pytest.mark.parametrize("extra", OPT_IN_COLUMNS, ids=["default", "opt-in"])
 @pytest.mark.parametrize("name", SCALE_FREE_SETS)
-def test_scale_free_sets_do_not_change_with_image_size(name):
+def test_scale_free_sets_do_not_change_with_image_size(name, extra):
     # the same walk seen by a 384-px and a 1536-px camera (boxes and image x4) gives the same features
-    a, b = _stream(name, scale=1.0), _stream(name, scale=4.0)
+    a, b = _stream(name, scale=1.0, **extra), _stream(name, scale=4.0, **extra)
     np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-4)
 
 
@@ -302,17 +308,18 @@ def test_paper_geometry_changes_with_the_image_width_and_scale_free_box_cues_do_
     np.testing.assert_allclose(_stream("scale_free", 1.0), _stream("scale_free", 1.0, width=768), rtol=1e-6)
 
 
-def _cfg(name):
-    return OmegaConf.merge(load_config("stage1", []).features, {"set": name})
+def _cfg(name, **extra):
+    return OmegaConf.merge(load_config("stage1", []).features, {"set": name, **extra})
 
 
 def _motion():
     return load_config("stage1", []).motion_features
 
 
-def _stream(name, scale: float, width: float = 384) -> np.ndarray:
-    """Features of 3 persons over 30 frames at 10 fps (two walking side by side, one standing)."""
-    f = Stage1Featurizer(_cfg(name), _motion())
+def _stream(name, scale: float, width: float = 384, **extra) -> np.ndarray:
+    """Features of 3 persons over 30 frames at 10 fps (two walking side by side, one standing); ``extra``
+    features keys."""
+    f = Stage1Featurizer(_cfg(name, **extra), _motion())
     out = []
     for k in range(30):
         t = k / 10

@@ -92,22 +92,23 @@ def still_count(vel_a: np.ndarray, vel_b: np.ndarray, still_speed: float) -> np.
 
 
 def approach_cues(pos_a: np.ndarray, pos_b: np.ndarray, vel_a: np.ndarray, vel_b: np.ndarray,
-                  still_speed: float) -> tuple[np.ndarray, np.ndarray]:
-    """(closing rate, facing min) of pairs from positions (M, 2) and velocities (M, 2) in one unit (box heights
-    and box heights per second, or metres and m/s): the rate at which their distance falls, and
-    min(cos(v_a, b - a), cos(v_b, a - b)) with a still person's cosine 0 (no heading)."""
+                  heading_a: np.ndarray, heading_b: np.ndarray, still_speed: float) -> tuple[np.ndarray, np.ndarray]:
+    """(closing rate, facing min) of pairs (M rows): the rate at which their distance falls, from positions and
+    velocities (M, 2) in one unit (mean box heights and mean box heights per second, or metres and m/s); and
+    min(cos(heading_a, b - a), cos(heading_b, a - b)), where a heading (M, 2) at or below ``still_speed`` gives
+    0 (a still person has no heading). The headings may be in each person's own unit (a cosine does not
+    change with a positive scale), so ``still_speed`` judges stillness as :func:`heading_alignment` does."""
     rel = np.asarray(pos_b, dtype=np.float64) - np.asarray(pos_a, dtype=np.float64)
-    dist = np.linalg.norm(rel, axis=1)
-    unit = rel / np.maximum(dist, EPS)[:, None]
-    vel_a, vel_b = np.asarray(vel_a, dtype=np.float64), np.asarray(vel_b, dtype=np.float64)
-    closing = np.einsum("ij,ij->i", vel_a - vel_b, unit)
+    unit = rel / np.maximum(np.linalg.norm(rel, axis=1), EPS)[:, None]
+    closing = np.einsum("ij,ij->i", np.asarray(vel_a, dtype=np.float64) - np.asarray(vel_b, dtype=np.float64), unit)
 
-    def facing(vel, toward):
-        speed = np.linalg.norm(vel, axis=1)
-        cos = np.einsum("ij,ij->i", vel, toward) / np.maximum(speed, EPS)
+    def facing(heading, toward):
+        heading = np.asarray(heading, dtype=np.float64)
+        speed = np.linalg.norm(heading, axis=1)
+        cos = np.einsum("ij,ij->i", heading, toward) / np.maximum(speed, EPS)
         return np.where(speed > still_speed, np.clip(cos, -1.0, 1.0), 0.0)
 
-    return closing, np.minimum(facing(vel_a, unit), facing(vel_b, -unit))
+    return closing, np.minimum(facing(heading_a, unit), facing(heading_b, -unit))
 
 
 def _log_nn_ratio(boxes: np.ndarray, ia: np.ndarray, ib: np.ndarray, pair_dist: np.ndarray, width: float | None,
@@ -184,15 +185,15 @@ def scale_free_pair_features(
     elif velocities_hps is not None:
         cols["heading_alignment"] = heading_alignment(vel[ia], vel[ib], still_heights_per_s)
         cols["still_count"] = still_count(vel[ia], vel[ib], still_heights_per_s)
-    if velocities_hps is not None and boxes is not None and len(ia):
-        # a's offset from b in mean box heights (signed, the short way round a panorama's seam); image
-        # velocities from each person's heights per second to that unit
+    if velocities_hps is not None and boxes is not None:
+        # a's offset from b in mean box heights (signed, the short way round a panorama's seam). The image
+        # velocities are in each track's own heights per second (its mean height over the velocity window):
+        # times the current height gives pixels per second, close enough where a height changes slowly
         sdx = wrapped_offset(xa + wa / 2, xb + wb / 2, seam_period(width, panoramic))
         centre = np.stack([sdx, dy], axis=1) / mean_h[:, None]
-        vel_a_px, vel_b_px = vel[ia] * ha[:, None], vel[ib] * hb[:, None]
         cols["closing_heights_per_s"], cols["facing_min"] = approach_cues(
-            centre, np.zeros_like(centre), vel_a_px / mean_h[:, None], vel_b_px / mean_h[:, None],
-            still_heights_per_s)
+            centre, np.zeros_like(centre), vel[ia] * (ha / mean_h)[:, None], vel[ib] * (hb / mean_h)[:, None],
+            vel[ia], vel[ib], still_heights_per_s)
     if ground is not None:
         g = np.asarray(ground, dtype=np.float64)
         cols["ground_distance_m"] = np.linalg.norm(g[ia] - g[ib], axis=1)
