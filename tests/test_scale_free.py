@@ -120,10 +120,10 @@ def test_approach_tells_two_walking_up_to_each_other_from_side_by_side_walkers_a
     b = np.array([[4.0, 0.0]] * 4)
     va = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0], [-1.0, 0.0]])  # to b; beside b; still; away from b
     vb = np.array([[-0.5, 0.0], [0.0, 1.0], [-1.5, 0.0], [1.0, 0.0]])  # to a; beside a; at a, still one; away
-    closing, facing = approach_cues(a, b, va, vb, va, vb, still_speed=0.1)
+    closing, facing = approach_cues(b - a, va, vb, va, vb, still_speed=0.1)
     np.testing.assert_allclose(closing, [1.5, 0.0, 1.5, -2.0], atol=1e-12)
     np.testing.assert_allclose(facing, [1.0, 0.0, 0.0, -1.0], atol=1e-12)
-    swapped = approach_cues(b, a, vb, va, vb, va, still_speed=0.1)
+    swapped = approach_cues(a - b, vb, va, vb, va, still_speed=0.1)
     np.testing.assert_allclose(np.stack(swapped), np.stack([closing, facing]), atol=1e-12)
 
 

@@ -91,14 +91,15 @@ def still_count(vel_a: np.ndarray, vel_b: np.ndarray, still_speed: float) -> np.
     return slow_a.astype(np.float64) + slow_b
 
 
-def approach_cues(pos_a: np.ndarray, pos_b: np.ndarray, vel_a: np.ndarray, vel_b: np.ndarray,
-                  heading_a: np.ndarray, heading_b: np.ndarray, still_speed: float) -> tuple[np.ndarray, np.ndarray]:
-    """(closing rate, facing min) of pairs (M rows): the rate at which their distance falls, from positions and
-    velocities (M, 2) in one unit (mean box heights and mean box heights per second, or metres and m/s); and
-    min(cos(heading_a, b - a), cos(heading_b, a - b)), where a heading (M, 2) at or below ``still_speed`` gives
-    0 (a still person has no heading). The headings may be in each person's own unit (a cosine does not
-    change with a positive scale), so ``still_speed`` judges stillness as :func:`heading_alignment` does."""
-    rel = np.asarray(pos_b, dtype=np.float64) - np.asarray(pos_a, dtype=np.float64)
+def approach_cues(a_to_b: np.ndarray, vel_a: np.ndarray, vel_b: np.ndarray, heading_a: np.ndarray,
+                  heading_b: np.ndarray, still_speed: float) -> tuple[np.ndarray, np.ndarray]:
+    """(closing rate, facing min) of pairs (M rows): the rate at which their distance falls, from b's offset
+    from a and the velocities (M, 2) in one unit (mean box heights and mean box heights per second, or metres
+    and m/s); and min(cos(heading_a, b - a), cos(heading_b, a - b)), where a heading (M, 2) at or below
+    ``still_speed`` gives 0 (a still person has no heading). The headings may be in each person's own unit (a
+    cosine does not change with a positive scale), so ``still_speed`` judges stillness as
+    :func:`heading_alignment` does."""
+    rel = np.asarray(a_to_b, dtype=np.float64)
     unit = rel / np.maximum(np.linalg.norm(rel, axis=1), EPS)[:, None]
     closing = np.einsum("ij,ij->i", np.asarray(vel_a, dtype=np.float64) - np.asarray(vel_b, dtype=np.float64), unit)
 
@@ -162,7 +163,9 @@ def scale_free_pair_features(
         xa, ya, wa, ha = a.T
         xb, yb, wb, hb = b.T
         mean_h = (ha + hb) / 2
-        dx = horizontal_center_distance(xa + wa / 2, xb + wb / 2, width, panoramic)
+        # a's horizontal offset from b, the short way round a panorama's seam; its size is every distance's
+        sdx = wrapped_offset(xa + wa / 2, xb + wb / 2, seam_period(width, panoramic))
+        dx = np.abs(sdx)
         dy = (ya + ha / 2) - (yb + hb / 2)
         v_inter = np.maximum(0.0, np.minimum(ya + ha, yb + hb) - np.maximum(ya, yb))
         cols["gap_over_height"] = (dx - (wa + wb) / 2) / mean_h
@@ -186,14 +189,13 @@ def scale_free_pair_features(
         cols["heading_alignment"] = heading_alignment(vel[ia], vel[ib], still_heights_per_s)
         cols["still_count"] = still_count(vel[ia], vel[ib], still_heights_per_s)
     if velocities_hps is not None and boxes is not None:
-        # a's offset from b in mean box heights (signed, the short way round a panorama's seam). The image
-        # velocities are in each track's own heights per second (its mean height over the velocity window):
-        # times the current height gives pixels per second, close enough where a height changes slowly
-        sdx = wrapped_offset(xa + wa / 2, xb + wb / 2, seam_period(width, panoramic))
-        centre = np.stack([sdx, dy], axis=1) / mean_h[:, None]
+        # b's offset from a in mean box heights. The image velocities are in each track's own heights per
+        # second (its mean height over the velocity window): times the current height gives pixels per second,
+        # close enough where a height changes slowly
+        a_to_b = -np.stack([sdx, dy], axis=1) / mean_h[:, None]
         cols["closing_heights_per_s"], cols["facing_min"] = approach_cues(
-            centre, np.zeros_like(centre), vel[ia] * (ha / mean_h)[:, None], vel[ib] * (hb / mean_h)[:, None],
-            vel[ia], vel[ib], still_heights_per_s)
+            a_to_b, vel[ia] * (ha / mean_h)[:, None], vel[ib] * (hb / mean_h)[:, None], vel[ia], vel[ib],
+            still_heights_per_s)
     if ground is not None:
         g = np.asarray(ground, dtype=np.float64)
         cols["ground_distance_m"] = np.linalg.norm(g[ia] - g[ib], axis=1)
