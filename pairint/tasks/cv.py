@@ -120,10 +120,15 @@ def fold_groups(table, folds: dict[str, list[str]]) -> np.ndarray:
     return by_scene[table.scene]
 
 
+def selects_out_of_fold(cfg: DictConfig) -> bool:
+    """Whether a Stage 1 run calibrates and thresholds out of fold (``selection=cv``) rather than on val."""
+    return str(cfg.get("selection", "val")) == "cv"
+
+
 def train_stage1_as_selected(cfg: DictConfig, parent_run_id: str | None = None) -> dict:
     """Stage 1 as `pairint train stage1` trains it: ``selection=cv`` calibrates and thresholds out of fold over
     the dev scenes, then refits on all of them (under its own MLflow parent run); ``val`` on the val split."""
-    if str(cfg.get("selection", "val")) == "cv":
+    if selects_out_of_fold(cfg):
         return cross_validate_stage1(cfg)
     return train_stage1(cfg, parent_run_id=parent_run_id)
 

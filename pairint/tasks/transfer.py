@@ -23,7 +23,7 @@ from pairint.data.readers.mix import components
 from pairint.features.tables import stage1_table, stage2_table
 from pairint.io import atomic_write_json, atomic_write_text
 from pairint.models.checkpoints import load_stage1, load_stage2
-from pairint.tasks.cv import train_stage1_as_selected
+from pairint.tasks.cv import selects_out_of_fold, train_stage1_as_selected
 from pairint.tasks.metafile import Entry, person_cues_tag, update_metafile
 from pairint.tasks.metrics import GroupEvaluator
 from pairint.tasks.stage1 import stage1_report
@@ -124,7 +124,7 @@ def run_matrix(cfg: DictConfig, spec: MatrixSpec) -> dict:
             run_cfg = source_config(cfg, source, out)
             # rows of sources trained otherwise must not replace the default rows
             tag = (person_cues_tag(run_cfg.features, run_cfg.data.get("has_frames", True)) if spec.stage == 2
-                   else "-cv-selected" if str(run_cfg.get("selection", "val")) == "cv" else "")
+                   else "-cv-selected" if selects_out_of_fold(run_cfg) else "")
             metrics = spec.train(run_cfg, parent_run_id=parent_id)
             model = spec.load(out / source / "best.ckpt")
             matrix[source] = {}
