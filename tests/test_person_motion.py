@@ -132,7 +132,7 @@ def test_with_jittering_boxes_limb_motion_still_separates_walkers_from_standing_
     # scale change is mostly that jitter, and removing it fills every box with limb "motion"
     rows = _radial_rows(tmp_path / "demo", None, ("flow", "box"))
     by_flow, by_box = _auc_of_medians(rows, "limb_flow"), _auc_of_medians(rows, "limb_box")
-    assert by_flow >= 0.8 and by_flow >= by_box + 0.2, (by_flow, by_box)
+    assert by_flow >= 0.85 and by_flow >= by_box + 0.2, (by_flow, by_box)
 
 
 def _similarity_flow(shape, centre, scale_change, shift):
