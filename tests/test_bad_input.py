@@ -118,6 +118,29 @@ def test_jrdb_odometry_is_read_per_frame_and_optional(tmp_path):
     assert read(cfg)[0].frames[0].ego_pose == (1.5, -2.0, 0.25)
 
 
+def test_jrdb_focal_length_comes_from_scene_info_and_is_optional(tmp_path):
+    # a calibrated camera's focal length (the demo writes it for its pinhole cameras), on every frame of the scene
+    cfg, _ = jrdb_file(tmp_path, one_person([10, 10, 20, 50]))
+    cfg.scene_info_dir = "scene_info"
+    info = tmp_path / "scene_info" / "s.json"
+    info.parent.mkdir()
+    info.write_text('{"width": 640, "height": 480, "panoramic": false}')
+    assert read(cfg)[0].frames[0].focal_px is None
+    info.write_text('{"width": 640, "height": 480, "panoramic": false, "focal_px": 554.3}')
+    assert read(cfg)[0].frames[0].focal_px == 554.3
+
+
+@pytest.mark.parametrize("focal", ['"500"', "0", "-3", "NaN", "true", "1" + "0" * 400])
+def test_jrdb_bad_focal_length_names_the_scene_info_file(tmp_path, focal):
+    cfg, _ = jrdb_file(tmp_path, one_person([10, 10, 20, 50]))
+    cfg.scene_info_dir = "scene_info"
+    info = tmp_path / "scene_info" / "s.json"
+    info.parent.mkdir()
+    info.write_text('{"width": 640, "height": 480, "panoramic": false, "focal_px": %s}' % focal)
+    with raises_naming(str(info), "focal_px"):
+        read(cfg)
+
+
 def test_jrdb_bad_box_skip_is_counted(tmp_path, caplog):
     text = json.dumps({"labels": {"000003.jpg": [
         {"label_id": "pedestrian:1", "box": [10, 10, 0, 50],

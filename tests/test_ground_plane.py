@@ -129,6 +129,25 @@ def test_level_camera_depth_scales_with_the_focal_prior_lateral_does_not():
     np.testing.assert_allclose(gw[:, 1], gn[:, 1] * ratio, rtol=1e-6)  # depth: scales with f
 
 
+def test_pitch_jitter_makes_depth_follow_the_box_height_not_the_foot_row():
+    # the camera pitches: every box moves up the image by a few pixels and keeps its height. The foot-row depth
+    # follows the shift; with the measured jitter the blend leans on the box height, which did not move
+    rng = np.random.default_rng(3)
+    frames = list(people_stream(rng, 10, 1.5, 0.0, 640, (3, 10), height_sd=0.0))
+    est = GroundPlaneEstimator()
+    for boxes, _, w, h in frames:
+        est.update(boxes, w, h)
+    boxes, truth = frames[-1][0], frames[-1][1]
+    pitched = boxes - [0.0, 8.0, 0.0, 0.0]  # about 1 degree at this focal length
+    errors = {}
+    for jitter in (0.0, 8.0, 80.0):
+        est.pitch_jitter_px2 = jitter**2
+        errors[jitter] = np.abs(est.ground_positions(pitched)[:, 1] - truth[:, 1])
+    assert np.all(errors[0.0] > 0.1)  # metres: the shift reads as people nearer than they are
+    assert np.all(errors[8.0] < 0.8 * errors[0.0]) and np.all(errors[80.0] < 0.1 * errors[0.0]), errors
+    np.testing.assert_allclose(est.ground_positions(boxes), truth, rtol=1e-6, atol=1e-6)  # exact boxes stay exact
+
+
 def test_panorama_positions_are_polar_with_the_exact_focal_length():
     width, height, cam_h = 3600.0, 480.0, 1.0
     f = width / (2 * math.pi)

@@ -3,6 +3,7 @@ generator's truth sidecar (truth/<scene>.json: ground speed in m/s, role, action
 
 import json
 import math
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -637,6 +638,53 @@ PANORAMA = dict(pano=dict(weight=1.0, panoramic=True, height_m=[1.0, 1.2], tilt_
                           distance_m=[3.0, 8.0]))
 
 
+def _robot_rows(root, camera_profiles: dict, trackers: dict, overrides=(), box_noise=None, n_scenes: int = 2):
+    """``n_scenes`` unrendered demo scenes of ``camera_profiles`` whose lone people all walk toward or away from the
+    camera, read back through the JRDB reader (odometry and focal length from the generator's files) and fed
+    to one PersonMotionTracker per entry of ``trackers`` (name -> person_motion keys over the default); per
+    person and frame from the tenth on: the truth (role, action, ground speed) and each tracker's ground speed
+    under its name. ``box_noise``: the labelled boxes' annotation noise (None: none)."""
+    names = ",".join(f"demo_{i:03d}" for i in range(n_scenes))
+    cfg = load_config("stage2", [f"data.root={root}", f"data.generator.n_scenes={n_scenes}",
+                                 "data.generator.frames_per_scene=40", "data.generator.render=false",
+                                 "data.generator.singles_per_scene=[2,2]", f"data.splits.train=[{names}]",
+                                 "data.splits.val=[demo_001]", "data.splits.test=[demo_001]", *overrides])
+    cfg.data.generator.camera_profiles = OmegaConf.create(camera_profiles)
+    cfg.data.generator.single_kinds = OmegaConf.create({"radial": 1.0})
+    cfg.data.generator.box_noise = OmegaConf.create(box_noise or {"white": 0.0, "drift": 0.0, "drift_s": 1.0})
+    ensure_demo_scenes(cfg.data)
+    rows = []
+    for scene in load_scenes(cfg.data, "train"):
+        assert all(f.ego_pose is not None for f in scene.frames)
+        truth = json.loads((Path(root) / "truth" / f"{scene.name}.json").read_text())["frames"]
+        tracks = {name: PersonMotionTracker({**cfg.features.person_motion, **keys}) for name, keys in trackers.items()}
+        for k, frame in enumerate(scene.frames):
+            ids = frame.track_ids()
+            speeds = {}
+            for name, tr in tracks.items():
+                tr.update(frame.time, ids, frame.boxes(), frame.width, frame.height, panoramic=frame.panoramic,
+                          ego_pose=frame.ego_pose, focal_px=frame.focal_px)
+                speeds[name] = tr.track_cues(ids)[:, 0]
+            stem = next(s for s, f in truth.items() if abs(f["time_s"] - frame.time) < 1e-6)
+            for i, tid in enumerate(ids.tolist()):
+                p = truth[stem]["persons"].get(str(tid))
+                if p is not None and k >= 10:
+                    rows.append(dict(scene=scene.name, track=tid, role=p["role"], action=p["action"],
+                                     truth=p["ground_speed_mps"], **{name: v[i] for name, v in speeds.items()}))
+    return rows
+
+
+def _standers_and_radial_walkers(rows):
+    """Per person: those who stand throughout (not a walker who has just stopped: its 1 s estimate still
+    remembers walking), and the lone walkers heading toward or away from the camera (they walk steadily; group
+    walkers may stop and go)."""
+    moved = {(r["scene"], r["track"]) for r in rows if r["action"] != "standing" or r["truth"] >= 0.1}
+    standers = _per_person(rows, lambda r: (r["scene"], r["track"]) not in moved)
+    walkers = _per_person(rows, lambda r: r["role"] == "radial" and r["action"] == "walking")
+    assert len(standers) >= 2 and len(walkers) >= 1
+    return standers, walkers
+
+
 @pytest.mark.parametrize("panoramic", [False, True])
 def test_odometry_from_the_generator_puts_a_driving_robots_view_back_on_the_ground(tmp_path, panoramic):
     # end to end through the demo's odometry files and the JRDB reader: a robot camera (pinhole or 360-degree)
@@ -644,46 +692,52 @@ def test_odometry_from_the_generator_puts_a_driving_robots_view_back_on_the_grou
     # the robot's speed without, walkers keep theirs (a brisk pan: a scene may draw panning without driving)
     cam = PANORAMA if panoramic else dict(CAMERA, fixed=dict(CAMERA["fixed"], ego_motion_prob=1.0,
                                                                ego_kinds=["forward", "pan"]))
-    cfg = load_config("stage2", [f"data.root={tmp_path / 'demo'}", "data.generator.n_scenes=2",
-                                 "data.generator.frames_per_scene=40", "data.generator.render=false",
-                                 "data.generator.forward_mps=[0.8,1.0]", "data.generator.pan_deg_s=[6,8]",
-                                 "data.generator.singles_per_scene=[2,2]",
-                                 "data.splits.train=[demo_000,demo_001]", "data.splits.val=[demo_001]",
-                                 "data.splits.test=[demo_001]"])
-    cfg.data.generator.camera_profiles = OmegaConf.create(cam)
-    cfg.data.generator.single_kinds = OmegaConf.create({"radial": 1.0})
-    cfg.data.generator.box_noise = OmegaConf.create({"white": 0.0, "drift": 0.0, "drift_s": 1.0})
-    ensure_demo_scenes(cfg.data)
-    rows = []
-    for scene in load_scenes(cfg.data, "train"):
-        assert all(f.ego_pose is not None and f.panoramic == panoramic for f in scene.frames)
-        truth = json.loads((tmp_path / "demo" / "truth" / f"{scene.name}.json").read_text())["frames"]
-        trackers = {o: PersonMotionTracker({**cfg.features.person_motion, "odometry": o}) for o in (False, True)}
-        for k, frame in enumerate(scene.frames):
-            ids = frame.track_ids()
-            speeds = {}
-            for o, tr in trackers.items():
-                tr.update(frame.time, ids, frame.boxes(), frame.width, frame.height, panoramic=frame.panoramic,
-                          ego_pose=frame.ego_pose)
-                speeds[o] = tr.track_cues(ids)[:, 0]
-            stem = next(s for s, f in truth.items() if abs(f["time_s"] - frame.time) < 1e-6)
-            for i, tid in enumerate(ids.tolist()):
-                p = truth[stem]["persons"].get(str(tid))
-                if p is not None and k >= 10:
-                    rows.append(dict(scene=scene.name, track=tid, role=p["role"], action=p["action"],
-                                     truth=p["ground_speed_mps"], raw=speeds[False][i], speed=speeds[True][i]))
-    # people who stand throughout (not a walker who has just stopped: its 1 s estimate still remembers walking)
-    moved = {(r["scene"], r["track"]) for r in rows if r["action"] != "standing" or r["truth"] >= 0.1}
-    standers = _per_person(rows, lambda r: (r["scene"], r["track"]) not in moved)
-    # lone walkers heading toward or away from the camera walk steadily (group walkers may stop and go)
-    walkers = _per_person(rows, lambda r: r["role"] == "radial" and r["action"] == "walking")
-    assert len(standers) >= 2 and len(walkers) >= 1
+    rows = _robot_rows(tmp_path / "demo", cam, {"raw": {"odometry": False}, "speed": {"odometry": True}},
+                       ["data.generator.forward_mps=[0.8,1.0]", "data.generator.pan_deg_s=[6,8]"])
+    standers, walkers = _standers_and_radial_walkers(rows)
     for key, rs in standers.items():
         assert np.median([r["speed"] for r in rs]) < 0.2, key
         assert np.median([r["raw"] for r in rs]) > 0.4, key
     for key, rs in walkers.items():
         est, true = np.median([r["speed"] for r in rs]), np.median([r["truth"] for r in rs])
         assert abs(est - true) <= 0.25 * true, (key, est, true)
+
+
+def test_a_driving_robots_own_focal_length_keeps_standing_people_still(tmp_path):
+    # a wide lens (90 degrees) on a robot driving forward: read with the 60-degree prior, depths are 1.7 times too
+    # large, so a standing person's distance shrinks 1.7 times as fast as odometry says the robot moved and the
+    # rest reads as walking; with the camera's focal length from its scene_info (intrinsics) they stand still
+    cam = dict(CAMERA, fixed=dict(CAMERA["fixed"], hfov_deg=[90, 90], ego_motion_prob=1.0, ego_kinds=["forward"]))
+    rows = _robot_rows(tmp_path / "demo", cam, {"prior": {}, "speed": {"intrinsics": True}},
+                       ["data.generator.forward_mps=[0.8,1.0]"])
+    standers, walkers = _standers_and_radial_walkers(rows)
+    assert np.median([r["speed"] for rs in standers.values() for r in rs]) < 0.15
+    for key, rs in standers.items():
+        assert np.median([r["speed"] for r in rs]) < 0.25, key
+        assert np.median([r["prior"] for r in rs]) > 0.4, key
+    for key, rs in walkers.items():
+        est, true = np.median([r["speed"] for r in rs]), np.median([r["truth"] for r in rs])
+        assert abs(est - true) <= 0.25 * true, (key, est, true)
+
+
+@pytest.mark.parametrize("wobble", [True, False])
+def test_a_pitching_camera_is_measured_from_the_boxes_and_its_foot_rows_trusted_less(tmp_path, wobble):
+    # a lawnmower's camera pitching by 1.5 degrees at 1-3 Hz: every foot row moves up and down together, box
+    # heights do not, so depths from the foot rows swing and standing people seem to walk; pitch_jitter measures
+    # the swing from pairs of persons and weighs the foot rows down. On a still camera with box noise it
+    # measures nothing and leaves the speeds as they were
+    cam = dict(CAMERA, fixed=dict(CAMERA["fixed"], height_m=[0.5, 0.6], tilt_deg=[0, 4], ego_motion_prob=float(wobble),
+                                  ego_kinds=["wobble"], distance_m=[3.0, 8.0]))
+    noise = None if wobble else {"white": 0.03, "drift": 0.04, "drift_s": 1.0}
+    rows = _robot_rows(tmp_path / "demo", cam, {"plain": {}, "speed": {"pitch_jitter": True}},
+                       ["data.generator.wobble_deg=[1.5,1.5]"], box_noise=noise, n_scenes=4)
+    standers, _ = _standers_and_radial_walkers(rows)
+    plain = np.median([r["plain"] for rs in standers.values() for r in rs])
+    measured = np.median([r["speed"] for rs in standers.values() for r in rs])
+    if wobble:
+        assert measured < 0.8 * plain and measured < 0.1, (measured, plain)
+    else:
+        assert measured == pytest.approx(plain, rel=0.05), (measured, plain)
 
 
 def test_previous_heights_are_those_of_the_frame_before():

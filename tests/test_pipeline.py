@@ -4,6 +4,7 @@ and the HOG detector (PETS 2009 when ../shared/data is there)."""
 from __future__ import annotations
 
 import json
+import math
 import re
 import os
 import tracemalloc
@@ -612,6 +613,21 @@ def test_only_a_flow_override_that_changes_a_trained_setting_warns(models, caplo
         cfg = OmegaConf.merge(default_pipeline_config(), {"flow": {**same, "scale": trained["scale"] / 2}})
         Pipeline(stage1, stage2, cfg)
     assert "Stage 2 was trained on" in caplog.text
+
+
+@pytest.mark.parametrize("intrinsics", [False, True])
+def test_the_cameras_focal_length_reaches_a_stage2_trained_to_read_it(models, demo_scene, intrinsics):
+    # pipeline.focal_px is the camera's intrinsics: a Stage 2 trained with person_motion.intrinsics places people
+    # on the ground with it; one trained on the field-of-view prior keeps that prior, as in its training
+    scene, images = demo_scene
+    stage1, stage2 = load_stage1(models[0]), load_stage2(models[1])
+    stage2.extra["config"]["features"]["person_motion"]["intrinsics"] = intrinsics
+    pipe = Pipeline(stage1, stage2, OmegaConf.merge(default_pipeline_config(), {"focal_px": 1234.5, "threshold": 0.0}))
+    for frame, image in zip(scene.frames[:3], images[:3]):
+        pipe.step(image, frame.boxes(), frame.track_ids(), time=frame.time)
+    ground = pipe.stage2_featurizer.person.ground
+    width = images[0].shape[1]
+    assert ground.focal_px() == (1234.5 if intrinsics else pytest.approx(width / (2 * math.tan(math.radians(30)))))
 
 
 def test_an_image_size_override_is_refused_where_stage2_reads_the_pixels(models, demo_scene):

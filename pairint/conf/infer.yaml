@@ -60,6 +60,8 @@ pipeline:                   # pairint.inference.pipeline.Pipeline settings (also
   panoramic: false          # 360-degree panorama (wrap-around distances)
   image_width: null         # null: the frame's own size
   image_height: null
+  focal_px: null            # the camera's focal length in pixels (its intrinsics), read by Stage 2 models trained with
+                            # features.person_motion.intrinsics; null: their field-of-view prior (hfov_deg)
   fps: null                 # for step(time=None): time = frame count / fps; null: the wall clock
   backbone: {}              # keys merged over the Stage 2 checkpoint's backbone config (e.g. weights: PATH)
   tracker:                  # pairint.perception.iou_tracker.IouTracker, for boxes without ids

@@ -70,6 +70,9 @@ class Frame:
     labelled: bool = True
     # the camera's pose on the ground from a robot's odometry, where the source has it (see EGO_POSE_DOC)
     ego_pose: tuple[float, float, float] | None = None
+    # the camera's focal length in pixels, where the source knows its intrinsics (a robot's calibrated camera);
+    # None: unknown, the ground plane then assumes a field of view (features.person_motion.hfov_deg)
+    focal_px: float | None = None
 
     def boxes(self) -> np.ndarray:
         """(N, 4) float64 array of x, y, w, h; a DataError for a frame of box-less (ground-only) persons."""
@@ -149,6 +152,19 @@ def checked_ego_pose(values, where: str) -> tuple[float, float, float]:
         raise DataError(f"{where}: ego pose {excerpt(values)} is not finite and sane "
                         f"(position within {MAX_GROUND_M:g} m)")
     return x, y, yaw
+
+
+def checked_focal_px(value, where: str) -> float:
+    """A focal length in pixels as a float; a DataError naming ``where`` unless it is a finite positive number."""
+    if isinstance(value, _NOT_NUMBERS):
+        raise DataError(f"{where}: focal_px must be a number of pixels, got {excerpt(value)}")
+    try:
+        f = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise DataError(f"{where}: focal_px must be a number of pixels, got {excerpt(value)}") from None
+    if not (math.isfinite(f) and f > 0):
+        raise DataError(f"{where}: focal_px must be a positive finite number of pixels, got {excerpt(value)}")
+    return f
 
 
 def read_ego_poses(path: Path) -> dict[str, tuple[float, float, float]]:
@@ -354,6 +370,8 @@ def validate_scene(scene: Scene, *, invalid: str = "error", box_margin: float = 
             continue
         if frame.ego_pose is not None:  # a reader's odometry, whatever its source format
             frame.ego_pose = checked_ego_pose(frame.ego_pose, fwhere)
+        if frame.focal_px is not None:
+            frame.focal_px = checked_focal_px(frame.focal_px, fwhere)
         if not keep.all():
             frame.persons = [p for p, k in zip(frame.persons, keep) if k]
             ids = {p.track_id for p in frame.persons}

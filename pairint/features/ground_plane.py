@@ -171,6 +171,10 @@ class GroundPlaneEstimator:
         self.fit: GroundPlaneFit | None = None
         self.horizon_y = 0.0
         self.camera_height_m = self.prior_camera_height_m
+        # variance (px^2) of a common shift of every foot row, a camera pitching on a rolling robot: set by the
+        # caller that measures it (PersonMotionTracker with pitch_jitter), it weighs the foot-row depth down
+        # against the depth from the box height, which pitch does not move
+        self.pitch_jitter_px2 = 0.0
 
     # -- geometry of the current image
     def focal_px(self) -> float:
@@ -193,6 +197,7 @@ class GroundPlaneEstimator:
             self._aspects.clear()
             self._size = size
             self.fit = None
+            self.pitch_jitter_px2 = 0.0
         boxes = np.asarray(boxes_xywh, dtype=np.float64).reshape(-1, 4)
         foot = boxes[:, 1] + boxes[:, 3]
         whole = (boxes[:, 3] > 0) & (foot < height - 1.0) & (boxes[:, 1] > 1.0)
@@ -279,7 +284,7 @@ class GroundPlaneEstimator:
         z_foot = (z_f - Hc * s) / c
         # inverse-variance blend of the two depth estimates (variances in m^2)
         dz_ddelta = f * Hc / (c * c * np.where(below, delta, 1.0) ** 2)
-        var_foot = np.where(below & (z_foot > 0), (dz_ddelta * FOOT_JITTER * h) ** 2, np.inf)
+        var_foot = np.where(below & (z_foot > 0), dz_ddelta**2 * ((FOOT_JITTER * h) ** 2 + self.pitch_jitter_px2), np.inf)
         var_height = (HEIGHT_SPREAD * z_height) ** 2
         w_foot = np.where(np.isfinite(var_foot), var_height / (var_height + np.where(np.isfinite(var_foot), var_foot, 1.0)), 0.0)
         z = w_foot * np.where(np.isfinite(z_foot), z_foot, 0.0) + (1.0 - w_foot) * z_height

@@ -363,11 +363,12 @@ class Stage2Featurizer:
 
     def update(self, time: float, ids: np.ndarray, boxes: np.ndarray, image: np.ndarray | None = None,
                width: float | None = None, height: float | None = None, panoramic: bool = False,
-               ego_pose=None) -> None:
+               ego_pose=None, focal_px: float | None = None) -> None:
         """One frame. ``width`` / ``height`` (the image size; default: the image's) and ``panoramic`` (a
         360-degree cylindrical image) place the boxes on the ground plane for the person cues; ``ego_pose`` (the
         camera's odometry pose, :data:`pairint.data.schema.EGO_POSE_DOC`; None: unknown) makes their ground
-        speed one over the ground where ``person_motion.odometry`` is on."""
+        speed one over the ground where ``person_motion.odometry`` is on, and ``focal_px`` (the camera's focal
+        length in pixels; None: unknown) scales their depths where ``person_motion.intrinsics`` is."""
         self._prev_grey, self._prev_time = self._grey, self._time
         # converted now, once: the grey is kept as the next frame's previous one, and a caller may reuse its
         # image buffer for the next frame
@@ -386,7 +387,7 @@ class Stage2Featurizer:
             prev_heights = self.person.previous_heights(ids, time)
             self.person.update(time, ids, boxes, float(width), float(height),
                                limb=np.full((len(np.asarray(ids).reshape(-1)), 2), np.nan), panoramic=panoramic,
-                               ego_pose=ego_pose)
+                               ego_pose=ego_pose, focal_px=focal_px)
             # every frame with images, not only those whose pairs get features: the training tables and a
             # pipeline that runs Stage 2 only where Stage 1 found pairs then keep the same windows
             field = self._frame_flow() if self.camera_check or self.use_flow else None

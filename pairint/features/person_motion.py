@@ -81,6 +81,11 @@ SPEED_ERROR_CUES: dict[str, tuple[tuple[str, str], str]] = {
 SPEED_SE_FEATURE_NAMES, LONG_SPEED_SE_FEATURE_NAMES = (pair_cue_names((cue,)) for cue in SPEED_ERROR_CUES["se"][0])
 SPEED_SNR_FEATURE_NAMES, LONG_SPEED_SNR_FEATURE_NAMES = (pair_cue_names((cue,)) for cue in SPEED_ERROR_CUES["snr"][0])
 SNR_CAP = 20.0  # the largest speed-over-error ratio
+# pitch_jitter: the lag of each reading (about half a wobble period at 1-3 Hz), how long readings are kept, and
+# how many it takes before the foot rows are trusted less
+PITCH_LAG_S = 0.25
+PITCH_MEMORY_S = 10.0
+PITCH_MIN_READINGS = 5
 # every track-cue column the ground-plane check governs (zeroed where it fails; augment.ground_dropout drops them)
 GROUND_CHECKED_FEATURE_NAMES: tuple[str, ...] = (*PERSON_MOTION_FEATURE_NAMES, *LONG_SPEED_FEATURE_NAMES,
                                                  *SPEED_SE_FEATURE_NAMES, *LONG_SPEED_SE_FEATURE_NAMES,
@@ -138,6 +143,16 @@ class PersonMotionConfig:
     # ground positions moved into the odometry frame where frames carry the camera's pose (Frame.ego_pose):
     # ground speed is then over the ground, not relative to a driving or turning robot. Off in older checkpoints
     odometry: bool = False
+    # the camera's own focal length where frames carry one (Frame.focal_px: a calibrated camera's intrinsics)
+    # instead of the hfov_deg prior. Boxes do not determine it, and depth scales with it: a 90-degree lens read
+    # as 60 degrees puts people 1.7 times too far, so on a driving robot a standing person's depth changes 1.7
+    # times as fast as the odometry says, which reads as walking. Off in older checkpoints
+    intrinsics: bool = False
+    # estimate how much the camera pitches (a robot rolling over uneven ground) from the boxes themselves and
+    # trust the foot rows that much less (GroundPlaneEstimator.pitch_jitter_px2): pitching shifts every foot row
+    # alike and leaves box heights, so it moves depths read from the foot row, and their slope reads as
+    # walking. Off in older checkpoints
+    pitch_jitter: bool = False
 
     @property
     def track_cue_names(self) -> tuple[str, ...]:
@@ -320,6 +335,7 @@ class PersonMotionTracker:
         self._ground_cache = None  # their ground positions, once asked for
         self._fits: dict = {}  # window span -> _slopes' (speed, looming, speed error) of those stacked tracks
         self._camera: deque = deque()  # (time, camera motion in image heights / s) over the last window_s
+        self._pitch: deque = deque()  # (time, one frame's estimate of the pitch shift's lagged variance, px^2)
 
     def previous_heights(self, ids, before: float) -> np.ndarray:
         """(N,) each track's box height at its last stored frame earlier than ``before`` (the time of the frame
@@ -334,10 +350,12 @@ class PersonMotionTracker:
         return out
 
     def update(self, time: float, ids, boxes, width: float, height: float, limb: np.ndarray | None = None,
-               panoramic: bool = False, ego_pose=None) -> None:
+               panoramic: bool = False, ego_pose=None, focal_px: float | None = None) -> None:
         """One frame's boxes of tracks ``ids``; ``panoramic``: a 360-degree cylindrical image (the ground plane
         then uses f = width / 2 pi and azimuths, not a pinhole camera); ``ego_pose``: the camera's (x, y, yaw)
-        on the ground from odometry (:data:`pairint.data.schema.EGO_POSE_DOC`), None where unknown."""
+        on the ground from odometry (:data:`pairint.data.schema.EGO_POSE_DOC`), None where unknown;
+        ``focal_px``: the camera's focal length in pixels (read with ``intrinsics`` on; None: the hfov_deg
+        prior)."""
         time = float(time)
         if self._now is not None and time < self._now:
             raise ValueError(f"person motion: time went backwards ({time} < {self._now}); reset() for a new scene")
@@ -353,9 +371,19 @@ class PersonMotionTracker:
         if (float(width), float(height), bool(panoramic)) != self._size:
             self._size = (float(width), float(height), bool(panoramic))
             self._last_fit = None
+            self._pitch.clear()
+        focal = float(focal_px) if self.cfg.intrinsics and focal_px is not None else None
+        if focal is not None and not (math.isfinite(focal) and focal > 0):
+            raise ValueError(f"person motion: focal_px must be a positive number of pixels, got {focal_px!r}")
+        if focal != self.ground.focal_override:  # a new camera (the focal length is fixed within a scene)
+            self.ground.focal_override = focal
+            self.ground.fit = None  # the tilt refinement reads the focal length: refit on this frame
+            self._last_fit = None
         self._now = time
         self._ids = ids
         self._stacked = None
+        if self.cfg.pitch_jitter:
+            self._add_pitch_reading(time, ids, b, float(height))  # before this frame's samples join the tracks
         if len(b):
             self._pending.append(b)
         if self._last_fit is None or time - self._last_fit >= self.cfg.refit_s:
@@ -363,6 +391,8 @@ class PersonMotionTracker:
             self.ground.update(batch, width, height, bool(panoramic))
             self._pending.clear()
             self._last_fit = time
+        if self.cfg.pitch_jitter:
+            self.ground.pitch_jitter_px2 = self._pitch_variance()
         for tid, (x, y, w, h), (lo, up) in zip(ids, b.tolist(), lm.tolist()):
             tr = self._tracks.setdefault(tid, deque())
             if tr and tr[-1][0] == time:
@@ -374,6 +404,38 @@ class PersonMotionTracker:
             del self._tracks[tid]
         while self._camera and self._camera[0][0] < time - self.cfg.window_s - 1e-9:
             self._camera.popleft()  # camera readings leave the window with the track samples, read or not
+
+    def _add_pitch_reading(self, time: float, ids: list[int], boxes: np.ndarray, height: float) -> None:
+        """One frame's reading of the camera's pitch jitter. A person moving over the ground keeps to the law
+        h = slope (foot row - horizon), so each track's change of (foot row - h / slope) since PITCH_LAG_S ago
+        is box noise plus the shift pitching gave every foot row. Box noise differs from person to person and
+        the shift is common, so the mean product of two persons' changes estimates the shift's variance (over
+        the lag) whatever the noise: 0 on a still camera, about twice the shift's variance on one pitching at
+        1-3 Hz."""
+        fit = self.ground.fit
+        if fit is None or fit.from_prior or len(boxes) < 2:
+            return
+        changes = []
+        for tid, (_, y, _, h) in zip(ids, boxes.tolist()):
+            if y <= 1.0 or y + h >= height - 1.0:  # a box cut by the border: its foot row or height is not the person's
+                continue
+            past = next((sm for sm in reversed(self._tracks.get(tid) or ()) if sm[0] <= time - PITCH_LAG_S + 1e-9), None)
+            if past is not None and past[0] >= time - 2.0 * PITCH_LAG_S:
+                changes.append((y + h - past[2]) - (h - past[3]) / fit.slope)
+        if len(changes) >= 2:
+            d = np.asarray(changes)
+            self._pitch.append((time, float((d.sum() ** 2 - (d * d).sum()) / (len(d) * (len(d) - 1)))))
+        while self._pitch and self._pitch[0][0] < time - PITCH_MEMORY_S:
+            self._pitch.popleft()
+
+    def _pitch_variance(self) -> float:
+        """The pitch shift's variance (px^2) from the readings of the last PITCH_MEMORY_S: their mean less two
+        standard errors (box noise alone must not read as pitch), halved (the readings are of the change over
+        the lag); 0 with fewer than PITCH_MIN_READINGS."""
+        if len(self._pitch) < PITCH_MIN_READINGS:
+            return 0.0
+        v = np.fromiter((r for _, r in self._pitch), dtype=np.float64)
+        return max(0.0, float(v.mean() - 2.0 * v.std() / math.sqrt(len(v)))) / 2.0
 
     def set_camera_motion(self, value: float) -> None:
         """This frame's camera motion (:func:`pairint.features.flow.camera_motion`, image heights per second;

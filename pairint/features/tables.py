@@ -121,7 +121,8 @@ def build_stage2_table(scenes: list[Scene], cfg: DictConfig, appearance: dict[st
                 bar.update()
                 img = reader.image(frame) if reader is not None else None
                 featurizer.update(frame.time, frame.track_ids(), frame.boxes(), img, width=frame.width,
-                                  height=frame.height, panoramic=frame.panoramic, ego_pose=frame.ego_pose)
+                                  height=frame.height, panoramic=frame.panoramic, ego_pose=frame.ego_pose,
+                                  focal_px=frame.focal_px)
                 if not is_stage2_frame(k, frame):
                     continue
                 fp = frame_pairs(frame)

@@ -91,6 +91,7 @@ PIPELINE_RANGES = {
     "group_memory_s": Range(0, required=True),
     "image_width": Range(1, integer=True),
     "image_height": Range(1, integer=True),
+    "focal_px": Range(0, open_lo=True),
     "fps": Range(0, 10_000, open_lo=True),
     "invalid": OneOf("error", "skip"),
     "box_margin": Range(0, 1000),
@@ -143,7 +144,9 @@ class Pipeline:
     checkpoint's window, whose threshold was chosen on val), ``type_smoothing_s`` (the same for the Stage 2
     type probabilities; null: the Stage 2 checkpoint's), ``panoramic``,
     ``image_width`` / ``image_height`` (null: the frame's; another size only for a model that reads no pixels,
-    e.g. a robot passing a placeholder frame with its boxes), ``fps`` (for ``time=None``), ``min_group_size``,
+    e.g. a robot passing a placeholder frame with its boxes), ``focal_px`` (the camera's focal length in pixels,
+    for Stage 2 models trained with ``features.person_motion.intrinsics``; null: their field-of-view prior),
+    ``fps`` (for ``time=None``), ``min_group_size``,
     ``group_memory_s``, ``tracker`` and ``flow`` (keys merged over the checkpoint's flow config).
 
     Speed: the networks are tiny, so run torch with one intra-op thread (``torch.set_num_threads(1)``, as
@@ -464,7 +467,7 @@ class Pipeline:
         t = _time.perf_counter()
         f2.update(now, ids, boxes, image if f2.wants_pixels else None,
                   width=float(self.cfg.get("image_width") or image.shape[1]), height=height,
-                  panoramic=bool(self.cfg.panoramic), ego_pose=ego_pose)
+                  panoramic=bool(self.cfg.panoramic), ego_pose=ego_pose, focal_px=self.cfg.get("focal_px"))
         sel = np.flatnonzero(together)
         if len(sel) == 0 or (f2.use_flow and not f2.has_previous):
             timings["stage2_update"] = (_time.perf_counter() - t) * 1e3  # no features (and no flow) this frame

@@ -83,3 +83,10 @@ person_motion:              # per-person cues that see walking in every directio
   still_camera_hps: 0.02    # image heights per second; on the demo scenes still cameras read <= 0.015, moving ones >= 0.04
   odometry: true            # where frames carry the camera's pose (Frame.ego_pose: a robot's odometry, the demo's
                             # odometry/<scene>.json), ground speed is over the ground, not relative to the moving camera
+  intrinsics: false         # where frames carry the camera's focal length (Frame.focal_px: a calibrated camera, the
+                            # demo's scene_info/<scene>.json; pipeline.focal_px for pairint infer), the ground plane
+                            # uses it instead of the hfov_deg prior: depth scales with it, and a driving robot's
+                            # odometry only cancels a standing person's apparent motion at the true scale
+  pitch_jitter: false       # measure the camera's pitching from the boxes (each pair of persons' foot rows shifting
+                            # together against the box-height law) and trust the foot rows that much less: depth from
+                            # the foot row moves with the pitch of a robot rolling over uneven ground, box height not

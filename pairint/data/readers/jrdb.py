@@ -29,8 +29,8 @@ from omegaconf import DictConfig
 
 from pairint.data.readers import register
 from pairint.data.readers._common import Skips, configured_fps, frame_step, inside_root, person_box, skip_invalid
-from pairint.data.schema import (INTERACTION_TYPES, NO_TYPE, DataError, Frame, Person, Scene, excerpt, pair_key,
-                                 read_ego_poses)
+from pairint.data.schema import (INTERACTION_TYPES, NO_TYPE, DataError, Frame, Person, Scene, checked_focal_px, excerpt,
+                                 pair_key, read_ego_poses)
 
 log = logging.getLogger(__name__)
 
@@ -120,8 +120,10 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
     # no frames (data.has_frames false: labels without images): image_path None
     image_dir = (inside_root(root, Path(root) / cfg.images_dir / name, f"jrdb: scene {excerpt(name)} images")
                  if cfg.get("has_frames", True) else None)
-    size = _scene_size(Path(root), name, cfg)
-    frames = [_frame(path, key, labels[key], cfg, fps, skips, image_dir, size) for key in keys]
+    *size, focal_px = _scene_camera(Path(root), name, cfg)
+    frames = [_frame(path, key, labels[key], cfg, fps, skips, image_dir, tuple(size)) for key in keys]
+    for frame in frames:
+        frame.focal_px = focal_px
     poses = _scene_odometry(Path(root), name, cfg)
     if poses is not None:
         for key, frame in zip(keys, frames):
@@ -133,20 +135,23 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
     return Scene(name=name, frames=frames, fps=fps, source=path)
 
 
-def _scene_size(root: Path, name: str, cfg: DictConfig) -> tuple[int, int, bool]:
-    """Image width, height and panoramic flag of a scene: from ``<root>/<scene_info_dir>/<scene>.json`` where
-    data.scene_info_dir is set and the file exists (scenes of different cameras), else from data.image_width /
-    image_height / panoramic."""
+def _scene_camera(root: Path, name: str, cfg: DictConfig) -> tuple[int, int, bool, float | None]:
+    """Image width, height, panoramic flag and focal length in pixels (None: unknown) of a scene: from
+    ``<root>/<scene_info_dir>/<scene>.json`` where data.scene_info_dir is set and the file exists (scenes of
+    different cameras; ``focal_px`` is optional there, the demo writes it for its pinhole cameras), else from
+    data.image_width / image_height / panoramic with no focal length."""
     info_dir = cfg.get("scene_info_dir")
     path = root / str(info_dir) / f"{name}.json" if info_dir else None
     if path is None or not path.is_file():
-        return int(cfg.image_width), int(cfg.image_height), bool(cfg.panoramic)
+        return int(cfg.image_width), int(cfg.image_height), bool(cfg.panoramic), None
     try:
         info = json.loads(path.read_text(encoding="utf-8"))
-        return int(info["width"]), int(info["height"]), bool(info["panoramic"])
+        size = int(info["width"]), int(info["height"]), bool(info["panoramic"])
     except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as exc:
         raise DataError(f"{path}: expected an object with integer 'width', 'height' and boolean 'panoramic' "
                         f"({type(exc).__name__}: {exc})") from exc
+    focal = info.get("focal_px")
+    return (*size, None if focal is None else checked_focal_px(focal, str(path)))
 
 
 def _scene_odometry(root: Path, name: str, cfg: DictConfig) -> dict | None:

@@ -15,10 +15,11 @@ from pairint.config import ConfigError, Range, build_section, setting
 from pairint.data.schema import INTERACTION_TYPES, DataError
 
 # Bump when the output of the same config changes, so ensure_demo_scenes regenerates old folders.
-GENERATOR_VERSION = "8"  # 3: annotation noise on the labelled boxes (box_noise); 4: noisy boxes kept inside the image;
+GENERATOR_VERSION = "9"  # 3: annotation noise on the labelled boxes (box_noise); 4: noisy boxes kept inside the image;
 # 5: a ceiling-camera profile (fixed_overhead), 36 scenes by default; 6: walking groups from a stroll
 # (group_walking_speed_mps); 7: the camera's odometry per frame (odometry/<scene>.json; same scenes and images);
-# 8: standing groups that form or break up in the scene (join_split_prob)
+# 8: standing groups that form or break up in the scene (join_split_prob); 9: the pinhole cameras' focal length in
+# scene_info/<scene>.json (focal_px, for features.person_motion.intrinsics; same scenes and images)
 MARKER = ".complete"
 LABELS_DIR = Path("labels/labels_2d_activity_social_stitched")
 IMAGES_DIR = Path("images/image_stitched")

@@ -98,6 +98,8 @@ def _write_scene(p: dict, index: int, root: str) -> str:
             (img_dir / f"{stem}.jpg").write_bytes(buf.tobytes())
     cam = sim.camera
     info = {"width": cam.width, "height": cam.height, "panoramic": cam.panoramic, "images": bool(p["render"])}
+    if not cam.panoramic:  # the intrinsics a calibrated camera knows (a panorama's f is width / 2 pi anyway)
+        info["focal_px"] = round(float(cam.f), 4)
     atomic_write_text(root_p / SCENE_INFO_DIR / f"{sim.name}.json", json.dumps(info, sort_keys=True) + "\n")
     atomic_write_text(root_p / TRUTH_DIR / f"{sim.name}.json", json.dumps(scene_truth(sim), separators=(",", ":")) + "\n")
     atomic_write_text(root_p / ODOMETRY_DIR / f"{sim.name}.json",
