@@ -133,6 +133,16 @@ def test_demo_walking_by_heading_scores_cross_validation_predictions(tmp_path):
     assert r["seed1"]["causal"]["radial_by_profile"]["fixed_mid"]["walking_recall"] == 0.4
 
 
+def test_demo_standing_speed_splits_people_by_camera_and_motion(tiny_demo):
+    """Every tiny-demo scene's camera gets a profile/motion key; standing people read slower than moving ones
+    under every camera that has both."""
+    result = _script("demo_standing_speed").main(tiny_demo)
+    assert result and all(len(key.split("/")) == 2 for key in result)
+    assert any(key.endswith("/still") for key in result)
+    both = [g for g in result.values() if g["standing"]["n"] and g["moving"]["n"]]
+    assert both and all(g["standing"]["median"] < g["moving"]["median"] for g in both)
+
+
 def _run_script(name: str, *args: str, cwd: Path | None = None):
     import subprocess
     import sys
