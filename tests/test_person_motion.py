@@ -685,6 +685,13 @@ def _standers_and_radial_walkers(rows):
     return standers, walkers
 
 
+def _assert_walkers_keep_their_speed(walkers, within: float = 0.25):
+    """Each walker's median estimated ground speed ("speed") is within ``within`` of its true median."""
+    for key, rs in walkers.items():
+        est, true = np.median([r["speed"] for r in rs]), np.median([r["truth"] for r in rs])
+        assert abs(est - true) <= within * true, (key, est, true)
+
+
 @pytest.mark.parametrize("panoramic", [False, True])
 def test_odometry_from_the_generator_puts_a_driving_robots_view_back_on_the_ground(tmp_path, panoramic):
     # end to end through the demo's odometry files and the JRDB reader: a robot camera (pinhole or 360-degree)
@@ -698,9 +705,7 @@ def test_odometry_from_the_generator_puts_a_driving_robots_view_back_on_the_grou
     for key, rs in standers.items():
         assert np.median([r["speed"] for r in rs]) < 0.2, key
         assert np.median([r["raw"] for r in rs]) > 0.4, key
-    for key, rs in walkers.items():
-        est, true = np.median([r["speed"] for r in rs]), np.median([r["truth"] for r in rs])
-        assert abs(est - true) <= 0.25 * true, (key, est, true)
+    _assert_walkers_keep_their_speed(walkers)
 
 
 def test_a_driving_robots_own_focal_length_keeps_standing_people_still(tmp_path):
@@ -715,9 +720,7 @@ def test_a_driving_robots_own_focal_length_keeps_standing_people_still(tmp_path)
     for key, rs in standers.items():
         assert np.median([r["speed"] for r in rs]) < 0.25, key
         assert np.median([r["prior"] for r in rs]) > 0.4, key
-    for key, rs in walkers.items():
-        est, true = np.median([r["speed"] for r in rs]), np.median([r["truth"] for r in rs])
-        assert abs(est - true) <= 0.25 * true, (key, est, true)
+    _assert_walkers_keep_their_speed(walkers)
 
 
 @pytest.mark.parametrize("wobble", [True, False])
