@@ -30,12 +30,15 @@ def speeds_by_camera(scenes, person_motion: dict, root: Path) -> dict:
         truth = json.loads((root / "truth" / f"{scene.name}.json").read_text())
         camera = truth["camera"]
         group = out[f"{camera['profile']}/{'+'.join(camera['ego_motion']) or 'still'}"]
+        by_time = {round(f["time_s"], 4): f["persons"] for f in truth["frames"].values()}
         tracker = PersonMotionTracker(person_motion)
         for frame in scene.frames:
             ids = frame.track_ids()
             tracker.update(frame.time, ids, frame.boxes(), frame.width, frame.height, panoramic=frame.panoramic,
                            ego_pose=frame.ego_pose, focal_px=frame.focal_px)
-            persons = truth["frames"].get(f"{round(frame.time * truth['base_fps']):06d}", {}).get("persons", {})
+            persons = by_time.get(round(frame.time, 4))
+            if persons is None:  # another clock than the generator's (data.fps): nothing would match
+                sys.exit(f"demo_standing_speed: {root / 'truth' / scene.name}.json has no frame at {frame.time:.4f} s")
             for tid, speed in zip(ids.tolist(), tracker.track_cues(ids)[:, 0].tolist()):
                 p = persons.get(str(tid))
                 if p is not None and speed > 0:  # 0: too little history yet

@@ -723,6 +723,39 @@ def test_a_driving_robots_own_focal_length_keeps_standing_people_still(tmp_path)
     _assert_walkers_keep_their_speed(walkers)
 
 
+def _pitched_standers(t: float, amplitude_px: float, hz: float = 1.0, depths=(4.0, 6.0, 8.0, 10.0)) -> np.ndarray:
+    """Boxes of people standing at ``depths`` before a level camera (1.5 m up, f = 500 px, 640 x 480 image), the
+    whole image shifted vertically by ``amplitude_px`` sin(2 pi hz t), as a camera pitching about its axis."""
+    f, cam_h, body = 500.0, 1.5, 1.7
+    shift = amplitude_px * math.sin(2 * math.pi * hz * t)
+    boxes = []
+    for k, z in enumerate(depths):
+        h = f * body / z
+        foot = 240.0 + f * cam_h / z + shift
+        boxes.append((320.0 + f * (k - 1.5) / z - 0.15 * h, foot - h, 0.3 * h, h))
+    return np.asarray(boxes)
+
+
+def test_the_pitch_jitter_estimate_is_the_common_shifts_variance_and_forgets_it():
+    # a 1 Hz pitch of amplitude A: at the 0.25 s lag the estimate is the shift's variance, A^2 / 2. Then one person
+    # alone on a still camera for longer than PITCH_MEMORY_S: the old readings leave and the foot rows count again
+    tr = PersonMotionTracker({"refit_s": 0.0, "pitch_jitter": True})
+    fps, amplitude = 30.0, 6.0
+    for k in range(int(6 * fps)):
+        tr.update(k / fps, [1, 2, 3, 4], _pitched_standers(k / fps, amplitude), 640, 480)
+    assert tr.ground.pitch_jitter_px2 == pytest.approx(amplitude**2 / 2, rel=0.3)
+    for k in range(int(6 * fps), int(18 * fps)):
+        tr.update(k / fps, [1], _pitched_standers(k / fps, 0.0)[:1], 640, 480)
+    assert tr.ground.pitch_jitter_px2 == 0.0
+    still = PersonMotionTracker({"refit_s": 0.0, "pitch_jitter": True})
+    rng = np.random.default_rng(0)
+    for k in range(int(6 * fps)):
+        boxes = _pitched_standers(k / fps, 0.0)
+        boxes[:, 1] += rng.normal(0, 0.03, 4) * boxes[:, 3]  # each person's own box noise, no common shift
+        still.update(k / fps, [1, 2, 3, 4], boxes, 640, 480)
+    assert still.ground.pitch_jitter_px2 < 0.1 * amplitude**2 / 2
+
+
 @pytest.mark.parametrize("wobble", [True, False])
 def test_a_pitching_camera_is_measured_from_the_boxes_and_its_foot_rows_trusted_less(tmp_path, wobble):
     # a lawnmower's camera pitching by 1.5 degrees at 1-3 Hz: every foot row moves up and down together, box

@@ -4,7 +4,6 @@ and the HOG detector (PETS 2009 when ../shared/data is there)."""
 from __future__ import annotations
 
 import json
-import math
 import re
 import os
 import tracemalloc
@@ -250,6 +249,9 @@ def test_bad_stream_input_is_refused(models):
         pipe.step(img, [[0, 0, 5, 10]], [1], time=3.0, ego_pose=(1.0, float("nan"), 0.0))
     with pytest.raises(ValueError, match="unknown settings"):
         Pipeline.from_checkpoints(models[0], thresold=0.5)
+    for focal in (0, -500.0, "wide"):
+        with pytest.raises(ValueError, match="focal_px"):
+            Pipeline.from_checkpoints(models[0], focal_px=focal)
     with pytest.raises(CheckpointError, match=r"no/such.ckpt: no such file"):
         Pipeline.from_checkpoints("no/such.ckpt")
 
@@ -616,18 +618,26 @@ def test_only_a_flow_override_that_changes_a_trained_setting_warns(models, caplo
 
 
 @pytest.mark.parametrize("intrinsics", [False, True])
-def test_the_cameras_focal_length_reaches_a_stage2_trained_to_read_it(models, demo_scene, intrinsics):
+def test_the_cameras_focal_length_reaches_a_stage2_trained_to_read_it(models, demo_scene, intrinsics, caplog):
     # pipeline.focal_px is the camera's intrinsics: a Stage 2 trained with person_motion.intrinsics places people
-    # on the ground with it; one trained on the field-of-view prior keeps that prior, as in its training
+    # on the ground with it; one trained on the field-of-view prior keeps that prior, as in its training. Either
+    # mismatch (a focal length the model does not read, or none for one that does) is warned about
+    import logging
+
     scene, images = demo_scene
     stage1, stage2 = load_stage1(models[0]), load_stage2(models[1])
     stage2.extra["config"]["features"]["person_motion"]["intrinsics"] = intrinsics
-    pipe = Pipeline(stage1, stage2, OmegaConf.merge(default_pipeline_config(), {"focal_px": 1234.5, "threshold": 0.0}))
-    for frame, image in zip(scene.frames[:3], images[:3]):
-        pipe.step(image, frame.boxes(), frame.track_ids(), time=frame.time)
-    ground = pipe.stage2_featurizer.person.ground
-    width = images[0].shape[1]
-    assert ground.focal_px() == (1234.5 if intrinsics else pytest.approx(width / (2 * math.tan(math.radians(30)))))
+    focal = {}
+    for given in (None, 1234.5):
+        with caplog.at_level(logging.WARNING, logger="pairint.inference.pipeline"):
+            caplog.clear()
+            pipe = Pipeline(stage1, stage2, OmegaConf.merge(default_pipeline_config(), {"focal_px": given, "threshold": 0.0}))
+        assert ("not read" in caplog.text) == (given is not None and not intrinsics)
+        assert ("pipeline.focal_px is not set" in caplog.text) == (given is None and intrinsics)
+        for frame, image in zip(scene.frames[:3], images[:3]):
+            pipe.step(image, frame.boxes(), frame.track_ids(), time=frame.time)
+        focal[given] = pipe.stage2_featurizer.person.ground.focal_px()
+    assert focal[1234.5] == (1234.5 if intrinsics else focal[None]) and focal[None] != 1234.5
 
 
 def test_an_image_size_override_is_refused_where_stage2_reads_the_pixels(models, demo_scene):

@@ -81,8 +81,8 @@ SPEED_ERROR_CUES: dict[str, tuple[tuple[str, str], str]] = {
 SPEED_SE_FEATURE_NAMES, LONG_SPEED_SE_FEATURE_NAMES = (pair_cue_names((cue,)) for cue in SPEED_ERROR_CUES["se"][0])
 SPEED_SNR_FEATURE_NAMES, LONG_SPEED_SNR_FEATURE_NAMES = (pair_cue_names((cue,)) for cue in SPEED_ERROR_CUES["snr"][0])
 SNR_CAP = 20.0  # the largest speed-over-error ratio
-# pitch_jitter: the lag of each reading (about half a wobble period at 1-3 Hz), how long readings are kept, and
-# how many it takes before the foot rows are trusted less
+# pitch_jitter: the lag of each reading (half a period of a 2 Hz wobble; within a factor 2 at 1-3 Hz), how long
+# readings are kept, and how many it takes before the foot rows are trusted less
 PITCH_LAG_S = 0.25
 PITCH_MEMORY_S = 10.0
 PITCH_MIN_READINGS = 5
@@ -336,6 +336,7 @@ class PersonMotionTracker:
         self._fits: dict = {}  # window span -> _slopes' (speed, looming, speed error) of those stacked tracks
         self._camera: deque = deque()  # (time, camera motion in image heights / s) over the last window_s
         self._pitch: deque = deque()  # (time, one frame's estimate of the pitch shift's lagged variance, px^2)
+        self._size_since = -math.inf  # when the image size last changed
 
     def previous_heights(self, ids, before: float) -> np.ndarray:
         """(N,) each track's box height at its last stored frame earlier than ``before`` (the time of the frame
@@ -372,6 +373,7 @@ class PersonMotionTracker:
             self._size = (float(width), float(height), bool(panoramic))
             self._last_fit = None
             self._pitch.clear()
+            self._size_since = time  # samples from before are in another image's pixels
         focal = float(focal_px) if self.cfg.intrinsics and focal_px is not None else None
         if focal is not None and not (math.isfinite(focal) and focal > 0):
             raise ValueError(f"person motion: focal_px must be a positive number of pixels, got {focal_px!r}")
@@ -382,8 +384,6 @@ class PersonMotionTracker:
         self._now = time
         self._ids = ids
         self._stacked = None
-        if self.cfg.pitch_jitter:
-            self._add_pitch_reading(time, ids, b, float(height))  # before this frame's samples join the tracks
         if len(b):
             self._pending.append(b)
         if self._last_fit is None or time - self._last_fit >= self.cfg.refit_s:
@@ -392,6 +392,7 @@ class PersonMotionTracker:
             self._pending.clear()
             self._last_fit = time
         if self.cfg.pitch_jitter:
+            self._add_pitch_reading(time, ids, b, float(height))  # on this frame's fit, before its samples join
             self.ground.pitch_jitter_px2 = self._pitch_variance()
         for tid, (x, y, w, h), (lo, up) in zip(ids, b.tolist(), lm.tolist()):
             tr = self._tracks.setdefault(tid, deque())
@@ -409,29 +410,32 @@ class PersonMotionTracker:
         """One frame's reading of the camera's pitch jitter. A person moving over the ground keeps to the law
         h = slope (foot row - horizon), so each track's change of (foot row - h / slope) since PITCH_LAG_S ago
         is box noise plus the shift pitching gave every foot row. Box noise differs from person to person and
-        the shift is common, so the mean product of two persons' changes estimates the shift's variance (over
-        the lag) whatever the noise: 0 on a still camera, about twice the shift's variance on one pitching at
-        1-3 Hz."""
+        the shift is common, so the mean product of two persons' changes estimates the variance of the shift's
+        change over the lag, whatever the noise: 0 on a still camera. For a pitch swinging at frequency f that
+        is 2 (1 - cos(2 pi f lag)) times the shift's own variance: 2 at 1 and 3 Hz, 4 at 2 Hz."""
+        while self._pitch and self._pitch[0][0] < time - PITCH_MEMORY_S:
+            self._pitch.popleft()  # old readings leave whether or not this frame adds one
         fit = self.ground.fit
         if fit is None or fit.from_prior or len(boxes) < 2:
             return
         changes = []
         for tid, (_, y, _, h) in zip(ids, boxes.tolist()):
-            if y <= 1.0 or y + h >= height - 1.0:  # a box cut by the border: its foot row or height is not the person's
-                continue
             past = next((sm for sm in reversed(self._tracks.get(tid) or ()) if sm[0] <= time - PITCH_LAG_S + 1e-9), None)
-            if past is not None and past[0] >= time - 2.0 * PITCH_LAG_S:
-                changes.append((y + h - past[2]) - (h - past[3]) / fit.slope)
+            if past is None or past[0] < max(time - 2.0 * PITCH_LAG_S, self._size_since):
+                continue
+            # a box cut by the border, now or then: its foot row or height is not the person's
+            if min(y, past[2] - past[3]) <= 1.0 or max(y + h, past[2]) >= height - 1.0:
+                continue
+            changes.append((y + h - past[2]) - (h - past[3]) / fit.slope)
         if len(changes) >= 2:
             d = np.asarray(changes)
             self._pitch.append((time, float((d.sum() ** 2 - (d * d).sum()) / (len(d) * (len(d) - 1)))))
-        while self._pitch and self._pitch[0][0] < time - PITCH_MEMORY_S:
-            self._pitch.popleft()
 
     def _pitch_variance(self) -> float:
         """The pitch shift's variance (px^2) from the readings of the last PITCH_MEMORY_S: their mean less two
-        standard errors (box noise alone must not read as pitch), halved (the readings are of the change over
-        the lag); 0 with fewer than PITCH_MIN_READINGS."""
+        standard errors (box noise alone must not read as pitch), halved (each reading is of the change over
+        the lag: this gives the shift's variance at 1 and 3 Hz and twice it at 2 Hz, erring toward trusting the
+        foot rows less); 0 with fewer than PITCH_MIN_READINGS."""
         if len(self._pitch) < PITCH_MIN_READINGS:
             return 0.0
         v = np.fromiter((r for _, r in self._pitch), dtype=np.float64)

@@ -101,6 +101,21 @@ PIPELINE_RANGES = {
 }
 
 
+def _warn_on_focal_mismatch(featurizer, focal_px, panoramic: bool) -> None:
+    """Warn once, when the pipeline is built, where the camera's focal length and what Stage 2 learned disagree:
+    a model trained with person_motion.intrinsics but given no pipeline.focal_px, or a focal length the model
+    does not read."""
+    reads = featurizer.person is not None and featurizer.person_cfg.intrinsics and not panoramic
+    if reads and focal_px is None:
+        log.warning("Stage 2 was trained with the camera's focal length (features.person_motion.intrinsics) and "
+                    "pipeline.focal_px is not set: it falls back to a %g-degree field of view (hfov_deg)",
+                    featurizer.person_cfg.hfov_deg)
+    elif focal_px is not None and not reads:
+        log.warning("pipeline.focal_px=%g is not read: %s", float(focal_px),
+                    "a panorama's focal length is its width / 2 pi" if panoramic else
+                    "this Stage 2 was trained on the field-of-view prior (no features.person_motion.intrinsics)")
+
+
 class StreamSkips:
     """Bad boxes / frames the pipeline left out under ``invalid=skip``, counted by reason; the first of each
     reason is logged (a stream has no end at which to log a summary)."""
@@ -208,6 +223,7 @@ class Pipeline:
                                  f"fit this version of pairint ({exc}); retrain it or fix the override") from exc
             _check_feature_names("Stage 2", stage2, self.stage2_featurizer.names, "spatial_dim",
                                  c2["features"].get("set"))
+            _warn_on_focal_mismatch(self.stage2_featurizer, cfg.get("focal_px"), bool(cfg.get("panoramic")))
             person_dim = stage2.person_dim
             if person_dim:
                 self.backbone = backbone if backbone is not None else self._backbone(c2, cfg)
