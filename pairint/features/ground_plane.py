@@ -55,6 +55,12 @@ RELIABLE_RESIDUAL = 0.2
 UPRIGHT_ASPECT = 1.0          # median box height / width at or above which people are seen upright
 
 
+def whole_in_view(top, foot, height: float):
+    """Whether a box (its top and foot rows; scalars or arrays) is cut by neither the top nor the bottom border
+    of an image ``height`` rows tall: only then are its foot row and height the person's."""
+    return (top > 1.0) & (foot < height - 1.0)
+
+
 @dataclass(frozen=True)
 class GroundPlaneFit:
     """The fitted law h = slope * (y_foot - horizon_y); ``from_prior`` when the samples did not suffice."""
@@ -183,6 +189,15 @@ class GroundPlaneEstimator:
             return width / (2.0 * math.pi)
         return float(self.focal_override) if self.focal_override else prior_focal_px(width, self.hfov_deg)
 
+    def set_focal_px(self, focal_px: float | None) -> bool:
+        """Use the camera's focal length in pixels (None: the hfov_deg prior); whether it changed. A change drops
+        the fit, whose tilt refinement reads the focal length, so the next :meth:`update` refits."""
+        if focal_px == self.focal_override:
+            return False
+        self.focal_override = focal_px
+        self.fit = None
+        return True
+
     def _size_or_error(self) -> tuple[float, float, bool]:
         if self._size is None:
             raise ValueError("GroundPlaneEstimator: call update() with a frame first")
@@ -200,7 +215,7 @@ class GroundPlaneEstimator:
             self.pitch_jitter_px2 = 0.0
         boxes = np.asarray(boxes_xywh, dtype=np.float64).reshape(-1, 4)
         foot = boxes[:, 1] + boxes[:, 3]
-        whole = (boxes[:, 3] > 0) & (foot < height - 1.0) & (boxes[:, 1] > 1.0)
+        whole = (boxes[:, 3] > 0) & whole_in_view(boxes[:, 1], foot, height)
         self._samples.extend(zip(foot[whole].tolist(), boxes[whole, 3].tolist()))
         self._aspects.extend((boxes[whole, 3] / np.maximum(boxes[whole, 2], 1e-9)).tolist())
         # kept up to date here, where the window changes, not recomputed by every reader of `upright`

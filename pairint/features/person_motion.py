@@ -52,10 +52,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from pairint.config import OneOf, Range, build_section, plain, setting
-from pairint.data.schema import checked_ego_pose
+from pairint.data.schema import checked_ego_pose, checked_focal_px
 from pairint.features.choices import resolved_auto
 from pairint.features.flow import FlowField, box_rects
-from pairint.features.ground_plane import GroundPlaneEstimator
+from pairint.features.ground_plane import GroundPlaneEstimator, whole_in_view
 
 PERSON_TRACK_CUES: tuple[str, ...] = ("ground_speed_mps", "looming_per_s", "abs_looming_per_s")
 PERSON_LIMB_CUES: tuple[str, ...] = ("limb_lower_hps", "limb_upper_hps", "limb_periodicity")
@@ -374,12 +374,9 @@ class PersonMotionTracker:
             self._last_fit = None
             self._pitch.clear()
             self._size_since = time  # samples from before are in another image's pixels
-        focal = float(focal_px) if self.cfg.intrinsics and focal_px is not None else None
-        if focal is not None and not (math.isfinite(focal) and focal > 0):
-            raise ValueError(f"person motion: focal_px must be a positive number of pixels, got {focal_px!r}")
-        if focal != self.ground.focal_override:  # a new camera (the focal length is fixed within a scene)
-            self.ground.focal_override = focal
-            self.ground.fit = None  # the tilt refinement reads the focal length: refit on this frame
+        focal = (checked_focal_px(focal_px, "person motion") if self.cfg.intrinsics and focal_px is not None
+                 else None)
+        if self.ground.set_focal_px(focal):  # a new camera (the focal length is fixed within a scene): refit now
             self._last_fit = None
         self._now = time
         self._ids = ids
@@ -423,9 +420,8 @@ class PersonMotionTracker:
             past = next((sm for sm in reversed(self._tracks.get(tid) or ()) if sm[0] <= time - PITCH_LAG_S + 1e-9), None)
             if past is None or past[0] < max(time - 2.0 * PITCH_LAG_S, self._size_since):
                 continue
-            # a box cut by the border, now or then: its foot row or height is not the person's
-            if min(y, past[2] - past[3]) <= 1.0 or max(y + h, past[2]) >= height - 1.0:
-                continue
+            if not (whole_in_view(y, y + h, height) and whole_in_view(past[2] - past[3], past[2], height)):
+                continue  # cut by the border, now or then
             changes.append((y + h - past[2]) - (h - past[3]) / fit.slope)
         if len(changes) >= 2:
             d = np.asarray(changes)
