@@ -112,6 +112,25 @@ def test_the_cache_key_follows_the_generated_scenes_and_a_mixs_component_configs
     assert keys()[1] != before[1]
 
 
+def test_edited_labels_on_disk_rebuild_the_table(tmp_path):
+    """A dataset on disk (not generated) is keyed by its files: a group taken out of the labels gives a new
+    table, not the old one from the cache."""
+    import shutil
+    from pathlib import Path
+
+    root = shutil.copytree(Path(__file__).parent / "fixtures" / "cvml" / "groups", tmp_path / "clips")
+    cfg = load_config("stage1", ["data=caviar", f"data.root={root}", f"cache.dir={tmp_path / 'c'}",
+                                 "data.splits.train=[meet]", "features.set=geometry"])
+    labelled = stage1_table(cfg, "train")
+    assert labelled.interacting.any()
+    xml = root / "meet.xml"
+    xml.write_text(xml.read_text().replace("<members>0,1</members>", "<members>0</members>"))
+    relabelled = stage1_table(cfg, "train")
+    assert len(sorted((tmp_path / "c").rglob("*.npz"))) == 2
+    assert relabelled.interacting.sum() < labelled.interacting.sum()
+    assert np.array_equal(relabelled.x, labelled.x)  # same boxes, other labels
+
+
 def test_shards_merge_to_the_same_table(tiny_demo, tmp_path):
     cfg = load_config("stage1", [*tiny_demo, f"cache.dir={tmp_path / 'c'}", "data.splits.train=[demo_000,demo_001]"])
     whole = stage1_table(cfg, "train")

@@ -16,7 +16,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from pairint.data.pair_table import PairTable
-from pairint.data.readers import scene_names
+from pairint.data.readers import get_reader, scene_names
 from pairint.data.readers.mix import component_config, components
 from pairint.data.schema import Scene
 from pairint.data.synthetic.config import config_hash
@@ -83,12 +83,51 @@ def data_identity(data_cfg: DictConfig) -> dict:
     return data
 
 
+# a file above this size is known by its size and modification time instead of its content (a long video)
+HASHED_FILE_BYTES = 256 << 20
+
+
+@cache
+def _content_digest(path: str, size: int, mtime_ns: int) -> str:  # keyed by stat: re-read once a file changes
+    if size > HASHED_FILE_BYTES:
+        return f"size {size} mtime {mtime_ns}"
+    h = hashlib.sha1()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def source_files_digest(data_cfg: DictConfig, names: Sequence[str]) -> str | None:
+    """Hash of the contents of the files the scenes are read from (the reader's ``source_files``: labels,
+    sidecars such as scene_info and odometry, a video; a missing one counts as missing), so that an edited
+    label or sidecar file rebuilds its tables. None for a generated dataset, whose generator hash stands for its
+    files (:func:`data_identity`). Frames folders are not read: replacing images under the same names keeps
+    the cache (clear ``data/cache`` then)."""
+    if data_cfg.get("generator") is not None:
+        return None
+    reader = get_reader(str(data_cfg.reader))
+    h = hashlib.sha1()
+    for name in names:
+        for path in reader.source_files(Path(data_cfg.root), str(name), data_cfg):
+            try:
+                st = path.stat()
+            except OSError:
+                digest = "absent"
+            else:
+                digest = _content_digest(str(path), st.st_size, st.st_mtime_ns) if path.is_file() else "not a file"
+            h.update(f"{name}\0{path}\0{digest}\n".encode())
+    return h.hexdigest()[:16]
+
+
 def cache_key(kind: str, data_cfg: DictConfig, scene_names: Sequence[str], feature_cfg) -> str:
-    """Hash of everything that changes a table's content: the dataset (:func:`data_identity`), scenes, feature
-    config and the source of the feature modules of ``kind`` (FEATURE_MODULES)."""
+    """Hash of everything that changes a table's content: the dataset (:func:`data_identity`), scenes, the
+    contents of their files (:func:`source_files_digest`), feature config and the source of the feature
+    modules of ``kind`` (FEATURE_MODULES)."""
     data = data_identity(data_cfg)
     feats = OmegaConf.to_container(feature_cfg, resolve=True) if isinstance(feature_cfg, DictConfig) else feature_cfg
     blob = json.dumps({"v": CACHE_VERSION, "kind": kind, "data": data, "scenes": list(scene_names),
+                       "files": source_files_digest(data_cfg, scene_names),
                        "features": feats, "code": source_digest(FEATURE_MODULES.get(kind, ()))},
                       sort_keys=True, default=str)
     return hashlib.sha1(blob.encode()).hexdigest()[:16]

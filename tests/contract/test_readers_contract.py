@@ -103,3 +103,41 @@ def test_fixtures_exercise_positives_and_types():
             for frame in scene.frames:
                 kinds.update(frame.interactions.values())
     assert kinds == VALID_TYPES
+
+
+def _copied_case(case: str, tmp_path: Path):
+    """The case's config over a copy of its fixture folders (files may be edited)."""
+    import shutil
+
+    cfg = data_cfg(case)
+    cfg.root = str(shutil.copytree(cfg.root, tmp_path / "root"))
+    for name in cfg.get("components") or {}:
+        comp = cfg.components[name]
+        comp.root = str(shutil.copytree(comp.root, tmp_path / name))
+    return cfg
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_the_cache_key_follows_the_contents_of_every_file_a_scene_is_read_from(case, tmp_path):
+    """Each reader lists the files its scenes come from (the one each scene names as its source among them),
+    and the feature cache's key of a dataset on disk changes with any of them, and only with their content."""
+    from pairint.features.cache import cache_key
+
+    reader, *_ = CASES[case]
+    cfg = _copied_case(case, tmp_path)
+    scenes = readers.get_reader(reader).read_scenes(Path(cfg.root), None, cfg)
+    names = [s.name for s in scenes]
+    listed = {name: readers.get_reader(reader).source_files(Path(cfg.root), name, cfg) for name in names}
+    for scene in scenes:
+        if scene.source is not None:
+            assert Path(scene.source) in listed[scene.name], f"{scene.name}: read from a file it does not list"
+        assert any(p.is_file() for p in listed[scene.name]), f"{scene.name}: lists none of its files"
+    if cfg.get("generator") is not None:
+        return  # a generated dataset's tables are keyed by its generator's hash (test_stage1), not by its files
+    before = cache_key("stage1", cfg, names, {})
+    for path in sorted({p for files in listed.values() for p in files if p.is_file()}):
+        original = path.read_bytes()
+        path.write_bytes(original + b"\n")
+        assert cache_key("stage1", cfg, names, {}) != before, f"{path.name} edited, key unchanged"
+        path.write_bytes(original)  # same content, a new mtime: the tables still hold
+        assert cache_key("stage1", cfg, names, {}) == before

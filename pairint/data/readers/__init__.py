@@ -3,7 +3,10 @@
 Each reader module registers itself with :func:`register` and provides
 
 * ``read_scenes(root: Path, names: list[str], cfg: DictConfig) -> list[Scene]`` and
-* ``scene_names(root: Path, cfg: DictConfig) -> list[str]``.
+* ``scene_names(root: Path, cfg: DictConfig) -> list[str]`` and
+* ``source_files(root: Path, name: str, cfg: DictConfig) -> list[Path]``: the files a scene's records come from
+  (labels and sidecars, a video; not a folder of frames), present or not, so that the feature cache is keyed by
+  their content (:func:`pairint.features.cache.cache_key`).
 
 The registered ``Reader.read_scenes`` also takes ``names=None``: every scene ``scene_names`` finds under root.
 Every scene it returns has passed :func:`pairint.data.schema.validate_scene` (boxes finite, positive and inside
@@ -34,6 +37,8 @@ log = logging.getLogger(__name__)
 class Reader:
     read_scenes: Callable[[Path, list[str] | None, DictConfig], list[Scene]]
     scene_names: Callable[[Path, DictConfig], list[str]]
+    # the files one scene is read from (labels, sidecars, a video), whether they exist or not
+    source_files: Callable[[Path, str, DictConfig], list[Path]]
     # the scene names of a split, where the reader derives them (data=mix) instead of data.splits
     split_names: Callable[[DictConfig, str], list[str] | None] | None = None
 
@@ -45,7 +50,7 @@ STAGE1_TRAIN_SPLIT = "stage1_train"
 _MODULES = {"jrdb": "jrdb", "social_cad": "social_cad", "cvml": "cvml", "mot": "mot", "eth_ucy": "eth_ucy", "mix": "mix"}
 
 
-def register(name: str, read_scenes, scene_names, split_names=None) -> None:
+def register(name: str, read_scenes, scene_names, source_files, split_names=None) -> None:
     def read_named(root: Path, names: list[str] | None, cfg: DictConfig) -> list[Scene]:
         from pairint.data.readers._common import Skips, validation_options
 
@@ -62,7 +67,7 @@ def register(name: str, read_scenes, scene_names, split_names=None) -> None:
                         name, total, len(scenes))
         return scenes
 
-    READERS[name] = Reader(read_named, scene_names, split_names)
+    READERS[name] = Reader(read_named, scene_names, source_files, split_names)
 
 
 def get_reader(name: str) -> Reader:

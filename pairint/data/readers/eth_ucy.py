@@ -194,4 +194,10 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
     return Scene(name=name, frames=frames, fps=configured_fps(cfg, f"eth_ucy: scene {name}"))
 
 
-register("eth_ucy", read_scenes, scene_names)
+def source_files(root: Path, name: str, cfg: DictConfig) -> list[Path]:
+    """A scene's (or time block's) positions and groups: its whole scene's two files."""
+    folder = Path(root) / str(name).partition(BLOCK)[0]
+    return [folder / OBSMAT, folder / GROUPS]
+
+
+register("eth_ucy", read_scenes, scene_names, source_files)

@@ -295,4 +295,14 @@ def _frame(path: Path, key: str, entries, cfg: DictConfig, fps: float, skips: Sk
     )
 
 
-register("jrdb", read_scenes, scene_names)
+def source_files(root: Path, name: str, cfg: DictConfig) -> list[Path]:
+    """The label file and the optional scene_info and odometry sidecars (the frames are not listed)."""
+    root = Path(root)
+    files = [inside_root(root, root / cfg.labels_dir / f"{name}.json", f"jrdb: scene {excerpt(name)}")]
+    for key in ("scene_info_dir", "odometry_dir"):
+        if cfg.get(key):
+            files.append(inside_root(root, root / str(cfg[key]) / f"{name}.json", f"jrdb: scene {excerpt(name)} {key}"))
+    return files
+
+
+register("jrdb", read_scenes, scene_names, source_files)

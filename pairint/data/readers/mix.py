@@ -68,13 +68,19 @@ def scene_names(root: Path, cfg: DictConfig) -> list[str]:
     return out
 
 
+def _component_scene(full, cfg: DictConfig) -> tuple[str, str]:
+    """``COMPONENT/SCENE`` -> (component, scene), or a DataError naming the scene."""
+    name, sep, scene = str(full).partition(SEPARATOR)
+    if not sep or name not in components(cfg):
+        raise DataError(f"data=mix: scene {full!r} is not COMPONENT{SEPARATOR}SCENE with a component of "
+                        f"{components(cfg)}")
+    return name, scene
+
+
 def read_scenes(root: Path, names: list[str], cfg: DictConfig) -> list[Scene]:
     by_component: dict[str, list[str]] = {}
     for full in names:
-        name, sep, scene = str(full).partition(SEPARATOR)
-        if not sep or name not in components(cfg):
-            raise DataError(f"data=mix: scene {full!r} is not COMPONENT{SEPARATOR}SCENE with a component of "
-                            f"{components(cfg)}")
+        name, scene = _component_scene(full, cfg)
         by_component.setdefault(name, []).append(scene)
     scenes = {}
     for name, wanted in by_component.items():
@@ -90,4 +96,14 @@ def dataset_weights(cfg: DictConfig) -> dict[str, float]:
     return {name: float(cfg.components[name].get("weight", 1.0)) for name in components(cfg)}
 
 
-register("mix", read_scenes, scene_names, split_names)
+def source_files(root: Path, name: str, cfg: DictConfig) -> list[Path]:
+    """The component reader's files of ``COMPONENT/SCENE``; none for a generated component, whose tables are
+    keyed by its generator's hash."""
+    component, scene = _component_scene(name, cfg)
+    comp = component_config(cfg, component)
+    if comp.get("generator") is not None:
+        return []
+    return get_reader(str(comp.reader)).source_files(Path(comp.root), scene, comp)
+
+
+register("mix", read_scenes, scene_names, source_files, split_names)

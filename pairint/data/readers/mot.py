@@ -193,4 +193,10 @@ def _geometry(cfg: DictConfig, video: Path | None, images: list[Path] | None, pa
     return int(width), int(height), positive_fps(fps, str(path))
 
 
-register("mot", read_scenes, scene_names)
+def source_files(root: Path, name: str, cfg: DictConfig) -> list[Path]:
+    """The track file and the video (a frames folder is not listed: its images are not hashed)."""
+    root = Path(root)
+    return [scene_pattern_path(root, cfg.files, name), *(scene_pattern_path(root, p, name) for p in _video_patterns(cfg))]
+
+
+register("mot", read_scenes, scene_names, source_files)

@@ -189,4 +189,10 @@ def _frame(frame_id, rows, seq, root, cfg, fps, activity_types, no_group, skips)
     )
 
 
-register("social_cad", read_scenes, scene_names)
+def source_files(root: Path, name: str, cfg: DictConfig) -> list[Path]:
+    seq = sequence_number(name)
+    found = _annotation_files(root, cfg).get(seq)
+    return [found if found is not None else Path(root) / cfg.annotations_dir / f"{seq}_annotations.txt"]
+
+
+register("social_cad", read_scenes, scene_names, source_files)
