@@ -33,6 +33,10 @@ def test_train_then_evaluate_via_cli(tiny_demo, tmp_path):
     assert set(m["baselines"]) == {"singletons", "distance", "logistic_regression"}
     assert m["baselines"]["singletons"]["pair_recall"] == 0.0
     assert m["split"] == "test" and m["threshold"] == val["threshold"]
+    # the offline (centred) scores use the centred window's own threshold, chosen on val with the model's
+    offline = model.extra["temporal"]["offline"]
+    assert val["offline_centered"]["threshold"] == m["offline_centered"]["threshold"] == offline["threshold"]
+    assert m["offline_centered"]["window_s"] == offline["window_s"] == 4.0 and m["offline_centered"]["centered"]
     # the MLflow run exists in the sqlite store with params, metrics and the checkpoint artifact
     import mlflow
 

@@ -91,10 +91,38 @@ def test_out_of_fold_decisions_never_depend_on_their_own_folds_labels():
     cfg = load_config("stage1", ["temporal.window_s=0", "temporal.report_windows_s=[]"])
     flipped = y.copy()
     flipped[fold == 2] = 1 - flipped[fold == 2]
-    _, _, decided = out_of_fold_decisions(cfg, table(y), raw, fold)
-    _, _, decided_flipped = out_of_fold_decisions(cfg, table(flipped), raw, fold)
-    np.testing.assert_array_equal(decided[fold == 2], decided_flipped[fold == 2])
-    assert (decided[fold != 2] != decided_flipped[fold != 2]).any()  # the flip does reach the other folds
+    for window_s, centered in ((None, False), (1.0, True)):  # the causal decisions and the offline (centred) ones
+        _, _, decided = out_of_fold_decisions(cfg, table(y), raw, fold, window_s, centered)
+        _, _, decided_flipped = out_of_fold_decisions(cfg, table(flipped), raw, fold, window_s, centered)
+        np.testing.assert_array_equal(decided[fold == 2], decided_flipped[fold == 2])
+        assert (decided[fold != 2] != decided_flipped[fold != 2]).any()  # the flip does reach the other folds
+
+
+def test_offline_scores_catch_a_group_labelled_before_its_members_meet():
+    """CAVIAR marks two people a group while they still walk up to each other. A causal score sees them as
+    strangers until they meet; the offline (centred) window sees the meeting ahead and finds the labelled
+    frames before it, scored out of fold like the causal figures."""
+    from pairint.data.pair_table import PairTable
+    from pairint.tasks.cv import pooled_stage1_report
+
+    rng = np.random.default_rng(0)
+    n_scenes, frames, fps = 6, 80, 10.0
+    f = np.arange(frames)
+    rows = []
+    for s in range(n_scenes):
+        meet = 40 + 5 * s  # they meet at 4-6.5 s; labelled together from 1.5 s before
+        rows.append((s, f, 0, 1, (f >= meet - 15).astype(int), np.where(f >= meet, 0.85, 0.2)))
+        rows.append((s, f, 0, 2, np.zeros(frames, int), np.full(frames, 0.2)))  # a stranger
+    scene, frame, ta, tb, y, raw = (np.concatenate([np.broadcast_to(r[k], (frames,)) for r in rows]) for k in range(6))
+    raw = np.clip(raw + rng.normal(0, 0.05, len(raw)), 0.01, 0.99)
+    table = PairTable(raw[:, None], y, np.zeros_like(y), scene, frame, ta, tb, ["p"],
+                      [f"s{i}" for i in range(n_scenes)], {"time": frame / fps})
+    cfg = load_config("stage1", ["temporal.window_s=0.6", "temporal.offline_window_s=4"])
+    report = pooled_stage1_report(cfg, table, raw, scene)
+    offline = report["offline_centered"]
+    assert offline["centered"] and offline["window_s"] == 4.0
+    assert report["pair_recall"] < 0.85 < offline["pair_recall"]
+    assert offline["pair_f1"] > report["pair_f1"] + 0.03
 
 
 def test_a_mix_source_scores_its_own_components_on_their_held_out_split():
@@ -126,6 +154,7 @@ def test_cv_stage1_pools_out_of_fold_and_ships_a_calibrated_refit(tiny_three, tm
                 "group_correctness_f1_2of3"):
         assert 0.0 <= cv[key] <= 1.0, key
         assert 0.0 <= cv["baselines"]["logistic_regression"][key] <= 1.0, key  # scored under the same protocol
+    assert cv["offline_centered"]["centered"] and 0.0 <= cv["offline_centered"]["pair_f1"] <= 1.0
     model = load_stage1(run / "best.ckpt")
     assert model.extra["selection"] == "cv" and model.calibration.method == "platt"
     assert cv["refit_epochs"] >= 1

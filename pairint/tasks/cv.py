@@ -38,7 +38,7 @@ from pairint.progress import Progress, plural_count, status
 from pairint.models.checkpoints import load_stage2
 from pairint.tasks.calibration import cross_fitted, fit_calibration
 from pairint.tasks.metrics import GroupEvaluator, expected_calibration_error, pair_scores
-from pairint.tasks.stage1 import (finish_stage1, fit_stage1, smoothed, standardised_logistic, temporal_thresholds,
+from pairint.tasks.stage1 import (finish_stage1, fit_stage1, offline_window_s, smoothed, standardised_logistic, window_threshold,
                                   train_stage1)
 from pairint.tasks.stage2 import smoothed_type_probabilities, stage2_probabilities, train_stage2, type_scores, typed
 from pairint.tasks.metafile import Entry, person_cues_tag, update_metafile
@@ -228,18 +228,18 @@ def holdout_splits(dev: list[str], test_scenes: list[str], val: list[str]) -> di
     return {"train": [s for s in rest if s not in fold_val], "val": fold_val, "test": list(test_scenes)}
 
 
-def out_of_fold_decisions(cfg: DictConfig, table, raw: np.ndarray, groups: np.ndarray
-                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def out_of_fold_decisions(cfg: DictConfig, table, raw: np.ndarray, groups: np.ndarray, window_s: float | None = None,
+                          centered: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(calibrated, smoothed, together) of each row: calibrated by a map fitted on the other folds, smoothed
-    over ``temporal.window_s`` and thresholded by a threshold chosen on the other folds, whose own
-    probabilities are calibrated among those folds only (nested): no row's decision depends on its own
-    fold's labels."""
+    over ``window_s`` (default ``temporal.window_s``; ``centered``: offline, future frames too) and thresholded
+    by a threshold chosen on the other folds, whose own probabilities are calibrated among those folds only
+    (nested): no row's decision depends on its own fold's labels."""
     method = str(cfg.calibration.method)
     y = table.interacting
     prob = cross_fitted(raw, y, groups, method)
-    window_s = float(cfg.temporal.window_s)
+    window_s = float(cfg.temporal.window_s) if window_s is None else float(window_s)
     decided = np.zeros(len(table), dtype=bool)
-    smoothed_prob = smoothed(table, prob, window_s)
+    smoothed_prob = smoothed(table, prob, window_s, centered)
     for s in np.unique(groups):
         rest = groups != s
         sub = table.subset(rest)
@@ -247,7 +247,7 @@ def out_of_fold_decisions(cfg: DictConfig, table, raw: np.ndarray, groups: np.nd
         # the pooled cross-fitted probabilities would carry this fold's labels into every other fold's map
         nested = (cross_fitted(raw[rest], y[rest], groups[rest], method) if len(np.unique(groups[rest])) > 1
                   else fit_calibration(raw[rest], y[rest], method)(raw[rest]))  # one other fold: nothing to hold out
-        t = temporal_thresholds(nested, sub, sub_ev, cfg)[window_s]
+        t = window_threshold(nested, sub, sub_ev, cfg, window_s, centered)
         decided[~rest] = smoothed_prob[~rest] >= t
     return prob, smoothed_prob, decided
 
@@ -268,6 +268,13 @@ def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray, groups: np.nda
     report["calibration_method"] = method
     report["window_s"] = window_s
     report["n_pairs"], report["n_frames"] = int(len(table)), int(len(ev.frames))
+    if offline_window_s(cfg) > 0:  # recorded video: a centred window, its thresholds nested the same way
+        _, smoothed_offline, decided_offline = out_of_fold_decisions(cfg, table, raw, groups, offline_window_s(cfg),
+                                                                     centered=True)
+        report["offline_centered"] = {**pair_scores(decided_offline.astype(np.float64), y, 0.5),
+                                      **ev.scores(decided_offline), **ev.correctness(decided_offline),
+                                      "pair_ap": pair_scores(smoothed_offline, y, 0.5)["pair_ap"],
+                                      "window_s": offline_window_s(cfg), "centered": True}
     return report
 
 

@@ -26,7 +26,7 @@ from pairint.models.checkpoints import load_stage1, stage1_cost
 from pairint.models.components import build_network
 from pairint.models.losses import balanced_class_weights
 from pairint.models.stage1_module import Stage1Module
-from pairint.models.temporal_smoothing import causal_pair_smoothing
+from pairint.models.temporal_smoothing import causal_pair_smoothing, centered_pair_smoothing
 from pairint.tasks.calibration import fit_calibration
 from pairint.tasks.metrics import GroupEvaluator, best_threshold, expected_calibration_error, pair_scores
 from pairint.training.datamodules import Stage1DataModule
@@ -124,15 +124,37 @@ def stage1_probabilities(model: Stage1Module, table: PairTable) -> np.ndarray:
     return model.predict_proba(table.x)
 
 
-def smoothed(table: PairTable, prob: np.ndarray, window_s: float) -> np.ndarray:
-    return causal_pair_smoothing(table.scene, table.extras["time"], table.track_a, table.track_b, prob, window_s)
+def smoothed(table: PairTable, prob: np.ndarray, window_s: float, centered: bool = False) -> np.ndarray:
+    """A pair's probability averaged over its last ``window_s`` seconds (causal, as a robot sees it), or over
+    ``window_s / 2`` on either side (``centered``: recorded video only, future frames used)."""
+    smooth = centered_pair_smoothing if centered else causal_pair_smoothing
+    return smooth(table.scene, table.extras["time"], table.track_a, table.track_b, prob, window_s)
+
+
+def window_threshold(model_prob: np.ndarray, table: PairTable, ev: GroupEvaluator, cfg: DictConfig,
+                     window_s: float, centered: bool = False) -> float:
+    """The threshold chosen on ``table`` for the probabilities smoothed over one window."""
+    return best_threshold(ev, smoothed(table, model_prob, window_s, centered), table.interacting, cfg.threshold.grid,
+                          cfg.threshold.objective)[0]
 
 
 def temporal_thresholds(model_prob: np.ndarray, table: PairTable, ev: GroupEvaluator, cfg: DictConfig) -> dict:
     """Threshold chosen on val for each temporal window (seconds; 0 = per frame)."""
     windows = sorted({0.0, float(cfg.temporal.window_s), *[float(w) for w in cfg.temporal.report_windows_s]})
-    return {w: best_threshold(ev, smoothed(table, model_prob, w), table.interacting, cfg.threshold.grid,
-                              cfg.threshold.objective)[0] for w in windows}
+    return {w: window_threshold(model_prob, table, ev, cfg, w) for w in windows}
+
+
+def offline_window_s(cfg: DictConfig) -> float:
+    """``temporal.offline_window_s``: the centred window of the offline scores (0 or absent: none)."""
+    return float((cfg.get("temporal") or {}).get("offline_window_s") or 0.0)
+
+
+def offline_scores(table: PairTable, prob: np.ndarray, ev: GroupEvaluator, window_s: float, threshold: float) -> dict:
+    """Scores of the probabilities smoothed over a centred window (recorded video): beside the causal ones."""
+    ps = smoothed(table, prob, window_s, centered=True)
+    decided = ps >= threshold
+    return {**pair_scores(ps, table.interacting, threshold), **ev.scores(decided), **ev.correctness(decided),
+            "threshold": threshold, "window_s": window_s, "centered": True}
 
 
 def train_stage1(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: str | None = None) -> dict:
@@ -193,7 +215,11 @@ def finish_stage1(cfg: DictConfig, trainer, model: Stage1Module, logger, train: 
     window_s = float(cfg.temporal.window_s)
     model.threshold = thresholds[window_s]  # the threshold of the configured (smoothed) probabilities
     baselines = Baselines.fit(train, selection, ev, cfg)
-    model.extra = {"baselines": baselines.state, "temporal": {"window_s": window_s, "thresholds": thresholds},
+    temporal = {"window_s": window_s, "thresholds": thresholds}
+    if offline_window_s(cfg) > 0:  # recorded video: a centred window's own threshold, for evaluate's offline scores
+        temporal["offline"] = {"window_s": offline_window_s(cfg), "threshold": window_threshold(
+            p_sel, selection, ev, cfg, offline_window_s(cfg), centered=True)}
+    model.extra = {"baselines": baselines.state, "temporal": temporal,
                    "config": resolved(cfg), "feature_names": train.feature_names, "epoch": model.extra.get("epoch"),
                    "selection": selection_name}
     final = out / "best.ckpt"
@@ -254,6 +280,9 @@ def stage1_report(model: Stage1Module, table: PairTable, ev: GroupEvaluator, cfg
     report["calibration_error"] = expected_calibration_error(prob, y)
     report["calibration_error_raw"] = expected_calibration_error(raw, y)
     report["temporal"] = {f"window_{w:g}s": v for w, v in variants.items() if w > 0}
+    if temporal_cfg.get("offline"):
+        offline = temporal_cfg["offline"]
+        report["offline_centered"] = offline_scores(table, prob, ev, float(offline["window_s"]), float(offline["threshold"]))
     report["baselines"] = Baselines(model.extra["baselines"]).scores(table, ev) if "baselines" in model.extra else {}
     return report
 

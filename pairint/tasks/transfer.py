@@ -81,7 +81,11 @@ def score_target(cfg: DictConfig, model, target: str, split: str) -> dict:
     table = stage1_table(tcfg, split)
     ev = GroupEvaluator(table.frame_keys(), table.track_a, table.track_b, table.interacting)
     report = stage1_report(model, table, ev, tcfg)
-    return {k: report[k] for k in (*MATRIX_KEYS, "calibration_error_raw", "n_pairs", "n_frames")} | {"split": split}
+    scores = {k: report[k] for k in (*MATRIX_KEYS, "calibration_error_raw", "n_pairs", "n_frames")} | {"split": split}
+    if "offline_centered" in report:  # recorded video: a centred window beside the causal scores (transfer.json)
+        scores["offline_centered"] = {k: report["offline_centered"][k] for k in MATRIX_KEYS
+                                      if k in report["offline_centered"]}
+    return scores
 
 
 def source_config(cfg: DictConfig, source: str, out: Path) -> DictConfig:
