@@ -217,6 +217,20 @@ def _openable_video(path: Path) -> None:
         capture.release()
 
 
+# `pairint infer` keys that the Stage 2 checkpoint fixes: an override would have no effect, so it is refused
+FIXED_BY_CHECKPOINT = {"flow.direction": "the flow's direction is the Stage 2 model's own (its motion features read "
+                                         "the flow laid out that way); train a model with flow.direction=... instead"}
+
+
+def refuse_fixed_keys(command: str, overrides: list[str]) -> None:
+    if command != "infer":
+        return
+    for line in overrides:
+        key = line.split("=", 1)[0].lstrip("+~")
+        if key in FIXED_BY_CHECKPOINT:
+            raise ValueError(f"{line}: {FIXED_BY_CHECKPOINT[key]}")
+
+
 def preflight(command: str, target: str | None, cfg) -> None:
     """Everything that can be checked before any work: the files the config names and, for a backbone,
     that its pretrained weights are found locally (so a missing weight stops before anything is trained)."""
@@ -372,6 +386,7 @@ def _dispatch(args, target: str | None, where: dict) -> tuple[int, object]:
 
             extra = ["selection=cv"] if (args.command, target) == ("cv", "stage1") else []
             cfg = load_config(config_name(args.command, target), extra + list(args.overrides))
+            refuse_fixed_keys(args.command, list(args.overrides))
             if cfg.get("out"):
                 where["out"] = Path(str(cfg.out))
                 where["existed"] = where["out"].exists()

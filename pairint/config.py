@@ -111,7 +111,7 @@ def load_config(name: str, overrides: list[str] | None = None) -> DictConfig:
     # the key and the expected type; then they are applied as Hydra applies them
     for o in plain_overrides:
         check_override(cfg, o.key_or_group, o.value(), o.input_line, adding=o.is_add() or o.is_force_add(),
-                       deleting=o.is_delete())
+                       deleting=o.is_delete(), config=name)
     try:
         ConfigLoaderImpl._apply_overrides_to_config(plain_overrides, cfg)
     except HydraException as exc:
@@ -215,15 +215,42 @@ def _fits(default, value) -> bool:
     return not isinstance(value, dict)  # strings take scalars ("1" and 1 are both names) and lists of them
 
 
-def check_override(cfg: DictConfig, key: str, value, line: str, adding: bool = False, deleting: bool = False) -> None:
-    """Raise :class:`ConfigError` for an override naming no key of ``cfg`` (with the closest keys) or whose
-    value does not fit the key's current value's type. ``+key=v`` may only add a key under an empty mapping
-    (such as infer's ``pipeline.backbone: {}``, merged over a checkpoint's own config)."""
+# the commands that compose each top-level conf/<name>.yaml (for "that section belongs to another command")
+CONFIG_COMMANDS = {"stage1": "train / evaluate / cv stage1", "stage2": "train / evaluate stage2", "cv": "cv stage2",
+                   "transfer": "transfer stage1", "transfer_stage2": "transfer stage2", "dataset": "data"}
+
+
+def commands_with_section(section: str, besides: str) -> list[str]:
+    """The commands (other than the one composing ``conf/<besides>.yaml``) whose config has ``section``: a key of
+    its own or a config group it composes (``flow`` for Stage 2, infer and bench)."""
+    found = []
+    for path in sorted(conf_dir().glob("*.yaml")):
+        if path.stem == besides:
+            continue
+        raw = OmegaConf.load(path)
+        groups = {str(k).split()[-1].split("@")[0].lstrip("/") for d in raw.get("defaults") or []
+                  if isinstance(d, DictConfig) for k in d}
+        if section in raw or section in groups:
+            found.append(f"pairint {CONFIG_COMMANDS.get(path.stem, path.stem)}")
+    return found
+
+
+def check_override(cfg: DictConfig, key: str, value, line: str, adding: bool = False, deleting: bool = False,
+                   config: str | None = None) -> None:
+    """Raise :class:`ConfigError` for an override naming no key of ``cfg`` (with the closest keys, or, for a
+    section only other commands have, those commands) or whose value does not fit the key's current value's
+    type. ``+key=v`` may only add a key under an empty mapping (such as infer's ``pipeline.backbone: {}``,
+    merged over a checkpoint's own config). ``config``: the conf/<name>.yaml that ``cfg`` was composed from."""
     node = OmegaConf.select(cfg, key, default=_MISSING, throw_on_missing=False)
     if node is _MISSING:
         parent = OmegaConf.select(cfg, key.rsplit(".", 1)[0], default=_MISSING) if "." in key else cfg
         if adding and isinstance(parent, DictConfig) and len(parent) == 0:
             return
+        section = key.split(".", 1)[0]
+        elsewhere = commands_with_section(section, config) if config and "." in key and section not in cfg else []
+        if elsewhere:
+            raise ConfigError(f"{line}: `pairint {CONFIG_COMMANDS.get(config, config)}` has no {section!r} settings; "
+                              f"they belong to {', '.join(f'`{c}`' for c in elsewhere)}")
         hint = suggest_keys(cfg, key)
         near = f"; did you mean {' or '.join(hint)}?" if hint else ""
         raise ConfigError(f"{line}: unknown key {key!r}{near} (`{pairint_command()} COMMAND --help` lists the main keys)")

@@ -21,7 +21,7 @@ from pairint.data.readers import load_scenes
 from pairint.data.schema import INTERACTION_TYPES, DataError
 from pairint.data.video import FrameReader
 from pairint.inference.infer import infer_command
-from pairint.inference.pipeline import Pipeline, default_pipeline_config
+from pairint.inference.pipeline import Pipeline, default_pipeline_config, pipeline_config
 from pairint.models.checkpoints import CheckpointError, load_stage1, load_stage2
 from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
 from pairint.inference.viz import FrameDrawer
@@ -590,14 +590,22 @@ def test_a_box_file_from_another_camera_is_flagged(tmp_path, caplog):
     assert not caplog.records
 
 
-def test_the_flow_direction_is_always_the_checkpoints(models):
+def test_the_flow_direction_is_always_the_checkpoints(models, tmp_path, capsys):
     # backend and scale are speed settings a user may swap; the direction the flow is laid out in is part of
-    # what Stage 2 learned, so neither conf/flow's default nor an override replaces the checkpoint's
+    # what Stage 2 learned: conf/flow's default does not replace the checkpoint's, and an override that
+    # would is refused (it was dropped without a word before), by the Pipeline and by `pairint infer`
     trained = load_stage2(models[1]).extra["config"]["flow"]["direction"]
     other = {"forward": "backward", "backward": "forward"}[trained]
-    pipe = Pipeline.from_checkpoints(*models, flow={"scale": 0.25, "direction": other})
-    assert pipe.flow_config["scale"] == 0.25
-    assert pipe.flow_config["direction"] == trained == pipe.stage2_featurizer._flow.cfg.direction
+    for default_direction in ("forward", "backward"):  # whatever conf/flow says, the checkpoint's direction runs
+        cfg = load_config("infer", [f"flow.direction={default_direction}"])
+        pipe = Pipeline(load_stage1(models[0]), load_stage2(models[1]), pipeline_config(cfg))
+        assert pipe.flow_config["direction"] == trained == pipe.stage2_featurizer._flow.cfg.direction
+    pipe = Pipeline.from_checkpoints(*models, flow={"scale": 0.25, "direction": trained})
+    assert pipe.flow_config["scale"] == 0.25 and pipe.flow_config["direction"] == trained
+    with pytest.raises(ValueError, match=f"flow direction '{other}': the Stage 2 model was trained on {trained} flow"):
+        Pipeline.from_checkpoints(*models, flow={"scale": 0.25, "direction": other})
+    rc = main(["infer", f"input={tmp_path}", f"flow.direction={other}", f"stage1={models[0]}", f"stage2={models[1]}"])
+    assert rc == 2 and f"flow.direction={other}: the flow's direction is the Stage 2 model's own" in capsys.readouterr().err
 
 
 def test_only_a_flow_override_that_changes_a_trained_setting_warns(models, caplog):

@@ -57,6 +57,18 @@ def test_plus_key_is_rejected_and_wrong_types_name_key_and_type():
     assert load_config("stage1", ["optim.lr=1", "data=caviar", "data.root=/x"]).data.root == "/x"
 
 
+def test_a_section_another_command_reads_names_that_command_not_unrelated_keys():
+    # Stage 1 reads no optical flow: the closest Stage 1 keys (limb_scale, sampler) would mislead
+    with pytest.raises(ConfigError, match=r"flow\.scale=0\.5: `pairint train / evaluate / cv stage1` has no 'flow' "
+                                          r"settings; they belong to .*`pairint infer`.*`pairint train / evaluate stage2`"):
+        load_config("stage1", ["flow.scale=0.5"])
+    with pytest.raises(ConfigError, match=r"`pairint infer` has no 'calibration' settings; they belong to "
+                                          r"`pairint train / evaluate / cv stage1`"):
+        load_config("infer", ["calibration.method=platt"])
+    with pytest.raises(ConfigError, match="did you mean trainer.max_epochs"):  # a typo in a section it has
+        load_config("stage1", ["trainer.max_epoch=3"])
+
+
 def test_help_lists_every_main_key_of_the_config_with_an_example():
     out = run_cli("infer", "--help").stdout
     raw = yaml.safe_load((REPO / "pairint" / "conf" / "infer.yaml").read_text())

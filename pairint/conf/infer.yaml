@@ -39,7 +39,8 @@ box_formats:
   txt: {reader: mot, data: mot, first_frame: 1}
 
 # Keys merged over the Stage 2 checkpoint's flow config (conf/flow/dis.yaml by default, above); null keeps the
-# trained value. The flow's direction is always the checkpoint's (what its motion statistics were learned on).
+# trained value. The flow's direction is always the checkpoint's (what its motion statistics were learned on):
+# conf/flow's is not used, and flow.direction=... is refused.
 flow:
   scale: null
 

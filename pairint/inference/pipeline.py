@@ -62,7 +62,10 @@ def pipeline_config(cfg: DictConfig) -> DictConfig:
     """The Pipeline's settings from a composed ``infer`` / ``bench`` config: its ``pipeline`` section with
     the top-level ``flow`` override folded in."""
     out = OmegaConf.create(_plain_or_empty(cfg.pipeline))
-    out.flow = OmegaConf.create(_plain_or_empty(cfg.get("flow")))
+    flow = _plain_or_empty(cfg.get("flow"))
+    # conf/flow's direction is a training setting: the Pipeline runs the Stage 2 checkpoint's own
+    flow.pop("direction", None)
+    out.flow = OmegaConf.create(flow)
     return out
 
 
@@ -209,7 +212,10 @@ class Pipeline:
             # which frame the flow is laid out on is part of what the model learned (its statistics read the flow
             # inside the boxes), not a speed setting: always the checkpoint's (forward before the key existed)
             self.flow_config["direction"] = trained_flow.get("direction", "forward")
-            # the direction is the checkpoint's whatever it says (an older one has no key): no reason to warn
+            if override.get("direction", self.flow_config["direction"]) != self.flow_config["direction"]:
+                raise ValueError(f"flow direction {override['direction']!r}: the Stage 2 model was trained on "
+                                 f"{self.flow_config['direction']} flow, and its motion features read the flow laid "
+                                 "out that way; train a model with that flow.direction instead")
             if override and self.flow_config != {**trained_flow, "direction": self.flow_config["direction"]}:
                 log.warning("flow: backend %s at scale %s, Stage 2 was trained on %s at scale %s (motion features "
                             "may shift)", self.flow_config.get("backend"), self.flow_config.get("scale"),
