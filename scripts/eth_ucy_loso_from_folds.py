@@ -2,7 +2,8 @@
 run, each scene scored on its own (the cv run's pooled cv.json thresholds the five scenes together): each scene
 scored by the model that did not see it, probabilities Platt-calibrated on the other scenes' out-of-fold
 predictions, smoothed over ``temporal.window_s`` (1.2 s), thresholded at 0.5 (a calibrated probability's own
-threshold).
+threshold). Each scene's ``offline_centered`` entry is the same with the probabilities averaged over a centred
+window of ``temporal.offline_window_s`` instead (recorded trajectories: future frames used).
 
 usage: python scripts/eth_ucy_loso_from_folds.py CV_OUT [KEY=VALUE ...]
 
@@ -19,10 +20,10 @@ from pairint.data.readers import STAGE1_TRAIN_SPLIT
 from pairint.features.tables import stage1_table
 from pairint.io import atomic_write_json
 from pairint.models.checkpoints import load_stage1
-from pairint.models.temporal_smoothing import causal_pair_smoothing
 from pairint.tasks.calibration import cross_fitted
 from pairint.tasks.cv import dev_table
 from pairint.tasks.metrics import GroupEvaluator, pair_scores
+from pairint.tasks.stage1 import offline_window_s, smoothed
 
 README_OVERRIDES = ["data=eth_ucy", "data.root=../shared/data/eth_ucy",
                     "data.splits.train=[seq_eth,students03,zara02,zara01]", "data.splits.val=[seq_hotel]",
@@ -45,15 +46,21 @@ def main(argv: list[str]) -> dict:
             sys.exit(f"eth_ucy_loso_from_folds: {ckpt}: no such checkpoint (was the cv run made with these overrides?)")
         rows = t.scene == si
         raw[rows] = load_stage1(ckpt).raw_proba(t.x[rows])
-    prob = cross_fitted(raw, t.interacting, t.scene, "platt")
-    prob = causal_pair_smoothing(t.scene, t.extras["time"], t.track_a, t.track_b, prob, float(cfg.temporal.window_s))
+    calibrated = cross_fitted(raw, t.interacting, t.scene, "platt")
+    prob = smoothed(t, calibrated, float(cfg.temporal.window_s))
+    offline = smoothed(t, calibrated, offline_window_s(cfg), centered=True) if offline_window_s(cfg) > 0 else None
+
+    def scores(s, p) -> dict:
+        ev = GroupEvaluator(s.frame_keys(), s.track_a, s.track_b, s.interacting)
+        return {**{k: round(v, 3) for k, v in ev.correctness(p >= 0.5).items()},
+                "pair_f1": round(pair_scores(p, s.interacting, 0.5)["pair_f1"], 3), "frames": len(ev.frames)}
+
     out = {}
     for si, name in enumerate(t.scene_names):
-        s = t.subset(t.scene == si)
-        p = prob[t.scene == si]
-        ev = GroupEvaluator(s.frame_keys(), s.track_a, s.track_b, s.interacting)
-        out[name] = {**{k: round(v, 3) for k, v in ev.correctness(p >= 0.5).items()},
-                     "pair_f1": round(pair_scores(p, s.interacting, 0.5)["pair_f1"], 3), "frames": len(ev.frames)}
+        rows = t.scene == si
+        out[name] = scores(t.subset(rows), prob[rows])
+        if offline is not None:
+            out[name]["offline_centered"] = {**scores(t.subset(rows), offline[rows]), "window_s": offline_window_s(cfg)}
         print(name, out[name], flush=True)
     atomic_write_json(cv_out / "loso_from_folds.json", out)
     return out
