@@ -217,13 +217,13 @@ def _openable_video(path: Path) -> None:
         capture.release()
 
 
-# `pairint infer` keys that the Stage 2 checkpoint fixes: an override would have no effect, so it is refused
+# `pairint infer` / `bench` keys that the Stage 2 checkpoint fixes: an override would have no effect, so it is refused
 FIXED_BY_CHECKPOINT = {"flow.direction": "the flow's direction is the Stage 2 model's own (its motion features read "
                                          "the flow laid out that way); train a model with flow.direction=... instead"}
 
 
 def refuse_fixed_keys(command: str, overrides: list[str]) -> None:
-    if command != "infer":
+    if command not in ("infer", "bench"):
         return
     for line in overrides:
         key = line.split("=", 1)[0].lstrip("+~")
@@ -235,13 +235,23 @@ def preflight(command: str, target: str | None, cfg) -> None:
     """Everything that can be checked before any work: the files the config names and, for a backbone,
     that its pretrained weights are found locally (so a missing weight stops before anything is trained)."""
     if command == "infer":
+        from pairint.config import check_ranges  # noqa: PLC0415
+        from pairint.inference.settings import INFER_RANGES, INFER_SETTINGS  # noqa: PLC0415  (no torch)
+
+        check_ranges(cfg, INFER_RANGES, where=INFER_SETTINGS)
         _named_checkpoint(cfg, "stage1")
         _named_checkpoint(cfg, "stage2")
         if not cfg.get("input"):
             raise ValueError("no input: give input=VIDEO_FILE_OR_FRAMES_DIR")
         _named_file(cfg, "input", "video file or frames folder")
         _openable_video(Path(str(cfg.input)))
-        if not cfg.get("detector"):
+        detector = cfg.get("detector")
+        if detector is not None and str(detector.get("kind", "")) == "onnx":  # the user's weights: said before loading
+            if not detector.get("weights"):
+                raise ValueError(f"detector={detector.get('name')} needs its ONNX weights: set "
+                                 "detector.weights=PATH/yolov8n.onnx (nothing is downloaded)")
+            _named_file(cfg, "detector.weights", "ONNX weights file")
+        if not detector:
             if not cfg.get("boxes"):
                 raise ValueError("no boxes: give boxes=FILE (CVML .xml / MOT .txt) or detector=hog|yolo")
             _named_file(cfg, "boxes", "box file")
@@ -385,6 +395,9 @@ def _dispatch(args, target: str | None, where: dict) -> tuple[int, object]:
             from pairint.config import load_config
 
             extra = ["selection=cv"] if (args.command, target) == ("cv", "stage1") else []
+            for line in args.overrides:  # Hydra's own answer is a parser error ("missing EQUAL at '<EOF>'")
+                if "=" not in line and not line.startswith("~"):
+                    raise ValueError(f"{line!r}: settings are given as key=value (e.g. input=clip.mp4 max_frames=30)")
             cfg = load_config(config_name(args.command, target), extra + list(args.overrides))
             refuse_fixed_keys(args.command, list(args.overrides))
             if cfg.get("out"):
@@ -438,6 +451,10 @@ def main(argv: list[str] | None = None) -> int:
         argv = argv[:cmd_at + 1] + flags + [a for a in argv[cmd_at + 1:] if a not in ("--check", "--json")]
     wants_help = next((a for a in argv if a in COMMANDS), None) if any(a in ("-h", "--help") for a in argv) else None
     help_target = next((a for a in argv if any(a in (t or []) for _, t in COMMANDS.values())), None)
+    dashed = next((a for a in argv if a.startswith("--") and "=" in a and a.split("=")[0] not in ("--check", "--json")), None)
+    if dashed is not None:  # argparse would say only "unrecognized arguments"
+        print(f"pairint: error: {dashed}: settings are key=value without dashes ({dashed.lstrip('-')})", file=sys.stderr)
+        return 2
     args = build_parser(wants_help, help_target if wants_help else None).parse_args(argv)
     if not args.command:
         build_parser().print_help()

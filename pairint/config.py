@@ -220,19 +220,27 @@ CONFIG_COMMANDS = {"stage1": "train / evaluate / cv stage1", "stage2": "train / 
                    "transfer": "transfer stage1", "transfer_stage2": "transfer stage2", "dataset": "data"}
 
 
+def _top_level_sections(name: str, seen: frozenset = frozenset()) -> set[str]:
+    """The top-level keys of ``conf/<name>.yaml`` composed: its own, its config groups' and those of the
+    top-level configs its defaults list names (``cv.yaml`` composes ``stage2.yaml``), without composing it."""
+    path = conf_dir() / f"{name}.yaml"
+    if name in seen or not path.is_file():
+        return set()
+    raw = OmegaConf.load(path)
+    sections = {str(k) for k in raw if k != "defaults"}
+    for entry in raw.get("defaults") or []:
+        if isinstance(entry, DictConfig):
+            sections |= {str(k).split()[-1].split("@")[0].lstrip("/") for k in entry}
+        elif str(entry) != "_self_":
+            sections |= _top_level_sections(str(entry), seen | {name})
+    return sections
+
+
 def commands_with_section(section: str, besides: str) -> list[str]:
     """The commands (other than the one composing ``conf/<besides>.yaml``) whose config has ``section``: a key of
     its own or a config group it composes (``flow`` for Stage 2, infer and bench)."""
-    found = []
-    for path in sorted(conf_dir().glob("*.yaml")):
-        if path.stem == besides:
-            continue
-        raw = OmegaConf.load(path)
-        groups = {str(k).split()[-1].split("@")[0].lstrip("/") for d in raw.get("defaults") or []
-                  if isinstance(d, DictConfig) for k in d}
-        if section in raw or section in groups:
-            found.append(f"pairint {CONFIG_COMMANDS.get(path.stem, path.stem)}")
-    return found
+    return [f"pairint {CONFIG_COMMANDS.get(path.stem, path.stem)}" for path in sorted(conf_dir().glob("*.yaml"))
+            if path.stem != besides and section in _top_level_sections(path.stem)]
 
 
 def check_override(cfg: DictConfig, key: str, value, line: str, adding: bool = False, deleting: bool = False,

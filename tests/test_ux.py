@@ -67,6 +67,16 @@ def test_a_section_another_command_reads_names_that_command_not_unrelated_keys()
         load_config("infer", ["calibration.method=platt"])
     with pytest.raises(ConfigError, match="did you mean trainer.max_epochs"):  # a typo in a section it has
         load_config("stage1", ["trainer.max_epoch=3"])
+    with pytest.raises(ConfigError, match=r"`pairint cv stage2` has no 'calibration' settings"):  # cv.yaml composes stage2
+        load_config("cv", ["calibration.method=platt"])
+
+
+def test_bench_refuses_a_flow_direction_it_would_not_use(capsys):
+    # its end-to-end row runs the Stage 2 model's direction and its flow rows conf/flow's: the override did nothing
+    from pairint.cli import main
+
+    assert main(["bench", "flow.direction=forward"]) == 2
+    assert "flow.direction=forward: the flow's direction is the Stage 2 model's own" in capsys.readouterr().err
 
 
 def test_help_lists_every_main_key_of_the_config_with_an_example():
@@ -288,3 +298,32 @@ def test_counts_in_messages_read_as_english():
 
     assert [plural_count(n, u) for n, u in [(1, "epoch"), (14, "epoch"), (3, "batch"), (2, "scene"), (5, "pass")]] == \
         ["1 epoch", "14 epochs", "3 batches", "2 scenes", "5 passes"]
+
+
+def test_bad_infer_settings_answer_before_torch_loads(tmp_path):
+    # a value from the command line is checked before the 5 s of imports, and the message says where it came from
+    (rc, torch_loaded), err = _cli_in_fresh_process(["infer", f"input={tmp_path}", "max_frames=abc"])
+    assert (rc, torch_loaded) == ("2", "False")
+    assert "conf/infer.yaml and the command line): max_frames='abc' must be an integer >= 1" in err
+    (rc, torch_loaded), err = _cli_in_fresh_process(["infer", f"input={tmp_path}", "pipeline.threshold=2"])
+    assert (rc, torch_loaded) == ("2", "False") and "pipeline.threshold=2 must be a number in [0, 1]" in err
+
+
+def test_yolo_weights_are_checked_with_the_other_files(tmp_path):
+    video = tmp_path / "clip.avi"
+    writer = __import__("cv2").VideoWriter(str(video), __import__("cv2").VideoWriter_fourcc(*"MJPG"), 5, (64, 48))
+    for _ in range(3):
+        writer.write(np.zeros((48, 64, 3), np.uint8))
+    writer.release()
+    (rc, _), err = _cli_in_fresh_process(["infer", f"input={video}", "detector=yolo", "--check"])
+    assert rc == "2" and "detector=yolo needs its ONNX weights: set detector.weights=" in err
+    (rc, _), err = _cli_in_fresh_process(["infer", f"input={video}", "detector=yolo",
+                                          f"detector.weights={tmp_path / 'yolov8n.onnx'}", "--check"])
+    assert rc == "2" and "yolov8n.onnx: no such ONNX weights file" in err
+
+
+def test_settings_without_equals_or_with_dashes_say_how_to_write_them(capsys):
+    assert main(["infer", "input", "clip.mp4"]) == 2
+    assert "'input': settings are given as key=value" in capsys.readouterr().err
+    assert main(["infer", "input=clip.mp4", "--max_frames=3"]) == 2
+    assert "--max_frames=3: settings are key=value without dashes (max_frames=3)" in capsys.readouterr().err

@@ -16,7 +16,8 @@ from omegaconf import DictConfig, OmegaConf
 from pairint.bench.cases import CASES, BenchContext, selected_cases
 from pairint.bench.workloads import bench_workload
 from pairint.config import OneOf, Range, check_ranges
-from pairint.inference.infer import INFER_RANGES, set_threads
+from pairint.inference.infer import set_threads
+from pairint.inference.settings import INFER_RANGES
 from pairint.io import atomic_write_json, output_dir
 
 # conf/bench.yaml's own numeric and enumerated keys (on top of conf/infer.yaml's), checked before any timing

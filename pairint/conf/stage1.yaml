@@ -15,7 +15,7 @@ defaults:
 stage: 1
 seed: 42
 out: runs/stage1
-checkpoint: null          # for `pairint evaluate stage1 checkpoint=...`
+checkpoint: null          # for `pairint evaluate stage1 checkpoint=...` (a best.ckpt, or `pretrained`: the shipped model)
 resume: false             # continue from out/checkpoints/last.ckpt when it exists
 
 features:
@@ -101,9 +101,10 @@ temporal:
   # frame); its threshold is chosen on val. The per-frame model is always reported beside it.
   window_s: 0.6
   report_windows_s: [0.2, 1.0, 2.0]
-  offline_window_s: 4.0     # evaluation, cv and transfer also report a centred window of this length beside the
+  offline_window_s: 4.0     # training, cv and transfer also report a centred window of this length beside the
                             # causal scores ("offline_centered": recorded video, future frames used, its own
-                            # threshold); 0: not reported. The robot's pipeline always stays causal. CAVIAR
+                            # threshold, kept in the checkpoint: evaluate reports the checkpoint's window); 0:
+                            # not reported. The robot's pipeline always stays causal. CAVIAR
                             # leave-one-scene-out, seed 42: 2 s 0.838, 4 s 0.854, 8 s 0.790 (causal 0.822; README)
 
 baselines:

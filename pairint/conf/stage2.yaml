@@ -18,7 +18,7 @@ defaults:
 stage: 2
 seed: 42
 out: runs/stage2
-checkpoint: null            # for `pairint evaluate stage2 checkpoint=...`
+checkpoint: null            # for `pairint evaluate stage2 checkpoint=...` (a best.ckpt, or `pretrained`: the shipped model)
 stage1_checkpoint: null     # Stage 1 model for end-to-end group activity (predicted groups)
 resume: false
 

@@ -106,17 +106,15 @@ def source_files_digest(data_cfg: DictConfig, names: Sequence[str]) -> str | Non
     the cache (clear ``data/cache`` then)."""
     if data_cfg.get("generator") is not None:
         return None
-    reader = get_reader(str(data_cfg.reader))
     h = hashlib.sha1()
-    for name in names:
-        for path in reader.source_files(Path(data_cfg.root), str(name), data_cfg):
-            try:
-                st = path.stat()
-            except OSError:
-                digest = "absent"
-            else:
-                digest = _content_digest(str(path), st.st_size, st.st_mtime_ns) if path.is_file() else "not a file"
-            h.update(f"{name}\0{path}\0{digest}\n".encode())
+    for path in get_reader(str(data_cfg.reader)).source_files(Path(data_cfg.root), [str(n) for n in names], data_cfg):
+        try:
+            st = path.stat()
+        except OSError:
+            digest = "absent"
+        else:
+            digest = _content_digest(str(path), st.st_size, st.st_mtime_ns) if path.is_file() else "not a file"
+        h.update(f"{path}\0{digest}\n".encode())
     return h.hexdigest()[:16]
 
 

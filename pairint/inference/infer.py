@@ -16,9 +16,10 @@ import numpy as np
 import torch
 from omegaconf import DictConfig
 
-from pairint.config import OneOf, Range, check_ranges
+from pairint.config import check_ranges
 from pairint.data.schema import DataError, read_ego_poses
-from pairint.inference.pipeline import PIPELINE_RANGES, Pipeline, pipeline_config
+from pairint.inference.pipeline import Pipeline, pipeline_config
+from pairint.inference.settings import INFER_RANGES, INFER_SETTINGS
 from pairint.inference.recording import Interrupted, SegmentedVideoWriter, StopSignals
 from pairint.inference.sources import input_frames, read_box_file
 from pairint.inference.viz import FrameDrawer
@@ -30,24 +31,6 @@ from pairint.progress import Progress
 log = logging.getLogger(__name__)
 # the JSON Schema of one frames.jsonl line, shipped with the package
 FRAMES_SCHEMA = Path(__file__).with_name("frames.schema.json")
-
-# conf/infer.yaml's numeric and enumerated keys, checked right after composing (conf/bench.yaml adds its own)
-INFER_RANGES = {
-    "start_frame": Range(0, integer=True, required=True),
-    "max_frames": Range(1, integer=True),
-    "fps": Range(0, 10_000, open_lo=True),
-    "boxes_min_confidence": Range(),
-    "track": OneOf("auto", "always"),
-    "video_segment_frames": Range(1, integer=True, required=True),
-    "threads.torch": Range(0, 1024, integer=True),
-    "threads.cv2": Range(0, 1024, integer=True),
-    "viz.thickness": Range(1, 100, integer=True),
-    "viz.font_scale": Range(0, 100, open_lo=True),
-    "viz.group_padding": Range(0, 10),
-    **{f"pipeline.{k}": v for k, v in PIPELINE_RANGES.items() if k != "flow.scale"},
-    "flow.scale": Range(0, 4, open_lo=True),
-}
-
 
 def set_threads(cfg) -> tuple[int, int]:
     """Pin torch and OpenCV threads to the configured counts; returns the previous ones."""
@@ -62,7 +45,7 @@ def set_threads(cfg) -> tuple[int, int]:
 def infer_command(cfg: DictConfig) -> dict:
     """``pairint infer``: run the pipeline over ``input`` and write ``out/`` (annotated video, frames.jsonl,
     summary.json). Returns the summary."""
-    check_ranges(cfg, INFER_RANGES, where="conf/infer.yaml")
+    check_ranges(cfg, INFER_RANGES, where=INFER_SETTINGS)
     if not cfg.get("input"):
         raise ValueError("pairint infer needs input=VIDEO_FILE_OR_FRAMES_DIR")
     out = output_dir(cfg.out, "out")

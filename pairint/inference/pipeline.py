@@ -15,7 +15,6 @@ speed / accuracy trade-off; the result is logged), and the flow's direction is a
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import time as _time
 from collections import Counter
@@ -25,7 +24,8 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from pairint.config import OneOf, Range, check_ranges, check_renamed, load_config, plain
+from pairint.config import check_ranges, check_renamed, load_config, plain
+from pairint.inference.settings import PIPELINE_RANGES
 from pairint.data.grouping import groups_of_index_pairs, majority_type
 from pairint.data.panorama import seam_period
 from pairint.data.schema import BOX_MARGIN, INTERACTION_TYPES, DataError, check_frame, checked_ego_pose, invalid_policy
@@ -34,7 +34,7 @@ from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
 from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
 from pairint.models.checkpoints import PRETRAINED, CheckpointError, load_stage1, load_stage2
 from pairint.models.temporal_smoothing import StreamingPairSmoother
-from pairint.perception.iou_tracker import IouTracker, TrackerConfig
+from pairint.perception.iou_tracker import IouTracker
 
 log = logging.getLogger(__name__)
 
@@ -81,27 +81,6 @@ def _merged_overrides(cfg: DictConfig, overrides: Mapping) -> DictConfig:
     if unknown:
         raise ValueError(f"Pipeline: unknown settings {unknown}; known: {sorted(cfg.keys())}")
     return OmegaConf.merge(cfg, OmegaConf.create(dict(overrides)))  # type: ignore[return-value]
-
-
-# The Pipeline's settings and their ranges (checked when a Pipeline is built; `pairint infer` checks the same
-# keys under ``pipeline.`` right after composing conf/infer.yaml).
-TRACKER_RANGES = {f.name: f.metadata["check"] for f in dataclasses.fields(TrackerConfig)}  # declared once, there
-PIPELINE_RANGES = {
-    "threshold": Range(0, 1),
-    "smoothing_s": Range(0, 3600),
-    "type_smoothing_s": Range(0, 3600),
-    "min_group_size": Range(2, integer=True, required=True),
-    "group_memory_s": Range(0, required=True),
-    "image_width": Range(1, integer=True),
-    "image_height": Range(1, integer=True),
-    "focal_px": Range(0, open_lo=True),
-    "fps": Range(0, 10_000, open_lo=True),
-    "invalid": OneOf("error", "skip"),
-    "box_margin": Range(0, 1000),
-    "restart_after_s": Range(0, open_lo=True),
-    "flow.scale": Range(0, 4, open_lo=True),
-    **{f"tracker.{k}": v for k, v in TRACKER_RANGES.items()},
-}
 
 
 def _warn_on_focal_mismatch(featurizer, focal_px, panoramic: bool) -> None:

@@ -260,9 +260,13 @@ def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray, groups: np.nda
     groups = table.scene if groups is None else groups
     window_s = float(cfg.temporal.window_s)
     ev = GroupEvaluator(table.frame_keys(), table.track_a, table.track_b, table.interacting)
+
+    def decision_scores(smoothed_prob: np.ndarray, decided: np.ndarray) -> dict:
+        return {**pair_scores(decided.astype(np.float64), y, 0.5), **ev.scores(decided), **ev.correctness(decided),
+                "pair_ap": pair_scores(smoothed_prob, y, 0.5)["pair_ap"]}
+
     prob, smoothed_prob, decided = out_of_fold_decisions(cfg, table, raw, groups)
-    report = {**pair_scores(decided.astype(np.float64), y, 0.5), **ev.scores(decided), **ev.correctness(decided),
-              "pair_ap": pair_scores(smoothed_prob, y, 0.5)["pair_ap"]}
+    report = decision_scores(smoothed_prob, decided)
     report["calibration_error"] = expected_calibration_error(prob, y)
     report["calibration_error_raw"] = expected_calibration_error(raw, y)
     report["calibration_method"] = method
@@ -271,9 +275,7 @@ def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray, groups: np.nda
     if offline_window_s(cfg) > 0:  # recorded video: a centred window, its thresholds nested the same way
         _, smoothed_offline, decided_offline = out_of_fold_decisions(cfg, table, raw, groups, offline_window_s(cfg),
                                                                      centered=True)
-        report["offline_centered"] = {**pair_scores(decided_offline.astype(np.float64), y, 0.5),
-                                      **ev.scores(decided_offline), **ev.correctness(decided_offline),
-                                      "pair_ap": pair_scores(smoothed_offline, y, 0.5)["pair_ap"],
+        report["offline_centered"] = {**decision_scores(smoothed_offline, decided_offline),
                                       "window_s": offline_window_s(cfg), "centered": True}
     return report
 

@@ -127,7 +127,7 @@ def test_the_cache_key_follows_the_contents_of_every_file_a_scene_is_read_from(c
     cfg = _copied_case(case, tmp_path)
     scenes = readers.get_reader(reader).read_scenes(Path(cfg.root), None, cfg)
     names = [s.name for s in scenes]
-    listed = {name: readers.get_reader(reader).source_files(Path(cfg.root), name, cfg) for name in names}
+    listed = {name: readers.get_reader(reader).source_files(Path(cfg.root), [name], cfg) for name in names}
     for scene in scenes:
         if scene.source is not None:
             assert Path(scene.source) in listed[scene.name], f"{scene.name}: read from a file it does not list"
@@ -141,3 +141,35 @@ def test_the_cache_key_follows_the_contents_of_every_file_a_scene_is_read_from(c
         assert cache_key("stage1", cfg, names, {}) != before, f"{path.name} edited, key unchanged"
         path.write_bytes(original)  # same content, a new mtime: the tables still hold
         assert cache_key("stage1", cfg, names, {}) == before
+
+
+def test_a_jrdb_sidecar_added_or_edited_changes_the_cache_key(tmp_path):
+    """scene_info (image size, focal length) and odometry change a scene's features: adding one where there was
+    none, or editing it, gives its tables a new key."""
+    from pairint.features.cache import cache_key
+
+    cfg = _copied_case("jrdb", tmp_path)
+    cfg.scene_info_dir, cfg.odometry_dir = "scene_info", "odometry"
+    names = readers.get_reader("jrdb").scene_names(Path(cfg.root), cfg)
+    keys = [cache_key("stage1", cfg, names, {})]
+    info = Path(cfg.root) / "scene_info" / f"{names[0]}.json"
+    info.parent.mkdir()
+    info.write_text('{"width": 3760, "height": 480, "panoramic": true}')
+    keys.append(cache_key("stage1", cfg, names, {}))
+    info.write_text('{"width": 3760, "height": 480, "panoramic": true, "focal_px": 600.0}')
+    keys.append(cache_key("stage1", cfg, names, {}))
+    assert readers.get_reader("jrdb").read_scenes(Path(cfg.root), [names[0]], cfg)[0].frames[0].focal_px == 600.0
+    odometry = Path(cfg.root) / "odometry" / f"{names[0]}.json"
+    odometry.parent.mkdir()
+    odometry.write_text('{"frames": {}}')
+    keys.append(cache_key("stage1", cfg, names, {}))
+    assert len(set(keys)) == 4
+
+
+def test_a_time_block_is_read_from_its_whole_scenes_files():
+    cfg = data_cfg("eth_ucy")
+    reader = readers.get_reader("eth_ucy")
+    name = reader.scene_names(FIXTURES / "eth_ucy", cfg)[0]
+    whole = reader.source_files(FIXTURES / "eth_ucy", [name], cfg)
+    assert whole and all(p.is_file() for p in whole)
+    assert reader.source_files(FIXTURES / "eth_ucy", [f"{name}/block0", f"{name}/block1"], cfg) == whole

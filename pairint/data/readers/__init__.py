@@ -4,9 +4,9 @@ Each reader module registers itself with :func:`register` and provides
 
 * ``read_scenes(root: Path, names: list[str], cfg: DictConfig) -> list[Scene]`` and
 * ``scene_names(root: Path, cfg: DictConfig) -> list[str]`` and
-* ``source_files(root: Path, name: str, cfg: DictConfig) -> list[Path]``: the files a scene's records come from
-  (labels and sidecars, a video; not a folder of frames), present or not, so that the feature cache is keyed by
-  their content (:func:`pairint.features.cache.cache_key`).
+* ``source_files(root: Path, names: list[str], cfg: DictConfig) -> list[Path]``: the files the named scenes'
+  records come from (labels and sidecars, a video; not a folder of frames), present or not, so that the feature
+  cache is keyed by their content (:func:`pairint.features.cache.cache_key`).
 
 The registered ``Reader.read_scenes`` also takes ``names=None``: every scene ``scene_names`` finds under root.
 Every scene it returns has passed :func:`pairint.data.schema.validate_scene` (boxes finite, positive and inside
@@ -37,8 +37,8 @@ log = logging.getLogger(__name__)
 class Reader:
     read_scenes: Callable[[Path, list[str] | None, DictConfig], list[Scene]]
     scene_names: Callable[[Path, DictConfig], list[str]]
-    # the files one scene is read from (labels, sidecars, a video), whether they exist or not
-    source_files: Callable[[Path, str, DictConfig], list[Path]]
+    # the files the named scenes are read from (labels, sidecars, a video), whether they exist or not
+    source_files: Callable[[Path, list[str], DictConfig], list[Path]]
     # the scene names of a split, where the reader derives them (data=mix) instead of data.splits
     split_names: Callable[[DictConfig, str], list[str] | None] | None = None
 
@@ -145,7 +145,7 @@ def existing_root(data_cfg: DictConfig) -> Path:
 
 def scene_names(data_cfg: DictConfig, split: str) -> list[str]:
     """Names of the scenes of one split: from conf, or for ``all`` every scene found under ``data.root``
-    (without reading them, so a cached table is found from the names alone)."""
+    (without reading them: a cached table is found from the names and its files' contents)."""
     names = split_scene_names(data_cfg, split)
     if names is not None:
         return names

@@ -290,10 +290,10 @@ def _add_group(group, where, persons, situations, skip_unknown, skips, interacti
             interactions[(a, b)] = kind
 
 
-def source_files(root: Path, name: str, cfg: DictConfig) -> list[Path]:
-    """The CVML file and the video where ``data.video`` names one (a frames folder is not listed)."""
-    root = Path(root)
-    return [scene_pattern_path(root, cfg.files, name), *([scene_pattern_path(root, cfg.video, name)] if cfg.get("video") else [])]
+def source_files(root: Path, names: list[str], cfg: DictConfig) -> list[Path]:
+    """Each scene's CVML file and its video where ``data.video`` names one (a frames folder is not listed)."""
+    patterns = [cfg.files, *([cfg.video] if cfg.get("video") else [])]
+    return [scene_pattern_path(Path(root), pattern, str(name)) for name in names for pattern in patterns]
 
 
 register("cvml", read_scenes, scene_names, source_files)

@@ -194,10 +194,10 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
     return Scene(name=name, frames=frames, fps=configured_fps(cfg, f"eth_ucy: scene {name}"))
 
 
-def source_files(root: Path, name: str, cfg: DictConfig) -> list[Path]:
-    """A scene's (or time block's) positions and groups: its whole scene's two files."""
-    folder = Path(root) / str(name).partition(BLOCK)[0]
-    return [folder / OBSMAT, folder / GROUPS]
+def source_files(root: Path, names: list[str], cfg: DictConfig) -> list[Path]:
+    """The positions and groups of each scene (a time block's: its whole scene's), each file once."""
+    folders = dict.fromkeys(Path(root) / str(name).partition(BLOCK)[0] for name in names)
+    return [folder / f for folder in folders for f in (OBSMAT, GROUPS)]
 
 
 register("eth_ucy", read_scenes, scene_names, source_files)

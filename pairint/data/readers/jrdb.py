@@ -88,7 +88,7 @@ def _sniff(path: Path, head: bytes, whole: bool) -> None:
 
 
 def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
-    path = inside_root(root, Path(root) / cfg.labels_dir / f"{name}.json", f"jrdb: scene {excerpt(name)}")
+    path = _scene_file(root, "labels_dir", name, cfg)
     if not path.is_file():
         raise DataError(f"jrdb: scene {name}: label file {path} does not exist")
     with open(path, "rb") as f:
@@ -140,8 +140,7 @@ def _scene_camera(root: Path, name: str, cfg: DictConfig) -> tuple[int, int, boo
     ``<root>/<scene_info_dir>/<scene>.json`` where data.scene_info_dir is set and the file exists (scenes of
     different cameras; ``focal_px`` is optional there, the demo writes it for its pinhole cameras), else from
     data.image_width / image_height / panoramic with no focal length."""
-    info_dir = cfg.get("scene_info_dir")
-    path = root / str(info_dir) / f"{name}.json" if info_dir else None
+    path = _scene_file(root, "scene_info_dir", name, cfg)
     if path is None or not path.is_file():
         return int(cfg.image_width), int(cfg.image_height), bool(cfg.panoramic), None
     try:
@@ -159,10 +158,9 @@ def _scene_odometry(root: Path, name: str, cfg: DictConfig) -> dict | None:
     yaw]}}``, :data:`~pairint.data.schema.EGO_POSE_DOC`; a pairint sidecar the demo generator writes, not part of
     the JRDB labels) where data.odometry_dir is set and the file exists; None otherwise (no odometry: the
     camera is taken to stand still)."""
-    odo_dir = cfg.get("odometry_dir")
-    if not odo_dir:
+    path = _scene_file(root, "odometry_dir", name, cfg)
+    if path is None:
         return None
-    path = inside_root(root, root / str(odo_dir) / f"{name}.json", f"jrdb: scene {excerpt(name)} odometry")
     if not path.is_file():
         log.warning("jrdb: scene %s: no odometry file %s: its camera is taken to stand still", name, path)
         return None
@@ -295,14 +293,21 @@ def _frame(path: Path, key: str, entries, cfg: DictConfig, fps: float, skips: Sk
     )
 
 
-def source_files(root: Path, name: str, cfg: DictConfig) -> list[Path]:
-    """The label file and the optional scene_info and odometry sidecars (the frames are not listed)."""
-    root = Path(root)
-    files = [inside_root(root, root / cfg.labels_dir / f"{name}.json", f"jrdb: scene {excerpt(name)}")]
-    for key in ("scene_info_dir", "odometry_dir"):
-        if cfg.get(key):
-            files.append(inside_root(root, root / str(cfg[key]) / f"{name}.json", f"jrdb: scene {excerpt(name)} {key}"))
-    return files
+def _scene_file(root: Path, folder_key: str, name: str, cfg: DictConfig) -> Path | None:
+    """``<root>/<data.FOLDER_KEY>/<scene>.json`` (labels_dir, scene_info_dir, odometry_dir); None where the key is
+    unset. A scene name that would leave root is a DataError."""
+    folder = cfg.get(folder_key)
+    if not folder:
+        return None
+    what = f"jrdb: scene {excerpt(name)}" + ("" if folder_key == "labels_dir" else f" {folder_key}")
+    return inside_root(root, Path(root) / str(folder) / f"{name}.json", what)
+
+
+def source_files(root: Path, names: list[str], cfg: DictConfig) -> list[Path]:
+    """Each scene's label file and its optional scene_info and odometry sidecars (the frames are not listed)."""
+    files = (_scene_file(Path(root), key, str(name), cfg) for name in names
+             for key in ("labels_dir", "scene_info_dir", "odometry_dir"))
+    return [f for f in files if f is not None]
 
 
 register("jrdb", read_scenes, scene_names, source_files)

@@ -96,14 +96,19 @@ def dataset_weights(cfg: DictConfig) -> dict[str, float]:
     return {name: float(cfg.components[name].get("weight", 1.0)) for name in components(cfg)}
 
 
-def source_files(root: Path, name: str, cfg: DictConfig) -> list[Path]:
-    """The component reader's files of ``COMPONENT/SCENE``; none for a generated component, whose tables are
-    keyed by its generator's hash."""
-    component, scene = _component_scene(name, cfg)
-    comp = component_config(cfg, component)
-    if comp.get("generator") is not None:
-        return []
-    return get_reader(str(comp.reader)).source_files(Path(comp.root), scene, comp)
+def source_files(root: Path, names: list[str], cfg: DictConfig) -> list[Path]:
+    """The component readers' files of the ``COMPONENT/SCENE`` names (each component's config composed once);
+    none for a generated component, whose tables are keyed by its generator's hash."""
+    by_component: dict[str, list[str]] = {}
+    for full in names:
+        component, scene = _component_scene(full, cfg)
+        by_component.setdefault(component, []).append(scene)
+    files = []
+    for component, scenes in by_component.items():
+        comp = component_config(cfg, component)
+        if comp.get("generator") is None:
+            files += get_reader(str(comp.reader)).source_files(Path(comp.root), scenes, comp)
+    return files
 
 
 register("mix", read_scenes, scene_names, source_files, split_names)

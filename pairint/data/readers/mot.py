@@ -193,10 +193,10 @@ def _geometry(cfg: DictConfig, video: Path | None, images: list[Path] | None, pa
     return int(width), int(height), positive_fps(fps, str(path))
 
 
-def source_files(root: Path, name: str, cfg: DictConfig) -> list[Path]:
-    """The track file and the video (a frames folder is not listed: its images are not hashed)."""
-    root = Path(root)
-    return [scene_pattern_path(root, cfg.files, name), *(scene_pattern_path(root, p, name) for p in _video_patterns(cfg))]
+def source_files(root: Path, names: list[str], cfg: DictConfig) -> list[Path]:
+    """Each scene's track file and video (a frames folder is not listed: its images are not hashed)."""
+    patterns = [cfg.files, *_video_patterns(cfg)]
+    return [scene_pattern_path(Path(root), pattern, str(name)) for name in names for pattern in patterns]
 
 
 register("mot", read_scenes, scene_names, source_files)

@@ -189,10 +189,12 @@ def _frame(frame_id, rows, seq, root, cfg, fps, activity_types, no_group, skips)
     )
 
 
-def source_files(root: Path, name: str, cfg: DictConfig) -> list[Path]:
-    seq = sequence_number(name)
-    found = _annotation_files(root, cfg).get(seq)
-    return [found if found is not None else Path(root) / cfg.annotations_dir / f"{seq}_annotations.txt"]
+def source_files(root: Path, names: list[str], cfg: DictConfig) -> list[Path]:
+    """Each sequence's annotation file (the expected name where it or its folder is missing)."""
+    folder = Path(root) / cfg.annotations_dir
+    found = _annotation_files(root, cfg) if folder.is_dir() else {}
+    seqs = [sequence_number(n) for n in names]
+    return [found.get(seq, folder / f"{seq}_annotations.txt") for seq in seqs]
 
 
 register("social_cad", read_scenes, scene_names, source_files)
