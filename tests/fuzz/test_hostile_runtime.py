@@ -328,9 +328,9 @@ def infer_args(ckpts, video: Path, boxes: Path, out: Path, *extra) -> list[str]:
 
 
 @pytest.mark.parametrize("override, reason", [
-    ("max_frames=-1", "conf/infer.yaml: max_frames=-1 must be an integer >= 1"),
+    ("max_frames=-1", "conf/infer.yaml and the command line): max_frames=-1 must be an integer >= 1"),
     ("start_frame=30", "start_frame=30: input="),
-    ("pipeline.threshold=-1", "conf/infer.yaml: pipeline.threshold=-1 must be a number in [0, 1]"),
+    ("pipeline.threshold=-1", "conf/infer.yaml and the command line): pipeline.threshold=-1 must be a number in [0, 1]"),
     ("pipeline.min_group_size=-5", "pipeline.min_group_size=-5 must be an integer >= 2"),
     ("pipeline.tracker.max_tracks=0", "pipeline.tracker.max_tracks=0 must be"),
     ("threads.torch=-2", "threads.torch=-2 must be"),
