@@ -25,13 +25,13 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import check_ranges, check_renamed, load_config, plain
-from pairint.inference.settings import PIPELINE_RANGES
 from pairint.data.grouping import groups_of_index_pairs, majority_type
 from pairint.data.panorama import seam_period
 from pairint.data.schema import BOX_MARGIN, INTERACTION_TYPES, DataError, check_frame, checked_ego_pose, invalid_policy
 from pairint.features.appearance import build_backbone, extract_person_features
 from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
 from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
+from pairint.inference.settings import PIPELINE_RANGES
 from pairint.models.checkpoints import PRETRAINED, CheckpointError, load_stage1, load_stage2
 from pairint.models.temporal_smoothing import StreamingPairSmoother
 from pairint.perception.iou_tracker import IouTracker

@@ -9,7 +9,7 @@ from pairint.config import OneOf, Range
 from pairint.perception.iou_tracker import TrackerConfig
 
 # The Pipeline's settings and their ranges (checked when a Pipeline is built; `pairint infer` checks the same
-# keys under ``pipeline.`` right after composing conf/infer.yaml).
+# keys under ``pipeline.`` before it loads torch).
 TRACKER_RANGES = {f.name: f.metadata["check"] for f in dataclasses.fields(TrackerConfig)}  # declared once, there
 PIPELINE_RANGES = {
     "threshold": Range(0, 1),

@@ -38,8 +38,8 @@ from pairint.progress import Progress, plural_count, status
 from pairint.models.checkpoints import load_stage2
 from pairint.tasks.calibration import cross_fitted, fit_calibration
 from pairint.tasks.metrics import GroupEvaluator, expected_calibration_error, pair_scores
-from pairint.tasks.stage1 import (finish_stage1, fit_stage1, offline_window_s, smoothed, standardised_logistic, window_threshold,
-                                  train_stage1)
+from pairint.tasks.stage1 import (finish_stage1, fit_stage1, offline_window_s, smoothed, standardised_logistic,
+                                  train_stage1, window_threshold)
 from pairint.tasks.stage2 import smoothed_type_probabilities, stage2_probabilities, train_stage2, type_scores, typed
 from pairint.tasks.metafile import Entry, person_cues_tag, update_metafile
 from pairint.training.mlflow_logging import parent_run, tracking_uri

@@ -68,22 +68,21 @@ def scene_names(root: Path, cfg: DictConfig) -> list[str]:
     return out
 
 
-def _component_scene(full, cfg: DictConfig) -> tuple[str, str]:
-    """``COMPONENT/SCENE`` -> (component, scene), or a DataError naming the scene."""
-    name, sep, scene = str(full).partition(SEPARATOR)
-    if not sep or name not in components(cfg):
-        raise DataError(f"data=mix: scene {full!r} is not COMPONENT{SEPARATOR}SCENE with a component of "
-                        f"{components(cfg)}")
-    return name, scene
+def _by_component(names, cfg: DictConfig) -> dict[str, list[str]]:
+    """``COMPONENT/SCENE`` names -> each component's scene names, or a DataError naming a scene of none."""
+    out: dict[str, list[str]] = {}
+    for full in names:
+        name, sep, scene = str(full).partition(SEPARATOR)
+        if not sep or name not in components(cfg):
+            raise DataError(f"data=mix: scene {full!r} is not COMPONENT{SEPARATOR}SCENE with a component of "
+                            f"{components(cfg)}")
+        out.setdefault(name, []).append(scene)
+    return out
 
 
 def read_scenes(root: Path, names: list[str], cfg: DictConfig) -> list[Scene]:
-    by_component: dict[str, list[str]] = {}
-    for full in names:
-        name, scene = _component_scene(full, cfg)
-        by_component.setdefault(name, []).append(scene)
     scenes = {}
-    for name, wanted in by_component.items():
+    for name, wanted in _by_component(names, cfg).items():
         comp = component_config(cfg, name)
         for scene in get_reader(str(comp.reader)).read_scenes(existing_root(comp), wanted, comp):
             scene.name = f"{name}{SEPARATOR}{scene.name}"
@@ -99,12 +98,8 @@ def dataset_weights(cfg: DictConfig) -> dict[str, float]:
 def source_files(root: Path, names: list[str], cfg: DictConfig) -> list[Path]:
     """The component readers' files of the ``COMPONENT/SCENE`` names (each component's config composed once);
     none for a generated component, whose tables are keyed by its generator's hash."""
-    by_component: dict[str, list[str]] = {}
-    for full in names:
-        component, scene = _component_scene(full, cfg)
-        by_component.setdefault(component, []).append(scene)
     files = []
-    for component, scenes in by_component.items():
+    for component, scenes in _by_component(names, cfg).items():
         comp = component_config(cfg, component)
         if comp.get("generator") is None:
             files += get_reader(str(comp.reader)).source_files(Path(comp.root), scenes, comp)
