@@ -23,7 +23,8 @@ from pairint.models.checkpoints import load_stage1
 from pairint.tasks.calibration import cross_fitted
 from pairint.tasks.cv import dev_table
 from pairint.tasks.metrics import GroupEvaluator, pair_scores
-from pairint.tasks.stage1 import offline_window_s, smoothed
+from pairint.models.temporal_smoothing import offline_window_s
+from pairint.tasks.stage1 import smoothed
 
 README_OVERRIDES = ["data=eth_ucy", "data.root=../shared/data/eth_ucy",
                     "data.splits.train=[seq_eth,students03,zara02,zara01]", "data.splits.val=[seq_hotel]",
@@ -48,7 +49,8 @@ def main(argv: list[str]) -> dict:
         raw[rows] = load_stage1(ckpt).raw_proba(t.x[rows])
     calibrated = cross_fitted(raw, t.interacting, t.scene, "platt")
     prob = smoothed(t, calibrated, float(cfg.temporal.window_s))
-    offline = smoothed(t, calibrated, offline_window_s(cfg), centered=True) if offline_window_s(cfg) > 0 else None
+    offline_s = offline_window_s(cfg.temporal)
+    offline = smoothed(t, calibrated, offline_s, centered=True) if offline_s > 0 else None
 
     def scores(s, p) -> dict:
         ev = GroupEvaluator(s.frame_keys(), s.track_a, s.track_b, s.interacting)
@@ -60,7 +62,7 @@ def main(argv: list[str]) -> dict:
         rows = t.scene == si
         out[name] = scores(t.subset(rows), prob[rows])
         if offline is not None:
-            out[name]["offline_centered"] = {**scores(t.subset(rows), offline[rows]), "window_s": offline_window_s(cfg)}
+            out[name]["offline_centered"] = {**scores(t.subset(rows), offline[rows]), "window_s": offline_s}
         print(name, out[name], flush=True)
     atomic_write_json(cv_out / "loso_from_folds.json", out)
     return out

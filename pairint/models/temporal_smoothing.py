@@ -58,6 +58,12 @@ def centered_pair_smoothing(
     return _unsorted(order, (csum[hi] - csum[lo]) / (hi - lo))
 
 
+def offline_window_s(temporal) -> float:
+    """A ``temporal`` section's ``offline_window_s``: the centred window of the offline scores (0 or absent:
+    none), for Stage 1 and Stage 2 alike."""
+    return float((temporal or {}).get("offline_window_s") or 0.0)
+
+
 class StreamingPairSmoother:
     """Frame-by-frame twin of :func:`causal_pair_smoothing`, in bounded memory: a pair's history holds only
     its last ``window_s`` seconds and pairs not seen for that long are forgotten."""

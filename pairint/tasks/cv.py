@@ -36,9 +36,10 @@ from pairint.features.tables import resolve_motion, stage1_table, stage2_table
 from pairint.io import atomic_write, atomic_write_json, atomic_write_text
 from pairint.progress import Progress, plural_count, status
 from pairint.models.checkpoints import load_stage2
+from pairint.models.temporal_smoothing import offline_window_s
 from pairint.tasks.calibration import cross_fitted, fit_calibration
 from pairint.tasks.metrics import GroupEvaluator, expected_calibration_error, pair_scores
-from pairint.tasks.stage1 import (finish_stage1, fit_stage1, offline_window_s, smoothed, standardised_logistic,
+from pairint.tasks.stage1 import (finish_stage1, fit_stage1, smoothed, standardised_logistic,
                                   train_stage1, window_threshold)
 from pairint.tasks.stage2 import smoothed_type_probabilities, stage2_probabilities, train_stage2, type_scores, typed
 from pairint.tasks.metafile import Entry, person_cues_tag, update_metafile
@@ -272,11 +273,11 @@ def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray, groups: np.nda
     report["calibration_method"] = method
     report["window_s"] = window_s
     report["n_pairs"], report["n_frames"] = int(len(table)), int(len(ev.frames))
-    if offline_window_s(cfg) > 0:  # recorded video: a centred window, its thresholds nested the same way
-        _, smoothed_offline, decided_offline = out_of_fold_decisions(cfg, table, raw, groups, offline_window_s(cfg),
-                                                                     centered=True)
+    offline_s = offline_window_s(cfg.get("temporal"))
+    if offline_s > 0:  # recorded video: a centred window, its thresholds nested the same way
+        _, smoothed_offline, decided_offline = out_of_fold_decisions(cfg, table, raw, groups, offline_s, centered=True)
         report["offline_centered"] = {**decision_scores(smoothed_offline, decided_offline),
-                                      "window_s": offline_window_s(cfg), "centered": True}
+                                      "window_s": offline_s, "centered": True}
     return report
 
 
@@ -305,7 +306,7 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
     seeds = [int(s) for s in cfg.cv.seeds]
     runs, epochs = {}, []
     window_s = float(cfg.temporal.window_s)
-    offline_s = float(cfg.temporal.get("offline_window_s", 0.0) or 0.0)
+    offline_s = offline_window_s(cfg.temporal)
     raw_by_seed: dict[int, list[np.ndarray]] = {}  # per seed, the folds' unsmoothed probabilities (ensemble)
     tags = {"kind": "cv", "stage": 2, "data": cfg.data.name, "features": cfg.features.set,
             "motion": cfg.features.motion, "backbone": cfg.backbone.name}

@@ -26,7 +26,7 @@ from pairint.models.checkpoints import load_stage1, stage1_cost
 from pairint.models.components import build_network
 from pairint.models.losses import balanced_class_weights
 from pairint.models.stage1_module import Stage1Module
-from pairint.models.temporal_smoothing import causal_pair_smoothing, centered_pair_smoothing
+from pairint.models.temporal_smoothing import causal_pair_smoothing, centered_pair_smoothing, offline_window_s
 from pairint.tasks.calibration import fit_calibration
 from pairint.tasks.metrics import GroupEvaluator, best_threshold, expected_calibration_error, pair_scores
 from pairint.training.datamodules import Stage1DataModule
@@ -144,11 +144,6 @@ def temporal_thresholds(model_prob: np.ndarray, table: PairTable, ev: GroupEvalu
     return {w: window_threshold(model_prob, table, ev, cfg, w) for w in windows}
 
 
-def offline_window_s(cfg: DictConfig) -> float:
-    """``temporal.offline_window_s``: the centred window of the offline scores (0 or absent: none)."""
-    return float((cfg.get("temporal") or {}).get("offline_window_s") or 0.0)
-
-
 def offline_scores(table: PairTable, prob: np.ndarray, ev: GroupEvaluator, window_s: float, threshold: float) -> dict:
     """Scores of the probabilities smoothed over a centred window (recorded video): beside the causal ones."""
     ps = smoothed(table, prob, window_s, centered=True)
@@ -216,9 +211,10 @@ def finish_stage1(cfg: DictConfig, trainer, model: Stage1Module, logger, train: 
     model.threshold = thresholds[window_s]  # the threshold of the configured (smoothed) probabilities
     baselines = Baselines.fit(train, selection, ev, cfg)
     temporal = {"window_s": window_s, "thresholds": thresholds}
-    if offline_window_s(cfg) > 0:  # recorded video: a centred window's own threshold, for evaluate's offline scores
-        temporal["offline"] = {"window_s": offline_window_s(cfg), "threshold": window_threshold(
-            p_sel, selection, ev, cfg, offline_window_s(cfg), centered=True)}
+    offline_s = offline_window_s(cfg.get("temporal"))
+    if offline_s > 0:  # recorded video: a centred window's own threshold, for evaluate's offline scores
+        temporal["offline"] = {"window_s": offline_s,
+                               "threshold": window_threshold(p_sel, selection, ev, cfg, offline_s, centered=True)}
     model.extra = {"baselines": baselines.state, "temporal": temporal,
                    "config": resolved(cfg), "feature_names": train.feature_names, "epoch": model.extra.get("epoch"),
                    "selection": selection_name}

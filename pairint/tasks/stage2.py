@@ -26,7 +26,7 @@ from pairint.data.grouping import connected_groups, majority_type
 from pairint.models.components import build_network
 from pairint.models.losses import balanced_class_weights
 from pairint.models.stage2_module import Stage2Module, classification_metrics
-from pairint.models.temporal_smoothing import causal_pair_smoothing, centered_pair_smoothing
+from pairint.models.temporal_smoothing import causal_pair_smoothing, centered_pair_smoothing, offline_window_s
 from pairint.tasks.metrics import GroupEvaluator, matched_groups
 from pairint.tasks.stage1 import stage1_probabilities
 from pairint.training.datamodules import PairTableDataModule
@@ -158,7 +158,7 @@ def classification_report(model: Stage2Module, table: PairTable, window_s: float
     m["window_s"], m["centered"] = window_s, centered
     if window_s > 0:
         m["per_frame"] = type_scores(prob, table.type, model.hparams.n_classes)
-    offline_s = float(temporal.get("offline_window_s", 0.0) or 0.0)
+    offline_s = offline_window_s(temporal)
     if offline_s > 0:  # recorded video: a centred window (future frames), beside the causal scores
         m["offline_centered"] = type_scores(smoothed_type_probabilities(table, prob, offline_s, centered=True),
                                             table.type, model.hparams.n_classes)
