@@ -371,6 +371,10 @@ def short_summary(command: str, result: dict, out: str | None) -> str:
              for k in SUMMARY_KEYS if k in result and not isinstance(result[k], (dict, list))]
     if not lines:
         lines = [f"{k}: {v}" for k, v in list(result.items())[:8] if not isinstance(v, (dict, list))]
+    offline = result.get("offline_centered")
+    if isinstance(offline, dict) and offline.get("window_s"):  # recorded video: beside the causal figures above
+        figures = ", ".join(f"{k} {offline[k]:.4g}" for k in ("membership_accuracy", "pair_f1", "macro_f1") if k in offline)
+        lines.append(f"offline (centred {float(offline['window_s']):g} s window, future frames used): {figures}")
     for extra in ("next", "command"):
         if isinstance(result.get(extra), str):
             lines.append(f"{extra}: {result[extra]}")

@@ -14,9 +14,10 @@ from pairint.tasks.stage1 import train_stage1
 from tests.conftest import fast_training
 
 
-def test_train_then_evaluate_via_cli(tiny_demo, tmp_path):
+def test_train_then_evaluate_via_cli(tiny_demo, tmp_path, capsys):
     ov = [*tiny_demo, *fast_training(tmp_path)]
     assert main(["train", "stage1", *ov]) == 0
+    assert "offline (centred 4 s window, future frames used): membership_accuracy" in capsys.readouterr().out
     run = tmp_path / "run"
     for name in ("best.ckpt", "metrics.json", "config.yaml", "pr_curve.png", "confusion_matrix.png"):
         assert (run / name).is_file(), name
