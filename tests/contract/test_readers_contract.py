@@ -173,3 +173,33 @@ def test_a_time_block_is_read_from_its_whole_scenes_files():
     whole = reader.source_files(FIXTURES / "eth_ucy", [name], cfg)
     assert whole and all(p.is_file() for p in whole)
     assert reader.source_files(FIXTURES / "eth_ucy", [f"{name}/block0", f"{name}/block1"], cfg) == whole
+
+
+def test_a_mot_scenes_video_is_keyed_by_its_content(tmp_path):
+    """The frames a scene's flow is computed from come from its video: other frames, a new key."""
+    import shutil
+
+    import cv2
+    import numpy as np
+
+    from pairint.features.cache import cache_key
+
+    root = tmp_path / "mot"
+    root.mkdir()
+    shutil.copy(FIXTURES / "mot" / "walk.txt", root / "walk.txt")
+    cfg = data_cfg("mot")
+    cfg.root, cfg.image_width, cfg.image_height, cfg.fps = str(root), None, None, None
+
+    def write_video(level: int) -> None:
+        writer = cv2.VideoWriter(str(root / "walk.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 25, (640, 480))
+        for _ in range(12):
+            writer.write(np.full((480, 640, 3), level, np.uint8))
+        writer.release()
+
+    write_video(40)
+    listed = readers.get_reader("mot").source_files(root, ["walk"], cfg)
+    assert root / "walk.avi" in listed and root / "walk.txt" in listed
+    assert readers.get_reader("mot").read_scenes(root, ["walk"], cfg)[0].video_path == root / "walk.avi"
+    before = cache_key("stage2", cfg, ["walk"], {})
+    write_video(200)
+    assert cache_key("stage2", cfg, ["walk"], {}) != before
