@@ -14,7 +14,7 @@ from pairint.tasks.stage1 import train_stage1
 from tests.conftest import fast_training
 
 
-def test_train_then_evaluate_via_cli(tiny_demo, tmp_path, capsys):
+def test_train_then_evaluate_via_cli(tiny_demo, tmp_path, capsys, caplog):
     ov = [*tiny_demo, *fast_training(tmp_path)]
     assert main(["train", "stage1", *ov]) == 0
     assert "offline (centred 4 s window, future frames used): membership_accuracy" in capsys.readouterr().out
@@ -38,6 +38,14 @@ def test_train_then_evaluate_via_cli(tiny_demo, tmp_path, capsys):
     offline = model.extra["temporal"]["offline"]
     assert val["offline_centered"]["threshold"] == m["offline_centered"]["threshold"] == offline["threshold"]
     assert m["offline_centered"]["window_s"] == offline["window_s"] == 4.0 and m["offline_centered"]["centered"]
+    # another window asked of evaluate is a training setting: said, and the checkpoint's is reported
+    import logging
+
+    with caplog.at_level(logging.WARNING, logger="pairint.tasks.stage1"):
+        assert main(["evaluate", "stage1", f"checkpoint={run / 'best.ckpt'}", *ov, f"out={out}",
+                     "temporal.offline_window_s=2"]) == 0
+    assert "temporal.offline_window_s=2 is a training setting" in caplog.text
+    assert json.loads((out / "metrics.json").read_text())["offline_centered"]["window_s"] == 4.0
     # the MLflow run exists in the sqlite store with params, metrics and the checkpoint artifact
     import mlflow
 

@@ -288,6 +288,12 @@ def evaluate_stage1(cfg: DictConfig) -> dict:
         raise ValueError("pairint evaluate stage1 needs checkpoint=PATH/best.ckpt")
     model = load_stage1(cfg.checkpoint)
     trained = OmegaConf.create(model.extra.get("config", {}))
+    stored = (model.extra.get("temporal") or {}).get("offline")
+    if stored and abs(offline_window_s(cfg.get("temporal")) - float(stored["window_s"])) > 1e-9:
+        # its threshold was chosen for the stored window on the training data's val split: nothing to choose it here
+        log.warning("temporal.offline_window_s=%g is a training setting: evaluate reports the checkpoint's offline "
+                    "window (%g s) with the threshold chosen for it", offline_window_s(cfg.get("temporal")),
+                    float(stored["window_s"]))
     # features must be computed exactly as at training time; the data (and its split) are the user's
     for key in ("features", "motion_features"):
         if key in trained:
