@@ -156,9 +156,9 @@ def checked_ego_pose(values, where: str) -> tuple[float, float, float]:
 
 def checked_focal_px(value, where: str) -> float:
     """A focal length in pixels as a float; a DataError naming ``where`` unless it is a finite positive number."""
-    if isinstance(value, _NOT_NUMBERS):
-        raise DataError(f"{where}: focal_px must be a number of pixels, got {excerpt(value)}")
     try:
+        if isinstance(value, _NOT_NUMBERS):
+            raise TypeError("not a number")
         f = float(value)
     except (TypeError, ValueError, OverflowError):
         raise DataError(f"{where}: focal_px must be a number of pixels, got {excerpt(value)}") from None

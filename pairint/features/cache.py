@@ -12,6 +12,7 @@ import sys
 from collections.abc import Callable, Sequence
 from functools import cache
 from pathlib import Path
+from stat import S_ISREG
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -113,7 +114,7 @@ def source_files_digest(data_cfg: DictConfig, names: Sequence[str]) -> str | Non
         except OSError:
             digest = "absent"
         else:
-            digest = _content_digest(str(path), st.st_size, st.st_mtime_ns) if path.is_file() else "not a file"
+            digest = _content_digest(str(path), st.st_size, st.st_mtime_ns) if S_ISREG(st.st_mode) else "not a file"
         h.update(f"{path}\0{digest}\n".encode())
     return h.hexdigest()[:16]
 
