@@ -25,6 +25,7 @@ CARD = "MODEL_CARD.md"
 CARD_KEYS = {"stage1": ("pair_precision", "pair_recall", "pair_f1", "pair_ap", "membership_accuracy",
                         "calibration_error", "threshold"),
              "stage2": ("accuracy", "mpca", "macro_f1")}
+OFFLINE_CARD_KEYS = {"stage1": ("pair_f1", "membership_accuracy", "threshold"), "stage2": ("accuracy", "mpca", "macro_f1")}
 
 
 def export_pretrained(stage1_run: Path, stage2_run: Path, out_dir: Path = PRETRAINED_DIR,
@@ -96,10 +97,20 @@ def model_card(recorded: dict, stage1_run: Path, stage2_run: Path, transfer_md: 
     for stage, m in recorded.items():
         lines.append(f"- {stage}: " + ", ".join(f"{k} {v:.4f}" if isinstance(v, float) else f"{k} {v}"
                                                for k, v in m.items() if k != "split"))
+    offline = [(stage, json.loads((Path(run) / "metrics.json").read_text(encoding="utf-8")).get("offline_centered"))
+               for stage, run in (("stage1", stage1_run), ("stage2", stage2_run))]
+    if any(m for _, m in offline):
+        lines += ["", "Offline, for recorded video (`pairint infer offline.enabled=true` writes frames.offline.jsonl): "
+                  "the same models' probabilities averaged over a centred window, future frames used, on the same split:", ""]
+        for stage, m in offline:
+            if m:
+                keys = OFFLINE_CARD_KEYS[stage]
+                lines.append(f"- {stage} (centred {float(m['window_s']):g} s window): "
+                             + ", ".join(f"{k} {float(m[k]):.4f}" for k in keys if k in m))
     if transfer_md is not None and Path(transfer_md).is_file():
         lines += ["", "## Cross-domain matrix (`pairint transfer stage1`)", "",
                   "Models trained on one dataset each, scored on the others; the shipped model trains on their union.",
-                  "", Path(transfer_md).read_text(encoding="utf-8")]
+                  "", Path(transfer_md).read_text(encoding="utf-8").rstrip("\n")]
     return "\n".join(lines) + "\n"
 
 
