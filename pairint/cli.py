@@ -375,6 +375,10 @@ def short_summary(command: str, result: dict, out: str | None) -> str:
     if isinstance(offline, dict) and offline.get("window_s"):  # recorded video: beside the causal figures above
         figures = ", ".join(f"{k} {offline[k]:.4g}" for k in ("membership_accuracy", "pair_f1", "macro_f1") if k in offline)
         lines.append(f"offline (centred {float(offline['window_s']):g} s window, future frames used): {figures}")
+    infer_offline = result.get("offline")
+    if isinstance(infer_offline, dict) and infer_offline.get("frames"):  # pairint infer offline.enabled=true
+        lines.append(f"offline (centred {float(infer_offline['window_s']):g} s window, future frames used): "
+                     f"groups_seen {infer_offline['groups_seen']} in {infer_offline['frames']}")
     for extra in ("next", "command"):
         if isinstance(result.get(extra), str):
             lines.append(f"{extra}: {result[extra]}")

@@ -337,7 +337,7 @@ def write_inputs(scene, images, folder: Path) -> tuple[Path, Path, Path]:
         writer.write(img)
         cv2.imwrite(str(frames_dir / f"frame{k}.png"), img)
         for p in frame.persons:
-            rows.append(f"{k + 1},{p.track_id},{p.box[0]:.2f},{p.box[1]:.2f},{p.box[2]:.2f},{p.box[3]:.2f},1")
+            rows.append(f"{k + 1},{p.track_id},{','.join(repr(float(v)) for v in p.box)},1")  # boxes to the last bit
     writer.release()
     mot = folder / "clip.txt"
     mot.write_text("\n".join(rows) + "\n")
@@ -697,3 +697,68 @@ def test_a_frames_folder_whose_names_end_in_one_number_is_taken_in_name_order(tm
         frames, info = input_frames(tmp_path)
     assert [(pos, int(img[0, 0, 0])) for pos, img in frames] == [(0, 0), (1, 1), (2, 2)]
     assert "3 image names end in the same number 1080" in caplog.text
+
+
+def test_infer_offline_writes_what_evaluation_scores_offline(models, demo_scene, tiny_demo, tmp_path, capsys):
+    """offline.enabled=true: frames.offline.jsonl holds, for each pair and frame, the centred mean that
+    evaluation's offline_centered scores on the training table (same features, same window, the checkpoint's
+    threshold), its groups are the components of its together-pairs, and the causal frames.jsonl is unchanged."""
+    from pairint.inference.infer import FRAMES_SCHEMA
+    from pairint.tasks.stage1 import smoothed, stage1_table
+    from tests.test_ux import validate
+
+    scene, images = demo_scene
+    video, frames_dir, mot = write_inputs(scene, images, tmp_path / "in")
+    s1, s2 = models
+    times = np.array([f.time for f in scene.frames])
+    # position / fps must be each frame's time to the last bit: the track histories keep a sample or not by the
+    # time since the previous one, and in a track's first frames that decides whether it has a velocity yet
+    fps = round(scene.frame_rate, 6)
+    assert np.array_equal(times, np.arange(len(times)) / fps)
+    common = [f"input={frames_dir}", f"boxes={mot}", f"stage1={s1}", f"stage2={s2}", f"fps={fps}",
+              "write_video=false", "progress=false"]
+    assert main(["infer", *common, f"out={tmp_path / 'off'}", "offline.enabled=true"]) == 0
+    printed = capsys.readouterr().out
+    summary = json.loads((tmp_path / "off" / "summary.json").read_text())
+    assert (f"offline (centred 4 s window, future frames used): groups_seen {summary['offline']['groups_seen']} in "
+            f"{tmp_path / 'off' / 'frames.offline.jsonl'}") in printed
+    infer_command(load_config("infer", [*common, f"out={tmp_path / 'causal'}"]))
+
+    def records(path: Path) -> list[dict]:
+        return [json.loads(line) for line in path.read_text().splitlines()]
+
+    def without_timings(recs: list[dict]) -> list[dict]:
+        return [{k: v for k, v in r.items() if k != "timings_ms"} for r in recs]
+
+    # typing every pair for the offline pass leaves the streaming output as it was
+    assert without_timings(records(tmp_path / "off" / "frames.jsonl")) == without_timings(records(tmp_path / "causal" / "frames.jsonl"))
+    offline = records(tmp_path / "off" / "frames.offline.jsonl")
+    schema = json.loads(FRAMES_SCHEMA.read_text())
+    for rec in offline:
+        validate(rec, schema)
+    stored = load_stage1(s1).extra["temporal"]["offline"]
+    assert summary["offline"]["window_s"] == stored["window_s"] == 4.0
+    assert summary["offline"]["threshold"] == stored["threshold"]
+    assert summary["offline"]["type_window_s"] == 1.0  # conf/stage2.yaml temporal.offline_window_s
+
+    cfg = load_config("stage1", [*tiny_demo, f"cache.dir={tmp_path / 'cache'}"])
+    table = stage1_table(cfg, "test")
+    table = table.subset(table.scene == table.scene_names.index(scene.name))
+    model = load_stage1(s1)
+    expected = smoothed(table, model.predict_proba(table.x), stored["window_s"], centered=True)
+    index_of = {f.index: k for k, f in enumerate(scene.frames)}  # table frame -> position in the input
+    got = {(r["frame"], *p["ids"]): p for r in offline for p in r["pairs"]}
+    keys = [(index_of[int(f)], *sorted((int(a), int(b)))) for f, a, b in zip(table.frame, table.track_a, table.track_b)]
+    assert len(keys) > 0 and all(k in got for k in keys)
+    np.testing.assert_allclose([got[k]["probability"] for k in keys], expected, atol=1e-4)
+    assert all(p["together"] == (p["probability"] >= stored["threshold"] - 1e-4) or
+               abs(p["probability"] - stored["threshold"]) < 1e-4 for p in got.values())
+    for rec in offline:
+        ids = sorted(p["id"] for p in rec["persons"])
+        pairs = [PairResult(*p["ids"], p["probability"], p["together"]) for p in rec["pairs"]]
+        assert sorted(map(sorted, components(ids, pairs))) == sorted(g["members"] for g in rec["groups"])
+        for p in rec["pairs"]:
+            assert (p["type"] is not None) <= p["together"]  # only together-pairs are typed
+    # pairs the centred window groups get types too, also where the causal run kept them apart
+    assert any(p["type"] for r in offline for p in r["pairs"])
+    assert summary["offline"]["groups_seen"] == len({g["group_id"] for r in offline for g in r["groups"]})

@@ -22,6 +22,12 @@ start_frame: 0              # first frame position to process (0-based)
 max_frames: null            # stop after this many frames
 track: auto                 # auto: track only boxes without ids (detector output) | always: re-track file boxes too
 write_video: true
+offline:                    # recorded video: also write frames.offline.jsonl, every frame decided again over a centred
+                            # window (future frames used, so never a robot's stream), as evaluation's offline_centered
+  enabled: false
+  window_s: null            # Stage 1's centred window; null: the Stage 1 checkpoint's (temporal.offline_window_s)
+  threshold: null           # null: the threshold chosen on val for that window, stored in the checkpoint
+  type_window_s: null       # the Stage 2 types' centred window; null: the Stage 2 checkpoint's temporal.offline_window_s
 video_segment_frames: 150   # the video is written as out/annotated.segments/annotated-NNN.mp4 of this many frames,
                             # each closed when full (a killed run keeps them, readable), joined into annotated.mp4
                             # at the end; SIGINT / SIGTERM stop after the current frame and write summary.json
@@ -50,6 +56,9 @@ pipeline:                   # pairint.inference.pipeline.Pipeline settings (also
                             # checkpoint's window (temporal.window_s), with the threshold chosen on val for it
   type_smoothing_s: null    # the same for Stage 2 type probabilities; null: the Stage 2 checkpoint's window
   min_group_size: 2         # groups smaller than this are not reported (>= 2)
+  type_every_pair: false    # Stage 2 also scores the pairs Stage 1 keeps apart (PairResult.frame_type_probabilities,
+                            # what the offline pass types from; offline.enabled turns it on); the streaming output
+                            # is the same either way
   invalid: error            # a bad box or frame time given to step(): error (a DataError naming frame and box) |
                             # skip (left out, counted by reason in summary.json "skipped", first one logged)
   box_margin: 1.0           # boxes must lie inside the frame grown by this many frame sizes per side

@@ -18,6 +18,7 @@ from omegaconf import DictConfig
 
 from pairint.config import check_ranges
 from pairint.data.schema import DataError, read_ego_poses
+from pairint.inference.offline import OfflineRecorder, OfflineSettings
 from pairint.inference.pipeline import Pipeline, pipeline_config
 from pairint.inference.settings import INFER_RANGES, INFER_SETTINGS
 from pairint.inference.recording import Interrupted, SegmentedVideoWriter, StopSignals
@@ -53,6 +54,9 @@ def infer_command(cfg: DictConfig) -> dict:
     if stale and not cfg.write_video:  # kept (nothing written is deleted), but they are not this run's
         log.warning("out=%s: %s from an earlier run stay beside this run's frames.jsonl (write_video=false "
                     "writes neither)", out, " and ".join(stale))
+    if (out / "frames.offline.jsonl").exists() and not cfg.offline.enabled:
+        log.warning("out=%s: frames.offline.jsonl from an earlier run stays beside this run's frames.jsonl "
+                    "(offline.enabled=false does not write it)", out)
     before = set_threads(cfg.threads)
     try:
         frames, info = input_frames(Path(cfg.input), int(cfg.start_frame))
@@ -76,7 +80,15 @@ def infer_command(cfg: DictConfig) -> dict:
             raise ValueError(f"input={cfg.input}: cannot tell the frame rate; set fps=...")
         pcfg = pipeline_config(cfg)
         pcfg.fps = fps
-        pipeline = Pipeline(load_stage1(cfg.stage1, key="stage1"), load_stage2(cfg.stage2, key="stage2") if cfg.get("stage2") else None, pcfg)
+        stage1 = load_stage1(cfg.stage1, key="stage1")
+        stage2 = load_stage2(cfg.stage2, key="stage2") if cfg.get("stage2") else None
+        recorder = None
+        if cfg.offline.enabled:  # recorded video: decided again over centred windows once every frame is in
+            recorder = OfflineRecorder(OfflineSettings.from_models(
+                stage1, stage2, cfg.offline.window_s, cfg.offline.threshold, cfg.offline.type_window_s,
+                int(pcfg.min_group_size), float(pcfg.group_memory_s), source=f"stage1={cfg.stage1}"))
+            pcfg.type_every_pair = True  # a pair the centred window groups needs its type on frames it was apart
+        pipeline = Pipeline(stage1, stage2, pcfg)
         # boxes without track ids (a detector's, or a MOT file of untracked detections) go through the tracker
         retrack = str(cfg.track) == "always" or not tracked
         if str(cfg.track) not in ("auto", "always"):
@@ -134,6 +146,8 @@ def infer_command(cfg: DictConfig) -> dict:
                         result.timings["detection"] = det_ms
                     record = result.to_record()
                     fh.write(json.dumps(record) + "\n")
+                    if recorder is not None:
+                        recorder.add(result)
                     for k in set(stage_ms) | set(result.timings):  # a stage not run this frame counts 0 ms
                         stage_ms.setdefault(k, [0.0] * n).append(float(result.timings.get(k, 0.0)))
                     persons_seen.update(int(t) for t in result.track_ids)
@@ -160,6 +174,7 @@ def infer_command(cfg: DictConfig) -> dict:
         if n == 0 and not stop.stopped:
             raise DataError(f"input={cfg.input}: no frame could be read from position {int(cfg.start_frame)}")
         sheet_path = sheet.write(out / "contact_sheet.png")
+        offline = write_offline(recorder, jsonl, out / "frames.offline.jsonl") if recorder is not None else None
         summary = {
             "input": str(cfg.input), "boxes": source, "frames": n, "fps_video": fps,
             "persons": len(persons_seen), "groups_seen": len(groups_seen),
@@ -175,6 +190,7 @@ def infer_command(cfg: DictConfig) -> dict:
             "outputs": {"frames": str(jsonl), "video": str(out / "annotated.mp4") if cfg.write_video else None,
                         "contact_sheet": str(sheet_path) if sheet_path else None,
                         "frames_schema": str(FRAMES_SCHEMA)},
+            "offline": offline,  # frames.offline.jsonl's settings and counts (offline.enabled), else null
             "interrupted": stop.stopped, "signal": stop.name,
             "skipped": pipeline.skipped_counts,  # boxes / frames left out under pipeline.invalid=skip, by reason
         }
@@ -187,6 +203,26 @@ def infer_command(cfg: DictConfig) -> dict:
         torch.set_num_threads(before[0])
         cv2.setNumThreads(before[1])
 
+
+
+def write_offline(recorder: OfflineRecorder, causal: Path, path: Path) -> dict:
+    """Write ``path`` (frames.offline.jsonl) from the causal ``frames.jsonl`` and the recorded probabilities, in
+    one atomic write; returns its settings and group counts for summary.json."""
+    groups_seen: set[str] = set()
+    type_counts: Counter[str] = Counter()
+
+    def write(tmp: Path) -> None:
+        with open(causal, encoding="utf-8") as src, open(tmp, "w", encoding="utf-8") as dst:
+            for record in recorder.records(json.loads(line) for line in src):
+                dst.write(json.dumps(record) + "\n")
+                for g in record["groups"]:
+                    groups_seen.add(g["group_id"])
+                    type_counts[g["type"] or "untyped"] += 1
+
+    atomic_write(path, write)
+    s = recorder.settings
+    return {"frames": str(path), "window_s": s.window_s, "threshold": s.threshold, "type_window_s": s.type_window_s,
+            "groups_seen": len(groups_seen), "group_type_counts": dict(sorted(type_counts.items()))}
 
 
 def stage_summary(stage_ms: dict[str, list[float]]) -> dict:

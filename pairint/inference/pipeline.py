@@ -143,7 +143,8 @@ class Pipeline:
     ``image_width`` / ``image_height`` (null: the frame's; another size only for a model that reads no pixels,
     e.g. a robot passing a placeholder frame with its boxes), ``focal_px`` (the camera's focal length in pixels,
     for Stage 2 models trained with ``features.person_motion.intrinsics``; null: their field-of-view prior),
-    ``fps`` (for ``time=None``), ``min_group_size``,
+    ``fps`` (for ``time=None``), ``min_group_size``, ``type_every_pair`` (Stage 2 also scores the pairs Stage 1
+    keeps apart, for an offline pass: :mod:`pairint.inference.offline`),
     ``group_memory_s``, ``tracker`` and ``flow`` (keys merged over the checkpoint's flow config).
 
     Speed: the networks are tiny, so run torch with one intra-op thread (``torch.set_num_threads(1)``, as
@@ -221,6 +222,9 @@ class Pipeline:
         self.group_ids = GroupIds(float(cfg.group_memory_s))
         self.min_group_size = int(cfg.min_group_size)
         self.fps = float(cfg.fps) if cfg.get("fps") else None
+        # Stage 2 also scores the pairs Stage 1 keeps apart (PairResult.frame_type_probabilities), for an offline
+        # pass whose centred decisions may group them; the streaming output is the same either way
+        self.type_every_pair = bool(cfg.get("type_every_pair", False))
         self.reset()
 
     # ----------------------------------------------------------------------------------------- building
@@ -336,21 +340,22 @@ class Pipeline:
         x1 = f1.features(ia, ib, width, height, bool(self.cfg.panoramic)) if len(ia) else None
         timings["stage1_features"] = (_time.perf_counter() - t) * 1e3
         t = _time.perf_counter()
-        prob = self.stage1_probabilities(x1) if x1 is not None else np.zeros(0)
+        frame_prob = self.stage1_probabilities(x1) if x1 is not None else np.zeros(0)
         timings["stage1"] = (_time.perf_counter() - t) * 1e3
         t = _time.perf_counter()
-        prob = self._smooth.update(now, ids[ia], ids[ib], prob)
+        prob = self._smooth.update(now, ids[ia], ids[ib], frame_prob)
         together, comps = self.grouped(ids, ia, ib, prob)
         group_ids = self.group_ids.assign(comps, now)
         timings["grouping"] = (_time.perf_counter() - t) * 1e3
 
-        type_prob = self._stage2(image, ids, boxes, ia, ib, together, now, height, timings, ego_pose)
+        type_prob, frame_type_prob = self._stage2(image, ids, boxes, ia, ib, together, now, height, timings, ego_pose)
         pairs = []
         for k in range(len(ia)):
             tp = type_prob.get(k)
             pairs.append(PairResult(int(ids[ia[k]]), int(ids[ib[k]]), float(prob[k]), bool(together[k]),
                                     INTERACTION_TYPES[int(np.argmax(tp))] if tp is not None else None,
-                                    dict(zip(INTERACTION_TYPES, map(float, tp))) if tp is not None else None))
+                                    dict(zip(INTERACTION_TYPES, map(float, tp))) if tp is not None else None,
+                                    float(frame_prob[k]), frame_type_prob.get(k)))
         groups = []
         for gid, members in zip(group_ids, comps):
             inside = [k for k in type_prob if int(ids[ia[k]]) in members and int(ids[ib[k]]) in members]
@@ -459,26 +464,28 @@ class Pipeline:
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{where}: time must be a number of seconds, got {time!r}") from exc
 
-    def _stage2(self, image, ids, boxes, ia, ib, together, now, height, timings, ego_pose=None) -> dict[int, np.ndarray]:
-        """Stage 2 type probabilities of the together-pairs, keyed by pair index (empty when Stage 2 is off
-        or cannot run yet: flow features need a previous frame)."""
+    def _stage2(self, image, ids, boxes, ia, ib, together, now, height, timings,
+                ego_pose=None) -> tuple[dict[int, np.ndarray], dict[int, np.ndarray]]:
+        """Stage 2 type probabilities keyed by pair index: (the together-pairs', smoothed over the type window
+        when that is on; this frame's unsmoothed ones, of every pair under ``type_every_pair``, else of the
+        together-pairs). Both empty when Stage 2 is off or cannot run yet: flow features need a previous frame."""
         f2 = self.stage2_featurizer
         if f2 is None:
-            return {}
+            return {}, {}
         t = _time.perf_counter()
         f2.update(now, ids, boxes, image if f2.wants_pixels else None,
                   width=float(self.cfg.get("image_width") or image.shape[1]), height=height,
                   panoramic=bool(self.cfg.panoramic), ego_pose=ego_pose, focal_px=self.cfg.get("focal_px"))
-        sel = np.flatnonzero(together)
+        sel = np.arange(len(ia)) if self.type_every_pair else np.flatnonzero(together)
         if len(sel) == 0 or (f2.use_flow and not f2.has_previous):
             timings["stage2_update"] = (_time.perf_counter() - t) * 1e3  # no features (and no flow) this frame
-            return {}
+            return {}, {}
         x2 = torch.from_numpy(f2.features(ia[sel], ib[sel], height))
         timings["stage2_features"] = (_time.perf_counter() - t) * 1e3
         app_a = app_b = None
         if self.backbone is not None:
             t = _time.perf_counter()
-            need = np.unique(np.concatenate([ia[sel], ib[sel]]))  # crops of grouped persons only, once each
+            need = np.unique(np.concatenate([ia[sel], ib[sel]]))  # crops of the typed pairs' persons only, once each
             feats = extract_person_features(self.backbone, [(image, boxes[need])],
                                             int(self.backbone_cfg.get("batch_size", 64)),
                                             padding=float(self.backbone_cfg.crop_padding))
@@ -487,9 +494,12 @@ class Pipeline:
             app_a, app_b = torch.from_numpy(feats[row[ia[sel]]]), torch.from_numpy(feats[row[ib[sel]]])
             timings["appearance"] = (_time.perf_counter() - t) * 1e3
         t = _time.perf_counter()
-        probs = self.stage2_probabilities(x2, app_a, app_b)
+        frame_probs = self.stage2_probabilities(x2, app_a, app_b)
+        grouped = together[sel]  # the streaming output types the together-pairs only, whatever else was scored
+        probs = frame_probs[grouped]
         if self.type_window_s > 0:  # as evaluated: each class averaged over the pair's last seconds as a typed pair
-            ta, tb = ids[ia[sel]], ids[ib[sel]]
+            ta, tb = ids[ia[sel[grouped]]], ids[ib[sel[grouped]]]
             probs = np.stack([sm.update(now, ta, tb, probs[:, c]) for c, sm in enumerate(self._type_smooth)], 1)
         timings["stage2"] = (_time.perf_counter() - t) * 1e3
-        return {int(k): probs[i] for i, k in enumerate(sel)}
+        return ({int(k): probs[i] for i, k in enumerate(sel[grouped])},
+                {int(k): frame_probs[i] for i, k in enumerate(sel)})

@@ -14,7 +14,10 @@ class PairResult:
     """One person pair of a frame (``track_a < track_b``). ``probability`` is Stage 1's P(together), smoothed
     over the pair's last ``smoothing_s`` seconds when that is on: the value compared with the threshold.
     ``type`` / ``type_probabilities`` are set for the pairs Stage 1 puts together (and only once Stage 2 has
-    what it needs, e.g. a previous frame for flow)."""
+    what it needs, e.g. a previous frame for flow). ``frame_probability`` and ``frame_type_probabilities`` are
+    this frame's values before any smoothing (the latter for every pair when the Pipeline's ``type_every_pair``
+    is on): what the offline pass (:mod:`pairint.inference.offline`) averages over a centred window. They are
+    not written to ``frames.jsonl``."""
 
     track_a: int
     track_b: int
@@ -22,6 +25,8 @@ class PairResult:
     together: bool
     type: str | None = None
     type_probabilities: dict[str, float] | None = None
+    frame_probability: float | None = None
+    frame_type_probabilities: np.ndarray | None = None
 
     def to_record(self) -> dict:
         return {"ids": [self.track_a, self.track_b], "probability": round(self.probability, 4),

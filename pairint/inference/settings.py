@@ -42,6 +42,9 @@ INFER_RANGES = {
     "viz.thickness": Range(1, 100, integer=True),
     "viz.font_scale": Range(0, 100, open_lo=True),
     "viz.group_padding": Range(0, 10),
+    "offline.window_s": Range(0, 3600, open_lo=True),
+    "offline.threshold": Range(0, 1),
+    "offline.type_window_s": Range(0, 3600),
     **{f"pipeline.{k}": v for k, v in PIPELINE_RANGES.items() if k != "flow.scale"},
     "flow.scale": Range(0, 4, open_lo=True),
 }

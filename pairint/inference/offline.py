@@ -1,0 +1,152 @@
+"""Offline decisions for recorded video: after a causal run, each pair's Stage 1 probability is averaged over a
+centred window (the seconds before AND after each frame), compared with the threshold chosen for that window,
+and the groups and types are decided again from it. Future frames are used, so this is never for a robot's
+stream: ``pairint infer offline.enabled=true`` writes it beside the causal ``frames.jsonl``.
+
+The averages are those evaluation scores as ``offline_centered`` (:func:`pairint.models.temporal_smoothing.
+centered_pair_smoothing` over a pair's frames), so the threshold stored in the Stage 1 checkpoint carries over.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pairint.data.grouping import groups_of_index_pairs, majority_type
+from pairint.data.schema import INTERACTION_TYPES
+from pairint.inference.results import FrameResult, GroupIds
+from pairint.models.temporal_smoothing import centered_pair_smoothing, offline_window_s
+
+
+@dataclass(frozen=True)
+class OfflineSettings:
+    """The centred windows (seconds) and the Stage 1 threshold of the offline pass."""
+
+    window_s: float
+    threshold: float
+    type_window_s: float
+    min_group_size: int = 2
+    group_memory_s: float = 0.5
+
+    @classmethod
+    def from_models(cls, stage1, stage2=None, window_s: float | None = None, threshold: float | None = None,
+                    type_window_s: float | None = None, min_group_size: int = 2, group_memory_s: float = 0.5,
+                    source: str = "stage1") -> OfflineSettings:
+        """The checkpoints' offline settings: Stage 1's centred window and the threshold chosen on val for it
+        (``temporal.offline``), Stage 2's ``temporal.offline_window_s``; a given value replaces the stored one.
+        A threshold belongs to its window: another window needs its own threshold."""
+        stored = (stage1.extra.get("temporal") or {}).get("offline")
+        if stored is None and (window_s is None or threshold is None):
+            raise ValueError(f"{source}: this Stage 1 checkpoint has no offline threshold (trained before "
+                             "temporal.offline_window_s, or with it 0); retrain it, or give both offline.window_s "
+                             "and offline.threshold")
+        if stored is not None and window_s is not None and threshold is None \
+                and abs(float(window_s) - float(stored["window_s"])) > 1e-9:
+            raise ValueError(f"offline.window_s={float(window_s):g}: the threshold of {source} was chosen for its "
+                             f"{float(stored['window_s']):g} s window; give offline.threshold for another window")
+        window = float(stored["window_s"] if window_s is None else window_s)
+        if not window > 0:
+            raise ValueError(f"offline.window_s must be > 0 seconds, got {window:g}")
+        c2_temporal = ((stage2.extra.get("config") or {}).get("temporal") or {}) if stage2 is not None else {}
+        return cls(window_s=window, threshold=float(stored["threshold"] if threshold is None else threshold),
+                   type_window_s=float(offline_window_s(c2_temporal) if type_window_s is None else type_window_s),
+                   min_group_size=int(min_group_size), group_memory_s=float(group_memory_s))
+
+
+class OfflineRecorder:
+    """Collects every frame's unsmoothed Stage 1 and Stage 2 probabilities of every pair (``PairResult.
+    frame_probability`` / ``frame_type_probabilities``; a Pipeline with ``type_every_pair`` scores the types of
+    all pairs), then decides each frame again over centred windows: :meth:`records` rewrites the causal
+    records. Memory: a few numbers per pair and frame."""
+
+    def __init__(self, settings: OfflineSettings) -> None:
+        self.settings = settings
+        self._frames: list[tuple[int, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+
+    def __len__(self) -> int:
+        return len(self._frames)
+
+    def add(self, result: FrameResult) -> None:
+        """Keep one frame's pairs (call in frame order, once per frame)."""
+        pairs = result.pairs
+        missing = [p for p in pairs if p.frame_probability is None]
+        if missing:
+            raise ValueError(f"frame {result.index}: pair {missing[0].track_a}-{missing[0].track_b} has no "
+                             "frame_probability (a FrameResult from Pipeline.step is needed)")
+        types = np.full((len(pairs), len(INTERACTION_TYPES)), np.nan)
+        for k, p in enumerate(pairs):
+            if p.frame_type_probabilities is not None:
+                types[k] = p.frame_type_probabilities
+        self._frames.append((int(result.index), float(result.time),
+                             np.array([p.track_a for p in pairs], np.int64), np.array([p.track_b for p in pairs], np.int64),
+                             np.array([p.frame_probability for p in pairs], np.float64), types))
+
+    def decisions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Over all frames' pairs in the order added: (centred Stage 1 probability, together, centred type
+        probabilities (NaN where the pair was never typed inside the window))."""
+        if not self._frames:
+            return np.zeros(0), np.zeros(0, bool), np.zeros((0, len(INTERACTION_TYPES)))
+        s = self.settings
+        time = np.concatenate([np.full(len(f[2]), f[1]) for f in self._frames])
+        track_a = np.concatenate([f[2] for f in self._frames])
+        track_b = np.concatenate([f[3] for f in self._frames])
+        scene = np.zeros(len(time), np.int64)  # one recording
+        prob = centered_pair_smoothing(scene, time, track_a, track_b, np.concatenate([f[4] for f in self._frames]),
+                                       s.window_s)
+        types = np.concatenate([f[5] for f in self._frames])
+        if s.type_window_s > 0 and len(types):
+            # a mean over the frames the pair was typed on: untyped frames (the first, without flow) are left out
+            typed = ~np.isnan(types[:, 0])
+            count = centered_pair_smoothing(scene, time, track_a, track_b, typed.astype(np.float64), s.type_window_s)
+            types = np.stack([centered_pair_smoothing(scene, time, track_a, track_b, np.where(typed, types[:, c], 0.0),
+                                                      s.type_window_s) for c in range(types.shape[1])], 1)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                types = np.where(count[:, None] > 0, types / count[:, None], np.nan)
+        return prob, prob >= s.threshold, types
+
+    def records(self, causal_records):
+        """The offline twin of each causal ``frames.jsonl`` record (same frames, persons and schema; pairs,
+        groups and types decided over the centred windows), in order. ``causal_records`` are the records of the
+        frames added, in the same order."""
+        prob, together, types = self.decisions()
+        group_ids = GroupIds(self.settings.group_memory_s)
+        start = 0
+        for k, record in enumerate(causal_records):
+            if k >= len(self._frames):
+                raise ValueError(f"frames.jsonl has more records than the {len(self._frames)} frames recorded")
+            index, time, ta, tb, _, _ = self._frames[k]
+            if record["frame"] != index:
+                raise ValueError(f"frames.jsonl record {k} is frame {record['frame']}, the recorder's is {index}")
+            rows = slice(start, start + len(ta))
+            start += len(ta)
+            yield self._record(record, time, ta, tb, prob[rows], together[rows], types[rows], group_ids)
+        if start != len(prob):
+            raise ValueError(f"frames.jsonl has fewer records than the {len(self._frames)} frames recorded")
+
+    def _record(self, causal: dict, time: float, ta, tb, prob, together, types, group_ids: GroupIds) -> dict:
+        ids = np.array(sorted({int(p["id"]) for p in causal["persons"]}), np.int64)
+        index = {int(t): i for i, t in enumerate(ids)}
+        ia = np.array([index[int(a)] for a in ta], np.int64)
+        ib = np.array([index[int(b)] for b in tb], np.int64)
+        comps = groups_of_index_pairs(ids, ia[together], ib[together], self.settings.min_group_size)
+        gids = group_ids.assign(comps, time)
+        typed = together & ~np.isnan(types[:, 0])  # a pair gets a type where it is together and was typed
+        pairs = []
+        for k in range(len(ta)):
+            tp = types[k] if typed[k] else None
+            pairs.append({"ids": [int(ta[k]), int(tb[k])], "probability": round(float(prob[k]), 4),
+                          "together": bool(together[k]),
+                          "type": INTERACTION_TYPES[int(np.argmax(tp))] if tp is not None else None,
+                          "type_probabilities": None if tp is None else
+                          {c: round(float(v), 4) for c, v in zip(INTERACTION_TYPES, tp)}})
+        groups = []
+        for gid, members in zip(gids, comps):
+            inside = [k for k in np.flatnonzero(typed) if int(ta[k]) in members and int(tb[k]) in members]
+            gtype = majority_type([int(np.argmax(types[k])) for k in inside])
+            mean = np.mean([types[k] for k in inside], axis=0) if inside else None
+            groups.append({"group_id": gid, "members": sorted(int(m) for m in members),
+                           "type": INTERACTION_TYPES[gtype] if gtype is not None else None,
+                           "type_probabilities": None if mean is None else
+                           {c: round(float(v), 4) for c, v in zip(INTERACTION_TYPES, mean)}})
+        return {**causal, "pairs": pairs, "groups": groups}
