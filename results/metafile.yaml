@@ -168,15 +168,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.8603
-    pair_recall: 0.483
-    pair_f1: 0.6186
-    pair_ap: 0.8211
-    membership_accuracy: 0.8031
-    group_f1: 0.8016
-    calibration_error: 0.023
+    pair_precision: 0.8612
+    pair_recall: 0.4832
+    pair_f1: 0.6191
+    pair_ap: 0.8214
+    membership_accuracy: 0.8034
+    group_f1: 0.8028
+    calibration_error: 0.0231
   split: demo:test
-  mlflow_run: 4436e3a5688449cabc1c45ae47a10c4d
+  mlflow_run: b9f42f2a25e841fdaf84ea465c957027
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
@@ -187,15 +187,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.808
+    pair_precision: 0.8083
     pair_recall: 0.7549
-    pair_f1: 0.7805
-    pair_ap: 0.869
-    membership_accuracy: 0.938
+    pair_f1: 0.7807
+    pair_ap: 0.8689
+    membership_accuracy: 0.9381
     group_f1: 0.7851
-    calibration_error: 0.0429
+    calibration_error: 0.043
   split: caviar:all
-  mlflow_run: 4436e3a5688449cabc1c45ae47a10c4d
+  mlflow_run: b9f42f2a25e841fdaf84ea465c957027
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
@@ -206,15 +206,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.5334
-    pair_recall: 0.8188
-    pair_f1: 0.646
-    pair_ap: 0.6794
-    membership_accuracy: 0.6047
-    group_f1: 0.6002
+    pair_precision: 0.5335
+    pair_recall: 0.8183
+    pair_f1: 0.6459
+    pair_ap: 0.6792
+    membership_accuracy: 0.605
+    group_f1: 0.6007
     calibration_error: 0.126
   split: demo:all
-  mlflow_run: ee3be82300d2403296cfb39a06517042
+  mlflow_run: 6fb55122e4464ccfacc4e072c1a04f94
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
@@ -228,12 +228,12 @@ models:
     pair_precision: 0.9319
     pair_recall: 0.8268
     pair_f1: 0.8762
-    pair_ap: 0.9531
+    pair_ap: 0.9532
     membership_accuracy: 0.9715
     group_f1: 0.8762
-    calibration_error: 0.0133
+    calibration_error: 0.0127
   split: caviar:val
-  mlflow_run: ee3be82300d2403296cfb39a06517042
+  mlflow_run: 6fb55122e4464ccfacc4e072c1a04f94
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
@@ -244,15 +244,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.8661
+    pair_precision: 0.8664
     pair_recall: 0.5567
-    pair_f1: 0.6778
-    pair_ap: 0.8407
-    membership_accuracy: 0.8145
-    group_f1: 0.7966
+    pair_f1: 0.6779
+    pair_ap: 0.8409
+    membership_accuracy: 0.814
+    group_f1: 0.7955
     calibration_error: 0.0349
   split: demo:test
-  mlflow_run: 00a30807de454fe89046dfc8eba66a8f
+  mlflow_run: 76ce01542e0c4cf9a7e73d76220f303f
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
@@ -266,12 +266,12 @@ models:
     pair_precision: 0.8325
     pair_recall: 0.8611
     pair_f1: 0.8466
-    pair_ap: 0.9254
+    pair_ap: 0.9255
     membership_accuracy: 0.9619
     group_f1: 0.8466
-    calibration_error: 0.0241
+    calibration_error: 0.0243
   split: caviar:val
-  mlflow_run: 00a30807de454fe89046dfc8eba66a8f
+  mlflow_run: 76ce01542e0c4cf9a7e73d76220f303f
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
@@ -282,11 +282,11 @@ models:
   params: 80771
   flops: 158464
   metrics:
-    accuracy: 0.6739
-    mpca: 0.6087
-    macro_f1: 0.573
+    accuracy: 0.6747
+    mpca: 0.6096
+    macro_f1: 0.5739
   split: demo:test
-  mlflow_run: 16999b6e7cce4886adbab11c1883bb96
+  mlflow_run: 2b4b51a2d3174211872948283fcfbc44
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
@@ -297,11 +297,11 @@ models:
   params: 80771
   flops: 158464
   metrics:
-    accuracy: 0.7599
-    mpca: 0.4797
-    macro_f1: 0.5034
+    accuracy: 0.7608
+    mpca: 0.4806
+    macro_f1: 0.5041
   split: caviar:all
-  mlflow_run: 16999b6e7cce4886adbab11c1883bb96
+  mlflow_run: 2b4b51a2d3174211872948283fcfbc44
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
@@ -312,11 +312,11 @@ models:
   params: 80771
   flops: 158464
   metrics:
-    accuracy: 0.5039
-    mpca: 0.4643
-    macro_f1: 0.3931
+    accuracy: 0.5042
+    mpca: 0.4647
+    macro_f1: 0.3935
   split: demo:all
-  mlflow_run: 8ad011b1cd85412f9ac1714ff1883803
+  mlflow_run: dd3555ba00324c658ac6870c22c9f335
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
@@ -331,7 +331,7 @@ models:
     mpca: 0.9245
     macro_f1: 0.9078
   split: caviar:val
-  mlflow_run: 8ad011b1cd85412f9ac1714ff1883803
+  mlflow_run: dd3555ba00324c658ac6870c22c9f335
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
@@ -342,11 +342,11 @@ models:
   params: 80771
   flops: 158464
   metrics:
-    accuracy: 0.6383
-    mpca: 0.5534
-    macro_f1: 0.5353
+    accuracy: 0.6438
+    mpca: 0.5499
+    macro_f1: 0.5359
   split: demo:test
-  mlflow_run: 3ad947cb96664ef2a1300c14d844e791
+  mlflow_run: 9ebada992021434da55a10b0aa747c2d
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
@@ -357,11 +357,11 @@ models:
   params: 80771
   flops: 158464
   metrics:
-    accuracy: 0.8275
-    mpca: 0.4646
-    macro_f1: 0.4868
+    accuracy: 0.82
+    mpca: 0.4645
+    macro_f1: 0.4831
   split: caviar:val
-  mlflow_run: 3ad947cb96664ef2a1300c14d844e791
+  mlflow_run: 9ebada992021434da55a10b0aa747c2d
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null

@@ -361,6 +361,19 @@ def test_short_history_is_invalid(cfg):
     assert not ok[0] and (v == 0).all()
 
 
+@pytest.mark.parametrize("fps", [15.0, 15.000000000000002, 25.0])
+@pytest.mark.parametrize("start", [0, 7])
+def test_a_track_spanning_the_minimum_span_up_to_rounding_has_a_velocity(fps, start):
+    """Whether a track has a velocity on the frame its samples first span min_span_s (0.2 s: frame 3 at 15 fps)
+    must not hang on the last bit of the frame times: position / fps from a video, frame.time from a reader."""
+    hist = TrackHistory(1.0, max_tracks=2, max_samples=64, forget_s=2.0, min_samples=3, min_span_s=0.2)
+    k_span = int(round(0.2 * fps))
+    for k in range(start, start + k_span + 1):
+        hist.update((k / fps), [5], np.array([[10.0 * k, 0, 10, 20]]))
+        ok = hist.velocities([5])[1][0]
+        assert ok == (k == start + k_span), (k, k / fps - start / fps)
+
+
 def test_history_rejects_time_going_backwards_and_duplicate_ids(cfg):
     hist = TrackHistory.from_config(cfg)
     hist.update(1.0, [1], np.array([[0, 0, 10, 20]], float))

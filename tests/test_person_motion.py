@@ -185,6 +185,19 @@ def _approach(scale: float, fps: float = 10.0, n: int = 15):
     return frames, 480 * scale, 360 * scale
 
 
+@pytest.mark.parametrize("fps", [20.0, 25.0, 30.0])
+def test_a_track_has_cues_once_it_spans_min_span_s_up_to_rounding(fps):
+    """On the frame a walker's samples first span min_span_s (0.3 s), it has a ground speed, wherever its
+    track starts: k / fps - start / fps falls a bit short of 0.3 for some starts (20 fps, start 8)."""
+    k_span = int(round(0.3 * fps))
+    for start in range(10):
+        frames, w, h = _approach(1.0, fps=fps, n=start + k_span + 1)
+        tr = PersonMotionTracker({"refit_s": 0.0, "min_span_s": 0.3})
+        for k, (t, ids, boxes) in enumerate(frames[start:]):
+            tr.update(t, ids, boxes, w, h)
+            assert (tr.track_cues(ids)[0, 0] > 0) == (k == k_span), (start, k)
+
+
 def test_looming_is_positive_toward_the_camera_and_cues_do_not_depend_on_image_size():
     results = []
     for scale in (1.0, 2.0):
@@ -815,3 +828,33 @@ def test_limb_cues_do_not_depend_on_which_frames_get_features(tmp_path):
                 np.testing.assert_array_equal(sparse.features(ia, ib, frame.height)[:, cols], x_every[:, cols])
                 compared += int(np.abs(x_every[:, cols]).sum() > 0)
     assert compared >= 2
+
+
+@pytest.mark.parametrize("fps", [7.0, 15.0, 25.0, 30.0])
+def test_features_do_not_hang_on_how_the_frame_times_were_computed(fps):
+    """position / fps, position * (1 / fps) and a running sum of 1 / fps give the same frame times but for the
+    last bits (a video's positions, a reader's times, a robot's clock): Stage 1's and Stage 2's features must
+    agree to rounding. Before the refit, span and forget checks allowed for rounding, a refit or a track's
+    first velocity slipped by a frame, and at 7, 15 and 30 fps a column differed by up to 12 (a speed over its
+    error) and the ground speed by 0.19 m/s."""
+    from pairint.features.pair_features import Stage1Featurizer
+
+    frames, w, h = _approach(1.0, fps=fps, n=int(4 * fps))
+    s1 = load_config("stage1", [])
+    s2 = load_config("stage2", ["features=motion", "features.motion=track", "features.person_motion.enabled=true"])
+    ia, ib = np.triu_indices(3, k=1)
+    runs = []
+    for clock in ("divided", "multiplied", "summed"):
+        stage1 = Stage1Featurizer(s1.features, s1.motion_features)
+        stage2 = Stage2Featurizer(s2.features, s2.flow)
+        rows, running = [], 0.0
+        for k, (_, ids, boxes) in enumerate(frames):
+            t = k / fps if clock == "divided" else k * (1.0 / fps) if clock == "multiplied" else running
+            running += 1.0 / fps
+            stage1.update(t, ids, boxes, width=w, height=h)
+            stage2.update(t, ids, boxes, None, width=w, height=h)
+            rows.append(np.concatenate([stage1.features(ia, ib, w, h, False), stage2.features(ia, ib, h)], 1))
+        runs.append(np.array(rows))
+    assert np.abs(runs[0]).max() > 0.1  # the walker moves: the cues are not all zero
+    for other in runs[1:]:
+        np.testing.assert_allclose(other, runs[0], atol=1e-6)

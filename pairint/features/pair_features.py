@@ -65,7 +65,7 @@ class GroundTrackHistory:
             track.append((float(time), x, y, *box))
             while track and track[0][0] < time - self.window_s - 1e-9:
                 track.popleft()
-        for tid in [t for t, tr in self._tracks.items() if tr[-1][0] < time - self.forget_s]:
+        for tid in [t for t, tr in self._tracks.items() if tr[-1][0] < time - self.forget_s - 1e-9]:
             del self._tracks[tid]
 
     def velocities(self, ids: np.ndarray, to_ground=None) -> np.ndarray:
