@@ -3,7 +3,7 @@ import pytest
 
 from pairint.data.grouping import connected_groups, majority_type
 from pairint.tasks.metrics import GroupEvaluator, matched_groups, membership_correct, pair_scores
-from pairint.models.temporal_smoothing import StreamingPairSmoother, causal_pair_smoothing
+from pairint.models.temporal_smoothing import StreamingPairSmoother, causal_pair_smoothing, centered_pair_smoothing
 
 
 def test_connected_groups_includes_singletons():
@@ -67,6 +67,28 @@ def test_causal_smoothing_uses_only_the_past_of_the_same_pair():
     s2 = causal_pair_smoothing(np.zeros(3, np.int64), np.array([0.0, 0.05, 0.1]), np.ones(3), np.full(3, 2),
                                np.array([1.0, 0.0, 0.0]), window_s=0.12)
     np.testing.assert_allclose(s2, [1.0, 0.5, 1 / 3])
+
+
+def test_window_edges_hold_for_a_long_recording_of_many_pairs():
+    """A window's edges (a row exactly half a window away is in) must not depend on how many pairs share the
+    recording or how long it is: 20,000 pairs seen over an hour put the rows far apart on the sort axis, where
+    float64 steps are coarser than the edges' tolerance. Every pair: rows every 0.2 s for 4 s, and one at 1 h."""
+    n_pairs, steps = 20_000, 21
+    rng = np.random.default_rng(0)
+    t_pair = np.r_[np.arange(steps) * 0.2, 3600.0]
+    time = np.tile(t_pair, n_pairs)
+    ta = np.repeat(np.arange(n_pairs), len(t_pair))
+    tb = ta + n_pairs
+    v = rng.random((n_pairs, len(t_pair)))
+    centred = centered_pair_smoothing(np.zeros(len(time), np.int64), time, ta, tb, v.ravel(), 0.4).reshape(v.shape)
+    # 0.4 s centred: each row with its neighbours 0.2 s before and after, where there are
+    padded = np.pad(v[:, :steps], ((0, 0), (1, 1)), constant_values=np.nan)
+    expected = np.nanmean(np.stack([padded[:, :-2], padded[:, 1:-1], padded[:, 2:]]), axis=0)
+    np.testing.assert_allclose(centred[:, :steps], expected, atol=1e-9)
+    np.testing.assert_allclose(centred[:, steps], v[:, steps], atol=1e-9)  # alone an hour later
+    causal = causal_pair_smoothing(np.zeros(len(time), np.int64), time, ta, tb, v.ravel(), 0.4).reshape(v.shape)
+    # 0.4 s causal: the row and the one 0.2 s before (0.4 s before is out)
+    np.testing.assert_allclose(causal[:, 1:steps], (v[:, :steps - 1] + v[:, 1:steps]) / 2, atol=1e-9)
 
 
 def test_majority_type_ties_deterministic():

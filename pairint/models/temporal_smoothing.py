@@ -9,53 +9,73 @@ from collections import deque
 import numpy as np
 
 
-def _pair_axis(scene, time, track_a, track_b, values, window_s: float):
-    """Rows sorted by (scene, pair, time) on one axis where each pair's run of rows lies more than a window
-    from every other run, so one searchsorted finds a window of a pair's rows: (order, axis, cumulative sum of
-    the sorted values with a leading 0)."""
+# Rows are placed on one float axis, run after run; below this magnitude its float64 steps stay under 2.4e-10 s,
+# well inside the 1e-9 s tolerance of a window's edges (a long recording's thousands of pairs would exceed it)
+_AXIS_LIMIT = float(2**20)
+
+
+def _pair_windows(scene, time, track_a, track_b, before_s: float, after_s: float | None):
+    """Rows sorted by (scene, pair, time): (order, lo, hi) where sorted rows lo[i]..hi[i]-1 are those of row i's
+    pair within ``before_s`` seconds before it (excluded at exactly before_s when ``after_s`` is None, the causal
+    window; else included) and ``after_s`` after it (None: none, the row itself last)."""
     time = np.asarray(time, dtype=np.float64)
+    n = len(time)
     order = np.lexsort((time, track_b, track_a, scene))
-    v, t = values[order], time[order]
-    key = np.stack([scene[order], track_a[order], track_b[order]], 1)
-    run = np.cumsum(np.r_[True, np.any(key[1:] != key[:-1], axis=1)]) - 1  # id of each pair's run of rows
-    span = (t.max() - t.min()) + 2 * window_s + 1.0
-    return order, run * span + (t - t.min()), np.r_[0.0, np.cumsum(v)]
+    t = time[order]
+    key = np.stack([np.asarray(scene)[order], np.asarray(track_a)[order], np.asarray(track_b)[order]], 1)
+    new_run = np.r_[True, np.any(key[1:] != key[:-1], axis=1)]
+    starts = np.flatnonzero(new_run)
+    run = np.cumsum(new_run) - 1
+    t_rel = t - t[starts][run]  # times from the run's first row: small numbers whatever the clock
+    span = float(t_rel.max()) + before_s + (after_s or 0.0) + 1.0  # runs lie more than a window apart
+    per_chunk = max(1, int(_AXIS_LIMIT // span))
+    lo = np.empty(n, dtype=np.int64)
+    hi = np.empty(n, dtype=np.int64)
+    for r0 in range(0, len(starts), per_chunk):
+        r1 = min(r0 + per_chunk, len(starts))
+        a, b = starts[r0], (starts[r1] if r1 < len(starts) else n)
+        axis = (run[a:b] - r0) * span + t_rel[a:b]
+        if after_s is None:
+            lo[a:b] = a + np.searchsorted(axis, axis - before_s + 1e-9, side="left")
+            hi[a:b] = np.arange(a, b) + 1
+        else:
+            lo[a:b] = a + np.searchsorted(axis, axis - before_s - 1e-9, side="left")
+            hi[a:b] = a + np.searchsorted(axis, axis + after_s + 1e-9, side="right")
+    return order, lo, hi
 
 
-def _unsorted(order: np.ndarray, smoothed: np.ndarray) -> np.ndarray:
-    out = np.empty_like(smoothed)
-    out[order] = smoothed
+def _window_means(values: np.ndarray, order: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Each row's mean of ``values`` ((N,) or (N, C)) over its window, in the rows' original order."""
+    v = values[order]
+    csum = np.concatenate([np.zeros((1, *v.shape[1:])), np.cumsum(v, axis=0)])
+    count = (hi - lo).reshape(-1, *([1] * (v.ndim - 1)))
+    out = np.empty_like(v)
+    out[order] = (csum[hi] - csum[lo]) / count
     return out
 
 
 def causal_pair_smoothing(
     scene: np.ndarray, time: np.ndarray, track_a: np.ndarray, track_b: np.ndarray, values: np.ndarray, window_s: float
 ) -> np.ndarray:
-    """Mean of ``values`` over the rows of the same two tracks in the last ``window_s`` seconds, this frame
-    included and nothing from the future: the temporal evidence of a pair. ``window_s <= 0``: unchanged."""
+    """Mean of ``values`` ((N,) or (N, C)) over the rows of the same two tracks in the last ``window_s`` seconds,
+    this frame included and nothing from the future: the temporal evidence of a pair. ``window_s <= 0``: unchanged."""
     values = np.asarray(values, dtype=np.float64)
     if window_s <= 0 or len(values) == 0:
         return values.copy()
-    order, axis, csum = _pair_axis(scene, time, track_a, track_b, values, window_s)
-    lo = np.searchsorted(axis, axis - window_s + 1e-9, side="left")
-    i = np.arange(len(values))
-    return _unsorted(order, (csum[i + 1] - csum[lo]) / (i + 1 - lo))
+    return _window_means(values, *_pair_windows(scene, time, track_a, track_b, float(window_s), None))
 
 
 def centered_pair_smoothing(
     scene: np.ndarray, time: np.ndarray, track_a: np.ndarray, track_b: np.ndarray, values: np.ndarray, window_s: float
 ) -> np.ndarray:
-    """Offline twin of :func:`causal_pair_smoothing` for recorded video: the mean of ``values`` over the rows
-    of the same two tracks within ``window_s / 2`` seconds before AND after each row (future frames used).
-    Never for streaming. ``window_s <= 0``: unchanged."""
+    """Offline twin of :func:`causal_pair_smoothing` for recorded video: the mean of ``values`` ((N,) or (N, C))
+    over the rows of the same two tracks within ``window_s / 2`` seconds before AND after each row (future frames
+    used). Never for streaming. ``window_s <= 0``: unchanged."""
     values = np.asarray(values, dtype=np.float64)
     if window_s <= 0 or len(values) == 0:
         return values.copy()
-    order, axis, csum = _pair_axis(scene, time, track_a, track_b, values, window_s)
-    half = window_s / 2.0
-    lo = np.searchsorted(axis, axis - half - 1e-9, side="left")
-    hi = np.searchsorted(axis, axis + half + 1e-9, side="right")
-    return _unsorted(order, (csum[hi] - csum[lo]) / (hi - lo))
+    half = float(window_s) / 2.0
+    return _window_means(values, *_pair_windows(scene, time, track_a, track_b, half, half))
 
 
 def offline_window_s(temporal) -> float:
