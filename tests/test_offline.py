@@ -59,8 +59,9 @@ def test_a_centred_window_bridges_a_dip_and_ignores_a_passers_by_spike():
     assert all(pair(r, 1, 2)["together"] for r in records)
     assert not any(pair(r, 1, 3)["together"] or pair(r, 2, 3)["together"] for r in records)
     assert all([g["members"] for g in r["groups"]] == [[1, 2]] for r in records)
-    # one group all along: with no group memory, a single frame apart would have given it a new id
-    assert {g["group_id"] for r in records for g in r["groups"]} == {"g1"}
+    # one group all along: with no group memory, a single frame apart would have given it a new id; offline ids
+    # are their own ("o"), not the stream's "g" ones
+    assert {g["group_id"] for r in records for g in r["groups"]} == {"o1"}
     # typed walking on every frame, the flicker averaged away and frame 0 typed from the frames after it
     assert all(pair(r, 1, 2)["type"] == "walking" and r["groups"][0]["type"] == "walking" for r in records)
     assert pair(records[51], 1, 2)["type_probabilities"]["standing"] < 0.5
@@ -78,6 +79,10 @@ def test_a_pair_never_typed_inside_the_type_window_stays_untyped():
     assert untyped == list(range(15))  # within 0.5 s of frame 20 it borrows from frames 20 on
     assert all(r["groups"][0]["type"] is None for r in records[:15])
     assert all(pair(r, 1, 2)["type"] == "walking" for r in records[15:])
+    # the mean is over the typed frames only: frame 15 sees only frame 20's WALKING, not WALKING diluted by
+    # the five untyped frames it also spans
+    got = pair(records[15], 1, 2)["type_probabilities"]
+    np.testing.assert_allclose([got[c] for c in ("walking", "standing", "sitting")], WALKING, atol=1e-4)
 
 
 def test_without_a_type_window_each_frame_keeps_its_own_type():
@@ -94,8 +99,12 @@ def test_records_must_be_the_frames_recorded():
         recorder.add(f)
     with pytest.raises(ValueError, match="more records"):
         list(recorder.records(causal_record(f) for f in frames + frames[:1]))
-    with pytest.raises(ValueError, match="fewer records"):
+    with pytest.raises(ValueError, match="9 records, fewer than the 10 frames"):
         list(recorder.records(causal_record(f) for f in frames[:-1]))
+    empty = FrameResult(10, 1.0, np.zeros(0, np.int64), np.zeros((0, 4)), [], [])
+    recorder.add(empty)  # a last frame with nobody in it is a frame too
+    with pytest.raises(ValueError, match="10 records, fewer than the 11 frames"):
+        list(recorder.records(causal_record(f) for f in frames))
     shifted = [dict(causal_record(f), frame=f.index + 1) for f in frames]
     with pytest.raises(ValueError, match="record 0 is frame 1"):
         list(recorder.records(shifted))
@@ -127,3 +136,37 @@ def test_settings_come_from_the_checkpoints_and_a_threshold_keeps_its_window():
         OfflineSettings.from_models(old, stage2, source="stage1=old.ckpt")
     s = OfflineSettings.from_models(old, stage2, window_s=3.0, threshold=0.4)
     assert (s.window_s, s.threshold) == (3.0, 0.4)
+
+
+def test_a_stage2_checkpoint_without_an_offline_window_types_per_frame_and_says_so(caplog):
+    stage1, _ = model({"window_s": 4.0, "threshold": 0.35})
+    older = SimpleNamespace(extra={"config": {"temporal": {"window_s": 0.5}}})
+    assert OfflineSettings.from_models(stage1, older).type_window_s == 0.0
+    assert any("predates temporal.offline_window_s" in r.getMessage() for r in caplog.records)
+
+
+def test_a_frame_not_after_the_previous_starts_a_new_sequence():
+    """A reset stream or a replayed log: the windows do not reach from one sequence into the other."""
+    first, second = recording(40), recording(40)
+    for f in second:  # the same times again: the pair is together only in the second sequence
+        f.index += 40
+        for p in f.pairs:
+            p.frame_probability = 0.9 if (p.track_a, p.track_b) == (1, 2) else 0.1
+    for f in first:
+        f.pairs[0].frame_probability = 0.1
+    records = offline_records(OfflineSettings(window_s=4.0, threshold=0.5, type_window_s=1.0), first + second)
+    assert not any(pair(r, 1, 2)["together"] for r in records[:40])
+    assert all(pair(r, 1, 2)["together"] for r in records[40:])
+    assert len({g["group_id"] for r in records for g in r["groups"]}) == 1
+
+
+def test_settings_from_a_pipeline_take_its_group_settings_and_warn_without_every_pair(caplog):
+    stage1, stage2 = model({"window_s": 4.0, "threshold": 0.35}, stage2_offline_s=1.0)
+    pipe = SimpleNamespace(stage1=stage1, stage2=stage2, type_every_pair=False, min_group_size=3,
+                           group_ids=SimpleNamespace(memory_s=0.25))
+    s = OfflineSettings.from_pipeline(pipe, threshold=0.4)
+    assert (s.min_group_size, s.group_memory_s, s.threshold, s.window_s) == (3, 0.25, 0.4, 4.0)
+    assert any("type_every_pair=false" in r.getMessage() for r in caplog.records)
+    caplog.clear()
+    OfflineSettings.from_pipeline(SimpleNamespace(**{**vars(pipe), "type_every_pair": True}))
+    assert not caplog.records

@@ -119,6 +119,46 @@ def test_step_scores_every_pair_groups_the_together_ones_and_types_them(models, 
     assert typed_frames > 0
 
 
+def test_type_every_pair_scores_the_apart_pairs_and_leaves_the_stream_as_it_was(models, demo_scene):
+    import torch
+
+    scene, images = demo_scene
+    runs, batches = [], []
+    for every in (False, True):
+        pipe = Pipeline.from_checkpoints(*models, threshold=0.3, type_smoothing_s=0.5, type_every_pair=every)
+        seen = []
+        scored = pipe.stage2_probabilities
+
+        def recording(x, a=None, b=None, scored=scored, seen=seen):
+            seen.append(x.clone())
+            return scored(x, a, b)
+
+        pipe.stage2_probabilities = recording
+        runs.append([pipe.step(img, f.boxes(), f.track_ids(), time=f.time) for f, img in zip(scene.frames, images)])
+        batches.append(seen)
+    # the stream's batches reach the network as they were, each on its own: float32 products depend on the
+    # batch (the shipped Stage 2 gives up to 4e-8 apart for 3 rows alone or among 200), so scoring the together
+    # pairs among the apart ones would change the stream's output. (Two runs' features themselves can differ by
+    # a float32 step, 6e-8, from the memory alignment of numpy's reductions: close, not equal.)
+    assert len(batches[1]) == 2 * len(batches[0]) > 0  # each frame: the stream's batch, then the apart pairs'
+    for plain_batch, every_batch in zip(batches[0], batches[1][0::2]):
+        assert plain_batch.shape == every_batch.shape
+        torch.testing.assert_close(every_batch, plain_batch, atol=1e-6, rtol=1e-6)
+    apart_typed = 0
+    for plain_frame, every_frame in zip(*runs):
+        for p, q in zip(plain_frame.pairs, every_frame.pairs):
+            # the same up to the 1e-16 that an input's memory alignment can make in a float32 product
+            assert (p.probability, p.together, p.type) == (q.probability, q.together, q.type)
+            if p.type_probabilities is not None:
+                assert q.type_probabilities == pytest.approx(p.type_probabilities, rel=1e-9, abs=1e-12)
+            assert (p.frame_type_probabilities is not None) == (p.type is not None)
+            if plain_frame.index > 0:  # flow needs a previous frame
+                assert q.frame_type_probabilities is not None
+                apart_typed += not q.together
+        assert [g.to_record() for g in plain_frame.groups] == [g.to_record() for g in every_frame.groups]
+    assert apart_typed > 0
+
+
 def test_threshold_extremes_put_everyone_together_or_no_one(models, demo_scene):
     scene, images = demo_scene
     frame = next(f for f in scene.frames if len(f.persons) >= 3)
@@ -711,10 +751,10 @@ def test_infer_offline_writes_what_evaluation_scores_offline(models, demo_scene,
     video, frames_dir, mot = write_inputs(scene, images, tmp_path / "in")
     s1, s2 = models
     times = np.array([f.time for f in scene.frames])
-    # position / fps must be each frame's time to the last bit: the track histories keep a sample or not by the
-    # time since the previous one, and in a track's first frames that decides whether it has a velocity yet
-    fps = round(scene.frame_rate, 6)
-    assert np.array_equal(times, np.arange(len(times)) / fps)
+    # position / fps is each frame's time up to the last bit (15.000000000000002 fps): whether a track has a
+    # velocity yet must not hang on that bit (it did: the training tables and the stream differed on frame 3)
+    fps = scene.frame_rate
+    assert np.allclose(times, np.arange(len(times)) / fps)
     common = [f"input={frames_dir}", f"boxes={mot}", f"stage1={s1}", f"stage2={s2}", f"fps={fps}",
               "write_video=false", "progress=false"]
     assert main(["infer", *common, f"out={tmp_path / 'off'}", "offline.enabled=true"]) == 0
@@ -759,6 +799,37 @@ def test_infer_offline_writes_what_evaluation_scores_offline(models, demo_scene,
         assert sorted(map(sorted, components(ids, pairs))) == sorted(g["members"] for g in rec["groups"])
         for p in rec["pairs"]:
             assert (p["type"] is not None) <= p["together"]  # only together-pairs are typed
-    # pairs the centred window groups get types too, also where the causal run kept them apart
-    assert any(p["type"] for r in offline for p in r["pairs"])
+    assert any(p["type"] for p in got.values())
     assert summary["offline"]["groups_seen"] == len({g["group_id"] for r in offline for g in r["groups"]})
+
+
+def test_infer_offline_draws_its_own_video_and_a_later_run_names_what_it_left(models, demo_scene, tmp_path, caplog):
+    scene, images = demo_scene
+    video, _, mot = write_inputs(scene, images, tmp_path / "in")
+    s1, s2 = models
+    out = tmp_path / "out"
+    args = [f"input={video}", f"boxes={mot}", f"out={out}", f"stage1={s1}", f"stage2={s2}", "progress=false",
+            "max_frames=8"]
+    summary = infer_command(load_config("infer", [*args, "offline.enabled=true", "video_segment_frames=3"]))
+    offline = [json.loads(line) for line in (out / "frames.offline.jsonl").read_text().splitlines()]
+    assert summary["offline"]["video"] == str(out / "annotated.offline.mp4")
+    cap = cv2.VideoCapture(str(out / "annotated.offline.mp4"))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == len(offline) == 8
+    cap.release()
+    assert not (out / "annotated.offline.segments").exists() and not (out / "annotated.segments").exists()
+    # the offline video draws the offline groups: it differs from the stream's where their decisions differ
+    causal = [json.loads(line) for line in (out / "frames.jsonl").read_text().splitlines()]
+    differ = [k for k, (a, b) in enumerate(zip(causal, offline)) if a["groups"] != b["groups"]]
+    readers = [cv2.VideoCapture(str(out / name)) for name in ("annotated.mp4", "annotated.offline.mp4")]
+    drawn = [[r.read()[1] for _ in range(8)] for r in readers]
+    for r in readers:
+        r.release()
+    assert differ  # the tiny models' centred decisions do differ from the stream's on some frames
+    for k in differ:
+        assert np.abs(drawn[0][k].astype(int) - drawn[1][k].astype(int)).max() > 50
+    caplog.clear()
+    infer_command(load_config("infer", [*args, "write_video=false"]))
+    warned = [r.getMessage() for r in caplog.records if "from an earlier run" in r.getMessage()]
+    assert len(warned) == 1 and all(name in warned[0] for name in ("annotated.mp4", "frames.offline.jsonl",
+                                                                   "annotated.offline.mp4", "contact_sheet.png"))
+    assert (out / "frames.offline.jsonl").exists()  # kept, not deleted

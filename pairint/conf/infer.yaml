@@ -1,6 +1,7 @@
 # Zero-shot inference: `pairint infer input=VIDEO_OR_FRAMES_DIR [boxes=MOT_OR_CVML_FILE] [detector=hog|yolo]
 #                      out=DIR [stage1=CKPT stage2=CKPT] [fps=N] [max_frames=N] [flow=farneback flow.scale=1]`
-# Outputs in out/: annotated.mp4 (mp4v), frames.jsonl (one record per frame), summary.json.
+# Outputs in out/: annotated.mp4 (mp4v), frames.jsonl (one record per frame), summary.json; with offline.enabled also
+# frames.offline.jsonl and annotated.offline.mp4 (recorded video: decisions over centred windows).
 defaults:
   - _self_
   - detector: null          # detector=hog (OpenCV HOG, offline) | yolo (your ONNX weights); overrides boxes=
@@ -22,8 +23,9 @@ start_frame: 0              # first frame position to process (0-based)
 max_frames: null            # stop after this many frames
 track: auto                 # auto: track only boxes without ids (detector output) | always: re-track file boxes too
 write_video: true
-offline:                    # recorded video: also write frames.offline.jsonl, every frame decided again over a centred
-                            # window (future frames used, so never a robot's stream), as evaluation's offline_centered
+offline:                    # recorded video: also write frames.offline.jsonl (and annotated.offline.mp4 with write_video),
+                            # every frame decided again over a centred window (future frames used, so never a robot's
+                            # stream), as evaluation's offline_centered
   enabled: false
   window_s: null            # Stage 1's centred window; null: the Stage 1 checkpoint's (temporal.offline_window_s)
   threshold: null           # null: the threshold chosen on val for that window, stored in the checkpoint

@@ -1,6 +1,7 @@
 """:func:`infer_command` (``pairint infer``) runs the pipeline over a video file or a folder of frames, with
 person boxes from a CVML / MOT file or from a detector plus :class:`pairint.perception.iou_tracker.IouTracker`, and writes an
-annotated video, one JSON line per frame and a summary.
+annotated video, one JSON line per frame and a summary; for recorded video, optionally the same decided again
+over centred windows (:mod:`pairint.inference.offline`).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from pairint.inference.offline import OfflineRecorder, OfflineSettings
 from pairint.inference.pipeline import Pipeline, pipeline_config
 from pairint.inference.settings import INFER_RANGES, INFER_SETTINGS
 from pairint.inference.recording import Interrupted, SegmentedVideoWriter, StopSignals
+from pairint.inference.results import FrameResult
 from pairint.inference.sources import input_frames, read_box_file
 from pairint.inference.viz import FrameDrawer
 from pairint.io import atomic_write, atomic_write_json, output_dir
@@ -45,18 +47,19 @@ def set_threads(cfg) -> tuple[int, int]:
 
 def infer_command(cfg: DictConfig) -> dict:
     """``pairint infer``: run the pipeline over ``input`` and write ``out/`` (annotated video, frames.jsonl,
-    summary.json). Returns the summary."""
+    summary.json; with ``offline.enabled`` also frames.offline.jsonl and its video). Returns the summary."""
     check_ranges(cfg, INFER_RANGES, where=INFER_SETTINGS)
     if not cfg.get("input"):
         raise ValueError("pairint infer needs input=VIDEO_FILE_OR_FRAMES_DIR")
     out = output_dir(cfg.out, "out")
-    stale = [name for name in ("annotated.mp4", "contact_sheet.png") if (out / name).exists()]
-    if stale and not cfg.write_video:  # kept (nothing written is deleted), but they are not this run's
-        log.warning("out=%s: %s from an earlier run stay beside this run's frames.jsonl (write_video=false "
-                    "writes neither)", out, " and ".join(stale))
-    if (out / "frames.offline.jsonl").exists() and not cfg.offline.enabled:
-        log.warning("out=%s: frames.offline.jsonl from an earlier run stays beside this run's frames.jsonl "
-                    "(offline.enabled=false does not write it)", out)
+    # an earlier run's outputs this run does not write are kept (nothing written is deleted), but named
+    not_written = ([] if cfg.write_video else ["annotated.mp4", "contact_sheet.png"]) + \
+        ([] if cfg.offline.enabled else ["frames.offline.jsonl"]) + \
+        ([] if cfg.offline.enabled and cfg.write_video else ["annotated.offline.mp4"])
+    stale = [name for name in not_written if (out / name).exists()]
+    if stale:
+        log.warning("out=%s: %s from an earlier run stay beside this run's frames.jsonl (this run's settings "
+                    "write none of them)", out, ", ".join(stale))
     before = set_threads(cfg.threads)
     try:
         frames, info = input_frames(Path(cfg.input), int(cfg.start_frame))
@@ -174,7 +177,18 @@ def infer_command(cfg: DictConfig) -> dict:
         if n == 0 and not stop.stopped:
             raise DataError(f"input={cfg.input}: no frame could be read from position {int(cfg.start_frame)}")
         sheet_path = sheet.write(out / "contact_sheet.png")
-        offline = write_offline(recorder, jsonl, out / "frames.offline.jsonl") if recorder is not None else None
+        offline = None
+        if recorder is not None:
+            with stop:  # signals stop between frames here too; summary.json is still written
+                try:
+                    offline = write_offline(recorder, jsonl, out / "frames.offline.jsonl", stopped=stop.stopped)
+                    if cfg.write_video and n and not stop.stopped:
+                        # a second pass over the input: the video of the decisions made with future frames
+                        video = write_offline_video(cfg, Path(offline["frames"]), out / "annotated.offline.mp4",
+                                                    fps, n, stop)
+                        offline["video"] = str(video) if video else None
+                except Interrupted as exc:  # a second signal: the offline outputs so far are kept
+                    stop.signum = exc.signum
         summary = {
             "input": str(cfg.input), "boxes": source, "frames": n, "fps_video": fps,
             "persons": len(persons_seen), "groups_seen": len(groups_seen),
@@ -205,15 +219,23 @@ def infer_command(cfg: DictConfig) -> dict:
 
 
 
-def write_offline(recorder: OfflineRecorder, causal: Path, path: Path) -> dict:
+def write_offline(recorder: OfflineRecorder, causal: Path, path: Path, stopped: bool = False) -> dict:
     """Write ``path`` (frames.offline.jsonl) from the causal ``frames.jsonl`` and the recorded probabilities, in
-    one atomic write; returns its settings and group counts for summary.json."""
+    one atomic write; returns its settings and group counts for summary.json. ``stopped``: the run was
+    interrupted, and a signal between writing a frame's line and recording it may leave one more on either
+    side: both are cut to the frames they share."""
     groups_seen: set[str] = set()
     type_counts: Counter[str] = Counter()
+    limit = None
+    if stopped:
+        with open(causal, encoding="utf-8") as src:
+            limit = min(sum(1 for _ in src), len(recorder))
+        recorder.keep_first(limit)
 
     def write(tmp: Path) -> None:
         with open(causal, encoding="utf-8") as src, open(tmp, "w", encoding="utf-8") as dst:
-            for record in recorder.records(json.loads(line) for line in src):
+            lines = (json.loads(line) for k, line in enumerate(src) if limit is None or k < limit)
+            for record in recorder.records(lines):
                 dst.write(json.dumps(record) + "\n")
                 for g in record["groups"]:
                     groups_seen.add(g["group_id"])
@@ -221,8 +243,45 @@ def write_offline(recorder: OfflineRecorder, causal: Path, path: Path) -> dict:
 
     atomic_write(path, write)
     s = recorder.settings
-    return {"frames": str(path), "window_s": s.window_s, "threshold": s.threshold, "type_window_s": s.type_window_s,
-            "groups_seen": len(groups_seen), "group_type_counts": dict(sorted(type_counts.items()))}
+    return {"frames": str(path), "video": None, "window_s": s.window_s, "threshold": s.threshold,
+            "type_window_s": s.type_window_s, "groups_seen": len(groups_seen),
+            "group_type_counts": dict(sorted(type_counts.items()))}
+
+
+def write_offline_video(cfg: DictConfig, records: Path, path: Path, fps: float, total: int, stop: StopSignals) -> Path | None:
+    """Draw frames.offline.jsonl's decisions on the input's frames again into ``path``; stops between frames
+    when ``stop`` is signalled (the frames so far are kept and joined). Returns the video, None when no frame
+    was drawn."""
+    frames, _ = input_frames(Path(cfg.input), int(cfg.start_frame))
+    drawer = FrameDrawer(cfg.viz)  # its own type hold: the offline types are not the stream's
+    writer = None
+    bar = Progress("pairint infer (offline video)", total=total, unit="frame", enabled=bool(cfg.progress))
+    try:
+        with open(records, encoding="utf-8") as fh, bar:
+            record = _next_record(fh)
+            for pos, image in frames:
+                if record is None or stop.stopped:
+                    break
+                if pos != record["frame"]:  # not processed in the first pass (before its first frame)
+                    continue
+                if writer is None:
+                    writer = SegmentedVideoWriter(path, fps, int(cfg.video_segment_frames))
+                writer.write(drawer.draw(image, FrameResult.from_record(record)))
+                bar.update(1)
+                record = _next_record(fh)
+            if record is not None and not stop.stopped:
+                log.warning("%s: the input ended before frame %d of %s: the offline video stops there", path,
+                            record["frame"], records.name)
+    finally:
+        if hasattr(frames, "close"):
+            frames.close()
+        video = writer.close() if writer is not None else None  # joined, also when stopped
+    return video
+
+
+def _next_record(fh) -> dict | None:
+    line = fh.readline()
+    return json.loads(line) if line else None
 
 
 def stage_summary(stage_ms: dict[str, list[float]]) -> dict:

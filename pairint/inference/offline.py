@@ -9,6 +9,7 @@ centered_pair_smoothing` over a pair's frames), so the threshold stored in the S
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +18,11 @@ from pairint.data.grouping import groups_of_index_pairs, majority_type
 from pairint.data.schema import INTERACTION_TYPES
 from pairint.inference.results import FrameResult, GroupIds
 from pairint.models.temporal_smoothing import centered_pair_smoothing, offline_window_s
+
+log = logging.getLogger(__name__)
+
+# offline group ids are their own ("o1", "o2", ...): a stream's "g3" and an offline "o3" are unrelated groups
+OFFLINE_GROUP_PREFIX = "o"
 
 
 @dataclass(frozen=True)
@@ -49,20 +55,37 @@ class OfflineSettings:
         if not window > 0:
             raise ValueError(f"offline.window_s must be > 0 seconds, got {window:g}")
         c2_temporal = ((stage2.extra.get("config") or {}).get("temporal") or {}) if stage2 is not None else {}
+        if stage2 is not None and type_window_s is None and "offline_window_s" not in c2_temporal:
+            log.warning("the Stage 2 checkpoint predates temporal.offline_window_s: offline types are per frame "
+                        "(offline.type_window_s=S averages them over a centred window)")
         return cls(window_s=window, threshold=float(stored["threshold"] if threshold is None else threshold),
                    type_window_s=float(offline_window_s(c2_temporal) if type_window_s is None else type_window_s),
                    min_group_size=int(min_group_size), group_memory_s=float(group_memory_s))
+
+    @classmethod
+    def from_pipeline(cls, pipeline, **overrides) -> OfflineSettings:
+        """The settings for a :class:`pairint.inference.pipeline.Pipeline`'s models, with its own group size
+        and group memory; ``overrides``: ``window_s``, ``threshold``, ``type_window_s``."""
+        if pipeline.stage2 is not None and not pipeline.type_every_pair:
+            log.warning("the Pipeline scores Stage 2 types of together-pairs only (type_every_pair=false): pairs "
+                        "the centred window groups stay untyped where the stream kept them apart")
+        return cls.from_models(pipeline.stage1, pipeline.stage2, min_group_size=pipeline.min_group_size,
+                               group_memory_s=pipeline.group_ids.memory_s, **overrides)
 
 
 class OfflineRecorder:
     """Collects every frame's unsmoothed Stage 1 and Stage 2 probabilities of every pair (``PairResult.
     frame_probability`` / ``frame_type_probabilities``; a Pipeline with ``type_every_pair`` scores the types of
     all pairs), then decides each frame again over centred windows: :meth:`records` rewrites the causal
-    records. Memory: a few numbers per pair and frame."""
+    records. A frame whose time is not after the previous one starts a new sequence (a reset stream, a replayed
+    log): windows never reach across. Memory: about 32 bytes per pair and frame (an hour at 25 fps with 20
+    persons, 17 million pair-frames: about 0.5 GB), a few times that while :meth:`records` decides."""
 
     def __init__(self, settings: OfflineSettings) -> None:
         self.settings = settings
-        self._frames: list[tuple[int, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        # per frame: (frame index, time, sequence, track_a, track_b, P(together), type probabilities)
+        self._frames: list[tuple[int, float, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        self._sequence = 0
 
     def __len__(self) -> int:
         return len(self._frames)
@@ -74,13 +97,19 @@ class OfflineRecorder:
         if missing:
             raise ValueError(f"frame {result.index}: pair {missing[0].track_a}-{missing[0].track_b} has no "
                              "frame_probability (a FrameResult from Pipeline.step is needed)")
-        types = np.full((len(pairs), len(INTERACTION_TYPES)), np.nan)
+        if self._frames and not result.time > self._frames[-1][1]:
+            self._sequence += 1
+        types = np.full((len(pairs), len(INTERACTION_TYPES)), np.nan, dtype=np.float32)
         for k, p in enumerate(pairs):
             if p.frame_type_probabilities is not None:
                 types[k] = p.frame_type_probabilities
-        self._frames.append((int(result.index), float(result.time),
+        self._frames.append((int(result.index), float(result.time), self._sequence,
                              np.array([p.track_a for p in pairs], np.int64), np.array([p.track_b for p in pairs], np.int64),
-                             np.array([p.frame_probability for p in pairs], np.float64), types))
+                             np.array([p.frame_probability for p in pairs], np.float32), types))
+
+    def keep_first(self, n: int) -> None:
+        """Forget every frame after the first ``n`` (a stopped run whose file holds fewer frames)."""
+        del self._frames[n:]
 
     def decisions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Over all frames' pairs in the order added: (centred Stage 1 probability, together, centred type
@@ -88,21 +117,23 @@ class OfflineRecorder:
         if not self._frames:
             return np.zeros(0), np.zeros(0, bool), np.zeros((0, len(INTERACTION_TYPES)))
         s = self.settings
-        time = np.concatenate([np.full(len(f[2]), f[1]) for f in self._frames])
-        track_a = np.concatenate([f[2] for f in self._frames])
-        track_b = np.concatenate([f[3] for f in self._frames])
-        scene = np.zeros(len(time), np.int64)  # one recording
-        prob = centered_pair_smoothing(scene, time, track_a, track_b, np.concatenate([f[4] for f in self._frames]),
-                                       s.window_s)
-        types = np.concatenate([f[5] for f in self._frames])
+        sizes = [len(f[3]) for f in self._frames]
+        time = np.repeat([f[1] for f in self._frames], sizes)
+        scene = np.repeat([f[2] for f in self._frames], sizes)
+        track_a = np.concatenate([f[3] for f in self._frames])
+        track_b = np.concatenate([f[4] for f in self._frames])
+        prob = centered_pair_smoothing(scene, time, track_a, track_b,
+                                       np.concatenate([f[5] for f in self._frames]).astype(np.float64), s.window_s)
+        types = np.concatenate([f[6] for f in self._frames]).astype(np.float64)
         if s.type_window_s > 0 and len(types):
-            # a mean over the frames the pair was typed on: untyped frames (the first, without flow) are left out
+            # a mean over the frames the pair was typed on: untyped frames (the first, without flow) are left out;
+            # the probabilities and the count of typed frames smoothed in one pass (one sort)
             typed = ~np.isnan(types[:, 0])
-            count = centered_pair_smoothing(scene, time, track_a, track_b, typed.astype(np.float64), s.type_window_s)
-            types = np.stack([centered_pair_smoothing(scene, time, track_a, track_b, np.where(typed, types[:, c], 0.0),
-                                                      s.type_window_s) for c in range(types.shape[1])], 1)
+            stacked = np.column_stack([np.where(typed[:, None], types, 0.0), typed.astype(np.float64)])
+            smooth = centered_pair_smoothing(scene, time, track_a, track_b, stacked, s.type_window_s)
+            count = smooth[:, -1:]
             with np.errstate(invalid="ignore", divide="ignore"):
-                types = np.where(count[:, None] > 0, types / count[:, None], np.nan)
+                types = np.where(count > 1e-12, smooth[:, :-1] / count, np.nan)
         return prob, prob >= s.threshold, types
 
     def records(self, causal_records):
@@ -110,19 +141,23 @@ class OfflineRecorder:
         groups and types decided over the centred windows), in order. ``causal_records`` are the records of the
         frames added, in the same order."""
         prob, together, types = self.decisions()
-        group_ids = GroupIds(self.settings.group_memory_s)
-        start = 0
+        group_ids = GroupIds(self.settings.group_memory_s, prefix=OFFLINE_GROUP_PREFIX)
+        start, count, sequence = 0, 0, 0
         for k, record in enumerate(causal_records):
             if k >= len(self._frames):
                 raise ValueError(f"frames.jsonl has more records than the {len(self._frames)} frames recorded")
-            index, time, ta, tb, _, _ = self._frames[k]
+            index, time, seq, ta, tb, _, _ = self._frames[k]
             if record["frame"] != index:
                 raise ValueError(f"frames.jsonl record {k} is frame {record['frame']}, the recorder's is {index}")
+            if seq != sequence:  # a new sequence: its groups are new ones, as the stream's after a reset
+                group_ids.reset()
+                sequence = seq
             rows = slice(start, start + len(ta))
             start += len(ta)
+            count += 1
             yield self._record(record, time, ta, tb, prob[rows], together[rows], types[rows], group_ids)
-        if start != len(prob):
-            raise ValueError(f"frames.jsonl has fewer records than the {len(self._frames)} frames recorded")
+        if count != len(self._frames):
+            raise ValueError(f"frames.jsonl has {count} records, fewer than the {len(self._frames)} frames recorded")
 
     def _record(self, causal: dict, time: float, ta, tb, prob, together, types, group_ids: GroupIds) -> dict:
         ids = np.array(sorted({int(p["id"]) for p in causal["persons"]}), np.int64)

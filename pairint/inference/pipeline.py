@@ -476,30 +476,50 @@ class Pipeline:
         f2.update(now, ids, boxes, image if f2.wants_pixels else None,
                   width=float(self.cfg.get("image_width") or image.shape[1]), height=height,
                   panoramic=bool(self.cfg.panoramic), ego_pose=ego_pose, focal_px=self.cfg.get("focal_px"))
-        sel = np.arange(len(ia)) if self.type_every_pair else np.flatnonzero(together)
-        if len(sel) == 0 or (f2.use_flow and not f2.has_previous):
+        sel = np.flatnonzero(together)
+        apart = np.flatnonzero(~together) if self.type_every_pair else np.zeros(0, np.int64)
+        if (len(sel) == 0 and len(apart) == 0) or (f2.use_flow and not f2.has_previous):
             timings["stage2_update"] = (_time.perf_counter() - t) * 1e3  # no features (and no flow) this frame
             return {}, {}
-        x2 = torch.from_numpy(f2.features(ia[sel], ib[sel], height))
         timings["stage2_features"] = (_time.perf_counter() - t) * 1e3
+        # the together-pairs in one batch of their own, exactly as the stream without type_every_pair: float32
+        # products depend on the batch, and the stream's output must not depend on what else is scored
+        frame_probs = self._type_probabilities(image, ids, boxes, ia[sel], ib[sel], height, timings)
+        t = _time.perf_counter()
+        probs = frame_probs
+        if self.type_window_s > 0 and len(sel):  # as evaluated: each class averaged over the pair's last seconds as a typed pair
+            ta, tb = ids[ia[sel]], ids[ib[sel]]
+            probs = np.stack([sm.update(now, ta, tb, probs[:, c]) for c, sm in enumerate(self._type_smooth)], 1)
+        timings["stage2"] += (_time.perf_counter() - t) * 1e3
+        frame = {int(k): frame_probs[i] for i, k in enumerate(sel)}
+        if len(apart):  # for the offline pass only, after the stream's own
+            frame.update({int(k): p for k, p in zip(apart, self._type_probabilities(image, ids, boxes, ia[apart],
+                                                                                   ib[apart], height, timings))})
+        return {int(k): probs[i] for i, k in enumerate(sel)}, frame
+
+    def _type_probabilities(self, image, ids, boxes, ia, ib, height, timings) -> np.ndarray:
+        """(M, 3) unsmoothed Stage 2 type probabilities of the pairs (ia, ib) of this frame (after the
+        featurizer's update); the time each part takes is added to ``timings``."""
+        n_types = len(INTERACTION_TYPES)
+        for key in ("stage2_features", "stage2"):
+            timings.setdefault(key, 0.0)
+        if len(ia) == 0:
+            return np.zeros((0, n_types))
+        t = _time.perf_counter()
+        x2 = torch.from_numpy(self.stage2_featurizer.features(ia, ib, height))
+        timings["stage2_features"] += (_time.perf_counter() - t) * 1e3
         app_a = app_b = None
         if self.backbone is not None:
             t = _time.perf_counter()
-            need = np.unique(np.concatenate([ia[sel], ib[sel]]))  # crops of the typed pairs' persons only, once each
+            need = np.unique(np.concatenate([ia, ib]))  # crops of these pairs' persons only, once each
             feats = extract_person_features(self.backbone, [(image, boxes[need])],
                                             int(self.backbone_cfg.get("batch_size", 64)),
                                             padding=float(self.backbone_cfg.crop_padding))
             row = np.full(len(ids), -1)
             row[need] = np.arange(len(need))
-            app_a, app_b = torch.from_numpy(feats[row[ia[sel]]]), torch.from_numpy(feats[row[ib[sel]]])
-            timings["appearance"] = (_time.perf_counter() - t) * 1e3
+            app_a, app_b = torch.from_numpy(feats[row[ia]]), torch.from_numpy(feats[row[ib]])
+            timings["appearance"] = timings.get("appearance", 0.0) + (_time.perf_counter() - t) * 1e3
         t = _time.perf_counter()
-        frame_probs = self.stage2_probabilities(x2, app_a, app_b)
-        grouped = together[sel]  # the streaming output types the together-pairs only, whatever else was scored
-        probs = frame_probs[grouped]
-        if self.type_window_s > 0:  # as evaluated: each class averaged over the pair's last seconds as a typed pair
-            ta, tb = ids[ia[sel[grouped]]], ids[ib[sel[grouped]]]
-            probs = np.stack([sm.update(now, ta, tb, probs[:, c]) for c, sm in enumerate(self._type_smooth)], 1)
-        timings["stage2"] = (_time.perf_counter() - t) * 1e3
-        return ({int(k): probs[i] for i, k in enumerate(sel[grouped])},
-                {int(k): frame_probs[i] for i, k in enumerate(sel)})
+        probs = self.stage2_probabilities(x2, app_a, app_b)
+        timings["stage2"] += (_time.perf_counter() - t) * 1e3
+        return probs

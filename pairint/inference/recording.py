@@ -18,6 +18,7 @@ from pairint.io import atomic_write
 log = logging.getLogger(__name__)
 
 SEGMENTS_DIR = "annotated.segments"  # under out/: annotated-000.mp4, annotated-001.mp4, ... while running
+# (a video at out/NAME.mp4 is written as out/NAME.segments/NAME-NNN.mp4: annotated.offline.mp4 has its own)
 
 
 def _open_writer(path: Path, fps: float, size: tuple[int, int]) -> cv2.VideoWriter:
@@ -28,7 +29,8 @@ def _open_writer(path: Path, fps: float, size: tuple[int, int]) -> cv2.VideoWrit
 
 
 class SegmentedVideoWriter:
-    """Frames to ``out/annotated.segments/annotated-NNN.mp4``, ``segment_frames`` per file, each file closed
+    """Frames to ``out/annotated.segments/annotated-NNN.mp4`` (for ``path`` out/annotated.mp4; NAME.mp4 gets
+    NAME.segments/NAME-NNN.mp4), ``segment_frames`` per file, each file closed
     (and so playable) as soon as it is full; :meth:`close` joins them into ``path`` (atomically) and removes
     them. After a hard kill the closed segments stay, readable by any player or cv2.VideoCapture."""
 
@@ -38,9 +40,9 @@ class SegmentedVideoWriter:
         self.path = Path(path)
         self.fps = float(fps)
         self.segment_frames = int(segment_frames)
-        self.dir = self.path.parent / SEGMENTS_DIR
+        self.dir = self.path.parent / f"{self.path.stem}.segments"
         self.dir.mkdir(parents=True, exist_ok=True)
-        for old in self.dir.glob("annotated-*.mp4"):  # an earlier run's leftovers must not be joined in
+        for old in self.dir.glob(f"{self.path.stem}-*.mp4"):  # an earlier run's leftovers must not be joined in
             old.unlink()
         self.segments: list[Path] = []
         self._writer: cv2.VideoWriter | None = None
@@ -56,7 +58,7 @@ class SegmentedVideoWriter:
             raise ValueError(f"{self.path}: frame size {w}x{h} differs from the first frame's "
                              f"{self._size[0]}x{self._size[1]}")
         if self._writer is None:
-            seg = self.dir / f"annotated-{len(self.segments):03d}.mp4"
+            seg = self.dir / f"{self.path.stem}-{len(self.segments):03d}.mp4"
             self._writer = _open_writer(seg, self.fps, self._size)
             self.segments.append(seg)
         self._writer.write(canvas)

@@ -25,8 +25,8 @@ class PairResult:
     together: bool
     type: str | None = None
     type_probabilities: dict[str, float] | None = None
-    frame_probability: float | None = None
-    frame_type_probabilities: np.ndarray | None = None
+    frame_probability: float | None = field(default=None, repr=False)
+    frame_type_probabilities: np.ndarray | None = field(default=None, compare=False, repr=False)  # (3,) as INTERACTION_TYPES
 
     def to_record(self) -> dict:
         return {"ids": [self.track_a, self.track_b], "probability": round(self.probability, 4),
@@ -74,6 +74,19 @@ class FrameResult:
     def type_probabilities(self) -> dict[tuple[int, int], dict[str, float]]:
         """Stage 2 type probabilities of each typed pair, keyed by (track_a, track_b)."""
         return {(p.track_a, p.track_b): p.type_probabilities for p in self.pairs if p.type_probabilities}
+
+    @classmethod
+    def from_record(cls, record: dict) -> FrameResult:
+        """A ``frames.jsonl`` record back as a FrameResult (rounded as written; no unsmoothed values): what the
+        drawing of a recorded run's offline decisions reads."""
+        persons = record["persons"]
+        pairs = [PairResult(int(p["ids"][0]), int(p["ids"][1]), float(p["probability"]), bool(p["together"]),
+                            p["type"], p["type_probabilities"]) for p in record["pairs"]]
+        groups = [GroupResult(g["group_id"], [int(m) for m in g["members"]], g["type"], g["type_probabilities"])
+                  for g in record["groups"]]
+        return cls(int(record["frame"]), float(record["time"]), np.array([int(p["id"]) for p in persons], np.int64),
+                   np.array([p["box"] for p in persons], np.float64).reshape(-1, 4), pairs, groups,
+                   dict(record.get("timings_ms") or {}))
 
     def group_of(self, track_id: int) -> GroupResult | None:
         return next((g for g in self.groups if track_id in g.members), None)
