@@ -833,8 +833,8 @@ def test_limb_cues_do_not_depend_on_which_frames_get_features(tmp_path):
 @pytest.mark.parametrize("fps", [7.0, 15.0, 25.0, 30.0])
 def test_features_do_not_hang_on_how_the_frame_times_were_computed(fps):
     """position / fps, position * (1 / fps) and a running sum of 1 / fps give the same frame times but for the
-    last bits (a video's positions, a reader's times, a robot's clock): Stage 1's and Stage 2's features must
-    agree to rounding. Before the refit, span and forget checks allowed for rounding, a refit or a track's
+    last bits (a video's positions, a reader's times, a robot's clock), and an epoch clock's stamps are off by up
+    to 1.2e-7 s: Stage 1's and Stage 2's features must agree to rounding. Before the refit, span and forget checks allowed for rounding, a refit or a track's
     first velocity slipped by a frame, and at 7, 15 and 30 fps a column differed by up to 12 (a speed over its
     error) and the ground speed by 0.19 m/s."""
     from pairint.features.pair_features import Stage1Featurizer
@@ -844,17 +844,20 @@ def test_features_do_not_hang_on_how_the_frame_times_were_computed(fps):
     s2 = load_config("stage2", ["features=motion", "features.motion=track", "features.person_motion.enabled=true"])
     ia, ib = np.triu_indices(3, k=1)
     runs = []
-    for clock in ("divided", "multiplied", "summed"):
+    epoch = 1.7e9  # a robot's stamps: seconds since 1970, stepped by 2.4e-7 s in float64
+    for clock in ("divided", "multiplied", "summed", "epoch"):
         stage1 = Stage1Featurizer(s1.features, s1.motion_features)
         stage2 = Stage2Featurizer(s2.features, s2.flow)
         rows, running = [], 0.0
         for k, (_, ids, boxes) in enumerate(frames):
-            t = k / fps if clock == "divided" else k * (1.0 / fps) if clock == "multiplied" else running
+            t = {"divided": k / fps, "multiplied": k * (1.0 / fps), "summed": running, "epoch": epoch + k / fps}[clock]
             running += 1.0 / fps
             stage1.update(t, ids, boxes, width=w, height=h)
             stage2.update(t, ids, boxes, None, width=w, height=h)
             rows.append(np.concatenate([stage1.features(ia, ib, w, h, False), stage2.features(ia, ib, h)], 1))
         runs.append(np.array(rows))
     assert np.abs(runs[0]).max() > 0.1  # the walker moves: the cues are not all zero
-    for other in runs[1:]:
+    for other in runs[1:3]:
         np.testing.assert_allclose(other, runs[0], atol=1e-6)
+    # the epoch clock's times are off by up to 1.2e-7 s: speeds by that over a frame interval, no frame slips
+    np.testing.assert_allclose(runs[3], runs[0], rtol=1e-4, atol=1e-4)

@@ -159,6 +159,24 @@ def test_type_every_pair_scores_the_apart_pairs_and_leaves_the_stream_as_it_was(
     assert apart_typed > 0
 
 
+def test_a_robots_epoch_clock_gives_the_stream_of_a_clock_from_zero(models, demo_scene):
+    """Stamps in seconds since 1970 (float64 steps of 2.4e-7 s) against the same frames timed from 0: the same
+    tracks, pairs, groups and types; probabilities within what 1e-7 s does to a speed."""
+    scene, images = demo_scene
+    runs = []
+    for offset in (0.0, 1.7e9):
+        pipe = Pipeline.from_checkpoints(*models, threshold=0.3, type_smoothing_s=0.5, group_memory_s=0.2,
+                                         tracker={"confirm_hits": 2, "max_coast_s": 0.2})
+        runs.append([pipe.step(img, f.boxes(), None, time=offset + f.time) for f, img in zip(scene.frames, images)])
+    assert any(r.groups for r in runs[0])
+    for a, b in zip(*runs):
+        assert a.track_ids.tolist() == b.track_ids.tolist()
+        assert [(p.track_a, p.track_b, p.together, p.type) for p in a.pairs] == \
+               [(p.track_a, p.track_b, p.together, p.type) for p in b.pairs]
+        np.testing.assert_allclose([p.probability for p in a.pairs], [p.probability for p in b.pairs], atol=1e-4)
+        assert [(g.group_id, g.members) for g in a.groups] == [(g.group_id, g.members) for g in b.groups]
+
+
 def test_threshold_extremes_put_everyone_together_or_no_one(models, demo_scene):
     scene, images = demo_scene
     frame = next(f for f in scene.frames if len(f.persons) >= 3)

@@ -17,6 +17,11 @@ import numpy as np
 
 # Interaction types pairint classifies, in class-index order.
 INTERACTION_TYPES: tuple[str, ...] = ("walking", "standing", "sitting")
+# How far two times in seconds may differ and still count as equal, wherever a window's edge, a span or a
+# memory is compared: frame times computed in different ways differ in their last bits, and a float64 time on
+# an epoch clock (about 1.7e9 s, a robot's stamps) is stepped in 2.4e-7 s. A microsecond is far below any
+# frame interval.
+TIME_EPS_S = 1e-6
 NO_TYPE = -1  # a positive pair whose type is none of the three (or unknown)
 
 

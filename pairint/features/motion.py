@@ -42,6 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pairint.data.schema import TIME_EPS_S
 from pairint.config import OneOf, Range, build_section, plain, setting
 from pairint.features.flow import BoxFlowStats, FlowField
 from pairint.data.panorama import wrapped_offset
@@ -490,7 +491,7 @@ class TrackHistory:
         if len(ids) > self.max_tracks:
             raise ValueError(f"{len(ids)} tracks in one frame, more than max_tracks={self.max_tracks}")
         self._now = time
-        self._forget(time - self.forget_s - 1e-9)
+        self._forget(time - self.forget_s - TIME_EPS_S)
         current = set(ids)
         for tid, (x, y, w, h) in zip(ids, b):  # one step per person, not per pair
             slot = self._slot_of.get(tid)
@@ -505,7 +506,7 @@ class TrackHistory:
             sample = (time, cx, y + h / 2.0, h)
             if last == time:  # same frame again: replace
                 self._data[slot, (head - 1) % self.max_samples] = sample
-            elif not (time - last < self._min_interval - 1e-9):  # also true when there is no sample yet (NaN)
+            elif not (time - last < self._min_interval - TIME_EPS_S):  # also true when there is no sample yet (NaN)
                 self._data[slot, head % self.max_samples] = sample
                 self._head[slot] = head + 1
             self._last_seen[slot] = time
@@ -523,7 +524,7 @@ class TrackHistory:
             return vel, valid
         d = self._data[slots[known]]  # (K, S, 4)
         t = d[..., 0] - self._now  # relative times keep the sums well conditioned
-        use = np.isfinite(t) & (t >= -self.window_s - 1e-9)
+        use = np.isfinite(t) & (t >= -self.window_s - TIME_EPS_S)
         wgt = use.astype(np.float64)
         cnt = wgt.sum(1)
         safe = np.maximum(cnt, 1.0)
@@ -537,7 +538,7 @@ class TrackHistory:
         slope = (dtc[..., None] * (vals[..., :2] - mean[:, None, :2])).sum(1) / np.maximum(stt, 1e-12)[:, None]
         # a span of min_span_s up to rounding counts: frame times t0 + k / fps and k * (1 / fps) differ in the last
         # bit, and must not decide whether a track has a velocity on a frame
-        ok = (cnt >= self.min_samples) & (span >= self.min_span_s - 1e-9) & (mean[:, 2] > 0) & (stt > 0)
+        ok = (cnt >= self.min_samples) & (span >= self.min_span_s - TIME_EPS_S) & (mean[:, 2] > 0) & (stt > 0)
         v = np.where(ok[:, None], slope / np.maximum(mean[:, 2:3], 1e-12), 0.0)
         vel[known] = v
         valid[known] = ok

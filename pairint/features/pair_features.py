@@ -14,7 +14,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from pairint.config import ConfigError, plain
-from pairint.data.schema import DataError
+from pairint.data.schema import TIME_EPS_S, DataError
 from pairint.features.choices import resolved_auto
 from pairint.features.flow import FlowEstimator, FlowField, camera_motion
 from pairint.data.panorama import seam_period
@@ -63,9 +63,9 @@ class GroundTrackHistory:
             if track and track[-1][0] == time:
                 track.pop()
             track.append((float(time), x, y, *box))
-            while track and track[0][0] < time - self.window_s - 1e-9:
+            while track and track[0][0] < time - self.window_s - TIME_EPS_S:
                 track.popleft()
-        for tid in [t for t, tr in self._tracks.items() if tr[-1][0] < time - self.forget_s - 1e-9]:
+        for tid in [t for t, tr in self._tracks.items() if tr[-1][0] < time - self.forget_s - TIME_EPS_S]:
             del self._tracks[tid]
 
     def velocities(self, ids: np.ndarray, to_ground=None) -> np.ndarray:
@@ -74,7 +74,7 @@ class GroundTrackHistory:
         out = np.zeros((len(ids), 2))
         chosen = [(k, np.asarray(track, dtype=np.float64)) for k, tid in enumerate(np.asarray(ids).tolist())
                   if (track := self._tracks.get(int(tid))) is not None and len(track) >= self.min_samples
-                  and track[-1][0] - track[0][0] >= self.min_span_s - 1e-9]
+                  and track[-1][0] - track[0][0] >= self.min_span_s - TIME_EPS_S]
         placed: dict[int, np.ndarray] = {}
         boxed = [(k, s) for k, s in chosen if to_ground is not None and np.isfinite(s[:, 3:]).all()]
         if boxed:  # every track's kept boxes placed by one call of the current fit (this runs every frame)

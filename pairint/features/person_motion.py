@@ -52,7 +52,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pairint.config import OneOf, Range, build_section, plain, setting
-from pairint.data.schema import checked_ego_pose, checked_focal_px
+from pairint.data.schema import TIME_EPS_S, checked_ego_pose, checked_focal_px
 from pairint.features.choices import resolved_auto
 from pairint.features.flow import FlowField, box_rects
 from pairint.features.ground_plane import GroundPlaneEstimator, whole_in_view
@@ -384,7 +384,7 @@ class PersonMotionTracker:
         if len(b):
             self._pending.append(b)
         # up to rounding: a refit every refit_s must not slip a frame on the last bit of the frame times
-        if self._last_fit is None or time - self._last_fit >= self.cfg.refit_s - 1e-9:
+        if self._last_fit is None or time - self._last_fit >= self.cfg.refit_s - TIME_EPS_S:
             batch = np.concatenate(self._pending) if self._pending else np.zeros((0, 4))
             self.ground.update(batch, width, height, bool(panoramic))
             self._pending.clear()
@@ -397,11 +397,11 @@ class PersonMotionTracker:
             if tr and tr[-1][0] == time:
                 tr.pop()
             tr.append((time, x + w / 2.0, y + h, h, lo, up, *pose))
-            while tr and tr[0][0] < time - self._keep_s - 1e-9:
+            while tr and tr[0][0] < time - self._keep_s - TIME_EPS_S:
                 tr.popleft()
-        for tid in [t for t, tr in self._tracks.items() if tr[-1][0] < time - self.cfg.forget_s - 1e-9]:
+        for tid in [t for t, tr in self._tracks.items() if tr[-1][0] < time - self.cfg.forget_s - TIME_EPS_S]:
             del self._tracks[tid]
-        while self._camera and self._camera[0][0] < time - self.cfg.window_s - 1e-9:
+        while self._camera and self._camera[0][0] < time - self.cfg.window_s - TIME_EPS_S:
             self._camera.popleft()  # camera readings leave the window with the track samples, read or not
 
     def _add_pitch_reading(self, time: float, ids: list[int], boxes: np.ndarray, height: float) -> None:
@@ -411,15 +411,15 @@ class PersonMotionTracker:
         the shift is common, so the mean product of two persons' changes estimates the variance of the shift's
         change over the lag, whatever the noise: 0 on a still camera. For a pitch swinging at frequency f that
         is 2 (1 - cos(2 pi f lag)) times the shift's own variance: 2 at 1 and 3 Hz, 4 at 2 Hz."""
-        while self._pitch and self._pitch[0][0] < time - PITCH_MEMORY_S - 1e-9:
+        while self._pitch and self._pitch[0][0] < time - PITCH_MEMORY_S - TIME_EPS_S:
             self._pitch.popleft()  # old readings leave whether or not this frame adds one
         fit = self.ground.fit
         if fit is None or fit.from_prior or len(boxes) < 2:
             return
         changes = []
         for tid, (_, y, _, h) in zip(ids, boxes.tolist()):
-            past = next((sm for sm in reversed(self._tracks.get(tid) or ()) if sm[0] <= time - PITCH_LAG_S + 1e-9), None)
-            if past is None or past[0] < max(time - 2.0 * PITCH_LAG_S - 1e-9, self._size_since):
+            past = next((sm for sm in reversed(self._tracks.get(tid) or ()) if sm[0] <= time - PITCH_LAG_S + TIME_EPS_S), None)
+            if past is None or past[0] < max(time - 2.0 * PITCH_LAG_S - TIME_EPS_S, self._size_since):
                 continue
             if not (whole_in_view(y, y + h, height) and whole_in_view(past[2] - past[3], past[2], height)):
                 continue  # cut by the border, now or then
@@ -511,13 +511,13 @@ class PersonMotionTracker:
         have = counts > 0
         last = np.zeros(n)
         last[have] = w[ends[have] - 1, 0]
-        keep = w[:, 0] >= last[pid] - span - 1e-9
+        keep = w[:, 0] >= last[pid] - span - TIME_EPS_S
         kept = np.bincount(pid[keep], minlength=n)
         # a track's samples are in time order, so the kept ones are its last `kept`: the first starts there
         first = np.full(n, np.inf)
         some = kept > 0
         first[some] = w[ends[some] - kept[some], 0]
-        ok = (kept >= c.min_samples) & (last - first >= c.min_span_s - 1e-9)  # up to rounding, as TrackHistory
+        ok = (kept >= c.min_samples) & (last - first >= c.min_span_s - TIME_EPS_S)  # up to rounding, as TrackHistory
         sel = keep & ok[pid]
         return w[sel], pid[sel], np.where(ok, kept, 0), sel
 

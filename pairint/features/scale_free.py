@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from pairint.data.schema import TIME_EPS_S
 from pairint.data.panorama import seam_period, wrapped_offset
 from pairint.features.geometry import horizontal_center_distance
 
@@ -240,7 +241,7 @@ class TimeClose:
         if time < self._time:
             raise ValueError(f"TimeClose: time went backwards ({time} after {self._time})")
         # one long step is a stretch without pairs; several in a row are frames sparser than the gap
-        self._long_steps = self._long_steps + 1 if time - self._time > self.max_gap_s + 1e-9 else 0
+        self._long_steps = self._long_steps + 1 if time - self._time > self.max_gap_s + TIME_EPS_S else 0
         if self._long_steps >= SPARSE_STEPS and self.max_gap_s not in _WARNED_GAPS:
             _WARNED_GAPS.add(self.max_gap_s)
             log.warning("time close: frames %.3g s apart, more than its gap of %.3g s (features.time_close_gap_s): "
@@ -256,7 +257,7 @@ class TimeClose:
                 self._last_seen.pop(key, None)
                 continue
             last = self._last_seen.get(key)
-            if key not in self._run_start or last is None or time - last > self.max_gap_s + 1e-9:
+            if key not in self._run_start or last is None or time - last > self.max_gap_s + TIME_EPS_S:
                 self._run_start[key] = time
             self._last_seen[key] = time
             out[k] = min(time - self._run_start[key], self.cap_s)
@@ -265,7 +266,7 @@ class TimeClose:
 
     def _forget(self, time: float) -> None:
         """Drop runs not seen for longer than max_gap_s, so memory stays bounded over a long stream."""
-        stale = [k for k, t in self._last_seen.items() if time - t > self.max_gap_s + 1e-9]
+        stale = [k for k, t in self._last_seen.items() if time - t > self.max_gap_s + TIME_EPS_S]
         for k in stale:
             del self._last_seen[k]
             self._run_start.pop(k, None)

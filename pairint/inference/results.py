@@ -6,6 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from pairint.data.schema import TIME_EPS_S
 from scipy.optimize import linear_sum_assignment
 
 
@@ -134,7 +136,7 @@ class GroupIds:
         """Ids for ``groups`` (in their order) seen at ``time`` (seconds)."""
         # candidates: the groups of the previous frame, and vanished ones gone for at most memory_s by now
         old_ids = [gid for gid, (_, seen) in self._known.items()
-                   if seen == self._last or time - seen <= self.memory_s + 1e-9]
+                   if seen == self._last or time - seen <= self.memory_s + TIME_EPS_S]
         old = [self._known[g][0] for g in old_ids]
         ids: list[str | None] = [None] * len(groups)
         if groups and old:
@@ -156,7 +158,7 @@ class GroupIds:
                 self._next += 1
         used = set(ids)
         known = {gid: (members, seen) for gid, (members, seen) in self._known.items()
-                 if gid not in used and time - seen <= self.memory_s + 1e-9}
+                 if gid not in used and time - seen <= self.memory_s + TIME_EPS_S}
         known.update({gid: (frozenset(g), float(time)) for gid, g in zip(ids, groups)})
         self._known = known
         self._serial = {gid: self._serial[gid] for gid in known}

@@ -8,9 +8,11 @@ from collections import deque
 
 import numpy as np
 
+from pairint.data.schema import TIME_EPS_S
+
 
 # Rows are placed on one float axis, run after run; below this magnitude its float64 steps stay under 2.4e-10 s,
-# well inside the 1e-9 s tolerance of a window's edges (a long recording's thousands of pairs would exceed it)
+# well inside the TIME_EPS_S tolerance of a window's edges (a long recording's thousands of pairs would exceed it)
 _AXIS_LIMIT = float(2**20)
 
 
@@ -36,11 +38,11 @@ def _pair_windows(scene, time, track_a, track_b, before_s: float, after_s: float
         a, b = starts[r0], (starts[r1] if r1 < len(starts) else n)
         axis = (run[a:b] - r0) * span + t_rel[a:b]
         if after_s is None:
-            lo[a:b] = a + np.searchsorted(axis, axis - before_s + 1e-9, side="left")
+            lo[a:b] = a + np.searchsorted(axis, axis - before_s + TIME_EPS_S, side="left")
             hi[a:b] = np.arange(a, b) + 1
         else:
-            lo[a:b] = a + np.searchsorted(axis, axis - before_s - 1e-9, side="left")
-            hi[a:b] = a + np.searchsorted(axis, axis + after_s + 1e-9, side="right")
+            lo[a:b] = a + np.searchsorted(axis, axis - before_s - TIME_EPS_S, side="left")
+            hi[a:b] = a + np.searchsorted(axis, axis + after_s + TIME_EPS_S, side="right")
     return order, lo, hi
 
 
@@ -104,10 +106,10 @@ class StreamingPairSmoother:
             h = self._hist.setdefault((a, b) if a < b else (b, a), deque())
             h.append((time, v))
             # the newest value always stays (at huge times time - window_s can round to time itself)
-            while len(h) > 1 and h[0][0] <= time - self.window_s + 1e-9:
+            while len(h) > 1 and h[0][0] <= time - self.window_s + TIME_EPS_S:
                 h.popleft()
             out[k] = sum(x for _, x in h) / len(h)
-        stale = [key for key, h in self._hist.items() if h[-1][0] <= time - self.window_s + 1e-9]
+        stale = [key for key, h in self._hist.items() if h[-1][0] <= time - self.window_s + TIME_EPS_S]
         for key in stale:
             del self._hist[key]
         return out

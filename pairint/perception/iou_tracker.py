@@ -28,7 +28,7 @@ from scipy.optimize import linear_sum_assignment
 
 from pairint.config import Range, build_section, setting
 from pairint.data.panorama import wrapped_offset
-from pairint.data.schema import DataError, invalid_policy
+from pairint.data.schema import TIME_EPS_S, DataError, invalid_policy
 
 log = logging.getLogger(__name__)
 
@@ -168,7 +168,7 @@ class IouTracker:
             det = det[: self.max_tracks]  # rows past the cap are never matched: the returned index stays valid
         # candidates: the tracks seen in the previous frame, and those coasting for at most max_coast_s by now
         # (a coasting track's prediction, stretched over a longer gap, must not claim someone else)
-        tracks = [t for t in self._tracks if t.seen_at == self._time or time - t.seen_at <= self.max_coast_s + 1e-9]
+        tracks = [t for t in self._tracks if t.seen_at == self._time or time - t.seen_at <= self.max_coast_s + TIME_EPS_S]
         matched_det = np.full(len(det), -1, dtype=np.int64)
         if tracks and len(det):
             pred = np.stack([t.predicted_box(time) for t in tracks])
@@ -196,7 +196,7 @@ class IouTracker:
                 continue
             t.misses += 1
             # a tentative track must be seen in consecutive frames; a confirmed one may coast for max_coast_s
-            if t.track_id is not None and time - t.seen_at <= self.max_coast_s + 1e-9:
+            if t.track_id is not None and time - t.seen_at <= self.max_coast_s + TIME_EPS_S:
                 survivors.append(t)
         for c, r in enumerate(matched_det):
             if r >= 0:
