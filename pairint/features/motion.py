@@ -42,10 +42,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pairint.data.schema import TIME_EPS_S
 from pairint.config import OneOf, Range, build_section, plain, setting
 from pairint.features.flow import BoxFlowStats, FlowField
 from pairint.data.panorama import wrapped_offset
+from pairint.data.schema import TIME_EPS_S
 from pairint.features.geometry import stage2_box_features
 from pairint.features.choices import resolved_auto
 from pairint.features.person_motion import PersonMotionConfig

@@ -17,8 +17,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pairint.data.schema import TIME_EPS_S
 from pairint.data.panorama import seam_period, wrapped_offset
+from pairint.data.schema import TIME_EPS_S
 from pairint.features.geometry import horizontal_center_distance
 
 log = logging.getLogger(__name__)

@@ -6,9 +6,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 from pairint.data.schema import TIME_EPS_S
-from scipy.optimize import linear_sum_assignment
 
 
 @dataclass
