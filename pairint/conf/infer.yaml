@@ -26,7 +26,7 @@ write_video: true
 offline:                    # recorded video: also write frames.offline.jsonl (and annotated.offline.mp4 with write_video),
                             # every frame decided again over a centred window (future frames used, so never a robot's
                             # stream), as evaluation's offline_centered
-  enabled: false
+  enabled: false            # true: after the run, also decide every frame over centred windows (recorded video only)
   window_s: null            # Stage 1's centred window; null: the Stage 1 checkpoint's (temporal.offline_window_s)
   threshold: null           # null: the threshold chosen on val for that window, stored in the checkpoint
   type_window_s: null       # the Stage 2 types' centred window; null: the Stage 2 checkpoint's temporal.offline_window_s
