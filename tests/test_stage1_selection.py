@@ -91,9 +91,11 @@ def test_out_of_fold_decisions_never_depend_on_their_own_folds_labels():
     cfg = load_config("stage1", ["temporal.window_s=0", "temporal.report_windows_s=[]"])
     flipped = y.copy()
     flipped[fold == 2] = 1 - flipped[fold == 2]
-    for window_s, centered in ((None, False), (1.0, True)):  # the causal decisions and the offline (centred) ones
-        _, _, decided = out_of_fold_decisions(cfg, table(y), raw, fold, window_s, centered)
-        _, _, decided_flipped = out_of_fold_decisions(cfg, table(flipped), raw, fold, window_s, centered)
+    windows = ((None, False), (1.0, True))  # the causal decisions and the offline (centred) ones
+    _, results = out_of_fold_decisions(cfg, table(y), raw, fold, windows)
+    _, results_flipped = out_of_fold_decisions(cfg, table(flipped), raw, fold, windows)
+    assert len(results) == len(results_flipped) == len(windows)
+    for (_, decided), (_, decided_flipped) in zip(results, results_flipped):
         np.testing.assert_array_equal(decided[fold == 2], decided_flipped[fold == 2])
         assert (decided[fold != 2] != decided_flipped[fold != 2]).any()  # the flip does reach the other folds
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import copy
 import logging
+from collections.abc import Sequence
 from pathlib import Path
 
 import mlflow
@@ -229,18 +230,19 @@ def holdout_splits(dev: list[str], test_scenes: list[str], val: list[str]) -> di
     return {"train": [s for s in rest if s not in fold_val], "val": fold_val, "test": list(test_scenes)}
 
 
-def out_of_fold_decisions(cfg: DictConfig, table, raw: np.ndarray, groups: np.ndarray, window_s: float | None = None,
-                          centered: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(calibrated, smoothed, together) of each row: calibrated by a map fitted on the other folds, smoothed
-    over ``window_s`` (default ``temporal.window_s``; ``centered``: offline, future frames too) and thresholded
-    by a threshold chosen on the other folds, whose own probabilities are calibrated among those folds only
-    (nested): no row's decision depends on its own fold's labels."""
+def out_of_fold_decisions(cfg: DictConfig, table, raw: np.ndarray, groups: np.ndarray,
+                          windows: Sequence[tuple[float | None, bool]] = ((None, False),)
+                          ) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
+    """(calibrated, [(smoothed, together) per window]) of each row: calibrated by a map fitted on the other
+    folds, smoothed over each of ``windows`` ((seconds, centered) pairs; None: ``temporal.window_s``; centered:
+    offline, future frames too) and thresholded by a threshold chosen on the other folds, whose own
+    probabilities are calibrated among those folds only (nested): no row's decision depends on its own fold's
+    labels. The nested calibrations, the costly part, are fitted once per fold for all the windows."""
     method = str(cfg.calibration.method)
     y = table.interacting
     prob = cross_fitted(raw, y, groups, method)
-    window_s = float(cfg.temporal.window_s) if window_s is None else float(window_s)
-    decided = np.zeros(len(table), dtype=bool)
-    smoothed_prob = smoothed(table, prob, window_s, centered)
+    windows = [(float(cfg.temporal.window_s) if w is None else float(w), bool(c)) for w, c in windows]
+    results = [(smoothed(table, prob, w, c), np.zeros(len(table), dtype=bool)) for w, c in windows]
     for s in np.unique(groups):
         rest = groups != s
         sub = table.subset(rest)
@@ -248,9 +250,9 @@ def out_of_fold_decisions(cfg: DictConfig, table, raw: np.ndarray, groups: np.nd
         # the pooled cross-fitted probabilities would carry this fold's labels into every other fold's map
         nested = (cross_fitted(raw[rest], y[rest], groups[rest], method) if len(np.unique(groups[rest])) > 1
                   else fit_calibration(raw[rest], y[rest], method)(raw[rest]))  # one other fold: nothing to hold out
-        t = window_threshold(nested, sub, sub_ev, cfg, window_s, centered)
-        decided[~rest] = smoothed_prob[~rest] >= t
-    return prob, smoothed_prob, decided
+        for (w, c), (smoothed_prob, decided) in zip(windows, results):
+            decided[~rest] = smoothed_prob[~rest] >= window_threshold(nested, sub, sub_ev, cfg, w, c)
+    return prob, results
 
 
 def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray, groups: np.ndarray | None = None) -> dict:
@@ -266,18 +268,18 @@ def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray, groups: np.nda
         return {**pair_scores(decided.astype(np.float64), y, 0.5), **ev.scores(decided), **ev.correctness(decided),
                 "pair_ap": pair_scores(smoothed_prob, y, 0.5)["pair_ap"]}
 
-    prob, smoothed_prob, decided = out_of_fold_decisions(cfg, table, raw, groups)
-    report = decision_scores(smoothed_prob, decided)
+    offline_s = offline_window_s(cfg.get("temporal"))
+    # recorded video: a centred window too, its thresholds nested the same way
+    windows = [(window_s, False), *([(offline_s, True)] if offline_s > 0 else [])]
+    prob, decisions = out_of_fold_decisions(cfg, table, raw, groups, windows)
+    report = decision_scores(*decisions[0])
     report["calibration_error"] = expected_calibration_error(prob, y)
     report["calibration_error_raw"] = expected_calibration_error(raw, y)
     report["calibration_method"] = method
     report["window_s"] = window_s
     report["n_pairs"], report["n_frames"] = int(len(table)), int(len(ev.frames))
-    offline_s = offline_window_s(cfg.get("temporal"))
-    if offline_s > 0:  # recorded video: a centred window, its thresholds nested the same way
-        _, smoothed_offline, decided_offline = out_of_fold_decisions(cfg, table, raw, groups, offline_s, centered=True)
-        report["offline_centered"] = {**decision_scores(smoothed_offline, decided_offline),
-                                      "window_s": offline_s, "centered": True}
+    if offline_s > 0:
+        report["offline_centered"] = {**decision_scores(*decisions[1]), "window_s": offline_s, "centered": True}
     return report
 
 
