@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pairint.data.grouping import groups_of_index_pairs, majority_type
+from pairint.data.grouping import groups_of_index_pairs
 from pairint.data.schema import INTERACTION_TYPES
-from pairint.inference.results import FrameResult, GroupIds
+from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
 from pairint.models.temporal_smoothing import centered_pair_smoothing, offline_window_s
 
 log = logging.getLogger(__name__)
@@ -167,21 +167,9 @@ class OfflineRecorder:
         comps = groups_of_index_pairs(ids, ia[together], ib[together], self.settings.min_group_size)
         gids = group_ids.assign(comps, time)
         typed = together & ~np.isnan(types[:, 0])  # a pair gets a type where it is together and was typed
-        pairs = []
-        for k in range(len(ta)):
-            tp = types[k] if typed[k] else None
-            pairs.append({"ids": [int(ta[k]), int(tb[k])], "probability": round(float(prob[k]), 4),
-                          "together": bool(together[k]),
-                          "type": INTERACTION_TYPES[int(np.argmax(tp))] if tp is not None else None,
-                          "type_probabilities": None if tp is None else
-                          {c: round(float(v), 4) for c, v in zip(INTERACTION_TYPES, tp)}})
-        groups = []
-        for gid, members in zip(gids, comps):
-            inside = [k for k in np.flatnonzero(typed) if int(ta[k]) in members and int(tb[k]) in members]
-            gtype = majority_type([int(np.argmax(types[k])) for k in inside])
-            mean = np.mean([types[k] for k in inside], axis=0) if inside else None
-            groups.append({"group_id": gid, "members": sorted(int(m) for m in members),
-                           "type": INTERACTION_TYPES[gtype] if gtype is not None else None,
-                           "type_probabilities": None if mean is None else
-                           {c: round(float(v), 4) for c, v in zip(INTERACTION_TYPES, mean)}})
-        return {**causal, "pairs": pairs, "groups": groups}
+        pairs = [PairResult.typed(ta[k], tb[k], prob[k], together[k], types[k] if typed[k] else None)
+                 for k in range(len(ta))]
+        groups = [GroupResult.typed(gid, members, [types[k] for k in np.flatnonzero(typed)
+                                                   if int(ta[k]) in members and int(tb[k]) in members])
+                  for gid, members in zip(gids, comps)]
+        return {**causal, "pairs": [p.to_record() for p in pairs], "groups": [g.to_record() for g in groups]}

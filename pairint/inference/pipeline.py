@@ -25,7 +25,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import check_ranges, check_renamed, load_config, plain
-from pairint.data.grouping import groups_of_index_pairs, majority_type
+from pairint.data.grouping import groups_of_index_pairs
 from pairint.data.panorama import seam_period
 from pairint.data.schema import BOX_MARGIN, INTERACTION_TYPES, DataError, check_frame, checked_ego_pose, invalid_policy
 from pairint.features.appearance import build_backbone, extract_person_features
@@ -349,20 +349,12 @@ class Pipeline:
         timings["grouping"] = (_time.perf_counter() - t) * 1e3
 
         type_prob, frame_type_prob = self._stage2(image, ids, boxes, ia, ib, together, now, height, timings, ego_pose)
-        pairs = []
-        for k in range(len(ia)):
-            tp = type_prob.get(k)
-            pairs.append(PairResult(int(ids[ia[k]]), int(ids[ib[k]]), float(prob[k]), bool(together[k]),
-                                    INTERACTION_TYPES[int(np.argmax(tp))] if tp is not None else None,
-                                    dict(zip(INTERACTION_TYPES, map(float, tp))) if tp is not None else None,
-                                    float(frame_prob[k]), frame_type_prob.get(k)))
-        groups = []
-        for gid, members in zip(group_ids, comps):
-            inside = [k for k in type_prob if int(ids[ia[k]]) in members and int(ids[ib[k]]) in members]
-            gtype = majority_type([int(np.argmax(type_prob[k])) for k in inside])
-            mean = np.mean([type_prob[k] for k in inside], axis=0) if inside else None
-            groups.append(GroupResult(gid, sorted(members), INTERACTION_TYPES[gtype] if gtype is not None else None,
-                                      dict(zip(INTERACTION_TYPES, map(float, mean))) if mean is not None else None))
+        pairs = [PairResult.typed(ids[ia[k]], ids[ib[k]], prob[k], together[k], type_prob.get(k),
+                                  frame_probability=float(frame_prob[k]), frame_type_probabilities=frame_type_prob.get(k))
+                 for k in range(len(ia))]
+        groups = [GroupResult.typed(gid, members, [type_prob[k] for k in type_prob
+                                                   if int(ids[ia[k]]) in members and int(ids[ib[k]]) in members])
+                  for gid, members in zip(group_ids, comps)]
         timings["total"] = (_time.perf_counter() - t_start) * 1e3
         result = FrameResult(self._count, now, ids, boxes, pairs, groups, timings)
         self._count += 1

@@ -8,7 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from pairint.data.schema import TIME_EPS_S
+from pairint.data.grouping import majority_type
+from pairint.data.schema import INTERACTION_TYPES, TIME_EPS_S
 
 
 @dataclass
@@ -30,6 +31,16 @@ class PairResult:
     frame_probability: float | None = field(default=None, repr=False)
     frame_type_probabilities: np.ndarray | None = field(default=None, compare=False, repr=False)  # (3,) as INTERACTION_TYPES
 
+    @classmethod
+    def typed(cls, track_a: int, track_b: int, probability: float, together: bool, type_probabilities=None,
+              **frame_values) -> PairResult:
+        """A pair whose ``type`` is the most probable of its (3,) ``type_probabilities`` (None: untyped);
+        ``frame_values``: ``frame_probability`` / ``frame_type_probabilities``."""
+        tp = type_probabilities
+        return cls(int(track_a), int(track_b), float(probability), bool(together),
+                   INTERACTION_TYPES[int(np.argmax(tp))] if tp is not None else None,
+                   dict(zip(INTERACTION_TYPES, map(float, tp))) if tp is not None else None, **frame_values)
+
     def to_record(self) -> dict:
         return {"ids": [self.track_a, self.track_b], "probability": round(self.probability, 4),
                 "together": self.together, "type": self.type,
@@ -47,6 +58,15 @@ class GroupResult:
     members: list[int]
     type: str | None = None
     type_probabilities: dict[str, float] | None = None
+
+    @classmethod
+    def typed(cls, group_id: str, members, pair_type_probabilities) -> GroupResult:
+        """A group typed from its typed pairs' (3,) type probabilities: the majority type and their mean
+        (untyped when it has no typed pair)."""
+        kind = majority_type([int(np.argmax(tp)) for tp in pair_type_probabilities])
+        mean = np.mean(pair_type_probabilities, axis=0) if len(pair_type_probabilities) else None
+        return cls(group_id, sorted(int(m) for m in members), INTERACTION_TYPES[kind] if kind is not None else None,
+                   dict(zip(INTERACTION_TYPES, map(float, mean))) if mean is not None else None)
 
     def to_hri(self) -> dict:
         """The fields of ``hri_msgs/Group`` (header aside): ``group_id`` and ``members`` as strings."""
