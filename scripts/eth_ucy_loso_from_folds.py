@@ -60,9 +60,10 @@ def main(argv: list[str]) -> dict:
     out = {}
     for si, name in enumerate(t.scene_names):
         rows = t.scene == si
-        out[name] = scores(t.subset(rows), prob[rows])
+        scene = t.subset(rows)
+        out[name] = scores(scene, prob[rows])
         if offline is not None:
-            out[name]["offline_centered"] = {**scores(t.subset(rows), offline[rows]), "window_s": offline_s}
+            out[name]["offline_centered"] = {**scores(scene, offline[rows]), "window_s": offline_s}
         print(name, out[name], flush=True)
     atomic_write_json(cv_out / "loso_from_folds.json", out)
     return out

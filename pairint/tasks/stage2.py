@@ -140,8 +140,7 @@ def smoothed_type_probabilities(table: PairTable, prob: np.ndarray, window_s: fl
     if window_s <= 0 or len(prob) == 0:
         return prob
     smooth = centered_pair_smoothing if centered else causal_pair_smoothing
-    return np.stack([smooth(table.scene, table.extras["time"], table.track_a, table.track_b,
-                            prob[:, c], window_s) for c in range(prob.shape[1])], 1)
+    return smooth(table.scene, table.extras["time"], table.track_a, table.track_b, prob, window_s)  # every class at once
 
 
 def classification_report(model: Stage2Module, table: PairTable, window_s: float | None = None,
