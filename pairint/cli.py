@@ -202,6 +202,19 @@ def _named_checkpoint(cfg, key: str) -> None:
         raise FileNotFoundError(f"{key}={value}: {problem}")
 
 
+def _offline_threshold(cfg) -> None:
+    """``offline.enabled``: the Stage 1 checkpoint holds a threshold for the offline window (or both are given),
+    said before the video is read rather than after (loads torch and the small Stage 1 model)."""
+    from pairint.progress import status  # noqa: PLC0415
+
+    status("pairint infer: checking the Stage 1 model's offline threshold (loading torch)")
+    from pairint.inference.offline import OfflineSettings  # noqa: PLC0415
+    from pairint.models.checkpoints import load_stage1  # noqa: PLC0415  (torch)
+
+    OfflineSettings.from_models(load_stage1(cfg.stage1, key="stage1"), None, cfg.offline.window_s,
+                                cfg.offline.threshold, source=f"stage1={cfg.stage1}")
+
+
 def _openable_video(path: Path) -> None:
     """A video file OpenCV opens (a frames folder is checked when read); cv2 alone imports in a fraction of a
     second, unlike the inference stack behind it."""
@@ -241,6 +254,8 @@ def preflight(command: str, target: str | None, cfg) -> None:
         check_ranges(cfg, INFER_RANGES, where=INFER_SETTINGS)
         _named_checkpoint(cfg, "stage1")
         _named_checkpoint(cfg, "stage2")
+        if cfg.get("offline") is not None and cfg.offline.enabled:
+            _offline_threshold(cfg)
         if not cfg.get("input"):
             raise ValueError("no input: give input=VIDEO_FILE_OR_FRAMES_DIR")
         _named_file(cfg, "input", "video file or frames folder")

@@ -143,6 +143,9 @@ def test_a_stage2_checkpoint_without_an_offline_window_types_per_frame_and_says_
     older = SimpleNamespace(extra={"config": {"temporal": {"window_s": 0.5}}})
     assert OfflineSettings.from_models(stage1, older).type_window_s == 0.0
     assert any("predates temporal.offline_window_s" in r.getMessage() for r in caplog.records)
+    caplog.clear()
+    assert OfflineSettings.from_models(stage1, None, type_window_s=1.0).type_window_s == 1.0
+    assert any("offline.type_window_s=1 has no effect: there is no Stage 2 model" in r.getMessage() for r in caplog.records)
 
 
 def test_a_frame_not_after_the_previous_starts_a_new_sequence():

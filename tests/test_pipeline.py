@@ -821,6 +821,30 @@ def test_infer_offline_writes_what_evaluation_scores_offline(models, demo_scene,
     assert summary["offline"]["groups_seen"] == len({g["group_id"] for r in offline for g in r["groups"]})
 
 
+def test_infer_check_refuses_offline_with_a_stage1_model_that_has_no_offline_threshold(models, demo_scene, tmp_path,
+                                                                                         capsys):
+    """`--check` says a Stage 1 model trained without an offline window cannot decide offline, and the run says so
+    before it reads the video (it said so only after the boxes were read and the models loaded)."""
+    import torch
+
+    scene, images = demo_scene
+    video, _, mot = write_inputs(scene, images, tmp_path / "in")
+    s1, s2 = models
+    ckpt = torch.load(s1, map_location="cpu", weights_only=True)
+    del ckpt["pairint"]["temporal"]["offline"]
+    older = tmp_path / "older.ckpt"
+    torch.save(ckpt, older)
+    common = [f"input={video}", f"boxes={mot}", f"stage2={s2}", f"out={tmp_path / 'out'}", "offline.enabled=true"]
+    assert main(["infer", "--check", f"stage1={s1}", *common]) == 0
+    capsys.readouterr()
+    assert main(["infer", "--check", f"stage1={older}", *common]) == 2
+    assert f"stage1={older}: this Stage 1 checkpoint has no offline threshold" in capsys.readouterr().err
+    assert main(["infer", f"stage1={older}", *common]) == 2
+    assert not (tmp_path / "out" / "frames.jsonl").exists()
+    # both settings given: the older model decides offline with them
+    assert main(["infer", "--check", f"stage1={older}", *common, "offline.window_s=2", "offline.threshold=0.5"]) == 0
+
+
 def test_infer_offline_draws_its_own_video_and_a_later_run_names_what_it_left(models, demo_scene, tmp_path, caplog):
     scene, images = demo_scene
     video, _, mot = write_inputs(scene, images, tmp_path / "in")

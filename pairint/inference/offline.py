@@ -55,6 +55,9 @@ class OfflineSettings:
         if not window > 0:
             raise ValueError(f"offline.window_s must be > 0 seconds, got {window:g}")
         c2_temporal = ((stage2.extra.get("config") or {}).get("temporal") or {}) if stage2 is not None else {}
+        if stage2 is None and type_window_s is not None:
+            log.warning("offline.type_window_s=%g has no effect: there is no Stage 2 model, so no types to average",
+                        float(type_window_s))
         if stage2 is not None and type_window_s is None and "offline_window_s" not in c2_temporal:
             log.warning("the Stage 2 checkpoint predates temporal.offline_window_s: offline types are per frame "
                         "(offline.type_window_s=S averages them over a centred window)")
