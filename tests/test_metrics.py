@@ -116,6 +116,16 @@ def test_streaming_smoother_equals_offline_and_stays_bounded():
         sizes.append(sum(len(h) for h in sm._hist.values()))
     np.testing.assert_allclose(online, offline)
     assert max(sizes) <= 3 * 4  # 3 pairs x (window / frame gap + 1) entries at most
+    # a row of class probabilities per pair: each column is averaged alone, as the offline smoothing does it
+    values = np.stack([v, 1 - v, v ** 2], 1)
+    offline = causal_pair_smoothing(np.zeros(len(t), np.int64), t, a, b, values, window_s=0.35)
+    sm = StreamingPairSmoother(0.35)
+    online = np.empty_like(values)
+    for time in np.unique(t):
+        m = t == time
+        online[m] = sm.update(time, a[m], b[m], values[m])
+    np.testing.assert_allclose(online, offline)
+    assert not np.allclose(online, values)  # the window did average
 
 
 def test_small_and_large_graph_paths_agree():

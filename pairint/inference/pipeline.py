@@ -276,7 +276,7 @@ class Pipeline:
         self.tracker.reset()
         self.group_ids.reset()
         self._smooth = StreamingPairSmoother(self.window_s)
-        self._type_smooth = [StreamingPairSmoother(self.type_window_s) for _ in INTERACTION_TYPES]
+        self._type_smooth = StreamingPairSmoother(self.type_window_s)  # all classes of a pair in one history
         self._count = 0
         self._last_time: float | None = None
         self._clock0: float | None = None
@@ -289,7 +289,7 @@ class Pipeline:
             "stage1_history_tracks": len(self.stage1_featurizer.history) if self.stage1_featurizer.history else 0,
             "stage2_history_tracks": len(s2.history) if s2 is not None and s2.history is not None else 0,
             "smoothed_pairs": len(self._smooth),
-            "smoothed_typed_pairs": max(len(sm) for sm in self._type_smooth),
+            "smoothed_typed_pairs": len(self._type_smooth),
             "group_ids": len(self.group_ids),
         }
 
@@ -481,7 +481,7 @@ class Pipeline:
         probs = frame_probs
         if self.type_window_s > 0 and len(sel):  # as evaluated: each class averaged over the pair's last seconds as a typed pair
             ta, tb = ids[ia[sel]], ids[ib[sel]]
-            probs = np.stack([sm.update(now, ta, tb, probs[:, c]) for c, sm in enumerate(self._type_smooth)], 1)
+            probs = self._type_smooth.update(now, ta, tb, probs)
         timings["stage2"] += (_time.perf_counter() - t) * 1e3
         frame = {int(k): frame_probs[i] for i, k in enumerate(sel)}
         if len(apart):  # for the offline pass only, after the stream's own

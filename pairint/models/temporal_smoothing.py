@@ -88,7 +88,8 @@ def offline_window_s(temporal) -> float:
 
 class StreamingPairSmoother:
     """Frame-by-frame twin of :func:`causal_pair_smoothing`, in bounded memory: a pair's history holds only
-    its last ``window_s`` seconds and pairs not seen for that long are forgotten."""
+    its last ``window_s`` seconds and pairs not seen for that long are forgotten. ``values`` are one per pair
+    (N,) or a row per pair (N, C), each column averaged alone (a pair's type probabilities)."""
 
     def __init__(self, window_s: float):
         self.window_s = float(window_s)
@@ -101,15 +102,16 @@ class StreamingPairSmoother:
         values = np.asarray(values, dtype=np.float64)
         if self.window_s <= 0:
             return values.copy()
-        out = np.empty_like(values)
-        for k, (a, b, v) in enumerate(zip(np.asarray(track_a).tolist(), np.asarray(track_b).tolist(), values.tolist())):
+        rows = values[:, None] if values.ndim == 1 else values
+        out = np.empty_like(rows)
+        for k, (a, b, v) in enumerate(zip(np.asarray(track_a).tolist(), np.asarray(track_b).tolist(), rows.tolist())):
             h = self._hist.setdefault((a, b) if a < b else (b, a), deque())
             h.append((time, v))
             # the newest value always stays (at huge times time - window_s can round to time itself)
             while len(h) > 1 and h[0][0] <= time - self.window_s + TIME_EPS_S:
                 h.popleft()
-            out[k] = sum(x for _, x in h) / len(h)
+            out[k] = [sum(column) / len(h) for column in zip(*(x for _, x in h))]
         stale = [key for key, h in self._hist.items() if h[-1][0] <= time - self.window_s + TIME_EPS_S]
         for key in stale:
             del self._hist[key]
-        return out
+        return out.reshape(values.shape)
