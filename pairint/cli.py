@@ -275,6 +275,10 @@ def preflight(command: str, target: str | None, cfg) -> None:
             box_format(Path(str(cfg.boxes)), cfg.get("box_formats"))
     if command == "evaluate" and not cfg.get("checkpoint"):
         raise ValueError(f"no checkpoint: give checkpoint=PATH/best.ckpt (what `pairint train {target}` wrote)")
+    if command in ("train", "cv", "transfer") and cfg.get("grouping") is not None:  # Stage 1: said before training
+        from pairint.data.grouping import check_grouping  # noqa: PLC0415  (no torch)
+
+        check_grouping(str(cfg.grouping))
     if command in ("train", "evaluate", "cv"):
         _named_checkpoint(cfg, "checkpoint")
         _named_checkpoint(cfg, "stage1_checkpoint")

@@ -24,7 +24,7 @@ from pairint.tasks.calibration import cross_fitted
 from pairint.tasks.cv import dev_table
 from pairint.tasks.metrics import GroupEvaluator, pair_scores
 from pairint.models.temporal_smoothing import offline_window_s
-from pairint.tasks.stage1 import smoothed
+from pairint.tasks.stage1 import configured_grouping, decision_probabilities
 
 README_OVERRIDES = ["data=eth_ucy", "data.root=../shared/data/eth_ucy",
                     "data.splits.train=[seq_eth,students03,zara02,zara01]", "data.splits.val=[seq_hotel]",
@@ -48,9 +48,10 @@ def main(argv: list[str]) -> dict:
         rows = t.scene == si
         raw[rows] = load_stage1(ckpt).raw_proba(t.x[rows])
     calibrated = cross_fitted(raw, t.interacting, t.scene, "platt")
-    prob = smoothed(t, calibrated, float(cfg.temporal.window_s))
+    grouping = configured_grouping(cfg)  # grouping=average: average linkage within each frame
+    prob = decision_probabilities(t, calibrated, float(cfg.temporal.window_s), grouping=grouping)
     offline_s = offline_window_s(cfg.temporal)
-    offline = smoothed(t, calibrated, offline_s, centered=True) if offline_s > 0 else None
+    offline = decision_probabilities(t, calibrated, offline_s, True, grouping) if offline_s > 0 else None
 
     def scores(s, p) -> dict:
         ev = GroupEvaluator(s.frame_keys(), s.track_a, s.track_b, s.interacting)

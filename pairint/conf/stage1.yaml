@@ -92,6 +92,11 @@ cv:                       # with selection=cv (`pairint cv stage1`)
 calibration:
   method: platt           # platt | temperature | isotonic | none: fitted on held-out predictions (val or out of fold)
 
+# how pairs at or above the threshold become groups: components (the paper: connected components, so one pair
+# links two groups) | average (average linkage: a group takes a newcomer only while the mean probability
+# between them stays at or above the threshold). The thresholds are chosen for it and stored with it.
+grouping: components
+
 threshold:
   objective: membership_accuracy   # chosen on val: membership_accuracy | pair_f1
   grid: [0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 0.97, 0.98, 0.99]

@@ -88,6 +88,60 @@ def groups_of_index_pairs(ids: np.ndarray, ia: np.ndarray, ib: np.ndarray, min_s
     return sorted(groups, key=min)
 
 
+GROUPINGS = ("components", "average")  # how pairs above the threshold become groups (Stage 1's ``grouping``)
+
+
+def check_grouping(grouping: str, where: str = "grouping") -> str:
+    if grouping not in GROUPINGS:
+        raise ValueError(f"{where}={grouping!r}: expected one of {', '.join(GROUPINGS)}")
+    return grouping
+
+
+def average_linkage_probabilities(n: int, ia: np.ndarray, ib: np.ndarray, prob: np.ndarray) -> np.ndarray:
+    """(M,) for the pairs (ia[k], ib[k]) of persons 0..n-1: the mean pair probability at which average linkage
+    first puts the two in one group (1 - the cophenetic distance, over distances 1 - p; a pair not given
+    counts as p = 0). The two are in one group of average linkage cut at threshold t exactly when this is
+    >= t: a group grows only while the mean probability between its members and the newcomers stays at or
+    above t, so one strong link no longer chains two groups into one (connected components do). For two
+    persons it is the pair's own probability."""
+    prob = np.asarray(prob, dtype=np.float64)
+    if n <= 2 or len(prob) == 0:
+        return prob.copy()
+    from scipy.cluster.hierarchy import cophenet, linkage  # noqa: PLC0415  (frames of three or more only)
+
+    dist = np.ones((n, n))
+    dist[ia, ib] = dist[ib, ia] = 1.0 - np.clip(prob, 0.0, 1.0)
+    iu = np.triu_indices(n, 1)
+    merged = cophenet(linkage(dist[iu], method="average"))  # condensed, in triu order
+    coph = np.empty((n, n))
+    coph[iu] = merged
+    coph[iu[1], iu[0]] = merged
+    return 1.0 - coph[ia, ib]
+
+
+def grouping_probabilities(frame_keys: np.ndarray, track_a: np.ndarray, track_b: np.ndarray, prob: np.ndarray,
+                           grouping: str) -> np.ndarray:
+    """The probabilities whose threshold decides which pairs share a group, for rows of pairs of many frames
+    (``frame_keys``: one integer per row naming its frame). ``components``: the pairs' own (a group is a
+    connected component of the pairs at or above the threshold); ``average``: each frame's
+    :func:`average_linkage_probabilities`, so the components at a threshold are average linkage's groups."""
+    check_grouping(grouping)
+    prob = np.asarray(prob, dtype=np.float64)
+    if grouping == "components" or len(prob) == 0:
+        return prob
+    out = prob.copy()
+    keys = np.asarray(frame_keys)
+    order = np.argsort(keys, kind="stable")
+    cuts = np.flatnonzero(np.diff(keys[order])) + 1
+    ta, tb = np.asarray(track_a), np.asarray(track_b)
+    for rows in np.split(order, cuts):
+        if len(rows) < 2:  # one pair: its own probability
+            continue
+        persons, index = np.unique(np.concatenate([ta[rows], tb[rows]]), return_inverse=True)
+        out[rows] = average_linkage_probabilities(len(persons), index[:len(rows)], index[len(rows):], prob[rows])
+    return out
+
+
 def majority_type(pair_types: Sequence[int]) -> int | None:
     """Group activity = the most frequent pair type; ties go to the lowest class index (deterministic,
     unlike insertion order)."""

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pairint.data.grouping import groups_of_index_pairs
+from pairint.data.grouping import check_grouping, grouping_probabilities, groups_of_index_pairs
 from pairint.data.schema import INTERACTION_TYPES
 from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
 from pairint.models.temporal_smoothing import centered_pair_smoothing, offline_window_s
@@ -34,6 +34,7 @@ class OfflineSettings:
     type_window_s: float
     min_group_size: int = 2
     group_memory_s: float = 0.5
+    grouping: str = "components"  # Stage 1's: the threshold was chosen for it
 
     @classmethod
     def from_models(cls, stage1, stage2=None, window_s: float | None = None, threshold: float | None = None,
@@ -61,9 +62,11 @@ class OfflineSettings:
         if stage2 is not None and type_window_s is None and "offline_window_s" not in c2_temporal:
             log.warning("the Stage 2 checkpoint predates temporal.offline_window_s: offline types are per frame "
                         "(offline.type_window_s=S averages them over a centred window)")
+        grouping = check_grouping(str((stage1.extra.get("temporal") or {}).get("grouping", "components")),
+                                  f"{source}: its grouping")
         return cls(window_s=window, threshold=float(stored["threshold"] if threshold is None else threshold),
                    type_window_s=float(offline_window_s(c2_temporal) if type_window_s is None else type_window_s),
-                   min_group_size=int(min_group_size), group_memory_s=float(group_memory_s))
+                   min_group_size=int(min_group_size), group_memory_s=float(group_memory_s), grouping=grouping)
 
     @classmethod
     def from_pipeline(cls, pipeline, **overrides) -> OfflineSettings:
@@ -137,7 +140,8 @@ class OfflineRecorder:
             count = smooth[:, -1:]
             with np.errstate(invalid="ignore", divide="ignore"):
                 types = np.where(count > 1e-12, smooth[:, :-1] / count, np.nan)
-        return prob, prob >= s.threshold, types
+        frame = np.repeat(np.arange(len(sizes)), sizes)  # average linkage groups each frame's pairs on their own
+        return prob, grouping_probabilities(frame, track_a, track_b, prob, s.grouping) >= s.threshold, types
 
     def records(self, causal_records):
         """The offline twin of each causal ``frames.jsonl`` record (same frames, persons and schema; pairs,

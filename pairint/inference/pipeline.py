@@ -25,7 +25,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import check_ranges, check_renamed, load_config, plain
-from pairint.data.grouping import groups_of_index_pairs
+from pairint.data.grouping import average_linkage_probabilities, check_grouping, groups_of_index_pairs
 from pairint.data.panorama import seam_period
 from pairint.data.schema import BOX_MARGIN, INTERACTION_TYPES, DataError, check_frame, checked_ego_pose, invalid_policy
 from pairint.features.appearance import build_backbone, extract_person_features
@@ -176,6 +176,8 @@ class Pipeline:
         if self.window_s < 0:
             raise ValueError(f"smoothing_s must be >= 0 seconds, got {self.window_s}")
         self.threshold = self._threshold(cfg.get("threshold"), temporal)
+        # the grouping the thresholds were chosen with (checkpoints before the key: connected components)
+        self.grouping = check_grouping(str(temporal.get("grouping", "components")), "Stage 1 model: its grouping")
         c2_temporal = ((stage2.extra.get("config") or {}).get("temporal") or {}) if stage2 is not None else {}
         self.type_window_s = float(c2_temporal.get("window_s", 0.0) if cfg.get("type_smoothing_s") is None
                                    else cfg.type_smoothing_s)
@@ -372,8 +374,10 @@ class Pipeline:
 
     def grouped(self, ids: np.ndarray, ia: np.ndarray, ib: np.ndarray, prob: np.ndarray) -> tuple[np.ndarray, list[set[int]]]:
         """(together mask, groups): pairs at or above the threshold, and the connected components they form
-        with at least ``min_group_size`` members."""
-        together = prob >= self.threshold
+        with at least ``min_group_size`` members. With the checkpoint's ``grouping: average``, the threshold
+        applies to the frame's average-linkage probabilities: a pair is together when it is in one group."""
+        linked = average_linkage_probabilities(len(ids), ia, ib, prob) if self.grouping == "average" else prob
+        together = linked >= self.threshold
         return together, groups_of_index_pairs(ids, ia[together], ib[together], self.min_group_size)
 
     @property

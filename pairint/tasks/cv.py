@@ -40,8 +40,8 @@ from pairint.models.checkpoints import load_stage2
 from pairint.models.temporal_smoothing import offline_window_s
 from pairint.tasks.calibration import cross_fitted, fit_calibration
 from pairint.tasks.metrics import GroupEvaluator, expected_calibration_error, pair_scores
-from pairint.tasks.stage1 import (finish_stage1, fit_stage1, smoothed, standardised_logistic,
-                                  train_stage1, window_threshold)
+from pairint.tasks.stage1 import (configured_grouping, decision_probabilities, finish_stage1, fit_stage1,
+                                  standardised_logistic, train_stage1, window_threshold)
 from pairint.tasks.stage2 import smoothed_type_probabilities, stage2_probabilities, train_stage2, type_scores, typed
 from pairint.tasks.metafile import Entry, person_cues_tag, update_metafile
 from pairint.training.mlflow_logging import parent_run, tracking_uri
@@ -233,8 +233,8 @@ def holdout_splits(dev: list[str], test_scenes: list[str], val: list[str]) -> di
 def out_of_fold_decisions(cfg: DictConfig, table, raw: np.ndarray, groups: np.ndarray,
                           windows: Sequence[tuple[float | None, bool]] = ((None, False),)
                           ) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
-    """(calibrated, [(smoothed, together) per window]) of each row: calibrated by a map fitted on the other
-    folds, smoothed over each of ``windows`` ((seconds, centered) pairs; None: ``temporal.window_s``; centered:
+    """(calibrated, [(smoothed and grouped, together) per window]) of each row: calibrated by a map fitted on
+    the other folds, smoothed over each of ``windows`` ((seconds, centered) pairs; None: ``temporal.window_s``; centered:
     offline, future frames too) and thresholded by a threshold chosen on the other folds, whose own
     probabilities are calibrated among those folds only (nested): no row's decision depends on its own fold's
     labels. The nested calibrations, the costly part, are fitted once per fold for all the windows."""
@@ -242,7 +242,8 @@ def out_of_fold_decisions(cfg: DictConfig, table, raw: np.ndarray, groups: np.nd
     y = table.interacting
     prob = cross_fitted(raw, y, groups, method)
     windows = [(float(cfg.temporal.window_s) if w is None else float(w), bool(c)) for w, c in windows]
-    results = [(smoothed(table, prob, w, c), np.zeros(len(table), dtype=bool)) for w, c in windows]
+    grouping = configured_grouping(cfg)
+    results = [(decision_probabilities(table, prob, w, c, grouping), np.zeros(len(table), dtype=bool)) for w, c in windows]
     for s in np.unique(groups):
         rest = groups != s
         sub = table.subset(rest)

@@ -16,6 +16,7 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.metrics import ConfusionMatrixDisplay, PrecisionRecallDisplay
 
 from pairint.config import resolved, save_config
+from pairint.data.grouping import check_grouping, grouping_probabilities
 from pairint.data.pair_table import PairTable
 from pairint.data.readers import STAGE1_TRAIN_SPLIT
 from pairint.features.geometry import STAGE1_FEATURE_NAMES
@@ -90,7 +91,8 @@ class Baselines:
         mean, std, lr = standardised_logistic(train.x, train.interacting, max_iter=2000)
         state["logreg"] = {"coef": lr.coef_[0].tolist(), "intercept": float(lr.intercept_[0]),
                            "mean": mean.tolist(), "std": std.tolist()}
-        p_val = cls(state).logreg_proba(val.x)
+        state["logreg"]["grouping"] = configured_grouping(cfg)  # grouped as the model is, for a fair comparison
+        p_val = cls(state).decision_probabilities(val)
         state["logreg"]["threshold"], _ = best_threshold(val_eval, p_val, val.interacting, cfg.threshold.grid,
                                                          cfg.threshold.objective)
         return cls(state)
@@ -100,6 +102,11 @@ class Baselines:
         x = x[:, :len(s["coef"])]
         z = ((x - np.asarray(s["mean"])) / np.asarray(s["std"])) @ np.asarray(s["coef"]) + s["intercept"]
         return 1.0 / (1.0 + np.exp(-z))
+
+    def decision_probabilities(self, table: PairTable) -> np.ndarray:
+        """The logistic regression's per-frame probabilities, grouped as the model it was fitted beside."""
+        return grouping_probabilities(table.frame_keys(), table.track_a, table.track_b, self.logreg_proba(table.x),
+                                      str(self.state["logreg"].get("grouping", "components")))
 
     def scores(self, table: PairTable, ev: GroupEvaluator) -> dict[str, dict]:
         y = table.interacting
@@ -113,7 +120,7 @@ class Baselines:
             out["distance"] = {**pair_scores((d <= t).astype(float), y, 0.5), **ev.scores(d <= t), "threshold": t,
                                "feature": table.feature_names[column]}
             out["distance"]["pair_ap"] = pair_scores(closeness(d), y, 0.5)["pair_ap"] if y.any() else float("nan")
-        p = self.logreg_proba(table.x)
+        p = self.decision_probabilities(table)
         tl = self.state["logreg"]["threshold"]
         out["logistic_regression"] = {**pair_scores(p, y, tl), **ev.scores(p >= tl), "threshold": tl}
         return out
@@ -131,11 +138,25 @@ def smoothed(table: PairTable, prob: np.ndarray, window_s: float, centered: bool
     return smooth(table.scene, table.extras["time"], table.track_a, table.track_b, prob, window_s)
 
 
+def decision_probabilities(table: PairTable, prob: np.ndarray, window_s: float, centered: bool = False,
+                           grouping: str = "components") -> np.ndarray:
+    """What the threshold is applied to: :func:`smoothed`, then with ``grouping: average`` each frame's average
+    linkage (:func:`pairint.data.grouping.grouping_probabilities`: a pair at or above the threshold is then
+    a pair in one group)."""
+    return grouping_probabilities(table.frame_keys(), table.track_a, table.track_b,
+                                  smoothed(table, prob, window_s, centered), grouping)
+
+
+def configured_grouping(cfg: DictConfig) -> str:
+    return check_grouping(str(cfg.get("grouping") or "components"))
+
+
 def window_threshold(model_prob: np.ndarray, table: PairTable, ev: GroupEvaluator, cfg: DictConfig,
                      window_s: float, centered: bool = False) -> float:
-    """The threshold chosen on ``table`` for the probabilities smoothed over one window."""
-    return best_threshold(ev, smoothed(table, model_prob, window_s, centered), table.interacting, cfg.threshold.grid,
-                          cfg.threshold.objective)[0]
+    """The threshold chosen on ``table`` for the probabilities smoothed over one window (and grouped as
+    ``grouping`` says)."""
+    return best_threshold(ev, decision_probabilities(table, model_prob, window_s, centered, configured_grouping(cfg)),
+                          table.interacting, cfg.threshold.grid, cfg.threshold.objective)[0]
 
 
 def temporal_thresholds(model_prob: np.ndarray, table: PairTable, ev: GroupEvaluator, cfg: DictConfig) -> dict:
@@ -144,9 +165,10 @@ def temporal_thresholds(model_prob: np.ndarray, table: PairTable, ev: GroupEvalu
     return {w: window_threshold(model_prob, table, ev, cfg, w) for w in windows}
 
 
-def offline_scores(table: PairTable, prob: np.ndarray, ev: GroupEvaluator, window_s: float, threshold: float) -> dict:
+def offline_scores(table: PairTable, prob: np.ndarray, ev: GroupEvaluator, window_s: float, threshold: float,
+                   grouping: str = "components") -> dict:
     """Scores of the probabilities smoothed over a centred window (recorded video): beside the causal ones."""
-    ps = smoothed(table, prob, window_s, centered=True)
+    ps = decision_probabilities(table, prob, window_s, True, grouping)
     decided = ps >= threshold
     return {**pair_scores(ps, table.interacting, threshold), **ev.scores(decided), **ev.correctness(decided),
             "threshold": threshold, "window_s": window_s, "centered": True}
@@ -210,7 +232,8 @@ def finish_stage1(cfg: DictConfig, trainer, model: Stage1Module, logger, train: 
     window_s = float(cfg.temporal.window_s)
     model.threshold = thresholds[window_s]  # the threshold of the configured (smoothed) probabilities
     baselines = Baselines.fit(train, selection, ev, cfg)
-    temporal = {"window_s": window_s, "thresholds": thresholds}
+    # the thresholds belong to the grouping they were chosen with: the pipeline groups as they were chosen
+    temporal = {"window_s": window_s, "thresholds": thresholds, "grouping": configured_grouping(cfg)}
     offline_s = offline_window_s(cfg.get("temporal"))
     if offline_s > 0:  # recorded video: a centred window's own threshold, for evaluate's offline scores
         temporal["offline"] = {"window_s": offline_s,
@@ -265,12 +288,14 @@ def stage1_report(model: Stage1Module, table: PairTable, ev: GroupEvaluator, cfg
     raw = model.raw_proba(table.x)
     prob = model.calibration(raw) if probabilities is None else probabilities
     temporal_cfg = model.extra.get("temporal", {"window_s": 0.0, "thresholds": {0.0: model.threshold}})
-    variants = {}
+    grouping = check_grouping(str(temporal_cfg.get("grouping", "components")), "the checkpoint's grouping")
+    variants, decided = {}, {}
     for w, tw in sorted((float(k), float(v)) for k, v in temporal_cfg["thresholds"].items()):
-        ps = smoothed(table, prob, w)
-        variants[w] = {**pair_scores(ps, y, tw), **ev.scores(ps >= tw), "threshold": tw, "window_s": w}
+        ps = decision_probabilities(table, prob, w, grouping=grouping)
+        decided[w] = ps >= tw
+        variants[w] = {**pair_scores(ps, y, tw), **ev.scores(decided[w]), "threshold": tw, "window_s": w}
     report = dict(variants[float(temporal_cfg["window_s"])])
-    report.update(ev.correctness(smoothed(table, prob, report["window_s"]) >= report["threshold"]))
+    report.update(ev.correctness(decided[report["window_s"]]), grouping=grouping)
     report.update(n_frames=len(ev.frames), n_pairs=int(len(table)), n_persons=int(ev.n_persons))
     report["per_frame"] = variants[0.0]
     report["calibration_error"] = expected_calibration_error(prob, y)
@@ -278,7 +303,8 @@ def stage1_report(model: Stage1Module, table: PairTable, ev: GroupEvaluator, cfg
     report["temporal"] = {f"window_{w:g}s": v for w, v in variants.items() if w > 0}
     if temporal_cfg.get("offline"):
         offline = temporal_cfg["offline"]
-        report["offline_centered"] = offline_scores(table, prob, ev, float(offline["window_s"]), float(offline["threshold"]))
+        report["offline_centered"] = offline_scores(table, prob, ev, float(offline["window_s"]), float(offline["threshold"]),
+                                                    grouping)
     report["baselines"] = Baselines(model.extra["baselines"]).scores(table, ev) if "baselines" in model.extra else {}
     return report
 
