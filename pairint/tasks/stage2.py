@@ -28,7 +28,7 @@ from pairint.models.losses import balanced_class_weights
 from pairint.models.stage2_module import Stage2Module, classification_metrics
 from pairint.models.temporal_smoothing import causal_pair_smoothing, centered_pair_smoothing, offline_window_s
 from pairint.tasks.metrics import GroupEvaluator, matched_groups
-from pairint.tasks.stage1 import stage1_probabilities
+from pairint.tasks.stage1 import decision_probabilities, stage1_probabilities
 from pairint.training.datamodules import PairTableDataModule
 from pairint.training.mlflow_logging import log_artifacts, log_metrics, mlflow_logger
 from pairint.training.trainer import build_module, fit_best, flat_metrics, save_final_checkpoint
@@ -219,7 +219,10 @@ def group_activity(cfg: DictConfig, model: Stage2Module, split: str, backbone=No
     if "features" in s1.extra.get("config", {}):
         s1_cfg.features = OmegaConf.create(s1.extra["config"]["features"])
     t1 = stage1_table(s1_cfg, split)
-    p1 = stage1_probabilities(s1, t1)
+    # decided as the Stage 1 model decides: over its window, grouped as its threshold was chosen
+    temporal = s1.extra.get("temporal") or {}
+    p1 = decision_probabilities(t1, stage1_probabilities(s1, t1), float(temporal.get("window_s", 0.0)),
+                                grouping=str(temporal.get("grouping", "components")))
     t2 = stage2_table(cfg, split, backbone)
     pred2 = stage2_probabilities(model, t2).argmax(1) if len(t2) else np.zeros(0, np.int64)
     key1 = {(t1.scene_names[s], f, a, b): i for i, (s, f, a, b) in
