@@ -10,7 +10,8 @@ fitted on that same model's predictions on the val block (:func:`pairint.tasks.c
 smoothed causally over ``temporal.window_s`` (1.2 s) and thresholded at 0.5 (as the README's
 leave-one-scene-out figures, except that those fit the map on the other scenes' out-of-fold predictions of
 other folds' models: with five small per-block models that mixes scales and left some blocks with no edge);
-groups are the connected components. Temporal cues (time close, smoothing) start afresh at each block. Scores: group correctness F1 at 2/3 and at 1
+groups by Stage 1's ``grouping`` (average linkage by default; ``grouping=components``: connected components, as
+before stop 35). Temporal cues (time close, smoothing) start afresh at each block. Scores: group correctness F1 at 2/3 and at 1
 (:class:`pairint.tasks.metrics.GroupEvaluator`), averaged over the five test blocks of each scene.
 
 The D/V rule beside it is ``scripts/eth_ucy_groups.py``'s (its own pair tables and blocks, D and V tuned on
@@ -42,7 +43,8 @@ from pairint.features.tables import stage1_table
 from pairint.models.temporal_smoothing import causal_pair_smoothing
 from pairint.tasks.calibration import fit_calibration
 from pairint.tasks.metrics import GroupEvaluator
-from pairint.tasks.stage1 import fit_stage1
+from pairint.data.grouping import grouping_probabilities
+from pairint.tasks.stage1 import configured_grouping, fit_stage1
 
 SCENES = ("seq_eth", "seq_hotel", "zara01", "zara02", "students03")
 N_BLOCKS = 5
@@ -68,6 +70,7 @@ def network_time_split(root: Path, out: Path, overrides: list[str], scenes=SCENE
         return table.subset(np.isin(table.scene, [index[n] for n in names]))
 
     results = {}
+    grouping = configured_grouping(cfg)  # average linkage by default, as Stage 1 decides (grouping=components: the paper's)
     for scene in scenes:
         t0 = timer.time()
         names = blocks(scene)
@@ -96,7 +99,7 @@ def network_time_split(root: Path, out: Path, overrides: list[str], scenes=SCENE
             b = s.scene == index[test]
             sb = s.subset(b)
             ev = GroupEvaluator(sb.frame_keys(), sb.track_a, sb.track_b, sb.interacting)
-            c = ev.correctness(prob[b] >= 0.5)
+            c = ev.correctness(grouping_probabilities(sb.frame_keys(), sb.track_a, sb.track_b, prob[b], grouping) >= 0.5)
             per_block.append({"f1@2/3": c["group_correctness_f1_2of3"], "f1@1": c["group_correctness_f1_1"],
                               "frames": len(ev.frames), "pairs": int(b.sum())})
         results[scene] = {"f1@2/3": float(np.mean([p["f1@2/3"] for p in per_block])),

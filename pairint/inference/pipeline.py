@@ -2,8 +2,9 @@
 
 :class:`Pipeline` is the streaming API. ``Pipeline.from_checkpoints(stage1, stage2)`` then, once per camera
 frame, ``pipeline.step(frame_bgr, boxes, track_ids=None, time=None, ego_pose=None)`` returns a
-:class:`FrameResult`: every pair's interaction probability, the groups (connected components of the pairs at
-or above the Stage 1 threshold) with ids that stay the same while their members stay together, and each
+:class:`FrameResult`: every pair's interaction probability, the groups (average linkage of the frame's pairs
+cut at the Stage 1 threshold, or connected components of the pairs at or above it: the checkpoint's
+``grouping``) with ids that stay the same while their members stay together, and each
 grouped pair's interaction type from Stage 2. State is bounded: the featurizers keep a fixed-size track
 history and the previous frame only, the tracker and the group-id registry forget what they have not seen for
 a while.
