@@ -168,15 +168,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.6812
-    pair_recall: 0.9377
-    pair_f1: 0.7891
-    pair_ap: 0.846
-    membership_accuracy: 0.8486
-    group_f1: 0.8804
+    pair_precision: 0.8612
+    pair_recall: 0.4832
+    pair_f1: 0.6191
+    pair_ap: 0.8214
+    membership_accuracy: 0.8034
+    group_f1: 0.8028
     calibration_error: 0.0231
   split: demo:test
-  mlflow_run: 92330b2812c34a68806acc3f4e17e921
+  mlflow_run: 505a5401b7044e1aa4c281c8f51b5b70
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
@@ -187,15 +187,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.7002
-    pair_recall: 0.8634
-    pair_f1: 0.7733
-    pair_ap: 0.8681
-    membership_accuracy: 0.929
-    group_f1: 0.7874
+    pair_precision: 0.8083
+    pair_recall: 0.7549
+    pair_f1: 0.7807
+    pair_ap: 0.8689
+    membership_accuracy: 0.9381
+    group_f1: 0.7851
     calibration_error: 0.043
   split: caviar:all
-  mlflow_run: 92330b2812c34a68806acc3f4e17e921
+  mlflow_run: 505a5401b7044e1aa4c281c8f51b5b70
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
@@ -206,15 +206,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.5887
-    pair_recall: 0.7713
-    pair_f1: 0.6678
-    pair_ap: 0.6942
-    membership_accuracy: 0.752
-    group_f1: 0.7819
+    pair_precision: 0.5335
+    pair_recall: 0.8183
+    pair_f1: 0.6459
+    pair_ap: 0.6792
+    membership_accuracy: 0.605
+    group_f1: 0.6007
     calibration_error: 0.126
   split: demo:all
-  mlflow_run: 17661499117d4df1911e395844982446
+  mlflow_run: 3e4a2562d6fb4077b4ae8f9895207c5c
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
@@ -228,12 +228,12 @@ models:
     pair_precision: 0.9319
     pair_recall: 0.8268
     pair_f1: 0.8762
-    pair_ap: 0.9536
+    pair_ap: 0.9532
     membership_accuracy: 0.9715
     group_f1: 0.8762
     calibration_error: 0.0127
   split: caviar:val
-  mlflow_run: 17661499117d4df1911e395844982446
+  mlflow_run: 3e4a2562d6fb4077b4ae8f9895207c5c
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
@@ -244,15 +244,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.8269
-    pair_recall: 0.8374
-    pair_f1: 0.8321
-    pair_ap: 0.8652
-    membership_accuracy: 0.8649
-    group_f1: 0.8722
+    pair_precision: 0.8664
+    pair_recall: 0.5567
+    pair_f1: 0.6779
+    pair_ap: 0.8409
+    membership_accuracy: 0.814
+    group_f1: 0.7955
     calibration_error: 0.0349
   split: demo:test
-  mlflow_run: 5a8322d88c3e486e814d4a688b09cc93
+  mlflow_run: d8603c178b7f4fe0b17663a5d969c92a
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
@@ -263,15 +263,15 @@ models:
   params: 46
   flops: 90
   metrics:
-    pair_precision: 0.7689
-    pair_recall: 0.9788
-    pair_f1: 0.8613
-    pair_ap: 0.9258
-    membership_accuracy: 0.9615
-    group_f1: 0.8613
+    pair_precision: 0.8325
+    pair_recall: 0.8611
+    pair_f1: 0.8466
+    pair_ap: 0.9255
+    membership_accuracy: 0.9619
+    group_f1: 0.8466
     calibration_error: 0.0243
   split: caviar:val
-  mlflow_run: 5a8322d88c3e486e814d4a688b09cc93
+  mlflow_run: d8603c178b7f4fe0b17663a5d969c92a
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null

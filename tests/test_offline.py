@@ -173,3 +173,26 @@ def test_settings_from_a_pipeline_take_its_group_settings_and_warn_without_every
     caplog.clear()
     OfflineSettings.from_pipeline(SimpleNamespace(**{**vars(pipe), "type_every_pair": True}))
     assert not caplog.records
+
+
+def test_offline_groups_by_the_checkpoints_grouping():
+    """Two couples whose nearest members brush past each other: average linkage keeps them two groups, connected
+    components (the paper's) join them, in the offline pass as in the stream."""
+    chain = {(1, 2): 0.9, (3, 4): 0.9, (2, 3): 0.7}
+    frames = []
+    for k in range(20):
+        pairs = [PairResult(a, b, p, p >= 0.5, frame_probability=p) for (a, b) in
+                 [(1, 2), (1, 3), (1, 4), (2, 3), (2, 4), (3, 4)] for p in [chain.get((a, b), 0.05)]]
+        boxes = np.array([[10.0, 10, 20, 50], [35, 10, 20, 50], [60, 10, 20, 50], [85, 10, 20, 50]])
+        frames.append(FrameResult(k, k / FPS, np.array([1, 2, 3, 4]), boxes, pairs, []))
+    groups = {}
+    for grouping in ("components", "average"):
+        settings = OfflineSettings(window_s=1.0, threshold=0.5, type_window_s=0.0, grouping=grouping)
+        last = offline_records(settings, frames)[-1]
+        groups[grouping] = sorted(g["members"] for g in last["groups"])
+        assert pair(last, 2, 3)["together"] == (grouping == "components")
+    assert groups == {"components": [[1, 2, 3, 4]], "average": [[1, 2], [3, 4]]}
+    stage1, _ = model({"window_s": 4.0, "threshold": 0.35})
+    assert OfflineSettings.from_models(stage1).grouping == "components"  # a checkpoint from before the key
+    stage1.extra["temporal"]["grouping"] = "average"
+    assert OfflineSettings.from_models(stage1).grouping == "average"

@@ -84,19 +84,6 @@ def components(ids: list[int], pairs: list[PairResult]) -> list[set[int]]:
     return [c for c in comps.values() if len(c) >= 2]
 
 
-def together_by_average_linkage(ids: list[int], pairs: list[PairResult], threshold: float) -> list[bool]:
-    """Whether each pair is in one group of average linkage at ``threshold`` (the plain agglomeration of
-    tests/test_linkage.py over the pairs' probabilities)."""
-    from tests.test_linkage import naive_average_linkage
-
-    pos = {t: i for i, t in enumerate(ids)}
-    p = np.zeros((len(ids), len(ids)))
-    for r in pairs:
-        p[pos[r.track_a], pos[r.track_b]] = p[pos[r.track_b], pos[r.track_a]] = r.probability
-    label = {i: g for g, members in enumerate(naive_average_linkage(len(ids), p, threshold)) for i in members}
-    return [label[pos[r.track_a]] == label[pos[r.track_b]] for r in pairs]
-
-
 # ------------------------------------------------------------------------------------------- streaming
 def test_step_scores_every_pair_groups_the_together_ones_and_types_them(models, demo_scene):
     scene, images = demo_scene
@@ -109,9 +96,7 @@ def test_step_scores_every_pair_groups_the_together_ones_and_types_them(models, 
         assert res.track_ids.tolist() == ids
         assert len(res.pairs) == n * (n - 1) // 2
         assert all(p.track_a < p.track_b for p in res.pairs)
-        assert all(0.0 <= p.probability <= 1.0 for p in res.pairs)
-        assert pipe.grouping == "average"  # the default the models were trained with: together means one group
-        assert [p.together for p in res.pairs] == together_by_average_linkage(ids, res.pairs, 0.3)
+        assert all(0.0 <= p.probability <= 1.0 and p.together == (p.probability >= 0.3) for p in res.pairs)
         assert sorted(map(sorted, components(ids, res.pairs))) == sorted(g.members for g in res.groups)
         assert len({g.group_id for g in res.groups}) == len(res.groups)
         for p in res.pairs:
@@ -824,11 +809,11 @@ def test_infer_offline_writes_what_evaluation_scores_offline(models, demo_scene,
     keys = [(index_of[int(f)], *sorted((int(a), int(b)))) for f, a, b in zip(table.frame, table.track_a, table.track_b)]
     assert len(keys) > 0 and all(k in got for k in keys)
     np.testing.assert_allclose([got[k]["probability"] for k in keys], expected, atol=1e-4)
-    assert load_stage1(s1).extra["temporal"]["grouping"] == "average"  # the offline pass groups as the model
+    assert all(p["together"] == (p["probability"] >= stored["threshold"] - 1e-4) or
+               abs(p["probability"] - stored["threshold"]) < 1e-4 for p in got.values())
     for rec in offline:
         ids = sorted(p["id"] for p in rec["persons"])
         pairs = [PairResult(*p["ids"], p["probability"], p["together"]) for p in rec["pairs"]]
-        assert [p.together for p in pairs] == together_by_average_linkage(ids, pairs, stored["threshold"])
         assert sorted(map(sorted, components(ids, pairs))) == sorted(g["members"] for g in rec["groups"])
         for p in rec["pairs"]:
             assert (p["type"] is not None) <= p["together"]  # only together-pairs are typed

@@ -92,11 +92,11 @@ cv:                       # with selection=cv (`pairint cv stage1`)
 calibration:
   method: platt           # platt | temperature | isotonic | none: fitted on held-out predictions (val or out of fold)
 
-# how pairs at or above the threshold become groups: average (average linkage within each frame: a group takes
-# a newcomer only while the mean probability between them stays at or above the threshold) | components (the
-# paper's connected components, where one pair links two groups). The thresholds are chosen for it and stored
-# with it; the README's cross-domain matrix has both.
-grouping: average
+# how pairs at or above the threshold become groups: components (the paper's connected components, where one
+# pair links two groups) | average (average linkage within each frame: a group takes a newcomer only while the
+# mean probability between them stays at or above the threshold; better in crowds, less precise on few people:
+# the README's cross-domain matrix has both). The thresholds are chosen for it and stored with it.
+grouping: components
 
 threshold:
   objective: membership_accuracy   # chosen on val: membership_accuracy | pair_f1
