@@ -254,12 +254,12 @@ def preflight(command: str, target: str | None, cfg) -> None:
         check_ranges(cfg, INFER_RANGES, where=INFER_SETTINGS)
         _named_checkpoint(cfg, "stage1")
         _named_checkpoint(cfg, "stage2")
-        if cfg.get("offline") is not None and cfg.offline.enabled:
-            _offline_threshold(cfg)
         if not cfg.get("input"):
             raise ValueError("no input: give input=VIDEO_FILE_OR_FRAMES_DIR")
         _named_file(cfg, "input", "video file or frames folder")
         _openable_video(Path(str(cfg.input)))
+        if cfg.get("offline") is not None and cfg.offline.enabled:  # after the cheap checks: it loads torch
+            _offline_threshold(cfg)
         detector = cfg.get("detector")
         if detector is not None and str(detector.get("kind", "")) == "onnx":  # the user's weights: said before loading
             if not detector.get("weights"):

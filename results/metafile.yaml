@@ -176,7 +176,7 @@ models:
     group_f1: 0.8028
     calibration_error: 0.0231
   split: demo:test
-  mlflow_run: 505a5401b7044e1aa4c281c8f51b5b70
+  mlflow_run: b247ae2a0682406aa8971191185dfb9d
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
@@ -195,7 +195,7 @@ models:
     group_f1: 0.7851
     calibration_error: 0.043
   split: caviar:all
-  mlflow_run: 505a5401b7044e1aa4c281c8f51b5b70
+  mlflow_run: b247ae2a0682406aa8971191185dfb9d
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
@@ -214,7 +214,7 @@ models:
     group_f1: 0.6007
     calibration_error: 0.126
   split: demo:all
-  mlflow_run: 3e4a2562d6fb4077b4ae8f9895207c5c
+  mlflow_run: 14b31b90afb1497eb2396a1cd2e8ce88
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
@@ -233,7 +233,7 @@ models:
     group_f1: 0.8762
     calibration_error: 0.0127
   split: caviar:val
-  mlflow_run: 3e4a2562d6fb4077b4ae8f9895207c5c
+  mlflow_run: 14b31b90afb1497eb2396a1cd2e8ce88
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
@@ -252,7 +252,7 @@ models:
     group_f1: 0.7955
     calibration_error: 0.0349
   split: demo:test
-  mlflow_run: d8603c178b7f4fe0b17663a5d969c92a
+  mlflow_run: 941cebb5396a4ba487538bec35fd5806
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null
@@ -271,7 +271,7 @@ models:
     group_f1: 0.8466
     calibration_error: 0.0243
   split: caviar:val
-  mlflow_run: d8603c178b7f4fe0b17663a5d969c92a
+  mlflow_run: 941cebb5396a4ba487538bec35fd5806
   command: pairint transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]'
     roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer
   fps: null

@@ -10,8 +10,7 @@ fitted on that same model's predictions on the val block (:func:`pairint.tasks.c
 smoothed causally over ``temporal.window_s`` (1.2 s) and thresholded at 0.5 (as the README's
 leave-one-scene-out figures, except that those fit the map on the other scenes' out-of-fold predictions of
 other folds' models: with five small per-block models that mixes scales and left some blocks with no edge);
-groups by Stage 1's ``grouping`` (average linkage by default; ``grouping=components``: connected components, as
-before stop 35). Temporal cues (time close, smoothing) start afresh at each block. Scores: group correctness F1 at 2/3 and at 1
+groups by Stage 1's ``grouping`` (connected components by default; ``grouping=average``: average linkage). Temporal cues (time close, smoothing) start afresh at each block. Scores: group correctness F1 at 2/3 and at 1
 (:class:`pairint.tasks.metrics.GroupEvaluator`), averaged over the five test blocks of each scene.
 
 The D/V rule beside it is ``scripts/eth_ucy_groups.py``'s (its own pair tables and blocks, D and V tuned on
@@ -70,7 +69,7 @@ def network_time_split(root: Path, out: Path, overrides: list[str], scenes=SCENE
         return table.subset(np.isin(table.scene, [index[n] for n in names]))
 
     results = {}
-    grouping = configured_grouping(cfg)  # average linkage by default, as Stage 1 decides (grouping=components: the paper's)
+    grouping = configured_grouping(cfg)  # as Stage 1 decides: components by default, grouping=average for average linkage
     for scene in scenes:
         t0 = timer.time()
         names = blocks(scene)

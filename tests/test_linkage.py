@@ -66,6 +66,15 @@ def test_one_strong_link_no_longer_chains_two_groups():
     assert groups_at(3, ia3, ib3, average_linkage_probabilities(3, ia3, ib3, prob3), 0.5) == [{0, 1, 2}]
 
 
+def test_a_pair_exactly_at_the_threshold_and_a_nan_are_decided_as_under_components():
+    ia, ib = np.triu_indices(3, 1)  # (0, 1), (0, 2), (1, 2)
+    for p in (0.1, 0.3, 0.45, 0.7):  # 1 - (1 - p) is one float step below p for some of these
+        linked = average_linkage_probabilities(3, ia, ib, np.array([p, 0.0, 0.0]))
+        assert linked[0] >= p and linked[1] < p and linked[2] < p
+    linked = average_linkage_probabilities(3, ia, ib, np.array([np.nan, 0.9, 0.2]))
+    assert np.isfinite(linked).all() and groups_at(3, ia, ib, linked, 0.5) == [{0, 2}, {1}]
+
+
 def test_rows_of_many_frames_are_linked_frame_by_frame():
     # frame 7: the chain above; frame 9: a lone pair keeps its probability; the rows shuffled
     ia, ib = np.triu_indices(4, 1)

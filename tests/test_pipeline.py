@@ -119,6 +119,36 @@ def test_step_scores_every_pair_groups_the_together_ones_and_types_them(models, 
     assert typed_frames > 0
 
 
+def test_a_stream_of_an_average_linkage_model_puts_together_the_pairs_of_one_group(models, demo_scene, tmp_path):
+    """A Stage 1 checkpoint chosen with grouping=average: on every frame of a real scene the stream's together
+    pairs are the pairs of one group of a plain average-linkage agglomeration of its probabilities, and its
+    groups those groups."""
+    import torch
+
+    from tests.test_linkage import naive_average_linkage
+
+    ckpt = torch.load(models[0], map_location="cpu", weights_only=True)
+    ckpt["pairint"]["temporal"]["grouping"] = "average"
+    linked = tmp_path / "average.ckpt"
+    torch.save(ckpt, linked)
+    scene, images = demo_scene
+    pipe = Pipeline.from_checkpoints(linked, models[1], threshold=0.3)
+    differs = 0
+    for frame, img in zip(scene.frames, images):
+        res = pipe.step(img, frame.boxes(), frame.track_ids(), time=frame.time)
+        ids = res.track_ids.tolist()
+        pos = {t: i for i, t in enumerate(ids)}
+        p = np.zeros((len(ids), len(ids)))
+        for r in res.pairs:
+            p[pos[r.track_a], pos[r.track_b]] = p[pos[r.track_b], pos[r.track_a]] = r.probability
+        groups = naive_average_linkage(len(ids), p, 0.3)
+        label = {i: g for g, members in enumerate(groups) for i in members}
+        assert [r.together for r in res.pairs] == [label[pos[r.track_a]] == label[pos[r.track_b]] for r in res.pairs]
+        assert sorted(g.members for g in res.groups) == sorted(sorted(ids[i] for i in g) for g in groups if len(g) >= 2)
+        differs += any(r.together != (r.probability >= 0.3) for r in res.pairs)
+    assert differs > 0  # frames where average linkage is not the components of the pairs above 0.3
+
+
 def test_type_every_pair_scores_the_apart_pairs_and_leaves_the_stream_as_it_was(models, demo_scene):
     import torch
 

@@ -103,20 +103,27 @@ def average_linkage_probabilities(n: int, ia: np.ndarray, ib: np.ndarray, prob: 
     counts as p = 0). The two are in one group of average linkage cut at threshold t exactly when this is
     >= t: a group grows only while the mean probability between its members and the newcomers stays at or
     above t, so one strong link no longer chains two groups into one (connected components do). For two
-    persons it is the pair's own probability."""
+    persons it is the pair's own probability. A NaN probability counts as 0 (apart, as ``NaN >= t`` is under
+    components). Exact ties between merges go by person index (the caller's order of track ids: sorted, in
+    evaluation, the Pipeline and the offline pass alike)."""
     prob = np.asarray(prob, dtype=np.float64)
     if n <= 2 or len(prob) == 0:
         return prob.copy()
     from scipy.cluster.hierarchy import cophenet, linkage  # noqa: PLC0415  (frames of three or more only)
 
     dist = np.ones((n, n))
-    dist[ia, ib] = dist[ib, ia] = 1.0 - np.clip(prob, 0.0, 1.0)
+    dist[ia, ib] = dist[ib, ia] = 1.0 - np.clip(np.nan_to_num(prob, nan=0.0), 0.0, 1.0)
     iu = np.triu_indices(n, 1)
     merged = cophenet(linkage(dist[iu], method="average"))  # condensed, in triu order
-    coph = np.empty((n, n))
+    coph = np.zeros((n, n))
     coph[iu] = merged
     coph[iu[1], iu[0]] = merged
-    return 1.0 - coph[ia, ib]
+    # 1 - (1 - p) can land one float step below p: a pair exactly at the threshold stays together, as it does
+    # in a frame of two (and under components)
+    return np.minimum(1.0 - coph[ia, ib] + LINK_EPS, 1.0)
+
+
+LINK_EPS = 1e-12
 
 
 def grouping_probabilities(frame_keys: np.ndarray, track_a: np.ndarray, track_b: np.ndarray, prob: np.ndarray,

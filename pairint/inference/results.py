@@ -15,9 +15,10 @@ from pairint.data.schema import INTERACTION_TYPES, TIME_EPS_S
 @dataclass
 class PairResult:
     """One person pair of a frame (``track_a < track_b``). ``probability`` is Stage 1's P(together), smoothed
-    over the pair's last ``smoothing_s`` seconds when that is on: the value compared with the threshold under
-    connected components. ``together``: the two are in one group (under the checkpoint's default average
-    linkage a pair at or above the threshold may be apart, when the groups around it are not linked).
+    over the pair's last ``smoothing_s`` seconds when that is on: the value compared with the threshold.
+    ``together``: that value at or above the threshold (the Stage 1 checkpoint's ``grouping: components``, the
+    default); under ``grouping: average``, the two are in one group of the frame (a pair at or above the
+    threshold may then be apart, where the groups around it are not linked).
     ``type`` / ``type_probabilities`` are set for the pairs Stage 1 puts together (and only once Stage 2 has
     what it needs, e.g. a previous frame for flow). ``frame_probability`` and ``frame_type_probabilities`` are
     this frame's values before any smoothing (the latter for every pair when the Pipeline's ``type_every_pair``

@@ -40,7 +40,7 @@ from pairint.models.checkpoints import load_stage2
 from pairint.models.temporal_smoothing import offline_window_s
 from pairint.tasks.calibration import cross_fitted, fit_calibration
 from pairint.tasks.metrics import GroupEvaluator, expected_calibration_error, pair_scores
-from pairint.tasks.stage1 import (configured_grouping, decision_probabilities, finish_stage1, fit_stage1,
+from pairint.tasks.stage1 import (configured_grouping, finish_stage1, fit_stage1, grouped, smoothed,
                                   standardised_logistic, train_stage1, window_threshold)
 from pairint.tasks.stage2 import smoothed_type_probabilities, stage2_probabilities, train_stage2, type_scores, typed
 from pairint.tasks.metafile import Entry, person_cues_tag, update_metafile
@@ -233,9 +233,9 @@ def holdout_splits(dev: list[str], test_scenes: list[str], val: list[str]) -> di
 def out_of_fold_decisions(cfg: DictConfig, table, raw: np.ndarray, groups: np.ndarray,
                           windows: Sequence[tuple[float | None, bool]] = ((None, False),)
                           ) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
-    """(calibrated, [(smoothed and grouped, together) per window]) of each row: calibrated by a map fitted on
-    the other folds, smoothed over each of ``windows`` ((seconds, centered) pairs; None: ``temporal.window_s``; centered:
-    offline, future frames too) and thresholded by a threshold chosen on the other folds, whose own
+    """(calibrated, [(smoothed, together) per window]) of each row: calibrated by a map fitted on the other
+    folds, smoothed over each of ``windows`` ((seconds, centered) pairs; None: ``temporal.window_s``; centered:
+    offline, future frames too), grouped as ``grouping`` says and thresholded by a threshold chosen on the other folds, whose own
     probabilities are calibrated among those folds only (nested): no row's decision depends on its own fold's
     labels. The nested calibrations, the costly part, are fitted once per fold for all the windows."""
     method = str(cfg.calibration.method)
@@ -243,7 +243,8 @@ def out_of_fold_decisions(cfg: DictConfig, table, raw: np.ndarray, groups: np.nd
     prob = cross_fitted(raw, y, groups, method)
     windows = [(float(cfg.temporal.window_s) if w is None else float(w), bool(c)) for w, c in windows]
     grouping = configured_grouping(cfg)
-    results = [(decision_probabilities(table, prob, w, c, grouping), np.zeros(len(table), dtype=bool)) for w, c in windows]
+    results = [(smoothed(table, prob, w, c), np.zeros(len(table), dtype=bool)) for w, c in windows]
+    grouped_probs = [grouped(table, smoothed_prob, grouping) for smoothed_prob, _ in results]
     for s in np.unique(groups):
         rest = groups != s
         sub = table.subset(rest)
@@ -251,8 +252,8 @@ def out_of_fold_decisions(cfg: DictConfig, table, raw: np.ndarray, groups: np.nd
         # the pooled cross-fitted probabilities would carry this fold's labels into every other fold's map
         nested = (cross_fitted(raw[rest], y[rest], groups[rest], method) if len(np.unique(groups[rest])) > 1
                   else fit_calibration(raw[rest], y[rest], method)(raw[rest]))  # one other fold: nothing to hold out
-        for (w, c), (smoothed_prob, decided) in zip(windows, results):
-            decided[~rest] = smoothed_prob[~rest] >= window_threshold(nested, sub, sub_ev, cfg, w, c)
+        for (w, c), (_, decided), linked in zip(windows, results, grouped_probs):
+            decided[~rest] = linked[~rest] >= window_threshold(nested, sub, sub_ev, cfg, w, c)
     return prob, results
 
 

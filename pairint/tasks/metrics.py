@@ -111,8 +111,10 @@ class GroupEvaluator:
         }
 
 
-def pair_scores(prob: np.ndarray, target: np.ndarray, threshold: float) -> dict[str, float]:
-    """Pair precision, recall, F1 at ``threshold`` and threshold-free average precision (torchmetrics)."""
+def pair_scores(prob: np.ndarray, target: np.ndarray, threshold: float, ranking: np.ndarray | None = None
+                ) -> dict[str, float]:
+    """Pair precision, recall, F1 at ``threshold`` and threshold-free average precision (torchmetrics), the
+    latter of ``ranking`` where given (the pairs' own probabilities, when ``prob`` are grouped ones)."""
     p = torch.as_tensor(np.asarray(prob), dtype=torch.float32)
     t = torch.as_tensor(np.asarray(target), dtype=torch.long)
     out = {
@@ -120,7 +122,8 @@ def pair_scores(prob: np.ndarray, target: np.ndarray, threshold: float) -> dict[
         "pair_recall": float(binary_recall(p, t, threshold=threshold)),
         "pair_f1": float(binary_f1_score(p, t, threshold=threshold)),
     }
-    out["pair_ap"] = float(binary_average_precision(p, t)) if t.any() else float("nan")
+    r = p if ranking is None else torch.as_tensor(np.asarray(ranking), dtype=torch.float32)
+    out["pair_ap"] = float(binary_average_precision(r, t)) if t.any() else float("nan")
     return out
 
 

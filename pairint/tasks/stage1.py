@@ -117,12 +117,14 @@ class Baselines:
         if column is not None:
             d = table.x[:, column]
             t = self.state["distance_threshold"]
+            # a distance rule with connected components, whatever the model's grouping: the classical reference
             out["distance"] = {**pair_scores((d <= t).astype(float), y, 0.5), **ev.scores(d <= t), "threshold": t,
                                "feature": table.feature_names[column]}
             out["distance"]["pair_ap"] = pair_scores(closeness(d), y, 0.5)["pair_ap"] if y.any() else float("nan")
         p = self.decision_probabilities(table)
         tl = self.state["logreg"]["threshold"]
-        out["logistic_regression"] = {**pair_scores(p, y, tl), **ev.scores(p >= tl), "threshold": tl}
+        out["logistic_regression"] = {**pair_scores((p >= tl).astype(np.float64), y, 0.5, ranking=self.logreg_proba(table.x)),
+                                      **ev.scores(p >= tl), "threshold": tl}
         return out
 
 
@@ -138,13 +140,17 @@ def smoothed(table: PairTable, prob: np.ndarray, window_s: float, centered: bool
     return smooth(table.scene, table.extras["time"], table.track_a, table.track_b, prob, window_s)
 
 
+def grouped(table: PairTable, prob: np.ndarray, grouping: str) -> np.ndarray:
+    """``prob`` as the threshold sees it: with ``grouping: average`` each frame's average linkage
+    (:func:`pairint.data.grouping.grouping_probabilities`: a pair at or above the threshold is then a pair in
+    one group); with ``components`` unchanged."""
+    return grouping_probabilities(table.frame_keys(), table.track_a, table.track_b, prob, grouping)
+
+
 def decision_probabilities(table: PairTable, prob: np.ndarray, window_s: float, centered: bool = False,
                            grouping: str = "components") -> np.ndarray:
-    """What the threshold is applied to: :func:`smoothed`, then with ``grouping: average`` each frame's average
-    linkage (:func:`pairint.data.grouping.grouping_probabilities`: a pair at or above the threshold is then
-    a pair in one group)."""
-    return grouping_probabilities(table.frame_keys(), table.track_a, table.track_b,
-                                  smoothed(table, prob, window_s, centered), grouping)
+    """What the threshold is applied to: :func:`smoothed`, then :func:`grouped`."""
+    return grouped(table, smoothed(table, prob, window_s, centered), grouping)
 
 
 def configured_grouping(cfg: DictConfig) -> str:
@@ -168,9 +174,10 @@ def temporal_thresholds(model_prob: np.ndarray, table: PairTable, ev: GroupEvalu
 def offline_scores(table: PairTable, prob: np.ndarray, ev: GroupEvaluator, window_s: float, threshold: float,
                    grouping: str = "components") -> dict:
     """Scores of the probabilities smoothed over a centred window (recorded video): beside the causal ones."""
-    ps = decision_probabilities(table, prob, window_s, True, grouping)
-    decided = ps >= threshold
-    return {**pair_scores(ps, table.interacting, threshold), **ev.scores(decided), **ev.correctness(decided),
+    ps = smoothed(table, prob, window_s, centered=True)
+    decided = grouped(table, ps, grouping) >= threshold
+    return {**pair_scores(decided.astype(np.float64), table.interacting, 0.5, ranking=ps), **ev.scores(decided),
+            **ev.correctness(decided),
             "threshold": threshold, "window_s": window_s, "centered": True}
 
 
@@ -248,7 +255,9 @@ def finish_stage1(cfg: DictConfig, trainer, model: Stage1Module, logger, train: 
     metrics.update(split=metrics.get("split", selection_name), world_size=trainer.world_size,
                    calibration=model.calibration.to_dict(), **stage1_cost(model))
     atomic_write_json(out / "metrics.json", metrics)
-    plots = stage1_plots(p_sel, selection.interacting, model.threshold, out)
+    # the decisions the model makes: its window's probabilities, grouped as its threshold was chosen
+    plots = stage1_plots(decision_probabilities(selection, p_sel, window_s, grouping=configured_grouping(cfg)),
+                         selection.interacting, model.threshold, out)
     if logger is not None:
         log_metrics(logger, flat_metrics(metrics), prefix=f"best_{selection_name}/")
         log_artifacts(logger, [final, out / "config.yaml", out / "metrics.json", *plots])
@@ -291,9 +300,12 @@ def stage1_report(model: Stage1Module, table: PairTable, ev: GroupEvaluator, cfg
     grouping = check_grouping(str(temporal_cfg.get("grouping", "components")), "the checkpoint's grouping")
     variants, decided = {}, {}
     for w, tw in sorted((float(k), float(v)) for k, v in temporal_cfg["thresholds"].items()):
-        ps = decision_probabilities(table, prob, w, grouping=grouping)
-        decided[w] = ps >= tw
-        variants[w] = {**pair_scores(ps, y, tw), **ev.scores(decided[w]), "threshold": tw, "window_s": w}
+        ps = smoothed(table, prob, w)
+        decided[w] = grouped(table, ps, grouping) >= tw
+        # precision / recall / F1 of the pairs decided together (under average linkage: in one group), AP of
+        # the pairs' own probabilities
+        variants[w] = {**pair_scores(decided[w].astype(np.float64), y, 0.5, ranking=ps), **ev.scores(decided[w]),
+                       "threshold": tw, "window_s": w}
     report = dict(variants[float(temporal_cfg["window_s"])])
     report.update(ev.correctness(decided[report["window_s"]]), grouping=grouping)
     report.update(n_frames=len(ev.frames), n_pairs=int(len(table)), n_persons=int(ev.n_persons))
