@@ -97,7 +97,7 @@ calibration:
 # mean probability between them stays at or above the threshold; better in crowds, less precise on few people:
 # the README's cross-domain matrix has both). The thresholds are chosen for it and stored with it: evaluate,
 # infer and the Pipeline group as the checkpoint was trained, whatever this key says then.
-grouping: components
+grouping: components      # how groups form: components (the paper) | average (average linkage per frame)
 
 threshold:
   objective: membership_accuracy   # chosen on val: membership_accuracy | pair_f1
