@@ -80,15 +80,15 @@ models:
     mpca: 0.8926
     macro_f1: 0.8926
   split: caviar:val
-  mlflow_run: 1bb161589dfd47ca9c666d82c06e3c7e
+  mlflow_run: 9ff81cfac6c94849ae6f7f45151846e2
   command: pairint train stage2 data=caviar data.root=../shared/data/caviar features=motion
     stage1_checkpoint=runs/caviar/s1/best.ckpt out=runs/caviar/s2
   fps: null
   notes: ''
   extra:
     group_activity:
-      accuracy_predicted_groups: 0.875
-      accuracy_true_groups: 0.95
+      accuracy_predicted_groups: 0.8575
+      accuracy_true_groups: 0.9475
 - name: stage1-demo
   config: runs/demo/stage1/config.yaml
   params: 46
@@ -383,5 +383,5 @@ models:
   notes: ''
   extra:
     group_activity:
-      accuracy_predicted_groups: 0.6833
+      accuracy_predicted_groups: 0.6772
       accuracy_true_groups: 0.8793
