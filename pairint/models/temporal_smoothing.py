@@ -102,16 +102,26 @@ class StreamingPairSmoother:
         values = np.asarray(values, dtype=np.float64)
         if self.window_s <= 0:
             return values.copy()
-        rows = values[:, None] if values.ndim == 1 else values
-        out = np.empty_like(rows)
-        for k, (a, b, v) in enumerate(zip(np.asarray(track_a).tolist(), np.asarray(track_b).tolist(), rows.tolist())):
+        # Stage 1 smooths one value per pair on every frame: plain floats there, rows only for the type classes
+        mean = _history_mean if values.ndim == 1 else _history_row_mean
+        means = []
+        for a, b, v in zip(np.asarray(track_a).tolist(), np.asarray(track_b).tolist(), values.tolist()):
             h = self._hist.setdefault((a, b) if a < b else (b, a), deque())
             h.append((time, v))
             # the newest value always stays (at huge times time - window_s can round to time itself)
             while len(h) > 1 and h[0][0] <= time - self.window_s + TIME_EPS_S:
                 h.popleft()
-            out[k] = [sum(column) / len(h) for column in zip(*(x for _, x in h))]
+            means.append(mean(h))
         stale = [key for key, h in self._hist.items() if h[-1][0] <= time - self.window_s + TIME_EPS_S]
         for key in stale:
             del self._hist[key]
-        return out.reshape(values.shape)
+        return np.array(means, dtype=np.float64).reshape(values.shape)
+
+
+def _history_mean(h: deque) -> float:
+    return sum(x for _, x in h) / len(h)
+
+
+def _history_row_mean(h: deque) -> list[float]:
+    n = len(h)
+    return [s / n for s in map(sum, zip(*(x for _, x in h)))]
