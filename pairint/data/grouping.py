@@ -97,6 +97,12 @@ def check_grouping(grouping: str, where: str = "grouping") -> str:
     return grouping
 
 
+def stored_grouping(state, where: str = "grouping") -> str:
+    """The grouping a Stage 1 model's thresholds were chosen with, from its stored ``temporal`` (or a
+    baseline's) state: written before the key existed, connected components."""
+    return check_grouping(str((state or {}).get("grouping", "components")), where)
+
+
 def average_linkage_probabilities(n: int, ia: np.ndarray, ib: np.ndarray, prob: np.ndarray) -> np.ndarray:
     """(M,) for the pairs (ia[k], ib[k]) of persons 0..n-1: the mean pair probability at which average linkage
     first puts the two in one group (1 - the cophenetic distance, over distances 1 - p; a pair not given

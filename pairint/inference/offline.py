@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pairint.data.grouping import check_grouping, grouping_probabilities, groups_of_index_pairs
+from pairint.data.grouping import grouping_probabilities, groups_of_index_pairs, stored_grouping
 from pairint.data.schema import INTERACTION_TYPES
 from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
 from pairint.models.temporal_smoothing import centered_pair_smoothing, offline_window_s
@@ -62,8 +62,7 @@ class OfflineSettings:
         if stage2 is not None and type_window_s is None and "offline_window_s" not in c2_temporal:
             log.warning("the Stage 2 checkpoint predates temporal.offline_window_s: offline types are per frame "
                         "(offline.type_window_s=S averages them over a centred window)")
-        grouping = check_grouping(str((stage1.extra.get("temporal") or {}).get("grouping", "components")),
-                                  f"{source}: its grouping")
+        grouping = stored_grouping(stage1.extra.get("temporal"), f"{source}: its grouping")
         return cls(window_s=window, threshold=float(stored["threshold"] if threshold is None else threshold),
                    type_window_s=float(offline_window_s(c2_temporal) if type_window_s is None else type_window_s),
                    min_group_size=int(min_group_size), group_memory_s=float(group_memory_s), grouping=grouping)

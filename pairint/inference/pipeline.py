@@ -26,7 +26,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import check_ranges, check_renamed, load_config, plain
-from pairint.data.grouping import average_linkage_probabilities, check_grouping, groups_of_index_pairs
+from pairint.data.grouping import average_linkage_probabilities, groups_of_index_pairs, stored_grouping
 from pairint.data.panorama import seam_period
 from pairint.data.schema import BOX_MARGIN, INTERACTION_TYPES, DataError, check_frame, checked_ego_pose, invalid_policy
 from pairint.features.appearance import build_backbone, extract_person_features
@@ -178,7 +178,7 @@ class Pipeline:
             raise ValueError(f"smoothing_s must be >= 0 seconds, got {self.window_s}")
         self.threshold = self._threshold(cfg.get("threshold"), temporal)
         # the grouping the thresholds were chosen with (checkpoints before the key: connected components)
-        self.grouping = check_grouping(str(temporal.get("grouping", "components")), "Stage 1 model: its grouping")
+        self.grouping = stored_grouping(temporal, "Stage 1 model: its grouping")
         c2_temporal = ((stage2.extra.get("config") or {}).get("temporal") or {}) if stage2 is not None else {}
         self.type_window_s = float(c2_temporal.get("window_s", 0.0) if cfg.get("type_smoothing_s") is None
                                    else cfg.type_smoothing_s)

@@ -235,9 +235,9 @@ def out_of_fold_decisions(cfg: DictConfig, table, raw: np.ndarray, groups: np.nd
                           ) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
     """(calibrated, [(smoothed, together) per window]) of each row: calibrated by a map fitted on the other
     folds, smoothed over each of ``windows`` ((seconds, centered) pairs; None: ``temporal.window_s``; centered:
-    offline, future frames too), grouped as ``grouping`` says and thresholded by a threshold chosen on the other folds, whose own
-    probabilities are calibrated among those folds only (nested): no row's decision depends on its own fold's
-    labels. The nested calibrations, the costly part, are fitted once per fold for all the windows."""
+    offline, future frames too), grouped as ``grouping`` says and thresholded by a threshold chosen on the
+    other folds, whose own probabilities are calibrated among those folds only (nested): no row's decision
+    depends on its own fold's labels. The nested calibrations, the costly part, are fitted once per fold for all the windows."""
     method = str(cfg.calibration.method)
     y = table.interacting
     prob = cross_fitted(raw, y, groups, method)
@@ -267,8 +267,8 @@ def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray, groups: np.nda
     ev = GroupEvaluator(table.frame_keys(), table.track_a, table.track_b, table.interacting)
 
     def decision_scores(smoothed_prob: np.ndarray, decided: np.ndarray) -> dict:
-        return {**pair_scores(decided.astype(np.float64), y, 0.5), **ev.scores(decided), **ev.correctness(decided),
-                "pair_ap": pair_scores(smoothed_prob, y, 0.5)["pair_ap"]}
+        return {**pair_scores(decided.astype(np.float64), y, 0.5, ranking=smoothed_prob), **ev.scores(decided),
+                **ev.correctness(decided)}
 
     offline_s = offline_window_s(cfg.get("temporal"))
     # recorded video: a centred window too, its thresholds nested the same way

@@ -16,7 +16,7 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.metrics import ConfusionMatrixDisplay, PrecisionRecallDisplay
 
 from pairint.config import resolved, save_config
-from pairint.data.grouping import check_grouping, grouping_probabilities
+from pairint.data.grouping import check_grouping, grouping_probabilities, stored_grouping
 from pairint.data.pair_table import PairTable
 from pairint.data.readers import STAGE1_TRAIN_SPLIT
 from pairint.features.geometry import STAGE1_FEATURE_NAMES
@@ -92,7 +92,8 @@ class Baselines:
         state["logreg"] = {"coef": lr.coef_[0].tolist(), "intercept": float(lr.intercept_[0]),
                            "mean": mean.tolist(), "std": std.tolist()}
         state["logreg"]["grouping"] = configured_grouping(cfg)  # grouped as the model is, for a fair comparison
-        p_val = cls(state).decision_probabilities(val)
+        fitted = cls(state)
+        p_val = fitted.decision_probabilities(val, fitted.logreg_proba(val.x))
         state["logreg"]["threshold"], _ = best_threshold(val_eval, p_val, val.interacting, cfg.threshold.grid,
                                                          cfg.threshold.objective)
         return cls(state)
@@ -103,10 +104,10 @@ class Baselines:
         z = ((x - np.asarray(s["mean"])) / np.asarray(s["std"])) @ np.asarray(s["coef"]) + s["intercept"]
         return 1.0 / (1.0 + np.exp(-z))
 
-    def decision_probabilities(self, table: PairTable) -> np.ndarray:
-        """The logistic regression's per-frame probabilities, grouped as the model it was fitted beside."""
-        return grouping_probabilities(table.frame_keys(), table.track_a, table.track_b, self.logreg_proba(table.x),
-                                      str(self.state["logreg"].get("grouping", "components")))
+    def decision_probabilities(self, table: PairTable, proba: np.ndarray) -> np.ndarray:
+        """The logistic regression's per-frame probabilities ``proba`` of ``table``, grouped as the model it was
+        fitted beside."""
+        return grouped(table, proba, stored_grouping(self.state["logreg"]))
 
     def scores(self, table: PairTable, ev: GroupEvaluator) -> dict[str, dict]:
         y = table.interacting
@@ -121,10 +122,10 @@ class Baselines:
             out["distance"] = {**pair_scores((d <= t).astype(float), y, 0.5), **ev.scores(d <= t), "threshold": t,
                                "feature": table.feature_names[column]}
             out["distance"]["pair_ap"] = pair_scores(closeness(d), y, 0.5)["pair_ap"] if y.any() else float("nan")
-        p = self.decision_probabilities(table)
-        tl = self.state["logreg"]["threshold"]
-        out["logistic_regression"] = {**pair_scores((p >= tl).astype(np.float64), y, 0.5, ranking=self.logreg_proba(table.x)),
-                                      **ev.scores(p >= tl), "threshold": tl}
+        proba = self.logreg_proba(table.x)
+        decided = self.decision_probabilities(table, proba) >= self.state["logreg"]["threshold"]
+        out["logistic_regression"] = {**pair_scores(decided.astype(np.float64), y, 0.5, ranking=proba),
+                                      **ev.scores(decided), "threshold": self.state["logreg"]["threshold"]}
         return out
 
 
@@ -297,7 +298,7 @@ def stage1_report(model: Stage1Module, table: PairTable, ev: GroupEvaluator, cfg
     raw = model.raw_proba(table.x)
     prob = model.calibration(raw) if probabilities is None else probabilities
     temporal_cfg = model.extra.get("temporal", {"window_s": 0.0, "thresholds": {0.0: model.threshold}})
-    grouping = check_grouping(str(temporal_cfg.get("grouping", "components")), "the checkpoint's grouping")
+    grouping = stored_grouping(temporal_cfg, "the checkpoint's grouping")
     variants, decided = {}, {}
     for w, tw in sorted((float(k), float(v)) for k, v in temporal_cfg["thresholds"].items()):
         ps = smoothed(table, prob, w)

@@ -22,7 +22,7 @@ from pairint.features.appearance import backbone_flops, build_backbone
 from pairint.features.tables import has_backbone, resolve_motion, stage1_table, stage2_table
 from pairint.io import atomic_write_json
 from pairint.models.checkpoints import load_stage1, load_stage2
-from pairint.data.grouping import connected_groups, majority_type
+from pairint.data.grouping import connected_groups, majority_type, stored_grouping
 from pairint.models.components import build_network
 from pairint.models.losses import balanced_class_weights
 from pairint.models.stage2_module import Stage2Module, classification_metrics
@@ -222,7 +222,7 @@ def group_activity(cfg: DictConfig, model: Stage2Module, split: str, backbone=No
     # decided as the Stage 1 model decides: over its window, grouped as its threshold was chosen
     temporal = s1.extra.get("temporal") or {}
     p1 = decision_probabilities(t1, stage1_probabilities(s1, t1), float(temporal.get("window_s", 0.0)),
-                                grouping=str(temporal.get("grouping", "components")))
+                                grouping=stored_grouping(temporal, "stage1_checkpoint: its grouping"))
     t2 = stage2_table(cfg, split, backbone)
     pred2 = stage2_probabilities(model, t2).argmax(1) if len(t2) else np.zeros(0, np.int64)
     key1 = {(t1.scene_names[s], f, a, b): i for i, (s, f, a, b) in
