@@ -46,6 +46,13 @@ def test_train_then_evaluate_via_cli(tiny_demo, tmp_path, capsys, caplog):
                      "temporal.offline_window_s=2"]) == 0
     assert "temporal.offline_window_s=2 is a training setting" in caplog.text
     assert json.loads((out / "metrics.json").read_text())["offline_centered"]["window_s"] == 4.0
+    # so is the grouping: said, and the checkpoint's groups are scored with the thresholds chosen for them
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="pairint.tasks.stage1"):
+        assert main(["evaluate", "stage1", f"checkpoint={run / 'best.ckpt'}", *ov, f"out={out}", "grouping=average"]) == 0
+    assert "grouping=average is a training setting: evaluate groups as the checkpoint was trained (components)" in caplog.text
+    regrouped = json.loads((out / "metrics.json").read_text())
+    assert regrouped["grouping"] == "components" and regrouped["pair_f1"] == m["pair_f1"]
     # the MLflow run exists in the sqlite store with params, metrics and the checkpoint artifact
     import mlflow
 

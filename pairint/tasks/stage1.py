@@ -333,6 +333,12 @@ def evaluate_stage1(cfg: DictConfig) -> dict:
         log.warning("temporal.offline_window_s=%g is a training setting: evaluate reports the checkpoint's offline "
                     "window (%g s) with the threshold chosen for it", offline_window_s(cfg.get("temporal")),
                     float(stored["window_s"]))
+    ckpt_grouping = stored_grouping(model.extra.get("temporal") or {}, "the checkpoint's grouping")
+    if configured_grouping(cfg) != ckpt_grouping:
+        # its thresholds were chosen for the grouping it was trained with: grouping otherwise would need new ones
+        log.warning("grouping=%s is a training setting: evaluate groups as the checkpoint was trained (%s), with "
+                    "the thresholds chosen for that; train with grouping=%s to score it", configured_grouping(cfg),
+                    ckpt_grouping, configured_grouping(cfg))
     # features must be computed exactly as at training time; the data (and its split) are the user's
     for key in ("features", "motion_features"):
         if key in trained:
