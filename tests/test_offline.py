@@ -196,3 +196,22 @@ def test_offline_groups_by_the_checkpoints_grouping():
     assert OfflineSettings.from_models(stage1).grouping == "components"  # a checkpoint from before the key
     stage1.extra["temporal"]["grouping"] = "average"
     assert OfflineSettings.from_models(stage1).grouping == "average"
+
+
+
+def test_a_frame_the_stream_dropped_starts_no_sequence():
+    # under invalid=skip a frame dropped whole (a duplicated stamp) comes back empty with the previous frame's
+    # time: the centred windows reach across it and the group keeps its id, as if it had never come
+    frames = recording(60)
+    settings = OfflineSettings(window_s=4.0, threshold=0.5, type_window_s=1.0, group_memory_s=0.0)
+    plain = offline_records(settings, frames)
+    dropped = FrameResult(30, frames[29].time, np.zeros(0, np.int64), np.zeros((0, 4)), [], [], dropped=True)
+    for f in frames[30:]:
+        f.index += 1
+    records = offline_records(settings, [*frames[:30], dropped, *frames[30:]])
+    assert records[30]["pairs"] == [] and records[30]["groups"] == []
+    assert [{**r, "frame": None} for k, r in enumerate(records) if k != 30] == [{**r, "frame": None} for r in plain]
+    # the same empty frame not marked dropped is a stream that went back in time: a new sequence, new group ids
+    restarted = [*frames[:30], FrameResult(30, frames[29].time, np.zeros(0, np.int64), np.zeros((0, 4)), [], []),
+                 *frames[30:]]
+    assert {g["group_id"] for r in offline_records(settings, restarted) for g in r["groups"]} == {"o1", "o2"}

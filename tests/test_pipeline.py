@@ -344,6 +344,42 @@ def test_bad_stream_input_is_refused(models):
         Pipeline.from_checkpoints("no/such.ckpt")
 
 
+def test_under_skip_a_glitch_of_odometry_is_an_unknown_pose_not_a_stop(models):
+    pipe = Pipeline.from_checkpoints(models[0], invalid="skip")
+    img = np.zeros((50, 60, 3), np.uint8)
+    boxes = [[0, 0, 5, 10], [9, 0, 5, 10]]
+    pipe.step(img, boxes, [1, 2], time=0.0, ego_pose=(0.0, 0.0, 0.0))
+    result = pipe.step(img, boxes, [1, 2], time=0.1, ego_pose=(0.0, float("nan"), 0.0))
+    assert result.track_ids.tolist() == [1, 2] and not result.dropped
+    assert pipe.skipped_counts == {"ego poses that are not finite or out of range (taken as unknown)": 1}
+    with pytest.raises(ValueError, match="ego pose must be"):  # not three numbers: the caller's bug, said
+        pipe.step(img, boxes, [1, 2], time=0.2, ego_pose=(1.0, 2.0))
+
+
+def test_a_change_of_image_size_mid_stream_is_a_new_view_not_motion():
+    # five people standing still; at 1.5 s the frames (and boxes) double in size: read in the old image's
+    # pixels, their histories would make them walk at the speed cap. Afresh, they stand as after a reset
+    persons = np.array([[100, 200, 48, 120], [160, 205, 48, 125], [400, 150, 30, 80], [500, 260, 60, 160],
+                        [250, 180, 40, 100]], float)
+
+    def speeds(reset_at_switch: bool) -> list[float]:
+        pipe = Pipeline.from_pretrained(threshold=0.0)
+        col = pipe.stage2_featurizer.names.index("ground_speed_mps_max")
+        inner, seen = pipe.stage2_featurizer.features, []
+        pipe.stage2_featurizer.features = lambda *a: seen.append(inner(*a)[:, col].max()) or inner(*a)
+        rng = np.random.default_rng(0)
+        for k in range(30):
+            scale = 1 if k < 15 else 2
+            if k == 15 and reset_at_switch:
+                pipe.reset()
+            boxes = persons * scale + rng.normal(0, 0.3, persons.shape) * scale
+            pipe.step(np.zeros((480 * scale, 640 * scale, 3), np.uint8), boxes, [1, 2, 3, 4, 5], time=0.1 * k)
+        return seen
+
+    kept, reset = speeds(False), speeds(True)
+    assert max(kept[15:]) < 0.2 and kept == reset
+
+
 # ------------------------------------------------------------------------------------------- group ids
 def test_group_ids_follow_member_overlap():
     gids = GroupIds(memory_s=0.1)

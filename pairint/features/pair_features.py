@@ -175,6 +175,7 @@ class Stage1Featurizer:
         # kept apart: the paper's 7-D has a "v_overlap" column too
         self.scale_free_names = [n for n in SCALE_FREE_FEATURE_NAMES if self._wants(n)]
         self.names += self.scale_free_names
+        self._view: tuple | None = None  # (width, height, panoramic) of the last frame: another starts afresh
         self.reset()
 
     def _wants(self, name: str) -> bool:
@@ -209,10 +210,12 @@ class Stage1Featurizer:
                ground_velocity: np.ndarray | None = None, width: float | None = None, height: float | None = None,
                panoramic: bool = False) -> None:
         """One frame. ``width`` / ``height`` (the image size) are needed to estimate ground positions from
-        boxes when ``ground`` is not given."""
+        boxes when ``ground`` is not given. Another image size or panorama flag than the previous frame's starts
+        afresh (:meth:`reset`): the histories' pixels are another image's."""
         if boxes is None and self.spec.needs_boxes:
             raise DataError(f"stage 1 features.set={self.spec.name} reads person boxes, and this source has none "
                              "(ground positions only, as eth_ucy): use features.set=ground")
+        self._view = _new_view(self, width, height, panoramic)
         self._time, self._ids, self._boxes = float(time), ids, boxes
         if self.history is not None and boxes is not None:
             self.history.update(time, ids, boxes, period=seam_period(width, panoramic))
@@ -280,6 +283,18 @@ def stage2_plan(features_cfg: DictConfig) -> tuple[bool, bool, bool]:
             want_motion and motion in ("track", "both"))
 
 
+def _new_view(featurizer, width, height, panoramic: bool) -> tuple | None:
+    """The frame's (width, height, panoramic), after resetting ``featurizer`` where it differs from the previous
+    frame's: track histories, ground planes and the previous image are in that image's pixels, and a box that
+    moved by a change of resolution would read as motion. Unknown size (None): the view is kept."""
+    if width is None or height is None:
+        return featurizer._view
+    view = (float(width), float(height), bool(panoramic))
+    if featurizer._view not in (None, view):
+        featurizer.reset()
+    return view
+
+
 # every column a Stage 2 vector can hold, whatever the feature set (features.exclude names some of them)
 STAGE2_COLUMN_NAMES: tuple[str, ...] = tuple(dict.fromkeys(
     (*STAGE2_BOX_FEATURE_NAMES, *FEATURE_NAMES, *TRACK_FEATURE_NAMES, *GROUND_CHECKED_FEATURE_NAMES,
@@ -345,6 +360,7 @@ class Stage2Featurizer:
         self.wants_pixels = self.use_flow or self.camera_check
         if self.wants_pixels:
             self._flow = FlowEstimator(flow_cfg)
+        self._view: tuple | None = None  # (width, height, panoramic) of the last frame: another starts afresh
         self.reset()
 
     def reset(self) -> None:
@@ -368,7 +384,11 @@ class Stage2Featurizer:
         360-degree cylindrical image) place the boxes on the ground plane for the person cues; ``ego_pose`` (the
         camera's odometry pose, :data:`pairint.data.schema.EGO_POSE_DOC`; None: unknown) makes their ground
         speed one over the ground where ``person_motion.odometry`` is on, and ``focal_px`` (the camera's focal
-        length in pixels; None: unknown) scales their depths where ``person_motion.intrinsics`` is."""
+        length in pixels; None: unknown) scales their depths where ``person_motion.intrinsics`` is. Another image
+        size or panorama flag than the previous frame's starts afresh (:meth:`reset`)."""
+        self._view = _new_view(self, width if width is not None else (image.shape[1] if image is not None else None),
+                               height if height is not None else (image.shape[0] if image is not None else None),
+                               panoramic)
         self._prev_grey, self._prev_time = self._grey, self._time
         # converted now, once: the grey is kept as the next frame's previous one, and a caller may reuse its
         # image buffer for the next frame

@@ -373,7 +373,9 @@ class PersonMotionTracker:
             self._size = (float(width), float(height), bool(panoramic))
             self._last_fit = None
             self._pitch.clear()
-            self._size_since = time  # samples from before are in another image's pixels
+            self._size_since = time  # samples from before are in another image's pixels:
+            self._tracks.clear()     # read with the new image's ground plane, a box rescaled would read as a walk
+            self._pending.clear()
         focal = (checked_focal_px(focal_px, "person motion") if self.cfg.intrinsics and focal_px is not None
                  else None)
         if self.ground.set_focal_px(focal):  # a new camera (the focal length is fixed within a scene): refit now

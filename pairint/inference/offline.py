@@ -83,7 +83,8 @@ class OfflineRecorder:
     frame_probability`` / ``frame_type_probabilities``; a Pipeline with ``type_every_pair`` scores the types of
     all pairs), then decides each frame again over centred windows: :meth:`records` rewrites the causal
     records. A frame whose time is not after the previous one starts a new sequence (a reset stream, a replayed
-    log): windows never reach across. Memory: about 32 bytes per pair and frame (an hour at 25 fps with 20
+    log): windows never reach across. A frame the stream dropped (``FrameResult.dropped``) holds no pairs and
+    starts nothing. Memory: about 32 bytes per pair and frame (an hour at 25 fps with 20
     persons, 17 million pair-frames: about 0.5 GB), a few times that while :meth:`records` decides."""
 
     def __init__(self, settings: OfflineSettings) -> None:
@@ -91,6 +92,7 @@ class OfflineRecorder:
         # per frame: (frame index, time, sequence, track_a, track_b, P(together), type probabilities)
         self._frames: list[tuple[int, float, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
         self._sequence = 0
+        self._last_time: float | None = None  # of the last frame added that was not dropped
 
     def __len__(self) -> int:
         return len(self._frames)
@@ -102,8 +104,10 @@ class OfflineRecorder:
         if missing:
             raise ValueError(f"frame {result.index}: pair {missing[0].track_a}-{missing[0].track_b} has no "
                              "frame_probability (a FrameResult from Pipeline.step is needed)")
-        if self._frames and not result.time > self._frames[-1][1]:
-            self._sequence += 1
+        if not result.dropped:
+            if self._last_time is not None and not result.time > self._last_time:
+                self._sequence += 1
+            self._last_time = float(result.time)
         types = np.full((len(pairs), len(INTERACTION_TYPES)), np.nan, dtype=np.float32)
         for k, p in enumerate(pairs):
             if p.frame_type_probabilities is not None:

@@ -133,6 +133,13 @@ def _check_feature_names(kind: str, model, names: list[str], dim_key: str, featu
 
 
 # -------------------------------------------------------------------------------------------- pipeline
+def _three_numbers(values) -> bool:
+    try:
+        return not isinstance(values, (str, bytes, dict)) and np.asarray(values, dtype=np.float64).shape == (3,)
+    except (TypeError, ValueError):
+        return False
+
+
 class Pipeline:
     """Stage 1 -> groups -> Stage 2 on one frame at a time (see the module docstring).
 
@@ -309,7 +316,15 @@ class Pipeline:
         timings: dict[str, float] = {}
         where = f"Pipeline.step frame {self._count}"
         if ego_pose is not None:
-            ego_pose = checked_ego_pose(ego_pose, where)
+            try:
+                ego_pose = checked_ego_pose(ego_pose, where)
+            except DataError as exc:
+                if self.invalid != "skip" or not _three_numbers(ego_pose):
+                    raise  # not three numbers is the caller's bug, not a glitch of the data
+                # one odometry glitch (NaN, inf, a position out of range) must not stop the stream: this frame's
+                # camera pose is unknown
+                self.skipped.add("ego poses that are not finite or out of range (taken as unknown)", str(exc))
+                ego_pose = None
         image = np.asarray(frame_bgr)
         if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
             raise ValueError(f"{where}: frame must be an HxWx3 uint8 BGR image, got {image.shape} {image.dtype}")
@@ -323,7 +338,7 @@ class Pipeline:
         checked = self._checked_input(boxes, track_ids, time, width, height, where)
         if checked is None:  # the whole frame is bad and invalid=skip: nothing seen, no state changed
             result = FrameResult(self._count, self._last_time or 0.0, np.zeros(0, np.int64), np.zeros((0, 4)), [], [],
-                                 {"total": (_time.perf_counter() - t_start) * 1e3})
+                                 {"total": (_time.perf_counter() - t_start) * 1e3}, dropped=True)
             self._count += 1
             return result
         boxes, ids, now = checked

@@ -85,7 +85,9 @@ class GroupResult:
 @dataclass
 class FrameResult:
     """What :meth:`Pipeline.step` returns for one frame: ``index`` counts the steps since the last reset
-    (``pairint infer`` sets it to the frame's position in its input); ``timings`` are milliseconds per stage."""
+    (``pairint infer`` sets it to the frame's position in its input); ``timings`` are milliseconds per stage;
+    ``dropped``: the whole frame was left out under ``invalid=skip`` (its time, the previous frame's, is not its
+    own), so nothing was seen and no state changed."""
 
     index: int
     time: float
@@ -94,6 +96,7 @@ class FrameResult:
     pairs: list[PairResult]
     groups: list[GroupResult]
     timings: dict[str, float] = field(default_factory=dict)
+    dropped: bool = False
 
     @property
     def type_probabilities(self) -> dict[tuple[int, int], dict[str, float]]:
