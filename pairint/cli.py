@@ -282,6 +282,9 @@ def preflight(command: str, target: str | None, cfg) -> None:
     if command in ("train", "evaluate", "cv"):
         _named_checkpoint(cfg, "checkpoint")
         _named_checkpoint(cfg, "stage1_checkpoint")
+        from pairint.data.readers import check_data_root  # noqa: PLC0415  (no torch)
+
+        check_data_root(cfg.get("data"))
     backbone = cfg.get("backbone") if command in ("train", "evaluate", "cv") else None
     if backbone is not None and str(backbone.get("name", "none")) != "none":
         _named_file(cfg, "backbone.weights", "backbone weights file")
@@ -431,6 +434,10 @@ def _dispatch(args, target: str | None, where: dict) -> tuple[int, object]:
                 where["out"] = Path(str(cfg.out))
                 where["existed"] = where["out"].exists()
             preflight(args.command, target, cfg)
+        elif args.check:  # a sweep's configs are composed by the sweep itself: check them as it would
+            from pairint.tasks.sweep.runner import checked_sweep  # noqa: PLC0415  (Optuna, torch)
+
+            checked_sweep(target, list(args.overrides))
         if args.check:
             print(f"pairint {args.command}: config and files ok", file=sys.stderr)
             return 0, None

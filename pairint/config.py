@@ -14,6 +14,7 @@ import typing
 from collections.abc import Mapping
 from pathlib import Path
 
+import yaml
 from hydra import compose, initialize_config_dir
 from hydra._internal.config_loader_impl import ConfigLoaderImpl
 from hydra.core.global_hydra import GlobalHydra
@@ -87,8 +88,17 @@ def load_config(name: str, overrides: list[str] | None = None) -> DictConfig:
     if base_file is not None:
         if not base_file.is_file():
             raise FileNotFoundError(f"config={base_file}: no such file")
-        cfg = OmegaConf.load(base_file)
+        try:
+            cfg = OmegaConf.load(base_file)
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            at = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
+            raise ConfigError(f"config={base_file}: not a readable YAML file{at}: "
+                              f"{getattr(exc, 'problem', None) or exc}") from None
+        if not isinstance(cfg, DictConfig):
+            raise ConfigError(f"config={base_file}: a saved config is a mapping of keys, this file holds a list")
         check_renamed(_dotted_keys(cfg), f"config={base_file} (written by an older pairint)")
+        check_saved_keys(cfg, name, base_file)
         cfg = _with_module_node(cfg)
         if rest:
             cfg = OmegaConf.merge(cfg, _dotlist_for_saved(cfg, rest, base_file))
@@ -275,6 +285,47 @@ def _show(value) -> str:
     return "null" if value is None else str(value).lower() if isinstance(value, bool) else str(value)
 
 
+def _group_keys(group: str) -> set[str]:
+    """The top-level keys of every option of config group ``group`` (conf/<group>/*.yaml)."""
+    keys: set[str] = set()
+    for path in sorted((conf_dir() / group).glob("*.yaml")):
+        tree = OmegaConf.load(path)
+        if isinstance(tree, DictConfig):
+            keys |= {str(k) for k in tree if k != "defaults"}
+    return keys
+
+
+def check_saved_keys(cfg: DictConfig, name: str, where: Path) -> None:
+    """Raise :class:`ConfigError` for a key of a saved config (``config=PATH``) that nothing reads: a top-level
+    key no conf/*.yaml has (``sede: 42``; a cv or transfer run saves its own sections beside the stage's), or
+    one level below a section of ``conf/<name>.yaml`` that neither the composed config nor any option of its
+    config group has (``flow: {scael: 0.5}``), with the closest keys. Deeper keys and open mappings (empty in
+    the composed config) are not checked: their names are the user's."""
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        reference = OmegaConf.to_container(compose(config_name=name), resolve=False)
+    elsewhere = set().union(*(_top_level_sections(p.stem) for p in conf_dir().glob("*.yaml")))
+    unknown = []
+    for top in cfg:
+        key = str(top)
+        composed = reference.get(key, _MISSING)
+        if composed is _MISSING and not (conf_dir() / key).is_dir():
+            if key not in elsewhere:  # a run of cv or transfer saves its own sections beside the stage's
+                unknown.append(key)
+            continue
+        allowed = set(composed) if isinstance(composed, dict) else set()
+        if (conf_dir() / key).is_dir():  # a group: any of its options may have been chosen
+            allowed |= _group_keys(key)
+        node = cfg._get_node(top)
+        if isinstance(node, DictConfig) and allowed:
+            unknown += [f"{key}.{k}" for k in node if str(k) not in allowed]
+    if unknown:
+        hints = [f"{k} (did you mean {' or '.join(h)}?)" if (h := suggest_keys(OmegaConf.create(reference), k)) else k
+                 for k in unknown]
+        raise ConfigError(f"config={where}: keys no setting reads: {'; '.join(hints)} (a misspelt key, or a "
+                          f"config written by another pairint; `{pairint_command()} COMMAND --help` lists the main keys)")
+
+
 def _dotlist_for_saved(cfg: DictConfig, overrides: list[str], where: Path) -> DictConfig:
     """Overrides on a saved (already composed) config: group choices such as ``data=caviar`` replace the
     whole group from ``conf/``; plain ``a.b=v`` keys must exist."""
@@ -287,7 +338,8 @@ def _dotlist_for_saved(cfg: DictConfig, overrides: list[str], where: Path) -> Di
             cfg[key] = None  # replace, not merge, the group
             continue
         if OmegaConf.select(cfg, key, default="__missing__") == "__missing__" and not ov.startswith("+"):
-            raise KeyError(f"{where}: override {ov!r}: key {key!r} is not in the config")
+            raise KeyError(f"{where}: override {ov!r}: key {key!r} is not in that saved config (config= takes a whole "
+                           "config written by a run, such as its out/config.yaml)")
         out = OmegaConf.merge(out, OmegaConf.from_dotlist([f"{key}={value}"]))
     return out
 

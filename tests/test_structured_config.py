@@ -63,3 +63,43 @@ def test_value_out_of_range_names_the_key_and_the_range(tmp_path, capsys):
         PersonMotionTracker(OmegaConf.merge(features, {"person_motion": {"hfov_deg": 180}}))
     with pytest.raises(ConfigError, match=r"features\.direction\.level_ratio=1\.0 must be a number > 1"):
         Stage2FeatureConfig.from_config(OmegaConf.merge(features, {"direction": {"level_ratio": 1.0}}))
+
+
+def test_a_saved_config_with_a_key_nothing_reads_is_refused(tmp_path, capsys):
+    # the same typos on the command line are refused; in a config= file they would be read by nothing
+    base = load_config("stage2", [])
+    for where, edit in (("sede (did you mean seed", lambda c: c.update({"sede": 42})),
+                        ("flow.scael (did you mean flow.scale", lambda c: c.flow.update({"scael": 0.5}))):
+        cfg = base.copy()
+        edit(cfg)
+        save_config(cfg, tmp_path / "config.yaml")
+        assert main(["train", "stage2", f"config={tmp_path / 'config.yaml'}", "--check"]) == 2
+        assert f"keys no setting reads: {where}" in capsys.readouterr().err
+    # a cv or transfer run saves its own sections beside the stage's: read by nothing here, yet not a typo
+    cfg = load_config("cv", [])
+    save_config(cfg, tmp_path / "config.yaml")
+    assert load_config("stage2", [f"config={tmp_path / 'config.yaml'}"]).cv.folds is None
+
+
+def test_a_config_file_that_is_not_yaml_or_not_a_whole_config_says_so(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("seed: [1, 2\nfit: {}\n")
+    assert main(["train", "stage1", f"config={bad}", "--check"]) == 2
+    err = capsys.readouterr().err
+    assert f"config={bad}: not a readable YAML file (line " in err and "Traceback" not in err
+    partial = tmp_path / "partial.yaml"
+    partial.write_text("seed: 3\n")
+    assert main(["train", "stage1", f"config={partial}", "trainer.max_epochs=2", "--check"]) == 2
+    assert "key 'trainer.max_epochs' is not in that saved config (config= takes a whole config" in capsys.readouterr().err
+
+
+def test_check_says_a_dataset_folder_is_missing_before_any_work(tmp_path, capsys):
+    missing = tmp_path / "no_caviar"
+    for argv in (["train", "stage1", "data=caviar", f"data.root={missing}"],
+                 ["train", "stage1", "data=mix", f"data.components.caviar.root={missing}"],
+                 ["sweep", "stage1", "data=caviar", f"data.root={missing}"]):
+        assert main([*argv, "--check"]) == 2, argv
+        assert f"data=caviar: data.root={missing} does not exist" in capsys.readouterr().err
+    # a generated dataset is made on first use: its folder need not exist yet
+    assert main(["train", "stage1", f"data.root={tmp_path / 'demo'}", "--check"]) == 0
+    assert not (tmp_path / "demo").exists()

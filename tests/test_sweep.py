@@ -12,6 +12,7 @@ from omegaconf import OmegaConf
 from optuna.trial import TrialState
 
 from pairint.config import load_config
+from pairint.data.schema import DataError
 from pairint.tasks.sweep import SearchSpace, run_sweep, split_overrides
 from tests.conftest import REPO, fast_training
 
@@ -94,6 +95,9 @@ def test_bad_sweeps_fail_before_any_trial(tiny_demo, tmp_path, monkeypatch):
     monkeypatch.setenv("PAIRINT_CONF", str(conf))
     with pytest.raises(KeyError, match=r"typo\.yaml: params\.model\.dropuot: no such key in the stage1 config"):
         run_sweep("stage1", ["n_trials=1", "sweep=typo", *ov])
+    with pytest.raises(DataError, match=r"data=caviar: data.root=.*no_caviar does not exist"):
+        run_sweep("stage1", ["n_trials=1", "data=caviar", f"data.root={tmp_path / 'no_caviar'}",
+                             *fast_training(tmp_path)])
     assert not (tmp_path / "mlruns" / "optuna.db").exists()  # no study was created
 
 
@@ -276,5 +280,9 @@ def test_failed_trials_are_recorded_and_a_run_of_them_stops_the_worker(tiny_demo
         run_sweep("stage1", ["n_trials=5", "sweep=broken", "max_failures_in_a_row=2", *ov])
     study = optuna.load_study(study_name="broken-demo", storage=STORAGE)
     assert [t.state for t in study.trials] == [TrialState.FAIL] * 2
+    # fewer trials than the limit, every one failed: the run fails with the trial's error, not a summary of none
+    with pytest.raises(ValueError, match="optim.scheduler='bogus'"):
+        run_sweep("stage1", ["n_trials=2", "sweep=broken", "max_failures_in_a_row=5", *ov])
+    assert [t.state for t in optuna.load_study(study_name="broken-demo", storage=STORAGE).trials] == [TrialState.FAIL] * 4
     client = mlflow_client(tmp_path)
     assert client.get_run(study.user_attrs["mlflow_parent_run_id"]).info.status == "FAILED"

@@ -1,7 +1,7 @@
 # CAVIAR INRIA-lobby clips: CVML ground truth (boxes, tracks, groups), 384x288 at 25 fps.
 name: caviar
 reader: cvml
-root: data/caviar
+root: ../shared/data/caviar   # beside the checkout, where the README lays out the real data
 obtain: "download the ground-truth XML (and optionally the JPEG frames) of the INRIA-lobby clips from the CAVIAR site (homepages.inf.ed.ac.uk/rbf/CAVIARDATA1/)"
 image_width: 384
 image_height: 288

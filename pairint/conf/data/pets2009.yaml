@@ -1,7 +1,7 @@
 # PETS 2009 S2L1 View 001 (vtest.avi from OpenCV's samples) with CVML ground-truth boxes; no group labels.
 name: pets2009
 reader: cvml
-root: data/pets2009
+root: ../shared/data/pets2009   # beside the checkout, where the README lays out the real data
 obtain: "vtest.avi ships in OpenCV's samples/data (Debian package opencv-doc); the CVML boxes PETS2009-S2L1.xml come from the PETS 2009 ground truth"
 image_width: 768
 image_height: 576

@@ -143,6 +143,22 @@ def existing_root(data_cfg: DictConfig) -> Path:
     return root
 
 
+def check_data_root(data_cfg: DictConfig) -> None:
+    """A DataError naming the dataset and its ``data.root`` where that folder does not exist (a mix: each
+    component's), without reading or generating anything: what ``--check`` and a sweep say before any work. A
+    generated dataset (the demo) is made on first use, so its folder need not exist yet."""
+    if data_cfg is None:
+        return
+    if str(data_cfg.get("reader")) == "mix":
+        from pairint.data.readers.mix import component_config, components  # noqa: PLC0415
+
+        for name in components(data_cfg):
+            check_data_root(component_config(data_cfg, name))
+        return
+    if data_cfg.get("generator") is None and not Path(str(data_cfg.root)).exists():
+        raise DataError(f"data={data_cfg.name}: data.root={data_cfg.root} does not exist ({data_cfg.get('obtain', '')})")
+
+
 def scene_names(data_cfg: DictConfig, split: str) -> list[str]:
     """Names of the scenes of one split: from conf, or for ``all`` every scene found under ``data.root``
     (without reading them: a cached table is found from the names and its files' contents)."""

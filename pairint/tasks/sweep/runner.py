@@ -16,6 +16,7 @@ from optuna.trial import TrialState
 from optuna_integration import PyTorchLightningPruningCallback
 
 from pairint.config import load_config
+from pairint.data.readers import check_data_root
 from pairint.io import atomic_write_json
 from pairint.progress import plural_count, status
 from pairint.tasks.stage1 import train_stage1
@@ -117,11 +118,11 @@ class FailureGuard:
     def tripped(self) -> bool:
         return self.in_a_row >= self.limit
 
-def run_sweep(target: str, overrides: list[str]) -> dict:
-    """Add ``n_trials`` trials to the study (created on first use, resumed after) and return its summary."""
+def checked_sweep(target: str, overrides: list[str]) -> tuple[DictConfig, SearchSpace, DictConfig, str, list[str]]:
+    """(the sweep config, its search space, the stage config the trials start from, the space's name, the stage
+    overrides), every one checked before a study exists: what ``pairint sweep --check`` runs."""
     if target not in SWEEP_TARGETS:
         raise ValueError(f"pairint sweep {target}: expected {' | '.join(SWEEP_TARGETS)}")
-    train = SWEEP_TARGETS[target]
     sweep_ovs, stage_ovs = split_overrides(list(overrides))
     names = [ov.split("=", 1)[1] for ov in sweep_ovs if override_key(ov) == SWEEP_CONFIG]
     name = names[-1] if names else target
@@ -129,8 +130,16 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
         sweep_ovs.append(f"{SWEEP_CONFIG}={target}")
     scfg = load_config(SWEEP_CONFIG, sweep_ovs)
     space = SearchSpace.from_config(scfg.get(SWEEP_CONFIG), name, target)
-    base = load_config(target, stage_ovs)  # bad stage overrides fail here, before a study exists
+    base = load_config(target, stage_ovs)  # bad stage overrides fail here
     space.check_against(base, stage_ovs)
+    check_data_root(base.data)  # every trial would fail on it
+    return scfg, space, base, name, stage_ovs
+
+
+def run_sweep(target: str, overrides: list[str]) -> dict:
+    """Add ``n_trials`` trials to the study (created on first use, resumed after) and return its summary."""
+    scfg, space, base, name, stage_ovs = checked_sweep(target, overrides)
+    train = SWEEP_TARGETS[target]
     n_trials = int(scfg.n_trials)
     if n_trials < 0:
         raise ValueError(f"n_trials={n_trials}: expected >= 0")
@@ -186,6 +195,7 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
                     log.warning("trial %d: could not link MLflow run %s to the sweep: %s", trial.number, run_id, exc)
 
     run_status = "FAILED"
+    first_new = len(study.trials)
     try:
         if n_trials:
             study.optimize(objective, n_trials=n_trials, timeout=float(scfg.timeout_s) if scfg.timeout_s else None,
@@ -193,6 +203,10 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
         if guard.tripped:
             log.error("%d trials in a row failed: stopping; the last error follows", guard.in_a_row)
             raise guard.last_error or RuntimeError(f"{guard.in_a_row} trials in a row failed")
+        added = study.trials[first_new:]
+        if added and all(t.state == TrialState.FAIL for t in added):  # fewer than the guard's limit, all failed
+            log.error("every trial of this run failed (%d); the last error follows", len(added))
+            raise guard.last_error or RuntimeError(f"all {len(added)} trials failed")
         run_status = "FINISHED"
     except KeyboardInterrupt:  # SIGINT / SIGTERM (pairint.training.callbacks.stop_signals): exit 130 / 143
         run_status = "KILLED"
