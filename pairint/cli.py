@@ -489,6 +489,12 @@ def main(argv: list[str] | None = None) -> int:
     if dashed is not None:  # argparse would say only "unrecognized arguments"
         print(f"pairint: error: {dashed}: settings are key=value without dashes ({dashed.lstrip('-')})", file=sys.stderr)
         return 2
+    targets = COMMANDS[argv[cmd_at]][1] if cmd_at is not None else None
+    if targets and not wants_help and all("=" in a or a.startswith("-") for a in argv[cmd_at + 1:]):
+        # argparse would also call the optional key=value "required"
+        print(f"pairint {argv[cmd_at]}: error: which one? pairint {argv[cmd_at]} {'|'.join(targets)} [key=value ...]",
+              file=sys.stderr)
+        return 2
     args = build_parser(wants_help, help_target if wants_help else None).parse_args(argv)
     if not args.command:
         build_parser().print_help()

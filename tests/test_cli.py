@@ -38,3 +38,12 @@ def test_missing_root_is_a_clear_error(capsys, tmp_path):
     assert main(["data", "stats", "data=caviar", f"data.root={tmp_path / 'nowhere'}"]) == 2
     err = capsys.readouterr().err
     assert "nowhere" in err and "does not exist" in err
+
+
+def test_a_command_without_its_stage_asks_which_one(capsys):
+    # argparse alone would say "required: target, key=value", calling the optional settings required too
+    assert main(["train", "data=caviar"]) == 2
+    assert "pairint train: error: which one? pairint train stage1|stage2 [key=value ...]" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # a word that is not a stage keeps argparse's own answer
+        main(["train", "stage3"])
+    assert "invalid choice: 'stage3'" in capsys.readouterr().err
