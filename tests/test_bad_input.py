@@ -379,8 +379,9 @@ def test_mot_bad_rows_name_file_and_line(tmp_path, row, reason):
 
 
 def test_mot_untracked_detections_hint(tmp_path):
-    cfg, path = mot_file(tmp_path, "1,-1,10,20,30,60,0.9\n1,-1,50,20,30,60,0.8\n")
-    with raises_naming(f"{path}:2", "run a tracker first"):
+    # one -1 a frame is no track either: read as one, it would be a person jumping between detections
+    cfg, path = mot_file(tmp_path, "1,-1,10,20,30,60,0.9\n2,-1,200,20,30,60,0.8\n")
+    with raises_naming(f"{path}:1", "id -1 is negative", "run a tracker first"):
         read(cfg)
 
 

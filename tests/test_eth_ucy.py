@@ -98,6 +98,28 @@ def test_bad_obsmat_names_file_and_line(tmp_path, obsmat, message):
         read(tmp_path, ["s"])
 
 
+def test_under_skip_bad_obsmat_rows_are_counted_and_left_out(tmp_path, caplog):
+    (tmp_path / "s").mkdir()
+    (tmp_path / "s" / "obsmat.txt").write_text("10 1 1.0 0.0 2.0 0.0 0.0 0.0\n10 1 3.0 0.0 2.0 0.0 0.0 0.0\n"
+                                               "10 2 nan 0.0 2.0 0.0 0.0 0.0\n10 3 4.0 0.0 2.0 0.0 0.0 0.0\n")
+    (tmp_path / "s" / "groups.txt").write_text("")
+    (f,) = read(tmp_path, ["s"], invalid="skip")["s"].frames
+    assert f.track_ids().tolist() == [1, 3] and f.persons[0].ground == (1.0, 2.0)  # the first row of 1 kept
+    assert "obsmat.txt:2" in caplog.text and "obsmat.txt:3" in caplog.text
+
+
+def test_a_file_that_is_not_text_and_a_bad_position_name_the_file(tmp_path):
+    (tmp_path / "s").mkdir()
+    (tmp_path / "s" / "obsmat.txt").write_bytes(b"10 1 1.0 0.0 2.0 0.0 0.0 0.0\n# caf\xe9\n")
+    (tmp_path / "s" / "groups.txt").write_text("")
+    with pytest.raises(DataError, match=r"obsmat.txt:2: not UTF-8 text"):
+        read(tmp_path, ["s"])
+    # what the scene validation refuses (a position 20 km away) names the file it came from
+    (tmp_path / "s" / "obsmat.txt").write_text("10 1 20000.0 0.0 2.0 0.0 0.0 0.0\n10 2 1.0 0.0 2.0 0.0 0.0 0.0\n")
+    with pytest.raises(DataError, match=r"s/obsmat.txt: frame 10 .*not finite and sane"):
+        read(tmp_path, ["s"])
+
+
 def test_bad_groups_line_and_missing_files(tmp_path):
     (tmp_path / "s").mkdir()
     (tmp_path / "s" / "obsmat.txt").write_text("10 1 1.0 0.0 2.0 0.0 0.0 0.0\n")

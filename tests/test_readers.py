@@ -491,3 +491,20 @@ def test_pets2009_counts_and_video(pets):
     with FrameReader(scene) as reader:
         later, again = reader.image(scene.frames[100]), reader.image(scene.frames[0])
     assert np.array_equal(again, img) and not np.array_equal(later, img)
+
+
+def test_a_mix_keeps_what_each_component_accepts(tmp_path):
+    # each component's reader checks its scenes with that dataset's own data.box_margin / data.invalid; read
+    # through a mix they are not checked again with the mix's defaults
+    shutil.copytree(FIXTURES / "cvml" / "groups", tmp_path / "g")
+    clip = tmp_path / "g" / "alone.xml"
+    clip.write_text(clip.read_text().replace('xc="100" yc="60"', 'xc="-600" yc="60"', 1))
+    alone = read(data_cfg("caviar", tmp_path / "g", box_margin=5.0), ["alone"])[0]
+    mix = data_cfg("mix", tmp_path)
+    mix.components = OmegaConf.create({"caviar": {"weight": 1.0, "root": str(tmp_path / "g"), "box_margin": 5.0}})
+    mixed = read(mix, ["caviar/alone"])[0]
+    assert [p.box for p in mixed.frames[0].persons] == [p.box for p in alone.frames[0].persons]
+    assert any(p.box[0] < 0 for p in mixed.frames[0].persons)
+    mix.components.caviar.box_margin = 1.0  # the component's own check still holds
+    with pytest.raises(DataError, match="data.box_margin=1"):
+        read(mix, ["caviar/alone"])

@@ -8,6 +8,7 @@ import torch
 
 from pairint.cli import main
 from pairint.config import load_config
+from pairint.data.pair_table import PairTable
 from pairint.features.tables import stage1_table
 from pairint.models.checkpoints import load_stage1
 from pairint.tasks.stage1 import train_stage1
@@ -161,6 +162,22 @@ def test_shards_merge_to_the_same_table(tiny_demo, tmp_path):
     merged = stage1_table(cfg, "train")
     key = lambda t: sorted(zip([t.scene_names[s] for s in t.scene], t.frame.tolist(), t.track_a.tolist(), t.track_b.tolist()))  # noqa: E731
     assert key(whole) == key(merged) and len(whole) == len(merged)
+
+
+def test_a_shard_without_rows_merges_with_the_others(tiny_demo, tmp_path):
+    # more shards than scenes: a shard holds no scene, no rows and no extra columns, wherever it falls
+    cfg = load_config("stage1", [*tiny_demo, f"cache.dir={tmp_path / 'c'}", "data.splits.train=[demo_000,demo_001]"])
+    whole = stage1_table(cfg, "train")
+    for i in range(3):
+        cfg.cache.shard = f"{i}/3"
+        stage1_table(cfg, "train")
+    cfg.cache.shard, cfg.cache.shards = None, 3
+    merged = stage1_table(cfg, "train")
+    assert len(merged) == len(whole) and set(merged.extras) == set(whole.extras) >= {"time"}
+    empty = PairTable.from_rows([], list(whole.feature_names), [], whole.x.shape[1])
+    for parts in ([empty, whole], [whole, empty]):
+        joined = PairTable.concat(parts)
+        assert set(joined.extras) == set(whole.extras) and np.array_equal(joined.extras["time"], whole.extras["time"])
 
 
 def test_corrupt_cache_file_named_in_error(tiny_demo, tmp_path):

@@ -76,13 +76,16 @@ class PairTable:
             parts.append((t, offset))
         if not parts:
             raise ValueError("no tables to concatenate")
-        first = parts[0][0]
+        # a shard without rows (no labelled frame of two persons in its scenes) has no extra columns to give:
+        # it adds its scene names only, and the columns are those of the shards with rows
+        rowful = [i for i, (t, _) in enumerate(parts) if len(t.interacting)]
+        first = parts[rowful[0]][0] if rowful else parts[0][0]
         # person indices of later shards move past the persons of earlier ones
         p_off = np.cumsum([0] + [len(next(iter(t.persons.values()))) if t.persons else 0 for t, _ in parts])
         def extra(k):
             if k in ("pa", "pb"):
-                return np.concatenate([t.extras[k] + p_off[i] for i, (t, _) in enumerate(parts)])
-            return np.concatenate([t.extras[k] for t, _ in parts])
+                return np.concatenate([parts[i][0].extras[k] + p_off[i] for i in rowful])
+            return np.concatenate([parts[i][0].extras[k] for i in rowful])
 
         cat = lambda attr: np.concatenate([getattr(t, attr) for t, _ in parts])  # noqa: E731
         return cls(
@@ -90,8 +93,8 @@ class PairTable:
             cat("interacting"), cat("type"),
             np.concatenate([t.scene + off for t, off in parts]).astype(np.int32),
             cat("frame"), cat("track_a"), cat("track_b"), list(first.feature_names), names,
-            {k: extra(k) for k in first.extras},
-            {k: np.concatenate([t.persons[k] for t, _ in parts]) for k in first.persons},
+            {k: extra(k) for k in first.extras} if rowful else dict(first.extras),
+            {k: np.concatenate([t.persons[k] for t, _ in parts if t.persons]) for k in first.persons},
         )
 
     @classmethod

@@ -50,12 +50,16 @@ STAGE1_TRAIN_SPLIT = "stage1_train"
 _MODULES = {"jrdb": "jrdb", "social_cad": "social_cad", "cvml": "cvml", "mot": "mot", "eth_ucy": "eth_ucy", "mix": "mix"}
 
 
-def register(name: str, read_scenes, scene_names, source_files, split_names=None) -> None:
+def register(name: str, read_scenes, scene_names, source_files, split_names=None, validated: bool = False) -> None:
+    """``validated``: the reader's scenes come checked already (a mix: each by its component's reader, with that
+    dataset's own data.box_margin and data.invalid), so they are not checked again with this config's."""
     def read_named(root: Path, names: list[str] | None, cfg: DictConfig) -> list[Scene]:
         from pairint.data.readers._common import Skips, validation_options
 
-        options = validation_options(cfg)
         scenes = read_scenes(root, scene_names(root, cfg) if names is None else names, cfg)
+        if validated:
+            return scenes
+        options = validation_options(cfg)
         total = 0
         for scene in scenes:
             skips = Skips(str(scene.source or f"{name}: scene {scene.name}"))

@@ -37,7 +37,7 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from pairint.data.readers import register
-from pairint.data.readers._common import Skips, configured_fps, frame_step, integer, type_index
+from pairint.data.readers._common import Skips, configured_fps, frame_step, integer, skip_invalid, text_lines, type_index
 from pairint.data.schema import DataError, Frame, Person, Scene
 from pairint.data.grouping import connected_groups
 
@@ -92,7 +92,8 @@ def split_time_blocks(scene: Scene, n: int, name: str, block: str) -> Scene:
     if len(usable) < n:
         raise DataError(f"eth_ucy: scene {scene.name} has {len(usable)} frames with two or more persons, "
                         f"fewer than data.time_blocks={n}")
-    return Scene(name=name, frames=usable[time_block_slices(len(usable), n)[int(block)]], fps=scene.fps)
+    return Scene(name=name, frames=usable[time_block_slices(len(usable), n)[int(block)]], fps=scene.fps,
+                 source=scene.source)
 
 
 def time_block_slices(count: int, n: int) -> list[slice]:
@@ -115,12 +116,13 @@ def frame_numbers_per_second(cfg: DictConfig, name: str) -> float:
     return rate
 
 
-def read_obsmat(path: Path) -> dict[int, dict[int, Person]]:
-    """frame number -> track id -> Person (ground position and velocity, no box)."""
+def read_obsmat(path: Path, skips: Skips | None = None) -> dict[int, dict[int, Person]]:
+    """frame number -> track id -> Person (ground position and velocity, no box). With ``skips``
+    (``data.invalid=skip``) a non-finite row or a pedestrian listed twice in a frame is counted and left out."""
     if not path.is_file():
         raise DataError(f"eth_ucy: {path} does not exist")
     frames: dict[int, dict[int, Person]] = {}
-    for lineno, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+    for lineno, line in text_lines(path, "pedestrian-position (obsmat.txt)"):
         if not line.strip() or line.lstrip().startswith("#"):
             continue
         where = f"{path}:{lineno}"
@@ -135,9 +137,15 @@ def read_obsmat(path: Path) -> dict[int, dict[int, Person]]:
         except ValueError:
             raise DataError(f"{where}: positions and velocities must be numbers, got {line.strip()!r}") from None
         if not all(math.isfinite(v) for v in (px, py, vx, vy)):
+            if skips is not None:
+                skips.add("rows with a non-finite position or velocity", where)
+                continue
             raise DataError(f"{where}: non-finite position or velocity: {line.strip()!r}")
         persons = frames.setdefault(frame, {})
         if track in persons:
+            if skips is not None:
+                skips.add("pedestrians listed twice in a frame (the first row kept)", where)
+                continue
             raise DataError(f"{where}: pedestrian {track} appears twice in frame {frame}")
         persons[track] = Person(track_id=track, box=None, ground=(px, py), ground_velocity=(vx, vy))
     if not frames:
@@ -150,7 +158,7 @@ def read_groups(path: Path, known_ids: set[int], skips: Skips) -> list[set[int]]
     if not path.is_file():
         raise DataError(f"eth_ucy: {path} does not exist (a scene without groups needs an empty groups.txt)")
     groups = []
-    for lineno, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+    for lineno, line in text_lines(path, "group-list (groups.txt)"):
         if not line.strip():
             continue
         where = f"{path}:{lineno}"
@@ -174,7 +182,7 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
     if not folder.is_dir():
         raise DataError(f"eth_ucy: scene folder {folder} does not exist")
     skips = Skips(str(folder))
-    rows = read_obsmat(folder / OBSMAT)
+    rows = read_obsmat(folder / OBSMAT, skips if skip_invalid(cfg) else None)
     known = {t for persons in rows.values() for t in persons}
     groups = read_groups(folder / GROUPS, known, skips)
     pair_type = type_index(cfg.get("group_type"), "eth_ucy: data.group_type")
@@ -191,7 +199,7 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
         frames.append(Frame(index=n, time=n / rate, width=0, height=0, persons=persons, interactions=pairs,
                             groups=frame_groups, labelled=True))
     skips.log(log)
-    return Scene(name=name, frames=frames, fps=configured_fps(cfg, f"eth_ucy: scene {name}"))
+    return Scene(name=name, frames=frames, fps=configured_fps(cfg, f"eth_ucy: scene {name}"), source=folder / OBSMAT)
 
 
 def source_files(root: Path, names: list[str], cfg: DictConfig) -> list[Path]:

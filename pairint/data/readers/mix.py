@@ -106,4 +106,4 @@ def source_files(root: Path, names: list[str], cfg: DictConfig) -> list[Path]:
     return files
 
 
-register("mix", read_scenes, scene_names, source_files, split_names)
+register("mix", read_scenes, scene_names, source_files, split_names, validated=True)  # by each component

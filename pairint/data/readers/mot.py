@@ -107,16 +107,17 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
         box = person_box(box_values, where, skips, skip_bad)
         if box is None:
             continue
+        if track < 0 and untracked != "detections":
+            raise DataError(f"{where}: id {track} is negative: untracked detections (det.txt's -1) have no track "
+                            "to follow; run a tracker first, or set data.untracked_ids=detections")
         persons = rows.setdefault(frame, {})
-        if track < 0 and untracked == "detections":
+        if track < 0:
             track, next_untracked = next_untracked, next_untracked - 1
         if track in persons and skip_bad:
             skips.add("persons whose track id repeats in the frame", f"{where}: id {track} appears twice")
             continue
         if track in persons:
-            hint = (" (id -1 marks untracked detections: run a tracker first, or set data.untracked_ids=detections)"
-                    if track < 0 else "")
-            raise DataError(f"{where}: id {track} appears twice in frame {frame}{hint}")
+            raise DataError(f"{where}: id {track} appears twice in frame {frame}")
         persons[track] = Person(track_id=track, box=box)
 
     if not rows and skips.counts:  # say why nothing is left (the validator would only say "no frames")
