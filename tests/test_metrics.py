@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from pairint.data.grouping import connected_groups, majority_type
-from pairint.tasks.metrics import GroupEvaluator, matched_groups, membership_correct, pair_scores
+from pairint.tasks.metrics import GroupEvaluator, best_threshold, matched_groups, membership_correct, pair_scores
 from pairint.models.temporal_smoothing import StreamingPairSmoother, causal_pair_smoothing, centered_pair_smoothing
 
 
@@ -177,3 +177,36 @@ def test_index_pair_groups_match_id_groups():
         g.groups_of_index_pairs(ids, np.array([0.0, 1.5]), np.array([5, 6]))
     with pytest.raises(ValueError, match="of one length"):
         g.groups_of_index_pairs(ids, np.array([0, 1]), np.array([5]))
+
+
+def test_matched_groups_counts_the_most_matches_not_the_largest_total_iou():
+    # pairing {3,5}-{0,6} and {4,6,7}-{3,4,7} gives total IoU 0 + 0.5, the other pairing 0.25 + 0.25: on IoU
+    # alone the assignment may take the second and count no match
+    assert matched_groups([{3, 5}, {4, 6, 7}], [{0, 6}, {3, 4, 7}]) == 1
+    assert matched_groups([{1, 2}], [{1, 2, 3, 4, 5}]) == 0  # IoU 0.4
+
+
+def test_pair_scores_decide_at_or_above_the_threshold_as_every_decision_does():
+    prob = np.array([0.5, 0.5, 0.25, 0.25])  # isotonic plateaus sit on grid values
+    y = np.array([1, 1, 0, 0])
+    assert pair_scores(prob, y, 0.5)["pair_f1"] == 1.0
+    ev = GroupEvaluator(np.zeros(4, np.int64), np.array([1, 3, 1, 2]), np.array([2, 4, 3, 4]), y)
+    assert best_threshold(ev, prob, y, [0.25, 0.5, 0.75], "pair_f1")[0] == 0.5
+
+
+def test_a_constant_pair_smooths_to_itself_and_a_scene_reads_only_its_own_rows():
+    rng = np.random.default_rng(0)
+    n = 50_000
+    scene = np.r_[np.zeros(n, np.int64), np.ones(20, np.int64)]
+    ta = np.r_[rng.integers(0, 50, n), np.zeros(20, np.int64)]
+    time = np.r_[np.arange(n) * 0.04, np.arange(20) * 0.04]
+    for smooth in (causal_pair_smoothing, centered_pair_smoothing):
+        values = np.r_[rng.random(n), np.full(20, 0.7)]
+        out = smooth(scene, time, ta, ta + 1, values, 0.6)
+        assert (out[n:] == 0.7).all()  # on a threshold of 0.7 it stays decided as every frame is
+        other = values.copy()
+        other[:n] = rng.random(n)  # another scene (a held-out fold's neighbour) changes
+        again = smooth(scene, time, ta, ta + 1, other, 0.6)
+        np.testing.assert_array_equal(again[n:], out[n:])
+    sm = StreamingPairSmoother(0.6)
+    assert all(sm.update(k * 0.04, [1], [2], [0.7])[0] == 0.7 for k in range(20))

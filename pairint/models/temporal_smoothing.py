@@ -17,9 +17,10 @@ _AXIS_LIMIT = float(2**20)
 
 
 def _pair_windows(scene, time, track_a, track_b, before_s: float, after_s: float | None):
-    """Rows sorted by (scene, pair, time): (order, lo, hi) where sorted rows lo[i]..hi[i]-1 are those of row i's
-    pair within ``before_s`` seconds before it (excluded at exactly before_s when ``after_s`` is None, the causal
-    window; else included) and ``after_s`` after it (None: none, the row itself last)."""
+    """Rows sorted by (scene, pair, time): (order, lo, hi, run_start, scene_starts) where sorted rows
+    lo[i]..hi[i]-1 are those of row i's pair within ``before_s`` seconds before it (excluded at exactly before_s
+    when ``after_s`` is None, the causal window; else included) and ``after_s`` after it (None: none, the row
+    itself last); run_start[i] is the first sorted row of row i's pair, scene_starts the first of each scene."""
     time = np.asarray(time, dtype=np.float64)
     n = len(time)
     order = np.lexsort((time, track_b, track_a, scene))
@@ -43,16 +44,27 @@ def _pair_windows(scene, time, track_a, track_b, before_s: float, after_s: float
         else:
             lo[a:b] = a + np.searchsorted(axis, axis - before_s - TIME_EPS_S, side="left")
             hi[a:b] = a + np.searchsorted(axis, axis + after_s + TIME_EPS_S, side="right")
-    return order, lo, hi
+    scene_starts = np.flatnonzero(np.r_[True, key[1:, 0] != key[:-1, 0]])
+    return order, lo, hi, starts[run], scene_starts
 
 
-def _window_means(values: np.ndarray, order: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Each row's mean of ``values`` ((N,) or (N, C)) over its window, in the rows' original order."""
+def _window_means(values: np.ndarray, order: np.ndarray, lo: np.ndarray, hi: np.ndarray, run_start: np.ndarray,
+                  scene_starts: np.ndarray) -> np.ndarray:
+    """Each row's mean of ``values`` ((N,) or (N, C)) over its window, in the rows' original order. Sums run
+    over one scene's rows at a time, of each value less its run's first: so a row's mean reads only its own
+    scene (another scene's rows, a held-out fold's neighbours, leave not even a rounding step in it) and a run
+    of one constant value averages to exactly that value (a probability on a threshold stays on it)."""
     v = values[order]
-    csum = np.concatenate([np.zeros((1, *v.shape[1:])), np.cumsum(v, axis=0)])
+    base = v[run_start]
+    dev = v - base
+    sums = np.empty_like(v)
+    bounds = np.r_[scene_starts, len(v)]
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        csum = np.concatenate([np.zeros((1, *v.shape[1:])), np.cumsum(dev[a:b], axis=0)])
+        sums[a:b] = csum[hi[a:b] - a] - csum[lo[a:b] - a]
     count = (hi - lo).reshape(-1, *([1] * (v.ndim - 1)))
     out = np.empty_like(v)
-    out[order] = (csum[hi] - csum[lo]) / count
+    out[order] = base + sums / count
     return out
 
 
@@ -118,10 +130,14 @@ class StreamingPairSmoother:
         return np.array(means, dtype=np.float64).reshape(values.shape)
 
 
+# each less the history's first value, as the offline means take them less their run's: a pair whose value does
+# not change averages to exactly that value (a probability on the threshold stays on it)
 def _history_mean(h: deque) -> float:
-    return sum(x for _, x in h) / len(h)
+    base = h[0][1]
+    return base + sum(x - base for _, x in h) / len(h)
 
 
 def _history_row_mean(h: deque) -> list[float]:
     n = len(h)
-    return [s / n for s in map(sum, zip(*(x for _, x in h)))]
+    base = h[0][1]
+    return [b + s / n for b, s in zip(base, map(sum, zip(*([x - b for x, b in zip(row, base)] for _, row in h))))]

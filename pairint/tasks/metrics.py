@@ -34,12 +34,15 @@ def membership_correct(pred: Sequence[set[int]], true: Sequence[set[int]]) -> in
 
 
 def matched_groups(pred: Sequence[set[int]], true: Sequence[set[int]], iou: float = 0.5) -> int:
-    """Number of one-to-one matches (Hungarian on IoU) with member-set IoU >= ``iou``."""
+    """The most one-to-one matches of predicted to true groups with member-set IoU >= ``iou`` (Hungarian on
+    whether a pair matches, IoU only breaking ties: on IoU alone, two pairings of equal total IoU can match
+    fewer groups, 0.25 + 0.25 against 0.5 + 0)."""
     if not pred or not true:
         return 0
     m = np.array([[len(p & g) / len(p | g) for g in true] for p in pred])
-    r, c = linear_sum_assignment(-m)
-    return int((m[r, c] >= iou).sum())
+    hit = m >= iou
+    r, c = linear_sum_assignment(-(hit * (min(len(pred), len(true)) + 1.0) + m))
+    return int(hit[r, c].sum())
 
 
 def frame_slices(keys: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -113,16 +116,19 @@ class GroupEvaluator:
 
 def pair_scores(prob: np.ndarray, target: np.ndarray, threshold: float, ranking: np.ndarray | None = None
                 ) -> dict[str, float]:
-    """Pair precision, recall, F1 at ``threshold`` and threshold-free average precision (torchmetrics), the
-    latter of ``ranking`` where given (the pairs' own probabilities, when ``prob`` are grouped ones)."""
-    p = torch.as_tensor(np.asarray(prob), dtype=torch.float32)
+    """Pair precision, recall, F1 of ``prob >= threshold`` and threshold-free average precision (torchmetrics),
+    the latter of ``ranking`` where given (the pairs' own probabilities, when ``prob`` are grouped ones). The
+    pairs are decided here, in float64 and with ``>=`` as every decision of pairint is: torchmetrics' own
+    threshold is ``>`` on float32, which differs for a probability on the threshold (isotonic plateaus)."""
+    prob = np.asarray(prob, dtype=np.float64)
+    decided = torch.as_tensor(prob >= threshold, dtype=torch.float32)
     t = torch.as_tensor(np.asarray(target), dtype=torch.long)
     out = {
-        "pair_precision": float(binary_precision(p, t, threshold=threshold)),
-        "pair_recall": float(binary_recall(p, t, threshold=threshold)),
-        "pair_f1": float(binary_f1_score(p, t, threshold=threshold)),
+        "pair_precision": float(binary_precision(decided, t, threshold=0.5)),
+        "pair_recall": float(binary_recall(decided, t, threshold=0.5)),
+        "pair_f1": float(binary_f1_score(decided, t, threshold=0.5)),
     }
-    r = p if ranking is None else torch.as_tensor(np.asarray(ranking), dtype=torch.float32)
+    r = torch.as_tensor(prob if ranking is None else np.asarray(ranking), dtype=torch.float32)
     out["pair_ap"] = float(binary_average_precision(r, t)) if t.any() else float("nan")
     return out
 
