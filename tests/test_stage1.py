@@ -152,28 +152,28 @@ def test_edited_labels_on_disk_rebuild_the_table(tmp_path):
     assert np.array_equal(relabelled.x, labelled.x)  # same boxes, other labels
 
 
-def test_shards_merge_to_the_same_table(tiny_demo, tmp_path):
+def _whole_and_sharded(tiny_demo, tmp_path, shards: int):
+    """The two-scene train table built whole, and built as ``shards`` shards (one call each) then merged."""
     cfg = load_config("stage1", [*tiny_demo, f"cache.dir={tmp_path / 'c'}", "data.splits.train=[demo_000,demo_001]"])
     whole = stage1_table(cfg, "train")
-    for i in range(2):
-        cfg.cache.shard = f"{i}/2"
+    for i in range(shards):
+        cfg.cache.shard = f"{i}/{shards}"
         stage1_table(cfg, "train")
-    cfg.cache.shard, cfg.cache.shards = None, 2
-    merged = stage1_table(cfg, "train")
+    cfg.cache.shard, cfg.cache.shards = None, shards
+    return whole, stage1_table(cfg, "train")
+
+
+@pytest.mark.parametrize("shards", [2, 3])  # 3: more shards than scenes, one of them without rows
+def test_shards_merge_to_the_same_table(tiny_demo, tmp_path, shards):
+    whole, merged = _whole_and_sharded(tiny_demo, tmp_path, shards)
     key = lambda t: sorted(zip([t.scene_names[s] for s in t.scene], t.frame.tolist(), t.track_a.tolist(), t.track_b.tolist()))  # noqa: E731
     assert key(whole) == key(merged) and len(whole) == len(merged)
+    assert set(merged.extras) == set(whole.extras) >= {"time"}
 
 
-def test_a_shard_without_rows_merges_with_the_others(tiny_demo, tmp_path):
-    # more shards than scenes: a shard holds no scene, no rows and no extra columns, wherever it falls
-    cfg = load_config("stage1", [*tiny_demo, f"cache.dir={tmp_path / 'c'}", "data.splits.train=[demo_000,demo_001]"])
-    whole = stage1_table(cfg, "train")
-    for i in range(3):
-        cfg.cache.shard = f"{i}/3"
-        stage1_table(cfg, "train")
-    cfg.cache.shard, cfg.cache.shards = None, 3
-    merged = stage1_table(cfg, "train")
-    assert len(merged) == len(whole) and set(merged.extras) == set(whole.extras) >= {"time"}
+def test_a_table_without_rows_adds_no_columns_and_takes_none_away(tiny_demo, tmp_path):
+    # a shard of no scene has no extra columns; wherever it falls in the merge the others' stay
+    whole = stage1_table(load_config("stage1", [*tiny_demo, f"cache.dir={tmp_path / 'c'}"]), "train")
     empty = PairTable.from_rows([], list(whole.feature_names), [], whole.x.shape[1])
     for parts in ([empty, whole], [whole, empty]):
         joined = PairTable.concat(parts)
