@@ -137,11 +137,11 @@ models:
   params: 80771
   flops: 158464
   metrics:
-    accuracy: 0.8667
-    mpca: 0.8613
-    macro_f1: 0.8623
+    accuracy: 0.8773
+    mpca: 0.8704
+    macro_f1: 0.8727
   split: caviar:leave-one-scene-out over 8 dev scenes (8 folds, 3 seeds)
-  mlflow_run: 54b62a0ee2ee4d3887181858fde22eff
+  mlflow_run: aa02779640ca4a0fb9df7826b509eeee
   command: pairint cv stage2 data=caviar data.root=../shared/data/caviar 'cv.seeds=[42,59,108]'
     cv.refit=false features.person_motion.enabled=true
   fps: null
