@@ -138,6 +138,9 @@ def _history_mean(h: deque) -> float:
 
 
 def _history_row_mean(h: deque) -> list[float]:
-    n = len(h)
     base = h[0][1]
-    return [b + s / n for b, s in zip(base, map(sum, zip(*([x - b for x, b in zip(row, base)] for _, row in h))))]
+    totals = [0.0] * len(base)
+    for _, row in h:
+        for k, (x, b) in enumerate(zip(row, base)):
+            totals[k] += x - b
+    return [b + t / len(h) for b, t in zip(base, totals)]

@@ -143,8 +143,12 @@ def existing_root(data_cfg: DictConfig) -> Path:
 
         ensure_demo_scenes(data_cfg)
     if not root.exists():
-        raise DataError(f"data={data_cfg.name}: data.root={root} does not exist ({data_cfg.get('obtain', '')})")
+        raise _missing_root(data_cfg)
     return root
+
+
+def _missing_root(data_cfg: DictConfig) -> DataError:
+    return DataError(f"data={data_cfg.name}: data.root={data_cfg.root} does not exist ({data_cfg.get('obtain', '')})")
 
 
 def check_data_root(data_cfg: DictConfig) -> None:
@@ -160,7 +164,7 @@ def check_data_root(data_cfg: DictConfig) -> None:
             check_data_root(component_config(data_cfg, name))
         return
     if data_cfg.get("generator") is None and not Path(str(data_cfg.root)).exists():
-        raise DataError(f"data={data_cfg.name}: data.root={data_cfg.root} does not exist ({data_cfg.get('obtain', '')})")
+        raise _missing_root(data_cfg)
 
 
 def scene_names(data_cfg: DictConfig, split: str) -> list[str]:
