@@ -42,8 +42,7 @@ from pairint.features.tables import stage1_table
 from pairint.models.temporal_smoothing import causal_pair_smoothing
 from pairint.tasks.calibration import fit_calibration
 from pairint.tasks.metrics import GroupEvaluator
-from pairint.data.grouping import grouping_probabilities
-from pairint.tasks.stage1 import configured_grouping, fit_stage1
+from pairint.tasks.stage1 import configured_grouping, fit_stage1, grouped
 
 SCENES = ("seq_eth", "seq_hotel", "zara01", "zara02", "students03")
 N_BLOCKS = 5
@@ -98,7 +97,7 @@ def network_time_split(root: Path, out: Path, overrides: list[str], scenes=SCENE
             b = s.scene == index[test]
             sb = s.subset(b)
             ev = GroupEvaluator(sb.frame_keys(), sb.track_a, sb.track_b, sb.interacting)
-            c = ev.correctness(grouping_probabilities(sb.frame_keys(), sb.track_a, sb.track_b, prob[b], grouping) >= 0.5)
+            c = ev.correctness(grouped(sb, prob[b], grouping) >= 0.5)
             per_block.append({"f1@2/3": c["group_correctness_f1_2of3"], "f1@1": c["group_correctness_f1_1"],
                               "frames": len(ev.frames), "pairs": int(b.sum())})
         results[scene] = {"f1@2/3": float(np.mean([p["f1@2/3"] for p in per_block])),

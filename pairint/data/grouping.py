@@ -88,6 +88,14 @@ def groups_of_index_pairs(ids: np.ndarray, ia: np.ndarray, ib: np.ndarray, min_s
     return sorted(groups, key=min)
 
 
+def frame_slices(keys: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The distinct frame keys (sorted) and the row indices of each, in row order within a frame."""
+    order = np.argsort(keys, kind="stable")
+    k = keys[order]
+    cuts = np.flatnonzero(np.diff(k)) + 1
+    return k[np.r_[0, cuts]], np.split(order, cuts)
+
+
 GROUPINGS = ("components", "average")  # how pairs above the threshold become groups (Stage 1's ``grouping``)
 
 
@@ -143,11 +151,8 @@ def grouping_probabilities(frame_keys: np.ndarray, track_a: np.ndarray, track_b:
     if grouping == "components" or len(prob) == 0:
         return prob
     out = prob.copy()
-    keys = np.asarray(frame_keys)
-    order = np.argsort(keys, kind="stable")
-    cuts = np.flatnonzero(np.diff(keys[order])) + 1
     ta, tb = np.asarray(track_a), np.asarray(track_b)
-    for rows in np.split(order, cuts):
+    for rows in frame_slices(np.asarray(frame_keys))[1]:
         if len(rows) < 2:  # one pair: its own probability
             continue
         persons, index = np.unique(np.concatenate([ta[rows], tb[rows]]), return_inverse=True)

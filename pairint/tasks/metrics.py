@@ -16,7 +16,7 @@ from torchmetrics.functional.classification import (
     binary_recall,
 )
 
-from pairint.data.grouping import connected_groups
+from pairint.data.grouping import connected_groups, frame_slices
 
 
 def membership_correct(pred: Sequence[set[int]], true: Sequence[set[int]]) -> int:
@@ -43,14 +43,6 @@ def matched_groups(pred: Sequence[set[int]], true: Sequence[set[int]], iou: floa
     hit = m >= iou
     r, c = linear_sum_assignment(-(hit * (min(len(pred), len(true)) + 1.0) + m))
     return int(hit[r, c].sum())
-
-
-def frame_slices(keys: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
-    """Row indices of each distinct frame key, in first-seen order."""
-    order = np.argsort(keys, kind="stable")
-    k = keys[order]
-    cuts = np.flatnonzero(np.diff(k)) + 1
-    return k[np.r_[0, cuts]], np.split(order, cuts)
 
 
 class GroupEvaluator:

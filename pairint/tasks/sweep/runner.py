@@ -106,10 +106,11 @@ class FailureGuard:
     corner of the space (a diverged learning rate), a run of them is a broken set-up."""
 
     def __init__(self, limit: int):
-        self.limit, self.in_a_row = max(int(limit), 1), 0
+        self.limit, self.in_a_row, self.finished = max(int(limit), 1), 0, 0
         self.last_error: BaseException | None = None
 
     def __call__(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
+        self.finished += 1
         self.in_a_row = self.in_a_row + 1 if trial.state == TrialState.FAIL else 0
         if self.tripped:
             study.stop()
@@ -117,6 +118,11 @@ class FailureGuard:
     @property
     def tripped(self) -> bool:
         return self.in_a_row >= self.limit
+
+    @property
+    def all_failed(self) -> bool:
+        """Every trial this worker ran failed (fewer than ``limit`` of them, or the guard would have tripped)."""
+        return self.finished > 0 and self.in_a_row == self.finished
 
 def checked_sweep(target: str, overrides: list[str]) -> tuple[DictConfig, SearchSpace, DictConfig, str, list[str]]:
     """(the sweep config, its search space, the stage config the trials start from, the space's name, the stage
@@ -195,7 +201,6 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
                     log.warning("trial %d: could not link MLflow run %s to the sweep: %s", trial.number, run_id, exc)
 
     run_status = "FAILED"
-    first_new = len(study.trials)
     try:
         if n_trials:
             study.optimize(objective, n_trials=n_trials, timeout=float(scfg.timeout_s) if scfg.timeout_s else None,
@@ -203,10 +208,9 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
         if guard.tripped:
             log.error("%d trials in a row failed: stopping; the last error follows", guard.in_a_row)
             raise guard.last_error or RuntimeError(f"{guard.in_a_row} trials in a row failed")
-        added = study.trials[first_new:]
-        if added and all(t.state == TrialState.FAIL for t in added):  # fewer than the guard's limit, all failed
-            log.error("every trial of this run failed (%d); the last error follows", len(added))
-            raise guard.last_error or RuntimeError(f"all {len(added)} trials failed")
+        if guard.all_failed:
+            log.error("every trial of this run failed (%d); the last error follows", guard.finished)
+            raise guard.last_error or RuntimeError(f"all {guard.finished} trials failed")
         run_status = "FINISHED"
     except KeyboardInterrupt:  # SIGINT / SIGTERM (pairint.training.callbacks.stop_signals): exit 130 / 143
         run_status = "KILLED"
