@@ -320,8 +320,8 @@ def check_saved_keys(cfg: DictConfig, name: str, where: Path) -> None:
         if isinstance(node, DictConfig) and allowed:
             unknown += [f"{key}.{k}" for k in node if str(k) not in allowed]
     if unknown:
-        hints = [f"{k} (did you mean {' or '.join(h)}?)" if (h := suggest_keys(OmegaConf.create(reference), k)) else k
-                 for k in unknown]
+        known = OmegaConf.create(reference)
+        hints = [f"{k} (did you mean {' or '.join(h)}?)" if (h := suggest_keys(known, k)) else k for k in unknown]
         raise ConfigError(f"config={where}: keys no setting reads: {'; '.join(hints)} (a misspelt key, or a "
                           f"config written by another pairint; `{pairint_command()} COMMAND --help` lists the main keys)")
 
