@@ -23,7 +23,6 @@ from hydra.errors import HydraException
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from pairint.io import atomic_write_text
-from pairint.progress import pairint_command
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
 # The YAML config groups ship inside the package, so a wheel install finds them without the source tree.
@@ -271,7 +270,7 @@ def check_override(cfg: DictConfig, key: str, value, line: str, adding: bool = F
                               f"they belong to {', '.join(f'`{c}`' for c in elsewhere)}")
         hint = suggest_keys(cfg, key)
         near = f"; did you mean {' or '.join(hint)}?" if hint else ""
-        raise ConfigError(f"{line}: unknown key {key!r}{near} (`{pairint_command()} COMMAND --help` lists the main keys)")
+        raise ConfigError(f"{line}: unknown key {key!r}{near} (the command's --help lists the main keys)")
     if deleting:
         return
     if not _fits(node, value):
@@ -323,7 +322,7 @@ def check_saved_keys(cfg: DictConfig, name: str, where: Path) -> None:
         known = OmegaConf.create(reference)
         hints = [f"{k} (did you mean {' or '.join(h)}?)" if (h := suggest_keys(known, k)) else k for k in unknown]
         raise ConfigError(f"config={where}: keys no setting reads: {'; '.join(hints)} (a misspelt key, or a "
-                          f"config written by another pairint; `{pairint_command()} COMMAND --help` lists the main keys)")
+                          f"config written by another pairint; the command's --help lists the main keys)")
 
 
 def _dotlist_for_saved(cfg: DictConfig, overrides: list[str], where: Path) -> DictConfig:

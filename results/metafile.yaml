@@ -72,7 +72,7 @@ models:
         membership_accuracy: 0.878
         pair_f1: 0.0
 - name: stage2-caviar-track
-  config: runs/caviar/s2/config.yaml
+  config: runs/caviar/s2/eval/config.yaml
   params: 71043
   flops: 139008
   metrics:
@@ -82,13 +82,15 @@ models:
   split: caviar:val
   mlflow_run: 9ff81cfac6c94849ae6f7f45151846e2
   command: pairint train stage2 data=caviar data.root=../shared/data/caviar features=motion
-    stage1_checkpoint=runs/caviar/s1/best.ckpt out=runs/caviar/s2
+    stage1_checkpoint=runs/caviar/s1/best.ckpt out=runs/caviar/s2; pairint evaluate
+    stage2 checkpoint=runs/caviar/s2/best.ckpt data=caviar data.root=../shared/data/caviar
+    stage1_checkpoint=runs/caviar/s1/best.ckpt out=runs/caviar/s2/eval
   fps: null
   notes: ''
   extra:
     group_activity:
-      accuracy_predicted_groups: 0.8575
-      accuracy_true_groups: 0.9475
+      accuracy_predicted_groups: 0.83
+      accuracy_true_groups: 0.93
 - name: stage1-demo
   config: runs/demo/stage1/config.yaml
   params: 46
@@ -383,5 +385,5 @@ models:
   notes: ''
   extra:
     group_activity:
-      accuracy_predicted_groups: 0.6772
-      accuracy_true_groups: 0.8793
+      accuracy_predicted_groups: 0.6745
+      accuracy_true_groups: 0.8828

@@ -187,6 +187,29 @@ def test_the_still_count_column_follows_its_key(feature_set):
         np.testing.assert_array_equal(x[:, names.index("still_count")], (ia < 3).astype(float) + (ib < 3))
 
 
+def test_excluded_cues_leave_the_vector_and_the_others_keep_their_values():
+    from pairint.config import ConfigError, load_config
+    from pairint.features.pair_features import Stage1Featurizer
+
+    boxes, vel, ground, gvel, ia, ib = random_scene()
+    ids = np.arange(len(boxes))
+
+    def vector(*overrides):
+        c = load_config("stage1", ["features.set=ground", *overrides])
+        f = Stage1Featurizer(c.features, c.motion_features)
+        f.update(0.0, ids, None, ground, gvel, width=640.0, height=480.0)
+        return f.names, f.features(ia, ib, 640.0, 480.0, False)
+
+    names, full = vector()
+    kept, x = vector("features.exclude=[heading_alignment]")
+    assert "heading_alignment" in names and kept == [n for n in names if n != "heading_alignment"]
+    np.testing.assert_array_equal(x, full[:, [names.index(n) for n in kept]])
+    with pytest.raises(ConfigError, match=r"'v_overlap'.*features.set=ground"):
+        vector("features.exclude=[v_overlap]")  # a box cue: the ground set has none
+    with pytest.raises(ConfigError, match="without a column"):
+        vector(f"features.exclude=[{','.join(names)}]")
+
+
 def test_only_given_inputs_give_columns_and_bad_input_is_an_error():
     boxes, vel, ground, gvel, ia, ib = random_scene()
     out = scale_free_pair_features(None, ia, ib, ground=ground)

@@ -39,6 +39,31 @@ def test_train_evaluate_with_group_activity(tiny_demo, stage1_ckpt, tmp_path):
     assert (out / "confusion_matrix.png").is_file()
 
 
+def test_group_activity_votes_with_the_types_averaged_over_the_models_window(tiny_demo, stage1_ckpt, tmp_path,
+                                                                             monkeypatch):
+    import pairint.tasks.stage2 as stage2_task
+
+    ov = [*tiny_demo, *fast_training(tmp_path), f"stage1_checkpoint={stage1_ckpt}", "temporal.window_s=1.0"]
+    assert main(["train", "stage2", *ov]) == 0
+    cfg = load_config("stage2", ov)
+    model = load_stage2(tmp_path / "run" / "best.ckpt")
+
+    def glitchy(model, table):  # the true type, but every second frame a confident wrong one
+        true = np.where(table.type >= 0, table.type, 1)
+        nth_frame = np.unique(table.frame, return_inverse=True)[1]
+        shown = np.where(nth_frame % 2 == 1, (true + 1) % 3, true)
+        prob = np.full((len(table), 3), 0.1, np.float32)
+        prob[np.arange(len(table)), true] = 0.45
+        prob[np.arange(len(table)), shown] = 0.8
+        return prob / prob.sum(1, keepdims=True)
+
+    monkeypatch.setattr(stage2_task, "stage2_probabilities", glitchy)
+    averaged = stage2_task.group_activity(cfg, model, "val")["accuracy_true_groups"]
+    model.extra["config"]["temporal"]["window_s"] = 0.0
+    per_frame = stage2_task.group_activity(cfg, model, "val")["accuracy_true_groups"]
+    assert per_frame < 0.75 and averaged > per_frame + 0.1
+
+
 def test_feature_sets_score_the_same_rows(tiny_demo, tmp_path):
     tables = {}
     for fs in ("geometry", "motion", "both"):

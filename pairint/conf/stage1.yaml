@@ -38,6 +38,7 @@ features:
   # time_close_s: seconds the two have stayed closer than close_m (ground sets) or close_heights mean box
   # heights (box sets), capped at time_close_cap_s
   close_m: 2.0
+  exclude: []              # cues of the set left out by name (an ablation), e.g. [heading_alignment]
   still_count: false        # a column counting the pair's still persons (0, 1, 2) beside heading_alignment
   approach: false           # the image-motion sets: how fast the pair closes in (box heights / s) and how squarely both
                             # head at each other (facing_min). Opt-in: the shipped mix loses the demo with it (README)

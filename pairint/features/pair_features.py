@@ -174,7 +174,16 @@ class Stage1Featurizer:
             raise ValueError(f"features.box_columns: unknown {unknown}; known: {list(BOX_FEATURES)}")
         # kept apart: the paper's 7-D has a "v_overlap" column too
         self.scale_free_names = [n for n in SCALE_FREE_FEATURE_NAMES if self._wants(n)]
+        # cues left out by name (features.exclude, as Stage 2's): an ablation without a feature set of its own
+        exclude = [str(n) for n in (features_cfg.get("exclude") or ())]
+        not_here = sorted(set(exclude) - set(self.scale_free_names))
+        if not_here:
+            raise ConfigError(f"features.exclude: {not_here} are not cues of stage 1 features.set={self.spec.name}; "
+                              f"its cues that can be left out: {self.scale_free_names}")
+        self.scale_free_names = [n for n in self.scale_free_names if n not in exclude]
         self.names += self.scale_free_names
+        if not self.names:
+            raise ConfigError(f"features.exclude leaves stage 1 features.set={self.spec.name} without a column")
         self._view: tuple | None = None  # (width, height, panoramic) of the last frame: another starts afresh
         self.reset()
 

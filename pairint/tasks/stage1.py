@@ -93,7 +93,7 @@ class Baselines:
                            "mean": mean.tolist(), "std": std.tolist()}
         state["logreg"]["grouping"] = configured_grouping(cfg)  # grouped as the model is, for a fair comparison
         fitted = cls(state)
-        p_val = fitted.decision_probabilities(val, fitted.logreg_proba(val.x))
+        p_val = fitted.logreg_grouped(val, fitted.logreg_proba(val.x))
         state["logreg"]["threshold"], _ = best_threshold(val_eval, p_val, val.interacting, cfg.threshold.grid,
                                                          cfg.threshold.objective)
         return cls(state)
@@ -104,7 +104,7 @@ class Baselines:
         z = ((x - np.asarray(s["mean"])) / np.asarray(s["std"])) @ np.asarray(s["coef"]) + s["intercept"]
         return 1.0 / (1.0 + np.exp(-z))
 
-    def decision_probabilities(self, table: PairTable, proba: np.ndarray) -> np.ndarray:
+    def logreg_grouped(self, table: PairTable, proba: np.ndarray) -> np.ndarray:
         """The logistic regression's per-frame probabilities ``proba`` of ``table``, grouped as the model it was
         fitted beside."""
         return grouped(table, proba, stored_grouping(self.state["logreg"]))
@@ -123,7 +123,7 @@ class Baselines:
                                "feature": table.feature_names[column]}
             out["distance"]["pair_ap"] = pair_scores(closeness(d), y, 0.5)["pair_ap"] if y.any() else float("nan")
         proba = self.logreg_proba(table.x)
-        decided = self.decision_probabilities(table, proba) >= self.state["logreg"]["threshold"]
+        decided = self.logreg_grouped(table, proba) >= self.state["logreg"]["threshold"]
         out["logistic_regression"] = {**pair_scores(decided.astype(np.float64), y, 0.5, ranking=proba),
                                       **ev.scores(decided), "threshold": self.state["logreg"]["threshold"]}
         return out

@@ -224,7 +224,11 @@ def group_activity(cfg: DictConfig, model: Stage2Module, split: str, backbone=No
     p1 = decision_probabilities(t1, stage1_probabilities(s1, t1), float(temporal.get("window_s", 0.0)),
                                 grouping=stored_grouping(temporal, "stage1_checkpoint: its grouping"))
     t2 = stage2_table(cfg, split, backbone)
-    pred2 = stage2_probabilities(model, t2).argmax(1) if len(t2) else np.zeros(0, np.int64)
+    # typed as the model types, over its window (the pipeline votes with the same smoothed types)
+    temporal2 = model.extra.get("config", {}).get("temporal", {})
+    pred2 = (smoothed_type_probabilities(t2, stage2_probabilities(model, t2), float(temporal2.get("window_s", 0.0)),
+                                         bool(temporal2.get("centered", False))).argmax(1)
+             if len(t2) else np.zeros(0, np.int64))
     key1 = {(t1.scene_names[s], f, a, b): i for i, (s, f, a, b) in
             enumerate(zip(t1.scene.tolist(), t1.frame.tolist(), t1.track_a.tolist(), t1.track_b.tolist()))}
     rows1 = np.array([key1.get((t2.scene_names[s], f, a, b), -1) for s, f, a, b in
