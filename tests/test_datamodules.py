@@ -6,7 +6,12 @@ import numpy as np
 import torch
 
 from pairint.data.pair_table import PairTable
-from pairint.training.datamodules import Stage1DataModule
+import pytest
+from omegaconf import OmegaConf
+
+from pairint.config import ConfigError
+from pairint.data.readers.mix import dataset_weights
+from pairint.training.datamodules import PairTableDataModule, Stage1DataModule
 
 
 def table(n: int, seed: int) -> PairTable:
@@ -37,3 +42,29 @@ def test_weighted_batches_hold_the_sampled_rows_with_their_labels():
     (xv, yv), = list(dm.val_dataloader())
     np.testing.assert_array_equal(xv[:, 0].long().numpy(), np.arange(300))
     np.testing.assert_array_equal(yv.numpy(), val.interacting)
+
+
+@pytest.mark.parametrize("weighted", [True, False])
+def test_no_training_batch_holds_a_single_row(weighted):
+    # BatchNorm (Stage 2's networks) cannot train on one row: 193 rows at 64 a batch would leave one
+    train, val = table(193, 0), table(50, 1)
+    dm = PairTableDataModule({"train": train, "val": val}.__getitem__, lambda t: (torch.as_tensor(t.x),),
+                             lambda t: t.interacting, batch_size=64, weighted_sampling=weighted, seed=3)
+    dm.setup()
+    sizes = [len(x) for x, _ in dm.train_dataloader()]
+    assert sizes == [64, 64, 64]
+    dm = PairTableDataModule({"train": table(194, 0), "val": val}.__getitem__, lambda t: (torch.as_tensor(t.x),),
+                             lambda t: t.interacting, batch_size=64, weighted_sampling=weighted, seed=3)
+    dm.setup()
+    assert [len(x) for x, _ in dm.train_dataloader()] == [64, 64, 64, 2]  # two rows are a batch
+
+
+def test_stage2_mix_weights_are_their_own_and_all_or_none():
+    mix = OmegaConf.create({"components": {"demo": {"weight": 1.0}, "caviar": {"weight": 3.0}}})
+    assert dataset_weights(mix, 1) == {"demo": 1.0, "caviar": 3.0}
+    assert dataset_weights(mix, 2) is None  # Stage 2: in proportion to the typed pairs
+    mix.components.demo.stage2_weight = 2.0
+    with pytest.raises(ConfigError, match=r"stage2_weight is set for \['demo'\] but not for \['caviar'\]"):
+        dataset_weights(mix, 2)
+    mix.components.caviar.stage2_weight = 1.0
+    assert dataset_weights(mix, 2) == {"demo": 2.0, "caviar": 1.0}

@@ -289,3 +289,33 @@ def test_distance_baseline_thresholds_the_feature_sets_distance(feature_set):
     assert 0.9 < scores["distance"]["threshold"] < 2.0
     assert len(baselines.state["logreg"]["coef"]) == len(names)
     assert scores["logistic_regression"]["pair_f1"] > 0.9
+
+
+def test_a_val_split_of_one_class_is_refused_before_training(tmp_path):
+    from pairint.tasks.stage1 import fit_stage1
+    from tests.test_datamodules import table
+
+    train, val = table(200, 0), table(50, 1)
+    val.interacting[:] = 0  # no positive pair: every epoch would score AP 0 and nothing could be calibrated
+    cfg = load_config("stage1", [f"out={tmp_path}", "logger=none"])
+    with pytest.raises(ValueError, match=r"val has one class or none .*val 50 pairs, 0 positive"):
+        fit_stage1(cfg, tables={"train": train, "val": val}.__getitem__)
+
+
+def test_a_resumed_training_goes_on_in_the_same_mlflow_run(tiny_demo, tmp_path):
+    import mlflow
+
+    from tests.conftest import fast_training
+
+    ov = [*tiny_demo, *fast_training(tmp_path), "callbacks.early_stopping.patience=100"]
+    assert main(["train", "stage1", *ov]) == 0
+    first = json.loads((tmp_path / "run" / "metrics.json").read_text())["mlflow_run_id"]
+    assert main(["train", "stage1", *ov, "resume=true", "trainer.max_epochs=3"]) == 0
+    resumed = json.loads((tmp_path / "run" / "metrics.json").read_text())["mlflow_run_id"]
+    assert resumed == first
+    client = mlflow.MlflowClient(f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}")
+    assert len(client.get_metric_history(first, "val/ap")) == 3  # epochs 1-2, then the resumed epoch 3
+    run = client.get_run(first).data
+    assert run.params["trainer.max_epochs"] == "2" and run.tags["resumed.trainer.max_epochs"] == "3"
+    assert main(["train", "stage1", *ov]) == 0  # without resume: a run of its own
+    assert json.loads((tmp_path / "run" / "metrics.json").read_text())["mlflow_run_id"] != first

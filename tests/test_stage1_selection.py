@@ -163,6 +163,11 @@ def test_cv_stage1_pools_out_of_fold_and_ships_a_calibrated_refit(tiny_three, tm
     # the refit carries the out-of-fold threshold and calibration: the same as metrics.json records
     m = json.loads((run / "metrics.json").read_text())
     assert m["calibration"] == model.calibration.to_dict()
+    assert cv["threshold"] == model.threshold and cv["grouping"] == "components"  # what the refit ships with
+    # the refit trained on all three dev scenes, and its saved config says so (not the demo's first 24)
+    saved = OmegaConf.create(model.extra["config"]).data
+    assert saved.stage1_train_scenes is None
+    assert sorted(split_scene_names(saved, "stage1_train")) == ["demo_000", "demo_001", "demo_002"]
 
 
 def _four_scene_demo(tmp_path) -> list[str]:
@@ -220,6 +225,28 @@ def test_a_transfer_source_selects_out_of_fold_when_asked(tmp_path):
     assert load_stage1(source / "best.ckpt").extra["selection"] == "cv"
     caviar = json.loads((tmp_path / "run" / "transfer.json").read_text())["matrix"]["demo"]["caviar"]
     assert caviar["split"] == "all" and caviar["n_pairs"] > 0
+
+
+def test_a_source_refit_on_every_dev_scene_is_not_scored_on_its_own_val_split():
+    from pairint.tasks.transfer import target_split
+
+    cfg = load_config("transfer", [])
+    assert target_split(cfg, "caviar", "caviar") == "val" and target_split(cfg, "caviar", "demo") == "all"
+    with pytest.raises(ValueError, match="caviar's val split is its training data"):
+        target_split(cfg, "caviar", "caviar", refits_on_dev=True)
+    with pytest.raises(ValueError, match="mix -> caviar"):  # a mix's component too
+        target_split(cfg, "mix", "caviar", refits_on_dev=True)
+    assert target_split(cfg, "demo", "demo", refits_on_dev=True) == "test"  # outside the dev scenes
+    assert target_split(cfg, "demo", "caviar", refits_on_dev=True) == "all"
+
+
+@pytest.mark.parametrize("overrides, tag", [([], ""), (["stage1_net=mlp"], "-stage1_mlp"),
+                                             (["grouping=average"], "-average"),
+                                             (["selection=cv", "grouping=average"], "-average-cv-selected")])
+def test_a_variant_matrix_names_its_rows_apart_from_the_default_ones(overrides, tag):
+    from pairint.tasks.transfer import stage1_variant_tag
+
+    assert stage1_variant_tag(load_config("transfer", overrides)) == tag
 
 
 def test_mix_reads_every_component_with_prefixed_names(tiny_demo):

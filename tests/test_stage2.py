@@ -39,6 +39,26 @@ def test_train_evaluate_with_group_activity(tiny_demo, stage1_ckpt, tmp_path):
     assert (out / "confusion_matrix.png").is_file()
 
 
+def test_group_activity_computes_the_stage1_features_as_its_checkpoint_was_trained(tiny_demo, stage1_ckpt,
+                                                                                   monkeypatch):
+    import pairint.tasks.stage2 as stage2_task
+    from pairint.models.checkpoints import load_stage1
+
+    s1 = load_stage1(stage1_ckpt)
+    s1.extra["config"]["motion_features"]["track"]["window_s"] = 0.4  # not the default track window
+    monkeypatch.setattr(stage2_task, "load_stage1", lambda *a, **k: s1)
+
+    class Built(Exception):
+        pass
+
+    def stage1_table(cfg, split):
+        raise Built(cfg.motion_features.track.window_s)
+
+    monkeypatch.setattr(stage2_task, "stage1_table", stage1_table)
+    with pytest.raises(Built, match="0.4"):
+        stage2_task.group_activity(load_config("stage2", [*tiny_demo, f"stage1_checkpoint={stage1_ckpt}"]), None, "val")
+
+
 def test_group_activity_votes_with_the_types_averaged_over_the_models_window(tiny_demo, stage1_ckpt, tmp_path,
                                                                              monkeypatch):
     import pairint.tasks.stage2 as stage2_task
@@ -99,6 +119,18 @@ def test_backbone_run_is_tagged_random(tiny_demo, tmp_path):
     assert run.data.tags["random_weights"] == "true" and run.data.tags["backbone"] == "mobilenetv3"
     model = load_stage2(tmp_path / "run" / "best.ckpt")
     assert model.person_dim == 576
+
+
+def test_an_ablation_on_another_dataset_names_its_rows_apart_from_the_demos():
+    from omegaconf import OmegaConf
+
+    from pairint.tasks.ablation import row_name
+
+    def name(data):
+        features = OmegaConf.to_container(load_config("stage2", []).features, resolve=True)
+        return row_name(load_config("ablation", [f"data={data}"]), "none", "geometry", "dis", features)
+
+    assert name("demo") == "stage2-none-geometry" and name("caviar") == "stage2-none-geometry-caviar"
 
 
 def test_ablation_writes_table(tiny_demo, tmp_path, capsys):
@@ -172,6 +204,24 @@ def test_test_folds_deal_whole_scenes_into_k_folds():
             holdout_folds(scenes, bad)
 
 
+def test_cross_validation_scores_each_fold_as_evaluate_scores_it(tiny_demo, tmp_path):
+    from pairint.tasks.cv import cross_validate_stage2
+    from pairint.tasks.stage2 import classification_report, typed
+
+    # a model that averages its types over a centred window (offline): cv must score it so, not causally
+    ov = [*tiny_demo, *fast_training(tmp_path), "features.motion=track", "data.splits.train=rest",
+          "data.splits.test=[]", "data.splits.val=[demo_001]", "cv.scenes=[demo_000,demo_002]", "cv.seeds=[1]",
+          "cv.refit=false", "temporal.centered=true", "temporal.window_s=0.8", f"out={tmp_path / 'cv'}"]
+    r = cross_validate_stage2(load_config("cv", ov))
+    assert r["centered"] is True
+    dev = typed(stage2_table(load_config("stage2", [*tiny_demo, "features.motion=track",
+                                                    f"cache.dir={tmp_path / 'cache'}"]), "all"))
+    for scene in r["folds"]:
+        model = load_stage2(tmp_path / "cv" / "seed1" / scene / "best.ckpt")
+        test = dev.subset(dev.scene == dev.scene_names.index(scene))
+        assert r["runs"][1]["folds"][scene]["accuracy"] == pytest.approx(classification_report(model, test)["accuracy"])
+
+
 def test_cross_validation_pools_held_out_predictions(tiny_demo, tmp_path, capsys):
     from omegaconf import OmegaConf
 
@@ -212,6 +262,11 @@ def test_cross_validation_pools_held_out_predictions(tiny_demo, tmp_path, capsys
     model = load_stage2(final["checkpoint"])
     assert model.extra["epoch"] == final["epochs"] - 1  # the last epoch, not one picked on its own training data
     assert sorted(model.extra["config"]["data"]["splits"]["train"]) == ["demo_000", "demo_001", "demo_002"]
+    import mlflow  # its MLflow run says its best_val/* scores are its own training data's
+
+    refit_run = json.loads((tmp_path / "cv" / "final" / "metrics.json").read_text())["mlflow_run_id"]
+    tags = mlflow.MlflowClient(f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}").get_run(refit_run).data.tags
+    assert tags["split"].startswith("dev scenes = training data")
     with pytest.raises(ValueError, match="not dev scenes"):
         cross_validate_stage2(load_config("cv", [*ov, "cv.scenes=[nope]"]))
     with pytest.raises(ValueError, match="trainer.devices=1"):
@@ -237,6 +292,10 @@ def test_class_without_training_examples_is_never_predicted():
     masked.train()
     loss = masked.loss(masked(x), torch.randint(0, 2, (32,)))
     assert torch.isfinite(loss)
+    masked.eval()
+    with torch.autocast("cpu", dtype=torch.float16):  # trainer.precision=16-mixed: the mask fits float16
+        half = masked(x)
+    assert half.dtype == torch.float16 and (half.float().softmax(1)[:, 2] == 0).all()
 
 
 @pytest.mark.parametrize("dropout", [0.0, 1.0])

@@ -18,7 +18,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from pairint.data.pair_table import PairTable
 from pairint.data.readers import get_reader, scene_names
-from pairint.data.readers.mix import component_config, components
+from pairint.data.readers.mix import SAMPLING_KEYS, component_config, components
 from pairint.data.schema import Scene
 from pairint.data.synthetic.config import config_hash
 from pairint.io import remove_stale_temp_files, safe_name
@@ -80,6 +80,9 @@ def data_identity(data_cfg: DictConfig) -> dict:
     if data_cfg.get("generator") is not None:
         data["generator_hash"] = config_hash(data_cfg.generator)
     if data_cfg.get("reader") == "mix":
+        for settings in (data.get("components") or {}).values():  # shares of the draws, not rows
+            for k in SAMPLING_KEYS:
+                (settings or {}).pop(k, None)
         data["component_data"] = {n: data_identity(component_config(data_cfg, n)) for n in components(data_cfg)}
     return data
 

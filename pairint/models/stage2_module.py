@@ -109,8 +109,9 @@ class Stage2Module(PairintModule):
         if app_a is None:
             app_a = app_b = spatial.new_zeros(spatial.shape[0], 0)
         logits = self.net(spatial, app_a, app_b)
-        if hasattr(self, "class_mask"):  # finite, so the focal loss's one-hot products stay 0, not NaN
-            logits = logits.masked_fill(~self.class_mask, -1e9)
+        if hasattr(self, "class_mask"):  # finite, so the focal loss's one-hot products stay 0, not NaN; within
+            # the logits' own range (float16 under 16-mixed precision ends at -65504)
+            logits = logits.masked_fill(~self.class_mask, max(-1e9, torch.finfo(logits.dtype).min / 2))
         return logits
 
     @torch.inference_mode()

@@ -96,10 +96,8 @@ def run_ablation(cfg: DictConfig) -> str:
         atomic_write_json(out / "ablation.json", {f"{b}|{f}|{fl}": r for (b, f, fl), r in results.items()})
         if client is not None:
             client.log_artifact(parent_id, str(md))
-    has_frames = bool(cfg.data.get("has_frames", True))
     update_metafile(Path(cfg.metafile), [
-        Entry(name=(f"stage2-{b}-{f}" + person_cues_tag({**base_features, "set": f}, has_frames)
-                    + _flow_suffix(f, fl, len(flow_settings(cfg)))),
+        Entry(name=row_name(cfg, b, f, fl, base_features),
               config=f"conf/stage2.yaml backbone={b} features.set={f} data={cfg.data.name}" + _flow_args(f, fl),
               params=int(r[0]["params"]), flops=int(r[0]["flops_per_pair"]),
               metrics={m: round(float(np.mean([x[m] for x in r])), 4) for m in METRICS},
@@ -107,6 +105,16 @@ def run_ablation(cfg: DictConfig) -> str:
               command=str(cfg.get("command") or f"pairint ablation data={cfg.data.name}"))
         for (b, f, fl), r in results.items()])
     return table
+
+
+def row_name(cfg: DictConfig, backbone: str, feature_set: str, flow: str, base_features: dict) -> str:
+    """The metafile name of one cell of the grid: backbone, feature set, person cues, flow where the grid
+    has several, and the dataset where it is not the demo (whose rows keep their names; another dataset's must
+    not replace them)."""
+    return (f"stage2-{backbone}-{feature_set}"
+            + person_cues_tag({**base_features, "set": feature_set}, bool(cfg.data.get("has_frames", True)))
+            + _flow_suffix(feature_set, flow, len(flow_settings(cfg)))
+            + ("" if str(cfg.data.name) == "demo" else f"-{cfg.data.name}"))
 
 
 def _flow_suffix(feature_set: str, flow: str, n_flows: int) -> str:

@@ -169,6 +169,7 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
             fold.out, fold.mlflow.run_name = str(out / "folds" / fold_name), f"cv-stage1-{cfg.data.name}-{fold_name}"
             for name, scenes in splits.items():
                 fold.data.splits[name] = scenes
+            trains_on_every_scene(fold)
             fitted = fit_stage1(fold, tables=lambda split, s=splits: subset(s[split]), parent_run_id=parent_id)
             _, model, _, _, _ = fitted
             epochs.append(int(model.extra.get("epoch") or 0) + 1)
@@ -182,6 +183,7 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
         # the model that ships: every dev scene, the folds' median epoch count, no early stopping
         final = copy.deepcopy(cfg)
         final.data.splits.train = final.data.splits.val = dev
+        trains_on_every_scene(final)
         final.trainer.max_epochs = final.callbacks.early_stopping.patience = int(np.median(epochs))
         final.fit.keep = "last"
         final.mlflow.run_name = f"cv-stage1-{cfg.data.name}-final"
@@ -257,6 +259,13 @@ def out_of_fold_decisions(cfg: DictConfig, table, raw: np.ndarray, groups: np.nd
     return prob, results
 
 
+def trains_on_every_scene(cfg: DictConfig) -> None:
+    """A fold's or the refit's config trains Stage 1 on all of its train split (cv hands it those rows), so its
+    saved config must not say the first data.stage1_train_scenes of them (as the demo's does)."""
+    if cfg.data.get("stage1_train_scenes") is not None:
+        cfg.data.stage1_train_scenes = None
+
+
 def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray, groups: np.ndarray | None = None) -> dict:
     """Scores of the pooled out-of-fold decisions (:func:`out_of_fold_decisions`): no number here saw its
     own fold's labels. ``groups``: each row's fold (default: its scene, as leave-one-scene-out)."""
@@ -310,6 +319,7 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
     seeds = [int(s) for s in cfg.cv.seeds]
     runs, epochs = {}, []
     window_s = float(cfg.temporal.window_s)
+    centered = bool(cfg.temporal.get("centered", False))  # a model that averages over a centred window (offline)
     offline_s = offline_window_s(cfg.temporal)
     raw_by_seed: dict[int, list[np.ndarray]] = {}  # per seed, the folds' unsmoothed probabilities (ensemble)
     tags = {"kind": "cv", "stage": 2, "data": cfg.data.name, "features": cfg.features.set,
@@ -340,7 +350,7 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
                 # scored as `pairint evaluate stage2` scores: with the model's own temporal window
                 raw = stage2_probabilities(model, test)
                 raw_by_seed.setdefault(seed, []).append(raw)
-                p = smoothed_type_probabilities(test, raw, window_s)
+                p = smoothed_type_probabilities(test, raw, window_s, centered)
                 if offline_s > 0:  # offline (recorded video): a centred window, future frames included
                     centred.append(smoothed_type_probabilities(test, raw, offline_s, centered=True))
                 probs.append(p)
@@ -364,7 +374,7 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
             ens = [np.mean([raw_by_seed[s][i] for s in seeds], axis=0) for i in range(len(folds))]
             target = np.concatenate([t.type for t in tests])
             n = ens[0].shape[1]
-            ensemble = {"pooled": type_scores(np.concatenate([smoothed_type_probabilities(t, e, window_s)
+            ensemble = {"pooled": type_scores(np.concatenate([smoothed_type_probabilities(t, e, window_s, centered)
                                                               for t, e in zip(tests, ens)]), target, n)}
             if offline_s > 0:
                 ensemble["pooled_centered"] = type_scores(np.concatenate(
@@ -377,7 +387,7 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
         write_out_of_fold(out / "out_of_fold.npz", tests, raw_by_seed)
         result = {"data": str(cfg.data.name), "features": OmegaConf.to_container(cfg.features, resolve=True),
                   "folds": list(folds), "fold_scenes": folds, "protocol": protocol(folds), "seeds": seeds,
-                  "summary": summary, "runs": runs, "ensemble": ensemble, "window_s": window_s,
+                  "summary": summary, "runs": runs, "ensemble": ensemble, "window_s": window_s, "centered": centered,
                   "offline_centered_window_s": offline_s, "mlflow_run_id": parent_id}
         if cfg.cv.refit:
             status(f"[cv stage2] refit on all {len(dev)} dev scenes for {plural_count(int(np.median(epochs)), 'epoch')}")
@@ -416,7 +426,10 @@ def refit_on_dev(cfg: DictConfig, dev: list[str], table, n_epochs: int, out: Pat
     metrics["split"] = "dev scenes = training data (not an estimate; see cv.json)"
     atomic_write_json(out / "metrics.json", metrics)
     if metrics.get("mlflow_run_id"):  # replace the run's copy, which still says "val"
-        mlflow.MlflowClient(tracking_uri(cfg)).log_artifact(metrics["mlflow_run_id"], str(out / "metrics.json"))
+        client = mlflow.MlflowClient(tracking_uri(cfg))
+        client.log_artifact(metrics["mlflow_run_id"], str(out / "metrics.json"))
+        # its best_val/* metrics score its own training scenes: say so where runs are compared
+        client.set_tag(metrics["mlflow_run_id"], "split", metrics["split"])
     return {"checkpoint": str(out / "best.ckpt"), "epochs": n_epochs, "scenes": dev}
 
 

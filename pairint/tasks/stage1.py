@@ -30,7 +30,7 @@ from pairint.models.stage1_module import Stage1Module
 from pairint.models.temporal_smoothing import causal_pair_smoothing, centered_pair_smoothing, offline_window_s
 from pairint.tasks.calibration import fit_calibration
 from pairint.tasks.metrics import GroupEvaluator, best_threshold, expected_calibration_error, pair_scores
-from pairint.training.datamodules import Stage1DataModule
+from pairint.training.datamodules import Stage1DataModule, mix_weights
 from pairint.training.mlflow_logging import log_artifacts, log_metrics, mlflow_logger
 from pairint.training.trainer import build_module, fit_best, flat_metrics, save_final_checkpoint
 
@@ -154,6 +154,16 @@ def decision_probabilities(table: PairTable, prob: np.ndarray, window_s: float, 
     return grouped(table, smoothed(table, prob, window_s, centered), grouping)
 
 
+def use_trained_features(cfg: DictConfig, model: Stage1Module) -> DictConfig:
+    """``cfg`` with the feature sections the Stage 1 ``model`` was trained with (a checkpoint's features are
+    computed as at training time, whatever the defaults say now)."""
+    trained = OmegaConf.create(model.extra.get("config", {}))
+    for key in ("features", "motion_features"):
+        if key in trained:
+            cfg[key] = trained[key]
+    return cfg
+
+
 def configured_grouping(cfg: DictConfig) -> str:
     return check_grouping(str(cfg.get("grouping") or "components"))
 
@@ -200,17 +210,20 @@ def fit_stage1(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: str 
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     L.seed_everything(int(cfg.seed), workers=True)
-    dataset_weights = ({str(k): float(v.get("weight", 1.0)) for k, v in cfg.data.components.items()}
-                       if cfg.data.get("components") else None)
+    dataset_weights = mix_weights(cfg, stage=1)
     # Stage 1 trains on its own training split (the train split, or the first data.stage1_train_scenes of it)
     dm = Stage1DataModule(tables or (lambda split: stage1_table(cfg, STAGE1_TRAIN_SPLIT if split == "train" else split)),
                           batch_size=int(cfg.fit.batch_size),
                           weighted_sampling=bool(cfg.sampler.weighted), seed=int(cfg.seed), dataset_weights=dataset_weights)
     dm.setup()
     train, val = dm.table("train"), dm.table("val")
-    if len(train) == 0 or len(val) == 0 or train.interacting.min() == train.interacting.max():
-        raise ValueError(f"data={cfg.data.name}: the train/val splits need positive and negative pairs "
-                         f"(train {len(train)} pairs, val {len(val)} pairs)")
+    one_class = [name for name, t in (("train", train), ("val", val))
+                 if len(t) == 0 or t.interacting.min() == t.interacting.max()]
+    if one_class:  # a val split of one class scores every epoch alike (AP 0) and leaves nothing to calibrate on
+        raise ValueError(f"data={cfg.data.name}: the train/val splits need positive and negative pairs; "
+                         f"{' and '.join(one_class)} {'have' if len(one_class) > 1 else 'has'} one class or none "
+                         f"(train {len(train)} pairs, {int(train.interacting.sum())} positive; val {len(val)} "
+                         f"pairs, {int(val.interacting.sum())} positive)")
     weights = (balanced_class_weights(train.interacting, 2, bool(cfg.sampler.weighted)).tolist()
                if cfg.loss.class_weights == "balanced" else None)
     net = build_network(cfg.model.net, "model.net", in_dim=train.x.shape[1])
@@ -253,6 +266,9 @@ def finish_stage1(cfg: DictConfig, trainer, model: Stage1Module, logger, train: 
     save_final_checkpoint(trainer, model, final)
     save_config(cfg, out / "config.yaml")
     metrics = report if report is not None else stage1_report(model, selection, ev, cfg, probabilities=p_sel)
+    if report is not None:  # pooled out-of-fold scores: say which threshold and grouping the refit ships with
+        metrics.setdefault("threshold", model.threshold)
+        metrics.setdefault("grouping", configured_grouping(cfg))
     metrics.update(split=metrics.get("split", selection_name), world_size=trainer.world_size,
                    calibration=model.calibration.to_dict(), **stage1_cost(model))
     atomic_write_json(out / "metrics.json", metrics)
@@ -326,7 +342,6 @@ def evaluate_stage1(cfg: DictConfig) -> dict:
     if not cfg.checkpoint:
         raise ValueError("pairint evaluate stage1 needs checkpoint=PATH/best.ckpt")
     model = load_stage1(cfg.checkpoint)
-    trained = OmegaConf.create(model.extra.get("config", {}))
     stored = (model.extra.get("temporal") or {}).get("offline")
     if stored and abs(offline_window_s(cfg.get("temporal")) - float(stored["window_s"])) > 1e-9:
         # its threshold was chosen for the stored window on the training data's val split: nothing to choose it here
@@ -339,10 +354,7 @@ def evaluate_stage1(cfg: DictConfig) -> dict:
         log.warning("grouping=%s is a training setting: evaluate groups as the checkpoint was trained (%s), with "
                     "the thresholds chosen for that; train with grouping=%s to score it", configured_grouping(cfg),
                     ckpt_grouping, configured_grouping(cfg))
-    # features must be computed exactly as at training time; the data (and its split) are the user's
-    for key in ("features", "motion_features"):
-        if key in trained:
-            cfg[key] = trained[key]
+    use_trained_features(cfg, model)  # features exactly as at training time; the data (and its split) are the user's
     split = str(cfg.data.get("split") or "test")
     table = stage1_table(cfg, split)
     ev = GroupEvaluator(table.frame_keys(), table.track_a, table.track_b, table.interacting)

@@ -28,8 +28,8 @@ from pairint.models.losses import balanced_class_weights
 from pairint.models.stage2_module import Stage2Module, classification_metrics
 from pairint.models.temporal_smoothing import causal_pair_smoothing, centered_pair_smoothing, offline_window_s
 from pairint.tasks.metrics import GroupEvaluator, matched_groups
-from pairint.tasks.stage1 import decision_probabilities, stage1_probabilities
-from pairint.training.datamodules import PairTableDataModule
+from pairint.tasks.stage1 import decision_probabilities, stage1_probabilities, use_trained_features
+from pairint.training.datamodules import PairTableDataModule, mix_weights
 from pairint.training.mlflow_logging import log_artifacts, log_metrics, mlflow_logger
 from pairint.training.trainer import build_module, fit_best, flat_metrics, save_final_checkpoint
 
@@ -70,7 +70,8 @@ def train_stage2(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: st
     table_fn = tables or (lambda split: stage2_table(cfg, split, backbone))
     dm = PairTableDataModule(lambda split: typed(table_fn(split)), table_tensors,
                              lambda t: t.type, batch_size=int(cfg.fit.batch_size),
-                             weighted_sampling=bool(cfg.sampler.weighted), seed=int(cfg.seed))
+                             weighted_sampling=bool(cfg.sampler.weighted), seed=int(cfg.seed),
+                             dataset_weights=mix_weights(cfg, stage=2))
     dm.setup()
     train, val = dm.table("train"), dm.table("val")
     if len(train) == 0 or len(val) == 0:
@@ -216,8 +217,7 @@ def group_activity(cfg: DictConfig, model: Stage2Module, split: str, backbone=No
     s1 = load_stage1(cfg.stage1_checkpoint, key="stage1_checkpoint")
     s1_cfg = load_config("stage1", [])
     s1_cfg.data, s1_cfg.cache = cfg.data, cfg.cache
-    if "features" in s1.extra.get("config", {}):
-        s1_cfg.features = OmegaConf.create(s1.extra["config"]["features"])
+    use_trained_features(s1_cfg, s1)
     t1 = stage1_table(s1_cfg, split)
     # decided as the Stage 1 model decides: over its window, grouped as its threshold was chosen
     temporal = s1.extra.get("temporal") or {}

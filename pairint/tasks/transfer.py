@@ -23,10 +23,12 @@ from pairint.data.readers.mix import components
 from pairint.features.tables import stage1_table, stage2_table
 from pairint.io import atomic_write_json, atomic_write_text
 from pairint.models.checkpoints import load_stage1, load_stage2
+from pairint.models.components import NETWORKS
+from pairint.models.components.registry import target_path
 from pairint.tasks.cv import selects_out_of_fold, train_stage1_as_selected
 from pairint.tasks.metafile import Entry, person_cues_tag, update_metafile
 from pairint.tasks.metrics import GroupEvaluator
-from pairint.tasks.stage1 import stage1_report
+from pairint.tasks.stage1 import configured_grouping, stage1_report
 from pairint.tasks.stage2 import classification_report, train_stage2, typed
 from pairint.training.mlflow_logging import parent_run
 
@@ -56,11 +58,18 @@ def trained_datasets(cfg: DictConfig, source: str) -> set[str]:
     return {source, *(components(data) if data.get("reader") == "mix" else ())}
 
 
-def target_split(cfg: DictConfig, source: str, target: str) -> str:
+def target_split(cfg: DictConfig, source: str, target: str, refits_on_dev: bool = False) -> str:
     """A dataset the source trained on (itself, or a component of a mix) is scored on its held-out split, so
-    no cell scores scenes the model was fitted on; any other target on all its scenes."""
+    no cell scores scenes the model was fitted on; any other target on all its scenes. ``refits_on_dev``: the
+    source selected out of fold (``selection=cv``) and then trained on every dev scene, val included, so an
+    in-domain split of train or val is refused (ValueError): its cell would score the model's training data."""
     if target in trained_datasets(cfg, source):
-        return str((cfg.in_domain_split or {}).get(target, "val"))
+        split = str((cfg.in_domain_split or {}).get(target, "val"))
+        if refits_on_dev and split in ("train", "val", "dev", "all"):
+            raise ValueError(f"{source} -> {target}: a selection=cv source refits on every dev scene, so {target}'s "
+                             f"{split} split is its training data; its out-of-fold scores are in {source}/cv.json "
+                             f"(or set in_domain_split.{target}=test where {target} has a test split)")
+        return split
     return "all"
 
 
@@ -128,12 +137,17 @@ def run_matrix(cfg: DictConfig, spec: MatrixSpec) -> dict:
             run_cfg = source_config(cfg, source, out)
             # rows of sources trained otherwise must not replace the default rows
             tag = (person_cues_tag(run_cfg.features, run_cfg.data.get("has_frames", True)) if spec.stage == 2
-                   else "-cv-selected" if selects_out_of_fold(run_cfg) else "")
+                   else stage1_variant_tag(run_cfg))
             metrics = spec.train(run_cfg, parent_run_id=parent_id)
             model = spec.load(out / source / "best.ckpt")
             matrix[source] = {}
             for target in targets:
-                split = target_split(cfg, source, target)
+                try:
+                    split = target_split(cfg, source, target, refits_on_dev=selects_out_of_fold(run_cfg))
+                except ValueError as exc:  # no held-out scenes of its own left to score
+                    log.warning("transfer stage%d %s", spec.stage, exc)
+                    matrix[source][target] = {"error": str(exc)[:300], "split": "none held out"}
+                    continue
                 try:
                     matrix[source][target] = spec.score(cfg, model, target, split)
                 except (FileNotFoundError, ValueError) as exc:  # a target without what this feature set needs
@@ -145,7 +159,7 @@ def run_matrix(cfg: DictConfig, spec: MatrixSpec) -> dict:
                         client.log_metric(metrics["mlflow_run_id"], f"transfer/{target}/{k}",
                                           float(matrix[source][target][k]))
                 entries.append(Entry(
-                    name=f"stage{spec.stage}-{cfg.features.set}{tag}-{source}-to-{target}",
+                    name=f"stage{spec.stage}-{run_cfg.features.set}{tag}-{source}-to-{target}",
                     config=str(out / source / "config.yaml"),
                     params=int(metrics.get("params", 0)), flops=int(metrics.get("flops_per_pair", 0)),
                     metrics={k: round(float(matrix[source][target][k]), 4) for k in spec.keys},
@@ -161,6 +175,22 @@ def run_matrix(cfg: DictConfig, spec: MatrixSpec) -> dict:
     if cfg.get("metafile") and entries:
         update_metafile(Path(cfg.metafile), entries)
     return result
+
+
+def network_name(target: str) -> str:
+    """The registered name of a network's ``_target_`` (a class path or a name), else its class name."""
+    return next((name for name, cls in NETWORKS.items() if target in (name, target_path(cls))),
+                target.rsplit(".", 1)[-1])
+
+
+def stage1_variant_tag(run_cfg: DictConfig) -> str:
+    """What sets a Stage 1 source's rows apart from the default ones (its network, grouping, selection), so
+    that a variant matrix does not replace the default rows of the metafile: "" for the defaults."""
+    net, default_net = (str(c.model.net.get("_target_", "")) for c in (run_cfg, load_config("stage1", [])))
+    return "".join((
+        "" if net == default_net else f"-{network_name(net)}",
+        "" if configured_grouping(run_cfg) == "components" else f"-{configured_grouping(run_cfg)}",
+        "-cv-selected" if selects_out_of_fold(run_cfg) else ""))
 
 
 def run_transfer(cfg: DictConfig) -> dict:

@@ -2,12 +2,30 @@
 
 from __future__ import annotations
 
+import logging
+
 import lightning as L
 import numpy as np
 import torch
+from omegaconf import DictConfig
 from torch.utils.data import DataLoader, TensorDataset, WeightedRandomSampler
 
 from pairint.data.pair_table import PairTable
+from pairint.data.readers.mix import dataset_weights
+
+log = logging.getLogger(__name__)
+
+
+def mix_weights(cfg: DictConfig, stage: int) -> dict[str, float] | None:
+    """The datasets' shares of a stage's training draws under ``data=mix`` (None for one dataset, or for
+    Stage 2 without ``stage2_weight``s). Shares need the weighted sampler: without it, a warning."""
+    if not cfg.data.get("components"):
+        return None
+    weights = dataset_weights(cfg.data, stage)
+    if weights and not bool(cfg.sampler.weighted):
+        log.warning("data=mix: sampler.weighted=false draws every row alike; the datasets' weights %s are not "
+                    "applied", weights)
+    return weights
 
 
 def balanced_sampler(labels: np.ndarray, seed: int, groups: np.ndarray | None = None,
@@ -81,14 +99,16 @@ class PairTableDataModule(L.LightningDataModule):
     def train_dataloader(self):
         ds = self.dataset("train")
         labels = self.labels_fn(self.table("train"))
+        # a last batch of one row: BatchNorm cannot train on it (Stage 2's networks), and one row is no step
+        drop_last = len(ds) > self.batch_size and len(ds) % self.batch_size == 1
         if self.weighted_sampling:
             groups, group_weights = self._dataset_groups(self.table("train"))
             return DataLoader(ds, batch_size=self.batch_size,
                               sampler=balanced_sampler(labels, self.seed, groups, group_weights),
-                              num_workers=self.num_workers, collate_fn=keep_batch)
+                              num_workers=self.num_workers, collate_fn=keep_batch, drop_last=drop_last)
         g = torch.Generator().manual_seed(self.seed)
         return DataLoader(ds, batch_size=self.batch_size, shuffle=True, generator=g, num_workers=self.num_workers,
-                          collate_fn=keep_batch)
+                          collate_fn=keep_batch, drop_last=drop_last)
 
     def _dataset_groups(self, table: PairTable) -> tuple[np.ndarray | None, np.ndarray | None]:
         if not self.dataset_weights:

@@ -10,6 +10,8 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
+from pairint.io import atomic_write_text
+
 log = logging.getLogger(__name__)
 
 
@@ -38,11 +40,32 @@ def mlflow_logger(cfg: DictConfig, run_name: str, tags: dict | None = None, pare
     tags = dict(tags or {})
     if parent_run_id:
         tags["mlflow.parentRunId"] = parent_run_id
+    out = Path(str(cfg.get("out") or "."))
+    resumed = resumed_run_id(cfg, out)
     try:
-        return instantiate(cfg.logger, run_name=run_name, tracking_uri=tracking_uri(cfg),
-                           artifact_location=artifact_location(cfg), tags={k: str(v) for k, v in tags.items()})
+        logger = instantiate(cfg.logger, run_name=run_name, tracking_uri=tracking_uri(cfg),
+                             artifact_location=artifact_location(cfg), tags={k: str(v) for k, v in tags.items()},
+                             **({"run_id": resumed} if resumed else {}))
     except InstantiationException as exc:
         raise ValueError(f"logger: {str(exc).splitlines()[-1][:400]}") from exc
+    if os.environ.get("LOCAL_RANK", "0") == "0" and getattr(logger, "run_id", None):
+        out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(out / RUN_ID_FILE, f"{logger.run_id}\n")  # where resume=true finds the run again
+    return logger
+
+
+RUN_ID_FILE = "mlflow_run_id"
+
+
+def resumed_run_id(cfg: DictConfig, out: Path) -> str | None:
+    """The MLflow run a ``resume=true`` training continues (its epochs go on in the same run's history): the
+    one recorded in ``out`` when there is a last.ckpt to resume from, else None (a new run)."""
+    if not cfg.get("resume") or not (out / "checkpoints" / "last.ckpt").is_file():
+        return None
+    try:
+        return (out / RUN_ID_FILE).read_text().strip() or None
+    except OSError:
+        return None
 
 
 def experiment_id(client, cfg: DictConfig) -> str:

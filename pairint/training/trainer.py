@@ -6,6 +6,7 @@ from __future__ import annotations
 import inspect
 import os
 import shutil
+from functools import partial
 from pathlib import Path
 
 import lightning as L
@@ -29,9 +30,9 @@ def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, m
     if keep not in ("best", "last"):
         raise ValueError(f"fit.keep={keep!r}: expected best or last")
     trainer = make_trainer(cfg, out, logger, monitor=monitor, extra_callbacks=callbacks)
-    if logger is not None:
-        logger.log_hyperparams(flatten_params(resolved(cfg)))
     last = out / "checkpoints" / "last.ckpt"
+    if logger is not None:
+        log_params(logger, flatten_params(resolved(cfg)), resuming=bool(cfg.resume) and last.exists())
     with killed_on_stop(logger):  # SIGINT / SIGTERM: MLflow run KILLED, exit 130 / 143 (pairint.training.callbacks)
         trainer.fit(model, datamodule=dm, ckpt_path=str(last) if cfg.resume and last.exists() else None,
                     weights_only=True)
@@ -49,6 +50,28 @@ def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, m
     model.eval()
     model.extra["epoch"] = int(best["epoch"])
     return trainer, model
+
+
+def log_params(logger, params: dict, resuming: bool) -> None:
+    """The run's settings as MLflow params. A resumed run (the same MLflow run, :func:`resumed_run_id`) keeps
+    the params it has, which MLflow never changes: from then on the logger (Lightning logs the module's
+    hyper-parameters too) logs only new keys, and a setting the resume changed (a longer max_epochs) becomes a
+    ``resumed.KEY`` tag."""
+    if resuming:
+        logger.log_hyperparams = partial(_new_params_only, logger, logger.log_hyperparams)
+    logger.log_hyperparams(params)
+
+
+def _new_params_only(logger, log_hyperparams, params, *args, **kwargs) -> None:
+    from lightning.fabric.utilities.logger import _convert_params, _flatten_dict  # noqa: PLC0415
+
+    flat = _flatten_dict(_convert_params(params))
+    client, run_id = logger.experiment, logger.run_id
+    logged = client.get_run(run_id).data.params
+    log_hyperparams({k: v for k, v in flat.items() if k not in logged}, *args, **kwargs)
+    for k, v in flat.items():
+        if k in logged and logged[k] != str(v)[:len(logged[k])]:
+            client.set_tag(run_id, f"resumed.{k}", str(v)[:5000])
 
 
 def make_trainer(cfg: DictConfig, out: Path, logger, monitor: str, extra_callbacks=None, mode: str = "max") -> L.Trainer:

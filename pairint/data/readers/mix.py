@@ -1,7 +1,8 @@
 """Several datasets read as one (``data=mix``): each component is a dataset of ``conf/data/`` with its own
 reader, root and splits; its scenes are named ``COMPONENT/SCENE``, so a split of the mix is the union of the
 components' splits and a cached table, a val score or a fold says which dataset each scene came from.
-``data.components.NAME.weight`` is the dataset's share of the training draws (see the weighted sampler in
+``data.components.NAME.weight`` is the dataset's share of Stage 1's training draws; ``stage2_weight`` its share of
+Stage 2's, else each dataset is drawn in proportion to its typed pairs (the weighted sampler of
 pairint.training.datamodules).
 """
 
@@ -11,7 +12,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from pairint.config import conf_dir
+from pairint.config import ConfigError, conf_dir
 from pairint.data.readers import (
     STAGE1_TRAIN_SPLIT,
     existing_root,
@@ -24,12 +25,17 @@ from pairint.data.schema import DataError, Scene
 SEPARATOR = "/"
 
 
+# a component's keys that set its share of the training draws, not its dataset's settings
+SAMPLING_KEYS = ("weight", "stage2_weight")
+
+
 def component_config(cfg: DictConfig, name: str) -> DictConfig:
     """``conf/data/NAME.yaml`` with the component's settings (root, ...) from ``data.components.NAME`` laid over."""
     path = conf_dir() / "data" / f"{name}.yaml"
     if not path.is_file():
         raise DataError(f"data=mix: component {name!r} has no config {path}")
-    settings = {k: v for k, v in OmegaConf.to_container(cfg.components[name], resolve=True).items() if k != "weight"}
+    settings = {k: v for k, v in OmegaConf.to_container(cfg.components[name], resolve=True).items()
+                if k not in SAMPLING_KEYS}
     wrapped = OmegaConf.merge({"data": OmegaConf.load(path)}, {"data": settings})  # so ${data.*} resolves
     return wrapped.data
 
@@ -90,9 +96,20 @@ def read_scenes(root: Path, names: list[str], cfg: DictConfig) -> list[Scene]:
     return [scenes[str(n)] for n in names]
 
 
-def dataset_weights(cfg: DictConfig) -> dict[str, float]:
-    """Component name -> its weight in the training draws."""
-    return {name: float(cfg.components[name].get("weight", 1.0)) for name in components(cfg)}
+def dataset_weights(cfg: DictConfig, stage: int = 1) -> dict[str, float] | None:
+    """Component name -> its share of Stage 1's training draws (``weight``), or of Stage 2's
+    (``stage2_weight``). Stage 2 without any ``stage2_weight``: None, each dataset drawn in proportion to its
+    typed pairs (the class balance is then over the whole mix)."""
+    if stage == 1:
+        return {name: float(cfg.components[name].get("weight", 1.0)) for name in components(cfg)}
+    given = {name: cfg.components[name].get("stage2_weight") for name in components(cfg)}
+    if all(w is None for w in given.values()):
+        return None
+    unset = sorted(name for name, w in given.items() if w is None)
+    if unset:
+        raise ConfigError(f"data=mix: stage2_weight is set for {sorted(set(given) - set(unset))} but not for "
+                          f"{unset}; give every component one, or none")
+    return {name: float(w) for name, w in given.items()}
 
 
 def source_files(root: Path, names: list[str], cfg: DictConfig) -> list[Path]:
