@@ -3,8 +3,10 @@ algorithm (scipy's linear_sum_assignment) against constant-velocity predictions.
 
 Each track keeps its last box and a smoothed velocity of the box centre and size, per second. Every frame
 the tracks are moved by their velocity (times the seconds since they were last matched), detections are
-assigned to them maximising total IoU, and a pair is accepted at IoU >= ``min_iou`` (or a centre within
-``max_center_jump`` box heights of the prediction, for tracks too young to have a velocity). A new track is
+assigned to them maximising total IoU, and a pair is accepted at IoU >= ``min_iou`` or with a centre within
+``max_center_jump`` box heights of the prediction (any track: it is what lets a track too young to have a
+velocity catch a fast walker; kept for all, as limiting it to young tracks traded fewer id changes for more
+broken tracks on the demo's boxes). A new track is
 *tentative* until it has been matched ``confirm_hits`` frames in a row; a tentative track that misses a
 frame is dropped, a confirmed one once it has gone unmatched for more than ``max_coast_s`` seconds (time,
 not frames: the same setting holds at 7 fps and at 30). Only confirmed tracks
