@@ -8,9 +8,12 @@ DATA     ?= demo
 VIDEO    ?= ../shared/data/pets2009/vtest.avi
 BOXES    ?= ../shared/data/pets2009/PETS2009-S2L1.xml
 ARGS     ?=
-# Stage 2 run folder: runs/demo/stage2 for BACKBONE=none (where `make infer`, `make bench` and conf/infer.yaml
-# look), runs/demo/stage2-mobilenetv3 etc. for a backbone
-STAGE2_DIR = runs/$(DATA)/stage2$(if $(filter none,$(BACKBONE)),,-$(BACKBONE))
+# Stage 2 run folder: runs/demo/stage2 for BACKBONE=none (where `make infer` looks), runs/demo/stage2-mobilenetv3
+# etc. for a backbone
+BACKBONE_SUFFIX = $(if $(filter none,$(BACKBONE)),,-$(BACKBONE))
+STAGE2_DIR = runs/$(DATA)/stage2$(BACKBONE_SUFFIX)
+# Stage 1 has no backbone: ARGS=backbone.weights=PATH (or backbone.pretrained=false) goes to Stage 2 alone
+STAGE1_ARGS = $(filter-out backbone.%,$(ARGS))
 # checkpoints `make infer` runs (a sweep's retrained best: make infer STAGE1=runs/sweeps/.../best/best.ckpt)
 STAGE1   ?= runs/$(DATA)/stage1/best.ckpt
 STAGE2   ?= $(STAGE2_DIR)/best.ckpt
@@ -46,11 +49,11 @@ demo: ## generate the synthetic demo scenes into data/demo
 
 train: ## train Stage 1 then Stage 2 on DATA (default demo) with BACKBONE (none, mobilenetv3, ...)
 	$(PAIRINT) train stage2 --check data=$(DATA) backbone=$(BACKBONE) out=$(STAGE2_DIR) $(ARGS)
-	$(PAIRINT) train stage1 data=$(DATA) out=runs/$(DATA)/stage1 $(ARGS)
+	$(PAIRINT) train stage1 data=$(DATA) out=runs/$(DATA)/stage1 $(STAGE1_ARGS)
 	$(PAIRINT) train stage2 data=$(DATA) backbone=$(BACKBONE) stage1_checkpoint=runs/$(DATA)/stage1/best.ckpt out=$(STAGE2_DIR) $(ARGS)
 
 train-stage1: ## train Stage 1 only on DATA
-	$(PAIRINT) train stage1 data=$(DATA) out=runs/$(DATA)/stage1 $(ARGS)
+	$(PAIRINT) train stage1 data=$(DATA) out=runs/$(DATA)/stage1 $(STAGE1_ARGS)
 
 train-stage2: ## train Stage 2 only on DATA with BACKBONE
 	$(PAIRINT) train stage2 data=$(DATA) backbone=$(BACKBONE) out=$(STAGE2_DIR) $(ARGS)
@@ -59,10 +62,10 @@ ablation: ## the paper's Table I grid (appearance x motion x geometry, seeds 42/
 	$(PAIRINT) ablation data=$(DATA) out=runs/$(DATA)/ablation $(ARGS)
 
 cv: ## leave-one-scene-out cross-validation of Stage 2 on DATA (dev scenes = train + val; DATA=caviar: minutes; the demo's 102 scenes: ARGS=cv.folds=6)
-	$(PAIRINT) cv stage2 data=$(DATA) out=runs/$(DATA)/cv $(ARGS)
+	$(PAIRINT) cv stage2 data=$(DATA) backbone=$(BACKBONE) out=runs/$(DATA)/cv$(BACKBONE_SUFFIX) $(ARGS)
 
-sweep: ## Optuna search: make sweep STAGE=1 TRIALS=20
-	$(PAIRINT) sweep stage$(STAGE) n_trials=$(TRIALS) data=$(DATA) $(ARGS)
+sweep: ## Optuna search: make sweep STAGE=1 TRIALS=20 (STAGE=2: with BACKBONE)
+	$(PAIRINT) sweep stage$(STAGE) n_trials=$(TRIALS) data=$(DATA) $(if $(filter 2,$(STAGE)),backbone=$(BACKBONE) $(ARGS),$(STAGE1_ARGS))
 
 ui: ## MLflow UI on the project's store at http://127.0.0.1:5000 (one process, no job executors: answers in seconds)
 	$(PY) scripts/mlflow_ui.py --store sqlite:///mlruns/mlflow.db --host 127.0.0.1 --port $(UI_PORT) --workers $(UI_WORKERS)

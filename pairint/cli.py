@@ -273,6 +273,13 @@ def preflight(command: str, target: str | None, cfg) -> None:
             from pairint.inference.sources import box_format  # noqa: PLC0415  (no torch: said before it loads)
 
             box_format(Path(str(cfg.boxes)), cfg.get("box_formats"))
+    if command == "bench":  # a checkpoint to time (null: untrained modules)
+        _named_checkpoint(cfg, "stage1")
+        _named_checkpoint(cfg, "stage2")
+    if cfg.get("out") is not None:  # an existing file, or a folder that cannot be made: said before any work
+        from pairint.io import output_dir  # noqa: PLC0415
+
+        output_dir(str(cfg.out), "out", create=False)
     if command == "evaluate" and not cfg.get("checkpoint"):
         raise ValueError(f"no checkpoint: give checkpoint=PATH/best.ckpt (what `pairint train {target}` wrote)")
     if command in ("train", "cv", "transfer") and cfg.get("grouping") is not None:  # Stage 1: said before training
@@ -469,6 +476,10 @@ def _dispatch(args, target: str | None, where: dict) -> tuple[int, object]:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"pairint {args.command}: error: {msg}", file=sys.stderr)
         return 2, None
+    except OSError as exc:  # a path the system refused (a file where a folder goes, no permission, a full disk)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"pairint {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2, None
     except Exception as exc:  # Hydra's override / missing-key errors: show the message, not a traceback
         if type(exc).__module__.startswith(("hydra", "omegaconf")):
             print(f"pairint {args.command}: config error: {exc}", file=sys.stderr)
@@ -482,7 +493,10 @@ def main(argv: list[str] | None = None) -> int:
     cmd_at = next((i for i, a in enumerate(argv) if a in COMMANDS), None)
     if cmd_at is not None:
         flags = [a for a in argv[cmd_at + 1:] if a in ("--check", "--json")]
-        argv = argv[:cmd_at + 1] + flags + [a for a in argv[cmd_at + 1:] if a not in ("--check", "--json")]
+        verbose = [a for a in argv[cmd_at + 1:] if a in ("-v", "--verbose")]  # pairint's own flag, before the command
+        argv = (verbose + argv[:cmd_at + 1] + flags
+                + [a for a in argv[cmd_at + 1:] if a not in ("--check", "--json", "-v", "--verbose")])
+        cmd_at += len(verbose)
     wants_help = next((a for a in argv if a in COMMANDS), None) if any(a in ("-h", "--help") for a in argv) else None
     help_target = next((a for a in argv if any(a in (t or []) for _, t in COMMANDS.values())), None)
     dashed = next((a for a in argv if a.startswith("--") and "=" in a and a.split("=")[0] not in ("--check", "--json")), None)

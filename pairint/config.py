@@ -94,6 +94,8 @@ def load_config(name: str, overrides: list[str] | None = None) -> DictConfig:
             at = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
             raise ConfigError(f"config={base_file}: not a readable YAML file{at}: "
                               f"{getattr(exc, 'problem', None) or exc}") from None
+        except UnicodeDecodeError:
+            raise ConfigError(f"config={base_file}: not a text (UTF-8) file; give a run's out/config.yaml") from None
         if not isinstance(cfg, DictConfig):
             raise ConfigError(f"config={base_file}: a saved config is a mapping of keys, this file holds a list")
         check_renamed(_dotted_keys(cfg), f"config={base_file} (written by an older pairint)")
@@ -294,6 +296,9 @@ def _group_keys(group: str) -> set[str]:
     return keys
 
 
+SAVED_CONFIG_KEYS = ("stage", "out", "data", "model")
+
+
 def check_saved_keys(cfg: DictConfig, name: str, where: Path) -> None:
     """Raise :class:`ConfigError` for a key of a saved config (``config=PATH``) that nothing reads: a top-level
     key no conf/*.yaml has (``sede: 42``; a cv or transfer run saves its own sections beside the stage's), or
@@ -303,6 +308,11 @@ def check_saved_keys(cfg: DictConfig, name: str, where: Path) -> None:
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
         reference = OmegaConf.to_container(compose(config_name=name), resolve=False)
+    # the keys every run's saved config has: a file without them is not one (a hand-written fragment)
+    missing = [k for k in SAVED_CONFIG_KEYS if k in reference and k not in cfg]
+    if missing:
+        raise ConfigError(f"config={where}: not a saved run config (no {', '.join(missing)}); config= takes the "
+                          "config.yaml a run wrote into its out folder")
     elsewhere = set().union(*(_top_level_sections(p.stem) for p in conf_dir().glob("*.yaml")))
     unknown = []
     for top in cfg:
@@ -336,9 +346,16 @@ def _dotlist_for_saved(cfg: DictConfig, overrides: list[str], where: Path) -> Di
             out = OmegaConf.merge(out, {key: OmegaConf.load(group_file)})
             cfg[key] = None  # replace, not merge, the group
             continue
-        if OmegaConf.select(cfg, key, default="__missing__") == "__missing__" and not ov.startswith("+"):
+        view = OmegaConf.merge(cfg, out)  # a group chosen before (data=caviar) holds its own keys (data.root)
+        if OmegaConf.select(view, key, default="__missing__") == "__missing__" and not ov.startswith("+"):
             raise KeyError(f"{where}: override {ov!r}: key {key!r} is not in that saved config (config= takes a whole "
                            "config written by a run, such as its out/config.yaml)")
+        if not ov.startswith("+"):  # the value's type, as without config= (a number where a number goes)
+            try:
+                parsed = OverridesParser.create().parse_overrides([ov])[0].value()
+            except HydraException as exc:
+                raise ConfigError(f"{where}: override {ov!r}: {exc}") from None
+            check_override(view, key, parsed, ov)
         out = OmegaConf.merge(out, OmegaConf.from_dotlist([f"{key}={value}"]))
     return out
 

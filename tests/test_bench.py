@@ -101,3 +101,18 @@ def test_demo_workload_reads_only_the_scenes_it_needs(tiny_demo, monkeypatch):
     assert read == [["demo_000"], ["demo_001"]]
     assert len(wl.images) == 12 and wl.images[0].shape[:2] == (int(cfg.height), int(cfg.width))
     assert all(b.shape == (int(cfg.persons), 4) for b in wl.boxes) and wl.fps > 0
+
+
+def test_bench_times_the_named_models_and_refuses_a_missing_one(tmp_path):
+    from pairint.bench.cases import stage1_model, stage2_model
+    from pairint.models.checkpoints import CheckpointError
+
+    cfg = load_config("bench", [])
+    assert cfg.stage1 is None and stage1_model(cfg)[1].startswith("untrained")  # the default: timing only
+    shipped = load_config("bench", ["stage1=pretrained", "stage2=pretrained"])
+    s1, note1 = stage1_model(shipped)
+    s2, note2 = stage2_model(shipped)
+    assert note1 == "checkpoint pretrained" and note2 == "checkpoint pretrained"
+    assert s1.extra.get("selection") is not None and s2.extra["config"]["data"]["name"] == "mix"  # the shipped ones
+    with pytest.raises(CheckpointError, match=r"stage1=.*typo.ckpt: no such checkpoint file"):
+        stage1_model(load_config("bench", [f"stage1={tmp_path / 'typo.ckpt'}"]))

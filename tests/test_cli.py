@@ -1,5 +1,6 @@
 """The command line as a user meets it: help, dataset statistics, clear errors."""
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -7,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from pairint.cli import COMMANDS, main
+from tests.conftest import REPO
 
 PAIRINT = str(Path(sys.executable).with_name("pairint"))
 
@@ -47,3 +49,20 @@ def test_a_command_without_its_stage_asks_which_one(capsys):
     with pytest.raises(SystemExit):  # a word that is not a stage keeps argparse's own answer
         main(["train", "stage3"])
     assert "invalid choice: 'stage3'" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="make is not installed")
+def test_make_train_gives_backbone_settings_to_stage2_alone_and_cv_sweep_keep_the_backbone():
+    def commands(*argv):
+        run = subprocess.run(["make", "-n", *argv], cwd=REPO, capture_output=True, text=True, check=True)
+        return [line for line in run.stdout.splitlines() if "pairint" in line]
+
+    check, stage1, stage2 = commands("train", "BACKBONE=mobilenetv3", "ARGS=backbone.weights=/w.pt seed=3")
+    assert "backbone.weights=/w.pt" in check and "backbone.weights=/w.pt" in stage2  # Stage 1 would refuse it
+    assert " stage1 " in stage1 and "backbone" not in stage1 and stage1.endswith("seed=3")
+    (cv,) = commands("cv", "BACKBONE=mobilenetv3")
+    assert "backbone=mobilenetv3" in cv and "out=runs/demo/cv-mobilenetv3" in cv
+    (sweep,) = commands("sweep", "STAGE=2", "BACKBONE=mobilenetv3")
+    assert "sweep stage2" in sweep and "backbone=mobilenetv3" in sweep
+    (sweep,) = commands("sweep", "ARGS=backbone.pretrained=false")
+    assert "sweep stage1" in sweep and "backbone" not in sweep

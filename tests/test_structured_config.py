@@ -89,8 +89,24 @@ def test_a_config_file_that_is_not_yaml_or_not_a_whole_config_says_so(tmp_path, 
     assert f"config={bad}: not a readable YAML file (line " in err and "Traceback" not in err
     partial = tmp_path / "partial.yaml"
     partial.write_text("seed: 3\n")
-    assert main(["train", "stage1", f"config={partial}", "trainer.max_epochs=2", "--check"]) == 2
-    assert "key 'trainer.max_epochs' is not in that saved config (config= takes a whole config" in capsys.readouterr().err
+    assert main(["train", "stage1", f"config={partial}", "--check"]) == 2
+    assert f"config={partial}: not a saved run config (no stage, out, data, model)" in capsys.readouterr().err
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(bytes(range(128, 256)))
+    assert main(["train", "stage1", f"config={binary}", "--check"]) == 2
+    assert f"config={binary}: not a text (UTF-8) file" in capsys.readouterr().err
+
+
+def test_overrides_on_a_saved_config_are_checked_as_on_the_command_line(tmp_path, capsys):
+    saved = tmp_path / "config.yaml"
+    save_config(load_config("stage1", []), saved)
+    # a group chosen on top of the saved config brings its own keys
+    cfg = load_config("stage1", [f"config={saved}", "data=caviar", f"data.root={tmp_path}", "data.split=all"])
+    assert cfg.data.name == "caviar" and cfg.data.root == str(tmp_path) and cfg.data.split == "all"
+    assert main(["train", "stage1", f"config={saved}", "temporal.window_s=abc", "--check"]) == 2  # not after training
+    assert "temporal.window_s=abc: temporal.window_s expects a number" in capsys.readouterr().err
+    assert main(["train", "stage1", f"config={saved}", "trainer.max_epochz=2", "--check"]) == 2
+    assert "key 'trainer.max_epochz' is not in that saved config" in capsys.readouterr().err
 
 
 def test_check_says_a_dataset_folder_is_missing_before_any_work(tmp_path, capsys):

@@ -98,6 +98,16 @@ def test_bad_sweeps_fail_before_any_trial(tiny_demo, tmp_path, monkeypatch):
     with pytest.raises(DataError, match=r"data=caviar: data.root=.*no_caviar does not exist"):
         run_sweep("stage1", ["n_trials=1", "data=caviar", f"data.root={tmp_path / 'no_caviar'}",
                              *fast_training(tmp_path)])
+    (tmp_path / "afile").write_text("")
+    with pytest.raises(ValueError, match=r"out=.*afile: is an existing file"):
+        run_sweep("stage1", ["n_trials=1", *ov, f"out={tmp_path / 'afile'}"])
+    with pytest.raises(ValueError, match=r"storage=sqlite:///.*: cannot open the study's database"):
+        run_sweep("stage1", ["n_trials=1", *ov, f"storage=sqlite:///{tmp_path}"])  # a folder, not a database file
+    other = tmp_path / "shared" / "trial_0"
+    other.mkdir(parents=True)
+    (other / "trial.json").write_text(json.dumps({"study": "someone-else", "number": 0}))
+    with pytest.raises(ValueError, match="holds the trials of study 'someone-else'"):
+        run_sweep("stage1", ["n_trials=1", *ov, f"out={tmp_path / 'shared'}"])
     assert not (tmp_path / "mlruns" / "optuna.db").exists()  # no study was created
 
 
@@ -275,7 +285,8 @@ def test_failed_trials_are_recorded_and_a_run_of_them_stops_the_worker(tiny_demo
     assert failed and len(failed) < 4, "seed 0 draws both choices"
     assert sorted(summary["failed"]) == failed and "optim.scheduler='bogus'" in summary["failed"][failed[0]]
 
-    # failures in a row stop the worker with the trial's own error
+    # failures in a row stop the worker with the trial's own error (another study: a folder of its own)
+    ov = [*ov, f"out={tmp_path / 'broken'}"]
     with pytest.raises(ValueError, match="optim.scheduler='bogus'"):
         run_sweep("stage1", ["n_trials=5", "sweep=broken", "max_failures_in_a_row=2", *ov])
     study = optuna.load_study(study_name="broken-demo", storage=STORAGE)

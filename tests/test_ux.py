@@ -327,3 +327,13 @@ def test_settings_without_equals_or_with_dashes_say_how_to_write_them(capsys):
     assert "'input': settings are given as key=value" in capsys.readouterr().err
     assert main(["infer", "input=clip.mp4", "--max_frames=3"]) == 2
     assert "--max_frames=3: settings are key=value without dashes (max_frames=3)" in capsys.readouterr().err
+
+
+def test_an_out_that_is_a_file_and_a_missing_bench_checkpoint_are_said_before_any_work(tmp_path, capsys):
+    (tmp_path / "afile").write_text("")
+    for command in (["train", "stage1"], ["cv", "stage1"], ["train", "stage2"], ["bench"]):
+        assert main([*command, "--check", f"out={tmp_path / 'afile'}"]) == 2
+        assert "afile: is an existing file, not a folder" in capsys.readouterr().err
+    assert main(["bench", "--check", f"stage1={tmp_path / 'nope.ckpt'}"]) == 2
+    assert "nope.ckpt: no such file" in capsys.readouterr().err
+    assert main(["train", "stage1", "-v", "--check", f"out={tmp_path / 'new'}"]) == 0  # -v after the command too

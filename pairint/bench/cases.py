@@ -27,7 +27,7 @@ from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
 from pairint.features.tables import resolve_motion
 from pairint.inference.pipeline import Pipeline, pipeline_config
 from pairint.models.components import build_network
-from pairint.models.checkpoints import load_stage1, load_stage2
+from pairint.models.checkpoints import CheckpointError, checkpoint_path, load_stage1, load_stage2
 from pairint.models.stage1_module import Stage1Module
 from pairint.models.stage2_module import Stage2Module
 from pairint.perception.detectors import build_detector
@@ -64,10 +64,24 @@ def selected_cases(cfg: DictConfig) -> list[str]:
 
 
 # ------------------------------------------------------------------------------------------------- models
+def timed_checkpoint(cfg: DictConfig, key: str) -> Path | None:
+    """The checkpoint ``cfg[key]`` names (``pretrained``: the shipped one), or None for null (untrained modules,
+    timing only). A path that is not a file is an error, not a silent fall back to untrained modules."""
+    value = cfg.get(key)
+    if value is None or str(value) == "":
+        return None
+    path = checkpoint_path(value, key)
+    if not path.is_file():
+        raise CheckpointError(f"{key}={value}: no such checkpoint file (null times untrained modules)")
+    return path
+
+
 def stage1_model(cfg: DictConfig) -> tuple[Stage1Module, str]:
-    """The configured Stage 1 checkpoint, else an untrained module of conf/stage1.yaml's architecture."""
-    if cfg.get("stage1") and Path(cfg.stage1).is_file():
-        return load_stage1(cfg.stage1, key="stage1"), f"checkpoint {cfg.stage1}"
+    """The configured Stage 1 checkpoint (``stage1``), else (null) an untrained module of conf/stage1.yaml's
+    architecture."""
+    path = timed_checkpoint(cfg, "stage1")
+    if path is not None:
+        return load_stage1(path, key="stage1"), f"checkpoint {cfg.stage1}"
     c = load_config("stage1", [])
     in_dim = len(Stage1Featurizer(c.features, c.get("motion_features")).names)
     model = Stage1Module(net=build_network(c.model.net, "model.net", in_dim=in_dim))
@@ -77,9 +91,11 @@ def stage1_model(cfg: DictConfig) -> tuple[Stage1Module, str]:
 
 
 def stage2_model(cfg: DictConfig, backbone: str = "none") -> tuple[Stage2Module, str]:
-    """The configured Stage 2 checkpoint (no backbone), else an untrained module with ``backbone``."""
-    if backbone == "none" and cfg.get("stage2") and Path(cfg.stage2).is_file():
-        return load_stage2(cfg.stage2, key="stage2"), f"checkpoint {cfg.stage2}"
+    """The configured Stage 2 checkpoint (``stage2``; no backbone), else (null, or a backbone row) an untrained
+    module with ``backbone``."""
+    path = timed_checkpoint(cfg, "stage2") if backbone == "none" else None
+    if path is not None:
+        return load_stage2(path, key="stage2"), f"checkpoint {cfg.stage2}"
     c = load_config("stage2", [f"backbone={backbone}", *[f"backbone.{k}={v}" for k, v in cfg.backbone_overrides.items()]])
     resolve_motion(c)  # as training does: flow motion where the data has frames
     spatial = len(Stage2Featurizer(c.features, c.flow).names)

@@ -9,6 +9,11 @@ defaults:
   - override detector: hog  # the detector row (`~detector` on the command line skips it)
 
 out: runs/bench
+# the models timed: null (the default) times untrained modules of conf/'s architecture, as `make train` builds
+# them (on vtest's frames, Stage 2 with flow), every pair typed: the cost a user's own trained models have;
+# `pretrained` or a best.ckpt times those (the shipped Stage 2 reads box tracks, no flow)
+stage1: null
+stage2: null
 cases: null                 # null: every row; or a subset of the registered cases (pairint.bench.cases), run in
                             # their order: flow, stage1_features, stage2_motion_features, stage2_features,
                             # stage1, stage1_crowd, stage2, stage2_backbone, detector, tracker, end_to_end

@@ -3,6 +3,7 @@ training it with the registered stage trainer (:data:`SWEEP_TARGETS`), then writ
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import sys
@@ -17,7 +18,7 @@ from optuna_integration import PyTorchLightningPruningCallback
 
 from pairint.config import load_config
 from pairint.data.readers import check_data_root
-from pairint.io import atomic_write_json
+from pairint.io import atomic_write_json, output_dir
 from pairint.progress import plural_count, status
 from pairint.tasks.stage1 import train_stage1
 from pairint.tasks.stage2 import train_stage2
@@ -139,7 +140,34 @@ def checked_sweep(target: str, overrides: list[str]) -> tuple[DictConfig, Search
     base = load_config(target, stage_ovs)  # bad stage overrides fail here
     space.check_against(base, stage_ovs)
     check_data_root(base.data)  # every trial would fail on it
+    if scfg.get("out"):
+        output_dir(str(scfg.out), "out", create=False)
     return scfg, space, base, name, stage_ovs
+
+
+def other_studys_trials(out: Path, study_name: str) -> str | None:
+    """The name of another study whose trial folders ``out`` holds (their trial.json), else None: a second study
+    in the same folder would overwrite them trial by trial."""
+    for record in sorted(out.glob("trial_*/trial.json")):
+        try:
+            owner = json.loads(record.read_text()).get("study")
+        except (OSError, ValueError, AttributeError):
+            continue
+        if owner and owner != study_name:
+            return str(owner)
+    return None
+
+
+def open_study(scfg: DictConfig, study_name: str, space: SearchSpace) -> optuna.Study:
+    """The study, created on first use; a storage that cannot be opened is a ValueError naming it."""
+    try:
+        return optuna.create_study(storage=study_storage(scfg), study_name=study_name, direction=space.direction,
+                                   sampler=study_sampler(scfg), pruner=study_pruner(scfg), load_if_exists=True)
+    except Exception as exc:  # SQLAlchemy's: no such driver, not a database, a folder that cannot hold one
+        if not type(exc).__module__.startswith("sqlalchemy"):
+            raise
+        first = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
+        raise ValueError(f"storage={redacted(scfg.storage)}: cannot open the study's database ({first})") from exc
 
 
 def run_sweep(target: str, overrides: list[str]) -> dict:
@@ -150,15 +178,17 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
     if n_trials < 0:
         raise ValueError(f"n_trials={n_trials}: expected >= 0")
     study_name = str(scfg.study_name or f"{name}-{base.data.name}")
-    out = Path(str(scfg.out or Path("runs") / "sweeps" / study_name))
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(str(scfg.out or Path("runs") / "sweeps" / study_name), "out")
+    owner = other_studys_trials(out, study_name)
+    if owner is not None:
+        raise ValueError(f"out={out}: holds the trials of study {owner!r}; study {study_name!r} would overwrite them "
+                         "(give it an out= of its own)")
 
     mlflow_on = bool(base.mlflow.get("enabled", True))
     status(f"[sweep {study_name}] opening the study ({redacted(scfg.storage)})"
            f"{' and its MLflow parent run' if mlflow_on else ''}; {plural_count(n_trials, 'trial')} into {out}")
     with first_use_lock([str(scfg.storage), *([str(base.mlflow.tracking_uri)] if mlflow_on else [])]):
-        study = optuna.create_study(storage=study_storage(scfg), study_name=study_name, direction=space.direction,
-                                    sampler=study_sampler(scfg), pruner=study_pruner(scfg), load_if_exists=True)
+        study = open_study(scfg, study_name, space)
         checked_study(study, target, space)
         parent = ParentRun.open(study, base, scfg, space, out)
 
