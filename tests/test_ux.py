@@ -141,6 +141,10 @@ def test_sigterm_during_training_exits_143_with_last_ckpt_and_killed_run(tiny_de
     assert "SIGTERM" in err
     run = tmp_path / "run"
     assert (run / "checkpoints" / "last.ckpt").is_file() and not (run / "best.ckpt").exists()
+    assert not list((run / "checkpoints").glob(".*tmp*"))  # written through a temporary file, renamed
+    from pairint.models.checkpoints import read_checkpoint
+
+    assert read_checkpoint(run / "checkpoints" / "last.ckpt")["epoch"] >= 0  # a whole checkpoint
     import mlflow
 
     client = mlflow.MlflowClient(f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}")

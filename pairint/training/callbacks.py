@@ -18,6 +18,7 @@ from pathlib import Path
 import lightning as L
 from lightning.pytorch.callbacks import Callback
 
+from pairint.io import atomic_write
 from pairint.progress import Progress
 
 # signals received by the handlers of stop_signals(), newest last
@@ -165,11 +166,8 @@ class LastOnInterrupt(Callback):
     def on_exception(self, trainer: L.Trainer, pl_module, exception: BaseException) -> None:
         if not isinstance(exception, (KeyboardInterrupt, SystemExit)) or not trainer.is_global_zero:
             return
-        with contextlib.suppress(Exception):
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.interrupt.tmp")
-            trainer.save_checkpoint(tmp)
-            os.replace(tmp, self.path)
+        with contextlib.suppress(Exception):  # atomic_write: a temporary name a later run's clean-up knows
+            atomic_write(self.path, trainer.save_checkpoint)
 
 
 def progress_callbacks(name: str, monitor: str, out: Path, mode: str = "max") -> list[Callback]:

@@ -368,7 +368,7 @@ def test_infer_out_is_a_file_or_under_one(ckpts, clip, tmp_path, capsys):
     assert main(infer_args(ckpts, *clip, a_file / "out")) == 2
     err = capsys.readouterr().err
     assert f"out={a_file}: is an existing file" in err and "Traceback" not in err
-    assert f"out={a_file / 'out'}: cannot create the output folder (Not a directory)" in err
+    assert f"out={a_file / 'out'}: cannot create the output folder ({a_file} is a file)" in err  # said before any work
     assert a_file.read_text() == "x"
 
 
