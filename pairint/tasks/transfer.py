@@ -138,6 +138,7 @@ def run_matrix(cfg: DictConfig, spec: MatrixSpec) -> dict:
             # rows of sources trained otherwise must not replace the default rows
             tag = (person_cues_tag(run_cfg.features, run_cfg.data.get("has_frames", True)) if spec.stage == 2
                    else stage1_variant_tag(run_cfg))
+            row_set = str(run_cfg.features.set)  # as given: training resolves an `auto` in place
             metrics = spec.train(run_cfg, parent_run_id=parent_id)
             model = spec.load(out / source / "best.ckpt")
             matrix[source] = {}
@@ -159,7 +160,7 @@ def run_matrix(cfg: DictConfig, spec: MatrixSpec) -> dict:
                         client.log_metric(metrics["mlflow_run_id"], f"transfer/{target}/{k}",
                                           float(matrix[source][target][k]))
                 entries.append(Entry(
-                    name=f"stage{spec.stage}-{run_cfg.features.set}{tag}-{source}-to-{target}",
+                    name=f"stage{spec.stage}-{row_set}{tag}-{source}-to-{target}",
                     config=str(out / source / "config.yaml"),
                     params=int(metrics.get("params", 0)), flops=int(metrics.get("flops_per_pair", 0)),
                     metrics={k: round(float(matrix[source][target][k]), 4) for k in spec.keys},
