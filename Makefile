@@ -64,8 +64,8 @@ ablation: ## the paper's Table I grid (appearance x motion x geometry, seeds 42/
 cv: ## leave-one-scene-out cross-validation of Stage 2 on DATA (dev scenes = train + val; DATA=caviar: minutes; the demo's 102 scenes: ARGS=cv.folds=6)
 	$(PAIRINT) cv stage2 data=$(DATA) backbone=$(BACKBONE) out=runs/$(DATA)/cv$(BACKBONE_SUFFIX) $(ARGS)
 
-sweep: ## Optuna search: make sweep STAGE=1 TRIALS=20 (STAGE=2: with BACKBONE)
-	$(PAIRINT) sweep stage$(STAGE) n_trials=$(TRIALS) data=$(DATA) $(if $(filter 2,$(STAGE)),backbone=$(BACKBONE) $(ARGS),$(STAGE1_ARGS))
+sweep: ## Optuna search: make sweep STAGE=1 TRIALS=20 (STAGE=2 searches the backbone unless BACKBONE= fixes one)
+	$(PAIRINT) sweep stage$(STAGE) n_trials=$(TRIALS) data=$(DATA) $(if $(filter 2,$(STAGE)),$(if $(filter none,$(BACKBONE)),,backbone=$(BACKBONE)) $(ARGS),$(STAGE1_ARGS))
 
 ui: ## MLflow UI on the project's store at http://127.0.0.1:5000 (one process, no job executors: answers in seconds)
 	$(PY) scripts/mlflow_ui.py --store sqlite:///mlruns/mlflow.db --host 127.0.0.1 --port $(UI_PORT) --workers $(UI_WORKERS)

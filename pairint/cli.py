@@ -477,8 +477,8 @@ def _dispatch(args, target: str | None, where: dict) -> tuple[int, object]:
         print(f"pairint {args.command}: error: {msg}", file=sys.stderr)
         return 2, None
     except OSError as exc:  # a path the system refused (a file where a folder goes, no permission, a full disk)
-        where = f"{exc.filename}: " if exc.filename else ""
-        print(f"pairint {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        path = f"{exc.filename}: " if exc.filename else ""
+        print(f"pairint {args.command}: error: {path}{exc.strerror or exc}", file=sys.stderr)
         return 2, None
     except Exception as exc:  # Hydra's override / missing-key errors: show the message, not a traceback
         if type(exc).__module__.startswith(("hydra", "omegaconf")):

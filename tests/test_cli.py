@@ -1,5 +1,6 @@
 """The command line as a user meets it: help, dataset statistics, clear errors."""
 
+import shlex
 import shutil
 import subprocess
 import sys
@@ -64,5 +65,9 @@ def test_make_train_gives_backbone_settings_to_stage2_alone_and_cv_sweep_keep_th
     assert "backbone=mobilenetv3" in cv and "out=runs/demo/cv-mobilenetv3" in cv
     (sweep,) = commands("sweep", "STAGE=2", "BACKBONE=mobilenetv3")
     assert "sweep stage2" in sweep and "backbone=mobilenetv3" in sweep
+    (sweep,) = commands("sweep", "STAGE=2")  # the default space searches the backbone: none fixed on top
+    assert "backbone" not in sweep
+    for line in (*commands("cv"), sweep, stage1):  # the commands themselves pass their checks
+        assert main([*shlex.split(line)[1:], "--check"]) == 0, line
     (sweep,) = commands("sweep", "ARGS=backbone.pretrained=false")
     assert "sweep stage1" in sweep and "backbone" not in sweep

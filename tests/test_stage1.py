@@ -300,6 +300,10 @@ def test_a_val_split_of_one_class_is_refused_before_training(tmp_path):
     cfg = load_config("stage1", [f"out={tmp_path}", "logger=none"])
     with pytest.raises(ValueError, match=r"val has one class or none .*val 50 pairs, 0 positive"):
         fit_stage1(cfg, tables={"train": train, "val": val}.__getitem__)
+    # a cross-validation fold's val split only picks the epoch (its scores are out of fold): it trains
+    cfg = load_config("stage1", [f"out={tmp_path}", "logger=none", "trainer.max_epochs=1"])
+    _, model, *_ = fit_stage1(cfg, tables={"train": train, "val": val}.__getitem__, early_stopping_only=True)
+    assert model is not None
 
 
 def test_a_resumed_training_goes_on_in_the_same_mlflow_run(tiny_demo, tmp_path):
@@ -317,5 +321,23 @@ def test_a_resumed_training_goes_on_in_the_same_mlflow_run(tiny_demo, tmp_path):
     assert len(client.get_metric_history(first, "val/ap")) == 3  # epochs 1-2, then the resumed epoch 3
     run = client.get_run(first).data
     assert run.params["trainer.max_epochs"] == "2" and run.tags["resumed.trainer.max_epochs"] == "3"
+    # another store (or one emptied since) does not hold the recorded run: the resumed epochs get a new one
+    other = [f"mlflow.tracking_uri=sqlite:///{tmp_path / 'other' / 'mlflow.db'}"]
+    assert main(["train", "stage1", *ov, *other, "resume=true", "trainer.max_epochs=4"]) == 0
+    assert json.loads((tmp_path / "run" / "metrics.json").read_text())["mlflow_run_id"] != first
     assert main(["train", "stage1", *ov]) == 0  # without resume: a run of its own
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["mlflow_run_id"] != first
+
+
+def test_a_training_that_fails_before_its_first_epoch_leaves_no_mlflow_run_behind(tiny_demo, tmp_path):
+    import mlflow
+
+    from tests.conftest import fast_training
+
+    if torch.cuda.is_available():
+        pytest.skip("needs a machine without a GPU (trainer.accelerator=gpu must fail)")
+    assert main(["train", "stage1", *tiny_demo, *fast_training(tmp_path), "trainer.accelerator=gpu"]) != 0
+    assert not (tmp_path / "run" / "mlflow_run_id").exists()
+    client = mlflow.MlflowClient(f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}")
+    experiment_ids = [e.experiment_id for e in client.search_experiments()]
+    assert not experiment_ids or not client.search_runs(experiment_ids)  # no run left RUNNING

@@ -170,7 +170,8 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
             for name, scenes in splits.items():
                 fold.data.splits[name] = scenes
             trains_on_every_scene(fold)
-            fitted = fit_stage1(fold, tables=lambda split, s=splits: subset(s[split]), parent_run_id=parent_id)
+            fitted = fit_stage1(fold, tables=lambda split, s=splits: subset(s[split]), parent_run_id=parent_id,
+                                early_stopping_only=True)  # calibrated and thresholded out of fold
             _, model, _, _, _ = fitted
             epochs.append(int(model.extra.get("epoch") or 0) + 1)
             rows = np.isin(table.scene, [index[s] for s in held_out])

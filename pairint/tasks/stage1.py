@@ -205,8 +205,11 @@ def train_stage1(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: st
     return finish_stage1(cfg, trainer, model, logger, train, val, model.raw_proba(val.x), "val")
 
 
-def fit_stage1(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: str | None = None):
-    """(trainer, best model, logger, train table, val table); the model is None on DDP ranks other than 0."""
+def fit_stage1(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: str | None = None,
+               early_stopping_only: bool = False):
+    """(trainer, best model, logger, train table, val table); the model is None on DDP ranks other than 0.
+    ``early_stopping_only``: the val split only picks the epoch (a cross-validation fold, calibrated and
+    thresholded out of fold), so a val split of one class is a warning, not an error."""
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     L.seed_everything(int(cfg.seed), workers=True)
@@ -219,7 +222,10 @@ def fit_stage1(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: str 
     train, val = dm.table("train"), dm.table("val")
     one_class = [name for name, t in (("train", train), ("val", val))
                  if len(t) == 0 or t.interacting.min() == t.interacting.max()]
-    if one_class:  # a val split of one class scores every epoch alike (AP 0) and leaves nothing to calibrate on
+    if one_class == ["val"] and len(val) and early_stopping_only:
+        log.warning("data=%s: val split %s has one class (%d pairs, %d positive): every epoch scores alike and the "
+                    "first is kept", cfg.data.name, list(cfg.data.splits.val), len(val), int(val.interacting.sum()))
+    elif one_class:  # a val split of one class scores every epoch alike (AP 0) and leaves nothing to calibrate on
         raise ValueError(f"data={cfg.data.name}: the train/val splits need positive and negative pairs; "
                          f"{' and '.join(one_class)} {'have' if len(one_class) > 1 else 'has'} one class or none "
                          f"(train {len(train)} pairs, {int(train.interacting.sum())} positive; val {len(val)} "

@@ -40,32 +40,48 @@ def mlflow_logger(cfg: DictConfig, run_name: str, tags: dict | None = None, pare
     tags = dict(tags or {})
     if parent_run_id:
         tags["mlflow.parentRunId"] = parent_run_id
-    out = Path(str(cfg.get("out") or "."))
-    resumed = resumed_run_id(cfg, out)
+    resumed = resumed_run_id(cfg, Path(str(cfg.get("out") or ".")))
     try:
-        logger = instantiate(cfg.logger, run_name=run_name, tracking_uri=tracking_uri(cfg),
-                             artifact_location=artifact_location(cfg), tags={k: str(v) for k, v in tags.items()},
-                             **({"run_id": resumed} if resumed else {}))
+        return instantiate(cfg.logger, run_name=run_name, tracking_uri=tracking_uri(cfg),
+                           artifact_location=artifact_location(cfg), tags={k: str(v) for k, v in tags.items()},
+                           **({"run_id": resumed} if resumed else {}))
     except InstantiationException as exc:
         raise ValueError(f"logger: {str(exc).splitlines()[-1][:400]}") from exc
-    if os.environ.get("LOCAL_RANK", "0") == "0" and getattr(logger, "run_id", None):
-        out.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(out / RUN_ID_FILE, f"{logger.run_id}\n")  # where resume=true finds the run again
-    return logger
 
 
 RUN_ID_FILE = "mlflow_run_id"
 
 
+def record_run_id(logger, out: Path) -> None:
+    """Write the logger's MLflow run id into ``out`` (where ``resume=true`` finds the run again); called as
+    fitting starts, so that a run that fails before then leaves no file behind."""
+    run_id = getattr(logger, "run_id", None) if logger is not None else None
+    if run_id and os.environ.get("LOCAL_RANK", "0") == "0":
+        atomic_write_text(Path(out) / RUN_ID_FILE, f"{run_id}\n")
+
+
 def resumed_run_id(cfg: DictConfig, out: Path) -> str | None:
     """The MLflow run a ``resume=true`` training continues (its epochs go on in the same run's history): the
-    one recorded in ``out`` when there is a last.ckpt to resume from, else None (a new run)."""
+    one recorded in ``out`` when there is a last.ckpt to resume from and the store still holds it, else None
+    (a new run; a warning when the recorded run is not in this store)."""
     if not cfg.get("resume") or not (out / "checkpoints" / "last.ckpt").is_file():
         return None
     try:
-        return (out / RUN_ID_FILE).read_text().strip() or None
+        run_id = (out / RUN_ID_FILE).read_text().strip()
     except OSError:
         return None
+    if not run_id:
+        return None
+    import mlflow  # noqa: PLC0415
+    from mlflow.exceptions import MlflowException  # noqa: PLC0415
+
+    try:
+        mlflow.MlflowClient(tracking_uri(cfg)).get_run(run_id)
+    except MlflowException:
+        log.warning("resume=true: MLflow run %s (recorded in %s) is not in %s; the resumed epochs go to a new run",
+                    run_id, out / RUN_ID_FILE, cfg.mlflow.tracking_uri)
+        return None
+    return run_id
 
 
 def experiment_id(client, cfg: DictConfig) -> str:

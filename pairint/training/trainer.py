@@ -19,7 +19,7 @@ from pairint.config import MODEL_NETWORK_NODES, ConfigError, resolved, suggest_k
 from pairint.io import atomic_write
 from pairint.models.checkpoints import read_checkpoint
 from pairint.training.callbacks import killed_on_stop, progress_callbacks
-from pairint.training.mlflow_logging import flatten_params
+from pairint.training.mlflow_logging import flatten_params, record_run_id
 
 
 def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, monitor: str, callbacks=None):
@@ -33,6 +33,7 @@ def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, m
     last = out / "checkpoints" / "last.ckpt"
     if logger is not None:
         log_params(logger, flatten_params(resolved(cfg)), resuming=bool(cfg.resume) and last.exists())
+        record_run_id(logger, out)
     with killed_on_stop(logger):  # SIGINT / SIGTERM: MLflow run KILLED, exit 130 / 143 (pairint.training.callbacks)
         trainer.fit(model, datamodule=dm, ckpt_path=str(last) if cfg.resume and last.exists() else None,
                     weights_only=True)
