@@ -286,6 +286,10 @@ def preflight(command: str, target: str | None, cfg) -> None:
         from pairint.data.grouping import check_grouping  # noqa: PLC0415  (no torch)
 
         check_grouping(str(cfg.grouping))
+    if command in ("train", "cv") and target == "stage2" and (cfg.get("data") or {}).get("components"):
+        from pairint.data.readers.mix import dataset_weights  # noqa: PLC0415  (no torch)
+
+        dataset_weights(cfg.data, 2)  # stage2_weight on every component or on none: said before training
     if command in ("train", "evaluate", "cv"):
         _named_checkpoint(cfg, "checkpoint")
         _named_checkpoint(cfg, "stage1_checkpoint")

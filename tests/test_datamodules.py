@@ -68,3 +68,10 @@ def test_stage2_mix_weights_are_their_own_and_all_or_none():
         dataset_weights(mix, 2)
     mix.components.caviar.stage2_weight = 1.0
     assert dataset_weights(mix, 2) == {"demo": 2.0, "caviar": 1.0}
+
+
+def test_stage2_weights_on_some_components_only_are_said_by_check(capsys):
+    from pairint.cli import main
+
+    assert main(["train", "stage2", "--check", "data=mix", "data.components.demo.stage2_weight=2"]) == 2
+    assert "stage2_weight is set for ['demo'] but not for ['caviar']" in capsys.readouterr().err
