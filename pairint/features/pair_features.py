@@ -395,24 +395,22 @@ class Stage2Featurizer:
         speed one over the ground where ``person_motion.odometry`` is on, and ``focal_px`` (the camera's focal
         length in pixels; None: unknown) scales their depths where ``person_motion.intrinsics`` is. Another image
         size or panorama flag than the previous frame's starts afresh (:meth:`reset`)."""
-        self._view = _new_view(self, width if width is not None else (image.shape[1] if image is not None else None),
-                               height if height is not None else (image.shape[0] if image is not None else None),
-                               panoramic)
+        if image is not None:  # the image's size where none is given
+            width = image.shape[1] if width is None else width
+            height = image.shape[0] if height is None else height
+        self._view = _new_view(self, width, height, panoramic)
         self._prev_grey, self._prev_time = self._grey, self._time
         # converted now, once: the grey is kept as the next frame's previous one, and a caller may reuse its
         # image buffer for the next frame
         self._grey = self._flow.grey(image) if self.wants_pixels and image is not None else None
         self._time, self._ids, self._boxes = time, ids, boxes
         self._field = None
-        self._period = seam_period(width if width is not None else (image.shape[1] if image is not None else None),
-                                   panoramic)
+        self._period = seam_period(width, panoramic)
         if self.history is not None:
             self.history.update(time, ids, boxes, period=self._period)
         if self.person is not None:
             if width is None or height is None:
-                if image is None:
-                    raise ValueError("Stage 2 person-motion cues need the image size (width=, height=) or the image")
-                height, width = image.shape[:2]
+                raise ValueError("Stage 2 person-motion cues need the image size (width=, height=) or the image")
             prev_heights = self.person.previous_heights(ids, time)
             self.person.update(time, ids, boxes, float(width), float(height),
                                limb=np.full((len(np.asarray(ids).reshape(-1)), 2), np.nan), panoramic=panoramic,
