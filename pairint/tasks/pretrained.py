@@ -13,13 +13,12 @@ import sys
 import tempfile
 from pathlib import Path
 
-from omegaconf import OmegaConf
-
 from pairint.config import load_config
 from pairint.features.tables import stage1_table
 from pairint.io import atomic_write_text
 from pairint.models.checkpoints import PRETRAINED_DIR, load_stage1, load_stage2, read_checkpoint, write_safetensors
 from pairint.tasks.metrics import pair_scores
+from pairint.tasks.stage1 import use_trained_features
 
 CARD = "MODEL_CARD.md"
 CARD_KEYS = {"stage1": ("pair_precision", "pair_recall", "pair_f1", "pair_ap", "membership_accuracy",
@@ -64,11 +63,7 @@ def fixture_scores(model, root: Path | None = None) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(root) if root is not None else Path(tmp)
         cfg = load_config("stage1", [*FIXTURE, f"data.root={base / 'demo'}", f"cache.dir={base / 'cache'}"])
-        trained = model.extra.get("config", {})
-        for key in ("features", "motion_features"):
-            if key in trained:
-                cfg[key] = OmegaConf.create(trained[key])
-        table = stage1_table(cfg, "all")
+        table = stage1_table(use_trained_features(cfg, model), "all")
         prob = model.predict_proba(table.x)
         return {"n_pairs": int(len(table)), "pair_ap": round(pair_scores(prob, table.interacting, 0.5)["pair_ap"], 6),
                 "mean_probability": round(float(prob.mean()), 6)}
