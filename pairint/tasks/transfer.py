@@ -23,8 +23,7 @@ from pairint.data.readers.mix import components
 from pairint.features.tables import stage1_table, stage2_table
 from pairint.io import atomic_write_json, atomic_write_text
 from pairint.models.checkpoints import load_stage1, load_stage2
-from pairint.models.components import NETWORKS
-from pairint.models.components.registry import target_path
+from pairint.models.components.registry import registered_class
 from pairint.tasks.cv import selects_out_of_fold, train_stage1_as_selected
 from pairint.tasks.metafile import Entry, person_cues_tag, update_metafile
 from pairint.tasks.metrics import GroupEvaluator
@@ -178,18 +177,12 @@ def run_matrix(cfg: DictConfig, spec: MatrixSpec) -> dict:
     return result
 
 
-def network_name(target: str) -> str:
-    """The registered name of a network's ``_target_`` (a class path or a name), else its class name."""
-    return next((name for name, cls in NETWORKS.items() if target in (name, target_path(cls))),
-                target.rsplit(".", 1)[-1])
-
-
 def stage1_variant_tag(run_cfg: DictConfig) -> str:
     """What sets a Stage 1 source's rows apart from the default ones (its network, grouping, selection), so
     that a variant matrix does not replace the default rows of the metafile: "" for the defaults."""
     net, default_net = (str(c.model.net.get("_target_", "")) for c in (run_cfg, load_config("stage1", [])))
     return "".join((
-        "" if net == default_net else f"-{network_name(net)}",
+        "" if net == default_net else f"-{registered_class(net, 'model.net').network_name}",
         "" if configured_grouping(run_cfg) == "components" else f"-{configured_grouping(run_cfg)}",
         "-cv-selected" if selects_out_of_fold(run_cfg) else ""))
 
