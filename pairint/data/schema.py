@@ -142,9 +142,9 @@ EGO_POSE_DOC = ("(x, y, yaw): the camera's position in metres and heading in rad
                 "(cos yaw, sin yaw))")
 
 
-def checked_ego_pose(values, where: str) -> tuple[float, float, float]:
-    """Return an ego pose (x, y, yaw) as floats or raise DataError naming ``where``: three finite numbers,
-    the position within MAX_GROUND_M."""
+def ego_pose_numbers(values, where: str) -> tuple[float, float, float]:
+    """An ego pose's three numbers as floats (finite or not), or a DataError naming ``where`` when it is not
+    three numbers."""
     try:
         if isinstance(values, (str, bytes, dict)) or len(values) != 3:
             raise TypeError("not three numbers")
@@ -153,6 +153,13 @@ def checked_ego_pose(values, where: str) -> tuple[float, float, float]:
         x, y, yaw = (float(v) for v in values)
     except (TypeError, ValueError, OverflowError) as exc:
         raise DataError(f"{where}: ego pose must be {EGO_POSE_DOC}, got {excerpt(values)}") from exc
+    return x, y, yaw
+
+
+def checked_ego_pose(values, where: str) -> tuple[float, float, float]:
+    """Return an ego pose (x, y, yaw) as floats or raise DataError naming ``where``: three finite numbers
+    (:func:`ego_pose_numbers`), the position within MAX_GROUND_M."""
+    x, y, yaw = ego_pose_numbers(values, where)
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)) or max(abs(x), abs(y)) >= MAX_GROUND_M:
         raise DataError(f"{where}: ego pose {excerpt(values)} is not finite and sane "
                         f"(position within {MAX_GROUND_M:g} m)")

@@ -28,7 +28,8 @@ from omegaconf import DictConfig, OmegaConf
 from pairint.config import check_ranges, check_renamed, load_config, plain
 from pairint.data.grouping import average_linkage_probabilities, groups_of_index_pairs, stored_grouping
 from pairint.data.panorama import seam_period
-from pairint.data.schema import BOX_MARGIN, INTERACTION_TYPES, DataError, check_frame, checked_ego_pose, invalid_policy
+from pairint.data.schema import (BOX_MARGIN, INTERACTION_TYPES, DataError, check_frame, checked_ego_pose,
+                                 ego_pose_numbers, invalid_policy)
 from pairint.features.appearance import build_backbone, extract_person_features
 from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
 from pairint.inference.results import FrameResult, GroupIds, GroupResult, PairResult
@@ -133,13 +134,6 @@ def _check_feature_names(kind: str, model, names: list[str], dim_key: str, featu
 
 
 # -------------------------------------------------------------------------------------------- pipeline
-def _three_numbers(values) -> bool:
-    try:
-        return not isinstance(values, (str, bytes, dict)) and np.asarray(values, dtype=np.float64).shape == (3,)
-    except (TypeError, ValueError):
-        return False
-
-
 class Pipeline:
     """Stage 1 -> groups -> Stage 2 on one frame at a time (see the module docstring).
 
@@ -316,11 +310,12 @@ class Pipeline:
         timings: dict[str, float] = {}
         where = f"Pipeline.step frame {self._count}"
         if ego_pose is not None:
+            ego_pose_numbers(ego_pose, where)  # not three numbers is the caller's bug, not a glitch of the data
             try:
                 ego_pose = checked_ego_pose(ego_pose, where)
             except DataError as exc:
-                if self.invalid != "skip" or not _three_numbers(ego_pose):
-                    raise  # not three numbers is the caller's bug, not a glitch of the data
+                if self.invalid != "skip":
+                    raise
                 # one odometry glitch (NaN, inf, a position out of range) must not stop the stream: this frame's
                 # camera pose is unknown
                 self.skipped.add("ego poses that are not finite or out of range (taken as unknown)", str(exc))
