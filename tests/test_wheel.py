@@ -34,9 +34,7 @@ N_FRAMES, FPS, SIZE = 6, 10.0, (192, 144)
 
 def write_checkpoint(model, path: Path) -> Path:
     """As training saves it: weights, hyper-parameters and pairint's extras (kind, format, config, threshold)."""
-    ckpt = {"state_dict": model.state_dict(), "hyper_parameters": dict(model.hparams)}
-    model.on_save_checkpoint(ckpt)
-    torch.save(ckpt, path)
+    torch.save(model.checkpoint(), path)
     return path
 
 

@@ -28,8 +28,7 @@ from pairint.features.tables import resolve_motion
 from pairint.inference.pipeline import Pipeline, pipeline_config
 from pairint.models.components import build_network
 from pairint.models.checkpoints import CheckpointError, checkpoint_path, load_stage1, load_stage2
-from pairint.models.stage1_module import Stage1Module
-from pairint.models.stage2_module import Stage2Module
+from pairint.models.predictors import Stage1Predictor, Stage2Predictor
 from pairint.perception.detectors import build_detector
 from pairint.perception.iou_tracker import IouTracker
 
@@ -76,7 +75,7 @@ def timed_checkpoint(cfg: DictConfig, key: str) -> Path | None:
     return path
 
 
-def stage1_model(cfg: DictConfig) -> tuple[Stage1Module, str]:
+def stage1_model(cfg: DictConfig) -> tuple[Stage1Predictor, str]:
     """The configured Stage 1 checkpoint (``stage1``), else (null) an untrained module of conf/stage1.yaml's
     architecture."""
     path = timed_checkpoint(cfg, "stage1")
@@ -84,13 +83,12 @@ def stage1_model(cfg: DictConfig) -> tuple[Stage1Module, str]:
         return load_stage1(path, key="stage1"), f"checkpoint {cfg.stage1}"
     c = load_config("stage1", [])
     in_dim = len(Stage1Featurizer(c.features, c.get("motion_features")).names)
-    model = Stage1Module(net=build_network(c.model.net, "model.net", in_dim=in_dim))
-    model.extra = {"config": resolved(c)}
+    model = Stage1Predictor(build_network(c.model.net, "model.net", in_dim=in_dim), extras={"config": resolved(c)})
     model.eval()
     return model, "untrained (conf/stage1.yaml architecture; timing only)"
 
 
-def stage2_model(cfg: DictConfig, backbone: str = "none") -> tuple[Stage2Module, str]:
+def stage2_model(cfg: DictConfig, backbone: str = "none") -> tuple[Stage2Predictor, str]:
     """The configured Stage 2 checkpoint (``stage2``; no backbone), else (null, or a backbone row) an untrained
     module with ``backbone``."""
     path = timed_checkpoint(cfg, "stage2") if backbone == "none" else None
@@ -102,8 +100,7 @@ def stage2_model(cfg: DictConfig, backbone: str = "none") -> tuple[Stage2Module,
     person_dim = int(c.backbone.feature_dim or 0)
     net = (build_network(c.model.relation_net, "model.relation_net", person_dim=person_dim, spatial_dim=spatial)
            if person_dim else build_network(c.model.net, "model.net", in_dim=spatial))
-    model = Stage2Module(net=net)
-    model.extra = {"config": resolved(c)}
+    model = Stage2Predictor(net, extras={"config": resolved(c)})
     model.eval()
     return model, f"untrained ({'backbone ' + backbone if person_dim else 'no backbone'}; timing only)"
 
@@ -142,11 +139,11 @@ class BenchContext:
         return min(len(self.workload.images), self.frames + self.warmup)
 
     @cached_property
-    def stage1(self) -> tuple[Stage1Module, str]:
+    def stage1(self) -> tuple[Stage1Predictor, str]:
         return stage1_model(self.cfg)
 
     @cached_property
-    def stage2(self) -> tuple[Stage2Module, str]:
+    def stage2(self) -> tuple[Stage2Predictor, str]:
         return stage2_model(self.cfg)
 
     @cached_property

@@ -381,12 +381,12 @@ class Pipeline:
         return result
 
     def stage1_probabilities(self, x: np.ndarray) -> np.ndarray:
-        """Calibrated P(together) of each row of Stage 1 features: ``Stage1Module.predict_proba`` without its
+        """Calibrated P(together) of each row of Stage 1 features: ``Stage1Predictor.predict_proba`` without its
         per-call ``eval()`` (the module is put in eval mode once, in the constructor)."""
         return self.stage1.calibration.from_logits(self.stage1.together_logits(x))
 
     def stage2_probabilities(self, spatial: torch.Tensor, app_a=None, app_b=None) -> np.ndarray:
-        """(M, 3) type probabilities: ``Stage2Module.predict_proba`` without its per-call ``eval()``."""
+        """(M, 3) type probabilities: ``Stage2Predictor.predict_proba`` without its per-call ``eval()``."""
         with torch.inference_mode():
             return torch.softmax(self.stage2(spatial, app_a, app_b), -1).numpy().astype(np.float64)
 

@@ -8,13 +8,13 @@ import torch
 from torch import nn
 
 from pairint.models.components.registry import network_config
+from pairint.models.predictors import CheckpointExtras
 
 
-class PairintModule(L.LightningModule):
-    """Subclasses call ``save_hyperparameters()`` with lr, weight_decay, scheduler and max_epochs."""
+class PairintModule(CheckpointExtras, L.LightningModule):
+    """Subclasses call ``save_hyperparameters()`` with lr, weight_decay, scheduler and max_epochs, and take
+    their inference methods from a mixin of pairint.models.predictors (listed first)."""
 
-    KIND = ""  # "stage1" / "stage2": recorded in every checkpoint and checked on load
-    FORMAT = 1  # pairint's checkpoint format version
 
     def __init__(self):
         super().__init__()
@@ -38,7 +38,7 @@ class PairintModule(L.LightningModule):
         return opt
 
     def on_save_checkpoint(self, checkpoint):
-        checkpoint["pairint"] = {**self.extra, "kind": self.KIND, "format": self.FORMAT}
+        checkpoint["pairint"] = self.stored_extras()
 
     def on_load_checkpoint(self, checkpoint):
-        self.extra = {k: v for k, v in checkpoint.get("pairint", {}).items() if k not in ("kind", "format")}
+        self.adopt_extras(checkpoint.get("pairint"))

@@ -1,6 +1,7 @@
 """Checkpoint files for inference and resuming: read with ``weights_only=True`` whatever the environment says
 (a pickled object in a ``.ckpt`` cannot run code), checked for their kind before use, and errors that name the
-file. The runtime loads models through here and nothing else."""
+file. The runtime loads models through here and nothing else, into the plain predictors of
+pairint.models.predictors: loading a model imports no Lightning."""
 
 from __future__ import annotations
 
@@ -15,13 +16,11 @@ from safetensors.torch import save_file
 from torch.utils.flop_counter import FlopCounterMode
 
 from pairint.io import atomic_write, checkpoint_file_problem
-from pairint.models.base_module import PairintModule
 from pairint.models.components.registry import build_network
-from pairint.models.stage1_module import Stage1Module
-from pairint.models.stage2_module import Stage2Module
+from pairint.models.predictors import (CHECKPOINT_FORMAT, TRAINING_ONLY_STATE, Stage1Inference, Stage1Predictor,
+                                       Stage2Predictor, upgraded_stage2_state)
 
-M = TypeVar("M", bound=PairintModule)
-MODULES: dict[str, type[PairintModule]] = {"stage1": Stage1Module, "stage2": Stage2Module}
+P = TypeVar("P", Stage1Predictor, Stage2Predictor)
 
 
 class CheckpointError(ValueError):
@@ -104,9 +103,9 @@ def checkpoint_kind(ckpt: dict) -> str | None:
     return None
 
 
-def load_module(cls: type[M], path, strict: bool = True, key: str = "checkpoint") -> M:
-    """Build ``cls`` from the file's hyper-parameters and load its weights and pairint extras, in eval mode
-    (``key``: the config key that named the file, for the errors)."""
+def load_predictor(cls: type[P], path, strict: bool = True, key: str = "checkpoint") -> P:
+    """Build the predictor ``cls`` from the file's hyper-parameters and load its weights and pairint extras,
+    in eval mode (``key``: the config key that named the file, for the errors)."""
     ckpt = read_checkpoint(path, key)
     kind = checkpoint_kind(ckpt)
     if kind != cls.KIND:
@@ -114,9 +113,9 @@ def load_module(cls: type[M], path, strict: bool = True, key: str = "checkpoint"
         raise CheckpointError(f"{key}={path}: a {kind or 'unknown'} checkpoint where a {cls.KIND} one is "
                               f"needed{f' (it was written by `{hint}`)' if hint else ''}")
     version = int((ckpt.get("pairint") or {}).get("format", 1))
-    if version > PairintModule.FORMAT:
+    if version > CHECKPOINT_FORMAT:
         raise CheckpointError(f"{key}={path}: format {version} is newer than this pairint reads "
-                              f"({PairintModule.FORMAT}); upgrade pairint")
+                              f"({CHECKPOINT_FORMAT}); upgrade pairint")
     hparams = dict(ckpt.get("hyper_parameters") or {})
     net_cfg = hparams.pop("net", None)
     try:
@@ -125,13 +124,17 @@ def load_module(cls: type[M], path, strict: bool = True, key: str = "checkpoint"
         net = build_network(net_cfg, where=f"{key}={path}: hyper_parameters.net") if net_cfg is not None else None
     except ValueError as exc:
         raise CheckpointError(str(exc)) from exc
+    state = {k: v for k, v in ckpt["state_dict"].items() if not k.startswith(TRAINING_ONLY_STATE)}
     try:
-        model = cls(net=net, **hparams)
-        model.on_load_checkpoint(ckpt)
-        model.load_state_dict(ckpt["state_dict"], strict=strict)
+        model = cls(net if net is not None else cls.network_from_legacy(hparams), hparams, ckpt.get("pairint"))
+        fit = model.load_state_dict(upgraded_stage2_state(state) if cls.KIND == "stage2" else state, strict=False)
     except (TypeError, RuntimeError, KeyError, ValueError) as exc:
-        raise CheckpointError(f"{key}={path}: does not fit this version's {cls.KIND} model "
-                              f"({str(exc).splitlines()[0][:300]})") from exc
+        # torch's load_state_dict error says what its first line only announces on the lines after it
+        said = " ".join(ln.strip() for ln in str(exc).splitlines() if ln.strip())
+        raise CheckpointError(f"{key}={path}: does not fit this version's {cls.KIND} model ({said[:300]})") from exc
+    if strict and (fit.missing_keys or fit.unexpected_keys):
+        raise CheckpointError(f"{key}={path}: does not fit this version's {cls.KIND} model (weights missing "
+                              f"{fit.missing_keys[:8]}, weights it has no place for {fit.unexpected_keys[:8]})")
     model.eval()
     model.checkpoint_file = str(path)  # named in the pipeline's feature-set check
     return model
@@ -154,15 +157,15 @@ def checkpoint_path(path, kind: str) -> Path:
     return shipped
 
 
-def load_stage1(path, key: str = "checkpoint") -> Stage1Module:
-    return load_module(Stage1Module, checkpoint_path(path, "stage1"), key=key)
+def load_stage1(path, key: str = "checkpoint") -> Stage1Predictor:
+    return load_predictor(Stage1Predictor, checkpoint_path(path, "stage1"), key=key)
 
 
-def load_stage2(path, key: str = "checkpoint") -> Stage2Module:
-    return load_module(Stage2Module, checkpoint_path(path, "stage2"), key=key)
+def load_stage2(path, key: str = "checkpoint") -> Stage2Predictor:
+    return load_predictor(Stage2Predictor, checkpoint_path(path, "stage2"), key=key)
 
 
-def stage1_cost(model: Stage1Module) -> dict:
+def stage1_cost(model: Stage1Inference) -> dict:
     """Parameters and FLOPs per pair (torch.utils.flop_counter; a multiply-add counts 2)."""
     model.eval()
     with FlopCounterMode(display=False) as fc, torch.no_grad():

@@ -11,8 +11,9 @@ from torchmetrics.classification import MulticlassAccuracy, MulticlassF1Score, M
 from pairint.data.schema import INTERACTION_TYPES
 from pairint.features.person_motion import GROUND_CHECKED_FEATURE_NAMES, GROUND_VALID_FEATURE
 from pairint.models.base_module import PairintModule
-from pairint.models.components.relation_net import GeometricMotionMLP, RelationNet
 from pairint.models.losses import FocalLoss
+from pairint.models.predictors import (STAGE2_LEGACY_NET_ARGS, Stage2Inference, class_mask, legacy_stage2_net,
+                                       upgraded_stage2_state)
 
 
 class MeanPerClassAccuracy(MulticlassStatScores):
@@ -36,28 +37,14 @@ def classification_metrics(n_classes: int) -> MetricCollection:
     })
 
 
-def legacy_stage2_net(spatial_dim: int, person_dim: int = 0, hidden_dims=(512, 256, 128),
-                      mlp_hidden_dims=(256, 128), dropout: float = 0.3,
-                      n_classes: int = len(INTERACTION_TYPES)) -> nn.Module:
-    """The network of a checkpoint written before networks were injected (hparams spatial_dim / person_dim /
-    hidden_dims / mlp_hidden_dims / dropout, no ``net``): the relation network with a backbone, else the MLP."""
-    if int(person_dim) > 0:
-        return RelationNet(int(person_dim), int(spatial_dim), tuple(hidden_dims), int(n_classes), float(dropout))
-    return GeometricMotionMLP(int(spatial_dim), tuple(mlp_hidden_dims), int(n_classes), float(dropout))
-
-
-LEGACY_NET_ARGS = ("spatial_dim", "person_dim", "hidden_dims", "mlp_hidden_dims", "dropout")
-
-
-class Stage2Module(PairintModule):
+class Stage2Module(Stage2Inference, PairintModule):
     """Wraps an injected Stage 2 network (registered; ``net(spatial, app_a, app_b) -> logits``, with
     ``spatial_dim``, ``person_dim``, ``n_classes`` and ``set_standardisation``). Batches are (spatial, app_a,
     app_b, app_a_flipped, app_b_flipped, y); the appearance tensors have width 0 when there is no backbone.
 
     Without ``net``, the pre-registry keywords (spatial_dim, person_dim, hidden_dims, mlp_hidden_dims,
-    dropout) build the default network (old checkpoints and old callers)."""
-
-    KIND = "stage2"
+    dropout) build the default network (old checkpoints and old callers). Inference (forward with the class
+    mask, predict_proba) is Stage2Inference's, as the runtime's Stage2Predictor has it."""
 
     def __init__(
         self,
@@ -76,7 +63,7 @@ class Stage2Module(PairintModule):
         **legacy_net_args,
     ):
         super().__init__()
-        unknown = sorted(set(legacy_net_args) - set(LEGACY_NET_ARGS))
+        unknown = sorted(set(legacy_net_args) - set(STAGE2_LEGACY_NET_ARGS))
         if unknown or (net is not None and legacy_net_args):
             raise TypeError(f"Stage2Module: unexpected arguments {sorted(legacy_net_args)} (network arguments "
                             "belong to the network)")
@@ -86,10 +73,8 @@ class Stage2Module(PairintModule):
             raise ValueError(f"Stage2Module: the network has {net.n_classes} classes, the module {n_classes}")
         self.save_hyperparameters(ignore=["net", "legacy_net_args"])
         self._adopt_network(net, legacy_net_args)
-        if trained_classes is not None:  # a class with no training example is never predicted (CAVIAR: no sitting)
-            mask = torch.zeros(n_classes, dtype=torch.bool)
-            mask[list(trained_classes)] = True
-            self.register_buffer("class_mask", mask)
+        if trained_classes is not None:
+            self.register_buffer("class_mask", class_mask(n_classes, trained_classes))
         self.loss = FocalLoss(gamma, torch.tensor(class_weights, dtype=torch.float32) if class_weights else None)
         self.val_metrics = classification_metrics(n_classes).clone(prefix="val/")
         # the columns a failed ground-plane check zeroes (pairint.features.person_motion), present with ground_check
@@ -103,34 +88,10 @@ class Stage2Module(PairintModule):
         state = checkpoint["state_dict"]
         if hasattr(self, "class_mask"):  # resuming from a file written before the mask existed
             state.setdefault("class_mask", self.class_mask.clone())
-        for name in ("mean", "std"):  # older relation-net files kept the standardisation in the module
-            if name in state and f"net.{name}" not in state:
-                state[f"net.{name}"] = state.pop(name)
-
-    @property
-    def spatial_dim(self) -> int:
-        return int(self.net.spatial_dim)
-
-    @property
-    def person_dim(self) -> int:
-        return int(self.net.person_dim)
+        upgraded_stage2_state(state)
 
     def set_standardisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
         self.net.set_standardisation(mean, std)
-
-    def forward(self, spatial, app_a=None, app_b=None):
-        if app_a is None:
-            app_a = app_b = spatial.new_zeros(spatial.shape[0], 0)
-        logits = self.net(spatial, app_a, app_b)
-        if hasattr(self, "class_mask"):  # finite, so the focal loss's one-hot products stay 0, not NaN; within
-            # the logits' own range (float16 under 16-mixed precision ends at -65504)
-            logits = logits.masked_fill(~self.class_mask, max(-1e9, torch.finfo(logits.dtype).min / 2))
-        return logits
-
-    @torch.inference_mode()
-    def predict_proba(self, spatial, app_a=None, app_b=None) -> torch.Tensor:
-        self.eval()
-        return torch.softmax(self(spatial, app_a, app_b), -1)
 
     def training_step(self, batch, _):
         spatial, a, b, af, bf, y = batch

@@ -26,6 +26,7 @@ from pairint.progress import status
 from pairint.models.checkpoints import load_stage1, stage1_cost
 from pairint.models.components import build_network
 from pairint.models.losses import balanced_class_weights
+from pairint.models.predictors import Stage1Inference
 from pairint.models.stage1_module import Stage1Module
 from pairint.models.temporal_smoothing import causal_pair_smoothing, centered_pair_smoothing, offline_window_s
 from pairint.tasks.calibration import cross_fitted, fit_calibration
@@ -130,7 +131,7 @@ class Baselines:
 
 
 # ---------------------------------------------------------------------------------------------- train
-def stage1_probabilities(model: Stage1Module, table: PairTable) -> np.ndarray:
+def stage1_probabilities(model: Stage1Inference, table: PairTable) -> np.ndarray:
     return model.predict_proba(table.x)
 
 
@@ -154,7 +155,7 @@ def decision_probabilities(table: PairTable, prob: np.ndarray, window_s: float, 
     return grouped(table, smoothed(table, prob, window_s, centered), grouping)
 
 
-def use_trained_features(cfg: DictConfig, model: Stage1Module) -> DictConfig:
+def use_trained_features(cfg: DictConfig, model: Stage1Inference) -> DictConfig:
     """``cfg`` with the feature sections the Stage 1 ``model`` was trained with (a checkpoint's features are
     computed as at training time, whatever the defaults say now)."""
     trained = OmegaConf.create(model.extra.get("config", {}))
@@ -320,7 +321,7 @@ def stage1_plots(prob: np.ndarray, target: np.ndarray, threshold: float, out: Pa
 
 
 # ------------------------------------------------------------------------------------------- evaluate
-def stage1_report(model: Stage1Module, table: PairTable, ev: GroupEvaluator, cfg: DictConfig,
+def stage1_report(model: Stage1Inference, table: PairTable, ev: GroupEvaluator, cfg: DictConfig,
                   probabilities: np.ndarray | None = None) -> dict:
     """Model metrics (its configured temporal window, threshold chosen on val or out of fold), the per-frame
     model and the other temporal windows beside it, calibration error before and after calibration, and the

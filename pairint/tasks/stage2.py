@@ -25,6 +25,7 @@ from pairint.models.checkpoints import load_stage1, load_stage2
 from pairint.data.grouping import connected_groups, majority_type, stored_grouping
 from pairint.models.components import build_network
 from pairint.models.losses import balanced_class_weights
+from pairint.models.predictors import Stage2Inference
 from pairint.models.stage2_module import Stage2Module, classification_metrics
 from pairint.models.temporal_smoothing import causal_pair_smoothing, centered_pair_smoothing, offline_window_s
 from pairint.tasks.metrics import GroupEvaluator, matched_groups
@@ -128,7 +129,7 @@ def train_stage2(cfg: DictConfig, tables=None, callbacks=None, parent_run_id: st
 
 
 # ------------------------------------------------------------------------------------------- metrics
-def stage2_probabilities(model: Stage2Module, table: PairTable) -> np.ndarray:
+def stage2_probabilities(model: Stage2Inference, table: PairTable) -> np.ndarray:
     spatial, a, b, _, _ = table_tensors(table)
     out = []
     for i in range(0, len(table), 8192):
@@ -148,7 +149,7 @@ def smoothed_type_probabilities(table: PairTable, prob: np.ndarray, window_s: fl
     return smooth(table.scene, table.extras["time"], table.track_a, table.track_b, prob, window_s)  # every class at once
 
 
-def classification_report(model: Stage2Module, table: PairTable, window_s: float | None = None,
+def classification_report(model: Stage2Inference, table: PairTable, window_s: float | None = None,
                           centered: bool | None = None) -> dict:
     """accuracy, MPCA, macro F1 (torchmetrics), per-class precision / recall / F1 and the confusion matrix,
     with type probabilities smoothed over the model's temporal window; the per-frame scores beside them."""
@@ -189,7 +190,7 @@ def type_scores(prob: np.ndarray, target: np.ndarray, n: int) -> dict:
     return m
 
 
-def model_cost(model: Stage2Module, backbone) -> dict:
+def model_cost(model: Stage2Inference, backbone) -> dict:
     """Trainable parameters and FLOPs per pair (torch.utils.flop_counter: a multiply-add counts 2), backbone
     included (two crops per pair)."""
     model.eval()
@@ -214,7 +215,7 @@ def confusion_plot(cm: np.ndarray, path: Path) -> Path:
     return path
 
 
-def group_activity(cfg: DictConfig, model: Stage2Module, split: str, backbone=None) -> dict:
+def group_activity(cfg: DictConfig, model: Stage2Inference, split: str, backbone=None) -> dict:
     """Group activity by majority vote of Stage 2 pair types, over the groups PREDICTED by Stage 1 (end to
     end; a true group counts as right only if a predicted group matches it at IoU >= 0.5 and gets its type)
     and over the true groups (Stage 2 alone)."""

@@ -1,13 +1,17 @@
 """Contract tests over every registered network (pairint.models.components.NETWORKS): output shape, finite
-outputs, gradients reach every parameter, a checkpoint round trip through pairint.models.checkpoints gives
-the same outputs, and pair symmetry f(A, B) == f(B, A) for the networks that see the two persons."""
+outputs, gradients reach every parameter, a checkpoint written from the training LightningModule loads into
+the runtime's plain predictor (pairint.models.checkpoints) with the same outputs, and pair symmetry
+f(A, B) == f(B, A) for the networks that see the two persons."""
 
 from __future__ import annotations
 
+import lightning as L
+import numpy as np
 import pytest
 import torch
 
-from pairint.models.checkpoints import CheckpointError, load_module
+from pairint.models.calibration import Calibration
+from pairint.models.checkpoints import CheckpointError, load_predictor
 from pairint.models.components import (
     NETWORKS,
     GeometricMotionMLP,
@@ -16,6 +20,7 @@ from pairint.models.components import (
     Stage1Net,
     build_network,
 )
+from pairint.models.predictors import Stage1Predictor, Stage2Predictor
 from pairint.models.stage1_module import Stage1Module
 from pairint.models.stage2_module import Stage2Module
 
@@ -53,6 +58,7 @@ CASES = {
     "relation_net": ("relation_net", _relation_case(10)),
     "relation_net_appearance_only": ("relation_net", _relation_case(0)),
 }
+PREDICTOR_OF = {Stage1Module: Stage1Predictor, Stage2Module: Stage2Predictor}  # training -> runtime
 # networks taking (spatial, app_a, app_b): swapping the persons must not change the output
 PERSON_ORDERED = ["relation_net", "relation_net_appearance_only"]
 
@@ -96,7 +102,8 @@ def test_checkpoint_round_trip_gives_the_same_outputs(case, tmp_path):
     path = tmp_path / "net.ckpt"
     torch.save({"state_dict": module.state_dict(), "hyper_parameters": dict(module.hparams),
                 "pairint": {"kind": module.KIND, "format": 1}}, path)
-    loaded = load_module(module_cls, path)
+    loaded = load_predictor(PREDICTOR_OF[module_cls], path)
+    assert type(loaded) is PREDICTOR_OF[module_cls] and not isinstance(loaded, L.LightningModule)
     assert type(loaded.net) is type(net) and loaded.hparams["net"] == net.build_config
     with torch.no_grad():
         assert torch.equal(module(*x), loaded(*x))
@@ -170,10 +177,10 @@ def test_a_checkpoint_naming_an_unregistered_target_is_refused(tmp_path):
     evil = {"_target_": "os.system", "command": "touch pwned"}
     path = _saved(tmp_path, module, net=evil)
     with pytest.raises(CheckpointError, match=rf"checkpoint={path}: hyper_parameters\.net: _target_='os\.system'"):
-        load_module(Stage1Module, path)
+        load_predictor(Stage1Predictor, path)
     nested = {**module.hparams["net"], "hidden_dims": {"_target_": "os.system", "command": "touch pwned"}}
     with pytest.raises(CheckpointError, match=rf"checkpoint={path}: .*nested key '_target_' refused"):
-        load_module(Stage1Module, _saved(tmp_path, module, net=nested))
+        load_predictor(Stage1Predictor, _saved(tmp_path, module, net=nested))
     assert not (tmp_path / "pwned").exists()
 
 
@@ -187,7 +194,7 @@ def test_old_checkpoints_without_a_net_config_still_load(tmp_path):
     torch.save({"state_dict": new1.state_dict(), "hyper_parameters": hp1}, p1)  # no "pairint" kind: older still
     x = torch.randn(4, 7)
     new1.eval()
-    assert torch.equal(load_module(Stage1Module, p1)(x), new1(x))
+    assert torch.equal(load_predictor(Stage1Predictor, p1)(x), new1(x))
 
     rel = RelationNet(16, 3, (16, 8, 4), 3, 0.0)
     rel.set_standardisation(torch.tensor([1.0, 2.0, 3.0]), torch.tensor([2.0, 2.0, 2.0]))
@@ -198,7 +205,7 @@ def test_old_checkpoints_without_a_net_config_still_load(tmp_path):
         "spatial_dim": 3, "person_dim": 16, "hidden_dims": [16, 8, 4], "mlp_hidden_dims": [8], "dropout": 0.0}
     p2 = tmp_path / "old2.ckpt"
     torch.save({"state_dict": state, "hyper_parameters": hp2, "pairint": {"kind": "stage2", "format": 1}}, p2)
-    old2 = load_module(Stage2Module, p2)
+    old2 = load_predictor(Stage2Predictor, p2)
     s, a, b = torch.randn(5, 3), torch.randn(5, 16), torch.randn(5, 16)
     assert isinstance(old2.net, RelationNet) and torch.equal(old2(s, a, b), new2(s, a, b))
 
@@ -216,3 +223,43 @@ def test_additive_shape_functions_interpolate_their_knot_values():
     expected = torch.tensor([[1.0, 2.0], [0.0, 2.0], [2.0, 0.0], [3.0, 2.0]])
     torch.testing.assert_close(terms, expected)
     torch.testing.assert_close(logits[:, 1] - logits[:, 0], expected.sum(1) + 0.5)
+
+
+def test_the_runtime_predictor_keeps_the_class_mask_and_drops_only_training_state(tmp_path):
+    # a CAVIAR-trained Stage 2 (no sitting) with focal-loss class weights: the runtime predictor never predicts
+    # the untrained class, ignores the loss's buffer, and refuses any other entry its network does not have
+    torch.manual_seed(0)
+    module = Stage2Module(net=GeometricMotionMLP(4, (8,), 3, 0.0), class_weights=[1.0, 0.5, 2.0],
+                          trained_classes=[0, 1]).eval()
+    assert "loss.alpha" in module.state_dict() and "class_mask" in module.state_dict()
+    path = _saved(tmp_path, module)
+    loaded = load_predictor(Stage2Predictor, path)
+    x = torch.randn(64, 4) * 5
+    assert torch.equal(loaded.predict_proba(x), module.predict_proba(x))
+    assert (loaded.predict_proba(x)[:, 2] == 0).all()
+    state = {**module.state_dict(), "net.stray": torch.zeros(1)}
+    torch.save({"state_dict": state, "hyper_parameters": dict(module.hparams),
+                "pairint": {"kind": "stage2", "format": 1}}, path)
+    with pytest.raises(CheckpointError, match=rf"checkpoint={path}: does not fit this version's stage2 model "
+                                              r"\(.*net\.stray"):
+        load_predictor(Stage2Predictor, path)
+
+
+def test_a_loaded_stage1_keeps_its_threshold_calibration_and_extras(tmp_path):
+    module = Stage1Module(net=Stage1Net(7, (8,), 0.0)).eval()
+    module.threshold = 0.37
+    module.calibration = Calibration("platt", a=0.5, b=-1.0)
+    module.extra = {"config": {"features": {"set": "scale_free"}}}
+    ckpt = {"state_dict": module.state_dict(), "hyper_parameters": dict(module.hparams)}
+    module.on_save_checkpoint(ckpt)  # what Lightning's checkpointing calls: pairint's entries
+    path = tmp_path / "s1.ckpt"
+    torch.save(ckpt, path)
+    loaded = load_predictor(Stage1Predictor, path)
+    torch.save(loaded.checkpoint(), tmp_path / "again.ckpt")  # and the predictor writes what it read
+    again = load_predictor(Stage1Predictor, tmp_path / "again.ckpt")
+    assert (again.threshold, again.calibration, again.extra) == (loaded.threshold, loaded.calibration, loaded.extra)
+    x = torch.randn(16, 7).numpy()
+    assert loaded.threshold == 0.37 and loaded.calibration == module.calibration
+    assert loaded.extra == {"config": {"features": {"set": "scale_free"}}}
+    assert np.array_equal(loaded.predict_proba(x), module.predict_proba(x))
+    assert not np.array_equal(loaded.predict_proba(x), loaded.raw_proba(x))  # the calibration is applied

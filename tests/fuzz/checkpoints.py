@@ -10,6 +10,7 @@ import torch
 from pairint.config import load_config, resolved
 from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
 from pairint.models.base_module import PairintModule
+from pairint.models.predictors import CHECKPOINT_FORMAT
 from pairint.models.stage1_module import Stage1Module
 from pairint.models.stage2_module import Stage2Module
 
@@ -17,7 +18,7 @@ from pairint.models.stage2_module import Stage2Module
 def _save(model: PairintModule, extra: dict, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     ckpt = {"state_dict": model.state_dict(), "hyper_parameters": dict(model.hparams), "epoch": 0,
-            "pairint": {**extra, "kind": model.KIND, "format": model.FORMAT}}
+            "pairint": {**extra, "kind": model.KIND, "format": CHECKPOINT_FORMAT}}
     torch.save(ckpt, path)
     return path
 
