@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from pairint.data.grouping import connected_groups, majority_type
+from pairint.inference.results import GroupResult
 from pairint.tasks.metrics import GroupEvaluator, best_threshold, matched_groups, membership_correct, pair_scores
 from pairint.models.temporal_smoothing import StreamingPairSmoother, causal_pair_smoothing, centered_pair_smoothing
 
@@ -95,6 +96,17 @@ def test_majority_type_ties_deterministic():
     assert majority_type([1, 0, 1, 0]) == 0
     assert majority_type([2, 2, 1]) == 2
     assert majority_type([]) is None
+
+
+def test_a_tied_vote_goes_to_the_type_of_higher_mean_probability():
+    # one pair barely walking, one clearly standing: the mean says standing, and so must the type
+    probs = [[0.5, 0.4, 0.1], [0.1, 0.9, 0.0]]
+    assert majority_type([0, 1], probs) == 1
+    assert majority_type([0, 1]) == 0  # no probabilities: the lowest class
+    assert majority_type([0, 1, 1], [[0.9, 0.1, 0.0]] * 3) == 1  # no tie: the vote decides, not the mean
+    assert majority_type([2, 0], [[0.5, 0.0, 0.5], [0.5, 0.0, 0.5]]) == 0  # means tie too: the lowest class
+    group = GroupResult.typed("g1", [3, 1, 2], np.array(probs))
+    assert group.type == "standing" and max(group.type_probabilities, key=group.type_probabilities.get) == "standing"
 
 
 def test_streaming_smoother_equals_offline_and_stays_bounded():

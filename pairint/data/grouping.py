@@ -160,11 +160,17 @@ def grouping_probabilities(frame_keys: np.ndarray, track_a: np.ndarray, track_b:
     return out
 
 
-def majority_type(pair_types: Sequence[int]) -> int | None:
-    """Group activity = the most frequent pair type; ties go to the lowest class index (deterministic,
-    unlike insertion order)."""
+def majority_type(pair_types: Sequence[int], probabilities=None) -> int | None:
+    """Group activity = the most frequent pair type. A tie goes to the tied type with the highest mean
+    probability over the pairs (``probabilities``: their (n, C) type probabilities, so the type agrees with the
+    mean a group reports), else, or where those tie too, to the lowest class index (deterministic, unlike
+    insertion order)."""
     if len(pair_types) == 0:
         return None
     counts = Counter(int(t) for t in pair_types)
     best = max(counts.values())
-    return min(t for t, c in counts.items() if c == best)
+    tied = sorted(t for t, c in counts.items() if c == best)
+    if len(tied) == 1 or probabilities is None:
+        return tied[0]
+    mean = np.asarray(probabilities, dtype=np.float64).mean(axis=0)
+    return max(tied, key=lambda t: (mean[t], -t))

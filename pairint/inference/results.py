@@ -54,8 +54,8 @@ class PairResult:
 @dataclass
 class GroupResult:
     """A group of >= 2 persons. ``group_id`` and ``members`` follow ROS4HRI's ``hri_msgs/Group`` (string id,
-    consistent over time; member person ids); ``type`` is the majority Stage 2 type of its together-pairs and
-    ``type_probabilities`` their mean Stage 2 probabilities."""
+    consistent over time; member person ids); ``type`` is the majority Stage 2 type of its together-pairs (a tie to
+    the type of higher mean probability) and ``type_probabilities`` their mean Stage 2 probabilities."""
 
     group_id: str
     members: list[int]
@@ -64,9 +64,9 @@ class GroupResult:
 
     @classmethod
     def typed(cls, group_id: str, members, pair_type_probabilities) -> GroupResult:
-        """A group typed from its typed pairs' (3,) type probabilities: the majority type and their mean
-        (untyped when it has no typed pair)."""
-        kind = majority_type([int(np.argmax(tp)) for tp in pair_type_probabilities])
+        """A group typed from its typed pairs' (3,) type probabilities: the majority type (a tie to the higher
+        mean) and their mean (untyped when it has no typed pair)."""
+        kind = majority_type([int(np.argmax(tp)) for tp in pair_type_probabilities], pair_type_probabilities)
         mean = np.mean(pair_type_probabilities, axis=0) if len(pair_type_probabilities) else None
         return cls(group_id, sorted(int(m) for m in members), INTERACTION_TYPES[kind] if kind is not None else None,
                    dict(zip(INTERACTION_TYPES, map(float, mean))) if mean is not None else None)

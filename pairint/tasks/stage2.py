@@ -231,9 +231,10 @@ def group_activity(cfg: DictConfig, model: Stage2Inference, split: str, backbone
     t2 = stage2_table(cfg, split, backbone)
     # typed as the model types, over its window (the pipeline votes with the same smoothed types)
     temporal2 = model.extra.get("config", {}).get("temporal", {})
-    pred2 = (smoothed_type_probabilities(t2, stage2_probabilities(model, t2), float(temporal2.get("window_s", 0.0)),
-                                         bool(temporal2.get("centered", False))).argmax(1)
-             if len(t2) else np.zeros(0, np.int64))
+    prob2 = (smoothed_type_probabilities(t2, stage2_probabilities(model, t2), float(temporal2.get("window_s", 0.0)),
+                                         bool(temporal2.get("centered", False)))
+             if len(t2) else np.zeros((0, int(model.hparams.n_classes))))
+    pred2 = prob2.argmax(1)
     key1 = {(t1.scene_names[s], f, a, b): i for i, (s, f, a, b) in
             enumerate(zip(t1.scene.tolist(), t1.frame.tolist(), t1.track_a.tolist(), t1.track_b.tolist()))}
     rows1 = np.array([key1.get((t2.scene_names[s], f, a, b), -1) for s, f, a, b in
@@ -250,7 +251,7 @@ def group_activity(cfg: DictConfig, model: Stage2Inference, split: str, backbone
 
         def vote(group, mask, ta=ta, tb=tb, idx=idx):
             inside = np.array([a in group and b in group for a, b in zip(ta.tolist(), tb.tolist())]) & mask
-            return majority_type(pred2[idx][inside].tolist())
+            return majority_type(pred2[idx][inside].tolist(), prob2[idx][inside])  # ties as the Pipeline breaks them
 
         pred_types = [vote(g, edge[idx]) for g in pred_groups]
         for g in true_groups:
