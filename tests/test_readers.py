@@ -169,6 +169,29 @@ def test_jrdb_named_scenes_only():
     assert [s.name for s in scenes] == [HALL]
 
 
+def test_splits_that_share_a_scene_are_warned_about_once(caplog):
+    cfg = data_cfg("jrdb", FIXTURES / "jrdb", splits={"train": [CAFE, HALL], "val": [HALL], "_dev": [CAFE, HALL]})
+    with caplog.at_level("WARNING", logger="pairint.data.readers"):
+        assert split_scene_names(cfg, "val") == [HALL]
+        split_scene_names(cfg, "train")
+    said = [r.getMessage() for r in caplog.records if "share" in r.getMessage()]
+    assert said == [f"data=jrdb: data.splits.train and data.splits.val share 1 scene(s) ['{HALL}']: scores on one "
+                    "are not held out from the other"]  # once, and a task's union (_dev) is no hold-out
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="pairint.data.readers"):  # disjoint: nothing said
+        split_scene_names(data_cfg("jrdb", FIXTURES / "jrdb", splits={"train": [CAFE], "val": [HALL]}), "val")
+    assert not [r for r in caplog.records if "share" in r.getMessage()]
+
+
+def test_cad_split_names_that_alias_one_sequence_are_an_overlap(caplog):
+    cfg = data_cfg("cad", FIXTURES / "cad", splits={"train": [1, 2], "val": ["seq1"], "test": ["seq01_annotations.txt"]})
+    with caplog.at_level("WARNING", logger="pairint.data.readers"):
+        split_scene_names(cfg, "train")
+    said = sorted(r.getMessage() for r in caplog.records if "share" in r.getMessage())
+    assert len(said) == 2 and "data.splits.train and data.splits.val share 1 scene(s) ['seq1']" in said[1]
+    assert "data.splits.train and data.splits.test share 1 scene(s) ['seq01_annotations.txt']" in said[0]
+
+
 def test_a_rest_split_holds_the_scenes_no_other_split_lists():
     cfg = data_cfg("jrdb", FIXTURES / "jrdb", splits={"train": "rest", "val": [HALL]})
     assert split_scene_names(cfg, "val") == [HALL]

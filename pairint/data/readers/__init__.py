@@ -41,6 +41,8 @@ class Reader:
     source_files: Callable[[Path, list[str], DictConfig], list[Path]]
     # the scene names of a split, where the reader derives them (data=mix) instead of data.splits
     split_names: Callable[[DictConfig, str], list[str] | None] | None = None
+    # the scene a listed name stands for, where two names can mean one scene (CAD: 30, "seq30")
+    scene_key: Callable[[str], str] | None = None
 
 
 READERS: dict[str, Reader] = {}
@@ -50,7 +52,8 @@ STAGE1_TRAIN_SPLIT = "stage1_train"
 _MODULES = {"jrdb": "jrdb", "social_cad": "social_cad", "cvml": "cvml", "mot": "mot", "eth_ucy": "eth_ucy", "mix": "mix"}
 
 
-def register(name: str, read_scenes, scene_names, source_files, split_names=None, validated: bool = False) -> None:
+def register(name: str, read_scenes, scene_names, source_files, split_names=None, validated: bool = False,
+             scene_key=None) -> None:
     """``validated``: the reader's scenes come checked already (a mix: each by its component's reader, with that
     dataset's own data.box_margin and data.invalid), so they are not checked again with this config's."""
     def read_named(root: Path, names: list[str] | None, cfg: DictConfig) -> list[Scene]:
@@ -71,7 +74,7 @@ def register(name: str, read_scenes, scene_names, source_files, split_names=None
                         name, total, len(scenes))
         return scenes
 
-    READERS[name] = Reader(read_named, scene_names, source_files, split_names)
+    READERS[name] = Reader(read_named, scene_names, source_files, split_names, scene_key)
 
 
 def get_reader(name: str) -> Reader:
@@ -95,10 +98,36 @@ def split_scene_names(data_cfg: DictConfig, split: str) -> list[str] | None:
         return stage1_training_scenes(data_cfg, split_scene_names(data_cfg, "train"))
     if split not in splits:
         raise KeyError(f"data={data_cfg.name}: no split {split!r} in conf (have: {sorted(splits)} and 'all')")
+    warn_overlapping_splits(data_cfg, splits, reader.scene_key if reader is not None else None)
     value = splits[split]
     if isinstance(value, str):
         return _rest_of_root(data_cfg, split, value, splits)
     return [str(s) for s in value]
+
+
+_WARNED_OVERLAPS: set = set()
+
+
+def warn_overlapping_splits(data_cfg: DictConfig, splits, scene_key=None) -> None:
+    """Warn (once per dataset and splits) where two listed splits name the same scene: a val or test score
+    on a scene trained on is not held out. A warning, not an error: a smoke run on one tiny scene does it on
+    purpose. Splits named ``_NAME`` are unions a task builds (scripts/eth_ucy_time_split.py's ``_dev``)."""
+    key = scene_key or str
+    owner: dict[str, str] = {}
+    shared: dict[tuple[str, str], list[str]] = {}
+    for name, value in splits.items():
+        if str(name).startswith("_") or value is None or isinstance(value, str):
+            continue
+        for scene in value:
+            first = owner.setdefault(key(str(scene)), str(name))
+            if first != str(name):
+                shared.setdefault((first, str(name)), []).append(str(scene))
+    for (a, b), scenes in shared.items():
+        warned = (str(data_cfg.get("name")), str(data_cfg.get("root")), a, b, tuple(scenes))
+        if warned not in _WARNED_OVERLAPS:
+            _WARNED_OVERLAPS.add(warned)
+            log.warning("data=%s: data.splits.%s and data.splits.%s share %d scene(s) %s: scores on one are not "
+                        "held out from the other", data_cfg.get("name"), a, b, len(scenes), scenes[:5])
 
 
 def _rest_of_root(data_cfg: DictConfig, split: str, value: str, splits) -> list[str]:

@@ -199,4 +199,13 @@ def source_files(root: Path, names: list[str], cfg: DictConfig) -> list[Path]:
     return [found.get(seq, folder / f"{seq}_annotations.txt") for seq in seqs]
 
 
-register("social_cad", read_scenes, scene_names, source_files)
+def scene_key(name: str) -> str:
+    """The sequence a split's scene name stands for ("30" and "seq30" are one); a name that is none is said
+    when the scene is read."""
+    try:
+        return str(sequence_number(name))
+    except DataError:
+        return str(name)
+
+
+register("social_cad", read_scenes, scene_names, source_files, scene_key=scene_key)
