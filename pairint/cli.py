@@ -189,8 +189,9 @@ def _named_file(cfg, key: str, what: str, allow=("pretrained",)) -> None:
         raise FileNotFoundError(f"{key}={value}: no such {what}")
 
 
-def _named_checkpoint(cfg, key: str) -> None:
-    """A checkpoint named by ``key``: its first bytes say whether it can be one (no torch import: fast)."""
+def _named_checkpoint(cfg, key: str, *kind) -> None:
+    """A checkpoint (or, with ``kind`` = (what, safetensors kind), another model file) named by ``key``: its
+    first bytes say whether it can be one (no torch import: fast); ``~`` is expanded, as the loaders do."""
     from omegaconf import OmegaConf  # noqa: PLC0415
 
     from pairint.io import checkpoint_file_problem  # noqa: PLC0415
@@ -198,7 +199,7 @@ def _named_checkpoint(cfg, key: str) -> None:
     value = OmegaConf.select(cfg, key, default=None)
     if value in (None, "") or str(value) == "pretrained":
         return
-    problem = checkpoint_file_problem(Path(str(value)))
+    problem = checkpoint_file_problem(Path(str(value)).expanduser(), *kind)
     if problem is not None:
         raise FileNotFoundError(f"{key}={value}: {problem}")
 
@@ -337,13 +338,8 @@ def preflight(command: str, target: str | None, cfg, given: frozenset[str] = fro
         check_data_root(cfg.get("data"))
     backbone = cfg.get("backbone") if command in ("train", "evaluate", "cv") else None
     if backbone is not None and str(backbone.get("name", "none")) != "none":
-        if backbone.get("weights"):  # an empty or foreign file is said now, not when Stage 2 builds its backbone
-            from pairint.io import checkpoint_file_problem  # noqa: PLC0415
-
-            problem = checkpoint_file_problem(Path(str(backbone.weights)).expanduser(), "weights file",
-                                              "safetensors file")
-            if problem is not None:
-                raise FileNotFoundError(f"backbone.weights={backbone.weights}: {problem}")
+        # an empty or foreign weights file is said now, not when Stage 2 builds its backbone
+        _named_checkpoint(cfg, "backbone.weights", "weights file", "safetensors file")
         if backbone.get("pretrained", True) and not backbone.get("weights"):
             from pairint.progress import status  # noqa: PLC0415
 

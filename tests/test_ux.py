@@ -149,6 +149,20 @@ def test_an_empty_or_foreign_backbone_weights_file_is_said_at_check(tmp_path, ca
     assert not (tmp_path / "o").exists()
 
 
+
+def test_a_checkpoint_under_home_is_found_by_check_and_loader_alike(tmp_path, monkeypatch, capsys):
+    # a ~ the shell left alone (Hydra wants it quoted) reaches pairint as is: the check and the loader expand it alike
+    import shutil
+
+    from pairint.models.checkpoints import PRETRAINED_DIR, load_stage1
+
+    monkeypatch.setenv("HOME", str(tmp_path))
+    shutil.copy(PRETRAINED_DIR / "stage1.safetensors", tmp_path / "m.safetensors")
+    assert load_stage1("~/m.safetensors").threshold == load_stage1("pretrained").threshold
+    assert main(["infer", "--check", "stage1='~/gone.ckpt'"]) == 2  # Hydra's grammar wants ~ quoted
+    assert "stage1=~/gone.ckpt: no such file" in capsys.readouterr().err
+
+
 # ------------------------------------------------------------------------------------------ exit codes
 def test_sigterm_during_training_exits_143_with_last_ckpt_and_killed_run(tiny_demo, tmp_path):
     ov = [*tiny_demo, *fast_training(tmp_path), "trainer.max_epochs=500", "callbacks.early_stopping.patience=500"]

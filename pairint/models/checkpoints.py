@@ -31,7 +31,7 @@ def read_checkpoint(path, key: str = "checkpoint") -> dict:
     """The checkpoint dict of ``path``, read with ``weights_only=True`` (tensors and plain containers only);
     a ``.safetensors`` file (the shipped models: tensors plus a JSON header) is read without any pickle.
     ``key``: the config key that named the file, as errors show it (``stage1=...``, ``checkpoint=...``)."""
-    path = Path(path)
+    path = Path(path).expanduser()  # as the preflight check and the weights loaders expand it
     problem = checkpoint_file_problem(path)
     if problem is not None:
         raise CheckpointError(f"{key}={path}: {problem}")
