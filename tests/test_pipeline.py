@@ -794,6 +794,22 @@ def test_only_a_flow_override_that_changes_a_trained_setting_warns(models, caplo
     assert "Stage 2 was trained on" in caplog.text
 
 
+
+def test_hand_made_settings_take_the_defaults_for_the_keys_they_leave_out(models, demo_scene):
+    # a robot's own few settings: the rest as conf/infer.yaml has them, the flow the checkpoint's own, and a
+    # misspelt key refused when the pipeline is built (not at the first frame, or never)
+    scene, images = demo_scene
+    stage1, stage2 = load_stage1(models[0]), load_stage2(models[1])
+    pipe = Pipeline(stage1, stage2, {"threshold": 0.0})
+    frame = scene.frames[0]
+    result = pipe.step(images[0], frame.boxes(), frame.track_ids(), time=frame.time)
+    assert result.pairs and all(p.together for p in result.pairs)  # threshold 0: every pair
+    trained = dict(stage2.extra["config"]["flow"])
+    assert pipe.flow_config == {**trained, "direction": trained.get("direction", "forward")}
+    with pytest.raises(ValueError, match=r"Pipeline: unknown settings \['panoramc'\]"):
+        Pipeline(stage1, stage2, {"panoramc": True})
+
+
 @pytest.mark.parametrize("intrinsics", [False, True])
 def test_the_cameras_focal_length_reaches_a_stage2_trained_to_read_it(models, demo_scene, intrinsics, caplog):
     # pipeline.focal_px is the camera's intrinsics: a Stage 2 trained with person_motion.intrinsics places people

@@ -16,6 +16,8 @@ speed / accuracy trade-off; the result is logged), and the flow's direction is a
 
 from __future__ import annotations
 
+import copy
+import functools
 import logging
 import time as _time
 from collections import Counter
@@ -73,7 +75,23 @@ def pipeline_config(cfg: DictConfig) -> DictConfig:
 
 
 def default_pipeline_config() -> DictConfig:
-    return pipeline_config(load_config("infer", []))
+    """conf/infer.yaml's Pipeline settings (composed once per process: the package's conf does not change)."""
+    return OmegaConf.create(copy.deepcopy(_default_pipeline_settings()))
+
+
+@functools.lru_cache(maxsize=1)
+def _default_pipeline_settings() -> dict:
+    return plain(pipeline_config(load_config("infer", [])))
+
+
+def completed_pipeline_config(cfg) -> DictConfig:
+    """Hand-made Pipeline settings (a mapping) completed with conf/infer.yaml's defaults for the keys they leave
+    out, so a missing ``panoramic`` is false rather than an error at the first frame; the override sections
+    (``flow``, ``backbone``) stay as given: absent, the checkpoint's own. Unknown keys are refused."""
+    defaults = default_pipeline_config()
+    defaults.flow, defaults.backbone = {}, {}
+    given = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(dict(cfg))
+    return _merged_overrides(defaults, _plain_or_empty(given))
 
 
 def _merged_overrides(cfg: DictConfig, overrides: Mapping) -> DictConfig:
@@ -139,7 +157,8 @@ class Pipeline:
     """Stage 1 -> groups -> Stage 2 on one frame at a time (see the module docstring).
 
     Build with :meth:`from_checkpoints` (or pass loaded modules). ``cfg`` is the pipeline settings
-    (``conf/infer.yaml`` ``pipeline:`` with ``flow``): ``threshold`` (null: the checkpoint's, chosen on val),
+    (``conf/infer.yaml`` ``pipeline:`` with ``flow``; keys left out take those defaults, and an absent ``flow``
+    or ``backbone`` section the checkpoint's own): ``threshold`` (null: the checkpoint's, chosen on val),
     ``smoothing_s`` (causal mean of a pair's Stage 1 probability over its last seconds; null: the
     checkpoint's window, whose threshold was chosen on val), ``type_smoothing_s`` (the same for the Stage 2
     type probabilities; null: the Stage 2 checkpoint's), ``panoramic``,
@@ -155,7 +174,7 @@ class Pipeline:
     """
 
     def __init__(self, stage1, stage2=None, cfg: DictConfig | None = None, backbone=None) -> None:
-        cfg = default_pipeline_config() if cfg is None else cfg
+        cfg = default_pipeline_config() if cfg is None else completed_pipeline_config(cfg)
         check_ranges(cfg, PIPELINE_RANGES, where="Pipeline settings (conf/infer.yaml pipeline:)")
         self.cfg = cfg
         self.invalid = invalid_policy(cfg.get("invalid"), "pipeline.invalid")
