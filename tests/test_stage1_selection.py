@@ -2,6 +2,7 @@
 cross-validation with a refit, the cross-domain matrix, several datasets at once, and the registered feature
 sets' invariances."""
 
+import importlib.util
 import json
 
 import numpy as np
@@ -168,6 +169,18 @@ def test_cv_stage1_pools_out_of_fold_and_ships_a_calibrated_refit(tiny_three, tm
     saved = OmegaConf.create(model.extra["config"]).data
     assert saved.stage1_train_scenes is None
     assert sorted(split_scene_names(saved, "stage1_train")) == ["demo_000", "demo_001", "demo_002"]
+    # scripts/cv_refit_calibration.py (README) scores the refit and every fold model under the shipped map
+    spec = importlib.util.spec_from_file_location("cv_refit_calibration", REPO / "scripts" / "cv_refit_calibration.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    r = script.refit_against_folds(run, "val", tiny_three)
+    assert set(r["rows"]) == {f"{w}, {how}" for w in ("refit", "demo_000", "demo_001", "demo_002")
+                              for how in ("shipped map", "raw")}
+    assert r["pairs"] > 0 and r["calibration"] == "platt" and r["threshold"] == model.threshold
+    means = {name: v["mean_p"] for name, v in r["rows"].items()}
+    for who in ("refit", "demo_000", "demo_001", "demo_002"):  # the shipped map moves every model's probabilities
+        assert means[f"{who}, shipped map"] != means[f"{who}, raw"], who
+    assert means["refit, raw"] != means["demo_002, raw"]  # (folds demo_000 and demo_001 both train on demo_002)
 
 
 def _four_scene_demo(tmp_path) -> list[str]:
