@@ -178,8 +178,10 @@ def test_splits_that_share_a_scene_are_warned_about_once(caplog):
     assert said == [f"data=jrdb: data.splits.train and data.splits.val share 1 scene(s) ['{HALL}']: scores on one "
                     "are not held out from the other"]  # once, and a task's union (_dev) is no hold-out
     caplog.clear()
-    with caplog.at_level("WARNING", logger="pairint.data.readers"):  # disjoint: nothing said
+    with caplog.at_level("WARNING", logger="pairint.data.readers"):  # disjoint, or identical (a refit): nothing said
         split_scene_names(data_cfg("jrdb", FIXTURES / "jrdb", splits={"train": [CAFE], "val": [HALL]}), "val")
+        split_scene_names(data_cfg("jrdb", FIXTURES / "jrdb", splits={"train": [CAFE, HALL], "val": [HALL, CAFE]}),
+                          "val")
     assert not [r for r in caplog.records if "share" in r.getMessage()]
 
 

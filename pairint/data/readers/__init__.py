@@ -110,17 +110,20 @@ _WARNED_OVERLAPS: set = set()
 
 def warn_overlapping_splits(data_cfg: DictConfig, splits, scene_key=None) -> None:
     """Warn (once per dataset and splits) where two listed splits name the same scene: a val or test score
-    on a scene trained on is not held out. A warning, not an error: a smoke run on one tiny scene does it on
-    purpose. Splits named ``_NAME`` are unions a task builds (scripts/eth_ucy_time_split.py's ``_dev``)."""
+    on a scene trained on is not held out. A warning, not an error, and none for two identical lists, which
+    are chosen so (a cv refit's val is its training data; a smoke run on one tiny scene). Splits named
+    ``_NAME`` are unions a task builds (scripts/eth_ucy_time_split.py's ``_dev``)."""
     key = scene_key or str
     owner: dict[str, str] = {}
     shared: dict[tuple[str, str], list[str]] = {}
+    listed = {str(name): sorted({key(str(s)) for s in value}) for name, value in splits.items()
+              if not str(name).startswith("_") and value is not None and not isinstance(value, str)}
     for name, value in splits.items():
-        if str(name).startswith("_") or value is None or isinstance(value, str):
+        if str(name) not in listed:
             continue
         for scene in value:
             first = owner.setdefault(key(str(scene)), str(name))
-            if first != str(name):
+            if first != str(name) and listed[first] != listed[str(name)]:  # identical lists: chosen so
                 shared.setdefault((first, str(name)), []).append(str(scene))
     for (a, b), scenes in shared.items():
         warned = (str(data_cfg.get("name")), str(data_cfg.get("root")), a, b, tuple(scenes))
