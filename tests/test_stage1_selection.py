@@ -183,6 +183,17 @@ def test_cv_stage1_pools_out_of_fold_and_ships_a_calibrated_refit(tiny_three, tm
     assert means["refit, raw"] != means["demo_002, raw"]  # (folds demo_000 and demo_001 both train on demo_002)
 
 
+def test_cv_stage1_refits_without_early_stopping_when_it_is_off(tiny_three, tmp_path):
+    # callbacks.early_stopping=null (off): the refit still trains the folds' median epoch count, where it
+    # crashed after every fold had trained (it set the patience of an absent callback)
+    ov = [*tiny_three, *fast_training(tmp_path), "features.set=scale_free", "callbacks.early_stopping=null",
+          "trainer.max_epochs=3"]
+    assert main(["cv", "stage1", *ov]) == 0
+    cv = json.loads((tmp_path / "run" / "cv.json").read_text())
+    assert cv["refit_epochs"] >= 1
+    assert load_stage1(tmp_path / "run" / "best.ckpt").extra["epoch"] == cv["refit_epochs"] - 1  # 0-based
+
+
 def _four_scene_demo(tmp_path) -> list[str]:
     """Overrides of a generated 4-scene tiny demo (three training scenes, one val, no test): enough dev scenes
     with pairs for 2-fold cross-validation."""

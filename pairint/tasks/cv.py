@@ -185,7 +185,7 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
         final = copy.deepcopy(cfg)
         final.data.splits.train = final.data.splits.val = dev
         trains_on_every_scene(final)
-        final.trainer.max_epochs = final.callbacks.early_stopping.patience = int(np.median(epochs))
+        fixed_epochs(final, int(np.median(epochs)))
         final.fit.keep = "last"
         final.mlflow.run_name = f"cv-stage1-{cfg.data.name}-final"
         trainer, model, logger, train, _ = fit_stage1(final, tables=lambda split: table, parent_run_id=parent_id)
@@ -413,6 +413,14 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
     return result
 
 
+def fixed_epochs(cfg: DictConfig, n_epochs: int) -> None:
+    """A refit trains exactly ``n_epochs``: early stopping (where configured; ``callbacks.early_stopping=null``
+    turns it off) is given that patience, so it cannot stop sooner."""
+    cfg.trainer.max_epochs = n_epochs
+    if cfg.callbacks.get("early_stopping") is not None:
+        cfg.callbacks.early_stopping.patience = n_epochs
+
+
 def refit_on_dev(cfg: DictConfig, dev: list[str], table, n_epochs: int, out: Path, parent_id) -> dict:
     """The model to ship: trained on every dev scene for the folds' median best epoch count, no early
     stopping (its val scores are on its own training data, and metrics.json says so)."""
@@ -420,7 +428,7 @@ def refit_on_dev(cfg: DictConfig, dev: list[str], table, n_epochs: int, out: Pat
     final.out, final.stage1_checkpoint = str(out), None
     final.seed = int(cfg.cv.seeds[0])
     final.data.splits.train = final.data.splits.val = dev
-    final.trainer.max_epochs = final.callbacks.early_stopping.patience = n_epochs
+    fixed_epochs(final, n_epochs)
     final.fit.keep = "last"
     final.mlflow.run_name = f"cv-{cfg.data.name}-final"
     metrics = train_stage2(final, tables=lambda split: table, parent_run_id=parent_id)
