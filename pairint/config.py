@@ -416,9 +416,11 @@ class Range:
     only with ``integer``; ``null`` allowed unless ``required``. A list value has every element checked."""
 
     def __init__(self, lo: float | None = None, hi: float | None = None, *, integer: bool = False,
-                 open_lo: bool = False, open_hi: bool = False, required: bool = False) -> None:
+                 open_lo: bool = False, open_hi: bool = False, required: bool = False,
+                 non_empty: bool = False) -> None:
         self.lo, self.hi, self.integer, self.open_lo, self.required = lo, hi, integer, open_lo, required
         self.open_hi = open_hi
+        self.non_empty = non_empty  # a list value must hold at least one element
 
     def describe(self) -> str:
         kind = "an integer" if self.integer else "a number"
@@ -481,6 +483,8 @@ def check_ranges(cfg, table: Mapping[str, Range | OneOf | tuple], where: str) ->
 def range_problem(key: str, value, spec: Range | OneOf) -> str | None:
     """``"key=value must be ..."`` for the first element of ``value`` (a scalar or a list) outside ``spec``."""
     values = list(value) if isinstance(value, (list, tuple)) or OmegaConf.is_list(value) else [value]
+    if not values and getattr(spec, "non_empty", False):
+        return f"{key}=[] must list at least one value, each {spec.describe()}"
     for v in values:
         if not spec.ok(v):
             shown = repr(v) if len(repr(v)) <= 60 else repr(v)[:57] + "..."
@@ -516,6 +520,9 @@ TRAINING_RANGES: dict[str, Range | OneOf] = {
     "features.close_heights": Range(0, open_lo=True),
     "features.time_close_cap_s": Range(0, open_lo=True),
     "features.time_close_gap_s": Range(0),
+    # Stage 1's threshold choice (conf/stage1.yaml threshold), said before training rather than after it
+    "threshold.objective": OneOf("membership_accuracy", "pair_f1", "group_f1"),
+    "threshold.grid": Range(0, 1, required=True, non_empty=True),
 }
 
 

@@ -150,6 +150,21 @@ def test_an_empty_or_foreign_backbone_weights_file_is_said_at_check(tmp_path, ca
 
 
 
+@pytest.mark.parametrize("override, said", [
+    ("threshold.objective=membership_acc", "threshold.objective='membership_acc' must be one of ['membership_accuracy', "
+                                           "'pair_f1', 'group_f1']"),
+    ("threshold.grid=[]", "threshold.grid=[] must list at least one value"),
+    ("threshold.grid=[0.5,1.5]", "threshold.grid=1.5 must be a number in [0, 1]"),
+])
+def test_a_bad_threshold_choice_is_said_before_training(override, said, tmp_path, capsys):
+    # it was said only after training (a bare KeyError), or as a TypeError traceback for an empty grid
+    assert main(["train", "stage1", "--check", override, f"out={tmp_path / 'o'}"]) == 2
+    assert said in capsys.readouterr().err
+    from pairint.tasks.metrics import best_threshold  # and where a config did not come through load_config
+    with pytest.raises(ValueError, match=r"threshold\.grid=\[\] must list at least one threshold"):
+        best_threshold(None, np.zeros(2), np.zeros(2), [], "pair_f1")
+
+
 def test_a_checkpoint_under_home_is_found_by_check_and_loader_alike(tmp_path, monkeypatch, capsys):
     # a ~ the shell left alone (Hydra wants it quoted) reaches pairint as is: the check and the loader expand it alike
     import shutil

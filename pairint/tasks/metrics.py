@@ -139,11 +139,18 @@ def expected_calibration_error(prob: np.ndarray, target: np.ndarray, n_bins: int
                                           torch.as_tensor(np.asarray(target), dtype=torch.long), n_bins=n_bins))
 
 
+THRESHOLD_OBJECTIVES = ("membership_accuracy", "pair_f1", "group_f1")  # as conf's threshold.objective check
+
+
 def best_threshold(
     evaluator: GroupEvaluator, prob: np.ndarray, target: np.ndarray, grid: Sequence[float], objective: str
 ) -> tuple[float, dict[str, float]]:
     """The grid threshold that maximises ``objective`` (membership_accuracy or pair_f1); ties -> the lower
     threshold (recall first, as the paper wants from Stage 1)."""
+    if objective not in THRESHOLD_OBJECTIVES:
+        raise ValueError(f"threshold.objective={objective!r} must be one of {list(THRESHOLD_OBJECTIVES)}")
+    if len(grid) == 0:
+        raise ValueError("threshold.grid=[] must list at least one threshold")
     best_t, best_v, best_s = None, -np.inf, {}
     for t in sorted(float(x) for x in grid):
         s = pair_scores(prob, target, t) if objective.startswith("pair") else {}

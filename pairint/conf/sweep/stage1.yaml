@@ -14,8 +14,7 @@ params:
   optim.lr: {type: float, low: 1.0e-3, high: 3.0e-2, log: true}
   optim.weight_decay: {type: float, low: 1.0e-6, high: 1.0e-3, log: true}
   loss.gamma: {type: float, low: 1.0, high: 4.0}   # focal; 0 < gamma < 1 gives NaN gradients (FocalLoss)
-  # Threshold policy. On val, `membership_accuracy` maximises this objective by construction; `pair_f1`
-  # competes with sweep.objective=pair_f1. Off for now: threshold.objective=pair_f1 fails in stage 1's
-  # distance baseline (negative thresholds handed to torchmetrics).
+  # Threshold policy, off: the threshold is chosen on val for `membership_accuracy`, the sweep's objective;
+  # with sweep.objective=pair_f1, a categorical choice of the two (below) would let the policy follow it.
   # threshold.objective: {type: categorical, choices: [membership_accuracy, pair_f1]}
   temporal.window_s: {type: categorical, choices: [0.0, 0.3, 0.6, 1.0, 2.0]}   # causal smoothing (s); 0 = per frame
