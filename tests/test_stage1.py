@@ -399,6 +399,22 @@ def test_a_resumed_training_goes_on_in_the_same_mlflow_run(tiny_demo, tmp_path):
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["mlflow_run_id"] != first
 
 
+def test_a_resume_on_other_data_is_refused_naming_what_changed(tiny_demo, tmp_path, capsys):
+    # a cv fold folder resumed under another cv.fold_seed held out other scenes than its last.ckpt trained on:
+    # a resume must go on with the data and model it started with
+    from tests.conftest import fast_training
+
+    ov = [*tiny_demo, *fast_training(tmp_path), "callbacks.early_stopping.patience=100"]
+    assert main(["train", "stage1", *ov]) == 0
+    last = tmp_path / "run" / "checkpoints" / "last.ckpt"
+    before = last.read_bytes()
+    assert main(["train", "stage1", *ov, "resume=true", "data.splits.train=[demo_002]", "trainer.max_epochs=3"]) == 2
+    err = capsys.readouterr().err
+    assert f"resume=true: {last} was trained with other settings (data.splits.train)" in err
+    assert last.read_bytes() == before  # nothing trained on
+    assert main(["train", "stage1", *ov, "resume=true", "trainer.max_epochs=3", "optim.lr=1e-4"]) == 0  # more epochs, a lower lr
+
+
 def test_a_training_that_fails_before_its_first_epoch_leaves_no_mlflow_run_behind(tiny_demo, tmp_path):
     import mlflow
 

@@ -4,6 +4,7 @@ checkpoint written through Lightning's own ``Trainer.save_checkpoint``."""
 from __future__ import annotations
 
 import inspect
+import json
 import os
 import shutil
 from functools import partial
@@ -16,7 +17,7 @@ from lightning.pytorch.callbacks import ModelCheckpoint
 from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import MODEL_NETWORK_NODES, ConfigError, resolved, suggest_keys
-from pairint.io import atomic_write
+from pairint.io import atomic_write, atomic_write_json
 from pairint.models.checkpoints import read_checkpoint
 from pairint.training.callbacks import killed_on_stop, progress_callbacks
 from pairint.training.mlflow_logging import flatten_params, record_run_id
@@ -31,6 +32,7 @@ def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, m
         raise ValueError(f"fit.keep={keep!r}: expected best or last")
     trainer = make_trainer(cfg, out, logger, monitor=monitor, extra_callbacks=callbacks)
     last = out / "checkpoints" / "last.ckpt"
+    check_resumable(cfg, out, resuming=bool(cfg.resume) and last.exists())
     if logger is not None:
         log_params(logger, flatten_params(resolved(cfg)), resuming=bool(cfg.resume) and last.exists())
         record_run_id(logger, out)
@@ -51,6 +53,56 @@ def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, m
     model.eval()
     model.extra["epoch"] = int(best["epoch"])
     return trainer, model
+
+
+# What decides the rows a run learns from and the model it fits: a resume must not change them. (The trainer,
+# callbacks and optimiser settings may change on resume: a longer max_epochs, a lower learning rate.)
+RUN_KEY_SECTIONS = ("data", "seed", "features", "motion_features", "flow", "backbone", "model", "loss", "fit",
+                    "augment", "stage1_checkpoint")
+RUN_KEY_FILE = "run_key.json"
+
+
+# the module's own copies of the optimiser and schedule settings (model.lr: ${optim.lr}, ...)
+RESUMABLE_MODEL_KEYS = ("lr", "weight_decay", "max_epochs", "scheduler")
+
+
+def run_key(cfg: DictConfig) -> dict:
+    """The sections of ``cfg`` (resolved) that :data:`RUN_KEY_SECTIONS` names."""
+    plain_cfg = resolved(cfg)
+    key = {k: plain_cfg[k] for k in RUN_KEY_SECTIONS if k in plain_cfg}
+    if isinstance(key.get("model"), dict):
+        key["model"] = {k: v for k, v in key["model"].items() if k not in RESUMABLE_MODEL_KEYS}
+    return key
+
+
+def check_resumable(cfg: DictConfig, out: Path, resuming: bool) -> None:
+    """A fresh run records its :func:`run_key` beside its checkpoints; a resume (``resume=true`` with a
+    last.ckpt) must have the same one, or its folder would go on training a model on other data: a cv fold
+    folder resumed under another ``cv.fold_seed`` holds out other scenes than it trained on. Runs written
+    before the key resume as before."""
+    key_file = out / "checkpoints" / RUN_KEY_FILE
+    key = json.loads(json.dumps(run_key(cfg), default=str))  # as it reads back from the file
+    if resuming and key_file.is_file():
+        stored = json.loads(key_file.read_text())
+        changed = sorted(_changed_keys(stored, key))
+        if changed:
+            shown = ", ".join(changed[:8]) + (f" and {len(changed) - 8} more" if len(changed) > 8 else "")
+            raise ConfigError(f"resume=true: {out / 'checkpoints' / 'last.ckpt'} was trained with other settings "
+                              f"({shown}); resuming would go on training it on other data. Run with resume=false "
+                              "to start afresh, or give another out")
+        return
+    if os.environ.get("LOCAL_RANK", "0") == "0" and not resuming:
+        key_file.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_json(key_file, key)
+
+
+def _changed_keys(a, b, prefix: str = ""):
+    """Dotted keys whose values differ between two plain configs."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in sorted(set(a) | set(b)):
+            yield from _changed_keys(a.get(k), b.get(k), f"{prefix}{k}.")
+    elif a != b:
+        yield prefix.rstrip(".")
 
 
 def log_params(logger, params: dict, resuming: bool) -> None:
