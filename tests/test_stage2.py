@@ -38,6 +38,24 @@ def test_train_evaluate_with_group_activity(tiny_demo, stage1_ckpt, tmp_path):
     assert (out / "confusion_matrix.png").is_file()
 
 
+def test_evaluate_averages_types_as_the_checkpoint_was_trained(tiny_demo, tmp_path, capsys):
+    # a model trained with a centred window is scored centred by evaluate too, as by its own val report (it took
+    # the window from the checkpoint and its placement from the command line's default)
+    ov = [*tiny_demo, *fast_training(tmp_path), "temporal.centered=true", "temporal.window_s=1.0"]
+    assert main(["train", "stage2", *ov]) == 0
+    val = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    out = tmp_path / "eval"
+    ev = [*tiny_demo, f"cache.dir={tmp_path / 'cache'}", "data.split=val", f"out={out}"]
+    assert main(["evaluate", "stage2", f"checkpoint={tmp_path / 'run' / 'best.ckpt'}", *ev]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["centered"] is True and m["window_s"] == 1.0
+    assert (m["macro_f1"], m["n_pairs"]) == (val["macro_f1"], val["n_pairs"])
+    # a split with nothing to type is said, not a reshape error from torchmetrics
+    assert main(["evaluate", "stage2", f"checkpoint={tmp_path / 'run' / 'best.ckpt'}", *ev[:-2], "data.split=test",
+                 "data.splits.test=[]", f"out={out}"]) == 2
+    assert "data.split=test: no typed interacting pair to score in data=demo" in capsys.readouterr().err
+
+
 def test_group_activity_end_to_end_counts_a_group_only_when_stage1_finds_it(tiny_demo, stage1_ckpt, tmp_path,
                                                                            monkeypatch):
     import pairint.tasks.stage2 as stage2_task

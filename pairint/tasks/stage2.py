@@ -284,7 +284,15 @@ def evaluate_stage2(cfg: DictConfig) -> dict:
         backbone = build_backbone(cfg.backbone)
     split = str(cfg.data.get("split") or "test")
     table = typed(stage2_table(cfg, split, backbone))
-    metrics = classification_report(model, table, centered=bool(cfg.get("temporal", {}).get("centered", False)))
+    if not len(table):
+        raise ValueError(f"data.split={split}: no typed interacting pair to score in data={cfg.data.name} "
+                         f"(root {cfg.data.get('root')}); pick a split whose scenes have typed pairs")
+    stored = bool((model.extra.get("config", {}).get("temporal") or {}).get("centered", False))
+    asked = bool((cfg.get("temporal") or {}).get("centered", False))
+    if asked and not stored:  # the window is the checkpoint's, so is its placement (as training and transfer score it)
+        log.warning("temporal.centered=true is a training setting: evaluate averages over the checkpoint's causal "
+                    "window; its offline_centered scores are the centred ones")
+    metrics = classification_report(model, table)
     metrics.update(split=split, data=str(cfg.data.name), checkpoint=str(cfg.checkpoint), **model.extra.get("cost", {}))
     if cfg.get("stage1_checkpoint"):
         metrics["group_activity"] = group_activity(cfg, model, split, backbone)
