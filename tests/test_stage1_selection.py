@@ -361,6 +361,22 @@ def test_weighted_sampler_gives_each_dataset_its_share():
     assert abs(inside.mean() - 0.5) < 0.04  # classes balanced within a dataset
 
 
+
+def test_a_mix_whose_training_rows_are_all_weighted_0_is_said():
+    # (the weighted dataset has no rows in this table: no typed pairs, or none in a cv fold): the sampler's
+    # weights were 0 / 0, and torch said "invalid multinomial distribution"
+    from types import SimpleNamespace
+
+    from pairint.training.datamodules import PairTableDataModule
+
+    table = SimpleNamespace(scene_names=["demo/demo_000", "caviar/meet"], scene=np.array([0, 0, 0]))
+    module = SimpleNamespace(dataset_weights={"demo": 0.0, "caviar": 1.0})
+    with pytest.raises(ValueError, match=r"data=mix: the training rows come from \['demo'\] only, all weighted 0"):
+        PairTableDataModule._dataset_groups(module, table)
+    table.scene = np.array([0, 1, 1])  # caviar's rows there: its weight draws them
+    groups, weights = PairTableDataModule._dataset_groups(module, table)
+    assert groups.tolist() == [0, 1, 1] and weights.tolist() == [0.0, 1.0]
+
 SCALE_FREE_SETS = [n for n, fs in STAGE1_FEATURE_SETS.items() if not fs.paper_geometry]
 
 

@@ -119,6 +119,11 @@ class PairTableDataModule(L.LightningDataModule):
         if (of_scene < 0).any():
             raise ValueError(f"dataset weights {names}: scenes {[n for n, g in zip(table.scene_names, of_scene) if g < 0][:3]} "
                              "belong to none of them")
+        present = sorted({names[g] for g in np.unique(of_scene[table.scene])})
+        if not any(self.dataset_weights[n] > 0 for n in present):  # 0 / 0 draws: torch's "invalid multinomial"
+            raise ValueError(f"data=mix: the training rows come from {present} only, all weighted 0 "
+                             f"({ {n: self.dataset_weights[n] for n in names} }); give one of them a weight > 0 "
+                             "(data.components.NAME.weight, or stage2_weight for Stage 2)")
         return of_scene[table.scene], np.array([self.dataset_weights[n] for n in names])
 
     def val_dataloader(self):
