@@ -333,6 +333,7 @@ def preflight(command: str, target: str | None, cfg, given: frozenset[str] = fro
     if command in ("train", "evaluate", "cv"):
         _named_checkpoint(cfg, "checkpoint")
         _named_checkpoint(cfg, "stage1_checkpoint")
+    if command in ("train", "evaluate", "cv", "data"):  # the folder, or a generated set's generator settings
         from pairint.data.readers import check_data_root  # noqa: PLC0415  (no torch)
 
         check_data_root(cfg.get("data"))

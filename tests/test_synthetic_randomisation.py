@@ -14,7 +14,7 @@ import pytest
 
 from pairint.data import synthetic
 from pairint.data.readers import load_scenes
-from pairint.data.schema import INTERACTION_TYPES, NO_TYPE, pair_key
+from pairint.data.schema import INTERACTION_TYPES, NO_TYPE, DataError, pair_key
 from pairint.data.synthetic.config import EVENT_LABELS, MOVING_MPS, SECOND_KEY, TRUTH_DIR, _params
 from pairint.data.synthetic.motion import WALK_RAMP_S
 
@@ -287,6 +287,30 @@ def test_the_large_preset_is_labels_only_and_longer():
     assert p["render"] is False and p["frames_per_scene"] > gen_cfg().generator.frames_per_scene
     assert _params(gen_cfg().generator)["render"] is True and gen_cfg().has_frames is True
 
+
+@pytest.mark.parametrize("key, value, said", [
+    ("group_size", [6, 2], "data.generator.group_size: need [low, high] with low <= high, got [6, 2]"),
+    ("groups_per_scene", [5, 2], "data.generator.groups_per_scene: need [low, high] with low <= high"),
+    ("base_fps", 0, "data.generator.base_fps=0 must be an integer >= 1"),
+    ("texture_size_px", 0, "data.generator.texture_size_px=0 must be an integer >= 1"),
+    ("texture_px_per_m", 0, "data.generator.texture_px_per_m=0.0 must be a number > 0"),
+    ("person_height_m", [0, 0], "data.generator.person_height_m=0.0 must be a number in [0.5, 2.5]"),
+    ("camera_profiles.robot_low.fps_choices", [0.5], "robot_low.fps_choices: 0.5 is not a whole number of frames"),
+    ("camera_profiles.robot_low.fps_choices", [7.5], "robot_low.fps_choices: 7.5 is not a whole number of frames"),
+])
+def test_a_bad_generator_setting_is_one_sentence_naming_its_key(key, value, said):
+    # each gave a ZeroDivisionError or OpenCV traceback, a bare "low >= high", or a 7.5 fps scene recorded as 7
+    with pytest.raises(DataError) as caught:
+        _params(gen_cfg(**{key: value}).generator)
+    assert said in str(caught.value)
+
+
+def test_editing_a_preset_not_chosen_keeps_the_generated_folder():
+    # the folder's hash is what the applied preset makes; an unused preset's values do not change a scene
+    base = synthetic.config_hash(gen_cfg().generator)
+    assert synthetic.config_hash(gen_cfg(**{"presets.large.frames_per_scene": 999}).generator) == base
+    assert synthetic.config_hash(gen_cfg(**{"presets.default.frames_per_scene": 12}).generator) != base
+    assert synthetic.config_hash(gen_cfg(preset="small").generator) != base
 
 def test_box_noise_perturbs_the_labels_by_the_configured_spread(tmp_path):
     """Labelled boxes carry annotation noise (images stay exact): the height of a box changes by about

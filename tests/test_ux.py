@@ -165,6 +165,18 @@ def test_a_bad_threshold_choice_is_said_before_training(override, said, tmp_path
         best_threshold(None, np.zeros(2), np.zeros(2), [], "pair_f1")
 
 
+@pytest.mark.parametrize("argv, said", [
+    (["train", "stage1", "--check", "data.generator.preset=huge"], "data.generator.preset='huge': not one of"),
+    (["data", "demo", "--check", "data.generator.group_size=[6,2]"], "data.generator.group_size: need [low, high]"),
+    (["data", "stats", "--check", "data=caviar", "data.root=/nonexistent/caviar"],
+     "data=caviar: data.root=/nonexistent/caviar does not exist"),
+])
+def test_check_says_a_bad_generator_setting_or_missing_data_root(argv, said, capsys):
+    # `--check` said "config and files ok" for each; the run then failed (after loading torch, or generating)
+    assert main(argv) == 2
+    assert said in capsys.readouterr().err
+
+
 def test_a_checkpoint_under_home_is_found_by_check_and_loader_alike(tmp_path, monkeypatch, capsys):
     # a ~ the shell left alone (Hydra wants it quoted) reaches pairint as is: the check and the loader expand it alike
     import shutil

@@ -186,7 +186,8 @@ def _missing_root(data_cfg: DictConfig, key: str = "data.root") -> DataError:
 def check_data_root(data_cfg: DictConfig, key: str = "data.root") -> None:
     """A DataError naming the dataset and its root (``key``) where that folder does not exist (a mix: each
     component's), without reading or generating anything: what ``--check`` and a sweep say before any work. A
-    generated dataset (the demo) is made on first use, so its folder need not exist yet."""
+    generated dataset (the demo) is made on first use, so its folder need not exist yet; its generator settings
+    are checked instead."""
     if data_cfg is None:
         return
     if str(data_cfg.get("reader")) == "mix":
@@ -195,7 +196,11 @@ def check_data_root(data_cfg: DictConfig, key: str = "data.root") -> None:
         for name in components(data_cfg):  # each named by the key a user sets for a mix
             check_data_root(component_config(data_cfg, name), f"data.components.{name}.root")
         return
-    if data_cfg.get("generator") is None and not Path(str(data_cfg.root)).exists():
+    if data_cfg.get("generator") is not None:  # made on first use: its settings are checked instead
+        from pairint.data.synthetic.config import _params  # noqa: PLC0415  (numpy only)
+
+        _params(data_cfg.generator)
+    elif not Path(str(data_cfg.root)).exists():
         raise _missing_root(data_cfg, key)
 
 

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
+import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -76,40 +78,40 @@ class GeneratorConfig:
     width: int | None = setting()
     height: int | None = setting()
     render: bool = setting()
-    base_fps: int = setting()
+    base_fps: int = setting(check=Range(1, integer=True))
     camera_profiles: dict = setting()  # name -> CameraProfile, checked one by one
     ego_motion: bool = setting()
-    pan_deg_s: Pair = setting()
-    forward_mps: Pair = setting()
-    wobble_deg: Pair = setting()
-    wobble_hz: Pair = setting()
-    groups_per_scene: IntPair = setting()
+    pan_deg_s: Pair = setting(check=Range(0))
+    forward_mps: Pair = setting(check=Range(0))
+    wobble_deg: Pair = setting(check=Range(0))
+    wobble_hz: Pair = setting(check=Range(0))
+    groups_per_scene: IntPair = setting(check=Range(0, integer=True))
     group_size: IntPair = setting(check=Range(2, integer=True))  # a group has at least 2 persons
     group_types: dict = setting()  # weights per interaction type
-    group_spacing_m: Pair = setting()
-    min_group_separation_m: float = setting()
-    conversation_prob: float = setting()
-    stop_go_group_prob: float = setting()
-    pause_s: Pair = setting()
-    turn_prob: float = setting()
-    singles_per_scene: IntPair = setting()
+    group_spacing_m: Pair = setting(check=Range(0, open_lo=True))
+    min_group_separation_m: float = setting(check=Range(0))
+    conversation_prob: float = setting(check=Range(0, 1))
+    stop_go_group_prob: float = setting(check=Range(0, 1))
+    pause_s: Pair = setting(check=Range(0))
+    turn_prob: float = setting(check=Range(0, 1))
+    singles_per_scene: IntPair = setting(check=Range(0, integer=True))
     single_kinds: dict = setting()  # weights per kind of lone person
-    pass_offset_m: Pair = setting()
-    loner_offset_m: Pair = setting()
-    bench_gap_m: Pair = setting()
+    pass_offset_m: Pair = setting(check=Range(0))
+    loner_offset_m: Pair = setting(check=Range(0))
+    bench_gap_m: Pair = setting(check=Range(0))
     pair_listing: dict = setting()  # weights per listing mode
-    person_height_m: Pair = setting()
-    walking_speed_mps: Pair = setting()
-    slow_speed_mps: Pair = setting()
-    lateral_frac: float = setting()
-    occlusion_levels: tuple[float, ...] = setting()
-    min_box_px: float = setting()
-    near_m: float = setting()
-    texture_px_per_m: float = setting()
-    texture_size_px: int = setting()
-    fog_m: float = setting()
-    jpeg_quality: int = setting()
-    workers: int = setting()
+    person_height_m: Pair = setting(check=Range(0.5, 2.5))
+    walking_speed_mps: Pair = setting(check=Range(0, open_lo=True))
+    slow_speed_mps: Pair = setting(check=Range(0, open_lo=True))
+    lateral_frac: float = setting(check=Range(0, 1))
+    occlusion_levels: tuple[float, ...] = setting(check=Range(0, 1))
+    min_box_px: float = setting(check=Range(0))
+    near_m: float = setting(check=Range(0))
+    texture_px_per_m: float = setting(check=Range(0, open_lo=True))
+    texture_size_px: int = setting(check=Range(1, integer=True))
+    fog_m: float = setting(check=Range(0, open_lo=True))
+    jpeg_quality: int = setting(check=Range(1, 100, integer=True))
+    workers: int = setting(check=Range(1, integer=True))
     box_noise: BoxNoise | None = None  # absent in configs written before generator v3: no noise
     # walking groups draw their speed here; None (configs written before generator v6): walking_speed_mps
     group_walking_speed_mps: Pair | None = None
@@ -120,11 +122,19 @@ class GeneratorConfig:
 
 
 def _checked(cls, section, where: str):
-    """build_section with the generator's own error type."""
+    """build_section with the generator's own error type, and every [low, high] range (Pair / IntPair field)
+    with low <= high (a fixed value is [v, v])."""
     try:
-        return build_section(cls, section, where)
+        built = build_section(cls, section, where)
     except ConfigError as exc:
         raise DataError(str(exc)) from None
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        value = getattr(built, f.name)
+        if hints[f.name] in (Pair, IntPair, Pair | None) and value is not None:
+            if len(value) != 2 or value[0] > value[1]:
+                raise DataError(f"{where}.{f.name}: need [low, high] with low <= high, got {list(value)}")
+    return built
 
 
 def _params(gen_cfg) -> dict:
@@ -155,9 +165,10 @@ def _params(gen_cfg) -> dict:
     for name, prof in profiles.items():
         where = f"data.generator.camera_profiles.{name}"
         _checked(CameraProfile, prof, where)
-        for fps in prof["fps_choices"]:
-            if fps <= 0 or p["base_fps"] % fps:
-                raise DataError(f"{where}.fps_choices: {fps} does not divide base_fps={p['base_fps']}")
+        for fps in prof["fps_choices"]:  # a scene's frames are every (base_fps / fps)-th tick of the clock
+            if not (fps > 0 and float(fps).is_integer() and p["base_fps"] % fps == 0):
+                raise DataError(f"{where}.fps_choices: {fps} is not a whole number of frames per second dividing "
+                                f"base_fps={p['base_fps']}")
         if not prof["panoramic"] and not 0 < min(prof["hfov_deg"]) <= max(prof["hfov_deg"]) < 170:
             raise DataError(f"{where}.hfov_deg: need 0 < fov < 170 degrees (a pinhole camera), got {prof['hfov_deg']}")
         if not prof["sizes"] or any(len(s) != 2 or min(s) < 16 for s in prof["sizes"]):
@@ -190,6 +201,9 @@ def config_hash(gen_cfg) -> str:
     """Hash of the generator config and version: the marker's key for reusing a generated folder."""
     p = _params(gen_cfg)
     p.pop("workers")  # how many processes made the files does not change them
+    # nor do the presets once the chosen one is applied (editing an unused preset must not regenerate the demo)
+    p.pop("preset")
+    p.pop("presets")
     blob = json.dumps({"version": GENERATOR_VERSION, "generator": p}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
