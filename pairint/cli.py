@@ -42,7 +42,7 @@ COMMANDS = {
 # commands that train (Lightning, MLflow): stopped by SIGINT / SIGTERM they exit 130 / 143
 TRAINING = ("train", "evaluate", "sweep", "ablation", "cv", "transfer")
 # the modules behind the commands that run models without training, imported under a "loading" line
-RUNTIME_MODULES = {"infer": "pairint.inference.infer", "bench": "pairint.bench"}
+RUNTIME_MODULES = {"infer": "pairint.inference.infer", "bench": "pairint.bench.runner"}
 
 
 def command_module(command: str, target: str | None) -> str | None:
@@ -189,6 +189,16 @@ def _named_file(cfg, key: str, what: str, allow=("pretrained",)) -> None:
         raise FileNotFoundError(f"{key}={value}: no such {what}")
 
 
+def _onnx_weights(detector) -> None:
+    """An ONNX detector (yolo) needs the user's weights file: said before anything loads."""
+    if detector is not None and str(detector.get("kind", "")) == "onnx":
+        if not detector.get("weights"):
+            raise ValueError(f"detector={detector.get('name')} needs its ONNX weights: set "
+                             "detector.weights=PATH/yolov8n.onnx (nothing is downloaded)")
+        if not Path(str(detector.weights)).is_file():
+            raise FileNotFoundError(f"detector.weights={detector.weights}: no such ONNX weights file")
+
+
 def _named_checkpoint(cfg, key: str, *kind) -> None:
     """A checkpoint (or, with ``kind`` = (what, safetensors kind), another model file) named by ``key``: its
     first bytes say whether it can be one (no torch import: fast); ``~`` is expanded, as the loaders do."""
@@ -264,11 +274,7 @@ def preflight(command: str, target: str | None, cfg, given: frozenset[str] = fro
         if cfg.get("offline") is not None and cfg.offline.enabled:  # after the cheap checks: it loads torch
             _offline_threshold(cfg)
         detector = cfg.get("detector")
-        if detector is not None and str(detector.get("kind", "")) == "onnx":  # the user's weights: said before loading
-            if not detector.get("weights"):
-                raise ValueError(f"detector={detector.get('name')} needs its ONNX weights: set "
-                                 "detector.weights=PATH/yolov8n.onnx (nothing is downloaded)")
-            _named_file(cfg, "detector.weights", "ONNX weights file")
+        _onnx_weights(detector)
         if not detector:
             if not cfg.get("boxes"):
                 raise ValueError("no boxes: give boxes=FILE (CVML .xml / MOT .txt) or detector=hog|yolo")
@@ -278,14 +284,28 @@ def preflight(command: str, target: str | None, cfg, given: frozenset[str] = fro
             box_format(Path(str(cfg.boxes)), cfg.get("box_formats"))
         _named_file(cfg, "odometry", "odometry file")
     if command == "bench":  # a checkpoint to time (null: untrained modules)
+        from pairint.bench.settings import BENCH_RANGES, BENCH_SETTINGS  # noqa: PLC0415  (no torch)
+        from pairint.config import check_ranges, conf_dir  # noqa: PLC0415
+
+        check_ranges(cfg, BENCH_RANGES, where=BENCH_SETTINGS)
         _named_checkpoint(cfg, "stage1")
         _named_checkpoint(cfg, "stage2")
-        if cfg.get("cases"):
-            from pairint.bench.cases import CASES  # noqa: PLC0415  (torch: only when cases are named)
+        # the rows' named configs, said now rather than when their row is reached, after the others' timings
+        for backend in (cfg.get("flow_grid") or {}).get("backends") or ():
+            if not (conf_dir() / "flow" / f"{backend}.yaml").is_file():
+                raise ValueError(f"flow_grid.backends: unknown flow backend {str(backend)!r}; known: "
+                                 f"{sorted(f.stem for f in (conf_dir() / 'flow').glob('*.yaml'))}")
+        name = cfg.get("backbone_name")
+        if name is not None and str(name) != "none" and not (conf_dir() / "backbone" / f"{name}.yaml").is_file():
+            raise ValueError(f"backbone_name={name}: unknown backbone; known: "
+                             f"{sorted(f.stem for f in (conf_dir() / 'backbone').glob('*.yaml'))} (none: skip the row)")
+        _onnx_weights(cfg.get("detector"))
+        if str(cfg.get("source")) == "demo":  # a demo_root given is read as it is, not generated
+            _named_file(cfg, "demo_root", "folder of demo scenes")
+        if cfg.get("cases") is not None:
+            from pairint.bench.cases import selected_cases  # noqa: PLC0415  (torch: only when cases are named)
 
-            unknown = [str(c) for c in cfg.cases if str(c) not in CASES]
-            if unknown:
-                raise ValueError(f"cases: unknown {unknown}; the bench's cases are {list(CASES)}")
+            selected_cases(cfg)  # a single name or a list, as the run takes it
         # source=auto times the demo when the default PETS files are absent, not when the user named others
         if str(cfg.get("source")) == "vtest" or given & {"video", "boxes"}:
             _named_file(cfg, "video", "video file or frames folder")

@@ -399,6 +399,26 @@ def test_yolo_weights_are_checked_with_the_other_files(tmp_path):
     assert rc == "2" and "yolov8n.onnx: no such ONNX weights file" in err
 
 
+@pytest.mark.parametrize("arg, said", [
+    ("frames=0", "conf/bench.yaml: frames=0 must be an integer >= 1"),
+    ("source=foo", "source='foo' must be one of ['auto', 'vtest', 'demo', 'synthetic']"),
+    ("backbone_name=nosuch", "backbone_name=nosuch: unknown backbone; known: ["),
+    ("flow_grid.backends=[nosuch]", "flow_grid.backends: unknown flow backend 'nosuch'; known: ['dis', 'farneback']"),
+    ("detector=yolo", "detector=yolo needs its ONNX weights"),
+    ("demo_root=/nonexistent/demo", "demo_root=/nonexistent/demo: no such folder of demo scenes"),
+])
+def test_bench_check_says_what_the_run_would_refuse_before_torch_loads(arg, said):
+    # each passed `--check`; the run refused it, some only when its row came after the others' timings
+    extra = ["source=demo"] if arg.startswith("demo_root") else []
+    (rc, torch_loaded), err = _cli_in_fresh_process(["bench", "--check", arg, *extra])
+    assert (rc, torch_loaded) == ("2", "False") and said in err
+
+
+def test_bench_check_takes_one_case_name_as_the_run_does(capsys):
+    assert main(["bench", "--check", "cases=flow"]) == 0  # it read "flow" as the cases f, l, o, w
+    assert main(["bench", "--check", "cases=[nosuch]"]) == 2
+    assert "unknown ['nosuch']" in capsys.readouterr().err
+
 def test_settings_without_equals_or_with_dashes_say_how_to_write_them(capsys):
     assert main(["infer", "input", "clip.mp4"]) == 2
     assert "'input': settings are given as key=value" in capsys.readouterr().err

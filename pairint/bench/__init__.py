@@ -18,10 +18,21 @@ the weights; the output says which). :mod:`pairint.bench.runner` runs the cases 
 
 from __future__ import annotations
 
-from pairint.bench.cases import CASES, BenchContext, bench_case
-from pairint.bench.runner import bench_command, format_table, machine_info, run_bench
-from pairint.bench.timing import row, timed_ms
-from pairint.bench.workloads import WORKLOADS, Workload, bench_workload, padded_persons, workload
+import importlib
 
+# name -> submodule, imported on first use (PEP 562): `--check` reads pairint.bench.settings without torch
+_EXPORTS = {
+    "CASES": "cases", "BenchContext": "cases", "bench_case": "cases",
+    "bench_command": "runner", "format_table": "runner", "machine_info": "runner", "run_bench": "runner",
+    "row": "timing", "timed_ms": "timing",
+    "WORKLOADS": "workloads", "Workload": "workloads", "bench_workload": "workloads", "padded_persons": "workloads",
+    "workload": "workloads",
+}
 __all__ = ["CASES", "WORKLOADS", "BenchContext", "Workload", "bench_case", "bench_command", "bench_workload",
            "format_table", "machine_info", "padded_persons", "row", "run_bench", "timed_ms", "workload"]
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'pairint.bench' has no attribute {name!r}")
+    return getattr(importlib.import_module(f"pairint.bench.{_EXPORTS[name]}"), name)

@@ -15,28 +15,12 @@ from omegaconf import DictConfig, OmegaConf
 
 from pairint.bench.cases import CASES, BenchContext, selected_cases
 from pairint.bench.workloads import bench_workload
-from pairint.config import OneOf, Range, check_ranges
+from pairint.bench.settings import BENCH_RANGES, BENCH_SETTINGS
+from pairint.config import check_ranges
 from pairint.inference.infer import set_threads
-from pairint.inference.settings import INFER_RANGES
 from pairint.io import atomic_write_json, output_dir
 
 # conf/bench.yaml's own numeric and enumerated keys (on top of conf/infer.yaml's), checked before any timing
-BENCH_RANGES = {
-    **INFER_RANGES,
-    "source": OneOf("auto", "vtest", "demo", "synthetic"),
-    "width": Range(16, 16384, integer=True, required=True),
-    "height": Range(16, 16384, integer=True, required=True),
-    "persons": Range(1, 10_000, integer=True, required=True),
-    "jitter": Range(0, 10, required=True),
-    "seed": Range(integer=True),
-    "frames": Range(1, integer=True, required=True),
-    "warmup": Range(0, integer=True, required=True),
-    "max_images": Range(2, integer=True, required=True),
-    "detector_frames": Range(1, integer=True, required=True),
-    "backbone_frames": Range(1, integer=True, required=True),
-    "crowd_persons": Range(2, 100_000, integer=True, required=True),
-    "flow_grid.scales": Range(0, 4, open_lo=True),
-}
 
 # report keys a case fills in (ctx.summary); null when that case was not among ``cases``
 SUMMARY_KEYS = ("end_to_end_fps", "end_to_end_fps_mean", "end_to_end_ms_median", "end_to_end_stage_ms_median",
@@ -110,7 +94,7 @@ def _load(values) -> str:
 
 def bench_command(cfg: DictConfig) -> str:
     """``pairint bench``: run, write ``out/bench.json``, return the table."""
-    check_ranges(cfg, BENCH_RANGES, where="conf/bench.yaml")
+    check_ranges(cfg, BENCH_RANGES, where=BENCH_SETTINGS)
     output_dir(cfg.out, "out", create=False)  # checked before the timings, written after them
     before = set_threads(cfg.threads)
     try:
