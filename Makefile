@@ -65,7 +65,7 @@ cv: ## leave-one-scene-out cross-validation of Stage 2 on DATA (dev scenes = tra
 	$(PAIRINT) cv stage2 data=$(DATA) backbone=$(BACKBONE) out=runs/$(DATA)/cv$(BACKBONE_SUFFIX) $(ARGS)
 
 sweep: ## Optuna search: make sweep STAGE=1 TRIALS=20 (STAGE=2 searches the backbone unless BACKBONE= fixes one)
-	$(PAIRINT) sweep stage$(STAGE) n_trials=$(TRIALS) data=$(DATA) $(if $(filter 2,$(STAGE)),$(if $(filter none,$(BACKBONE)),,backbone=$(BACKBONE)) $(ARGS),$(STAGE1_ARGS))
+	$(PAIRINT) sweep stage$(STAGE) n_trials=$(TRIALS) data=$(DATA) $(if $(filter 2,$(STAGE)),$(if $(filter none,$(BACKBONE)),,'sweep.params.backbone.choices=[$(BACKBONE)]') $(ARGS),$(STAGE1_ARGS))
 
 ui: ## MLflow UI on the project's store at http://127.0.0.1:5000 (one process, no job executors: answers in seconds)
 	$(PY) scripts/mlflow_ui.py --store sqlite:///mlruns/mlflow.db --host 127.0.0.1 --port $(UI_PORT) --workers $(UI_WORKERS)

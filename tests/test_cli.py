@@ -63,11 +63,11 @@ def test_make_train_gives_backbone_settings_to_stage2_alone_and_cv_sweep_keep_th
     assert " stage1 " in stage1 and "backbone" not in stage1 and stage1.endswith("seed=3")
     (cv,) = commands("cv", "BACKBONE=mobilenetv3")
     assert "backbone=mobilenetv3" in cv and "out=runs/demo/cv-mobilenetv3" in cv
-    (sweep,) = commands("sweep", "STAGE=2", "BACKBONE=mobilenetv3")
-    assert "sweep stage2" in sweep and "backbone=mobilenetv3" in sweep
+    (fixed,) = commands("sweep", "STAGE=2", "BACKBONE=mobilenetv3")  # the space's backbone fixed, not set beside it
+    assert "sweep stage2" in fixed and "'sweep.params.backbone.choices=[mobilenetv3]'" in fixed
     (sweep,) = commands("sweep", "STAGE=2")  # the default space searches the backbone: none fixed on top
     assert "backbone" not in sweep
-    for line in (*commands("cv"), sweep, stage1):  # the commands themselves pass their checks
+    for line in (*commands("cv"), sweep, fixed, stage1):  # the commands themselves pass their checks
         assert main([*shlex.split(line)[1:], "--check"]) == 0, line
     (sweep,) = commands("sweep", "ARGS=backbone.pretrained=false")
     assert "sweep stage1" in sweep and "backbone" not in sweep
