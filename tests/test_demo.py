@@ -393,6 +393,19 @@ def test_ensure_regenerates_when_the_config_changes(tmp_path):
     assert leftovers == []
 
 
+def test_folders_a_killed_generation_left_are_cleared_by_the_next_one(tmp_path):
+    # kill -9 (or an out-of-memory kill) runs no cleanup: its temporary folder (hundreds of MB at the default
+    # size) and a replaced folder caught between its two renames stayed beside data.root for good
+    killed = [tmp_path / ".demo.tmp-99999-deadbeef", tmp_path / ".demo.old-abc123"]
+    for folder in killed:
+        (folder / "labels").mkdir(parents=True)
+        (folder / "labels" / "demo_000.json").write_text("{}")
+    other = tmp_path / ".other.tmp-1-cafe"  # another root's: not this generation's to clear
+    other.mkdir()
+    synthetic.ensure_demo_scenes(tiny(tmp_path / "demo"))
+    assert not any(f.exists() for f in killed) and other.is_dir()
+    assert (tmp_path / "demo" / synthetic.MARKER).is_file()
+
 def test_ensure_refuses_to_replace_a_folder_that_is_not_a_demo(tmp_path):
     root = tmp_path / "mine"
     root.mkdir()

@@ -1,10 +1,14 @@
 """Synthetic demo scenes: pairint's embedded default dataset, written in the JRDB social label format.
 
-A robot camera (pinhole, configurable height / field of view / tilt, optional ego-motion) looks at a textured
-ground plane.  Articulated people stand, walk and sit on it in metres; their boxes are the bounding boxes of the
-projected figures.  Groups of 2-4 walk, stand or sit together; single walkers (some passing close to or through
-groups, some walking alongside a walking group), standing loners and strangers on a group's bench are the hard
-negatives.  Every pair inside a group is labelled with the group's type; nothing else is.
+A camera drawn per scene from ``generator.camera_profiles`` (a lawnmower's or a service robot's, a 360-degree
+panorama, a wall, lobby or ceiling camera: height, field of view, tilt, image size, frame rate, optional
+ego-motion) looks at a textured ground plane.  Articulated people stand, walk and sit on it in metres; their
+boxes are the bounding boxes of the projected figures, with annotation noise.  Groups of ``group_size`` (2-6 by
+default) walk, stand or sit together, some forming or breaking up in view; single walkers (some passing close
+to or through groups, some alongside a walking group, some heading straight toward or away from the camera),
+standing loners and strangers on a group's bench are the hard negatives.  Every pair inside a group is labelled
+with the group's type, and a group forming or breaking up with its own label (joining / split up) around the
+moment it does; no other pair is labelled.
 
 The work is split in two so labels can be checked without drawing a pixel:
 

@@ -214,6 +214,10 @@ def ensure_demo_scenes(data_cfg, force: bool = False, progress: bool = True) -> 
         marker = _read_marker(root)
         if not force and marker is not None and marker.get("config_hash") == want:
             return given
+        # a run killed outright (kill -9, out of memory, power) left its folders: only a holder of this lock
+        # makes them, so under it every one is stale
+        for stale in [*root.parent.glob(f".{root.name}.tmp-*"), *root.parent.glob(f".{root.name}.old-*")]:
+            shutil.rmtree(stale, ignore_errors=True)
         # mkdir, not mkdtemp: the folder becomes root and must get the usual (umask) permissions, not 0700
         tmp = root.parent / f".{root.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}"
         tmp.mkdir()
