@@ -239,8 +239,9 @@ def out_of_fold_decisions(cfg: DictConfig, table, raw: np.ndarray, groups: np.nd
     """(calibrated, [(smoothed, together) per window]) of each row: calibrated by a map fitted on the other
     folds, smoothed over each of ``windows`` ((seconds, centered) pairs; None: ``temporal.window_s``; centered:
     offline, future frames too), grouped as ``grouping`` says and thresholded by a threshold chosen on the
-    other folds, whose own probabilities are calibrated among those folds only (nested): no row's decision
-    depends on its own fold's labels. The nested calibrations, the costly part, are fitted once per fold for all the windows."""
+    other folds, whose own probabilities are calibrated among those folds only (nested): no map or threshold a
+    row is decided by was fitted on its own fold's predictions or labels (the other folds' predictions come
+    from models that trained on this fold, as in any pooled out-of-fold scheme). The nested calibrations, the costly part, are fitted once per fold for all the windows."""
     method = str(cfg.calibration.method)
     y = table.interacting
     prob = cross_fitted(raw, y, groups, method)
@@ -268,8 +269,8 @@ def trains_on_every_scene(cfg: DictConfig) -> None:
 
 
 def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray, groups: np.ndarray | None = None) -> dict:
-    """Scores of the pooled out-of-fold decisions (:func:`out_of_fold_decisions`): no number here saw its
-    own fold's labels. ``groups``: each row's fold (default: its scene, as leave-one-scene-out)."""
+    """Scores of the pooled out-of-fold decisions (:func:`out_of_fold_decisions`): no map or threshold was
+    fitted on the predictions or labels of the fold it decides. ``groups``: each row's fold (default: its scene, as leave-one-scene-out)."""
     method = str(cfg.calibration.method)
     y = table.interacting
     groups = table.scene if groups is None else groups
