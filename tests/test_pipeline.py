@@ -530,7 +530,7 @@ def test_infer_tracks_a_mot_file_of_untracked_detections(models, demo_scene, tmp
     assert 1 < len(confirmed[-1]["persons"]) <= len(scene.frames[-1].persons)  # newcomers still unconfirmed
     # the det.txt's detector threshold: every row has conf 1, so 2 drops them all, which is an error naming
     # the file (never an empty success)
-    with pytest.raises(DataError, match=r"det.txt: no boxes left.*below data.min_confidence"):
+    with pytest.raises(DataError, match=r"det.txt: no boxes left.*below boxes_min_confidence=2"):
         infer_command(load_config("infer", [*common, f"boxes={det}", f"out={tmp_path / 'strict'}",
                                             "boxes_min_confidence=2"]))
 

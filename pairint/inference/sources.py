@@ -120,6 +120,7 @@ def read_box_file(path: Path, cfg: DictConfig, info: dict) -> tuple[dict[int, tu
         dcfg.untracked_ids = "detections"  # negative ids are detections without a track: the pipeline tracks them
     if cfg.get("boxes_min_confidence") is not None and "min_confidence" in dcfg:
         dcfg.min_confidence = float(cfg.boxes_min_confidence)  # the detector threshold, for a det.txt
+        dcfg._min_confidence_key = "boxes_min_confidence"  # what the reader's messages name
     # the frames come from input=, so the reader needs the size and rate from there when its conf has none
     for key, value in (("image_width", info["width"]), ("image_height", info["height"]),
                        ("fps", cfg.fps or fps or info["fps"] or 1.0)):

@@ -75,10 +75,12 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
     path = scene_pattern_path(root, cfg.files, name)
     if not path.is_file():
         raise DataError(f"mot: scene {name}: track file {path} does not exist")
+    # the key a user set it by: data.min_confidence, or pairint infer's boxes_min_confidence (plumbing key)
+    conf_key = str(cfg.get("_min_confidence_key") or "data.min_confidence")
     try:
         min_conf = float(cfg.min_confidence)
     except (TypeError, ValueError):
-        raise DataError(f"mot: scene {name}: data.min_confidence must be a number (0 keeps every row), "
+        raise DataError(f"mot: scene {name}: {conf_key} must be a number (0 keeps every row), "
                         f"got {cfg.min_confidence!r}") from None
     ground_truth = bool(cfg.get("ground_truth", False))
     classes = cfg.get("person_classes")
@@ -130,7 +132,7 @@ def read_scene(root: Path, name: str, cfg: DictConfig) -> Scene:
             except ValueError:
                 raise DataError(f"{where}: conf {excerpt(tokens[CONF_COLUMN].strip())} is not a number") from None
             if not conf >= min_conf:  # NaN confidence fails too
-                skips.add(f"rows with conf below data.min_confidence={min_conf:g}", where)
+                skips.add(f"rows with conf below {conf_key}={min_conf:g}", where)
                 continue
         try:
             box_values = [float(t) for t in tokens[2:6]]
