@@ -248,6 +248,13 @@ def test_fold_splits_hold_the_test_scene_out():
         fold_splits(OmegaConf.create({"name": "d", "splits": {"train": ["a"], "val": ["v"]}}), "v")
 
 
+def test_a_fold_without_a_val_scene_is_refused_before_any_fold_trains(tiny_demo, tmp_path, capsys):
+    # the tiny demo's one val scene is a fold of its own: refused up front, not after the folds before it trained
+    assert main(["cv", "stage2", *tiny_demo, *fast_training(tmp_path), "cv.metafile=null"]) == 2
+    assert "holding out demo_001 leaves data.splits.val empty" in capsys.readouterr().err
+    assert not (tmp_path / "run" / "seed42").exists()
+
+
 def test_test_folds_deal_whole_scenes_into_k_folds():
     from pairint.tasks.cv import holdout_folds
 

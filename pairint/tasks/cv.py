@@ -318,6 +318,10 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
         keep = np.isin(table.scene, [index[n] for n in names if n in index])
         return table.subset(keep)
 
+    for scene, fold_scenes in folds.items():  # every fold's splits, before the first one trains
+        if len(subset(fold_splits(cfg.data, fold_scenes)["test"])) == 0:
+            raise ValueError(f"cv.scenes: scene {scene} has no typed interacting pairs to test on")
+
     seeds = [int(s) for s in cfg.cv.seeds]
     runs, epochs = {}, []
     window_s = float(cfg.temporal.window_s)
@@ -339,8 +343,6 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
                        "dev scenes")
                 splits = fold_splits(cfg.data, fold_scenes)
                 test = subset(splits["test"])
-                if len(test) == 0:
-                    raise ValueError(f"cv.scenes: scene {scene} has no typed interacting pairs to test on")
                 fold = copy.deepcopy(cfg)
                 fold.seed, fold.out, fold.stage1_checkpoint = seed, str(out / f"seed{seed}" / scene), None
                 fold.mlflow.run_name = f"cv-{cfg.data.name}-{scene}-seed{seed}"
