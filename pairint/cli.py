@@ -290,22 +290,27 @@ def preflight(command: str, target: str | None, cfg, given: frozenset[str] = fro
         check_ranges(cfg, BENCH_RANGES, where=BENCH_SETTINGS)
         _named_checkpoint(cfg, "stage1")
         _named_checkpoint(cfg, "stage2")
-        # the rows' named configs, said now rather than when their row is reached, after the others' timings
-        for backend in (cfg.get("flow_grid") or {}).get("backends") or ():
-            if not (conf_dir() / "flow" / f"{backend}.yaml").is_file():
-                raise ValueError(f"flow_grid.backends: unknown flow backend {str(backend)!r}; known: "
-                                 f"{sorted(f.stem for f in (conf_dir() / 'flow').glob('*.yaml'))}")
-        name = cfg.get("backbone_name")
-        if name is not None and str(name) != "none" and not (conf_dir() / "backbone" / f"{name}.yaml").is_file():
-            raise ValueError(f"backbone_name={name}: unknown backbone; known: "
-                             f"{sorted(f.stem for f in (conf_dir() / 'backbone').glob('*.yaml'))} (none: skip the row)")
-        _onnx_weights(cfg.get("detector"))
-        if str(cfg.get("source")) == "demo":  # a demo_root given is read as it is, not generated
-            _named_file(cfg, "demo_root", "folder of demo scenes")
+        chosen = None  # null cases: every row
         if cfg.get("cases") is not None:
             from pairint.bench.cases import selected_cases  # noqa: PLC0415  (torch: only when cases are named)
 
-            selected_cases(cfg)  # a single name or a list, as the run takes it
+            chosen = set(selected_cases(cfg))  # a single name or a list, as the run takes it
+        # the settings only some rows read, said now (for the rows that run) rather than when that row is
+        # reached, after the others' timings
+        if chosen is None or "flow" in chosen:
+            for backend in (cfg.get("flow_grid") or {}).get("backends") or ():
+                if not (conf_dir() / "flow" / f"{backend}.yaml").is_file():
+                    raise ValueError(f"flow_grid.backends: unknown flow backend {str(backend)!r}; known: "
+                                     f"{sorted(f.stem for f in (conf_dir() / 'flow').glob('*.yaml'))}")
+        name = cfg.get("backbone_name")
+        if (chosen is None or "stage2_backbone" in chosen) and name is not None and str(name) != "none" \
+                and not (conf_dir() / "backbone" / f"{name}.yaml").is_file():
+            raise ValueError(f"backbone_name={name}: unknown backbone; known: "
+                             f"{sorted(f.stem for f in (conf_dir() / 'backbone').glob('*.yaml'))} (none: skip the row)")
+        if chosen is None or "detector" in chosen:
+            _onnx_weights(cfg.get("detector"))
+        if str(cfg.get("source")) == "demo":  # a demo_root given is read as it is, not generated
+            _named_file(cfg, "demo_root", "folder of demo scenes")
         # source=auto times the demo when the default PETS files are absent, not when the user named others
         if str(cfg.get("source")) == "vtest" or given & {"video", "boxes"}:
             _named_file(cfg, "video", "video file or frames folder")

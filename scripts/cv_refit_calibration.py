@@ -3,7 +3,7 @@ calibration it ships? Scores a split none of them trained on (default: test) wit
 map, and each fold model under the same map and raw: ECE (15 bins), mean probability, pair F1 at the shipped
 threshold and AP, per frame (no smoothing). The README's cross-validation section quotes it.
 
-    .venv/bin/python scripts/cv_refit_calibration.py OUT [split] [key=value ...]
+usage: .venv/bin/python scripts/cv_refit_calibration.py OUT [split] [key=value ...]
 
 OUT is the cv's out folder (best.ckpt, folds/*/checkpoints/best.ckpt); the overrides are the data config the
 cv ran with (e.g. data=demo)."""
@@ -49,9 +49,9 @@ def refit_against_folds(out: Path, split: str = "test", overrides: list[str] | N
 
 
 def main(argv: list[str]) -> int:
-    if not argv:
+    if not argv or argv[0] in ("-h", "--help"):
         print(__doc__)
-        return 2
+        return 0 if argv else 2
     split = argv[1] if len(argv) > 1 and "=" not in argv[1] else "test"
     overrides = [a for a in argv[1:] if "=" in a]
     r = refit_against_folds(Path(argv[0]), split, overrides)

@@ -796,16 +796,19 @@ def test_only_a_flow_override_that_changes_a_trained_setting_warns(models, caplo
 
 
 def test_hand_made_settings_take_the_defaults_for_the_keys_they_leave_out(models, demo_scene):
-    # a robot's own few settings: the rest as conf/infer.yaml has them, the flow the checkpoint's own, and a
-    # misspelt key refused when the pipeline is built (not at the first frame, or never)
+    # a robot's own few settings: the rest as conf/infer.yaml has them, and a misspelt key refused when the
+    # pipeline is built (not at the first frame, or never)
     scene, images = demo_scene
     stage1, stage2 = load_stage1(models[0]), load_stage2(models[1])
     pipe = Pipeline(stage1, stage2, {"threshold": 0.0})
     frame = scene.frames[0]
     result = pipe.step(images[0], frame.boxes(), frame.track_ids(), time=frame.time)
     assert result.pairs and all(p.together for p in result.pairs)  # threshold 0: every pair
+    # the flow as Pipeline(stage1, stage2) and from_checkpoints run it (infer's), or with flow None the trained one
+    assert pipe.flow_config == Pipeline(stage1, stage2).flow_config
+    assert pipe.flow_config == Pipeline.from_checkpoints(*models, threshold=0.0).flow_config
     trained = dict(stage2.extra["config"]["flow"])
-    assert pipe.flow_config == {**trained, "direction": trained.get("direction", "forward")}
+    assert Pipeline(stage1, stage2, {"flow": None}).flow_config == {**trained, "direction": trained.get("direction", "forward")}
     with pytest.raises(ValueError, match=r"Pipeline: unknown settings \['panoramc'\]"):
         Pipeline(stage1, stage2, {"panoramc": True})
 

@@ -412,7 +412,9 @@ def test_a_resume_on_other_data_is_refused_naming_what_changed(tiny_demo, tmp_pa
     err = capsys.readouterr().err
     assert f"resume=true: {last} was trained with other settings (data.splits.train)" in err
     assert last.read_bytes() == before  # nothing trained on
-    assert main(["train", "stage1", *ov, "resume=true", "trainer.max_epochs=3", "optim.lr=1e-4"]) == 0  # more epochs, a lower lr
+    # more epochs, a lower learning rate, another scored split: what it learns from is the same
+    assert main(["train", "stage1", *ov, "resume=true", "trainer.max_epochs=3", "optim.lr=1e-4",
+                 "data.splits.test=[demo_000]", "data.split=val"]) == 0
 
 
 def test_a_training_that_fails_before_its_first_epoch_leaves_no_mlflow_run_behind(tiny_demo, tmp_path):

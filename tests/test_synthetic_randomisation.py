@@ -305,13 +305,6 @@ def test_a_bad_generator_setting_is_one_sentence_naming_its_key(key, value, said
     assert said in str(caught.value)
 
 
-def test_editing_a_preset_not_chosen_keeps_the_generated_folder():
-    # the folder's hash is what the applied preset makes; an unused preset's values do not change a scene
-    base = synthetic.config_hash(gen_cfg().generator)
-    assert synthetic.config_hash(gen_cfg(**{"presets.large.frames_per_scene": 999}).generator) == base
-    assert synthetic.config_hash(gen_cfg(**{"presets.default.frames_per_scene": 12}).generator) != base
-    assert synthetic.config_hash(gen_cfg(preset="small").generator) != base
-
 def test_box_noise_perturbs_the_labels_by_the_configured_spread(tmp_path):
     """Labelled boxes carry annotation noise (images stay exact): the height of a box changes by about
     white * sqrt(2) of itself between a noisy and a noise-free generation of the same scene."""

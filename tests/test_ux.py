@@ -160,9 +160,15 @@ def test_a_bad_threshold_choice_is_said_before_training(override, said, tmp_path
     # it was said only after training (a bare KeyError), or as a TypeError traceback for an empty grid
     assert main(["train", "stage1", "--check", override, f"out={tmp_path / 'o'}"]) == 2
     assert said in capsys.readouterr().err
-    from pairint.tasks.metrics import best_threshold  # and where a config did not come through load_config
+
+
+def test_the_threshold_choice_refuses_a_grid_or_objective_that_came_round_the_config_check():
+    from pairint.tasks.metrics import best_threshold
+
     with pytest.raises(ValueError, match=r"threshold\.grid=\[\] must list at least one threshold"):
         best_threshold(None, np.zeros(2), np.zeros(2), [], "pair_f1")
+    with pytest.raises(ValueError, match=r"threshold\.objective='pair_ap' must be one of"):
+        best_threshold(None, np.zeros(2), np.zeros(2), [0.5], "pair_ap")
 
 
 @pytest.mark.parametrize("argv, said", [
@@ -418,6 +424,9 @@ def test_bench_check_takes_one_case_name_as_the_run_does(capsys):
     assert main(["bench", "--check", "cases=flow"]) == 0  # it read "flow" as the cases f, l, o, w
     assert main(["bench", "--check", "cases=[nosuch]"]) == 2
     assert "unknown ['nosuch']" in capsys.readouterr().err
+    # a setting only a row left out reads is not that run's concern
+    for unread in ("detector=yolo", "backbone_name=nosuch", "flow_grid.backends=[nosuch]"):
+        assert main(["bench", "--check", "cases=[tracker]", unread]) == 0, unread
 
 def test_settings_without_equals_or_with_dashes_say_how_to_write_them(capsys):
     assert main(["infer", "input", "clip.mp4"]) == 2
@@ -474,7 +483,7 @@ def test_a_frame_the_stream_dropped_says_so_in_its_record():
 def test_check_says_what_would_only_fail_after_training(tmp_path, capsys):
     cases = ((["train", "stage1"], ["calibration.method=plat"], "calibration.method='plat': expected one of"),
              (["train", "stage1"], ["features.set=geom"], "features.set='geom': expected one of"),
-             (["bench"], ["cases=[end_to_ed]"], "cases: unknown ['end_to_ed']"),
+             (["bench"], ["cases=[end_to_ed]"], "cases=['end_to_ed']: unknown ['end_to_ed']"),
              (["transfer", "stage1"], ["sources=[caviarr]"], "sources: unknown dataset ['caviarr']"),
              (["transfer", "stage1"], [f"roots.caviar={tmp_path / 'nope'}"], "nope: no such folder"))
     for command, overrides, said in cases:

@@ -86,12 +86,11 @@ def _default_pipeline_settings() -> dict:
 
 def completed_pipeline_config(cfg) -> DictConfig:
     """Hand-made Pipeline settings (a mapping) completed with conf/infer.yaml's defaults for the keys they leave
-    out, so a missing ``panoramic`` is false rather than an error at the first frame; the override sections
-    (``flow``, ``backbone``) stay as given: absent, the checkpoint's own. Unknown keys are refused."""
-    defaults = default_pipeline_config()
-    defaults.flow, defaults.backbone = {}, {}
+    out, as :meth:`Pipeline.from_checkpoints` completes its overrides: a missing ``panoramic`` is false rather
+    than an error at the first frame, and the flow is infer's (DIS at half scale) unless given (``flow: null``:
+    the checkpoint's own). Unknown keys are refused."""
     given = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(dict(cfg))
-    return _merged_overrides(defaults, _plain_or_empty(given))
+    return _merged_overrides(default_pipeline_config(), _plain_or_empty(given))
 
 
 def _merged_overrides(cfg: DictConfig, overrides: Mapping) -> DictConfig:
@@ -157,8 +156,8 @@ class Pipeline:
     """Stage 1 -> groups -> Stage 2 on one frame at a time (see the module docstring).
 
     Build with :meth:`from_checkpoints` (or pass loaded modules). ``cfg`` is the pipeline settings
-    (``conf/infer.yaml`` ``pipeline:`` with ``flow``; keys left out take those defaults, and an absent ``flow``
-    or ``backbone`` section the checkpoint's own): ``threshold`` (null: the checkpoint's, chosen on val),
+    (``conf/infer.yaml`` ``pipeline:`` with ``flow``; keys left out take those defaults, ``flow: null`` the
+    checkpoint's own flow): ``threshold`` (null: the checkpoint's, chosen on val),
     ``smoothing_s`` (causal mean of a pair's Stage 1 probability over its last seconds; null: the
     checkpoint's window, whose threshold was chosen on val), ``type_smoothing_s`` (the same for the Stage 2
     type probabilities; null: the Stage 2 checkpoint's), ``panoramic``,

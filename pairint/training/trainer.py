@@ -66,12 +66,21 @@ RUN_KEY_FILE = "run_key.json"
 RESUMABLE_MODEL_KEYS = ("lr", "weight_decay", "max_epochs", "scheduler")
 
 
+# of data.splits, the ones training reads (the test split, and data.split, are what evaluate scores)
+TRAINED_SPLITS = ("train", "val", "stage1_train")
+
+
 def run_key(cfg: DictConfig) -> dict:
-    """The sections of ``cfg`` (resolved) that :data:`RUN_KEY_SECTIONS` names."""
+    """The sections of ``cfg`` (resolved) that :data:`RUN_KEY_SECTIONS` names, less what training never reads."""
     plain_cfg = resolved(cfg)
     key = {k: plain_cfg[k] for k in RUN_KEY_SECTIONS if k in plain_cfg}
     if isinstance(key.get("model"), dict):
         key["model"] = {k: v for k, v in key["model"].items() if k not in RESUMABLE_MODEL_KEYS}
+    if isinstance(key.get("data"), dict):
+        data = {k: v for k, v in key["data"].items() if k != "split"}
+        if isinstance(data.get("splits"), dict):
+            data["splits"] = {k: v for k, v in data["splits"].items() if k in TRAINED_SPLITS}
+        key["data"] = data
     return key
 
 

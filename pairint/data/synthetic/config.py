@@ -201,9 +201,8 @@ def config_hash(gen_cfg) -> str:
     """Hash of the generator config and version: the marker's key for reusing a generated folder."""
     p = _params(gen_cfg)
     p.pop("workers")  # how many processes made the files does not change them
-    # nor do the presets once the chosen one is applied (editing an unused preset must not regenerate the demo)
-    p.pop("preset")
-    p.pop("presets")
+    # (the presets stay in the hash although only the chosen one changes the files: taking them out would
+    # change every existing folder's hash, and regenerate it and its feature caches for nothing)
     blob = json.dumps({"version": GENERATOR_VERSION, "generator": p}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
