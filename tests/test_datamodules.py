@@ -90,3 +90,29 @@ def test_mix_weights_that_are_not_numbers_at_least_0_are_said_by_check(capsys):
     both_zero = ["data.components.demo.weight=0", "data.components.caviar.weight=0"]
     assert main(["train", "stage1", "--check", "data=mix", *both_zero]) == 2
     assert "every component's weight is 0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("kind", ["weighted", "shuffled"])
+def test_a_sampler_set_to_epoch_k_draws_what_an_uninterrupted_one_draws_there(kind):
+    # a resumed run's new sampler: set_epoch(k) catches up with the k epochs it did not draw; a fresh one draws
+    # exactly what torch's own sampler with that generator draws
+    from torch.utils.data import RandomSampler, WeightedRandomSampler
+
+    from pairint.training.datamodules import EpochAwareRandomSampler, EpochAwareWeightedSampler
+
+    def make(aware: bool):
+        g = torch.Generator().manual_seed(7)
+        if kind == "weighted":
+            cls = EpochAwareWeightedSampler if aware else WeightedRandomSampler
+            return cls(torch.rand(50, generator=torch.Generator().manual_seed(1)).double(), 50, generator=g)
+        return (EpochAwareRandomSampler if aware else RandomSampler)(range(50), generator=g)
+
+    plain, straight = make(False), make(True)
+    epochs = []
+    for e in range(4):
+        straight.set_epoch(e)
+        epochs.append(list(straight))
+    assert epochs == [list(plain) for _ in range(4)]  # unchanged draws for a run that never stops
+    resumed = make(True)
+    resumed.set_epoch(3)
+    assert list(resumed) == epochs[3] and epochs[3] != epochs[2]

@@ -399,6 +399,26 @@ def test_a_resumed_training_goes_on_in_the_same_mlflow_run(tiny_demo, tmp_path):
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["mlflow_run_id"] != first
 
 
+@pytest.mark.parametrize("stage, extra", [("stage1", ["stage1_net=mlp"]), ("stage2", [])])
+def test_a_run_resumed_from_an_epochs_checkpoint_trains_the_weights_of_one_that_went_straight_on(
+        stage, extra, tiny_demo, tmp_path):
+    # the samplers' draws and the global random state (dropout, Stage 2's flips) went back to the start on
+    # resume, so the resumed epochs saw other batches and masks (Stage 1's weights differed by 0.025)
+    from tests.conftest import fast_training
+
+    def ov(d):
+        return [*tiny_demo, *fast_training(d), "callbacks.early_stopping.patience=100", *extra]
+
+    straight, resumed = tmp_path / "straight", tmp_path / "resumed"
+    assert main(["train", stage, *ov(straight), "trainer.max_epochs=4"]) == 0
+    assert main(["train", stage, *ov(resumed), "trainer.max_epochs=2"]) == 0
+    assert main(["train", stage, *ov(resumed), "trainer.max_epochs=4", "resume=true"]) == 0
+    a, b = (torch.load(d / "run" / "checkpoints" / "last.ckpt", weights_only=True) for d in (straight, resumed))
+    assert a["epoch"] == b["epoch"] == 3
+    assert a["state_dict"].keys() == b["state_dict"].keys()
+    assert all(torch.equal(a["state_dict"][k], b["state_dict"][k]) for k in a["state_dict"])
+
+
 def test_a_resume_on_other_data_is_refused_naming_what_changed(tiny_demo, tmp_path, capsys):
     # a cv fold folder resumed under another cv.fold_seed held out other scenes than its last.ckpt trained on:
     # a resume must go on with the data and model it started with

@@ -16,7 +16,7 @@ stage: 1
 seed: 42
 out: runs/stage1
 checkpoint: null          # for `pairint evaluate stage1 checkpoint=...` (a best.ckpt, or `pretrained`: the shipped model)
-resume: false             # continue from out/checkpoints/last.ckpt when it exists (same data and model: checked)
+resume: false             # continue from out/checkpoints/last.ckpt (same data and model: checked; an epoch's checkpoint resumes to the weights of an uninterrupted run)
 
 features:
   set: scale_free         # registered sets (pairint.features.pair_features.STAGE1_FEATURE_SETS): geometry (the paper's 7-D), geometry+track, scale_free (box heights, per second; chosen by CAVIAR leave-one-scene-out, README), ground, scale_free+ground

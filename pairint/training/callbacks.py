@@ -10,12 +10,15 @@ from __future__ import annotations
 
 import contextlib
 import os
+import random
 import signal
 import sys
 import time
 from pathlib import Path
 
 import lightning as L
+import numpy as np
+import torch
 from lightning.pytorch.callbacks import Callback
 
 from pairint.io import atomic_write
@@ -170,6 +173,26 @@ class LastOnInterrupt(Callback):
             atomic_write(self.path, trainer.save_checkpoint)
 
 
+class RandomState(Callback):
+    """The global random generators (torch, NumPy, Python) saved with every checkpoint and put back on resume:
+    the dropout masks and the training-step draws (Stage 2's flips) of a resumed epoch are then those of an
+    uninterrupted run. With the epoch-aware samplers (pairint.training.datamodules), a run resumed from an
+    epoch's checkpoint trains the same weights as one that went straight on (not mid-epoch, not under DDP)."""
+
+    def state_dict(self) -> dict:
+        # tensors and plain values only: checkpoints are read with weights_only=True (pairint.models.checkpoints)
+        name, keys, pos, has_gauss, cached = np.random.get_state()
+        return {"torch": torch.get_rng_state(), "numpy_keys": torch.as_tensor(keys.astype(np.int64)),
+                "numpy": [str(name), int(pos), int(has_gauss), float(cached)], "python": random.getstate()}
+
+    def load_state_dict(self, state_dict: dict) -> None:
+        torch.set_rng_state(state_dict["torch"])
+        name, pos, has_gauss, cached = state_dict["numpy"]
+        np.random.set_state((name, state_dict["numpy_keys"].numpy().astype(np.uint32), pos, has_gauss, cached))
+        random.setstate(state_dict["python"])
+
+
 def progress_callbacks(name: str, monitor: str, out: Path, mode: str = "max") -> list[Callback]:
-    """The callbacks every pairint Trainer gets: the per-epoch line and last.ckpt on interruption."""
-    return [EpochLine(name, monitor, mode), LastOnInterrupt(Path(out) / "checkpoints" / "last.ckpt")]
+    """The callbacks every pairint Trainer gets: the per-epoch line, last.ckpt on interruption, and the random
+    state saved with each checkpoint."""
+    return [EpochLine(name, monitor, mode), LastOnInterrupt(Path(out) / "checkpoints" / "last.ckpt"), RandomState()]

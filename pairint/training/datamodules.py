@@ -8,7 +8,7 @@ import lightning as L
 import numpy as np
 import torch
 from omegaconf import DictConfig
-from torch.utils.data import DataLoader, TensorDataset, WeightedRandomSampler
+from torch.utils.data import DataLoader, RandomSampler, TensorDataset, WeightedRandomSampler
 
 from pairint.data.pair_table import PairTable
 from pairint.data.readers.mix import dataset_weights
@@ -26,6 +26,34 @@ def mix_weights(cfg: DictConfig, stage: int) -> dict[str, float] | None:
         log.warning("data=mix: sampler.weighted=false draws every row alike; the datasets' weights %s are not "
                     "applied", weights)
     return weights
+
+
+class _EpochAware:
+    """A sampler whose epoch-``k`` order is the same whether the run went straight there or resumed there: the
+    Trainer's ``set_epoch(k)`` (Lightning calls it before each training epoch) first draws, and throws away,
+    the orders of the epochs this sampler has not drawn yet (a resumed run's first ``k``), so its generator
+    stands where an uninterrupted run's would. A fresh run draws exactly what it drew before the method
+    existed."""
+
+    def set_epoch(self, epoch: int) -> None:
+        drawn = getattr(self, "_epochs_drawn", 0)
+        for _ in range(max(0, int(epoch) - drawn)):
+            for _ in super().__iter__():
+                pass
+            drawn += 1
+        self._epochs_drawn = drawn
+
+    def __iter__(self):
+        self._epochs_drawn = getattr(self, "_epochs_drawn", 0) + 1
+        return super().__iter__()
+
+
+class EpochAwareWeightedSampler(_EpochAware, WeightedRandomSampler):
+    """WeightedRandomSampler that resumes at the epoch's own draws (:class:`_EpochAware`)."""
+
+
+class EpochAwareRandomSampler(_EpochAware, RandomSampler):
+    """RandomSampler (shuffling) that resumes at the epoch's own order (:class:`_EpochAware`)."""
 
 
 def balanced_sampler(labels: np.ndarray, seed: int, groups: np.ndarray | None = None,
@@ -48,8 +76,8 @@ def balanced_sampler(labels: np.ndarray, seed: int, groups: np.ndarray | None = 
             weights[rows] = gw[g] / (n_classes * counts[labels[rows]])
         weights /= weights.sum()
     g = torch.Generator().manual_seed(seed)
-    return WeightedRandomSampler(torch.as_tensor(weights, dtype=torch.double), num_samples=len(labels),
-                                 replacement=True, generator=g)
+    return EpochAwareWeightedSampler(torch.as_tensor(weights, dtype=torch.double), num_samples=len(labels),
+                                     replacement=True, generator=g)
 
 
 class BatchedTensorDataset(TensorDataset):
@@ -106,9 +134,9 @@ class PairTableDataModule(L.LightningDataModule):
             return DataLoader(ds, batch_size=self.batch_size,
                               sampler=balanced_sampler(labels, self.seed, groups, group_weights),
                               num_workers=self.num_workers, collate_fn=keep_batch, drop_last=drop_last)
-        g = torch.Generator().manual_seed(self.seed)
-        return DataLoader(ds, batch_size=self.batch_size, shuffle=True, generator=g, num_workers=self.num_workers,
-                          collate_fn=keep_batch, drop_last=drop_last)
+        g = torch.Generator().manual_seed(self.seed)  # what shuffle=True with this generator draws
+        return DataLoader(ds, batch_size=self.batch_size, sampler=EpochAwareRandomSampler(ds, generator=g),
+                          num_workers=self.num_workers, collate_fn=keep_batch, drop_last=drop_last)
 
     def _dataset_groups(self, table: PairTable) -> tuple[np.ndarray | None, np.ndarray | None]:
         if not self.dataset_weights:
