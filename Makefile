@@ -17,6 +17,9 @@ STAGE1_ARGS = $(filter-out backbone.%,$(ARGS))
 # checkpoints `make infer` runs (a sweep's retrained best: make infer STAGE1=runs/sweeps/.../best/best.ckpt)
 STAGE1   ?= runs/$(DATA)/stage1/best.ckpt
 STAGE2   ?= $(STAGE2_DIR)/best.ckpt
+# ARGS=--check checks every command of a target and runs none: a Stage 2 check then names no Stage 1 checkpoint
+# (the Stage 1 check before it trains nothing)
+CHECKING = $(filter --check,$(ARGS))
 UI_WORKERS ?= 1
 UI_PORT  ?= 5000
 
@@ -50,7 +53,7 @@ demo: ## generate the synthetic demo scenes into data/demo
 train: ## train Stage 1 then Stage 2 on DATA (default demo) with BACKBONE (none, mobilenetv3, ...)
 	$(PAIRINT) train stage2 --check data=$(DATA) backbone=$(BACKBONE) out=$(STAGE2_DIR) $(ARGS)
 	$(PAIRINT) train stage1 data=$(DATA) out=runs/$(DATA)/stage1 $(STAGE1_ARGS)
-	$(PAIRINT) train stage2 data=$(DATA) backbone=$(BACKBONE) stage1_checkpoint=runs/$(DATA)/stage1/best.ckpt out=$(STAGE2_DIR) $(ARGS)
+	$(PAIRINT) train stage2 data=$(DATA) backbone=$(BACKBONE) $(if $(CHECKING),,stage1_checkpoint=runs/$(DATA)/stage1/best.ckpt) out=$(STAGE2_DIR) $(ARGS)
 
 train-stage1: ## train Stage 1 only on DATA
 	$(PAIRINT) train stage1 data=$(DATA) out=runs/$(DATA)/stage1 $(STAGE1_ARGS)
@@ -81,8 +84,8 @@ bench: ## measured per-stage latency and end-to-end FPS (about a minute); writes
 # the shipped Stage 2 scores per frame (temporal.window_s=0): its 6-fold cv on the mix measured the 0.5 s average worse (README)
 pretrained: ## rebuild the default models shipped in pairint/models/pretrained (trained on data=mix) and their card
 	$(PAIRINT) train stage1 data=mix out=runs/pretrained/stage1 $(ARGS)
-	$(PAIRINT) train stage2 data=mix features=motion features.person_motion.enabled=true temporal.window_s=0 stage1_checkpoint=runs/pretrained/stage1/best.ckpt out=runs/pretrained/stage2 $(ARGS)
-	$(PY) -m pairint.tasks.pretrained runs/pretrained/stage1 runs/pretrained/stage2 runs/transfer/transfer.md "make pretrained"
+	$(PAIRINT) train stage2 data=mix features=motion features.person_motion.enabled=true temporal.window_s=0 $(if $(CHECKING),,stage1_checkpoint=runs/pretrained/stage1/best.ckpt) out=runs/pretrained/stage2 $(ARGS)
+	$(if $(CHECKING),@echo "make pretrained: checked (the models and their card are written after training)",$(PY) -m pairint.tasks.pretrained runs/pretrained/stage1 runs/pretrained/stage2 runs/transfer/transfer.md "make pretrained")
 
 transfer: ## the cross-domain matrices of Stage 1 and Stage 2: train on each of demo / caviar / mix, score every dataset
 	$(PAIRINT) transfer stage1 'sources=[demo,caviar,mix]' 'targets=[demo,caviar,eth_ucy]' roots.caviar=../shared/data/caviar roots.eth_ucy=../shared/data/eth_ucy out=runs/transfer $(ARGS)

@@ -55,8 +55,11 @@ def test_a_command_without_its_stage_asks_which_one(capsys):
 @pytest.mark.skipif(shutil.which("make") is None, reason="make is not installed")
 def test_make_train_gives_backbone_settings_to_stage2_alone_and_cv_sweep_keep_the_backbone():
     def commands(*argv):
-        run = subprocess.run(["make", "-n", *argv], cwd=REPO, capture_output=True, text=True, check=True)
-        return [line for line in run.stdout.splitlines() if "pairint" in line]
+        # --no-print-directory: under `make test` this make is a sub-make, whose "Entering directory" lines name
+        # the checkout (a clone is called pairint)
+        run = subprocess.run(["make", "--no-print-directory", "-n", *argv], cwd=REPO, capture_output=True,
+                             text=True, check=True)
+        return [line for line in run.stdout.splitlines() if line.startswith(".venv/bin/")]
 
     check, stage1, stage2 = commands("train", "BACKBONE=mobilenetv3", "ARGS=backbone.weights=/w.pt seed=3")
     assert "backbone.weights=/w.pt" in check and "backbone.weights=/w.pt" in stage2  # Stage 1 would refuse it
@@ -71,15 +74,23 @@ def test_make_train_gives_backbone_settings_to_stage2_alone_and_cv_sweep_keep_th
         assert main([*shlex.split(line)[1:], "--check"]) == 0, line
     (sweep,) = commands("sweep", "ARGS=backbone.pretrained=false")
     assert "sweep stage1" in sweep and "backbone" not in sweep
+    # ARGS=--check checks each command: Stage 2's names no Stage 1 checkpoint, which the Stage 1 check trains not
+    for target in ("train", "pretrained"):
+        lines = commands(target, "ARGS=--check")
+        assert lines and all("--check" in line for line in lines if "pairint.tasks.pretrained" not in line), target
+        assert not any("stage1_checkpoint=" in line or "pairint.tasks.pretrained" in line for line in lines), target
+        for line in lines if target == "train" else ():  # (pretrained's mix reads ../shared/data, maybe absent)
+            assert main(shlex.split(line)[1:]) == 0, line
 
 
 def test_make_infer_takes_the_shipped_models_and_names_a_missing_checkpoint():
     def make(*argv):
         return subprocess.run(["make", "-s", "infer", *argv], cwd=REPO, capture_output=True, text=True)
 
-    (line,) = [l for l in subprocess.run(["make", "-n", "infer", "STAGE1=pretrained", "STAGE2=pretrained"], cwd=REPO,
-                                          capture_output=True, text=True, check=True).stdout.splitlines()
-               if "pairint" in l and "infer" in l]
+    (line,) = [l for l in subprocess.run(["make", "--no-print-directory", "-n", "infer", "STAGE1=pretrained",
+                                          "STAGE2=pretrained"], cwd=REPO, capture_output=True, text=True,
+                                         check=True).stdout.splitlines()
+               if l.startswith(".venv/bin/pairint infer")]
     assert "stage1=pretrained stage2=pretrained" in line
     missing = make("STAGE1=pretrained", "STAGE2=/no/stage2.ckpt")
     assert missing.returncode != 0 and "make infer: /no/stage2.ckpt does not exist" in missing.stdout + missing.stderr

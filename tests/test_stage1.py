@@ -419,13 +419,16 @@ def test_a_run_resumed_from_an_epochs_checkpoint_trains_the_weights_of_one_that_
     assert all(torch.equal(a["state_dict"][k], b["state_dict"][k]) for k in a["state_dict"])
 
 
-def test_a_resume_on_other_data_is_refused_naming_what_changed(tiny_demo, tmp_path, capsys):
+def test_a_resume_on_other_data_is_refused_naming_what_changed(tiny_demo, tmp_path, capsys, recwarn):
     # a cv fold folder resumed under another cv.fold_seed held out other scenes than its last.ckpt trained on:
     # a resume must go on with the data and model it started with
     from tests.conftest import fast_training
 
     ov = [*tiny_demo, *fast_training(tmp_path), "callbacks.early_stopping.patience=100"]
     assert main(["train", "stage1", *ov]) == 0
+    # the key sits beside the checkpoints: in their folder, Lightning warned of a folder "not empty" at every start
+    assert (tmp_path / "run" / "run_key.json").is_file()
+    assert not [w for w in recwarn if "exists and is not empty" in str(w.message)]
     last = tmp_path / "run" / "checkpoints" / "last.ckpt"
     before = last.read_bytes()
     assert main(["train", "stage1", *ov, "resume=true", "data.splits.train=[demo_002]", "trainer.max_epochs=3"]) == 2

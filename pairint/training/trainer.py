@@ -85,11 +85,12 @@ def run_key(cfg: DictConfig) -> dict:
 
 
 def check_resumable(cfg: DictConfig, out: Path, resuming: bool) -> None:
-    """A fresh run records its :func:`run_key` beside its checkpoints; a resume (``resume=true`` with a
+    """A fresh run records its :func:`run_key` in out/run_key.json; a resume (``resume=true`` with a
     last.ckpt) must have the same one, or its folder would go on training a model on other data: a cv fold
     folder resumed under another ``cv.fold_seed`` holds out other scenes than it trained on. Runs written
     before the key resume as before."""
-    key_file = out / "checkpoints" / RUN_KEY_FILE
+    # beside the checkpoints folder, not in it: Lightning warns of a checkpoint folder that is not empty
+    key_file = out / RUN_KEY_FILE
     key = json.loads(json.dumps(run_key(cfg), default=str))  # as it reads back from the file
     if resuming and key_file.is_file():
         stored = json.loads(key_file.read_text())
