@@ -121,6 +121,8 @@ def test_missing_backbone_weights_stop_at_check_naming_every_place(tmp_path):
     assert done.returncode == 2
     assert str(tmp_path / "torch") in done.stderr and str(tmp_path / "hf") in done.stderr
     assert "random_weights=true" in done.stderr and not (tmp_path / "o").exists()
+    # which network, and whose weights it takes (timm's MobileNetV3 loads torchvision's checkpoint)
+    assert "(network timm:mobilenetv3_small_100, weights from torchvision:MobileNet_V3_Small_Weights" in done.stderr
 
 
 def test_bench_names_a_missing_video_or_a_boxes_folder_instead_of_timing_the_demo(tmp_path, capsys):

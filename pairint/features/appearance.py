@@ -359,7 +359,10 @@ def _missing_weights_message(name: str, library: str, model: str, looked: Sequen
     if not any(str(e).startswith("timm:") for e in entries):  # the README mentions the HF cache: say why not here
         places += (f"\n  (the Hugging Face hub cache {_hf_cache_dir()} is searched only for timm: entries of "
                    f"backbone.weights_cache; this backbone lists none)")
-    return (f"backbone {name!r} ({library}:{model}): pretrained weights not found locally and hub downloads "
+    # the network is one library's, its weights may be another's (timm's MobileNetV3 takes torchvision's)
+    sources = ", ".join(str(e) for e in entries)
+    weights = f", weights from {sources}" if sources and not all(str(e).startswith(f"{library}:") for e in entries) else ""
+    return (f"backbone {name!r} (network {library}:{model}{weights}): pretrained weights not found locally and hub downloads "
             f"are off. Looked in:\n  {places}\n"
             f"Provide them with backbone.weights=PATH (a .pth/.safetensors state dict), or put the file in one "
             f"of the places above, or use backbone.pretrained=false for random weights (the MLflow run is then "
