@@ -18,6 +18,12 @@ _OLD_TEMP = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp[^/]*$")  # written before t
 OLD_TEMP_AGE_S = 3600.0
 
 
+def first_process() -> bool:
+    """Whether this process writes a run's files: DDP re-launches the training code in every rank, and only
+    the first on each machine (LOCAL_RANK 0, or none set) writes."""
+    return os.environ.get("LOCAL_RANK", "0") == "0"
+
+
 def _file_mode() -> int:
     """The mode open() gives a new file (0o666 less the umask): mkstemp's 0600 would make atomically written
     outputs private while the others are not."""

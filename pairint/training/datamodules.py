@@ -35,16 +35,16 @@ class _EpochAware:
     stands where an uninterrupted run's would. A fresh run draws exactly what it drew before the method
     existed."""
 
+    _epochs_drawn = 0  # the epochs' orders this sampler has drawn so far
+
     def set_epoch(self, epoch: int) -> None:
-        drawn = getattr(self, "_epochs_drawn", 0)
-        for _ in range(max(0, int(epoch) - drawn)):
+        while self._epochs_drawn < int(epoch):
             for _ in super().__iter__():
                 pass
-            drawn += 1
-        self._epochs_drawn = drawn
+            self._epochs_drawn += 1
 
     def __iter__(self):
-        self._epochs_drawn = getattr(self, "_epochs_drawn", 0) + 1
+        self._epochs_drawn += 1
         return super().__iter__()
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
-from pairint.io import atomic_write_text
+from pairint.io import atomic_write_text, first_process
 
 log = logging.getLogger(__name__)
 
@@ -56,7 +56,7 @@ def record_run_id(logger, out: Path) -> None:
     """Write the logger's MLflow run id into ``out`` (where ``resume=true`` finds the run again); called as
     fitting starts, so that a run that fails before then leaves no file behind."""
     run_id = getattr(logger, "run_id", None) if logger is not None else None
-    if run_id and os.environ.get("LOCAL_RANK", "0") == "0":
+    if run_id and first_process():
         atomic_write_text(Path(out) / RUN_ID_FILE, f"{run_id}\n")
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import inspect
 import json
-import os
 import shutil
 from functools import partial
 from pathlib import Path
@@ -17,7 +16,7 @@ from lightning.pytorch.callbacks import ModelCheckpoint
 from omegaconf import DictConfig, OmegaConf
 
 from pairint.config import MODEL_NETWORK_NODES, ConfigError, resolved, suggest_keys
-from pairint.io import atomic_write, atomic_write_json
+from pairint.io import atomic_write, atomic_write_json, first_process
 from pairint.models.checkpoints import read_checkpoint
 from pairint.training.callbacks import killed_on_stop, progress_callbacks
 from pairint.training.mlflow_logging import flatten_params, record_run_id
@@ -32,13 +31,13 @@ def fit_best(cfg: DictConfig, out: Path, model: L.LightningModule, dm, logger, m
         raise ValueError(f"fit.keep={keep!r}: expected best or last")
     trainer = make_trainer(cfg, out, logger, monitor=monitor, extra_callbacks=callbacks)
     last = out / "checkpoints" / "last.ckpt"
-    check_resumable(cfg, out, resuming=bool(cfg.resume) and last.exists())
+    resuming = bool(cfg.resume) and last.exists()
+    check_resumable(cfg, out, resuming)
     if logger is not None:
-        log_params(logger, flatten_params(resolved(cfg)), resuming=bool(cfg.resume) and last.exists())
+        log_params(logger, flatten_params(resolved(cfg)), resuming=resuming)
         record_run_id(logger, out)
     with killed_on_stop(logger):  # SIGINT / SIGTERM: MLflow run KILLED, exit 130 / 143 (pairint.training.callbacks)
-        trainer.fit(model, datamodule=dm, ckpt_path=str(last) if cfg.resume and last.exists() else None,
-                    weights_only=True)
+        trainer.fit(model, datamodule=dm, ckpt_path=str(last) if resuming else None, weights_only=True)
     if not trainer.is_global_zero:
         return trainer, None
     path = next(c for c in trainer.checkpoint_callbacks if c.monitor).best_model_path
@@ -101,7 +100,7 @@ def check_resumable(cfg: DictConfig, out: Path, resuming: bool) -> None:
                               f"({shown}); resuming would go on training it on other data. Run with resume=false "
                               "to start afresh, or give another out")
         return
-    if os.environ.get("LOCAL_RANK", "0") == "0" and not resuming:
+    if first_process() and not resuming:
         key_file.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_json(key_file, key)
 
@@ -140,8 +139,7 @@ def _new_params_only(logger, log_hyperparams, params, *args, **kwargs) -> None:
 def make_trainer(cfg: DictConfig, out: Path, logger, monitor: str, extra_callbacks=None, mode: str = "max") -> L.Trainer:
     """``instantiate(cfg.trainer)`` with best/last checkpoints under out/checkpoints (cleared unless resuming),
     the configured callbacks (``cfg.callbacks``: early stopping on ``monitor``) and ``extra_callbacks``."""
-    first_process = os.environ.get("LOCAL_RANK", "0") == "0"  # DDP re-launches this code in every rank
-    if first_process and not cfg.get("resume") and (out / "checkpoints").is_dir():
+    if first_process() and not cfg.get("resume") and (out / "checkpoints").is_dir():
         shutil.rmtree(out / "checkpoints")  # a fresh run: stale best/last files must not be picked up
 
     callbacks = [
