@@ -95,7 +95,7 @@ def config_help(name: str, command: str | None = None) -> tuple[str | None, str]
     as `train` and `evaluate` share a file --, its main keys: one entry each with the default and the file's
     own comment, wrapped, and its config groups with their choices). Read from the YAML text itself so that
     it cannot drift."""
-    from pairint.config import conf_dir  # noqa: PLC0415  (hydra: only when help is asked for)
+    from pairint.config import conf_dir, group_choices  # noqa: PLC0415  (hydra: only when help is asked for)
 
     path = conf_dir() / f"{name}.yaml"
     if not path.is_file():
@@ -109,8 +109,7 @@ def config_help(name: str, command: str | None = None) -> tuple[str | None, str]
     for line in _comments_joined(raw):
         if m := _GROUP.match(line):
             group = m.group("group")
-            folder = conf_dir() / group.split("@")[0]
-            choices = sorted(p.stem for p in folder.glob("*.yaml")) if folder.is_dir() else []
+            choices = group_choices(group.split("@")[0])
             rows.append((f"{group}={m.group('choice')}", f"one of {', '.join(choices)}" if choices else ""))
             continue
         if m := _TOP.match(line):
@@ -285,7 +284,7 @@ def preflight(command: str, target: str | None, cfg, given: frozenset[str] = fro
         _named_file(cfg, "odometry", "odometry file")
     if command == "bench":  # a checkpoint to time (null: untrained modules)
         from pairint.bench.settings import BENCH_RANGES, BENCH_SETTINGS  # noqa: PLC0415  (no torch)
-        from pairint.config import check_ranges, conf_dir  # noqa: PLC0415
+        from pairint.config import check_ranges, group_choices  # noqa: PLC0415
 
         check_ranges(cfg, BENCH_RANGES, where=BENCH_SETTINGS)
         _named_checkpoint(cfg, "stage1")
@@ -299,14 +298,14 @@ def preflight(command: str, target: str | None, cfg, given: frozenset[str] = fro
         # reached, after the others' timings
         if chosen is None or "flow" in chosen:
             for backend in (cfg.get("flow_grid") or {}).get("backends") or ():
-                if not (conf_dir() / "flow" / f"{backend}.yaml").is_file():
+                if str(backend) not in group_choices("flow"):
                     raise ValueError(f"flow_grid.backends: unknown flow backend {str(backend)!r}; known: "
-                                     f"{sorted(f.stem for f in (conf_dir() / 'flow').glob('*.yaml'))}")
+                                     f"{group_choices('flow')}")
         name = cfg.get("backbone_name")
         if (chosen is None or "stage2_backbone" in chosen) and name is not None and str(name) != "none" \
-                and not (conf_dir() / "backbone" / f"{name}.yaml").is_file():
-            raise ValueError(f"backbone_name={name}: unknown backbone; known: "
-                             f"{sorted(f.stem for f in (conf_dir() / 'backbone').glob('*.yaml'))} (none: skip the row)")
+                and str(name) not in group_choices("backbone"):
+            raise ValueError(f"backbone_name={name}: unknown backbone; known: {group_choices('backbone')} "
+                             "(none: skip the row)")
         if chosen is None or "detector" in chosen:
             _onnx_weights(cfg.get("detector"))
         if str(cfg.get("source")) == "demo":  # a demo_root given is read as it is, not generated
@@ -324,9 +323,9 @@ def preflight(command: str, target: str | None, cfg, given: frozenset[str] = fro
     if command == "evaluate" and not cfg.get("checkpoint"):
         raise ValueError(f"no checkpoint: give checkpoint=PATH/best.ckpt (what `pairint train {target}` wrote)")
     if command == "transfer":  # every dataset named, and every root given, before the first source trains
-        from pairint.config import conf_dir  # noqa: PLC0415
+        from pairint.config import conf_dir, group_choices  # noqa: PLC0415
 
-        known = sorted(f.stem for f in (conf_dir() / "data").glob("*.yaml"))
+        known = group_choices("data")
         for key in ("sources", "targets"):
             unknown = [str(d) for d in cfg.get(key) or () if str(d) not in known]
             if unknown:

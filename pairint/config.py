@@ -69,6 +69,11 @@ def conf_dir() -> Path:
     return Path(os.environ.get("PAIRINT_CONF", PACKAGE_CONF)).resolve()
 
 
+def group_choices(group: str) -> list[str]:
+    """The options of config group ``group``: the names of conf/<group>/*.yaml, sorted (none for no such group)."""
+    return sorted(p.stem for p in (conf_dir() / group).glob("*.yaml"))
+
+
 def load_config(name: str, overrides: list[str] | None = None) -> DictConfig:
     """Compose ``conf/<name>.yaml`` with its defaults list and the given ``key=value`` overrides.
 
@@ -143,9 +148,8 @@ def group_error(name: str, groups, exc: Exception) -> str:
     text = str(exc)
     for o in groups:
         group, choice = o.key_or_group.split("@")[0], o.value()
-        folder = conf_dir() / group
         if f"Could not find '{group}/{choice}'" in text:
-            known = sorted(p.stem for p in folder.glob("*.yaml"))
+            known = group_choices(group)
             return f"{name}: {group}={choice}: no such choice (conf/{group}/{choice}.yaml); one of {', '.join(known)}"
         if f"Could not override '{o.key_or_group}'" in text:
             users = sorted(p.stem for p in conf_dir().glob("*.yaml")

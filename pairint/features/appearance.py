@@ -33,7 +33,7 @@ from omegaconf import DictConfig, OmegaConf
 from torch import nn
 from torch.utils.flop_counter import FlopCounterMode
 
-from pairint.config import conf_dir, plain
+from pairint.config import conf_dir, group_choices, plain
 from pairint.data.schema import DataError
 
 log = logging.getLogger(__name__)
@@ -54,7 +54,7 @@ class WeightsMismatchError(ValueError):
 
 def backbone_names() -> list[str]:
     """Names of the backbone configs in ``conf/backbone/`` (``none`` included)."""
-    return sorted(p.stem for p in (conf_dir() / "backbone").glob("*.yaml"))
+    return group_choices("backbone")
 
 
 def backbone_config(name: str, overrides: Sequence[str] = ()) -> DictConfig:
