@@ -21,6 +21,10 @@ STAGE2   ?= $(STAGE2_DIR)/best.ckpt
 # (the Stage 1 check before it trains nothing)
 CHECKING = $(filter --check,$(ARGS))
 UI_WORKERS ?= 1
+# pytest-xdist workers (auto: one per core, at most 8; TEST_WORKERS=0 runs in this process), each torch and
+# OpenCV on one thread: two workers of one thread each beat one of two threads (the README's test section)
+TEST_WORKERS ?= auto
+PYTEST = OMP_NUM_THREADS=1 $(PY) -m pytest -q -n $(TEST_WORKERS) --maxprocesses=8
 UI_PORT  ?= 5000
 
 .DEFAULT_GOAL := help
@@ -35,14 +39,14 @@ setup: ## create .venv and install pairint with everything it needs (torch 2.14.
 	.venv/bin/python -m pip install -q torch==2.14.1 torchvision==0.29.1
 	.venv/bin/python -m pip install -q -e '.[dev]'
 
-test: ## run the test suite (fast tests; slow ones are marked and deselected)
-	$(PY) -m pytest -q -m "not slow"
+test: ## run the test suite (fast tests; slow ones are marked and deselected), one worker per core
+	$(PYTEST) -m "not slow"
 
 lint: ## ruff's bug rules (pyproject.toml; make test checks them too)
 	.venv/bin/ruff check pairint tests scripts
 
 test-all: ## run every test, slow ones included
-	$(PY) -m pytest -q
+	$(PYTEST)
 
 fuzz: ## fuzz every reader with many more Hypothesis examples (tests/fuzz; FUZZ_EXAMPLES=1500 by default)
 	HYPOTHESIS_PROFILE=fuzz $(PY) -m pytest -q tests/fuzz
