@@ -41,6 +41,12 @@ def mlflow_logger(cfg: DictConfig, run_name: str, tags: dict | None = None, pare
     if parent_run_id:
         tags["mlflow.parentRunId"] = parent_run_id
     resumed = resumed_run_id(cfg, Path(str(cfg.get("out") or ".")))
+    if str(cfg.logger.get("_target_", "")).endswith("MLFlowLogger") and not resumed and first_process():
+        import mlflow  # noqa: PLC0415
+
+        # made here, quietly: Lightning's logger warns "Experiment ... not found" on every first training (as
+        # Lightning does, the first process alone: two DDP ranks creating one name race)
+        experiment_id(mlflow.MlflowClient(tracking_uri(cfg)), cfg, cfg.logger.get("experiment_name"))
     try:
         return instantiate(cfg.logger, run_name=run_name, tracking_uri=tracking_uri(cfg),
                            artifact_location=artifact_location(cfg), tags={k: str(v) for k, v in tags.items()},
@@ -84,11 +90,18 @@ def resumed_run_id(cfg: DictConfig, out: Path) -> str | None:
     return run_id
 
 
-def experiment_id(client, cfg: DictConfig) -> str:
-    """Id of ``mlflow.experiment``, created (with artifacts under ``mlflow.artifact_location``) on first use."""
-    name = str(cfg.mlflow.experiment)
+def experiment_id(client, cfg: DictConfig, name: str | None = None) -> str:
+    """Id of ``mlflow.experiment`` (or ``name``), created (with artifacts under ``mlflow.artifact_location``) on
+    first use; a ValueError naming it when it was deleted (MLflow keeps the name, so it cannot be made again)."""
+    name = str(cfg.mlflow.experiment if name is None else name)
     exp = client.get_experiment_by_name(name)
-    return exp.experiment_id if exp else client.create_experiment(name, artifact_location=artifact_location(cfg))
+    if exp is None:
+        return client.create_experiment(name, artifact_location=artifact_location(cfg))
+    if exp.lifecycle_stage == "deleted":
+        raise ValueError(f"mlflow.experiment={name} is deleted in {cfg.mlflow.tracking_uri}: restore it "
+                         f"(MLFLOW_TRACKING_URI={cfg.mlflow.tracking_uri} mlflow experiments restore "
+                         f"--experiment-id {exp.experiment_id}) or give another mlflow.experiment")
+    return exp.experiment_id
 
 
 @contextmanager
