@@ -108,6 +108,22 @@ def test_every_readers_ego_pose_is_checked():
         validate_scene(scene((0.0, float("inf"), 0.0)))
 
 
+def test_pairs_and_groups_must_name_persons_of_their_frame():
+    # a reader (or a hand-made Scene) whose labels name a track without a box in that frame
+    from pairint.data.schema import Person, validate_scene
+
+    def scene(interactions=None, groups=None):
+        frame = Frame(index=3, time=0.0, width=100, height=80, interactions=interactions or {}, groups=groups,
+                      persons=[Person(1, (10.0, 10.0, 20.0, 40.0)), Person(2, (50.0, 10.0, 20.0, 40.0))])
+        return Scene(name="s", frames=[frame], fps=10.0, source=Path("my/labels.json"))
+
+    assert validate_scene(scene({(1, 2): 0}, {1: 0, 2: 0})).frames[0].groups == {1: 0, 2: 0}
+    with raises_naming("my/labels.json: frame 3", "pair (1, 9)"):
+        validate_scene(scene({(1, 9): 0}))
+    with raises_naming("my/labels.json: frame 3", "track 9"):
+        validate_scene(scene(groups={1: 0, 9: 0}))
+
+
 def test_jrdb_odometry_is_read_per_frame_and_optional(tmp_path):
     cfg, _ = jrdb_file(tmp_path, one_person([10, 10, 20, 50]))
     assert read(cfg)[0].frames[0].ego_pose is None  # no odometry_dir

@@ -394,6 +394,9 @@ def validate_scene(scene: Scene, *, invalid: str = "error", box_margin: float = 
         for a, b in frame.interactions:
             if not (a < b and a in ids and b in ids):
                 raise DataError(f"{fwhere}: pair ({a}, {b}) does not name two persons of the frame")
+        for track in frame.groups or {}:
+            if track not in ids:
+                raise DataError(f"{fwhere}: groups name track {track}, not a person of the frame")
         kept_frames.append(frame)
         prev_index, prev_time = frame.index, frame.time
     scene.frames = kept_frames

@@ -105,6 +105,25 @@ def test_fixtures_exercise_positives_and_types():
     assert kinds == VALID_TYPES
 
 
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_a_root_holding_none_of_the_readers_files_is_an_error_naming_it(case, tmp_path):
+    """A mistyped data.root or data.files must not read as a dataset of no scenes (an empty split scores 0
+    pairs, or nothing at all, as if that were a result)."""
+    from pairint.data.schema import DataError
+
+    reader, *_ = CASES[case]
+    cfg = data_cfg(case)
+    cfg.root = str(tmp_path / "root")
+    for sub in ("labels_dir", "annotations_dir"):  # folders a reader needs before it lists anything
+        if cfg.get(sub):
+            (tmp_path / "root" / str(cfg[sub])).mkdir(parents=True)
+    (tmp_path / "root").mkdir(exist_ok=True)
+    for name in cfg.get("components") or {}:
+        cfg.components[name].root = cfg.root
+    with pytest.raises(DataError, match=f"no scenes under {tmp_path / 'root'}"):
+        readers.get_reader(reader).read_scenes(Path(cfg.root), None, cfg)
+
+
 def _copied_case(case: str, tmp_path: Path):
     """The case's config over a copy of its fixture folders (files may be edited)."""
     import shutil

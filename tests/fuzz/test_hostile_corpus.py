@@ -222,6 +222,7 @@ def test_orphaned_temp_file_of_a_killed_write_is_removed(tmp_path):
 
 def test_cache_dir_refuses_names_that_leave_it(tmp_path):
     cfg = data_cfg("mot", tmp_path)
+    (tmp_path / "s.txt").write_text("1,1,10,10,20,40,1,-1,-1,-1\n")  # one scene to list (an empty root is refused first)
     cfg.name = "../../x"
     from omegaconf import OmegaConf
 

@@ -53,13 +53,22 @@ _MODULES = {"jrdb": "jrdb", "social_cad": "social_cad", "cvml": "cvml", "mot": "
 
 
 def register(name: str, read_scenes, scene_names, source_files, split_names=None, validated: bool = False,
-             scene_key=None) -> None:
+             scene_key=None, looks_for: Callable[[DictConfig], str] | None = None) -> None:
     """``validated``: the reader's scenes come checked already (a mix: each by its component's reader, with that
-    dataset's own data.box_margin and data.invalid), so they are not checked again with this config's."""
+    dataset's own data.box_margin and data.invalid), so they are not checked again with this config's.
+    ``looks_for(cfg)``: what ``scene_names`` lists under root, for the error when it finds nothing (a mistyped
+    data.root or data.files would otherwise read as a dataset of no scenes)."""
+    def listed(root: Path, cfg: DictConfig) -> list[str]:
+        names = scene_names(root, cfg)
+        if not names and looks_for is not None:
+            raise DataError(f"data={cfg.get('name', name)}: no scenes under {root}: the {name} reader looks for "
+                            f"{looks_for(cfg)}")
+        return names
+
     def read_named(root: Path, names: list[str] | None, cfg: DictConfig) -> list[Scene]:
         from pairint.data.readers._common import Skips, validation_options
 
-        scenes = read_scenes(root, scene_names(root, cfg) if names is None else names, cfg)
+        scenes = read_scenes(root, listed(root, cfg) if names is None else names, cfg)
         if validated:
             return scenes
         options = validation_options(cfg)
@@ -74,7 +83,7 @@ def register(name: str, read_scenes, scene_names, source_files, split_names=None
                         name, total, len(scenes))
         return scenes
 
-    READERS[name] = Reader(read_named, scene_names, source_files, split_names, scene_key)
+    READERS[name] = Reader(read_named, listed, source_files, split_names, scene_key)
 
 
 def get_reader(name: str) -> Reader:

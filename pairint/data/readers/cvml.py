@@ -308,4 +308,5 @@ def source_files(root: Path, names: list[str], cfg: DictConfig) -> list[Path]:
     return [scene_pattern_path(Path(root), pattern, str(name)) for name in names for pattern in patterns]
 
 
-register("cvml", read_scenes, scene_names, source_files)
+register("cvml", read_scenes, scene_names, source_files,
+         looks_for=lambda cfg: f"CVML files data.files={cfg.files}")

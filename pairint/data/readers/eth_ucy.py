@@ -208,4 +208,5 @@ def source_files(root: Path, names: list[str], cfg: DictConfig) -> list[Path]:
     return [folder / f for folder in folders for f in (OBSMAT, GROUPS)]
 
 
-register("eth_ucy", read_scenes, scene_names, source_files)
+register("eth_ucy", read_scenes, scene_names, source_files,
+         looks_for=lambda cfg: f"one folder per scene holding {OBSMAT}")

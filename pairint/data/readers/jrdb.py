@@ -310,4 +310,5 @@ def source_files(root: Path, names: list[str], cfg: DictConfig) -> list[Path]:
     return [f for f in files if f is not None]
 
 
-register("jrdb", read_scenes, scene_names, source_files)
+register("jrdb", read_scenes, scene_names, source_files,
+         looks_for=lambda cfg: f"label files {cfg.labels_dir}/*.json")

@@ -208,4 +208,5 @@ def scene_key(name: str) -> str:
         return str(name)
 
 
-register("social_cad", read_scenes, scene_names, source_files, scene_key=scene_key)
+register("social_cad", read_scenes, scene_names, source_files, scene_key=scene_key,
+         looks_for=lambda cfg: f"annotation files {cfg.annotations_dir}/[seq]NN_annotations.txt")
