@@ -326,6 +326,8 @@ def test_bad_stream_input_is_refused(models):
         pipe.step(img, [[0, 0, 5, 10]], [1, 2])
     with pytest.raises(ValueError, match="duplicate"):
         pipe.step(img, [[0, 0, 5, 10], [9, 0, 5, 10]], [3, 3])
+    with pytest.raises(ValueError, match=r"track id -1: ids must be >= 0.*pass track_ids=None"):  # a det.txt's ids
+        pipe.step(img, [[0, 0, 5, 10], [9, 0, 5, 10]], [-1, -1])
     with pytest.raises(ValueError, match="uint8"):
         pipe.step(img.astype(np.float32), [[0, 0, 5, 10]], [1])
     pipe.step(img, [[0, 0, 5, 10]], [1], time=2.0)

@@ -326,7 +326,7 @@ class Pipeline:
     def step(self, frame_bgr: np.ndarray, boxes, track_ids=None, time: float | None = None,
              ego_pose=None) -> FrameResult:
         """Process one frame: ``boxes`` (N, 4 x, y, w, h pixels) of the persons in ``frame_bgr``, with their
-        ``track_ids`` (None: track them here with the IoU tracker; only confirmed tracks are reported),
+        ``track_ids`` (integers >= 0; None: track them here with the IoU tracker; only confirmed tracks are reported),
         ``time`` in seconds (None: frame count / ``fps``, or the wall clock when ``fps`` is not set) and, on a
         robot, ``ego_pose``: the camera's pose from odometry (:data:`pairint.data.schema.EGO_POSE_DOC`), which
         makes Stage 2's ground speeds speeds over the ground rather than relative to the moving robot (models
@@ -456,6 +456,10 @@ class Pipeline:
                 # int64 would wrap it to a negative id: another person's, or an untracked detection's
                 raise ValueError(f"{where}: track id {int(ids.max())} does not fit a 64-bit signed integer")
             ids = ids.astype(np.int64)
+            if len(ids) and int(ids.min()) < 0:  # every frame's -1s would be new persons: no track, no motion
+                raise ValueError(f"{where}: track id {int(ids.min())}: ids must be >= 0; negative ids mark "
+                                 "untracked detections (a det.txt's -1), so pass track_ids=None and the pipeline's "
+                                 "tracker links them")
             if self.invalid == "error" and len(np.unique(ids)) != len(ids):
                 raise DataError(f"{where}: duplicate track ids {sorted(ids.tolist())[:20]}")
             check_ids = ids
