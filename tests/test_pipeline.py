@@ -511,6 +511,36 @@ def test_infer_writes_video_jsonl_and_summary(models, demo_scene, tmp_path):
     assert [p["id"] for p in recs3[0]["persons"]] == [p["id"] for p in recs[2]["persons"]]
 
 
+def test_a_second_signal_while_the_video_is_joined_keeps_its_segments_and_the_summary(models, demo_scene, tmp_path,
+                                                                                    monkeypatch):
+    import signal
+
+    from pairint.inference.recording import Interrupted, SegmentedVideoWriter
+
+    scene, images = demo_scene
+    video, _, mot = write_inputs(scene, images, tmp_path / "in")
+
+    def join_cut_short(self):  # Ctrl-C pressed again while the segments are re-encoded into annotated.mp4
+        self._close_segment()
+        raise Interrupted(signal.SIGINT)
+
+    monkeypatch.setattr(SegmentedVideoWriter, "close", join_cut_short)
+    with pytest.raises(Interrupted) as stopped:
+        infer_command(load_config("infer", [f"input={video}", f"boxes={mot}", f"out={tmp_path / 'out'}",
+                                            f"stage1={models[0]}", "stage2=null", "progress=false",
+                                            "video_segment_frames=2"]))
+    assert stopped.value.code == 130
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    n = len(scene.frames)
+    assert summary["interrupted"] is True and summary["signal"] == "SIGINT" and summary["frames"] == n
+    counts = []
+    for seg in sorted(Path(summary["outputs"]["video"]).glob("*.mp4")):  # the segments, each playable
+        cap = cv2.VideoCapture(str(seg))
+        counts.append(int(cap.get(cv2.CAP_PROP_FRAME_COUNT)))
+        cap.release()
+    assert len(counts) == -(-n // 2) and sum(counts) == n
+
+
 def test_infer_tracks_a_mot_file_of_untracked_detections(models, demo_scene, tmp_path):
     scene, images = demo_scene
     _, frames_dir, mot = write_inputs(scene, images, tmp_path / "in")

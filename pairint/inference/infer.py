@@ -126,6 +126,7 @@ def infer_command(cfg: DictConfig) -> dict:
         drawer = FrameDrawer(cfg.viz)
         sheet = ContactSheet(int(cfg.viz.get("contact_sheet", 0) or 0))
         writer = None
+        video_path = None  # what the run leaves: annotated.mp4, or its segments folder when a signal cut the join
         type_counts: Counter[str] = Counter()
         groups_seen: set[str] = set()
         persons_seen: set[int] = set()
@@ -187,7 +188,11 @@ def infer_command(cfg: DictConfig) -> dict:
                 if hasattr(frames, "close"):
                     frames.close()  # releases the video capture
                 if writer is not None:
-                    writer.close()
+                    try:
+                        video_path = writer.close()
+                    except Interrupted as exc:  # a second signal while the segments are joined: each stays
+                        stop.signum = exc.signum  # playable in its folder, and the summary is still written
+                        video_path = writer.dir
         elapsed = _time.perf_counter() - t0
         if n == 0 and not stop.stopped:
             raise DataError(f"input={cfg.input}: no frame could be read from position {int(cfg.start_frame)}")
@@ -217,7 +222,7 @@ def infer_command(cfg: DictConfig) -> dict:
             # the flow the Stage 2 model read; none where it reads no pixels (its motion from the box tracks)
             "stage1_threshold": pipeline.threshold, "flow": pipeline.flow_config if pipeline.reads_pixels else None,
             "stage1": str(cfg.stage1), "stage2": str(cfg.stage2) if cfg.stage2 else None,
-            "outputs": {"frames": str(jsonl), "video": str(out / "annotated.mp4") if cfg.write_video else None,
+            "outputs": {"frames": str(jsonl), "video": str(video_path) if video_path else None,
                         "contact_sheet": str(sheet_path) if sheet_path else None,
                         "frames_schema": str(FRAMES_SCHEMA)},
             "offline": offline,  # frames.offline.jsonl's settings and counts (offline.enabled), else null
