@@ -541,6 +541,32 @@ def test_a_second_signal_while_the_video_is_joined_keeps_its_segments_and_the_su
     assert len(counts) == -(-n // 2) and sum(counts) == n
 
 
+def test_pipeline_invalid_skip_covers_the_rows_of_the_box_and_odometry_files(models, demo_scene, tmp_path, caplog):
+    scene, images = demo_scene
+    _, frames_dir, mot = write_inputs(scene, images, tmp_path / "in")
+    rows = mot.read_text().split()
+    bad = tmp_path / "in" / "bad.txt"  # one detector row of zero width, the rest as they were
+    bad.write_text("\n".join(rows + ["2,99,10.0,10.0,0.0,30.0,1"]) + "\n")
+    odometry = tmp_path / "in" / "odo.json"  # one pose that is not finite
+    poses = {str(k): [0.0, 0.0, 0.0] for k in range(len(scene.frames))}
+    poses["1"] = [float("nan"), 0.0, 0.0]
+    odometry.write_text(json.dumps({"frames": poses}))  # NaN, as Python writes it
+    common = [f"input={frames_dir}", f"stage1={models[0]}", "stage2=null", "fps=10", "write_video=false",
+              "progress=false", f"odometry={odometry}"]
+    with pytest.raises(DataError, match=r"bad.txt:\d+ .*zero or negative size"):
+        infer_command(load_config("infer", [*common, f"boxes={bad}", f"out={tmp_path / 'strict'}"]))
+    with pytest.raises(DataError, match=r"odo.json: frame '1': ego pose \[nan.*not finite"):
+        infer_command(load_config("infer", [*common, f"boxes={mot}", f"out={tmp_path / 'strict2'}"]))
+    with caplog.at_level("WARNING"):
+        summary = infer_command(load_config("infer", [*common, f"boxes={bad}", f"out={tmp_path / 'skip'}",
+                                                      "pipeline.invalid=skip"]))
+    assert summary["frames"] == len(scene.frames)
+    recs = [json.loads(line) for line in (tmp_path / "skip" / "frames.jsonl").read_text().splitlines()]
+    assert all(p["id"] != 99 for r in recs for p in r["persons"])
+    said = " ".join(r.getMessage() for r in caplog.records)
+    assert "bad.txt: skipped 1" in said and "odo.json: 1 ego poses not finite" in said
+
+
 def test_infer_tracks_a_mot_file_of_untracked_detections(models, demo_scene, tmp_path):
     scene, images = demo_scene
     _, frames_dir, mot = write_inputs(scene, images, tmp_path / "in")

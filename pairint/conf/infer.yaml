@@ -61,9 +61,10 @@ pipeline:                   # pairint.inference.pipeline.Pipeline settings (also
   type_every_pair: false    # Stage 2 also scores the pairs Stage 1 keeps apart (PairResult.frame_type_probabilities,
                             # what the offline pass types from; offline.enabled turns it on); the streaming output
                             # is the same either way
-  invalid: error            # a bad box, frame time or ego pose given to step(): error (a DataError naming frame and
-                            # box) | skip (left out, counted by reason in summary.json "skipped", first one logged; a
-                            # non-finite ego pose is taken as unknown)
+  invalid: error            # a bad box, frame time or ego pose given to step(), or a bad row of boxes= / odometry=:
+                            # error (a DataError naming frame and box) | skip (left out, counted by reason in
+                            # summary.json "skipped" or, for the files, in one warning per reason; a non-finite ego
+                            # pose is taken as unknown)
   box_margin: 1.0           # boxes must lie inside the frame grown by this many frame sizes per side
   restart_after_s: 1.0      # with invalid=skip: a frame time this far or more before the previous frame's (a replayed
                             # log, a clock reset) starts a new sequence (reset, warned) instead of every later frame

@@ -8,12 +8,15 @@ which dataset a scene came from: camera size, panorama flag and timing all live 
 from __future__ import annotations
 
 import json
+import logging
 import math
 import reprlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+log = logging.getLogger(__name__)
 
 # Interaction types pairint classifies, in class-index order.
 INTERACTION_TYPES: tuple[str, ...] = ("walking", "standing", "sitting")
@@ -179,10 +182,11 @@ def checked_focal_px(value, where: str) -> float:
     return f
 
 
-def read_ego_poses(path: Path) -> dict[str, tuple[float, float, float]]:
+def read_ego_poses(path: Path, invalid: str = "error") -> dict[str, tuple[float, float, float] | None]:
     """Camera poses per frame key from a pairint odometry file, ``{"frames": {key: [x, y, yaw]}}``
     (:data:`EGO_POSE_DOC`): the demo's ``odometry/<scene>.json`` (keys: frame stems) or ``pairint infer
-    odometry=FILE`` (keys: 0-based frame positions). A DataError naming the file and the record otherwise."""
+    odometry=FILE`` (keys: 0-based frame positions). A DataError naming the file and the record otherwise; with
+    ``invalid="skip"`` a pose that is not finite or out of range is None (unknown), counted in one warning."""
     try:
         raw = json.loads(Path(path).read_text(encoding="utf-8"))["frames"]
         if not isinstance(raw, dict):
@@ -190,7 +194,22 @@ def read_ego_poses(path: Path) -> dict[str, tuple[float, float, float]]:
     except (OSError, RecursionError, json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as exc:
         raise DataError(f"{path}: expected an object with 'frames': {{frame: [x, y, yaw]}} "
                         f"({type(exc).__name__}: {excerpt(str(exc), 200)})") from exc
-    return {str(k): checked_ego_pose(v, f"{path}: frame {excerpt(k, 40)}") for k, v in raw.items()}
+    if invalid_policy(invalid) != "skip":
+        return {str(k): checked_ego_pose(v, f"{path}: frame {excerpt(k, 40)}") for k, v in raw.items()}
+    poses: dict[str, tuple[float, float, float] | None] = {}
+    unknown = []
+    for k, v in raw.items():
+        where = f"{path}: frame {excerpt(k, 40)}"
+        ego_pose_numbers(v, where)  # not three numbers at all: the file is not an odometry file
+        try:
+            poses[str(k)] = checked_ego_pose(v, where)
+        except DataError as exc:  # one odometry glitch: that frame's pose is unknown, as Pipeline.step takes it
+            poses[str(k)] = None
+            unknown.append(str(exc))
+    if unknown:
+        log.warning("%s: %d ego poses not finite or out of range, taken as unknown (first: %s)", path, len(unknown),
+                    unknown[0])
+    return poses
 
 
 def checked_box(values, where: str) -> tuple[float, float, float, float]:

@@ -77,7 +77,8 @@ def infer_command(cfg: DictConfig) -> dict:
             source = f"file:{cfg.boxes}"
         else:
             raise ValueError("pairint infer needs boxes=FILE (CVML .xml / MOT .txt) or detector=hog|yolo")
-        poses = read_ego_poses(Path(cfg.odometry)) if cfg.get("odometry") else None
+        invalid = str(cfg.pipeline.get("invalid", "error"))  # the input files' bad records, as step()'s
+        poses = read_ego_poses(Path(cfg.odometry), invalid) if cfg.get("odometry") else None
         fps = float(cfg.fps or data_fps or info["fps"] or 0)
         if not fps > 0:
             raise ValueError(f"input={cfg.input}: cannot tell the frame rate; set fps=...")
@@ -151,8 +152,8 @@ def infer_command(cfg: DictConfig) -> dict:
                     det_ms = (_time.perf_counter() - t_det) * 1e3
                     pose = None
                     if poses is not None:
-                        pose = poses.get(str(pos))
-                        if pose is None:
+                        pose = poses.get(str(pos))  # None where the file's pose was unusable (invalid=skip)
+                        if str(pos) not in poses:
                             raise DataError(f"odometry={cfg.odometry}: no pose for frame {pos} (0-based position in "
                                             f"input={cfg.input})")
                     result = pipeline.step(image, boxes, ids, time=pos / fps, ego_pose=pose)

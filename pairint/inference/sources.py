@@ -116,6 +116,8 @@ def read_box_file(path: Path, cfg: DictConfig, info: dict) -> tuple[dict[int, tu
     dcfg.video = None
     dcfg.frames_dir = None
     dcfg.labelled = False
+    if "invalid" in dcfg:  # a bad row of the file is what pipeline.invalid says of a bad box given to step()
+        dcfg.invalid = str(cfg.pipeline.get("invalid", "error"))
     if "untracked_ids" in dcfg:
         dcfg.untracked_ids = "detections"  # negative ids are detections without a track: the pipeline tracks them
     if cfg.get("boxes_min_confidence") is not None and "min_confidence" in dcfg:
