@@ -378,12 +378,12 @@ models:
     mpca: 0.908
     macro_f1: 0.8545
   split: demo:test
-  mlflow_run: 7083c1cfc984497880b11135391452d8
+  mlflow_run: a9c3c0cb045b4ba6bf3fa87b83d727e6
   command: make train; pairint evaluate stage2 checkpoint=runs/demo/stage2/best.ckpt
     data.split=test out=runs/demo/stage2/eval
   fps: null
   notes: ''
   extra:
     group_activity:
-      accuracy_predicted_groups: 0.6745
-      accuracy_true_groups: 0.8828
+      accuracy_predicted_groups: 0.6807
+      accuracy_true_groups: 0.8845
