@@ -260,10 +260,9 @@ def preflight(command: str, target: str | None, cfg, given: frozenset[str] = fro
     that its pretrained weights are found locally (so a missing weight stops before anything is trained).
     ``given``: the keys set on the command line."""
     if command == "infer":
-        from pairint.config import check_ranges  # noqa: PLC0415
-        from pairint.inference.settings import INFER_RANGES, INFER_SETTINGS  # noqa: PLC0415  (no torch)
+        from pairint.inference.settings import check_infer_settings  # noqa: PLC0415  (no torch)
 
-        check_ranges(cfg, INFER_RANGES, where=INFER_SETTINGS)
+        check_infer_settings(cfg)
         _named_checkpoint(cfg, "stage1")
         _named_checkpoint(cfg, "stage2")
         if not cfg.get("input"):

@@ -388,6 +388,10 @@ def test_bad_infer_settings_answer_before_torch_loads(tmp_path):
     assert "conf/infer.yaml and the command line): max_frames='abc' must be an integer >= 1" in err
     (rc, torch_loaded), err = _cli_in_fresh_process(["infer", f"input={tmp_path}", "pipeline.threshold=2"])
     assert (rc, torch_loaded) == ("2", "False") and "pipeline.threshold=2 must be a number in [0, 1]" in err
+    # a key infer would not read (it gives step() each frame's time) is refused, not replaced without a word
+    (rc, torch_loaded), err = _cli_in_fresh_process(["infer", f"input={tmp_path}", "pipeline.fps=25"])
+    assert (rc, torch_loaded) == ("2", "False") and "pipeline.fps=25: pairint infer times frames" in err
+    assert "set fps=... instead" in err
 
 
 def write_tiny_video(video) -> None:

@@ -17,11 +17,10 @@ import numpy as np
 import torch
 from omegaconf import DictConfig
 
-from pairint.config import check_ranges
 from pairint.data.schema import DataError, read_ego_poses
 from pairint.inference.offline import OfflineRecorder, OfflineSettings
 from pairint.inference.pipeline import Pipeline, pipeline_config
-from pairint.inference.settings import INFER_RANGES, INFER_SETTINGS
+from pairint.inference.settings import check_infer_settings
 from pairint.inference.recording import Interrupted, SegmentedVideoWriter, StopSignals
 from pairint.inference.results import FrameResult
 from pairint.inference.sources import input_frames, read_box_file
@@ -48,7 +47,7 @@ def set_threads(cfg) -> tuple[int, int]:
 def infer_command(cfg: DictConfig) -> dict:
     """``pairint infer``: run the pipeline over ``input`` and write ``out/`` (annotated video, frames.jsonl,
     summary.json; with ``offline.enabled`` also frames.offline.jsonl and its video). Returns the summary."""
-    check_ranges(cfg, INFER_RANGES, where=INFER_SETTINGS)
+    check_infer_settings(cfg)
     if not cfg.get("input"):
         raise ValueError("pairint infer needs input=VIDEO_FILE_OR_FRAMES_DIR")
     out = output_dir(cfg.out, "out")

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from pairint.config import OneOf, Range
+from pairint.config import OneOf, Range, check_ranges
 from pairint.perception.iou_tracker import TrackerConfig
 
 # The Pipeline's settings and their ranges (checked when a Pipeline is built; `pairint infer` checks the same
@@ -50,3 +50,12 @@ INFER_RANGES = {
 }
 # where a bad value came from, for the message
 INFER_SETTINGS = "pairint infer's settings (conf/infer.yaml and the command line)"
+
+
+def check_infer_settings(cfg) -> None:
+    """``pairint infer``'s settings in range, and none that it would not read (the command line checks them
+    before torch loads, :func:`pairint.inference.infer.infer_command` again for callers of the API)."""
+    check_ranges(cfg, INFER_RANGES, where=INFER_SETTINGS)
+    if (cfg.get("pipeline") or {}).get("fps") is not None:  # infer gives step() each frame's time
+        raise ValueError(f"pipeline.fps={cfg.pipeline.fps}: pairint infer times frames by their position and fps= "
+                         "(else the box file's config, else the video header); set fps=... instead")
