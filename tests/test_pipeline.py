@@ -1064,3 +1064,17 @@ def test_infer_offline_draws_its_own_video_and_a_later_run_names_what_it_left(mo
     assert len(warned) == 1 and all(name in warned[0] for name in ("annotated.mp4", "frames.offline.jsonl",
                                                                    "annotated.offline.mp4", "contact_sheet.png"))
     assert (out / "frames.offline.jsonl").exists()  # kept, not deleted
+    # a run stopped while it drew its offline video leaves the earlier run's beside its own frames.offline.jsonl
+    import signal
+
+    import pairint.inference.infer as infer_module
+    from pairint.inference.recording import Interrupted
+
+    def stopped_drawing(*_, **__):
+        raise Interrupted(signal.SIGINT)
+
+    caplog.clear()
+    with pytest.MonkeyPatch.context() as patch, pytest.raises(Interrupted):
+        patch.setattr(infer_module, "write_offline_video", stopped_drawing)
+        infer_command(load_config("infer", [*args, "offline.enabled=true"]))
+    assert any("annotated.offline.mp4 is an earlier run's" in r.getMessage() for r in caplog.records)

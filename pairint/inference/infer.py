@@ -209,6 +209,10 @@ def infer_command(cfg: DictConfig) -> dict:
                         offline["video"] = str(video) if video else None
                 except Interrupted as exc:  # a second signal: the offline outputs so far are kept
                     stop.signum = exc.signum
+            offline_video = out / "annotated.offline.mp4"
+            if cfg.write_video and not (offline or {}).get("video") and offline_video.exists():
+                log.warning("out=%s: annotated.offline.mp4 is an earlier run's (this run stopped before it wrote "
+                            "its own)", out)
         summary = {
             "input": str(cfg.input), "boxes": source, "frames": n, "fps_video": fps, "fps_source": fps_source,
             "persons": len(persons_seen), "groups_seen": len(groups_seen),
