@@ -80,7 +80,7 @@ models:
     mpca: 0.8926
     macro_f1: 0.8926
   split: caviar:val
-  mlflow_run: 9ff81cfac6c94849ae6f7f45151846e2
+  mlflow_run: 6ab0c6b438f04c02b77afa070fa8c278
   command: pairint train stage2 data=caviar data.root=../shared/data/caviar features=motion
     stage1_checkpoint=runs/caviar/s1/best.ckpt out=runs/caviar/s2; pairint evaluate
     stage2 checkpoint=runs/caviar/s2/best.ckpt data=caviar data.root=../shared/data/caviar
