@@ -490,7 +490,7 @@ def test_infer_writes_video_jsonl_and_summary(models, demo_scene, tmp_path):
     assert summary["groups_seen"] == len({g["group_id"] for r in recs for g in r["groups"]})
     assert sum(summary["group_type_counts"].values()) == sum(len(r["groups"]) for r in recs)
     saved = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert saved["frames"] == n
+    assert saved["frames"] == n and "running" not in saved
     cap = cv2.VideoCapture(str(tmp_path / "out" / "annotated.mp4"))
     assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == n
     assert (int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))) == images[0].shape[1::-1]
@@ -509,6 +509,30 @@ def test_infer_writes_video_jsonl_and_summary(models, demo_scene, tmp_path):
     recs3 = [json.loads(line) for line in (tmp_path / "out3" / "frames.jsonl").read_text().splitlines()]
     assert [r["frame"] for r in recs] == list(range(n)) and [r["frame"] for r in recs3] == [2, 3]  # input positions
     assert [p["id"] for p in recs3[0]["persons"]] == [p["id"] for p in recs[2]["persons"]]
+
+
+def test_while_infer_runs_its_summary_says_so_not_an_earlier_runs(models, demo_scene, tmp_path, monkeypatch):
+    # a run killed outright (kill -9, out of memory) writes nothing at its end: what it leaves must not be the
+    # previous run's summary, which would claim its frames.jsonl finished
+    from pairint.inference.pipeline import Pipeline as RunPipeline
+
+    scene, images = demo_scene
+    _, frames_dir, mot = write_inputs(scene, images, tmp_path / "in")
+    out = tmp_path / "out"
+    args = [f"input={frames_dir}", f"boxes={mot}", f"out={out}", f"stage1={models[0]}", "stage2=null", "fps=10",
+            "write_video=false", "progress=false"]
+    infer_command(load_config("infer", args))
+    seen = []
+    step = RunPipeline.step
+
+    def step_and_look(self, *a, **k):
+        seen.append(json.loads((out / "summary.json").read_text()))
+        return step(self, *a, **k)
+
+    monkeypatch.setattr(RunPipeline, "step", step_and_look)
+    infer_command(load_config("infer", [*args, "max_frames=2"]))
+    assert seen and all(s["running"] is True and "frames" not in s for s in seen)
+    assert json.loads((out / "summary.json").read_text())["frames"] == 2
 
 
 def test_a_second_signal_while_the_video_is_joined_keeps_its_segments_and_the_summary(models, demo_scene, tmp_path,

@@ -134,6 +134,10 @@ def infer_command(cfg: DictConfig) -> dict:
         n = 0
         t0 = _time.perf_counter()
         jsonl = out / "frames.jsonl"
+        # replaced when the run ends (or fails): a run killed outright (out of memory, kill -9) leaves this, not
+        # an earlier run's summary beside its own frames.jsonl
+        atomic_write_json(out / "summary.json", {"running": True, "input": str(cfg.input), "boxes": source,
+                                                 "outputs": {"frames": str(jsonl)}})
         # a bar on a terminal, a line every 5 s in CI or a log (pairint.progress), not a bar redrawn per frame
         bar = Progress("pairint infer", total=max(total, 0) or None, unit="frame", enabled=bool(cfg.progress))
         with open(jsonl, "w", encoding="utf-8") as fh, StopSignals() as stop, bar:

@@ -480,6 +480,7 @@ def test_after_sigkill_the_closed_segments_play(ckpts, tmp_path):
         assert n == 20, seg
     lines = (out / "frames.jsonl").read_text().splitlines()
     assert all(json.loads(line)["frame"] >= 0 for line in lines)  # every line complete
+    assert json.loads((out / "summary.json").read_text())["running"] is True  # no finished run's summary
 
 
 def test_interrupted_is_a_clean_exit_code():
