@@ -511,6 +511,25 @@ def test_infer_writes_video_jsonl_and_summary(models, demo_scene, tmp_path):
     assert [p["id"] for p in recs3[0]["persons"]] == [p["id"] for p in recs[2]["persons"]]
 
 
+def test_a_frames_folder_of_every_second_image_plays_its_video_at_half_the_rate(models, demo_scene, tmp_path):
+    import shutil
+
+    scene, images = demo_scene
+    _, frames_dir, mot = write_inputs(scene, images, tmp_path / "in")
+    sparse = tmp_path / "in" / "every_second"
+    sparse.mkdir()
+    for k in range(0, len(scene.frames), 2):
+        shutil.copy(frames_dir / f"frame{k}.png", sparse / f"frame{k}.png")
+    summary = infer_command(load_config("infer", [f"input={sparse}", f"boxes={mot}", f"out={tmp_path / 'out'}",
+                                                  f"stage1={models[0]}", "stage2=null", "fps=10", "progress=false"]))
+    cap = cv2.VideoCapture(str(tmp_path / "out" / "annotated.mp4"))
+    n, rate = int(cap.get(cv2.CAP_PROP_FRAME_COUNT)), cap.get(cv2.CAP_PROP_FPS)
+    cap.release()
+    assert n == summary["frames"] == len(range(0, len(scene.frames), 2))
+    assert rate == pytest.approx(5.0, abs=0.01) and summary["annotated_video_fps"] == pytest.approx(5.0)
+    assert summary["fps_video"] == 10.0  # the times, and every speed and window, still follow fps=
+
+
 def test_while_infer_runs_its_summary_says_so_not_an_earlier_runs(models, demo_scene, tmp_path, monkeypatch):
     # a run killed outright (kill -9, out of memory) writes nothing at its end: what it leaves must not be the
     # previous run's summary, which would claim its frames.jsonl finished

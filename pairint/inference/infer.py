@@ -123,6 +123,9 @@ def infer_command(cfg: DictConfig) -> dict:
             if missing:
                 raise DataError(f"odometry={cfg.odometry}: no pose for frame {missing[0]} (0-based position in "
                                 f"input={cfg.input}; {len(missing)} of the {len(planned)} frames to process have none)")
+        # a frames folder holding every k-th image plays its video at fps / k, so that it lasts as the scene did
+        steps = np.diff(given[:total]) if given is not None and total > 1 else np.ones(1)
+        video_fps = fps / max(float(np.median(steps)), 1.0)
         drawer = FrameDrawer(cfg.viz)
         sheet = ContactSheet(int(cfg.viz.get("contact_sheet", 0) or 0))
         writer = None
@@ -176,7 +179,8 @@ def infer_command(cfg: DictConfig) -> dict:
                     if cfg.write_video:
                         canvas = drawer.draw(image, result)
                         if writer is None:
-                            writer = SegmentedVideoWriter(out / "annotated.mp4", fps, int(cfg.video_segment_frames))
+                            writer = SegmentedVideoWriter(out / "annotated.mp4", video_fps,
+                                                          int(cfg.video_segment_frames))
                         writer.write(canvas)
                         sheet.add(pos, canvas)
                     n += 1
@@ -209,7 +213,7 @@ def infer_command(cfg: DictConfig) -> dict:
                     if cfg.write_video and n and not stop.stopped:
                         # a second pass over the input: the video of the decisions made with future frames
                         video = write_offline_video(cfg, Path(offline["frames"]), out / "annotated.offline.mp4",
-                                                    fps, n, stop)
+                                                    video_fps, n, stop)
                         offline["video"] = str(video) if video else None
                 except Interrupted as exc:  # a second signal: the offline outputs so far are kept
                     stop.signum = exc.signum
@@ -219,6 +223,7 @@ def infer_command(cfg: DictConfig) -> dict:
                             "its own)", out)
         summary = {
             "input": str(cfg.input), "boxes": source, "frames": n, "fps_video": fps, "fps_source": fps_source,
+            "annotated_video_fps": video_fps if cfg.write_video else None,  # fps_video / a frames folder's step
             "persons": len(persons_seen), "groups_seen": len(groups_seen),
             "group_type_counts": dict(sorted(type_counts.items())),  # group-frames per type
             # end to end: reading, detection, the pipeline, drawing and writing the video
