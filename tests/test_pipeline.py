@@ -449,6 +449,22 @@ def test_drawing_uses_the_type_colours():
         assert np.all(with_legend[:150, :40] == np.array(cfg.colors[kind], np.uint8), axis=2).sum() > 20
 
 
+def test_a_group_across_a_panoramas_seam_is_drawn_the_short_way_round():
+    cfg = load_config("infer").viz
+    cfg.legend = False
+    img = np.zeros((160, 1280, 3), np.uint8)
+    # person 1 at the right edge, person 2 15 px further on, past the seam at the left edge
+    res = FrameResult(0, 0.0, np.array([1, 2]), np.array([[1230, 40, 40, 100], [5, 40, 40, 100]], float),
+                      [PairResult(1, 2, 0.9, True)], [GroupResult("g1", [1, 2], None, None)])
+    drawn = {}
+    for panoramic in (False, True):
+        canvas = FrameDrawer(cfg, panoramic=panoramic).draw(img, res)
+        drawn[panoramic] = np.flatnonzero(canvas[60:120].any(axis=(0, 2)))  # columns drawn over the persons
+    assert len(drawn[False]) > 1000  # an ordinary image's outline and edge span the whole width between them
+    assert len(drawn[True]) < 200 and drawn[True].min() == 0 and drawn[True].max() == 1279  # both edges, not between
+    assert not np.any((drawn[True] > 200) & (drawn[True] < 1100))
+
+
 # ---------------------------------------------------------------------------------------------- infer
 def write_inputs(scene, images, folder: Path) -> tuple[Path, Path, Path]:
     """The scene as an mp4 video, a folder of PNG frames and a MOT track file (frames 1-based)."""

@@ -126,7 +126,7 @@ def infer_command(cfg: DictConfig) -> dict:
         # a frames folder holding every k-th image plays its video at fps / k, so that it lasts as the scene did
         steps = np.diff(given[:total]) if given is not None and total > 1 else np.ones(1)
         video_fps = fps / max(float(np.median(steps)), 1.0)
-        drawer = FrameDrawer(cfg.viz)
+        drawer = FrameDrawer(cfg.viz, panoramic=bool(pipeline.cfg.panoramic))
         sheet = ContactSheet(int(cfg.viz.get("contact_sheet", 0) or 0))
         writer = None
         video_path = None  # what the run leaves: annotated.mp4, or its segments folder when a signal cut the join
@@ -287,7 +287,8 @@ def write_offline_video(cfg: DictConfig, records: Path, path: Path, fps: float, 
     when ``stop`` is signalled (the frames so far are kept and joined). Returns the video, None when no frame
     was drawn."""
     frames, _ = input_frames(Path(cfg.input), int(cfg.start_frame))
-    drawer = FrameDrawer(cfg.viz)  # its own type hold: the offline types are not the stream's
+    # its own type hold: the offline types are not the stream's
+    drawer = FrameDrawer(cfg.viz, panoramic=bool(cfg.pipeline.get("panoramic")))
     writer = None
     bar = Progress("pairint infer (offline video)", total=total, unit="frame", enabled=bool(cfg.progress))
     try:

@@ -69,10 +69,24 @@ def draw_label(canvas: np.ndarray, text: str, x: float, y: float, color, scale: 
     return x0, y0, x0 + w, y0 + h
 
 
+def _unwrap(x: float, ref: float, period: float | None) -> float:
+    """The whole periods to add to ``x`` to bring it nearest ``ref`` on a panorama (0 on an ordinary image)."""
+    return 0.0 if period is None else period * round((ref - x) / period)
+
+
+def _copies(xs: np.ndarray, period: float | None) -> list[float]:
+    """Horizontal shifts to draw a shape at: itself, and on a panorama once more a period over wherever it
+    runs past the left or right edge."""
+    if period is None:
+        return [0.0]
+    return [0.0] + ([period] if float(np.min(xs)) < 0 else []) + ([-period] if float(np.max(xs)) >= period else [])
+
+
 class FrameDrawer:
     """Draws a :class:`pairint.inference.pipeline.FrameResult` onto a copy of its frame."""
 
-    def __init__(self, cfg) -> None:
+    def __init__(self, cfg, panoramic: bool = False) -> None:
+        self.panoramic = bool(panoramic)  # a 360-degree image: groups and pairs across the seam are drawn unwrapped
         colors = cfg.colors
         missing = [t for t in INTERACTION_TYPES if t not in colors]
         if missing:
@@ -104,17 +118,23 @@ class FrameDrawer:
         pair_type = {(p.track_a, p.track_b): self.pair_types.update((p.track_a, p.track_b), p.type)
                      for p in result.pairs if p.together}
         self.pair_types.keep_only(pair_type)
+        period = float(canvas.shape[1]) if self.panoramic else None
         for g in result.groups:
             pts = []
+            ref = boxes[g.members[0]][0] + boxes[g.members[0]][2] / 2
             for m in g.members:
                 x, y, w, h = boxes[m]
+                x += _unwrap(x + w / 2, ref, period)
                 px, py = self.group_padding * w, self.group_padding * h
                 pts += [(x - px, y - py), (x + w + px, y - py), (x + w + px, y + h + py), (x - px, y + h + py)]
             hull = cv2.convexHull(np.round(np.asarray(pts)).astype(np.int32))
             kind = group_type[g.group_id]
             color = self.color(kind)
-            cv2.polylines(canvas, [hull], True, color, self.thickness + 1, cv2.LINE_AA)
+            for shift in _copies(hull[:, 0, 0], period):  # the part beyond an edge shows at the other
+                cv2.polylines(canvas, [hull + np.array([shift, 0], np.int32)], True, color, self.thickness + 1,
+                              cv2.LINE_AA)
             x0, y0 = hull[:, 0, :].min(0)
+            x0 = int(x0 % period) if period and not 0 <= x0 < period else x0
             mean_w = float(np.mean([boxes[m][2] for m in g.members]))
             mean_h = float(np.mean([boxes[m][3] for m in g.members]))
             # above the outline (moved inside the frame when there is no room), never over the members' boxes
@@ -124,10 +144,13 @@ class FrameDrawer:
             if not p.together:
                 continue
             (xa, ya, wa, ha), (xb, yb, wb, hb) = boxes[p.track_a], boxes[p.track_b]
-            a = (int(round(xa + wa / 2)), int(round(ya + ha / 2)))
-            b = (int(round(xb + wb / 2)), int(round(yb + hb / 2)))
-            cv2.line(canvas, a, b, self.color(pair_type[(p.track_a, p.track_b)]),
-                     max(1, int(round(self.thickness * 2 * p.probability))), cv2.LINE_AA)
+            ca, cb = xa + wa / 2, xb + wb / 2
+            cb += _unwrap(cb, ca, period)  # across the seam: the short way round, not across the whole image
+            for shift in _copies(np.array([ca, cb]), period):
+                a = (int(round(ca + shift)), int(round(ya + ha / 2)))
+                b = (int(round(cb + shift)), int(round(yb + hb / 2)))
+                cv2.line(canvas, a, b, self.color(pair_type[(p.track_a, p.track_b)]),
+                         max(1, int(round(self.thickness * 2 * p.probability))), cv2.LINE_AA)
         for tid, (x, y, w, h) in boxes.items():
             g = result.group_of(tid)
             color = self.color(group_type[g.group_id]) if g is not None else self.person
