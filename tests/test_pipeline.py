@@ -527,6 +527,35 @@ def test_infer_writes_video_jsonl_and_summary(models, demo_scene, tmp_path):
     assert [p["id"] for p in recs3[0]["persons"]] == [p["id"] for p in recs[2]["persons"]]
 
 
+def test_stage_times_give_the_medians_and_means_of_every_frame_in_bounded_memory():
+    from pairint.inference.infer import StageTimes
+
+    rng = np.random.default_rng(0)
+    times = StageTimes()
+    exact: dict[str, list[float]] = {"total": [], "stage2": [], "flow": []}
+    for k in range(5001):
+        frame = {"total": float(rng.lognormal(1.0, 0.8))}
+        if k % 3 == 0:  # run on every third frame only: 0 ms on the others
+            frame["stage2"] = float(rng.lognormal(-1.0, 1.5))
+        if k >= 4000:  # first run late in the video
+            frame["flow"] = float(rng.uniform(5, 6))
+        times.add(frame)
+        for stage in exact:
+            exact[stage].append(frame.get(stage, 0.0))
+    summary = times.summary()
+    assert summary["frames"] == 5001
+    for stage, values in exact.items():
+        assert summary["median"][stage] == pytest.approx(np.median(values), rel=5e-4, abs=1e-4)
+        assert summary["mean"][stage] == pytest.approx(np.mean(values), rel=1e-9, abs=1e-4)
+        assert summary["frames_run"][stage] == np.count_nonzero(values)
+    assert summary["median"]["flow"] == 0.0 and summary["frames_run"]["flow"] == 1001
+    steady = StageTimes()  # what it holds grows with the spread of the times, not with the number of frames
+    for _ in range(20000):
+        steady.add({"total": 5.0, "stage1": 0.25})
+    assert [len(b) for b in steady.bins.values()] == [1, 1]
+    assert steady.summary()["median"]["total"] == pytest.approx(5.0, rel=5e-4)
+
+
 def test_a_frames_folder_of_every_second_image_plays_its_video_at_half_the_rate(models, demo_scene, tmp_path):
     import shutil
 

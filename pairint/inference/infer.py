@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import time as _time
 from collections import Counter
 from pathlib import Path
@@ -133,7 +134,7 @@ def infer_command(cfg: DictConfig) -> dict:
         type_counts: Counter[str] = Counter()
         groups_seen: set[str] = set()
         persons_seen: set[int] = set()
-        stage_ms: dict[str, list[float]] = {}
+        stage_ms = StageTimes()
         n = 0
         t0 = _time.perf_counter()
         jsonl = out / "frames.jsonl"
@@ -170,8 +171,7 @@ def infer_command(cfg: DictConfig) -> dict:
                     fh.write(json.dumps(record) + "\n")
                     if recorder is not None:
                         recorder.add(result)
-                    for k in set(stage_ms) | set(result.timings):  # a stage not run this frame counts 0 ms
-                        stage_ms.setdefault(k, [0.0] * n).append(float(result.timings.get(k, 0.0)))
+                    stage_ms.add(result.timings)  # a stage not run on a frame counts 0 ms there
                     persons_seen.update(int(t) for t in result.track_ids)
                     for g in result.groups:
                         groups_seen.add(g.group_id)
@@ -231,7 +231,7 @@ def infer_command(cfg: DictConfig) -> dict:
             "ms_per_frame_wall": elapsed * 1e3 / n if n else None,
             # per stage over the same frames (a stage not run on a frame counts 0 ms there), so the medians
             # and means of the stages and of "total" (Pipeline.step) can be compared
-            "stage_ms": stage_summary(stage_ms),
+            "stage_ms": stage_ms.summary(),
             # the flow the Stage 2 model read; none where it reads no pixels (its motion from the box tracks)
             "stage1_threshold": pipeline.threshold, "flow": pipeline.flow_config if pipeline.reads_pixels else None,
             "stage1": str(cfg.stage1), "stage2": str(cfg.stage2) if cfg.stage2 else None,
@@ -319,13 +319,48 @@ def _next_record(fh) -> dict | None:
     return json.loads(line) if line else None
 
 
-def stage_summary(stage_ms: dict[str, list[float]]) -> dict:
-    """Median and mean milliseconds of each stage over every frame (0 where it did not run) and the number of
-    frames it ran on."""
-    return {"frames": max((len(v) for v in stage_ms.values()), default=0),
-            "median": {k: round(float(np.median(v)), 4) for k, v in sorted(stage_ms.items())},
-            "mean": {k: round(float(np.mean(v)), 4) for k, v in sorted(stage_ms.items())},
-            "frames_run": {k: int(np.count_nonzero(v)) for k, v in sorted(stage_ms.items())}}
+class StageTimes:
+    """Each stage's milliseconds over every frame (0 where it did not run), in memory that does not grow with
+    the run: the exact sum and count, and for the median a log-spaced histogram whose bins are 0.05 % wide (a
+    day of 25 fps video kept as lists took about 0.4 GB)."""
+
+    LO_MS, RATIO = 1e-4, 1.0005
+
+    def __init__(self) -> None:
+        self.frames = 0
+        self.sums: dict[str, float] = {}
+        self.bins: dict[str, Counter[int]] = {}
+
+    def add(self, timings: dict[str, float]) -> None:
+        self.frames += 1
+        for stage, ms in timings.items():
+            ms = float(ms)
+            self.sums[stage] = self.sums.get(stage, 0.0) + ms
+            bins = self.bins.setdefault(stage, Counter())
+            if ms > 0:
+                bins[max(0, int(math.floor(math.log(ms / self.LO_MS) / math.log(self.RATIO))))] += 1
+
+    def _value(self, stage: str, rank: int) -> float:
+        """The ``rank``-th smallest of the stage's per-frame times (0-based), to the histogram's bin width."""
+        bins = self.bins[stage]
+        seen = self.frames - sum(bins.values())  # the frames it did not run on, at 0 ms
+        if rank < seen:
+            return 0.0
+        for index in sorted(bins):
+            seen += bins[index]
+            if rank < seen:
+                return self.LO_MS * self.RATIO ** (index + 0.5)
+        raise IndexError(rank)
+
+    def summary(self) -> dict:
+        """Median and mean milliseconds of each stage over every frame and the number of frames it ran on."""
+        n, stages = self.frames, sorted(self.sums)
+        def median(stage):
+            return (self._value(stage, (n - 1) // 2) + self._value(stage, n // 2)) / 2
+        return {"frames": n,
+                "median": {k: round(median(k), 4) for k in stages},
+                "mean": {k: round(self.sums[k] / n, 4) for k in stages},
+                "frames_run": {k: int(sum(self.bins[k].values())) for k in stages}}
 
 
 class ContactSheet:
