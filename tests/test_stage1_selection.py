@@ -251,6 +251,25 @@ def test_a_transfer_source_selects_out_of_fold_when_asked(tmp_path):
     assert caviar["split"] == "all" and caviar["n_pairs"] > 0
 
 
+def test_source_overrides_are_typed_and_checked_as_on_the_command_line(tmp_path):
+    from pairint.config import ConfigError
+    from pairint.tasks.transfer import source_config
+
+    def run_of(*overrides):
+        listed = ",".join(repr(o) for o in overrides)
+        return source_config(load_config("transfer", [f"source_overrides.demo=[{listed}]"]), "demo", tmp_path)
+
+    run = run_of("data.generator.render=false", "data.generator.join_split_s=[1.5,8.0]",
+                 "data.stage1_train_scenes=null", "cv.folds=3")
+    # each as its type (they were the strings 'false', '[1.5,8.0]', 'null' and '3')
+    assert run.data.generator.render is False and list(run.data.generator.join_split_s) == [1.5, 8.0]
+    assert run.data.stage1_train_scenes is None and run.cv.folds == 3
+    with pytest.raises(ConfigError, match=r"source_overrides.demo: data.generator.rendr=false: unknown key"):
+        run_of("data.generator.rendr=false")
+    with pytest.raises(ConfigError, match=r"data.generator.render expects true or false"):
+        run_of("data.generator.render=maybe")
+
+
 def test_a_source_refit_on_every_dev_scene_is_not_scored_on_its_own_val_split():
     from pairint.tasks.transfer import target_split
 

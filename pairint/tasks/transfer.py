@@ -16,9 +16,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf
 
-from pairint.config import load_config
+from pairint.config import ConfigError, check_override, load_config
 from pairint.data.readers.mix import components
 from pairint.features.tables import stage1_table, stage2_table
 from pairint.io import atomic_write_json, atomic_write_text
@@ -101,8 +103,14 @@ def source_config(cfg: DictConfig, source: str, out: Path) -> DictConfig:
     run = copy.deepcopy(cfg)
     run.data = dataset_config(cfg, source)
     for ov in (cfg.source_overrides or {}).get(source) or []:
-        key, _, value = str(ov).partition("=")
-        OmegaConf.update(run, key, OmegaConf.create({"v": value}).v if value else None, merge=True)
+        # typed as on the command line: render=false is False, join_split_s=[1.5,8] a list, null None (they
+        # were the strings 'false', '[1.5,8]' and 'null')
+        try:
+            parsed = OverridesParser.create().parse_overrides([str(ov)])[0]
+        except HydraException as exc:
+            raise ConfigError(f"source_overrides.{source}: {ov!r}: {exc}") from None
+        check_override(run, parsed.key_or_group, parsed.value(), f"source_overrides.{source}: {ov}")
+        OmegaConf.update(run, parsed.key_or_group, parsed.value(), merge=False)
     run.out = str(out / source)
     run.mlflow.run_name = f"transfer-{source}"
     return run
