@@ -41,7 +41,7 @@ def refit_against_folds(out: Path, split: str = "test", overrides: list[str] | N
     if not folds:
         raise FileNotFoundError(f"{out}/folds: no fold checkpoints (folds/NAME/checkpoints/best.ckpt)")
     for fold in folds:
-        raw = load_stage1(fold / "checkpoints" / "best.ckpt").raw_proba(table.x)
+        raw = load_stage1(fold / "checkpoints" / "best.ckpt", epoch_state=True).raw_proba(table.x)
         rows[f"{fold.name}, shipped map"] = row(refit.calibration(raw))
         rows[f"{fold.name}, raw"] = row(raw)
     return {"split": split, "pairs": int(len(y)), "positive_rate": float(np.mean(y)),

@@ -46,7 +46,7 @@ def main(argv: list[str]) -> dict:
         if not ckpt.is_file():
             sys.exit(f"eth_ucy_loso_from_folds: {ckpt}: no such checkpoint (was the cv run made with these overrides?)")
         rows = t.scene == si
-        raw[rows] = load_stage1(ckpt).raw_proba(t.x[rows])
+        raw[rows] = load_stage1(ckpt, epoch_state=True).raw_proba(t.x[rows])
     calibrated = cross_fitted(raw, t.interacting, t.scene, "platt")
     grouping = configured_grouping(cfg)  # grouping=average: average linkage within each frame
     prob = decision_probabilities(t, calibrated, float(cfg.temporal.window_s), grouping=grouping)

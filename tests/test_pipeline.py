@@ -317,6 +317,21 @@ def test_frame_counted_settings_get_their_seconds_names(models):
         load_config("stage1", ["features.hfov_deg=180.0"])
 
 
+def test_a_checkpoint_saved_mid_training_is_refused_naming_the_finished_one(models):
+    # OUT/checkpoints/{best,last}.ckpt hold an epoch's weights without the run's config, threshold,
+    # calibration or window: scored as a model, they ran another feature set at threshold 0.5, uncalibrated
+    from pairint.models.checkpoints import CheckpointError, load_stage1, load_stage2
+
+    for final, load in zip(models, (load_stage1, load_stage2)):
+        for epoch_file in (final.parent / "checkpoints").glob("*.ckpt"):
+            with pytest.raises(CheckpointError, match=r"checkpoints/\w+\.ckpt: a checkpoint Lightning saved "
+                                                      r"during training.*OUT/best.ckpt"):
+                load(epoch_file)
+            assert load(epoch_file, epoch_state=True).training is False  # a fold's raw probabilities read it
+        assert load(final).training is False
+    assert len(list((models[0].parent / "checkpoints").glob("*.ckpt"))) == 2
+
+
 def test_bad_stream_input_is_refused(models):
     pipe = Pipeline.from_checkpoints(models[0])
     img = np.zeros((50, 60, 3), np.uint8)

@@ -103,15 +103,23 @@ def checkpoint_kind(ckpt: dict) -> str | None:
     return None
 
 
-def load_predictor(cls: type[P], path, strict: bool = True, key: str = "checkpoint") -> P:
+def load_predictor(cls: type[P], path, strict: bool = True, key: str = "checkpoint", epoch_state: bool = False) -> P:
     """Build the predictor ``cls`` from the file's hyper-parameters and load its weights and pairint extras,
-    in eval mode (``key``: the config key that named the file, for the errors)."""
+    in eval mode (``key``: the config key that named the file, for the errors). A checkpoint Lightning saved
+    during training (``OUT/checkpoints/best.ckpt`` or ``last.ckpt``: the weights of an epoch, without the run's
+    config, feature names, window or fitted calibration) is refused unless ``epoch_state`` (what a fold's raw
+    probabilities need): scored as a finished model it would run another feature set, threshold or window."""
     ckpt = read_checkpoint(path, key)
     kind = checkpoint_kind(ckpt)
     if kind != cls.KIND:
         hint = {"stage1": "pairint train stage1", "stage2": "pairint train stage2"}.get(kind or "", "")
         raise CheckpointError(f"{key}={path}: a {kind or 'unknown'} checkpoint where a {cls.KIND} one is "
                               f"needed{f' (it was written by `{hint}`)' if hint else ''}")
+    mid_training = "optimizer_states" in ckpt and "config" not in (ckpt.get("pairint") or {})
+    if mid_training and not epoch_state:
+        raise CheckpointError(f"{key}={path}: a checkpoint Lightning saved during training (an epoch's weights, "
+                              "without the run's config, threshold, calibration or window); give the run's "
+                              "OUT/best.ckpt, which pairint train writes when it ends")
     version = int((ckpt.get("pairint") or {}).get("format", 1))
     if version > CHECKPOINT_FORMAT:
         raise CheckpointError(f"{key}={path}: format {version} is newer than this pairint reads "
@@ -157,12 +165,12 @@ def checkpoint_path(path, kind: str) -> Path:
     return shipped
 
 
-def load_stage1(path, key: str = "checkpoint") -> Stage1Predictor:
-    return load_predictor(Stage1Predictor, checkpoint_path(path, "stage1"), key=key)
+def load_stage1(path, key: str = "checkpoint", epoch_state: bool = False) -> Stage1Predictor:
+    return load_predictor(Stage1Predictor, checkpoint_path(path, "stage1"), key=key, epoch_state=epoch_state)
 
 
-def load_stage2(path, key: str = "checkpoint") -> Stage2Predictor:
-    return load_predictor(Stage2Predictor, checkpoint_path(path, "stage2"), key=key)
+def load_stage2(path, key: str = "checkpoint", epoch_state: bool = False) -> Stage2Predictor:
+    return load_predictor(Stage2Predictor, checkpoint_path(path, "stage2"), key=key, epoch_state=epoch_state)
 
 
 def stage1_cost(model: Stage1Inference) -> dict:
