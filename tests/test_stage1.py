@@ -154,6 +154,9 @@ def test_the_cache_key_follows_the_generated_scenes_and_a_mixs_component_configs
                     cache.cache_key("stage1", mix, ["demo/demo_000"], {}))
     before = keys()
     assert keys() == before
+    demo.generator.workers = 7  # the number of processes that made the files is not what they hold
+    assert cache.cache_key("stage1", demo, ["demo_000"], {}) == before[0]
+    demo.generator.workers = 1
     monkeypatch.setattr(generator, "GENERATOR_VERSION", "another")  # the same config makes other scenes
     bumped = keys()
     assert bumped[0] != before[0] and bumped[1] != before[1]

@@ -92,6 +92,7 @@ def data_identity(data_cfg: DictConfig) -> dict:
         data.pop(k, None)
     if data_cfg.get("generator") is not None:
         data["generator_hash"] = config_hash(data_cfg.generator)
+        data["generator"].pop("workers", None)  # how many processes generate the files does not change them
     if data_cfg.get("reader") == "mix":
         for settings in (data.get("components") or {}).values():  # shares of the draws, not rows
             for k in SAMPLING_KEYS:
