@@ -87,6 +87,9 @@ def test_bad_sweeps_fail_before_any_trial(tiny_demo, tmp_path, monkeypatch):
         run_sweep("stage1", ["n_trials=1", "model.net.clamp=2.5", *ov])
     with pytest.raises(ValueError, match="target is 'stage2', not 'stage1'"):
         run_sweep("stage1", ["n_trials=1", "sweep=stage2", *ov])
+    # its trials would be scored on val, and best_config.yaml retrained out of fold: another protocol
+    with pytest.raises(ValueError, match="selection=cv is not for a sweep.*retrain its best_config.yaml"):
+        run_sweep("stage1", ["n_trials=1", "selection=cv", *ov])
     conf = tmp_path / "conf"
     shutil.copytree(REPO / "pairint" / "conf", conf)
     (conf / "sweep" / "typo.yaml").write_text(

@@ -20,6 +20,7 @@ from pairint.config import load_config
 from pairint.data.readers import check_data_root
 from pairint.io import atomic_write_json, output_dir
 from pairint.progress import plural_count, status
+from pairint.tasks.cv import selects_out_of_fold
 from pairint.tasks.stage1 import train_stage1
 from pairint.tasks.stage2 import train_stage2
 from pairint.tasks.sweep.parent_run import ParentRun
@@ -138,6 +139,12 @@ def checked_sweep(target: str, overrides: list[str]) -> tuple[DictConfig, Search
     scfg = load_config(SWEEP_CONFIG, sweep_ovs)
     space = SearchSpace.from_config(scfg.get(SWEEP_CONFIG), name, target)
     base = load_config(target, stage_ovs)  # bad stage overrides fail here
+    if target == "stage1" and selects_out_of_fold(base):
+        # each trial trains once and is scored on val, and best_config.yaml would retrain another way (folds,
+        # then a refit shipped with the out-of-fold threshold) than the trial it picked
+        raise ValueError("pairint sweep stage1: selection=cv is not for a sweep (each trial is one training scored "
+                         "on the val split); sweep with selection=val, then retrain its best_config.yaml with "
+                         "selection=cv")
     space.check_against(base, stage_ovs)
     check_data_root(base.data)  # every trial would fail on it
     if scfg.get("out"):
