@@ -4,16 +4,21 @@ of a killed write is removed by the next write into that folder (see :func:`remo
 from __future__ import annotations
 
 import glob
+import hashlib
 import json
 import os
 import re
+import socket
 import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
 
-# ".<target name>.<pid>.<random>.tmp<suffix>": the pid of the writer tells a live write from an orphan
-_TEMP = re.compile(r"^\..+\.(?P<pid>\d+)\.[A-Za-z0-9_]{8}\.tmp[^/]*$")
+# ".<target name>.<host>-<pid>.<random>.tmp<suffix>": on the writer's own machine its pid tells a live write from
+# an orphan; another machine's (cache shards built on a shared disk) is judged by age, as a pid means nothing
+# outside its own machine. Files of the form without <host>- were written on this one.
+_TEMP = re.compile(r"^\..+\.(?:(?P<host>[0-9a-f]{8})-)?(?P<pid>\d+)\.[A-Za-z0-9_]{8}\.tmp[^/]*$")
+HOST = hashlib.sha1(socket.gethostname().encode()).hexdigest()[:8]
 _OLD_TEMP = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp[^/]*$")  # written before the pid was in the name
 OLD_TEMP_AGE_S = 3600.0
 
@@ -49,8 +54,9 @@ def _alive(pid: int) -> bool:
 
 def remove_stale_temp_files(folder: Path, name: str | None = None) -> list[Path]:
     """Delete the temporary files that atomic writes into ``folder`` (of target ``name``, or of any target)
-    left behind when their process was killed between write and rename: those whose writer's pid is no
-    longer running (and, for the older name form without a pid, those over an hour old). Returns them."""
+    left behind when their process was killed between write and rename: those written on this machine whose
+    writer's pid is no longer running, and those of another machine (or of the older name form without a pid)
+    over an hour old (a temporary file lives only while its finished contents are written). Returns them."""
     folder = Path(folder)
     if not folder.is_dir():
         return []
@@ -60,8 +66,10 @@ def remove_stale_temp_files(folder: Path, name: str | None = None) -> list[Path]
     for p in folder.glob(pattern):
         m = _TEMP.match(p.name)
         try:
-            if m is not None:
+            if m is not None and m.group("host") in (None, HOST):
                 stale = not _alive(int(m.group("pid")))
+            elif m is not None:
+                stale = now - p.stat().st_mtime > OLD_TEMP_AGE_S
             else:
                 stale = _OLD_TEMP.match(p.name) is not None and now - p.stat().st_mtime > OLD_TEMP_AGE_S
             if stale and p.is_file():
@@ -89,7 +97,7 @@ def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     remove_stale_temp_files(path.parent, path.name)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp" + path.suffix,
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{HOST}-{os.getpid()}.", suffix=".tmp" + path.suffix,
                                dir=path.parent)
     os.close(fd)
     tmp_path = Path(tmp)

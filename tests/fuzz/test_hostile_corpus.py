@@ -220,6 +220,33 @@ def test_orphaned_temp_file_of_a_killed_write_is_removed(tmp_path):
     assert remove_stale_temp_files(tmp_path) == []
 
 
+def test_another_machines_temp_file_is_judged_by_its_age_not_by_a_pid_of_ours(tmp_path):
+    # cache shards built by workers on other machines (or containers) into one shared folder: a pid means
+    # nothing outside its own machine, so a live write there must not be taken for an orphan here
+    from pairint.io import HOST, OLD_TEMP_AGE_S
+
+    pid = os.fork()
+    if pid == 0:
+        os._exit(0)
+    os.waitpid(pid, 0)  # a pid that runs nothing here
+    other = "0" * 8 if HOST != "0" * 8 else "1" * 8
+    busy = tmp_path / f".t.json.{other}-{pid}.abcd1234.tmp.json"
+    busy.write_text("another machine writes it now")
+    ours = tmp_path / f".t.json.{HOST}-{pid}.abcd1234.tmp.json"
+    ours.write_text("our killed write")
+    atomic_write_text(tmp_path / "t.json", "{}")
+    assert busy.exists() and not ours.exists()
+    old = time.time() - OLD_TEMP_AGE_S - 60
+    os.utime(busy, (old, old))  # an hour without its rename: that machine's writer died
+    assert remove_stale_temp_files(tmp_path) == [busy]
+    # this machine's own temporary files carry its name and the writer's pid, for the next write to judge
+    from pairint.io import atomic_write
+
+    names = []
+    atomic_write(tmp_path / "t2.json", lambda p: names.append(p.name) or p.write_text("{}"))
+    assert names[0].startswith(f".t2.json.{HOST}-{os.getpid()}.") and names[0].endswith(".tmp.json")
+
+
 def test_cache_dir_refuses_names_that_leave_it(tmp_path):
     cfg = data_cfg("mot", tmp_path)
     (tmp_path / "s.txt").write_text("1,1,10,10,20,40,1,-1,-1,-1\n")  # one scene to list (an empty root is refused first)
