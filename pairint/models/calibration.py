@@ -38,6 +38,13 @@ class Calibration:
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise ValueError(f"calibration.method={self.method!r}: expected one of {METHODS}")
+        if not all(np.isfinite([self.a, self.b])):
+            raise ValueError(f"calibration: a={self.a!r}, b={self.b!r} must be finite numbers")
+        if self.method == "isotonic" and not (
+                len(self.knots_x) == len(self.knots_y) >= 1 and np.all(np.diff(self.knots_x) >= 0)
+                and np.all(np.isfinite(self.knots_x)) and np.all(np.isfinite(self.knots_y))):
+            raise ValueError("calibration.method=isotonic needs knots_x (non-decreasing) and knots_y of one length, "
+                             f"finite, got {len(self.knots_x)} and {len(self.knots_y)}")
 
     def __call__(self, prob) -> np.ndarray:
         p = np.asarray(prob, dtype=np.float64)
@@ -63,4 +70,11 @@ class Calibration:
 
     @classmethod
     def from_dict(cls, d: dict | None) -> Calibration:
-        return cls(**(d or {}))
+        """The map a checkpoint stored; one whose numbers are missing is a ValueError (a platt map without its a
+        and b would be the identity, silently)."""
+        d = dict(d or {})
+        needed = {"platt": ("a", "b"), "temperature": ("a", "b"), "isotonic": ("knots_x", "knots_y")}
+        missing = [k for k in needed.get(str(d.get("method", "none")), ()) if k not in d]
+        if missing:
+            raise ValueError(f"calibration.method={d['method']} without its {' and '.join(missing)}")
+        return cls(**d)

@@ -103,6 +103,17 @@ def checkpoint_kind(ckpt: dict) -> str | None:
     return None
 
 
+def _check_entries(ckpt: dict, where: str) -> None:
+    """The types of a checkpoint's entries, before any is used: a hand-edited or foreign file is a CheckpointError
+    naming it, not an AttributeError from deep inside the loader."""
+    for entry in ("pairint", "hyper_parameters", "state_dict"):
+        if ckpt.get(entry) is not None and not isinstance(ckpt[entry], dict):
+            raise CheckpointError(f"{where}: its '{entry}' entry is a {type(ckpt[entry]).__name__}, not a mapping")
+    bad = [k for k, v in (ckpt.get("state_dict") or {}).items() if not isinstance(v, torch.Tensor)]
+    if bad:
+        raise CheckpointError(f"{where}: state_dict entries that are not tensors: {bad[:5]}")
+
+
 def load_predictor(cls: type[P], path, strict: bool = True, key: str = "checkpoint", epoch_state: bool = False) -> P:
     """Build the predictor ``cls`` from the file's hyper-parameters and load its weights and pairint extras,
     in eval mode (``key``: the config key that named the file, for the errors). A checkpoint Lightning saved
@@ -110,6 +121,7 @@ def load_predictor(cls: type[P], path, strict: bool = True, key: str = "checkpoi
     config, feature names, window or fitted calibration) is refused unless ``epoch_state`` (what a fold's raw
     probabilities need): scored as a finished model it would run another feature set, threshold or window."""
     ckpt = read_checkpoint(path, key)
+    _check_entries(ckpt, f"{key}={path}")
     kind = checkpoint_kind(ckpt)
     if kind != cls.KIND:
         hint = {"stage1": "pairint train stage1", "stage2": "pairint train stage2"}.get(kind or "", "")
@@ -120,7 +132,9 @@ def load_predictor(cls: type[P], path, strict: bool = True, key: str = "checkpoi
         raise CheckpointError(f"{key}={path}: a checkpoint Lightning saved during training (an epoch's weights, "
                               "without the run's config, threshold, calibration or window); give the run's "
                               "OUT/best.ckpt, which pairint train writes when it ends")
-    version = int((ckpt.get("pairint") or {}).get("format", 1))
+    version = (ckpt.get("pairint") or {}).get("format", 1)
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise CheckpointError(f"{key}={path}: its format {version!r} is not a version number")
     if version > CHECKPOINT_FORMAT:
         raise CheckpointError(f"{key}={path}: format {version} is newer than this pairint reads "
                               f"({CHECKPOINT_FORMAT}); upgrade pairint")

@@ -91,6 +91,8 @@ class Stage1Inference(CheckpointExtras):
         super().adopt_extras(stored)
         # chosen after training (on val, or out of fold); the threshold applies to calibrated probabilities
         self.threshold = float(self.extra.pop("threshold", 0.5))
+        if not 0.0 <= self.threshold <= 1.0:  # (NaN too) a threshold no probability could meet, or every one
+            raise ValueError(f"threshold={self.threshold}: must be a probability in [0, 1]")
         self.calibration = Calibration.from_dict(self.extra.pop("calibration", None))
 
     def stored_extras(self) -> dict:

@@ -6,9 +6,11 @@ run from a checkpoint, or a silent wrong result."""
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -127,6 +129,46 @@ def test_a_broken_checkpoint_is_one_sentence_naming_it(case, ckpts, clip, tmp_pa
     err = capsys.readouterr().err
     assert err.count(str(path)) == 2 and "Traceback" not in err  # each message names the file
     assert f"stage1={path}: " in err and f"stage2={path}: " in err  # by the key the user typed
+
+
+def _edited(ckpt: dict, edit) -> dict:
+    ckpt = copy.deepcopy(ckpt)
+    edit(ckpt)
+    return ckpt
+
+
+# pickle-free checkpoints whose entries were edited by hand or written by something else: each is refused
+# naming the file and what is wrong (they gave AttributeErrors, or loaded: a threshold no pair meets, a platt
+# map without its numbers read as the identity). Case -> (edit, {suffix: what the message says})
+EDITED = {
+    "extras-not-a-mapping": (lambda c: c.__setitem__("pairint", "x"),
+                             {".ckpt": "its 'pairint' entry is a str, not a mapping",
+                              ".safetensors": "its 'pairint' entry is a str, not a mapping"}),
+    "hparams-a-list": (lambda c: c.__setitem__("hyper_parameters", [1, 2]),
+                       {".ckpt": "its 'hyper_parameters' entry is a list, not a mapping",
+                        ".safetensors": "its 'pairint' header has no hyper_parameters"}),
+    "state-a-list": (lambda c: c.__setitem__("state_dict", [1]), {".ckpt": "'state_dict' entry is a list"}),
+    "state-not-tensors": (lambda c: c["state_dict"].__setitem__("extra", [1.0]),
+                          {".ckpt": "state_dict entries that are not tensors: ['extra']"}),
+    "format-a-word": (lambda c: c["pairint"].__setitem__("format", "v2"),
+                      dict.fromkeys((".ckpt", ".safetensors"), "its format 'v2' is not a version number")),
+    "threshold-2": (lambda c: c["pairint"].__setitem__("threshold", 2.0),
+                    dict.fromkeys((".ckpt", ".safetensors"), "threshold=2.0: must be a probability in [0, 1]")),
+    "platt-without-numbers": (lambda c: c["pairint"].__setitem__("calibration", {"method": "platt"}),
+                              dict.fromkeys((".ckpt", ".safetensors"), "calibration.method=platt without its a and b")),
+}
+
+
+@pytest.mark.parametrize(("case", "suffix"), [(c, s) for c, (_, said) in sorted(EDITED.items()) for s in said])
+def test_a_checkpoint_with_edited_entries_is_refused_naming_them(case, suffix, ckpts, tmp_path):
+    from pairint.models.checkpoints import write_safetensors
+
+    edit, said = EDITED[case]
+    ckpt = _edited(torch.load(ckpts["stage1"], map_location="cpu", weights_only=True), edit)
+    path = tmp_path / f"edited{suffix}"
+    torch.save(ckpt, path) if suffix == ".ckpt" else write_safetensors(ckpt, path)
+    with pytest.raises(CheckpointError, match=f"checkpoint={re.escape(str(path))}: .*{re.escape(said[suffix])}"):
+        load_stage1(path)
 
 
 def cli_without_torch(args: list[str]) -> tuple[list[str], str]:
