@@ -56,12 +56,12 @@ class PairTable:
     @classmethod
     def load(cls, path: Path) -> PairTable:
         try:
-            z = np.load(path, allow_pickle=False)
-            meta = json.loads(str(z["meta"]))
-            extras = {k[len("extra__"):]: z[k] for k in z.files if k.startswith("extra__")}
-            persons = {k[len("persons__"):]: z[k] for k in z.files if k.startswith("persons__")}
-            return cls(z["x"], z["interacting"], z["type"], z["scene"], z["frame"], z["track_a"], z["track_b"],
-                       meta["feature_names"], meta["scene_names"], extras, persons)
+            with np.load(path, allow_pickle=False) as z:  # closed once read: a cache hit keeps no file open
+                meta = json.loads(str(z["meta"]))
+                extras = {k[len("extra__"):]: z[k] for k in z.files if k.startswith("extra__")}
+                persons = {k[len("persons__"):]: z[k] for k in z.files if k.startswith("persons__")}
+                return cls(z["x"], z["interacting"], z["type"], z["scene"], z["frame"], z["track_a"], z["track_b"],
+                           meta["feature_names"], meta["scene_names"], extras, persons)
         except Exception as exc:  # a truncated or foreign file: name it, never silently use it
             raise ValueError(f"{path}: not a readable pairint cache file ({exc}); delete it to rebuild") from exc
 
