@@ -329,7 +329,7 @@ def test_a_checkpoint_saved_mid_training_is_refused_naming_the_finished_one(mode
                 load(epoch_file)
             assert load(epoch_file, epoch_state=True).training is False  # a fold's raw probabilities read it
         assert load(final).training is False
-    assert len(list((models[0].parent / "checkpoints").glob("*.ckpt"))) == 2
+    assert [len(list((m.parent / "checkpoints").glob("*.ckpt"))) for m in models] == [2, 2]  # best and last each
 
 
 def test_bad_stream_input_is_refused(models):
@@ -612,6 +612,17 @@ def test_while_infer_runs_its_summary_says_so_not_an_earlier_runs(models, demo_s
     infer_command(load_config("infer", [*args, "max_frames=2"]))
     assert seen and all(s["running"] is True and "frames" not in s for s in seen)
     assert json.loads((out / "summary.json").read_text())["frames"] == 2
+    # a run that fails after its frames (here the offline pass: a full disk) says so, not "running"
+    import pairint.inference.infer as infer_module
+
+    def disk_full(*_, **__):
+        raise OSError("No space left on device")
+
+    monkeypatch.setattr(infer_module, "write_offline", disk_full)
+    with pytest.raises(OSError):
+        infer_command(load_config("infer", [*args, "max_frames=2", "offline.enabled=true"]))
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["failed"] == "No space left on device" and "running" not in summary and summary["frames"] == 2
 
 
 def test_a_second_signal_while_the_video_is_joined_keeps_its_segments_and_the_summary(models, demo_scene, tmp_path,

@@ -142,6 +142,11 @@ def infer_command(cfg: DictConfig) -> dict:
         # an earlier run's summary beside its own frames.jsonl
         atomic_write_json(out / "summary.json", {"running": True, "input": str(cfg.input), "boxes": source,
                                                  "outputs": {"frames": str(jsonl)}})
+
+        def record_failure(exc: Exception) -> None:  # frames.jsonl replaced an earlier one: so does the summary
+            atomic_write_json(out / "summary.json", {"failed": str(exc), "input": str(cfg.input), "boxes": source,
+                                                     "frames": n, "outputs": {"frames": str(jsonl)}})
+
         # a bar on a terminal, a line every 5 s in CI or a log (pairint.progress), not a bar redrawn per frame
         bar = Progress("pairint infer", total=max(total, 0) or None, unit="frame", enabled=bool(cfg.progress))
         with open(jsonl, "w", encoding="utf-8") as fh, StopSignals() as stop, bar:
@@ -188,9 +193,8 @@ def infer_command(cfg: DictConfig) -> dict:
                     bar.update(1)
             except Interrupted as exc:  # a second signal during a frame: stop now, still write the outputs
                 stop.signum = exc.signum
-            except Exception as exc:  # this run's frames.jsonl replaced an earlier one's: so does its summary
-                atomic_write_json(out / "summary.json", {"failed": str(exc), "input": str(cfg.input), "boxes": source,
-                                                         "frames": n, "outputs": {"frames": str(jsonl)}})
+            except Exception as exc:
+                record_failure(exc)
                 raise
             finally:
                 if hasattr(frames, "close"):
@@ -201,48 +205,52 @@ def infer_command(cfg: DictConfig) -> dict:
                     except Interrupted as exc:  # a second signal while the segments are joined: each stays
                         stop.signum = exc.signum  # playable in its folder, and the summary is still written
                         video_path = writer.dir
-        elapsed = _time.perf_counter() - t0
-        if n == 0 and not stop.stopped:
-            raise DataError(f"input={cfg.input}: no frame could be read from position {int(cfg.start_frame)}")
-        sheet_path = sheet.write(out / "contact_sheet.png")
-        offline = None
-        if recorder is not None:
-            with stop:  # signals stop between frames here too; summary.json is still written
-                try:
-                    offline = write_offline(recorder, jsonl, out / "frames.offline.jsonl", stopped=stop.stopped)
-                    if cfg.write_video and n and not stop.stopped:
-                        # a second pass over the input: the video of the decisions made with future frames
-                        video = write_offline_video(cfg, Path(offline["frames"]), out / "annotated.offline.mp4",
-                                                    video_fps, n, stop)
-                        offline["video"] = str(video) if video else None
-                except Interrupted as exc:  # a second signal: the offline outputs so far are kept
-                    stop.signum = exc.signum
-            offline_video = out / "annotated.offline.mp4"
-            if cfg.write_video and not (offline or {}).get("video") and offline_video.exists():
-                log.warning("out=%s: annotated.offline.mp4 is an earlier run's (this run stopped before it wrote "
-                            "its own)", out)
-        summary = {
-            "input": str(cfg.input), "boxes": source, "frames": n, "fps_video": fps, "fps_source": fps_source,
-            "annotated_video_fps": video_fps if cfg.write_video else None,  # fps_video / a frames folder's step
-            "persons": len(persons_seen), "groups_seen": len(groups_seen),
-            "group_type_counts": dict(sorted(type_counts.items())),  # group-frames per type
-            # end to end: reading, detection, the pipeline, drawing and writing the video
-            "fps_measured": n / elapsed if elapsed > 0 else None,
-            "ms_per_frame_wall": elapsed * 1e3 / n if n else None,
-            # per stage over the same frames (a stage not run on a frame counts 0 ms there), so the medians
-            # and means of the stages and of "total" (Pipeline.step) can be compared
-            "stage_ms": stage_ms.summary(),
-            # the flow the Stage 2 model read; none where it reads no pixels (its motion from the box tracks)
-            "stage1_threshold": pipeline.threshold, "flow": pipeline.flow_config if pipeline.reads_pixels else None,
-            "stage1": str(cfg.stage1), "stage2": str(cfg.stage2) if cfg.stage2 else None,
-            "outputs": {"frames": str(jsonl), "video": str(video_path) if video_path else None,
-                        "contact_sheet": str(sheet_path) if sheet_path else None,
-                        "frames_schema": str(FRAMES_SCHEMA)},
-            "offline": offline,  # frames.offline.jsonl's settings and counts (offline.enabled), else null
-            "interrupted": stop.stopped, "signal": stop.name,
-            "skipped": pipeline.skipped_counts,  # boxes / frames left out under pipeline.invalid=skip, by reason
-        }
-        atomic_write_json(out / "summary.json", summary)
+        try:  # what comes after the frames fails as they do: not leaving the "running" marker behind
+            elapsed = _time.perf_counter() - t0
+            if n == 0 and not stop.stopped:
+                raise DataError(f"input={cfg.input}: no frame could be read from position {int(cfg.start_frame)}")
+            sheet_path = sheet.write(out / "contact_sheet.png")
+            offline = None
+            if recorder is not None:
+                with stop:  # signals stop between frames here too; summary.json is still written
+                    try:
+                        offline = write_offline(recorder, jsonl, out / "frames.offline.jsonl", stopped=stop.stopped)
+                        if cfg.write_video and n and not stop.stopped:
+                            # a second pass over the input: the video of the decisions made with future frames
+                            video = write_offline_video(cfg, Path(offline["frames"]), out / "annotated.offline.mp4",
+                                                        video_fps, n, stop)
+                            offline["video"] = str(video) if video else None
+                    except Interrupted as exc:  # a second signal: the offline outputs so far are kept
+                        stop.signum = exc.signum
+                offline_video = out / "annotated.offline.mp4"
+                if cfg.write_video and not (offline or {}).get("video") and offline_video.exists():
+                    log.warning("out=%s: annotated.offline.mp4 is an earlier run's (this run stopped before it wrote "
+                                "its own)", out)
+            summary = {
+                "input": str(cfg.input), "boxes": source, "frames": n, "fps_video": fps, "fps_source": fps_source,
+                "annotated_video_fps": video_fps if cfg.write_video else None,  # fps_video / a frames folder's step
+                "persons": len(persons_seen), "groups_seen": len(groups_seen),
+                "group_type_counts": dict(sorted(type_counts.items())),  # group-frames per type
+                # end to end: reading, detection, the pipeline, drawing and writing the video
+                "fps_measured": n / elapsed if elapsed > 0 else None,
+                "ms_per_frame_wall": elapsed * 1e3 / n if n else None,
+                # per stage over the same frames (a stage not run on a frame counts 0 ms there), so the medians
+                # and means of the stages and of "total" (Pipeline.step) can be compared
+                "stage_ms": stage_ms.summary(),
+                # the flow the Stage 2 model read; none where it reads no pixels (its motion from the box tracks)
+                "stage1_threshold": pipeline.threshold, "flow": pipeline.flow_config if pipeline.reads_pixels else None,
+                "stage1": str(cfg.stage1), "stage2": str(cfg.stage2) if cfg.stage2 else None,
+                "outputs": {"frames": str(jsonl), "video": str(video_path) if video_path else None,
+                            "contact_sheet": str(sheet_path) if sheet_path else None,
+                            "frames_schema": str(FRAMES_SCHEMA)},
+                "offline": offline,  # frames.offline.jsonl's settings and counts (offline.enabled), else null
+                "interrupted": stop.stopped, "signal": stop.name,
+                "skipped": pipeline.skipped_counts,  # boxes / frames left out under pipeline.invalid=skip, by reason
+            }
+            atomic_write_json(out / "summary.json", summary)
+        except Exception as exc:
+            record_failure(exc)
+            raise
         if stop.stopped:
             log.warning("pairint infer: stopped by %s after %d frames; the outputs so far are in %s", stop.name, n, out)
             raise Interrupted(stop.signum)
