@@ -38,6 +38,21 @@ def test_bench_writes_every_row_and_the_machine(tmp_path):
     assert "end-to-end FPS" in table and "stage1 network + grouping" in table
 
 
+def test_the_video_workload_takes_tracks_and_refuses_a_file_of_untracked_detections(tmp_path):
+    # its end-to-end rows give the Pipeline the file's ids: a det.txt's -1s would be a new person every frame
+    from pairint.bench.workloads import vtest_workload
+    from tests.fuzz.test_hostile_runtime import write_mot, write_video
+
+    video, tracks = write_video(tmp_path / "clip.mp4", 4), write_mot(tmp_path / "gt.txt", 4)
+    det = tmp_path / "det.txt"
+    det.write_text("".join(f"{r.split(',', 2)[0]},-1,{r.split(',', 2)[2]}\n" for r in tracks.read_text().split()))
+    common = ["source=vtest", f"video={video}", "width=96", "height=72", "persons=4"]
+    work = vtest_workload(load_config("bench", [*common, f"boxes={tracks}"]), 3)
+    assert len(work.images) == 3 and all(len(ids) == 4 and (ids >= 0).all() for ids in work.ids)
+    with pytest.raises(ValueError, match=r"det.txt holds untracked detections.*give a tracked file"):
+        vtest_workload(load_config("bench", [*common, f"boxes={det}"]), 3)
+
+
 def test_bench_flow_is_overridable(tmp_path):
     cfg = load_config("bench", [f"out={tmp_path}", "frames=3", "warmup=1", "source=synthetic", "~detector",
                                 "backbone_name=none", "flow=farneback", "flow.scale=0.25", "flow_grid.backends=[dis]",

@@ -74,7 +74,10 @@ def padded_persons(ids: np.ndarray, boxes: np.ndarray, n: int, jitter: float, wi
 @workload("vtest")
 def vtest_workload(cfg: DictConfig, n_images: int) -> Workload:
     frames, info = input_frames(Path(cfg.video))
-    box_frames, fps, _ = read_box_file(Path(cfg.boxes), cfg, info)  # bench times ids as given
+    box_frames, fps, tracked = read_box_file(Path(cfg.boxes), cfg, info)  # bench times ids as given
+    if not tracked:  # a det.txt's -1s: every box a new person each frame, no track, no motion to time
+        raise ValueError(f"bench: boxes={cfg.boxes} holds untracked detections (id -1); the end-to-end rows time "
+                         "a Pipeline given track ids: give a tracked file (CVML, a MOT gt.txt)")
     w, h = int(cfg.width), int(cfg.height)
     sx, sy = w / info["width"], h / info["height"]
     rng = np.random.default_rng(int(cfg.seed))
