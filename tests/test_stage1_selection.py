@@ -268,6 +268,9 @@ def test_source_overrides_are_typed_and_checked_as_on_the_command_line(tmp_path)
         run_of("data.generator.rendr=false")
     with pytest.raises(ConfigError, match=r"data.generator.render expects true or false"):
         run_of("data.generator.render=maybe")
+    for unsupported in ("features=motion", "~data.stage1_train_scenes", "+data.new_key=1"):
+        with pytest.raises(ConfigError, match="only key=value settings of keys the config has"):
+            run_of(unsupported)
 
 
 def test_a_source_refit_on_every_dev_scene_is_not_scored_on_its_own_val_split():

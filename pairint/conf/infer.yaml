@@ -76,7 +76,8 @@ pipeline:                   # pairint.inference.pipeline.Pipeline settings (also
   image_height: null
   focal_px: null            # the camera's focal length in pixels (its intrinsics), read by Stage 2 models trained with
                             # features.person_motion.intrinsics; null: their field-of-view prior (hfov_deg)
-  fps: null                 # for step(time=None): time = frame count / fps; null: the wall clock
+  fps: null                 # the API's: step(time=None) takes time = frame count / fps; null: the wall clock.
+                            # pairint infer refuses it (it times each frame by its position and fps=)
   backbone: {}              # keys merged over the Stage 2 checkpoint's backbone config (e.g. weights: PATH)
   tracker:                  # pairint.perception.iou_tracker.IouTracker, for boxes without ids
     min_iou: 0.2            # predicted box vs detection IoU needed to continue a track

@@ -20,7 +20,7 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf
 
-from pairint.config import ConfigError, check_override, load_config
+from pairint.config import ConfigError, check_override, conf_dir, load_config
 from pairint.data.readers.mix import components
 from pairint.features.tables import stage1_table, stage2_table
 from pairint.io import atomic_write_json, atomic_write_text
@@ -109,6 +109,11 @@ def source_config(cfg: DictConfig, source: str, out: Path) -> DictConfig:
             parsed = OverridesParser.create().parse_overrides([str(ov)])[0]
         except HydraException as exc:
             raise ConfigError(f"source_overrides.{source}: {ov!r}: {exc}") from None
+        if parsed.is_delete() or parsed.is_add() or (conf_dir() / parsed.key_or_group).is_dir():
+            # a group choice (features=motion) or ~key / +key would need Hydra's composition, which the
+            # source's config is past: say so rather than set the name of a group as its value
+            raise ConfigError(f"source_overrides.{source}: {ov!r}: only key=value settings of keys the config has "
+                              "are taken here, not group choices, ~ or +")
         check_override(run, parsed.key_or_group, parsed.value(), f"source_overrides.{source}: {ov}")
         OmegaConf.update(run, parsed.key_or_group, parsed.value(), merge=False)
     run.out = str(out / source)
