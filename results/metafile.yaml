@@ -53,10 +53,10 @@ models:
     pair_f1: 0.8762
     pair_precision: 0.9319
     pair_recall: 0.8268
-    pair_ap: 0.9531
+    pair_ap: 0.9532
     group_f1: 0.8762
   split: caviar:val
-  mlflow_run: 3d0fdae95c834e6b9b3815288184173e
+  mlflow_run: d7a4ba3f7e6f4f3cb94a799b78d285be
   command: pairint train stage1 data=caviar data.root=../shared/data/caviar out=runs/caviar/s1
   fps: null
   notes: ''
@@ -66,8 +66,8 @@ models:
         membership_accuracy: 0.9651
         pair_f1: 0.8608
       logistic_regression:
-        membership_accuracy: 0.9575
-        pair_f1: 0.8235
+        membership_accuracy: 0.9577
+        pair_f1: 0.8245
       singletons:
         membership_accuracy: 0.878
         pair_f1: 0.0
@@ -96,14 +96,14 @@ models:
   params: 46
   flops: 90
   metrics:
-    membership_accuracy: 0.7777
-    pair_f1: 0.6613
-    pair_precision: 0.8055
-    pair_recall: 0.5609
-    pair_ap: 0.7994
-    group_f1: 0.7974
+    membership_accuracy: 0.7775
+    pair_f1: 0.6606
+    pair_precision: 0.8056
+    pair_recall: 0.5599
+    pair_ap: 0.7992
+    group_f1: 0.7968
   split: demo:val
-  mlflow_run: d4a3e677a271421abae3caebbf75dbd2
+  mlflow_run: 754af5a5c953454b80f9985add91b64b
   command: make train (pairint train stage1 data=demo out=runs/demo/stage1)
   fps: null
   notes: ''
@@ -113,8 +113,8 @@ models:
         membership_accuracy: 0.5766
         pair_f1: 0.429
       logistic_regression:
-        membership_accuracy: 0.6985
-        pair_f1: 0.622
+        membership_accuracy: 0.6989
+        pair_f1: 0.6209
       singletons:
         membership_accuracy: 0.4563
         pair_f1: 0.0
