@@ -136,9 +136,24 @@ def test_the_stage2_key_follows_the_appearance_and_panorama_code(monkeypatch):
     data = load_config("stage2", []).data
     before = cache.cache_key("stage2", data, ["demo_000"], {})
     real = cache._imported_digest
-    for name in ("pairint.features.appearance", "pairint.data.panorama"):
+    for name in ("pairint.features.appearance", "pairint.data.panorama", "pairint.data.video"):
         monkeypatch.setattr(cache, "_imported_digest", lambda n, name=name: "edited" if n == name else real(n))
         assert cache.cache_key("stage2", data, ["demo_000"], {}) != before, name  # its tables store their output
+
+
+def test_the_key_follows_the_code_of_the_readers_that_made_the_rows(monkeypatch):
+    # an edited reader (how CVML groups become pairs, say) must rebuild the tables, not serve the old rows
+    import pairint.features.cache as cache
+
+    caviar, mix = (load_config("stage1", [f"data={d}"]).data for d in ("caviar", "mix"))
+    keys = lambda: (cache.cache_key("stage1", caviar, ["meet"], {}),  # noqa: E731
+                    cache.cache_key("stage1", mix, ["caviar/meet"], {}))
+    before = keys()
+    real = cache._imported_digest
+    for name, changed in (("pairint.data.readers.cvml", (True, True)), ("pairint.data.readers.mix", (False, True)),
+                          ("pairint.data.readers.eth_ucy", (False, False))):
+        monkeypatch.setattr(cache, "_imported_digest", lambda n, name=name: "edited" if n == name else real(n))
+        assert tuple(a != b for a, b in zip(keys(), before)) == changed, name
 
 
 def test_the_cache_key_follows_the_generated_scenes_and_a_mixs_component_configs(tmp_path, monkeypatch):

@@ -17,7 +17,7 @@ from stat import S_ISREG
 from omegaconf import DictConfig, OmegaConf
 
 from pairint.data.pair_table import PairTable
-from pairint.data.readers import get_reader, scene_names
+from pairint.data.readers import get_reader, reader_module, scene_names
 from pairint.data.readers.mix import SAMPLING_KEYS, component_config, components
 from pairint.data.schema import Scene
 from pairint.data.synthetic.config import config_hash
@@ -35,8 +35,8 @@ FEATURE_MODULES = {
     "stage2": ("pairint.data.pairs", "pairint.data.panorama", "pairint.features.geometry", "pairint.features.motion",
                "pairint.features.pair_features", "pairint.features.flow", "pairint.features.tables",
                "pairint.features.person_motion", "pairint.features.ground_plane", "pairint.features.choices",
-               "pairint.features.appearance"),
-    "appearance": ("pairint.features.appearance",),
+               "pairint.features.appearance", "pairint.data.video"),
+    "appearance": ("pairint.features.appearance", "pairint.data.video"),
 }
 
 
@@ -70,6 +70,22 @@ def freeze_source_digests() -> None:
         for name in names:
             if name in sys.modules:
                 _imported_digest(name)
+    for name in [m for m in sys.modules if m.startswith("pairint.data.readers.")]:
+        _imported_digest(name)
+
+
+def reader_modules(data_cfg: DictConfig) -> tuple[str, ...]:
+    """The modules that read a dataset's files into scenes (a mix: each component's): their code decides a
+    table's rows as much as the feature code decides its columns, so their source is in the key too."""
+    reader = str(data_cfg.get("reader") or "")
+    names = ["pairint.data.readers._common"]
+    if reader == "mix":
+        names.append("pairint.data.readers.mix")
+        for component in components(data_cfg):
+            names += reader_modules(component_config(data_cfg, component))
+    elif reader_module(reader) is not None:
+        names.append(reader_module(reader))
+    return tuple(dict.fromkeys(names))
 
 
 def source_digest(modules: Sequence[str]) -> str:
@@ -150,7 +166,8 @@ def cache_key(kind: str, data_cfg: DictConfig, scene_names: Sequence[str], featu
     feats = OmegaConf.to_container(feature_cfg, resolve=True) if isinstance(feature_cfg, DictConfig) else feature_cfg
     blob = json.dumps({"v": CACHE_VERSION, "kind": kind, "data": data, "scenes": list(scene_names),
                        "files": source_files_digest(data_cfg, scene_names),
-                       "features": feats, "code": source_digest(FEATURE_MODULES.get(kind, ()))},
+                       "features": feats,
+                       "code": source_digest((*FEATURE_MODULES.get(kind, ()), *reader_modules(data_cfg)))},
                       sort_keys=True, default=str)
     return hashlib.sha1(blob.encode()).hexdigest()[:16]
 

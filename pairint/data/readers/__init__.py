@@ -86,9 +86,14 @@ def register(name: str, read_scenes, scene_names, source_files, split_names=None
     READERS[name] = Reader(read_named, listed, source_files, split_names, scene_key)
 
 
+def reader_module(name: str) -> str | None:
+    """The module that registers reader ``name`` (None for a name no module registers)."""
+    return f"pairint.data.readers.{_MODULES[name]}" if name in _MODULES else None
+
+
 def get_reader(name: str) -> Reader:
     if name not in READERS and name in _MODULES:
-        importlib.import_module(f"pairint.data.readers.{_MODULES[name]}")
+        importlib.import_module(reader_module(name))
     if name not in READERS:
         raise KeyError(f"unknown reader {name!r}; known: {sorted(_MODULES)}")
     return READERS[name]
