@@ -1,6 +1,7 @@
 """Optuna sweeps on tiny demo scenes: the real configs, real Optuna storage, real MLflow, the real CLI."""
 
 import json
+import re
 import multiprocessing
 import shutil
 import sys
@@ -112,6 +113,18 @@ def test_bad_sweeps_fail_before_any_trial(tiny_demo, tmp_path, monkeypatch):
     with pytest.raises(ValueError, match="holds the trials of study 'someone-else'"):
         run_sweep("stage1", ["n_trials=1", *ov, f"out={tmp_path / 'shared'}"])
     assert not (tmp_path / "mlruns" / "optuna.db").exists()  # no study was created
+
+
+def test_a_study_resumed_on_another_setup_is_refused_naming_what_changed(tiny_demo, tmp_path):
+    # its best trial would be picked among scores of two setups (another batch size, epoch budget or data)
+    ov = [*tiny_demo, *fast_training(tmp_path), "n_trials=0", f"storage=sqlite:///{tmp_path / 'study.db'}",
+          f"out={tmp_path / 'sweep'}"]
+    run_sweep("stage1", ov)
+    for changed, said in (("fit.batch_size=16", "fit.batch_size"), ("trainer.max_epochs=3", "trainer.max_epochs")):
+        with pytest.raises(ValueError, match=rf"scored its trials with other settings \([^)]*{re.escape(said)}[^)]*\)"
+                                             r".*study_name=NEW"):
+            run_sweep("stage1", [*ov, changed])
+    run_sweep("stage1", ov)  # the settings it was started with
 
 
 # ------------------------------------------------------------------------------------------- end to end

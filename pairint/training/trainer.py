@@ -93,7 +93,7 @@ def check_resumable(cfg: DictConfig, out: Path, resuming: bool) -> None:
     key = json.loads(json.dumps(run_key(cfg), default=str))  # as it reads back from the file
     if resuming and key_file.is_file():
         stored = json.loads(key_file.read_text())
-        changed = sorted(_changed_keys(stored, key))
+        changed = sorted(changed_keys(stored, key))
         if changed:
             shown = ", ".join(changed[:8]) + (f" and {len(changed) - 8} more" if len(changed) > 8 else "")
             raise ConfigError(f"resume=true: {out / 'checkpoints' / 'last.ckpt'} was trained with other settings "
@@ -105,11 +105,11 @@ def check_resumable(cfg: DictConfig, out: Path, resuming: bool) -> None:
         atomic_write_json(key_file, key)
 
 
-def _changed_keys(a, b, prefix: str = ""):
+def changed_keys(a, b, prefix: str = ""):
     """Dotted keys whose values differ between two plain configs."""
     if isinstance(a, dict) and isinstance(b, dict):
         for k in sorted(set(a) | set(b)):
-            yield from _changed_keys(a.get(k), b.get(k), f"{prefix}{k}.")
+            yield from changed_keys(a.get(k), b.get(k), f"{prefix}{k}.")
     elif a != b:
         yield prefix.rstrip(".")
 

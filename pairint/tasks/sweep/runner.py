@@ -24,6 +24,7 @@ from pairint.tasks.cv import selects_out_of_fold
 from pairint.tasks.stage1 import train_stage1
 from pairint.tasks.stage2 import train_stage2
 from pairint.tasks.sweep.parent_run import ParentRun
+from pairint.training.trainer import run_key
 from pairint.tasks.sweep.report import write_report
 from pairint.tasks.sweep.space import MISSING, SWEEP_CONFIG, SearchSpace, override_key, split_overrides
 from pairint.tasks.sweep.study import (CONFIG_ATTR, ERROR_ATTR, OUT_ATTR, RUN_ATTR, checked_study, first_use_lock,
@@ -152,6 +153,25 @@ def checked_sweep(target: str, overrides: list[str]) -> tuple[DictConfig, Search
     return scfg, space, base, name, stage_ovs
 
 
+def study_setup(base: DictConfig, space: SearchSpace) -> dict:
+    """What decides a trial's score besides the values the space searches: the data, features, model and
+    training settings a resume must keep (:func:`pairint.training.trainer.run_key`), the epoch budget and the
+    early stopping, less the searched keys; plain JSON, as the study stores it."""
+    setup = run_key(base)
+    setup["trainer"] = {"max_epochs": base.trainer.get("max_epochs")}
+    setup["callbacks"] = {"early_stopping": OmegaConf.to_container(base.callbacks, resolve=True).get("early_stopping")
+                          if base.get("callbacks") else None}
+    setup = json.loads(json.dumps(setup, default=str))
+    for p in space.params:  # a searched key, or a searched group's whole section
+        *parents, leaf = p.name.split(".")
+        node = setup
+        for part in parents:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict):
+            node.pop(leaf, None)
+    return setup
+
+
 def other_studys_trials(out: Path, study_name: str) -> str | None:
     """The name of another study whose trial folders ``out`` holds (their trial.json), else None: a second study
     in the same folder would overwrite them trial by trial."""
@@ -196,7 +216,7 @@ def run_sweep(target: str, overrides: list[str]) -> dict:
            f"{' and its MLflow parent run' if mlflow_on else ''}; {plural_count(n_trials, 'trial')} into {out}")
     with first_use_lock([str(scfg.storage), *([str(base.mlflow.tracking_uri)] if mlflow_on else [])]):
         study = open_study(scfg, study_name, space)
-        checked_study(study, target, space)
+        checked_study(study, target, space, study_setup(base, space))
         parent = ParentRun.open(study, base, scfg, space, out)
 
     guard = FailureGuard(int(scfg.max_failures_in_a_row))

@@ -102,8 +102,13 @@ def study_pruner(scfg: DictConfig) -> optuna.pruners.BasePruner:
     raise ValueError(f"pruner={kind!r}: expected median | hyperband | threshold | none")
 
 
-def checked_study(study: optuna.Study, target: str, space: SearchSpace) -> optuna.Study:
-    """A resumed study must optimise the same thing; a fresh one records what it optimises."""
+SETUP_ATTR = "setup"
+
+
+def checked_study(study: optuna.Study, target: str, space: SearchSpace, setup: dict | None = None) -> optuna.Study:
+    """A resumed study must optimise the same thing on the same setup (``setup``: what decides a trial's score
+    apart from the searched values, :func:`pairint.tasks.sweep.runner.study_setup`); a fresh one records both.
+    Studies made before the setup was recorded take this run's."""
     want = {"target": target, "objective": space.objective}
     have = {k: study.user_attrs.get(k) for k in want}
     if all(v is None for v in have.values()):
@@ -111,6 +116,17 @@ def checked_study(study: optuna.Study, target: str, space: SearchSpace) -> optun
             study.set_user_attr(k, v)
     elif have != want:
         raise ValueError(f"study {study.study_name!r} optimises {have}, not {want}: pass study_name=NEW")
+    if setup is not None:
+        stored = study.user_attrs.get(SETUP_ATTR)
+        if stored is None:
+            study.set_user_attr(SETUP_ATTR, setup)
+        elif stored != setup:
+            from pairint.training.trainer import changed_keys  # noqa: PLC0415
+
+            changed = sorted(changed_keys(stored, setup))
+            raise ValueError(f"study {study.study_name!r} scored its trials with other settings ({', '.join(changed[:8])}"
+                             f"{' ...' if len(changed) > 8 else ''}): its best trial would be picked among scores of "
+                             "two setups; pass study_name=NEW, or the settings it was started with")
     if study.direction.name.lower() != space.direction:
         raise ValueError(f"study {study.study_name!r} is to {study.direction.name.lower()}, the space to "
                          f"{space.direction}: pass study_name=NEW")
