@@ -24,6 +24,13 @@ from collections.abc import Iterator
 from pathlib import Path
 from xml.etree.ElementTree import ParseError
 
+USAGE = "usage: python scripts/caviar_label_ceiling.py [CAVIAR_DIR]  (default ../shared/data/caviar)"
+
+# --help answers before the imports below, which take seconds (numpy, torch, Lightning, MLflow)
+if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
+    print(f"{USAGE}\n\n{__doc__}")
+    sys.exit(0)
+
 import defusedxml.ElementTree as SafeET
 import numpy as np
 import torch
@@ -140,8 +147,7 @@ def speed_rule(root: Path, window_s: float | None = None, lag_s: float = 0.0) ->
 
 if __name__ == "__main__":
     if any(a in ("-h", "--help") for a in sys.argv[1:]):
-        print("usage: python scripts/caviar_label_ceiling.py [CAVIAR_DIR]  (default ../shared/data/caviar)\n\n"
-              + __doc__)
+        print(f"{USAGE}\n\n{__doc__}")
         sys.exit(0)
     data = Path(sys.argv[1] if len(sys.argv) > 1 else "../shared/data/caviar")
     try:

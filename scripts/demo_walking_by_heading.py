@@ -24,6 +24,14 @@ import sys
 from pathlib import Path
 from typing import NamedTuple
 
+USAGE = ("usage: python scripts/demo_walking_by_heading.py CHECKPOINT SPLIT [key=value ...]\n"
+         "       python scripts/demo_walking_by_heading.py CV_OUT/out_of_fold.npz [key=value ...]")
+
+# --help answers before the imports below, which take seconds (numpy, torch, Lightning, MLflow)
+if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
+    print(f"{USAGE}\n\n{__doc__}")
+    sys.exit(0)
+
 import numpy as np
 from omegaconf import OmegaConf
 from sklearn.metrics import f1_score, recall_score
@@ -121,9 +129,6 @@ def mean_over(results: list[dict]) -> dict:
             float(np.mean([r[k] for r in results])), 4)
     return out
 
-
-USAGE = ("usage: python scripts/demo_walking_by_heading.py CHECKPOINT SPLIT [key=value ...]\n"
-         "       python scripts/demo_walking_by_heading.py CV_OUT/out_of_fold.npz [key=value ...]")
 
 
 def main(argv: list[str]) -> dict:

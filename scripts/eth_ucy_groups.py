@@ -30,6 +30,21 @@ import time as timer
 from dataclasses import dataclass
 from pathlib import Path
 
+REPO = Path(__file__).resolve().parents[1]
+
+
+def arguments() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--root", type=Path, default=REPO / ".." / "shared" / "data" / "eth_ucy")
+    ap.add_argument("--time-split", action="store_true", help="also run the 5-fold time split within each scene")
+    ap.add_argument("--json", type=Path, default=None, help="write the results here")
+    return ap
+
+
+# --help answers before the imports below, which take seconds (numpy, torch, Lightning, MLflow)
+if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
+    arguments().parse_args()
+
 import numpy as np
 from omegaconf import OmegaConf
 from sklearn.ensemble import HistGradientBoostingClassifier
@@ -41,7 +56,6 @@ from pairint.features.scale_free import TimeClose, heading_alignment
 from pairint.data.grouping import connected_groups
 from pairint.tasks.metrics import group_correctness_scores
 
-REPO = Path(__file__).resolve().parents[1]
 SCENES = ("seq_eth", "seq_hotel", "zara01", "zara02", "students03")
 SHORT = {"seq_eth": "eth", "seq_hotel": "hotel", "zara01": "zara01", "zara02": "zara02", "students03": "students03"}
 CRITERIA = (2 / 3, 1.0)
@@ -327,11 +341,7 @@ def load_tables(root: Path) -> dict[str, PairTable]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--root", type=Path, default=REPO / ".." / "shared" / "data" / "eth_ucy")
-    ap.add_argument("--time-split", action="store_true", help="also run the 5-fold time split within each scene")
-    ap.add_argument("--json", type=Path, default=None, help="write the results here")
-    args = ap.parse_args(argv)
+    args = arguments().parse_args(argv)
     t0 = timer.time()
     tables = load_tables(args.root.resolve())
     print(f"pair tables built in {timer.time() - t0:.0f} s", file=sys.stderr)

@@ -14,6 +14,11 @@ its splits). Writes CV_OUT/loso_from_folds.json.
 import sys
 from pathlib import Path
 
+# --help answers before the imports below, which take seconds (numpy, torch, Lightning, MLflow)
+if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
+    print(__doc__)
+    sys.exit(0)
+
 import numpy as np
 from pairint.config import load_config
 from pairint.data.readers import STAGE1_TRAIN_SPLIT

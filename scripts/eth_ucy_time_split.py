@@ -32,9 +32,27 @@ import sys
 import time as timer
 from pathlib import Path
 
+REPO = Path(__file__).resolve().parents[1]
+SCENES = ("seq_eth", "seq_hotel", "zara01", "zara02", "students03")
+
+
+def arguments() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--root", type=Path, default=REPO / ".." / "shared" / "data" / "eth_ucy")
+    ap.add_argument("--out", type=Path, default=REPO / "runs" / "eth_ucy_time_split")
+    ap.add_argument("--json", type=Path, default=None, help="write the results here (default OUT/time_split.json)")
+    ap.add_argument("--no-rule", action="store_true", help="skip the D/V rule")
+    ap.add_argument("--scenes", nargs="+", choices=SCENES, default=list(SCENES), help="a subset of the scenes")
+    ap.add_argument("overrides", nargs="*", help="pairint Stage 1 config overrides")
+    return ap
+
+
+# --help answers before the imports below, which take seconds (numpy, torch, Lightning, MLflow)
+if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
+    arguments().parse_args()
+
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "scripts"))
 
 from pairint.config import load_config
@@ -44,7 +62,6 @@ from pairint.tasks.calibration import fit_calibration
 from pairint.tasks.metrics import GroupEvaluator
 from pairint.tasks.stage1 import configured_grouping, fit_stage1, grouped
 
-SCENES = ("seq_eth", "seq_hotel", "zara01", "zara02", "students03")
 N_BLOCKS = 5
 # the README's leave-one-scene-out settings; later overrides win (e.g. fit.batch_size=2048 trainer.max_epochs=20)
 DEFAULTS = ["features.set=ground", "temporal.window_s=1.2", "fit.batch_size=4096", "trainer.max_epochs=15",
@@ -144,14 +161,7 @@ def table_text(net: dict, rule: dict | None, scenes=SCENES) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--root", type=Path, default=REPO / ".." / "shared" / "data" / "eth_ucy")
-    ap.add_argument("--out", type=Path, default=REPO / "runs" / "eth_ucy_time_split")
-    ap.add_argument("--json", type=Path, default=None, help="write the results here (default OUT/time_split.json)")
-    ap.add_argument("--no-rule", action="store_true", help="skip the D/V rule")
-    ap.add_argument("--scenes", nargs="+", choices=SCENES, default=list(SCENES), help="a subset of the scenes")
-    ap.add_argument("overrides", nargs="*", help="pairint Stage 1 config overrides")
-    args = ap.parse_args(argv)
+    args = arguments().parse_args(argv)
     root = args.root.resolve()
     t0 = timer.time()
     scenes = tuple(args.scenes)

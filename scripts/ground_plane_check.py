@@ -10,6 +10,11 @@ Datasets whose folder is missing are skipped with a line saying so.
 import sys
 from pathlib import Path
 
+# --help answers before the imports below, which take seconds (numpy, torch, Lightning, MLflow)
+if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
+    print(__doc__)
+    sys.exit(0)
+
 import numpy as np
 
 from pairint.config import load_config

@@ -21,6 +21,17 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+def arguments() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=None, help="write the per-case results as JSON here")
+    ap.add_argument("--jobs", type=int, default=2)
+    return ap
+
+
+# --help answers before the imports below, which take seconds (numpy, torch, Lightning, MLflow)
+if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
+    arguments().parse_args()
+
 import cv2
 import numpy as np
 import torch
@@ -188,10 +199,7 @@ def run_case(case: dict, env: dict, marker: Path) -> dict:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=None, help="write the per-case results as JSON here")
-    ap.add_argument("--jobs", type=int, default=2)
-    args = ap.parse_args()
+    args = arguments().parse_args()
     with tempfile.TemporaryDirectory(prefix="hostile-cases-") as tmp:
         d = Path(tmp)
         fixtures = build_fixtures(d)
