@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import json
 import logging
@@ -556,6 +557,19 @@ def _dispatch(args, target: str | None, where: dict) -> tuple[int, object]:
             print(f"pairint {args.command}: config error: {exc}", file=sys.stderr)
             return 2, None
         raise
+
+
+@contextlib.contextmanager
+def script_errors(script: str):
+    """For the repository's evidence scripts (scripts/*.py): an error of the input they were given (a missing
+    file, a DataError naming a record, a bad key) ends in one line naming it and exit code 2, as pairint's own
+    commands end; anything else is a bug and keeps its traceback."""
+    try:
+        yield
+    except (FileNotFoundError, KeyError, ValueError) as exc:  # DataError and ConfigError are ValueErrors
+        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"{Path(script).name}: error: {msg}", file=sys.stderr)
+        raise SystemExit(2) from None
 
 
 def _traceback_if_verbose(verbose: bool) -> None:

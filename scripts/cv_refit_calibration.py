@@ -20,6 +20,7 @@ if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
 
 import numpy as np
 
+from pairint.cli import script_errors
 from pairint.config import load_config
 from pairint.features.tables import stage1_table
 from pairint.models.checkpoints import load_stage1
@@ -68,4 +69,5 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    with script_errors(__file__):
+        sys.exit(main(sys.argv[1:]))

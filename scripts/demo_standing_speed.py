@@ -21,6 +21,7 @@ if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
 
 import numpy as np
 
+from pairint.cli import script_errors
 from pairint.config import load_config
 from pairint.data.readers import load_scenes
 from pairint.features.person_motion import PersonMotionTracker
@@ -68,4 +69,5 @@ def main(argv: list[str]) -> dict:
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(sys.argv[1:]), indent=1))
+    with script_errors(__file__):
+        print(json.dumps(main(sys.argv[1:]), indent=1))

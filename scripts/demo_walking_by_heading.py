@@ -36,6 +36,7 @@ import numpy as np
 from omegaconf import OmegaConf
 from sklearn.metrics import f1_score, recall_score
 
+from pairint.cli import script_errors
 from pairint.config import load_config
 from pairint.features.tables import stage2_table
 from pairint.models.checkpoints import load_stage2
@@ -158,4 +159,5 @@ def main(argv: list[str]) -> dict:
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(sys.argv[1:]), indent=1))
+    with script_errors(__file__):
+        print(json.dumps(main(sys.argv[1:]), indent=1))

@@ -49,6 +49,7 @@ import numpy as np
 from omegaconf import OmegaConf
 from sklearn.ensemble import HistGradientBoostingClassifier
 
+from pairint.cli import script_errors
 from pairint.data.readers import get_reader
 from pairint.data.readers.eth_ucy import time_block_slices
 from pairint.data.schema import Scene
@@ -358,4 +359,5 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    with script_errors(__file__):
+        raise SystemExit(main())

@@ -20,6 +20,7 @@ if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
     sys.exit(0)
 
 import numpy as np
+from pairint.cli import script_errors
 from pairint.config import load_config
 from pairint.data.readers import STAGE1_TRAIN_SPLIT
 from pairint.features.tables import stage1_table
@@ -76,4 +77,5 @@ def main(argv: list[str]) -> dict:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    with script_errors(__file__):
+        main(sys.argv[1:])

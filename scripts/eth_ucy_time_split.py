@@ -55,6 +55,7 @@ import numpy as np
 
 sys.path.insert(0, str(REPO / "scripts"))
 
+from pairint.cli import script_errors
 from pairint.config import load_config
 from pairint.features.tables import stage1_table
 from pairint.models.temporal_smoothing import causal_pair_smoothing
@@ -178,4 +179,5 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    with script_errors(__file__):
+        raise SystemExit(main())

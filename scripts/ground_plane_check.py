@@ -17,6 +17,7 @@ if __name__ == "__main__" and any(a in ("-h", "--help") for a in sys.argv[1:]):
 
 import numpy as np
 
+from pairint.cli import script_errors
 from pairint.config import load_config
 from pairint.data.readers import load_scenes
 from pairint.features.ground_plane import GroundPlaneEstimator
@@ -59,4 +60,5 @@ def main(argv: list[str]) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    with script_errors(__file__):
+        main(sys.argv[1:])

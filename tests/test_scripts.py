@@ -161,6 +161,16 @@ def test_every_script_answers_help_with_its_usage_and_starts_no_work(script, tmp
     assert not list(tmp_path.iterdir())  # nothing written where it ran
 
 
+@pytest.mark.parametrize("script, args, said", [
+    ("eth_ucy_groups.py", ["--root", "{tmp}/none"], "eth_ucy_groups.py: error: eth_ucy: scene folder {tmp}/none"),
+    ("cv_refit_calibration.py", ["{tmp}/none"], "cv_refit_calibration.py: error: checkpoint={tmp}/none/best.ckpt: no such file"),
+])
+def test_a_script_given_a_bad_input_says_it_in_one_line(script, args, said, tmp_path):
+    done = _run_script(script, *(a.format(tmp=tmp_path) for a in args))
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert done.stderr.strip().splitlines()[-1].startswith(said.format(tmp=tmp_path))
+
+
 def test_demo_walking_by_heading_without_arguments_says_what_it_needs():
     done = _run_script("demo_walking_by_heading.py")
     assert done.returncode != 0 and "Traceback" not in done.stderr
