@@ -9,6 +9,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from pairint.data.panorama import seam_period, wrapped_offset
 from pairint.data.schema import INTERACTION_TYPES
 
 
@@ -69,11 +70,6 @@ def draw_label(canvas: np.ndarray, text: str, x: float, y: float, color, scale: 
     return x0, y0, x0 + w, y0 + h
 
 
-def _unwrap(x: float, ref: float, period: float | None) -> float:
-    """The whole periods to add to ``x`` to bring it nearest ``ref`` on a panorama (0 on an ordinary image)."""
-    return 0.0 if period is None else period * round((ref - x) / period)
-
-
 def _copies(xs: np.ndarray, period: float | None) -> list[float]:
     """Horizontal shifts to draw a shape at: itself, and on a panorama once more a period over wherever it
     runs past the left or right edge."""
@@ -118,13 +114,14 @@ class FrameDrawer:
         pair_type = {(p.track_a, p.track_b): self.pair_types.update((p.track_a, p.track_b), p.type)
                      for p in result.pairs if p.together}
         self.pair_types.keep_only(pair_type)
-        period = float(canvas.shape[1]) if self.panoramic else None
+        period = seam_period(canvas.shape[1], self.panoramic)
         for g in result.groups:
             pts = []
             ref = boxes[g.members[0]][0] + boxes[g.members[0]][2] / 2
             for m in g.members:
                 x, y, w, h = boxes[m]
-                x += _unwrap(x + w / 2, ref, period)
+                # whole periods that bring the member nearest the first (none on an ordinary image)
+                x += float(wrapped_offset(x + w / 2, ref, period)) - (x + w / 2 - ref)
                 px, py = self.group_padding * w, self.group_padding * h
                 pts += [(x - px, y - py), (x + w + px, y - py), (x + w + px, y + h + py), (x - px, y + h + py)]
             hull = cv2.convexHull(np.round(np.asarray(pts)).astype(np.int32))
@@ -145,7 +142,7 @@ class FrameDrawer:
                 continue
             (xa, ya, wa, ha), (xb, yb, wb, hb) = boxes[p.track_a], boxes[p.track_b]
             ca, cb = xa + wa / 2, xb + wb / 2
-            cb += _unwrap(cb, ca, period)  # across the seam: the short way round, not across the whole image
+            cb += float(wrapped_offset(cb, ca, period)) - (cb - ca)  # across the seam: the short way round
             for shift in _copies(np.array([ca, cb]), period):
                 a = (int(round(ca + shift)), int(round(ya + ha / 2)))
                 b = (int(round(cb + shift)), int(round(yb + hb / 2)))
