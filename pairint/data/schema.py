@@ -169,6 +169,21 @@ def checked_ego_pose(values, where: str) -> tuple[float, float, float]:
     return x, y, yaw
 
 
+def ego_pose_or_unknown(values, where: str, invalid: str = "error") -> tuple[tuple[float, float, float] | None,
+                                                                           str | None]:
+    """(the pose, None) as :func:`checked_ego_pose` checks it; with ``invalid="skip"`` a pose of three numbers
+    that are not finite or out of range is (None, why): one odometry glitch makes that frame's pose unknown
+    rather than stopping the run. Not three numbers is a DataError either way: the caller's bug, or not an
+    odometry file, not a glitch of the data."""
+    ego_pose_numbers(values, where)
+    try:
+        return checked_ego_pose(values, where), None
+    except DataError as exc:
+        if invalid_policy(invalid) != "skip":
+            raise
+        return None, str(exc)
+
+
 def checked_focal_px(value, where: str) -> float:
     """A focal length in pixels as a float; a DataError naming ``where`` unless it is a finite positive number."""
     try:
@@ -194,18 +209,12 @@ def read_ego_poses(path: Path, invalid: str = "error") -> dict[str, tuple[float,
     except (OSError, RecursionError, json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as exc:
         raise DataError(f"{path}: expected an object with 'frames': {{frame: [x, y, yaw]}} "
                         f"({type(exc).__name__}: {excerpt(str(exc), 200)})") from exc
-    if invalid_policy(invalid) != "skip":
-        return {str(k): checked_ego_pose(v, f"{path}: frame {excerpt(k, 40)}") for k, v in raw.items()}
     poses: dict[str, tuple[float, float, float] | None] = {}
     unknown = []
     for k, v in raw.items():
-        where = f"{path}: frame {excerpt(k, 40)}"
-        ego_pose_numbers(v, where)  # not three numbers at all: the file is not an odometry file
-        try:
-            poses[str(k)] = checked_ego_pose(v, where)
-        except DataError as exc:  # one odometry glitch: that frame's pose is unknown, as Pipeline.step takes it
-            poses[str(k)] = None
-            unknown.append(str(exc))
+        poses[str(k)], problem = ego_pose_or_unknown(v, f"{path}: frame {excerpt(k, 40)}", invalid)
+        if problem is not None:
+            unknown.append(problem)
     if unknown:
         log.warning("%s: %d ego poses not finite or out of range, taken as unknown (first: %s)", path, len(unknown),
                     unknown[0])

@@ -30,8 +30,8 @@ from omegaconf import DictConfig, OmegaConf
 from pairint.config import check_ranges, check_renamed, load_config, plain
 from pairint.data.grouping import average_linkage_probabilities, groups_of_index_pairs, stored_grouping
 from pairint.data.panorama import seam_period
-from pairint.data.schema import (BOX_MARGIN, INTERACTION_TYPES, DataError, check_frame, checked_ego_pose,
-                                 ego_pose_numbers, invalid_policy)
+from pairint.data.schema import (BOX_MARGIN, INTERACTION_TYPES, DataError, check_frame, ego_pose_or_unknown,
+                                 invalid_policy)
 from pairint.features.appearance import build_backbone, extract_person_features
 from pairint.features.flow import FlowConfig
 from pairint.features.pair_features import Stage1Featurizer, Stage2Featurizer
@@ -335,16 +335,11 @@ class Pipeline:
         timings: dict[str, float] = {}
         where = f"Pipeline.step frame {self._count}"
         if ego_pose is not None:
-            ego_pose_numbers(ego_pose, where)  # not three numbers is the caller's bug, not a glitch of the data
-            try:
-                ego_pose = checked_ego_pose(ego_pose, where)
-            except DataError as exc:
-                if self.invalid != "skip":
-                    raise
-                # one odometry glitch (NaN, inf, a position out of range) must not stop the stream: this frame's
-                # camera pose is unknown
-                self.skipped.add("ego poses that are not finite or out of range (taken as unknown)", str(exc))
-                ego_pose = None
+            # one odometry glitch (NaN, inf, a position out of range) under invalid=skip: this frame's camera pose
+            # is unknown, and the stream goes on
+            ego_pose, problem = ego_pose_or_unknown(ego_pose, where, self.invalid)
+            if problem is not None:
+                self.skipped.add("ego poses that are not finite or out of range (taken as unknown)", problem)
         image = np.asarray(frame_bgr)
         if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
             raise ValueError(f"{where}: frame must be an HxWx3 uint8 BGR image, got {image.shape} {image.dtype}")
