@@ -339,6 +339,15 @@ def check_saved_keys(cfg: DictConfig, name: str, where: Path) -> None:
                           f"config written by another pairint; the command's --help lists the main keys)")
 
 
+def parsed_override(line: str, where: str):
+    """One ``key=value`` override as the command line parses it (Hydra's grammar: typed values, lists, null,
+    ``~`` and ``+``), or a ConfigError naming ``where`` and the line."""
+    try:
+        return OverridesParser.create().parse_overrides([line])[0]
+    except HydraException as exc:
+        raise ConfigError(f"{where}: {line!r}: {exc}") from None
+
+
 def _dotlist_for_saved(cfg: DictConfig, overrides: list[str], where: Path) -> DictConfig:
     """Overrides on a saved (already composed) config: group choices such as ``data=caviar`` replace the
     whole group from ``conf/``; plain ``a.b=v`` keys must exist."""
@@ -355,11 +364,7 @@ def _dotlist_for_saved(cfg: DictConfig, overrides: list[str], where: Path) -> Di
             raise KeyError(f"{where}: override {ov!r}: key {key!r} is not in that saved config (config= takes a whole "
                            "config written by a run, such as its out/config.yaml)")
         if not ov.startswith("+"):  # the value's type, as without config= (a number where a number goes)
-            try:
-                parsed = OverridesParser.create().parse_overrides([ov])[0].value()
-            except HydraException as exc:
-                raise ConfigError(f"{where}: override {ov!r}: {exc}") from None
-            check_override(view, key, parsed, ov)
+            check_override(view, key, parsed_override(ov, f"{where}: override").value(), ov)
         out = OmegaConf.merge(out, OmegaConf.from_dotlist([f"{key}={value}"]))
     return out
 

@@ -16,11 +16,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from hydra.core.override_parser.overrides_parser import OverridesParser
-from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf
 
-from pairint.config import ConfigError, check_override, conf_dir, load_config
+from pairint.config import ConfigError, check_override, conf_dir, load_config, parsed_override
 from pairint.data.readers.mix import components
 from pairint.features.tables import stage1_table, stage2_table
 from pairint.io import atomic_write_json, atomic_write_text
@@ -105,10 +103,7 @@ def source_config(cfg: DictConfig, source: str, out: Path) -> DictConfig:
     for ov in (cfg.source_overrides or {}).get(source) or []:
         # typed as on the command line: render=false is False, join_split_s=[1.5,8] a list, null None (they
         # were the strings 'false', '[1.5,8]' and 'null')
-        try:
-            parsed = OverridesParser.create().parse_overrides([str(ov)])[0]
-        except HydraException as exc:
-            raise ConfigError(f"source_overrides.{source}: {ov!r}: {exc}") from None
+        parsed = parsed_override(str(ov), f"source_overrides.{source}")
         if parsed.is_delete() or parsed.is_add() or (conf_dir() / parsed.key_or_group).is_dir():
             # a group choice (features=motion) or ~key / +key would need Hydra's composition, which the
             # source's config is past: say so rather than set the name of a group as its value
