@@ -493,6 +493,11 @@ def _only_empty_dirs(path: Path) -> bool:
     return path.is_dir() and all(p.is_dir() for p in path.rglob("*"))
 
 
+# an error of what the user gave (a file, a record, a key): one line naming it, exit 2; DataError and ConfigError
+# are ValueErrors
+INPUT_ERRORS = (FileNotFoundError, KeyError, ValueError)
+
+
 def _dispatch(args, target: str | None, where: dict) -> tuple[int, object]:
     """(exit code, result). The config and the files it names are checked first, before any heavy import
     (a bad key answers in well under a second); ``where["out"]`` is set to the output folder once known."""
@@ -542,10 +547,9 @@ def _dispatch(args, target: str | None, where: dict) -> tuple[int, object]:
         code = getattr(exc, "exit_code", 130)
         print(f"pairint {args.command}: {exc or 'interrupted'} (exit {code})", file=sys.stderr)
         return code, None
-    except (FileNotFoundError, KeyError, ValueError) as exc:  # DataError and ConfigError are ValueErrors
-        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+    except INPUT_ERRORS as exc:
         _traceback_if_verbose(args.verbose)
-        print(f"pairint {args.command}: error: {msg}", file=sys.stderr)
+        print(f"pairint {args.command}: error: {_said(exc)}", file=sys.stderr)
         return 2, None
     except OSError as exc:  # a path the system refused (a file where a folder goes, no permission, a full disk)
         path = f"{exc.filename}: " if exc.filename else ""
@@ -566,10 +570,14 @@ def script_errors(script: str):
     commands end; anything else is a bug and keeps its traceback."""
     try:
         yield
-    except (FileNotFoundError, KeyError, ValueError) as exc:  # DataError and ConfigError are ValueErrors
-        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"{Path(script).name}: error: {msg}", file=sys.stderr)
+    except INPUT_ERRORS as exc:
+        print(f"{Path(script).name}: error: {_said(exc)}", file=sys.stderr)
         raise SystemExit(2) from None
+
+
+def _said(exc: Exception) -> object:
+    """What an input error says (a KeyError's own message, not its repr in quotes)."""
+    return exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
 
 
 def _traceback_if_verbose(verbose: bool) -> None:
