@@ -92,10 +92,8 @@ def check_resumable(cfg: DictConfig, out: Path, resuming: bool) -> None:
     key_file = out / RUN_KEY_FILE
     key = json.loads(json.dumps(run_key(cfg), default=str))  # as it reads back from the file
     if resuming and key_file.is_file():
-        stored = json.loads(key_file.read_text())
-        changed = sorted(changed_keys(stored, key))
-        if changed:
-            shown = ", ".join(changed[:8]) + (f" and {len(changed) - 8} more" if len(changed) > 8 else "")
+        shown = changed_keys_said(json.loads(key_file.read_text()), key)
+        if shown:
             raise ConfigError(f"resume=true: {out / 'checkpoints' / 'last.ckpt'} was trained with other settings "
                               f"({shown}); resuming would go on training it on other data. Run with resume=false "
                               "to start afresh, or give another out")
@@ -103,6 +101,12 @@ def check_resumable(cfg: DictConfig, out: Path, resuming: bool) -> None:
     if first_process() and not resuming:
         key_file.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_json(key_file, key)
+
+
+def changed_keys_said(a, b) -> str:
+    """The dotted keys whose values differ between two plain configs, the first 8 named ("" when none)."""
+    changed = sorted(changed_keys(a, b))
+    return ", ".join(changed[:8]) + (f" and {len(changed) - 8} more" if len(changed) > 8 else "")
 
 
 def changed_keys(a, b, prefix: str = ""):

@@ -121,11 +121,10 @@ def checked_study(study: optuna.Study, target: str, space: SearchSpace, setup: d
         if stored is None:
             study.set_user_attr(SETUP_ATTR, setup)
         elif stored != setup:
-            from pairint.training.trainer import changed_keys  # noqa: PLC0415
+            from pairint.training.trainer import changed_keys_said  # noqa: PLC0415
 
-            changed = sorted(changed_keys(stored, setup))
-            raise ValueError(f"study {study.study_name!r} scored its trials with other settings ({', '.join(changed[:8])}"
-                             f"{' ...' if len(changed) > 8 else ''}): its best trial would be picked among scores of "
+            raise ValueError(f"study {study.study_name!r} scored its trials with other settings "
+                             f"({changed_keys_said(stored, setup)}): its best trial would be picked among scores of "
                              "two setups; pass study_name=NEW, or the settings it was started with")
     if study.direction.name.lower() != space.direction:
         raise ValueError(f"study {study.study_name!r} is to {study.direction.name.lower()}, the space to "
