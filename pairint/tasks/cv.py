@@ -314,12 +314,14 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
         raise ValueError(f"cv.scenes: {unknown} are not dev scenes of data={cfg.data.name} (train + val)")
     folds = holdout_folds(held_out, *cv_config(cfg))
 
-    def subset(names: list[str]):
-        keep = np.isin(table.scene, [index[n] for n in names if n in index])
-        return table.subset(keep)
+    def rows(names: list[str]) -> np.ndarray:
+        return np.isin(table.scene, [index[n] for n in names if n in index])
 
-    for scene, fold_scenes in folds.items():  # every fold's splits, before the first one trains
-        if len(subset(fold_splits(cfg.data, fold_scenes)["test"])) == 0:
+    def subset(names: list[str]):
+        return table.subset(rows(names))
+
+    for scene, fold_scenes in folds.items():  # every fold's splits, before the first one trains (no copies)
+        if not rows(fold_splits(cfg.data, fold_scenes)["test"]).any():
             raise ValueError(f"cv.scenes: scene {scene} has no typed interacting pairs to test on")
 
     seeds = [int(s) for s in cfg.cv.seeds]
