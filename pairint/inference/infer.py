@@ -143,69 +143,62 @@ def infer_command(cfg: DictConfig) -> dict:
         atomic_write_json(out / "summary.json", {"running": True, "input": str(cfg.input), "boxes": source,
                                                  "outputs": {"frames": str(jsonl)}})
 
-        def record_failure(exc: Exception) -> None:  # frames.jsonl replaced an earlier one: so does the summary
-            atomic_write_json(out / "summary.json", {"failed": str(exc), "input": str(cfg.input), "boxes": source,
-                                                     "frames": n, "outputs": {"frames": str(jsonl)}})
-
         # a bar on a terminal, a line every 5 s in CI or a log (pairint.progress), not a bar redrawn per frame
         bar = Progress("pairint infer", total=max(total, 0) or None, unit="frame", enabled=bool(cfg.progress))
-        with open(jsonl, "w", encoding="utf-8") as fh, StopSignals() as stop, bar:
-            try:
-                for pos, image in frames:
-                    if stop.stopped or (cfg.get("max_frames") and n >= int(cfg.max_frames)):
-                        break
-                    t_det = _time.perf_counter()
-                    if detector is not None:
-                        boxes, _ = detector.detect(image)
-                        ids = None
-                    else:
-                        ids, boxes = box_frames.get(pos, (np.zeros(0, np.int64), np.zeros((0, 4))))
-                        ids = None if retrack else ids
-                    det_ms = (_time.perf_counter() - t_det) * 1e3
-                    pose = None
-                    if poses is not None:
-                        pose = poses.get(str(pos))  # None where the file's pose was unusable (invalid=skip)
-                        if str(pos) not in poses:
-                            raise DataError(f"odometry={cfg.odometry}: no pose for frame {pos} (0-based position in "
-                                            f"input={cfg.input})")
-                    result = pipeline.step(image, boxes, ids, time=pos / fps, ego_pose=pose)
-                    result.index = pos  # the frame's position in the input (0-based), not the step count
-                    if detector is not None:
-                        result.timings["detection"] = det_ms
-                    record = result.to_record()
-                    fh.write(json.dumps(record) + "\n")
-                    if recorder is not None:
-                        recorder.add(result)
-                    stage_ms.add(result.timings)  # a stage not run on a frame counts 0 ms there
-                    persons_seen.update(int(t) for t in result.track_ids)
-                    for g in result.groups:
-                        groups_seen.add(g.group_id)
-                        type_counts[g.type or "untyped"] += 1
-                    if cfg.write_video:
-                        canvas = drawer.draw(image, result)
-                        if writer is None:
-                            writer = SegmentedVideoWriter(out / "annotated.mp4", video_fps,
-                                                          int(cfg.video_segment_frames))
-                        writer.write(canvas)
-                        sheet.add(pos, canvas)
-                    n += 1
-                    fh.flush()  # a killed run leaves its frames.jsonl lines complete
-                    bar.update(1)
-            except Interrupted as exc:  # a second signal during a frame: stop now, still write the outputs
-                stop.signum = exc.signum
-            except Exception as exc:
-                record_failure(exc)
-                raise
-            finally:
-                if hasattr(frames, "close"):
-                    frames.close()  # releases the video capture
-                if writer is not None:
-                    try:
-                        video_path = writer.close()
-                    except Interrupted as exc:  # a second signal while the segments are joined: each stays
-                        stop.signum = exc.signum  # playable in its folder, and the summary is still written
-                        video_path = writer.dir
-        try:  # what comes after the frames fails as they do: not leaving the "running" marker behind
+        try:  # any failure from here on replaces the "running" marker with the failed summary
+            with open(jsonl, "w", encoding="utf-8") as fh, StopSignals() as stop, bar:
+                try:
+                    for pos, image in frames:
+                        if stop.stopped or (cfg.get("max_frames") and n >= int(cfg.max_frames)):
+                            break
+                        t_det = _time.perf_counter()
+                        if detector is not None:
+                            boxes, _ = detector.detect(image)
+                            ids = None
+                        else:
+                            ids, boxes = box_frames.get(pos, (np.zeros(0, np.int64), np.zeros((0, 4))))
+                            ids = None if retrack else ids
+                        det_ms = (_time.perf_counter() - t_det) * 1e3
+                        pose = None
+                        if poses is not None:
+                            pose = poses.get(str(pos))  # None where the file's pose was unusable (invalid=skip)
+                            if str(pos) not in poses:
+                                raise DataError(f"odometry={cfg.odometry}: no pose for frame {pos} (0-based position in "
+                                                f"input={cfg.input})")
+                        result = pipeline.step(image, boxes, ids, time=pos / fps, ego_pose=pose)
+                        result.index = pos  # the frame's position in the input (0-based), not the step count
+                        if detector is not None:
+                            result.timings["detection"] = det_ms
+                        record = result.to_record()
+                        fh.write(json.dumps(record) + "\n")
+                        if recorder is not None:
+                            recorder.add(result)
+                        stage_ms.add(result.timings)  # a stage not run on a frame counts 0 ms there
+                        persons_seen.update(int(t) for t in result.track_ids)
+                        for g in result.groups:
+                            groups_seen.add(g.group_id)
+                            type_counts[g.type or "untyped"] += 1
+                        if cfg.write_video:
+                            canvas = drawer.draw(image, result)
+                            if writer is None:
+                                writer = SegmentedVideoWriter(out / "annotated.mp4", video_fps,
+                                                              int(cfg.video_segment_frames))
+                            writer.write(canvas)
+                            sheet.add(pos, canvas)
+                        n += 1
+                        fh.flush()  # a killed run leaves its frames.jsonl lines complete
+                        bar.update(1)
+                except Interrupted as exc:  # a second signal during a frame: stop now, still write the outputs
+                    stop.signum = exc.signum
+                finally:
+                    if hasattr(frames, "close"):
+                        frames.close()  # releases the video capture
+                    if writer is not None:
+                        try:
+                            video_path = writer.close()
+                        except Interrupted as exc:  # a second signal while the segments are joined: each stays
+                            stop.signum = exc.signum  # playable in its folder, and the summary is still written
+                            video_path = writer.dir
             elapsed = _time.perf_counter() - t0
             if n == 0 and not stop.stopped:
                 raise DataError(f"input={cfg.input}: no frame could be read from position {int(cfg.start_frame)}")
@@ -248,8 +241,9 @@ def infer_command(cfg: DictConfig) -> dict:
                 "skipped": pipeline.skipped_counts,  # boxes / frames left out under pipeline.invalid=skip, by reason
             }
             atomic_write_json(out / "summary.json", summary)
-        except Exception as exc:
-            record_failure(exc)
+        except Exception as exc:  # this run's frames.jsonl replaced an earlier one's: so does its summary
+            atomic_write_json(out / "summary.json", {"failed": str(exc), "input": str(cfg.input), "boxes": source,
+                                                     "frames": n, "outputs": {"frames": str(jsonl)}})
             raise
         if stop.stopped:
             log.warning("pairint infer: stopped by %s after %d frames; the outputs so far are in %s", stop.name, n, out)
