@@ -85,7 +85,7 @@ infer: ## run STAGE1= / STAGE2= checkpoints (default: those of DATA and BACKBONE
 bench: ## measured per-stage latency and end-to-end FPS (about a minute); writes runs/bench/bench.json
 	$(PAIRINT) bench out=runs/bench $(ARGS)
 
-# the shipped Stage 2 scores per frame (temporal.window_s=0): its 6-fold cv on the mix measured the 0.5 s average worse (README)
+# the shipped Stage 2 scores per frame (temporal.window_s=0): its 6-fold cv on the mix measured the 0.5 s average worse (docs/results.md)
 pretrained: ## rebuild the default models shipped in pairint/models/pretrained (trained on data=mix) and their card
 	$(PAIRINT) train stage1 data=mix out=runs/pretrained/stage1 $(ARGS)
 	$(PAIRINT) train stage2 data=mix features=motion features.person_motion.enabled=true temporal.window_s=0 $(if $(CHECKING),,stage1_checkpoint=runs/pretrained/stage1/best.ckpt) out=runs/pretrained/stage2 $(ARGS)

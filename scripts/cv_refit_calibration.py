@@ -1,7 +1,7 @@
 """Does a `pairint cv stage1` refit sit on the probability scale of the fold models whose out-of-fold
 calibration it ships? Scores a split none of them trained on (default: test) with the refit under its shipped
 map, and each fold model under the same map and raw: ECE (15 bins), mean probability, pair F1 at the shipped
-threshold and AP, per frame (no smoothing). The README's cross-validation section quotes it.
+threshold and AP, per frame (no smoothing). docs/results.md's leave-one-scene-out section quotes it.
 
 usage: .venv/bin/python scripts/cv_refit_calibration.py OUT [split] [key=value ...]
 

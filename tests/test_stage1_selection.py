@@ -169,7 +169,7 @@ def test_cv_stage1_pools_out_of_fold_and_ships_a_calibrated_refit(tiny_three, tm
     saved = OmegaConf.create(model.extra["config"]).data
     assert saved.stage1_train_scenes is None
     assert sorted(split_scene_names(saved, "stage1_train")) == ["demo_000", "demo_001", "demo_002"]
-    # scripts/cv_refit_calibration.py (README) scores the refit and every fold model under the shipped map
+    # scripts/cv_refit_calibration.py (docs/results.md) scores the refit and every fold model under the shipped map
     spec = importlib.util.spec_from_file_location("cv_refit_calibration", REPO / "scripts" / "cv_refit_calibration.py")
     script = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(script)

@@ -22,7 +22,7 @@ features:
   set: scale_free         # registered sets (pairint.features.pair_features.STAGE1_FEATURE_SETS): geometry (the paper's 7-D), geometry+track, scale_free (box heights, per second; chosen by CAVIAR leave-one-scene-out, README), ground, scale_free+ground
   # track cues added by geometry+track (null = all of pairint.features.motion.TRACK_FEATURE_NAMES). The
   # velocity difference alone transfers best across CAVIAR clips: mean speed / closing rate describe the
-  # clip's traffic rather than togetherness (measured on the CAVIAR val split, see README).
+  # clip's traffic rather than togetherness (measured on the CAVIAR val split when the track cues came in; those figures were not kept).
   track_columns: [track_velocity_diff]
   # box cues of the scale_free sets (pairint.features.scale_free.BOX_FEATURES): distances in log box heights
   # and widths (a camera looking down shortens boxes), foot and height differences, vertical overlap, and the
@@ -41,7 +41,7 @@ features:
   exclude: []              # cues of the set left out by name (an ablation), e.g. [heading_alignment]
   still_count: false        # a column counting the pair's still persons (0, 1, 2) beside heading_alignment
   approach: false           # the image-motion sets: how fast the pair closes in (box heights / s) and how squarely both
-                            # head at each other (facing_min). Opt-in: the shipped mix loses the demo with it (README)
+                            # head at each other (facing_min). Opt-in: the shipped mix loses the demo with it (docs/results.md)
   close_heights: 1.5
   time_close_cap_s: 10.0
   time_close_gap_s: 1.0     # a close pair missing from the frames keeps its run if seen close again within this long;
@@ -113,7 +113,7 @@ temporal:
                             # causal scores ("offline_centered": recorded video, future frames used, its own
                             # threshold, kept in the checkpoint: evaluate reports the checkpoint's window); 0:
                             # not reported. The robot's pipeline always stays causal. CAVIAR
-                            # leave-one-scene-out, seed 42: 2 s 0.838, 4 s 0.854, 8 s 0.790 (causal 0.822; README)
+                            # leave-one-scene-out, seed 42: 2 s 0.838, 4 s 0.854, 8 s 0.790 (causal 0.822; docs/results.md)
 
 baselines:
   distance_candidates: 60   # thresholds tried on val for the distance baseline (quantiles of the distance)

@@ -66,7 +66,7 @@ sampler:
 
 temporal:
   window_s: 0.5             # >0: type probabilities averaged over the pair's last window_s seconds (causal); 0 = per
-                            # frame. Chosen on pooled out-of-fold predictions, seeds 42 / 59 / 108 (README, "The demo
+                            # frame. Chosen on pooled out-of-fold predictions, seeds 42 / 59 / 108 (docs/results.md, "The demo
                             # scenes"): the demo's 6-fold cv over 102 scenes, macro F1 0 s 0.753, 0.5 s 0.767, 1 s 0.769
                             # (toward / away walking F1 0.559, 0.581, 0.586); CAVIAR leave-one-scene-out 0 s 0.867,
                             # 0.5 s 0.865, 1 s 0.865 (longer averages lag behind type changes: 2 s 0.841). The
@@ -88,7 +88,7 @@ trainer:                  # conf/trainer/default.yaml: Lightning Trainer argumen
 fit:
   # a dataset may set its own (data.stage2_batch_size, as a DataModule's batch size): the demo's 96 training
   # scenes take 256, so an epoch is as many steps as 24 scenes took at 64; CAVIAR's few pairs keep 64, which
-  # scored 1-2 points above 256 in its leave-one-scene-out (README)
+  # scored 1-2 points above 256 in its leave-one-scene-out (docs/results.md)
   batch_size: ${oc.select:data.stage2_batch_size,64}
   keep: best              # best: the checkpoint with the best val score | last: the final epoch (a refit
                           # on train + val for a fixed number of epochs, as `pairint cv stage2 cv.refit=true`)

@@ -35,7 +35,7 @@ generator:
       singles_per_scene: [4, 10]
   n_scenes: 108  # val and test are 6 fixed scenes each (below), training takes the other 96. 12 scenes (before
                  # the 36) missed a camera profile and drew most pairs of a type from one or two cameras; 36 (24
-                 # to train on) left Stage 2 typing walkers toward the camera as standing (README, "The demo scenes")
+                 # to train on) left Stage 2 typing walkers toward the camera as standing (docs/results.md, "The demo scenes")
   frames_per_scene: 48
   width: null                        # null: per scene from the camera profile; set both to force one size
   height: null
@@ -167,5 +167,5 @@ splits:
 split: test
 stage2_batch_size: 256   # Stage 2's fit.batch_size on these scenes (conf/stage2.yaml: 64 elsewhere)
 # Stage 1 trains on the first 24 training scenes (demo_001 .. demo_034, the whole training set of 36 scenes):
-# on all 96, demo -> CAVIAR fell from pair F1 0.773 to 0.730 on the cross-domain matrix (README); null: all
+# on all 96, demo -> CAVIAR fell from pair F1 0.773 to 0.730 on the cross-domain matrix (docs/results.md); null: all
 stage1_train_scenes: 24

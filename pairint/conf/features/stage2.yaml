@@ -7,7 +7,7 @@ clamp: [-10.0, 10.0]        # every feature is clipped to this range (as the ref
 # Stage 2 columns left out by name (pairint.features.pair_features.STAGE2_COLUMN_NAMES; [] = all, the paper's
 # 10-D). vertical_dominance (mean |fy| / mean |fx|) says which way a person moves in the image, not whether:
 # a walker heading at a steep camera reads like noise on a standing person. Left out, walkers heading toward
-# or away from the camera are typed walking more often (demo val, 3 seeds; README, "The demo scenes")
+# or away from the camera are typed walking more often (demo val, 3 seeds; docs/results.md, "The demo scenes")
 exclude: [vertical_dominance]
 vertical_dominance:
   eps: 0.02                 # h/s: floor of mean |fx| in mean|fy| / max(mean|fx|, eps), so a static box gives ~0
@@ -42,17 +42,17 @@ track:                      # track motion from box-centre histories (TrackHisto
   clamp: [-10.0, 10.0]
 person_motion:              # per-person cues that see walking in every direction (pairint.features.person_motion),
                             # as symmetric pair terms (min, max, |diff|); with any motion (flow or track)
-  enabled: auto             # auto: on where the data has frames, off from boxes alone (CAVIAR, README); true | false
+  enabled: auto             # auto: on where the data has frames, off from boxes alone (CAVIAR, docs/results.md); true | false
   window_s: 1.0             # least-squares slopes (ground speed, looming) and limb means over this window
   long_window_s: 2.0        # > 0: ground speed also over this longer window (box noise that wanders over ~1 s reads
                             # as a slow walk at a low camera's depths); 0: off. The demo's 6-fold cv, seeds 42 / 59,
                             # 0 -> 2: macro F1 78.5 / 77.6 -> 78.9 / 79.5, toward / away walking F1 0.621 / 0.627 ->
-                            # 0.642 / 0.657 (README, "The demo scenes"). The shipped box-track model has it too
+                            # 0.642 / 0.657 (docs/results.md, "The demo scenes"). The shipped box-track model has it too
   speed_error: snr          # columns of each ground speed's error, from the fit's residuals: far from a low camera,
                             # box noise moves the depth by metres, and its error says how far to trust the speed.
                             # snr (speed over its standard error) | se (the error, m/s) | none (older checkpoints).
                             # Demo 6-fold cv, seeds 42 / 59, none -> snr: toward / away walking F1 0.642 / 0.657 ->
-                            # 0.681 / 0.702 (se: 0.657 / 0.650; README, "The demo scenes"). The shipped model has snr
+                            # 0.681 / 0.702 (se: 0.657 / 0.650; docs/results.md, "The demo scenes"). The shipped model has snr
   snr_floor_mps: 0.1        # snr divides by at least this error: smooth boxes (interpolated ground truth, a filtering
                             # tracker) have ~0 error, and a still person's 0.05 m/s must not read as a walk there
                             # (with a 1 mm/s floor PETS 2009's ground-truth boxes read a median 8.8 for people slower
@@ -71,7 +71,7 @@ person_motion:              # per-person cues that see walking in every directio
                             # Box heights jitter ~3 % a frame: with box a standing person's lower-half limb motion on
                             # robot_mid reads a median 0.25 h/s, a walker's 0.27; flow separates them far better one
                             # cue at a time, yet the demo's 6-fold cv, seeds 42 / 59, gave toward / away walking F1
-                            # 0.677 / 0.657 with box and 0.658 / 0.649 with flow (README, "The demo scenes")
+                            # 0.677 / 0.657 with box and 0.658 / 0.649 with flow (docs/results.md, "The demo scenes")
   stride: 2                 # limb motion reads every stride-th working pixel
   clamp: [-10.0, 10.0]
   ground_check: true        # a column saying whether the boxes follow the ground-plane law (not from a camera
@@ -79,7 +79,7 @@ person_motion:              # per-person cues that see walking in every directio
   camera_check: false       # with ground_check, a column camera_still: 0 while the camera moves (the background's
                             # image motion, flow.camera_motion, read on every frame with images, has a median over
                             # window_s above still_camera_hps), else 1 (also without frames or a background model);
-                            # ground speed from a moving camera is relative to it. Off: it cost 2-3 points (README)
+                            # ground speed from a moving camera is relative to it. Off: it cost 2-3 points (docs/results.md)
   still_camera_hps: 0.02    # image heights per second; on the demo scenes still cameras read <= 0.015, moving ones >= 0.04
   odometry: true            # where frames carry the camera's pose (Frame.ego_pose: a robot's odometry, the demo's
                             # odometry/<scene>.json), ground speed is over the ground, not relative to the moving camera

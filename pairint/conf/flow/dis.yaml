@@ -8,7 +8,7 @@ compensation: homography   # ego-motion compensation: homography | median | none
 direction: backward        # backward (laid out on the current frame, where the boxes are) | forward (the paper's:
                            # where the previous frame's pixels went; pairint.features.flow._FlowSection). The demo's
                            # 6-fold cv, seeds 42 / 59 / 108, forward -> backward: toward / away walking F1 0.666 ->
-                           # 0.688 (means; every seed gains), pooled macro F1 79.0 -> 79.4 (README, "The demo scenes").
+                           # 0.688 (means; every seed gains), pooled macro F1 79.0 -> 79.4 (docs/results.md, "The demo scenes").
                            # Checkpoints keep the direction they were trained with (forward before the key)
 background:                # background = pixels outside every (grown) person box and the image border
   box_margin: 0.15         # each box grows by this fraction of its width / height on every side
