@@ -41,7 +41,7 @@ def test_bench_writes_every_row_and_the_machine(tmp_path):
 def test_the_video_workload_takes_tracks_and_refuses_a_file_of_untracked_detections(tmp_path):
     # its end-to-end rows give the Pipeline the file's ids: a det.txt's -1s would be a new person every frame
     from pairint.bench.workloads import vtest_workload
-    from tests.fuzz.test_hostile_runtime import write_mot, write_video
+    from tests.clips import write_mot, write_video
 
     video, tracks = write_video(tmp_path / "clip.mp4", 4), write_mot(tmp_path / "gt.txt", 4)
     det = tmp_path / "det.txt"

@@ -35,6 +35,7 @@ from pairint.inference.results import FrameResult
 from pairint.models.checkpoints import CheckpointError, load_stage1, load_stage2
 from pairint.models.temporal_smoothing import StreamingPairSmoother
 from pairint.perception.iou_tracker import IouTracker
+from tests.clips import write_mot, write_video
 from tests.fuzz.checkpoints import write_stage1, write_stage2
 
 pytestmark = pytest.mark.timeout(120)
@@ -376,23 +377,6 @@ def test_the_frame_strategy_reaches_scored_pairs_under_both_policies(fuzz_pipeli
 
 
 # --------------------------------------------------------------------------------------- pairint infer
-def write_video(path: Path, n_frames: int, size=(96, 72)) -> Path:
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 10.0, size)
-    rng = np.random.default_rng(0)
-    base = rng.integers(0, 255, (size[1], size[0], 3), dtype=np.uint8)
-    for i in range(n_frames):
-        writer.write(np.roll(base, i, axis=1))
-    writer.release()
-    return path
-
-
-def write_mot(path: Path, n_frames: int, first_frame: int = 1) -> Path:
-    rows = [f"{i},{k},{5 + 30 * k + i % 50 * 0.2:.1f},10,18,40,1" for i in range(first_frame, first_frame + n_frames)
-            for k in (1, 2)]
-    path.write_text("\n".join(rows) + "\n")
-    return path
-
-
 def infer_args(ckpts, video: Path, boxes: Path, out: Path, *extra) -> list[str]:
     return ["infer", f"input={video}", f"boxes={boxes}", f"stage1={ckpts['stage1']}", "stage2=null", f"out={out}",
             "progress=false", *extra]
