@@ -130,6 +130,29 @@ def test_a_feature_module_edited_after_the_import_keeps_the_digest_of_the_code_t
     assert cache.source_digest([module.stem]) == frozen  # the imported (running) code's
 
 
+def test_the_cache_key_follows_the_code_and_not_its_comments(tmp_path, monkeypatch):
+    import pairint.features.cache as cache
+
+    module = tmp_path / "mods" / "pairint_test_written_up.py"
+    module.parent.mkdir()
+    monkeypatch.syspath_prepend(str(module.parent))
+
+    def digest(source: str) -> str:
+        module.write_text(source)
+        return cache.source_digest([module.stem])  # not imported: read from the file
+
+    code = 'UNIT = "m"\nSCALE = 1\n\ndef speed(d, t):\n    """Metres a second."""\n    return d / t * SCALE\n'
+    base = digest(code)
+    written_up = ('"""Speeds."""\n# why SCALE is 1\nUNIT = "m"\nSCALE = 1  # metres\n\n\n'
+                  'def speed(d, t):\n    """Metres per second, said otherwise."""\n    return d / t * SCALE  # why\n')
+    assert digest(written_up) == base  # comments, docstrings, blank lines: the cached tables stay
+    for changed in (code.replace("SCALE = 1", "SCALE = 2"),       # a constant
+                    code.replace("d / t", "d * t"),               # an operator
+                    code.replace('UNIT = "m"', 'UNIT = "s"'),     # a string that is data, not a docstring
+                    code.replace("(d, t)", "(d, t")):             # no longer parses: hashed as text
+        assert digest(changed) != base, changed
+
+
 def test_the_stage2_key_follows_the_appearance_and_panorama_code(monkeypatch):
     import pairint.features.cache as cache
 

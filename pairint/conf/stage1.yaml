@@ -96,7 +96,7 @@ calibration:
 # how pairs at or above the threshold become groups: components (the paper's connected components, where one
 # pair links two groups) | average (average linkage within each frame: a group takes a newcomer only while the
 # mean probability between them stays at or above the threshold; better in crowds, less precise on few people:
-# the README's cross-domain matrix has both). The thresholds are chosen for it and stored with it: evaluate,
+# docs/results.md's cross-domain section has both). The thresholds are chosen for it and stored with it: evaluate,
 # infer and the Pipeline group as the checkpoint was trained, whatever this key says then (evaluate says so).
 grouping: components      # how groups form: components (the paper) | average (average linkage per frame)
 

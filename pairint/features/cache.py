@@ -4,6 +4,7 @@ across workers with ``cache.shard=I/N`` (each worker builds every N-th scene); s
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import importlib.util
 import json
@@ -53,8 +54,25 @@ def parse_shard(spec) -> tuple[int, int] | None:
     return i, n
 
 
+def code_digest(source: bytes) -> str:
+    """Hash of what a module's code does, not of how it is written up: its syntax tree less docstrings (comments,
+    blank lines and line positions are not in the tree), so that mending a comment keeps every cached table
+    while any change to the code rebuilds them. A file that does not parse is hashed as text."""
+    try:
+        tree = ast.parse(source)
+    except SyntaxError:
+        return hashlib.sha1(source).hexdigest()
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
+                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    return hashlib.sha1(ast.dump(tree).encode()).hexdigest()
+
+
 def _file_digest(name: str) -> str:
-    return hashlib.sha1(Path(importlib.util.find_spec(name).origin).read_bytes()).hexdigest()
+    return code_digest(Path(importlib.util.find_spec(name).origin).read_bytes())
 
 
 @cache

@@ -11,8 +11,8 @@ from collections.abc import Mapping
 def resolved_auto(features: Mapping, frames: bool = True) -> dict:
     """``features`` (a plain mapping) with ``set``, ``motion`` and ``person_motion.enabled`` chosen where
     they say ``auto``. Box geometry identifies a CAVIAR clip rather than its interaction, and from boxes alone
-    the person cues cost 4 points of macro F1 and tripled the seed spread under leave-one-clip-out (README,
-    "CAVIAR walking vs standing")."""
+    the person cues without the ground-plane check cost 6 points of macro F1 under leave-one-clip-out (82.0
+    against 87.9 per frame, seeds 42 / 59 / 108; docs/results.md, "CAVIAR walking vs standing")."""
     out = dict(features)
     if str(out.get("set")) == "auto":
         out["set"] = "both" if frames else "motion"

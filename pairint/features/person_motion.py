@@ -16,7 +16,7 @@ inside its box is small, so box-centre velocity and mean flow read "standing". T
   the box height ratio to the same track's previous box, about the box centre, or with ``limb_scale: flow``
   read from the flow of the head and torso, about the torso's centre), in box heights per second. Box
   heights jitter a few per cent a frame, so their ratio fills the box with scale "motion" about as large
-  as a walker's legs; the flow's does not (README, "The demo scenes", for why ``box`` stays the default).
+  as a walker's legs; the flow's does not (docs/results.md, "The demo scenes", for why ``box`` stays the default).
   Legs swing, torsos do not: walking shows in the lower half whatever the heading.
 * ``limb_periodicity``: the largest normalised autocorrelation of the lower-half limb motion over the last
   ``window_s`` seconds at lags between ``period_s`` (a step takes about half a second), 0 when too short.

@@ -169,7 +169,7 @@ def _rest_of_root(data_cfg: DictConfig, split: str, value: str, splits) -> list[
 def stage1_training_scenes(data_cfg: DictConfig, train: list[str]) -> list[str]:
     """The first ``data.stage1_train_scenes`` of ``train`` (all of them where the key is absent or null). The
     demo sets 24: Stage 2 trains on its 96 training scenes, but Stage 1 trained on all 96 transferred worse
-    to CAVIAR than on the first 24 (the cross-domain matrix, README)."""
+    to CAVIAR than on the first 24 (the cross-domain matrix, docs/results.md)."""
     cap = data_cfg.get("stage1_train_scenes")
     if cap is None:
         return train
