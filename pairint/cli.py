@@ -91,11 +91,11 @@ def _comments_joined(lines: list[str]) -> list[str]:
     return out
 
 
-def config_help(name: str, command: str | None = None) -> tuple[str | None, str]:
+def config_help(name: str, command: str | None = None, target: str | None = None) -> tuple[str | None, str]:
     """(the example command of conf/<name>.yaml's header comment -- the first for ``command`` where given,
     as `train` and `evaluate` share a file --, its main keys: one entry each with the default and the file's
     own comment, wrapped, and its config groups with their choices). Read from the YAML text itself so that
-    it cannot drift."""
+    it cannot drift; a top-level key the command sets itself (:func:`command_overrides`) shows that value."""
     from pairint.config import conf_dir, group_choices  # noqa: PLC0415  (hydra: only when help is asked for)
 
     path = conf_dir() / f"{name}.yaml"
@@ -105,6 +105,7 @@ def config_help(name: str, command: str | None = None) -> tuple[str | None, str]
     head = " ".join(line.lstrip("# ").strip() for line in raw[:6] if line.startswith("#"))
     found = [m for m in re.findall(r"`(pairint [^`]+)`", head) if command is None or m.startswith(f"pairint {command} ")]
     example = re.sub(r"\s+", " ", found[0]) if found else None
+    own = dict(o.split("=", 1) for o in command_overrides(str(command), target))
     rows: list[tuple[str, str]] = []
     section = None
     for line in _comments_joined(raw):
@@ -116,7 +117,10 @@ def config_help(name: str, command: str | None = None) -> tuple[str | None, str]
         if m := _TOP.match(line):
             key, value = m.group("key"), m.group("value").strip()
             section = None if value else key
-            if key != "defaults" and value:
+            if key in own:
+                value = own[key]
+                rows.append((f"{key}={_short(value)}", f"(pairint {command} {target} sets it) " + (m.group("comment") or "")))
+            elif key != "defaults" and value:
                 rows.append((f"{key}={_short(value)}", m.group("comment") or ""))
             continue
         if section and (m := _CHILD.match(line)) and m.group("comment") and m.group("value").strip():
@@ -143,10 +147,10 @@ def _short(value: str) -> str:
 
 def _command_help(command: str, targets) -> tuple[str, str]:
     """(the examples, shown right under the usage line; the main keys of each config the command reads)."""
-    names = ["sweep"] if command == "sweep" else [config_name(command, t) for t in (targets or [None])]
+    names = {"sweep": None} if command == "sweep" else {config_name(command, t): t for t in (targets or [None])}
     examples, keys = [], []
-    for name in dict.fromkeys(names):
-        example, text = config_help(name, command)
+    for name, target in names.items():
+        example, text = config_help(name, command, target)
         if example:  # a long one wrapped like a shell line continued
             columns = max(60, shutil.get_terminal_size((100, 24)).columns - 2)
             examples.append(" \\\n".join(textwrap.wrap(example, columns - 6, initial_indent="  ",
@@ -401,13 +405,18 @@ def record_command(cfg, command: str, target: str | None, overrides: list[str]) 
     node.command = " ".join(["pairint", command, *([target] if target else []), *map(shlex.quote, overrides)])
 
 
+def command_overrides(command: str, target: str | None) -> list[str]:
+    """Overrides a command puts before the user's: `cv stage1` is `train stage1 selection=cv`, writing to a folder
+    of its own so that it never replaces a `train stage1` model in the default runs/stage1."""
+    return ["selection=cv", "out=runs/cv-stage1"] if (command, target) == ("cv", "stage1") else []
+
+
 def run(command: str, target: str | None, overrides: list[str], cfg=None) -> dict | str:
     """Run a command; ``cfg``: its config when already composed (see :func:`config_name`)."""
     from pairint.config import load_config
 
     if cfg is None and command != "sweep":
-        cfg = load_config(config_name(command, target), (["selection=cv"] if (command, target) == ("cv", "stage1")
-                                                        else []) + list(overrides))
+        cfg = load_config(config_name(command, target), command_overrides(command, target) + list(overrides))
     if command in ("cv", "transfer", "ablation"):
         record_command(cfg, command, target, overrides)
     if command == "data":
@@ -506,7 +515,7 @@ def _dispatch(args, target: str | None, where: dict) -> tuple[int, object]:
         if args.command != "sweep":
             from pairint.config import load_config
 
-            extra = ["selection=cv"] if (args.command, target) == ("cv", "stage1") else []
+            extra = command_overrides(args.command, target)
             for line in args.overrides:  # Hydra's own answer is a parser error ("missing EQUAL at '<EOF>'")
                 if "=" not in line and not line.startswith("~"):
                     raise ValueError(f"{line!r}: settings are given as key=value (e.g. input=clip.mp4 max_frames=30)")

@@ -460,3 +460,17 @@ def test_stage2_transfer_matrix_types_pairs_of_every_target(tiny_demo, tmp_path)
     assert result["features"]["motion"] == "track"
     assert caviar["n_pairs"] > 0 and 0 <= caviar["macro_f1"] <= 1 and 0 <= caviar["accuracy"] <= 1
     assert "| demo |" in (tmp_path / "run" / "transfer.md").read_text()
+
+
+def test_cv_stage1_writes_a_folder_of_its_own_not_over_train_stage1(tiny_three, tmp_path, monkeypatch):
+    # `cv stage1` is `train stage1 selection=cv`, but run after a training it must not replace runs/stage1/best.ckpt
+    import pairint.tasks.cv as cv
+
+    outs = []
+    monkeypatch.setattr(cv, "cross_validate_stage1", lambda cfg: outs.append(str(cfg.out)) or {})
+    monkeypatch.chdir(tmp_path)
+    ov = [*tiny_three, *[o for o in fast_training(tmp_path) if not o.startswith("out=")]]
+    assert main(["cv", "stage1", *ov]) == 0
+    assert main(["cv", "stage1", *ov, f"out={tmp_path / 'mine'}"]) == 0  # the user's out= wins
+    assert main(["train", "stage1", *ov, "selection=cv"]) == 0            # train keeps its own default
+    assert outs == ["runs/cv-stage1", str(tmp_path / "mine"), "runs/stage1"]

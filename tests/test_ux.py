@@ -106,6 +106,14 @@ def test_help_wraps_whole_comments_and_shows_the_example_first():
     assert f"fit.keep=best {whole}" in flat
 
 
+def test_help_shows_the_defaults_a_command_sets_itself():
+    # `cv stage1` reads conf/stage1.yaml but writes elsewhere and selects out of fold: its help says so
+    cv = run_cli("cv", "stage1", "--help").stdout
+    train = run_cli("train", "stage1", "--help").stdout
+    assert "  out=runs/cv-stage1" in cv and "  selection=cv" in cv and "  out=runs/stage1 " not in cv
+    assert "  out=runs/stage1" in train and "  selection=val" in train
+
+
 def test_failed_command_leaves_no_empty_output_folder(tmp_path):
     out = tmp_path / "new" / "run"
     assert main(["train", "stage2", f"stage1_checkpoint={tmp_path / 'no.ckpt'}", f"out={out}"]) == 2
