@@ -2,8 +2,11 @@
 cross-validation with a refit, the cross-domain matrix, several datasets at once, and the registered feature
 sets' invariances."""
 
+import functools
 import importlib.util
+import io
 import json
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -17,6 +20,7 @@ from pairint.data.schema import DataError
 from pairint.features.pair_features import STAGE1_FEATURE_SETS, Stage1Featurizer
 from pairint.models.calibration import Calibration
 from pairint.models.checkpoints import load_stage1
+from pairint.progress import Progress
 from pairint.tasks.calibration import cross_fitted, fit_calibration
 from pairint.tasks.metrics import expected_calibration_error
 from tests.conftest import REPO, TINY_DEMO, fast_training
@@ -121,7 +125,11 @@ def test_offline_scores_catch_a_group_labelled_before_its_members_meet():
     table = PairTable(raw[:, None], y, np.zeros_like(y), scene, frame, ta, tb, ["p"],
                       [f"s{i}" for i in range(n_scenes)], {"time": frame / fps})
     cfg = load_config("stage1", ["temporal.window_s=0.6", "temporal.offline_window_s=4"])
-    report = pooled_stage1_report(cfg, table, raw, scene)
+    stream = io.StringIO()  # the nested thresholds take minutes on CAVIAR: each fold is reported
+    with mock.patch("pairint.tasks.cv.Progress", functools.partial(Progress, stream=stream, quiet_s=0, interval_s=0)):
+        report = pooled_stage1_report(cfg, table, raw, scene, "the network")
+    said = stream.getvalue()
+    assert "[cv stage1: the network's thresholds out of fold] 1/6 folds" in said and "6/6 folds (100%)" in said
     offline = report["offline_centered"]
     assert offline["centered"] and offline["window_s"] == 4.0
     assert report["pair_recall"] < 0.85 < offline["pair_recall"]

@@ -190,10 +190,10 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
         final.mlflow.run_name = f"cv-stage1-{cfg.data.name}-final"
         trainer, model, logger, train, _ = fit_stage1(final, tables=lambda split: table, parent_run_id=parent_id)
         groups = fold_groups(table, folds)
-        report = pooled_stage1_report(cfg, table, raw, groups)
+        report = pooled_stage1_report(cfg, table, raw, groups, "the network")
         # the same protocol for a logistic regression on the same features: the reference a model must beat
         report["baselines"] = {"logistic_regression": pooled_stage1_report(
-            cfg, table, logistic_out_of_fold(table, groups), groups)}
+            cfg, table, logistic_out_of_fold(table, groups), groups, "the logistic regression")}
         report.update(split=f"{protocol(folds)} (pooled out of fold)",
                       folds=per_fold, refit_epochs=int(np.median(epochs)), mlflow_parent_run_id=parent_id)
         metrics = finish_stage1(final, trainer, model, logger, train, table, raw, "cv", report=report)
@@ -234,7 +234,7 @@ def holdout_splits(dev: list[str], test_scenes: list[str], val: list[str]) -> di
 
 
 def out_of_fold_decisions(cfg: DictConfig, table, raw: np.ndarray, groups: np.ndarray,
-                          windows: Sequence[tuple[float | None, bool]] = ((None, False),)
+                          windows: Sequence[tuple[float | None, bool]] = ((None, False),), model: str = "the model"
                           ) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
     """(calibrated, [(smoothed, together) per window]) of each row: calibrated by a map fitted on the other
     folds, smoothed over each of ``windows`` ((seconds, centered) pairs; None: ``temporal.window_s``; centered:
@@ -249,15 +249,19 @@ def out_of_fold_decisions(cfg: DictConfig, table, raw: np.ndarray, groups: np.nd
     grouping = configured_grouping(cfg)
     results = [(smoothed(table, prob, w, c), np.zeros(len(table), dtype=bool)) for w, c in windows]
     grouped_probs = [grouped(table, smoothed_prob, grouping) for smoothed_prob, _ in results]
-    for s in np.unique(groups):
-        rest = groups != s
-        sub = table.subset(rest)
-        sub_ev = GroupEvaluator(sub.frame_keys(), sub.track_a, sub.track_b, sub.interacting)
-        # the pooled cross-fitted probabilities would carry this fold's labels into every other fold's map
-        nested = (cross_fitted(raw[rest], y[rest], groups[rest], method) if len(np.unique(groups[rest])) > 1
-                  else fit_calibration(raw[rest], y[rest], method)(raw[rest]))  # one other fold: nothing to hold out
-        for (w, c), (_, decided), linked in zip(windows, results, grouped_probs):
-            decided[~rest] = linked[~rest] >= window_threshold(nested, sub, sub_ev, cfg, w, c)
+    # minutes on CAVIAR's 20 clips after the last fold's epochs: a line every few seconds, not silence
+    folds = np.unique(groups)
+    with Progress(f"cv stage1: {model}'s thresholds out of fold", total=len(folds), unit="fold") as bar:
+        for s in folds:
+            rest = groups != s
+            sub = table.subset(rest)
+            sub_ev = GroupEvaluator(sub.frame_keys(), sub.track_a, sub.track_b, sub.interacting)
+            # the pooled cross-fitted probabilities would carry this fold's labels into every other fold's map
+            nested = (cross_fitted(raw[rest], y[rest], groups[rest], method) if len(np.unique(groups[rest])) > 1
+                      else fit_calibration(raw[rest], y[rest], method)(raw[rest]))  # one other fold: nothing held out
+            for (w, c), (_, decided), linked in zip(windows, results, grouped_probs):
+                decided[~rest] = linked[~rest] >= window_threshold(nested, sub, sub_ev, cfg, w, c)
+            bar.update()
     return prob, results
 
 
@@ -268,7 +272,8 @@ def trains_on_every_scene(cfg: DictConfig) -> None:
         cfg.data.stage1_train_scenes = None
 
 
-def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray, groups: np.ndarray | None = None) -> dict:
+def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray, groups: np.ndarray | None = None,
+                         model: str = "the model") -> dict:
     """Scores of the pooled out-of-fold decisions (:func:`out_of_fold_decisions`): no map or threshold was
     fitted on the predictions or labels of the fold it decides. ``groups``: each row's fold (default: its scene, as leave-one-scene-out)."""
     method = str(cfg.calibration.method)
@@ -284,7 +289,7 @@ def pooled_stage1_report(cfg: DictConfig, table, raw: np.ndarray, groups: np.nda
     offline_s = offline_window_s(cfg.get("temporal"))
     # recorded video: a centred window too, its thresholds nested the same way
     windows = [(window_s, False), *([(offline_s, True)] if offline_s > 0 else [])]
-    prob, decisions = out_of_fold_decisions(cfg, table, raw, groups, windows)
+    prob, decisions = out_of_fold_decisions(cfg, table, raw, groups, windows, model)
     report = decision_scores(*decisions[0])
     report["calibration_error"] = expected_calibration_error(prob, y)
     report["calibration_error_raw"] = expected_calibration_error(raw, y)
