@@ -479,6 +479,12 @@ def short_summary(command: str, result: dict, out: str | None) -> str:
              for k in SUMMARY_KEYS if k in result and not isinstance(result[k], (dict, list))]
     if not lines:
         lines = [f"{k}: {v}" for k, v in list(result.items())[:8] if not isinstance(v, (dict, list))]
+    per_frame = result.get("per_frame")
+    if isinstance(per_frame, dict) and result.get("window_s"):  # the epoch lines' val score is the per-frame one
+        figures = ", ".join(f"{k} {per_frame[k]:.4g}" for k in ("membership_accuracy", "pair_f1", "macro_f1", "accuracy")
+                            if isinstance(per_frame.get(k), float))
+        lines.append(f"(averaged over the last {float(result['window_s']):g} s of probabilities, "
+                     f"temporal.window_s; per frame, as each epoch's val score: {figures})")
     offline = result.get("offline_centered")
     if isinstance(offline, dict) and offline.get("window_s"):  # recorded video: beside the causal figures above
         figures = ", ".join(f"{k} {offline[k]:.4g}" for k in ("membership_accuracy", "pair_f1", "macro_f1") if k in offline)
