@@ -55,7 +55,7 @@ demo: ## generate the synthetic demo scenes into data/demo
 	$(PAIRINT) data demo $(ARGS)
 
 train: ## train Stage 1 then Stage 2 on DATA (default demo) with BACKBONE (none, mobilenetv3, ...)
-	$(PAIRINT) train stage2 --check data=$(DATA) backbone=$(BACKBONE) out=$(STAGE2_DIR) $(ARGS)
+	$(if $(CHECKING),,$(PAIRINT) train stage2 --check data=$(DATA) backbone=$(BACKBONE) out=$(STAGE2_DIR) $(ARGS))
 	$(PAIRINT) train stage1 data=$(DATA) out=runs/$(DATA)/stage1 $(STAGE1_ARGS)
 	$(PAIRINT) train stage2 data=$(DATA) backbone=$(BACKBONE) $(if $(CHECKING),,stage1_checkpoint=runs/$(DATA)/stage1/best.ckpt) out=$(STAGE2_DIR) $(ARGS)
 

@@ -78,6 +78,7 @@ def test_make_train_gives_backbone_settings_to_stage2_alone_and_cv_sweep_keep_th
     for target in ("train", "pretrained"):
         lines = commands(target, "ARGS=--check")
         assert lines and all("--check" in line for line in lines if "pairint.tasks.pretrained" not in line), target
+        assert all(line.count("--check") == 1 for line in lines), lines  # once each, no separate pre-check
         assert not any("stage1_checkpoint=" in line or "pairint.tasks.pretrained" in line for line in lines), target
         for line in lines if target == "train" else ():  # (pretrained's mix reads ../shared/data, maybe absent)
             assert main(shlex.split(line)[1:]) == 0, line
