@@ -332,6 +332,16 @@ def test_a_checkpoint_saved_mid_training_is_refused_naming_the_finished_one(mode
     assert [len(list((m.parent / "checkpoints").glob("*.ckpt"))) for m in models] == [2, 2]  # best and last each
 
 
+def test_a_missing_checkpoint_is_named_by_the_argument_it_was_given_as(models, tmp_path):
+    from pairint.models.checkpoints import CheckpointError
+
+    missing = tmp_path / "nope" / "s2.ckpt"
+    with pytest.raises(CheckpointError, match=rf"^stage2_path={re.escape(str(missing))}: no such file"):
+        Pipeline.from_checkpoints(models[0], missing)
+    with pytest.raises(CheckpointError, match=r"^stage1_path="):
+        Pipeline.from_checkpoints(missing)
+
+
 def test_bad_stream_input_is_refused(models):
     pipe = Pipeline.from_checkpoints(models[0])
     img = np.zeros((50, 60, 3), np.uint8)

@@ -260,8 +260,8 @@ class Pipeline:
         ``conf/infer.yaml`` (e.g. ``threshold=0.6``, ``flow={"backend": "dis", "scale": 0.5}``,
         ``smoothing_s=1.0``, ``tracker={"confirm_hits": 2}``)."""
         cfg = _merged_overrides(default_pipeline_config(), overrides)
-        stage1 = load_stage1(stage1_path)
-        stage2 = load_stage2(stage2_path) if stage2_path else None
+        stage1 = load_stage1(stage1_path, key="stage1_path")  # an error names the argument given
+        stage2 = load_stage2(stage2_path, key="stage2_path") if stage2_path else None
         return cls(stage1, stage2, cfg)
 
     @classmethod
