@@ -4,45 +4,42 @@ models:
   params: 70019
   flops: 136960
   metrics:
-    accuracy: 0.4826
-    mpca: 0.529
-    macro_f1: 0.5189
+    accuracy: 0.572
+    mpca: 0.4217
+    macro_f1: 0.4246
   split: demo:test
-  mlflow_run: c5724747522a4a5d9bc82888688414a7
-  command: pairint ablation data=demo
+  mlflow_run: e978dda4a0bf42b5b8ba5f31ebff0ded
+  command: 'pairint ablation data=demo ''flows=[{backend: dis, scale: 0.5}]'' out=runs/demo/ablation'
   fps: null
-  notes: an earlier demo generator and code; not re-run, the ablation takes hours
-    here
+  notes: ''
   extra: {}
-- name: stage2-none-motion
-  config: conf/stage2.yaml backbone=none features.set=motion data=demo
-  params: 70019
-  flops: 136960
+- name: stage2-none-motion-person
+  config: conf/stage2.yaml backbone=none features.set=motion data=demo flow=dis flow.scale=0.5
+  params: 83843
+  flops: 164608
   metrics:
-    accuracy: 0.5512
-    mpca: 0.5098
-    macro_f1: 0.5046
+    accuracy: 0.7054
+    mpca: 0.7165
+    macro_f1: 0.6284
   split: demo:test
-  mlflow_run: 6faca5f846fe4873b49444561f52bedb
-  command: pairint ablation data=demo
+  mlflow_run: 4ec486f2bb024ae281f5cf68c5e5d661
+  command: 'pairint ablation data=demo ''flows=[{backend: dis, scale: 0.5}]'' out=runs/demo/ablation'
   fps: null
-  notes: an earlier demo generator and code; not re-run, the ablation takes hours
-    here
+  notes: ''
   extra: {}
-- name: stage2-none-both
-  config: conf/stage2.yaml backbone=none features.set=both data=demo
-  params: 72579
-  flops: 142080
+- name: stage2-none-both-person
+  config: conf/stage2.yaml backbone=none features.set=both data=demo flow=dis flow.scale=0.5
+  params: 86403
+  flops: 169728
   metrics:
-    accuracy: 0.6681
-    mpca: 0.6755
-    macro_f1: 0.668
+    accuracy: 0.8761
+    mpca: 0.9008
+    macro_f1: 0.8517
   split: demo:test
-  mlflow_run: 1e1983dd1b9c4c28a267b969f43bb20f
-  command: pairint ablation data=demo
+  mlflow_run: 3e29596d1bd04194ac0d158e720ed370
+  command: 'pairint ablation data=demo ''flows=[{backend: dis, scale: 0.5}]'' out=runs/demo/ablation'
   fps: null
-  notes: an earlier demo generator and code; not re-run, the ablation takes hours
-    here
+  notes: ''
   extra: {}
 - name: stage1-caviar
   config: runs/caviar/s1/config.yaml
