@@ -20,6 +20,7 @@ import contextlib
 import importlib
 import json
 import logging
+import numbers
 import re
 import shlex
 import shutil
@@ -27,6 +28,7 @@ import sys
 import textwrap
 import traceback
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 
 COMMANDS = {
@@ -405,10 +407,13 @@ def record_command(cfg, command: str, target: str | None, overrides: list[str]) 
     node.command = " ".join(["pairint", command, *([target] if target else []), *map(shlex.quote, overrides)])
 
 
-def command_overrides(command: str, target: str | None) -> list[str]:
+def command_overrides(command: str, target: str | None, overrides: Sequence[str] = ()) -> list[str]:
     """Overrides a command puts before the user's: `cv stage1` is `train stage1 selection=cv`, writing to a folder
-    of its own so that it never replaces a `train stage1` model in the default runs/stage1."""
-    return ["selection=cv", "out=runs/cv-stage1"] if (command, target) == ("cv", "stage1") else []
+    of its own so that it never replaces a `train stage1` model in the default runs/stage1 (a saved config's
+    ``config=PATH`` keeps the out folder it names, as `train` keeps it)."""
+    if (command, target) != ("cv", "stage1"):
+        return []
+    return ["selection=cv"] + ([] if any(str(o).startswith("config=") for o in overrides) else ["out=runs/cv-stage1"])
 
 
 def run(command: str, target: str | None, overrides: list[str], cfg=None) -> dict | str:
@@ -416,7 +421,7 @@ def run(command: str, target: str | None, overrides: list[str], cfg=None) -> dic
     from pairint.config import load_config
 
     if cfg is None and command != "sweep":
-        cfg = load_config(config_name(command, target), command_overrides(command, target) + list(overrides))
+        cfg = load_config(config_name(command, target), command_overrides(command, target, overrides) + list(overrides))
     if command in ("cv", "transfer", "ablation"):
         record_command(cfg, command, target, overrides)
     if command == "data":
@@ -473,18 +478,26 @@ SUMMARY_KEYS = ("membership_accuracy", "group_f1", "pair_f1", "pair_ap", "thresh
                 "frames", "persons", "groups_seen", "fps_measured", "best_value", "n_trials", "best_epoch", "mlflow_run_id")
 
 
+def _is_number(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
 def short_summary(command: str, result: dict, out: str | None) -> str:
     """A few lines: the headline figures and where the full JSON is."""
     lines = [f"{k}: {result[k]:.4g}" if isinstance(result[k], float) else f"{k}: {result[k]}"
              for k in SUMMARY_KEYS if k in result and not isinstance(result[k], (dict, list))]
-    if not lines:
-        lines = [f"{k}: {v}" for k, v in list(result.items())[:8] if not isinstance(v, (dict, list))]
+    if not lines:  # (next and command are said last, below)
+        lines = [f"{k}: {v}" for k, v in list(result.items())[:8]
+                 if not isinstance(v, (dict, list)) and k not in ("next", "command")]
     per_frame = result.get("per_frame")
-    if isinstance(per_frame, dict) and result.get("window_s"):  # the epoch lines' val score is the per-frame one
-        figures = ", ".join(f"{k} {per_frame[k]:.4g}" for k in ("membership_accuracy", "pair_f1", "macro_f1", "accuracy")
-                            if isinstance(per_frame.get(k), float))
-        lines.append(f"(averaged over the last {float(result['window_s']):g} s of probabilities, "
-                     f"temporal.window_s; per frame, as each epoch's val score: {figures})")
+    if isinstance(per_frame, dict) and result.get("window_s"):  # a training's epoch lines score single frames
+        figures = ", ".join(f"{k} {float(per_frame[k]):.4g}" for k in ("membership_accuracy", "pair_f1", "macro_f1",
+                                                                        "accuracy") if _is_number(per_frame.get(k)))
+        window = (f"a centred {float(result['window_s']):g} s window" if result.get("centered")
+                  else f"the last {float(result['window_s']):g} s")
+        if figures:
+            lines.append(f"(the figures above average the probabilities over {window}, temporal.window_s; "
+                         f"per frame: {figures})")
     offline = result.get("offline_centered")
     if isinstance(offline, dict) and offline.get("window_s"):  # recorded video: beside the causal figures above
         figures = ", ".join(f"{k} {offline[k]:.4g}" for k in ("membership_accuracy", "pair_f1", "macro_f1") if k in offline)
@@ -521,7 +534,7 @@ def _dispatch(args, target: str | None, where: dict) -> tuple[int, object]:
         if args.command != "sweep":
             from pairint.config import load_config
 
-            extra = command_overrides(args.command, target)
+            extra = command_overrides(args.command, target, args.overrides)
             for line in args.overrides:  # Hydra's own answer is a parser error ("missing EQUAL at '<EOF>'")
                 if "=" not in line and not line.startswith("~"):
                     raise ValueError(f"{line!r}: settings are given as key=value (e.g. input=clip.mp4 max_frames=30)")

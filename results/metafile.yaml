@@ -11,7 +11,7 @@ models:
   mlflow_run: e978dda4a0bf42b5b8ba5f31ebff0ded
   command: 'pairint ablation data=demo ''flows=[{backend: dis, scale: 0.5}]'' out=runs/demo/ablation'
   fps: null
-  notes: ''
+  notes: mean over seeds 42/59/108; MLflow run of seed 42
   extra: {}
 - name: stage2-none-motion-person
   config: conf/stage2.yaml backbone=none features.set=motion data=demo flow=dis flow.scale=0.5
@@ -25,7 +25,7 @@ models:
   mlflow_run: 4ec486f2bb024ae281f5cf68c5e5d661
   command: 'pairint ablation data=demo ''flows=[{backend: dis, scale: 0.5}]'' out=runs/demo/ablation'
   fps: null
-  notes: ''
+  notes: mean over seeds 42/59/108; MLflow run of seed 42
   extra: {}
 - name: stage2-none-both-person
   config: conf/stage2.yaml backbone=none features.set=both data=demo flow=dis flow.scale=0.5
@@ -39,7 +39,7 @@ models:
   mlflow_run: 3e29596d1bd04194ac0d158e720ed370
   command: 'pairint ablation data=demo ''flows=[{backend: dis, scale: 0.5}]'' out=runs/demo/ablation'
   fps: null
-  notes: ''
+  notes: mean over seeds 42/59/108; MLflow run of seed 42
   extra: {}
 - name: stage1-caviar
   config: runs/caviar/s1/config.yaml

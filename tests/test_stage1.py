@@ -24,9 +24,8 @@ def test_train_then_evaluate_via_cli(tiny_demo, tmp_path, capsys, caplog):
     run = tmp_path / "run"
     per_frame = json.loads((run / "metrics.json").read_text())["per_frame"]
     # the headline figures are the 0.6 s average; the epoch lines' per-frame score is said beside them
-    assert (f"(averaged over the last 0.6 s of probabilities, temporal.window_s; per frame, as each epoch's val "
-            f"score: membership_accuracy {per_frame['membership_accuracy']:.4g}, pair_f1 {per_frame['pair_f1']:.4g})"
-            in said)
+    assert (f"(the figures above average the probabilities over the last 0.6 s, temporal.window_s; per frame: "
+            f"membership_accuracy {per_frame['membership_accuracy']:.4g}, pair_f1 {per_frame['pair_f1']:.4g})" in said)
     for name in ("best.ckpt", "metrics.json", "config.yaml", "pr_curve.png", "confusion_matrix.png"):
         assert (run / name).is_file(), name
     val = json.loads((run / "metrics.json").read_text())

@@ -481,4 +481,7 @@ def test_cv_stage1_writes_a_folder_of_its_own_not_over_train_stage1(tiny_three, 
     assert main(["cv", "stage1", *ov]) == 0
     assert main(["cv", "stage1", *ov, f"out={tmp_path / 'mine'}"]) == 0  # the user's out= wins
     assert main(["train", "stage1", *ov, "selection=cv"]) == 0            # train keeps its own default
-    assert outs == ["runs/cv-stage1", str(tmp_path / "mine"), "runs/stage1"]
+    saved = tmp_path / "best_config.yaml"  # a sweep's best trial, say: its out folder stays, as train keeps it
+    saved.write_text(OmegaConf.to_yaml(load_config("stage1", [*ov, f"out={tmp_path / 'sweep' / 'best'}"])))
+    assert main(["cv", "stage1", f"config={saved}"]) == 0
+    assert outs == ["runs/cv-stage1", str(tmp_path / "mine"), "runs/stage1", str(tmp_path / "sweep" / "best")]

@@ -217,6 +217,8 @@ def test_ablation_writes_table(tiny_demo, tmp_path, capsys):
                                             "stage2-none-both-person-farneback1"}
     # each row keeps the command line that made it, overrides included
     assert {e["command"] for e in entries} == {"pairint ablation " + " ".join(shlex.quote(o) for o in ov)}
+    # its metrics are the two seeds' mean, its MLflow run seed 42's: the row says so
+    assert {e["notes"] for e in entries} == {"mean over seeds 42/59; MLflow run of seed 42"}
     assert "| dis x0.5 |" in table and "| farneback x1 |" in table
     import omegaconf
 

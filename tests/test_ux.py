@@ -524,3 +524,17 @@ def test_a_track_id_beyond_int64_is_refused_not_wrapped_to_a_negative_one():
     result = pipe.step(np.zeros((120, 160, 3), np.uint8), boxes, np.array([1, 2**62], np.uint64), time=0.1)
     assert result.track_ids.tolist() == [1, 2**62]
 
+
+
+def test_the_short_summary_says_what_its_figures_average_and_names_each_line_once():
+    from pairint.cli import short_summary
+
+    causal = short_summary("evaluate", {"macro_f1": 0.9, "window_s": 0.5, "per_frame": {"macro_f1": np.float32(0.8)}},
+                           None)
+    assert "over the last 0.5 s, temporal.window_s; per frame: macro_f1 0.8)" in causal  # a numpy number counts
+    centred = short_summary("evaluate", {"macro_f1": 0.9, "window_s": 1.0, "centered": True,
+                                         "per_frame": {"macro_f1": 0.8}}, None)
+    assert "over a centred 1 s window" in centred
+    assert "per frame" not in short_summary("evaluate", {"macro_f1": 0.9, "window_s": 0.5, "per_frame": {"n": 3}}, None)
+    fallback = short_summary("transfer", {"rows": 6, "command": "pairint transfer stage1"}, None)
+    assert fallback.count("command:") == 1

@@ -57,7 +57,9 @@ def parse_shard(spec) -> tuple[int, int] | None:
 def code_digest(source: bytes) -> str:
     """Hash of what a module's code does, not of how it is written up: its syntax tree less docstrings (comments,
     blank lines and line positions are not in the tree), so that mending a comment keeps every cached table
-    while any change to the code rebuilds them. A file that does not parse is hashed as text."""
+    while any change to the code rebuilds them. A file that does not parse is hashed as text. The tree's dump
+    differs between Python minor versions, so another interpreter rebuilds the tables once: a miss, never a
+    wrong table."""
     try:
         tree = ast.parse(source)
     except SyntaxError:

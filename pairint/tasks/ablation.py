@@ -104,9 +104,15 @@ def run_ablation(cfg: DictConfig) -> str:
               params=int(r[0]["params"]), flops=int(r[0]["flops_per_pair"]),
               metrics={m: round(float(np.mean([x[m] for x in r])), 4) for m in METRICS},
               split=f"{cfg.data.name}:{cfg.split}", mlflow_run=str(r[0].get("mlflow_run_id")),
-              command=str(cfg.get("command") or f"pairint ablation data={cfg.data.name}"))
+              command=str(cfg.get("command") or f"pairint ablation data={cfg.data.name}"),
+              notes=seeds_note(cfg.seeds) if len(r) > 1 else "")
         for (b, f, fl), r in results.items()])
     return table
+
+
+def seeds_note(seeds) -> str:
+    """A row's metrics are the seeds' mean while its MLflow run is the first seed's: the table says so."""
+    return f"mean over seeds {'/'.join(str(s) for s in seeds)}; MLflow run of seed {seeds[0]}"
 
 
 def row_name(cfg: DictConfig, backbone: str, feature_set: str, flow: str, base_features: dict) -> str:
