@@ -6,12 +6,14 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+from urllib.parse import unquote
 
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 DOCS = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md")), REPO / "pairint/models/pretrained/MODEL_CARD.md"]
-LINK = re.compile(r"\[[^\]\n]*\]\(([^)\s]+)\)")
+# link text may wrap over lines; the target may carry a "title"
+LINK = re.compile(r"\[[^\]]*\]\(<?([^)\s>]+)>?(?:\s+\"[^\"]*\")?\)")
 FENCE = re.compile(r"^(```|~~~)")
 
 
@@ -26,6 +28,13 @@ def _prose(path: Path) -> list[str]:
     return lines
 
 
+def link_targets(path: Path) -> list[str]:
+    """Every inline link's target, outside code (fences, `spans`) and HTML comments, as GitHub renders them."""
+    text = re.sub(r"<!--.*?-->", "", "\n".join(_prose(path)), flags=re.S)
+    text = re.sub(r"(`+).*?\1", "", text, flags=re.S)
+    return LINK.findall(text)
+
+
 def slug(heading: str) -> str:
     """GitHub's anchor for a heading: lower case, punctuation dropped (hyphens and underscores kept), spaces to
     hyphens."""
@@ -36,6 +45,7 @@ def anchors(path: Path) -> set[str]:
     seen: dict[str, int] = {}
     out = set()
     for line in _prose(path):
+        out.update(re.findall(r"""<a\s+(?:id|name)=["']([^"']+)["']""", line))  # an HTML anchor
         m = re.match(r"^#{1,6}\s+(.*?)\s*#*\s*$", line)
         if not m:
             continue
@@ -44,6 +54,13 @@ def anchors(path: Path) -> set[str]:
         seen[base] = n + 1
         out.add(base if n == 0 else f"{base}-{n}")  # a repeated heading gets -1, -2, ...
     return out
+
+
+def test_links_are_found_where_github_renders_them(tmp_path):
+    doc = tmp_path / "x.md"
+    doc.write_text("A [link that\nwraps](a.md#b) and [one](<c.md> \"title\").\n`[code](no.md)` <!-- [gone](no.md) -->\n"
+                   "```\n[fenced](no.md)\n```\n")
+    assert link_targets(doc) == ["a.md#b", "c.md"]
 
 
 def test_slug_follows_github():
@@ -55,16 +72,16 @@ def test_slug_follows_github():
 @pytest.mark.parametrize("doc", DOCS, ids=lambda p: str(p.relative_to(REPO)))
 def test_relative_links_resolve(doc: Path):
     broken = []
-    for line in _prose(doc):
-        for target in LINK.findall(line):
-            if re.match(r"^[a-z]+:", target):  # http:, https:, mailto: are not checked here (no network)
-                continue
-            file_part, _, anchor = target.partition("#")
-            dest = (doc.parent / file_part).resolve() if file_part else doc
-            if not dest.exists():
-                broken.append(f"{target}: no file {dest}")
-            elif anchor and dest.suffix == ".md" and anchor not in anchors(dest):
-                broken.append(f"{target}: no heading with anchor #{anchor} in {dest.relative_to(REPO)}")
+    for target in link_targets(doc):
+        if re.match(r"^[a-z]+:", target):  # http:, https:, mailto: are not checked here (no network)
+            continue
+        file_part, _, anchor = target.partition("#")
+        dest = (REPO / file_part.lstrip("/") if file_part.startswith("/") else doc.parent / file_part).resolve() \
+            if file_part else doc
+        if not dest.exists():
+            broken.append(f"{target}: no file {dest}")
+        elif anchor and dest.suffix == ".md" and unquote(anchor) not in anchors(dest):
+            broken.append(f"{target}: no heading with anchor #{anchor} in {dest.relative_to(REPO)}")
     assert not broken, f"{doc.relative_to(REPO)}: broken links:\n" + "\n".join(broken)
 
 
