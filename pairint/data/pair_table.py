@@ -41,6 +41,11 @@ class PairTable:
             {k: v[mask] for k, v in self.extras.items()}, self.persons,
         )
 
+    def scene_rows(self, names) -> np.ndarray:
+        """(N,) bool: the rows of the scenes named (a name the table does not hold matches none)."""
+        index = {name: i for i, name in enumerate(self.scene_names)}
+        return np.isin(self.scene, [index[n] for n in names if n in index])
+
     def frame_keys(self) -> np.ndarray:
         """One int per row identifying its (scene, frame)."""
         return self.scene.astype(np.int64) * (1 << 40) + self.frame.astype(np.int64)

@@ -154,7 +154,7 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
     folds = holdout_folds(with_pairs, *cv_config(cfg))
 
     def subset(names: list[str]):
-        return table.subset(np.isin(table.scene, [index[n] for n in names if n in index]))
+        return table.subset(table.scene_rows(names))
 
     raw = np.full(len(table), np.nan)
     epochs, per_fold = [], {}
@@ -174,7 +174,7 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
                                 early_stopping_only=True)  # calibrated and thresholded out of fold
             _, model, _, _, _ = fitted
             epochs.append(int(model.extra.get("epoch") or 0) + 1)
-            rows = np.isin(table.scene, [index[s] for s in held_out])
+            rows = table.scene_rows(held_out)
             raw[rows] = model.raw_proba(table.x[rows])
             per_fold[fold_name] = {"n_pairs": int(rows.sum()), "n_positive": int(table.interacting[rows].sum())}
             if len(held_out) > 1:
@@ -319,14 +319,11 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
         raise ValueError(f"cv.scenes: {unknown} are not dev scenes of data={cfg.data.name} (train + val)")
     folds = holdout_folds(held_out, *cv_config(cfg))
 
-    def rows(names: list[str]) -> np.ndarray:
-        return np.isin(table.scene, [index[n] for n in names if n in index])
-
     def subset(names: list[str]):
-        return table.subset(rows(names))
+        return table.subset(table.scene_rows(names))
 
     for scene, fold_scenes in folds.items():  # every fold's splits, before the first one trains (no copies)
-        if not rows(fold_splits(cfg.data, fold_scenes)["test"]).any():
+        if not table.scene_rows(fold_splits(cfg.data, fold_scenes)["test"]).any():
             raise ValueError(f"cv.scenes: scene {scene} has no typed interacting pairs to test on")
 
     seeds = [int(s) for s in cfg.cv.seeds]
