@@ -259,11 +259,11 @@ class Pipeline:
         """Load the two stages from ``best.ckpt`` files; ``overrides`` replace pipeline settings of
         ``conf/infer.yaml`` (e.g. ``threshold=0.6``, ``flow={"backend": "dis", "scale": 0.5}``,
         ``smoothing_s=1.0``, ``tracker={"confirm_hits": 2}``)."""
-        cfg = _merged_overrides(default_pipeline_config(), overrides)
-        return cls._loaded(stage1_path, stage2_path, cfg, ("stage1_path", "stage2_path"))
+        return cls._loaded(stage1_path, stage2_path, overrides, ("stage1_path", "stage2_path"))
 
     @classmethod
-    def _loaded(cls, stage1_path, stage2_path, cfg, keys: tuple[str, str]) -> Pipeline:
+    def _loaded(cls, stage1_path, stage2_path, overrides: dict, keys: tuple[str, str]) -> Pipeline:
+        cfg = _merged_overrides(default_pipeline_config(), overrides)
         stage1 = load_stage1(stage1_path, key=keys[0])  # an error names what the caller gave
         stage2 = load_stage2(stage2_path, key=keys[1]) if stage2_path else None
         return cls(stage1, stage2, cfg)
@@ -272,8 +272,7 @@ class Pipeline:
     def from_pretrained(cls, **overrides) -> Pipeline:
         """The default models shipped inside the package (trained on the mix of datasets; see
         pairint/models/pretrained/MODEL_CARD.md), with pipeline ``overrides`` as in :meth:`from_checkpoints`."""
-        return cls._loaded(PRETRAINED, PRETRAINED, _merged_overrides(default_pipeline_config(), overrides),
-                           ("pretrained", "pretrained"))  # as stage1=pretrained says it
+        return cls._loaded(PRETRAINED, PRETRAINED, overrides, ("pretrained", "pretrained"))  # as stage1=pretrained
 
     def _threshold(self, value, temporal: dict) -> float:
         """The override, else the threshold chosen on val for this smoothing window (the checkpoint's own
