@@ -24,11 +24,11 @@ from pairint.tasks.cv import selects_out_of_fold
 from pairint.tasks.stage1 import train_stage1
 from pairint.tasks.stage2 import train_stage2
 from pairint.tasks.sweep.parent_run import ParentRun
-from pairint.training.trainer import run_key
 from pairint.tasks.sweep.report import write_report
 from pairint.tasks.sweep.space import MISSING, SWEEP_CONFIG, SearchSpace, override_key, split_overrides
 from pairint.tasks.sweep.study import (CONFIG_ATTR, ERROR_ATTR, OUT_ATTR, RUN_ATTR, checked_study, first_use_lock,
                                        redacted, study_pruner, study_sampler, study_storage)
+from pairint.training.trainer import run_key
 
 log = logging.getLogger(__name__)
 

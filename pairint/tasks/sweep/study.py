@@ -15,6 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 from sqlalchemy.engine import make_url
 
 from pairint.tasks.sweep.space import SearchSpace
+from pairint.training.trainer import changed_keys_said
 
 # study / trial user attrs
 PARENT_RUN_ATTR = "mlflow_parent_run_id"
@@ -121,8 +122,6 @@ def checked_study(study: optuna.Study, target: str, space: SearchSpace, setup: d
         if stored is None:
             study.set_user_attr(SETUP_ATTR, setup)
         elif stored != setup:
-            from pairint.training.trainer import changed_keys_said  # noqa: PLC0415
-
             raise ValueError(f"study {study.study_name!r} scored its trials with other settings "
                              f"({changed_keys_said(stored, setup)}): its best trial would be picked among scores of "
                              "two setups; pass study_name=NEW, or the settings it was started with")
