@@ -143,6 +143,44 @@ def test_demo_standing_speed_splits_people_by_camera_and_motion(tiny_demo):
     assert both and all(g["standing"]["median"] < g["moving"]["median"] for g in both)
 
 
+def _frames_record(frame: int, pairs: list) -> str:
+    import json
+
+    return json.dumps({"frame": frame, "pairs": [{"ids": list(ids), "together": together, "type": kind}
+                                                 for ids, together, kind in pairs]})
+
+
+def test_pets_groups_counts_the_pairs_called_together_against_the_hand_labels(tmp_path):
+    """Three frames, one per labelled phase: 11-12 walking together (called, typed right), 9-15 standing
+    together (called, typed sitting; then missed), a passer-by pair called together (a false positive), 3-4
+    the doubtful pair (apart by default, together with ``lenient``)."""
+    frames = tmp_path / "frames.jsonl"
+    frames.write_text("\n".join([
+        _frames_record(100, [((12, 11), True, "walking"), ((9, 15), True, "sitting"), ((12, 13), True, "walking")]),
+        _frames_record(120, [((11, 12), True, "walking"), ((9, 15), False, None), ((1, 2), False, None)]),
+        _frames_record(550, [((3, 4), True, "walking"), ((1, 2), False, None)]),
+    ]) + "\n")
+    pets = _script("pets_groups")
+    strict = pets.score(frames)
+    assert (strict["true_positives"], strict["false_positives"], strict["false_negatives"]) == (3, 2, 1)
+    assert strict["typed"] == 3 and strict["type_accuracy"] == pytest.approx(2 / 3)
+    assert strict["called"] == {"11-12": 2, "9-15": 1, "12-13": 1, "3-4": 1}
+    lenient = pets.score(frames, lenient=True)
+    assert (lenient["true_positives"], lenient["false_positives"]) == (4, 1)
+    # a frame outside a pair's labelled span is apart: 9-15 after 15 has gone, 11-12 before they meet
+    late = tmp_path / "late.jsonl"
+    late.write_text(_frames_record(400, [((9, 15), True, "walking"), ((11, 12), True, "walking")]) + "\n")
+    assert pets.score(late)["false_positives"] == 2
+
+
+def test_pets_groups_names_the_line_of_a_record_it_cannot_read(tmp_path):
+    frames = tmp_path / "frames.jsonl"
+    frames.write_text(_frames_record(1, []) + "\n" + '{"frame": 2}\n')
+    done = _run_script("pets_groups.py", str(frames))
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert done.stderr.strip().startswith(f"pets_groups.py: error: {frames}:2: not a frames.jsonl record")
+
+
 def _run_script(name: str, *args: str, cwd: Path | None = None):
     import subprocess
     import sys
