@@ -881,3 +881,93 @@ def test_features_do_not_hang_on_how_the_frame_times_were_computed(fps):
         np.testing.assert_allclose(other, runs[0], atol=1e-6)
     # the epoch clock's times are off by up to 1.2e-7 s: speeds by that over a frame interval, no frame slips
     np.testing.assert_allclose(runs[3], runs[0], rtol=1e-4, atol=1e-4)
+
+
+def _seated_among_upright(scale: float = 1.0, squash: float = 1.0, n_frames: int = 10):
+    """Six people standing (boxes 20 x 60 px) and one sitting (20 x 35) in a 480 x 360 image at 10 fps, then
+    the same scene with every box ``scale`` times larger in an image ``scale`` times larger, and box heights
+    ``squash`` times shorter (a camera looking down shortens everyone alike)."""
+    frames = []
+    for k in range(n_frames):
+        boxes = [[40.0 + 60 * i, 200.0, 20.0, 60.0] for i in range(6)] + [[420.0, 225.0, 20.0, 35.0]]
+        b = np.asarray(boxes) * scale
+        b[:, 1] += b[:, 3] * (1 - squash)  # the foot row stays
+        b[:, 3] *= squash
+        frames.append((k / 10.0, list(range(1, 8)), b))
+    return frames, 480.0 * scale, 360.0 * scale
+
+
+def test_relative_aspect_tells_a_sitting_person_from_standing_ones_whatever_the_camera():
+    cues = []
+    for scale, squash in ((1.0, 1.0), (2.0, 1.0), (1.0, 0.5)):
+        frames, w, h = _seated_among_upright(scale, squash)
+        tr = PersonMotionTracker({"refit_s": 0.0, "relative_aspect": True})
+        for t, ids, boxes in frames:
+            tr.update(t, ids, boxes, w, h)
+        assert tr.cfg.track_cue_names[-1] == "relative_aspect"
+        values = tr.track_values(list(range(1, 8)))
+        np.testing.assert_allclose(values[:, -1:], tr.relative_aspects(list(range(1, 8))))
+        cues.append(values[:, -1])
+    standing, sitting = cues[0][:6], cues[0][6]
+    np.testing.assert_allclose(standing, 0.0, atol=1e-9)
+    assert sitting == pytest.approx(math.log(35 / 60))
+    for other in cues[1:]:  # the same cue from a larger image and from a camera looking down
+        np.testing.assert_allclose(other, cues[0], atol=1e-9)
+
+
+def test_relative_aspect_takes_upright_people_from_whole_boxes_only():
+    """Boxes cut by the image's bottom border are squat because the border cuts them, not because their people
+    sit: they do not set what upright looks like. One standing person's whole box, eight cut ones."""
+    tr = PersonMotionTracker({"refit_s": 0.0, "relative_aspect": True})
+    for k in range(5):
+        cut = [[10.0 + 40 * i, 330.0, 20.0, 30.0] for i in range(8)]  # foot at the last row: 360
+        tr.update(k / 10.0, list(range(1, 10)), np.asarray(cut + [[400.0, 100.0, 20.0, 60.0]]), 480.0, 360.0)
+    values = tr.relative_aspects(list(range(1, 10)))
+    assert values[-1, 0] == pytest.approx(0.0, abs=1e-9)
+    np.testing.assert_allclose(values[:-1, 0], math.log(30 / 60))
+
+
+def test_relative_aspect_is_off_by_default_and_three_pair_columns_when_on():
+    feats = load_config("stage2", ["features=motion", "features.motion=track"]).features
+    off = Stage2Featurizer(feats, None).names
+    on = Stage2Featurizer(OmegaConf.merge(feats, {"person_motion": {"relative_aspect": True}}), None).names
+    assert [n for n in on if n not in off] == ["relative_aspect_min", "relative_aspect_max", "relative_aspect_absdiff"]
+    assert len(on) == len(off) + 3
+    dropped = OmegaConf.merge(feats, {"person_motion": {"relative_aspect": True}, "exclude": ["relative_aspect_absdiff"]})
+    assert Stage2Featurizer(dropped, None).names == [n for n in on if n != "relative_aspect_absdiff"]
+
+
+def test_relative_aspect_separates_the_generators_sitting_people_from_its_standing_ones(tmp_path):
+    """Demo scenes (boxes only) from every default camera profile (robots low and high, ceiling cameras,
+    panoramas), with the generator's box noise: in each scene the median cue of its sitting people is below
+    that of its standing ones. Pooled over the scenes it ranks them less well than the raw box aspect does
+    (ROC AUC about 0.81 against 0.92 here): its zero point moves with how many of a scene's people sit. What it
+    is for is a camera that squashes every box (tests above), where the raw aspect says sitting for everyone."""
+    ov = [f"data.root={tmp_path / 'demo'}", "data.generator.n_scenes=12", "data.generator.frames_per_scene=30",
+          "data.generator.render=false", "data.splits.train=rest", "data.splits.val=[demo_000]",
+          "data.splits.test=[demo_001]"]
+    cfg = load_config("stage2", ov)
+    cfg.data.generator.group_types = OmegaConf.create({"standing": 0.5, "sitting": 0.5})
+    ensure_demo_scenes(cfg.data)
+    rows = []
+    for scene in load_scenes(cfg.data, "all"):
+        truth = json.loads((tmp_path / "demo" / "truth" / f"{scene.name}.json").read_text())["frames"]
+        tracker = PersonMotionTracker({**cfg.features.person_motion, "relative_aspect": True})
+        for frame in scene.frames:
+            ids, boxes = frame.track_ids(), frame.boxes()
+            tracker.update(frame.time, ids, boxes, frame.width, frame.height)
+            cue = tracker.relative_aspects(ids)[:, 0]
+            stem = next(s for s, f in truth.items() if abs(f["time_s"] - frame.time) < 1e-6)
+            for i, tid in enumerate(ids.tolist()):
+                p = truth[stem]["persons"].get(str(tid))
+                if p is not None and p["action"] in ("sitting", "standing"):
+                    rows.append((scene.name, p["action"], cue[i]))
+    scenes = sorted({r[0] for r in rows if r[1] == "sitting"} & {r[0] for r in rows if r[1] == "standing"})
+    assert len(scenes) >= 6
+    for name in scenes:
+        sit = np.median([r[2] for r in rows if r[0] == name and r[1] == "sitting"])
+        stand = np.median([r[2] for r in rows if r[0] == name and r[1] == "standing"])
+        assert sit < stand, name
+    from sklearn.metrics import roc_auc_score
+
+    assert roc_auc_score([r[1] == "standing" for r in rows], [r[2] for r in rows]) > 0.75

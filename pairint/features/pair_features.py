@@ -24,8 +24,8 @@ from pairint.features.ground_plane import DEFAULT_HFOV_DEG, GroundPlaneEstimator
 from pairint.features.motion import (FEATURE_NAMES, FEATURE_SETS, TRACK_FEATURE_NAMES, Stage2FeatureConfig, TrackHistory,
                                      pair_motion_features, pair_track_features)
 from pairint.features.person_motion import (CAMERA_STILL_FEATURE, GROUND_CHECKED_FEATURE_NAMES, GROUND_VALID_FEATURE,
-                                            LIMB_FEATURE_NAMES, PersonMotionConfig, PersonMotionTracker, limb_motion,
-                                            pair_cue_names, symmetric_pair_terms)
+                                            LIMB_FEATURE_NAMES, RELATIVE_ASPECT_FEATURE_NAMES, PersonMotionConfig,
+                                            PersonMotionTracker, limb_motion, pair_cue_names, symmetric_pair_terms)
 from pairint.features.scale_free import (
     BOX_FEATURES,
     LEGACY_BOX_FEATURES,
@@ -308,7 +308,7 @@ def _new_view(featurizer, width, height, panoramic: bool) -> tuple | None:
 # every column a Stage 2 vector can hold, whatever the feature set (features.exclude names some of them)
 STAGE2_COLUMN_NAMES: tuple[str, ...] = tuple(dict.fromkeys(
     (*STAGE2_BOX_FEATURE_NAMES, *FEATURE_NAMES, *TRACK_FEATURE_NAMES, *GROUND_CHECKED_FEATURE_NAMES,
-     GROUND_VALID_FEATURE, CAMERA_STILL_FEATURE, *LIMB_FEATURE_NAMES)))
+     GROUND_VALID_FEATURE, CAMERA_STILL_FEATURE, *LIMB_FEATURE_NAMES, *RELATIVE_ASPECT_FEATURE_NAMES)))
 
 
 class Stage2Featurizer:

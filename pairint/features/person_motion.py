@@ -29,6 +29,12 @@ inside its box is small, so box-centre velocity and mean flow read "standing". T
   moves the depth estimate by metres and its slope reads as a walk; the error says how far a model can
   trust the speed.
 
+* ``relative_aspect`` (``relative_aspect: true``): the person's box aspect, log(h / w) averaged over the last
+  ``window_s``, less the ``aspect_quantile`` of every whole box of the scene over the last ``aspect_memory_s``
+  seconds. People who stand or walk are the scene's tallest boxes and a sitting person's is squatter, in every
+  camera: a camera looking down squashes everyone's boxes alike, so the difference says sitting where the box
+  aspect itself says which camera. Motion alone cannot tell a still standing person from a sitting one.
+
 Each cue becomes three symmetric pair columns (min, max, |difference| of the two persons' values):
 PERSON_MOTION_FEATURE_NAMES (track cues), LONG_SPEED_FEATURE_NAMES, the speed errors' (SPEED_SE_FEATURE_NAMES,
 LONG_SPEED_SE_FEATURE_NAMES or the SNR ones) and LIMB_FEATURE_NAMES (flow cues). The track cues a config
@@ -59,6 +65,7 @@ from pairint.features.ground_plane import GroundPlaneEstimator, whole_in_view
 
 PERSON_TRACK_CUES: tuple[str, ...] = ("ground_speed_mps", "looming_per_s", "abs_looming_per_s")
 PERSON_LIMB_CUES: tuple[str, ...] = ("limb_lower_hps", "limb_upper_hps", "limb_periodicity")
+RELATIVE_ASPECT_CUE = "relative_aspect"
 PAIR_STATS: tuple[str, ...] = ("min", "max", "absdiff")
 
 
@@ -91,6 +98,7 @@ GROUND_CHECKED_FEATURE_NAMES: tuple[str, ...] = (*PERSON_MOTION_FEATURE_NAMES, *
                                                  *SPEED_SE_FEATURE_NAMES, *LONG_SPEED_SE_FEATURE_NAMES,
                                                  *SPEED_SNR_FEATURE_NAMES, *LONG_SPEED_SNR_FEATURE_NAMES)
 LIMB_FEATURE_NAMES: tuple[str, ...] = pair_cue_names(PERSON_LIMB_CUES)
+RELATIVE_ASPECT_FEATURE_NAMES: tuple[str, ...] = pair_cue_names((RELATIVE_ASPECT_CUE,))
 GROUND_VALID_FEATURE = "ground_plane_valid"  # 1: the scene's boxes follow the ground-plane law (ground_check)
 CAMERA_STILL_FEATURE = "camera_still"  # 1: the camera is not seen to move (camera_check)
 
@@ -153,6 +161,11 @@ class PersonMotionConfig:
     # alike and leaves box heights, so it moves depths read from the foot row, and their slope reads as
     # walking. Off in older checkpoints
     pitch_jitter: bool = False
+    # one more cue, relative_aspect (RELATIVE_ASPECT_FEATURE_NAMES): the box aspect against the scene's upright
+    # people (the aspect_quantile of every whole box over the last aspect_memory_s). Off in older checkpoints
+    relative_aspect: bool = False
+    aspect_memory_s: float = setting(30.0, check=Range(0, open_lo=True))
+    aspect_quantile: float = setting(0.8, check=Range(0, 1))
 
     @property
     def track_cue_names(self) -> tuple[str, ...]:
@@ -161,6 +174,8 @@ class PersonMotionConfig:
         cues = [*PERSON_TRACK_CUES, *((LONG_SPEED_CUE,) if self.long_window_s > 0 else ())]
         if self.speed_error != "none":
             cues += SPEED_ERROR_CUES[self.speed_error][0][:2 if self.long_window_s > 0 else 1]
+        if self.relative_aspect:
+            cues.append(RELATIVE_ASPECT_CUE)
         return tuple(cues)
 
     @classmethod
@@ -337,6 +352,8 @@ class PersonMotionTracker:
         self._camera: deque = deque()  # (time, camera motion in image heights / s) over the last window_s
         self._pitch: deque = deque()  # (time, one frame's estimate of the pitch shift's lagged variance, px^2)
         self._size_since = -math.inf  # when the image size last changed
+        self._scene_aspects: deque = deque()  # (time, log(h / w)) of every whole box over aspect_memory_s
+        self._aspects: dict[int, deque] = {}  # track -> (time, log(h / w)) over window_s
 
     def previous_heights(self, ids, before: float, at: float | None = None) -> np.ndarray:
         """(N,) each track's box height at its last stored frame earlier than ``before`` (the time of the frame
@@ -380,6 +397,8 @@ class PersonMotionTracker:
             self._size_since = time  # samples from before are in another image's pixels:
             self._tracks.clear()     # read with the new image's ground plane, a box rescaled would read as a walk
             self._pending.clear()
+            self._scene_aspects.clear()  # another camera's boxes
+            self._aspects.clear()
         focal = (checked_focal_px(focal_px, "person motion") if self.cfg.intrinsics and focal_px is not None
                  else None)
         if self.ground.set_focal_px(focal):  # a new camera (the focal length is fixed within a scene): refit now
@@ -407,8 +426,49 @@ class PersonMotionTracker:
                 tr.popleft()
         for tid in [t for t, tr in self._tracks.items() if tr[-1][0] < time - self.cfg.forget_s - TIME_EPS_S]:
             del self._tracks[tid]
+        if self.cfg.relative_aspect:
+            self._add_aspects(time, ids, b, float(height))
         while self._camera and self._camera[0][0] < time - self.cfg.window_s - TIME_EPS_S:
             self._camera.popleft()  # camera readings leave the window with the track samples, read or not
+
+    def _add_aspects(self, time: float, ids: list[int], boxes: np.ndarray, height: float) -> None:
+        """This frame's box aspects: each track's own (over window_s), and the scene's whole boxes (a box cut by
+        the image's top or bottom border is squatter than its person) over aspect_memory_s."""
+        c = self.cfg
+        with np.errstate(divide="ignore", invalid="ignore"):
+            aspect = np.log(boxes[:, 3] / boxes[:, 2]) if len(boxes) else np.zeros(0)
+        whole = whole_in_view(boxes[:, 1], boxes[:, 1] + boxes[:, 3], height) if len(boxes) else np.zeros(0, bool)
+        for tid, a, ok in zip(ids, aspect.tolist(), whole.tolist()):
+            if not math.isfinite(a):
+                continue
+            tr = self._aspects.setdefault(tid, deque())
+            if tr and tr[-1][0] == time:
+                tr.pop()
+            tr.append((time, a))
+            while tr and tr[0][0] < time - c.window_s - TIME_EPS_S:
+                tr.popleft()
+            if ok:
+                self._scene_aspects.append((time, a))
+        while self._scene_aspects and self._scene_aspects[0][0] < time - c.aspect_memory_s - TIME_EPS_S:
+            self._scene_aspects.popleft()
+        for tid in [t for t in self._aspects if t not in self._tracks]:
+            del self._aspects[tid]  # forgotten with its track
+
+    def relative_aspects(self, ids) -> np.ndarray:
+        """(N, 1) each person's mean log(h / w) over window_s less the scene's aspect_quantile (see the module
+        doc); 0 for a person without a sample or before the scene has a whole box."""
+        ids = [int(t) for t in np.asarray(ids).reshape(-1).tolist()]
+        out = np.zeros((len(ids), 1))
+        if not self._scene_aspects:
+            return out
+        upright = float(np.quantile(np.fromiter((a for _, a in self._scene_aspects), dtype=np.float64),
+                                    self.cfg.aspect_quantile))
+        for k, tid in enumerate(ids):
+            tr = self._aspects.get(tid)
+            if tr:
+                out[k, 0] = sum(a for _, a in tr) / len(tr) - upright
+        lo, hi = self.cfg.clamp
+        return np.clip(out, lo, hi)
 
     def _add_pitch_reading(self, time: float, ids: list[int], boxes: np.ndarray, height: float) -> None:
         """One frame's reading of the camera's pitch jitter. A person moving over the ground keeps to the law
@@ -549,6 +609,8 @@ class PersonMotionTracker:
             blocks.append(self.long_speed(ids))
         if self.cfg.speed_error != "none":
             blocks.append(getattr(self, SPEED_ERROR_CUES[self.cfg.speed_error][1])(ids))
+        if self.cfg.relative_aspect:
+            blocks.append(self.relative_aspects(ids))
         return np.hstack(blocks)
 
     def long_speed(self, ids) -> np.ndarray:

@@ -90,3 +90,9 @@ person_motion:              # per-person cues that see walking in every directio
   pitch_jitter: false       # measure the camera's pitching from the boxes (each pair of persons' foot rows shifting
                             # together against the box-height law) and trust the foot rows that much less: depth from
                             # the foot row moves with the pitch of a robot rolling over uneven ground, box height not
+  relative_aspect: false    # one more cue (3 pair columns): each person's box aspect log(h / w), over window_s, less
+                            # the scene's upright people's (aspect_quantile of every whole box over aspect_memory_s
+                            # seconds). A sitting person's box is squatter than the standing ones of the same camera,
+                            # whatever the camera; motion alone cannot tell a still standing person from a sitting one
+  aspect_memory_s: 30.0
+  aspect_quantile: 0.8
