@@ -915,6 +915,25 @@ def test_relative_aspect_tells_a_sitting_person_from_standing_ones_whatever_the_
         np.testing.assert_allclose(other, cues[0], atol=1e-9)
 
 
+def test_relative_aspect_is_zero_under_the_ground_check_where_no_one_is_seen_upright():
+    """Seen from above (boxes wider than tall), a standing person's box is squat beside a walker's, which the
+    stride stretches: there the cue would say sitting, so the ground check zeroes it."""
+    frames, w, h = _seated_among_upright(squash=0.25)  # every box 15 px tall or less, 20 px wide
+    checked = PersonMotionTracker({"refit_s": 0.0, "relative_aspect": True, "ground_check": True})
+    plain_tr = PersonMotionTracker({"refit_s": 0.0, "relative_aspect": True})
+    for t, ids, boxes in frames:
+        checked.update(t, ids, boxes, w, h)
+        plain_tr.update(t, ids, boxes, w, h)
+    assert not checked.ground.upright
+    np.testing.assert_array_equal(checked.relative_aspects(list(range(1, 8))), 0.0)
+    assert plain_tr.relative_aspects(list(range(1, 8)))[-1, 0] == pytest.approx(math.log(35 / 60))
+    frames, w, h = _seated_among_upright()
+    upright = PersonMotionTracker({"refit_s": 0.0, "relative_aspect": True, "ground_check": True})
+    for t, ids, boxes in frames:
+        upright.update(t, ids, boxes, w, h)
+    assert upright.relative_aspects(list(range(1, 8)))[-1, 0] == pytest.approx(math.log(35 / 60))
+
+
 def test_relative_aspect_takes_upright_people_from_whole_boxes_only():
     """Boxes cut by the image's bottom border are squat because the border cuts them, not because their people
     sit: they do not set what upright looks like. One standing person's whole box, eight cut ones."""

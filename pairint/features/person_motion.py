@@ -34,6 +34,7 @@ inside its box is small, so box-centre velocity and mean flow read "standing". T
   seconds. People who stand or walk are the scene's tallest boxes and a sitting person's is squatter, in every
   camera: a camera looking down squashes everyone's boxes alike, so the difference says sitting where the box
   aspect itself says which camera. Motion alone cannot tell a still standing person from a sitting one.
+  With ``ground_check`` it is 0 where people are not seen upright (a camera looking down on them).
 
 Each cue becomes three symmetric pair columns (min, max, |difference| of the two persons' values):
 PERSON_MOTION_FEATURE_NAMES (track cues), LONG_SPEED_FEATURE_NAMES, the speed errors' (SPEED_SE_FEATURE_NAMES,
@@ -456,10 +457,13 @@ class PersonMotionTracker:
 
     def relative_aspects(self, ids) -> np.ndarray:
         """(N, 1) each person's mean log(h / w) over window_s less the scene's aspect_quantile (see the module
-        doc); 0 for a person without a sample or before the scene has a whole box."""
+        doc); 0 for a person without a sample, before the scene has a whole box, and with ``ground_check``
+        where people are not seen upright."""
         ids = [int(t) for t in np.asarray(ids).reshape(-1).tolist()]
         out = np.zeros((len(ids), 1))
-        if not self._scene_aspects:
+        # seen from above (ground_check: most boxes wider than tall) no one looks upright, and a standing
+        # person's round box is squatter than a walker's, stretched along the stride: no reference to hold to
+        if not self._scene_aspects or (self.cfg.ground_check and not self.ground.upright):
             return out
         upright = float(np.quantile(np.fromiter((a for _, a in self._scene_aspects), dtype=np.float64),
                                     self.cfg.aspect_quantile))
