@@ -85,10 +85,11 @@ infer: ## run STAGE1= / STAGE2= checkpoints (default: those of DATA and BACKBONE
 bench: ## measured per-stage latency and end-to-end FPS (about a minute); writes runs/bench/bench.json
 	$(PAIRINT) bench out=runs/bench $(ARGS)
 
-# the shipped Stage 2 scores per frame (temporal.window_s=0): its 6-fold cv on the mix measured the 0.5 s average worse (docs/results.md)
+# the shipped Stage 2 scores per frame (temporal.window_s=0): its 6-fold cv on the mix measured the 0.5 s average worse;
+# and it has the relative box aspect (box tracks alone cannot tell a still standing pair from a sitting one; docs/results.md)
 pretrained: ## rebuild the default models shipped in pairint/models/pretrained (trained on data=mix) and their card
 	$(PAIRINT) train stage1 data=mix out=runs/pretrained/stage1 $(ARGS)
-	$(PAIRINT) train stage2 data=mix features=motion features.person_motion.enabled=true temporal.window_s=0 $(if $(CHECKING),,stage1_checkpoint=runs/pretrained/stage1/best.ckpt) out=runs/pretrained/stage2 $(ARGS)
+	$(PAIRINT) train stage2 data=mix features=motion features.person_motion.enabled=true features.person_motion.relative_aspect=true temporal.window_s=0 $(if $(CHECKING),,stage1_checkpoint=runs/pretrained/stage1/best.ckpt) out=runs/pretrained/stage2 $(ARGS)
 	$(if $(CHECKING),@echo "make pretrained: checked (the models and their card are written after training)",$(PY) -m pairint.tasks.pretrained runs/pretrained/stage1 runs/pretrained/stage2 runs/transfer/transfer.md "make pretrained")
 
 transfer: ## the cross-domain matrices of Stage 1 and Stage 2: train on each of demo / caviar / mix, score every dataset

@@ -278,14 +278,14 @@ models:
   extra: {}
 - name: stage2-motion-person-demo-to-demo
   config: runs/transfer-stage2/demo/config.yaml
-  params: 80771
-  flops: 158464
+  params: 82307
+  flops: 161536
   metrics:
-    accuracy: 0.6747
-    mpca: 0.6096
-    macro_f1: 0.5739
+    accuracy: 0.8054
+    mpca: 0.8504
+    macro_f1: 0.7733
   split: demo:test
-  mlflow_run: 23ba836d1e654983b856620fce38b0d0
+  mlflow_run: f94afbdbb70540b9b6e56d4512f6f430
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
@@ -293,14 +293,14 @@ models:
   extra: {}
 - name: stage2-motion-person-demo-to-caviar
   config: runs/transfer-stage2/demo/config.yaml
-  params: 80771
-  flops: 158464
+  params: 82307
+  flops: 161536
   metrics:
-    accuracy: 0.7608
-    mpca: 0.7208
-    macro_f1: 0.5041
+    accuracy: 0.8146
+    mpca: 0.7963
+    macro_f1: 0.5363
   split: caviar:all
-  mlflow_run: 23ba836d1e654983b856620fce38b0d0
+  mlflow_run: f94afbdbb70540b9b6e56d4512f6f430
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
@@ -308,14 +308,14 @@ models:
   extra: {}
 - name: stage2-motion-person-caviar-to-demo
   config: runs/transfer-stage2/caviar/config.yaml
-  params: 80771
-  flops: 158464
+  params: 82307
+  flops: 161536
   metrics:
-    accuracy: 0.5042
-    mpca: 0.4647
-    macro_f1: 0.3935
+    accuracy: 0.5371
+    mpca: 0.4948
+    macro_f1: 0.4209
   split: demo:all
-  mlflow_run: e27108f2e5134cce99b728481f8ce94b
+  mlflow_run: 64349a15e8d64b988fd91e872d6cd69d
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
@@ -323,14 +323,14 @@ models:
   extra: {}
 - name: stage2-motion-person-caviar-to-caviar
   config: runs/transfer-stage2/caviar/config.yaml
-  params: 80771
-  flops: 158464
+  params: 82307
+  flops: 161536
   metrics:
-    accuracy: 0.9375
-    mpca: 0.9245
-    macro_f1: 0.9078
+    accuracy: 0.9225
+    mpca: 0.8879
+    macro_f1: 0.8827
   split: caviar:val
-  mlflow_run: e27108f2e5134cce99b728481f8ce94b
+  mlflow_run: 64349a15e8d64b988fd91e872d6cd69d
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
@@ -338,14 +338,14 @@ models:
   extra: {}
 - name: stage2-motion-person-mix-to-demo
   config: runs/transfer-stage2/mix/config.yaml
-  params: 80771
-  flops: 158464
+  params: 82307
+  flops: 161536
   metrics:
-    accuracy: 0.6438
-    mpca: 0.5499
-    macro_f1: 0.5359
+    accuracy: 0.7772
+    mpca: 0.8007
+    macro_f1: 0.7297
   split: demo:test
-  mlflow_run: 03401edbbb3b4a70886fe5b70697ad46
+  mlflow_run: 0d33353d73ac4013869d8676ab74eacf
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null
@@ -353,14 +353,14 @@ models:
   extra: {}
 - name: stage2-motion-person-mix-to-caviar
   config: runs/transfer-stage2/mix/config.yaml
-  params: 80771
-  flops: 158464
+  params: 82307
+  flops: 161536
   metrics:
-    accuracy: 0.82
-    mpca: 0.6967
-    macro_f1: 0.4831
+    accuracy: 0.9125
+    mpca: 0.8409
+    macro_f1: 0.8586
   split: caviar:val
-  mlflow_run: 03401edbbb3b4a70886fe5b70697ad46
+  mlflow_run: 0d33353d73ac4013869d8676ab74eacf
   command: pairint transfer stage2 'sources=[demo,caviar,mix]' 'targets=[demo,caviar]'
     roots.caviar=../shared/data/caviar out=runs/transfer-stage2
   fps: null

@@ -13,6 +13,7 @@ features:
   person_motion:
     enabled: true   # as the shipped model (make pretrained, with its 2 s speed and the ratio), the same
                     # columns for every source
+    relative_aspect: true   # as the shipped model too (make pretrained)
 out: runs/transfer-stage2
 sources: [demo, caviar, mix]
 targets: [demo, caviar]
