@@ -946,6 +946,18 @@ def test_relative_aspect_takes_upright_people_from_whole_boxes_only():
     np.testing.assert_allclose(values[:-1, 0], math.log(30 / 60))
 
 
+def test_relative_aspect_counts_a_frame_given_twice_once():
+    """The same frame updated again (a caller correcting its boxes) replaces its boxes in the scene's
+    reference instead of adding them a second time."""
+    squat, tall = [[10.0, 100.0, 40.0, 40.0]] * 8, [[300.0, 100.0, 20.0, 60.0]]
+    twice, once = (PersonMotionTracker({"refit_s": 0.0, "relative_aspect": True}) for _ in range(2))
+    twice.update(0.0, list(range(1, 10)), np.asarray(squat + tall), 480.0, 360.0)
+    twice.update(0.0, [9], np.asarray(tall), 480.0, 360.0)
+    once.update(0.0, [9], np.asarray(tall), 480.0, 360.0)
+    np.testing.assert_array_equal(twice.relative_aspects([9]), once.relative_aspects([9]))
+    assert once.relative_aspects([9])[0, 0] == 0.0
+
+
 def test_relative_aspect_is_off_by_default_and_three_pair_columns_when_on():
     feats = load_config("stage2", ["features=motion", "features.motion=track"]).features
     off = Stage2Featurizer(feats, None).names

@@ -353,7 +353,9 @@ class PersonMotionTracker:
         self._camera: deque = deque()  # (time, camera motion in image heights / s) over the last window_s
         self._pitch: deque = deque()  # (time, one frame's estimate of the pitch shift's lagged variance, px^2)
         self._size_since = -math.inf  # when the image size last changed
-        self._scene_aspects: deque = deque()  # (time, log(h / w)) of every whole box over aspect_memory_s
+        # (time, that frame's log(h / w) of every whole box) over aspect_memory_s: one array a frame, as a
+        # crowd over 30 s holds tens of thousands of boxes
+        self._scene_aspects: deque = deque()
         self._aspects: dict[int, deque] = {}  # track -> (time, log(h / w)) over window_s
 
     def previous_heights(self, ids, before: float, at: float | None = None) -> np.ndarray:
@@ -439,8 +441,9 @@ class PersonMotionTracker:
         with np.errstate(divide="ignore", invalid="ignore"):
             aspect = np.log(boxes[:, 3] / boxes[:, 2]) if len(boxes) else np.zeros(0)
         whole = whole_in_view(boxes[:, 1], boxes[:, 1] + boxes[:, 3], height) if len(boxes) else np.zeros(0, bool)
-        for tid, a, ok in zip(ids, aspect.tolist(), whole.tolist()):
-            if not math.isfinite(a):
+        finite = np.isfinite(aspect)
+        for tid, a, ok in zip(ids, aspect.tolist(), finite.tolist()):
+            if not ok:
                 continue
             tr = self._aspects.setdefault(tid, deque())
             if tr and tr[-1][0] == time:
@@ -448,8 +451,9 @@ class PersonMotionTracker:
             tr.append((time, a))
             while tr and tr[0][0] < time - c.window_s - TIME_EPS_S:
                 tr.popleft()
-            if ok:
-                self._scene_aspects.append((time, a))
+        if self._scene_aspects and self._scene_aspects[-1][0] == time:
+            self._scene_aspects.pop()  # the same frame again: its boxes replace the earlier call's
+        self._scene_aspects.append((time, aspect[finite & whole]))
         while self._scene_aspects and self._scene_aspects[0][0] < time - c.aspect_memory_s - TIME_EPS_S:
             self._scene_aspects.popleft()
         for tid in [t for t in self._aspects if t not in self._tracks]:
@@ -463,10 +467,10 @@ class PersonMotionTracker:
         out = np.zeros((len(ids), 1))
         # seen from above (ground_check: most boxes wider than tall) no one looks upright, and a standing
         # person's round box is squatter than a walker's, stretched along the stride: no reference to hold to
-        if not self._scene_aspects or (self.cfg.ground_check and not self.ground.upright):
+        seen = np.concatenate([a for _, a in self._scene_aspects]) if self._scene_aspects else np.zeros(0)
+        if len(seen) == 0 or (self.cfg.ground_check and not self.ground.upright):
             return out
-        upright = float(np.quantile(np.fromiter((a for _, a in self._scene_aspects), dtype=np.float64),
-                                    self.cfg.aspect_quantile))
+        upright = float(np.quantile(seen, self.cfg.aspect_quantile))
         for k, tid in enumerate(ids):
             tr = self._aspects.get(tid)
             if tr:
