@@ -109,7 +109,10 @@ def main(argv: list[str]) -> int:
         if not path.is_file():
             raise FramesError(f"{path}: no such file (a frames.jsonl written by `pairint infer`)")
         result = score(path, lenient)
-    except FramesError as exc:
+    except UnicodeDecodeError as exc:  # a binary file given by mistake
+        print(f"pets_groups.py: error: {path}: not UTF-8 text ({exc.reason} at byte {exc.start})", file=sys.stderr)
+        return 2
+    except (FramesError, OSError) as exc:
         print(f"pets_groups.py: error: {exc}", file=sys.stderr)
         return 2
     print(f"{path}: {result['frames']} frames, labels {'lenient (3-4 together)' if lenient else 'strict'}")

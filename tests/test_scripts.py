@@ -179,6 +179,10 @@ def test_pets_groups_names_the_line_of_a_record_it_cannot_read(tmp_path):
     done = _run_script("pets_groups.py", str(frames))
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert done.stderr.strip().startswith(f"pets_groups.py: error: {frames}:2: not a frames.jsonl record")
+    frames.write_bytes(b"\xff\xfe\x00binary")
+    done = _run_script("pets_groups.py", str(frames))
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert done.stderr.strip() == f"pets_groups.py: error: {frames}: not UTF-8 text (invalid start byte at byte 0)"
 
 
 def _run_script(name: str, *args: str, cwd: Path | None = None):
