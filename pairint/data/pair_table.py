@@ -46,6 +46,11 @@ class PairTable:
         index = {name: i for i, name in enumerate(self.scene_names)}
         return np.isin(self.scene, [index[n] for n in names if n in index])
 
+    def scenes_with_rows(self, names) -> list[str]:
+        """Those of the scenes named that hold rows in the table, in the order given."""
+        present = {self.scene_names[i] for i in np.unique(self.scene).tolist()}
+        return [n for n in names if n in present]
+
     def frame_keys(self) -> np.ndarray:
         """One int per row identifying its (scene, frame)."""
         return self.scene.astype(np.int64) * (1 << 40) + self.frame.astype(np.int64)

@@ -147,8 +147,7 @@ def cross_validate_stage1(cfg: DictConfig) -> dict:
     val = split_scene_names(cfg.data, "val")
     give_splits(cfg.data)
     table = dev_table(cfg, stage1_table, STAGE1_TRAIN_SPLIT)
-    index = {name: i for i, name in enumerate(table.scene_names)}
-    with_pairs = [s for s in dev if s in index and np.any(table.scene == index[s])]
+    with_pairs = table.scenes_with_rows(dev)
     if len(with_pairs) < 3:
         raise ValueError(f"data={cfg.data.name}: cross-validation needs >= 3 dev scenes with pairs, has {len(with_pairs)}")
     folds = holdout_folds(with_pairs, *cv_config(cfg))
@@ -311,8 +310,7 @@ def cross_validate_stage2(cfg: DictConfig) -> dict:
     dev = dev_scene_names(cfg.data)
     give_splits(cfg.data)
     table = typed(dev_table(cfg, stage2_table))
-    index = {name: i for i, name in enumerate(table.scene_names)}
-    with_types = [s for s in dev if s in index and np.any(table.scene == index[s])]
+    with_types = table.scenes_with_rows(dev)
     held_out = [str(s) for s in cfg.cv.scenes] if cfg.cv.scenes else with_types
     unknown = sorted(set(held_out) - set(dev))
     if unknown:
